@@ -1,0 +1,38 @@
+//! Criterion benchmark: one whole run of the paper's scenario (Table I: 50×50, 20 robots,
+//! α = 25 %, 150 steps, adaptive policy) at ω = 5 % and ω = 60 %.
+//!
+//! `cargo bench -p rhoplan --bench run`
+#![expect(
+    missing_docs,
+    reason = "criterion_group! generates an undocumented function"
+)]
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use rhoplan::config::Config;
+use rhoplan::scenario::Scenario;
+use rhoplan::simulation::Simulation;
+
+fn paper_run(c: &mut Criterion) {
+    let mut group = c.benchmark_group("paper_scenario_run");
+    for omega in [5.0, 60.0] {
+        let config = Config {
+            change_rate: omega,
+            ..Config::default()
+        };
+        let scenario = Scenario::generate(&config).expect("the paper's scenario");
+        group.bench_function(format!("omega_{omega}"), |b| {
+            b.iter(|| {
+                let sim = Simulation::new(&config, scenario.clone()).expect("valid");
+                black_box(sim.run().metrics.cs)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = paper_run
+}
+criterion_main!(benches);

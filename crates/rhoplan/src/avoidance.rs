@@ -1,0 +1,425 @@
+//! Collision avoidance: resolving one collision with the least change to a path (after the
+//! paper's reference [11], Motorin, Popov and Kurochkin, 2017).
+//!
+//! For a collision of robots i and j at time τ on cells C (the shared cell, or the two swapped
+//! cells):
+//! 1. *Collision area* A_r: the passable cells within Chebyshev distance r of C. For each robot,
+//!    [a, b] is the stretch of its path inside A_r that holds τ (a no earlier than now; b the
+//!    path's end where the target lies inside the area).
+//! 2. *Free space*: the (cell, time) pairs of A_r that no other robot's path holds (vertex or
+//!    swap), read from the space-time index.
+//! 3. *Minimal-change detour*: for the yielding robot, its path between a and b is replaced by
+//!    a space-time path inside the free space from L[a] to L[b] of (b − a) + d steps, waits
+//!    allowed: least delay d first, then fewest steps spent on cells off the old stretch. Later
+//!    cells shift by d. Where b is the path's end, the end cell must stay free for ever after.
+//!
+//! Escalation: the robot whose detour is cheaper yields (ties: the higher index; or, with
+//! [`YieldRule::Priority`], the higher index first); where neither has a detour, r grows up to
+//! a bound; then a full space-time replan of the yielding robot to its target. A resolution
+//! that still fails leaves the collision to the motion-control safety check.
+
+use serde::{Deserialize, Serialize};
+
+use crate::collision_search::{Collision, CollisionKind, SpaceTimeIndex};
+use crate::map::{Cell, Grid};
+use crate::path::Path;
+use crate::planning::{space_time_plan, Reservations};
+
+/// Who yields in a collision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum YieldRule {
+    /// The robot with the cheaper detour (least delay, then fewest changed steps); ties: the
+    /// higher index.
+    #[default]
+    Cheaper,
+    /// The higher index yields; the lower one only where the higher has no detour.
+    Priority,
+}
+
+/// How a collision was resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// A detour inside the collision area of this radius.
+    Detour {
+        /// The radius r of the area.
+        radius: u32,
+    },
+    /// A full space-time replan to the target.
+    Replan,
+}
+
+/// A successful resolution: the yielding robot and its new path.
+#[derive(Debug, Clone)]
+pub struct Resolution {
+    /// The robot whose path changes.
+    pub robot: u32,
+    /// Its new path (from now on).
+    pub path: Path,
+    /// Extra steps d the change costs the robot.
+    pub delay: u32,
+    /// How it was found.
+    pub method: Method,
+}
+
+/// Settings of the avoidance function.
+#[derive(Debug, Clone, Copy)]
+pub struct AvoidanceSettings {
+    /// First radius r.
+    pub radius: u32,
+    /// Largest radius before a full replan.
+    pub max_radius: u32,
+    /// Who yields.
+    pub yield_rule: YieldRule,
+}
+
+/// Largest delay d a detour may add.
+const MAX_DELAY: u32 = 48;
+/// Expansion budget of the full space-time replan.
+const REPLAN_EXPANSIONS: usize = 20_000;
+
+/// The collision avoidance function with its scratch buffers.
+#[derive(Debug, Clone)]
+pub struct CollisionAvoidance {
+    settings: AvoidanceSettings,
+    cost: Vec<u32>,
+    parent: Vec<u16>,
+    old: Vec<bool>,
+}
+
+struct Detour {
+    cells: Vec<Cell>,
+    a: u32,
+    b: u32,
+    delay: u32,
+    changed: u32,
+}
+
+impl CollisionAvoidance {
+    /// The avoidance function with these settings.
+    pub fn new(settings: AvoidanceSettings) -> Self {
+        Self {
+            settings,
+            cost: Vec::new(),
+            parent: Vec::new(),
+            old: Vec::new(),
+        }
+    }
+
+    /// One call of the collision avoidance function (one cs): try to resolve `collision` at
+    /// time `now`. `targets` are the robots' targets (for the full replan).
+    pub fn resolve(
+        &mut self,
+        grid: &Grid,
+        index: &SpaceTimeIndex,
+        targets: &[Cell],
+        collision: &Collision,
+        now: u32,
+    ) -> Option<Resolution> {
+        let (lo, hi) = collision.robots;
+        let s = self.settings;
+        for radius in s.radius..=s.max_radius {
+            let d_hi = self.detour(grid, index, hi, collision, radius, now);
+            let d_lo = match (s.yield_rule, &d_hi) {
+                (YieldRule::Priority, Some(_)) => None,
+                _ => self.detour(grid, index, lo, collision, radius, now),
+            };
+            let pick = match (d_hi, d_lo) {
+                (Some(h), Some(l)) => {
+                    if (l.delay, l.changed) < (h.delay, h.changed) {
+                        Some((lo, l))
+                    } else {
+                        Some((hi, h))
+                    }
+                }
+                (Some(h), None) => Some((hi, h)),
+                (None, Some(l)) => Some((lo, l)),
+                (None, None) => None,
+            };
+            if let Some((robot, d)) = pick {
+                let mut path = index.path(robot).clone();
+                path.rebase(now);
+                path.splice(d.a, d.b, &d.cells);
+                return Some(Resolution {
+                    robot,
+                    path,
+                    delay: d.delay,
+                    method: Method::Detour { radius },
+                });
+            }
+        }
+        for robot in [hi, lo] {
+            let here = index.position(robot, now);
+            let target = targets[robot as usize];
+            let budget = 4 * grid.manhattan(here, target) + 64;
+            if let Some(cells) = space_time_plan(
+                grid,
+                &index.without(robot),
+                here,
+                target,
+                now,
+                budget,
+                REPLAN_EXPANSIONS,
+            ) {
+                let old_len = index.path(robot).end().saturating_sub(now);
+                let delay = (cells.len() as u32 - 1).saturating_sub(old_len);
+                return Some(Resolution {
+                    robot,
+                    path: Path::new(now, cells),
+                    delay,
+                    method: Method::Replan,
+                });
+            }
+        }
+        None
+    }
+
+    /// The least-change detour of `robot` inside A_radius around `collision`, if any.
+    fn detour(
+        &mut self,
+        grid: &Grid,
+        index: &SpaceTimeIndex,
+        robot: u32,
+        collision: &Collision,
+        radius: u32,
+        now: u32,
+    ) -> Option<Detour> {
+        let path = index.path(robot);
+        let free = index.without(robot);
+        let tau = collision.time;
+        // The area: the box around C (Chebyshev radius r of one cell or two adjacent cells).
+        let (c0, c1) = (
+            grid.position(collision.cells.0),
+            grid.position(collision.cells.1),
+        );
+        let r = radius;
+        let x0 = c0.x.min(c1.x).saturating_sub(r);
+        let y0 = c0.y.min(c1.y).saturating_sub(r);
+        let x1 = (c0.x.max(c1.x) + r).min(grid.width() - 1);
+        let y1 = (c0.y.max(c1.y) + r).min(grid.height() - 1);
+        let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
+        let area = (bw * bh) as usize;
+        let local = |c: Cell| -> Option<usize> {
+            let p = grid.position(c);
+            (p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1)
+                .then(|| ((p.y - y0) * bw + (p.x - x0)) as usize)
+        };
+        let global = |l: usize| -> Cell { grid.cell(x0 + l as u32 % bw, y0 + l as u32 / bw) };
+        // The stretch [a, b] inside the area that holds τ (and τ − 1 for a swap).
+        let first = match collision.kind {
+            CollisionKind::Vertex => tau,
+            CollisionKind::Swap => tau - 1,
+        };
+        local(path.at(first))?;
+        let mut a = first;
+        while a > now && local(path.at(a - 1)).is_some() {
+            a -= 1;
+        }
+        let end = path.end();
+        let mut b = tau;
+        while b < end && local(path.at(b + 1)).is_some() {
+            b += 1;
+        }
+        let ends_here = b >= end;
+        let from = path.at(a);
+        let to = path.at(b);
+        if !free.is_free(from, a) && a > now {
+            return None;
+        }
+        let to_local = local(to)?;
+        // Cells of the old stretch (changing them is free).
+        self.old.clear();
+        self.old.resize(area, false);
+        for t in a..=b {
+            if let Some(l) = local(path.at(t)) {
+                self.old[l] = true;
+            }
+        }
+        let max_delay = MAX_DELAY.min((tau - a) + 2 * r + 3);
+        let layers = (b - a + max_delay + 1) as usize;
+        const UNREACHED: u32 = u32::MAX;
+        self.cost.clear();
+        self.cost.resize(layers * area, UNREACHED);
+        self.parent.clear();
+        self.parent.resize(layers * area, u16::MAX);
+        let from_local = local(from)?;
+        self.cost[from_local] = 0;
+        let mut neighbours = [0usize; 5];
+        for layer in 0..layers - 1 {
+            let t = a + layer as u32;
+            // Arrival at the end cell at this time?
+            if t >= b {
+                let c = self.cost[layer * area + to_local];
+                if c != UNREACHED && (!ends_here || free.free_from(to, t)) {
+                    return Some(self.reconstruct(layer, to_local, area, &global, a, b, t - b, c));
+                }
+            }
+            let base = layer * area;
+            for l in 0..area {
+                let c = self.cost[base + l];
+                if c == UNREACHED {
+                    continue;
+                }
+                let cell = global(l);
+                let mut k = 0;
+                neighbours[k] = l;
+                k += 1;
+                for n in grid.passable_neighbours(cell) {
+                    if let Some(nl) = local(n) {
+                        neighbours[k] = nl;
+                        k += 1;
+                    }
+                }
+                for &nl in &neighbours[..k] {
+                    let ncell = global(nl);
+                    if !free.is_free(ncell, t + 1) || (nl != l && !free.edge_free(cell, ncell, t)) {
+                        continue;
+                    }
+                    let nc = c + u32::from(!self.old[nl]);
+                    let slot = base + area + nl;
+                    if nc < self.cost[slot] {
+                        self.cost[slot] = nc;
+                        self.parent[slot] = l as u16;
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    #[expect(clippy::too_many_arguments, reason = "a private helper of `detour`")]
+    fn reconstruct(
+        &self,
+        layer: usize,
+        to_local: usize,
+        area: usize,
+        global: &dyn Fn(usize) -> Cell,
+        a: u32,
+        b: u32,
+        delay: u32,
+        changed: u32,
+    ) -> Detour {
+        let mut cells = vec![global(to_local)];
+        let mut l = to_local;
+        for k in (1..=layer).rev() {
+            l = self.parent[k * area + l] as usize;
+            cells.push(global(l));
+        }
+        cells.reverse();
+        Detour {
+            cells,
+            a,
+            b,
+            delay,
+            changed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision_search::CollisionSearch;
+
+    fn settings() -> AvoidanceSettings {
+        AvoidanceSettings {
+            radius: 1,
+            max_radius: 3,
+            yield_rule: YieldRule::Cheaper,
+        }
+    }
+
+    fn resolve_all(grid: &Grid, paths: Vec<Path>, targets: &[Cell]) -> Vec<Path> {
+        let mut search = CollisionSearch::new(grid.len(), paths.clone());
+        for r in 0..paths.len() as u32 {
+            search.search(r, 0);
+        }
+        let mut avoid = CollisionAvoidance::new(settings());
+        for _ in 0..20 {
+            let Some(&c) = search.known().first() else {
+                break;
+            };
+            let res = avoid
+                .resolve(grid, search.index(), targets, &c, 0)
+                .expect("resolvable");
+            search.set_path(res.robot, res.path);
+            search.search(res.robot, 0);
+        }
+        assert!(search.known().is_empty(), "left: {:?}", search.known());
+        search.index().paths().to_vec()
+    }
+
+    fn assert_legal(grid: &Grid, p: &Path) {
+        assert!(p.cells().windows(2).all(|w| grid.is_unit_move(w[0], w[1])));
+        assert!(p.cells().iter().all(|&c| grid.is_passable(c)));
+    }
+
+    #[test]
+    fn crossing_robots_on_an_open_map_are_separated() {
+        let grid = Grid::new(5, 5).unwrap();
+        let c = |x, y| grid.cell(x, y);
+        // Robot 0 goes left to right along row 2, robot 1 top to bottom along column 2.
+        let p0 = Path::new(0, (0..5).map(|x| c(x, 2)).collect());
+        let p1 = Path::new(0, (0..5).map(|y| c(2, y)).collect());
+        let targets = [c(4, 2), c(2, 4)];
+        let out = resolve_all(&grid, vec![p0.clone(), p1.clone()], &targets);
+        for (p, t) in out.iter().zip(targets) {
+            assert_legal(&grid, p);
+            assert_eq!(p.last(), t);
+        }
+        // Minimal change: one robot keeps its path, the other is delayed by at most one step.
+        let delays: Vec<u32> = out.iter().map(|p| p.end() - 4).collect();
+        assert!(delays.iter().sum::<u32>() <= 1, "{delays:?}");
+    }
+
+    #[test]
+    fn head_on_in_a_corridor_with_a_siding() {
+        // Row 1 is a corridor; (1, 0) is a siding above it, nearer to robot 0.
+        let mut grid = Grid::new(5, 2).unwrap();
+        for x in [0, 2, 3, 4] {
+            let cell = grid.cell(x, 0);
+            grid.set_blocked(cell, true);
+        }
+        let c = |x, y| grid.cell(x, y);
+        let p0 = Path::new(0, (0..5).map(|x| c(x, 1)).collect());
+        let p1 = Path::new(0, (0..5).rev().map(|x| c(x, 1)).collect());
+        let targets = [c(4, 1), c(0, 1)];
+        let out = resolve_all(&grid, vec![p0, p1], &targets);
+        for (p, t) in out.iter().zip(targets) {
+            assert_legal(&grid, p);
+            assert_eq!(p.last(), t);
+        }
+        assert!(out[0].cells().contains(&c(1, 0)));
+    }
+
+    #[test]
+    fn a_parked_robot_steps_aside_and_returns() {
+        let grid = Grid::new(3, 3).unwrap();
+        let c = |x, y| grid.cell(x, y);
+        // Robot 0 parked in the middle of row 1; robot 1 crosses row 1 and ends at (2, 1)...
+        // through the middle.
+        let p0 = Path::stay(0, c(1, 1));
+        let p1 = Path::new(0, vec![c(0, 1), c(1, 1), c(2, 1)]);
+        let targets = [c(1, 1), c(2, 1)];
+        let out = resolve_all(&grid, vec![p0, p1], &targets);
+        assert_eq!(out[0].last(), c(1, 1));
+        assert_eq!(out[1].last(), c(2, 1));
+        for p in &out {
+            assert_legal(&grid, p);
+        }
+    }
+
+    #[test]
+    fn no_detour_in_a_dead_end_corridor_fails_cleanly() {
+        // A 1-wide corridor, robots head-on with their targets behind each other: impossible.
+        let grid = Grid::new(3, 1).unwrap();
+        let paths = vec![Path::new(0, vec![0, 1, 2]), Path::new(0, vec![2, 1, 0])];
+        let mut search = CollisionSearch::new(grid.len(), paths);
+        search.search(0, 0);
+        let c = *search.known().first().unwrap();
+        let mut avoid = CollisionAvoidance::new(settings());
+        assert!(avoid
+            .resolve(&grid, search.index(), &[2, 0], &c, 0)
+            .is_none());
+    }
+}

@@ -1,0 +1,475 @@
+//! Collision search: finding where planned paths meet, over a space-time index.
+//!
+//! A collision of robots i and j at a future time τ is a *vertex* collision (L_i[τ] = L_j[τ])
+//! or a *swap* collision (the two exchange cells between τ − 1 and τ; its time is τ, the step in
+//! which they would crash). A robot whose path has ended stays on its last cell and collides with
+//! whoever comes there later. Consecutive vertex collisions of the same pair on the same cell
+//! (two robots waiting together) are one collision, at its first time.
+//!
+//! One call of the search (one cf) takes one robot's path and finds all its collisions with all
+//! other paths by looking them up in the [`SpaceTimeIndex`] — which cells each robot holds at
+//! which time — not by comparing paths cell by cell. The set of known collisions is kept up to
+//! date from those calls: after a path changes it is searched again, and its old collisions are
+//! replaced by the new ones. So the known set always equals the set of collisions among the
+//! current paths, and a range slot that comes free needs no new search.
+
+use std::collections::BTreeSet;
+
+use crate::map::Cell;
+use crate::path::Path;
+use crate::planning::Reservations;
+
+/// The kind of a collision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum CollisionKind {
+    /// Both robots on one cell at one time.
+    Vertex,
+    /// The robots exchange cells in one step.
+    Swap,
+}
+
+impl CollisionKind {
+    /// `vertex` or `swap`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CollisionKind::Vertex => "vertex",
+            CollisionKind::Swap => "swap",
+        }
+    }
+}
+
+/// A collision on the planned paths; its identity (for "repeated" collisions) is the whole
+/// value: pair, kind, cells and absolute time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Collision {
+    /// The time τ at which the robots would meet.
+    pub time: u32,
+    /// The two robots, lower index first.
+    pub robots: (u32, u32),
+    /// Vertex or swap.
+    pub kind: CollisionKind,
+    /// Vertex: the shared cell twice. Swap: the first robot's cell at τ − 1, then at τ.
+    pub cells: (Cell, Cell),
+}
+
+impl Collision {
+    /// Whether `robot` is one of the two.
+    pub fn involves(&self, robot: u32) -> bool {
+        self.robots.0 == robot || self.robots.1 == robot
+    }
+
+    /// The other robot of the pair.
+    pub fn other(&self, robot: u32) -> u32 {
+        if self.robots.0 == robot {
+            self.robots.1
+        } else {
+            self.robots.0
+        }
+    }
+}
+
+/// Which robots hold which cell at which time.
+#[derive(Debug, Clone)]
+pub struct SpaceTimeIndex {
+    /// Per cell: (time, robot) for every time a robot's path is there before its end.
+    visits: Vec<Vec<(u32, u32)>>,
+    /// Per cell: (robot, time) of each robot whose path ends there, from that time on.
+    parked: Vec<Vec<(u32, u32)>>,
+    paths: Vec<Path>,
+}
+
+impl SpaceTimeIndex {
+    /// An index over a map of `cells` cells holding `paths` (robot k's at index k).
+    pub fn new(cells: usize, paths: Vec<Path>) -> Self {
+        let mut index = Self {
+            visits: vec![Vec::new(); cells],
+            parked: vec![Vec::new(); cells],
+            paths: Vec::new(),
+        };
+        for (k, p) in paths.iter().enumerate() {
+            index.insert(k as u32, p);
+        }
+        index.paths = paths;
+        index
+    }
+
+    /// Number of robots.
+    pub fn robots(&self) -> usize {
+        self.paths.len()
+    }
+
+    /// Robot `robot`'s indexed path.
+    pub fn path(&self, robot: u32) -> &Path {
+        &self.paths[robot as usize]
+    }
+
+    /// All indexed paths, in robot order.
+    pub fn paths(&self) -> &[Path] {
+        &self.paths
+    }
+
+    /// Robot `robot`'s cell at time `t`.
+    #[inline]
+    pub fn position(&self, robot: u32, t: u32) -> Cell {
+        self.paths[robot as usize].at(t)
+    }
+
+    fn insert(&mut self, robot: u32, path: &Path) {
+        let cells = path.cells();
+        for (i, &c) in cells[..cells.len() - 1].iter().enumerate() {
+            self.visits[c as usize].push((path.start() + i as u32, robot));
+        }
+        self.parked[path.last() as usize].push((robot, path.end()));
+    }
+
+    fn remove(&mut self, robot: u32) {
+        let path = std::mem::replace(&mut self.paths[robot as usize], Path::stay(0, 0));
+        let cells = path.cells();
+        for &c in &cells[..cells.len() - 1] {
+            self.visits[c as usize].retain(|&(_, r)| r != robot);
+        }
+        self.parked[path.last() as usize].retain(|&(r, _)| r != robot);
+    }
+
+    /// Replace robot `robot`'s path.
+    pub fn set_path(&mut self, robot: u32, path: Path) {
+        self.remove(robot);
+        self.insert(robot, &path);
+        self.paths[robot as usize] = path;
+    }
+
+    /// The robots on `cell` at time `t`.
+    #[inline]
+    pub fn occupants(&self, cell: Cell, t: u32) -> impl Iterator<Item = u32> + '_ {
+        let moving = self.visits[cell as usize]
+            .iter()
+            .filter(move |&&(u, _)| u == t)
+            .map(|&(_, r)| r);
+        let parked = self.parked[cell as usize]
+            .iter()
+            .filter(move |&&(_, from)| from <= t)
+            .map(|&(r, _)| r);
+        moving.chain(parked)
+    }
+
+    /// A view of the index without robot `robot`: what `robot` must avoid.
+    pub fn without(&self, robot: u32) -> IndexView<'_> {
+        IndexView {
+            index: self,
+            exclude: robot,
+        }
+    }
+}
+
+/// The index seen by one robot: every other robot's (cell, time) pairs are reserved.
+#[derive(Debug, Clone, Copy)]
+pub struct IndexView<'a> {
+    index: &'a SpaceTimeIndex,
+    exclude: u32,
+}
+
+impl Reservations for IndexView<'_> {
+    fn is_free(&self, cell: Cell, t: u32) -> bool {
+        self.index.occupants(cell, t).all(|r| r == self.exclude)
+    }
+
+    fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool {
+        self.index
+            .occupants(to, t)
+            .all(|r| r == self.exclude || self.index.position(r, t + 1) != from)
+    }
+
+    fn free_from(&self, cell: Cell, t: u32) -> bool {
+        let i = self.index;
+        i.visits[cell as usize]
+            .iter()
+            .all(|&(u, r)| r == self.exclude || u < t)
+            && i.parked[cell as usize]
+                .iter()
+                .all(|&(r, _)| r == self.exclude)
+    }
+}
+
+/// The collision search function and the set of known collisions.
+#[derive(Debug, Clone)]
+pub struct CollisionSearch {
+    index: SpaceTimeIndex,
+    known: BTreeSet<Collision>,
+    raw: Vec<(u32, CollisionKind, u32, Cell, Cell)>,
+    found: Vec<Collision>,
+}
+
+impl CollisionSearch {
+    /// A search over `paths` (robot k's at index k) on a map of `cells` cells; nothing is
+    /// known until the paths are searched.
+    pub fn new(cells: usize, paths: Vec<Path>) -> Self {
+        Self {
+            index: SpaceTimeIndex::new(cells, paths),
+            known: BTreeSet::new(),
+            raw: Vec::new(),
+            found: Vec::new(),
+        }
+    }
+
+    /// The space-time index of the current paths.
+    pub fn index(&self) -> &SpaceTimeIndex {
+        &self.index
+    }
+
+    /// Replace robot `robot`'s path in the index (its collisions are stale until it is
+    /// searched again).
+    pub fn set_path(&mut self, robot: u32, path: Path) {
+        self.index.set_path(robot, path);
+    }
+
+    /// The known collisions, ordered by time, then pair.
+    pub fn known(&self) -> &BTreeSet<Collision> {
+        &self.known
+    }
+
+    /// Forget the collisions at or before `now` (time has passed them).
+    pub fn forget_past(&mut self, now: u32) {
+        while let Some(first) = self.known.first() {
+            if first.time > now {
+                break;
+            }
+            self.known.pop_first();
+        }
+    }
+
+    /// One call of the collision search function (one cf): find every collision of robot
+    /// `robot`'s path with the other paths after time `now`, and replace its known collisions
+    /// by them. Returns how many were found.
+    pub fn search(&mut self, robot: u32, now: u32) -> usize {
+        self.known.retain(|c| !c.involves(robot));
+        find_collisions(&self.index, robot, now, &mut self.raw, &mut self.found);
+        let n = self.found.len();
+        self.known.extend(self.found.drain(..));
+        n
+    }
+}
+
+/// Every collision of robot `robot`'s path with the other indexed paths after time `now`,
+/// written into `out` (sorted); `raw` is scratch space.
+pub fn find_collisions(
+    index: &SpaceTimeIndex,
+    robot: u32,
+    now: u32,
+    raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
+    out: &mut Vec<Collision>,
+) {
+    raw.clear();
+    out.clear();
+    let path = index.path(robot);
+    let end = path.end();
+    // Vertex collisions while the path moves (parked robots included by `occupants`).
+    for t in now + 1..=end {
+        let c = path.at(t);
+        for o in index.occupants(c, t) {
+            if o != robot {
+                raw.push((o, CollisionKind::Vertex, t, c, c));
+            }
+        }
+    }
+    // Swap collisions: moving u → v while another robot moves v → u.
+    for t in now..end {
+        let (u, v) = (path.at(t), path.at(t + 1));
+        if u == v {
+            continue;
+        }
+        for o in index.occupants(v, t) {
+            if o != robot && index.position(o, t + 1) == u {
+                raw.push((o, CollisionKind::Swap, t + 1, u, v));
+            }
+        }
+    }
+    // After its end the robot stays on its last cell: whoever comes there later collides.
+    let p = path.last();
+    let after = end.max(now) + 1;
+    for &(t, o) in &index.visits[p as usize] {
+        if o != robot && t >= after {
+            raw.push((o, CollisionKind::Vertex, t, p, p));
+        }
+    }
+    for &(o, from) in &index.parked[p as usize] {
+        if o != robot {
+            raw.push((o, CollisionKind::Vertex, from.max(after), p, p));
+        }
+    }
+    raw.sort_unstable();
+    raw.dedup();
+    let mut last: Option<(u32, CollisionKind, u32, Cell)> = None;
+    for &(o, kind, t, a, b) in raw.iter() {
+        if kind == CollisionKind::Vertex {
+            if let Some((lo, CollisionKind::Vertex, lt, lc)) = last {
+                if lo == o && lc == a && lt + 1 == t {
+                    last = Some((o, kind, t, a));
+                    continue;
+                }
+            }
+        }
+        last = Some((o, kind, t, a));
+        let (robots, cells) = if robot < o {
+            ((robot, o), (a, b))
+        } else {
+            ((o, robot), (b, a))
+        };
+        out.push(Collision {
+            time: t,
+            robots,
+            kind,
+            cells,
+        });
+    }
+    out.sort_unstable();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: compare every pair of paths cell by cell over a long horizon; every
+    /// conflicting (time, pair, kind), unmerged.
+    fn brute_force(paths: &[Path], now: u32) -> BTreeSet<(u32, u32, u32, CollisionKind)> {
+        let horizon = paths.iter().map(Path::end).max().unwrap_or(0) + 2;
+        let mut out = BTreeSet::new();
+        for i in 0..paths.len() {
+            for j in i + 1..paths.len() {
+                let (a, b) = (&paths[i], &paths[j]);
+                for t in now + 1..=horizon {
+                    if a.at(t) == b.at(t) {
+                        out.insert((t, i as u32, j as u32, CollisionKind::Vertex));
+                    }
+                    if a.at(t - 1) == b.at(t) && a.at(t) == b.at(t - 1) && a.at(t) != a.at(t - 1) {
+                        out.insert((t, i as u32, j as u32, CollisionKind::Swap));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn pairs(set: &BTreeSet<(u32, u32, u32, CollisionKind)>) -> BTreeSet<(u32, u32)> {
+        set.iter().map(|&(_, i, j, _)| (i, j)).collect()
+    }
+
+    /// The first conflict time of each pair.
+    fn firsts(set: &BTreeSet<(u32, u32, u32, CollisionKind)>) -> BTreeSet<(u32, u32, u32)> {
+        let mut seen = BTreeSet::new();
+        let mut out = BTreeSet::new();
+        for &(t, i, j, _) in set {
+            if seen.insert((i, j)) {
+                out.insert((i, j, t));
+            }
+        }
+        out
+    }
+
+    fn found(search: &CollisionSearch) -> BTreeSet<(u32, u32, u32, CollisionKind)> {
+        search
+            .known()
+            .iter()
+            .map(|c| (c.time, c.robots.0, c.robots.1, c.kind))
+            .collect()
+    }
+
+    #[test]
+    fn finds_vertex_swap_and_parked_collisions() {
+        // Cells on a 10-wide row: robot 0 goes 0→4, robot 1 goes 4→0 (head-on),
+        // robot 2 is parked on 6, robot 3 goes 5→7 across robot 2.
+        let paths = vec![
+            Path::new(0, vec![0, 1, 2, 3, 4]),
+            Path::new(0, vec![4, 3, 2, 1, 0]),
+            Path::stay(0, 6),
+            Path::new(0, vec![5, 6, 7]),
+        ];
+        let mut s = CollisionSearch::new(10, paths.clone());
+        for r in 0..4 {
+            s.search(r, 0);
+        }
+        let f = found(&s);
+        assert!(f.contains(&(2, 0, 1, CollisionKind::Vertex)));
+        assert!(f.contains(&(1, 2, 3, CollisionKind::Vertex)));
+        let brute = brute_force(&paths, 0);
+        assert!(f.is_subset(&brute));
+        assert_eq!(firsts(&f), firsts(&brute));
+    }
+
+    #[test]
+    fn detects_a_swap_between_neighbours() {
+        let paths = vec![Path::new(0, vec![0, 1]), Path::new(0, vec![1, 0])];
+        let mut s = CollisionSearch::new(4, paths);
+        s.search(0, 0);
+        let c = *s.known().first().unwrap();
+        assert_eq!(c.kind, CollisionKind::Swap);
+        assert_eq!((c.time, c.cells), (1, (0, 1)));
+        // Searching from the other side yields the same identity.
+        s.search(1, 0);
+        assert_eq!(s.known().len(), 1);
+    }
+
+    #[test]
+    fn waiting_together_is_one_collision() {
+        let paths = vec![
+            Path::new(0, vec![0, 1, 1, 1, 2]),
+            Path::new(0, vec![3, 1, 1, 1, 4]),
+        ];
+        let mut s = CollisionSearch::new(5, paths);
+        s.search(0, 0);
+        assert_eq!(s.known().len(), 1);
+        assert_eq!(s.known().first().unwrap().time, 1);
+    }
+
+    #[test]
+    fn matches_brute_force_on_random_paths() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (w, h) = (6u32, 6u32);
+        for _ in 0..200 {
+            let n = rng.random_range(2..6);
+            let mut paths = Vec::new();
+            for _ in 0..n {
+                let mut c = rng.random_range(0..w * h);
+                let mut cells = vec![c];
+                for _ in 0..rng.random_range(0..12) {
+                    let (x, y) = (c % w, c / w);
+                    let options: Vec<u32> = [
+                        (y > 0).then(|| c - w),
+                        (x + 1 < w).then(|| c + 1),
+                        (y + 1 < h).then(|| c + w),
+                        (x > 0).then(|| c - 1),
+                        Some(c),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .collect();
+                    c = options[rng.random_range(0..options.len())];
+                    cells.push(c);
+                }
+                paths.push(Path::new(0, cells));
+            }
+            let mut s = CollisionSearch::new((w * h) as usize, paths.clone());
+            for r in 0..n {
+                s.search(r, 0);
+            }
+            let expected = brute_force(&paths, 0);
+            let ours = found(&s);
+            assert!(ours.is_subset(&expected));
+            assert_eq!(pairs(&ours), pairs(&expected));
+            assert_eq!(firsts(&ours), firsts(&expected));
+        }
+    }
+
+    #[test]
+    fn a_changed_path_replaces_its_collisions() {
+        let paths = vec![Path::new(0, vec![0, 1, 2]), Path::new(0, vec![2, 1, 0])];
+        let mut s = CollisionSearch::new(9, paths);
+        s.search(0, 0);
+        assert_eq!(s.known().len(), 1);
+        s.set_path(1, Path::new(0, vec![2, 5, 8]));
+        s.search(1, 0);
+        assert!(s.known().is_empty());
+        s.forget_past(10);
+        assert!(s.known().is_empty());
+    }
+}

@@ -1,0 +1,293 @@
+//! The settings of one simulation: the scenario of the paper's Table I and every modelling
+//! choice MODEL.md leaves configurable.
+//!
+//! [`Config::default`] is the paper's scenario (50×50, 20 robots, α = 25 %, 150 steps) at
+//! ω = 5 % with the adaptive policy. Every field has a default, so a TOML table may name only
+//! what it changes; unknown keys are an error.
+
+use serde::{Deserialize, Serialize};
+
+use crate::avoidance::YieldRule;
+use crate::distribution::Assignment;
+use crate::environment::ChangeMode;
+use crate::map::DEFAULT_MAX_CELLS;
+use crate::planning::PlannerKind;
+use crate::range::{RangePolicy, RangeTable};
+
+/// The settings of one simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Map width W of a generated map (ignored when a map is given).
+    pub width: u32,
+    /// Map height H of a generated map (ignored when a map is given).
+    pub height: u32,
+    /// Number of robots n.
+    pub robots: usize,
+    /// α: obstacle share of all cells of a generated map, in % (0 ≤ α < 100).
+    pub obstacle_share: f64,
+    /// ω: rate of map change, in % of the dynamic obstacles changed per step (0–100).
+    pub change_rate: f64,
+    /// How a changed obstacle changes: `move`, `teleport` or `mixed`.
+    pub change_mode: ChangeMode,
+    /// Share of a map's obstacles that are dynamic, in % (the rest are static walls). The
+    /// paper's obstacles are all dynamic (100); for a benchmark map, a smaller share keeps its
+    /// walls in place. The dynamic ones are drawn from the map stream.
+    pub dynamic_share: f64,
+    /// Number of simulation steps (cycles).
+    pub steps: u32,
+    /// The master seed: map, dynamics and assignment draw from separate streams of it.
+    pub seed: u64,
+    /// The range policy ρ.
+    pub policy: RangePolicy,
+    /// ω̂ → ρ for the adaptive policy (default: the paper's Table II).
+    pub range_table: RangeTable,
+    /// ω̂ → W for the adaptive time window.
+    pub window_table: RangeTable,
+    /// Number of steps in the sliding window of the ω̂ estimate.
+    pub estimate_window: usize,
+    /// The trajectory planner: `bfs` (the paper's) or `astar`.
+    pub planner: PlannerKind,
+    /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
+    /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
+    /// when the scenario fixes the pairs, `random` otherwise.
+    pub assignment: Option<Assignment>,
+    /// Who yields in a collision: `cheaper` (the cheaper detour; ties to the higher index) or
+    /// `priority` (the higher index first).
+    pub yield_rule: YieldRule,
+    /// First radius r of the collision area A_r (Chebyshev, in cells).
+    pub area_radius: u32,
+    /// Largest radius the area may grow to before a full space-time replan.
+    pub max_area_radius: u32,
+    /// Collision avoidance and the motion-control safety check on (`true`), or off for the
+    /// paper's stage 1, where robots follow their paths through each other and collisions are
+    /// only observed.
+    pub resolution: bool,
+    /// Record every robot's planned remaining path in the trace (large).
+    pub record_plans: bool,
+    /// Largest map accepted, in cells; checked before allocation.
+    pub max_cells: u64,
+    /// Calls of the avoidance function allowed per step, as a multiple of the robot count
+    /// (bounds the work of a step; what is left goes to the motion-control safety check).
+    pub max_calls_per_robot: u32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            width: 50,
+            height: 50,
+            robots: 20,
+            obstacle_share: 25.0,
+            change_rate: 5.0,
+            change_mode: ChangeMode::Move,
+            dynamic_share: 100.0,
+            steps: 150,
+            seed: 1,
+            policy: RangePolicy::default(),
+            range_table: RangeTable::paper(),
+            window_table: RangeTable::default_window(),
+            estimate_window: 20,
+            planner: PlannerKind::Bfs,
+            assignment: None,
+            yield_rule: YieldRule::Cheaper,
+            area_radius: 1,
+            max_area_radius: 3,
+            resolution: true,
+            record_plans: false,
+            max_cells: DEFAULT_MAX_CELLS,
+            max_calls_per_robot: 8,
+        }
+    }
+}
+
+/// A setting out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct ConfigError {
+    /// The config key at fault.
+    pub key: &'static str,
+    /// What is wrong with its value.
+    pub message: String,
+}
+
+/// Upper bound on `steps` (a run records per-step metrics).
+pub const MAX_STEPS: u32 = 1_000_000;
+/// Upper bound on the area radii.
+pub const MAX_AREA_RADIUS: u32 = 16;
+
+impl Config {
+    /// Check every value against its range.
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] found, naming the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let err = |key: &'static str, message: String| Err(ConfigError { key, message });
+        let pct = |v: f64| v.is_finite() && (0.0..=100.0).contains(&v);
+        if self.width == 0 || self.height == 0 {
+            return err(
+                "width/height",
+                format!(
+                    "the map must be at least 1×1, not {}×{}",
+                    self.width, self.height
+                ),
+            );
+        }
+        let cells = u64::from(self.width) * u64::from(self.height);
+        if cells > self.max_cells {
+            return err(
+                "width/height",
+                format!(
+                    "{}×{} = {cells} cells is above the limit of {} cells (max_cells)",
+                    self.width, self.height, self.max_cells
+                ),
+            );
+        }
+        if self.robots == 0 {
+            return err("robots", "at least one robot is needed".into());
+        }
+        if !pct(self.obstacle_share) || self.obstacle_share >= 100.0 {
+            return err(
+                "obstacle_share",
+                format!(
+                    "{} is not a share in % from 0 up to (not including) 100",
+                    self.obstacle_share
+                ),
+            );
+        }
+        if !pct(self.change_rate) {
+            return err(
+                "change_rate",
+                format!("{} is not a rate in % from 0 to 100", self.change_rate),
+            );
+        }
+        if !pct(self.dynamic_share) {
+            return err(
+                "dynamic_share",
+                format!("{} is not a share in % from 0 to 100", self.dynamic_share),
+            );
+        }
+        if self.steps == 0 || self.steps > MAX_STEPS {
+            return err(
+                "steps",
+                format!("{} is not from 1 to {MAX_STEPS}", self.steps),
+            );
+        }
+        if self.estimate_window == 0 || self.estimate_window > 100_000 {
+            return err(
+                "estimate_window",
+                format!("{} is not from 1 to 100000", self.estimate_window),
+            );
+        }
+        if self.area_radius == 0 || self.area_radius > MAX_AREA_RADIUS {
+            return err(
+                "area_radius",
+                format!("{} is not from 1 to {MAX_AREA_RADIUS}", self.area_radius),
+            );
+        }
+        if self.max_area_radius < self.area_radius || self.max_area_radius > MAX_AREA_RADIUS {
+            return err(
+                "max_area_radius",
+                format!(
+                    "{} is not from area_radius ({}) to {MAX_AREA_RADIUS}",
+                    self.max_area_radius, self.area_radius
+                ),
+            );
+        }
+        if self.max_calls_per_robot == 0 {
+            return err("max_calls_per_robot", "must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_the_papers_scenario() {
+        let c = Config::default();
+        assert_eq!((c.width, c.height, c.robots, c.steps), (50, 50, 20, 150));
+        assert_eq!(c.obstacle_share, 25.0);
+        assert_eq!(c.change_rate, 5.0);
+        assert_eq!(c.policy.to_string(), "adaptive");
+        assert!(c.validate().is_ok());
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_key() {
+        let cases: Vec<(Config, &str)> = vec![
+            (
+                Config {
+                    change_rate: 101.0,
+                    ..Config::default()
+                },
+                "change_rate",
+            ),
+            (
+                Config {
+                    change_rate: -1.0,
+                    ..Config::default()
+                },
+                "change_rate",
+            ),
+            (
+                Config {
+                    obstacle_share: 100.0,
+                    ..Config::default()
+                },
+                "obstacle_share",
+            ),
+            (
+                Config {
+                    robots: 0,
+                    ..Config::default()
+                },
+                "robots",
+            ),
+            (
+                Config {
+                    width: 0,
+                    ..Config::default()
+                },
+                "width/height",
+            ),
+            (
+                Config {
+                    width: 100_000,
+                    height: 100_000,
+                    ..Config::default()
+                },
+                "width/height",
+            ),
+            (
+                Config {
+                    steps: 0,
+                    ..Config::default()
+                },
+                "steps",
+            ),
+            (
+                Config {
+                    max_area_radius: 0,
+                    ..Config::default()
+                },
+                "max_area_radius",
+            ),
+        ];
+        for (c, key) in cases {
+            assert_eq!(c.validate().unwrap_err().key, key);
+        }
+    }
+
+    #[test]
+    fn toml_with_unknown_key_is_refused() {
+        let e = toml::from_str::<Config>("robots = 5\nrobts = 3\n").unwrap_err();
+        assert!(e.to_string().contains("robts"), "{e}");
+        let c: Config = toml::from_str("robots = 5\npolicy = \"fixed:2\"\n").unwrap();
+        assert_eq!(c.robots, 5);
+        assert_eq!(c.policy.to_string(), "fixed:2");
+        assert!(toml::from_str::<Config>("policy = \"fixed:0\"\n").is_err());
+    }
+}

@@ -1,0 +1,276 @@
+//! The dynamic environment: ω % of the obstacles change every step (the paper's "dynamic
+//! environment change module").
+//!
+//! At each step m = ω/100 × (dynamic obstacles) obstacles change, the fractional part of m
+//! drawn as a Bernoulli trial (ω = 0.04 % of 625 obstacles changes one obstacle with
+//! probability 0.25). The m obstacles are drawn without replacement. A changed obstacle, by
+//! [`ChangeMode`]:
+//! - `move`: steps to a random free 4-neighbour; with none, it teleports;
+//! - `teleport`: disappears and reappears on a random free cell;
+//! - `mixed`: moves or teleports with probability ½ each.
+//!
+//! "Free" means passable, not under a robot and not a robot's target: obstacles never appear
+//! there. The obstacle count stays constant. Static obstacles (walls of a file map kept in
+//! place) never change. An obstacle with no free cell anywhere stays where it is.
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::map::{Cell, Grid};
+
+/// How a changed obstacle changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ChangeMode {
+    /// Move to a random free 4-neighbour (teleport where there is none).
+    #[default]
+    Move,
+    /// Disappear and reappear on a random free cell of the map.
+    Teleport,
+    /// Move or teleport, with probability ½ each.
+    Mixed,
+}
+
+/// The difference between the map before and after one step's change.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct MapChange {
+    /// Cells that stopped being obstacles, in index order.
+    pub removed: Vec<Cell>,
+    /// Cells that became obstacles, in index order.
+    pub added: Vec<Cell>,
+}
+
+/// The dynamic environment: the movable obstacles and the rate ω.
+#[derive(Debug, Clone)]
+pub struct DynamicEnvironment {
+    change_rate: f64,
+    mode: ChangeMode,
+    /// Cells of the dynamic obstacles, in a fixed order (changed in place as they move).
+    dynamic: Vec<Cell>,
+    /// First state of each cell touched this step (for the difference), and the touched list.
+    before: Vec<u8>,
+    touched: Vec<Cell>,
+}
+
+const UNTOUCHED: u8 = 2;
+const TELEPORT_TRIES: usize = 64;
+
+impl DynamicEnvironment {
+    /// The environment of `grid` whose obstacles at `dynamic` (cells, each an obstacle) move at
+    /// rate `change_rate` (ω, %) in `mode`.
+    pub fn new(grid: &Grid, dynamic: Vec<Cell>, change_rate: f64, mode: ChangeMode) -> Self {
+        debug_assert!(dynamic.iter().all(|&c| grid.is_blocked(c)));
+        Self {
+            change_rate,
+            mode,
+            dynamic,
+            before: vec![UNTOUCHED; grid.len()],
+            touched: Vec::new(),
+        }
+    }
+
+    /// ω, the configured rate of change in %.
+    pub fn change_rate(&self) -> f64 {
+        self.change_rate
+    }
+
+    /// Number of dynamic obstacles.
+    pub fn dynamic_count(&self) -> usize {
+        self.dynamic.len()
+    }
+
+    /// Change the map for one step. `forbidden[c]` marks the cells no obstacle may appear on
+    /// (robots' cells and targets). Returns the difference.
+    pub fn step<R: Rng>(&mut self, grid: &mut Grid, forbidden: &[bool], rng: &mut R) -> MapChange {
+        let expected = self.change_rate / 100.0 * self.dynamic.len() as f64;
+        let whole = expected.floor();
+        let mut m = whole as usize;
+        let frac = expected - whole;
+        if frac > 0.0 && rng.random_bool(frac.clamp(0.0, 1.0)) {
+            m += 1;
+        }
+        let m = m.min(self.dynamic.len());
+        if m == 0 {
+            return MapChange::default();
+        }
+        let chosen = rand::seq::index::sample(rng, self.dynamic.len(), m);
+        for i in chosen.iter() {
+            let from = self.dynamic[i];
+            let teleport = match self.mode {
+                ChangeMode::Move => false,
+                ChangeMode::Teleport => true,
+                ChangeMode::Mixed => rng.random_bool(0.5),
+            };
+            let to = if teleport {
+                None
+            } else {
+                random_free_neighbour(grid, forbidden, from, rng)
+            };
+            let to = to.or_else(|| random_free_cell(grid, forbidden, rng));
+            if let Some(to) = to {
+                self.mark(grid, from);
+                self.mark(grid, to);
+                grid.set_blocked(from, false);
+                grid.set_blocked(to, true);
+                self.dynamic[i] = to;
+            }
+        }
+        let mut change = MapChange::default();
+        self.touched.sort_unstable();
+        for &c in &self.touched {
+            let was = self.before[c as usize] == 1;
+            let is = grid.is_blocked(c);
+            if was && !is {
+                change.removed.push(c);
+            } else if !was && is {
+                change.added.push(c);
+            }
+            self.before[c as usize] = UNTOUCHED;
+        }
+        self.touched.clear();
+        change
+    }
+
+    fn mark(&mut self, grid: &Grid, c: Cell) {
+        let slot = &mut self.before[c as usize];
+        if *slot == UNTOUCHED {
+            *slot = u8::from(grid.is_blocked(c));
+            self.touched.push(c);
+        }
+    }
+}
+
+fn is_free(grid: &Grid, forbidden: &[bool], c: Cell) -> bool {
+    grid.is_passable(c) && !forbidden[c as usize]
+}
+
+fn random_free_neighbour<R: Rng>(
+    grid: &Grid,
+    forbidden: &[bool],
+    from: Cell,
+    rng: &mut R,
+) -> Option<Cell> {
+    let mut options = [0 as Cell; 4];
+    let mut k = 0;
+    for n in grid.neighbours(from) {
+        if is_free(grid, forbidden, n) {
+            options[k] = n;
+            k += 1;
+        }
+    }
+    (k > 0).then(|| options[rng.random_range(0..k)])
+}
+
+fn random_free_cell<R: Rng>(grid: &Grid, forbidden: &[bool], rng: &mut R) -> Option<Cell> {
+    let len = grid.len();
+    for _ in 0..TELEPORT_TRIES {
+        let c = rng.random_range(0..len) as Cell;
+        if is_free(grid, forbidden, c) {
+            return Some(c);
+        }
+    }
+    // A crowded map: draw among all free cells.
+    let free = (0..len as Cell)
+        .filter(|&c| is_free(grid, forbidden, c))
+        .count();
+    if free == 0 {
+        return None;
+    }
+    let pick = rng.random_range(0..free);
+    (0..len as Cell)
+        .filter(|&c| is_free(grid, forbidden, c))
+        .nth(pick)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::{generate, DEFAULT_MAX_CELLS};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn setup(rate: f64, mode: ChangeMode) -> (Grid, DynamicEnvironment, Vec<bool>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let grid = generate(30, 30, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+        let dynamic: Vec<Cell> = grid.obstacles().collect();
+        let env = DynamicEnvironment::new(&grid, dynamic, rate, mode);
+        let mut forbidden = vec![false; grid.len()];
+        for c in (0..grid.len() as Cell)
+            .filter(|&c| grid.is_passable(c))
+            .step_by(7)
+        {
+            forbidden[c as usize] = true;
+        }
+        (grid, env, forbidden)
+    }
+
+    #[test]
+    fn count_is_constant_and_forbidden_cells_stay_free() {
+        for mode in [ChangeMode::Move, ChangeMode::Teleport, ChangeMode::Mixed] {
+            let (mut grid, mut env, forbidden) = setup(20.0, mode);
+            let count = grid.obstacle_count();
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            for _ in 0..50 {
+                let before = grid.clone();
+                let change = env.step(&mut grid, &forbidden, &mut rng);
+                assert_eq!(grid.obstacle_count(), count);
+                assert_eq!(change.added.len(), change.removed.len());
+                for &c in &change.added {
+                    assert!(!forbidden[c as usize]);
+                    assert!(!before.is_blocked(c) && grid.is_blocked(c));
+                }
+                for &c in &change.removed {
+                    assert!(before.is_blocked(c) && !grid.is_blocked(c));
+                }
+                let diff = (0..grid.len() as Cell)
+                    .filter(|&c| before.is_blocked(c) != grid.is_blocked(c))
+                    .count();
+                assert_eq!(diff, change.added.len() + change.removed.len());
+            }
+        }
+    }
+
+    #[test]
+    fn move_mode_moves_to_neighbours_when_it_can() {
+        let mut grid = Grid::new(5, 5).unwrap();
+        let c = grid.cell(2, 2);
+        grid.set_blocked(c, true);
+        let mut env = DynamicEnvironment::new(&grid, vec![c], 100.0, ChangeMode::Move);
+        let forbidden = vec![false; grid.len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let change = env.step(&mut grid, &forbidden, &mut rng);
+        assert_eq!(change.removed, vec![c]);
+        assert_eq!(grid.manhattan(change.added[0], c), 1);
+    }
+
+    #[test]
+    fn fractional_rate_is_a_bernoulli_draw() {
+        // 0.04 % of 625 obstacles: one change with probability 0.25.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut grid = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+        let dynamic: Vec<Cell> = grid.obstacles().collect();
+        assert_eq!(dynamic.len(), 625);
+        let mut env = DynamicEnvironment::new(&grid, dynamic, 0.04, ChangeMode::Move);
+        let forbidden = vec![false; grid.len()];
+        let steps = 4000;
+        let changes: usize = (0..steps)
+            .map(|_| env.step(&mut grid, &forbidden, &mut rng).added.len())
+            .sum();
+        let share = changes as f64 / steps as f64;
+        assert!((0.2..0.3).contains(&share), "share {share}");
+    }
+
+    #[test]
+    fn zero_rate_changes_nothing() {
+        let (mut grid, mut env, forbidden) = setup(0.0, ChangeMode::Mixed);
+        let before = grid.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..10 {
+            assert_eq!(
+                env.step(&mut grid, &forbidden, &mut rng),
+                MapChange::default()
+            );
+        }
+        assert_eq!(grid, before);
+    }
+}

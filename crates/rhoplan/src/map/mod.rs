@@ -1,0 +1,375 @@
+//! The map E: a W×H grid of passable cells (E^P) and obstacles (E^W), 4-connected.
+//!
+//! Cells are addressed by a flat index [`Cell`] (`y * width + x`); a [`Position`] gives the
+//! column `x` and row `y`, origin top-left, as in the MovingAI formats. A robot moves to one of
+//! the four neighbours (N, E, S, W) or waits.
+//!
+//! Reading maps from text (MovingAI `.map` and `.scen`, a plain text grid) lives in
+//! [`formats`]; generating a random map of obstacle share α lives in [`generate`].
+
+pub mod formats;
+
+use std::collections::VecDeque;
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// A cell of the map, as the flat index `y * width + x`.
+pub type Cell = u32;
+
+/// Default limit on the number of cells of a map (W × H), checked before any allocation.
+///
+/// 2^26 cells (for example 8192 × 8192) take 64 MiB for the grid alone; the per-step buffers
+/// of the planners take a few times that. [`Grid::with_limit`] sets another limit.
+pub const DEFAULT_MAX_CELLS: u64 = 1 << 26;
+
+/// A cell as column `x` and row `y`, origin top-left (as MovingAI).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Position {
+    /// Column, 0 at the left edge.
+    pub x: u32,
+    /// Row, 0 at the top edge.
+    pub y: u32,
+}
+
+impl Position {
+    /// The position at column `x`, row `y`.
+    pub fn new(x: u32, y: u32) -> Self {
+        Self { x, y }
+    }
+}
+
+impl std::fmt::Display for Position {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "({}, {})", self.x, self.y)
+    }
+}
+
+/// Why a grid cannot be made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GridError {
+    /// Width or height is zero.
+    #[error("the map is empty: {width}×{height} (width and height must be at least 1)")]
+    Empty {
+        /// Requested width.
+        width: u64,
+        /// Requested height.
+        height: u64,
+    },
+    /// W × H exceeds the cell limit; refused before allocation.
+    #[error("the map is too large: {width}×{height} = {cells} cells, the limit is {limit} cells")]
+    TooLarge {
+        /// Requested width.
+        width: u64,
+        /// Requested height.
+        height: u64,
+        /// W × H.
+        cells: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+}
+
+/// The map E: which cells are obstacles.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Grid {
+    width: u32,
+    height: u32,
+    blocked: Vec<bool>,
+    obstacles: usize,
+}
+
+impl Grid {
+    /// An all-passable grid of `width` × `height` cells, within [`DEFAULT_MAX_CELLS`].
+    ///
+    /// # Errors
+    /// [`GridError::Empty`] for a zero side, [`GridError::TooLarge`] past the limit.
+    ///
+    /// # Example
+    /// ```
+    /// let grid = rhoplan::map::Grid::new(4, 3).unwrap();
+    /// assert_eq!(grid.len(), 12);
+    /// ```
+    pub fn new(width: u64, height: u64) -> Result<Self, GridError> {
+        Self::with_limit(width, height, DEFAULT_MAX_CELLS)
+    }
+
+    /// An all-passable grid with an explicit cell limit (`limit` cells at most).
+    ///
+    /// # Errors
+    /// As [`Grid::new`], with `limit` in place of the default.
+    pub fn with_limit(width: u64, height: u64, limit: u64) -> Result<Self, GridError> {
+        if width == 0 || height == 0 {
+            return Err(GridError::Empty { width, height });
+        }
+        let cells = width.saturating_mul(height);
+        if cells > limit || width > u64::from(u32::MAX) || height > u64::from(u32::MAX) {
+            return Err(GridError::TooLarge {
+                width,
+                height,
+                cells,
+                limit,
+            });
+        }
+        Ok(Self {
+            width: width as u32,
+            height: height as u32,
+            blocked: vec![false; cells as usize],
+            obstacles: 0,
+        })
+    }
+
+    /// Width W (number of columns).
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height H (number of rows).
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Number of cells, W × H.
+    pub fn len(&self) -> usize {
+        self.blocked.len()
+    }
+
+    /// Always false: a grid has at least one cell.
+    pub fn is_empty(&self) -> bool {
+        self.blocked.is_empty()
+    }
+
+    /// Number of obstacles |E^W|.
+    pub fn obstacle_count(&self) -> usize {
+        self.obstacles
+    }
+
+    /// Whether column `x`, row `y` lies on the map.
+    pub fn contains(&self, x: i64, y: i64) -> bool {
+        x >= 0 && y >= 0 && x < i64::from(self.width) && y < i64::from(self.height)
+    }
+
+    /// The cell at column `x`, row `y` (which must lie on the map).
+    pub fn cell(&self, x: u32, y: u32) -> Cell {
+        debug_assert!(x < self.width && y < self.height);
+        y * self.width + x
+    }
+
+    /// The cell at `p`, or `None` off the map.
+    pub fn cell_at(&self, p: Position) -> Option<Cell> {
+        (p.x < self.width && p.y < self.height).then(|| self.cell(p.x, p.y))
+    }
+
+    /// The position (column, row) of `cell`.
+    pub fn position(&self, cell: Cell) -> Position {
+        Position {
+            x: cell % self.width,
+            y: cell / self.width,
+        }
+    }
+
+    /// Whether `cell` is an obstacle (in E^W).
+    #[inline]
+    pub fn is_blocked(&self, cell: Cell) -> bool {
+        self.blocked[cell as usize]
+    }
+
+    /// Whether `cell` is passable (in E^P).
+    #[inline]
+    pub fn is_passable(&self, cell: Cell) -> bool {
+        !self.blocked[cell as usize]
+    }
+
+    /// Make `cell` an obstacle (`true`) or passable (`false`).
+    pub fn set_blocked(&mut self, cell: Cell, blocked: bool) {
+        let slot = &mut self.blocked[cell as usize];
+        if *slot != blocked {
+            *slot = blocked;
+            if blocked {
+                self.obstacles += 1;
+            } else {
+                self.obstacles -= 1;
+            }
+        }
+    }
+
+    /// The obstacle flags, one per cell in index order.
+    pub fn blocked_cells(&self) -> &[bool] {
+        &self.blocked
+    }
+
+    /// All obstacles in index order.
+    pub fn obstacles(&self) -> impl Iterator<Item = Cell> + '_ {
+        self.blocked
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| **b)
+            .map(|(c, _)| c as Cell)
+    }
+
+    /// The on-map 4-neighbours of `cell`, in the fixed order N, E, S, W (passable or not).
+    #[inline]
+    pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> {
+        let (w, h) = (self.width, self.height);
+        let (x, y) = (cell % w, cell / w);
+        let n = (y > 0).then(|| cell - w);
+        let e = (x + 1 < w).then(|| cell + 1);
+        let s = (y + 1 < h).then(|| cell + w);
+        let west = (x > 0).then(|| cell - 1);
+        [n, e, s, west].into_iter().flatten()
+    }
+
+    /// The passable 4-neighbours of `cell`, in the order N, E, S, W.
+    #[inline]
+    pub fn passable_neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
+        self.neighbours(cell).filter(|&c| self.is_passable(c))
+    }
+
+    /// Manhattan distance |dx| + |dy| between two cells.
+    pub fn manhattan(&self, a: Cell, b: Cell) -> u32 {
+        let (pa, pb) = (self.position(a), self.position(b));
+        pa.x.abs_diff(pb.x) + pa.y.abs_diff(pb.y)
+    }
+
+    /// Chebyshev distance max(|dx|, |dy|) between two cells.
+    pub fn chebyshev(&self, a: Cell, b: Cell) -> u32 {
+        let (pa, pb) = (self.position(a), self.position(b));
+        pa.x.abs_diff(pb.x).max(pa.y.abs_diff(pb.y))
+    }
+
+    /// Whether two cells are equal or 4-neighbours (a legal move or wait).
+    pub fn is_unit_move(&self, a: Cell, b: Cell) -> bool {
+        self.manhattan(a, b) <= 1
+    }
+
+    /// The cells of the largest 4-connected passable component, in index order.
+    ///
+    /// Ties between components of equal size go to the one holding the smallest cell index.
+    pub fn largest_component(&self) -> Vec<Cell> {
+        let mut label = vec![u32::MAX; self.len()];
+        let mut best: (usize, u32) = (0, u32::MAX);
+        let mut queue = VecDeque::new();
+        let mut next_label = 0u32;
+        for start in 0..self.len() as Cell {
+            if self.is_blocked(start) || label[start as usize] != u32::MAX {
+                continue;
+            }
+            let id = next_label;
+            next_label += 1;
+            label[start as usize] = id;
+            queue.push_back(start);
+            let mut size = 0usize;
+            while let Some(c) = queue.pop_front() {
+                size += 1;
+                for n in self.passable_neighbours(c) {
+                    if label[n as usize] == u32::MAX {
+                        label[n as usize] = id;
+                        queue.push_back(n);
+                    }
+                }
+            }
+            if size > best.0 {
+                best = (size, id);
+            }
+        }
+        (0..self.len() as Cell)
+            .filter(|&c| label[c as usize] == best.1)
+            .collect()
+    }
+}
+
+/// Generate a random map: exactly `round(α/100 × W × H)` obstacles, drawn uniformly without
+/// replacement.
+///
+/// `obstacle_share` is α in percent (0–100). The result is fully determined by `rng`.
+///
+/// # Errors
+/// As [`Grid::with_limit`].
+pub fn generate<R: Rng>(
+    width: u64,
+    height: u64,
+    obstacle_share: f64,
+    limit: u64,
+    rng: &mut R,
+) -> Result<Grid, GridError> {
+    let mut grid = Grid::with_limit(width, height, limit)?;
+    let cells = grid.len();
+    let count = ((obstacle_share / 100.0) * cells as f64).round() as usize;
+    let count = count.min(cells);
+    for c in rand::seq::index::sample(rng, cells, count) {
+        grid.set_blocked(c as Cell, true);
+    }
+    Ok(grid)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn zero_and_huge_sizes_are_refused() {
+        assert!(matches!(Grid::new(0, 5), Err(GridError::Empty { .. })));
+        assert!(matches!(
+            Grid::new(100_000, 100_000),
+            Err(GridError::TooLarge { .. })
+        ));
+        assert!(Grid::with_limit(10, 10, 100).is_ok());
+        assert!(Grid::with_limit(10, 11, 100).is_err());
+    }
+
+    #[test]
+    fn cells_and_positions_round_trip() {
+        let g = Grid::new(7, 5).unwrap();
+        for c in 0..g.len() as Cell {
+            let p = g.position(c);
+            assert_eq!(g.cell(p.x, p.y), c);
+            assert_eq!(g.cell_at(p), Some(c));
+        }
+        assert_eq!(g.cell_at(Position::new(7, 0)), None);
+    }
+
+    #[test]
+    fn neighbours_are_in_bounds_and_ordered() {
+        let g = Grid::new(3, 3).unwrap();
+        assert_eq!(g.neighbours(0).collect::<Vec<_>>(), vec![1, 3]);
+        assert_eq!(g.neighbours(4).collect::<Vec<_>>(), vec![1, 5, 7, 3]);
+        assert_eq!(g.neighbours(8).collect::<Vec<_>>(), vec![5, 7]);
+    }
+
+    #[test]
+    fn obstacle_count_follows_changes() {
+        let mut g = Grid::new(4, 4).unwrap();
+        g.set_blocked(3, true);
+        g.set_blocked(3, true);
+        g.set_blocked(5, true);
+        assert_eq!(g.obstacle_count(), 2);
+        g.set_blocked(3, false);
+        assert_eq!(g.obstacle_count(), 1);
+        assert_eq!(g.obstacles().collect::<Vec<_>>(), vec![5]);
+    }
+
+    #[test]
+    fn largest_component_picks_the_bigger_side() {
+        // A wall in column 1 splits a 4×3 grid into a 1-wide and a 2-wide part.
+        let mut g = Grid::new(4, 3).unwrap();
+        for y in 0..3 {
+            let c = g.cell(1, y);
+            g.set_blocked(c, true);
+        }
+        let comp = g.largest_component();
+        assert_eq!(comp.len(), 6);
+        assert!(comp.iter().all(|&c| g.position(c).x >= 2));
+    }
+
+    #[test]
+    fn generation_hits_the_share_and_repeats() {
+        let mut a = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ChaCha8Rng::seed_from_u64(7);
+        let ga = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut a).unwrap();
+        let gb = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut b).unwrap();
+        assert_eq!(ga.obstacle_count(), 625);
+        assert_eq!(ga, gb);
+    }
+}

@@ -1,0 +1,172 @@
+//! What a run measures, per step and in total.
+//!
+//! Counts ([`StepMetrics`], [`RunMetrics`]) are exact and part of a run's deterministic
+//! output: the same seed and settings give the same counts. Timings ([`Timings`]) differ from
+//! run to run and are kept apart, so that determinism checks can leave them out.
+
+use serde::{Deserialize, Serialize};
+
+/// Number of ranks r tracked for the realised share p_r of predicted collisions (stage 1).
+pub const RANKS: usize = 8;
+
+/// The measures of one step t.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepMetrics {
+    /// The step number t.
+    pub t: u32,
+    /// Obstacles that changed (cells that became obstacles).
+    pub changed_obstacles: u32,
+    /// ω̂ after this step's analysis, in %.
+    pub omega_hat: f64,
+    /// Collisions found on the planned paths before avoidance (each pair once).
+    pub collisions_found: u32,
+    /// Of those, the ones also found at the last step (same pair, cells and time).
+    pub collisions_repeated: u32,
+    /// Collisions in range that were left unresolved (their resolution failed, or the step's
+    /// call budget ran out): the safety check has to catch them.
+    pub collisions_unresolved: u32,
+    /// cs: calls of the collision avoidance function.
+    pub cs: u32,
+    /// cf: calls of the collision search function.
+    pub cf: u32,
+    /// Robots that replanned because their path was blocked.
+    pub replans: u32,
+    /// Robots with no path to their target (waiting and retrying).
+    pub no_path: u32,
+    /// Robots held by the motion-control safety check.
+    pub safety_waits: u32,
+    /// Robots that reached their target at this step.
+    pub arrivals: u32,
+    /// Robots on their target after this step.
+    pub arrived: u32,
+    /// Robots that moved (did not wait) at this step.
+    pub moves: u32,
+    /// Collisions in the executed motion (must be 0 with resolution on).
+    pub executed_collisions: u32,
+}
+
+/// The totals of one run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// Number of robots n.
+    pub robots: u32,
+    /// Steps simulated.
+    pub steps: u32,
+    /// Σ cs: calls of the collision avoidance function.
+    pub cs: u64,
+    /// Σ cf: calls of the collision search function.
+    pub cf: u64,
+    /// Σ collisions found before avoidance.
+    pub collisions_found: u64,
+    /// Σ repeated collisions.
+    pub collisions_repeated: u64,
+    /// Σ collisions in range left unresolved.
+    pub collisions_unresolved: u64,
+    /// Successful resolutions by a detour inside the collision area.
+    pub detours: u64,
+    /// Successful resolutions by a full space-time replan.
+    pub space_time_replans: u64,
+    /// Calls of the avoidance function that found no resolution.
+    pub failed_resolutions: u64,
+    /// Σ replans because a path was blocked.
+    pub replans: u64,
+    /// Σ robot-steps with no path to the target.
+    pub no_path: u64,
+    /// Σ safety waits.
+    pub safety_waits: u64,
+    /// Σ collisions in the executed motion (must be 0 with resolution on).
+    pub executed_collisions: u64,
+    /// Robots on their target at the end.
+    pub arrived: u32,
+    /// arrived / robots.
+    pub arrival_rate: f64,
+    /// The step after which every robot stayed on its target, if all arrived.
+    pub makespan: Option<u32>,
+    /// Σ over robots of the moves executed (waits excluded).
+    pub sum_of_path_lengths: u64,
+    /// Σ over robots of the time of its last arrival at its target (the step limit for a
+    /// robot not on its target at the end).
+    pub sum_of_costs: u64,
+    /// Robots not on their target at the end.
+    pub not_arrived: Vec<u32>,
+    /// Stage 1: predictions of collisions at rank r = 1… (index r − 1), counted once per step
+    /// and robot that predicted them.
+    pub rank_predicted: [u64; RANKS],
+    /// Stage 1: of those, the ones that happened in the executed motion when their time came.
+    pub rank_realized: [u64; RANKS],
+}
+
+impl RunMetrics {
+    /// p_r: the realised share of predicted collisions at rank r (1-based); `None` with no
+    /// prediction at that rank.
+    pub fn realized_share(&self, rank: usize) -> Option<f64> {
+        let (p, r) = (self.rank_predicted[rank - 1], self.rank_realized[rank - 1]);
+        (p > 0).then(|| r as f64 / p as f64)
+    }
+
+    /// Add one step's counts.
+    pub fn add_step(&mut self, s: &StepMetrics) {
+        self.steps += 1;
+        self.cs += u64::from(s.cs);
+        self.cf += u64::from(s.cf);
+        self.collisions_found += u64::from(s.collisions_found);
+        self.collisions_repeated += u64::from(s.collisions_repeated);
+        self.collisions_unresolved += u64::from(s.collisions_unresolved);
+        self.replans += u64::from(s.replans);
+        self.no_path += u64::from(s.no_path);
+        self.safety_waits += u64::from(s.safety_waits);
+        self.executed_collisions += u64::from(s.executed_collisions);
+        self.sum_of_path_lengths += u64::from(s.moves);
+    }
+}
+
+/// Wall-clock time spent in the parts of a run, in seconds (not deterministic).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    /// In the collision search function.
+    pub search_seconds: f64,
+    /// In the collision avoidance function.
+    pub avoidance_seconds: f64,
+    /// In trajectory planning (replans).
+    pub planning_seconds: f64,
+    /// The whole run.
+    pub total_seconds: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn totals_add_up_steps() {
+        let mut run = RunMetrics::default();
+        let s = StepMetrics {
+            cs: 2,
+            cf: 3,
+            moves: 4,
+            safety_waits: 1,
+            ..StepMetrics::default()
+        };
+        run.add_step(&s);
+        run.add_step(&s);
+        assert_eq!(
+            (
+                run.steps,
+                run.cs,
+                run.cf,
+                run.sum_of_path_lengths,
+                run.safety_waits
+            ),
+            (2, 4, 6, 8, 2)
+        );
+    }
+
+    #[test]
+    fn realized_share_is_a_ratio() {
+        let mut run = RunMetrics::default();
+        run.rank_predicted[0] = 4;
+        run.rank_realized[0] = 1;
+        assert_eq!(run.realized_share(1), Some(0.25));
+        assert_eq!(run.realized_share(2), None);
+    }
+}

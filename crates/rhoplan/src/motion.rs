@@ -1,0 +1,174 @@
+//! Robot motion control: the last one-step safety check before the moves are executed (the
+//! paper's "robot motion control module").
+//!
+//! Given every robot's cell now and the cell its path asks for next, a robot waits where the
+//! move would meet another robot — two robots bound for one cell (the lower index, the higher
+//! priority, goes), a robot bound for the cell of a robot that stays, or two robots swapping
+//! cells — or where the next cell is an obstacle. A waiting robot can force the robot behind it
+//! to wait; the check repeats until no conflict is left, so the executed motion never holds a
+//! collision. Each held robot is one safety wait.
+
+use crate::map::{Cell, Grid};
+
+const NONE: u32 = u32::MAX;
+
+/// The safety check with its per-cell scratch arrays.
+#[derive(Debug, Clone)]
+pub struct MotionControl {
+    /// Robot standing on each cell now.
+    here: Vec<u32>,
+    /// Robot claiming each cell next.
+    claim: Vec<u32>,
+    touched: Vec<Cell>,
+}
+
+impl MotionControl {
+    /// A safety check for a map of `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            here: vec![NONE; cells],
+            claim: vec![NONE; cells],
+            touched: Vec::new(),
+        }
+    }
+
+    /// Hold back the robots whose moves would collide: `next[k]` becomes `current[k]` for each
+    /// of them. Returns the held robots in index order. `current` must be collision-free.
+    pub fn check(&mut self, grid: &Grid, current: &[Cell], next: &mut [Cell]) -> Vec<u32> {
+        let n = current.len();
+        let mut held = vec![false; n];
+        for (k, (&c, nx)) in current.iter().zip(next.iter_mut()).enumerate() {
+            self.here[c as usize] = k as u32;
+            if grid.is_blocked(*nx) || !grid.is_unit_move(c, *nx) {
+                *nx = c;
+                held[k] = true;
+            }
+        }
+        loop {
+            let mut changed = false;
+            // Claims in robot order: a staying robot's claim on its own cell beats any mover.
+            for k in 0..n {
+                if next[k] == current[k] {
+                    self.claim_cell(next[k], k as u32);
+                }
+            }
+            for k in 0..n {
+                if next[k] == current[k] {
+                    continue;
+                }
+                let cell = next[k];
+                let owner = self.claim[cell as usize];
+                let swap = {
+                    let other = self.here[cell as usize];
+                    other != NONE && next[other as usize] == current[k]
+                };
+                if owner != NONE || swap {
+                    next[k] = current[k];
+                    held[k] = true;
+                    changed = true;
+                } else {
+                    self.claim_cell(cell, k as u32);
+                }
+            }
+            for &c in &self.touched {
+                self.claim[c as usize] = NONE;
+            }
+            self.touched.clear();
+            if !changed {
+                break;
+            }
+        }
+        for &c in current {
+            self.here[c as usize] = NONE;
+        }
+        (0..n as u32).filter(|&k| held[k as usize]).collect()
+    }
+
+    fn claim_cell(&mut self, cell: Cell, robot: u32) {
+        if self.claim[cell as usize] == NONE {
+            self.claim[cell as usize] = robot;
+            self.touched.push(cell);
+        }
+    }
+}
+
+/// Count the collisions in one executed step, from the cells before and after it alone:
+/// vertex (two robots on one cell after) and swap (two robots exchanging cells).
+pub fn executed_collisions(before: &[Cell], after: &[Cell]) -> usize {
+    let mut pairs: Vec<(Cell, usize)> = after.iter().copied().zip(0..).collect();
+    pairs.sort_unstable();
+    let vertex = pairs.windows(2).filter(|w| w[0].0 == w[1].0).count();
+    let mut moves: Vec<(Cell, Cell)> = before
+        .iter()
+        .zip(after)
+        .filter(|(b, a)| b != a)
+        .map(|(&b, &a)| (b, a))
+        .collect();
+    moves.sort_unstable();
+    let swap = moves
+        .iter()
+        .filter(|&&(b, a)| b < a && moves.binary_search(&(a, b)).is_ok())
+        .count();
+    vertex + swap
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_robots_bound_for_one_cell_lower_index_goes() {
+        let grid = Grid::new(3, 1).unwrap();
+        let mut mc = MotionControl::new(grid.len());
+        let mut next = vec![1, 1];
+        let held = mc.check(&grid, &[0, 2], &mut next);
+        assert_eq!(held, vec![1]);
+        assert_eq!(next, vec![1, 2]);
+    }
+
+    #[test]
+    fn swaps_are_held() {
+        let grid = Grid::new(2, 1).unwrap();
+        let mut mc = MotionControl::new(grid.len());
+        let mut next = vec![1, 0];
+        let held = mc.check(&grid, &[0, 1], &mut next);
+        assert_eq!(next, vec![0, 1]);
+        assert!(!held.is_empty());
+    }
+
+    #[test]
+    fn a_wait_propagates_down_a_queue() {
+        // 0 → 1 → 2 → 3 → (3 stays): a train where the head is blocked by a staying robot.
+        let grid = Grid::new(5, 1).unwrap();
+        let mut mc = MotionControl::new(grid.len());
+        let current = [0, 1, 2, 4];
+        // Robot 3 stays on 4; robot 2 wants 3, robot 1 wants 2, robot 0 wants 1; and a fourth
+        // claim: robot 3's neighbour... robot 2 → 3 is free, so the train moves.
+        let mut next = vec![1, 2, 3, 4];
+        assert!(mc.check(&grid, &current, &mut next).is_empty());
+        // Now robot 2 wants 4 (held by staying robot 3): 2 waits, so 1 and 0 wait too.
+        let mut next = vec![1, 2, 4, 4];
+        let held = mc.check(&grid, &current, &mut next);
+        assert_eq!(held, vec![0, 1, 2]);
+        assert_eq!(next, current.to_vec());
+        assert_eq!(executed_collisions(&current, &next), 0);
+    }
+
+    #[test]
+    fn obstacles_and_long_moves_are_held() {
+        let mut grid = Grid::new(3, 1).unwrap();
+        grid.set_blocked(1, true);
+        let mut mc = MotionControl::new(grid.len());
+        let mut next = vec![1];
+        assert_eq!(mc.check(&grid, &[0], &mut next), vec![0]);
+        let mut next = vec![2];
+        assert_eq!(mc.check(&grid, &[0], &mut next), vec![0]);
+    }
+
+    #[test]
+    fn counts_executed_collisions_from_positions_alone() {
+        assert_eq!(executed_collisions(&[0, 2], &[1, 1]), 1);
+        assert_eq!(executed_collisions(&[0, 1], &[1, 0]), 1);
+        assert_eq!(executed_collisions(&[0, 1, 5], &[1, 2, 6]), 0);
+    }
+}

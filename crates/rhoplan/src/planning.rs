@@ -1,0 +1,320 @@
+//! Trajectory planning: a path from a robot's cell to its target on the current map (the
+//! paper's "trajectory algorithm", breadth-first search), A* as an alternative, and a
+//! space-time A* that avoids other robots' reserved (cell, time) pairs, used by collision
+//! avoidance as its last escalation.
+//!
+//! The grid planners ignore other robots, as in the paper. Their buffers are reused across
+//! calls (visit stamps instead of clearing), so a search allocates only its result.
+//! Ties are broken in the fixed neighbour order N, E, S, W, so results are deterministic.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap, VecDeque};
+
+use serde::{Deserialize, Serialize};
+
+use crate::map::{Cell, Grid};
+
+/// Which grid search plans trajectories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerKind {
+    /// Breadth-first search (the paper's).
+    #[default]
+    Bfs,
+    /// A* with the Manhattan heuristic, ties toward larger g.
+    #[serde(rename = "astar")]
+    AStar,
+}
+
+/// A shortest-path planner on the grid with reusable buffers.
+#[derive(Debug, Clone)]
+pub struct TrajectoryPlanner {
+    kind: PlannerKind,
+    stamp: Vec<u32>,
+    parent: Vec<Cell>,
+    g: Vec<u32>,
+    generation: u32,
+    queue: VecDeque<Cell>,
+    heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)>,
+}
+
+impl TrajectoryPlanner {
+    /// A planner of the given kind for grids of `cells` cells.
+    pub fn new(kind: PlannerKind, cells: usize) -> Self {
+        Self {
+            kind,
+            stamp: vec![0; cells],
+            parent: vec![0; cells],
+            g: vec![0; cells],
+            generation: 0,
+            queue: VecDeque::new(),
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// The kind of search.
+    pub fn kind(&self) -> PlannerKind {
+        self.kind
+    }
+
+    fn next_generation(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.generation = 1;
+        }
+    }
+
+    /// A shortest 4-connected path from `from` to `to` over passable cells, both ends
+    /// included (`[from]` when they are equal), or `None` when `to` cannot be reached.
+    ///
+    /// # Example
+    /// ```
+    /// use rhoplan::map::Grid;
+    /// use rhoplan::planning::{PlannerKind, TrajectoryPlanner};
+    /// let grid = Grid::new(3, 1).unwrap();
+    /// let mut p = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
+    /// assert_eq!(p.plan(&grid, 0, 2), Some(vec![0, 1, 2]));
+    /// ```
+    pub fn plan(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
+        if grid.is_blocked(from) || grid.is_blocked(to) {
+            return None;
+        }
+        if from == to {
+            return Some(vec![from]);
+        }
+        let found = match self.kind {
+            PlannerKind::Bfs => self.bfs(grid, from, to),
+            PlannerKind::AStar => self.astar(grid, from, to),
+        };
+        found.then(|| self.reconstruct(from, to))
+    }
+
+    fn reconstruct(&self, from: Cell, to: Cell) -> Vec<Cell> {
+        let mut path = vec![to];
+        let mut c = to;
+        while c != from {
+            c = self.parent[c as usize];
+            path.push(c);
+        }
+        path.reverse();
+        path
+    }
+
+    fn bfs(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
+        self.next_generation();
+        let generation = self.generation;
+        self.queue.clear();
+        self.stamp[from as usize] = generation;
+        self.queue.push_back(from);
+        while let Some(c) = self.queue.pop_front() {
+            for n in grid.neighbours(c) {
+                let slot = n as usize;
+                if self.stamp[slot] == generation || grid.is_blocked(n) {
+                    continue;
+                }
+                self.stamp[slot] = generation;
+                self.parent[slot] = c;
+                if n == to {
+                    return true;
+                }
+                self.queue.push_back(n);
+            }
+        }
+        false
+    }
+
+    fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
+        self.next_generation();
+        let generation = self.generation;
+        self.heap.clear();
+        self.stamp[from as usize] = generation;
+        self.g[from as usize] = 0;
+        self.heap
+            .push((Reverse(grid.manhattan(from, to)), 0, Reverse(from)));
+        while let Some((_, g, Reverse(c))) = self.heap.pop() {
+            if c == to {
+                return true;
+            }
+            if g > self.g[c as usize] {
+                continue;
+            }
+            for n in grid.neighbours(c) {
+                let slot = n as usize;
+                if grid.is_blocked(n) {
+                    continue;
+                }
+                let ng = g + 1;
+                if self.stamp[slot] != generation || ng < self.g[slot] {
+                    self.stamp[slot] = generation;
+                    self.g[slot] = ng;
+                    self.parent[slot] = c;
+                    self.heap
+                        .push((Reverse(ng + grid.manhattan(n, to)), ng, Reverse(n)));
+                }
+            }
+        }
+        false
+    }
+
+    /// Breadth-first distances from `from` to every cell (`u32::MAX` where unreachable).
+    pub fn distances(&mut self, grid: &Grid, from: Cell) -> Vec<u32> {
+        let mut dist = vec![u32::MAX; grid.len()];
+        if grid.is_blocked(from) {
+            return dist;
+        }
+        self.queue.clear();
+        dist[from as usize] = 0;
+        self.queue.push_back(from);
+        while let Some(c) = self.queue.pop_front() {
+            let d = dist[c as usize] + 1;
+            for n in grid.passable_neighbours(c) {
+                if dist[n as usize] == u32::MAX {
+                    dist[n as usize] = d;
+                    self.queue.push_back(n);
+                }
+            }
+        }
+        dist
+    }
+}
+
+/// The (cell, time) pairs other robots hold, as space-time search sees them.
+pub trait Reservations {
+    /// Whether no other robot is on `cell` at time `t`.
+    fn is_free(&self, cell: Cell, t: u32) -> bool;
+    /// Whether moving from `from` (time `t`) to `to` (time `t + 1`) crosses no other robot
+    /// moving the other way.
+    fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool;
+    /// Whether no other robot is on `cell` at any time ≥ `t` (a robot may stay there for ever).
+    fn free_from(&self, cell: Cell, t: u32) -> bool;
+}
+
+/// Space-time A*: a path from `from` at time `start` to `to`, waits allowed, through (cell,
+/// time) pairs that `reserved` leaves free, ending on `to` at a time from which it is free for
+/// ever. Gives up after `max_expansions` states or past time `start + max_duration`.
+///
+/// Returns the cells at times `start, start + 1, …`, arrival last.
+pub fn space_time_plan<R: Reservations>(
+    grid: &Grid,
+    reserved: &R,
+    from: Cell,
+    to: Cell,
+    start: u32,
+    max_duration: u32,
+    max_expansions: usize,
+) -> Option<Vec<Cell>> {
+    if grid.is_blocked(from) || grid.is_blocked(to) {
+        return None;
+    }
+    // State (cell, time); parents keyed by state. Only looked up, never iterated.
+    let mut parent: HashMap<(Cell, u32), (Cell, u32)> = HashMap::new();
+    let mut heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)> = BinaryHeap::new();
+    heap.push((Reverse(grid.manhattan(from, to)), 0, Reverse(from)));
+    parent.insert((from, start), (from, start));
+    let mut expansions = 0usize;
+    while let Some((_, g, Reverse(c))) = heap.pop() {
+        let t = start + g;
+        if c == to && reserved.free_from(c, t) {
+            let mut path = vec![c];
+            let mut state = (c, t);
+            while state.1 > start {
+                state = parent[&state];
+                path.push(state.0);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        expansions += 1;
+        if expansions > max_expansions || g >= max_duration {
+            continue;
+        }
+        let nt = t + 1;
+        for n in std::iter::once(c).chain(grid.passable_neighbours(c)) {
+            if parent.contains_key(&(n, nt)) {
+                continue;
+            }
+            if !reserved.is_free(n, nt) || (n != c && !reserved.edge_free(c, n, t)) {
+                continue;
+            }
+            parent.insert((n, nt), (c, t));
+            heap.push((Reverse(g + 1 + grid.manhattan(n, to)), g + 1, Reverse(n)));
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::{generate, DEFAULT_MAX_CELLS};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn bfs_and_astar_agree_with_the_pathfinding_crate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let grid = generate(40, 30, 30.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+        let mut bfs = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
+        let mut astar = TrajectoryPlanner::new(PlannerKind::AStar, grid.len());
+        let free: Vec<Cell> = (0..grid.len() as Cell)
+            .filter(|&c| grid.is_passable(c))
+            .collect();
+        for k in 0..200 {
+            let (a, b) = (
+                free[(k * 37) % free.len()],
+                free[(k * 101 + 5) % free.len()],
+            );
+            let oracle = pathfinding::prelude::bfs(
+                &a,
+                |&c| grid.passable_neighbours(c).collect::<Vec<_>>(),
+                |&c| c == b,
+            );
+            let p1 = bfs.plan(&grid, a, b);
+            let p2 = astar.plan(&grid, a, b);
+            assert_eq!(p1.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
+            assert_eq!(p2.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
+            for p in [p1, p2].into_iter().flatten() {
+                assert_eq!((p[0], *p.last().unwrap()), (a, b));
+                assert!(p.windows(2).all(|w| grid.manhattan(w[0], w[1]) == 1));
+                assert!(p.iter().all(|&c| grid.is_passable(c)));
+            }
+        }
+    }
+
+    #[test]
+    fn unreachable_target_gives_none() {
+        let mut grid = Grid::new(3, 3).unwrap();
+        for c in [1, 3, 4] {
+            grid.set_blocked(c, true);
+        }
+        let mut p = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
+        assert_eq!(p.plan(&grid, 0, 8), None);
+        assert_eq!(p.distances(&grid, 0)[8], u32::MAX);
+        assert_eq!(p.plan(&grid, 0, 0), Some(vec![0]));
+    }
+
+    struct Blocked(Vec<(Cell, u32)>);
+    impl Reservations for Blocked {
+        fn is_free(&self, cell: Cell, t: u32) -> bool {
+            !self.0.contains(&(cell, t))
+        }
+        fn edge_free(&self, _: Cell, _: Cell, _: u32) -> bool {
+            true
+        }
+        fn free_from(&self, cell: Cell, t: u32) -> bool {
+            self.0.iter().all(|&(c, u)| c != cell || u < t)
+        }
+    }
+
+    #[test]
+    fn space_time_plan_waits_for_a_reserved_cell() {
+        // A 3×1 corridor: the middle cell is taken at time 1, so the robot waits once.
+        let grid = Grid::new(3, 1).unwrap();
+        let path = space_time_plan(&grid, &Blocked(vec![(1, 1)]), 0, 2, 0, 10, 1000).unwrap();
+        assert_eq!(path, vec![0, 0, 1, 2]);
+        // The target is taken at time 5: arrival must come after it.
+        let path = space_time_plan(&grid, &Blocked(vec![(2, 5)]), 0, 2, 0, 10, 1000).unwrap();
+        assert_eq!(path.len(), 7);
+    }
+}

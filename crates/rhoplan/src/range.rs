@@ -1,0 +1,392 @@
+//! The range ρ: how many of its nearest collisions each robot resolves (the paper's
+//! contribution).
+//!
+//! Policies are values ([`RangePolicy`]): `none` (ρ = ∞, the paper's "without algorithm"),
+//! `fixed:N`, `adaptive` (ρ = table(ω̂), the paper's Table II by default), and, beyond the
+//! paper, `window:W` (resolve only the collisions within the next W steps, as RHCR does), with
+//! W fixed or adaptive to ω̂. The adaptive forms take ω̂ from the online estimate of
+//! [`crate::analysis`] (`estimated`, the default) or from the configured ω (`oracle`).
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// Where an adaptive policy takes ω̂ from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum OmegaSource {
+    /// The online estimate ω̂ of environment analysis (sliding window of observed changes).
+    #[default]
+    Estimated,
+    /// The configured rate ω itself, as if the robots knew it.
+    Oracle,
+}
+
+/// The size of a time window: fixed, or chosen from ω̂ by the window table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WindowSize {
+    /// Resolve the collisions within the next W steps.
+    Fixed(u32),
+    /// W = window_table(ω̂).
+    Adaptive(OmegaSource),
+}
+
+/// A range policy: which collisions a robot resolves at a step.
+///
+/// Written in configs and on the command line as `none`, `fixed:N`, `adaptive`,
+/// `adaptive:oracle`, `window:W`, `window:adaptive` or `window:adaptive:oracle`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum RangePolicy {
+    /// ρ = ∞: every collision found is resolved at once.
+    None,
+    /// ρ = N for every ω.
+    Fixed(u32),
+    /// ρ = range_table(ω̂).
+    Adaptive(OmegaSource),
+    /// A time window instead of a count.
+    Window(WindowSize),
+}
+
+impl Default for RangePolicy {
+    fn default() -> Self {
+        RangePolicy::Adaptive(OmegaSource::Estimated)
+    }
+}
+
+/// The range of one robot at one step, as the policy sets it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Range {
+    /// Every collision is in range.
+    Unlimited,
+    /// The robot's ρ nearest collisions (kept resolutions count) are in range.
+    Collisions(u32),
+    /// Collisions up to `now + W` are in range.
+    Window(u32),
+}
+
+impl Range {
+    /// ρ as a number, or `None` for an unlimited range or a time window.
+    pub fn rho(self) -> Option<u32> {
+        match self {
+            Range::Collisions(r) => Some(r),
+            Range::Window(w) => Some(w),
+            Range::Unlimited => None,
+        }
+    }
+}
+
+/// Why a policy string or a table does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RangeError {
+    /// The policy string is not one of the known forms.
+    #[error("unknown range policy '{0}' (expected none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive or window:adaptive:oracle)")]
+    UnknownPolicy(String),
+    /// A number in a policy is not a whole number ≥ 1.
+    #[error("range policy '{0}': the number must be a whole number from 1 to 1000")]
+    BadNumber(String),
+    /// A table is empty, not increasing, or holds a value below 1.
+    #[error("range table: {0}")]
+    BadTable(String),
+}
+
+impl FromStr for RangePolicy {
+    type Err = RangeError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let text = s.trim().to_ascii_lowercase();
+        let number = |n: &str| -> Result<u32, RangeError> {
+            match n.parse::<u32>() {
+                Ok(v) if (1..=1000).contains(&v) => Ok(v),
+                _ => Err(RangeError::BadNumber(s.to_string())),
+            }
+        };
+        let parts: Vec<&str> = text.split(':').collect();
+        match parts.as_slice() {
+            ["none"] => Ok(RangePolicy::None),
+            ["fixed", n] => Ok(RangePolicy::Fixed(number(n)?)),
+            ["adaptive"] | ["adaptive", "estimated"] => {
+                Ok(RangePolicy::Adaptive(OmegaSource::Estimated))
+            }
+            ["adaptive", "oracle"] => Ok(RangePolicy::Adaptive(OmegaSource::Oracle)),
+            ["window", "adaptive"] | ["window", "adaptive", "estimated"] => Ok(
+                RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Estimated)),
+            ),
+            ["window", "adaptive", "oracle"] => Ok(RangePolicy::Window(WindowSize::Adaptive(
+                OmegaSource::Oracle,
+            ))),
+            ["window", n] => Ok(RangePolicy::Window(WindowSize::Fixed(number(n)?))),
+            _ => Err(RangeError::UnknownPolicy(s.to_string())),
+        }
+    }
+}
+
+impl fmt::Display for RangePolicy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RangePolicy::None => write!(f, "none"),
+            RangePolicy::Fixed(n) => write!(f, "fixed:{n}"),
+            RangePolicy::Adaptive(OmegaSource::Estimated) => write!(f, "adaptive"),
+            RangePolicy::Adaptive(OmegaSource::Oracle) => write!(f, "adaptive:oracle"),
+            RangePolicy::Window(WindowSize::Fixed(w)) => write!(f, "window:{w}"),
+            RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Estimated)) => {
+                write!(f, "window:adaptive")
+            }
+            RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Oracle)) => {
+                write!(f, "window:adaptive:oracle")
+            }
+        }
+    }
+}
+
+impl TryFrom<String> for RangePolicy {
+    type Error = RangeError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<RangePolicy> for String {
+    fn from(p: RangePolicy) -> Self {
+        p.to_string()
+    }
+}
+
+/// A table from ω̂ to a range, written as upper bounds: the first row whose `upto` is ≥ ω̂
+/// gives the value; above the last bound the last value holds.
+///
+/// In TOML: `range_table = [[0.02, 5], [0.7, 4], [2.5, 3], [7.5, 2], [100, 1]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Vec<(f64, u32)>", into = "Vec<(f64, u32)>")]
+pub struct RangeTable {
+    rows: Vec<(f64, u32)>,
+}
+
+impl RangeTable {
+    /// The paper's Table II as upper bounds: ω ≤ 0.02 → 5, ≤ 0.7 → 4, ≤ 2.5 → 3, ≤ 7.5 → 2,
+    /// above → 1 (ω = 0 → 5; 0.04–0.4 → 4; 1–2 → 3; 3–5 → 2; 10–60 → 1).
+    pub fn paper() -> Self {
+        Self {
+            rows: vec![(0.02, 5), (0.7, 4), (2.5, 3), (7.5, 2), (100.0, 1)],
+        }
+    }
+
+    /// The default table of the adaptive time window W(ω̂), in steps (our choice, not the
+    /// paper's): ω̂ ≤ 0.02 → 20, ≤ 0.7 → 15, ≤ 2.5 → 10, ≤ 7.5 → 5, above → 3.
+    pub fn default_window() -> Self {
+        Self {
+            rows: vec![(0.02, 20), (0.7, 15), (2.5, 10), (7.5, 5), (100.0, 3)],
+        }
+    }
+
+    /// A table from `(upto, value)` rows.
+    ///
+    /// # Errors
+    /// [`RangeError::BadTable`] when the rows are empty, the bounds are not strictly
+    /// increasing finite numbers, or a value is below 1.
+    pub fn new(rows: Vec<(f64, u32)>) -> Result<Self, RangeError> {
+        if rows.is_empty() {
+            return Err(RangeError::BadTable("the table has no rows".into()));
+        }
+        for (i, &(upto, value)) in rows.iter().enumerate() {
+            if !upto.is_finite() || upto < 0.0 {
+                return Err(RangeError::BadTable(format!(
+                    "row {}: bound {upto} is not a number ≥ 0",
+                    i + 1
+                )));
+            }
+            if value == 0 {
+                return Err(RangeError::BadTable(format!(
+                    "row {}: the range must be at least 1",
+                    i + 1
+                )));
+            }
+            if i > 0 && upto <= rows[i - 1].0 {
+                return Err(RangeError::BadTable(format!(
+                    "row {}: bound {upto} is not above the previous bound {}",
+                    i + 1,
+                    rows[i - 1].0
+                )));
+            }
+        }
+        Ok(Self { rows })
+    }
+
+    /// The `(upto, value)` rows.
+    pub fn rows(&self) -> &[(f64, u32)] {
+        &self.rows
+    }
+
+    /// The value for rate `omega` (in %).
+    pub fn lookup(&self, omega: f64) -> u32 {
+        self.rows
+            .iter()
+            .find(|(upto, _)| omega <= *upto)
+            .or(self.rows.last())
+            .map_or(1, |r| r.1)
+    }
+}
+
+impl TryFrom<Vec<(f64, u32)>> for RangeTable {
+    type Error = RangeError;
+    fn try_from(rows: Vec<(f64, u32)>) -> Result<Self, Self::Error> {
+        RangeTable::new(rows)
+    }
+}
+
+impl From<RangeTable> for Vec<(f64, u32)> {
+    fn from(t: RangeTable) -> Self {
+        t.rows
+    }
+}
+
+impl RangePolicy {
+    /// The range this policy sets, given ω̂ (`estimated`), the configured ω (`oracle`) and the
+    /// tables in force.
+    pub fn range(
+        &self,
+        estimated: f64,
+        oracle: f64,
+        range_table: &RangeTable,
+        window_table: &RangeTable,
+    ) -> Range {
+        let omega = |s: OmegaSource| match s {
+            OmegaSource::Estimated => estimated,
+            OmegaSource::Oracle => oracle,
+        };
+        match *self {
+            RangePolicy::None => Range::Unlimited,
+            RangePolicy::Fixed(n) => Range::Collisions(n),
+            RangePolicy::Adaptive(s) => Range::Collisions(range_table.lookup(omega(s))),
+            RangePolicy::Window(WindowSize::Fixed(w)) => Range::Window(w),
+            RangePolicy::Window(WindowSize::Adaptive(s)) => {
+                Range::Window(window_table.lookup(omega(s)))
+            }
+        }
+    }
+}
+
+/// The horizon h_k of a robot: the time of its ρ-th nearest collision, counting its kept
+/// resolutions (times after now) and the collisions now found on its path.
+///
+/// `times` is scratch space: it is overwritten. Returns `u32::MAX` (everything in range) when
+/// the robot has fewer than ρ of them, or for an unlimited range.
+pub fn horizon(range: Range, now: u32, kept: &[u32], found: &[u32], times: &mut Vec<u32>) -> u32 {
+    match range {
+        Range::Unlimited => u32::MAX,
+        Range::Window(w) => now.saturating_add(w),
+        Range::Collisions(rho) => {
+            times.clear();
+            times.extend(kept.iter().copied().filter(|&t| t > now));
+            times.extend(found.iter().copied().filter(|&t| t > now));
+            let rho = rho as usize;
+            if times.len() < rho {
+                return u32::MAX;
+            }
+            let (_, nth, _) = times.select_nth_unstable(rho - 1);
+            *nth
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn policies_parse_and_print_back() {
+        for s in [
+            "none",
+            "fixed:1",
+            "fixed:3",
+            "adaptive",
+            "adaptive:oracle",
+            "window:10",
+            "window:adaptive",
+            "window:adaptive:oracle",
+        ] {
+            let p: RangePolicy = s.parse().unwrap();
+            assert_eq!(p.to_string(), s);
+        }
+        assert_eq!(
+            "Fixed:2".parse::<RangePolicy>().unwrap(),
+            RangePolicy::Fixed(2)
+        );
+    }
+
+    #[test]
+    fn bad_policies_are_refused() {
+        for s in [
+            "", "fixed", "fixed:0", "fixed:-1", "fixed:x", "lazy", "window:0",
+        ] {
+            assert!(s.parse::<RangePolicy>().is_err(), "{s} parsed");
+        }
+    }
+
+    #[test]
+    fn paper_table_matches_table_two() {
+        let t = RangeTable::paper();
+        let cases = [
+            (0.0, 5),
+            (0.04, 4),
+            (0.4, 4),
+            (1.0, 3),
+            (2.0, 3),
+            (3.0, 2),
+            (4.0, 2),
+            (5.0, 2),
+            (10.0, 1),
+            (60.0, 1),
+            (100.0, 1),
+            (250.0, 1),
+        ];
+        for (omega, rho) in cases {
+            assert_eq!(t.lookup(omega), rho, "ω = {omega}");
+        }
+    }
+
+    #[test]
+    fn bad_tables_are_refused() {
+        assert!(RangeTable::new(vec![]).is_err());
+        assert!(RangeTable::new(vec![(1.0, 2), (0.5, 1)]).is_err());
+        assert!(RangeTable::new(vec![(1.0, 0)]).is_err());
+        assert!(RangeTable::new(vec![(f64::NAN, 1)]).is_err());
+    }
+
+    #[test]
+    fn horizon_counts_kept_and_found() {
+        let mut scratch = Vec::new();
+        // ρ = 2, kept resolution at 7, found collisions at 5 and 9: h = 7.
+        assert_eq!(
+            horizon(Range::Collisions(2), 3, &[7], &[9, 5], &mut scratch),
+            7
+        );
+        // A kept resolution in the past frees its slot.
+        assert_eq!(
+            horizon(Range::Collisions(2), 8, &[7], &[9, 12], &mut scratch),
+            12
+        );
+        // Fewer than ρ: everything is in range.
+        assert_eq!(
+            horizon(Range::Collisions(3), 0, &[], &[4], &mut scratch),
+            u32::MAX
+        );
+        assert_eq!(horizon(Range::Window(5), 10, &[], &[], &mut scratch), 15);
+        assert_eq!(
+            horizon(Range::Unlimited, 0, &[], &[1], &mut scratch),
+            u32::MAX
+        );
+    }
+
+    #[test]
+    fn adaptive_uses_the_chosen_source() {
+        let (rt, wt) = (RangeTable::paper(), RangeTable::default_window());
+        let est = RangePolicy::Adaptive(OmegaSource::Estimated);
+        let ora = RangePolicy::Adaptive(OmegaSource::Oracle);
+        assert_eq!(est.range(0.0, 60.0, &rt, &wt), Range::Collisions(5));
+        assert_eq!(ora.range(0.0, 60.0, &rt, &wt), Range::Collisions(1));
+        let win = RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Oracle));
+        assert_eq!(win.range(0.0, 1.0, &rt, &wt), Range::Window(10));
+    }
+}

@@ -1,0 +1,600 @@
+//! The simulator: one step of the model, and a run of many.
+//!
+//! [`Simulation::step`] is the whole model in the order MODEL.md fixes; data flows one way:
+//! 1. environment change ([`crate::environment`]);
+//! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]);
+//! 3. replanning of the robots whose remaining path is blocked ([`crate::planning`]);
+//! 4. collision search ([`crate::collision_search`]) and avoidance
+//!    ([`crate::avoidance`]) limited by the range ρ ([`crate::range`]);
+//! 5. the motion-control safety check ([`crate::motion`]);
+//! 6. the moves, arrivals and the step's metrics ([`crate::metrics`], [`crate::trace`]).
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use rand_chacha::ChaCha8Rng;
+
+use crate::analysis::EnvironmentAnalysis;
+use crate::avoidance::{AvoidanceSettings, CollisionAvoidance, Method};
+use crate::collision_search::{Collision, CollisionKind, CollisionSearch};
+use crate::config::Config;
+use crate::environment::DynamicEnvironment;
+use crate::map::{Cell, Grid};
+use crate::metrics::{RunMetrics, StepMetrics, Timings, RANKS};
+use crate::motion::{executed_collisions, MotionControl};
+use crate::path::Path;
+use crate::planning::TrajectoryPlanner;
+use crate::range::{horizon, Range};
+use crate::scenario::{rng, Scenario, ScenarioError, Stream};
+use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
+
+/// The result of a whole run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// The totals.
+    pub metrics: RunMetrics,
+    /// One entry per step.
+    pub per_step: Vec<StepMetrics>,
+    /// Time spent (not deterministic).
+    pub timings: Timings,
+    /// The trace, if it was recorded.
+    pub trace: Option<Trace>,
+}
+
+/// A simulation of a robot group on a dynamic map.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    config: Config,
+    grid: Grid,
+    environment: DynamicEnvironment,
+    analysis: EnvironmentAnalysis,
+    planner: TrajectoryPlanner,
+    search: CollisionSearch,
+    avoidance: CollisionAvoidance,
+    motion: MotionControl,
+    dynamics: ChaCha8Rng,
+    targets: Vec<Cell>,
+    positions: Vec<Cell>,
+    /// Per robot: the times of the resolutions it is party to (its kept resolutions).
+    kept: Vec<Vec<u32>>,
+    no_path: Vec<bool>,
+    dirty: Vec<bool>,
+    arrived_at: Vec<Option<u32>>,
+    /// Targets marked, plus robots' cells during the environment change.
+    forbidden: Vec<bool>,
+    now: u32,
+    previous_found: Vec<Collision>,
+    /// Stage 1: predictions awaiting their time, by time: (collision, rank).
+    pending: BTreeMap<u32, Vec<(Collision, usize)>>,
+    totals: RunMetrics,
+    per_step: Vec<StepMetrics>,
+    timings: Timings,
+    trace: Option<Trace>,
+    // Scratch buffers of the step.
+    found_times: Vec<Vec<u32>>,
+    horizons: Vec<u32>,
+    scratch: Vec<u32>,
+    next: Vec<Cell>,
+}
+
+impl Simulation {
+    /// A simulation of `scenario` under `config`, its robots' paths planned at t = 0.
+    ///
+    /// # Errors
+    /// A setting out of range.
+    pub fn new(config: &Config, scenario: Scenario) -> Result<Self, ScenarioError> {
+        config.validate()?;
+        let Scenario {
+            grid,
+            dynamic,
+            starts,
+            targets,
+        } = scenario;
+        let n = starts.len();
+        let mut planner = TrajectoryPlanner::new(config.planner, grid.len());
+        let mut no_path = vec![false; n];
+        let paths: Vec<Path> = starts
+            .iter()
+            .zip(&targets)
+            .enumerate()
+            .map(|(k, (&s, &g))| match planner.plan(&grid, s, g) {
+                Some(cells) => Path::new(0, cells),
+                None => {
+                    no_path[k] = true;
+                    Path::stay(0, s)
+                }
+            })
+            .collect();
+        let mut forbidden = vec![false; grid.len()];
+        for &g in &targets {
+            forbidden[g as usize] = true;
+        }
+        let arrived_at = starts
+            .iter()
+            .zip(&targets)
+            .map(|(s, g)| (s == g).then_some(0))
+            .collect();
+        Ok(Self {
+            environment: DynamicEnvironment::new(
+                &grid,
+                dynamic,
+                config.change_rate,
+                config.change_mode,
+            ),
+            analysis: EnvironmentAnalysis::new(config.estimate_window),
+            planner,
+            search: CollisionSearch::new(grid.len(), paths),
+            avoidance: CollisionAvoidance::new(AvoidanceSettings {
+                radius: config.area_radius,
+                max_radius: config.max_area_radius,
+                yield_rule: config.yield_rule,
+            }),
+            motion: MotionControl::new(grid.len()),
+            dynamics: rng(config.seed, Stream::Dynamics),
+            kept: vec![Vec::new(); n],
+            no_path,
+            dirty: vec![true; n],
+            arrived_at,
+            forbidden,
+            now: 0,
+            previous_found: Vec::new(),
+            pending: BTreeMap::new(),
+            totals: RunMetrics {
+                robots: n as u32,
+                ..RunMetrics::default()
+            },
+            per_step: Vec::new(),
+            timings: Timings::default(),
+            trace: None,
+            found_times: vec![Vec::new(); n],
+            horizons: vec![u32::MAX; n],
+            scratch: Vec::new(),
+            next: vec![0; n],
+            positions: starts,
+            targets,
+            grid,
+            config: config.clone(),
+        })
+    }
+
+    /// Record a trace of the run (see [`crate::trace`]).
+    pub fn with_trace(mut self) -> Self {
+        let xy = |c: Cell| xy(&self.grid, c);
+        let mut trace = Trace::new(self.grid.width(), self.grid.height());
+        trace.obstacles = self.grid.obstacles().map(xy).collect();
+        trace.robots = self
+            .positions
+            .iter()
+            .zip(&self.targets)
+            .map(|(&s, &g)| TraceRobot {
+                start: xy(s),
+                target: xy(g),
+            })
+            .collect();
+        trace.info = Some(TraceInfo {
+            policy: self.config.policy.to_string(),
+            change_rate: self.config.change_rate,
+            seed: self.config.seed,
+            resolution: self.config.resolution,
+        });
+        self.trace = Some(trace);
+        self
+    }
+
+    /// The current time (steps done).
+    pub fn time(&self) -> u32 {
+        self.now
+    }
+
+    /// The map now.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Every robot's cell now.
+    pub fn positions(&self) -> &[Cell] {
+        &self.positions
+    }
+
+    /// Every robot's target.
+    pub fn targets(&self) -> &[Cell] {
+        &self.targets
+    }
+
+    /// Every robot's planned path.
+    pub fn paths(&self) -> &[Path] {
+        self.search.index().paths()
+    }
+
+    /// The collisions known on the current paths.
+    pub fn known_collisions(&self) -> impl Iterator<Item = &Collision> {
+        self.search.known().iter()
+    }
+
+    /// Robot `robot`'s kept resolutions (their times) that lie ahead.
+    pub fn kept_resolutions(&self, robot: usize) -> impl Iterator<Item = u32> + '_ {
+        let now = self.now;
+        self.kept[robot].iter().copied().filter(move |&t| t > now)
+    }
+
+    /// The totals so far.
+    pub fn metrics(&self) -> &RunMetrics {
+        &self.totals
+    }
+
+    /// Run the configured number of steps and return the outcome.
+    pub fn run(mut self) -> RunOutcome {
+        let start = Instant::now();
+        for _ in 0..self.config.steps {
+            self.step();
+        }
+        self.timings.total_seconds = start.elapsed().as_secs_f64();
+        self.finish()
+    }
+
+    /// End the run: final totals, trace and timings.
+    pub fn finish(mut self) -> RunOutcome {
+        let steps = self.now;
+        let m = &mut self.totals;
+        m.arrived = self.arrived_at.iter().filter(|a| a.is_some()).count() as u32;
+        m.arrival_rate = if m.robots == 0 {
+            1.0
+        } else {
+            f64::from(m.arrived) / f64::from(m.robots)
+        };
+        m.makespan = if m.arrived == m.robots {
+            Some(self.arrived_at.iter().flatten().copied().max().unwrap_or(0))
+        } else {
+            None
+        };
+        m.sum_of_costs = self
+            .arrived_at
+            .iter()
+            .map(|a| u64::from(a.unwrap_or(steps)))
+            .sum();
+        m.not_arrived = (0..self.arrived_at.len() as u32)
+            .filter(|&k| self.arrived_at[k as usize].is_none())
+            .collect();
+        RunOutcome {
+            metrics: self.totals,
+            per_step: self.per_step,
+            timings: self.timings,
+            trace: self.trace,
+        }
+    }
+
+    /// One simulation step t = now + 1.
+    pub fn step(&mut self) -> StepMetrics {
+        let now = self.now;
+        let t = now + 1;
+        let n = self.positions.len();
+        let mut m = StepMetrics {
+            t,
+            ..StepMetrics::default()
+        };
+
+        // 1. Environment change: never onto a robot or a target.
+        for &c in &self.positions {
+            self.forbidden[c as usize] = true;
+        }
+        let change = self
+            .environment
+            .step(&mut self.grid, &self.forbidden, &mut self.dynamics);
+        for &c in &self.positions {
+            self.forbidden[c as usize] = false;
+        }
+        for &g in &self.targets {
+            self.forbidden[g as usize] = true;
+        }
+        m.changed_obstacles = change.added.len() as u32;
+
+        // 2. Environment analysis.
+        m.omega_hat = self
+            .analysis
+            .observe(&change, self.environment.dynamic_count());
+
+        // 3. Replanning of blocked paths, and retries of robots without one.
+        let planning = Instant::now();
+        let mut replanned = Vec::new();
+        for k in 0..n {
+            let blocked = !change.added.is_empty()
+                && self
+                    .search
+                    .index()
+                    .path(k as u32)
+                    .crosses(now, |c| self.grid.is_blocked(c));
+            if !(blocked || self.no_path[k]) {
+                continue;
+            }
+            if blocked {
+                m.replans += 1;
+                replanned.push(k as u32);
+            }
+            let here = self.positions[k];
+            let path = match self.planner.plan(&self.grid, here, self.targets[k]) {
+                Some(cells) => {
+                    self.no_path[k] = false;
+                    Path::new(now, cells)
+                }
+                None => {
+                    self.no_path[k] = true;
+                    m.no_path += 1;
+                    Path::stay(now, here)
+                }
+            };
+            self.kept[k].clear();
+            self.search.set_path(k as u32, path);
+            self.dirty[k] = true;
+        }
+        self.timings.planning_seconds += planning.elapsed().as_secs_f64();
+
+        // 4. Collision search of the changed paths, then avoidance within the range.
+        let searching = Instant::now();
+        self.search.forget_past(now);
+        for k in 0..n {
+            if self.dirty[k] {
+                self.search.search(k as u32, now);
+                self.dirty[k] = false;
+                m.cf += 1;
+            }
+        }
+        self.timings.search_seconds += searching.elapsed().as_secs_f64();
+        let found: Vec<Collision> = self.search.known().iter().copied().collect();
+        m.collisions_found = found.len() as u32;
+        m.collisions_repeated = found
+            .iter()
+            .filter(|c| self.previous_found.binary_search(c).is_ok())
+            .count() as u32;
+        let range = self.config.policy.range(
+            m.omega_hat,
+            self.config.change_rate,
+            &self.config.range_table,
+            &self.config.window_table,
+        );
+        for kept in &mut self.kept {
+            kept.retain(|&u| u > now);
+        }
+        if self.config.resolution {
+            self.avoid(range, now, &mut m);
+        } else {
+            self.predict(now);
+        }
+
+        // 5. Motion control: the one-step safety check.
+        for k in 0..n {
+            self.next[k] = self.search.index().position(k as u32, t);
+        }
+        let held = if self.config.resolution {
+            let held = self
+                .motion
+                .check(&self.grid, &self.positions, &mut self.next);
+            for &k in &held {
+                let mut path = self.search.index().path(k).clone();
+                path.wait_at(now);
+                self.search.set_path(k, path);
+                self.dirty[k as usize] = true;
+            }
+            held
+        } else {
+            Vec::new()
+        };
+        m.safety_waits = held.len() as u32;
+
+        // 6. The moves.
+        m.executed_collisions = executed_collisions(&self.positions, &self.next) as u32;
+        if !self.config.resolution {
+            self.realize(t);
+        }
+        for k in 0..n {
+            if self.next[k] != self.positions[k] {
+                m.moves += 1;
+            }
+            if self.next[k] == self.targets[k] {
+                if self.arrived_at[k].is_none() {
+                    self.arrived_at[k] = Some(t);
+                    m.arrivals += 1;
+                }
+            } else {
+                self.arrived_at[k] = None;
+            }
+        }
+        m.arrived = self.arrived_at.iter().filter(|a| a.is_some()).count() as u32;
+        std::mem::swap(&mut self.positions, &mut self.next);
+        self.now = t;
+
+        if self.trace.is_some() {
+            self.record(&m, &change, range, &found, &held, &replanned);
+        }
+        self.previous_found = found;
+        self.totals.add_step(&m);
+        self.per_step.push(m.clone());
+        m
+    }
+
+    /// Resolve, earliest first, every known collision inside some party's range.
+    fn avoid(&mut self, range: Range, now: u32, m: &mut StepMetrics) {
+        let n = self.positions.len();
+        let budget = self.config.max_calls_per_robot as usize * n.max(1);
+        let mut failed: Vec<Collision> = Vec::new();
+        let started = Instant::now();
+        let mut search_time = 0.0;
+        loop {
+            self.update_horizons(range, now);
+            let horizons = &self.horizons;
+            let in_range = |c: &Collision| {
+                c.time <= horizons[c.robots.0 as usize] || c.time <= horizons[c.robots.1 as usize]
+            };
+            let candidate = self
+                .search
+                .known()
+                .iter()
+                .find(|c| in_range(c) && !failed.contains(c))
+                .copied();
+            let Some(c) = candidate else { break };
+            if m.cs as usize >= budget {
+                break;
+            }
+            m.cs += 1;
+            match self
+                .avoidance
+                .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
+            {
+                Some(res) => {
+                    match res.method {
+                        Method::Detour { .. } => self.totals.detours += 1,
+                        Method::Replan => self.totals.space_time_replans += 1,
+                    }
+                    let s = Instant::now();
+                    self.search.set_path(res.robot, res.path);
+                    self.search.search(res.robot, now);
+                    search_time += s.elapsed().as_secs_f64();
+                    m.cf += 1;
+                    self.kept[c.robots.0 as usize].push(c.time);
+                    self.kept[c.robots.1 as usize].push(c.time);
+                }
+                None => {
+                    self.totals.failed_resolutions += 1;
+                    failed.push(c);
+                }
+            }
+        }
+        self.update_horizons(range, now);
+        let horizons = &self.horizons;
+        m.collisions_unresolved = self
+            .search
+            .known()
+            .iter()
+            .filter(|c| {
+                c.time <= horizons[c.robots.0 as usize] || c.time <= horizons[c.robots.1 as usize]
+            })
+            .count() as u32;
+        self.timings.search_seconds += search_time;
+        self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
+    }
+
+    /// Every robot's horizon h_k under `range`.
+    fn update_horizons(&mut self, range: Range, now: u32) {
+        for f in &mut self.found_times {
+            f.clear();
+        }
+        if matches!(range, Range::Collisions(_)) {
+            for c in self.search.known() {
+                self.found_times[c.robots.0 as usize].push(c.time);
+                self.found_times[c.robots.1 as usize].push(c.time);
+            }
+        }
+        for k in 0..self.positions.len() {
+            self.horizons[k] = horizon(
+                range,
+                now,
+                &self.kept[k],
+                &self.found_times[k],
+                &mut self.scratch,
+            );
+        }
+    }
+
+    /// Stage 1: record each robot's predicted collisions with their rank on its path.
+    fn predict(&mut self, _now: u32) {
+        for f in &mut self.found_times {
+            f.clear();
+        }
+        let mut ranks = vec![0usize; self.positions.len()];
+        // The known set is ordered by time, so ranks come in order.
+        for c in self.search.known() {
+            for r in [c.robots.0, c.robots.1] {
+                let k = r as usize;
+                ranks[k] += 1;
+                if ranks[k] <= RANKS {
+                    self.totals.rank_predicted[ranks[k] - 1] += 1;
+                    self.pending.entry(c.time).or_default().push((*c, ranks[k]));
+                }
+            }
+        }
+    }
+
+    /// Stage 1: which predictions due at time `t` happened in the moves now executed.
+    fn realize(&mut self, t: u32) {
+        let Some(due) = self.pending.remove(&t) else {
+            return;
+        };
+        for (c, rank) in due {
+            let (i, j) = (c.robots.0 as usize, c.robots.1 as usize);
+            let happened = match c.kind {
+                CollisionKind::Vertex => self.next[i] == c.cells.0 && self.next[j] == c.cells.0,
+                CollisionKind::Swap => {
+                    self.positions[i] == c.cells.0
+                        && self.next[i] == c.cells.1
+                        && self.positions[j] == c.cells.1
+                        && self.next[j] == c.cells.0
+                }
+            };
+            if happened {
+                self.totals.rank_realized[rank - 1] += 1;
+            }
+        }
+    }
+
+    fn record(
+        &mut self,
+        m: &StepMetrics,
+        change: &crate::environment::MapChange,
+        range: Range,
+        found: &[Collision],
+        held: &[u32],
+        replanned: &[u32],
+    ) {
+        let grid = &self.grid;
+        let xy = |c: Cell| xy(grid, c);
+        let mut step = TraceStep::new(
+            m.t,
+            change.removed.iter().map(|&c| xy(c)).collect(),
+            change.added.iter().map(|&c| xy(c)).collect(),
+            self.positions.iter().map(|&c| xy(c)).collect(),
+        );
+        step.omega_hat = Some(m.omega_hat);
+        step.range = Some(vec![range.rho(); self.positions.len()]);
+        step.cs = Some(u64::from(m.cs));
+        step.cf = Some(u64::from(m.cf));
+        step.collisions = found
+            .iter()
+            .map(|c| TraceCollision {
+                robots: [c.robots.0, c.robots.1],
+                kind: c.kind.name().to_string(),
+                cell: xy(c.cells.0),
+                time: c.time,
+                resolved: self.config.resolution && !self.search.known().contains(c),
+            })
+            .collect();
+        step.safety_waits = held.to_vec();
+        step.replans = replanned.to_vec();
+        if self.config.record_plans {
+            let now = self.now;
+            step.plans = Some(
+                self.search
+                    .index()
+                    .paths()
+                    .iter()
+                    .map(|p| p.remaining(now).iter().map(|&c| xy(c)).collect())
+                    .collect(),
+            );
+        }
+        if let Some(trace) = &mut self.trace {
+            trace.steps.push(step);
+        }
+    }
+}
+
+fn xy(grid: &Grid, c: Cell) -> Xy {
+    let p = grid.position(c);
+    [p.x, p.y]
+}
+
+/// Generate the scenario of `config` and run it: the common case in one call.
+///
+/// # Errors
+/// As [`Scenario::generate`].
+pub fn run(config: &Config) -> Result<RunOutcome, ScenarioError> {
+    let scenario = Scenario::generate(config)?;
+    Ok(Simulation::new(config, scenario)?.run())
+}

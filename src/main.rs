@@ -1,0 +1,64 @@
+//! `rhoplan`: the command-line tool around the `rhoplan` library.
+//!
+//! A thin shell: it turns flags and files into library calls, and results into files, plots,
+//! pictures and a short summary. See `rhoplan --help`.
+
+mod display;
+mod error;
+mod files;
+mod paper;
+mod run;
+mod settings;
+mod validate;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Collision-free path planning of a robot group on a grid map whose obstacles keep moving,
+/// with the adaptive collision-avoidance range ρ.
+#[derive(Debug, Parser)]
+#[command(name = "rhoplan", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate one run and print a summary (defaults: the paper's Table I scenario at ω = 5 %
+    /// with the adaptive policy).
+    Run(Box<run::RunArgs>),
+    /// Check a trace on its own: map changes, unit moves, no collision; say what is wrong, where.
+    Validate(validate::ValidateArgs),
+    /// Reproduce the paper's study: stage 1, stage 2, figures, tables and a report.
+    Paper(Box<paper::PaperArgs>),
+    /// Combine the result folders of shards of a study into the full result folder.
+    Merge(paper::MergeArgs),
+    /// Draw a trace: one frame as PNG or SVG, or an animation as GIF.
+    Render(display::RenderArgs),
+    /// Write a self-contained HTML file that replays a trace in any browser.
+    View(display::ViewArgs),
+    /// Export a trace for other tools (Kei18's mapf-visualizer) or its map as MovingAI `.map`.
+    Export(display::ExportArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(*args),
+        Command::Validate(args) => validate::validate(args),
+        Command::Paper(args) => paper::paper(*args),
+        Command::Merge(args) => paper::merge(args),
+        Command::Render(args) => display::render(args),
+        Command::View(args) => display::view(args),
+        Command::Export(args) => display::export(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.code)
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! `rhoplan run`: one simulation, its summary, and its output files.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use rhoplan::simulation::{RunOutcome, Simulation};
+use serde::Serialize;
+
+use crate::error::{CliError, CliResult};
+use crate::files::{check_output, write_atomic};
+use crate::settings::{load, ScenarioFlags, Setup};
+
+/// Flags of `rhoplan run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioFlags,
+    /// Write the trace (JSON, format rhoplan-trace v1) here.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Record every robot's planned remaining path in the trace (large).
+    #[arg(long, requires = "trace")]
+    pub record_plans: bool,
+    /// Write the run's totals (JSON) here.
+    #[arg(long, value_name = "FILE")]
+    pub metrics: Option<PathBuf>,
+    /// Write the per-step metrics (CSV) here.
+    #[arg(long, value_name = "FILE")]
+    pub per_step: Option<PathBuf>,
+    /// Write a self-contained HTML replay of the run here.
+    #[arg(long, value_name = "FILE")]
+    pub view: Option<PathBuf>,
+    /// Print nothing on success.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// The metrics file: settings, totals, and timings kept apart (they differ between runs).
+#[derive(Serialize)]
+struct MetricsFile<'a> {
+    format: &'static str,
+    version: u32,
+    config: &'a rhoplan::config::Config,
+    metrics: &'a rhoplan::metrics::RunMetrics,
+    /// Not deterministic: left out by determinism checks.
+    timings: &'a rhoplan::metrics::Timings,
+}
+
+/// Run `rhoplan run`.
+pub fn run(args: RunArgs) -> CliResult {
+    for out in [&args.trace, &args.metrics, &args.per_step, &args.view]
+        .into_iter()
+        .flatten()
+    {
+        check_output(out)?;
+    }
+    let Setup {
+        mut config,
+        scenario,
+        source,
+    } = load(&args.scenario)?;
+    config.record_plans = args.record_plans;
+    let mut sim = Simulation::new(&config, scenario).map_err(CliError::input)?;
+    if args.trace.is_some() || args.view.is_some() {
+        sim = sim.with_trace();
+    }
+    let outcome = sim.run();
+    write_outputs(&args, &config, &outcome)?;
+    if !args.quiet {
+        print_summary(&config, &source, &outcome);
+    }
+    Ok(())
+}
+
+fn write_outputs(
+    args: &RunArgs,
+    config: &rhoplan::config::Config,
+    outcome: &RunOutcome,
+) -> CliResult {
+    if let (Some(path), Some(trace)) = (&args.trace, &outcome.trace) {
+        write_atomic(path, |w| {
+            serde_json::to_writer(&mut *w, trace)?;
+            Ok(writeln!(w)?)
+        })?;
+    }
+    if let (Some(path), Some(trace)) = (&args.view, &outcome.trace) {
+        crate::display::write_view(trace, path)?;
+    }
+    if let Some(path) = &args.metrics {
+        let file = MetricsFile {
+            format: "rhoplan-metrics",
+            version: 1,
+            config,
+            metrics: &outcome.metrics,
+            timings: &outcome.timings,
+        };
+        write_atomic(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &file)?;
+            Ok(writeln!(w)?)
+        })?;
+    }
+    if let Some(path) = &args.per_step {
+        write_atomic(path, |w| {
+            let mut csv = csv::Writer::from_writer(w);
+            for s in &outcome.per_step {
+                csv.serialize(s).context("per-step row")?;
+            }
+            csv.flush()?;
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
+fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) {
+    let m = &o.metrics;
+    let t = &o.timings;
+    println!(
+        "rhoplan run: {source}, {} robots, ω {} %, policy {}, {} steps, seed {}",
+        m.robots, config.change_rate, config.policy, m.steps, config.seed
+    );
+    println!(
+        "  cs {} (collision avoidance calls), cf {} (collision search calls)",
+        m.cs, m.cf
+    );
+    println!(
+        "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}",
+        m.collisions_found,
+        m.collisions_repeated,
+        m.collisions_unresolved,
+        m.replans,
+        m.safety_waits
+    );
+    println!(
+        "  executed collisions {}{}",
+        m.executed_collisions,
+        if config.resolution {
+            ""
+        } else {
+            " (resolution off: stage-1 observation)"
+        }
+    );
+    let makespan = m
+        .makespan
+        .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
+    println!(
+        "  arrived {}/{} ({:.0} %), makespan {makespan}, sum of costs {}, sum of path lengths {}",
+        m.arrived,
+        m.robots,
+        m.arrival_rate * 100.0,
+        m.sum_of_costs,
+        m.sum_of_path_lengths
+    );
+    if !m.not_arrived.is_empty() {
+        let list: Vec<String> = m.not_arrived.iter().take(20).map(u32::to_string).collect();
+        let more = m.not_arrived.len().saturating_sub(20);
+        println!(
+            "  not on target at the end: robots {}{}",
+            list.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        );
+    }
+    println!(
+        "  time {:.1} ms (search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
+        t.total_seconds * 1e3,
+        t.search_seconds * 1e3,
+        t.avoidance_seconds * 1e3,
+        t.planning_seconds * 1e3
+    );
+}

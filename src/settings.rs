@@ -1,0 +1,305 @@
+//! From flags and files to the library's settings: the TOML config, the flags that override
+//! it, and the map and scenario files.
+//!
+//! Argument handling has two stages: clap reads raw flags, then [`load`] validates them
+//! together with the config file into a [`Setup`] the library can run.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use clap::Args;
+use rhoplan::config::Config;
+use rhoplan::distribution::Assignment;
+use rhoplan::environment::ChangeMode;
+use rhoplan::map::formats::{check_scen, parse_movingai_map, parse_scen, parse_text_grid};
+use rhoplan::map::{Grid, Position};
+use rhoplan::planning::PlannerKind;
+use rhoplan::range::RangePolicy;
+use rhoplan::scenario::Scenario;
+use serde::Deserialize;
+
+use crate::error::{CliError, CliResult};
+use crate::files::read_text;
+
+/// The flags that describe one scenario (shared by `run`; each overrides the config file).
+#[derive(Debug, Clone, Default, Args)]
+pub struct ScenarioFlags {
+    /// TOML config file: a `[simulation]` table of settings and an optional `[map]` table
+    /// (`file`, `scen`, relative to the config file). Unknown keys are an error.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Size of a generated map, W×H (e.g. 50x50).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Number of robots n.
+    #[arg(long, value_name = "N")]
+    pub robots: Option<usize>,
+    /// α: obstacle share of a generated map, in % (0 to < 100).
+    #[arg(long, value_name = "PCT")]
+    pub obstacles: Option<f64>,
+    /// ω: rate of map change, in % of the dynamic obstacles per step (0–100).
+    #[arg(long, value_name = "PCT")]
+    pub change_rate: Option<f64>,
+    /// How obstacles change: move, teleport or mixed.
+    #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
+    pub change_mode: Option<ChangeMode>,
+    /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive.
+    #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
+    pub policy: Option<RangePolicy>,
+    /// Number of simulation steps.
+    #[arg(long, value_name = "N")]
+    pub steps: Option<u32>,
+    /// Master seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Trajectory planner: bfs (the paper's) or astar.
+    #[arg(long, value_name = "KIND", value_parser = parse_planner)]
+    pub planner: Option<PlannerKind>,
+    /// Target distribution: random, optimal or in-order.
+    #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
+    pub assignment: Option<Assignment>,
+    /// Map file: MovingAI `.map`, or a plain text grid (any other extension).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// MovingAI `.scen` file with the robots' starts and goals (needs --map).
+    #[arg(long, value_name = "FILE", requires = "map")]
+    pub scen: Option<PathBuf>,
+    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls).
+    #[arg(long, value_name = "PCT")]
+    pub dynamic_share: Option<f64>,
+    /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
+    #[arg(long)]
+    pub no_resolution: bool,
+}
+
+/// Parse `WxH`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X', '×'])
+        .ok_or_else(|| format!("'{s}' is not a size W×H such as 50x50"))?;
+    let side = |v: &str| -> Result<u32, String> {
+        match v.trim().parse::<u32>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(format!("'{s}': each side must be a whole number ≥ 1")),
+        }
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+/// Parse a range policy.
+pub fn parse_policy(s: &str) -> Result<RangePolicy, String> {
+    s.parse()
+        .map_err(|e: rhoplan::range::RangeError| e.to_string())
+}
+
+fn parse_enum<T: for<'de> Deserialize<'de>>(
+    s: &str,
+    what: &str,
+    options: &str,
+) -> Result<T, String> {
+    T::deserialize(serde::de::value::StrDeserializer::<serde::de::value::Error>::new(s))
+        .map_err(|_| format!("unknown {what} '{s}' (expected {options})"))
+}
+
+fn parse_change_mode(s: &str) -> Result<ChangeMode, String> {
+    parse_enum(s, "change mode", "move, teleport or mixed")
+}
+
+fn parse_planner(s: &str) -> Result<PlannerKind, String> {
+    parse_enum(s, "planner", "bfs or astar")
+}
+
+fn parse_assignment(s: &str) -> Result<Assignment, String> {
+    parse_enum(s, "assignment", "random, optimal or in-order")
+}
+
+/// A config file: the library's settings and where the map comes from.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    #[serde(default)]
+    simulation: Config,
+    #[serde(default)]
+    map: MapSection,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapSection {
+    file: Option<PathBuf>,
+    scen: Option<PathBuf>,
+}
+
+/// A validated setup, ready to simulate.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The settings.
+    pub config: Config,
+    /// The scenario (map, dynamic obstacles, starts, targets).
+    pub scenario: Scenario,
+    /// Where the map came from, for the summary.
+    pub source: String,
+}
+
+/// Read a TOML config file into settings and map paths (relative to the file).
+fn read_config(path: &Path) -> CliResult<(Config, MapSection)> {
+    let text = read_text(path)?;
+    let file: ConfigFile = toml::from_str(&text).map_err(|e| {
+        let place = e
+            .span()
+            .map(|span| {
+                let (line, col) = line_col(&text, span.start);
+                format!(":{line}:{col}")
+            })
+            .unwrap_or_default();
+        CliError::input(anyhow!("{}{place}: {}", path.display(), e.message()))
+    })?;
+    let base = path.parent().unwrap_or(Path::new(""));
+    let map = MapSection {
+        file: file.map.file.map(|p| base.join(p)),
+        scen: file.map.scen.map(|p| base.join(p)),
+    };
+    Ok((file.simulation, map))
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Read a map file: MovingAI `.map` by extension, a plain text grid otherwise.
+pub fn read_map(path: &Path, limit: u64) -> CliResult<Grid> {
+    let text = read_text(path)?;
+    let movingai = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("map"));
+    let parsed = if movingai {
+        parse_movingai_map(&text, limit)
+    } else {
+        parse_text_grid(&text, limit)
+    };
+    parsed.map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))
+}
+
+/// Read a `.scen` file and check it against its map; returns the start/goal pairs.
+pub fn read_scen(
+    path: &Path,
+    grid: &Grid,
+    map_path: &Path,
+) -> CliResult<Vec<(Position, Position)>> {
+    let text = read_text(path)?;
+    let entries =
+        parse_scen(&text).map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))?;
+    let map_name = map_path.file_name().and_then(|n| n.to_str());
+    check_scen(&entries, grid, map_name)
+        .map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))?;
+    Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
+}
+
+/// Combine the config file and the flags into a validated setup.
+pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
+    let (mut config, mut map) = match &flags.config {
+        Some(path) => read_config(path)?,
+        None => (Config::default(), MapSection::default()),
+    };
+    if let Some((w, h)) = flags.size {
+        config.width = w;
+        config.height = h;
+    }
+    macro_rules! take {
+        ($flag:ident => $field:ident) => {
+            if let Some(v) = flags.$flag {
+                config.$field = v;
+            }
+        };
+    }
+    take!(robots => robots);
+    take!(obstacles => obstacle_share);
+    take!(change_rate => change_rate);
+    take!(change_mode => change_mode);
+    take!(policy => policy);
+    take!(steps => steps);
+    take!(seed => seed);
+    take!(planner => planner);
+    take!(dynamic_share => dynamic_share);
+    if flags.assignment.is_some() {
+        config.assignment = flags.assignment;
+    }
+    if flags.no_resolution {
+        config.resolution = false;
+    }
+    if flags.map.is_some() {
+        map.file.clone_from(&flags.map);
+        map.scen.clone_from(&flags.scen);
+    }
+    config
+        .validate()
+        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+    let (scenario, source) = match &map.file {
+        None => {
+            if map.scen.is_some() {
+                return Err(CliError::input(anyhow!("a scenario file needs a map file")));
+            }
+            let s = Scenario::generate(&config).map_err(CliError::input)?;
+            let source = format!(
+                "generated {}×{} map, α {} %",
+                config.width, config.height, config.obstacle_share
+            );
+            (s, source)
+        }
+        Some(path) => {
+            let grid = read_map(path, config.max_cells)?;
+            let pairs = match &map.scen {
+                Some(scen) => Some(read_scen(scen, &grid, path)?),
+                None => None,
+            };
+            let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
+            let s = Scenario::from_map(grid, &config, pairs.as_deref())
+                .map_err(|e| CliError::input(anyhow!("{}: {e}", path.display())))?;
+            (s, source)
+        }
+    };
+    Ok(Setup {
+        config,
+        scenario,
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("50x40"), Ok((50, 40)));
+        assert_eq!(parse_size("7×3"), Ok((7, 3)));
+        assert!(parse_size("0x5").is_err());
+        assert!(parse_size("50").is_err());
+        assert!(parse_size("ax5").is_err());
+    }
+
+    #[test]
+    fn enums_parse_with_clear_errors() {
+        assert_eq!(parse_change_mode("mixed"), Ok(ChangeMode::Mixed));
+        assert_eq!(parse_planner("astar"), Ok(PlannerKind::AStar));
+        assert_eq!(parse_assignment("in-order"), Ok(Assignment::InOrder));
+        assert!(parse_planner("dijkstra")
+            .unwrap_err()
+            .contains("bfs or astar"));
+    }
+
+    #[test]
+    fn config_errors_carry_file_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.toml");
+        std::fs::write(&p, "[simulation]\nrobots = 5\nrobts = 3\n").unwrap();
+        let e = read_config(&p).unwrap_err();
+        assert_eq!(e.code, 2);
+        let msg = e.to_string();
+        assert!(msg.contains("c.toml:3:1"), "{msg}");
+        assert!(msg.contains("robts"), "{msg}");
+    }
+}
