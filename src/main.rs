@@ -6,6 +6,7 @@
 mod display;
 mod error;
 mod files;
+mod font;
 mod paper;
 mod run;
 mod settings;
