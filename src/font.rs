@@ -6,7 +6,6 @@ use std::sync::OnceLock;
 use plotters::style::{register_font, FontStyle};
 
 /// The family name under which the embedded font is registered with plotters.
-#[expect(dead_code, reason = "used once the plots land")]
 pub const FAMILY: &str = "sans-serif";
 
 /// Register the embedded font with plotters (once; later calls do nothing).
