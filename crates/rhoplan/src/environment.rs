@@ -93,8 +93,14 @@ impl DynamicEnvironment {
         if m == 0 {
             return MapChange::default();
         }
-        let chosen = rand::seq::index::sample(rng, self.dynamic.len(), m);
-        for i in chosen.iter() {
+        // The m changed obstacles: a partial Fisher–Yates shuffle of the obstacle order (the
+        // first m after the shuffle), without replacement.
+        let len = self.dynamic.len();
+        for k in 0..m {
+            let j = rng.random_range(k..len);
+            self.dynamic.swap(k, j);
+        }
+        for i in 0..m {
             let from = self.dynamic[i];
             let teleport = match self.mode {
                 ChangeMode::Move => false,

@@ -8,7 +8,7 @@
 //! Ties are broken in the fixed neighbour order N, E, S, W, so results are deterministic.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap, VecDeque};
+use std::collections::{BinaryHeap, HashMap};
 
 use serde::{Deserialize, Serialize};
 
@@ -34,9 +34,18 @@ pub struct TrajectoryPlanner {
     parent: Vec<Cell>,
     g: Vec<u32>,
     generation: u32,
-    queue: VecDeque<Cell>,
+    queue: Vec<Cell>,
     heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)>,
+    /// Per cell: which of the neighbours N, E, S, W lie on the map (bits 0–3), and the index
+    /// offsets of those directions; computed once per map size so the search loop needs no
+    /// division or bounds test.
+    sides: Vec<u8>,
+    width: u32,
+    layered: LayeredBfs,
 }
+
+/// Bits of [`TrajectoryPlanner::sides`], in the neighbour order N, E, S, W.
+const SIDE_BITS: [u8; 4] = [1, 2, 4, 8];
 
 impl TrajectoryPlanner {
     /// A planner of the given kind for grids of `cells` cells.
@@ -47,8 +56,31 @@ impl TrajectoryPlanner {
             parent: vec![0; cells],
             g: vec![0; cells],
             generation: 0,
-            queue: VecDeque::new(),
+            queue: Vec::new(),
             heap: BinaryHeap::new(),
+            sides: Vec::new(),
+            width: 0,
+            layered: LayeredBfs::default(),
+        }
+    }
+
+    fn prepare(&mut self, grid: &Grid) {
+        if self.sides.len() != grid.len() || self.width != grid.width() {
+            let (w, h) = (grid.width(), grid.height());
+            self.width = w;
+            self.sides = (0..grid.len() as u32)
+                .map(|c| {
+                    let (x, y) = (c % w, c / w);
+                    u8::from(y > 0)
+                        | u8::from(x + 1 < w) << 1
+                        | u8::from(y + 1 < h) << 2
+                        | u8::from(x > 0) << 3
+                })
+                .collect();
+            self.stamp = vec![0; grid.len()];
+            self.parent = vec![0; grid.len()];
+            self.g = vec![0; grid.len()];
+            self.generation = 0;
         }
     }
 
@@ -83,11 +115,25 @@ impl TrajectoryPlanner {
         if from == to {
             return Some(vec![from]);
         }
-        let found = match self.kind {
-            PlannerKind::Bfs => self.bfs(grid, from, to),
-            PlannerKind::AStar => self.astar(grid, from, to),
-        };
-        found.then(|| self.reconstruct(from, to))
+        match self.kind {
+            PlannerKind::Bfs => self.layered.search(grid, from, to),
+            PlannerKind::AStar => self
+                .astar(grid, from, to)
+                .then(|| self.reconstruct(from, to)),
+        }
+    }
+
+    /// The same search with a FIFO queue of cells (one cell at a time): the textbook
+    /// breadth-first search, kept as the reference of the bit-parallel one that
+    /// [`TrajectoryPlanner::plan`] uses. Shortest, like it, though ties may go another way.
+    pub fn plan_with_queue(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
+        if grid.is_blocked(from) || grid.is_blocked(to) {
+            return None;
+        }
+        if from == to {
+            return Some(vec![from]);
+        }
+        self.bfs(grid, from, to).then(|| self.reconstruct(from, to))
     }
 
     fn reconstruct(&self, from: Cell, to: Cell) -> Vec<Cell> {
@@ -102,29 +148,41 @@ impl TrajectoryPlanner {
     }
 
     fn bfs(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
+        self.prepare(grid);
         self.next_generation();
         let generation = self.generation;
+        let blocked = grid.blocked_cells();
+        let w = self.width as i64;
+        let offsets = [-w, 1, w, -1];
         self.queue.clear();
         self.stamp[from as usize] = generation;
-        self.queue.push_back(from);
-        while let Some(c) = self.queue.pop_front() {
-            for n in grid.neighbours(c) {
-                let slot = n as usize;
-                if self.stamp[slot] == generation || grid.is_blocked(n) {
+        self.queue.push(from);
+        let mut head = 0;
+        while head < self.queue.len() {
+            let c = self.queue[head];
+            head += 1;
+            let sides = self.sides[c as usize];
+            for (bit, off) in SIDE_BITS.iter().zip(offsets) {
+                if sides & bit == 0 {
                     continue;
                 }
-                self.stamp[slot] = generation;
-                self.parent[slot] = c;
-                if n == to {
+                let n = (i64::from(c) + off) as usize;
+                if self.stamp[n] == generation || blocked[n] {
+                    continue;
+                }
+                self.stamp[n] = generation;
+                self.parent[n] = c;
+                if n as Cell == to {
                     return true;
                 }
-                self.queue.push_back(n);
+                self.queue.push(n as Cell);
             }
         }
         false
     }
 
     fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
+        self.prepare(grid);
         self.next_generation();
         let generation = self.generation;
         self.heap.clear();
@@ -165,17 +223,138 @@ impl TrajectoryPlanner {
         }
         self.queue.clear();
         dist[from as usize] = 0;
-        self.queue.push_back(from);
-        while let Some(c) = self.queue.pop_front() {
+        self.queue.push(from);
+        let mut head = 0;
+        while head < self.queue.len() {
+            let c = self.queue[head];
+            head += 1;
             let d = dist[c as usize] + 1;
             for n in grid.passable_neighbours(c) {
                 if dist[n as usize] == u32::MAX {
                     dist[n as usize] = d;
-                    self.queue.push_back(n);
+                    self.queue.push(n);
                 }
             }
         }
         dist
+    }
+}
+
+/// Breadth-first search by layers of bits: each layer (the cells at distance d) is a bitmap of
+/// the rows it spans, and the next layer is its 4-neighbour spread (shifts within and across
+/// 64-bit words, and the rows above and below), masked by the passable cells not yet reached.
+/// A whole row of 64 cells takes a few word operations instead of 64 queue steps. The path is
+/// read back from the target through the layers, taking at each step the first neighbour (in
+/// the order N, E, S, W) that lies on the layer before.
+#[derive(Debug, Clone, Default)]
+struct LayeredBfs {
+    reached: Vec<u64>,
+    /// The layers' rows, one after the other.
+    layers: Vec<u64>,
+    /// Per layer: first row, last row, offset in `layers`.
+    bands: Vec<(u32, u32, usize)>,
+}
+
+impl LayeredBfs {
+    fn bit(&self, words: usize, layer: usize, x: u32, y: u32) -> bool {
+        let (lo, hi, off) = self.bands[layer];
+        if y < lo || y > hi {
+            return false;
+        }
+        let word = self.layers[off + (y - lo) as usize * words + x as usize / 64];
+        word >> (x % 64) & 1 == 1
+    }
+
+    /// A shortest path from `from` to `to` (both passable and distinct), or `None`.
+    fn search(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
+        let (w, h) = (grid.width(), grid.height());
+        let words = grid.row_words();
+        let free = grid.passable_bits();
+        let (f, t) = (grid.position(from), grid.position(to));
+        self.reached.clear();
+        self.reached.resize(words * h as usize, 0);
+        self.layers.clear();
+        self.bands.clear();
+        self.layers.resize(words, 0);
+        self.layers[f.x as usize / 64] |= 1 << (f.x % 64);
+        self.reached[f.y as usize * words + f.x as usize / 64] |= 1 << (f.x % 64);
+        self.bands.push((f.y, f.y, 0));
+        loop {
+            let (lo, hi, off) = *self.bands.last().expect("layer 0 is there");
+            let (nlo, nhi) = (lo.saturating_sub(1), (hi + 1).min(h - 1));
+            let noff = self.layers.len();
+            let band_rows = (nhi - nlo + 1) as usize;
+            self.layers.resize(noff + band_rows * words, 0);
+            let (done, fresh) = self.layers.split_at_mut(noff);
+            let row = |yy: u32, k: usize| -> u64 {
+                if yy < lo || yy > hi || k >= words {
+                    0
+                } else {
+                    done[off + (yy - lo) as usize * words + k]
+                }
+            };
+            let mut any = false;
+            if words == 1 {
+                // One word per row (maps up to 64 wide): no carries between words.
+                let row = |yy: u32| -> u64 {
+                    if yy < lo || yy > hi {
+                        0
+                    } else {
+                        done[off + (yy - lo) as usize]
+                    }
+                };
+                for (r, y) in (nlo..=nhi).enumerate() {
+                    let c = row(y);
+                    let up = if y > 0 { row(y - 1) } else { 0 };
+                    let i = y as usize;
+                    let new = ((c << 1) | (c >> 1) | up | row(y + 1)) & free[i] & !self.reached[i];
+                    self.reached[i] |= new;
+                    any |= new != 0;
+                    fresh[r] = new;
+                }
+            }
+            for (r, y) in (nlo..=nhi).enumerate().filter(|_| words > 1) {
+                for k in 0..words {
+                    let c = row(y, k);
+                    let prev = if k > 0 { row(y, k - 1) } else { 0 };
+                    let east = (c << 1) | (prev >> 63);
+                    let west = (c >> 1) | (row(y, k + 1) << 63);
+                    let up = if y > 0 { row(y - 1, k) } else { 0 };
+                    let down = row(y + 1, k);
+                    let i = y as usize * words + k;
+                    let new = (east | west | up | down) & free[i] & !self.reached[i];
+                    self.reached[i] |= new;
+                    any |= new != 0;
+                    fresh[r * words + k] = new;
+                }
+            }
+            if !any {
+                return None;
+            }
+            self.bands.push((nlo, nhi, noff));
+            let last = self.bands.len() - 1;
+            if self.bit(words, last, t.x, t.y) {
+                let mut path = vec![to];
+                let (mut x, mut y) = (t.x, t.y);
+                for layer in (0..last).rev() {
+                    let options = [
+                        (y > 0).then(|| (x, y.wrapping_sub(1))),
+                        (x + 1 < w).then(|| (x + 1, y)),
+                        (y + 1 < h).then(|| (x, y + 1)),
+                        (x > 0).then(|| (x.wrapping_sub(1), y)),
+                    ];
+                    let (nx, ny) = options
+                        .into_iter()
+                        .flatten()
+                        .find(|&(ox, oy)| self.bit(words, layer, ox, oy))
+                        .expect("every cell of layer d + 1 has a neighbour on layer d");
+                    (x, y) = (nx, ny);
+                    path.push(grid.cell(x, y));
+                }
+                path.reverse();
+                return Some(path);
+            }
+        }
     }
 }
 
@@ -272,9 +451,11 @@ mod tests {
             );
             let p1 = bfs.plan(&grid, a, b);
             let p2 = astar.plan(&grid, a, b);
-            assert_eq!(p1.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
-            assert_eq!(p2.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
-            for p in [p1, p2].into_iter().flatten() {
+            let p3 = bfs.plan_with_queue(&grid, a, b);
+            for p in [&p1, &p2, &p3] {
+                assert_eq!(p.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
+            }
+            for p in [p1, p2, p3].into_iter().flatten() {
                 assert_eq!((p[0], *p.last().unwrap()), (a, b));
                 assert!(p.windows(2).all(|w| grid.manhattan(w[0], w[1]) == 1));
                 assert!(p.iter().all(|&c| grid.is_passable(c)));

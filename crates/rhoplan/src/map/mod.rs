@@ -77,6 +77,11 @@ pub struct Grid {
     height: u32,
     blocked: Vec<bool>,
     obstacles: usize,
+    /// Words of 64 bits per row in [`Grid::passable_bits`].
+    row_words: usize,
+    /// The passable cells as bits, row by row (bit x % 64 of word x / 64 of the row), kept in
+    /// step with `blocked` for the bit-parallel breadth-first search.
+    passable: Vec<u64>,
 }
 
 impl Grid {
@@ -111,11 +116,20 @@ impl Grid {
                 limit,
             });
         }
+        let row_words = (width as usize).div_ceil(64);
+        let mut passable = vec![0u64; row_words * height as usize];
+        for row in passable.chunks_mut(row_words) {
+            for x in 0..width as usize {
+                row[x / 64] |= 1 << (x % 64);
+            }
+        }
         Ok(Self {
             width: width as u32,
             height: height as u32,
             blocked: vec![false; cells as usize],
             obstacles: 0,
+            row_words,
+            passable,
         })
     }
 
@@ -185,12 +199,27 @@ impl Grid {
         let slot = &mut self.blocked[cell as usize];
         if *slot != blocked {
             *slot = blocked;
+            let (x, y) = ((cell % self.width) as usize, (cell / self.width) as usize);
+            let word = &mut self.passable[y * self.row_words + x / 64];
             if blocked {
                 self.obstacles += 1;
+                *word &= !(1 << (x % 64));
             } else {
                 self.obstacles -= 1;
+                *word |= 1 << (x % 64);
             }
         }
+    }
+
+    /// Words of 64 bits per row of [`Grid::passable_bits`]: ⌈W / 64⌉.
+    pub fn row_words(&self) -> usize {
+        self.row_words
+    }
+
+    /// The passable cells as a bitmap, [`Grid::row_words`] words per row, row after row; bit
+    /// `x % 64` of word `x / 64` of row y is set when cell (x, y) is passable.
+    pub fn passable_bits(&self) -> &[u64] {
+        &self.passable
     }
 
     /// The obstacle flags, one per cell in index order.
@@ -347,6 +376,9 @@ mod tests {
         assert_eq!(g.obstacle_count(), 2);
         g.set_blocked(3, false);
         assert_eq!(g.obstacle_count(), 1);
+        // The bitmap follows: only cell 5 = (1, 1) is clear in its row.
+        assert_eq!(g.row_words(), 1);
+        assert_eq!(g.passable_bits(), &[0b1111, 0b1101, 0b1111, 0b1111]);
         assert_eq!(g.obstacles().collect::<Vec<_>>(), vec![5]);
     }
 
