@@ -122,16 +122,28 @@ impl DynamicEnvironment {
             }
         }
         let mut change = MapChange::default();
-        self.touched.sort_unstable();
-        for &c in &self.touched {
-            let was = self.before[c as usize] == 1;
-            let is = grid.is_blocked(c);
+        let mut diff = |c: Cell, before: &mut u8| {
+            let (was, is) = (*before == 1, grid.is_blocked(c));
             if was && !is {
                 change.removed.push(c);
             } else if !was && is {
                 change.added.push(c);
             }
-            self.before[c as usize] = UNTOUCHED;
+            *before = UNTOUCHED;
+        };
+        // The difference in index order: sort the touched cells when they are few, sweep the
+        // whole map when they are many (cheaper than sorting then).
+        if self.touched.len() * 4 < self.before.len() {
+            self.touched.sort_unstable();
+            for &c in &self.touched {
+                diff(c, &mut self.before[c as usize]);
+            }
+        } else {
+            for (c, before) in self.before.iter_mut().enumerate() {
+                if *before != UNTOUCHED {
+                    diff(c as Cell, before);
+                }
+            }
         }
         self.touched.clear();
         change

@@ -8,7 +8,9 @@
 //! Ties are broken in the fixed neighbour order N, E, S, W, so results are deterministic.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use rustc_hash::FxHashMap;
 
 use serde::{Deserialize, Serialize};
 
@@ -253,6 +255,9 @@ struct LayeredBfs {
     layers: Vec<u64>,
     /// Per layer: first row, last row, offset in `layers`.
     bands: Vec<(u32, u32, usize)>,
+    /// One-word rows only: the last layer over all rows, padded by an empty row above and
+    /// below, so that the spread needs no bounds tests.
+    padded: Vec<u64>,
 }
 
 impl LayeredBfs {
@@ -295,23 +300,28 @@ impl LayeredBfs {
             };
             let mut any = false;
             if words == 1 {
-                // One word per row (maps up to 64 wide): no carries between words.
-                let row = |yy: u32| -> u64 {
-                    if yy < lo || yy > hi {
-                        0
-                    } else {
-                        done[off + (yy - lo) as usize]
-                    }
-                };
-                for (r, y) in (nlo..=nhi).enumerate() {
-                    let c = row(y);
-                    let up = if y > 0 { row(y - 1) } else { 0 };
-                    let i = y as usize;
-                    let new = ((c << 1) | (c >> 1) | up | row(y + 1)) & free[i] & !self.reached[i];
-                    self.reached[i] |= new;
+                // One word per row (maps up to 64 wide): no carries between words. `padded`
+                // holds the last layer at rows 1..=H (the band grows every layer, so every
+                // row written before is overwritten or still holds the last layer).
+                let padded = &mut self.padded;
+                if padded.len() != h as usize + 2 {
+                    padded.clear();
+                    padded.resize(h as usize + 2, 0);
+                }
+                if lo == hi && self.bands.len() == 1 {
+                    padded.iter_mut().for_each(|w| *w = 0);
+                    padded[lo as usize + 1] = done[off];
+                }
+                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
+                    let c = padded[y + 1];
+                    let new = ((c << 1) | (c >> 1) | padded[y] | padded[y + 2])
+                        & free[y]
+                        & !self.reached[y];
+                    self.reached[y] |= new;
                     any |= new != 0;
                     fresh[r] = new;
                 }
+                padded[nlo as usize + 1..=nhi as usize + 1].copy_from_slice(fresh);
             }
             for (r, y) in (nlo..=nhi).enumerate().filter(|_| words > 1) {
                 for k in 0..words {
@@ -387,7 +397,7 @@ pub fn space_time_plan<R: Reservations>(
         return None;
     }
     // State (cell, time); parents keyed by state. Only looked up, never iterated.
-    let mut parent: HashMap<(Cell, u32), (Cell, u32)> = HashMap::new();
+    let mut parent: FxHashMap<(Cell, u32), (Cell, u32)> = FxHashMap::default();
     let mut heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)> = BinaryHeap::new();
     heap.push((Reverse(grid.manhattan(from, to)), 0, Reverse(from)));
     parent.insert((from, start), (from, start));

@@ -75,6 +75,9 @@ pub struct Simulation {
     horizons: Vec<u32>,
     scratch: Vec<u32>,
     next: Vec<Cell>,
+    found: Vec<Collision>,
+    failed: Vec<Collision>,
+    ranks: Vec<usize>,
 }
 
 impl Simulation {
@@ -150,6 +153,9 @@ impl Simulation {
             horizons: vec![u32::MAX; n],
             scratch: Vec::new(),
             next: vec![0; n],
+            found: Vec::new(),
+            failed: Vec::new(),
+            ranks: vec![0; n],
             positions: starts,
             targets,
             grid,
@@ -339,7 +345,9 @@ impl Simulation {
             }
         }
         self.timings.search_seconds += searching.elapsed().as_secs_f64();
-        let found: Vec<Collision> = self.search.known().iter().copied().collect();
+        let mut found = std::mem::take(&mut self.found);
+        found.clear();
+        found.extend(self.search.known().iter().copied());
         m.collisions_found = found.len() as u32;
         m.collisions_repeated = found
             .iter()
@@ -405,7 +413,8 @@ impl Simulation {
         if self.trace.is_some() {
             self.record(&m, &change, range, &found, &held, &replanned);
         }
-        self.previous_found = found;
+        std::mem::swap(&mut self.previous_found, &mut found);
+        self.found = found;
         self.totals.add_step(&m);
         self.per_step.push(m.clone());
         m
@@ -415,7 +424,8 @@ impl Simulation {
     fn avoid(&mut self, range: Range, now: u32, m: &mut StepMetrics) {
         let n = self.positions.len();
         let budget = self.config.max_calls_per_robot as usize * n.max(1);
-        let mut failed: Vec<Collision> = Vec::new();
+        let mut failed = std::mem::take(&mut self.failed);
+        failed.clear();
         let started = Instant::now();
         let mut search_time = 0.0;
         loop {
@@ -468,6 +478,7 @@ impl Simulation {
                 c.time <= horizons[c.robots.0 as usize] || c.time <= horizons[c.robots.1 as usize]
             })
             .count() as u32;
+        self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
@@ -499,7 +510,8 @@ impl Simulation {
         for f in &mut self.found_times {
             f.clear();
         }
-        let mut ranks = vec![0usize; self.positions.len()];
+        let ranks = &mut self.ranks;
+        ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.
         for c in self.search.known() {
             for r in [c.robots.0, c.robots.1] {
