@@ -195,6 +195,8 @@ impl Reservations for IndexView<'_> {
 pub struct CollisionSearch {
     index: SpaceTimeIndex,
     known: BTreeSet<Collision>,
+    /// The known collisions of each robot (each collision is in both robots' sets).
+    by_robot: Vec<BTreeSet<Collision>>,
     raw: Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     found: Vec<Collision>,
 }
@@ -203,9 +205,11 @@ impl CollisionSearch {
     /// A search over `paths` (robot k's at index k) on a map of `cells` cells; nothing is
     /// known until the paths are searched.
     pub fn new(cells: usize, paths: Vec<Path>) -> Self {
+        let robots = paths.len();
         Self {
             index: SpaceTimeIndex::new(cells, paths),
             known: BTreeSet::new(),
+            by_robot: vec![BTreeSet::new(); robots],
             raw: Vec::new(),
             found: Vec::new(),
         }
@@ -227,13 +231,21 @@ impl CollisionSearch {
         &self.known
     }
 
+    /// The known collisions of robot `robot`, ordered by time.
+    pub fn collisions_of(&self, robot: u32) -> &BTreeSet<Collision> {
+        &self.by_robot[robot as usize]
+    }
+
     /// Forget the collisions at or before `now` (time has passed them).
     pub fn forget_past(&mut self, now: u32) {
         while let Some(first) = self.known.first() {
             if first.time > now {
                 break;
             }
-            self.known.pop_first();
+            if let Some(c) = self.known.pop_first() {
+                self.by_robot[c.robots.0 as usize].remove(&c);
+                self.by_robot[c.robots.1 as usize].remove(&c);
+            }
         }
     }
 
@@ -241,10 +253,17 @@ impl CollisionSearch {
     /// `robot`'s path with the other paths after time `now`, and replace its known collisions
     /// by them. Returns how many were found.
     pub fn search(&mut self, robot: u32, now: u32) -> usize {
-        self.known.retain(|c| !c.involves(robot));
+        for c in std::mem::take(&mut self.by_robot[robot as usize]) {
+            self.known.remove(&c);
+            self.by_robot[c.other(robot) as usize].remove(&c);
+        }
         find_collisions(&self.index, robot, now, &mut self.raw, &mut self.found);
         let n = self.found.len();
-        self.known.extend(self.found.drain(..));
+        for c in self.found.drain(..) {
+            self.known.insert(c);
+            self.by_robot[c.robots.0 as usize].insert(c);
+            self.by_robot[c.robots.1 as usize].insert(c);
+        }
         n
     }
 }

@@ -268,25 +268,46 @@ impl RangePolicy {
 }
 
 /// The horizon h_k of a robot: the time of its ρ-th nearest collision, counting its kept
-/// resolutions (times after now) and the collisions now found on its path.
+/// resolutions and the collisions now found on its path, both after `now`.
 ///
-/// `times` is scratch space: it is overwritten. Returns `u32::MAX` (everything in range) when
-/// the robot has fewer than ρ of them, or for an unlimited range.
-pub fn horizon(range: Range, now: u32, kept: &[u32], found: &[u32], times: &mut Vec<u32>) -> u32 {
+/// `kept` and `found` must each be sorted by time (a robot's known collisions are); only their
+/// first ρ entries are read. Returns `u32::MAX` (everything in range) when the robot has fewer
+/// than ρ of them, or for an unlimited range.
+pub fn horizon(range: Range, now: u32, kept: &[u32], found: impl IntoIterator<Item = u32>) -> u32 {
     match range {
         Range::Unlimited => u32::MAX,
         Range::Window(w) => now.saturating_add(w),
         Range::Collisions(rho) => {
-            times.clear();
-            times.extend(kept.iter().copied().filter(|&t| t > now));
-            times.extend(found.iter().copied().filter(|&t| t > now));
-            let rho = rho as usize;
-            if times.len() < rho {
-                return u32::MAX;
+            let mut kept = kept.iter().copied().filter(|&t| t > now).peekable();
+            let mut found = found.into_iter().filter(|&t| t > now).peekable();
+            let mut nth = u32::MAX;
+            for _ in 0..rho {
+                nth = match (kept.peek(), found.peek()) {
+                    (Some(&k), Some(&f)) if k <= f => {
+                        kept.next();
+                        k
+                    }
+                    (_, Some(&f)) => {
+                        found.next();
+                        f
+                    }
+                    (Some(&k), None) => {
+                        kept.next();
+                        k
+                    }
+                    (None, None) => return u32::MAX,
+                };
             }
-            let (_, nth, _) = times.select_nth_unstable(rho - 1);
-            *nth
+            nth
         }
+    }
+}
+
+/// Keep only the ρ nearest resolutions of a robot (`kept` sorted by time): a nearer
+/// resolution takes the slot of the farthest one, so a robot never keeps more than ρ.
+pub fn trim_kept(range: Range, kept: &mut Vec<u32>) {
+    if let Range::Collisions(rho) = range {
+        kept.truncate(rho as usize);
     }
 }
 
@@ -356,27 +377,25 @@ mod tests {
 
     #[test]
     fn horizon_counts_kept_and_found() {
-        let mut scratch = Vec::new();
         // ρ = 2, kept resolution at 7, found collisions at 5 and 9: h = 7.
-        assert_eq!(
-            horizon(Range::Collisions(2), 3, &[7], &[9, 5], &mut scratch),
-            7
-        );
+        assert_eq!(horizon(Range::Collisions(2), 3, &[7], [5, 9]), 7);
         // A kept resolution in the past frees its slot.
-        assert_eq!(
-            horizon(Range::Collisions(2), 8, &[7], &[9, 12], &mut scratch),
-            12
-        );
+        assert_eq!(horizon(Range::Collisions(2), 8, &[7], [9, 12]), 12);
         // Fewer than ρ: everything is in range.
-        assert_eq!(
-            horizon(Range::Collisions(3), 0, &[], &[4], &mut scratch),
-            u32::MAX
-        );
-        assert_eq!(horizon(Range::Window(5), 10, &[], &[], &mut scratch), 15);
-        assert_eq!(
-            horizon(Range::Unlimited, 0, &[], &[1], &mut scratch),
-            u32::MAX
-        );
+        assert_eq!(horizon(Range::Collisions(3), 0, &[], [4]), u32::MAX);
+        assert_eq!(horizon(Range::Window(5), 10, &[], []), 15);
+        assert_eq!(horizon(Range::Unlimited, 0, &[], [1]), u32::MAX);
+        // Ties between a kept resolution and a found collision count both.
+        assert_eq!(horizon(Range::Collisions(2), 0, &[4], [4, 9]), 4);
+    }
+
+    #[test]
+    fn trimming_keeps_the_nearest() {
+        let mut kept = vec![3, 5, 8];
+        trim_kept(Range::Collisions(2), &mut kept);
+        assert_eq!(kept, vec![3, 5]);
+        trim_kept(Range::Unlimited, &mut kept);
+        assert_eq!(kept, vec![3, 5]);
     }
 
     #[test]

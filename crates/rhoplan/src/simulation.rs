@@ -24,7 +24,7 @@ use crate::metrics::{RunMetrics, StepMetrics, Timings, RANKS};
 use crate::motion::{executed_collisions, MotionControl};
 use crate::path::Path;
 use crate::planning::TrajectoryPlanner;
-use crate::range::{horizon, Range};
+use crate::range::{horizon, trim_kept, Range};
 use crate::scenario::{rng, Scenario, ScenarioError, Stream};
 use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
 
@@ -71,9 +71,6 @@ pub struct Simulation {
     timings: Timings,
     trace: Option<Trace>,
     // Scratch buffers of the step.
-    found_times: Vec<Vec<u32>>,
-    horizons: Vec<u32>,
-    scratch: Vec<u32>,
     next: Vec<Cell>,
     found: Vec<Collision>,
     failed: Vec<Collision>,
@@ -149,9 +146,6 @@ impl Simulation {
             per_step: Vec::new(),
             timings: Timings::default(),
             trace: None,
-            found_times: vec![Vec::new(); n],
-            horizons: vec![u32::MAX; n],
-            scratch: Vec::new(),
             next: vec![0; n],
             found: Vec::new(),
             failed: Vec::new(),
@@ -361,6 +355,7 @@ impl Simulation {
         );
         for kept in &mut self.kept {
             kept.retain(|&u| u > now);
+            trim_kept(range, kept);
         }
         if self.config.resolution {
             self.avoid(range, now, &mut m);
@@ -429,16 +424,11 @@ impl Simulation {
         let started = Instant::now();
         let mut search_time = 0.0;
         loop {
-            self.update_horizons(range, now);
-            let horizons = &self.horizons;
-            let in_range = |c: &Collision| {
-                c.time <= horizons[c.robots.0 as usize] || c.time <= horizons[c.robots.1 as usize]
-            };
             let candidate = self
                 .search
                 .known()
                 .iter()
-                .find(|c| in_range(c) && !failed.contains(c))
+                .find(|c| failed.binary_search(c).is_err() && self.in_range(range, now, c))
                 .copied();
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
@@ -459,57 +449,41 @@ impl Simulation {
                     self.search.search(res.robot, now);
                     search_time += s.elapsed().as_secs_f64();
                     m.cf += 1;
-                    self.kept[c.robots.0 as usize].push(c.time);
-                    self.kept[c.robots.1 as usize].push(c.time);
+                    for k in [c.robots.0, c.robots.1] {
+                        let kept = &mut self.kept[k as usize];
+                        let at = kept.partition_point(|&t| t <= c.time);
+                        kept.insert(at, c.time);
+                        trim_kept(range, kept);
+                    }
                 }
                 None => {
                     self.totals.failed_resolutions += 1;
-                    failed.push(c);
+                    let at = failed.binary_search(&c).unwrap_or_else(|i| i);
+                    failed.insert(at, c);
                 }
             }
         }
-        self.update_horizons(range, now);
-        let horizons = &self.horizons;
         m.collisions_unresolved = self
             .search
             .known()
             .iter()
-            .filter(|c| {
-                c.time <= horizons[c.robots.0 as usize] || c.time <= horizons[c.robots.1 as usize]
-            })
+            .filter(|c| self.in_range(range, now, c))
             .count() as u32;
         self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
 
-    /// Every robot's horizon h_k under `range`.
-    fn update_horizons(&mut self, range: Range, now: u32) {
-        for f in &mut self.found_times {
-            f.clear();
-        }
-        if matches!(range, Range::Collisions(_)) {
-            for c in self.search.known() {
-                self.found_times[c.robots.0 as usize].push(c.time);
-                self.found_times[c.robots.1 as usize].push(c.time);
-            }
-        }
-        for k in 0..self.positions.len() {
-            self.horizons[k] = horizon(
-                range,
-                now,
-                &self.kept[k],
-                &self.found_times[k],
-                &mut self.scratch,
-            );
-        }
+    /// Whether collision `c` lies within the horizon h_k of one of its two robots.
+    fn in_range(&self, range: Range, now: u32, c: &Collision) -> bool {
+        [c.robots.0, c.robots.1].into_iter().any(|k| {
+            let found = self.search.collisions_of(k).iter().map(|c| c.time);
+            c.time <= horizon(range, now, &self.kept[k as usize], found)
+        })
     }
 
     /// Stage 1: record each robot's predicted collisions with their rank on its path.
     fn predict(&mut self, _now: u32) {
-        for f in &mut self.found_times {
-            f.clear();
-        }
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.

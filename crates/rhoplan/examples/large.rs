@@ -1,0 +1,50 @@
+//! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
+//! ω = 1 %, adaptive policy; prints the median and mean wall time per simulated step.
+//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS]`
+
+use std::time::Instant;
+
+use rhoplan::config::Config;
+use rhoplan::scenario::Scenario;
+use rhoplan::simulation::Simulation;
+
+fn main() {
+    let arg = |i: usize, default: u64| -> u64 {
+        std::env::args()
+            .nth(i)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(default)
+    };
+    let (robots, side, steps) = (arg(1, 1000), arg(2, 256), arg(3, 100));
+    let config = Config {
+        width: side as u32,
+        height: side as u32,
+        robots: robots as usize,
+        change_rate: 1.0,
+        steps: steps as u32,
+        ..Config::default()
+    };
+    let t0 = Instant::now();
+    let scenario = Scenario::generate(&config).expect("a valid scenario");
+    let mut sim = Simulation::new(&config, scenario).expect("valid settings");
+    let setup = t0.elapsed();
+    let mut times = Vec::new();
+    for _ in 0..steps {
+        let t = Instant::now();
+        sim.step();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let m = sim.finish().metrics;
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    times.sort_by(f64::total_cmp);
+    println!(
+        "{robots} robots, {side}×{side}, {steps} steps: setup {:.1} ms, step median {:.2} ms, mean {mean:.2} ms, max {:.2} ms",
+        setup.as_secs_f64() * 1e3,
+        times[times.len() / 2],
+        times[times.len() - 1]
+    );
+    println!(
+        "cs {} cf {} safety waits {} executed collisions {} arrived {}/{}",
+        m.cs, m.cf, m.safety_waits, m.executed_collisions, m.arrived, m.robots
+    );
+}
