@@ -85,6 +85,12 @@ pub struct CollisionAvoidance {
     cost: Vec<u32>,
     parent: Vec<u16>,
     old: Vec<bool>,
+    /// The area's cells (local index → cell) and each one's moves (itself, then its passable
+    /// neighbours inside the area), as local indices.
+    cells: Vec<Cell>,
+    moves: Vec<([u16; 5], u8)>,
+    /// Per layer: whether each area cell is free at the next time (0 unknown, 1 free, 2 held).
+    free_next: Vec<u8>,
 }
 
 struct Detour {
@@ -103,6 +109,9 @@ impl CollisionAvoidance {
             cost: Vec::new(),
             parent: Vec::new(),
             old: Vec::new(),
+            cells: Vec::new(),
+            moves: Vec::new(),
+            free_next: Vec::new(),
         }
     }
 
@@ -244,35 +253,50 @@ impl CollisionAvoidance {
         self.parent.resize(layers * area, u16::MAX);
         let from_local = local(from)?;
         self.cost[from_local] = 0;
-        let mut neighbours = [0usize; 5];
+        self.cells.clear();
+        self.cells.extend((0..area).map(global));
+        self.moves.clear();
+        for &cell in &self.cells {
+            let mut m = ([0u16; 5], 0u8);
+            if grid.is_passable(cell) {
+                m.0[0] = local(cell).unwrap_or(0) as u16;
+                m.1 = 1;
+                for n in grid.passable_neighbours(cell) {
+                    if let Some(nl) = local(n) {
+                        m.0[m.1 as usize] = nl as u16;
+                        m.1 += 1;
+                    }
+                }
+            }
+            self.moves.push(m);
+        }
         for layer in 0..layers - 1 {
             let t = a + layer as u32;
             // Arrival at the end cell at this time?
             if t >= b {
                 let c = self.cost[layer * area + to_local];
                 if c != UNREACHED && (!ends_here || free.free_from(to, t)) {
-                    return Some(self.reconstruct(layer, to_local, area, &global, a, b, t - b, c));
+                    return Some(self.reconstruct(layer, to_local, area, a, b, t - b, c));
                 }
             }
             let base = layer * area;
+            self.free_next.clear();
+            self.free_next.resize(area, 0);
+            let mut reached = false;
             for l in 0..area {
                 let c = self.cost[base + l];
                 if c == UNREACHED {
                     continue;
                 }
-                let cell = global(l);
-                let mut k = 0;
-                neighbours[k] = l;
-                k += 1;
-                for n in grid.passable_neighbours(cell) {
-                    if let Some(nl) = local(n) {
-                        neighbours[k] = nl;
-                        k += 1;
+                let cell = self.cells[l];
+                let (moves, count) = self.moves[l];
+                for &nl in &moves[..count as usize] {
+                    let nl = nl as usize;
+                    let ncell = self.cells[nl];
+                    if self.free_next[nl] == 0 {
+                        self.free_next[nl] = if free.is_free(ncell, t + 1) { 1 } else { 2 };
                     }
-                }
-                for &nl in &neighbours[..k] {
-                    let ncell = global(nl);
-                    if !free.is_free(ncell, t + 1) || (nl != l && !free.edge_free(cell, ncell, t)) {
+                    if self.free_next[nl] == 2 || (nl != l && !free.edge_free(cell, ncell, t)) {
                         continue;
                     }
                     let nc = c + u32::from(!self.old[nl]);
@@ -280,8 +304,13 @@ impl CollisionAvoidance {
                     if nc < self.cost[slot] {
                         self.cost[slot] = nc;
                         self.parent[slot] = l as u16;
+                        reached = true;
                     }
                 }
+            }
+            if !reached {
+                // Boxed in: no cell of the area is reachable at the next time.
+                return None;
             }
         }
         None
@@ -293,17 +322,16 @@ impl CollisionAvoidance {
         layer: usize,
         to_local: usize,
         area: usize,
-        global: &dyn Fn(usize) -> Cell,
         a: u32,
         b: u32,
         delay: u32,
         changed: u32,
     ) -> Detour {
-        let mut cells = vec![global(to_local)];
+        let mut cells = vec![self.cells[to_local]];
         let mut l = to_local;
         for k in (1..=layer).rev() {
             l = self.parent[k * area + l] as usize;
-            cells.push(global(l));
+            cells.push(self.cells[l]);
         }
         cells.reverse();
         Detour {

@@ -301,6 +301,10 @@ impl Grid {
                 best = (size, id);
             }
         }
+        if best.0 == 0 {
+            // No passable cell at all (the unlabelled marker must not match the obstacles).
+            return Vec::new();
+        }
         (0..self.len() as Cell)
             .filter(|&c| label[c as usize] == best.1)
             .collect()
@@ -393,6 +397,11 @@ mod tests {
         let comp = g.largest_component();
         assert_eq!(comp.len(), 6);
         assert!(comp.iter().all(|&c| g.position(c).x >= 2));
+        // A map of obstacles only has no component.
+        for c in 0..g.len() as Cell {
+            g.set_blocked(c, true);
+        }
+        assert!(g.largest_component().is_empty());
     }
 
     #[test]
