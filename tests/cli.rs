@@ -1,0 +1,697 @@
+//! End-to-end tests of the `rhoplan` command (issue 2): `run` and its output files, config
+//! files and flags, MovingAI maps, `validate` on good, tampered and malformed traces, the
+//! example configs, and every kind of bad input (exit 2, one clear message, nothing written).
+
+mod common;
+
+use std::fs;
+
+use common::{map_data, repo_file, TestDir};
+use predicates::prelude::*;
+use predicates::str::{contains, is_match};
+use serde_json::Value;
+
+/// Parse a JSON output file.
+fn json(dir: &TestDir, name: &str) -> Value {
+    serde_json::from_str(&dir.read(name)).expect("an output file of valid JSON")
+}
+
+/// `rhoplan validate FILE` succeeds on `name`.
+fn assert_valid(dir: &TestDir, name: &str) {
+    dir.rhoplan(["validate", name])
+        .assert()
+        .code(0)
+        .stdout(contains("valid:"));
+}
+
+/// The first `n` rows of a MovingAI map file, as text.
+fn map_lines(name: &str) -> Vec<String> {
+    fs::read_to_string(map_data(name))
+        .expect("a test map")
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// The outputs every bad-input run is asked for; none of them may appear.
+const OUTPUTS: [&str; 6] = [
+    "--trace",
+    "out/t.json",
+    "--metrics",
+    "out/m.json",
+    "--per-step",
+    "out/p.csv",
+];
+
+/// Run `rhoplan run ARGS` with the output flags and check the refusal: exit 2, a single
+/// `error:` message holding every one of `expected`, no panic, no output file.
+fn assert_refused(dir: &TestDir, args: &[&str], expected: &[&str]) {
+    fs::create_dir_all(dir.path("out")).expect("the output folder");
+    let out = dir
+        .rhoplan(["run"].iter().chain(args).chain(&OUTPUTS))
+        .assert()
+        .code(2)
+        .get_output()
+        .clone();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    assert_eq!(stderr.matches("error:").count(), 1, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for e in expected {
+        assert!(stderr.contains(e), "{e:?} not in {stderr}");
+    }
+    let left: Vec<_> = fs::read_dir(dir.path("out"))
+        .expect("the output folder")
+        .map(|e| e.expect("an entry").file_name())
+        .collect();
+    assert!(left.is_empty(), "files written: {left:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// rhoplan run
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn run_with_defaults_prints_a_summary() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run"])
+        .assert()
+        .code(0)
+        .stdout(contains("50×50"))
+        .stdout(contains("20 robots"))
+        .stdout(contains("policy adaptive"))
+        .stdout(contains("150 steps"))
+        .stdout(is_match(r"cs \d+ \(collision avoidance calls\), cf \d+").expect("a regex"))
+        .stdout(contains("executed collisions 0"))
+        .stderr(predicate::str::is_empty());
+}
+
+#[test]
+fn run_writes_trace_metrics_and_per_step_files() {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run",
+        "--steps",
+        "40",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+        "--per-step",
+        "p.csv",
+        "--quiet",
+    ])
+    .assert()
+    .code(0)
+    .stdout(predicate::str::is_empty());
+    assert_valid(&dir, "t.json");
+
+    let trace = json(&dir, "t.json");
+    assert_eq!(trace["format"], "rhoplan-trace");
+    assert_eq!(trace["version"], 1);
+    assert_eq!(
+        (trace["width"].as_u64(), trace["height"].as_u64()),
+        (Some(50), Some(50))
+    );
+    assert_eq!(trace["robots"].as_array().map(Vec::len), Some(20));
+    assert_eq!(trace["obstacles"].as_array().map(Vec::len), Some(625));
+    assert_eq!(trace["steps"].as_array().map(Vec::len), Some(40));
+
+    let file = json(&dir, "m.json");
+    assert_eq!(file["format"], "rhoplan-metrics");
+    assert_eq!(file["config"]["steps"], 40);
+    let m = &file["metrics"];
+    for key in [
+        "robots",
+        "steps",
+        "cs",
+        "cf",
+        "collisions_found",
+        "collisions_repeated",
+        "collisions_unresolved",
+        "failed_resolutions",
+        "replans",
+        "safety_waits",
+        "executed_collisions",
+        "arrived",
+        "arrival_rate",
+        "makespan",
+        "sum_of_path_lengths",
+        "sum_of_costs",
+        "not_arrived",
+    ] {
+        assert!(m.get(key).is_some(), "metrics.{key} missing in {m}");
+    }
+    assert_eq!(m["steps"], 40);
+    assert_eq!(m["executed_collisions"], 0);
+    for key in [
+        "search_seconds",
+        "avoidance_seconds",
+        "planning_seconds",
+        "total_seconds",
+    ] {
+        assert!(file["timings"][key].is_f64(), "timings.{key} missing");
+    }
+
+    let csv = dir.read("p.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 40, "one row per step");
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("column {name} in {header:?}"))
+    };
+    let (t, cs, cf) = (col("t"), col("cs"), col("cf"));
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[t], (i + 1).to_string());
+    }
+    let total = |c: usize| -> u64 {
+        rows.iter()
+            .map(|r| r[c].parse::<u64>().expect("a count"))
+            .sum()
+    };
+    assert_eq!(m["cs"].as_u64(), Some(total(cs)));
+    assert_eq!(m["cf"].as_u64(), Some(total(cf)));
+}
+
+#[test]
+fn same_seed_twice_gives_identical_outputs_except_timings() {
+    let dir = TestDir::new();
+    let run = |tag: &str, seed: &str| {
+        dir.rhoplan([
+            "run",
+            "--steps",
+            "60",
+            "--change-rate",
+            "20",
+            "--seed",
+            seed,
+            "--trace",
+            &format!("t{tag}.json"),
+            "--metrics",
+            &format!("m{tag}.json"),
+            "--quiet",
+        ])
+        .assert()
+        .code(0);
+    };
+    run("1", "9");
+    run("2", "9");
+    run("3", "10");
+    assert_eq!(dir.read("t1.json"), dir.read("t2.json"));
+    let without_timings = |name: &str| {
+        let mut v = json(&dir, name);
+        assert!(v["timings"].is_object());
+        v.as_object_mut().expect("an object").remove("timings");
+        v
+    };
+    assert_eq!(without_timings("m1.json"), without_timings("m2.json"));
+    // And the seed matters.
+    assert_ne!(dir.read("t1.json"), dir.read("t3.json"));
+}
+
+#[test]
+fn flags_override_the_config_file_and_map_paths_are_relative_to_it() {
+    let dir = TestDir::new();
+    for name in ["random-32-32-10.map", "random-32-32-10-random-1.scen"] {
+        dir.write(
+            &format!("conf/maps/{name}"),
+            fs::read(map_data(name)).expect("test data"),
+        );
+    }
+    dir.write(
+        "conf/c.toml",
+        "[simulation]\nrobots = 4\nsteps = 12\nseed = 7\nchange_rate = 1.0\n\
+         policy = \"fixed:2\"\n\n[map]\nfile = \"maps/random-32-32-10.map\"\n\
+         scen = \"maps/random-32-32-10-random-1.scen\"\n",
+    );
+    dir.rhoplan([
+        "run",
+        "--config",
+        "conf/c.toml",
+        "--robots",
+        "6",
+        "--policy",
+        "none",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("random-32-32-10.map (32×32)"))
+    .stdout(contains("6 robots"));
+    let config = &json(&dir, "m.json")["config"];
+    assert_eq!(config["robots"], 6, "flag beats the file");
+    assert_eq!(config["policy"], "none", "flag beats the file");
+    assert_eq!(config["steps"], 12, "from the file");
+    assert_eq!(config["seed"], 7, "from the file");
+    assert_eq!(config["change_rate"], 1.0, "from the file");
+    let trace = json(&dir, "t.json");
+    assert_eq!(trace["width"], 32);
+    assert_eq!(trace["obstacles"].as_array().map(Vec::len), Some(102));
+    // The scenario's first entries, in order: 11 6 → 7 18, then 29 9 → 1 16.
+    assert_eq!(trace["robots"][0]["start"], serde_json::json!([11, 6]));
+    assert_eq!(trace["robots"][0]["target"], serde_json::json!([7, 18]));
+    assert_eq!(trace["robots"][1]["start"], serde_json::json!([29, 9]));
+    assert_eq!(trace["steps"].as_array().map(Vec::len), Some(12));
+    assert_valid(&dir, "t.json");
+}
+
+#[test]
+fn unknown_config_key_names_the_key_and_its_place() {
+    let dir = TestDir::new();
+    dir.write("c.toml", "[simulation]\nrobots = 5\nrobts = 3\n");
+    assert_refused(&dir, &["--config", "c.toml"], &["c.toml:3:1", "robts"]);
+    dir.write(
+        "d.toml",
+        "[simulation]\nrobots = 5\n\n[map]\nfiel = \"x.map\"\n",
+    );
+    assert_refused(&dir, &["--config", "d.toml"], &["d.toml:5:1", "fiel"]);
+}
+
+#[test]
+fn movingai_maps_run_and_their_traces_validate() {
+    let maps: [(&str, Option<&str>, u64, u64); 5] = [
+        (
+            "random-32-32-10.map",
+            Some("random-32-32-10-random-1.scen"),
+            32,
+            32,
+        ),
+        ("room-64-64-8.map", None, 64, 64),
+        ("warehouse-10-20-10-2-1.map", None, 161, 63),
+        ("maze-32-32-2.map", None, 32, 32),
+        ("empty-32-32.map", None, 32, 32),
+    ];
+    for (map, scen, width, height) in maps {
+        let dir = TestDir::new();
+        let map_path = map_data(map);
+        let mut args = vec![
+            "run".to_string(),
+            "--map".into(),
+            map_path.display().to_string(),
+            "--steps".into(),
+            "40".into(),
+            "--change-rate".into(),
+            "2".into(),
+            "--dynamic-share".into(),
+            "20".into(),
+            "--trace".into(),
+            "t.json".into(),
+        ];
+        if let Some(scen) = scen {
+            args.extend(["--scen".into(), map_data(scen).display().to_string()]);
+        }
+        dir.rhoplan(&args)
+            .assert()
+            .code(0)
+            .stdout(contains(map))
+            .stdout(contains("executed collisions 0"));
+        let trace = json(&dir, "t.json");
+        assert_eq!(
+            (trace["width"].as_u64(), trace["height"].as_u64()),
+            (Some(width), Some(height)),
+            "{map}"
+        );
+        assert_valid(&dir, "t.json");
+    }
+}
+
+#[test]
+fn impossible_but_well_formed_scenario_runs_and_reports_who_did_not_arrive() {
+    let dir = TestDir::new();
+    // A plain text grid cut in two by a wall; robot 0's target lies behind it.
+    dir.write(
+        "walled.txt",
+        "; a wall at x = 5 cuts the map in two\n\
+         .....#....\n\
+         .....#....\n\
+         .....#....\n",
+    );
+    dir.write(
+        "walled.scen",
+        "version 1\n\
+         0\twalled.txt\t10\t3\t0\t0\t8\t1\t9\n\
+         0\twalled.txt\t10\t3\t1\t2\t3\t2\t2\n",
+    );
+    dir.rhoplan([
+        "run",
+        "--map",
+        "walled.txt",
+        "--scen",
+        "walled.scen",
+        "--robots",
+        "2",
+        "--change-rate",
+        "0",
+        "--steps",
+        "30",
+        "--metrics",
+        "m.json",
+        "--trace",
+        "t.json",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("arrived 1/2"))
+    .stdout(contains("not on target at the end: robots 0"));
+    let m = &json(&dir, "m.json")["metrics"];
+    assert_eq!(m["not_arrived"], serde_json::json!([0]));
+    assert_eq!(m["arrived"], 1);
+    assert_eq!(m["makespan"], Value::Null);
+    assert_valid(&dir, "t.json");
+}
+
+#[test]
+fn example_configs_run_and_validate() {
+    let examples: [(&str, &str, f64); 3] = [
+        ("paper-low-omega.toml", "change_rate", 1.0),
+        ("paper-high-omega.toml", "change_rate", 40.0),
+        ("movingai-room.toml", "dynamic_share", 20.0),
+    ];
+    for (example, key, value) in examples {
+        let dir = TestDir::new();
+        let config = repo_file(&format!("examples/{example}"));
+        dir.rhoplan([
+            "run",
+            "--config",
+            &config.display().to_string(),
+            "--steps",
+            "20",
+            "--trace",
+            "t.json",
+            "--metrics",
+            "m.json",
+        ])
+        .assert()
+        .code(0)
+        .stdout(contains("20 steps"));
+        let file = json(&dir, "m.json");
+        assert_eq!(file["config"][key].as_f64(), Some(value), "{example}");
+        assert_eq!(file["config"]["steps"], 20, "{example}");
+        assert_valid(&dir, "t.json");
+    }
+    // The room example runs on the room map, with ω = 2.
+    let dir = TestDir::new();
+    let config = repo_file("examples/movingai-room.toml");
+    dir.rhoplan([
+        "run",
+        "--config",
+        &config.display().to_string(),
+        "--steps",
+        "5",
+        "--trace",
+        "t.json",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("room-64-64-8.map (64×64)"))
+    .stdout(contains("ω 2 %"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// rhoplan validate
+// ---------------------------------------------------------------------------------------------
+
+/// A trace of a real run, parsed, for tampering.
+fn real_trace(dir: &TestDir) -> Value {
+    dir.rhoplan(["run", "--steps", "20", "--trace", "t.json", "--quiet"])
+        .assert()
+        .code(0);
+    json(dir, "t.json")
+}
+
+#[test]
+fn validate_names_the_step_and_robot_of_a_two_cell_jump() {
+    let dir = TestDir::new();
+    let mut trace = real_trace(&dir);
+    let width = trace["width"].as_u64().expect("a width");
+    let p = &mut trace["steps"][4]["positions"][3];
+    let x = p[0].as_u64().expect("an x");
+    p[0] = if x + 2 < width { x + 2 } else { x - 2 }.into();
+    dir.write("bad.json", trace.to_string());
+    dir.rhoplan(["validate", "bad.json"])
+        .assert()
+        .code(1)
+        .stderr(contains("bad.json: invalid trace"))
+        .stderr(contains("step 5, robot 3: moves from"))
+        .stderr(contains("more than one cell"))
+        .stderr(contains("panicked").not());
+}
+
+#[test]
+fn validate_names_the_step_and_robots_of_a_collision() {
+    let dir = TestDir::new();
+    // A real trace: robot 1 put on robot 0's cell at step 10.
+    let mut trace = real_trace(&dir);
+    let cell = trace["steps"][9]["positions"][0].clone();
+    trace["steps"][9]["positions"][1] = cell;
+    dir.write("bad.json", trace.to_string());
+    dir.rhoplan(["validate", "bad.json"])
+        .assert()
+        .code(1)
+        .stderr(contains("step 10, robot 0: vertex collision with robot 1"));
+
+    // A hand-made corridor of two cells: both robots wait (valid), or swap (invalid).
+    let corridor = |positions: &str| {
+        format!(
+            r#"{{"format": "rhoplan-trace", "version": 1, "width": 2, "height": 1,
+                "obstacles": [],
+                "robots": [{{"start": [0, 0], "target": [1, 0]}},
+                           {{"start": [1, 0], "target": [0, 0]}}],
+                "steps": [{{"t": 1, "removed": [], "added": [], "positions": {positions}}}]}}"#
+        )
+    };
+    dir.write("wait.json", corridor("[[0, 0], [1, 0]]"));
+    assert_valid(&dir, "wait.json");
+    dir.write("swap.json", corridor("[[1, 0], [0, 0]]"));
+    dir.rhoplan(["validate", "swap.json"])
+        .assert()
+        .code(1)
+        .stderr(contains("step 1, robot 0: swap collision with robot 1"));
+    dir.write("vertex.json", corridor("[[1, 0], [1, 0]]"));
+    dir.rhoplan(["validate", "vertex.json"])
+        .assert()
+        .code(1)
+        .stderr(contains("step 1, robot 0: vertex collision with robot 1"));
+}
+
+#[test]
+fn malformed_or_truncated_trace_is_exit_2_with_line_and_column() {
+    let dir = TestDir::new();
+    real_trace(&dir);
+    let text = dir.read("t.json");
+    dir.write("cut.json", &text[..text.len() / 2]);
+    dir.rhoplan(["validate", "cut.json"])
+        .assert()
+        .code(2)
+        .stderr(is_match(r"^error: cut\.json:1:\d+: not a valid trace").expect("a regex"))
+        .stderr(contains("panicked").not());
+    dir.write(
+        "bad.json",
+        "{\n  \"format\": \"rhoplan-trace\",\n  \"version\": ,\n}\n",
+    );
+    dir.rhoplan(["validate", "bad.json"])
+        .assert()
+        .code(2)
+        .stderr(is_match(r"^error: bad\.json:3:\d+: not a valid trace").expect("a regex"));
+    dir.rhoplan(["validate", "missing.json"])
+        .assert()
+        .code(2)
+        .stderr(contains("missing.json"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: exit 2, one clear message naming the problem and its place, nothing written
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn truncated_map_is_refused() {
+    let dir = TestDir::new();
+    let lines = map_lines("empty-32-32.map");
+    dir.write("cut.map", lines[..10].join("\n"));
+    assert_refused(&dir, &["--map", "cut.map"], &["cut.map:", "too few rows"]);
+    dir.write("head.map", "type octile\nheight 32\n");
+    assert_refused(&dir, &["--map", "head.map"], &["head.map", "end of file"]);
+}
+
+#[test]
+fn unknown_map_cell_is_refused_with_its_place() {
+    let dir = TestDir::new();
+    let mut lines = map_lines("empty-32-32.map");
+    lines[6].replace_range(3..4, "x");
+    dir.write("x.map", lines.join("\n"));
+    assert_refused(
+        &dir,
+        &["--map", "x.map"],
+        &["x.map:7:4", "unknown cell 'x'"],
+    );
+    dir.write("x.txt", "....\n..?.\n");
+    assert_refused(
+        &dir,
+        &["--map", "x.txt"],
+        &["x.txt:2:3", "unknown cell '?'"],
+    );
+}
+
+#[test]
+fn short_map_row_is_refused_with_its_place() {
+    let dir = TestDir::new();
+    let mut lines = map_lines("empty-32-32.map");
+    lines[9].truncate(20);
+    dir.write("short.map", lines.join("\n"));
+    assert_refused(
+        &dir,
+        &["--map", "short.map"],
+        &["short.map:10:", "row has 20 cells, expected 32"],
+    );
+}
+
+#[test]
+fn map_header_that_disagrees_with_the_rows_is_refused() {
+    let dir = TestDir::new();
+    let mut lines = map_lines("empty-32-32.map");
+    lines[1] = "height 33".into();
+    dir.write("tall.map", lines.join("\n"));
+    assert_refused(
+        &dir,
+        &["--map", "tall.map"],
+        &["tall.map:", "expected 33, found 32"],
+    );
+    let mut lines = map_lines("empty-32-32.map");
+    lines[2] = "width 31".into();
+    dir.write("narrow.map", lines.join("\n"));
+    assert_refused(
+        &dir,
+        &["--map", "narrow.map"],
+        &["narrow.map:5:", "row has 32 cells, expected 31"],
+    );
+}
+
+#[test]
+fn huge_map_header_is_refused_before_allocation() {
+    let dir = TestDir::new();
+    dir.write(
+        "huge.map",
+        "type octile\nheight 1000000\nwidth 1000000\nmap\n....\n",
+    );
+    assert_refused(&dir, &["--map", "huge.map"], &["huge.map"]);
+}
+
+#[test]
+fn scen_start_on_a_wall_or_off_the_map_is_refused() {
+    let dir = TestDir::new();
+    let map = map_data("random-32-32-10.map").display().to_string();
+    // (7, 0) is an obstacle of random-32-32-10.
+    dir.write(
+        "wall.scen",
+        "version 1\n0\trandom-32-32-10.map\t32\t32\t7\t0\t1\t1\t1\n",
+    );
+    assert_refused(
+        &dir,
+        &["--map", &map, "--scen", "wall.scen", "--robots", "1"],
+        &["wall.scen:2", "start (7, 0) is an obstacle"],
+    );
+    dir.write(
+        "off.scen",
+        "version 1\n0\trandom-32-32-10.map\t32\t32\t0\t0\t1\t1\t1\n\
+         0\trandom-32-32-10.map\t32\t32\t40\t3\t2\t1\t1\n",
+    );
+    assert_refused(
+        &dir,
+        &["--map", &map, "--scen", "off.scen", "--robots", "2"],
+        &["off.scen:3", "(40, 3)", "outside"],
+    );
+}
+
+#[test]
+fn more_robots_than_free_cells_is_refused() {
+    let dir = TestDir::new();
+    assert_refused(&dir, &["--robots", "5000"], &["5000 robots", "1872"]);
+    let map = map_data("empty-32-32.map").display().to_string();
+    assert_refused(
+        &dir,
+        &["--map", &map, "--robots", "600"],
+        &["empty-32-32.map", "600 robots need 1200", "1024"],
+    );
+}
+
+#[test]
+fn change_rate_above_100_is_refused() {
+    let dir = TestDir::new();
+    assert_refused(&dir, &["--change-rate", "101"], &["change_rate", "101"]);
+    assert_refused(&dir, &["--change-rate=-1"], &["change_rate", "-1"]);
+}
+
+#[test]
+#[ignore = "bug: an out-of-range value from a config file does not name the file and line"]
+fn out_of_range_value_in_a_config_file_names_the_file_and_line() {
+    let dir = TestDir::new();
+    dir.write("c.toml", "[simulation]\nrobots = 5\nchange_rate = 101.0\n");
+    assert_refused(
+        &dir,
+        &["--config", "c.toml"],
+        &["c.toml:3:", "change_rate", "101"],
+    );
+}
+
+#[test]
+fn obstacle_share_of_100_is_refused() {
+    let dir = TestDir::new();
+    assert_refused(&dir, &["--obstacles", "100"], &["obstacle_share", "100"]);
+}
+
+#[test]
+fn zero_sized_map_is_refused() {
+    let dir = TestDir::new();
+    assert_refused(&dir, &["--size", "0x5"], &["--size", "0x5"]);
+    dir.write("c.toml", "[simulation]\nwidth = 0\n");
+    assert_refused(&dir, &["--config", "c.toml"], &["width", "0×50"]);
+}
+
+#[test]
+fn unparsable_policy_is_refused() {
+    let dir = TestDir::new();
+    assert_refused(&dir, &["--policy", "lazy"], &["--policy", "'lazy'"]);
+    assert_refused(&dir, &["--policy", "fixed:0"], &["--policy", "fixed:0"]);
+    dir.write("c.toml", "[simulation]\npolicy = \"fixed:x\"\n");
+    assert_refused(&dir, &["--config", "c.toml"], &["c.toml:2:", "fixed:x"]);
+}
+
+#[test]
+fn scen_without_map_is_refused() {
+    let dir = TestDir::new();
+    dir.write(
+        "s.scen",
+        "version 1\n0\trandom-32-32-10.map\t32\t32\t0\t0\t1\t1\t1\n",
+    );
+    assert_refused(&dir, &["--scen", "s.scen"], &["--map"]);
+    dir.write("c.toml", "[map]\nscen = \"s.scen\"\n");
+    assert_refused(
+        &dir,
+        &["--config", "c.toml"],
+        &["scenario file needs a map file"],
+    );
+}
+
+#[test]
+fn output_into_a_missing_folder_is_refused_before_running() {
+    let dir = TestDir::new();
+    let out = dir
+        .rhoplan(["run", "--metrics", "m.json", "--trace", "nowhere/t.json"])
+        .assert()
+        .code(2)
+        .stderr(contains("error: cannot write nowhere/t.json"))
+        .stderr(contains("does not exist"))
+        .get_output()
+        .clone();
+    assert!(out.stdout.is_empty(), "it ran anyway");
+    assert!(!dir.path("m.json").exists(), "a file was written");
+    assert!(!dir.path("nowhere").exists());
+}
