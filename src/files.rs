@@ -31,6 +31,13 @@ pub fn check_output(path: &Path) -> Result<(), CliError> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    if parent.exists() && !parent.is_dir() {
+        return Err(CliError::input(anyhow::anyhow!(
+            "cannot write {}: {} is not a folder",
+            path.display(),
+            parent.display()
+        )));
+    }
     if !parent.is_dir() {
         return Err(CliError::input(anyhow::anyhow!(
             "cannot write {}: folder {} does not exist",
@@ -93,10 +100,6 @@ pub fn write_atomic(
 }
 
 /// Write bytes to `path` atomically.
-#[cfg_attr(
-    not(test),
-    expect(dead_code, reason = "used by the display once it lands")
-)]
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     write_atomic(path, |w| Ok(w.write_all(bytes)?))
 }

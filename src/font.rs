@@ -9,7 +9,6 @@ use plotters::style::{register_font, FontStyle};
 pub const FAMILY: &str = "sans-serif";
 
 /// Register the embedded font with plotters (once; later calls do nothing).
-#[expect(dead_code, reason = "used once the plots land")]
 pub fn ensure_registered() {
     static DONE: OnceLock<()> = OnceLock::new();
     DONE.get_or_init(|| {

@@ -1,0 +1,500 @@
+//! What the display shows at step t, replayed from a trace.
+//!
+//! [`check`] makes sure a trace is consistent enough to draw (sizes, lengths, cells inside the
+//! map, obstacle changes that can be replayed forwards and backwards); it is weaker than
+//! `rhoplan validate` on purpose: a stage-1 run, where robots pass through each other, is
+//! still a run one wants to watch. [`Replay`] then walks the map from step to step, and
+//! [`Scene`] answers what a frame at step t holds.
+
+use anyhow::{anyhow, bail, Result};
+use rhoplan::trace::{Trace, TraceCollision, Xy, FORMAT, VERSION};
+
+/// The largest map the display draws (W × H cells), as `rhoplan validate` accepts.
+pub const MAX_CELLS: u64 = 1 << 24;
+
+/// Check that `trace` can be drawn; the error names the first problem and where it is.
+pub fn check(trace: &Trace) -> Result<()> {
+    if trace.format != FORMAT {
+        bail!(
+            "format is {:?}, expected {FORMAT:?}: not a rhoplan trace",
+            trace.format
+        );
+    }
+    if trace.version != VERSION {
+        bail!(
+            "version {} is not supported (this build reads version {VERSION})",
+            trace.version
+        );
+    }
+    let (w, h) = (trace.width, trace.height);
+    if w == 0 || h == 0 {
+        bail!("the map is empty: {w}×{h}");
+    }
+    let cells = u64::from(w) * u64::from(h);
+    if cells > MAX_CELLS {
+        bail!("the map is too large to draw: {w}×{h} = {cells} cells, the limit is {MAX_CELLS}");
+    }
+    let inside = |c: &Xy, what: &dyn Fn() -> String| -> Result<()> {
+        if c[0] < w && c[1] < h {
+            Ok(())
+        } else {
+            Err(anyhow!(
+                "{}: cell [{}, {}] is outside the {w}×{h} map",
+                what(),
+                c[0],
+                c[1]
+            ))
+        }
+    };
+    let mut blocked = vec![false; cells as usize];
+    let index = |c: &Xy| c[1] as usize * w as usize + c[0] as usize;
+    for (i, c) in trace.obstacles.iter().enumerate() {
+        inside(c, &|| format!("obstacle {i}"))?;
+        blocked[index(c)] = true;
+    }
+    for (k, r) in trace.robots.iter().enumerate() {
+        inside(&r.start, &|| format!("robot {k}'s start"))?;
+        inside(&r.target, &|| format!("robot {k}'s target"))?;
+    }
+    let n = trace.robots.len();
+    for (i, step) in trace.steps.iter().enumerate() {
+        let t = i + 1;
+        if step.t as usize != t {
+            bail!("step {t} (entry {i} of \"steps\") has t = {}", step.t);
+        }
+        if step.positions.len() != n {
+            bail!(
+                "step {t}: {} positions for {n} robots",
+                step.positions.len()
+            );
+        }
+        for c in &step.removed {
+            inside(c, &|| format!("step {t}: removed"))?;
+            let b = &mut blocked[index(c)];
+            if !*b {
+                bail!(
+                    "step {t}: removed cell [{}, {}] is not an obstacle",
+                    c[0],
+                    c[1]
+                );
+            }
+            *b = false;
+        }
+        for c in &step.added {
+            inside(c, &|| format!("step {t}: added"))?;
+            let b = &mut blocked[index(c)];
+            if *b {
+                bail!(
+                    "step {t}: added cell [{}, {}] is already an obstacle",
+                    c[0],
+                    c[1]
+                );
+            }
+            *b = true;
+        }
+        for (k, c) in step.positions.iter().enumerate() {
+            inside(c, &|| format!("step {t}: robot {k}'s position"))?;
+        }
+        if let Some(range) = &step.range {
+            if range.len() != n {
+                bail!("step {t}: {} ranges for {n} robots", range.len());
+            }
+        }
+        if let Some(plans) = &step.plans {
+            if plans.len() != n {
+                bail!("step {t}: {} planned paths for {n} robots", plans.len());
+            }
+            for (k, plan) in plans.iter().enumerate() {
+                for c in plan {
+                    inside(c, &|| format!("step {t}: robot {k}'s planned path"))?;
+                }
+            }
+        }
+        for c in &step.collisions {
+            for &r in &c.robots {
+                if r as usize >= n {
+                    bail!("step {t}: a collision names robot {r}, but there are {n} robots");
+                }
+            }
+            inside(&c.cell, &|| format!("step {t}: collision"))?;
+        }
+        for &r in step.safety_waits.iter().chain(&step.replans) {
+            if r as usize >= n {
+                bail!("step {t}: robot {r} is listed, but there are {n} robots");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The obstacles of the map, walked step by step (forwards and backwards).
+#[derive(Debug, Clone)]
+pub struct Replay<'a> {
+    trace: &'a Trace,
+    t: usize,
+    blocked: Vec<bool>,
+}
+
+impl<'a> Replay<'a> {
+    /// The map at t = 0 of a trace that passed [`check`].
+    pub fn new(trace: &'a Trace) -> Self {
+        let mut blocked = vec![false; trace.width as usize * trace.height as usize];
+        for c in &trace.obstacles {
+            if let Some(b) = blocked.get_mut(cell_index(trace, c)) {
+                *b = true;
+            }
+        }
+        Self {
+            trace,
+            t: 0,
+            blocked,
+        }
+    }
+
+    /// The step the map is at.
+    #[cfg(test)]
+    pub fn step(&self) -> usize {
+        self.t
+    }
+
+    /// Whether the cell `[x, y]` is an obstacle at the current step.
+    #[cfg(test)]
+    pub fn is_blocked(&self, x: u32, y: u32) -> bool {
+        self.blocked
+            .get(y as usize * self.trace.width as usize + x as usize)
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// The obstacle flags, row by row.
+    pub fn blocked(&self) -> &[bool] {
+        &self.blocked
+    }
+
+    /// Move the map to step `t` (at most the trace's last step).
+    pub fn seek(&mut self, t: usize) {
+        let t = t.min(self.trace.steps.len());
+        while self.t < t {
+            let step = &self.trace.steps[self.t];
+            self.set(&step.removed, false);
+            self.set(&step.added, true);
+            self.t += 1;
+        }
+        while self.t > t {
+            let step = &self.trace.steps[self.t - 1];
+            self.set(&step.added, false);
+            self.set(&step.removed, true);
+            self.t -= 1;
+        }
+    }
+
+    fn set(&mut self, cells: &[Xy], value: bool) {
+        for c in cells {
+            let i = cell_index(self.trace, c);
+            if let Some(b) = self.blocked.get_mut(i) {
+                *b = value;
+            }
+        }
+    }
+}
+
+fn cell_index(trace: &Trace, c: &Xy) -> usize {
+    c[1] as usize * trace.width as usize + c[0] as usize
+}
+
+/// What a frame at step t shows, besides the map (read from a checked trace).
+#[derive(Debug, Clone, Copy)]
+pub struct Scene<'a> {
+    /// The trace.
+    pub trace: &'a Trace,
+    /// The step shown: 0 is the initial state, t ≥ 1 the state after step t's moves.
+    pub t: usize,
+}
+
+impl<'a> Scene<'a> {
+    /// The number of steps of the trace.
+    pub fn last(&self) -> usize {
+        self.trace.steps.len()
+    }
+
+    /// Robot `k`'s cell at step `t` (its start at t = 0).
+    pub fn position_at(&self, t: usize, k: usize) -> Xy {
+        match t {
+            0 => self.trace.robots[k].start,
+            _ => self.trace.steps[t - 1].positions[k],
+        }
+    }
+
+    /// Every robot's cell at the shown step.
+    pub fn positions(&self) -> Vec<Xy> {
+        (0..self.trace.robots.len())
+            .map(|k| self.position_at(self.t, k))
+            .collect()
+    }
+
+    /// The cells that became obstacles at the shown step (none at t = 0).
+    pub fn appeared(&self) -> &'a [Xy] {
+        self.step_data().map_or(&[], |s| &s.added)
+    }
+
+    /// The cells that stopped being obstacles at the shown step (none at t = 0).
+    pub fn vanished(&self) -> &'a [Xy] {
+        self.step_data().map_or(&[], |s| &s.removed)
+    }
+
+    /// The collisions found at the shown step.
+    pub fn collisions(&self) -> &'a [TraceCollision] {
+        self.step_data().map_or(&[], |s| &s.collisions)
+    }
+
+    /// The robots held back by the safety check at the shown step.
+    pub fn safety_waits(&self) -> &'a [u32] {
+        self.step_data().map_or(&[], |s| &s.safety_waits)
+    }
+
+    /// Each robot's planned remaining path after the shown step, when the trace has them.
+    pub fn plans(&self) -> Option<&'a [Vec<Xy>]> {
+        self.step_data().and_then(|s| s.plans.as_deref())
+    }
+
+    /// Robot `k`'s executed trail up to the shown step: at most `len` moves back (all when
+    /// `None`), oldest cell first.
+    pub fn trail(&self, k: usize, len: Option<usize>) -> Vec<Xy> {
+        let from = len.map_or(0, |l| self.t.saturating_sub(l));
+        (from..=self.t).map(|t| self.position_at(t, k)).collect()
+    }
+
+    fn step_data(&self) -> Option<&'a rhoplan::trace::TraceStep> {
+        self.t.checked_sub(1).and_then(|i| self.trace.steps.get(i))
+    }
+
+    /// The header's figures at the shown step.
+    pub fn header(&self) -> Header {
+        let steps = &self.trace.steps[..self.t];
+        let sum = |f: fn(&rhoplan::trace::TraceStep) -> Option<u64>| -> Option<u64> {
+            if self.trace.steps.iter().any(|s| f(s).is_some()) {
+                Some(steps.iter().filter_map(f).sum())
+            } else {
+                None
+            }
+        };
+        let step = self.step_data();
+        let collisions = self.collisions();
+        let positions = self.positions();
+        let arrived = positions
+            .iter()
+            .zip(&self.trace.robots)
+            .filter(|(p, r)| **p == r.target)
+            .count();
+        Header {
+            t: self.t,
+            last: self.last(),
+            change_rate: self.trace.info.as_ref().map(|i| i.change_rate),
+            omega_hat: step.and_then(|s| s.omega_hat),
+            policy: self.trace.info.as_ref().map(|i| i.policy.clone()),
+            range: step.and_then(|s| s.range.as_deref()).map(RangeSummary::of),
+            cs_total: sum(|s| s.cs),
+            cf_total: sum(|s| s.cf),
+            collisions: collisions.len(),
+            resolved: collisions.iter().filter(|c| c.resolved).count(),
+            safety_waits: self.safety_waits().len(),
+            arrived,
+            robots: self.trace.robots.len(),
+        }
+    }
+}
+
+/// The robots' ranges ρ at one step, summarised for a header.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RangeSummary {
+    /// No robot.
+    Empty,
+    /// Every robot has this range (`None`: unlimited).
+    All(Option<u32>),
+    /// The ranges differ: the least and the greatest (`None`: unlimited).
+    Spread(u32, Option<u32>),
+}
+
+impl RangeSummary {
+    /// Summarise one step's ranges.
+    pub fn of(range: &[Option<u32>]) -> Self {
+        let Some(first) = range.first() else {
+            return Self::Empty;
+        };
+        if range.iter().all(|r| r == first) {
+            return Self::All(*first);
+        }
+        // Unlimited is the greatest; the least is finite since the ranges differ.
+        let min = range.iter().flatten().min().copied().unwrap_or(0);
+        let max = if range.iter().any(Option::is_none) {
+            None
+        } else {
+            range.iter().flatten().max().copied()
+        };
+        Self::Spread(min, max)
+    }
+}
+
+impl std::fmt::Display for RangeSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let show = |r: Option<u32>| r.map_or("∞".to_string(), |r| r.to_string());
+        match self {
+            Self::Empty => write!(f, "–"),
+            Self::All(r) => write!(f, "{}", show(*r)),
+            Self::Spread(a, b) => write!(f, "{a}…{}", show(*b)),
+        }
+    }
+}
+
+/// The figures of a frame's header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Header {
+    /// The step shown.
+    pub t: usize,
+    /// The last step of the trace.
+    pub last: usize,
+    /// ω, the configured rate of change (%), when the trace says.
+    pub change_rate: Option<f64>,
+    /// ω̂ at this step, when recorded.
+    pub omega_hat: Option<f64>,
+    /// The range policy, when the trace says.
+    pub policy: Option<String>,
+    /// ρ at this step, when recorded.
+    pub range: Option<RangeSummary>,
+    /// cs summed over steps 1..=t, when recorded.
+    pub cs_total: Option<u64>,
+    /// cf summed over steps 1..=t, when recorded.
+    pub cf_total: Option<u64>,
+    /// Collisions found at this step.
+    pub collisions: usize,
+    /// Of those, how many were resolved.
+    pub resolved: usize,
+    /// Safety waits at this step.
+    pub safety_waits: usize,
+    /// Robots standing on their targets.
+    pub arrived: usize,
+    /// Number of robots.
+    pub robots: usize,
+}
+
+impl Header {
+    /// The header as two lines of text.
+    pub fn lines(&self) -> [String; 2] {
+        let dash = || "–".to_string();
+        let pct = |v: Option<f64>| v.map_or_else(dash, |v| format!("{} %", round(v)));
+        let count = |v: Option<u64>| v.map_or_else(dash, |v| v.to_string());
+        [
+            format!(
+                "step {} / {}  ·  ω {}  ·  est. ω {}  ·  policy {}  ·  ρ {}",
+                self.t,
+                self.last,
+                pct(self.change_rate),
+                pct(self.omega_hat),
+                self.policy.clone().unwrap_or_else(dash),
+                self.range.map_or_else(dash, |r| r.to_string()),
+            ),
+            format!(
+                "cs {}  ·  cf {}  ·  collisions {} ({} resolved)  ·  safety waits {}  ·  arrived {} / {}",
+                count(self.cs_total),
+                count(self.cf_total),
+                self.collisions,
+                self.resolved,
+                self.safety_waits,
+                self.arrived,
+                self.robots,
+            ),
+        ]
+    }
+}
+
+/// `v` with at most three decimals and no trailing zeros.
+fn round(v: f64) -> String {
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use rhoplan::trace::{TraceRobot, TraceStep};
+
+    /// A 6×5 map, two robots, two steps; an obstacle moves from (2,1) to (2,2) at step 1.
+    pub(crate) fn small() -> Trace {
+        let mut t = Trace::new(6, 5);
+        t.obstacles = vec![[1, 1], [2, 1]];
+        t.robots = vec![
+            TraceRobot {
+                start: [0, 0],
+                target: [4, 4],
+            },
+            TraceRobot {
+                start: [5, 0],
+                target: [0, 4],
+            },
+        ];
+        let mut s1 = TraceStep::new(1, vec![[2, 1]], vec![[2, 2]], vec![[1, 0], [5, 1]]);
+        s1.cs = Some(2);
+        s1.cf = Some(3);
+        s1.range = Some(vec![Some(2), None]);
+        t.steps.push(s1);
+        let mut s2 = TraceStep::new(2, vec![], vec![], vec![[2, 0], [5, 2]]);
+        s2.cs = Some(1);
+        t.steps.push(s2);
+        t
+    }
+
+    #[test]
+    fn replay_walks_both_ways() {
+        let t = small();
+        check(&t).unwrap();
+        let mut r = Replay::new(&t);
+        assert!(r.is_blocked(2, 1) && !r.is_blocked(2, 2));
+        r.seek(2);
+        assert!(!r.is_blocked(2, 1) && r.is_blocked(2, 2));
+        r.seek(0);
+        assert!(r.is_blocked(2, 1) && !r.is_blocked(2, 2));
+        assert_eq!(r.step(), 0);
+    }
+
+    #[test]
+    fn check_names_the_problem() {
+        let mut t = small();
+        t.steps[1].positions.pop();
+        let e = check(&t).unwrap_err().to_string();
+        assert_eq!(e, "step 2: 1 positions for 2 robots");
+        let mut t = small();
+        t.steps[0].removed = vec![[3, 3]];
+        let e = check(&t).unwrap_err().to_string();
+        assert!(e.contains("removed cell [3, 3] is not an obstacle"), "{e}");
+        let mut t = small();
+        t.robots[1].target = [6, 0];
+        let e = check(&t).unwrap_err().to_string();
+        assert!(
+            e.contains("robot 1's target: cell [6, 0] is outside"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn header_sums_cs_and_cf_up_to_the_step() {
+        let t = small();
+        let h = Scene { trace: &t, t: 2 }.header();
+        assert_eq!((h.cs_total, h.cf_total), (Some(3), Some(3)));
+        let h = Scene { trace: &t, t: 1 }.header();
+        assert_eq!(h.range, Some(RangeSummary::Spread(2, None)));
+        assert!(h.lines()[0].contains("ρ 2…∞"), "{}", h.lines()[0]);
+        let h = Scene { trace: &t, t: 0 }.header();
+        assert_eq!(h.cs_total, Some(0));
+        assert_eq!(round(4.0), "4");
+        assert_eq!(round(0.04), "0.04");
+    }
+
+    #[test]
+    fn trail_is_cut_to_its_length() {
+        let t = small();
+        let s = Scene { trace: &t, t: 2 };
+        assert_eq!(s.trail(0, None), vec![[0, 0], [1, 0], [2, 0]]);
+        assert_eq!(s.trail(0, Some(1)), vec![[1, 0], [2, 0]]);
+    }
+}
