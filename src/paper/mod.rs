@@ -1,39 +1,389 @@
-//! The paper's study (placeholder until the study lands).
+//! `rhoplan paper` and `rhoplan merge`: the paper's two-stage study in one command, and the
+//! combination of the shards of a study.
+//!
+//! The experiment logic (run list, seeds, statistics, the derived ρ table, the reduction
+//! factors) is the library's [`rhoplan::experiments`]; this module runs the list in parallel
+//! ([`exec`]), keeps `runs.jsonl` ([`store`]) and writes the tables ([`tables`]), the
+//! figures ([`plots`]) and the report ([`report`]). See `docs/paper-study.md`.
 
-use std::path::PathBuf;
+mod exec;
+mod plots;
+mod report;
+mod store;
+mod tables;
 
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::anyhow;
 use clap::Args;
+use rhoplan::experiments::{
+    Shard, Stage, Stage1, Stage2Row, Study, StudyPolicy, DEFAULT_THETA, PAPER_RATES,
+};
 
 use crate::error::{CliError, CliResult};
+use crate::settings::parse_size;
+
+use self::exec::Runner;
+use self::store::{Line, RunLog};
+
+/// The comma-separated rates of `--rates`.
+#[derive(Debug, Clone)]
+pub struct Rates(pub Vec<f64>);
+
+/// The comma-separated policies of `--policies`.
+#[derive(Debug, Clone)]
+pub struct Policies(pub Vec<StudyPolicy>);
 
 /// Flags of `rhoplan paper`.
 #[derive(Debug, Args)]
 pub struct PaperArgs {
-    /// Output folder.
-    #[arg(long, default_value = "results/paper")]
+    /// Simulations per rate (and per policy in stage 2).
+    #[arg(long, value_name = "N", default_value_t = 50, value_parser = parse_sims)]
+    pub sims: u32,
+    /// Steps (simulation cycles) per run.
+    #[arg(long, value_name = "N", default_value_t = 150, value_parser = parse_steps)]
+    pub steps: u32,
+    /// Rates of map change ω, in % per step, comma-separated [default: Table I's
+    /// 0,0.04,0.4,1,2,3,4,5,10,20,30,40,50,60].
+    #[arg(long, value_name = "LIST", value_parser = parse_rates)]
+    pub rates: Option<Rates>,
+    /// Number of robots n.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub robots: usize,
+    /// Map size W×H.
+    #[arg(long, value_name = "WxH", default_value = "50x50", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// α: obstacle share of the map, in % (0 to < 100).
+    #[arg(long, value_name = "PCT", default_value_t = 25.0)]
+    pub obstacles: f64,
+    /// Stage-2 policies, comma-separated: none, fixed:N, adaptive (Table II), adaptive-derived
+    /// (the table derived from stage 1), adaptive:oracle, window:W, window:adaptive,
+    /// window:adaptive:oracle [default: none,fixed:1,fixed:2,fixed:3,adaptive,
+    /// adaptive-derived,adaptive:oracle,window:5,window:adaptive].
+    #[arg(long, value_name = "LIST", value_parser = parse_policies)]
+    pub policies: Option<Policies>,
+    /// Master seed: each run's seed comes from it, ω and the simulation number.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+    /// θ of the derived table: ρ(ω) = the largest rank r ≤ 5 whose realised share p_r ≥ θ.
+    #[arg(long, value_name = "SHARE", default_value_t = DEFAULT_THETA, value_parser = parse_theta)]
+    pub theta: f64,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    pub threads: Option<usize>,
+    /// Output folder (created if missing; without --resume its runs.jsonl is replaced).
+    #[arg(long, value_name = "DIR", default_value = "results/paper")]
     pub out: PathBuf,
+    /// Continue a killed study from the folder's runs.jsonl (same settings needed).
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only shard K of N of the run list; combine the shards with `rhoplan merge`.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Testing aid: stop starting runs once N runs are finished, leaving the folder as a
+    /// killed study would (continue with --resume).
+    #[arg(long, value_name = "N", hide = true)]
+    pub stop_after: Option<u64>,
 }
 
 /// Flags of `rhoplan merge`.
 #[derive(Debug, Args)]
 pub struct MergeArgs {
-    /// Shard folders.
+    /// The shards' result folders (`rhoplan paper --shard K/N --out DIR`).
+    #[arg(required = true, value_name = "DIR")]
     pub dirs: Vec<PathBuf>,
-    /// Output folder.
-    #[arg(long)]
+    /// Output folder of the whole study.
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Worker threads for the derived-table runs (default: one per core).
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    pub threads: Option<usize>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_sims(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("'{s}' is not a number of simulations ≥ 1")),
+    }
+}
+
+fn parse_steps(s: &str) -> Result<u32, String> {
+    let max = rhoplan::config::MAX_STEPS;
+    match s.trim().parse::<u32>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!("'{s}' is not a number of steps from 1 to {max}")),
+    }
+}
+
+fn parse_threads(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=4096).contains(&n) => Ok(n),
+        _ => Err(format!("'{s}' is not a number of threads from 1 to 4096")),
+    }
+}
+
+fn parse_theta(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
+        _ => Err(format!("'{s}' is not a share θ in (0, 1]")),
+    }
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse()
+        .map_err(|e: rhoplan::experiments::StudyError| e.to_string())
+}
+
+/// Parse `--rates`: numbers in % from 0 to 100, distinct; sorted increasing.
+fn parse_rates(s: &str) -> Result<Rates, String> {
+    let mut rates = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        let v: f64 = part
+            .parse()
+            .map_err(|_| format!("'{part}' is not a number (rates are in % per step)"))?;
+        if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
+            return Err(format!("rate {part} is not from 0 to 100 (% per step)"));
+        }
+        if rates.contains(&v) {
+            return Err(format!("rate {part} is given twice"));
+        }
+        rates.push(v);
+    }
+    rates.sort_by(f64::total_cmp);
+    Ok(Rates(rates))
+}
+
+/// Parse `--policies`: study policy names, distinct, in the given order.
+fn parse_policies(s: &str) -> Result<Policies, String> {
+    let mut policies = Vec::new();
+    for part in s.split(',') {
+        let p: StudyPolicy = part
+            .parse()
+            .map_err(|e: rhoplan::range::RangeError| e.to_string())?;
+        if policies.contains(&p) {
+            return Err(format!("policy {p} is given twice"));
+        }
+        policies.push(p);
+    }
+    Ok(Policies(policies))
+}
+
+/// The study the flags describe, validated.
+fn study_of(args: &PaperArgs) -> CliResult<Study> {
+    let study = Study {
+        width: args.size.0,
+        height: args.size.1,
+        robots: args.robots,
+        obstacle_share: args.obstacles,
+        rates: args
+            .rates
+            .as_ref()
+            .map_or_else(|| PAPER_RATES.to_vec(), |r| r.0.clone()),
+        steps: args.steps,
+        sims: args.sims,
+        seed: args.seed,
+        theta: args.theta,
+        policies: args
+            .policies
+            .as_ref()
+            .map_or_else(StudyPolicy::defaults, |p| p.0.clone()),
+    };
+    study
+        .validate()
+        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+    // The first run's scenario, before any file is touched: most impossible settings (too
+    // many robots for the map) show here.
+    if let Some(first) = study.runs().first() {
+        let config = study
+            .config(first, None)
+            .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+        rhoplan::scenario::Scenario::generate(&config)
+            .map_err(|e| CliError::input(anyhow!("impossible setting: {e}")))?;
+    }
+    Ok(study)
+}
+
+/// What the command says as it goes, and how it runs.
+#[derive(Debug, Clone, Copy)]
+struct Options {
+    command: &'static str,
+    threads: Option<usize>,
+    quiet: bool,
+    stop_after: Option<u64>,
 }
 
 /// `rhoplan paper`.
-pub fn paper(_args: PaperArgs) -> CliResult {
-    Err(CliError::failure(anyhow::anyhow!(
-        "the study is not built yet"
-    )))
+pub fn paper(args: PaperArgs) -> CliResult {
+    let started = Instant::now();
+    let study = study_of(&args)?;
+    let options = Options {
+        command: "paper",
+        threads: args.threads,
+        quiet: args.quiet,
+        stop_after: args.stop_after,
+    };
+    store::prepare_dir(&args.out)?;
+    let done = if args.resume {
+        store::resume(&args.out, &study, args.shard)?
+    } else {
+        store::start(&args.out, &study, args.shard)?;
+        Vec::new()
+    };
+    execute(&args.out, &study, args.shard, done, options, started)
 }
 
 /// `rhoplan merge`.
-pub fn merge(_args: MergeArgs) -> CliResult {
-    Err(CliError::failure(anyhow::anyhow!(
-        "the study is not built yet"
-    )))
+pub fn merge(args: MergeArgs) -> CliResult {
+    let started = Instant::now();
+    let (study, lines) = store::gather(&args.dirs)?;
+    let options = Options {
+        command: "merge",
+        threads: args.threads,
+        quiet: args.quiet,
+        stop_after: None,
+    };
+    store::prepare_dir(&args.out)?;
+    store::start(&args.out, &study, None)?;
+    store::rewrite(&args.out, &lines)?;
+    execute(&args.out, &study, None, lines, options, started)
+}
+
+/// Run what is left of the study (or shard) in `out`, then write its files.
+fn execute(
+    out: &Path,
+    study: &Study,
+    shard: Option<Shard>,
+    mut done: Vec<Line>,
+    options: Options,
+    started: Instant,
+) -> CliResult {
+    let runner = Runner::new(options.threads, options.quiet, options.stop_after)?;
+    let before = done.len();
+    let planned = study.shard_runs(shard);
+    let have: std::collections::HashSet<_> = done.iter().map(|l| l.key).collect();
+    let pending = |stage: Stage| -> Vec<_> {
+        planned
+            .iter()
+            .copied()
+            .filter(|k| k.stage == stage && !have.contains(k))
+            .collect()
+    };
+    let (pending1, pending2) = (pending(Stage::Research), pending(Stage::Algorithm));
+    let simulating = Instant::now();
+    {
+        let log = RunLog::append(out)?;
+        done.extend(runner.run(study, "stage 1", &pending1, None, &log)?);
+        // Stage 2 of the whole study needs the derived table, from all of stage 1; a shard
+        // leaves the derived-table runs to the merge (`Study::shard_runs`).
+        let table = match shard {
+            None if !runner.stopped() => {
+                Some(Stage1::from_records(study, done.iter().map(|l| (l.key, &l.record))).table)
+            }
+            _ => None,
+        };
+        done.extend(runner.run(study, "stage 2", &pending2, table.as_ref(), &log)?);
+    }
+    let simulation_time = simulating.elapsed();
+    if runner.stopped() {
+        return Err(CliError::failure(anyhow!(
+            "stopped after {} runs (--stop-after); continue with --resume --out {}",
+            runner.finished(),
+            out.display()
+        )));
+    }
+    done.sort_by_key(|l| l.key);
+    store::rewrite(out, &done)?;
+    let new = done.len() - before;
+    let writing = Instant::now();
+    if let Some(s) = shard {
+        if !options.quiet {
+            println!(
+                "rhoplan paper: shard {s} done, {} runs ({new} of them now) in {:.1} s → {}",
+                done.len(),
+                started.elapsed().as_secs_f64(),
+                out.display()
+            );
+            println!(
+                "  combine the shards with: rhoplan merge DIR... --out DIR (it also runs the \
+                 adaptive-derived policy, which needs all of stage 1)"
+            );
+        }
+        return Ok(());
+    }
+    let records: Vec<_> = done.iter().map(|l| (l.key, &l.record)).collect();
+    let stage1 = Stage1::from_records(study, records.iter().copied());
+    let stage2 = Stage2Row::from_records(study, records.iter().copied());
+    let aggregation_time = writing.elapsed();
+    let figures = Instant::now();
+    tables::write_all(out, study, &stage1, &stage2)?;
+    let tables_time = figures.elapsed();
+    let drawing = Instant::now();
+    plots::write_all(out, study, &stage1, &stage2)?;
+    let plots_time = drawing.elapsed();
+    let reporting = Instant::now();
+    let executed: u64 = done
+        .iter()
+        .filter(|l| l.key.stage == Stage::Algorithm)
+        .map(|l| l.record.metrics.executed_collisions)
+        .sum();
+    report::write(out, study, &stage1, &stage2, done.len())?;
+    let report_time = reporting.elapsed();
+    if !options.quiet {
+        let s1 = done
+            .iter()
+            .filter(|l| l.key.stage == Stage::Research)
+            .count();
+        println!(
+            "rhoplan {}: {s1} stage-1 and {} stage-2 runs ({new} of them now) in {:.1} s → {}",
+            options.command,
+            done.len() - s1,
+            started.elapsed().as_secs_f64(),
+            out.display()
+        );
+        println!(
+            "  time: simulation {:.2} s, aggregation {:.3} s, tables {:.3} s, figures {:.2} s, \
+             report {:.3} s",
+            simulation_time.as_secs_f64(),
+            aggregation_time.as_secs_f64(),
+            tables_time.as_secs_f64(),
+            plots_time.as_secs_f64(),
+            report_time.as_secs_f64()
+        );
+        println!("  executed collisions in stage 2: {executed} (must be 0); see report.md");
+    }
+    if executed > 0 {
+        return Err(CliError::failure(anyhow!(
+            "{executed} executed collisions in stage 2 (must be 0): see runs.jsonl"
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn list_flags_parse() {
+        assert_eq!(parse_rates("5, 0,0.4").unwrap().0, vec![0.0, 0.4, 5.0]);
+        for bad in ["-1", "101", "x", "1,,2", "1,1", "nan", "inf"] {
+            assert!(parse_rates(bad).is_err(), "{bad}");
+        }
+        let p = parse_policies("none,adaptive-derived,fixed:2").unwrap().0;
+        assert_eq!(p.len(), 3);
+        assert!(parse_policies("none,lazy").is_err());
+        assert!(parse_policies("none,none").is_err());
+        assert!(parse_theta("0").is_err() && parse_theta("1.1").is_err());
+        assert_eq!(parse_theta("1"), Ok(1.0));
+        assert!(parse_sims("0").is_err());
+        assert!(parse_shard("3/2").is_err());
+    }
 }

@@ -18,7 +18,9 @@
 //! - [`motion`]: robot motion control, the one-step safety check;
 //! - [`metrics`]: what a run measures;
 //! - [`trace`]: the public record of a run, and [`validation`], its independent check;
-//! - [`config`]: every setting, defaulting to the paper's Table I.
+//! - [`config`]: every setting, defaulting to the paper's Table I;
+//! - [`experiments`]: the paper's two-stage study as data: run list, seeds, statistics, the
+//!   derived ρ table and the reduction factors.
 //!
 //! The library never prints, reads files, parses arguments or draws: the `rhoplan` command does.
 //!
@@ -35,6 +37,7 @@ pub mod collision_search;
 pub mod config;
 pub mod distribution;
 pub mod environment;
+pub mod experiments;
 pub mod map;
 pub mod metrics;
 pub mod motion;

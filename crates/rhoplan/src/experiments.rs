@@ -1,0 +1,1656 @@
+//! The experiments: the paper's two-stage study as data.
+//!
+//! A [`Study`] is the list of settings of the paper's study (Table I by default). From it come
+//! the canonical run list ([`Study::runs`]), the seed of every run ([`run_seed`]: from the
+//! master seed, ω and the simulation number only, so every policy sees the same maps and the
+//! result does not depend on the order or the machine the runs are done on), and the
+//! [`Config`] of each run. A finished run is a [`RunRecord`]; from the records come the
+//! statistics of both stages:
+//!
+//! - stage 1, collision research ([`Stage1::from_records`]): per ω and step the mean
+//!   collisions per robot (the paper's Fig. 4) and the repeated collisions (Fig. 5), the
+//!   realised share p_r(ω) of predicted collisions by rank r ([`RankShares`]) and the
+//!   derived ρ table ([`derive_range`], [`derived_table`]);
+//! - stage 2, the algorithm ([`Stage2Row::from_records`]): per ω and policy, the means and
+//!   95 % intervals ([`Interval`]) of cs, cf and the price of laziness, and the reduction
+//!   factors against `none` ([`reduction`]).
+//!
+//! Everything here is pure: no files, no threads, no printing. The `rhoplan paper` command
+//! runs the list in parallel and writes the files.
+//!
+//! # Example
+//! ```
+//! use rhoplan::experiments::{Stage, Study};
+//! let study = Study { rates: vec![0.0, 10.0], sims: 2, steps: 20, robots: 5,
+//!                     width: 16, height: 16, ..Study::default() };
+//! let runs = study.runs();
+//! // Stage 1: 2 rates × 2 sims; stage 2: 2 rates × 9 policies × 2 sims.
+//! assert_eq!(runs.len(), 4 + 36);
+//! assert_eq!(runs[0].stage, Stage::Research);
+//! let (record, _timings) = study.simulate(&runs[0], None).unwrap();
+//! assert_eq!(record.stage, 1);
+//! ```
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::metrics::{RunMetrics, Timings, RANKS};
+use crate::range::{OmegaSource, RangeError, RangePolicy, RangeTable, WindowSize};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::simulation::Simulation;
+
+/// The rates of map change ω of the paper's Table I, in % per step.
+pub const PAPER_RATES: [f64; 14] = [
+    0.0, 0.04, 0.4, 1.0, 2.0, 3.0, 4.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0,
+];
+
+/// The fixed time window W of the study's `window:W` policy, in steps (our choice: the
+/// window the default adaptive window table gives for 2.5 < ω̂ ≤ 7.5, i.e. ω = 3, 4, 5, the
+/// middle of the study).
+pub const STUDY_WINDOW: u32 = 5;
+
+/// The largest range the derived table gives (the paper's Table II tops out at 5).
+pub const MAX_DERIVED_RANGE: u32 = 5;
+
+/// The default threshold θ of the derived-table rule.
+pub const DEFAULT_THETA: f64 = 0.5;
+
+/// The boundary between the low and the high rates: low is ω < 5 (the paper's ω ≤ 4, its
+/// Fig. 4a/5a), high is ω ≥ 5 (Fig. 4b/5b).
+pub const HIGH_RATE: f64 = 5.0;
+
+/// The upper bound of the last row of a derived table (ω is a percentage).
+pub const LAST_BOUND: f64 = 100.0;
+
+/// A policy of the study: a range policy of the simulator, or the adaptive policy with the
+/// table derived from stage 1 (known only once stage 1 is complete).
+///
+/// Written `none`, `fixed:N`, `adaptive`, `adaptive:oracle`, `window:W`, `window:adaptive`,
+/// `window:adaptive:oracle` (as [`RangePolicy`]) or `adaptive-derived`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum StudyPolicy {
+    /// A range policy of the simulator, with the paper's Table II for `adaptive`.
+    Range(RangePolicy),
+    /// `adaptive` (ω̂ estimated online) with the ρ table derived from stage 1.
+    AdaptiveDerived,
+}
+
+/// The name of the derived-table policy.
+pub const ADAPTIVE_DERIVED: &str = "adaptive-derived";
+
+impl StudyPolicy {
+    /// The study's default policies, in the order of its tables and figures: none, fixed:1,
+    /// fixed:2, fixed:3, adaptive (Table II), adaptive-derived, adaptive:oracle,
+    /// window:5 ([`STUDY_WINDOW`]) and window:adaptive.
+    pub fn defaults() -> Vec<StudyPolicy> {
+        use RangePolicy as P;
+        vec![
+            StudyPolicy::Range(P::None),
+            StudyPolicy::Range(P::Fixed(1)),
+            StudyPolicy::Range(P::Fixed(2)),
+            StudyPolicy::Range(P::Fixed(3)),
+            StudyPolicy::Range(P::Adaptive(OmegaSource::Estimated)),
+            StudyPolicy::AdaptiveDerived,
+            StudyPolicy::Range(P::Adaptive(OmegaSource::Oracle)),
+            StudyPolicy::Range(P::Window(WindowSize::Fixed(STUDY_WINDOW))),
+            StudyPolicy::Range(P::Window(WindowSize::Adaptive(OmegaSource::Estimated))),
+        ]
+    }
+
+    /// Whether the policy needs the derived table (and so all of stage 1) to run.
+    pub fn needs_derived_table(self) -> bool {
+        matches!(self, StudyPolicy::AdaptiveDerived)
+    }
+
+    /// A human label for legends and tables, e.g. `fixed ρ = 2` or `adaptive, Table II`.
+    pub fn label(self) -> String {
+        match self {
+            StudyPolicy::AdaptiveDerived => "adaptive, derived table".into(),
+            StudyPolicy::Range(p) => match p {
+                RangePolicy::None => "none (ρ = ∞)".into(),
+                RangePolicy::Fixed(n) => format!("fixed ρ = {n}"),
+                RangePolicy::Adaptive(OmegaSource::Estimated) => "adaptive, Table II".into(),
+                RangePolicy::Adaptive(OmegaSource::Oracle) => "adaptive, Table II, oracle ω".into(),
+                RangePolicy::Window(WindowSize::Fixed(w)) => format!("window W = {w}"),
+                RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Estimated)) => {
+                    "adaptive window".into()
+                }
+                RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Oracle)) => {
+                    "adaptive window, oracle ω".into()
+                }
+            },
+        }
+    }
+}
+
+impl FromStr for StudyPolicy {
+    type Err = RangeError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.trim().eq_ignore_ascii_case(ADAPTIVE_DERIVED) {
+            return Ok(StudyPolicy::AdaptiveDerived);
+        }
+        s.parse().map(StudyPolicy::Range).map_err(|e| match e {
+            RangeError::UnknownPolicy(s) => RangeError::UnknownPolicy(format!(
+                "{s}' (or adaptive-derived, the adaptive policy with the table derived from stage 1"
+            )),
+            other => other,
+        })
+    }
+}
+
+impl fmt::Display for StudyPolicy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StudyPolicy::Range(p) => p.fmt(f),
+            StudyPolicy::AdaptiveDerived => f.write_str(ADAPTIVE_DERIVED),
+        }
+    }
+}
+
+impl TryFrom<String> for StudyPolicy {
+    type Error = RangeError;
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<StudyPolicy> for String {
+    fn from(p: StudyPolicy) -> Self {
+        p.to_string()
+    }
+}
+
+/// The two stages of the paper's study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Stage 1, collision research: resolution off, collisions only observed.
+    Research,
+    /// Stage 2, the algorithm: every policy, resolution on.
+    Algorithm,
+}
+
+impl Stage {
+    /// 1 or 2, as in the paper and in `runs.jsonl`.
+    pub fn number(self) -> u8 {
+        match self {
+            Stage::Research => 1,
+            Stage::Algorithm => 2,
+        }
+    }
+}
+
+/// One run of the study: its stage, its rate (index into [`Study::rates`]), its policy
+/// (index into [`Study::policies`]; 0 in stage 1, which has no policy) and its simulation
+/// number. The derived order (stage, ω, policy, sim) is the canonical order of the run list
+/// and of `runs.jsonl`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RunKey {
+    /// The stage.
+    pub stage: Stage,
+    /// Index of ω in [`Study::rates`].
+    pub rate: usize,
+    /// Index of the policy in [`Study::policies`] (0 in stage 1).
+    pub policy: usize,
+    /// Simulation number, from 0.
+    pub sim: u32,
+}
+
+/// A slice of the run list: shard `index` (1-based) of `count`.
+///
+/// Written `K/N`. Shard K runs the runs at the positions ≡ K − 1 (mod N) of the list of
+/// shardable runs ([`Study::shard_runs`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// K, from 1 to `count`.
+    pub index: u32,
+    /// N ≥ 1.
+    pub count: u32,
+}
+
+impl Shard {
+    /// Whether the run at position `position` of the canonical list belongs to this shard.
+    pub fn contains(self, position: usize) -> bool {
+        position as u64 % u64::from(self.count) == u64::from(self.index - 1)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = StudyError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || StudyError::BadShard(s.to_string());
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let k: u32 = k.trim().parse().map_err(|_| bad())?;
+        let n: u32 = n.trim().parse().map_err(|_| bad())?;
+        if n == 0 || k == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { index: k, count: n })
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Why a study's settings, a shard or a run record do not fit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StudyError {
+    /// A setting is out of range.
+    #[error("{key}: {message}")]
+    Setting {
+        /// The setting at fault.
+        key: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A shard is not `K/N` with 1 ≤ K ≤ N.
+    #[error("shard '{0}' is not K/N with 1 ≤ K ≤ N (e.g. 1/4)")]
+    BadShard(String),
+    /// The derived table was asked for before stage 1 was complete.
+    #[error("policy adaptive-derived needs the ρ table derived from all of stage 1")]
+    NoDerivedTable,
+    /// A run record names a run that is not in the study.
+    #[error("run record (stage {stage}, policy {policy}, ω {omega}, sim {sim}): {message}")]
+    ForeignRecord {
+        /// The record's stage.
+        stage: u8,
+        /// The record's policy.
+        policy: String,
+        /// The record's ω.
+        omega: f64,
+        /// The record's simulation number.
+        sim: u32,
+        /// Why it does not fit.
+        message: String,
+    },
+}
+
+/// The settings of the paper's study. [`Study::default`] is the paper's Table I with every
+/// policy of [`StudyPolicy::defaults`], 50 simulations, master seed 1 and θ = 0.5.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Map width W.
+    pub width: u32,
+    /// Map height H.
+    pub height: u32,
+    /// Number of robots n.
+    pub robots: usize,
+    /// α: obstacle share, in %.
+    pub obstacle_share: f64,
+    /// The rates ω, in % per step, strictly increasing.
+    pub rates: Vec<f64>,
+    /// Steps per run.
+    pub steps: u32,
+    /// Simulations per rate (and per policy in stage 2).
+    pub sims: u32,
+    /// The master seed.
+    pub seed: u64,
+    /// θ of the derived-table rule, in (0, 1].
+    pub theta: f64,
+    /// The stage-2 policies, in the order of the tables.
+    pub policies: Vec<StudyPolicy>,
+}
+
+impl Default for Study {
+    fn default() -> Self {
+        let c = Config::default();
+        Self {
+            width: c.width,
+            height: c.height,
+            robots: c.robots,
+            obstacle_share: c.obstacle_share,
+            rates: PAPER_RATES.to_vec(),
+            steps: c.steps,
+            sims: 50,
+            seed: 1,
+            theta: DEFAULT_THETA,
+            policies: StudyPolicy::defaults(),
+        }
+    }
+}
+
+/// splitmix64: a stateless 64-bit mix (Steele, Lea & Flood 2014), stable across platforms.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The seed of simulation `sim` at rate `omega` of a study with master seed `master`:
+/// splitmix64 chained over the master seed, the bits of ω (−0 taken as 0) and `sim`. It does
+/// not depend on the stage or the policy, so every policy (and stage 1) sees the same maps,
+/// starts, targets and obstacle dynamics.
+pub fn run_seed(master: u64, omega: f64, sim: u32) -> u64 {
+    let omega = if omega == 0.0 { 0.0f64 } else { omega };
+    let a = splitmix64(master);
+    let b = splitmix64(a ^ omega.to_bits());
+    splitmix64(b ^ u64::from(sim))
+}
+
+/// Whether two rates are the same ω (up to a rounding in a file).
+fn same_rate(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+impl Study {
+    /// Check the settings: at least one rate and one policy, rates strictly increasing in
+    /// [0, 100], policies distinct, sims ≥ 1, θ in (0, 1], and a valid [`Config`] for a run.
+    ///
+    /// # Errors
+    /// [`StudyError::Setting`] naming the setting.
+    pub fn validate(&self) -> Result<(), StudyError> {
+        let err = |key: &'static str, message: String| Err(StudyError::Setting { key, message });
+        if self.rates.is_empty() {
+            return err("rates", "at least one rate ω is needed".into());
+        }
+        for (i, &w) in self.rates.iter().enumerate() {
+            if !(w.is_finite() && (0.0..=100.0).contains(&w)) {
+                return err("rates", format!("{w} is not a rate in % from 0 to 100"));
+            }
+            if i > 0 && w <= self.rates[i - 1] {
+                return err(
+                    "rates",
+                    format!(
+                        "rates must be distinct and increasing ({} then {w})",
+                        self.rates[i - 1]
+                    ),
+                );
+            }
+        }
+        if self.sims == 0 {
+            return err("sims", "at least one simulation is needed".into());
+        }
+        if !(self.theta > 0.0 && self.theta <= 1.0) {
+            return err("theta", format!("{} is not a share in (0, 1]", self.theta));
+        }
+        if self.policies.is_empty() {
+            return err("policies", "at least one policy is needed".into());
+        }
+        for (i, p) in self.policies.iter().enumerate() {
+            if self.policies[..i].contains(p) {
+                return err("policies", format!("{p} is listed twice"));
+            }
+        }
+        let config = self.base_config(self.rates[0], self.seed);
+        config.validate().map_err(|e| StudyError::Setting {
+            key: e.key,
+            message: e.message,
+        })
+    }
+
+    fn base_config(&self, omega: f64, seed: u64) -> Config {
+        Config {
+            width: self.width,
+            height: self.height,
+            robots: self.robots,
+            obstacle_share: self.obstacle_share,
+            change_rate: omega,
+            steps: self.steps,
+            seed,
+            ..Config::default()
+        }
+    }
+
+    /// The canonical run list: stage 1 (for each ω, each sim), then stage 2 (for each ω,
+    /// each policy, each sim).
+    pub fn runs(&self) -> Vec<RunKey> {
+        let rates = self.rates.len();
+        let mut runs = Vec::with_capacity(rates * self.sims as usize * (1 + self.policies.len()));
+        for rate in 0..rates {
+            for sim in 0..self.sims {
+                runs.push(RunKey {
+                    stage: Stage::Research,
+                    rate,
+                    policy: 0,
+                    sim,
+                });
+            }
+        }
+        for rate in 0..rates {
+            for policy in 0..self.policies.len() {
+                for sim in 0..self.sims {
+                    runs.push(RunKey {
+                        stage: Stage::Algorithm,
+                        rate,
+                        policy,
+                        sim,
+                    });
+                }
+            }
+        }
+        runs
+    }
+
+    /// Whether `key` is a run of the derived-table policy (needs all of stage 1).
+    pub fn needs_derived_table(&self, key: &RunKey) -> bool {
+        key.stage == Stage::Algorithm
+            && self
+                .policies
+                .get(key.policy)
+                .is_some_and(|p| p.needs_derived_table())
+    }
+
+    /// The runs of shard `shard` (all runs with `None`). The shards split the canonical list
+    /// without the derived-table runs, which no shard can do on its own (they need all of
+    /// stage 1) and which are left to the merge: shard K of N takes the runs at the positions
+    /// ≡ K − 1 (mod N) of that list.
+    pub fn shard_runs(&self, shard: Option<Shard>) -> Vec<RunKey> {
+        let runs = self.runs();
+        match shard {
+            None => runs,
+            Some(s) => runs
+                .into_iter()
+                .filter(|k| !self.needs_derived_table(k))
+                .enumerate()
+                .filter(|&(i, _)| s.contains(i))
+                .map(|(_, k)| k)
+                .collect(),
+        }
+    }
+
+    /// ω of a run.
+    pub fn omega(&self, key: &RunKey) -> f64 {
+        self.rates[key.rate]
+    }
+
+    /// The policy name of a run (`None` in stage 1).
+    pub fn policy_name(&self, key: &RunKey) -> Option<String> {
+        match key.stage {
+            Stage::Research => None,
+            Stage::Algorithm => self.policies.get(key.policy).map(|p| p.to_string()),
+        }
+    }
+
+    /// The seed of a run ([`run_seed`] of the master seed, ω and sim).
+    pub fn seed_of(&self, key: &RunKey) -> u64 {
+        run_seed(self.seed, self.omega(key), key.sim)
+    }
+
+    /// The settings of a run. Stage 1 turns resolution off (policy `none`, which does not
+    /// matter there); stage 2 sets the run's policy, with `derived` as the ρ table of
+    /// `adaptive-derived`.
+    ///
+    /// # Errors
+    /// [`StudyError::NoDerivedTable`] for a derived-table run without `derived`.
+    pub fn config(&self, key: &RunKey, derived: Option<&RangeTable>) -> Result<Config, StudyError> {
+        let mut config = self.base_config(self.omega(key), self.seed_of(key));
+        match key.stage {
+            Stage::Research => {
+                config.resolution = false;
+                config.policy = RangePolicy::None;
+            }
+            Stage::Algorithm => match self.policies[key.policy] {
+                StudyPolicy::Range(p) => config.policy = p,
+                StudyPolicy::AdaptiveDerived => {
+                    config.policy = RangePolicy::Adaptive(OmegaSource::Estimated);
+                    config.range_table = derived.ok_or(StudyError::NoDerivedTable)?.clone();
+                }
+            },
+        }
+        Ok(config)
+    }
+
+    /// Simulate one run: its record and its timings (kept apart: they are not deterministic).
+    ///
+    /// # Errors
+    /// [`SimulateError`] when the run cannot be set up (e.g. too many robots for the map).
+    pub fn simulate(
+        &self,
+        key: &RunKey,
+        derived: Option<&RangeTable>,
+    ) -> Result<(RunRecord, Timings), SimulateError> {
+        let config = self.config(key, derived)?;
+        let scenario = Scenario::generate(&config)?;
+        let outcome = Simulation::new(&config, scenario)?.run();
+        let steps = (key.stage == Stage::Research).then(|| StepSeries {
+            collisions_found: outcome
+                .per_step
+                .iter()
+                .map(|s| s.collisions_found)
+                .collect(),
+            collisions_repeated: outcome
+                .per_step
+                .iter()
+                .map(|s| s.collisions_repeated)
+                .collect(),
+        });
+        let record = RunRecord {
+            stage: key.stage.number(),
+            policy: self.policy_name(key),
+            omega: self.omega(key),
+            sim: key.sim,
+            seed: config.seed,
+            metrics: outcome.metrics,
+            steps,
+        };
+        Ok((record, outcome.timings))
+    }
+
+    /// The run a record belongs to, checked against the study (its ω, policy, sim and seed).
+    ///
+    /// # Errors
+    /// [`StudyError::ForeignRecord`] when the record is not a run of this study.
+    pub fn key_of(&self, record: &RunRecord) -> Result<RunKey, StudyError> {
+        let key = self.locate(
+            record.stage,
+            record.policy.as_deref(),
+            record.omega,
+            record.sim,
+        )?;
+        let expected = self.seed_of(&key);
+        if record.seed != expected {
+            return Err(self.foreign(
+                record.stage,
+                record.policy.as_deref(),
+                record.omega,
+                record.sim,
+                format!("seed {} is not the study's seed {expected}", record.seed),
+            ));
+        }
+        if record.metrics.steps != self.steps || record.metrics.robots as usize != self.robots {
+            return Err(self.foreign(
+                record.stage,
+                record.policy.as_deref(),
+                record.omega,
+                record.sim,
+                format!(
+                    "{} steps and {} robots, not the study's {} and {}",
+                    record.metrics.steps, record.metrics.robots, self.steps, self.robots
+                ),
+            ));
+        }
+        if (key.stage == Stage::Research)
+            && record.steps.as_ref().is_none_or(|s| {
+                s.collisions_found.len() != self.steps as usize
+                    || s.collisions_repeated.len() != self.steps as usize
+            })
+        {
+            return Err(self.foreign(
+                record.stage,
+                record.policy.as_deref(),
+                record.omega,
+                record.sim,
+                format!("a stage-1 record needs its {} per-step counts", self.steps),
+            ));
+        }
+        Ok(key)
+    }
+
+    /// The run named by stage, policy name, ω and sim (as in `runs.jsonl` and
+    /// `timings.jsonl`).
+    ///
+    /// # Errors
+    /// [`StudyError::ForeignRecord`] when the study has no such run.
+    pub fn locate(
+        &self,
+        stage: u8,
+        policy: Option<&str>,
+        omega: f64,
+        sim: u32,
+    ) -> Result<RunKey, StudyError> {
+        let fail = |m: String| Err(self.foreign(stage, policy, omega, sim, m));
+        let stage_value = match stage {
+            1 => Stage::Research,
+            2 => Stage::Algorithm,
+            _ => return fail("the stage is 1 or 2".into()),
+        };
+        let Some(rate) = self.rates.iter().position(|&w| same_rate(w, omega)) else {
+            return fail("the study has no such rate ω".into());
+        };
+        if sim >= self.sims {
+            return fail(format!(
+                "the study has {} simulations per setting",
+                self.sims
+            ));
+        }
+        let policy_index = match (stage_value, policy) {
+            (Stage::Research, None) => 0,
+            (Stage::Research, Some(_)) => return fail("a stage-1 run has no policy".into()),
+            (Stage::Algorithm, None) => return fail("a stage-2 run needs a policy".into()),
+            (Stage::Algorithm, Some(name)) => {
+                let parsed: Result<StudyPolicy, _> = name.parse();
+                match parsed
+                    .ok()
+                    .and_then(|p| self.policies.iter().position(|&q| q == p))
+                {
+                    Some(i) => i,
+                    None => return fail("the study has no such policy".into()),
+                }
+            }
+        };
+        Ok(RunKey {
+            stage: stage_value,
+            rate,
+            policy: policy_index,
+            sim,
+        })
+    }
+
+    fn foreign(
+        &self,
+        stage: u8,
+        policy: Option<&str>,
+        omega: f64,
+        sim: u32,
+        message: String,
+    ) -> StudyError {
+        StudyError::ForeignRecord {
+            stage,
+            policy: policy.unwrap_or("-").to_string(),
+            omega,
+            sim,
+            message,
+        }
+    }
+
+    /// Whether `other` is the same study (same settings; rates compared up to a rounding).
+    pub fn same_as(&self, other: &Study) -> bool {
+        let Study {
+            width,
+            height,
+            robots,
+            obstacle_share,
+            rates,
+            steps,
+            sims,
+            seed,
+            theta,
+            policies,
+        } = other;
+        self.width == *width
+            && self.height == *height
+            && self.robots == *robots
+            && same_rate(self.obstacle_share, *obstacle_share)
+            && self.rates.len() == rates.len()
+            && self.rates.iter().zip(rates).all(|(&a, &b)| same_rate(a, b))
+            && self.steps == *steps
+            && self.sims == *sims
+            && self.seed == *seed
+            && same_rate(self.theta, *theta)
+            && self.policies == *policies
+    }
+
+    /// The index of the `none` policy (the baseline of the reduction factors), if studied.
+    pub fn baseline(&self) -> Option<usize> {
+        self.policies
+            .iter()
+            .position(|&p| p == StudyPolicy::Range(RangePolicy::None))
+    }
+}
+
+/// Why a run could not be simulated.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    /// The study cannot make the run's settings.
+    #[error(transparent)]
+    Study(#[from] StudyError),
+    /// The scenario cannot be made (e.g. not enough free cells for the robots).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+}
+
+/// Stage 1's per-step counts of one run (for the paper's Fig. 4 and 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepSeries {
+    /// Collisions found at each step t = 1… (pairs).
+    pub collisions_found: Vec<u32>,
+    /// Of those, the ones found at the step before too.
+    pub collisions_repeated: Vec<u32>,
+}
+
+/// One finished run, as a line of `runs.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// 1 or 2.
+    pub stage: u8,
+    /// The policy name (`None` in stage 1).
+    pub policy: Option<String>,
+    /// ω, in % per step.
+    pub omega: f64,
+    /// Simulation number, from 0.
+    pub sim: u32,
+    /// The run's seed ([`run_seed`]).
+    pub seed: u64,
+    /// The run's totals.
+    pub metrics: RunMetrics,
+    /// Stage 1 only: the per-step collision counts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<StepSeries>,
+}
+
+/// Two-sided 95 % quantile of Student's t distribution with `df` degrees of freedom
+/// (exact to 4 decimals up to 30, a Cornish–Fisher expansion above; `df` = 0 gives ∞).
+pub fn t_quantile_95(df: u64) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281, 2.2010,
+        2.1788, 2.1604, 2.1448, 2.1314, 2.1199, 2.1098, 2.1009, 2.0930, 2.0860, 2.0796, 2.0739,
+        2.0687, 2.0639, 2.0595, 2.0555, 2.0518, 2.0484, 2.0452, 2.0423,
+    ];
+    match df {
+        0 => f64::INFINITY,
+        1..=30 => TABLE[df as usize - 1],
+        _ => {
+            let z = 1.959_963_984_540_054_f64;
+            let v = df as f64;
+            let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+            z + (z3 + z) / (4.0 * v)
+                + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
+                + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+        }
+    }
+}
+
+/// A sample mean with its 95 % confidence interval, t-based: mean ± t(0.975, n − 1) · s/√n,
+/// s the sample standard deviation (n − 1 in the denominator).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Sample size n.
+    pub n: usize,
+    /// The mean (`None` for n = 0).
+    pub mean: Option<f64>,
+    /// The half-width of the 95 % interval (`None` for n < 2).
+    pub half_width: Option<f64>,
+}
+
+impl Interval {
+    /// The mean and interval of `values`.
+    pub fn of(values: &[f64]) -> Interval {
+        let n = values.len();
+        if n == 0 {
+            return Interval {
+                n,
+                mean: None,
+                half_width: None,
+            };
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let half_width = (n >= 2).then(|| {
+            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            t_quantile_95(n as u64 - 1) * (var / n as f64).sqrt()
+        });
+        Interval {
+            n,
+            mean: Some(mean),
+            half_width,
+        }
+    }
+
+    /// The lower end of the interval.
+    pub fn low(&self) -> Option<f64> {
+        Some(self.mean? - self.half_width?)
+    }
+
+    /// The upper end of the interval.
+    pub fn high(&self) -> Option<f64> {
+        Some(self.mean? + self.half_width?)
+    }
+}
+
+/// The realised share of stage 1's predictions at one rate: per rank r = 1…[`RANKS`], the
+/// predictions summed over the rate's runs and how many of them happened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankShares {
+    /// ω.
+    pub omega: f64,
+    /// Σ predicted collisions at rank r (index r − 1).
+    pub predicted: [u64; RANKS],
+    /// Σ of those that happened.
+    pub realized: [u64; RANKS],
+}
+
+impl RankShares {
+    /// p_r(ω) = Σ realised / Σ predicted at rank r (1-based), `None` with no prediction at r
+    /// (or r outside 1…[`RANKS`]).
+    pub fn share(&self, rank: usize) -> Option<f64> {
+        if rank == 0 || rank > RANKS {
+            return None;
+        }
+        let (p, r) = (self.predicted[rank - 1], self.realized[rank - 1]);
+        (p > 0).then(|| r as f64 / p as f64)
+    }
+}
+
+/// How a derived ρ came about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DerivedBy {
+    /// The largest rank r ≤ 5 with p_r ≥ θ.
+    Threshold,
+    /// No rank had p_r ≥ θ: the floor ρ = 1 (the nearest collision is always resolved).
+    Floor,
+    /// No prediction at any rank (no collision seen): ρ = 5, resolve all.
+    NoPredictions,
+}
+
+impl DerivedBy {
+    /// A short name for tables: `threshold`, `floor` or `no-predictions`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DerivedBy::Threshold => "threshold",
+            DerivedBy::Floor => "floor",
+            DerivedBy::NoPredictions => "no-predictions",
+        }
+    }
+}
+
+/// The derived-table rule: ρ(ω) = the largest r in 1…[`MAX_DERIVED_RANGE`] with
+/// p_r(ω) ≥ θ; ranks without predictions are skipped; 1 if no rank qualifies (the nearest
+/// collision is always resolved); [`MAX_DERIVED_RANGE`] if there is no prediction at all
+/// (nothing says far collisions vanish, so nothing is left out: the paper's value at ω = 0).
+pub fn derive_range(shares: &RankShares, theta: f64) -> (u32, DerivedBy) {
+    let max = MAX_DERIVED_RANGE as usize;
+    if (1..=max).all(|r| shares.share(r).is_none()) {
+        return (MAX_DERIVED_RANGE, DerivedBy::NoPredictions);
+    }
+    match (1..=max)
+        .rev()
+        .find(|&r| shares.share(r).is_some_and(|p| p >= theta))
+    {
+        Some(r) => (r as u32, DerivedBy::Threshold),
+        None => (1, DerivedBy::Floor),
+    }
+}
+
+/// A stricter reading of the rule, for comparison: the largest r ≤ [`MAX_DERIVED_RANGE`] such
+/// that every rank 1…r has p ≥ θ (ranks without predictions pass); 1 if rank 1 fails. Equal to
+/// [`derive_range`] when p_r falls with r; smaller when a far rank comes true more often than
+/// a near one.
+pub fn derive_range_prefix(shares: &RankShares, theta: f64) -> u32 {
+    let mut rho = 1;
+    for r in 1..=MAX_DERIVED_RANGE as usize {
+        if shares.share(r).is_some_and(|p| p < theta) {
+            break;
+        }
+        rho = r as u32;
+    }
+    rho
+}
+
+/// The derived ρ table as upper bounds: the bound of ω_i is the midpoint between ω_i and
+/// ω_{i+1} (the last one [`LAST_BOUND`]); neighbouring rows with the same ρ are joined.
+/// `rates` must be strictly increasing and as long as `ranges`.
+///
+/// # Errors
+/// As [`RangeTable::new`] (empty, or rates not increasing).
+pub fn derived_table(rates: &[f64], ranges: &[u32]) -> Result<RangeTable, RangeError> {
+    let mut rows: Vec<(f64, u32)> = Vec::new();
+    for (i, (&omega, &rho)) in rates.iter().zip(ranges).enumerate() {
+        let bound = match rates.get(i + 1) {
+            Some(next) => (omega + next) / 2.0,
+            None => LAST_BOUND.max(omega),
+        };
+        match rows.last_mut() {
+            Some(last) if last.1 == rho => last.0 = bound,
+            _ => rows.push((bound, rho)),
+        }
+    }
+    RangeTable::new(rows)
+}
+
+/// Stage 1 per rate and step: the mean collisions per robot (2 × pairs / n) and the mean
+/// repeated collisions (pairs), over the rate's simulations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage1Row {
+    /// Index of ω in the study's rates.
+    pub rate: usize,
+    /// ω.
+    pub omega: f64,
+    /// The step t, from 1.
+    pub t: u32,
+    /// Collisions per robot at step t.
+    pub collisions_per_robot: Interval,
+    /// Repeated collisions at step t.
+    pub repeated: Interval,
+}
+
+/// One row of the derived table beside the paper's Table II.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DerivedRow {
+    /// ω.
+    pub omega: f64,
+    /// The realised shares at ω.
+    pub shares: RankShares,
+    /// The derived ρ.
+    pub rho: u32,
+    /// How it came about.
+    pub by: DerivedBy,
+    /// The paper's ρ at ω (Table II as upper bounds, [`RangeTable::paper`]).
+    pub paper: u32,
+}
+
+/// The results of stage 1.
+#[derive(Debug, Clone)]
+pub struct Stage1 {
+    /// Per rate and step, in order (ω, t).
+    pub steps: Vec<Stage1Row>,
+    /// Per rate: p_r, the derived ρ and the paper's.
+    pub derived: Vec<DerivedRow>,
+    /// The derived table, as upper bounds.
+    pub table: RangeTable,
+}
+
+impl Stage1 {
+    /// Stage 1's results from its records (`(key, record)` pairs of stage 1; others are
+    /// ignored). Rates without a record give no step rows and ρ = 5 (no predictions).
+    pub fn from_records<'a>(
+        study: &Study,
+        records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
+    ) -> Stage1 {
+        let mut by_rate: Vec<Vec<&RunRecord>> = vec![Vec::new(); study.rates.len()];
+        for (key, record) in records {
+            if key.stage == Stage::Research && key.rate < by_rate.len() {
+                by_rate[key.rate].push(record);
+            }
+        }
+        let robots = study.robots.max(1) as f64;
+        let mut steps = Vec::new();
+        let mut derived = Vec::new();
+        for (rate, runs) in by_rate.iter().enumerate() {
+            let omega = study.rates[rate];
+            let series: Vec<&StepSeries> = runs.iter().filter_map(|r| r.steps.as_ref()).collect();
+            let len = series
+                .iter()
+                .map(|s| s.collisions_found.len().min(s.collisions_repeated.len()))
+                .min()
+                .unwrap_or(0);
+            for i in 0..len {
+                let per_robot: Vec<f64> = series
+                    .iter()
+                    .map(|s| 2.0 * f64::from(s.collisions_found[i]) / robots)
+                    .collect();
+                let repeated: Vec<f64> = series
+                    .iter()
+                    .map(|s| f64::from(s.collisions_repeated[i]))
+                    .collect();
+                steps.push(Stage1Row {
+                    rate,
+                    omega,
+                    t: i as u32 + 1,
+                    collisions_per_robot: Interval::of(&per_robot),
+                    repeated: Interval::of(&repeated),
+                });
+            }
+            let mut shares = RankShares {
+                omega,
+                predicted: [0; RANKS],
+                realized: [0; RANKS],
+            };
+            for r in runs {
+                for i in 0..RANKS {
+                    shares.predicted[i] += r.metrics.rank_predicted[i];
+                    shares.realized[i] += r.metrics.rank_realized[i];
+                }
+            }
+            let (rho, by) = derive_range(&shares, study.theta);
+            derived.push(DerivedRow {
+                omega,
+                shares,
+                rho,
+                by,
+                paper: RangeTable::paper().lookup(omega),
+            });
+        }
+        let ranges: Vec<u32> = derived.iter().map(|d| d.rho).collect();
+        // The study's rates are validated increasing, so the table is well formed; a study
+        // that is not falls back to a one-row table.
+        let table = derived_table(&study.rates, &ranges).unwrap_or_else(|_| {
+            RangeTable::new(vec![(LAST_BOUND, ranges.first().copied().unwrap_or(1))])
+                .unwrap_or_else(|_| RangeTable::paper())
+        });
+        Stage1 {
+            steps,
+            derived,
+            table,
+        }
+    }
+
+    /// Per rate: the mean over steps (and simulations) of the repeated collisions per step,
+    /// and the peak over steps of the mean curve.
+    pub fn repeat_levels(&self, study: &Study) -> Vec<RepeatLevel> {
+        (0..study.rates.len())
+            .filter_map(|rate| {
+                let means: Vec<f64> = self
+                    .steps
+                    .iter()
+                    .filter(|s| s.rate == rate)
+                    .filter_map(|s| s.repeated.mean)
+                    .collect();
+                (!means.is_empty()).then(|| RepeatLevel {
+                    omega: study.rates[rate],
+                    mean: means.iter().sum::<f64>() / means.len() as f64,
+                    peak: means.iter().copied().fold(0.0, f64::max),
+                })
+            })
+            .collect()
+    }
+}
+
+/// The level of the repeated collisions per step at one rate (the paper's Fig. 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RepeatLevel {
+    /// ω.
+    pub omega: f64,
+    /// Mean over all steps of the mean repeated collisions per step.
+    pub mean: f64,
+    /// Largest mean repeated collisions at any one step.
+    pub peak: f64,
+}
+
+/// The smallest ω of `levels` from which on (for it and every larger ω) `level` is below 1
+/// (the paper: "at higher frequencies less than one collision recurs", ω ≈ 5). `None` when
+/// even the largest ω repeats one collision per step or more.
+pub fn repeat_threshold(
+    levels: &[RepeatLevel],
+    level: impl Fn(&RepeatLevel) -> f64,
+) -> Option<f64> {
+    let mut threshold = None;
+    for l in levels.iter().rev() {
+        if level(l) < 1.0 {
+            threshold = Some(l.omega);
+        } else {
+            break;
+        }
+    }
+    threshold
+}
+
+/// Stage 2 per rate and policy: means and 95 % intervals over the simulations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage2Row {
+    /// Index of ω in the study's rates.
+    pub rate: usize,
+    /// ω.
+    pub omega: f64,
+    /// Index of the policy in the study's policies.
+    pub policy: usize,
+    /// Runs aggregated.
+    pub runs: usize,
+    /// cs: calls of the collision avoidance function.
+    pub cs: Interval,
+    /// cf: calls of the collision search function.
+    pub cf: Interval,
+    /// Collisions found before avoidance.
+    pub collisions_found: Interval,
+    /// Collisions in range left unresolved.
+    pub collisions_unresolved: Interval,
+    /// Avoidance calls that found no resolution.
+    pub failed_resolutions: Interval,
+    /// Replans because a path was blocked.
+    pub replans: Interval,
+    /// Safety waits of the motion-control check.
+    pub safety_waits: Interval,
+    /// Collisions in the executed motion (must be 0).
+    pub executed_collisions: Interval,
+    /// Arrival rate arrived / n, computed from the counts.
+    pub arrival_rate: Interval,
+    /// Makespan, over the runs where every robot arrived (its `n` says how many).
+    pub makespan: Interval,
+    /// Sum of path lengths (moves).
+    pub sum_of_path_lengths: Interval,
+    /// Sum of costs (arrival times).
+    pub sum_of_costs: Interval,
+}
+
+/// The metric columns of [`Stage2Row`], in the order of `stage2.csv`.
+pub const STAGE2_METRICS: [&str; 12] = [
+    "cs",
+    "cf",
+    "collisions_found",
+    "collisions_unresolved",
+    "failed_resolutions",
+    "replans",
+    "safety_waits",
+    "executed_collisions",
+    "arrival_rate",
+    "makespan",
+    "sum_of_path_lengths",
+    "sum_of_costs",
+];
+
+impl Stage2Row {
+    /// The interval of a metric by its name in [`STAGE2_METRICS`].
+    pub fn metric(&self, name: &str) -> Option<&Interval> {
+        Some(match name {
+            "cs" => &self.cs,
+            "cf" => &self.cf,
+            "collisions_found" => &self.collisions_found,
+            "collisions_unresolved" => &self.collisions_unresolved,
+            "failed_resolutions" => &self.failed_resolutions,
+            "replans" => &self.replans,
+            "safety_waits" => &self.safety_waits,
+            "executed_collisions" => &self.executed_collisions,
+            "arrival_rate" => &self.arrival_rate,
+            "makespan" => &self.makespan,
+            "sum_of_path_lengths" => &self.sum_of_path_lengths,
+            "sum_of_costs" => &self.sum_of_costs,
+            _ => return None,
+        })
+    }
+
+    /// Stage 2's rows from its records, in order (ω, policy); settings without records are
+    /// left out. Only counts are read from the records (arrival rate = arrived / robots), so
+    /// the result does not depend on how floats were rounded in a file.
+    pub fn from_records<'a>(
+        study: &Study,
+        records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
+    ) -> Vec<Stage2Row> {
+        let np = study.policies.len();
+        let mut cells: Vec<Vec<&RunMetrics>> = vec![Vec::new(); study.rates.len() * np];
+        for (key, record) in records {
+            if key.stage == Stage::Algorithm && key.rate < study.rates.len() && key.policy < np {
+                cells[key.rate * np + key.policy].push(&record.metrics);
+            }
+        }
+        let mut rows = Vec::new();
+        for (i, runs) in cells.iter().enumerate() {
+            if runs.is_empty() {
+                continue;
+            }
+            let of = |f: &dyn Fn(&RunMetrics) -> f64| {
+                Interval::of(&runs.iter().map(|m| f(m)).collect::<Vec<_>>())
+            };
+            let makespans: Vec<f64> = runs
+                .iter()
+                .filter_map(|m| m.makespan.map(f64::from))
+                .collect();
+            let (rate, policy) = (i / np, i % np);
+            rows.push(Stage2Row {
+                rate,
+                omega: study.rates[rate],
+                policy,
+                runs: runs.len(),
+                cs: of(&|m| m.cs as f64),
+                cf: of(&|m| m.cf as f64),
+                collisions_found: of(&|m| m.collisions_found as f64),
+                collisions_unresolved: of(&|m| m.collisions_unresolved as f64),
+                failed_resolutions: of(&|m| m.failed_resolutions as f64),
+                replans: of(&|m| m.replans as f64),
+                safety_waits: of(&|m| m.safety_waits as f64),
+                executed_collisions: of(&|m| m.executed_collisions as f64),
+                arrival_rate: of(&|m| f64::from(m.arrived) / f64::from(m.robots.max(1))),
+                makespan: Interval::of(&makespans),
+                sum_of_path_lengths: of(&|m| m.sum_of_path_lengths as f64),
+                sum_of_costs: of(&|m| m.sum_of_costs as f64),
+            });
+        }
+        rows
+    }
+}
+
+/// A band of rates for the reduction factors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Band {
+    /// Every ω.
+    All,
+    /// ω < 5 (the paper's ω ≤ 4).
+    Low,
+    /// ω ≥ 5.
+    High,
+}
+
+impl Band {
+    /// The three bands, in report order.
+    pub const ALL: [Band; 3] = [Band::All, Band::Low, Band::High];
+
+    /// Whether ω is in the band.
+    pub fn contains(self, omega: f64) -> bool {
+        match self {
+            Band::All => true,
+            Band::Low => omega < HIGH_RATE,
+            Band::High => omega >= HIGH_RATE,
+        }
+    }
+
+    /// `all`, `low` or `high`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Band::All => "all",
+            Band::Low => "low",
+            Band::High => "high",
+        }
+    }
+}
+
+/// A reduction factor of a policy against the baseline `none`, in two readings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reduction {
+    /// Σ_ω mean(baseline) / Σ_ω mean(policy): the ratio of the total computation over the
+    /// band (the headline reading). `None` when the policy's total is 0 or the band is empty.
+    pub ratio_of_totals: Option<f64>,
+    /// The mean over ω of mean(baseline) / mean(policy), over the rates where the policy's
+    /// mean is above 0. `None` with no such rate.
+    pub mean_of_ratios: Option<f64>,
+    /// Rates in the band.
+    pub rates: usize,
+    /// Rates left out of the mean of ratios (policy mean 0).
+    pub skipped: usize,
+}
+
+/// The reduction factor from per-rate `(baseline mean, policy mean)` pairs.
+pub fn reduction(pairs: &[(f64, f64)]) -> Reduction {
+    let base: f64 = pairs.iter().map(|p| p.0).sum();
+    let pol: f64 = pairs.iter().map(|p| p.1).sum();
+    let ratios: Vec<f64> = pairs
+        .iter()
+        .filter(|p| p.1 > 0.0)
+        .map(|p| p.0 / p.1)
+        .collect();
+    Reduction {
+        ratio_of_totals: (!pairs.is_empty() && pol > 0.0).then(|| base / pol),
+        mean_of_ratios: (!ratios.is_empty())
+            .then(|| ratios.iter().sum::<f64>() / ratios.len() as f64),
+        rates: pairs.len(),
+        skipped: pairs.len() - ratios.len(),
+    }
+}
+
+/// The reduction factor of `policy` against the study's `none` for `metric` (a name of
+/// [`STAGE2_METRICS`], e.g. `cs`) over the rates of `band` where both have results. `None`
+/// without a `none` policy.
+pub fn policy_reduction(
+    study: &Study,
+    rows: &[Stage2Row],
+    policy: usize,
+    metric: &str,
+    band: Band,
+) -> Option<Reduction> {
+    let baseline = study.baseline()?;
+    let mean = |rate: usize, p: usize| {
+        rows.iter()
+            .find(|r| r.rate == rate && r.policy == p)
+            .and_then(|r| r.metric(metric))
+            .and_then(|i| i.mean)
+    };
+    let pairs: Vec<(f64, f64)> = (0..study.rates.len())
+        .filter(|&rate| band.contains(study.rates[rate]))
+        .filter_map(|rate| Some((mean(rate, baseline)?, mean(rate, policy)?)))
+        .collect();
+    Some(reduction(&pairs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> Study {
+        Study {
+            width: 16,
+            height: 16,
+            robots: 6,
+            rates: vec![0.0, 5.0, 30.0],
+            steps: 25,
+            sims: 2,
+            ..Study::default()
+        }
+    }
+
+    #[test]
+    fn seeds_are_stable_and_distinct() {
+        // Pinned: a change of the derivation changes every published result.
+        assert_eq!(run_seed(1, 5.0, 0), run_seed(1, 5.0, 0));
+        const PINNED: u64 = 0xb18a_02f4_6d8d_86c3;
+        let pinned = run_seed(1, 0.0, 0);
+        assert_eq!(pinned, run_seed(1, -0.0, 0));
+        assert_eq!(pinned, PINNED);
+        let mut seen = std::collections::HashSet::new();
+        for master in [0, 1, 2] {
+            for &w in &PAPER_RATES {
+                for sim in 0..50 {
+                    assert!(seen.insert(run_seed(master, w, sim)), "{master} {w} {sim}");
+                }
+            }
+        }
+        // Independent of stage and policy.
+        let s = small();
+        let runs = s.runs();
+        let stage1 = runs[0];
+        let same_sim = runs
+            .iter()
+            .filter(|k| k.rate == stage1.rate && k.sim == stage1.sim)
+            .map(|k| s.seed_of(k))
+            .collect::<Vec<_>>();
+        assert_eq!(same_sim.len(), 1 + s.policies.len());
+        assert!(same_sim.iter().all(|&x| x == same_sim[0]));
+    }
+
+    #[test]
+    fn splitmix_matches_the_reference() {
+        // First outputs of the reference splitmix64 seeded with 0 (state advanced by the
+        // golden gamma before mixing).
+        assert_eq!(splitmix64(0), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(splitmix64(0x9E37_79B9_7F4A_7C15), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn run_list_is_canonical_and_shards_partition_it() {
+        let s = small();
+        let runs = s.runs();
+        assert_eq!(runs.len(), 3 * 2 + 3 * 9 * 2);
+        assert!(
+            runs.windows(2).all(|w| w[0] < w[1]),
+            "sorted, no duplicates"
+        );
+        for n in 1..5 {
+            let mut all: Vec<RunKey> = (1..=n)
+                .flat_map(|k| s.shard_runs(Some(Shard { index: k, count: n })))
+                .collect();
+            all.sort();
+            let expected: Vec<RunKey> = runs
+                .iter()
+                .copied()
+                .filter(|k| !s.needs_derived_table(k))
+                .collect();
+            assert_eq!(all, expected, "{n} shards");
+            let sizes: Vec<usize> = (1..=n)
+                .map(|k| s.shard_runs(Some(Shard { index: k, count: n })).len())
+                .collect();
+            let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+            assert!(hi - lo <= 1, "balanced: {sizes:?}");
+        }
+        assert_eq!(s.shard_runs(None), runs);
+    }
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(
+            "2/3".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 3 }
+        );
+        for bad in ["3/2", "0/2", "1/0", "1", "a/b", "-1/2", ""] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn policies_parse_with_the_derived_one() {
+        for s in [
+            "none",
+            "fixed:2",
+            "adaptive",
+            "adaptive-derived",
+            "window:5",
+            "window:adaptive",
+        ] {
+            assert_eq!(s.parse::<StudyPolicy>().unwrap().to_string(), s);
+        }
+        let e = "lazy".parse::<StudyPolicy>().unwrap_err().to_string();
+        assert!(e.contains("adaptive-derived"), "{e}");
+        assert!("fixed:0".parse::<StudyPolicy>().is_err());
+    }
+
+    #[test]
+    fn t_quantiles() {
+        assert!((t_quantile_95(1) - 12.7062).abs() < 1e-4);
+        assert!((t_quantile_95(30) - 2.0423).abs() < 1e-4);
+        // df 49 (50 sims): 2.0096; df 120: 1.9799; large: 1.96.
+        assert!((t_quantile_95(49) - 2.0096).abs() < 1e-3);
+        assert!((t_quantile_95(120) - 1.9799).abs() < 1e-3);
+        assert!((t_quantile_95(1_000_000) - 1.96).abs() < 1e-3);
+        assert!(t_quantile_95(0).is_infinite());
+    }
+
+    #[test]
+    fn intervals() {
+        let i = Interval::of(&[1.0, 2.0, 3.0]);
+        assert_eq!(i.mean, Some(2.0));
+        // s = 1, n = 3: 4.3027 / √3.
+        let hw = i.half_width.unwrap();
+        assert!((hw - 4.3027 / 3f64.sqrt()).abs() < 1e-9);
+        assert!((i.low().unwrap() - (2.0 - hw)).abs() < 1e-12);
+        let one = Interval::of(&[5.0]);
+        assert_eq!(
+            (one.mean, one.half_width, one.low()),
+            (Some(5.0), None, None)
+        );
+        let none = Interval::of(&[]);
+        assert_eq!((none.n, none.mean), (0, None));
+        let flat = Interval::of(&[4.0; 10]);
+        assert_eq!(flat.half_width, Some(0.0));
+    }
+
+    fn shares(pairs: &[(u64, u64)]) -> RankShares {
+        let mut s = RankShares {
+            omega: 1.0,
+            predicted: [0; RANKS],
+            realized: [0; RANKS],
+        };
+        for (i, &(p, r)) in pairs.iter().enumerate() {
+            s.predicted[i] = p;
+            s.realized[i] = r;
+        }
+        s
+    }
+
+    #[test]
+    fn derived_rule() {
+        // Largest r with p_r ≥ θ.
+        let s = shares(&[(10, 9), (10, 6), (10, 4), (10, 1)]);
+        assert_eq!(derive_range(&s, 0.5), (2, DerivedBy::Threshold));
+        assert_eq!(derive_range(&s, 0.4), (3, DerivedBy::Threshold));
+        // θ is inclusive.
+        assert_eq!(derive_range(&s, 0.6), (2, DerivedBy::Threshold));
+        // Not necessarily a prefix: the largest qualifying rank counts.
+        let s = shares(&[(10, 4), (10, 6)]);
+        assert_eq!(derive_range(&s, 0.5), (2, DerivedBy::Threshold));
+        // None qualifies: floor 1.
+        let s = shares(&[(10, 1), (10, 0)]);
+        assert_eq!(derive_range(&s, 0.5), (1, DerivedBy::Floor));
+        // No predictions at all: 5.
+        assert_eq!(
+            derive_range(&shares(&[]), 0.5),
+            (5, DerivedBy::NoPredictions)
+        );
+        // Capped at 5 even when ranks 6–8 qualify.
+        let s = shares(&[(1, 1); 8]);
+        assert_eq!(derive_range(&s, 1.0), (5, DerivedBy::Threshold));
+        // Ranks without predictions are skipped.
+        let s = shares(&[(10, 10), (0, 0)]);
+        assert_eq!(derive_range(&s, 0.5), (1, DerivedBy::Threshold));
+    }
+
+    #[test]
+    fn prefix_rule_stops_at_the_first_failing_rank() {
+        let s = shares(&[(10, 9), (10, 4), (10, 6)]);
+        assert_eq!(derive_range_prefix(&s, 0.5), 1);
+        assert_eq!(derive_range(&s, 0.5).0, 3);
+        let s = shares(&[(10, 9), (10, 8), (10, 1)]);
+        assert_eq!(derive_range_prefix(&s, 0.5), 2);
+        assert_eq!(derive_range_prefix(&shares(&[]), 0.5), 5);
+        assert_eq!(derive_range_prefix(&shares(&[(10, 1)]), 0.5), 1);
+    }
+
+    #[test]
+    fn derived_table_uses_midpoints_and_joins_rows() {
+        let t = derived_table(&PAPER_RATES, &[5, 4, 4, 3, 3, 2, 2, 2, 1, 1, 1, 1, 1, 1]).unwrap();
+        assert_eq!(
+            t.rows(),
+            &[(0.02, 5), (0.7, 4), (2.5, 3), (7.5, 2), (100.0, 1)],
+            "Table II comes out as the paper's table"
+        );
+        for (&w, &rho) in PAPER_RATES
+            .iter()
+            .zip(&[5, 4, 4, 3, 3, 2, 2, 2, 1, 1, 1, 1, 1, 1])
+        {
+            assert_eq!(t.lookup(w), rho);
+        }
+        assert_eq!(derived_table(&[3.0], &[2]).unwrap().rows(), &[(100.0, 2)]);
+        assert_eq!(
+            derived_table(&[0.0, 10.0], &[1, 3]).unwrap().rows(),
+            &[(5.0, 1), (100.0, 3)]
+        );
+        assert!(derived_table(&[], &[]).is_err());
+    }
+
+    #[test]
+    fn reductions() {
+        let r = reduction(&[(10.0, 5.0), (30.0, 10.0)]);
+        assert_eq!(r.ratio_of_totals, Some(40.0 / 15.0));
+        assert_eq!(r.mean_of_ratios, Some(2.5));
+        assert_eq!((r.rates, r.skipped), (2, 0));
+        let r = reduction(&[(0.0, 0.0), (8.0, 4.0)]);
+        assert_eq!(r.ratio_of_totals, Some(2.0));
+        assert_eq!(r.mean_of_ratios, Some(2.0));
+        assert_eq!(r.skipped, 1);
+        let r = reduction(&[]);
+        assert_eq!((r.ratio_of_totals, r.mean_of_ratios), (None, None));
+        assert!(Band::Low.contains(4.0) && !Band::Low.contains(5.0) && Band::High.contains(5.0));
+    }
+
+    #[test]
+    fn repeat_threshold_is_from_which_on() {
+        let l = |omega, mean| RepeatLevel {
+            omega,
+            mean,
+            peak: mean,
+        };
+        let levels = [
+            l(0.0, 3.0),
+            l(1.0, 0.5),
+            l(5.0, 1.2),
+            l(10.0, 0.8),
+            l(20.0, 0.1),
+        ];
+        assert_eq!(repeat_threshold(&levels, |l| l.mean), Some(10.0));
+        assert_eq!(repeat_threshold(&levels[..3], |l| l.mean), None);
+        assert_eq!(repeat_threshold(&[l(0.0, 0.2)], |l| l.mean), Some(0.0));
+    }
+
+    #[test]
+    fn validation_names_the_setting() {
+        let key = |s: Study| match s.validate() {
+            Err(StudyError::Setting { key, .. }) => key,
+            other => panic!("{other:?}"),
+        };
+        assert!(small().validate().is_ok());
+        assert_eq!(key(Study { sims: 0, ..small() }), "sims");
+        assert_eq!(
+            key(Study {
+                rates: vec![],
+                ..small()
+            }),
+            "rates"
+        );
+        assert_eq!(
+            key(Study {
+                rates: vec![5.0, 1.0],
+                ..small()
+            }),
+            "rates"
+        );
+        assert_eq!(
+            key(Study {
+                rates: vec![-1.0],
+                ..small()
+            }),
+            "rates"
+        );
+        assert_eq!(
+            key(Study {
+                rates: vec![101.0],
+                ..small()
+            }),
+            "rates"
+        );
+        assert_eq!(
+            key(Study {
+                theta: 0.0,
+                ..small()
+            }),
+            "theta"
+        );
+        assert_eq!(
+            key(Study {
+                theta: 1.5,
+                ..small()
+            }),
+            "theta"
+        );
+        assert_eq!(
+            key(Study {
+                robots: 0,
+                ..small()
+            }),
+            "robots"
+        );
+        let twice = vec![StudyPolicy::AdaptiveDerived, StudyPolicy::AdaptiveDerived];
+        assert_eq!(
+            key(Study {
+                policies: twice,
+                ..small()
+            }),
+            "policies"
+        );
+    }
+
+    #[test]
+    fn records_round_trip_and_aggregate() {
+        let s = Study { sims: 3, ..small() };
+        let mut records = Vec::new();
+        let mut table = None;
+        for key in s.runs() {
+            if key.stage == Stage::Algorithm && table.is_none() {
+                let stage1 = Stage1::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+                table = Some(stage1.table);
+            }
+            if s.needs_derived_table(&key) {
+                assert!(matches!(
+                    s.simulate(&key, None),
+                    Err(SimulateError::Study(StudyError::NoDerivedTable))
+                ));
+            }
+            let (record, _) = s.simulate(&key, table.as_ref()).unwrap();
+            let text = serde_json::to_string(&record).unwrap();
+            let back: RunRecord = serde_json::from_str(&text).unwrap();
+            assert_eq!(s.key_of(&back).unwrap(), key);
+            if key.stage == Stage::Algorithm {
+                assert_eq!(back.metrics.executed_collisions, 0);
+            }
+            records.push((key, back));
+        }
+        let stage1 = Stage1::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+        assert_eq!(stage1.steps.len(), 3 * 25);
+        assert_eq!(stage1.derived.len(), 3);
+        assert!(stage1.derived.iter().all(|d| (1..=5).contains(&d.rho)));
+        let rows = Stage2Row::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+        assert_eq!(rows.len(), 3 * 9);
+        // The aggregate is the mean of the records.
+        let (k0, _) = records
+            .iter()
+            .find(|(k, _)| k.stage == Stage::Algorithm)
+            .unwrap();
+        let cs: Vec<f64> = records
+            .iter()
+            .filter(|(k, _)| {
+                k.stage == Stage::Algorithm && k.rate == k0.rate && k.policy == k0.policy
+            })
+            .map(|(_, r)| r.metrics.cs as f64)
+            .collect();
+        let row = rows
+            .iter()
+            .find(|r| r.rate == k0.rate && r.policy == k0.policy)
+            .unwrap();
+        assert_eq!(row.cs.mean, Some(cs.iter().sum::<f64>() / 3.0));
+        // none against itself is 1 wherever it calls at all.
+        let none = s.baseline().unwrap();
+        let r = policy_reduction(&s, &rows, none, "cs", Band::All).unwrap();
+        if let Some(x) = r.ratio_of_totals {
+            assert!((x - 1.0).abs() < 1e-12);
+        }
+        // A record of another study is refused.
+        let mut foreign = records[0].1.clone();
+        foreign.seed ^= 1;
+        assert!(s.key_of(&foreign).is_err());
+        foreign = records[0].1.clone();
+        foreign.omega = 7.0;
+        assert!(s.key_of(&foreign).is_err());
+    }
+}

@@ -1,0 +1,595 @@
+//! End-to-end tests of `rhoplan paper` and `rhoplan merge` on a small study: the files, their
+//! agreement with `runs.jsonl`, determinism across thread counts, shards and resume.
+//!
+//! These tests check the machinery, never the paper's findings (ours may honestly differ).
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+/// The small study: 3 rates, 3 sims, 30 steps, 10 robots on 20×20, 4 policies.
+const STUDY: [&str; 14] = [
+    "--rates",
+    "0,5,30",
+    "--sims",
+    "3",
+    "--steps",
+    "30",
+    "--robots",
+    "10",
+    "--size",
+    "20x20",
+    "--policies",
+    "none,fixed:1,adaptive,adaptive-derived",
+    "--seed",
+    "7",
+];
+
+/// Files every finished study folder holds.
+const FILES: [&str; 18] = [
+    "study.json",
+    "runs.jsonl",
+    "timings.jsonl",
+    "stage1.csv",
+    "stage1-ranks.csv",
+    "stage2.csv",
+    "reductions.csv",
+    "table2.csv",
+    "table2.md",
+    "report.md",
+    "fig4.svg",
+    "fig4.png",
+    "fig5.svg",
+    "fig5.png",
+    "fig6.svg",
+    "fig6.png",
+    "fig6-cf.svg",
+    "fig6-cf.png",
+];
+
+fn rhoplan() -> Command {
+    Command::cargo_bin("rhoplan").expect("the rhoplan binary is built")
+}
+
+/// Run the small study into `out` with extra flags; returns the command's output.
+fn study(out: &Path, extra: &[&str]) -> std::process::Output {
+    rhoplan()
+        .arg("paper")
+        .args(STUDY)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .args(extra)
+        .output()
+        .expect("rhoplan runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("paper-tests")
+        .join(name);
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The uninterrupted reference run, made once for all tests.
+fn reference() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("reference");
+        let out = study(&dir, &["--threads", "2"]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        dir
+    })
+}
+
+/// Every file of a folder but the timings, by name.
+fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "timings.jsonl")
+        .map(|n| (n.clone(), fs::read(dir.join(&n)).unwrap()))
+        .collect()
+}
+
+fn assert_same(a: &Path, b: &Path) {
+    let (ca, cb) = (contents(a), contents(b));
+    assert_eq!(
+        ca.keys().collect::<Vec<_>>(),
+        cb.keys().collect::<Vec<_>>(),
+        "the same files"
+    );
+    for (name, bytes) in &ca {
+        assert!(
+            bytes == &cb[name],
+            "{name} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+fn runs(dir: &Path) -> Vec<Value> {
+    fs::read_to_string(dir.join("runs.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect()
+}
+
+fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            assert_eq!(r.len(), header.len(), "{}: a full row", path.display());
+            header
+                .iter()
+                .cloned()
+                .zip(r.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+#[test]
+fn every_file_exists_and_parses() {
+    let dir = reference();
+    for name in FILES {
+        assert!(dir.join(name).is_file(), "{name} is written");
+    }
+    let study: Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("study.json")).unwrap()).unwrap();
+    assert_eq!(study["study"]["sims"], 3);
+    assert_eq!(study["shard"], Value::Null);
+    let runs = runs(dir);
+    // 3 rates × 3 sims in stage 1, 3 rates × 4 policies × 3 sims in stage 2.
+    assert_eq!(runs.len(), 9 + 36);
+    let timings = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
+    assert_eq!(timings.lines().count(), runs.len(), "a timing per run");
+    for line in timings.lines() {
+        let t: Value = serde_json::from_str(line).unwrap();
+        assert!(t["total_seconds"].as_f64().unwrap() >= 0.0);
+    }
+    for (name, rows) in [
+        ("stage1.csv", 3 * 30),
+        ("stage1-ranks.csv", 3 * 8),
+        ("stage2.csv", 3 * 4),
+        ("table2.csv", 3),
+        ("reductions.csv", 4 * 2 * 3),
+    ] {
+        assert_eq!(csv_rows(&dir.join(name)).len(), rows, "{name}");
+    }
+    for fig in ["fig4", "fig5", "fig6", "fig6-cf"] {
+        let png = fs::read(dir.join(format!("{fig}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png is a PNG");
+        let svg = fs::read_to_string(dir.join(format!("{fig}.svg"))).unwrap();
+        assert!(
+            svg.trim_start().starts_with("<svg"),
+            "{fig}.svg has an svg root"
+        );
+        assert!(svg.trim_end().ends_with("</svg>"), "{fig}.svg is complete");
+        assert!(svg.contains("ω"), "{fig}.svg has its labels");
+    }
+    for table in csv_rows(&dir.join("table2.csv")) {
+        let rho: u32 = table["rho_derived"].parse().unwrap();
+        assert!((1..=5).contains(&rho));
+    }
+    let report = fs::read_to_string(dir.join("report.md")).unwrap();
+    for section in [
+        "## Setup",
+        "## Stage 1",
+        "## Stage 2",
+        "price of laziness",
+        "Table II",
+    ] {
+        assert!(report.contains(section), "report.md has {section}");
+    }
+}
+
+#[test]
+fn runs_are_complete_canonical_and_safe() {
+    let runs = runs(reference());
+    let key = |r: &Value| {
+        let policies = ["none", "fixed:1", "adaptive", "adaptive-derived"];
+        let p = r["policy"]
+            .as_str()
+            .map_or(0, |p| policies.iter().position(|q| *q == p).unwrap());
+        (
+            r["stage"].as_u64().unwrap(),
+            (r["omega"].as_f64().unwrap() * 1000.0) as u64,
+            p,
+            r["sim"].as_u64().unwrap(),
+        )
+    };
+    let keys: Vec<_> = runs.iter().map(key).collect();
+    let mut sorted = keys.clone();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(keys, sorted, "canonical order, each run once");
+    for r in &runs {
+        let m = &r["metrics"];
+        if r["stage"] == 2 {
+            assert_eq!(m["executed_collisions"], 0, "no executed collision: {r}");
+            assert!(r.get("steps").is_none());
+        } else {
+            assert_eq!(r["policy"], Value::Null);
+            assert_eq!(r["steps"]["collisions_found"].as_array().unwrap().len(), 30);
+        }
+    }
+    // The same seed for a setting in every policy and in stage 1.
+    let mut seeds: BTreeMap<(u64, u64), Vec<u64>> = BTreeMap::new();
+    for r in &runs {
+        let k = (key(r).1, key(r).3);
+        seeds
+            .entry(k)
+            .or_default()
+            .push(r["seed"].as_u64().unwrap());
+    }
+    for (k, s) in seeds {
+        assert_eq!(s.len(), 5, "{k:?}");
+        assert!(s.iter().all(|&x| x == s[0]), "{k:?}: {s:?}");
+    }
+}
+
+#[test]
+fn aggregates_agree_with_the_runs() {
+    let dir = reference();
+    let runs = runs(dir);
+    let rows = csv_rows(&dir.join("stage2.csv"));
+    for row in &rows {
+        let omega: f64 = row["omega"].parse().unwrap();
+        let mine: Vec<&Value> = runs
+            .iter()
+            .filter(|r| {
+                r["stage"] == 2
+                    && r["policy"].as_str() == Some(row["policy"].as_str())
+                    && close(r["omega"].as_f64().unwrap(), omega)
+            })
+            .collect();
+        assert_eq!(mine.len(), 3);
+        assert_eq!(row["runs"], "3");
+        for metric in [
+            "cs",
+            "cf",
+            "safety_waits",
+            "executed_collisions",
+            "sum_of_path_lengths",
+        ] {
+            let v: Vec<f64> = mine
+                .iter()
+                .map(|r| r["metrics"][metric].as_f64().unwrap())
+                .collect();
+            let got: f64 = row[&format!("{metric}_mean")].parse().unwrap();
+            assert!(
+                close(got, mean(&v)),
+                "{metric} at ω {omega} {}: {got} vs {}",
+                row["policy"],
+                mean(&v)
+            );
+            // The interval holds the mean.
+            if let (Ok(lo), Ok(hi)) = (
+                row[&format!("{metric}_lo")].parse::<f64>(),
+                row[&format!("{metric}_hi")].parse::<f64>(),
+            ) {
+                assert!(lo <= got + 1e-12 && got <= hi + 1e-12);
+            }
+        }
+        let arrival: Vec<f64> = mine
+            .iter()
+            .map(|r| r["metrics"]["arrived"].as_f64().unwrap() / 10.0)
+            .collect();
+        assert!(close(
+            row["arrival_rate_mean"].parse().unwrap(),
+            mean(&arrival)
+        ));
+        let makespans: Vec<f64> = mine
+            .iter()
+            .filter_map(|r| r["metrics"]["makespan"].as_f64())
+            .collect();
+        assert_eq!(row["makespan_runs"], makespans.len().to_string());
+        if !makespans.is_empty() {
+            assert!(close(
+                row["makespan_mean"].parse().unwrap(),
+                mean(&makespans)
+            ));
+        }
+    }
+    // Stage 1: collisions per robot at a step = 2 × pairs / robots, averaged over the sims.
+    let stage1 = csv_rows(&dir.join("stage1.csv"));
+    for row in stage1.iter().filter(|r| r["t"] == "1" || r["t"] == "17") {
+        let omega: f64 = row["omega"].parse().unwrap();
+        let t: usize = row["t"].parse().unwrap();
+        let found: Vec<f64> = runs
+            .iter()
+            .filter(|r| r["stage"] == 1 && close(r["omega"].as_f64().unwrap(), omega))
+            .map(|r| 2.0 * r["steps"]["collisions_found"][t - 1].as_f64().unwrap() / 10.0)
+            .collect();
+        assert!(close(
+            row["collisions_per_robot_mean"].parse().unwrap(),
+            mean(&found)
+        ));
+    }
+    // p_r in table2.csv: Σ realised / Σ predicted of the stage-1 runs.
+    for row in csv_rows(&dir.join("table2.csv")) {
+        let omega: f64 = row["omega"].parse().unwrap();
+        let (mut p, mut q) = (0.0, 0.0);
+        for r in runs
+            .iter()
+            .filter(|r| r["stage"] == 1 && close(r["omega"].as_f64().unwrap(), omega))
+        {
+            p += r["metrics"]["rank_realized"][0].as_f64().unwrap();
+            q += r["metrics"]["rank_predicted"][0].as_f64().unwrap();
+        }
+        match row["p1"].parse::<f64>() {
+            Ok(p1) => assert!(close(p1, p / q)),
+            Err(_) => assert_eq!(q, 0.0),
+        }
+    }
+}
+
+#[test]
+fn thread_counts_give_identical_files() {
+    let dir = scratch("one-thread");
+    let out = study(&dir, &["--threads", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same(reference(), &dir);
+}
+
+#[test]
+fn merged_shards_equal_the_whole_study() {
+    let (a, b, merged) = (scratch("shard-1"), scratch("shard-2"), scratch("merged"));
+    for (dir, shard) in [(&a, "1/2"), (&b, "2/2")] {
+        let out = study(dir, &["--shard", shard]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            !dir.join("stage2.csv").exists(),
+            "a shard writes no aggregate"
+        );
+        assert!(
+            runs(dir).iter().all(|r| r["policy"] != "adaptive-derived"),
+            "the derived-table runs are left to the merge"
+        );
+    }
+    let (na, nb) = (runs(&a).len(), runs(&b).len());
+    assert_eq!(
+        na + nb,
+        9 + 27,
+        "the shards split every run but the derived ones"
+    );
+    assert!(na.abs_diff(nb) <= 1);
+    // Merging one shard alone is refused: runs are missing.
+    let out = rhoplan()
+        .arg("merge")
+        .arg(&a)
+        .arg("--out")
+        .arg(&merged)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+    let out = rhoplan()
+        .arg("merge")
+        .arg(&b)
+        .arg(&a)
+        .arg("--out")
+        .arg(&merged)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same(reference(), &merged);
+}
+
+#[test]
+fn merge_refuses_missing_and_mismatched_folders() {
+    let out = rhoplan()
+        .args(["merge", "/no/such/shard", "--out"])
+        .arg(scratch("merge-missing"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no such folder"));
+    // A folder of another study (other seed).
+    let other = scratch("other-study");
+    let flags: Vec<&str> = STUDY.iter().copied().take(12).collect();
+    let run = rhoplan()
+        .arg("paper")
+        .args(&flags)
+        .args(["--seed", "8", "--shard", "1/1", "-q", "--out"])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let out = rhoplan()
+        .arg("merge")
+        .arg(reference())
+        .arg(&other)
+        .arg("--out")
+        .arg(scratch("merge-mismatch"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("different studies") && err.contains("seed"),
+        "{err}"
+    );
+    // A folder that is not a study.
+    let empty = scratch("not-a-study");
+    let out = rhoplan()
+        .arg("merge")
+        .arg(&empty)
+        .arg("--out")
+        .arg(scratch("merge-empty"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("study.json"));
+}
+
+/// Copy a folder's study.json and runs.jsonl (nothing else) to a new folder.
+fn copy_logs(from: &Path, to: &Path) {
+    for name in ["study.json", "runs.jsonl", "timings.jsonl"] {
+        fs::copy(from.join(name), to.join(name)).unwrap();
+    }
+}
+
+#[test]
+fn a_torn_runs_file_resumes_to_the_same_files() {
+    let dir = scratch("torn");
+    copy_logs(reference(), &dir);
+    // Cut runs.jsonl in the middle of a line, as a kill while writing would; keep the lines in
+    // an order other than the canonical one, as parallel workers write them.
+    let text = fs::read_to_string(dir.join("runs.jsonl")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.reverse();
+    let kept = lines.len() / 2;
+    let mut torn = lines[..kept].join("\n");
+    torn.push('\n');
+    torn.push_str(&lines[kept][..lines[kept].len() / 2]);
+    fs::write(dir.join("runs.jsonl"), torn).unwrap();
+    let out = study(&dir, &["--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same(reference(), &dir);
+}
+
+#[test]
+fn a_stopped_study_resumes_to_the_same_files() {
+    let dir = scratch("stopped");
+    let out = study(&dir, &["--stop-after", "12", "--threads", "2"]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a stopped study is not a success"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    let done = runs(&dir).len();
+    assert!(
+        (12..45).contains(&done),
+        "{done} runs written before the stop"
+    );
+    assert!(
+        !dir.join("stage2.csv").exists(),
+        "no aggregate of a partial study"
+    );
+    // Stop again in stage 2, then finish.
+    let out = study(&dir, &["--resume", "--stop-after", "20"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(runs(&dir).len() >= done + 20);
+    let out = study(&dir, &["--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same(reference(), &dir);
+    // Resuming a finished study runs nothing and changes nothing.
+    let out = study(&dir, &["--resume"]);
+    assert!(out.status.success());
+    assert_same(reference(), &dir);
+}
+
+#[test]
+fn resume_refuses_another_study_and_a_fresh_run_replaces() {
+    let dir = scratch("replace");
+    copy_logs(reference(), &dir);
+    let out = study(&dir, &["--resume", "--theta", "0.7"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("different study") && err.contains("theta"),
+        "{err}"
+    );
+    // Without --resume the folder's runs are replaced, not appended to.
+    let out = study(&dir, &[]);
+    assert!(out.status.success());
+    assert_same(reference(), &dir);
+}
+
+#[test]
+fn bad_flags_are_input_errors() {
+    let cases: [(&[&str], &str); 10] = [
+        (&["--sims", "0"], "simulations"),
+        (&["--rates", "0,-1"], "-1"),
+        (&["--rates", "5,101"], "101"),
+        (&["--rates", "5,x"], "'x'"),
+        (&["--rates", "5,5"], "twice"),
+        (&["--shard", "3/2"], "3/2"),
+        (&["--theta", "0"], "θ"),
+        (&["--theta", "1.5"], "θ"),
+        (&["--policies", "none,lazy"], "lazy"),
+        (&["--robots", "0"], "robots"),
+    ];
+    let out_dir = scratch("bad-flags");
+    for (flags, needle) in cases {
+        let out = rhoplan()
+            .arg("paper")
+            .args(flags)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{flags:?}: {err}");
+    }
+    // Too many robots for the map: an input error too.
+    let out = rhoplan()
+        .args([
+            "paper", "--size", "4x4", "--robots", "30", "--sims", "1", "--rates", "0", "--steps",
+            "5", "-q", "--out",
+        ])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
