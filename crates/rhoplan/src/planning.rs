@@ -37,7 +37,8 @@ pub struct TrajectoryPlanner {
     g: Vec<u32>,
     generation: u32,
     queue: Vec<Cell>,
-    heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)>,
+    /// A*'s open list: one stack of (cell, g) per f − f(start).
+    buckets: Vec<Vec<(Cell, u32)>>,
     /// Per cell: which of the neighbours N, E, S, W lie on the map (bits 0–3), and the index
     /// offsets of those directions; computed once per map size so the search loop needs no
     /// division or bounds test.
@@ -59,7 +60,7 @@ impl TrajectoryPlanner {
             g: vec![0; cells],
             generation: 0,
             queue: Vec::new(),
-            heap: BinaryHeap::new(),
+            buckets: Vec::new(),
             sides: Vec::new(),
             width: 0,
             layered: LayeredBfs::default(),
@@ -183,25 +184,52 @@ impl TrajectoryPlanner {
         false
     }
 
+    /// A* with a bucket queue: with unit steps and the (consistent) Manhattan heuristic, f
+    /// takes whole values that never decrease, so the open list is one stack per f; popping
+    /// the last pushed breaks ties toward larger g.
     fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
         self.prepare(grid);
         self.next_generation();
         let generation = self.generation;
-        self.heap.clear();
+        let blocked = grid.blocked_cells();
+        let w = self.width;
+        let (tx, ty) = (to % w, to / w);
+        let h = |x: u32, y: u32| x.abs_diff(tx) + y.abs_diff(ty);
+        let f0 = h(from % w, from / w);
+        for bucket in &mut self.buckets {
+            bucket.clear();
+        }
+        if self.buckets.is_empty() {
+            self.buckets.push(Vec::new());
+        }
         self.stamp[from as usize] = generation;
         self.g[from as usize] = 0;
-        self.heap
-            .push((Reverse(grid.manhattan(from, to)), 0, Reverse(from)));
-        while let Some((_, g, Reverse(c))) = self.heap.pop() {
-            if c == to {
-                return true;
+        self.buckets[0].push((from, 0));
+        let mut fi = 0;
+        loop {
+            while fi < self.buckets.len() && self.buckets[fi].is_empty() {
+                fi += 1;
             }
+            let Some((c, g)) = self.buckets.get_mut(fi).and_then(Vec::pop) else {
+                return false;
+            };
             if g > self.g[c as usize] {
                 continue;
             }
-            for n in grid.neighbours(c) {
+            if c == to {
+                return true;
+            }
+            let (x, y) = (c % w, c / w);
+            let sides = self.sides[c as usize];
+            let steps = [
+                (c.wrapping_sub(w), x, y.wrapping_sub(1)),
+                (c + 1, x + 1, y),
+                (c + w, x, y + 1),
+                (c.wrapping_sub(1), x.wrapping_sub(1), y),
+            ];
+            for (bit, (n, nx, ny)) in SIDE_BITS.iter().zip(steps) {
                 let slot = n as usize;
-                if grid.is_blocked(n) {
+                if sides & bit == 0 || blocked[slot] {
                     continue;
                 }
                 let ng = g + 1;
@@ -209,12 +237,14 @@ impl TrajectoryPlanner {
                     self.stamp[slot] = generation;
                     self.g[slot] = ng;
                     self.parent[slot] = c;
-                    self.heap
-                        .push((Reverse(ng + grid.manhattan(n, to)), ng, Reverse(n)));
+                    let f = (ng + h(nx, ny) - f0) as usize;
+                    if f >= self.buckets.len() {
+                        self.buckets.resize_with(f + 1, Vec::new);
+                    }
+                    self.buckets[f].push((n, ng));
                 }
             }
         }
-        false
     }
 
     /// Breadth-first distances from `from` to every cell (`u32::MAX` where unreachable).
