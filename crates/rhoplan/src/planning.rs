@@ -285,8 +285,8 @@ struct LayeredBfs {
     layers: Vec<u64>,
     /// Per layer: first row, last row, offset in `layers`.
     bands: Vec<(u32, u32, usize)>,
-    /// One-word rows only: the last layer over all rows, padded by an empty row above and
-    /// below, so that the spread needs no bounds tests.
+    /// The last layer over all rows, padded by empty rows (and, for rows of several words,
+    /// empty words), so that the spread needs no bounds tests (see `search`).
     padded: Vec<u64>,
 }
 
@@ -321,13 +321,6 @@ impl LayeredBfs {
             let band_rows = (nhi - nlo + 1) as usize;
             self.layers.resize(noff + band_rows * words, 0);
             let (done, fresh) = self.layers.split_at_mut(noff);
-            let row = |yy: u32, k: usize| -> u64 {
-                if yy < lo || yy > hi || k >= words {
-                    0
-                } else {
-                    done[off + (yy - lo) as usize * words + k]
-                }
-            };
             let mut any = false;
             if words == 1 {
                 // One word per row (maps up to 64 wide): no carries between words. `padded`
@@ -352,20 +345,38 @@ impl LayeredBfs {
                     fresh[r] = new;
                 }
                 padded[nlo as usize + 1..=nhi as usize + 1].copy_from_slice(fresh);
-            }
-            for (r, y) in (nlo..=nhi).enumerate().filter(|_| words > 1) {
-                for k in 0..words {
-                    let c = row(y, k);
-                    let prev = if k > 0 { row(y, k - 1) } else { 0 };
-                    let east = (c << 1) | (prev >> 63);
-                    let west = (c >> 1) | (row(y, k + 1) << 63);
-                    let up = if y > 0 { row(y - 1, k) } else { 0 };
-                    let down = row(y + 1, k);
-                    let i = y as usize * words + k;
-                    let new = (east | west | up | down) & free[i] & !self.reached[i];
-                    self.reached[i] |= new;
-                    any |= new != 0;
-                    fresh[r * words + k] = new;
+            } else {
+                // `padded` holds the last layer over all rows, with an empty row above and below
+                // and an empty word left and right of every row, so the spread needs no bounds
+                // tests. The band grows every layer, so every row written before is overwritten
+                // or still holds the last layer.
+                let stride = words + 2;
+                let padded = &mut self.padded;
+                if self.bands.len() == 1 {
+                    padded.clear();
+                    padded.resize((h as usize + 2) * stride, 0);
+                    let row = (lo as usize + 1) * stride + 1;
+                    padded[row..row + words].copy_from_slice(&done[off..off + words]);
+                }
+                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
+                    let mid = (y + 1) * stride + 1;
+                    for k in 0..words {
+                        let at = mid + k;
+                        let c = padded[at];
+                        let east = (c << 1) | (padded[at - 1] >> 63);
+                        let west = (c >> 1) | (padded[at + 1] << 63);
+                        let i = y * words + k;
+                        let new = (east | west | padded[at - stride] | padded[at + stride])
+                            & free[i]
+                            & !self.reached[i];
+                        self.reached[i] |= new;
+                        any |= new != 0;
+                        fresh[r * words + k] = new;
+                    }
+                }
+                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
+                    let mid = (y + 1) * stride + 1;
+                    padded[mid..mid + words].copy_from_slice(&fresh[r * words..(r + 1) * words]);
                 }
             }
             if !any {
@@ -472,8 +483,16 @@ mod tests {
 
     #[test]
     fn bfs_and_astar_agree_with_the_pathfinding_crate() {
-        let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let grid = generate(40, 30, 30.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+        // One word per row, and several (with carries between words).
+        agree_on(40, 30, 11);
+        agree_on(150, 23, 12);
+        agree_on(64, 9, 13);
+        agree_on(65, 9, 14);
+    }
+
+    fn agree_on(width: u64, height: u64, seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let grid = generate(width, height, 30.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
         let mut bfs = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
         let mut astar = TrajectoryPlanner::new(PlannerKind::AStar, grid.len());
         let free: Vec<Cell> = (0..grid.len() as Cell)
