@@ -133,18 +133,19 @@ impl Config {
                 ),
             );
         }
-        let cells = u64::from(self.width) * u64::from(self.height);
-        if cells > self.max_cells {
-            return err(
-                "width/height",
-                format!(
-                    "{}×{} = {cells} cells is above the limit of {} cells (max_cells)",
-                    self.width, self.height, self.max_cells
-                ),
-            );
-        }
+        // The size of a generated map is checked against `max_cells` when it is made
+        // (`map::generate`), not here: a map read from a file ignores width and height.
         if self.robots == 0 {
             return err("robots", "at least one robot is needed".into());
+        }
+        if self.robots as u64 > self.max_cells {
+            return err(
+                "robots",
+                format!(
+                    "{} robots cannot fit on a map of at most {} cells (max_cells)",
+                    self.robots, self.max_cells
+                ),
+            );
         }
         if !pct(self.obstacle_share) || self.obstacle_share >= 100.0 {
             return err(
@@ -255,11 +256,10 @@ mod tests {
             ),
             (
                 Config {
-                    width: 100_000,
-                    height: 100_000,
+                    robots: usize::MAX,
                     ..Config::default()
                 },
-                "width/height",
+                "robots",
             ),
             (
                 Config {

@@ -130,13 +130,9 @@ impl Scenario {
     ) -> Result<Self, ScenarioError> {
         config.validate()?;
         let n = config.robots;
-        // The map stream goes on from where generation left it, so the same seed gives the
-        // same starts whether the map was generated or read.
+        // Dynamic share, starts and targets draw from a fresh generator of the map stream, so
+        // a map read from a file and the same map generated give the same layout.
         let mut map_rng = rng(config.seed, Stream::Map);
-        if pairs.is_none() {
-            // Skip the draws of map generation for a reproducible layout of the stream.
-            let _ = generate(1, 1, 0.0, 1, &mut map_rng);
-        }
         let obstacles: Vec<Cell> = grid.obstacles().collect();
         let dynamic = if config.dynamic_share >= 100.0 {
             obstacles
@@ -170,10 +166,10 @@ impl Scenario {
             }
             None => {
                 let component = grid.largest_component();
-                if component.len() < 2 * n {
+                if component.len() < n.saturating_mul(2) {
                     return Err(ScenarioError::TooManyRobots {
                         robots: n,
-                        needed: 2 * n,
+                        needed: n.saturating_mul(2),
                         available: component.len(),
                     });
                 }
@@ -253,6 +249,18 @@ mod tests {
         })
         .unwrap();
         assert_ne!(a.grid, other.grid);
+    }
+
+    #[test]
+    fn a_generated_map_above_the_cell_limit_is_refused_before_allocation() {
+        let config = Config {
+            width: 100_000,
+            height: 100_000,
+            ..Config::default()
+        };
+        let e = Scenario::generate(&config).unwrap_err();
+        assert!(matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })));
+        assert!(e.to_string().contains("limit"), "{e}");
     }
 
     #[test]
