@@ -11,8 +11,10 @@ use clap::Args;
 use rhoplan::config::Config;
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
-use rhoplan::map::formats::{check_scen, parse_movingai_map, parse_scen, parse_text_grid};
-use rhoplan::map::{Grid, Position};
+use rhoplan::map::formats::{
+    check_scen, parse_movingai_map, parse_scen, parse_text_grid, FormatError, FormatErrorKind,
+};
+use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
@@ -35,10 +37,10 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "N")]
     pub robots: Option<usize>,
     /// α: obstacle share of a generated map, in % (0 to < 100).
-    #[arg(long, value_name = "PCT")]
+    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub obstacles: Option<f64>,
     /// ω: rate of map change, in % of the dynamic obstacles per step (0–100).
-    #[arg(long, value_name = "PCT")]
+    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub change_rate: Option<f64>,
     /// How obstacles change: move, teleport or mixed.
     #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
@@ -65,7 +67,7 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "FILE", requires = "map")]
     pub scen: Option<PathBuf>,
     /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls).
-    #[arg(long, value_name = "PCT")]
+    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub dynamic_share: Option<f64>,
     /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
     #[arg(long)]
@@ -162,6 +164,21 @@ fn read_config(path: &Path) -> CliResult<(Config, MapSection)> {
     Ok((file.simulation, map))
 }
 
+/// The line and column of `key = …` in a config file (`width/height` looks for `width` then
+/// `height`), if it is there.
+fn locate_key(path: &Path, key: &str) -> Option<(usize, usize)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    key.split('/').find_map(|k| {
+        text.lines().enumerate().find_map(|(i, line)| {
+            let trimmed = line.trim_start();
+            let rest = trimmed.strip_prefix(k)?;
+            rest.trim_start()
+                .starts_with('=')
+                .then(|| (i + 1, line.len() - trimmed.len() + 1))
+        })
+    })
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
@@ -180,7 +197,23 @@ pub fn read_map(path: &Path, limit: u64) -> CliResult<Grid> {
     } else {
         parse_text_grid(&text, limit)
     };
-    parsed.map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))
+    parsed.map_err(|e| {
+        // The setting that raises the limit, so that the message names it.
+        let hint = if matches!(e.kind, FormatErrorKind::Grid(GridError::TooLarge { .. })) {
+            " (max_cells)"
+        } else {
+            ""
+        };
+        CliError::input(anyhow!("{}{hint}", located(path, &e)))
+    })
+}
+
+/// `file:line:column: message`, or `file: message` for an error of the whole file.
+fn located(path: &Path, e: &FormatError) -> String {
+    match e.location() {
+        Some(_) => format!("{}:{e}", path.display()),
+        None => format!("{}: {e}", path.display()),
+    }
 }
 
 /// Read a `.scen` file and check it against its map; returns the start/goal pairs.
@@ -190,11 +223,10 @@ pub fn read_scen(
     map_path: &Path,
 ) -> CliResult<Vec<(Position, Position)>> {
     let text = read_text(path)?;
-    let entries =
-        parse_scen(&text).map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))?;
+    let entries = parse_scen(&text).map_err(|e| CliError::input(anyhow!(located(path, &e))))?;
     let map_name = map_path.file_name().and_then(|n| n.to_str());
     check_scen(&entries, grid, map_name)
-        .map_err(|e| CliError::input(anyhow!("{}:{e}", path.display())))?;
+        .map_err(|e| CliError::input(anyhow!(located(path, &e))))?;
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
 
@@ -234,9 +266,25 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
         map.file.clone_from(&flags.map);
         map.scen.clone_from(&flags.scen);
     }
-    config
-        .validate()
-        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+    config.validate().map_err(|e| {
+        // Where the value came from: a flag, or the config file (then its line and column).
+        let from_flag = match e.key {
+            "robots" => flags.robots.is_some(),
+            "obstacle_share" => flags.obstacles.is_some(),
+            "change_rate" => flags.change_rate.is_some(),
+            "dynamic_share" => flags.dynamic_share.is_some(),
+            "steps" => flags.steps.is_some(),
+            "width/height" => flags.size.is_some(),
+            _ => false,
+        };
+        let place = match (&flags.config, from_flag) {
+            (Some(path), false) => locate_key(path, e.key)
+                .map(|(line, col)| format!("{}:{line}:{col}: ", path.display()))
+                .unwrap_or_else(|| format!("{}: ", path.display())),
+            _ => String::new(),
+        };
+        CliError::input(anyhow!("{place}invalid setting {e}"))
+    })?;
     let (scenario, source) = match &map.file {
         None => {
             if map.scen.is_some() {

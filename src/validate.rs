@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use clap::Args;
-use rhoplan::trace::Trace;
+use rhoplan::trace::{Trace, FORMAT, VERSION};
 use rhoplan::validation::validate as check;
 
 use crate::error::{CliError, CliResult};
@@ -33,6 +33,21 @@ pub fn read_trace(path: &Path) -> CliResult<Trace> {
 /// Run `rhoplan validate`: exit 0 when valid, 1 with the violations listed when not.
 pub fn validate(args: ValidateArgs) -> CliResult {
     let trace = read_trace(&args.trace)?;
+    // Another format or version is not a trace this build can judge: an input error.
+    if trace.format != FORMAT {
+        return Err(CliError::input(anyhow!(
+            "{}: not a rhoplan trace: format {:?}, expected {FORMAT:?}",
+            args.trace.display(),
+            trace.format
+        )));
+    }
+    if trace.version != VERSION {
+        return Err(CliError::input(anyhow!(
+            "{}: trace version {} is not supported (this build reads version {VERSION})",
+            args.trace.display(),
+            trace.version
+        )));
+    }
     let report = check(&trace);
     if report.is_valid() {
         println!("{}: {report}", args.trace.display());

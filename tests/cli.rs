@@ -630,7 +630,6 @@ fn change_rate_above_100_is_refused() {
 }
 
 #[test]
-#[ignore = "bug: an out-of-range value from a config file does not name the file and line"]
 fn out_of_range_value_in_a_config_file_names_the_file_and_line() {
     let dir = TestDir::new();
     dir.write("c.toml", "[simulation]\nrobots = 5\nchange_rate = 101.0\n");
