@@ -126,6 +126,16 @@ mod tests {
     }
 
     #[test]
+    fn a_file_in_place_of_the_folder_is_an_input_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("notes.txt");
+        std::fs::write(&file, "a file").unwrap();
+        let e = check_output(&file.join("x.json")).unwrap_err();
+        assert_eq!(e.code, 2);
+        assert!(e.to_string().contains("notes.txt is not a folder"), "{e}");
+    }
+
+    #[test]
     fn missing_folder_is_an_input_error() {
         let e = check_output(Path::new("/no/such/folder/x.json")).unwrap_err();
         assert_eq!(e.code, 2);

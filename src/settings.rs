@@ -17,7 +17,7 @@ use rhoplan::map::formats::{
 use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
-use rhoplan::scenario::Scenario;
+use rhoplan::scenario::{Scenario, ScenarioError};
 use serde::Deserialize;
 
 use crate::error::{CliError, CliResult};
@@ -34,7 +34,7 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Number of robots n.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub robots: Option<usize>,
     /// α: obstacle share of a generated map, in % (0 to < 100).
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
@@ -49,10 +49,10 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
     /// Number of simulation steps.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub steps: Option<u32>,
     /// Master seed.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Trajectory planner: bfs (the paper's) or astar.
     #[arg(long, value_name = "KIND", value_parser = parse_planner)]
@@ -290,7 +290,14 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
             if map.scen.is_some() {
                 return Err(CliError::input(anyhow!("a scenario file needs a map file")));
             }
-            let s = Scenario::generate(&config).map_err(CliError::input)?;
+            let s = Scenario::generate(&config).map_err(|e| {
+                let hint = if matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })) {
+                    " (max_cells)"
+                } else {
+                    ""
+                };
+                CliError::input(anyhow!("{e}{hint}"))
+            })?;
             let source = format!(
                 "generated {}×{} map, α {} %",
                 config.width, config.height, config.obstacle_share

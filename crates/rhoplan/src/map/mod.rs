@@ -68,6 +68,18 @@ pub enum GridError {
         /// The limit in force.
         limit: u64,
     },
+    /// The machine could not give the memory for a map within the limit.
+    #[error(
+        "not enough memory for a {width}×{height} map ({cells} cells); lower the size or max_cells"
+    )]
+    OutOfMemory {
+        /// Requested width.
+        width: u64,
+        /// Requested height.
+        height: u64,
+        /// W × H.
+        cells: u64,
+    },
 }
 
 /// The map E: which cells are obstacles.
@@ -117,7 +129,23 @@ impl Grid {
             });
         }
         let row_words = (width as usize).div_ceil(64);
-        let mut passable = vec![0u64; row_words * height as usize];
+        let refused = || GridError::OutOfMemory {
+            width,
+            height,
+            cells,
+        };
+        // Ask for the memory first: a limit raised past what the machine has is an error, not
+        // an abort.
+        let mut blocked = Vec::new();
+        blocked
+            .try_reserve_exact(cells as usize)
+            .map_err(|_| refused())?;
+        blocked.resize(cells as usize, false);
+        let mut passable = Vec::new();
+        passable
+            .try_reserve_exact(row_words * height as usize)
+            .map_err(|_| refused())?;
+        passable.resize(row_words * height as usize, 0u64);
         for row in passable.chunks_mut(row_words) {
             for x in 0..width as usize {
                 row[x / 64] |= 1 << (x % 64);
@@ -126,7 +154,7 @@ impl Grid {
         Ok(Self {
             width: width as u32,
             height: height as u32,
-            blocked: vec![false; cells as usize],
+            blocked,
             obstacles: 0,
             row_words,
             passable,

@@ -1,0 +1,5 @@
+//! Fuzz target `simulation`: see [`rhoplan_fuzz::simulation`] for what it checks.
+
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| rhoplan_fuzz::simulation(data));
