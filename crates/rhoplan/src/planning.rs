@@ -7,9 +7,6 @@
 //! calls (visit stamps instead of clearing), so a search allocates only its result.
 //! Ties are broken in the fixed neighbour order N, E, S, W, so results are deterministic.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use rustc_hash::FxHashMap;
 
 use serde::{Deserialize, Serialize};
@@ -439,11 +436,18 @@ pub fn space_time_plan<R: Reservations>(
     }
     // State (cell, time); parents keyed by state. Only looked up, never iterated.
     let mut parent: FxHashMap<(Cell, u32), (Cell, u32)> = FxHashMap::default();
-    let mut heap: BinaryHeap<(Reverse<u32>, u32, Reverse<Cell>)> = BinaryHeap::new();
-    heap.push((Reverse(grid.manhattan(from, to)), 0, Reverse(from)));
+    // Open list as a bucket queue: one stack of (cell, g) per f − f(start); a step or a wait
+    // costs 1 and the Manhattan heuristic is consistent, so f is whole and never decreases.
+    let f0 = grid.manhattan(from, to);
+    let mut buckets: Vec<Vec<(Cell, u32)>> = vec![vec![(from, 0)]];
     parent.insert((from, start), (from, start));
     let mut expansions = 0usize;
-    while let Some((_, g, Reverse(c))) = heap.pop() {
+    let mut fi = 0;
+    loop {
+        while fi < buckets.len() && buckets[fi].is_empty() {
+            fi += 1;
+        }
+        let (c, g) = buckets.get_mut(fi).and_then(Vec::pop)?;
         let t = start + g;
         if c == to && reserved.free_from(c, t) {
             let mut path = vec![c];
@@ -456,7 +460,10 @@ pub fn space_time_plan<R: Reservations>(
             return Some(path);
         }
         expansions += 1;
-        if expansions > max_expansions || g >= max_duration {
+        if expansions > max_expansions {
+            return None;
+        }
+        if g >= max_duration {
             continue;
         }
         let nt = t + 1;
@@ -468,10 +475,13 @@ pub fn space_time_plan<R: Reservations>(
                 continue;
             }
             parent.insert((n, nt), (c, t));
-            heap.push((Reverse(g + 1 + grid.manhattan(n, to)), g + 1, Reverse(n)));
+            let f = (g + 1 + grid.manhattan(n, to) - f0) as usize;
+            if f >= buckets.len() {
+                buckets.resize_with(f + 1, Vec::new);
+            }
+            buckets[f].push((n, g + 1));
         }
     }
-    None
 }
 
 #[cfg(test)]
