@@ -1,6 +1,6 @@
 //! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
 //! ω = 1 %, adaptive policy; prints the median and mean wall time per simulated step.
-//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS]`
+//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar]`
 
 use std::time::Instant;
 
@@ -22,6 +22,10 @@ fn main() {
         robots: robots as usize,
         change_rate: 1.0,
         steps: steps as u32,
+        planner: match std::env::args().nth(4).as_deref() {
+            Some("astar") => rhoplan::planning::PlannerKind::AStar,
+            _ => rhoplan::planning::PlannerKind::Bfs,
+        },
         ..Config::default()
     };
     let t0 = Instant::now();
