@@ -20,7 +20,8 @@ pub enum PlannerKind {
     /// Breadth-first search (the paper's).
     #[default]
     Bfs,
-    /// A* with the Manhattan heuristic, ties toward larger g.
+    /// A* with the Manhattan heuristic; among equal f, the most recently reached cell first
+    /// (which favours larger g).
     #[serde(rename = "astar")]
     AStar,
 }
@@ -183,7 +184,7 @@ impl TrajectoryPlanner {
 
     /// A* with a bucket queue: with unit steps and the (consistent) Manhattan heuristic, f
     /// takes whole values that never decrease, so the open list is one stack per f; popping
-    /// the last pushed breaks ties toward larger g.
+    /// the last pushed breaks ties, which favours larger g.
     fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
         self.prepare(grid);
         self.next_generation();
