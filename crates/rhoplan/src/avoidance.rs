@@ -1,5 +1,5 @@
 //! Collision avoidance: resolving one collision with the least change to a path (after the
-//! paper's reference [11], Motorin, Popov and Kurochkin, 2017).
+//! paper's reference \[11\], Motorin, Popov and Kurochkin, 2017).
 //!
 //! For a collision of robots i and j at time τ on cells C (the shared cell, or the two swapped
 //! cells):
@@ -9,7 +9,7 @@
 //! 2. *Free space*: the (cell, time) pairs of A_r that no other robot's path holds (vertex or
 //!    swap), read from the space-time index.
 //! 3. *Minimal-change detour*: for the yielding robot, its path between a and b is replaced by
-//!    a space-time path inside the free space from L[a] to L[b] of (b − a) + d steps, waits
+//!    a space-time path inside the free space from `L[a]` to `L[b]` of (b − a) + d steps, waits
 //!    allowed: least delay d first, then fewest steps spent on cells off the old stretch. Later
 //!    cells shift by d. Where b is the path's end, the end cell must stay free for ever after.
 //!

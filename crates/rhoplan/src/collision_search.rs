@@ -1,6 +1,6 @@
 //! Collision search: finding where planned paths meet, over a space-time index.
 //!
-//! A collision of robots i and j at a future time τ is a *vertex* collision (L_i[τ] = L_j[τ])
+//! A collision of robots i and j at a future time τ is a *vertex* collision (`L_i[τ] = L_j[τ]`)
 //! or a *swap* collision (the two exchange cells between τ − 1 and τ; its time is τ, the step in
 //! which they would crash). A robot whose path has ended stays on its last cell and collides with
 //! whoever comes there later. Consecutive vertex collisions of the same pair on the same cell
