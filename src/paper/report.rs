@@ -24,6 +24,16 @@ const PAPER_FACTORS: [(&str, f64, Option<f64>, Option<f64>); 4] = [
     ("adaptive", 1.44, None, None),
 ];
 
+/// Mean collisions per robot on the initial plans (t = 1), one value per ω of stage 1.
+fn initial_collisions_per_robot(stage1: &Stage1) -> Vec<f64> {
+    stage1
+        .steps
+        .iter()
+        .filter(|s| s.t == 1)
+        .filter_map(|s| s.collisions_per_robot.mean)
+        .collect()
+}
+
 fn f(v: Option<f64>, decimals: usize) -> String {
     match v {
         Some(x) if x.is_finite() => format!("{x:.decimals$}"),
@@ -215,12 +225,7 @@ fn stage1_section(r: &mut String, study: &Study, stage1: &Stage1) -> std::fmt::R
         )?;
     }
     writeln!(r)?;
-    let first: Vec<f64> = stage1
-        .steps
-        .iter()
-        .filter(|s| s.t == 1)
-        .filter_map(|s| s.collisions_per_robot.mean)
-        .collect();
+    let first = initial_collisions_per_robot(stage1);
     if let (Some(lo), Some(hi)) = (
         first.iter().copied().reduce(f64::min),
         first.iter().copied().reduce(f64::max),
@@ -465,12 +470,7 @@ fn stage2_section(
     // Why our factors may differ.
     writeln!(r, "### Where our factors differ, and why")?;
     writeln!(r)?;
-    let first: Vec<f64> = stage1
-        .steps
-        .iter()
-        .filter(|s| s.t == 1)
-        .filter_map(|s| s.collisions_per_robot.mean)
-        .collect();
+    let first = initial_collisions_per_robot(stage1);
     let c1 = (!first.is_empty()).then(|| first.iter().sum::<f64>() / first.len() as f64);
     let fixed1 = named(study, "fixed:1")
         .and_then(|p| policy_reduction(study, rows, p, "cs", Band::All))

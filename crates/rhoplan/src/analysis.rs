@@ -19,7 +19,6 @@ use crate::environment::MapChange;
 pub struct EnvironmentAnalysis {
     window: usize,
     rates: VecDeque<f64>,
-    sum: f64,
 }
 
 impl EnvironmentAnalysis {
@@ -28,7 +27,6 @@ impl EnvironmentAnalysis {
         Self {
             window: window.max(1),
             rates: VecDeque::with_capacity(window.max(1)),
-            sum: 0.0,
         }
     }
 
@@ -41,19 +39,15 @@ impl EnvironmentAnalysis {
             change.added.len() as f64 / obstacles as f64 * 100.0
         };
         if self.rates.len() == self.window {
-            if let Some(old) = self.rates.pop_front() {
-                self.sum -= old;
-            }
+            self.rates.pop_front();
         }
         self.rates.push_back(rate);
-        self.sum += rate;
         self.estimate()
     }
 
     /// ω̂: the mean observed rate over the window, in % (0 before any observation).
     ///
-    /// The mean is recomputed from the window (not from the running sum) so that it carries
-    /// no rounding drift over long runs.
+    /// The mean is recomputed from the window, so it carries no rounding drift over long runs.
     pub fn estimate(&self) -> f64 {
         if self.rates.is_empty() {
             0.0

@@ -20,6 +20,8 @@ pub struct MotionControl {
     /// Robot claiming each cell next.
     claim: Vec<u32>,
     touched: Vec<Cell>,
+    /// Per robot: held at this check.
+    held: Vec<bool>,
 }
 
 impl MotionControl {
@@ -29,6 +31,7 @@ impl MotionControl {
             here: vec![NONE; cells],
             claim: vec![NONE; cells],
             touched: Vec::new(),
+            held: Vec::new(),
         }
     }
 
@@ -36,7 +39,9 @@ impl MotionControl {
     /// of them. Returns the held robots in index order. `current` must be collision-free.
     pub fn check(&mut self, grid: &Grid, current: &[Cell], next: &mut [Cell]) -> Vec<u32> {
         let n = current.len();
-        let mut held = vec![false; n];
+        let mut held = std::mem::take(&mut self.held);
+        held.clear();
+        held.resize(n, false);
         for (k, (&c, nx)) in current.iter().zip(next.iter_mut()).enumerate() {
             self.here[c as usize] = k as u32;
             if grid.is_blocked(*nx) || !grid.is_unit_move(c, *nx) {
@@ -81,7 +86,9 @@ impl MotionControl {
         for &c in current {
             self.here[c as usize] = NONE;
         }
-        (0..n as u32).filter(|&k| held[k as usize]).collect()
+        let out = (0..n as u32).filter(|&k| held[k as usize]).collect();
+        self.held = held;
+        out
     }
 
     fn claim_cell(&mut self, cell: Cell, robot: u32) {

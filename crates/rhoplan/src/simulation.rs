@@ -360,7 +360,7 @@ impl Simulation {
         if self.config.resolution {
             self.avoid(range, now, &mut m);
         } else {
-            self.predict(now);
+            self.predict();
         }
 
         // 5. Motion control: the one-step safety check.
@@ -483,7 +483,7 @@ impl Simulation {
     }
 
     /// Stage 1: record each robot's predicted collisions with their rank on its path.
-    fn predict(&mut self, _now: u32) {
+    fn predict(&mut self) {
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.
