@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::collision_search::{Collision, CollisionKind, SpaceTimeIndex};
 use crate::map::{Cell, Grid};
 use crate::path::Path;
-use crate::planning::{space_time_plan, Reservations};
+use crate::planning::{distances_into, space_time_plan, Reservations};
 
 /// Who yields in a collision.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -91,6 +91,9 @@ pub struct CollisionAvoidance {
     moves: Vec<([u16; 5], u8)>,
     /// Per layer: whether each area cell is free at the next time (0 unknown, 1 free, 2 held).
     free_next: Vec<u8>,
+    /// The full replan's heuristic: breadth-first distances to the target, and their queue.
+    to_target: Vec<u32>,
+    queue: Vec<Cell>,
 }
 
 struct Detour {
@@ -112,6 +115,8 @@ impl CollisionAvoidance {
             cells: Vec::new(),
             moves: Vec::new(),
             free_next: Vec::new(),
+            to_target: Vec::new(),
+            queue: Vec::new(),
         }
     }
 
@@ -161,9 +166,12 @@ impl CollisionAvoidance {
             let here = index.position(robot, now);
             let target = targets[robot as usize];
             let budget = 4 * grid.manhattan(here, target) + 64;
+            distances_into(grid, target, &mut self.to_target, &mut self.queue);
+            let to_target = &self.to_target;
             if let Some(cells) = space_time_plan(
                 grid,
                 &index.without(robot),
+                |c| to_target[c as usize],
                 here,
                 target,
                 now,

@@ -71,7 +71,7 @@ impl Collision {
 /// Which robots hold which cell at which time.
 #[derive(Debug, Clone)]
 pub struct SpaceTimeIndex {
-    /// Per cell: (time, robot) for every time a robot's path is there before its end.
+    /// Per cell: (time, robot) for every time a robot's path is there before its end, sorted.
     visits: Vec<Vec<(u32, u32)>>,
     /// Per cell: (robot, time) of each robot whose path ends there, from that time on.
     parked: Vec<Vec<(u32, u32)>>,
@@ -117,7 +117,14 @@ impl SpaceTimeIndex {
     fn insert(&mut self, robot: u32, path: &Path) {
         let cells = path.cells();
         for (i, &c) in cells[..cells.len() - 1].iter().enumerate() {
-            self.visits[c as usize].push((path.start() + i as u32, robot));
+            let visits = &mut self.visits[c as usize];
+            let entry = (path.start() + i as u32, robot);
+            // Most paths are indexed in time order, so the entry usually goes last.
+            let at = match visits.last() {
+                Some(&last) if last > entry => visits.partition_point(|&v| v < entry),
+                _ => visits.len(),
+            };
+            visits.insert(at, entry);
         }
         self.parked[path.last() as usize].push((robot, path.end()));
     }
@@ -125,10 +132,24 @@ impl SpaceTimeIndex {
     fn remove(&mut self, robot: u32) {
         let path = std::mem::replace(&mut self.paths[robot as usize], Path::stay(0, 0));
         let cells = path.cells();
-        for &c in &cells[..cells.len() - 1] {
-            self.visits[c as usize].retain(|&(_, r)| r != robot);
+        for (i, &c) in cells[..cells.len() - 1].iter().enumerate() {
+            let visits = &mut self.visits[c as usize];
+            if let Ok(at) = visits.binary_search(&(path.start() + i as u32, robot)) {
+                visits.remove(at);
+            }
         }
         self.parked[path.last() as usize].retain(|&(r, _)| r != robot);
+    }
+
+    /// The robots whose paths are on `cell` at time `t` before their ends.
+    #[inline]
+    fn moving(&self, cell: Cell, t: u32) -> impl Iterator<Item = u32> + '_ {
+        let visits = &self.visits[cell as usize];
+        let from = visits.partition_point(|&(u, _)| u < t);
+        visits[from..]
+            .iter()
+            .take_while(move |&&(u, _)| u == t)
+            .map(|&(_, r)| r)
     }
 
     /// Replace robot `robot`'s path.
@@ -141,15 +162,28 @@ impl SpaceTimeIndex {
     /// The robots on `cell` at time `t`.
     #[inline]
     pub fn occupants(&self, cell: Cell, t: u32) -> impl Iterator<Item = u32> + '_ {
-        let moving = self.visits[cell as usize]
-            .iter()
-            .filter(move |&&(u, _)| u == t)
-            .map(|&(_, r)| r);
+        let moving = self.moving(cell, t);
         let parked = self.parked[cell as usize]
             .iter()
             .filter(move |&&(_, from)| from <= t)
             .map(|&(r, _)| r);
         moving.chain(parked)
+    }
+
+    /// The robots whose paths hold one of `cells` at some time after `now`, in robot order,
+    /// written into `out`: the robots whose remaining paths these cells block. Reads only the
+    /// index entries of those cells, not every path.
+    pub fn robots_crossing(&self, cells: &[Cell], now: u32, out: &mut Vec<u32>) {
+        out.clear();
+        for &c in cells {
+            let visits = &self.visits[c as usize];
+            let later = &visits[visits.partition_point(|&(t, _)| t <= now)..];
+            out.extend(later.iter().map(|&(_, r)| r));
+            let parked = self.parked[c as usize].iter();
+            out.extend(parked.filter(|&&(_, end)| end > now).map(|&(r, _)| r));
+        }
+        out.sort_unstable();
+        out.dedup();
     }
 
     /// A view of the index without robot `robot`: what `robot` must avoid.
@@ -187,6 +221,24 @@ impl Reservations for IndexView<'_> {
             && i.parked[cell as usize]
                 .iter()
                 .all(|&(r, _)| r == self.exclude)
+    }
+
+    fn free_for_ever_from(&self, cell: Cell) -> Option<u32> {
+        let i = self.index;
+        if i.parked[cell as usize]
+            .iter()
+            .any(|&(r, _)| r != self.exclude)
+        {
+            return None;
+        }
+        Some(
+            i.visits[cell as usize]
+                .iter()
+                .filter(|&&(_, r)| r != self.exclude)
+                .map(|&(u, _)| u + 1)
+                .max()
+                .unwrap_or(0),
+        )
     }
 }
 
@@ -253,20 +305,56 @@ impl CollisionSearch {
     /// `robot`'s path with the other paths after time `now`, and replace its known collisions
     /// by them. Returns how many were found.
     pub fn search(&mut self, robot: u32, now: u32) -> usize {
+        find_collisions(&self.index, robot, now, &mut self.raw, &mut self.found);
+        let found = std::mem::take(&mut self.found);
+        self.replace_known(robot, &found);
+        self.found = found;
+        self.found.len()
+    }
+
+    /// [`CollisionSearch::search`] for each of `robots` (one cf each), in that order. The
+    /// searches only read the index, so many of them run on the rayon pool; their results
+    /// are applied in the given order, so the known set is the same on any number of threads.
+    pub fn search_all(&mut self, robots: &[u32], now: u32) {
+        if robots.len() < PARALLEL_SEARCHES || rayon::current_num_threads() < 2 {
+            for &r in robots {
+                self.search(r, now);
+            }
+            return;
+        }
+        use rayon::prelude::*;
+        let index = &self.index;
+        let found: Vec<Vec<Collision>> = robots
+            .par_iter()
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(raw, out), &r| {
+                    find_collisions(index, r, now, raw, out);
+                    out.clone()
+                },
+            )
+            .collect();
+        for (&r, f) in robots.iter().zip(&found) {
+            self.replace_known(r, f);
+        }
+    }
+
+    /// Robot `robot`'s known collisions become `found`.
+    fn replace_known(&mut self, robot: u32, found: &[Collision]) {
         for c in std::mem::take(&mut self.by_robot[robot as usize]) {
             self.known.remove(&c);
             self.by_robot[c.other(robot) as usize].remove(&c);
         }
-        find_collisions(&self.index, robot, now, &mut self.raw, &mut self.found);
-        let n = self.found.len();
-        for c in self.found.drain(..) {
+        for &c in found {
             self.known.insert(c);
             self.by_robot[c.robots.0 as usize].insert(c);
             self.by_robot[c.robots.1 as usize].insert(c);
         }
-        n
     }
 }
+
+/// Below this many paths to search, [`CollisionSearch::search_all`] stays on one thread.
+const PARALLEL_SEARCHES: usize = 64;
 
 /// Every collision of robot `robot`'s path with the other indexed paths after time `now`,
 /// written into `out` (sorted); `raw` is scratch space.
@@ -305,8 +393,9 @@ pub fn find_collisions(
     // After its end the robot stays on its last cell: whoever comes there later collides.
     let p = path.last();
     let after = end.max(now) + 1;
-    for &(t, o) in &index.visits[p as usize] {
-        if o != robot && t >= after {
+    let visits = &index.visits[p as usize];
+    for &(t, o) in &visits[visits.partition_point(|&(t, _)| t < after)..] {
+        if o != robot {
             raw.push((o, CollisionKind::Vertex, t, p, p));
         }
     }

@@ -247,26 +247,35 @@ impl TrajectoryPlanner {
 
     /// Breadth-first distances from `from` to every cell (`u32::MAX` where unreachable).
     pub fn distances(&mut self, grid: &Grid, from: Cell) -> Vec<u32> {
-        let mut dist = vec![u32::MAX; grid.len()];
-        if grid.is_blocked(from) {
-            return dist;
-        }
-        self.queue.clear();
-        dist[from as usize] = 0;
-        self.queue.push(from);
-        let mut head = 0;
-        while head < self.queue.len() {
-            let c = self.queue[head];
-            head += 1;
-            let d = dist[c as usize] + 1;
-            for n in grid.passable_neighbours(c) {
-                if dist[n as usize] == u32::MAX {
-                    dist[n as usize] = d;
-                    self.queue.push(n);
-                }
+        let mut dist = Vec::new();
+        distances_into(grid, from, &mut dist, &mut self.queue);
+        dist
+    }
+}
+
+/// Breadth-first distances from `from` to every cell, written into `dist` (`u32::MAX` where
+/// unreachable); `queue` is scratch space. Both buffers are reused, so a call allocates
+/// nothing once they have grown to the map's size.
+pub fn distances_into(grid: &Grid, from: Cell, dist: &mut Vec<u32>, queue: &mut Vec<Cell>) {
+    dist.clear();
+    dist.resize(grid.len(), u32::MAX);
+    if grid.is_blocked(from) {
+        return;
+    }
+    queue.clear();
+    dist[from as usize] = 0;
+    queue.push(from);
+    let mut head = 0;
+    while head < queue.len() {
+        let c = queue[head];
+        head += 1;
+        let d = dist[c as usize] + 1;
+        for n in grid.passable_neighbours(c) {
+            if dist[n as usize] == u32::MAX {
+                dist[n as usize] = d;
+                queue.push(n);
             }
         }
-        dist
     }
 }
 
@@ -416,16 +425,34 @@ pub trait Reservations {
     fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool;
     /// Whether no other robot is on `cell` at any time ≥ `t` (a robot may stay there for ever).
     fn free_from(&self, cell: Cell, t: u32) -> bool;
+    /// A lower bound on the first time from which `cell` stays free for ever, or `None` when
+    /// it never does (another robot ends its path there). The default, `Some(0)`, knows
+    /// nothing; implementations that can tell let [`space_time_plan`] give up at once on a
+    /// target it could never keep.
+    fn free_for_ever_from(&self, cell: Cell) -> Option<u32> {
+        let _ = cell;
+        Some(0)
+    }
 }
 
 /// Space-time A*: a path from `from` at time `start` to `to`, waits allowed, through (cell,
 /// time) pairs that `reserved` leaves free, ending on `to` at a time from which it is free for
 /// ever. Gives up after `max_expansions` states or past time `start + max_duration`.
 ///
+/// `heuristic` bounds the number of steps from a cell to `to` from below and must be
+/// consistent (it may drop by at most one per step); `u32::MAX` marks cells that cannot reach
+/// `to`. The Manhattan distance is one such bound, the grid's breadth-first distance to `to`
+/// ([`TrajectoryPlanner::distances`]) the tightest: it ignores only the other robots.
+///
 /// Returns the cells at times `start, start + 1, …`, arrival last.
-pub fn space_time_plan<R: Reservations>(
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a search's inputs, each one distinct"
+)]
+pub fn space_time_plan<R: Reservations, H: Fn(Cell) -> u32>(
     grid: &Grid,
     reserved: &R,
+    heuristic: H,
     from: Cell,
     to: Cell,
     start: u32,
@@ -435,11 +462,19 @@ pub fn space_time_plan<R: Reservations>(
     if grid.is_blocked(from) || grid.is_blocked(to) {
         return None;
     }
+    // A target taken for ever, or not free before the time limit: no search can end.
+    match reserved.free_for_ever_from(to) {
+        Some(t) if t <= start.saturating_add(max_duration) => {}
+        _ => return None,
+    }
+    let f0 = heuristic(from);
+    if f0 == u32::MAX {
+        return None;
+    }
     // State (cell, time); parents keyed by state. Only looked up, never iterated.
     let mut parent: FxHashMap<(Cell, u32), (Cell, u32)> = FxHashMap::default();
     // Open list as a bucket queue: one stack of (cell, g) per f − f(start); a step or a wait
-    // costs 1 and the Manhattan heuristic is consistent, so f is whole and never decreases.
-    let f0 = grid.manhattan(from, to);
+    // costs 1 and the heuristic is consistent, so f is whole and never decreases.
     let mut buckets: Vec<Vec<(Cell, u32)>> = vec![vec![(from, 0)]];
     parent.insert((from, start), (from, start));
     let mut expansions = 0usize;
@@ -475,8 +510,12 @@ pub fn space_time_plan<R: Reservations>(
             if !reserved.is_free(n, nt) || (n != c && !reserved.edge_free(c, n, t)) {
                 continue;
             }
+            let hn = heuristic(n);
+            if hn == u32::MAX {
+                continue;
+            }
             parent.insert((n, nt), (c, t));
-            let f = (g + 1 + grid.manhattan(n, to) - f0) as usize;
+            let f = (g + 1 + hn - f0) as usize;
             if f >= buckets.len() {
                 buckets.resize_with(f + 1, Vec::new);
             }
@@ -562,10 +601,11 @@ mod tests {
     fn space_time_plan_waits_for_a_reserved_cell() {
         // A 3×1 corridor: the middle cell is taken at time 1, so the robot waits once.
         let grid = Grid::new(3, 1).unwrap();
-        let path = space_time_plan(&grid, &Blocked(vec![(1, 1)]), 0, 2, 0, 10, 1000).unwrap();
+        let h = |c: Cell| grid.manhattan(c, 2);
+        let path = space_time_plan(&grid, &Blocked(vec![(1, 1)]), h, 0, 2, 0, 10, 1000).unwrap();
         assert_eq!(path, vec![0, 0, 1, 2]);
         // The target is taken at time 5: arrival must come after it.
-        let path = space_time_plan(&grid, &Blocked(vec![(2, 5)]), 0, 2, 0, 10, 1000).unwrap();
+        let path = space_time_plan(&grid, &Blocked(vec![(2, 5)]), h, 0, 2, 0, 10, 1000).unwrap();
         assert_eq!(path.len(), 7);
     }
 }
