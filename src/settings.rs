@@ -17,6 +17,7 @@ use rhoplan::map::formats::{
 use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
+use rhoplan::repair::Replanning;
 use rhoplan::scenario::{Scenario, ScenarioError};
 use serde::Deserialize;
 
@@ -57,6 +58,10 @@ pub struct ScenarioFlags {
     /// Trajectory planner: bfs (the paper's) or astar.
     #[arg(long, value_name = "KIND", value_parser = parse_planner)]
     pub planner: Option<PlannerKind>,
+    /// Replanning of blocked paths: full (a new search to the target, the paper's) or repair
+    /// (local repair around the blocked cells, for large maps).
+    #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
+    pub replanning: Option<Replanning>,
     /// Target distribution: random, optimal or in-order.
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
     pub assignment: Option<Assignment>,
@@ -109,6 +114,10 @@ fn parse_change_mode(s: &str) -> Result<ChangeMode, String> {
 
 fn parse_planner(s: &str) -> Result<PlannerKind, String> {
     parse_enum(s, "planner", "bfs or astar")
+}
+
+fn parse_replanning(s: &str) -> Result<Replanning, String> {
+    parse_enum(s, "replanning", "full or repair")
 }
 
 fn parse_assignment(s: &str) -> Result<Assignment, String> {
@@ -255,6 +264,7 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(steps => steps);
     take!(seed => seed);
     take!(planner => planner);
+    take!(replanning => replanning);
     take!(dynamic_share => dynamic_share);
     if flags.assignment.is_some() {
         config.assignment = flags.assignment;

@@ -730,6 +730,12 @@ fn catalogue() -> Vec<Case> {
             &["unknown planner 'dijkstra'"],
         ),
         run(
+            "flags: --replanning unknown",
+            &["--replanning", "local"],
+            &[],
+            &["unknown replanning 'local'", "full or repair"],
+        ),
+        run(
             "flags: --assignment unknown",
             &["--assignment", "best"],
             &[],

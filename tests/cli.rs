@@ -324,6 +324,42 @@ fn movingai_maps_run_and_their_traces_validate() {
 }
 
 #[test]
+fn local_repair_on_a_city_map_validates() {
+    let dir = TestDir::new();
+    let map = map_data("Berlin_1_256.map").display().to_string();
+    let args = [
+        "run",
+        "--map",
+        &map,
+        "--robots",
+        "150",
+        "--steps",
+        "40",
+        "--change-rate",
+        "2",
+        "--dynamic-share",
+        "30",
+        "--planner",
+        "astar",
+        "--replanning",
+        "repair",
+        "--policy",
+        "window:adaptive",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+    ];
+    dir.rhoplan(args)
+        .assert()
+        .code(0)
+        .stdout(contains("executed collisions 0"));
+    assert_valid(&dir, "t.json");
+    // Obstacles did land on paths, so the repair really ran.
+    assert!(json(&dir, "m.json")["metrics"]["replans"].as_u64() > Some(0));
+}
+
+#[test]
 fn impossible_but_well_formed_scenario_runs_and_reports_who_did_not_arrive() {
     let dir = TestDir::new();
     // A plain text grid cut in two by a wall; robot 0's target lies behind it.

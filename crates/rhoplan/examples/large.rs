@@ -26,6 +26,14 @@ fn main() {
             Some("astar") => rhoplan::planning::PlannerKind::AStar,
             _ => rhoplan::planning::PlannerKind::Bfs,
         },
+        policy: std::env::args()
+            .nth(5)
+            .map_or(Ok(rhoplan::range::RangePolicy::default()), |s| s.parse())
+            .expect("a range policy"),
+        replanning: match std::env::args().nth(6).as_deref() {
+            Some("repair") => rhoplan::repair::Replanning::Repair,
+            _ => rhoplan::repair::Replanning::Full,
+        },
         ..Config::default()
     };
     let t0 = Instant::now();
@@ -48,7 +56,11 @@ fn main() {
         times[times.len() - 1]
     );
     println!(
-        "cs {} cf {} safety waits {} executed collisions {} arrived {}/{}",
-        m.cs, m.cf, m.safety_waits, m.executed_collisions, m.arrived, m.robots
+        "sum of path lengths {} sum of costs {}",
+        m.sum_of_path_lengths, m.sum_of_costs
+    );
+    println!(
+        "cs {} cf {} detours {} space-time replans {} failed {} replans {} safety waits {} executed collisions {} arrived {}/{}",
+        m.cs, m.cf, m.detours, m.space_time_replans, m.failed_resolutions, m.replans, m.safety_waits, m.executed_collisions, m.arrived, m.robots
     );
 }

@@ -13,6 +13,7 @@ use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
 use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeTable};
+use crate::repair::Replanning;
 
 /// The settings of one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -48,6 +49,10 @@ pub struct Config {
     pub estimate_window: usize,
     /// The trajectory planner: `bfs` (the paper's) or `astar`.
     pub planner: PlannerKind,
+    /// How a robot whose path a new obstacle blocks gets a new one: `full` (a full search to
+    /// its target, the paper's) or `repair` (local repair around the blocked cells, for large
+    /// maps; see [`crate::repair`]).
+    pub replanning: Replanning,
     /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
     /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
     /// when the scenario fixes the pairs, `random` otherwise.
@@ -89,6 +94,7 @@ impl Default for Config {
             window_table: RangeTable::default_window(),
             estimate_window: 20,
             planner: PlannerKind::Bfs,
+            replanning: Replanning::Full,
             assignment: None,
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,

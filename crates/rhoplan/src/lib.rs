@@ -10,6 +10,7 @@
 //! - [`environment`]: the dynamic environment, ω % of obstacles changing per step;
 //! - [`analysis`]: environment analysis, the map difference and the estimate ω̂;
 //! - [`planning`]: trajectory planning (breadth-first search, A*, space-time A*);
+//! - [`repair`]: local repair of a blocked path, the large-map alternative to replanning;
 //! - [`path`]: a robot's path L_k in time;
 //! - [`distribution`]: target distribution (group planning);
 //! - [`collision_search`]: collision search over a space-time index (cf);
@@ -44,6 +45,7 @@ pub mod motion;
 pub mod path;
 pub mod planning;
 pub mod range;
+pub mod repair;
 pub mod scenario;
 pub mod simulation;
 pub mod trace;

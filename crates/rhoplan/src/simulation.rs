@@ -25,6 +25,7 @@ use crate::motion::{executed_collisions, MotionControl};
 use crate::path::Path;
 use crate::planning::TrajectoryPlanner;
 use crate::range::{horizon, trim_kept, Range};
+use crate::repair::{LocalRepair, RepairBudget, Replanning};
 use crate::scenario::{rng, Scenario, ScenarioError, Stream};
 use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
 
@@ -48,7 +49,6 @@ pub struct Simulation {
     grid: Grid,
     environment: DynamicEnvironment,
     analysis: EnvironmentAnalysis,
-    planner: TrajectoryPlanner,
     search: CollisionSearch,
     avoidance: CollisionAvoidance,
     motion: MotionControl,
@@ -75,6 +75,77 @@ pub struct Simulation {
     found: Vec<Collision>,
     failed: Vec<Collision>,
     ranks: Vec<usize>,
+    /// Robots to replan: (robot, its cell, whether its old path may be repaired).
+    todo: Vec<(u32, Cell, bool)>,
+    dirty_list: Vec<u32>,
+    workers: Replanners,
+}
+
+/// Below this many robots to replan, a step replans on one thread.
+const PARALLEL_REPLANS: usize = 32;
+
+/// The replanning searches of a step, one set of buffers per worker thread.
+#[derive(Debug, Clone)]
+struct Replanners {
+    kind: crate::planning::PlannerKind,
+    workers: Vec<(TrajectoryPlanner, LocalRepair)>,
+}
+
+impl Replanners {
+    fn new(kind: crate::planning::PlannerKind) -> Self {
+        Self {
+            kind,
+            workers: Vec::new(),
+        }
+    }
+
+    /// A new path for each robot of `todo`, in its order. Each one depends only on the map,
+    /// the robot's old path and its target, so splitting the work over threads changes
+    /// nothing in the result.
+    fn replan(
+        &mut self,
+        grid: &Grid,
+        index: Option<&crate::collision_search::SpaceTimeIndex>,
+        targets: &[Cell],
+        todo: &[(u32, Cell, bool)],
+        now: u32,
+        how: Replanning,
+    ) -> Vec<Option<Vec<Cell>>> {
+        let threads = if todo.len() < PARALLEL_REPLANS {
+            1
+        } else {
+            rayon::current_num_threads().max(1)
+        };
+        while self.workers.len() < threads {
+            self.workers.push((
+                TrajectoryPlanner::new(self.kind, grid.len()),
+                LocalRepair::new(RepairBudget::default()),
+            ));
+        }
+        let one = |(planner, repair): &mut (TrajectoryPlanner, LocalRepair),
+                   &(k, here, keep): &(u32, Cell, bool)| {
+            let target = targets[k as usize];
+            let repaired = match how {
+                Replanning::Repair if keep => {
+                    index.and_then(|index| repair.repair(grid, index.path(k).remaining(now)))
+                }
+                _ => None,
+            };
+            repaired.or_else(|| planner.plan(grid, here, target))
+        };
+        if threads == 1 {
+            let worker = &mut self.workers[0];
+            return todo.iter().map(|job| one(worker, job)).collect();
+        }
+        use rayon::prelude::*;
+        let chunk = todo.len().div_ceil(threads);
+        let parts: Vec<Vec<Option<Vec<Cell>>>> = self.workers[..threads]
+            .par_iter_mut()
+            .zip(todo.par_chunks(chunk))
+            .map(|(worker, jobs)| jobs.iter().map(|job| one(worker, job)).collect())
+            .collect();
+        parts.into_iter().flatten().collect()
+    }
 }
 
 impl Simulation {
@@ -91,17 +162,18 @@ impl Simulation {
             targets,
         } = scenario;
         let n = starts.len();
-        let mut planner = TrajectoryPlanner::new(config.planner, grid.len());
+        let mut workers = Replanners::new(config.planner);
         let mut no_path = vec![false; n];
-        let paths: Vec<Path> = starts
-            .iter()
-            .zip(&targets)
+        let todo: Vec<(u32, Cell, bool)> = (0..n).map(|k| (k as u32, starts[k], false)).collect();
+        let paths: Vec<Path> = workers
+            .replan(&grid, None, &targets, &todo, 0, Replanning::Full)
+            .into_iter()
             .enumerate()
-            .map(|(k, (&s, &g))| match planner.plan(&grid, s, g) {
+            .map(|(k, cells)| match cells {
                 Some(cells) => Path::new(0, cells),
                 None => {
                     no_path[k] = true;
-                    Path::stay(0, s)
+                    Path::stay(0, starts[k])
                 }
             })
             .collect();
@@ -122,7 +194,6 @@ impl Simulation {
                 config.change_mode,
             ),
             analysis: EnvironmentAnalysis::new(config.estimate_window),
-            planner,
             search: CollisionSearch::new(grid.len(), paths),
             avoidance: CollisionAvoidance::new(AvoidanceSettings {
                 radius: config.area_radius,
@@ -150,6 +221,9 @@ impl Simulation {
             found: Vec::new(),
             failed: Vec::new(),
             ranks: vec![0; n],
+            todo: Vec::new(),
+            dirty_list: Vec::new(),
+            workers,
             positions: starts,
             targets,
             grid,
@@ -296,22 +370,37 @@ impl Simulation {
         // 3. Replanning of blocked paths, and retries of robots without one.
         let planning = Instant::now();
         let mut replanned = Vec::new();
+        if !change.added.is_empty() {
+            self.search
+                .index()
+                .robots_crossing(&change.added, now, &mut replanned);
+        }
+        m.replans = replanned.len() as u32;
+        let mut todo = std::mem::take(&mut self.todo);
+        todo.clear();
+        todo.extend(replanned.iter().map(|&k| {
+            let here = self.positions[k as usize];
+            let old = self.search.index().path(k).remaining(now);
+            let keep = !self.no_path[k as usize] && old.last() == Some(&self.targets[k as usize]);
+            (k, here, keep)
+        }));
         for k in 0..n {
-            let blocked = !change.added.is_empty()
-                && self
-                    .search
-                    .index()
-                    .path(k as u32)
-                    .crosses(now, |c| self.grid.is_blocked(c));
-            if !(blocked || self.no_path[k]) {
-                continue;
+            if self.no_path[k] && replanned.binary_search(&(k as u32)).is_err() {
+                todo.push((k as u32, self.positions[k], false));
             }
-            if blocked {
-                m.replans += 1;
-                replanned.push(k as u32);
-            }
-            let here = self.positions[k];
-            let path = match self.planner.plan(&self.grid, here, self.targets[k]) {
+        }
+        todo.sort_unstable();
+        let paths = self.workers.replan(
+            &self.grid,
+            Some(self.search.index()),
+            &self.targets,
+            &todo,
+            now,
+            self.config.replanning,
+        );
+        for (&(k, here, _), cells) in todo.iter().zip(paths) {
+            let k = k as usize;
+            let path = match cells {
                 Some(cells) => {
                     self.no_path[k] = false;
                     Path::new(now, cells)
@@ -326,18 +415,23 @@ impl Simulation {
             self.search.set_path(k as u32, path);
             self.dirty[k] = true;
         }
+        self.todo = todo;
         self.timings.planning_seconds += planning.elapsed().as_secs_f64();
 
         // 4. Collision search of the changed paths, then avoidance within the range.
         let searching = Instant::now();
         self.search.forget_past(now);
+        let mut dirty = std::mem::take(&mut self.dirty_list);
+        dirty.clear();
         for k in 0..n {
             if self.dirty[k] {
-                self.search.search(k as u32, now);
+                dirty.push(k as u32);
                 self.dirty[k] = false;
-                m.cf += 1;
             }
         }
+        m.cf += dirty.len() as u32;
+        self.search.search_all(&dirty, now);
+        self.dirty_list = dirty;
         self.timings.search_seconds += searching.elapsed().as_secs_f64();
         let mut found = std::mem::take(&mut self.found);
         found.clear();

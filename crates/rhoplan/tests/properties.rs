@@ -18,6 +18,7 @@ use rhoplan::map::Grid;
 use rhoplan::path::Path;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
+use rhoplan::repair::Replanning;
 use rhoplan::scenario::{rng, Scenario, ScenarioError, Stream};
 use rhoplan::simulation::Simulation;
 use rhoplan::trace::Trace;
@@ -100,6 +101,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
         ]),
         20u32..=80,
         any::<u64>(),
+        prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
     )
         .prop_map(
             |(
@@ -112,6 +114,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
+                replanning,
             )| Config {
                 width,
                 height,
@@ -125,6 +128,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
+                replanning,
                 ..Config::default()
             },
         )
@@ -220,7 +224,7 @@ fn simulation(config: &Config) -> Result<Option<Simulation>, TestCaseError> {
 /// The settings that vary between cases, in one line.
 fn describe(c: &Config) -> String {
     format!(
-        "{}x{} α {:.2} n {} ω {} {:?} policy {} {:?} {:?} {:?} steps {} seed {} resolution {}",
+        "{}x{} α {:.2} n {} ω {} {:?} policy {} {:?} {:?} {:?} {:?} steps {} seed {} resolution {}",
         c.width,
         c.height,
         c.obstacle_share,
@@ -229,6 +233,7 @@ fn describe(c: &Config) -> String {
         c.change_mode,
         c.policy,
         c.planner,
+        c.replanning,
         c.yield_rule,
         c.assignment,
         c.steps,
