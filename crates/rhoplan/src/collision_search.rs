@@ -115,10 +115,15 @@ impl SpaceTimeIndex {
     }
 
     fn insert(&mut self, robot: u32, path: &Path) {
-        let cells = path.cells();
-        for (i, &c) in cells[..cells.len() - 1].iter().enumerate() {
-            let visits = &mut self.visits[c as usize];
-            let entry = (path.start() + i as u32, robot);
+        self.insert_visits(robot, path, path.start(), path.end());
+        self.parked[path.last() as usize].push((robot, path.end()));
+    }
+
+    /// Index robot `robot`'s visits of `path` at times `from..to` (within the path's visits).
+    fn insert_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
+        for t in from.max(path.start())..to.min(path.end()) {
+            let visits = &mut self.visits[path.at(t) as usize];
+            let entry = (t, robot);
             // Most paths are indexed in time order, so the entry usually goes last.
             let at = match visits.last() {
                 Some(&last) if last > entry => visits.partition_point(|&v| v < entry),
@@ -126,19 +131,16 @@ impl SpaceTimeIndex {
             };
             visits.insert(at, entry);
         }
-        self.parked[path.last() as usize].push((robot, path.end()));
     }
 
-    fn remove(&mut self, robot: u32) {
-        let path = std::mem::replace(&mut self.paths[robot as usize], Path::stay(0, 0));
-        let cells = path.cells();
-        for (i, &c) in cells[..cells.len() - 1].iter().enumerate() {
-            let visits = &mut self.visits[c as usize];
-            if let Ok(at) = visits.binary_search(&(path.start() + i as u32, robot)) {
+    /// Drop robot `robot`'s visits of `path` at times `from..to` from the index.
+    fn remove_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
+        for t in from.max(path.start())..to.min(path.end()) {
+            let visits = &mut self.visits[path.at(t) as usize];
+            if let Ok(at) = visits.binary_search(&(t, robot)) {
                 visits.remove(at);
             }
         }
-        self.parked[path.last() as usize].retain(|&(r, _)| r != robot);
     }
 
     /// The robots whose paths are on `cell` at time `t` before their ends.
@@ -152,10 +154,37 @@ impl SpaceTimeIndex {
             .map(|&(_, r)| r)
     }
 
-    /// Replace robot `robot`'s path.
+    /// Replace robot `robot`'s path. Only the entries of the times where the two paths differ
+    /// are touched: a detour or a repair keeps the path before it, and where it adds no
+    /// delay, after it too.
     pub fn set_path(&mut self, robot: u32, path: Path) {
-        self.remove(robot);
-        self.insert(robot, &path);
+        let old = std::mem::replace(&mut self.paths[robot as usize], Path::stay(0, 0));
+        // Both paths hold visits (times before their ends) on s0..lo, and the same cells there.
+        let s0 = old.start().max(path.start());
+        let both = old.end().min(path.end());
+        let mut lo = s0;
+        while lo < both && old.at(lo) == path.at(lo) {
+            lo += 1;
+        }
+        // Where both end on the same cell at the same time, they also agree on hi..end.
+        let same_end = old.end() == path.end() && old.last() == path.last();
+        let (old_hi, new_hi) = if same_end {
+            let mut hi = path.end();
+            while hi > lo && old.at(hi - 1) == path.at(hi - 1) {
+                hi -= 1;
+            }
+            (hi, hi)
+        } else {
+            (old.end(), path.end())
+        };
+        self.remove_visits(robot, &old, old.start(), s0);
+        self.remove_visits(robot, &old, lo, old_hi);
+        self.insert_visits(robot, &path, path.start(), s0);
+        self.insert_visits(robot, &path, lo, new_hi);
+        if !same_end {
+            self.parked[old.last() as usize].retain(|&(r, _)| r != robot);
+            self.parked[path.last() as usize].push((robot, path.end()));
+        }
         self.paths[robot as usize] = path;
     }
 
@@ -565,6 +594,62 @@ mod tests {
             assert!(ours.is_subset(&expected));
             assert_eq!(pairs(&ours), pairs(&expected));
             assert_eq!(firsts(&ours), firsts(&expected));
+        }
+    }
+
+    /// Every index entry, in a canonical order.
+    fn entries(index: &SpaceTimeIndex) -> (Vec<(usize, u32, u32)>, Vec<(usize, u32, u32)>) {
+        let mut visits = Vec::new();
+        let mut parked = Vec::new();
+        for c in 0..index.visits.len() {
+            visits.extend(index.visits[c].iter().map(|&(t, r)| (c, t, r)));
+            let mut p: Vec<_> = index.parked[c].iter().map(|&(r, t)| (c, r, t)).collect();
+            p.sort_unstable();
+            parked.extend(p);
+        }
+        (visits, parked)
+    }
+
+    #[test]
+    fn changing_paths_leaves_the_index_as_built_from_scratch() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let cells = 12u32;
+        let walk = |rng: &mut rand_chacha::ChaCha8Rng, len: usize| -> Vec<Cell> {
+            (0..len).map(|_| rng.random_range(0..cells)).collect()
+        };
+        let mut paths: Vec<Path> = (0..4)
+            .map(|_| {
+                let len = rng.random_range(1..10);
+                Path::new(0, walk(&mut rng, len))
+            })
+            .collect();
+        let mut index = SpaceTimeIndex::new(cells as usize, paths.clone());
+        for step in 0..2000u32 {
+            let k = rng.random_range(0..paths.len());
+            let now = step / 50;
+            let mut p = paths[k].clone();
+            match rng.random_range(0..5) {
+                // A detour: a stretch replaced by one as long, or longer.
+                0 | 1 => {
+                    p.rebase(now.min(p.end()));
+                    let a = rng.random_range(p.start()..=p.end());
+                    let b = rng.random_range(a..=p.end());
+                    let extra = rng.random_range(0..3) * usize::from(rng.random_bool(0.5));
+                    let stretch = walk(&mut rng, (b - a + 1) as usize + extra);
+                    p.splice(a, b, &stretch);
+                }
+                2 => p.wait_at(now.max(p.start())),
+                3 => {
+                    let len = rng.random_range(1..10);
+                    p = Path::new(now, walk(&mut rng, len));
+                }
+                _ => p.rebase(now),
+            }
+            index.set_path(k as u32, p.clone());
+            paths[k] = p;
+            let fresh = SpaceTimeIndex::new(cells as usize, paths.clone());
+            assert_eq!(entries(&index), entries(&fresh), "step {step}");
         }
     }
 
