@@ -597,8 +597,11 @@ mod tests {
         }
     }
 
-    /// Every index entry, in a canonical order.
-    fn entries(index: &SpaceTimeIndex) -> (Vec<(usize, u32, u32)>, Vec<(usize, u32, u32)>) {
+    /// (cell, and the two numbers of an entry).
+    type Entry = (usize, u32, u32);
+
+    /// Every index entry (visits, then parked robots), in a canonical order.
+    fn entries(index: &SpaceTimeIndex) -> (Vec<Entry>, Vec<Entry>) {
         let mut visits = Vec::new();
         let mut parked = Vec::new();
         for c in 0..index.visits.len() {
