@@ -276,8 +276,9 @@ impl Reservations for IndexView<'_> {
 pub struct CollisionSearch {
     index: SpaceTimeIndex,
     known: BTreeSet<Collision>,
-    /// The known collisions of each robot (each collision is in both robots' sets).
-    by_robot: Vec<BTreeSet<Collision>>,
+    /// The known collisions of each robot, sorted (each collision is in both robots' lists;
+    /// a robot has few, so a sorted vector beats a tree).
+    by_robot: Vec<Vec<Collision>>,
     raw: Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     found: Vec<Collision>,
 }
@@ -290,7 +291,7 @@ impl CollisionSearch {
         Self {
             index: SpaceTimeIndex::new(cells, paths),
             known: BTreeSet::new(),
-            by_robot: vec![BTreeSet::new(); robots],
+            by_robot: vec![Vec::new(); robots],
             raw: Vec::new(),
             found: Vec::new(),
         }
@@ -313,7 +314,7 @@ impl CollisionSearch {
     }
 
     /// The known collisions of robot `robot`, ordered by time.
-    pub fn collisions_of(&self, robot: u32) -> &BTreeSet<Collision> {
+    pub fn collisions_of(&self, robot: u32) -> &[Collision] {
         &self.by_robot[robot as usize]
     }
 
@@ -324,8 +325,13 @@ impl CollisionSearch {
                 break;
             }
             if let Some(c) = self.known.pop_first() {
-                self.by_robot[c.robots.0 as usize].remove(&c);
-                self.by_robot[c.robots.1 as usize].remove(&c);
+                for k in [c.robots.0, c.robots.1] {
+                    // The earliest known collision is the first of both robots' lists.
+                    let list = &mut self.by_robot[k as usize];
+                    if let Ok(at) = list.binary_search(&c) {
+                        list.remove(at);
+                    }
+                }
             }
         }
     }
@@ -370,15 +376,24 @@ impl CollisionSearch {
 
     /// Robot `robot`'s known collisions become `found`.
     fn replace_known(&mut self, robot: u32, found: &[Collision]) {
-        for c in std::mem::take(&mut self.by_robot[robot as usize]) {
-            self.known.remove(&c);
-            self.by_robot[c.other(robot) as usize].remove(&c);
+        let mut old = std::mem::take(&mut self.by_robot[robot as usize]);
+        for c in &old {
+            self.known.remove(c);
+            let other = &mut self.by_robot[c.other(robot) as usize];
+            if let Ok(at) = other.binary_search(c) {
+                other.remove(at);
+            }
         }
         for &c in found {
             self.known.insert(c);
-            self.by_robot[c.robots.0 as usize].insert(c);
-            self.by_robot[c.robots.1 as usize].insert(c);
+            let other = &mut self.by_robot[c.other(robot) as usize];
+            let at = other.binary_search(&c).unwrap_or_else(|at| at);
+            other.insert(at, c);
         }
+        // `found` is sorted and holds each collision once.
+        old.clear();
+        old.extend_from_slice(found);
+        self.by_robot[robot as usize] = old;
     }
 }
 
@@ -459,6 +474,7 @@ pub fn find_collisions(
         });
     }
     out.sort_unstable();
+    out.dedup();
 }
 
 #[cfg(test)]

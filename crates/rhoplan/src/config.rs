@@ -53,6 +53,9 @@ pub struct Config {
     /// its target, the paper's) or `repair` (local repair around the blocked cells, for large
     /// maps; see [`crate::repair`]).
     pub replanning: Replanning,
+    /// With `replanning = "repair"`: how many steps later than on its last fully planned path a
+    /// repaired path may arrive; a repair that would arrive later gives way to a full search.
+    pub repair_slack: u32,
     /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
     /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
     /// when the scenario fixes the pairs, `random` otherwise.
@@ -95,6 +98,7 @@ impl Default for Config {
             estimate_window: 20,
             planner: PlannerKind::Bfs,
             replanning: Replanning::Full,
+            repair_slack: 8,
             assignment: None,
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,

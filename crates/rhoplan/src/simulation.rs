@@ -75,8 +75,11 @@ pub struct Simulation {
     found: Vec<Collision>,
     failed: Vec<Collision>,
     ranks: Vec<usize>,
-    /// Robots to replan: (robot, its cell, whether its old path may be repaired).
-    todo: Vec<(u32, Cell, bool)>,
+    /// Robots to replan: (robot, its cell, the latest arrival a repair may give, if any).
+    todo: Vec<(u32, Cell, Option<u32>)>,
+    /// Per robot: its arrival time on its last fully planned path; a repair may arrive at most
+    /// `repair_slack` steps later, or a full search replaces it (repairs cannot pile up).
+    planned_end: Vec<u32>,
     dirty_list: Vec<u32>,
     workers: Replanners,
 }
@@ -107,10 +110,10 @@ impl Replanners {
         grid: &Grid,
         index: Option<&crate::collision_search::SpaceTimeIndex>,
         targets: &[Cell],
-        todo: &[(u32, Cell, bool)],
+        todo: &[(u32, Cell, Option<u32>)],
         now: u32,
         how: Replanning,
-    ) -> Vec<Option<Vec<Cell>>> {
+    ) -> Vec<(Option<Vec<Cell>>, bool)> {
         let threads = if todo.len() < PARALLEL_REPLANS {
             1
         } else {
@@ -122,16 +125,19 @@ impl Replanners {
                 LocalRepair::new(RepairBudget::default()),
             ));
         }
+        // (the new cells, whether they are a repair)
         let one = |(planner, repair): &mut (TrajectoryPlanner, LocalRepair),
-                   &(k, here, keep): &(u32, Cell, bool)| {
-            let target = targets[k as usize];
-            let repaired = match how {
-                Replanning::Repair if keep => {
-                    index.and_then(|index| repair.repair(grid, index.path(k).remaining(now)))
-                }
+                   &(k, here, until): &(u32, Cell, Option<u32>)| {
+            let repaired = match (how, until, index) {
+                (Replanning::Repair, Some(until), Some(index)) => repair
+                    .repair(grid, index.path(k).remaining(now))
+                    .filter(|cells| now + cells.len() as u32 - 1 <= until),
                 _ => None,
             };
-            repaired.or_else(|| planner.plan(grid, here, target))
+            match repaired {
+                Some(cells) => (Some(cells), true),
+                None => (planner.plan(grid, here, targets[k as usize]), false),
+            }
         };
         if threads == 1 {
             let worker = &mut self.workers[0];
@@ -139,7 +145,7 @@ impl Replanners {
         }
         use rayon::prelude::*;
         let chunk = todo.len().div_ceil(threads);
-        let parts: Vec<Vec<Option<Vec<Cell>>>> = self.workers[..threads]
+        let parts: Vec<Vec<_>> = self.workers[..threads]
             .par_iter_mut()
             .zip(todo.par_chunks(chunk))
             .map(|(worker, jobs)| jobs.iter().map(|job| one(worker, job)).collect())
@@ -164,12 +170,12 @@ impl Simulation {
         let n = starts.len();
         let mut workers = Replanners::new(config.planner);
         let mut no_path = vec![false; n];
-        let todo: Vec<(u32, Cell, bool)> = (0..n).map(|k| (k as u32, starts[k], false)).collect();
+        let todo: Vec<_> = (0..n).map(|k| (k as u32, starts[k], None)).collect();
         let paths: Vec<Path> = workers
             .replan(&grid, None, &targets, &todo, 0, Replanning::Full)
             .into_iter()
             .enumerate()
-            .map(|(k, cells)| match cells {
+            .map(|(k, (cells, _))| match cells {
                 Some(cells) => Path::new(0, cells),
                 None => {
                     no_path[k] = true;
@@ -177,6 +183,7 @@ impl Simulation {
                 }
             })
             .collect();
+        let planned_end = paths.iter().map(Path::end).collect();
         let mut forbidden = vec![false; grid.len()];
         for &g in &targets {
             forbidden[g as usize] = true;
@@ -204,6 +211,7 @@ impl Simulation {
             dynamics: rng(config.seed, Stream::Dynamics),
             kept: vec![Vec::new(); n],
             no_path,
+            planned_end,
             dirty: vec![true; n],
             arrived_at,
             forbidden,
@@ -379,14 +387,15 @@ impl Simulation {
         let mut todo = std::mem::take(&mut self.todo);
         todo.clear();
         todo.extend(replanned.iter().map(|&k| {
-            let here = self.positions[k as usize];
-            let old = self.search.index().path(k).remaining(now);
-            let keep = !self.no_path[k as usize] && old.last() == Some(&self.targets[k as usize]);
-            (k, here, keep)
+            let k = k as usize;
+            let old = self.search.index().path(k as u32).remaining(now);
+            let repairable = !self.no_path[k] && old.last() == Some(&self.targets[k]);
+            let until = self.planned_end[k].max(now) + self.config.repair_slack;
+            (k as u32, self.positions[k], repairable.then_some(until))
         }));
         for k in 0..n {
             if self.no_path[k] && replanned.binary_search(&(k as u32)).is_err() {
-                todo.push((k as u32, self.positions[k], false));
+                todo.push((k as u32, self.positions[k], None));
             }
         }
         todo.sort_unstable();
@@ -398,11 +407,14 @@ impl Simulation {
             now,
             self.config.replanning,
         );
-        for (&(k, here, _), cells) in todo.iter().zip(paths) {
+        for (&(k, here, _), (cells, repaired)) in todo.iter().zip(paths) {
             let k = k as usize;
             let path = match cells {
                 Some(cells) => {
                     self.no_path[k] = false;
+                    if !repaired {
+                        self.planned_end[k] = now + cells.len() as u32 - 1;
+                    }
                     Path::new(now, cells)
                 }
                 None => {
