@@ -80,6 +80,29 @@ fn scen(name: &'static str, robots: &str, scen: &str, expected: &[&'static str])
     )
 }
 
+/// A `rhoplan paper ARGS` case (a tiny study into `out/p`) that must be refused as an input
+/// error (exit 2) before anything is written.
+fn paper(
+    name: &'static str,
+    args: &[&str],
+    files: &[(&'static str, &[u8])],
+    expected: &[&'static str],
+) -> Case {
+    Case {
+        name,
+        args: ["paper", "--sims", "1", "--rates", "0", "--steps", "5", "-q"]
+            .into_iter()
+            .chain(args.iter().copied())
+            .chain(["--out", "out/p"])
+            .map(String::from)
+            .collect(),
+        files: files.iter().map(|(p, c)| (*p, c.to_vec())).collect(),
+        outputs: false,
+        code: 2,
+        expected: expected.to_vec(),
+    }
+}
+
 /// A `rhoplan validate t.json` case with `json` as the trace.
 fn trace(name: &'static str, json: &str, code: i32, expected: &[&'static str]) -> Case {
     Case {
@@ -619,6 +642,97 @@ fn catalogue() -> Vec<Case> {
             &[],
             2,
             &["cannot read out"],
+        ),
+        // ---- paper on a given map (--map, --scen, --scen-rows, --dynamic-share) --------------
+        paper(
+            "paper: --map missing",
+            &["--map", "nowhere.map"],
+            &[],
+            &["cannot read nowhere.map"],
+        ),
+        paper(
+            "paper: --map with a bad cell",
+            &["--map", "m.map"],
+            &[(
+                "m.map",
+                ROOM.replace("..@...\n..@", "..@...\n..x").as_bytes(),
+            )],
+            &["m.map:7:3", "unknown cell"],
+        ),
+        paper(
+            "paper: --scen of another map size",
+            &["--map", "m.map", "--scen", "s.scen", "--robots", "1"],
+            &[
+                ("m.map", ROOM.as_bytes()),
+                ("s.scen", b"version 1\n0\tm.map\t8\t8\t0\t0\t5\t3\t5\n"),
+            ],
+            &["s.scen:2", "8×8 map, the map is 6×4"],
+        ),
+        paper(
+            "paper: --scen of another map file",
+            &["--map", "m.map", "--scen", "s.scen", "--robots", "1"],
+            &[
+                ("m.map", ROOM.as_bytes()),
+                ("s.scen", good_scen.replace("m.map", "other.map").as_bytes()),
+            ],
+            &["s.scen:2", "other.map"],
+        ),
+        paper(
+            "paper: more robots than --scen rows",
+            &["--map", "m.map", "--scen", "s.scen", "--robots", "3"],
+            &[("m.map", ROOM.as_bytes()), ("s.scen", good_scen.as_bytes())],
+            &["s.scen: 2 rows, fewer than the 3 robots of --robots"],
+        ),
+        paper(
+            "paper: --scen with a start on a wall",
+            &["--map", "m.map", "--scen", "s.scen", "--robots", "1"],
+            &[
+                ("m.map", ROOM.as_bytes()),
+                ("s.scen", entries(&[(2, 1, 0, 0)]).as_bytes()),
+            ],
+            &["s.scen:2", "start (2, 1) is an obstacle"],
+        ),
+        paper(
+            "paper: more robots than the map's free area",
+            &["--map", "m.map", "--robots", "12"],
+            &[("m.map", ROOM.as_bytes())],
+            &["impossible setting: m.map", "12 robots need 24"],
+        ),
+        paper(
+            "paper: --dynamic-share above 100",
+            &["--map", "m.map", "--dynamic-share", "150"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--dynamic-share", "'150' is not a share"],
+        ),
+        paper(
+            "paper: --dynamic-share without --map",
+            &["--dynamic-share", "10"],
+            &[],
+            &["--map"],
+        ),
+        paper(
+            "paper: --scen without --map",
+            &["--scen", "s.scen"],
+            &[("s.scen", good_scen.as_bytes())],
+            &["--map"],
+        ),
+        paper(
+            "paper: --scen-rows without --scen",
+            &["--map", "m.map", "--scen-rows", "first"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--scen"],
+        ),
+        paper(
+            "paper: --scen-rows unknown",
+            &["--map", "m.map", "--scen", "s.scen", "--scen-rows", "last"],
+            &[("m.map", ROOM.as_bytes()), ("s.scen", good_scen.as_bytes())],
+            &["unknown rows 'last'", "blocks or first"],
+        ),
+        paper(
+            "paper: --map with --size",
+            &["--map", "m.map", "--size", "10x10"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--size", "cannot be used with"],
         ),
         // ---- flags ---------------------------------------------------------------------------
         run(

@@ -593,3 +593,183 @@ fn bad_flags_are_input_errors() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The study on a given map: --map, --scen, --scen-rows, --dynamic-share
+// ---------------------------------------------------------------------------------------------
+
+/// A test data map (absolute path, so that a merge from any folder finds it).
+fn data(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/maps")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// A tiny study on random-32-32-10 with its scenario file at `rates`, and extra flags.
+fn map_study(out: &Path, rates: &str, extra: &[&str]) -> std::process::Output {
+    rhoplan()
+        .arg("paper")
+        .args([
+            "--rates", rates, "--sims", "2", "--steps", "25", "--robots", "8",
+        ])
+        .args([
+            "--policies",
+            "none,fixed:1,adaptive-derived",
+            "--dynamic-share",
+            "30",
+        ])
+        .args(["--map", &data("random-32-32-10.map")])
+        .args(["--scen", &data("random-32-32-10-random-1.scen")])
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .args(extra)
+        .output()
+        .expect("rhoplan runs")
+}
+
+fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_study_on_a_movingai_map_and_scenario_is_complete_safe_and_deterministic() {
+    let (one, two) = (scratch("map-threads-1"), scratch("map-threads-2"));
+    assert_success(&map_study(&one, "0,10", &["--threads", "1"]));
+    assert_success(&map_study(&two, "0,10", &["--threads", "2"]));
+    assert_same(&one, &two);
+    for name in FILES {
+        assert!(one.join(name).is_file(), "{name} is written");
+    }
+    let study: Value =
+        serde_json::from_str(&fs::read_to_string(one.join("study.json")).unwrap()).unwrap();
+    let s = &study["study"];
+    assert_eq!(
+        (s["width"].as_u64(), s["height"].as_u64()),
+        (Some(32), Some(32))
+    );
+    assert_eq!(
+        s["map"]["obstacles"], 102,
+        "random-32-32-10 has 102 obstacles"
+    );
+    assert_eq!(s["map"]["dynamic_share"], 30.0);
+    assert_eq!(s["map"]["scen_rows"], "blocks");
+    assert_eq!(s["map"]["scen_len"], 461);
+    let runs = runs(&one);
+    assert_eq!(runs.len(), 2 * 2 + 2 * 3 * 2);
+    for r in &runs {
+        assert_eq!(r["metrics"]["robots"], 8);
+        if r["stage"] == 2 {
+            assert_eq!(r["metrics"]["executed_collisions"], 0, "{r}");
+        }
+    }
+    assert_eq!(csv_rows(&one.join("stage2.csv")).len(), 2 * 3);
+    let report = fs::read_to_string(one.join("report.md")).unwrap();
+    for needle in [
+        "random-32-32-10.map",
+        "random-32-32-10-random-1.scen",
+        "102 obstacles",
+        "30 % of the map's obstacles (31)",
+        "simulation s takes rows",
+    ] {
+        assert!(report.contains(needle), "report.md says {needle:?}");
+    }
+}
+
+#[test]
+fn a_map_study_with_the_first_rows_gives_every_simulation_the_same_instance() {
+    // At ω = 0 nothing moves, so with the same rows every simulation is the same run; with
+    // blocks of rows they are different instances.
+    let metrics_by_sim = |rows: &str| {
+        let dir = scratch(&format!("map-rows-{rows}"));
+        assert_success(&map_study(&dir, "0", &["--scen-rows", rows]));
+        runs(&dir)
+            .into_iter()
+            .filter(|r| r["stage"] == 2 && r["policy"] == "none")
+            .map(|r| r["metrics"].clone())
+            .collect::<Vec<_>>()
+    };
+    let first = metrics_by_sim("first");
+    assert_eq!(first.len(), 2);
+    assert_eq!(first[0], first[1]);
+    let blocks = metrics_by_sim("blocks");
+    assert_ne!(blocks[0]["sum_of_costs"], blocks[1]["sum_of_costs"]);
+}
+
+#[test]
+fn a_map_without_scenario_draws_robots_per_run_and_merges_like_the_whole_study() {
+    let flags = [
+        "--rates",
+        "0,20",
+        "--sims",
+        "2",
+        "--steps",
+        "20",
+        "--robots",
+        "6",
+        "--policies",
+        "none,adaptive-derived",
+        "-q",
+    ];
+    let map = scratch("map-merge-input").join("room.map");
+    fs::copy(data("room-64-64-8.map"), &map).unwrap();
+    let map = map.display().to_string();
+    let whole = scratch("map-whole");
+    let paper_at = |share: &str, out: &Path, extra: &[&str]| {
+        rhoplan()
+            .arg("paper")
+            .args(flags)
+            .args(["--map", &map, "--dynamic-share", share])
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let paper = |out: &Path, extra: &[&str]| paper_at("10", out, extra);
+    assert_success(&paper(&whole, &[]));
+    let report = fs::read_to_string(whole.join("report.md")).unwrap();
+    assert!(report.contains("room.map"), "report.md names the map");
+    assert!(report.contains("drawn per run"), "{report}");
+    let (a, b, merged) = (
+        scratch("map-shard-1"),
+        scratch("map-shard-2"),
+        scratch("map-merged"),
+    );
+    assert_success(&paper(&a, &["--shard", "1/2"]));
+    assert_success(&paper(&b, &["--shard", "2/2"]));
+    let merge = || {
+        rhoplan()
+            .arg("merge")
+            .arg(&a)
+            .arg(&b)
+            .arg("--out")
+            .arg(&merged)
+            .arg("-q")
+            .output()
+            .unwrap()
+    };
+    assert_success(&merge());
+    assert_same(&whole, &merged);
+    // The merge reads the map again (its path in study.json): a changed map is refused.
+    let text = fs::read_to_string(&map).unwrap();
+    fs::write(&map, text.replacen('.', "@", 1)).unwrap();
+    let out = merge();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not the map the study was run on"), "{err}");
+    // A resume with another dynamic share is another study.
+    let out = paper_at("20", &whole, &["--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("different study") && err.contains("map"),
+        "{err}"
+    );
+}

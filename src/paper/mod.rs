@@ -18,11 +18,12 @@ use std::time::Instant;
 use anyhow::anyhow;
 use clap::Args;
 use rhoplan::experiments::{
-    Shard, Stage, Stage1, Stage2Row, Study, StudyPolicy, DEFAULT_THETA, PAPER_RATES,
+    MapData, ScenRows, Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy,
+    DEFAULT_THETA, PAPER_RATES,
 };
 
 use crate::error::{CliError, CliResult};
-use crate::settings::parse_size;
+use crate::settings::{parse_size, read_map, read_scen};
 
 use self::exec::Runner;
 use self::store::{Line, RunLog};
@@ -57,6 +58,24 @@ pub struct PaperArgs {
     /// α: obstacle share of the map, in % (0 to < 100).
     #[arg(long, value_name = "PCT", default_value_t = 25.0)]
     pub obstacles: f64,
+    /// Run the whole study on this map (MovingAI `.map`, or a plain text grid for any other
+    /// extension) instead of a generated map per run; its size and α replace --size and
+    /// --obstacles.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["size", "obstacles"])]
+    pub map: Option<PathBuf>,
+    /// MovingAI `.scen` file of --map with the robots' starts and goals (without it, they are
+    /// drawn per run from its seed, in the largest connected free area).
+    #[arg(long, value_name = "FILE", requires = "map")]
+    pub scen: Option<PathBuf>,
+    /// Which rows of --scen each simulation takes: blocks (simulation s takes rows s·n to
+    /// s·n + n − 1, wrapping around the file) or first (every simulation the first n rows)
+    /// [default: blocks].
+    #[arg(long, value_name = "HOW", requires = "scen", value_parser = parse_scen_rows)]
+    pub scen_rows: Option<ScenRows>,
+    /// Share of --map's obstacles that are dynamic, in % (the others stay as walls; ω is a
+    /// share of the dynamic ones) [default: 100].
+    #[arg(long, value_name = "PCT", requires = "map", value_parser = parse_share)]
+    pub dynamic_share: Option<f64>,
     /// Stage-2 policies, comma-separated: none, fixed:N, adaptive (Table II), adaptive-derived
     /// (the table derived from stage 1), adaptive:oracle, window:W, window:adaptive,
     /// window:adaptive:oracle [default: none,fixed:1,fixed:2,fixed:3,adaptive,
@@ -136,6 +155,21 @@ fn parse_theta(s: &str) -> Result<f64, String> {
     }
 }
 
+fn parse_scen_rows(s: &str) -> Result<ScenRows, String> {
+    match s.trim() {
+        "blocks" => Ok(ScenRows::Blocks),
+        "first" => Ok(ScenRows::First),
+        _ => Err(format!("unknown rows '{s}' (expected blocks or first)")),
+    }
+}
+
+fn parse_share(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=100.0).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}' is not a share in % from 0 to 100")),
+    }
+}
+
 fn parse_shard(s: &str) -> Result<Shard, String> {
     s.parse()
         .map_err(|e: rhoplan::experiments::StudyError| e.to_string())
@@ -195,6 +229,11 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
             .policies
             .as_ref()
             .map_or_else(StudyPolicy::defaults, |p| p.0.clone()),
+        map: None,
+    };
+    let study = match &args.map {
+        None => study,
+        Some(path) => study.on_map(read_study_map(args, path)?),
     };
     study
         .validate()
@@ -205,10 +244,70 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
         let config = study
             .config(first, None)
             .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
-        rhoplan::scenario::Scenario::generate(&config)
-            .map_err(|e| CliError::input(anyhow!("impossible setting: {e}")))?;
+        let on = study
+            .map
+            .as_ref()
+            .map(|m| format!("{}: ", m.file))
+            .unwrap_or_default();
+        study
+            .scenario(first, &config)
+            .map_err(|e| CliError::input(anyhow!("impossible setting: {on}{e}")))?;
     }
     Ok(study)
+}
+
+/// Read `--map` (and `--scen`) into the study's map.
+fn read_study_map(args: &PaperArgs, path: &Path) -> CliResult<StudyMap> {
+    let grid = read_map(path, rhoplan::map::DEFAULT_MAX_CELLS)?;
+    let pairs = match &args.scen {
+        Some(scen) => {
+            let pairs = read_scen(scen, &grid, path)?;
+            if pairs.len() < args.robots {
+                return Err(CliError::input(anyhow!(
+                    "{}: {} rows, fewer than the {} robots of --robots (each robot takes a row)",
+                    scen.display(),
+                    pairs.len(),
+                    args.robots
+                )));
+            }
+            Some(pairs)
+        }
+        None => None,
+    };
+    Ok(StudyMap::new(
+        path.display().to_string(),
+        args.scen.as_ref().map(|p| p.display().to_string()),
+        args.scen_rows,
+        args.dynamic_share.unwrap_or(100.0),
+        MapData { grid, pairs },
+    ))
+}
+
+/// Read the map of a study made with `--map` from the path its `study.json` names, and check
+/// it against the study's digest (for `merge`, whose folders hold no map).
+fn attach_map(study: &mut Study) -> CliResult {
+    let Some(map) = &mut study.map else {
+        return Ok(());
+    };
+    if map.data.is_some() {
+        return Ok(());
+    }
+    let path = PathBuf::from(&map.file);
+    let grid = read_map(&path, rhoplan::map::DEFAULT_MAX_CELLS)
+        .map_err(|e| CliError::input(anyhow!("the study's map (study.json): {e}")))?;
+    let pairs = match &map.scen {
+        Some(scen) => Some(
+            read_scen(Path::new(scen), &grid, &path)
+                .map_err(|e| CliError::input(anyhow!("the study's scenario (study.json): {e}")))?,
+        ),
+        None => None,
+    };
+    map.attach(MapData { grid, pairs }).map_err(|e| {
+        CliError::input(anyhow!(
+            "{}: not the map the study was run on: {e}",
+            path.display()
+        ))
+    })
 }
 
 /// What the command says as it goes, and how it runs.
@@ -243,7 +342,8 @@ pub fn paper(args: PaperArgs) -> CliResult {
 /// `rhoplan merge`.
 pub fn merge(args: MergeArgs) -> CliResult {
     let started = Instant::now();
-    let (study, lines) = store::gather(&args.dirs)?;
+    let (mut study, lines) = store::gather(&args.dirs)?;
+    attach_map(&mut study)?;
     let options = Options {
         command: "merge",
         threads: args.threads,

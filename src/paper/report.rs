@@ -7,7 +7,8 @@ use std::path::Path;
 
 use rhoplan::experiments::{
     derive_range, derive_range_prefix, policy_reduction, repeat_threshold, Band, Reduction,
-    RepeatLevel, Stage1, Stage2Row, Study, StudyPolicy, HIGH_RATE, MAX_DERIVED_RANGE,
+    RepeatLevel, ScenRows, Stage1, Stage2Row, Study, StudyMap, StudyPolicy, HIGH_RATE,
+    MAX_DERIVED_RANGE,
 };
 use rhoplan::range::{OmegaSource, RangePolicy, RangeTable};
 
@@ -104,7 +105,10 @@ fn report(
     runs: usize,
 ) -> std::fmt::Result {
     let rates: Vec<String> = study.rates.iter().map(|w| w.to_string()).collect();
-    writeln!(r, "# The paper's study, reproduced")?;
+    match &study.map {
+        None => writeln!(r, "# The paper's study, reproduced")?,
+        Some(map) => writeln!(r, "# The paper's study, on the map `{}`", map.file)?,
+    }
     writeln!(r)?;
     writeln!(
         r,
@@ -117,13 +121,18 @@ fn report(
     writeln!(r)?;
     writeln!(r, "| setting | value | paper (Table I) |")?;
     writeln!(r, "|---|---|---|")?;
-    writeln!(
-        r,
-        "| map | {}×{} cells, 4-connected | 50×50 |",
-        study.width, study.height
-    )?;
-    writeln!(r, "| robots n | {} | 20 |", study.robots)?;
-    writeln!(r, "| obstacles α | {} % | 25 % |", study.obstacle_share)?;
+    match &study.map {
+        None => {
+            writeln!(
+                r,
+                "| map | {}×{} cells, 4-connected | 50×50 |",
+                study.width, study.height
+            )?;
+            writeln!(r, "| robots n | {} | 20 |", study.robots)?;
+            writeln!(r, "| obstacles α | {} % | 25 % |", study.obstacle_share)?;
+        }
+        Some(map) => map_rows(r, study, map)?,
+    }
     writeln!(
         r,
         "| rates ω (% of obstacles per step) | {} | 0; 0.04; 0.4; 1; 2; 3; 4; 5; 10; 20; 30; 40; 50; 60 |",
@@ -186,6 +195,55 @@ fn report(
          `stage2.csv`, `reductions.csv`, `fig4`, `fig5`, `fig6`, `fig6-cf` (`.svg` and \
          `.png`), `study.json` (the settings), `timings.jsonl` (not deterministic)."
     )?;
+    Ok(())
+}
+
+/// The setup rows of a study on a given map: which map, its obstacles, the dynamic share and
+/// where the robots come from.
+fn map_rows(r: &mut String, study: &Study, map: &StudyMap) -> std::fmt::Result {
+    writeln!(
+        r,
+        "| map | `{}` ({}×{} cells, 4-connected; the same map in every run) | 50×50, generated per run |",
+        map.file, study.width, study.height
+    )?;
+    writeln!(r, "| robots n | {} | 20 |", study.robots)?;
+    writeln!(
+        r,
+        "| obstacles α | {:.2} % ({} obstacles, the map's) | 25 % |",
+        study.obstacle_share, map.obstacles
+    )?;
+    let dynamic = ((map.dynamic_share / 100.0) * map.obstacles as f64).round();
+    writeln!(
+        r,
+        "| dynamic obstacles | {} % of the map's obstacles ({dynamic}), drawn per run; the others \
+         stay as walls; ω is a share of the dynamic ones | all |",
+        map.dynamic_share
+    )?;
+    match (&map.scen, map.scen_rows) {
+        (Some(scen), Some(rows)) => {
+            let how = match rows {
+                ScenRows::Blocks => format!(
+                    "simulation s takes rows s·{n} + 1 to (s + 1)·{n} (wrapping around its {} \
+                     rows), the same at every ω",
+                    map.scen_len,
+                    n = study.robots
+                ),
+                ScenRows::First => format!(
+                    "every simulation takes its first {} rows (of {})",
+                    study.robots, map.scen_len
+                ),
+            };
+            writeln!(
+                r,
+                "| starts and targets | `{scen}`: {how}; robot k gets its row's goal | random |"
+            )?;
+        }
+        _ => writeln!(
+            r,
+            "| starts and targets | drawn per run from its seed in the largest connected free \
+             area; targets assigned at random | random |"
+        )?,
+    }
     Ok(())
 }
 

@@ -15,6 +15,11 @@
 //!   95 % intervals ([`Interval`]) of cs, cf and the price of laziness, and the reduction
 //!   factors against `none` ([`reduction`]).
 //!
+//! A study may run on a given map ([`StudyMap`], e.g. a MovingAI benchmark map) instead of a
+//! generated map per run: its starts and targets then come from a scenario file (the rows of
+//! [`ScenRows`]) or are drawn per run from the run's seed, and `dynamic_share` % of its
+//! obstacles are dynamic.
+//!
 //! Everything here is pure: no files, no threads, no printing. The `rhoplan paper` command
 //! runs the list in parallel and writes the files.
 //!
@@ -33,10 +38,12 @@
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
+use crate::map::{Grid, Position};
 use crate::metrics::{RunMetrics, Timings, RANKS};
 use crate::range::{OmegaSource, RangeError, RangePolicy, RangeTable, WindowSize};
 use crate::scenario::{Scenario, ScenarioError};
@@ -257,6 +264,17 @@ pub enum StudyError {
     /// The derived table was asked for before stage 1 was complete.
     #[error("policy adaptive-derived needs the ρ table derived from all of stage 1")]
     NoDerivedTable,
+    /// A study on a given map was asked to run before its map was attached.
+    #[error("the study's map {0} is not loaded (attach it with StudyMap::attach)")]
+    MapNotLoaded(String),
+    /// The map attached to a study is not the one it was made on.
+    #[error("the map's contents ({found}) are not those the study was made on ({expected})")]
+    MapMismatch {
+        /// The study's digest.
+        expected: String,
+        /// The digest of the map given.
+        found: String,
+    },
     /// A run record names a run that is not in the study.
     #[error("run record (stage {stage}, policy {policy}, ω {omega}, sim {sim}): {message}")]
     ForeignRecord {
@@ -298,6 +316,184 @@ pub struct Study {
     pub theta: f64,
     /// The stage-2 policies, in the order of the tables.
     pub policies: Vec<StudyPolicy>,
+    /// A given map (a MovingAI benchmark map, say) in place of a generated map per run;
+    /// `None`, the paper's study, leaves it out of `study.json`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<StudyMap>,
+}
+
+/// How the simulations of a study on a given map take their robots from a scenario file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScenRows {
+    /// Simulation s takes the n rows from row s·n on (0-based, wrapping around the file):
+    /// every simulation a different instance, and the same instance at every ω.
+    Blocks,
+    /// Every simulation takes the first n rows (the benchmark's usual reading of a scenario
+    /// file); simulations then differ only in their dynamic obstacles and their motion.
+    First,
+}
+
+impl ScenRows {
+    /// The row indices (0-based) of simulation `sim` with `robots` robots and `rows` rows.
+    pub fn rows(self, sim: u32, robots: usize, rows: usize) -> impl Iterator<Item = usize> {
+        let rows = rows.max(1) as u64;
+        let start = match self {
+            ScenRows::Blocks => (u64::from(sim) * robots as u64) % rows,
+            ScenRows::First => 0,
+        };
+        (0..robots as u64).map(move |i| ((start + i) % rows) as usize)
+    }
+}
+
+impl fmt::Display for ScenRows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            ScenRows::Blocks => "blocks",
+            ScenRows::First => "first",
+        })
+    }
+}
+
+/// A given map of a study, with its starts and targets from a scenario file or drawn per run.
+///
+/// The description (file names, size, dynamic share, how rows are taken, and a digest of the
+/// contents) is what `study.json` holds; the map itself ([`MapData`]) is read by the caller and
+/// attached with [`StudyMap::new`] or [`StudyMap::attach`] (the library reads no file). Two
+/// studies on a map are the same when the digests, the dynamic share and the rows agree, not
+/// the paths (a folder may be resumed or merged from another working directory).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyMap {
+    /// The map file, as given.
+    pub file: String,
+    /// The scenario file, as given (`None`: starts and targets drawn per run from its seed,
+    /// in the largest connected free area, targets assigned at random).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scen: Option<String>,
+    /// How the simulations take their rows of the scenario file (`None` without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scen_rows: Option<ScenRows>,
+    /// Rows of the scenario file (0 without one).
+    pub scen_len: usize,
+    /// Obstacles of the map.
+    pub obstacles: usize,
+    /// Share of the map's obstacles that are dynamic, in % (the others stay as walls); ω is a
+    /// share of the dynamic ones.
+    pub dynamic_share: f64,
+    /// FNV-1a (64 bits) of the map's cells and the scenario's pairs, as `fnv1a64:` and 16 hex
+    /// digits.
+    pub digest: String,
+    /// The map and pairs the runs use (not in `study.json`).
+    #[serde(skip)]
+    pub data: Option<Arc<MapData>>,
+}
+
+/// The contents of a study's map: the grid and the scenario's (start, goal) pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapData {
+    /// The map at t = 0.
+    pub grid: Grid,
+    /// Every row of the scenario file, in order (`None` without one).
+    pub pairs: Option<Vec<(Position, Position)>>,
+}
+
+/// FNV-1a over the map's size and cells and the pairs: a stable digest of a study's input.
+fn digest(data: &MapData) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    eat(&data.grid.width().to_le_bytes());
+    eat(&data.grid.height().to_le_bytes());
+    for &blocked in data.grid.blocked_cells() {
+        eat(&[u8::from(blocked)]);
+    }
+    if let Some(pairs) = &data.pairs {
+        eat(&(pairs.len() as u64).to_le_bytes());
+        for (s, g) in pairs {
+            for v in [s.x, s.y, g.x, g.y] {
+                eat(&v.to_le_bytes());
+            }
+        }
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
+impl StudyMap {
+    /// The description of `data`, read from `file` (and `scen`), with the map's contents
+    /// attached. `scen_rows` is kept only with pairs (default [`ScenRows::Blocks`]).
+    pub fn new(
+        file: String,
+        scen: Option<String>,
+        scen_rows: Option<ScenRows>,
+        dynamic_share: f64,
+        data: MapData,
+    ) -> StudyMap {
+        let scen_len = data.pairs.as_ref().map_or(0, Vec::len);
+        let has_pairs = data.pairs.is_some();
+        StudyMap {
+            file,
+            scen: scen.filter(|_| has_pairs),
+            scen_rows: has_pairs.then(|| scen_rows.unwrap_or(ScenRows::Blocks)),
+            scen_len,
+            obstacles: data.grid.obstacle_count(),
+            dynamic_share,
+            digest: digest(&data),
+            data: Some(Arc::new(data)),
+        }
+    }
+
+    /// Attach the map's contents to a description read from `study.json`, checking them
+    /// against its digest.
+    ///
+    /// # Errors
+    /// [`StudyError::MapMismatch`] when `data` is not the map the study was made on.
+    pub fn attach(&mut self, data: MapData) -> Result<(), StudyError> {
+        let found = digest(&data);
+        if found != self.digest {
+            return Err(StudyError::MapMismatch {
+                expected: self.digest.clone(),
+                found,
+            });
+        }
+        self.data = Some(Arc::new(data));
+        Ok(())
+    }
+
+    /// The map's obstacle share α, in %.
+    pub fn obstacle_share(&self, width: u32, height: u32) -> f64 {
+        let cells = u64::from(width) * u64::from(height);
+        if cells == 0 {
+            0.0
+        } else {
+            self.obstacles as f64 * 100.0 / cells as f64
+        }
+    }
+
+    /// The (start, target) pairs of simulation `sim` with `robots` robots (`None` without a
+    /// scenario file), by [`ScenRows`].
+    pub fn pairs_of(&self, sim: u32, robots: usize) -> Option<Vec<(Position, Position)>> {
+        let data = self.data.as_ref()?;
+        let pairs = data.pairs.as_ref()?;
+        let how = self.scen_rows.unwrap_or(ScenRows::Blocks);
+        Some(
+            how.rows(sim, robots, pairs.len())
+                .map(|i| pairs[i])
+                .collect(),
+        )
+    }
+
+    /// Whether two descriptions are of the same study map (digest, dynamic share, rows).
+    fn same_as(&self, other: &StudyMap) -> bool {
+        self.digest == other.digest
+            && same_rate(self.dynamic_share, other.dynamic_share)
+            && self.scen_rows == other.scen_rows
+            && self.scen_len == other.scen_len
+    }
 }
 
 impl Default for Study {
@@ -314,6 +510,7 @@ impl Default for Study {
             seed: 1,
             theta: DEFAULT_THETA,
             policies: StudyPolicy::defaults(),
+            map: None,
         }
     }
 }
@@ -381,6 +578,40 @@ impl Study {
                 return err("policies", format!("{p} is listed twice"));
             }
         }
+        if let Some(map) = &self.map {
+            if !(map.dynamic_share.is_finite() && (0.0..=100.0).contains(&map.dynamic_share)) {
+                return err(
+                    "dynamic_share",
+                    format!("{} is not a share in % from 0 to 100", map.dynamic_share),
+                );
+            }
+            if map.scen_rows.is_some() && self.robots > map.scen_len {
+                return err(
+                    "robots",
+                    format!(
+                        "{} robots but the scenario file {} has only {} rows",
+                        self.robots,
+                        map.scen.as_deref().unwrap_or("-"),
+                        map.scen_len
+                    ),
+                );
+            }
+            if let Some(data) = &map.data {
+                if (data.grid.width(), data.grid.height()) != (self.width, self.height) {
+                    return err(
+                        "width/height",
+                        format!(
+                            "{}×{} is not the size of the map {} ({}×{})",
+                            self.width,
+                            self.height,
+                            map.file,
+                            data.grid.width(),
+                            data.grid.height()
+                        ),
+                    );
+                }
+            }
+        }
         let config = self.base_config(self.rates[0], self.seed);
         config.validate().map_err(|e| StudyError::Setting {
             key: e.key,
@@ -397,7 +628,49 @@ impl Study {
             change_rate: omega,
             steps: self.steps,
             seed,
+            dynamic_share: self
+                .map
+                .as_ref()
+                .map_or(Config::default().dynamic_share, |m| m.dynamic_share),
             ..Config::default()
+        }
+    }
+
+    /// A study on the map `map` (its size and obstacle share become the study's).
+    pub fn on_map(self, map: StudyMap) -> Study {
+        let (width, height) = map.data.as_ref().map_or((self.width, self.height), |d| {
+            (d.grid.width(), d.grid.height())
+        });
+        Study {
+            width,
+            height,
+            obstacle_share: map.obstacle_share(width, height),
+            map: Some(map),
+            ..self
+        }
+    }
+
+    /// The scenario of a run with settings `config`: a generated map, or the study's map with
+    /// the run's rows of the scenario file (or starts and targets drawn from the run's seed).
+    ///
+    /// # Errors
+    /// [`SimulateError::Study`] when the study's map is not attached; [`SimulateError::Scenario`]
+    /// when the scenario cannot be made (e.g. too many robots for the free area).
+    pub fn scenario(&self, key: &RunKey, config: &Config) -> Result<Scenario, SimulateError> {
+        match &self.map {
+            None => Ok(Scenario::generate(config)?),
+            Some(map) => {
+                let data = map
+                    .data
+                    .as_ref()
+                    .ok_or_else(|| StudyError::MapNotLoaded(map.file.clone()))?;
+                let pairs = map.pairs_of(key.sim, self.robots);
+                Ok(Scenario::from_map(
+                    data.grid.clone(),
+                    config,
+                    pairs.as_deref(),
+                )?)
+            }
         }
     }
 
@@ -510,7 +783,7 @@ impl Study {
         derived: Option<&RangeTable>,
     ) -> Result<(RunRecord, Timings), SimulateError> {
         let config = self.config(key, derived)?;
-        let scenario = Scenario::generate(&config)?;
+        let scenario = self.scenario(key, &config)?;
         let outcome = Simulation::new(&config, scenario)?.run();
         let steps = (key.stage == Stage::Research).then(|| StepSeries {
             collisions_found: outcome
@@ -666,6 +939,7 @@ impl Study {
             seed,
             theta,
             policies,
+            map,
         } = other;
         self.width == *width
             && self.height == *height
@@ -678,6 +952,11 @@ impl Study {
             && self.seed == *seed
             && same_rate(self.theta, *theta)
             && self.policies == *policies
+            && match (&self.map, map) {
+                (None, None) => true,
+                (Some(a), Some(b)) => a.same_as(b),
+                _ => false,
+            }
     }
 
     /// The index of the `none` policy (the baseline of the reduction factors), if studied.
@@ -1652,5 +1931,115 @@ mod tests {
         foreign = records[0].1.clone();
         foreign.omega = 7.0;
         assert!(s.key_of(&foreign).is_err());
+    }
+
+    /// A 16×16 map with a wall line and a scenario of `rows` distinct rows (row i: start
+    /// (i, 0), goal (15 − i, 15)).
+    fn map_data(rows: u32) -> MapData {
+        let mut grid = Grid::new(16, 16).unwrap();
+        for x in 2..14 {
+            grid.set_blocked(8 * 16 + x, true);
+        }
+        let pairs = (0..rows)
+            .map(|i| (Position::new(i, 0), Position::new(15 - i, 15)))
+            .collect();
+        MapData {
+            grid,
+            pairs: Some(pairs),
+        }
+    }
+
+    #[test]
+    fn scenario_rows_are_blocks_per_simulation_or_the_first_rows() {
+        let rows = |how: ScenRows, sim| how.rows(sim, 3, 7).collect::<Vec<_>>();
+        assert_eq!(rows(ScenRows::Blocks, 0), [0, 1, 2]);
+        assert_eq!(rows(ScenRows::Blocks, 1), [3, 4, 5]);
+        assert_eq!(
+            rows(ScenRows::Blocks, 2),
+            [6, 0, 1],
+            "wraps around the file"
+        );
+        assert_eq!(rows(ScenRows::First, 2), [0, 1, 2]);
+    }
+
+    #[test]
+    fn a_study_on_a_given_map_runs_there_and_keeps_its_rows_per_simulation() {
+        let map = StudyMap::new(
+            "m.map".into(),
+            Some("m.scen".into()),
+            None,
+            50.0,
+            map_data(10),
+        );
+        assert_eq!(map.scen_rows, Some(ScenRows::Blocks));
+        assert_eq!(map.obstacles, 12);
+        let s = Study {
+            robots: 4,
+            ..small()
+        }
+        .on_map(map.clone());
+        assert_eq!((s.width, s.height), (16, 16));
+        assert!((s.obstacle_share - 1200.0 / 256.0).abs() < 1e-12);
+        s.validate().unwrap();
+        let runs = s.runs();
+        let key = runs[1]; // stage 1, first rate, sim 1: rows 4…7
+        let config = s.config(&key, None).unwrap();
+        assert_eq!(config.dynamic_share, 50.0);
+        let scenario = s.scenario(&key, &config).unwrap();
+        assert_eq!(scenario.grid, map.data.as_ref().unwrap().grid);
+        assert_eq!(scenario.dynamic.len(), 6, "half of the 12 obstacles");
+        assert_eq!(scenario.starts, [4, 5, 6, 7]);
+        let (record, _) = s.simulate(&runs[runs.len() - 1], None).unwrap();
+        assert_eq!(record.metrics.executed_collisions, 0);
+        assert_eq!(s.key_of(&record).unwrap(), runs[runs.len() - 1]);
+        // Too many robots for the scenario's rows.
+        let e = Study {
+            robots: 11,
+            ..s.clone()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("only 10 rows"), "{e}");
+    }
+
+    #[test]
+    fn a_study_map_is_compared_by_contents_and_reattached_only_to_the_same_map() {
+        let plain_map = || MapData {
+            pairs: None,
+            ..map_data(0)
+        };
+        let map = StudyMap::new("a/m.map".into(), None, None, 10.0, plain_map());
+        let s = small().on_map(map);
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(
+            !json.contains("data"),
+            "the contents stay out of study.json"
+        );
+        let mut back: Study = serde_json::from_str(&json).unwrap();
+        assert!(back.same_as(&s));
+        let key = back.runs()[0];
+        let config = back.config(&key, None).unwrap();
+        assert!(matches!(
+            back.scenario(&key, &config),
+            Err(SimulateError::Study(StudyError::MapNotLoaded(_)))
+        ));
+        let mut other = plain_map();
+        other.grid.set_blocked(0, true);
+        let slot = back.map.as_mut().unwrap();
+        assert!(matches!(
+            slot.attach(other),
+            Err(StudyError::MapMismatch { .. })
+        ));
+        slot.attach(plain_map()).unwrap();
+        slot.file = "elsewhere/m.map".into();
+        assert!(back.same_as(&s), "the path does not matter");
+        back.scenario(&key, &config).unwrap();
+        let mut shares = back.clone();
+        shares.map.as_mut().unwrap().dynamic_share = 20.0;
+        assert!(!shares.same_as(&s));
+        assert!(!small().same_as(&s));
+        // The paper's study has no map key at all.
+        let plain = serde_json::to_value(Study::default()).unwrap();
+        assert!(plain.get("map").is_none());
     }
 }
