@@ -1,42 +1,75 @@
-//! Criterion benchmark of the grid searches against the `pathfinding` crate on MovingAI maps,
-//! side by side on the same grids and queries. It also checks correctness, like the
-//! `pathfinding` crate's own MovingAI benchmark: before timing, every path length of ours must
-//! equal the breadth-first optimum of the reference.
+//! Criterion benchmark of the grid searches against the `pathfinding` crate on MovingAI maps
+//! (and the paper's generated 50×50 map), side by side on the same grids and queries. It also
+//! checks correctness, like the `pathfinding` crate's own MovingAI benchmark: before timing,
+//! every path of ours (BFS and A*) must be a valid path whose length equals the breadth-first
+//! optimum of the reference.
 //!
-//! `cargo bench -p rhoplan --bench search`
+//! The queries: every entry of the `.scen` file where the map has one, else 50 seeded random
+//! start/goal pairs inside the largest component.
+//!
+//! `cargo bench -p rhoplan --bench search` (a filter such as `-- warehouse` picks maps).
 #![expect(
     missing_docs,
     reason = "criterion_group! generates an undocumented function"
 )]
 
+use std::time::Duration;
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rhoplan::map::formats::parse_movingai_map;
-use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
+use rhoplan::map::formats::{parse_movingai_map, parse_scen};
+use rhoplan::map::{generate, Cell, Grid, DEFAULT_MAX_CELLS};
 use rhoplan::planning::{PlannerKind, TrajectoryPlanner};
 
-const MAPS: [(&str, &str); 4] = [
+/// (name, map, scenario).
+const MAPS: [(&str, &str, Option<&str>); 8] = [
+    (
+        "empty-32-32",
+        include_str!("../../../tests/data/maps/empty-32-32.map"),
+        None,
+    ),
     (
         "random-32-32-10",
         include_str!("../../../tests/data/maps/random-32-32-10.map"),
+        Some(include_str!(
+            "../../../tests/data/maps/random-32-32-10-random-1.scen"
+        )),
+    ),
+    (
+        "random-32-32-20",
+        include_str!("../../../tests/data/maps/random-32-32-20.map"),
+        None,
+    ),
+    (
+        "maze-32-32-2",
+        include_str!("../../../tests/data/maps/maze-32-32-2.map"),
+        None,
     ),
     (
         "room-64-64-8",
         include_str!("../../../tests/data/maps/room-64-64-8.map"),
+        None,
     ),
     (
         "warehouse-10-20-10-2-1",
         include_str!("../../../tests/data/maps/warehouse-10-20-10-2-1.map"),
+        None,
+    ),
+    (
+        "den520d",
+        include_str!("../../../tests/data/maps/den520d.map"),
+        None,
     ),
     (
         "Berlin_1_256",
         include_str!("../../../tests/data/maps/Berlin_1_256.map"),
+        None,
     ),
 ];
 
 /// 50 random start/goal pairs inside the largest component (seeded).
-fn queries(grid: &Grid) -> Vec<(Cell, Cell)> {
+fn random_queries(grid: &Grid) -> Vec<(Cell, Cell)> {
     let component = grid.largest_component();
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     (0..50)
@@ -45,6 +78,19 @@ fn queries(grid: &Grid) -> Vec<(Cell, Cell)> {
                 component[rng.random_range(0..component.len())],
                 component[rng.random_range(0..component.len())],
             )
+        })
+        .collect()
+}
+
+/// Every entry of a scenario, as cells of `grid`.
+fn scen_queries(grid: &Grid, text: &str) -> Vec<(Cell, Cell)> {
+    parse_scen(text)
+        .expect("a benchmark scenario")
+        .iter()
+        .map(|e| {
+            assert_eq!((e.width, e.height), (grid.width(), grid.height()));
+            let cell = |p| grid.cell_at(p).expect("on the map");
+            (cell(e.start), cell(e.goal))
         })
         .collect()
 }
@@ -72,24 +118,49 @@ fn reference_astar(grid: &Grid, a: Cell, b: Cell) -> Option<u32> {
     .map(|(_, cost)| cost)
 }
 
+/// Our path from `a` to `b` is a valid path of the optimal length.
+fn check(grid: &Grid, name: &str, what: &str, a: Cell, b: Cell, path: Option<Vec<Cell>>) {
+    let optimum = reference_bfs(grid, a, b);
+    assert_eq!(path.as_ref().map(Vec::len), optimum, "{name}: {what}");
+    if let Some(p) = path {
+        assert_eq!((p[0], p[p.len() - 1]), (a, b), "{name}: {what}");
+        assert!(
+            p.windows(2).all(|s| grid.manhattan(s[0], s[1]) == 1)
+                && p.iter().all(|&c| grid.is_passable(c)),
+            "{name}: {what}: not a path"
+        );
+    }
+}
+
+/// A benchmark map: name, grid and queries.
+type Bench = (&'static str, Grid, Vec<(Cell, Cell)>);
+
 fn search(c: &mut Criterion) {
-    for (name, text) in MAPS {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let paper = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut rng).expect("the paper's map");
+    let mut maps: Vec<Bench> = vec![{
+        let qs = random_queries(&paper);
+        ("paper-50x50-25", paper, qs)
+    }];
+    for (name, text, scen) in MAPS {
         let grid = parse_movingai_map(text, DEFAULT_MAX_CELLS).expect("a benchmark map");
-        let qs = queries(&grid);
+        let qs = match scen {
+            Some(s) => scen_queries(&grid, s),
+            None => random_queries(&grid),
+        };
+        maps.push((name, grid, qs));
+    }
+    for (name, grid, qs) in maps {
         let mut bfs = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
         let mut astar = TrajectoryPlanner::new(PlannerKind::AStar, grid.len());
-        // Correctness first: our lengths equal the breadth-first optimum.
+        // Correctness first: our paths are valid and of the breadth-first optimum's length.
         for &(a, b) in &qs {
-            let optimum = reference_bfs(&grid, a, b);
+            check(&grid, name, "BFS", a, b, bfs.plan(&grid, a, b));
+            check(&grid, name, "A*", a, b, astar.plan(&grid, a, b));
             assert_eq!(
-                bfs.plan(&grid, a, b).map(|p| p.len()),
-                optimum,
-                "{name}: BFS"
-            );
-            assert_eq!(
-                astar.plan(&grid, a, b).map(|p| p.len()),
-                optimum,
-                "{name}: A*"
+                reference_astar(&grid, a, b).map(|c| c as usize + 1),
+                reference_bfs(&grid, a, b),
+                "{name}: the references disagree"
             );
         }
         let mut group = c.benchmark_group(format!("search/{name}"));
@@ -127,7 +198,10 @@ fn search(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(10);
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
     targets = search
 }
 criterion_main!(benches);

@@ -13,6 +13,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
 
+mod layered;
+use layered::LayeredBfs;
+
 /// Which grid search plans trajectories.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -270,143 +273,6 @@ impl TrajectoryPlanner {
     }
 }
 
-/// Breadth-first search by layers of bits: each layer (the cells at distance d) is a bitmap of
-/// the rows it spans, and the next layer is its 4-neighbour spread (shifts within and across
-/// 64-bit words, and the rows above and below), masked by the passable cells not yet reached.
-/// A whole row of 64 cells takes a few word operations instead of 64 queue steps. The path is
-/// read back from the target through the layers, taking at each step the first neighbour (in
-/// the order N, E, S, W) that lies on the layer before.
-#[derive(Debug, Clone, Default)]
-struct LayeredBfs {
-    reached: Vec<u64>,
-    /// The layers' rows, one after the other.
-    layers: Vec<u64>,
-    /// Per layer: first row, last row, offset in `layers`.
-    bands: Vec<(u32, u32, usize)>,
-    /// The last layer over all rows, padded by empty rows (and, for rows of several words,
-    /// empty words), so that the spread needs no bounds tests (see `search`).
-    padded: Vec<u64>,
-}
-
-impl LayeredBfs {
-    fn bit(&self, words: usize, layer: usize, x: u32, y: u32) -> bool {
-        let (lo, hi, off) = self.bands[layer];
-        if y < lo || y > hi {
-            return false;
-        }
-        let word = self.layers[off + (y - lo) as usize * words + x as usize / 64];
-        word >> (x % 64) & 1 == 1
-    }
-
-    /// A shortest path from `from` to `to` (both passable and distinct), or `None`.
-    fn search(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
-        let (w, h) = (grid.width(), grid.height());
-        let words = grid.row_words();
-        let free = grid.passable_bits();
-        let (f, t) = (grid.position(from), grid.position(to));
-        self.reached.clear();
-        self.reached.resize(words * h as usize, 0);
-        self.layers.clear();
-        self.bands.clear();
-        self.layers.resize(words, 0);
-        self.layers[f.x as usize / 64] |= 1 << (f.x % 64);
-        self.reached[f.y as usize * words + f.x as usize / 64] |= 1 << (f.x % 64);
-        self.bands.push((f.y, f.y, 0));
-        loop {
-            let (lo, hi, off) = *self.bands.last().expect("layer 0 is there");
-            let (nlo, nhi) = (lo.saturating_sub(1), (hi + 1).min(h - 1));
-            let noff = self.layers.len();
-            let band_rows = (nhi - nlo + 1) as usize;
-            self.layers.resize(noff + band_rows * words, 0);
-            let (done, fresh) = self.layers.split_at_mut(noff);
-            let mut any = false;
-            if words == 1 {
-                // One word per row (maps up to 64 wide): no carries between words. `padded`
-                // holds the last layer at rows 1..=H (the band grows every layer, so every
-                // row written before is overwritten or still holds the last layer).
-                let padded = &mut self.padded;
-                if padded.len() != h as usize + 2 {
-                    padded.clear();
-                    padded.resize(h as usize + 2, 0);
-                }
-                if lo == hi && self.bands.len() == 1 {
-                    padded.iter_mut().for_each(|w| *w = 0);
-                    padded[lo as usize + 1] = done[off];
-                }
-                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
-                    let c = padded[y + 1];
-                    let new = ((c << 1) | (c >> 1) | padded[y] | padded[y + 2])
-                        & free[y]
-                        & !self.reached[y];
-                    self.reached[y] |= new;
-                    any |= new != 0;
-                    fresh[r] = new;
-                }
-                padded[nlo as usize + 1..=nhi as usize + 1].copy_from_slice(fresh);
-            } else {
-                // `padded` holds the last layer over all rows, with an empty row above and below
-                // and an empty word left and right of every row, so the spread needs no bounds
-                // tests. The band grows every layer, so every row written before is overwritten
-                // or still holds the last layer.
-                let stride = words + 2;
-                let padded = &mut self.padded;
-                if self.bands.len() == 1 {
-                    padded.clear();
-                    padded.resize((h as usize + 2) * stride, 0);
-                    let row = (lo as usize + 1) * stride + 1;
-                    padded[row..row + words].copy_from_slice(&done[off..off + words]);
-                }
-                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
-                    let mid = (y + 1) * stride + 1;
-                    for k in 0..words {
-                        let at = mid + k;
-                        let c = padded[at];
-                        let east = (c << 1) | (padded[at - 1] >> 63);
-                        let west = (c >> 1) | (padded[at + 1] << 63);
-                        let i = y * words + k;
-                        let new = (east | west | padded[at - stride] | padded[at + stride])
-                            & free[i]
-                            & !self.reached[i];
-                        self.reached[i] |= new;
-                        any |= new != 0;
-                        fresh[r * words + k] = new;
-                    }
-                }
-                for (r, y) in (nlo as usize..=nhi as usize).enumerate() {
-                    let mid = (y + 1) * stride + 1;
-                    padded[mid..mid + words].copy_from_slice(&fresh[r * words..(r + 1) * words]);
-                }
-            }
-            if !any {
-                return None;
-            }
-            self.bands.push((nlo, nhi, noff));
-            let last = self.bands.len() - 1;
-            if self.bit(words, last, t.x, t.y) {
-                let mut path = vec![to];
-                let (mut x, mut y) = (t.x, t.y);
-                for layer in (0..last).rev() {
-                    let options = [
-                        (y > 0).then(|| (x, y.wrapping_sub(1))),
-                        (x + 1 < w).then(|| (x + 1, y)),
-                        (y + 1 < h).then(|| (x, y + 1)),
-                        (x > 0).then(|| (x.wrapping_sub(1), y)),
-                    ];
-                    let (nx, ny) = options
-                        .into_iter()
-                        .flatten()
-                        .find(|&(ox, oy)| self.bit(words, layer, ox, oy))
-                        .expect("every cell of layer d + 1 has a neighbour on layer d");
-                    (x, y) = (nx, ny);
-                    path.push(grid.cell(x, y));
-                }
-                path.reverse();
-                return Some(path);
-            }
-        }
-    }
-}
-
 /// The (cell, time) pairs other robots hold, as space-time search sees them.
 pub trait Reservations {
     /// Whether no other robot is on `cell` at time `t`.
@@ -499,6 +365,34 @@ mod tests {
         agree_on(150, 23, 12);
         agree_on(64, 9, 13);
         agree_on(65, 9, 14);
+        // One row or one column, exact multiples of 64, a tiny map.
+        agree_on(130, 1, 15);
+        agree_on(1, 70, 16);
+        agree_on(128, 6, 17);
+        agree_on(2, 2, 18);
+    }
+
+    /// The path the layered search must give: from the target back, the first neighbour (N,
+    /// E, S, W) one step nearer the start, by the queue search's distances.
+    fn readback(grid: &Grid, a: Cell, b: Cell) -> Option<Vec<Cell>> {
+        let mut planner = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
+        let dist = planner.distances(grid, a);
+        let mut d = dist[b as usize];
+        if d == u32::MAX {
+            return None;
+        }
+        let mut path = vec![b];
+        let mut c = b;
+        while d > 0 {
+            c = grid
+                .neighbours(c)
+                .find(|&n| dist[n as usize] == d - 1)
+                .expect("a nearer neighbour");
+            path.push(c);
+            d -= 1;
+        }
+        path.reverse();
+        Some(path)
     }
 
     fn agree_on(width: u64, height: u64, seed: u64) {
@@ -522,6 +416,7 @@ mod tests {
             let p1 = bfs.plan(&grid, a, b);
             let p2 = astar.plan(&grid, a, b);
             let p3 = bfs.plan_with_queue(&grid, a, b);
+            assert_eq!(p1, readback(&grid, a, b), "{a} to {b}");
             for p in [&p1, &p2, &p3] {
                 assert_eq!(p.as_ref().map(Vec::len), oracle.as_ref().map(Vec::len));
             }
