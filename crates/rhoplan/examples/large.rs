@@ -1,6 +1,7 @@
 //! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
-//! ω = 1 %, adaptive policy; prints the median and mean wall time per simulated step.
-//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar]`
+//! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
+//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair]`
+//! (defaults: 1000 256 100 bfs adaptive full). `RAYON_NUM_THREADS=1` keeps it on one core.
 
 use std::time::Instant;
 
@@ -55,6 +56,15 @@ fn main() {
         times[times.len() / 2],
         times[times.len() - 1]
     );
+    let peak = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(|l| l["VmHWM:".len()..].trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    println!("peak memory (VmHWM) {peak}");
     println!(
         "sum of path lengths {} sum of costs {}",
         m.sum_of_path_lengths, m.sum_of_costs
