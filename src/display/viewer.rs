@@ -127,6 +127,8 @@ mod tests {
             change_rate: 5.0,
             seed: 1,
             resolution: true,
+            visibility: None,
+            communication: None,
         });
         let mut out = Vec::new();
         write_html(&mut out, &trace).unwrap();

@@ -38,6 +38,12 @@ impl EnvironmentAnalysis {
         } else {
             change.added.len() as f64 / obstacles as f64 * 100.0
         };
+        self.observe_rate(rate)
+    }
+
+    /// Take in one step's observed rate of change, in %; returns the new ω̂ in %. (A robot
+    /// that sees only part of the map computes its rate itself: [`crate::belief`].)
+    pub fn observe_rate(&mut self, rate: f64) -> f64 {
         if self.rates.len() == self.window {
             self.rates.pop_front();
         }

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::avoidance::YieldRule;
+use crate::belief::{Radius, UnseenCells};
 use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
@@ -70,6 +71,23 @@ pub struct Config {
     /// Calls of the avoidance function allowed per step, as a multiple of the robot count
     /// (bounds the work of a step; what is left goes to the motion-control safety check).
     pub max_calls_per_robot: u32,
+    /// Visibility radius R_v, in cells (Euclidean), or `global` (the default: every robot sees
+    /// the whole map and every robot, as the paper's 80 cells do on its 50×50 map). Limited,
+    /// each robot plans on its own belief of the map ([`crate::belief`]).
+    #[serde(skip_serializing_if = "Radius::is_global")]
+    pub visibility: Radius,
+    /// Communication radius R_c, in cells (Euclidean), or `global` (the default): robots
+    /// within it, and transitively their group, share beliefs and paths. It matters only
+    /// with a limited visibility.
+    #[serde(skip_serializing_if = "Radius::is_global")]
+    pub communication: Radius,
+    /// What a robot believes of a cell it never saw: `initial` (as at t = 0, the default) or
+    /// `free`.
+    #[serde(skip_serializing_if = "UnseenCells::is_initial")]
+    pub unseen_cells: UnseenCells,
+    /// Record each robot's group and the cells it saw in the trace (limited visibility only).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub record_views: bool,
 }
 
 impl Default for Config {
@@ -97,6 +115,10 @@ impl Default for Config {
             record_plans: false,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,
+            visibility: Radius::Global,
+            communication: Radius::Global,
+            unseen_cells: UnseenCells::Initial,
+            record_views: false,
         }
     }
 }
@@ -198,7 +220,26 @@ impl Config {
         if self.max_calls_per_robot == 0 {
             return err("max_calls_per_robot", "must be at least 1".into());
         }
+        for (key, r) in [
+            ("visibility", self.visibility),
+            ("communication", self.communication),
+        ] {
+            if let Radius::Cells(v) = r {
+                if !(v.is_finite() && v >= 0.0) {
+                    return err(
+                        key,
+                        format!("{v} is not a radius in cells ≥ 0 (or \"global\")"),
+                    );
+                }
+            }
+        }
         Ok(())
+    }
+
+    /// Whether the robots' knowledge is limited (a limited visibility radius): then each one
+    /// plans on its own belief of the map ([`crate::belief`]).
+    pub fn limited_knowledge(&self) -> bool {
+        !self.visibility.is_global()
     }
 }
 
@@ -275,6 +316,20 @@ mod tests {
                 },
                 "max_area_radius",
             ),
+            (
+                Config {
+                    visibility: Radius::Cells(f64::NAN),
+                    ..Config::default()
+                },
+                "visibility",
+            ),
+            (
+                Config {
+                    communication: Radius::Cells(-1.0),
+                    ..Config::default()
+                },
+                "communication",
+            ),
         ];
         for (c, key) in cases {
             assert_eq!(c.validate().unwrap_err().key, key);
@@ -289,5 +344,26 @@ mod tests {
         assert_eq!(c.robots, 5);
         assert_eq!(c.policy.to_string(), "fixed:2");
         assert!(toml::from_str::<Config>("policy = \"fixed:0\"\n").is_err());
+    }
+
+    #[test]
+    fn radii_read_from_toml() {
+        let c: Config = toml::from_str("visibility = 5\ncommunication = \"global\"\n").unwrap();
+        assert_eq!(c.visibility, Radius::Cells(5.0));
+        assert!(c.communication.is_global() && c.limited_knowledge());
+        let c: Config = toml::from_str("visibility = inf\nunseen_cells = \"free\"\n").unwrap();
+        assert!(!c.limited_knowledge());
+        assert_eq!(c.unseen_cells, UnseenCells::Free);
+        for bad in [
+            "visibility = -2",
+            "visibility = nan",
+            "communication = \"far\"",
+        ] {
+            let e = toml::from_str::<Config>(bad).unwrap_err();
+            assert!(e.to_string().contains("radius"), "{bad}: {e}");
+        }
+        // The default writes no new key, so old outputs stay as they were.
+        let text = serde_json::to_string(&Config::default()).unwrap();
+        assert!(!text.contains("visibility") && !text.contains("record_views"));
     }
 }

@@ -9,6 +9,8 @@
 //! - [`scenario`]: map, starts and targets from one seed;
 //! - [`environment`]: the dynamic environment, ω % of obstacles changing per step;
 //! - [`analysis`]: environment analysis, the map difference and the estimate ω̂;
+//! - [`belief`]: limited visibility and communication: each robot's belief of the map, its
+//!   group, the robots it knows;
 //! - [`planning`]: trajectory planning (breadth-first search, A*, space-time A*);
 //! - [`path`]: a robot's path L_k in time;
 //! - [`distribution`]: target distribution (group planning);
@@ -33,6 +35,7 @@
 
 pub mod analysis;
 pub mod avoidance;
+pub mod belief;
 pub mod collision_search;
 pub mod config;
 pub mod distribution;

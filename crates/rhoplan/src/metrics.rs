@@ -43,6 +43,9 @@ pub struct StepMetrics {
     pub moves: u32,
     /// Collisions in the executed motion (must be 0 with resolution on).
     pub executed_collisions: u32,
+    /// Surprises: robots whose next cell turned out to be an obstacle they did not know of
+    /// (the move is refused; the robot waits and replans). Always 0 with global knowledge.
+    pub surprises: u32,
 }
 
 /// The totals of one run.
@@ -76,6 +79,10 @@ pub struct RunMetrics {
     pub safety_waits: u64,
     /// Σ collisions in the executed motion (must be 0 with resolution on).
     pub executed_collisions: u64,
+    /// Σ surprises (moves refused by an obstacle the robot did not know of); written only
+    /// when not 0, so that outputs with global knowledge stay as they were.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub surprises: u64,
     /// Robots on their target at the end.
     pub arrived: u32,
     /// arrived / robots.
@@ -116,8 +123,13 @@ impl RunMetrics {
         self.no_path += u64::from(s.no_path);
         self.safety_waits += u64::from(s.safety_waits);
         self.executed_collisions += u64::from(s.executed_collisions);
+        self.surprises += u64::from(s.surprises);
         self.sum_of_path_lengths += u64::from(s.moves);
     }
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// Wall-clock time spent in the parts of a run, in seconds (not deterministic).

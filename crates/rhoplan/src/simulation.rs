@@ -2,11 +2,14 @@
 //!
 //! [`Simulation::step`] is the whole model in the order MODEL.md fixes; data flows one way:
 //! 1. environment change ([`crate::environment`]);
-//! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]);
+//! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]); with limited
+//!    visibility, each robot's observation, its group's sharing and its own ω̂
+//!    ([`crate::belief`]);
 //! 3. replanning of the robots whose remaining path is blocked ([`crate::planning`]);
 //! 4. collision search ([`crate::collision_search`]) and avoidance
 //!    ([`crate::avoidance`]) limited by the range ρ ([`crate::range`]);
-//! 5. the motion-control safety check ([`crate::motion`]);
+//! 5. the real map refuses moves into obstacles (surprises), then the motion-control safety
+//!    check ([`crate::motion`]);
 //! 6. the moves, arrivals and the step's metrics ([`crate::metrics`], [`crate::trace`]).
 
 use std::collections::BTreeMap;
@@ -16,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::analysis::EnvironmentAnalysis;
 use crate::avoidance::{AvoidanceSettings, CollisionAvoidance, Method};
+use crate::belief::{Knowledge, KnowledgeSettings};
 use crate::collision_search::{Collision, CollisionKind, CollisionSearch};
 use crate::config::Config;
 use crate::environment::DynamicEnvironment;
@@ -52,6 +56,8 @@ pub struct Simulation {
     search: CollisionSearch,
     avoidance: CollisionAvoidance,
     motion: MotionControl,
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    knowledge: Option<Knowledge>,
     dynamics: ChaCha8Rng,
     targets: Vec<Cell>,
     positions: Vec<Cell>,
@@ -75,6 +81,8 @@ pub struct Simulation {
     found: Vec<Collision>,
     failed: Vec<Collision>,
     ranks: Vec<usize>,
+    /// Each robot's range at this step.
+    ranges: Vec<Range>,
 }
 
 impl Simulation {
@@ -93,11 +101,27 @@ impl Simulation {
         let n = starts.len();
         let mut planner = TrajectoryPlanner::new(config.planner, grid.len());
         let mut no_path = vec![false; n];
+        let knowledge = config.limited_knowledge().then(|| {
+            Knowledge::new(
+                &grid,
+                &starts,
+                KnowledgeSettings {
+                    visibility: config.visibility,
+                    communication: config.communication,
+                    unseen: config.unseen_cells,
+                    estimate_window: config.estimate_window,
+                },
+            )
+        });
         let paths: Vec<Path> = starts
             .iter()
             .zip(&targets)
             .enumerate()
-            .map(|(k, (&s, &g))| match planner.plan(&grid, s, g) {
+            .map(|(k, (&s, &g))| {
+                let map = knowledge.as_ref().map_or(&grid, |kn| kn.belief(k));
+                (k, planner.plan(map, s, g), s)
+            })
+            .map(|(k, plan, s)| match plan {
                 Some(cells) => Path::new(0, cells),
                 None => {
                     no_path[k] = true;
@@ -130,6 +154,7 @@ impl Simulation {
                 yield_rule: config.yield_rule,
             }),
             motion: MotionControl::new(grid.len()),
+            knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             kept: vec![Vec::new(); n],
             no_path,
@@ -150,6 +175,7 @@ impl Simulation {
             found: Vec::new(),
             failed: Vec::new(),
             ranks: vec![0; n],
+            ranges: vec![Range::Unlimited; n],
             positions: starts,
             targets,
             grid,
@@ -176,6 +202,8 @@ impl Simulation {
             change_rate: self.config.change_rate,
             seed: self.config.seed,
             resolution: self.config.resolution,
+            visibility: radius(self.config.visibility),
+            communication: radius(self.config.communication),
         });
         self.trace = Some(trace);
         self
@@ -215,6 +243,11 @@ impl Simulation {
     pub fn kept_resolutions(&self, robot: usize) -> impl Iterator<Item = u32> + '_ {
         let now = self.now;
         self.kept[robot].iter().copied().filter(move |&t| t > now)
+    }
+
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    pub fn knowledge(&self) -> Option<&Knowledge> {
+        self.knowledge.as_ref()
     }
 
     /// The totals so far.
@@ -288,21 +321,37 @@ impl Simulation {
         }
         m.changed_obstacles = change.added.len() as u32;
 
-        // 2. Environment analysis.
+        // 2. Environment analysis; with limited visibility each robot observes its
+        // surroundings, its group shares, and it estimates ω̂ itself.
         m.omega_hat = self
             .analysis
             .observe(&change, self.environment.dynamic_count());
+        if let Some(kn) = &mut self.knowledge {
+            kn.observe(
+                t,
+                &self.grid,
+                &self.positions,
+                &change.added,
+                self.environment.dynamic_count(),
+            );
+            m.omega_hat = kn.mean_omega_hat();
+        }
 
         // 3. Replanning of blocked paths, and retries of robots without one.
         let planning = Instant::now();
         let mut replanned = Vec::new();
         for k in 0..n {
-            let blocked = !change.added.is_empty()
+            // The map the robot plans on: the true one, or its belief.
+            let map = self
+                .knowledge
+                .as_ref()
+                .map_or(&self.grid, |kn| kn.belief(k));
+            let blocked = (self.knowledge.is_some() || !change.added.is_empty())
                 && self
                     .search
                     .index()
                     .path(k as u32)
-                    .crosses(now, |c| self.grid.is_blocked(c));
+                    .crosses(now, |c| map.is_blocked(c));
             if !(blocked || self.no_path[k]) {
                 continue;
             }
@@ -311,7 +360,7 @@ impl Simulation {
                 replanned.push(k as u32);
             }
             let here = self.positions[k];
-            let path = match self.planner.plan(&self.grid, here, self.targets[k]) {
+            let path = match self.planner.plan(map, here, self.targets[k]) {
                 Some(cells) => {
                     self.no_path[k] = false;
                     Path::new(now, cells)
@@ -341,32 +390,57 @@ impl Simulation {
         self.timings.search_seconds += searching.elapsed().as_secs_f64();
         let mut found = std::mem::take(&mut self.found);
         found.clear();
-        found.extend(self.search.known().iter().copied());
+        found.extend(
+            self.search
+                .known()
+                .iter()
+                .filter(|c| self.knows(c))
+                .copied(),
+        );
         m.collisions_found = found.len() as u32;
         m.collisions_repeated = found
             .iter()
             .filter(|c| self.previous_found.binary_search(c).is_ok())
             .count() as u32;
-        let range = self.config.policy.range(
-            m.omega_hat,
-            self.config.change_rate,
-            &self.config.range_table,
-            &self.config.window_table,
-        );
-        for kept in &mut self.kept {
+        let c = &self.config;
+        for k in 0..n {
+            let omega_hat = self
+                .knowledge
+                .as_ref()
+                .map_or(m.omega_hat, |kn| kn.omega_hat(k));
+            self.ranges[k] =
+                c.policy
+                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
+        }
+        for (kept, &range) in self.kept.iter_mut().zip(&self.ranges) {
             kept.retain(|&u| u > now);
             trim_kept(range, kept);
         }
         if self.config.resolution {
-            self.avoid(range, now, &mut m);
+            self.avoid(now, &mut m);
         } else {
             self.predict();
         }
 
-        // 5. Motion control: the one-step safety check.
+        // 5. The real map refuses a move into an obstacle the robot did not know of (a
+        // surprise: it waits, learns the cell, and replans at the next step); then motion
+        // control, the one-step safety check.
+        let mut surprised = Vec::new();
         for k in 0..n {
             self.next[k] = self.search.index().position(k as u32, t);
+            if self.grid.is_blocked(self.next[k]) {
+                if let Some(kn) = &mut self.knowledge {
+                    kn.bump(k, self.next[k], t);
+                }
+                self.next[k] = self.positions[k];
+                let mut path = self.search.index().path(k as u32).clone();
+                path.wait_at(now);
+                self.search.set_path(k as u32, path);
+                self.dirty[k] = true;
+                surprised.push(k as u32);
+            }
         }
+        m.surprises = surprised.len() as u32;
         let held = if self.config.resolution {
             let held = self
                 .motion
@@ -406,7 +480,7 @@ impl Simulation {
         self.now = t;
 
         if self.trace.is_some() {
-            self.record(&m, &change, range, &found, &held, &replanned);
+            self.record(&m, &change, &found, &held, &replanned, &surprised);
         }
         std::mem::swap(&mut self.previous_found, &mut found);
         self.found = found;
@@ -416,7 +490,7 @@ impl Simulation {
     }
 
     /// Resolve, earliest first, every known collision inside some party's range.
-    fn avoid(&mut self, range: Range, now: u32, m: &mut StepMetrics) {
+    fn avoid(&mut self, now: u32, m: &mut StepMetrics) {
         let n = self.positions.len();
         let budget = self.config.max_calls_per_robot as usize * n.max(1);
         let mut failed = std::mem::take(&mut self.failed);
@@ -428,16 +502,24 @@ impl Simulation {
                 .search
                 .known()
                 .iter()
-                .find(|c| failed.binary_search(c).is_err() && self.in_range(range, now, c))
+                .find(|c| {
+                    failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
+                })
                 .copied();
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
                 break;
             }
             m.cs += 1;
+            // With limited visibility, the resolution is worked out on the belief of the
+            // collision's first robot (both share it when they are in one group).
+            let map = self
+                .knowledge
+                .as_ref()
+                .map_or(&self.grid, |kn| kn.belief(c.robots.0 as usize));
             match self
                 .avoidance
-                .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
+                .resolve(map, self.search.index(), &self.targets, &c, now)
             {
                 Some(res) => {
                     match res.method {
@@ -453,7 +535,7 @@ impl Simulation {
                         let kept = &mut self.kept[k as usize];
                         let at = kept.partition_point(|&t| t <= c.time);
                         kept.insert(at, c.time);
-                        trim_kept(range, kept);
+                        trim_kept(self.ranges[k as usize], kept);
                     }
                 }
                 None => {
@@ -467,19 +549,34 @@ impl Simulation {
             .search
             .known()
             .iter()
-            .filter(|c| self.in_range(range, now, c))
+            .filter(|c| self.knows(c) && self.in_range(now, c))
             .count() as u32;
         self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
 
-    /// Whether collision `c` lies within the horizon h_k of one of its two robots.
-    fn in_range(&self, range: Range, now: u32, c: &Collision) -> bool {
+    /// Whether collision `c` lies within the horizon h_k of one of its two robots (counting
+    /// the collisions each robot knows of).
+    fn in_range(&self, now: u32, c: &Collision) -> bool {
         [c.robots.0, c.robots.1].into_iter().any(|k| {
-            let found = self.search.collisions_of(k).iter().map(|c| c.time);
+            let found = self
+                .search
+                .collisions_of(k)
+                .iter()
+                .filter(|c| self.knows(c))
+                .map(|c| c.time);
+            let range = self.ranges[k as usize];
             c.time <= horizon(range, now, &self.kept[k as usize], found)
         })
+    }
+
+    /// Whether the robots of collision `c` know each other (always, with global knowledge):
+    /// a collision with a robot one does not know of is invisible to the collision search.
+    fn knows(&self, c: &Collision) -> bool {
+        self.knowledge
+            .as_ref()
+            .is_none_or(|kn| kn.knows(c.robots.0, c.robots.1))
     }
 
     /// Stage 1: record each robot's predicted collisions with their rank on its path.
@@ -487,7 +584,14 @@ impl Simulation {
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.
+        let knowledge = &self.knowledge;
         for c in self.search.known() {
+            if knowledge
+                .as_ref()
+                .is_some_and(|kn| !kn.knows(c.robots.0, c.robots.1))
+            {
+                continue;
+            }
             for r in [c.robots.0, c.robots.1] {
                 let k = r as usize;
                 ranks[k] += 1;
@@ -525,10 +629,10 @@ impl Simulation {
         &mut self,
         m: &StepMetrics,
         change: &crate::environment::MapChange,
-        range: Range,
         found: &[Collision],
         held: &[u32],
         replanned: &[u32],
+        surprised: &[u32],
     ) {
         let grid = &self.grid;
         let xy = |c: Cell| xy(grid, c);
@@ -539,7 +643,7 @@ impl Simulation {
             self.positions.iter().map(|&c| xy(c)).collect(),
         );
         step.omega_hat = Some(m.omega_hat);
-        step.range = Some(vec![range.rho(); self.positions.len()]);
+        step.range = Some(self.ranges.iter().map(|r| r.rho()).collect());
         step.cs = Some(u64::from(m.cs));
         step.cf = Some(u64::from(m.cf));
         step.collisions = found
@@ -554,6 +658,11 @@ impl Simulation {
             .collect();
         step.safety_waits = held.to_vec();
         step.replans = replanned.to_vec();
+        step.surprises = surprised.to_vec();
+        if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
+            step.groups = Some(kn.groups().to_vec());
+            step.views = Some((0..self.positions.len()).map(|k| kn.view(k)).collect());
+        }
         if self.config.record_plans {
             let now = self.now;
             step.plans = Some(
@@ -568,6 +677,14 @@ impl Simulation {
         if let Some(trace) = &mut self.trace {
             trace.steps.push(step);
         }
+    }
+}
+
+/// A radius for the trace's header: its cells, or `None` when global.
+fn radius(r: crate::belief::Radius) -> Option<f64> {
+    match r {
+        crate::belief::Radius::Global => None,
+        crate::belief::Radius::Cells(v) => Some(v),
     }
 }
 

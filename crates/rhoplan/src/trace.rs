@@ -4,7 +4,8 @@
 //! changes (which happen before the step's moves) and every robot's cell after the moves.
 //! That is enough to check a run on its own ([`crate::validation`]) and to replay it. Optional
 //! fields carry what a display needs: ω̂, ρ, the collisions found, the safety waits and the
-//! planned remaining paths. `docs/trace-format.md` documents the format for other tools.
+//! planned remaining paths, and with limited visibility the surprises, each robot's group and
+//! the cells it saw. `docs/trace-format.md` documents the format for other tools.
 //!
 //! Coordinates are `[x, y]`: x the column, y the row, origin top-left (as MovingAI).
 
@@ -63,6 +64,12 @@ pub struct TraceInfo {
     pub seed: u64,
     /// Whether collision avoidance and the safety check were on (off in stage 1).
     pub resolution: bool,
+    /// The visibility radius R_v in cells, when limited (absent: global knowledge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visibility: Option<f64>,
+    /// The communication radius R_c in cells, when limited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub communication: Option<f64>,
 }
 
 /// One step t: obstacle changes, then moves.
@@ -102,6 +109,18 @@ pub struct TraceStep {
     /// (recorded only when asked for: it makes traces large).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plans: Option<Vec<Vec<Xy>>>,
+    /// Robots whose move was refused at this step because their next cell was an obstacle
+    /// they did not know of (limited visibility only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub surprises: Vec<u32>,
+    /// Each robot's communication group at this step: the smallest robot index of its group
+    /// (recorded on request, limited visibility only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Vec<u32>>,
+    /// The cells each robot saw at this step, before its move, as row spans
+    /// `[y, x_first, x_last]` (recorded on request, limited visibility only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub views: Option<Vec<Vec<[u32; 3]>>>,
 }
 
 /// A collision found on the planned paths.
@@ -152,6 +171,9 @@ impl TraceStep {
             safety_waits: Vec::new(),
             replans: Vec::new(),
             plans: None,
+            surprises: Vec::new(),
+            groups: None,
+            views: None,
         }
     }
 }

@@ -14,8 +14,9 @@
 //!   (two robots on one cell) and no swap collision (two robots exchanging cells);
 //! - the optional fields when present: one range per robot, one planned path per robot that
 //!   starts at the robot's position, stays in the map and moves at most one cell at a time,
-//!   and robot indices in `safety_waits`, `replans` and `collisions` below the robot count
-//!   (the two robots of a collision distinct).
+//!   robot indices in `safety_waits`, `replans`, `surprises`, `groups` and `collisions` below
+//!   the robot count (the two robots of a collision distinct), one group and one view per
+//!   robot, and view spans `[y, x_first, x_last]` inside the map with `x_first ≤ x_last`.
 //!
 //! The validator shares no code and no bookkeeping with the planner or the simulator: it uses
 //! only the [`crate::trace`] types and rebuilds the map and the robots' cells with its own
@@ -133,6 +134,8 @@ pub enum CellField {
     Plan,
     /// The `cell` of one of a step's `collisions`.
     Collision,
+    /// A span of a step's `views` (the span's first and last cell).
+    View,
 }
 
 impl fmt::Display for CellField {
@@ -146,6 +149,7 @@ impl fmt::Display for CellField {
             Self::Position => "position",
             Self::Plan => "plan",
             Self::Collision => "collision",
+            Self::View => "view",
         })
     }
 }
@@ -159,6 +163,10 @@ pub enum RobotList {
     Replans,
     /// `collisions` (its `robots` pair).
     Collisions,
+    /// `surprises`.
+    Surprises,
+    /// `groups` (a group id).
+    Groups,
 }
 
 impl fmt::Display for RobotList {
@@ -167,6 +175,8 @@ impl fmt::Display for RobotList {
             Self::SafetyWaits => "safety_waits",
             Self::Replans => "replans",
             Self::Collisions => "collisions",
+            Self::Surprises => "surprises",
+            Self::Groups => "groups",
         })
     }
 }
@@ -332,6 +342,15 @@ pub enum ViolationKind {
         /// The number of entries.
         found: usize,
     },
+    /// The step's `groups` or `views` do not have one entry per robot. No robot.
+    ViewCount {
+        /// `groups` or `views`.
+        list: &'static str,
+        /// The robot count.
+        expected: usize,
+        /// The number of entries.
+        found: usize,
+    },
     /// The step's `plans` do not have one path per robot. No robot.
     PlanCount {
         /// The robot count.
@@ -466,6 +485,13 @@ impl fmt::Display for ViolationKind {
             ),
             Self::RangeCount { expected, found } => {
                 write!(f, "range has {found} entries for {expected} robots")
+            }
+            Self::ViewCount {
+                list,
+                expected,
+                found,
+            } => {
+                write!(f, "{list} has {found} entries for {expected} robots")
             }
             Self::PlanCount { expected, found } => {
                 write!(f, "plans has {found} paths for {expected} robots")
@@ -907,6 +933,39 @@ fn check_optional(trace: &Trace, s: usize, bounds: &Bounds, positions: &[Xy], ou
             );
         }
     }
+    for (list, len) in [
+        ("groups", step.groups.as_ref().map(Vec::len)),
+        ("views", step.views.as_ref().map(Vec::len)),
+    ] {
+        if let Some(found) = len.filter(|&l| l != n) {
+            out.push(
+                at,
+                None,
+                ViolationKind::ViewCount {
+                    list,
+                    expected: n,
+                    found,
+                },
+            );
+        }
+    }
+    for (k, view) in step.views.iter().flatten().enumerate().take(n) {
+        for &[y, x0, x1] in view {
+            for cell in [[x0, y], [x1, y]] {
+                if bounds.index(cell).is_none() || x0 > x1 {
+                    out.push(
+                        at,
+                        Some(k),
+                        ViolationKind::OutOfBounds {
+                            field: CellField::View,
+                            cell,
+                        },
+                    );
+                    break;
+                }
+            }
+        }
+    }
     if let Some(plans) = &step.plans {
         if plans.len() != n {
             out.push(
@@ -968,6 +1027,12 @@ fn check_optional(trace: &Trace, s: usize, bounds: &Bounds, positions: &[Xy], ou
     }
     for &r in &step.replans {
         index_check(RobotList::Replans, r);
+    }
+    for &r in &step.surprises {
+        index_check(RobotList::Surprises, r);
+    }
+    for &r in step.groups.iter().flatten() {
+        index_check(RobotList::Groups, r);
     }
     for c in &step.collisions {
         for &r in &c.robots {
@@ -1687,6 +1752,38 @@ mod tests {
     }
 
     #[test]
+    fn views_and_groups() {
+        let mut t = valid();
+        t.steps[1].groups = Some(vec![0, 0, 2, 2]);
+        t.steps[1].views = Some(vec![vec![[0, 0, 2], [1, 0, 4]], vec![], vec![], vec![]]);
+        assert!(validate(&t).is_valid());
+        t.steps[1].groups = Some(vec![0]);
+        assert_only(
+            &t,
+            v(
+                Some(2),
+                None,
+                ViolationKind::ViewCount {
+                    list: "groups",
+                    expected: 4,
+                    found: 1,
+                },
+            ),
+        );
+        let mut t = valid();
+        t.steps[1].views = Some(vec![vec![[3, 2, 5]], vec![[0, 3, 1]], vec![], vec![]]);
+        let report = validate(&t);
+        assert_eq!(report.violations.len(), 2, "{report}");
+        assert!(report.violations.iter().all(|x| matches!(
+            x.kind,
+            ViolationKind::OutOfBounds {
+                field: CellField::View,
+                ..
+            }
+        )));
+    }
+
+    #[test]
     fn robot_index() {
         let mut t = valid();
         t.steps[1].safety_waits = vec![4];
@@ -1711,6 +1808,32 @@ mod tests {
                 ViolationKind::RobotIndex {
                     list: RobotList::Replans,
                     index: 7,
+                },
+            ),
+        );
+        let mut t = valid();
+        t.steps[1].surprises = vec![4];
+        assert_only(
+            &t,
+            v(
+                Some(2),
+                None,
+                ViolationKind::RobotIndex {
+                    list: RobotList::Surprises,
+                    index: 4,
+                },
+            ),
+        );
+        let mut t = valid();
+        t.steps[1].groups = Some(vec![0, 0, 2, 9]);
+        assert_only(
+            &t,
+            v(
+                Some(2),
+                None,
+                ViolationKind::RobotIndex {
+                    list: RobotList::Groups,
+                    index: 9,
                 },
             ),
         );
