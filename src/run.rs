@@ -22,6 +22,10 @@ pub struct RunArgs {
     /// Record every robot's planned remaining path in the trace (large).
     #[arg(long, requires = "trace")]
     pub record_plans: bool,
+    /// Record each robot's communication group and the cells it saw at every step in the
+    /// trace (with a limited --visibility; `render --fov` and the HTML replay show them).
+    #[arg(long)]
+    pub record_views: bool,
     /// Write the run's totals (JSON) here.
     #[arg(long, value_name = "FILE")]
     pub metrics: Option<PathBuf>,
@@ -61,6 +65,18 @@ pub fn run(args: RunArgs) -> CliResult {
         source,
     } = load(&args.scenario)?;
     config.record_plans = args.record_plans;
+    config.record_views |= args.record_views;
+    if args.record_views && !config.limited_knowledge() {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--record-views needs a limited --visibility (with global knowledge every robot sees \
+             every cell)"
+        )));
+    }
+    if args.record_views && args.trace.is_none() && args.view.is_none() {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--record-views needs --trace or --view"
+        )));
+    }
     let mut sim = Simulation::new(&config, scenario).map_err(CliError::input)?;
     if args.trace.is_some() || args.view.is_some() {
         sim = sim.with_trace();
@@ -132,6 +148,18 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
         m.replans,
         m.safety_waits
     );
+    if config.limited_knowledge() {
+        println!(
+            "  limited knowledge: visibility {}, communication {}, unseen cells {}; surprises {}",
+            config.visibility,
+            config.communication,
+            match config.unseen_cells {
+                rhoplan::belief::UnseenCells::Initial => "as at t = 0",
+                rhoplan::belief::UnseenCells::Free => "free",
+            },
+            m.surprises
+        );
+    }
     println!(
         "  executed collisions {}{}",
         m.executed_collisions,

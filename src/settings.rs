@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use clap::Args;
+use rhoplan::belief::{Radius, UnseenCells};
 use rhoplan::config::Config;
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
@@ -72,6 +73,18 @@ pub struct ScenarioFlags {
     /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
     #[arg(long)]
     pub no_resolution: bool,
+    /// Visibility radius in cells (Euclidean), or global [default: global, the paper's 80
+    /// cells on 50×50]. Limited, each robot plans on its own belief of the map.
+    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    pub visibility: Option<Radius>,
+    /// Communication radius in cells, or global [default: global]: robots within it, and
+    /// their whole connected group, share beliefs and paths (matters with a limited
+    /// visibility).
+    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    pub communication: Option<Radius>,
+    /// What a robot believes of a cell it never saw: initial (as at t = 0) or free.
+    #[arg(long, value_name = "HOW", value_parser = parse_unseen)]
+    pub unseen_cells: Option<UnseenCells>,
 }
 
 /// Parse `WxH`.
@@ -86,6 +99,16 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
         }
     };
     Ok((side(w)?, side(h)?))
+}
+
+/// Parse a visibility or communication radius: cells ≥ 0, or `global`.
+pub fn parse_radius(s: &str) -> Result<Radius, String> {
+    s.parse()
+        .map_err(|e: rhoplan::belief::RadiusError| e.to_string())
+}
+
+fn parse_unseen(s: &str) -> Result<UnseenCells, String> {
+    parse_enum(s, "unseen-cells rule", "initial or free")
 }
 
 /// Parse a range policy.
@@ -256,6 +279,9 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(seed => seed);
     take!(planner => planner);
     take!(dynamic_share => dynamic_share);
+    take!(visibility => visibility);
+    take!(communication => communication);
+    take!(unseen_cells => unseen_cells);
     if flags.assignment.is_some() {
         config.assignment = flags.assignment;
     }
@@ -275,6 +301,8 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
             "dynamic_share" => flags.dynamic_share.is_some(),
             "steps" => flags.steps.is_some(),
             "width/height" => flags.size.is_some(),
+            "visibility" => flags.visibility.is_some(),
+            "communication" => flags.communication.is_some(),
             _ => false,
         };
         let place = match (&flags.config, from_flag) {

@@ -10,6 +10,7 @@ mod exec;
 mod plots;
 mod report;
 mod store;
+mod sweep;
 mod tables;
 
 use std::path::{Path, PathBuf};
@@ -22,7 +23,8 @@ use rhoplan::experiments::{
 };
 
 use crate::error::{CliError, CliResult};
-use crate::settings::parse_size;
+use crate::settings::{parse_radius, parse_size};
+use rhoplan::belief::Radius;
 
 use self::exec::Runner;
 use self::store::{Line, RunLog};
@@ -81,6 +83,19 @@ pub struct PaperArgs {
     /// Run only shard K of N of the run list; combine the shards with `rhoplan merge`.
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     pub shard: Option<Shard>,
+    /// Visibility radius of the robots in every run, in cells, or global [default: global,
+    /// Table I's 80 cells on 50×50]. Limited, each robot plans on its own belief of the map.
+    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    pub visibility: Option<Radius>,
+    /// Communication radius of the robots in every run, in cells, or global [default: global].
+    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    pub communication: Option<Radius>,
+    /// Rerun the study once per radius, comma-separated (cells ≥ 0 or global), each into
+    /// DIR/radius-R, then write DIR/radius-sweep.csv and the figure radius-sweep.svg/.png
+    /// (cs, safety waits and surprises against the radius, one line per policy). The radius
+    /// applies to visibility and communication alike, except one fixed by its own flag.
+    #[arg(long, value_name = "LIST", value_parser = sweep::parse_radii, conflicts_with = "shard")]
+    pub radius_sweep: Option<sweep::Radii>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -195,6 +210,8 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
             .policies
             .as_ref()
             .map_or_else(StudyPolicy::defaults, |p| p.0.clone()),
+        visibility: args.visibility.unwrap_or_default(),
+        communication: args.communication.unwrap_or_default(),
     };
     study
         .validate()
@@ -222,6 +239,9 @@ struct Options {
 
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
+    if let Some(radii) = &args.radius_sweep {
+        return sweep::sweep(&args, radii);
+    }
     let started = Instant::now();
     let study = study_of(&args)?;
     let options = Options {
@@ -237,7 +257,7 @@ pub fn paper(args: PaperArgs) -> CliResult {
         store::start(&args.out, &study, args.shard)?;
         Vec::new()
     };
-    execute(&args.out, &study, args.shard, done, options, started)
+    execute(&args.out, &study, args.shard, done, options, started).map(drop)
 }
 
 /// `rhoplan merge`.
@@ -253,10 +273,11 @@ pub fn merge(args: MergeArgs) -> CliResult {
     store::prepare_dir(&args.out)?;
     store::start(&args.out, &study, None)?;
     store::rewrite(&args.out, &lines)?;
-    execute(&args.out, &study, None, lines, options, started)
+    execute(&args.out, &study, None, lines, options, started).map(drop)
 }
 
-/// Run what is left of the study (or shard) in `out`, then write its files.
+/// Run what is left of the study (or shard) in `out`, then write its files; returns every
+/// finished run.
 fn execute(
     out: &Path,
     study: &Study,
@@ -264,7 +285,7 @@ fn execute(
     mut done: Vec<Line>,
     options: Options,
     started: Instant,
-) -> CliResult {
+) -> CliResult<Vec<Line>> {
     let runner = Runner::new(options.threads, options.quiet, options.stop_after)?;
     let before = done.len();
     let planned = study.shard_runs(shard);
@@ -316,7 +337,7 @@ fn execute(
                  adaptive-derived policy, which needs all of stage 1)"
             );
         }
-        return Ok(());
+        return Ok(done);
     }
     let records: Vec<_> = done.iter().map(|l| (l.key, &l.record)).collect();
     let stage1 = Stage1::from_records(study, records.iter().copied());
@@ -364,7 +385,7 @@ fn execute(
             "{executed} executed collisions in stage 2 (must be 0): see runs.jsonl"
         )));
     }
-    Ok(())
+    Ok(done)
 }
 
 #[cfg(test)]

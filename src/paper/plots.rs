@@ -4,7 +4,9 @@
 //!   rates ω < 5 %, b: high rates ω ≥ 5 %), the lowest and highest ω bold (the paper's Fig. 4);
 //! - `fig5`: the same for the repeated collisions per step (Fig. 5);
 //! - `fig6`: mean cs per run against ω, one line per policy, with 95 % intervals (Fig. 6);
-//! - `fig6-cf`: the same for cf.
+//! - `fig6-cf`: the same for cf;
+//! - `radius-sweep` (with `--radius-sweep`): cs, safety waits and surprises per run against the
+//!   visibility/communication radius, three panels, one line per policy, 95 % intervals.
 //!
 //! ω is on a categorical axis (equal spacing, labelled by the study's rates) because the
 //! rates span 0.04 to 60. The y axis of fig6 is logarithmic when the means span more than
@@ -116,6 +118,12 @@ enum Figure<'a> {
         study: &'a Study,
         lines: &'a [CallLine],
     },
+    /// The radius sweep: one panel per metric against the radius.
+    Radii {
+        title: &'a str,
+        labels: &'a [String],
+        panels: &'a [(&'a str, Vec<CallLine>)],
+    },
 }
 
 impl Figure<'_> {
@@ -132,6 +140,11 @@ impl Figure<'_> {
                 study,
                 lines,
             } => draw_calls(root, title, y_desc, study, lines),
+            Figure::Radii {
+                title,
+                labels,
+                panels,
+            } => draw_radii(root, title, labels, panels),
         }
     }
 }
@@ -542,6 +555,156 @@ impl CallChart<'_> {
         }
         Ok(())
     }
+}
+
+/// Size of the radius-sweep figure, in pixels.
+const RADII: (u32, u32) = (1500, 560);
+
+/// Write `radius-sweep.svg` and `.png`.
+pub fn write_sweep(
+    out: &Path,
+    study: &Study,
+    radii: &[rhoplan::belief::Radius],
+    rows: &[super::sweep::SweepRow],
+) -> CliResult {
+    ensure_registered();
+    let labels: Vec<String> = radii.iter().map(|&r| super::sweep::label(r)).collect();
+    let panels: Vec<(&str, Vec<CallLine>)> = super::sweep::SWEPT
+        .iter()
+        .map(|&(metric, desc)| {
+            let lines = study
+                .policies
+                .iter()
+                .enumerate()
+                .map(|(p, &policy)| CallLine {
+                    label: policy.label(),
+                    policy,
+                    points: rows
+                        .iter()
+                        .filter(|r| r.policy == p)
+                        .filter_map(|r| {
+                            let i = r.metric(metric)?;
+                            let m = i.mean?;
+                            Some((r.radius, m, i.low().unwrap_or(m), i.high().unwrap_or(m)))
+                        })
+                        .collect(),
+                })
+                .collect();
+            (desc, lines)
+        })
+        .collect();
+    let title = format!(
+        "Limited visibility and communication — per run against the radius (mean over every \
+         ω and {} runs per ω, 95 % interval)",
+        study.sims
+    );
+    save(
+        out,
+        "radius-sweep",
+        RADII,
+        &Figure::Radii {
+            title: &title,
+            labels: &labels,
+            panels: &panels,
+        },
+    )
+}
+
+/// The radius sweep: three panels side by side (linear y from 0), a legend on the right.
+fn draw_radii<DB: DrawingBackend>(
+    root: &Area<DB>,
+    title: &str,
+    labels: &[String],
+    panels: &[(&str, Vec<CallLine>)],
+) -> anyhow::Result<()> {
+    let root = root
+        .titled(title, (FAMILY, 20).into_font())
+        .map_err(drawing)?;
+    let (plots, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 230);
+    let areas = plots.split_evenly((1, panels.len().max(1)));
+    let n = labels.len();
+    for (area, (y_desc, lines)) in areas.iter().zip(panels) {
+        let hi = lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(|p| p.3.max(p.1)))
+            .fold(0.0, f64::max)
+            .max(1.0);
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..hi * 1.08)
+            .map_err(drawing)?;
+        let x_label = |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
+                labels[i as usize].clone()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc("radius, cells (categorical axis)")
+            .y_desc(*y_desc)
+            .x_labels(n)
+            .x_label_formatter(&x_label)
+            .y_label_formatter(&|v| tick_text(*v))
+            .label_style((FAMILY, 13))
+            .axis_desc_style((FAMILY, 15))
+            .bold_line_style(RGBColor(222, 222, 222))
+            .light_line_style(WHITE)
+            .draw()
+            .map_err(drawing)?;
+        let count = lines.len();
+        for (i, line) in lines.iter().enumerate() {
+            let color = policy_color(line.policy, i);
+            let dx = if count > 1 {
+                (i as f64 / (count - 1) as f64 - 0.5) * 0.24
+            } else {
+                0.0
+            };
+            let pts: Vec<(f64, f64)> = line.points.iter().map(|p| (p.0 as f64 + dx, p.1)).collect();
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                .map_err(drawing)?;
+            chart
+                .draw_series(line.points.iter().map(|p| {
+                    ErrorBar::new_vertical(p.0 as f64 + dx, p.2, p.1, p.3, color.stroke_width(1), 6)
+                }))
+                .map_err(drawing)?;
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(drawing)?;
+        }
+    }
+    let font = (FAMILY, 15).into_font();
+    legend
+        .draw(&Text::new(
+            "policy",
+            (10, 30),
+            font.clone().style(FontStyle::Bold),
+        ))
+        .map_err(drawing)?;
+    for (i, line) in panels
+        .first()
+        .map_or(&[][..], |p| &p.1[..])
+        .iter()
+        .enumerate()
+    {
+        let color = policy_color(line.policy, i);
+        let y0 = 60 + 26 * i as i32;
+        legend
+            .draw(&PathElement::new(
+                vec![(10, y0), (40, y0)],
+                color.stroke_width(2),
+            ))
+            .map_err(drawing)?;
+        legend
+            .draw(&Text::new(line.label.clone(), (48, y0 - 8), font.clone()))
+            .map_err(drawing)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -133,14 +133,34 @@ fn report(
     writeln!(r, "| simulations per setting | {} | 50 |", study.sims)?;
     writeln!(r, "| master seed | {} | – |", study.seed)?;
     writeln!(r, "| θ of the derived table | {} | – |", study.theta)?;
+    let limited = !study.visibility.is_global();
+    if limited {
+        writeln!(r, "| visibility radius | {} cells | 80 |", study.visibility)?;
+        writeln!(r, "| communication radius | {} | 80 |", study.communication)?;
+    }
     writeln!(r)?;
+    if limited {
+        writeln!(
+            r,
+            "Knowledge is limited: each robot plans on its own belief of the map (the cells \
+             within its visibility radius, shared in its communication group) and acts only on \
+             collisions with robots it knows (docs/visibility.md). `surprises` counts the moves \
+             the real map refused; stage2.csv has their columns at the end."
+        )?;
+        writeln!(r)?;
+    }
     writeln!(
         r,
-        "Visibility and communication cover the whole map (radius 80 in the paper). Each run's \
+        "{}Each run's \
          seed comes from the master seed, ω and the simulation number only, so stage 1 and \
          every policy of stage 2 see the same maps, starts, targets and obstacle motion. \
          Intervals are 95 % t-intervals over the simulations (mean ± t(0.975, n−1)·s/√n). \
-         Low rates are ω < {HIGH_RATE} (the paper's ω ≤ 4), high rates ω ≥ {HIGH_RATE}."
+         Low rates are ω < {HIGH_RATE} (the paper's ω ≤ 4), high rates ω ≥ {HIGH_RATE}.",
+        if limited {
+            ""
+        } else {
+            "Visibility and communication cover the whole map (radius 80 in the paper). "
+        }
     )?;
     writeln!(r)?;
     writeln!(r, "Stage-2 policies:")?;

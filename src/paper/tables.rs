@@ -106,6 +106,12 @@ fn write_stage2(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult {
         header.extend([format!("{m}_mean"), format!("{m}_lo"), format!("{m}_hi")]);
     }
     header.push("makespan_runs".into());
+    // With limited knowledge, the surprises too (global knowledge has none: the file keeps
+    // the columns it always had).
+    let limited = !study.visibility.is_global();
+    if limited {
+        header.extend(strings(&["surprises_mean", "surprises_lo", "surprises_hi"]));
+    }
     csv_file(
         &out.join("stage2.csv"),
         &header,
@@ -121,6 +127,9 @@ fn write_stage2(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult {
                 }
             }
             r.push(row.makespan.n.to_string());
+            if limited {
+                r.extend(interval(&row.surprises));
+            }
             r
         }),
     )

@@ -199,7 +199,10 @@ pub struct Knowledge {
     analysis: Vec<EnvironmentAnalysis>,
     omega_hat: Vec<f64>,
     spans: Vec<Span>,
+    old_spans: Vec<Span>,
     members: Vec<Vec<usize>>,
+    /// Scratch of the merge: per cell, the newest stamp in the group and what it saw.
+    best: Vec<(u32, bool)>,
 }
 
 impl Knowledge {
@@ -228,7 +231,9 @@ impl Knowledge {
             analysis: vec![EnvironmentAnalysis::new(settings.estimate_window); n],
             omega_hat: vec![0.0; n],
             spans: Vec::new(),
+            old_spans: Vec::new(),
             members: Vec::new(),
+            best: Vec::new(),
         };
         for (robot, &start) in positions.iter().enumerate() {
             k.look(robot, truth, start, 0, None);
@@ -345,21 +350,40 @@ impl Knowledge {
     ) -> u64 {
         let v = self.settings.visibility;
         let mut spans = std::mem::take(&mut self.spans);
+        let mut old = std::mem::take(&mut self.old_spans);
         disk(v, truth, here, &mut spans);
+        old.clear();
+        if let Some(b) = before {
+            disk(v, truth, b, &mut old);
+        }
         let belief = &mut self.beliefs[robot];
         let seen = &mut self.seen[robot];
         let mut watched = 0;
         for &[y, x0, x1] in &spans {
-            for x in x0..=x1 {
-                let c = truth.cell(x, y);
-                belief.set_blocked(c, truth.is_blocked(c));
-                seen[c as usize] = t + 1;
-                if before.is_some_and(|b| v.links(truth, b, c)) {
-                    watched += 1;
+            let row = truth.cell(0, y) as usize;
+            let (a, b) = (row + x0 as usize, row + x1 as usize);
+            seen[a..=b].fill(t + 1);
+            // A row usually holds no change: compare it whole first.
+            if truth.blocked_cells()[a..=b] != belief.blocked_cells()[a..=b] {
+                for c in a as Cell..=b as Cell {
+                    belief.set_blocked(c, truth.is_blocked(c));
+                }
+            }
+            // The cells of this row also seen from `before`: the overlap of the two spans (the
+            // old disk's rows are consecutive).
+            let old_row = old
+                .first()
+                .and_then(|first| y.checked_sub(first[0]))
+                .and_then(|i| old.get(i as usize));
+            if let Some(&[_, p0, p1]) = old_row {
+                let (lo, hi) = (x0.max(p0), x1.min(p1));
+                if lo <= hi {
+                    watched += u64::from(hi - lo + 1);
                 }
             }
         }
         self.spans = spans;
+        self.old_spans = old;
         watched
     }
 
@@ -400,28 +424,36 @@ impl Knowledge {
                     self.groups[i] == self.groups[j] || v.links(grid, positions[i], positions[j]);
             }
         }
+        // Per cell, the group's newest observation (the first member holding it, in index
+        // order: observations of one time agree, they saw the same true map), then every
+        // member takes it where its own is older.
+        let mut best = std::mem::take(&mut self.best);
         for members in &self.members {
             if members.len() < 2 {
                 continue;
             }
-            for cell in 0..grid.len() {
-                let best = members
-                    .iter()
-                    .copied()
-                    .max_by_key(|&k| (self.seen[k][cell], std::cmp::Reverse(k)))
-                    .unwrap_or(members[0]);
-                let (stamp, blocked) = (
-                    self.seen[best][cell],
-                    self.beliefs[best].is_blocked(cell as Cell),
-                );
-                for &k in members {
-                    if self.seen[k][cell] < stamp {
-                        self.seen[k][cell] = stamp;
-                        self.beliefs[k].set_blocked(cell as Cell, blocked);
+            best.clear();
+            best.resize(grid.len(), (0, false));
+            for &k in members {
+                let (seen, belief) = (&self.seen[k], &self.beliefs[k]);
+                for (cell, (b, &stamp)) in best.iter_mut().zip(seen).enumerate() {
+                    if stamp > b.0 {
+                        *b = (stamp, belief.is_blocked(cell as Cell));
+                    }
+                }
+            }
+            for &k in members {
+                let (seen, belief) = (&mut self.seen[k], &mut self.beliefs[k]);
+                for (cell, (&(stamp, blocked), own)) in best.iter().zip(seen.iter_mut()).enumerate()
+                {
+                    if *own < stamp {
+                        *own = stamp;
+                        belief.set_blocked(cell as Cell, blocked);
                     }
                 }
             }
         }
+        self.best = best;
     }
 }
 

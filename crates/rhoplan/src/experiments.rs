@@ -36,6 +36,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+use crate::belief::Radius;
 use crate::config::Config;
 use crate::metrics::{RunMetrics, Timings, RANKS};
 use crate::range::{OmegaSource, RangeError, RangePolicy, RangeTable, WindowSize};
@@ -298,6 +299,13 @@ pub struct Study {
     pub theta: f64,
     /// The stage-2 policies, in the order of the tables.
     pub policies: Vec<StudyPolicy>,
+    /// The robots' visibility radius in every run (default global: the paper's Table I, 80
+    /// cells on 50×50; see [`crate::belief`]).
+    #[serde(default, skip_serializing_if = "Radius::is_global")]
+    pub visibility: Radius,
+    /// The robots' communication radius in every run (default global).
+    #[serde(default, skip_serializing_if = "Radius::is_global")]
+    pub communication: Radius,
 }
 
 impl Default for Study {
@@ -314,6 +322,8 @@ impl Default for Study {
             seed: 1,
             theta: DEFAULT_THETA,
             policies: StudyPolicy::defaults(),
+            visibility: c.visibility,
+            communication: c.communication,
         }
     }
 }
@@ -397,6 +407,8 @@ impl Study {
             change_rate: omega,
             steps: self.steps,
             seed,
+            visibility: self.visibility,
+            communication: self.communication,
             ..Config::default()
         }
     }
@@ -666,6 +678,8 @@ impl Study {
             seed,
             theta,
             policies,
+            visibility,
+            communication,
         } = other;
         self.width == *width
             && self.height == *height
@@ -678,6 +692,8 @@ impl Study {
             && self.seed == *seed
             && same_rate(self.theta, *theta)
             && self.policies == *policies
+            && self.visibility == *visibility
+            && self.communication == *communication
     }
 
     /// The index of the `none` policy (the baseline of the reduction factors), if studied.
@@ -1098,6 +1114,9 @@ pub struct Stage2Row {
     pub sum_of_path_lengths: Interval,
     /// Sum of costs (arrival times).
     pub sum_of_costs: Interval,
+    /// Surprises: moves refused by an obstacle the robot did not know of (0 with global
+    /// knowledge; not among [`STAGE2_METRICS`], so that `stage2.csv` keeps its columns).
+    pub surprises: Interval,
 }
 
 /// The metric columns of [`Stage2Row`], in the order of `stage2.csv`.
@@ -1132,6 +1151,7 @@ impl Stage2Row {
             "makespan" => &self.makespan,
             "sum_of_path_lengths" => &self.sum_of_path_lengths,
             "sum_of_costs" => &self.sum_of_costs,
+            "surprises" => &self.surprises,
             _ => return None,
         })
     }
@@ -1180,6 +1200,7 @@ impl Stage2Row {
                 makespan: Interval::of(&makespans),
                 sum_of_path_lengths: of(&|m| m.sum_of_path_lengths as f64),
                 sum_of_costs: of(&|m| m.sum_of_costs as f64),
+                surprises: of(&|m| m.surprises as f64),
             });
         }
         rows
