@@ -725,3 +725,133 @@ fn html_viewer_plays_in_headless_chromium() {
         assert!(obstacles > 100, "{}: no obstacles drawn", shot.display());
     }
 }
+
+/// The small trace with robot 0's field of view at step 1: a disk of radius 1 around its
+/// cell before the move, (0,0).
+fn trace_with_views() -> Trace {
+    let mut t = small_trace();
+    t.steps[0].groups = Some(vec![0, 1, 2]);
+    t.steps[0].views = Some(vec![
+        vec![[0, 0, 1], [1, 0, 0]],
+        vec![[0, 6, 7], [1, 7, 7]],
+        vec![[2, 0, 0], [3, 0, 1], [4, 0, 0]],
+    ]);
+    t
+}
+
+const FIELD_OF_VIEW: [u8; 3] = [0xFF, 0xEE, 0x99];
+
+#[test]
+fn render_fov_tints_the_cells_the_robot_saw() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = write_trace(dir.path(), &trace_with_views());
+    let out = dir.path().join("f.png");
+    let render = |fov: &str| {
+        let mut cmd = rhoplan();
+        cmd.args(["render"])
+            .arg(&trace)
+            .arg("--out")
+            .arg(&out)
+            .args(["--step", "1", "--scale", "10"]);
+        if !fov.is_empty() {
+            cmd.args(["--fov", fov]);
+        }
+        cmd.assert().success();
+        decode_png(&out)
+    };
+    let img = render("2");
+    // Robot 2 saw (0,2), (0,3), (1,3), (0,4): the free ones are tinted, the robot on (0,3)
+    // is drawn over the tint.
+    assert_eq!(img.cell(10, 0, 2), FIELD_OF_VIEW);
+    assert_eq!(img.cell(10, 1, 3), FIELD_OF_VIEW);
+    assert_eq!(img.cell(10, 0, 4), FIELD_OF_VIEW);
+    assert_eq!(img.cell(10, 0, 3), ROBOTS[2]);
+    assert_eq!(img.cell(10, 1, 2), BACKGROUND, "(1,2) is outside its view");
+    assert_eq!(img.cell(10, 2, 3), BACKGROUND, "(2,3) is outside its view");
+    // Another robot's view, and none.
+    let img = render("1");
+    assert_eq!(img.cell(10, 6, 0), FIELD_OF_VIEW);
+    assert_eq!(img.cell(10, 0, 2), BACKGROUND);
+    let img = render("");
+    assert_eq!(img.cell(10, 6, 0), BACKGROUND);
+}
+
+#[test]
+fn fov_needs_recorded_views_and_a_robot_of_the_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let plain = write_trace(dir.path(), &small_trace());
+    fails_cleanly(
+        dir.path(),
+        &plain,
+        &["render", "--out", "f.png", "--fov", "0"],
+        "holds no fields of view",
+    );
+    let views = write_trace(dir.path(), &trace_with_views());
+    fails_cleanly(
+        dir.path(),
+        &views,
+        &["render", "--out", "f.png", "--fov", "3"],
+        "--fov 3: the trace has robots 0 to 2",
+    );
+    let mut bad = trace_with_views();
+    bad.steps[0].views.as_mut().unwrap()[0] = vec![[0, 3, 9]];
+    let bad = write_trace(dir.path(), &bad);
+    fails_cleanly(
+        dir.path(),
+        &bad,
+        &["render", "--out", "f.png"],
+        "step 1: robot 0's view: cell [9, 0] is outside",
+    );
+}
+
+#[test]
+fn a_limited_run_records_views_that_render_and_replay() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.json");
+    let html = dir.path().join("run.html");
+    rhoplan()
+        .args([
+            "run", "--size", "20x20", "--robots", "5", "--steps", "20", "--quiet",
+        ])
+        .args([
+            "--visibility",
+            "3",
+            "--communication",
+            "6",
+            "--record-views",
+        ])
+        .arg("--trace")
+        .arg(&path)
+        .arg("--view")
+        .arg(&html)
+        .assert()
+        .success();
+    let trace: Trace = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let step = &trace.steps[4];
+    let groups = step.groups.as_ref().expect("groups recorded");
+    assert!(groups.iter().enumerate().all(|(k, &g)| g as usize <= k));
+    // Robot 0 saw, at step 5, the disk of radius 3 around its cell after step 4.
+    let [x, y] = trace.steps[3].positions[0];
+    let view = &step.views.as_ref().expect("views recorded")[0];
+    let cells: usize = view.iter().map(|s| (s[2] - s[1] + 1) as usize).sum();
+    let inside = (0..20u32)
+        .flat_map(|cy| (0..20u32).map(move |cx| (cx, cy)))
+        .filter(|&(cx, cy)| {
+            let (dx, dy) = (i64::from(cx) - i64::from(x), i64::from(cy) - i64::from(y));
+            dx * dx + dy * dy <= 9
+        })
+        .count();
+    assert_eq!(cells, inside);
+    let out = dir.path().join("fov.png");
+    rhoplan()
+        .arg("render")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .args(["--step", "5", "--fov", "0"])
+        .assert()
+        .success();
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("id=\"fov\""));
+    assert_eq!(embedded_trace(&page), trace);
+}

@@ -114,6 +114,8 @@ pub struct Options {
     pub trail: Option<usize>,
     /// Whether to draw the planned remaining paths (when the trace has them).
     pub plans: bool,
+    /// The robot whose field of view (the cells it saw at the shown step) is tinted.
+    pub fov: Option<usize>,
 }
 
 /// A backend with errors turned into `anyhow` errors.
@@ -212,6 +214,16 @@ pub fn paint<B: DrawingBackend>(
         for y in 0..layout.rows {
             let (_, y0, _, _) = layout.cell_rect(0, y);
             pen.fill((mx0, y0, mx1, y0 + 1), style::GRID)?;
+        }
+    }
+    // The field of view of one robot: its free cells tinted, under everything else.
+    if let Some(k) = options.fov {
+        for &[y, x0, x1] in scene.view(k) {
+            for x in x0..=x1 {
+                let (cx0, cy0, cx1, cy1) = layout.cell_rect(x, y);
+                let inner = i32::from(s >= style::GRID_MIN_SCALE);
+                pen.fill((cx0 + inner, cy0 + inner, cx1, cy1), style::FIELD_OF_VIEW)?;
+            }
         }
     }
     let columns = layout.columns as usize;

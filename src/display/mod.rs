@@ -61,6 +61,10 @@ pub struct RenderArgs {
     /// Leave out the planned remaining paths (drawn when the trace has them).
     #[arg(long)]
     pub no_plans: bool,
+    /// Tint the cells robot ROBOT saw at the shown step (its field of view; the trace must
+    /// have been recorded with `run --visibility R --record-views`).
+    #[arg(long, value_name = "ROBOT")]
+    pub fov: Option<usize>,
 }
 
 /// Flags of `rhoplan view`.
@@ -201,9 +205,25 @@ pub fn render(args: RenderArgs) -> CliResult {
         .scale
         .unwrap_or_else(|| Layout::default_scale(trace.width, trace.height));
     let layout = Layout::new(trace.width, trace.height, scale).map_err(CliError::input)?;
+    if let Some(k) = args.fov {
+        if k >= trace.robots.len() {
+            return Err(usage(format!(
+                "--fov {k}: the trace has robots 0 to {}",
+                trace.robots.len().saturating_sub(1)
+            )));
+        }
+        if trace.steps.iter().all(|s| s.views.is_none()) {
+            return Err(usage(format!(
+                "--fov: {} holds no fields of view; record them with `rhoplan run \
+                 --visibility R --record-views --trace FILE`",
+                args.trace.display()
+            )));
+        }
+    }
     let options = Options {
         trail: args.trail.or_else(|| default_trail(&trace)),
         plans: !args.no_plans,
+        fov: args.fov,
     };
     match picture {
         Picture::Png | Picture::Svg => {

@@ -118,6 +118,19 @@ pub fn check(trace: &Trace) -> Result<()> {
             }
             inside(&c.cell, &|| format!("step {t}: collision"))?;
         }
+        if let Some(views) = &step.views {
+            if views.len() != n {
+                bail!("step {t}: {} views for {n} robots", views.len());
+            }
+            for (k, view) in views.iter().enumerate() {
+                for &[y, x0, x1] in view {
+                    if x0 > x1 {
+                        bail!("step {t}: robot {k}'s view has a span from x {x0} back to x {x1}");
+                    }
+                    inside(&[x1, y], &|| format!("step {t}: robot {k}'s view"))?;
+                }
+            }
+        }
         for &r in step.safety_waits.iter().chain(&step.replans) {
             if r as usize >= n {
                 bail!("step {t}: robot {r} is listed, but there are {n} robots");
@@ -250,6 +263,15 @@ impl<'a> Scene<'a> {
     /// The robots held back by the safety check at the shown step.
     pub fn safety_waits(&self) -> &'a [u32] {
         self.step_data().map_or(&[], |s| &s.safety_waits)
+    }
+
+    /// The cells robot `k` saw at the shown step, as row spans `[y, x_first, x_last]`, when
+    /// the trace has them (recorded with `--record-views`; none at t = 0).
+    pub fn view(&self, k: usize) -> &'a [[u32; 3]] {
+        self.step_data()
+            .and_then(|s| s.views.as_ref())
+            .and_then(|v| v.get(k))
+            .map_or(&[], Vec::as_slice)
     }
 
     /// Each robot's planned remaining path after the shown step, when the trace has them.

@@ -29,6 +29,8 @@ pub const COLLISION_RESOLVED: Rgb = [0x00, 0x00, 0x00];
 pub const COLLISION_OPEN: Rgb = [0xFF, 0x00, 0x00];
 /// A robot held back by the motion-control safety check at this step.
 pub const SAFETY_WAIT: Rgb = [0xFF, 0x00, 0xFF];
+/// A free cell that the chosen robot saw at this step (its field of view).
+pub const FIELD_OF_VIEW: Rgb = [0xFF, 0xEE, 0x99];
 /// The outline of a robot.
 pub const ROBOT_OUTLINE: Rgb = [0x00, 0x00, 0x00];
 
@@ -100,6 +102,7 @@ pub struct ViewerStyle {
     collision_open: String,
     safety_wait: String,
     robot_outline: String,
+    field_of_view: String,
     robots: Vec<String>,
     plan_alpha: f64,
     grid_min_scale: u32,
@@ -121,6 +124,7 @@ impl ViewerStyle {
             collision_open: hex(COLLISION_OPEN),
             safety_wait: hex(SAFETY_WAIT),
             robot_outline: hex(ROBOT_OUTLINE),
+            field_of_view: hex(FIELD_OF_VIEW),
             robots: ROBOT_PALETTE.iter().map(|&c| hex(c)).collect(),
             plan_alpha: PLAN_ALPHA,
             grid_min_scale: GRID_MIN_SCALE,
@@ -144,6 +148,7 @@ mod tests {
             VANISHED,
             TEXT,
             SAFETY_WAIT,
+            FIELD_OF_VIEW,
         ];
         for (i, c) in ROBOT_PALETTE.iter().enumerate() {
             assert!(!map.contains(c), "robot colour {i} is a map colour");

@@ -9,7 +9,7 @@
  * body[data-step] is the step shown.
  *
  * URL parameters: step=N, autoplay=1, until=N, speed=N, loop=1, trails=0|1, trail=N|all,
- * plans=0|1, ids=0|1, markers=0|1, bench=N (see docs/display.md).
+ * plans=0|1, ids=0|1, markers=0|1, fov=K, bench=N (see docs/display.md).
  */
 (function () {
   'use strict';
@@ -223,6 +223,24 @@
       speedBox.value = String(speed);
     }
     scrub.max = String(last);
+    /* The field-of-view selector, offered when the trace holds views. */
+    var fovBox = byId('fov');
+    var hasViews = T.steps.some(function (s) {
+      return s.views !== undefined && s.views !== null;
+    });
+    if (hasViews) {
+      byId('fovbox').hidden = false;
+      for (k = 0; k < n; k++) {
+        var fopt = document.createElement('option');
+        fopt.value = String(k);
+        fopt.textContent = 'robot ' + k;
+        fovBox.appendChild(fopt);
+      }
+      var fovParam = intParam('fov', -1);
+      if (fovParam >= 0 && fovParam < n) {
+        fovBox.value = String(fovParam);
+      }
+    }
 
     var state = {
       t: Math.max(0, Math.min(last, intParam('step', 0))),
@@ -315,6 +333,17 @@
       ctx.strokeStyle = S.border;
       ctx.lineWidth = 1;
       ctx.strokeRect(ox - 0.5, oy - 0.5, W * c + 1, H * c + 1);
+      var step = t > 0 ? T.steps[t - 1] : null;
+      /* The field of view of the chosen robot: a tint over the cells it saw. */
+      if (fovBox.value !== '' && step && step.views) {
+        var spans = step.views[parseInt(fovBox.value, 10)] || [];
+        ctx.globalAlpha = 0.55;
+        ctx.fillStyle = S.field_of_view;
+        spans.forEach(function (sp) {
+          ctx.fillRect(ox + sp[1] * c, oy + sp[0] * c, (sp[2] - sp[1] + 1) * c, c);
+        });
+        ctx.globalAlpha = 1;
+      }
       if (c >= S.grid_min_scale) {
         drawGrid(c, ox, oy);
       }
@@ -323,7 +352,6 @@
       ctx.lineCap = 'round';
       ctx.lineJoin = 'round';
       /* Planned remaining paths. */
-      var step = t > 0 ? T.steps[t - 1] : null;
       if (boxes.plans.checked && step && step.plans) {
         ctx.globalAlpha = S.plan_alpha;
         ctx.lineWidth = Math.max(1, c / 8);
@@ -641,7 +669,7 @@
     speedBox.addEventListener('change', function () {
       speed = parseInt(speedBox.value, 10) || 10;
     });
-    [boxes.trails, boxes.plans, boxes.ids, boxes.markers, trailLen].forEach(function (b) {
+    [boxes.trails, boxes.plans, boxes.ids, boxes.markers, trailLen, fovBox].forEach(function (b) {
       b.addEventListener('change', redraw);
     });
     byId('zoomin').addEventListener('click', function () {
