@@ -694,3 +694,109 @@ fn output_into_a_missing_folder_is_refused_before_running() {
     assert!(!dir.path("m.json").exists(), "a file was written");
     assert!(!dir.path("nowhere").exists());
 }
+
+/// `run --visibility --communication`: limited knowledge end to end. The outputs name the
+/// radii and count surprises; the trace holds the groups and views and validates; radii that
+/// cover the map give the global run's totals; the default run's files hold none of it.
+#[test]
+fn run_with_limited_visibility_and_communication() {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run",
+        "--visibility",
+        "0.5",
+        "--communication",
+        "4",
+        "--unseen-cells",
+        "free",
+        "--record-views",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+        "--per-step",
+        "p.csv",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains(
+        "limited knowledge: visibility 0.5, communication 4",
+    ));
+    assert_valid(&dir, "t.json");
+    let m = json(&dir, "m.json");
+    assert_eq!(m["config"]["visibility"], 0.5);
+    assert_eq!(m["config"]["unseen_cells"], "free");
+    let surprises = m["metrics"]["surprises"]
+        .as_u64()
+        .expect("surprises counted");
+    assert!(surprises > 0);
+    let t = json(&dir, "t.json");
+    let steps = t["steps"].as_array().unwrap();
+    assert!(steps
+        .iter()
+        .all(|s| s["groups"].as_array().unwrap().len() == 20));
+    let listed: u64 = steps
+        .iter()
+        .map(|s| s["surprises"].as_array().map_or(0, |a| a.len() as u64))
+        .sum();
+    assert_eq!(listed, surprises);
+    let per_step = dir.read("p.csv");
+    assert!(per_step.lines().next().unwrap().ends_with(",surprises"));
+
+    // Radii covering the 50×50 map (diagonal 70.7): the global run's totals.
+    dir.rhoplan(["run", "--metrics", "global.json", "--quiet"])
+        .assert()
+        .code(0);
+    dir.rhoplan([
+        "run",
+        "--visibility",
+        "80",
+        "--communication",
+        "80",
+        "--metrics",
+        "eighty.json",
+        "--quiet",
+    ])
+    .assert()
+    .code(0);
+    let (global, eighty) = (json(&dir, "global.json"), json(&dir, "eighty.json"));
+    assert_eq!(global["metrics"], eighty["metrics"]);
+    let text = dir.read("global.json");
+    for key in [
+        "visibility",
+        "communication",
+        "unseen_cells",
+        "record_views",
+        "surprises",
+    ] {
+        assert!(!text.contains(key), "the default metrics file names {key}");
+    }
+}
+
+/// A config file sets the radii too; a flag overrides it.
+#[test]
+fn radii_come_from_the_config_file_and_flags_override_them() {
+    let dir = TestDir::new();
+    dir.write(
+        "c.toml",
+        "[simulation]\nsteps = 20\nvisibility = 4\ncommunication = \"global\"\n",
+    );
+    dir.rhoplan(["run", "--config", "c.toml", "--metrics", "m.json"])
+        .assert()
+        .code(0)
+        .stdout(contains("visibility 4, communication global"));
+    assert_eq!(json(&dir, "m.json")["config"]["visibility"], 4.0);
+    dir.rhoplan([
+        "run",
+        "--config",
+        "c.toml",
+        "--visibility",
+        "global",
+        "--metrics",
+        "m.json",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("limited knowledge").not());
+    assert!(json(&dir, "m.json")["config"].get("visibility").is_none());
+}

@@ -593,3 +593,129 @@ fn bad_flags_are_input_errors() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `--visibility` and `--communication` rerun the study under those limits: the settings go
+/// into study.json and the report, stage2.csv gains the surprises, and the default study's
+/// files do not hold any of it.
+#[test]
+fn a_limited_study_records_its_radii_and_surprises() {
+    let dir = scratch("limited");
+    let out = dir.join("limited");
+    let o = study(&out, &["--visibility", "0.5", "--communication", "3"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let settings: Value =
+        serde_json::from_slice(&fs::read(out.join("study.json")).unwrap()).unwrap();
+    assert_eq!(settings["study"]["visibility"], 0.5);
+    assert_eq!(settings["study"]["communication"], 3.0);
+    let rows = csv_rows(&out.join("stage2.csv"));
+    let surprises: f64 = rows
+        .iter()
+        .map(|r| r["surprises_mean"].parse::<f64>().unwrap())
+        .sum();
+    assert!(
+        surprises > 0.0,
+        "robots that see only their cell run into obstacles"
+    );
+    let from_runs: u64 = runs(&out)
+        .iter()
+        .filter(|r| r["stage"] == 2)
+        .map(|r| r["metrics"]["surprises"].as_u64().unwrap_or(0))
+        .sum();
+    assert!(from_runs > 0);
+    assert!(fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .contains("| visibility radius | 0.5 cells | 80 |"));
+    let reference = reference();
+    let plain = fs::read_to_string(reference.join("study.json")).unwrap();
+    assert!(!plain.contains("visibility"));
+    assert!(!fs::read_to_string(reference.join("stage2.csv"))
+        .unwrap()
+        .contains("surprises"));
+    assert!(!fs::read_to_string(reference.join("runs.jsonl"))
+        .unwrap()
+        .contains("surprises"));
+}
+
+/// `--radius-sweep` runs the study once per radius, each a complete folder, and writes the
+/// sweep's table and figure, whose numbers agree with the folders' runs.
+#[test]
+fn the_radius_sweep_writes_a_folder_per_radius_a_table_and_a_figure() {
+    let dir = scratch("sweep");
+    let out = dir.join("sweep");
+    let o = rhoplan()
+        .args(["paper", "--rates", "0,20", "--sims", "2", "--steps", "30"])
+        .args([
+            "--robots",
+            "8",
+            "--size",
+            "16x16",
+            "--policies",
+            "none,adaptive",
+        ])
+        .args(["--radius-sweep", "global,0,2", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for r in ["radius-0", "radius-2", "radius-global"] {
+        for f in FILES {
+            assert!(out.join(r).join(f).is_file(), "{r}/{f}");
+        }
+    }
+    for f in ["radius-sweep.csv", "radius-sweep.svg", "radius-sweep.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let rows = csv_rows(&out.join("radius-sweep.csv"));
+    let order: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r["radius"].as_str(), r["policy"].as_str()))
+        .collect();
+    assert_eq!(
+        order,
+        vec![
+            ("0", "none"),
+            ("0", "adaptive"),
+            ("2", "none"),
+            ("2", "adaptive"),
+            ("global", "none"),
+            ("global", "adaptive")
+        ]
+    );
+    for row in &rows {
+        let folder = out.join(format!("radius-{}", row["radius"]));
+        let policy = if row["policy"] == "none" { 0 } else { 1 };
+        let metrics: Vec<Value> = runs(&folder)
+            .into_iter()
+            .filter(|r| r["stage"] == 2 && r["policy"] == row["policy"].as_str())
+            .map(|r| r["metrics"].clone())
+            .collect();
+        assert_eq!(metrics.len(), 4, "2 rates × 2 sims (policy {policy})");
+        for (column, key) in [
+            ("cs_mean", "cs"),
+            ("safety_waits_mean", "safety_waits"),
+            ("surprises_mean", "surprises"),
+        ] {
+            let values: Vec<f64> = metrics
+                .iter()
+                .map(|m| m[key].as_u64().unwrap_or(0) as f64)
+                .collect();
+            let got: f64 = row[column].parse().unwrap();
+            assert!(close(got, mean(&values)), "{column} of {row:?}");
+        }
+        assert_eq!(row["visibility"], row["radius"]);
+    }
+    let surprises = |r: &str| -> f64 {
+        rows.iter()
+            .filter(|x| x["radius"] == r)
+            .map(|x| x["surprises_mean"].parse::<f64>().unwrap())
+            .sum()
+    };
+    assert!(surprises("0") > 0.0);
+    assert_eq!(surprises("global"), 0.0);
+    let svg = fs::read_to_string(out.join("radius-sweep.svg")).unwrap();
+    assert!(svg.contains("surprises per run") && svg.contains("safety waits per run"));
+    // The global folder is the plain study: no radius in its settings.
+    assert!(!fs::read_to_string(out.join("radius-global/study.json"))
+        .unwrap()
+        .contains("visibility"));
+}
