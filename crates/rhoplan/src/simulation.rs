@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::analysis::EnvironmentAnalysis;
 use crate::avoidance::{AvoidanceSettings, CollisionAvoidance, Method};
 use crate::belief::{Knowledge, KnowledgeSettings};
-use crate::collision_search::{Collision, CollisionKind, CollisionSearch};
+use crate::collision_search::{Collision, CollisionKind, CollisionSearch, SpaceTimeIndex};
 use crate::config::Config;
 use crate::environment::DynamicEnvironment;
 use crate::map::{Cell, Grid};
@@ -511,16 +511,21 @@ impl Simulation {
                 break;
             }
             m.cs += 1;
-            // With limited visibility, the resolution is worked out on the belief of the
-            // collision's first robot (both share it when they are in one group).
-            let map = self
-                .knowledge
-                .as_ref()
-                .map_or(&self.grid, |kn| kn.belief(c.robots.0 as usize));
-            match self
-                .avoidance
-                .resolve(map, self.search.index(), &self.targets, &c, now)
-            {
+            let resolution = match &self.knowledge {
+                None => {
+                    self.avoidance
+                        .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
+                }
+                Some(kn) => resolve_known(
+                    &mut self.avoidance,
+                    kn,
+                    self.search.index(),
+                    &self.targets,
+                    &c,
+                    now,
+                ),
+            };
+            match resolution {
                 Some(res) => {
                     match res.method {
                         Method::Detour { .. } => self.totals.detours += 1,
@@ -678,6 +683,42 @@ impl Simulation {
             trace.steps.push(step);
         }
     }
+}
+
+/// One call of the avoidance function with limited knowledge: the collision of robots i and j
+/// is resolved on the belief of i (both hold it when they are in one group) and against the
+/// paths of the robots either of them knows, and of no other. The avoidance function is given
+/// a space-time index of just those robots, numbered in their order (so the yield rules, which
+/// look at robot indices, decide as they would), and its answer is mapped back.
+fn resolve_known(
+    avoidance: &mut CollisionAvoidance,
+    knowledge: &Knowledge,
+    index: &SpaceTimeIndex,
+    targets: &[Cell],
+    c: &Collision,
+    now: u32,
+) -> Option<crate::avoidance::Resolution> {
+    let (i, j) = c.robots;
+    let known: Vec<u32> = (0..index.robots() as u32)
+        .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
+        .collect();
+    let local = |r: u32| known.partition_point(|&k| k < r) as u32;
+    let belief = knowledge.belief(i as usize);
+    let view = SpaceTimeIndex::new(
+        belief.len(),
+        known.iter().map(|&r| index.path(r).clone()).collect(),
+    );
+    let local_targets: Vec<Cell> = known.iter().map(|&r| targets[r as usize]).collect();
+    let local_collision = Collision {
+        robots: (local(i), local(j)),
+        ..*c
+    };
+    avoidance
+        .resolve(belief, &view, &local_targets, &local_collision, now)
+        .map(|mut res| {
+            res.robot = known[res.robot as usize];
+            res
+        })
 }
 
 /// A radius for the trace's header: its cells, or `None` when global.
