@@ -73,7 +73,12 @@ impl Radius {
     pub fn reaches(self, dx: i64, dy: i64) -> bool {
         match self {
             Radius::Global => true,
-            Radius::Cells(r) => ((dx * dx + dy * dy) as f64) <= r * r,
+            Radius::Cells(r) => {
+                // In floating point: exact below 2^53 (any map that fits in memory), and no
+                // overflow on absurd sizes.
+                let (x, y) = (dx as f64, dy as f64);
+                x * x + y * y <= r * r
+            }
         }
     }
 
@@ -192,8 +197,8 @@ pub struct Knowledge {
     seen: Vec<Vec<u32>>,
     /// Per robot: its group's id (the smallest robot index in the group).
     groups: Vec<u32>,
-    /// n × n: whether robot i knows robot j.
-    known: Vec<bool>,
+    /// Per robot: its cell at the last observation, as (x, y).
+    at: Vec<(i64, i64)>,
     /// Per robot: where it made its last observation.
     observed_from: Vec<Cell>,
     analysis: Vec<EnvironmentAnalysis>,
@@ -226,7 +231,7 @@ impl Knowledge {
             beliefs: vec![prior; n],
             seen: vec![vec![seen; truth.len()]; n],
             groups: (0..n as u32).collect(),
-            known: vec![false; n * n],
+            at: vec![(0, 0); n],
             observed_from: positions.to_vec(),
             analysis: vec![EnvironmentAnalysis::new(settings.estimate_window); n],
             omega_hat: vec![0.0; n],
@@ -255,7 +260,11 @@ impl Knowledge {
     /// Whether robot `i` knows robot `j` (same group, or within `i`'s visibility radius).
     #[inline]
     pub fn knows(&self, i: u32, j: u32) -> bool {
-        self.known[i as usize * self.groups.len() + j as usize]
+        let (i, j) = (i as usize, j as usize);
+        self.groups[i] == self.groups[j] || {
+            let (a, b) = (self.at[i], self.at[j]);
+            self.settings.visibility.reaches(a.0 - b.0, a.1 - b.1)
+        }
     }
 
     /// Every robot's group id (the smallest robot index of its group), in robot order.
@@ -417,12 +426,9 @@ impl Knowledge {
             self.groups[k] = g as u32;
             self.members[g].push(k);
         }
-        let v = self.settings.visibility;
-        for i in 0..n {
-            for j in 0..n {
-                self.known[i * n + j] =
-                    self.groups[i] == self.groups[j] || v.links(grid, positions[i], positions[j]);
-            }
+        for (at, &c) in self.at.iter_mut().zip(positions) {
+            let p = grid.position(c);
+            *at = (i64::from(p.x), i64::from(p.y));
         }
         // Per cell, the group's newest observation (the first member holding it, in index
         // order: observations of one time agree, they saw the same true map), then every

@@ -203,7 +203,11 @@ impl Simulation {
             seed: self.config.seed,
             resolution: self.config.resolution,
             visibility: radius(self.config.visibility),
-            communication: radius(self.config.communication),
+            communication: self
+                .config
+                .limited_knowledge()
+                .then(|| radius(self.config.communication))
+                .flatten(),
         });
         self.trace = Some(trace);
         self
