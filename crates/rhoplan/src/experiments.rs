@@ -42,6 +42,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::belief::Radius;
 use crate::config::Config;
 use crate::map::{Grid, Position};
 use crate::metrics::{RunMetrics, Timings, RANKS};
@@ -320,6 +321,13 @@ pub struct Study {
     /// `None`, the paper's study, leaves it out of `study.json`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<StudyMap>,
+    /// The robots' visibility radius in every run (default global: the paper's Table I, 80
+    /// cells on 50×50; see [`crate::belief`]).
+    #[serde(default, skip_serializing_if = "Radius::is_global")]
+    pub visibility: Radius,
+    /// The robots' communication radius in every run (default global).
+    #[serde(default, skip_serializing_if = "Radius::is_global")]
+    pub communication: Radius,
 }
 
 /// How the simulations of a study on a given map take their robots from a scenario file.
@@ -511,6 +519,8 @@ impl Default for Study {
             theta: DEFAULT_THETA,
             policies: StudyPolicy::defaults(),
             map: None,
+            visibility: c.visibility,
+            communication: c.communication,
         }
     }
 }
@@ -632,6 +642,8 @@ impl Study {
                 .map
                 .as_ref()
                 .map_or(Config::default().dynamic_share, |m| m.dynamic_share),
+            visibility: self.visibility,
+            communication: self.communication,
             ..Config::default()
         }
     }
@@ -940,6 +952,8 @@ impl Study {
             theta,
             policies,
             map,
+            visibility,
+            communication,
         } = other;
         self.width == *width
             && self.height == *height
@@ -957,6 +971,8 @@ impl Study {
                 (Some(a), Some(b)) => a.same_as(b),
                 _ => false,
             }
+            && self.visibility == *visibility
+            && self.communication == *communication
     }
 
     /// The index of the `none` policy (the baseline of the reduction factors), if studied.
@@ -1377,6 +1393,9 @@ pub struct Stage2Row {
     pub sum_of_path_lengths: Interval,
     /// Sum of costs (arrival times).
     pub sum_of_costs: Interval,
+    /// Surprises: moves refused by an obstacle the robot did not know of (0 with global
+    /// knowledge; not among [`STAGE2_METRICS`], so that `stage2.csv` keeps its columns).
+    pub surprises: Interval,
 }
 
 /// The metric columns of [`Stage2Row`], in the order of `stage2.csv`.
@@ -1411,6 +1430,7 @@ impl Stage2Row {
             "makespan" => &self.makespan,
             "sum_of_path_lengths" => &self.sum_of_path_lengths,
             "sum_of_costs" => &self.sum_of_costs,
+            "surprises" => &self.surprises,
             _ => return None,
         })
     }
@@ -1459,6 +1479,7 @@ impl Stage2Row {
                 makespan: Interval::of(&makespans),
                 sum_of_path_lengths: of(&|m| m.sum_of_path_lengths as f64),
                 sum_of_costs: of(&|m| m.sum_of_costs as f64),
+                surprises: of(&|m| m.surprises as f64),
             });
         }
         rows

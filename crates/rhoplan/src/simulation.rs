@@ -2,11 +2,14 @@
 //!
 //! [`Simulation::step`] is the whole model in the order MODEL.md fixes; data flows one way:
 //! 1. environment change ([`crate::environment`]);
-//! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]);
+//! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]); with limited
+//!    visibility, each robot's observation, its group's sharing and its own ω̂
+//!    ([`crate::belief`]);
 //! 3. replanning of the robots whose remaining path is blocked ([`crate::planning`]);
 //! 4. collision search ([`crate::collision_search`]) and avoidance
 //!    ([`crate::avoidance`]) limited by the range ρ ([`crate::range`]);
-//! 5. the motion-control safety check ([`crate::motion`]);
+//! 5. the real map refuses moves into obstacles (surprises), then the motion-control safety
+//!    check ([`crate::motion`]);
 //! 6. the moves, arrivals and the step's metrics ([`crate::metrics`], [`crate::trace`]).
 
 use std::collections::BTreeMap;
@@ -16,7 +19,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::analysis::EnvironmentAnalysis;
 use crate::avoidance::{AvoidanceSettings, CollisionAvoidance, Method};
-use crate::collision_search::{Collision, CollisionKind, CollisionSearch};
+use crate::belief::{Knowledge, KnowledgeSettings};
+use crate::collision_search::{Collision, CollisionKind, CollisionSearch, SpaceTimeIndex};
 use crate::config::Config;
 use crate::environment::DynamicEnvironment;
 use crate::map::{Cell, Grid};
@@ -52,6 +56,8 @@ pub struct Simulation {
     search: CollisionSearch,
     avoidance: CollisionAvoidance,
     motion: MotionControl,
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    knowledge: Option<Knowledge>,
     dynamics: ChaCha8Rng,
     targets: Vec<Cell>,
     positions: Vec<Cell>,
@@ -82,6 +88,8 @@ pub struct Simulation {
     planned_end: Vec<u32>,
     dirty_list: Vec<u32>,
     workers: Replanners,
+    /// Each robot's range at this step.
+    ranges: Vec<Range>,
 }
 
 /// Below this many robots to replan, a step replans on one thread.
@@ -102,12 +110,12 @@ impl Replanners {
         }
     }
 
-    /// A new path for each robot of `todo`, in its order. Each one depends only on the map,
-    /// the robot's old path and its target, so splitting the work over threads changes
-    /// nothing in the result.
-    fn replan(
+    /// A new path for each robot of `todo`, in its order, on the map `maps` gives for it (the
+    /// true map, or the robot's belief). Each one depends only on that map, the robot's old
+    /// path and its target, so splitting the work over threads changes nothing in the result.
+    fn replan<'g>(
         &mut self,
-        grid: &Grid,
+        maps: impl Fn(u32) -> &'g Grid + Sync,
         index: Option<&crate::collision_search::SpaceTimeIndex>,
         targets: &[Cell],
         todo: &[(u32, Cell, Option<u32>)],
@@ -121,13 +129,14 @@ impl Replanners {
         };
         while self.workers.len() < threads {
             self.workers.push((
-                TrajectoryPlanner::new(self.kind, grid.len()),
+                TrajectoryPlanner::new(self.kind, maps(0).len()),
                 LocalRepair::new(RepairBudget::default()),
             ));
         }
         // (the new cells, whether they are a repair)
         let one = |(planner, repair): &mut (TrajectoryPlanner, LocalRepair),
                    &(k, here, until): &(u32, Cell, Option<u32>)| {
+            let grid = maps(k);
             let repaired = match (how, until, index) {
                 (Replanning::Repair, Some(until), Some(index)) => repair
                     .repair(grid, index.path(k).remaining(now))
@@ -170,9 +179,22 @@ impl Simulation {
         let n = starts.len();
         let mut workers = Replanners::new(config.planner);
         let mut no_path = vec![false; n];
+        let knowledge = config.limited_knowledge().then(|| {
+            Knowledge::new(
+                &grid,
+                &starts,
+                KnowledgeSettings {
+                    visibility: config.visibility,
+                    communication: config.communication,
+                    unseen: config.unseen_cells,
+                    estimate_window: config.estimate_window,
+                },
+            )
+        });
         let todo: Vec<_> = (0..n).map(|k| (k as u32, starts[k], None)).collect();
+        let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
         let paths: Vec<Path> = workers
-            .replan(&grid, None, &targets, &todo, 0, Replanning::Full)
+            .replan(maps, None, &targets, &todo, 0, Replanning::Full)
             .into_iter()
             .enumerate()
             .map(|(k, (cells, _))| match cells {
@@ -208,6 +230,7 @@ impl Simulation {
                 yield_rule: config.yield_rule,
             }),
             motion: MotionControl::new(grid.len()),
+            knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             kept: vec![Vec::new(); n],
             no_path,
@@ -232,6 +255,7 @@ impl Simulation {
             todo: Vec::new(),
             dirty_list: Vec::new(),
             workers,
+            ranges: vec![Range::Unlimited; n],
             positions: starts,
             targets,
             grid,
@@ -258,6 +282,12 @@ impl Simulation {
             change_rate: self.config.change_rate,
             seed: self.config.seed,
             resolution: self.config.resolution,
+            visibility: radius(self.config.visibility),
+            communication: self
+                .config
+                .limited_knowledge()
+                .then(|| radius(self.config.communication))
+                .flatten(),
         });
         self.trace = Some(trace);
         self
@@ -297,6 +327,11 @@ impl Simulation {
     pub fn kept_resolutions(&self, robot: usize) -> impl Iterator<Item = u32> + '_ {
         let now = self.now;
         self.kept[robot].iter().copied().filter(move |&t| t > now)
+    }
+
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    pub fn knowledge(&self) -> Option<&Knowledge> {
+        self.knowledge.as_ref()
     }
 
     /// The totals so far.
@@ -370,15 +405,33 @@ impl Simulation {
         }
         m.changed_obstacles = change.added.len() as u32;
 
-        // 2. Environment analysis.
+        // 2. Environment analysis; with limited visibility each robot observes its
+        // surroundings, its group shares, and it estimates ω̂ itself.
         m.omega_hat = self
             .analysis
             .observe(&change, self.environment.dynamic_count());
+        if let Some(kn) = &mut self.knowledge {
+            kn.observe(
+                t,
+                &self.grid,
+                &self.positions,
+                &change.added,
+                self.environment.dynamic_count(),
+            );
+            m.omega_hat = kn.mean_omega_hat();
+        }
 
         // 3. Replanning of blocked paths, and retries of robots without one.
         let planning = Instant::now();
         let mut replanned = Vec::new();
-        if !change.added.is_empty() {
+        if let Some(kn) = &self.knowledge {
+            // Beliefs change by observation too: each path against its robot's belief.
+            let index = self.search.index();
+            replanned.extend((0..n as u32).filter(|&k| {
+                let belief = kn.belief(k as usize);
+                index.path(k).crosses(now, |c| belief.is_blocked(c))
+            }));
+        } else if !change.added.is_empty() {
             self.search
                 .index()
                 .robots_crossing(&change.added, now, &mut replanned);
@@ -399,8 +452,11 @@ impl Simulation {
             }
         }
         todo.sort_unstable();
+        let knowledge = self.knowledge.as_ref();
+        let grid = &self.grid;
+        let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
         let paths = self.workers.replan(
-            &self.grid,
+            maps,
             Some(self.search.index()),
             &self.targets,
             &todo,
@@ -447,32 +503,57 @@ impl Simulation {
         self.timings.search_seconds += searching.elapsed().as_secs_f64();
         let mut found = std::mem::take(&mut self.found);
         found.clear();
-        found.extend(self.search.known().iter().copied());
+        found.extend(
+            self.search
+                .known()
+                .iter()
+                .filter(|c| self.knows(c))
+                .copied(),
+        );
         m.collisions_found = found.len() as u32;
         m.collisions_repeated = found
             .iter()
             .filter(|c| self.previous_found.binary_search(c).is_ok())
             .count() as u32;
-        let range = self.config.policy.range(
-            m.omega_hat,
-            self.config.change_rate,
-            &self.config.range_table,
-            &self.config.window_table,
-        );
-        for kept in &mut self.kept {
+        let c = &self.config;
+        for k in 0..n {
+            let omega_hat = self
+                .knowledge
+                .as_ref()
+                .map_or(m.omega_hat, |kn| kn.omega_hat(k));
+            self.ranges[k] =
+                c.policy
+                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
+        }
+        for (kept, &range) in self.kept.iter_mut().zip(&self.ranges) {
             kept.retain(|&u| u > now);
             trim_kept(range, kept);
         }
         if self.config.resolution {
-            self.avoid(range, now, &mut m);
+            self.avoid(now, &mut m);
         } else {
             self.predict();
         }
 
-        // 5. Motion control: the one-step safety check.
+        // 5. The real map refuses a move into an obstacle the robot did not know of (a
+        // surprise: it waits, learns the cell, and replans at the next step); then motion
+        // control, the one-step safety check.
+        let mut surprised = Vec::new();
         for k in 0..n {
             self.next[k] = self.search.index().position(k as u32, t);
+            if self.grid.is_blocked(self.next[k]) {
+                if let Some(kn) = &mut self.knowledge {
+                    kn.bump(k, self.next[k], t);
+                }
+                self.next[k] = self.positions[k];
+                let mut path = self.search.index().path(k as u32).clone();
+                path.wait_at(now);
+                self.search.set_path(k as u32, path);
+                self.dirty[k] = true;
+                surprised.push(k as u32);
+            }
         }
+        m.surprises = surprised.len() as u32;
         let held = if self.config.resolution {
             let held = self
                 .motion
@@ -512,7 +593,7 @@ impl Simulation {
         self.now = t;
 
         if self.trace.is_some() {
-            self.record(&m, &change, range, &found, &held, &replanned);
+            self.record(&m, &change, &found, &held, &replanned, &surprised);
         }
         std::mem::swap(&mut self.previous_found, &mut found);
         self.found = found;
@@ -522,7 +603,7 @@ impl Simulation {
     }
 
     /// Resolve, earliest first, every known collision inside some party's range.
-    fn avoid(&mut self, range: Range, now: u32, m: &mut StepMetrics) {
+    fn avoid(&mut self, now: u32, m: &mut StepMetrics) {
         let n = self.positions.len();
         let budget = self.config.max_calls_per_robot as usize * n.max(1);
         let mut failed = std::mem::take(&mut self.failed);
@@ -534,17 +615,30 @@ impl Simulation {
                 .search
                 .known()
                 .iter()
-                .find(|c| failed.binary_search(c).is_err() && self.in_range(range, now, c))
+                .find(|c| {
+                    failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
+                })
                 .copied();
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
                 break;
             }
             m.cs += 1;
-            match self
-                .avoidance
-                .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
-            {
+            let resolution = match &self.knowledge {
+                None => {
+                    self.avoidance
+                        .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
+                }
+                Some(kn) => resolve_known(
+                    &mut self.avoidance,
+                    kn,
+                    self.search.index(),
+                    &self.targets,
+                    &c,
+                    now,
+                ),
+            };
+            match resolution {
                 Some(res) => {
                     match res.method {
                         Method::Detour { .. } => self.totals.detours += 1,
@@ -559,7 +653,7 @@ impl Simulation {
                         let kept = &mut self.kept[k as usize];
                         let at = kept.partition_point(|&t| t <= c.time);
                         kept.insert(at, c.time);
-                        trim_kept(range, kept);
+                        trim_kept(self.ranges[k as usize], kept);
                     }
                 }
                 None => {
@@ -573,19 +667,34 @@ impl Simulation {
             .search
             .known()
             .iter()
-            .filter(|c| self.in_range(range, now, c))
+            .filter(|c| self.knows(c) && self.in_range(now, c))
             .count() as u32;
         self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
 
-    /// Whether collision `c` lies within the horizon h_k of one of its two robots.
-    fn in_range(&self, range: Range, now: u32, c: &Collision) -> bool {
+    /// Whether collision `c` lies within the horizon h_k of one of its two robots (counting
+    /// the collisions each robot knows of).
+    fn in_range(&self, now: u32, c: &Collision) -> bool {
         [c.robots.0, c.robots.1].into_iter().any(|k| {
-            let found = self.search.collisions_of(k).iter().map(|c| c.time);
+            let found = self
+                .search
+                .collisions_of(k)
+                .iter()
+                .filter(|c| self.knows(c))
+                .map(|c| c.time);
+            let range = self.ranges[k as usize];
             c.time <= horizon(range, now, &self.kept[k as usize], found)
         })
+    }
+
+    /// Whether the robots of collision `c` know each other (always, with global knowledge):
+    /// a collision with a robot one does not know of is invisible to the collision search.
+    fn knows(&self, c: &Collision) -> bool {
+        self.knowledge
+            .as_ref()
+            .is_none_or(|kn| kn.knows(c.robots.0, c.robots.1))
     }
 
     /// Stage 1: record each robot's predicted collisions with their rank on its path.
@@ -593,7 +702,14 @@ impl Simulation {
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.
+        let knowledge = &self.knowledge;
         for c in self.search.known() {
+            if knowledge
+                .as_ref()
+                .is_some_and(|kn| !kn.knows(c.robots.0, c.robots.1))
+            {
+                continue;
+            }
             for r in [c.robots.0, c.robots.1] {
                 let k = r as usize;
                 ranks[k] += 1;
@@ -631,10 +747,10 @@ impl Simulation {
         &mut self,
         m: &StepMetrics,
         change: &crate::environment::MapChange,
-        range: Range,
         found: &[Collision],
         held: &[u32],
         replanned: &[u32],
+        surprised: &[u32],
     ) {
         let grid = &self.grid;
         let xy = |c: Cell| xy(grid, c);
@@ -645,7 +761,7 @@ impl Simulation {
             self.positions.iter().map(|&c| xy(c)).collect(),
         );
         step.omega_hat = Some(m.omega_hat);
-        step.range = Some(vec![range.rho(); self.positions.len()]);
+        step.range = Some(self.ranges.iter().map(|r| r.rho()).collect());
         step.cs = Some(u64::from(m.cs));
         step.cf = Some(u64::from(m.cf));
         step.collisions = found
@@ -660,6 +776,11 @@ impl Simulation {
             .collect();
         step.safety_waits = held.to_vec();
         step.replans = replanned.to_vec();
+        step.surprises = surprised.to_vec();
+        if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
+            step.groups = Some(kn.groups().to_vec());
+            step.views = Some((0..self.positions.len()).map(|k| kn.view(k)).collect());
+        }
         if self.config.record_plans {
             let now = self.now;
             step.plans = Some(
@@ -674,6 +795,50 @@ impl Simulation {
         if let Some(trace) = &mut self.trace {
             trace.steps.push(step);
         }
+    }
+}
+
+/// One call of the avoidance function with limited knowledge: the collision of robots i and j
+/// is resolved on the belief of i (both hold it when they are in one group) and against the
+/// paths of the robots either of them knows, and of no other. The avoidance function is given
+/// a space-time index of just those robots, numbered in their order (so the yield rules, which
+/// look at robot indices, decide as they would), and its answer is mapped back.
+fn resolve_known(
+    avoidance: &mut CollisionAvoidance,
+    knowledge: &Knowledge,
+    index: &SpaceTimeIndex,
+    targets: &[Cell],
+    c: &Collision,
+    now: u32,
+) -> Option<crate::avoidance::Resolution> {
+    let (i, j) = c.robots;
+    let known: Vec<u32> = (0..index.robots() as u32)
+        .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
+        .collect();
+    let local = |r: u32| known.partition_point(|&k| k < r) as u32;
+    let belief = knowledge.belief(i as usize);
+    let view = SpaceTimeIndex::new(
+        belief.len(),
+        known.iter().map(|&r| index.path(r).clone()).collect(),
+    );
+    let local_targets: Vec<Cell> = known.iter().map(|&r| targets[r as usize]).collect();
+    let local_collision = Collision {
+        robots: (local(i), local(j)),
+        ..*c
+    };
+    avoidance
+        .resolve(belief, &view, &local_targets, &local_collision, now)
+        .map(|mut res| {
+            res.robot = known[res.robot as usize];
+            res
+        })
+}
+
+/// A radius for the trace's header: its cells, or `None` when global.
+fn radius(r: crate::belief::Radius) -> Option<f64> {
+    match r {
+        crate::belief::Radius::Global => None,
+        crate::belief::Radius::Cells(v) => Some(v),
     }
 }
 
