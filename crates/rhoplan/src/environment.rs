@@ -45,11 +45,14 @@ pub struct MapChange {
 pub struct DynamicEnvironment {
     change_rate: f64,
     mode: ChangeMode,
-    /// Cells of the dynamic obstacles, in a fixed order (changed in place as they move).
-    dynamic: Vec<Cell>,
-    /// First state of each cell touched this step (for the difference), and the touched list.
+    /// The dynamic obstacles (cell, column, row), in a fixed order (changed in place as they
+    /// move).
+    dynamic: Vec<(Cell, u32, u32)>,
+    /// First state of each cell touched this step and the touched list (for the difference
+    /// when there are few changes), or the passable bits before the step (when many).
     before: Vec<u8>,
     touched: Vec<Cell>,
+    snapshot: Vec<u64>,
 }
 
 const UNTOUCHED: u8 = 2;
@@ -63,9 +66,13 @@ impl DynamicEnvironment {
         Self {
             change_rate,
             mode,
-            dynamic,
+            dynamic: dynamic
+                .into_iter()
+                .map(|c| (c, c % grid.width(), c / grid.width()))
+                .collect(),
             before: vec![UNTOUCHED; grid.len()],
             touched: Vec::new(),
+            snapshot: Vec::new(),
         }
     }
 
@@ -100,8 +107,17 @@ impl DynamicEnvironment {
             let j = rng.random_range(k..len);
             self.dynamic.swap(k, j);
         }
+        // The difference, in index order, is found one of two ways: with few changes for the
+        // map's size, from the touched cells (their first state, sorted); else from a copy of
+        // the passable bits taken now, compared word by word at the end.
+        let sparse = 2 * m * 16 < grid.passable_bits().len();
+        if !sparse {
+            self.snapshot.clear();
+            self.snapshot.extend_from_slice(grid.passable_bits());
+        }
+        let w = grid.width();
         for i in 0..m {
-            let from = self.dynamic[i];
+            let (from, fx, fy) = self.dynamic[i];
             let teleport = match self.mode {
                 ChangeMode::Move => false,
                 ChangeMode::Teleport => true,
@@ -110,42 +126,49 @@ impl DynamicEnvironment {
             let to = if teleport {
                 None
             } else {
-                random_free_neighbour(grid, forbidden, from, rng)
+                random_free_neighbour(grid, forbidden, from, fx, fy, rng)
             };
-            let to = to.or_else(|| random_free_cell(grid, forbidden, rng));
-            if let Some(to) = to {
-                self.mark(grid, from);
-                self.mark(grid, to);
-                grid.set_blocked(from, false);
-                grid.set_blocked(to, true);
-                self.dynamic[i] = to;
+            let to =
+                to.or_else(|| random_free_cell(grid, forbidden, rng).map(|c| (c, c % w, c / w)));
+            if let Some((to, tx, ty)) = to {
+                if sparse {
+                    self.mark(grid, from);
+                    self.mark(grid, to);
+                }
+                grid.set_blocked_at(from, fx, fy, false);
+                grid.set_blocked_at(to, tx, ty, true);
+                self.dynamic[i] = (to, tx, ty);
             }
         }
-        let mut change = MapChange::default();
-        let mut diff = |c: Cell, before: &mut u8| {
-            let (was, is) = (*before == 1, grid.is_blocked(c));
-            if was && !is {
-                change.removed.push(c);
-            } else if !was && is {
-                change.added.push(c);
-            }
-            *before = UNTOUCHED;
+        // Each change removes at most one obstacle and adds at most one.
+        let mut change = MapChange {
+            removed: Vec::with_capacity(m),
+            added: Vec::with_capacity(m),
         };
-        // The difference in index order: sort the touched cells when they are few, sweep the
-        // whole map when they are many (cheaper than sorting then).
-        if self.touched.len() * 4 < self.before.len() {
+        if sparse {
             self.touched.sort_unstable();
             for &c in &self.touched {
-                diff(c, &mut self.before[c as usize]);
-            }
-        } else {
-            for (c, before) in self.before.iter_mut().enumerate() {
-                if *before != UNTOUCHED {
-                    diff(c as Cell, before);
+                let before = &mut self.before[c as usize];
+                let (was, is) = (*before == 1, grid.is_blocked(c));
+                if was && !is {
+                    change.removed.push(c);
+                } else if !was && is {
+                    change.added.push(c);
                 }
+                *before = UNTOUCHED;
             }
+            self.touched.clear();
+        } else {
+            // Two passes (removed, then added), so that no branch depends on the flips.
+            let (before, now) = (&self.snapshot, grid.passable_bits());
+            let words = grid.row_words();
+            read_flips(before, now, words, w, &mut change.removed, |was, is| {
+                is & !was
+            });
+            read_flips(before, now, words, w, &mut change.added, |was, is| {
+                was & !is
+            });
         }
-        self.touched.clear();
         change
     }
 
@@ -158,21 +181,55 @@ impl DynamicEnvironment {
     }
 }
 
+/// Push onto `out`, in index order, the cells whose bit is set in `became(before, now)` of
+/// two passable bitmaps (`words` words per row, `width` cells).
+#[inline]
+fn read_flips(
+    before: &[u64],
+    now: &[u64],
+    words: usize,
+    width: u32,
+    out: &mut Vec<Cell>,
+    became: impl Fn(u64, u64) -> u64,
+) {
+    let rows = before.chunks_exact(words).zip(now.chunks_exact(words));
+    for (y, (was, is)) in rows.enumerate() {
+        for (k, (&was, &is)) in was.iter().zip(is).enumerate() {
+            let mut bits = became(was, is);
+            while bits != 0 {
+                out.push(y as Cell * width + k as Cell * 64 + bits.trailing_zeros());
+                bits &= bits - 1;
+            }
+        }
+    }
+}
+
 fn is_free(grid: &Grid, forbidden: &[bool], c: Cell) -> bool {
     grid.is_passable(c) && !forbidden[c as usize]
 }
 
+/// A random free neighbour of `from` (at column `x`, row `y`), with its column and row.
 fn random_free_neighbour<R: Rng>(
     grid: &Grid,
     forbidden: &[bool],
     from: Cell,
+    x: u32,
+    y: u32,
     rng: &mut R,
-) -> Option<Cell> {
-    let mut options = [0 as Cell; 4];
+) -> Option<(Cell, u32, u32)> {
+    // The free ones of the neighbours N, E, S, W, in that order.
+    let (w, h) = (grid.width(), grid.height());
+    let candidates = [
+        (y > 0, from.wrapping_sub(w), x, y.wrapping_sub(1)),
+        (x + 1 < w, from + 1, x + 1, y),
+        (y + 1 < h, from + w, x, y + 1),
+        (x > 0, from.wrapping_sub(1), x.wrapping_sub(1), y),
+    ];
+    let mut options = [(0 as Cell, 0, 0); 4];
     let mut k = 0;
-    for n in grid.neighbours(from) {
-        if is_free(grid, forbidden, n) {
-            options[k] = n;
+    for (on_map, n, nx, ny) in candidates {
+        if on_map && is_free(grid, forbidden, n) {
+            options[k] = (n, nx, ny);
             k += 1;
         }
     }
@@ -244,6 +301,31 @@ mod tests {
                     .filter(|&c| before.is_blocked(c) != grid.is_blocked(c))
                     .count();
                 assert_eq!(diff, change.added.len() + change.removed.len());
+            }
+        }
+    }
+
+    #[test]
+    fn difference_is_exact_and_in_index_order() {
+        // Few changes on a large map (the touched cells are sorted) and many (read off bits).
+        for (side, rate) in [(200, 0.05), (200, 30.0), (70, 2.0)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            let mut grid = generate(side, side, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+            let dynamic: Vec<Cell> = grid.obstacles().collect();
+            let mut env = DynamicEnvironment::new(&grid, dynamic, rate, ChangeMode::Mixed);
+            let forbidden = vec![false; grid.len()];
+            for _ in 0..20 {
+                let before = grid.clone();
+                let change = env.step(&mut grid, &forbidden, &mut rng);
+                let cells = 0..grid.len() as Cell;
+                let added: Vec<Cell> = cells
+                    .clone()
+                    .filter(|&c| !before.is_blocked(c) && grid.is_blocked(c))
+                    .collect();
+                let removed: Vec<Cell> = cells
+                    .filter(|&c| before.is_blocked(c) && !grid.is_blocked(c))
+                    .collect();
+                assert_eq!((change.added, change.removed), (added, removed));
             }
         }
     }

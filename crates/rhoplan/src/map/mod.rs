@@ -224,10 +224,17 @@ impl Grid {
 
     /// Make `cell` an obstacle (`true`) or passable (`false`).
     pub fn set_blocked(&mut self, cell: Cell, blocked: bool) {
+        self.set_blocked_at(cell, cell % self.width, cell / self.width, blocked);
+    }
+
+    /// [`Grid::set_blocked`] of `cell` at column `x`, row `y` (known to the caller: no division).
+    #[inline]
+    pub(crate) fn set_blocked_at(&mut self, cell: Cell, x: u32, y: u32, blocked: bool) {
+        debug_assert_eq!(cell, self.cell(x, y));
         let slot = &mut self.blocked[cell as usize];
         if *slot != blocked {
             *slot = blocked;
-            let (x, y) = ((cell % self.width) as usize, (cell / self.width) as usize);
+            let (x, y) = (x as usize, y as usize);
             let word = &mut self.passable[y * self.row_words + x / 64];
             if blocked {
                 self.obstacles += 1;
