@@ -34,8 +34,10 @@ pub(super) struct LayeredBfs {
     last: Vec<u64>,
     /// The layer before it, likewise; overwritten by the next layer.
     before: Vec<u64>,
-    /// The stored layers' rows, one layer after the other, `stride` words per row.
+    /// The stored layers' rows, one layer after the other, `stride` words per row: the first
+    /// `used` words (the buffer keeps its largest length, so it is not filled per search).
     layers: Vec<u64>,
+    used: usize,
     /// Per layer: first row, last row, offset in `layers`.
     bands: Vec<Band>,
 }
@@ -84,6 +86,13 @@ impl LayeredBfs {
         }
     }
 
+    /// Make `layers` at least `len` words long.
+    fn reserve(&mut self, len: usize) {
+        if self.layers.len() < len {
+            self.layers.resize(len.max(2 * self.layers.len()), 0);
+        }
+    }
+
     /// Empty the whole-map rows `lo..=hi` of `last` (`before` when `older`).
     fn clear(&mut self, band: Option<(u32, u32)>, older: bool) {
         if let Some((lo, hi)) = band {
@@ -105,10 +114,11 @@ impl LayeredBfs {
         let stride = self.stride;
         let (f, t) = (grid.position(from), grid.position(to));
         let target = (self.index(t.y, t.x as usize / 64), 1u64 << (t.x % 64));
-        self.layers.clear();
         self.bands.clear();
-        self.layers.resize(stride, 0);
+        self.reserve(stride);
+        self.layers[..stride].iter_mut().for_each(|w| *w = 0);
         self.layers[f.x as usize / 64] = 1 << (f.x % 64);
+        self.used = stride;
         let at = self.index(f.y, f.x as usize / 64);
         self.last[at] = 1 << (f.x % 64);
         self.bands.push(Band {
@@ -129,10 +139,10 @@ impl LayeredBfs {
             }
             let rows = (nhi - nlo + 1) as usize;
             let n = rows * stride;
-            let noff = self.layers.len();
-            self.layers.resize(noff + n, 0);
+            let noff = self.used;
+            self.reserve(noff + n);
             let start = self.index(nlo, 0);
-            let out = &mut self.layers[noff..];
+            let out = &mut self.layers[noff..noff + n];
             if words == 1 {
                 let free = &grid.passable_bits()[nlo as usize..=nhi as usize];
                 sweep_one_word(
@@ -153,7 +163,7 @@ impl LayeredBfs {
             std::mem::swap(&mut self.last, &mut self.before);
             before_rows = last_rows;
             // The rows the new layer really spans (none: the search is over).
-            let out = &self.layers[noff..];
+            let out = &self.layers[noff..noff + n];
             let is_set = |row: &[u64]| row.iter().any(|&x| x != 0);
             let Some(first) = out.chunks_exact(stride).position(is_set) else {
                 last_rows = None;
@@ -164,8 +174,7 @@ impl LayeredBfs {
                 .rposition(is_set)
                 .expect("the layer is not empty");
             let (tlo, thi) = (nlo + first as u32, nlo + end as u32);
-            self.layers
-                .truncate(noff + (thi - nlo + 1) as usize * stride);
+            self.used = noff + (thi - nlo + 1) as usize * stride;
             self.bands.push(Band {
                 lo: tlo,
                 hi: thi,
