@@ -204,8 +204,9 @@ fn read_flips(
     }
 }
 
+#[inline]
 fn is_free(grid: &Grid, forbidden: &[bool], c: Cell) -> bool {
-    grid.is_passable(c) && !forbidden[c as usize]
+    grid.is_passable(c) & !forbidden[c as usize]
 }
 
 /// A random free neighbour of `from` (at column `x`, row `y`), with its column and row.
@@ -217,7 +218,10 @@ fn random_free_neighbour<R: Rng>(
     y: u32,
     rng: &mut R,
 ) -> Option<(Cell, u32, u32)> {
-    // The free ones of the neighbours N, E, S, W, in that order.
+    // The free ones of the neighbours N, E, S, W, in that order. Branch-free (which
+    // neighbours are free is a coin toss for the predictor): a neighbour off the map is
+    // replaced by `from` itself, an obstacle, and every candidate is written, the count
+    // advancing only past free ones.
     let (w, h) = (grid.width(), grid.height());
     let candidates = [
         (y > 0, from.wrapping_sub(w), x, y.wrapping_sub(1)),
@@ -228,10 +232,9 @@ fn random_free_neighbour<R: Rng>(
     let mut options = [(0 as Cell, 0, 0); 4];
     let mut k = 0;
     for (on_map, n, nx, ny) in candidates {
-        if on_map && is_free(grid, forbidden, n) {
-            options[k] = (n, nx, ny);
-            k += 1;
-        }
+        let n = if on_map { n } else { from };
+        options[k] = (n, nx, ny);
+        k += usize::from(is_free(grid, forbidden, n));
     }
     (k > 0).then(|| options[rng.random_range(0..k)])
 }
