@@ -24,7 +24,9 @@ pub enum PlannerKind {
     #[default]
     Bfs,
     /// A* with the Manhattan heuristic; among equal f, the most recently reached cell first
-    /// (which favours larger g).
+    /// (last in, first out). That is not a strict order by g: the children of the cell just
+    /// expanded come out first, which is the larger g as a rule, but an older cell of the same
+    /// f and a larger g may wait (about one expansion in five on the paper's 50×50 map).
     #[serde(rename = "astar")]
     AStar,
 }
@@ -187,7 +189,7 @@ impl TrajectoryPlanner {
 
     /// A* with a bucket queue: with unit steps and the (consistent) Manhattan heuristic, f
     /// takes whole values that never decrease, so the open list is one stack per f; popping
-    /// the last pushed breaks ties, which favours larger g.
+    /// the last pushed breaks ties (see [`PlannerKind::AStar`]: not strictly toward larger g).
     fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
         self.prepare(grid);
         self.next_generation();
@@ -426,6 +428,23 @@ mod tests {
                 assert!(p.iter().all(|&c| grid.is_passable(c)));
             }
         }
+    }
+
+    #[test]
+    fn astar_breaks_ties_last_in_first_out() {
+        // On an open grid every monotone path is shortest. The neighbours are pushed N, E, S,
+        // W, and the last pushed of the lowest f comes out first: south (S) before east, so
+        // A* goes down the first column, then along the last row. (A first-in-first-out
+        // order would expand east first; the layered BFS reads its path back from the
+        // target, N first, so it goes east first.)
+        let grid = Grid::new(4, 4).unwrap();
+        let mut astar = TrajectoryPlanner::new(PlannerKind::AStar, grid.len());
+        let mut bfs = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
+        assert_eq!(
+            astar.plan(&grid, 0, 15),
+            Some(vec![0, 4, 8, 12, 13, 14, 15])
+        );
+        assert_eq!(bfs.plan(&grid, 0, 15), Some(vec![0, 1, 2, 3, 7, 11, 15]));
     }
 
     #[test]
