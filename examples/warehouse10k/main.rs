@@ -1,0 +1,100 @@
+//! The 10,000-agent warehouse scenario with dynamic obstacles: the MovingAI map
+//! `warehouse-20-40-10-2-2` (340×164) and the first n rows of its 10,000-agent scenario
+//! (`tests/data/large/`), a share of the map's obstacles dynamic, ≥ 500 steps. Reports steps
+//! per second, the arrival rate over time (`steps.csv`, `arrivals.svg`/`.png`), the peak memory
+//! (VmHWM) and checks the executed motion with the independent trace validator: any collision
+//! (or other violation) is printed and the exit code is 1.
+//!
+//! `cargo run --release --example warehouse10k -- [--agents N] [--steps N] [--out DIR] …`
+//! (`--help` lists the flags). The test `tests/large.rs` runs it (ignored by default).
+
+mod harness;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use rhoplan::planning::PlannerKind;
+use rhoplan::range::RangePolicy;
+
+/// The 10,000-agent warehouse run.
+#[derive(Debug, Parser)]
+struct Args {
+    /// Robots: the first N rows of the scenario.
+    #[arg(long, default_value_t = 10_000)]
+    agents: usize,
+    /// Steps to simulate.
+    #[arg(long, default_value_t = 500)]
+    steps: u32,
+    /// % of the map's obstacles that are dynamic (the others stay as shelves and walls).
+    #[arg(long, default_value_t = 5.0)]
+    dynamic_share: f64,
+    /// ω: % of the dynamic obstacles changed per step.
+    #[arg(long, default_value_t = 1.0)]
+    change_rate: f64,
+    /// Range policy: none, fixed:N, adaptive, window:W, …
+    #[arg(long, default_value = "adaptive")]
+    policy: RangePolicy,
+    /// Trajectory planner: bfs or astar.
+    #[arg(long, default_value = "astar", value_parser = parse_planner)]
+    planner: PlannerKind,
+    /// Master seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The map.
+    #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
+    map: PathBuf,
+    /// The scenario.
+    #[arg(
+        long,
+        default_value = "tests/data/large/warehouse-20-40-10-2-2-10000agents-1.scen"
+    )]
+    scen: PathBuf,
+    /// Output folder (steps.csv, arrivals.svg/.png, summary.txt).
+    #[arg(long, default_value = "results/warehouse10k")]
+    out: PathBuf,
+    /// A progress line on stderr every N steps (0: none).
+    #[arg(long, default_value_t = 10)]
+    progress: u32,
+}
+
+fn parse_planner(s: &str) -> Result<PlannerKind, String> {
+    match s {
+        "bfs" => Ok(PlannerKind::Bfs),
+        "astar" => Ok(PlannerKind::AStar),
+        _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
+    }
+}
+
+fn main() -> ExitCode {
+    let a = Args::parse();
+    let options = harness::Options {
+        map: a.map,
+        scen: a.scen,
+        agents: a.agents,
+        steps: a.steps,
+        dynamic_share: a.dynamic_share,
+        change_rate: a.change_rate,
+        policy: a.policy,
+        planner: a.planner,
+        seed: a.seed,
+        out: Some(a.out.clone()),
+        progress: a.progress,
+    };
+    match harness::run(&options) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Ok(s) => {
+            print!("{}", s.text());
+            println!("→ {}", a.out.display());
+            if s.violations > 0 || s.executed_collisions > 0 {
+                eprintln!("error: the executed motion is not collision-free (see above)");
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+    }
+}

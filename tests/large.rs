@@ -1,0 +1,64 @@
+//! The 10,000-agent warehouse run (`examples/warehouse10k`): the same harness, in the test
+//! process. The full run (10,000 agents, 500 steps) is ignored by default — `cargo test --test
+//! large -- --ignored` runs it; a small run of the same harness is part of the default tests.
+
+#[path = "../examples/warehouse10k/harness.rs"]
+mod harness;
+
+use std::path::{Path, PathBuf};
+
+use rhoplan::planning::PlannerKind;
+use rhoplan::range::RangePolicy;
+
+fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/large");
+    harness::Options {
+        map: data.join("warehouse-20-40-10-2-2.map"),
+        scen: data.join("warehouse-20-40-10-2-2-10000agents-1.scen"),
+        agents,
+        steps,
+        dynamic_share: 5.0,
+        change_rate: 1.0,
+        policy: RangePolicy::Adaptive(rhoplan::range::OmegaSource::Estimated),
+        planner: PlannerKind::AStar,
+        seed: 1,
+        out,
+        progress: 0,
+    }
+}
+
+fn check(s: &harness::Summary) {
+    assert_eq!(s.violations, 0, "{}", s.text());
+    assert_eq!(s.executed_collisions, 0, "{}", s.text());
+    assert!(s.dynamic > 0, "some obstacles are dynamic");
+}
+
+#[test]
+fn the_warehouse_harness_runs_a_small_case_and_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = harness::run(&options(200, 40, Some(dir.path().to_path_buf()))).unwrap();
+    check(&s);
+    assert_eq!(s.steps, 40);
+    let csv = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 40, "a header and a row per step");
+    let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[2].parse::<usize>().unwrap(), s.arrived);
+    for name in ["arrivals.svg", "arrivals.png", "summary.txt"] {
+        assert!(dir.path().join(name).is_file(), "{name}");
+    }
+}
+
+#[test]
+fn the_warehouse_harness_refuses_more_agents_than_rows() {
+    let e = harness::run(&options(10_001, 1, None)).unwrap_err();
+    assert!(e.contains("fewer than the 10001 agents"), "{e}");
+}
+
+#[test]
+#[ignore = "the full 10,000-agent run: minutes to hours; cargo test --test large -- --ignored"]
+fn ten_thousand_agents_for_500_steps_without_a_collision() {
+    let s = harness::run(&options(10_000, 500, None)).unwrap();
+    eprint!("{}", s.text());
+    check(&s);
+    assert_eq!(s.steps, 500);
+}
