@@ -63,6 +63,10 @@ pub struct ScenarioFlags {
     /// (local repair around the blocked cells, for large maps).
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
+    /// Replan only for obstacles on the next N steps of a path (default: the whole path, the
+    /// paper's rule).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub replan_horizon: Option<u32>,
     /// Target distribution: random, optimal or in-order.
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
     pub assignment: Option<Assignment>,
@@ -288,6 +292,9 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(seed => seed);
     take!(planner => planner);
     take!(replanning => replanning);
+    if flags.replan_horizon.is_some() {
+        config.replan_horizon = flags.replan_horizon;
+    }
     take!(dynamic_share => dynamic_share);
     take!(visibility => visibility);
     take!(communication => communication);

@@ -343,6 +343,8 @@ fn local_repair_on_a_city_map_validates() {
         "astar",
         "--replanning",
         "repair",
+        "--replan-horizon",
+        "8",
         "--policy",
         "window:adaptive",
         "--trace",

@@ -1,7 +1,7 @@
 //! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
 //! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
-//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair]`
-//! (defaults: 1000 256 100 bfs adaptive full). `RAYON_NUM_THREADS=1` keeps it on one core.
+//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON]`
+//! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning). `RAYON_NUM_THREADS=1` keeps it on one core.
 
 use std::time::Instant;
 
@@ -35,6 +35,7 @@ fn main() {
             Some("repair") => rhoplan::repair::Replanning::Repair,
             _ => rhoplan::repair::Replanning::Full,
         },
+        replan_horizon: std::env::args().nth(7).and_then(|s| s.parse().ok()),
         ..Config::default()
     };
     let t0 = Instant::now();
@@ -70,7 +71,7 @@ fn main() {
         m.sum_of_path_lengths, m.sum_of_costs
     );
     println!(
-        "cs {} cf {} detours {} space-time replans {} failed {} replans {} safety waits {} executed collisions {} arrived {}/{}",
-        m.cs, m.cf, m.detours, m.space_time_replans, m.failed_resolutions, m.replans, m.safety_waits, m.executed_collisions, m.arrived, m.robots
+        "cs {} cf {} detours {} space-time replans {} failed {} replans {} no-path steps {} safety waits {} executed collisions {} arrived {}/{}",
+        m.cs, m.cf, m.detours, m.space_time_replans, m.failed_resolutions, m.replans, m.no_path, m.safety_waits, m.executed_collisions, m.arrived, m.robots
     );
 }

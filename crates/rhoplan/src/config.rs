@@ -57,6 +57,11 @@ pub struct Config {
     /// With `replanning = "repair"`: how many steps later than on its last fully planned path a
     /// repaired path may arrive; a repair that would arrive later gives way to a full search.
     pub repair_slack: u32,
+    /// Replan only for obstacles on the next `replan_horizon` steps of a path (the path's
+    /// stretch beyond may cross obstacles, which often move away before the robot comes);
+    /// unset, the paper's rule: any obstacle anywhere on the remaining path. Global
+    /// visibility only (with a limited one, a robot replans on what its belief shows).
+    pub replan_horizon: Option<u32>,
     /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
     /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
     /// when the scenario fixes the pairs, `random` otherwise.
@@ -117,6 +122,7 @@ impl Default for Config {
             planner: PlannerKind::Bfs,
             replanning: Replanning::Full,
             repair_slack: 8,
+            replan_horizon: None,
             assignment: None,
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,
@@ -225,6 +231,12 @@ impl Config {
                     "{} is not from area_radius ({}) to {MAX_AREA_RADIUS}",
                     self.max_area_radius, self.area_radius
                 ),
+            );
+        }
+        if self.replan_horizon == Some(0) {
+            return err(
+                "replan_horizon",
+                "must be at least 1 (leave it unset for the whole path)".into(),
             );
         }
         if self.max_calls_per_robot == 0 {

@@ -101,6 +101,17 @@ impl LocalRepair {
     /// assert_eq!(repair.repair(&grid, &[0, 1, 2]), Some(vec![0, 3, 4, 5, 2]));
     /// ```
     pub fn repair(&mut self, grid: &Grid, cells: &[Cell]) -> Option<Vec<Cell>> {
+        self.repair_within(grid, cells, usize::MAX)
+    }
+
+    /// [`LocalRepair::repair`] of the blocked cells among the first `within` steps of the
+    /// path only (cells at indices 1..=within); blocked cells further on stay as they are.
+    pub fn repair_within(
+        &mut self,
+        grid: &Grid,
+        cells: &[Cell],
+        within: usize,
+    ) -> Option<Vec<Cell>> {
         let mut path = cells.to_vec();
         if path.first().is_none_or(|&c| grid.is_blocked(c)) {
             return None;
@@ -109,6 +120,9 @@ impl LocalRepair {
         let mut from = 1;
         while let Some(i) = path[from..].iter().position(|&c| grid.is_blocked(c)) {
             let blocked = from + i;
+            if blocked > within {
+                break;
+            }
             let (bridge, rejoin) = self.bridge(grid, &path, blocked - 1)?;
             let tail = path.split_off(rejoin);
             path.truncate(blocked - 1);
@@ -194,6 +208,20 @@ mod tests {
         let mut r = LocalRepair::default();
         assert_eq!(r.repair(&grid, &[0, 1, 2, 3]), Some(vec![0, 1, 2, 3]));
         assert_eq!(r.repair(&grid, &[2]), Some(vec![2]));
+    }
+
+    #[test]
+    fn repair_within_leaves_later_blocks() {
+        // 5×2: the top row is the path; cells 1 and 3 are blocked.
+        let mut grid = Grid::new(5, 2).unwrap();
+        grid.set_blocked(1, true);
+        grid.set_blocked(3, true);
+        let mut r = LocalRepair::default();
+        let near = r.repair_within(&grid, &[0, 1, 2, 3, 4], 1).unwrap();
+        assert_eq!(near, vec![0, 5, 6, 7, 2, 3, 4]);
+        let all = r.repair(&grid, &[0, 1, 2, 3, 4]).unwrap();
+        assert!(all.iter().all(|&c| grid.is_passable(c)));
+        assert_eq!((all[0], *all.last().unwrap()), (0, 4));
     }
 
     #[test]

@@ -120,8 +120,10 @@ impl Replanners {
         targets: &[Cell],
         todo: &[(u32, Cell, Option<u32>)],
         now: u32,
-        how: Replanning,
+        (how, horizon): (Replanning, Option<u32>),
     ) -> Vec<(Option<Vec<Cell>>, bool)> {
+        // A repair mends the blocks that made the robot replan: within the horizon, if any.
+        let within = horizon.map_or(usize::MAX, |h| h as usize);
         let threads = if todo.len() < PARALLEL_REPLANS {
             1
         } else {
@@ -139,7 +141,7 @@ impl Replanners {
             let grid = maps(k);
             let repaired = match (how, until, index) {
                 (Replanning::Repair, Some(until), Some(index)) => repair
-                    .repair(grid, index.path(k).remaining(now))
+                    .repair_within(grid, index.path(k).remaining(now), within)
                     .filter(|cells| now + cells.len() as u32 - 1 <= until),
                 _ => None,
             };
@@ -194,7 +196,7 @@ impl Simulation {
         let todo: Vec<_> = (0..n).map(|k| (k as u32, starts[k], None)).collect();
         let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
         let paths: Vec<Path> = workers
-            .replan(maps, None, &targets, &todo, 0, Replanning::Full)
+            .replan(maps, None, &targets, &todo, 0, (Replanning::Full, None))
             .into_iter()
             .enumerate()
             .map(|(k, (cells, _))| match cells {
@@ -431,6 +433,17 @@ impl Simulation {
                 let belief = kn.belief(k as usize);
                 index.path(k).crosses(now, |c| belief.is_blocked(c))
             }));
+        } else if let Some(h) = self.config.replan_horizon {
+            // Only blocks within the next h steps count: each path's near stretch is read
+            // against the map, whenever its obstacle appeared.
+            let index = self.search.index();
+            let grid = &self.grid;
+            replanned.extend((0..n as u32).filter(|&k| {
+                let near = index.path(k).remaining(now);
+                near[1..near.len().min(h as usize + 1)]
+                    .iter()
+                    .any(|&c| grid.is_blocked(c))
+            }));
         } else if !change.added.is_empty() {
             self.search
                 .index()
@@ -461,7 +474,7 @@ impl Simulation {
             &self.targets,
             &todo,
             now,
-            self.config.replanning,
+            (self.config.replanning, self.config.replan_horizon),
         );
         for (&(k, here, _), (cells, repaired)) in todo.iter().zip(paths) {
             let k = k as usize;

@@ -101,7 +101,10 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
         ]),
         20u32..=80,
         any::<u64>(),
-        prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
+        (
+            prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
+            prop::option::of(1u32..=12),
+        ),
     )
         .prop_map(
             |(
@@ -114,7 +117,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
-                replanning,
+                (replanning, replan_horizon),
             )| Config {
                 width,
                 height,
@@ -129,6 +132,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 steps,
                 seed,
                 replanning,
+                replan_horizon,
                 ..Config::default()
             },
         )
@@ -224,7 +228,7 @@ fn simulation(config: &Config) -> Result<Option<Simulation>, TestCaseError> {
 /// The settings that vary between cases, in one line.
 fn describe(c: &Config) -> String {
     format!(
-        "{}x{} α {:.2} n {} ω {} {:?} policy {} {:?} {:?} {:?} {:?} steps {} seed {} resolution {}",
+        "{}x{} α {:.2} n {} ω {} {:?} policy {} {:?} {:?} {:?} {:?} {:?} steps {} seed {} resolution {}",
         c.width,
         c.height,
         c.obstacle_share,
@@ -234,6 +238,7 @@ fn describe(c: &Config) -> String {
         c.policy,
         c.planner,
         c.replanning,
+        c.replan_horizon,
         c.yield_rule,
         c.assignment,
         c.steps,
