@@ -204,7 +204,8 @@ pub struct Knowledge {
     analysis: Vec<EnvironmentAnalysis>,
     omega_hat: Vec<f64>,
     spans: Vec<Span>,
-    old_spans: Vec<Span>,
+    /// Per robot: the cells it saw at its last observation.
+    views: Vec<Vec<Span>>,
     members: Vec<Vec<usize>>,
     /// Scratch of the merge: per cell, the newest stamp in the group and what it saw.
     best: Vec<(u32, bool)>,
@@ -236,7 +237,7 @@ impl Knowledge {
             analysis: vec![EnvironmentAnalysis::new(settings.estimate_window); n],
             omega_hat: vec![0.0; n],
             spans: Vec::new(),
-            old_spans: Vec::new(),
+            views: vec![Vec::new(); n],
             members: Vec::new(),
             best: Vec::new(),
         };
@@ -336,15 +337,8 @@ impl Knowledge {
     }
 
     /// The cells robot `robot` saw at its last observation, as row spans in row order.
-    pub fn view(&self, robot: usize) -> Vec<Span> {
-        let mut out = Vec::new();
-        disk(
-            self.settings.visibility,
-            &self.beliefs[robot],
-            self.observed_from[robot],
-            &mut out,
-        );
-        out
+    pub fn view(&self, robot: usize) -> &[Span] {
+        &self.views[robot]
     }
 
     /// Robot `robot` observes from `here` at time `t`; returns how many of the cells it saw
@@ -358,17 +352,19 @@ impl Knowledge {
         before: Option<Cell>,
     ) -> u64 {
         let v = self.settings.visibility;
+        // The disk seen from `before` is the robot's last view (`before` is where it was
+        // observed from): reuse it, and keep the new one in its place.
         let mut spans = std::mem::take(&mut self.spans);
-        let mut old = std::mem::take(&mut self.old_spans);
         disk(v, truth, here, &mut spans);
-        old.clear();
-        if let Some(b) = before {
-            disk(v, truth, b, &mut old);
+        let mut old = std::mem::replace(&mut self.views[robot], spans);
+        if before.is_none() {
+            old.clear();
         }
+        let spans = &self.views[robot];
         let belief = &mut self.beliefs[robot];
         let seen = &mut self.seen[robot];
         let mut watched = 0;
-        for &[y, x0, x1] in &spans {
+        for &[y, x0, x1] in spans {
             let row = truth.cell(0, y) as usize;
             let (a, b) = (row + x0 as usize, row + x1 as usize);
             seen[a..=b].fill(t + 1);
@@ -391,8 +387,7 @@ impl Knowledge {
                 }
             }
         }
-        self.spans = spans;
-        self.old_spans = old;
+        self.spans = old;
         watched
     }
 
@@ -442,9 +437,10 @@ impl Knowledge {
             best.resize(grid.len(), (0, false));
             for &k in members {
                 let (seen, belief) = (&self.seen[k], &self.beliefs[k]);
-                for (cell, (b, &stamp)) in best.iter_mut().zip(seen).enumerate() {
+                for ((b, &stamp), &blocked) in best.iter_mut().zip(seen).zip(belief.blocked_cells())
+                {
                     if stamp > b.0 {
-                        *b = (stamp, belief.is_blocked(cell as Cell));
+                        *b = (stamp, blocked);
                     }
                 }
             }

@@ -670,7 +670,11 @@ impl Simulation {
         step.surprises = surprised.to_vec();
         if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
             step.groups = Some(kn.groups().to_vec());
-            step.views = Some((0..self.positions.len()).map(|k| kn.view(k)).collect());
+            step.views = Some(
+                (0..self.positions.len())
+                    .map(|k| kn.view(k).to_vec())
+                    .collect(),
+            );
         }
         if self.config.record_plans {
             let now = self.now;
