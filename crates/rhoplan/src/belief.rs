@@ -368,9 +368,19 @@ impl Knowledge {
             let row = truth.cell(0, y) as usize;
             let (a, b) = (row + x0 as usize, row + x1 as usize);
             seen[a..=b].fill(t + 1);
-            // A row usually holds no change: compare it whole first.
-            if truth.blocked_cells()[a..=b] != belief.blocked_cells()[a..=b] {
-                for c in a as Cell..=b as Cell {
+            // Only the cells whose state differs from the belief are written, found 64 at a
+            // time in the passable bitmaps.
+            let words = truth.row_words();
+            for w in x0 as usize / 64..=x1 as usize / 64 {
+                let at = y as usize * words + w;
+                let lo = (x0 as usize).max(w * 64) - w * 64;
+                let hi = (x1 as usize).min(w * 64 + 63) - w * 64;
+                let mask = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                let mut diff = (truth.passable_bits()[at] ^ belief.passable_bits()[at]) & mask;
+                while diff != 0 {
+                    let bit = diff.trailing_zeros() as usize;
+                    diff &= diff - 1;
+                    let c = (row + w * 64 + bit) as Cell;
                     belief.set_blocked(c, truth.is_blocked(c));
                 }
             }
@@ -576,6 +586,37 @@ mod tests {
         // The global rate: 1 of 4 dynamic obstacles.
         assert_eq!(k.omega_hat(0), 25.0);
         assert_eq!(k.mean_omega_hat(), 25.0);
+    }
+
+    #[test]
+    fn observation_finds_changes_across_the_words_of_wide_rows() {
+        let mut truth = Grid::new(130, 3).unwrap();
+        for c in [5, 63, 64, 200, 300, 389] {
+            truth.set_blocked(c, true);
+        }
+        let r = [truth.cell(65, 1), truth.cell(0, 0)];
+        for v in [Radius::Global, Radius::Cells(200.0), Radius::Cells(64.5)] {
+            let mut k = Knowledge::new(&truth, &r, settings(v, Radius::Cells(0.0)));
+            let mut now = truth.clone();
+            for c in [5, 63, 64, 389] {
+                now.set_blocked(c, false);
+            }
+            for c in [0, 62, 127, 128, 129, 259, 260] {
+                now.set_blocked(c, true);
+            }
+            k.observe(1, &now, &r, &[], 6);
+            // Robot 0 sees every cell within its radius of (65, 1), and those only.
+            for c in 0..now.len() as Cell {
+                let p = now.position(c);
+                let inside = v.reaches(i64::from(p.x) - 65, i64::from(p.y) - 1);
+                let expected = if inside {
+                    now.is_blocked(c)
+                } else {
+                    truth.is_blocked(c)
+                };
+                assert_eq!(k.belief(0).is_blocked(c), expected, "{v} cell {c}");
+            }
+        }
     }
 
     #[test]
