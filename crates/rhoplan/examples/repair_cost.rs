@@ -1,6 +1,6 @@
 //! What local repair costs against full replanning: the same scenarios run in both modes, with
 //! the paths' lengths, the sum of costs, arrivals, replans and CPU time side by side (repair
-//! with `repair_slack` 8, the default, and 32).
+//! with `repair_slack` 8, the default, and 32; and both with a replanning horizon of 16 steps).
 //! `cargo run --release -p rhoplan --example repair_cost [SEEDS]`
 //!
 //! Scenarios: the paper's (50×50, 20 robots, ω = 5 %, 150 steps), and a large one (256×256,
@@ -33,10 +33,12 @@ fn main() {
         "scenario | mode | arrived | sum of path lengths | sum of costs | replans | cs | CPU s"
     );
     for (name, base) in [("paper 50x50 n=20", paper), ("256x256 n=500", large)] {
-        for (mode, slack) in [
-            (Replanning::Full, 0),
-            (Replanning::Repair, 8),
-            (Replanning::Repair, 32),
+        for (mode, slack, horizon) in [
+            (Replanning::Full, 0, None),
+            (Replanning::Repair, 8, None),
+            (Replanning::Repair, 32, None),
+            (Replanning::Full, 0, Some(16)),
+            (Replanning::Repair, 8, Some(16)),
         ] {
             let (mut arrived, mut robots, mut lengths, mut costs, mut replans, mut cs) =
                 (0, 0, 0, 0, 0, 0);
@@ -46,6 +48,7 @@ fn main() {
                     seed,
                     replanning: mode,
                     repair_slack: slack,
+                    replan_horizon: horizon,
                     ..base.clone()
                 };
                 let m = run(&config).expect("a valid scenario").metrics;
@@ -60,10 +63,11 @@ fn main() {
             println!(
                 "{name} | {}{} | {arrived}/{robots} | {lengths} | {costs} | {replans} | {cs} | {:.2}",
                 mode.name(),
-                if mode == Replanning::Repair {
-                    format!(" (slack {slack})")
-                } else {
-                    String::new()
+                match (mode, horizon) {
+                    (Replanning::Repair, None) => format!(" (slack {slack})"),
+                    (Replanning::Repair, Some(h)) => format!(" (slack {slack}, horizon {h})"),
+                    (_, Some(h)) => format!(" (horizon {h})"),
+                    _ => String::new(),
                 },
                 t.elapsed().as_secs_f64()
             );
