@@ -281,6 +281,9 @@ pub struct CollisionSearch {
     by_robot: Vec<Vec<Collision>>,
     raw: Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     found: Vec<Collision>,
+    /// Per robot: the first time at which its path changed since its last search (`u32::MAX`:
+    /// unchanged). Its known collisions before that time still hold, so a search starts there.
+    changed_from: Vec<u32>,
 }
 
 impl CollisionSearch {
@@ -294,6 +297,7 @@ impl CollisionSearch {
             by_robot: vec![Vec::new(); robots],
             raw: Vec::new(),
             found: Vec::new(),
+            changed_from: vec![0; robots],
         }
     }
 
@@ -305,6 +309,9 @@ impl CollisionSearch {
     /// Replace robot `robot`'s path in the index (its collisions are stale until it is
     /// searched again).
     pub fn set_path(&mut self, robot: u32, path: Path) {
+        let from = first_difference(self.index.path(robot), &path);
+        let changed = &mut self.changed_from[robot as usize];
+        *changed = (*changed).min(from);
         self.index.set_path(robot, path);
     }
 
@@ -338,13 +345,35 @@ impl CollisionSearch {
 
     /// One call of the collision search function (one cf): find every collision of robot
     /// `robot`'s path with the other paths after time `now`, and replace its known collisions
-    /// by them. Returns how many were found.
+    /// by them. Only the times from the first change of the path since its last search are
+    /// searched again: before it, the path and (since every other path's change is searched
+    /// too) its collisions are as they were. Returns how many collisions the robot has.
     pub fn search(&mut self, robot: u32, now: u32) -> usize {
-        find_collisions(&self.index, robot, now, &mut self.raw, &mut self.found);
+        let from = self.take_changed_from(robot, now);
+        find_collisions_from(
+            &self.index,
+            robot,
+            now,
+            from,
+            &mut self.raw,
+            &mut self.found,
+        );
         let found = std::mem::take(&mut self.found);
-        self.replace_known(robot, &found);
+        self.replace_known(robot, from, &found);
         self.found = found;
-        self.found.len()
+        self.by_robot[robot as usize].len()
+    }
+
+    /// [`CollisionSearch::search`] of the whole path, as if all of it had changed.
+    #[cfg(test)]
+    fn search_whole(&mut self, robot: u32, now: u32) -> usize {
+        self.changed_from[robot as usize] = 0;
+        self.search(robot, now)
+    }
+
+    /// Where the next search of `robot` starts, and mark it searched.
+    fn take_changed_from(&mut self, robot: u32, now: u32) -> u32 {
+        std::mem::replace(&mut self.changed_from[robot as usize], u32::MAX).max(now + 1)
     }
 
     /// [`CollisionSearch::search`] for each of `robots` (one cf each), in that order. The
@@ -358,47 +387,77 @@ impl CollisionSearch {
             return;
         }
         use rayon::prelude::*;
+        let starts: Vec<u32> = robots
+            .iter()
+            .map(|&r| self.take_changed_from(r, now))
+            .collect();
         let index = &self.index;
         let found: Vec<Vec<Collision>> = robots
             .par_iter()
+            .zip(&starts)
             .map_init(
                 || (Vec::new(), Vec::new()),
-                |(raw, out), &r| {
-                    find_collisions(index, r, now, raw, out);
+                |(raw, out), (&r, &from)| {
+                    find_collisions_from(index, r, now, from, raw, out);
                     out.clone()
                 },
             )
             .collect();
-        for (&r, f) in robots.iter().zip(&found) {
-            self.replace_known(r, f);
+        for ((&r, &from), f) in robots.iter().zip(&starts).zip(&found) {
+            self.replace_known(r, from, f);
         }
     }
 
-    /// Robot `robot`'s known collisions become `found`.
-    fn replace_known(&mut self, robot: u32, found: &[Collision]) {
+    /// Robot `robot`'s known collisions from time `from` on become `found` (sorted; those
+    /// before `from` are added where not known yet).
+    fn replace_known(&mut self, robot: u32, from: u32, found: &[Collision]) {
         let mut old = std::mem::take(&mut self.by_robot[robot as usize]);
-        for c in &old {
+        let keep = old.partition_point(|c| c.time < from);
+        for c in &old[keep..] {
             self.known.remove(c);
             let other = &mut self.by_robot[c.other(robot) as usize];
             if let Ok(at) = other.binary_search(c) {
                 other.remove(at);
             }
         }
+        old.truncate(keep);
+        let mut added = false;
         for &c in found {
+            if c.time < from && old[..keep].binary_search(&c).is_ok() {
+                continue;
+            }
+            added |= c.time < from;
             self.known.insert(c);
             let other = &mut self.by_robot[c.other(robot) as usize];
-            let at = other.binary_search(&c).unwrap_or_else(|at| at);
-            other.insert(at, c);
+            if let Err(at) = other.binary_search(&c) {
+                other.insert(at, c);
+            }
+            old.push(c);
         }
-        // `found` is sorted and holds each collision once.
-        old.clear();
-        old.extend_from_slice(found);
+        if added {
+            old.sort_unstable();
+        }
         self.by_robot[robot as usize] = old;
     }
 }
 
 /// Below this many paths to search, [`CollisionSearch::search_all`] stays on one thread.
 const PARALLEL_SEARCHES: usize = 64;
+
+/// The first time at which `new` puts the robot elsewhere than `old` (from the later start of
+/// the two on), or `u32::MAX` where they agree for ever.
+fn first_difference(old: &Path, new: &Path) -> u32 {
+    let last = old.end().max(new.end());
+    let mut t = old.start().max(new.start());
+    while t <= last && old.at(t) == new.at(t) {
+        t += 1;
+    }
+    if t > last {
+        u32::MAX
+    } else {
+        t
+    }
+}
 
 /// Every collision of robot `robot`'s path with the other indexed paths after time `now`,
 /// written into `out` (sorted); `raw` is scratch space.
@@ -409,12 +468,27 @@ pub fn find_collisions(
     raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     out: &mut Vec<Collision>,
 ) {
+    find_collisions_from(index, robot, now, now + 1, raw, out);
+}
+
+/// [`find_collisions`] of the collisions at time `from` or later only (`from` > `now`): those
+/// a full search would report with such a time. A run of vertex conflicts that began before
+/// `from` is a collision of that earlier time, so it is left out.
+fn find_collisions_from(
+    index: &SpaceTimeIndex,
+    robot: u32,
+    now: u32,
+    from: u32,
+    raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
+    out: &mut Vec<Collision>,
+) {
     raw.clear();
     out.clear();
     let path = index.path(robot);
     let end = path.end();
+    let after = end.max(now) + 1;
     // Vertex collisions while the path moves (parked robots included by `occupants`).
-    for t in now + 1..=end {
+    for t in from..=end {
         let c = path.at(t);
         for o in index.occupants(c, t) {
             if o != robot {
@@ -423,7 +497,7 @@ pub fn find_collisions(
         }
     }
     // Swap collisions: moving u → v while another robot moves v → u.
-    for t in now..end {
+    for t in now.max(from - 1)..end {
         let (u, v) = (path.at(t), path.at(t + 1));
         if u == v {
             continue;
@@ -436,16 +510,29 @@ pub fn find_collisions(
     }
     // After its end the robot stays on its last cell: whoever comes there later collides.
     let p = path.last();
-    let after = end.max(now) + 1;
     let visits = &index.visits[p as usize];
-    for &(t, o) in &visits[visits.partition_point(|&(t, _)| t < after)..] {
+    let first = after.max(from);
+    for &(t, o) in &visits[visits.partition_point(|&(t, _)| t < first)..] {
         if o != robot {
             raw.push((o, CollisionKind::Vertex, t, p, p));
         }
     }
-    for &(o, from) in &index.parked[p as usize] {
-        if o != robot {
-            raw.push((o, CollisionKind::Vertex, from.max(after), p, p));
+    for &(o, parked) in &index.parked[p as usize] {
+        // Both parked from this time on: one collision, if it is not an earlier one.
+        let t = parked.max(after);
+        if o != robot && t >= from {
+            raw.push((o, CollisionKind::Vertex, t, p, p));
+        }
+    }
+    // A full search reports a run going on since `now` or earlier at `now + 1` (time has
+    // forgotten its start); so must a search from later on.
+    let next = now + 1;
+    if from > next && path.at(now) == path.at(next) {
+        let c = path.at(next);
+        for o in index.occupants(c, next) {
+            if o != robot && index.position(o, now) == c {
+                raw.push((o, CollisionKind::Vertex, next, c, c));
+            }
         }
     }
     raw.sort_unstable();
@@ -461,6 +548,16 @@ pub fn find_collisions(
             }
         }
         last = Some((o, kind, t, a));
+        // A run of vertex conflicts going on at `from − 1` began before `from` (and is a
+        // known collision, or the one just found at `now + 1`).
+        if kind == CollisionKind::Vertex
+            && t == from
+            && from > now + 1
+            && path.at(t - 1) == a
+            && index.position(o, t - 1) == a
+        {
+            continue;
+        }
         let (robots, cells) = if robot < o {
             ((robot, o), (a, b))
         } else {
@@ -669,6 +766,81 @@ mod tests {
             paths[k] = p;
             let fresh = SpaceTimeIndex::new(cells as usize, paths.clone());
             assert_eq!(entries(&index), entries(&fresh), "step {step}");
+        }
+    }
+
+    #[test]
+    fn searching_from_the_first_change_equals_searching_everything() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let (w, cells) = (4u32, 16u32);
+        let walk = |rng: &mut rand_chacha::ChaCha8Rng, from: Cell, len: usize| -> Vec<Cell> {
+            let mut c = from;
+            let mut out = vec![c];
+            for _ in 1..len {
+                let options: Vec<Cell> = [
+                    (c >= w).then(|| c - w),
+                    (c % w + 1 < w).then(|| c + 1),
+                    (c + w < cells).then(|| c + w),
+                    (c % w > 0).then(|| c - 1),
+                    Some(c),
+                    Some(c),
+                ]
+                .into_iter()
+                .flatten()
+                .collect();
+                c = options[rng.random_range(0..options.len())];
+                out.push(c);
+            }
+            out
+        };
+        for case in 0..1000 {
+            let n = rng.random_range(2..6);
+            let mut paths: Vec<Path> = (0..n)
+                .map(|_| {
+                    let (from, len) = (rng.random_range(0..cells), rng.random_range(1..14));
+                    Path::new(0, walk(&mut rng, from, len))
+                })
+                .collect();
+            // The reference searches every changed path whole (the search before paths were
+            // searched from their first change only).
+            let mut s = CollisionSearch::new(cells as usize, paths.clone());
+            let mut whole = CollisionSearch::new(cells as usize, paths.clone());
+            for r in 0..n as u32 {
+                s.search(r, 0);
+                whole.search(r, 0);
+            }
+            for now in 0..30u32 {
+                s.forget_past(now);
+                whole.forget_past(now);
+                // Change some paths from a random time on, keeping what came before.
+                for _ in 0..rng.random_range(0..3) {
+                    let k = rng.random_range(0..n);
+                    let mut p = paths[k].clone();
+                    p.rebase(now);
+                    let cut = rng.random_range(now..=p.end() + 2);
+                    let keep: Vec<Cell> = (now..cut).map(|t| p.at(t)).collect();
+                    let at = p.at(cut);
+                    let len = rng.random_range(1..12);
+                    let mut cells_new = keep;
+                    cells_new.extend(walk(&mut rng, at, len));
+                    if rng.random_bool(0.3) {
+                        // A wait inserted now, as the safety check does.
+                        p.wait_at(now);
+                    } else {
+                        p = Path::new(now, cells_new);
+                    }
+                    s.set_path(k as u32, p.clone());
+                    whole.set_path(k as u32, p.clone());
+                    paths[k] = p;
+                    s.search(k as u32, now);
+                    whole.search_whole(k as u32, now);
+                }
+                assert_eq!(s.known(), whole.known(), "case {case}, now {now}");
+                for r in 0..n as u32 {
+                    assert_eq!(s.collisions_of(r), whole.collisions_of(r), "robot {r}");
+                }
+            }
         }
     }
 
