@@ -53,6 +53,9 @@ struct Args {
     /// Trajectory planner: bfs or astar.
     #[arg(long, default_value = "bfs", value_parser = parse_planner)]
     planner: PlannerKind,
+    /// Replan only for obstacles on the next N steps of a path (default: the whole path).
+    #[arg(long, value_name = "N")]
+    replan_horizon: Option<u32>,
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -98,6 +101,7 @@ fn measure(a: &Args, robots: usize) -> Result<Point, String> {
         policy: a.policy,
         planner: a.planner,
         seed: a.seed,
+        replan_horizon: a.replan_horizon,
         ..Config::default()
     };
     let t = Instant::now();

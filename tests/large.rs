@@ -22,6 +22,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
         policy: RangePolicy::Adaptive(rhoplan::range::OmegaSource::Estimated),
         planner: PlannerKind::AStar,
         seed: 1,
+        replan_horizon: None,
         out,
         progress: 0,
     }

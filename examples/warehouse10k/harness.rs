@@ -42,6 +42,9 @@ pub struct Options {
     pub planner: PlannerKind,
     /// The master seed (which obstacles are dynamic, how they move).
     pub seed: u64,
+    /// Replan only for obstacles on the next this many steps of a path (`None`: the whole
+    /// path, the paper's rule).
+    pub replan_horizon: Option<u32>,
     /// Folder of `steps.csv`, `arrivals.svg`/`.png` and `summary.txt` (`None`: no files).
     pub out: Option<PathBuf>,
     /// Print a progress line to stderr every this many steps (0: never).
@@ -152,6 +155,7 @@ pub fn run(o: &Options) -> Result<Summary, String> {
         policy: o.policy,
         planner: o.planner,
         seed: o.seed,
+        replan_horizon: o.replan_horizon,
         ..Config::default()
     };
     let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))

@@ -41,6 +41,9 @@ struct Args {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Replan only for obstacles on the next N steps of a path (default: the whole path).
+    #[arg(long, value_name = "N")]
+    replan_horizon: Option<u32>,
     /// The map.
     #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
     map: PathBuf,
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         policy: a.policy,
         planner: a.planner,
         seed: a.seed,
+        replan_horizon: a.replan_horizon,
         out: Some(a.out.clone()),
         progress: a.progress,
     };
