@@ -54,15 +54,18 @@ impl LayeredBfs {
     /// Index of word `k` of row `y` in the padded whole-map layout.
     #[inline]
     fn index(&self, y: u32, k: usize) -> usize {
-        1 + (y as usize + 1) * self.stride + k
+        index(self.stride, y, k)
     }
 
-    fn bit(&self, layer: usize, x: u32, y: u32) -> bool {
+    /// Whether cell (`x`, `y`) lies on layer `layer` (`stride`: as `self.stride`, a constant
+    /// where the caller knows it).
+    #[inline]
+    fn bit(&self, stride: usize, layer: usize, x: u32, y: u32) -> bool {
         let band = self.bands[layer];
         if y < band.lo || y > band.hi {
             return false;
         }
-        let word = self.layers[band.off + (y - band.lo) as usize * self.stride + x as usize / 64];
+        let word = self.layers[band.off + (y - band.lo) as usize * stride + x as usize / 64];
         word >> (x % 64) & 1 == 1
     }
 
@@ -108,18 +111,26 @@ impl LayeredBfs {
 
     /// A shortest path from `from` to `to` (both passable and distinct), or `None`.
     pub(super) fn search(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
-        let (w, h) = (grid.width(), grid.height());
-        let words = grid.row_words();
         self.prepare(grid);
-        let stride = self.stride;
+        if grid.row_words() == 1 {
+            self.run::<true>(grid, from, to)
+        } else {
+            self.run::<false>(grid, from, to)
+        }
+    }
+
+    /// [`LayeredBfs::search`] for one-word rows (`ONE`, stride 1) or rows of several words.
+    fn run<const ONE: bool>(&mut self, grid: &Grid, from: Cell, to: Cell) -> Option<Vec<Cell>> {
+        let (w, h) = (grid.width(), grid.height());
+        let stride = if ONE { 1 } else { self.stride };
         let (f, t) = (grid.position(from), grid.position(to));
-        let target = (self.index(t.y, t.x as usize / 64), 1u64 << (t.x % 64));
+        let target = (index(stride, t.y, t.x as usize / 64), 1u64 << (t.x % 64));
         self.bands.clear();
         self.reserve(stride);
         self.layers[..stride].iter_mut().for_each(|w| *w = 0);
         self.layers[f.x as usize / 64] = 1 << (f.x % 64);
         self.used = stride;
-        let at = self.index(f.y, f.x as usize / 64);
+        let at = index(stride, f.y, f.x as usize / 64);
         self.last[at] = 1 << (f.x % 64);
         self.bands.push(Band {
             lo: f.y,
@@ -141,9 +152,9 @@ impl LayeredBfs {
             let n = rows * stride;
             let noff = self.used;
             self.reserve(noff + n);
-            let start = self.index(nlo, 0);
+            let start = index(stride, nlo, 0);
             let out = &mut self.layers[noff..noff + n];
-            if words == 1 {
+            if ONE {
                 let free = &grid.passable_bits()[nlo as usize..=nhi as usize];
                 sweep_one_word(
                     &self.last[start - 1..start + n + 1],
@@ -195,21 +206,28 @@ impl LayeredBfs {
         path[last] = to;
         let (mut x, mut y) = (t.x, t.y);
         for layer in (0..last).rev() {
-            let options = [
-                (y > 0).then(|| (x, y.wrapping_sub(1))),
-                (x + 1 < w).then(|| (x + 1, y)),
-                (y + 1 < h).then(|| (x, y + 1)),
-                (x > 0).then(|| (x.wrapping_sub(1), y)),
-            ];
-            (x, y) = options
-                .into_iter()
-                .flatten()
-                .find(|&(ox, oy)| self.bit(layer, ox, oy))
-                .expect("every cell of layer d + 1 has a neighbour on layer d");
+            let on = |x, y| self.bit(stride, layer, x, y);
+            (x, y) = if y > 0 && on(x, y - 1) {
+                (x, y - 1)
+            } else if x + 1 < w && on(x + 1, y) {
+                (x + 1, y)
+            } else if y + 1 < h && on(x, y + 1) {
+                (x, y + 1)
+            } else if x > 0 && on(x - 1, y) {
+                (x - 1, y)
+            } else {
+                unreachable!("every cell of layer d + 1 has a neighbour on layer d")
+            };
             path[layer] = grid.cell(x, y);
         }
         Some(path)
     }
+}
+
+/// Index of word `k` of row `y` in the padded whole-map layout of `stride` words per row.
+#[inline]
+fn index(stride: usize, y: u32, k: usize) -> usize {
+    1 + (y as usize + 1) * stride + k
 }
 
 /// One layer for one-word rows: `last` holds the rows of the sweep with one row on each side,
