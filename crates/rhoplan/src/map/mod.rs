@@ -9,8 +9,6 @@
 
 pub mod formats;
 
-use std::collections::VecDeque;
-
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -310,39 +308,91 @@ impl Grid {
     ///
     /// Ties between components of equal size go to the one holding the smallest cell index.
     pub fn largest_component(&self) -> Vec<Cell> {
-        let mut label = vec![u32::MAX; self.len()];
-        let mut best: (usize, u32) = (0, u32::MAX);
-        let mut queue = VecDeque::new();
-        let mut next_label = 0u32;
-        for start in 0..self.len() as Cell {
-            if self.is_blocked(start) || label[start as usize] != u32::MAX {
-                continue;
-            }
-            let id = next_label;
-            next_label += 1;
-            label[start as usize] = id;
-            queue.push_back(start);
-            let mut size = 0usize;
-            while let Some(c) = queue.pop_front() {
-                size += 1;
-                for n in self.passable_neighbours(c) {
-                    if label[n as usize] == u32::MAX {
-                        label[n as usize] = id;
-                        queue.push_back(n);
-                    }
+        // Union–find over the runs of passable cells of each row (numbered in index order),
+        // a run joined to the runs of the row above that it touches; every root is its
+        // component's first run (the later root goes under the earlier), so the component
+        // holding the smallest cell has the smallest root, and ties go to it.
+        let w = self.width as usize;
+        // (row start cell + first column, one past the last column) per run; per row, the
+        // range of its runs.
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        let mut rows: Vec<(usize, usize)> = Vec::with_capacity(self.height as usize);
+        // Runs from the passable bits: a run starts at a passable cell whose west neighbour is
+        // not, and ends at one whose east neighbour is not (carries between words).
+        let words = self.row_words;
+        let mut ends: Vec<u32> = Vec::new();
+        for row in self.passable.chunks_exact(words) {
+            let first = runs.len();
+            ends.clear();
+            for k in 0..words {
+                let p = row[k];
+                let west = (p << 1) | if k > 0 { row[k - 1] >> 63 } else { 0 };
+                let east = (p >> 1) | if k + 1 < words { row[k + 1] << 63 } else { 0 };
+                let (mut starts, mut stops) = (p & !west, p & !east);
+                let base = k as u32 * 64;
+                while starts != 0 {
+                    runs.push((base + starts.trailing_zeros(), 0));
+                    starts &= starts - 1;
+                }
+                while stops != 0 {
+                    ends.push(base + stops.trailing_zeros() + 1);
+                    stops &= stops - 1;
                 }
             }
-            if size > best.0 {
-                best = (size, id);
+            for (run, &end) in runs[first..].iter_mut().zip(&ends) {
+                run.1 = end;
+            }
+            rows.push((first, runs.len()));
+        }
+        let mut root: Vec<u32> = (0..runs.len() as u32).collect();
+        fn find(root: &mut [u32], mut r: u32) -> u32 {
+            while root[r as usize] != r {
+                let up = root[root[r as usize] as usize];
+                root[r as usize] = up;
+                r = up;
+            }
+            r
+        }
+        for pair in rows.windows(2) {
+            let ((a, a_end), (b, b_end)) = (pair[0], pair[1]);
+            let (mut i, mut j) = (a, b);
+            while i < a_end && j < b_end {
+                let (up, down) = (runs[i], runs[j]);
+                if up.0 < down.1 && down.0 < up.1 {
+                    let (ra, rb) = (find(&mut root, i as u32), find(&mut root, j as u32));
+                    root[ra.max(rb) as usize] = ra.min(rb);
+                }
+                // Step past the run that ends first.
+                if up.1 <= down.1 {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
             }
         }
-        if best.0 == 0 {
-            // No passable cell at all (the unlabelled marker must not match the obstacles).
-            return Vec::new();
+        let mut size = vec![0u32; runs.len()];
+        for r in 0..runs.len() {
+            let top = find(&mut root, r as u32);
+            root[r] = top;
+            size[top as usize] += runs[r].1 - runs[r].0;
         }
-        (0..self.len() as Cell)
-            .filter(|&c| label[c as usize] == best.1)
-            .collect()
+        // The first root of the largest size.
+        let mut best: (u32, u32) = (0, 0);
+        for (r, &s) in size.iter().enumerate() {
+            if s > best.0 {
+                best = (s, r as u32);
+            }
+        }
+        let mut cells = Vec::with_capacity(best.0 as usize);
+        for (y, &(first, end)) in rows.iter().enumerate() {
+            for r in first..end {
+                if root[r] == best.1 && best.0 > 0 {
+                    let base = (y * w) as Cell;
+                    cells.extend(base + runs[r].0..base + runs[r].1);
+                }
+            }
+        }
+        cells
     }
 }
 
@@ -437,6 +487,66 @@ mod tests {
             g.set_blocked(c, true);
         }
         assert!(g.largest_component().is_empty());
+    }
+
+    /// The largest component by a queue flood fill from each unlabelled cell in index order.
+    fn largest_by_flood(g: &Grid) -> Vec<Cell> {
+        let mut seen = vec![false; g.len()];
+        let mut best: Vec<Cell> = Vec::new();
+        for start in 0..g.len() as Cell {
+            if g.is_blocked(start) || seen[start as usize] {
+                continue;
+            }
+            seen[start as usize] = true;
+            let mut component = vec![start];
+            let mut k = 0;
+            while k < component.len() {
+                let c = component[k];
+                k += 1;
+                for n in g.passable_neighbours(c) {
+                    if !seen[n as usize] {
+                        seen[n as usize] = true;
+                        component.push(n);
+                    }
+                }
+            }
+            if component.len() > best.len() {
+                best = component;
+            }
+        }
+        best.sort_unstable();
+        best
+    }
+
+    #[test]
+    fn largest_component_matches_a_flood_fill() {
+        // One and several words per row (carries), one column, many small components.
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let sizes = [
+            (30, 20, 40.0),
+            (130, 9, 45.0),
+            (1, 40, 30.0),
+            (64, 64, 55.0),
+        ];
+        for (w, h, share) in sizes {
+            for _ in 0..20 {
+                let g = generate(w, h, share, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+                assert_eq!(g.largest_component(), largest_by_flood(&g), "{w}x{h}");
+            }
+        }
+        // Ties go to the component with the smallest cell: three single cells.
+        let mut g = Grid::new(5, 1).unwrap();
+        g.set_blocked(1, true);
+        g.set_blocked(3, true);
+        assert_eq!(g.largest_component(), vec![0]);
+        // Two equal halves of a 130-wide map split by a wall at column 65: the left one.
+        let mut g = Grid::new(131, 2).unwrap();
+        g.set_blocked(g.cell(65, 0), true);
+        g.set_blocked(g.cell(65, 1), true);
+        let left: Vec<Cell> = (0..g.len() as Cell)
+            .filter(|&c| g.position(c).x < 65)
+            .collect();
+        assert_eq!(g.largest_component(), left);
     }
 
     #[test]
