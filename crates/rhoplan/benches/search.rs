@@ -8,6 +8,11 @@
 //! start/goal pairs inside the largest component.
 //!
 //! `cargo bench -p rhoplan --bench search` (a filter such as `-- warehouse` picks maps).
+//!
+//! `RHOPLAN_BENCH_SCENS=DIR` adds every `.scen` file of DIR whose map (matched by file name,
+//! as the map column may be a path from another machine) lies in DIR too, with its first
+//! [`EXTRA_QUERIES`] entries (for example the 10,000-agent warehouse scenario, which is not
+//! copied into the repository).
 #![expect(
     missing_docs,
     reason = "criterion_group! generates an undocumented function"
@@ -67,6 +72,48 @@ const MAPS: [(&str, &str, Option<&str>); 8] = [
         None,
     ),
 ];
+
+/// A benchmark map: name, grid and queries.
+type Bench = (String, Grid, Vec<(Cell, Cell)>);
+
+/// Entries taken from each scenario of `RHOPLAN_BENCH_SCENS`.
+const EXTRA_QUERIES: usize = 500;
+
+/// The maps and scenarios of `RHOPLAN_BENCH_SCENS` (name, grid, queries).
+fn extra_maps() -> Vec<Bench> {
+    let Some(dir) = std::env::var_os("RHOPLAN_BENCH_SCENS") else {
+        return Vec::new();
+    };
+    let dir = std::path::PathBuf::from(dir);
+    let mut scens: Vec<_> = std::fs::read_dir(&dir)
+        .expect("RHOPLAN_BENCH_SCENS: a folder")
+        .map(|e| e.expect("a folder entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "scen"))
+        .collect();
+    scens.sort();
+    let mut maps = Vec::new();
+    for path in scens {
+        let text = std::fs::read_to_string(&path).expect("a readable scenario");
+        let entries = parse_scen(&text).expect("a scenario");
+        let map_name = entries[0]
+            .map
+            .rsplit(['/', '\\'])
+            .next()
+            .unwrap_or_default();
+        let Ok(map) = std::fs::read_to_string(dir.join(map_name)) else {
+            continue;
+        };
+        let grid = parse_movingai_map(&map, DEFAULT_MAX_CELLS).expect("a benchmark map");
+        let qs = scen_queries(&grid, &text);
+        let name = path.file_stem().unwrap_or_default().to_string_lossy();
+        maps.push((
+            name.into_owned(),
+            grid,
+            qs[..qs.len().min(EXTRA_QUERIES)].to_vec(),
+        ));
+    }
+    maps
+}
 
 /// 50 random start/goal pairs inside the largest component (seeded).
 fn random_queries(grid: &Grid) -> Vec<(Cell, Cell)> {
@@ -132,15 +179,12 @@ fn check(grid: &Grid, name: &str, what: &str, a: Cell, b: Cell, path: Option<Vec
     }
 }
 
-/// A benchmark map: name, grid and queries.
-type Bench = (&'static str, Grid, Vec<(Cell, Cell)>);
-
 fn search(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let paper = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut rng).expect("the paper's map");
     let mut maps: Vec<Bench> = vec![{
         let qs = random_queries(&paper);
-        ("paper-50x50-25", paper, qs)
+        ("paper-50x50-25".to_string(), paper, qs)
     }];
     for (name, text, scen) in MAPS {
         let grid = parse_movingai_map(text, DEFAULT_MAX_CELLS).expect("a benchmark map");
@@ -148,9 +192,11 @@ fn search(c: &mut Criterion) {
             Some(s) => scen_queries(&grid, s),
             None => random_queries(&grid),
         };
-        maps.push((name, grid, qs));
+        maps.push((name.to_string(), grid, qs));
     }
+    maps.extend(extra_maps());
     for (name, grid, qs) in maps {
+        let name = name.as_str();
         let mut bfs = TrajectoryPlanner::new(PlannerKind::Bfs, grid.len());
         let mut astar = TrajectoryPlanner::new(PlannerKind::AStar, grid.len());
         // Correctness first: our paths are valid and of the breadth-first optimum's length.
