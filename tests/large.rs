@@ -58,7 +58,13 @@ fn the_warehouse_harness_refuses_more_agents_than_rows() {
 #[test]
 #[ignore = "the full 10,000-agent run: minutes to hours; cargo test --test large -- --ignored"]
 fn ten_thousand_agents_for_500_steps_without_a_collision() {
-    let s = harness::run(&options(10_000, 500, None)).unwrap();
+    // The scale settings (BENCHMARKS.md): a time window and a 16-step replanning horizon.
+    let o = harness::Options {
+        policy: "window:adaptive".parse().unwrap(),
+        replan_horizon: Some(16),
+        ..options(10_000, 500, None)
+    };
+    let s = harness::run(&o).unwrap();
     eprint!("{}", s.text());
     check(&s);
     assert_eq!(s.steps, 500);
