@@ -186,11 +186,13 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
     }
     support::write_file(&a.out.join("scale.csv"), csv.as_bytes())?;
     let title = format!(
-        "Step cost against robots: {s}×{s}, α = {} %, ω = {} %, {}, {}, {} steps per n",
+        "Step cost against robots: {s}×{s}, α = {} %, ω = {} %, {}, {}{}, {} steps per n",
         a.obstacles,
         a.change_rate,
         a.policy,
         planner_name(a.planner),
+        a.replan_horizon
+            .map_or_else(String::new, |h| format!(", replan horizon {h}")),
         a.steps,
         s = a.side
     );
