@@ -51,7 +51,7 @@ struct Args {
     #[arg(long, default_value = "adaptive")]
     policy: RangePolicy,
     /// Trajectory planner: bfs or astar.
-    #[arg(long, default_value = "bfs", value_parser = parse_planner)]
+    #[arg(long, default_value = "bfs", value_parser = support::parse_planner)]
     planner: PlannerKind,
     /// Replan only for obstacles on the next N steps of a path (default: the whole path).
     #[arg(long, value_name = "N")]
@@ -65,14 +65,6 @@ struct Args {
     /// Output folder (scale.csv, scale.svg, scale.png).
     #[arg(long, default_value = "results/scale")]
     out: PathBuf,
-}
-
-fn parse_planner(s: &str) -> Result<PlannerKind, String> {
-    match s {
-        "bfs" => Ok(PlannerKind::Bfs),
-        "astar" => Ok(PlannerKind::AStar),
-        _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
-    }
 }
 
 /// One n's measurements.
@@ -274,7 +266,8 @@ impl Chart for Scaling<'_> {
                 "setup (map, scenario, initial paths)",
             ),
         ] {
-            let label = match fit(series) {
+            let fitted = fit(series);
+            let label = match fitted {
                 Some((k, _)) => format!("{what}: ∝ n^{k:.2}"),
                 None => what.to_string(),
             };
@@ -291,7 +284,7 @@ impl Chart for Scaling<'_> {
             chart
                 .draw_series(series.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(drawing)?;
-            if let Some((k, c)) = fit(series) {
+            if let Some((k, c)) = fitted {
                 let line = [x_lo, x_hi].map(|x| (x, (c + k * x.ln()).exp()));
                 chart
                     .draw_series(LineSeries::new(line, color.mix(0.4).stroke_width(1)))

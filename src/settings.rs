@@ -47,7 +47,8 @@ pub struct ScenarioFlags {
     /// How obstacles change: move, teleport or mixed.
     #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
     pub change_mode: Option<ChangeMode>,
-    /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive.
+    /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive,
+    /// window:adaptive:oracle.
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
     /// Number of simulation steps.

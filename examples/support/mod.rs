@@ -7,11 +7,28 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use rhoplan::planning::PlannerKind;
 
 #[path = "../../src/font.rs"]
 mod font;
 
 pub use font::FAMILY;
+
+/// Parse `--planner`: bfs or astar.
+#[cfg_attr(
+    test,
+    expect(
+        dead_code,
+        reason = "`tests/large.rs` includes this module through the harness and parses no flags"
+    )
+)]
+pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
+    match s {
+        "bfs" => Ok(PlannerKind::Bfs),
+        "astar" => Ok(PlannerKind::AStar),
+        _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
+    }
+}
 
 /// `VmRSS` and `VmHWM` (peak resident set) of this process, in KiB, from `/proc/self/status`
 /// (`None` where there is no such file, e.g. not on Linux).

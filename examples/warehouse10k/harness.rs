@@ -17,7 +17,7 @@ use rhoplan::simulation::Simulation;
 use rhoplan::validation::validate;
 
 #[path = "../support/mod.rs"]
-mod support;
+pub mod support;
 
 use support::{drawing, Chart, FAMILY};
 

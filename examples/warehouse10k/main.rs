@@ -36,7 +36,7 @@ struct Args {
     #[arg(long, default_value = "adaptive")]
     policy: RangePolicy,
     /// Trajectory planner: bfs or astar.
-    #[arg(long, default_value = "astar", value_parser = parse_planner)]
+    #[arg(long, default_value = "astar", value_parser = harness::support::parse_planner)]
     planner: PlannerKind,
     /// Master seed.
     #[arg(long, default_value_t = 1)]
@@ -59,14 +59,6 @@ struct Args {
     /// A progress line on stderr every N steps (0: none).
     #[arg(long, default_value_t = 10)]
     progress: u32,
-}
-
-fn parse_planner(s: &str) -> Result<PlannerKind, String> {
-    match s {
-        "bfs" => Ok(PlannerKind::Bfs),
-        "astar" => Ok(PlannerKind::AStar),
-        _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
-    }
 }
 
 fn main() -> ExitCode {

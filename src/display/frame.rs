@@ -218,10 +218,10 @@ pub fn paint<B: DrawingBackend>(
     }
     // The field of view of one robot: its free cells tinted, under everything else.
     if let Some(k) = options.fov {
+        let inner = i32::from(s >= style::GRID_MIN_SCALE);
         for &[y, x0, x1] in scene.view(k) {
             for x in x0..=x1 {
                 let (cx0, cy0, cx1, cy1) = layout.cell_rect(x, y);
-                let inner = i32::from(s >= style::GRID_MIN_SCALE);
                 pen.fill((cx0 + inner, cy0 + inner, cx1, cy1), style::FIELD_OF_VIEW)?;
             }
         }

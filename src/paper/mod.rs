@@ -336,6 +336,18 @@ struct Options {
     stop_after: Option<u64>,
 }
 
+impl Options {
+    /// The options of `rhoplan paper` (and of each study of `--radius-sweep`).
+    fn paper(args: &PaperArgs) -> Self {
+        Self {
+            command: "paper",
+            threads: args.threads,
+            quiet: args.quiet,
+            stop_after: args.stop_after,
+        }
+    }
+}
+
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
     if let Some(radii) = &args.radius_sweep {
@@ -343,12 +355,7 @@ pub fn paper(args: PaperArgs) -> CliResult {
     }
     let started = Instant::now();
     let study = study_of(&args)?;
-    let options = Options {
-        command: "paper",
-        threads: args.threads,
-        quiet: args.quiet,
-        stop_after: args.stop_after,
-    };
+    let options = Options::paper(&args);
     store::prepare_dir(&args.out)?;
     let done = if args.resume {
         store::resume(&args.out, &study, args.shard)?

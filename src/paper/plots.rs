@@ -18,7 +18,7 @@ use anyhow::anyhow;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rhoplan::experiments::{Stage1, Stage2Row, Study, StudyPolicy, HIGH_RATE};
+use rhoplan::experiments::{Interval, Stage1, Stage2Row, Study, StudyPolicy, HIGH_RATE};
 use rhoplan::range::RangePolicy;
 
 use crate::error::{CliError, CliResult};
@@ -326,6 +326,16 @@ struct CallLine {
 }
 
 fn call_series(study: &Study, rows: &[Stage2Row], metric: &str) -> Vec<CallLine> {
+    policy_lines(study, rows, |r| (r.policy, r.rate, r.metric(metric)))
+}
+
+/// One line per policy of `study`: per row of that policy, its x index and its interval
+/// (`point` gives a row's policy index, x index and interval; rows without a mean are left out).
+fn policy_lines<R>(
+    study: &Study,
+    rows: &[R],
+    point: impl Fn(&R) -> (usize, usize, Option<&Interval>),
+) -> Vec<CallLine> {
     study
         .policies
         .iter()
@@ -335,11 +345,12 @@ fn call_series(study: &Study, rows: &[Stage2Row], metric: &str) -> Vec<CallLine>
             policy,
             points: rows
                 .iter()
-                .filter(|r| r.policy == p)
-                .filter_map(|r| {
-                    let i = r.metric(metric)?;
+                .map(&point)
+                .filter(|&(policy, _, _)| policy == p)
+                .filter_map(|(_, x, i)| {
+                    let i = i?;
                     let m = i.mean?;
-                    Some((r.rate, m, i.low().unwrap_or(m), i.high().unwrap_or(m)))
+                    Some((x, m, i.low().unwrap_or(m), i.high().unwrap_or(m)))
                 })
                 .collect(),
         })
@@ -572,24 +583,7 @@ pub fn write_sweep(
     let panels: Vec<(&str, Vec<CallLine>)> = super::sweep::SWEPT
         .iter()
         .map(|&(metric, desc)| {
-            let lines = study
-                .policies
-                .iter()
-                .enumerate()
-                .map(|(p, &policy)| CallLine {
-                    label: policy.label(),
-                    policy,
-                    points: rows
-                        .iter()
-                        .filter(|r| r.policy == p)
-                        .filter_map(|r| {
-                            let i = r.metric(metric)?;
-                            let m = i.mean?;
-                            Some((r.radius, m, i.low().unwrap_or(m), i.high().unwrap_or(m)))
-                        })
-                        .collect(),
-                })
-                .collect();
+            let lines = policy_lines(study, rows, |r| (r.policy, r.radius, r.metric(metric)));
             (desc, lines)
         })
         .collect();

@@ -131,12 +131,7 @@ pub fn sweep(args: &PaperArgs, radii: &Radii) -> CliResult {
         s.validate()
             .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
     }
-    let options = Options {
-        command: "paper",
-        threads: args.threads,
-        quiet: args.quiet,
-        stop_after: args.stop_after,
-    };
+    let options = Options::paper(args);
     store::prepare_dir(&args.out)?;
     let mut rows = Vec::new();
     for (i, (study, &r)) in studies.iter().zip(&radii.0).enumerate() {

@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::analysis::EnvironmentAnalysis;
 use crate::map::{Cell, Grid};
+use crate::union_find::MinUnionFind;
 
 /// A visibility or communication radius, in cells.
 ///
@@ -52,6 +53,14 @@ impl Radius {
     /// Whether this is the unlimited radius.
     pub fn is_global(&self) -> bool {
         matches!(self, Radius::Global)
+    }
+
+    /// The radius in cells, or `None` when global.
+    pub fn cells(self) -> Option<f64> {
+        match self {
+            Radius::Global => None,
+            Radius::Cells(v) => Some(v),
+        }
     }
 
     /// A radius of `cells` cells: `+∞` is [`Radius::Global`].
@@ -209,6 +218,8 @@ pub struct Knowledge {
     members: Vec<Vec<usize>>,
     /// Scratch of the merge: per cell, the newest stamp in the group and what it saw.
     best: Vec<(u32, bool)>,
+    /// Scratch of the grouping.
+    sets: MinUnionFind,
 }
 
 impl Knowledge {
@@ -240,6 +251,7 @@ impl Knowledge {
             views: vec![Vec::new(); n],
             members: Vec::new(),
             best: Vec::new(),
+            sets: MinUnionFind::default(),
         };
         for (robot, &start) in positions.iter().enumerate() {
             k.look(robot, truth, start, 0, None);
@@ -406,28 +418,20 @@ impl Knowledge {
     fn share(&mut self, grid: &Grid, positions: &[Cell]) {
         let n = positions.len();
         let c = self.settings.communication;
-        // Union-find with the smaller index as the root: a group's id is its smallest robot.
-        let mut parent: Vec<usize> = (0..n).collect();
-        fn find(parent: &mut [usize], mut k: usize) -> usize {
-            while parent[k] != k {
-                parent[k] = parent[parent[k]];
-                k = parent[k];
-            }
-            k
-        }
+        // A group's id is its smallest robot.
+        let sets = &mut self.sets;
+        sets.reset(n);
         for i in 0..n {
             for j in i + 1..n {
                 if c.links(grid, positions[i], positions[j]) {
-                    let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-                    let (lo, hi) = (a.min(b), a.max(b));
-                    parent[hi] = lo;
+                    sets.union(i as u32, j as u32);
                 }
             }
         }
         self.members.iter_mut().for_each(Vec::clear);
         self.members.resize(n, Vec::new());
         for k in 0..n {
-            let g = find(&mut parent, k);
+            let g = self.sets.find(k as u32) as usize;
             self.groups[k] = g as u32;
             self.members[g].push(k);
         }

@@ -52,4 +52,5 @@ pub mod repair;
 pub mod scenario;
 pub mod simulation;
 pub mod trace;
+mod union_find;
 pub mod validation;

@@ -82,9 +82,14 @@ impl Path {
         self.cells.insert(0, c);
     }
 
-    /// Whether any cell from time `now + 1` on satisfies `blocked`.
-    pub fn crosses(&self, now: u32, mut blocked: impl FnMut(Cell) -> bool) -> bool {
-        self.remaining(now).iter().skip(1).any(|&c| blocked(c))
+    /// Whether any cell of times `now + 1 ..= now + steps` satisfies `blocked` (`usize::MAX`
+    /// steps: the whole remaining path).
+    pub fn crosses(&self, now: u32, steps: usize, mut blocked: impl FnMut(Cell) -> bool) -> bool {
+        self.remaining(now)
+            .iter()
+            .skip(1)
+            .take(steps)
+            .any(|&c| blocked(c))
     }
 }
 
@@ -119,9 +124,11 @@ mod tests {
         assert_eq!((p.start(), p.cells()), (1, &[1, 1, 2][..]));
         p.rebase(9);
         assert_eq!((p.start(), p.cells()), (9, &[2][..]));
-        assert!(!p.crosses(9, |_| true));
+        assert!(!p.crosses(9, usize::MAX, |_| true));
         let q = Path::new(0, vec![0, 1, 2]);
-        assert!(q.crosses(0, |c| c == 2));
-        assert!(!q.crosses(0, |c| c == 0));
+        assert!(q.crosses(0, usize::MAX, |c| c == 2));
+        assert!(!q.crosses(0, 1, |c| c == 2));
+        assert!(q.crosses(0, 2, |c| c == 2));
+        assert!(!q.crosses(0, usize::MAX, |c| c == 0));
     }
 }

@@ -284,11 +284,11 @@ impl Simulation {
             change_rate: self.config.change_rate,
             seed: self.config.seed,
             resolution: self.config.resolution,
-            visibility: radius(self.config.visibility),
+            visibility: self.config.visibility.cells(),
             communication: self
                 .config
                 .limited_knowledge()
-                .then(|| radius(self.config.communication))
+                .then(|| self.config.communication.cells())
                 .flatten(),
         });
         self.trace = Some(trace);
@@ -426,23 +426,20 @@ impl Simulation {
         // 3. Replanning of blocked paths, and retries of robots without one.
         let planning = Instant::now();
         let mut replanned = Vec::new();
-        if let Some(kn) = &self.knowledge {
-            // Beliefs change by observation too: each path against its robot's belief.
+        let knowledge = self.knowledge.as_ref();
+        let grid = &self.grid;
+        let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
+        if knowledge.is_some() || self.config.replan_horizon.is_some() {
+            // Beliefs change by observation too, and a horizon counts old obstacles that come
+            // near: each path's next steps (all of them, or the horizon's) against its map.
+            let steps = self
+                .config
+                .replan_horizon
+                .map_or(usize::MAX, |h| h as usize);
             let index = self.search.index();
             replanned.extend((0..n as u32).filter(|&k| {
-                let belief = kn.belief(k as usize);
-                index.path(k).crosses(now, |c| belief.is_blocked(c))
-            }));
-        } else if let Some(h) = self.config.replan_horizon {
-            // Only blocks within the next h steps count: each path's near stretch is read
-            // against the map, whenever its obstacle appeared.
-            let index = self.search.index();
-            let grid = &self.grid;
-            replanned.extend((0..n as u32).filter(|&k| {
-                let near = index.path(k).remaining(now);
-                near[1..near.len().min(h as usize + 1)]
-                    .iter()
-                    .any(|&c| grid.is_blocked(c))
+                let map = maps(k);
+                index.path(k).crosses(now, steps, |c| map.is_blocked(c))
             }));
         } else if !change.added.is_empty() {
             self.search
@@ -465,9 +462,6 @@ impl Simulation {
             }
         }
         todo.sort_unstable();
-        let knowledge = self.knowledge.as_ref();
-        let grid = &self.grid;
-        let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
         let paths = self.workers.replan(
             maps,
             Some(self.search.index()),
@@ -705,9 +699,7 @@ impl Simulation {
     /// Whether the robots of collision `c` know each other (always, with global knowledge):
     /// a collision with a robot one does not know of is invisible to the collision search.
     fn knows(&self, c: &Collision) -> bool {
-        self.knowledge
-            .as_ref()
-            .is_none_or(|kn| kn.knows(c.robots.0, c.robots.1))
+        known_pair(self.knowledge.as_ref(), c)
     }
 
     /// Stage 1: record each robot's predicted collisions with their rank on its path.
@@ -715,12 +707,9 @@ impl Simulation {
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
         // The known set is ordered by time, so ranks come in order.
-        let knowledge = &self.knowledge;
+        let knowledge = self.knowledge.as_ref();
         for c in self.search.known() {
-            if knowledge
-                .as_ref()
-                .is_some_and(|kn| !kn.knows(c.robots.0, c.robots.1))
-            {
+            if !known_pair(knowledge, c) {
                 continue;
             }
             for r in [c.robots.0, c.robots.1] {
@@ -815,6 +804,11 @@ impl Simulation {
     }
 }
 
+/// Whether the robots of collision `c` know each other (always, with global knowledge).
+fn known_pair(knowledge: Option<&Knowledge>, c: &Collision) -> bool {
+    knowledge.is_none_or(|kn| kn.knows(c.robots.0, c.robots.1))
+}
+
 /// One call of the avoidance function with limited knowledge: the collision of robots i and j
 /// is resolved on the belief of i (both hold it when they are in one group) and against the
 /// paths of the robots either of them knows, and of no other. The avoidance function is given
@@ -849,14 +843,6 @@ fn resolve_known(
             res.robot = known[res.robot as usize];
             res
         })
-}
-
-/// A radius for the trace's header: its cells, or `None` when global.
-fn radius(r: crate::belief::Radius) -> Option<f64> {
-    match r {
-        crate::belief::Radius::Global => None,
-        crate::belief::Radius::Cells(v) => Some(v),
-    }
 }
 
 fn xy(grid: &Grid, c: Cell) -> Xy {

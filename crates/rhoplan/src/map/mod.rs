@@ -12,6 +12,8 @@ pub mod formats;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::union_find::MinUnionFind;
+
 /// A cell of the map, as the flat index `y * width + x`.
 pub type Cell = u32;
 
@@ -344,23 +346,15 @@ impl Grid {
             }
             rows.push((first, runs.len()));
         }
-        let mut root: Vec<u32> = (0..runs.len() as u32).collect();
-        fn find(root: &mut [u32], mut r: u32) -> u32 {
-            while root[r as usize] != r {
-                let up = root[root[r as usize] as usize];
-                root[r as usize] = up;
-                r = up;
-            }
-            r
-        }
+        let mut sets = MinUnionFind::default();
+        sets.reset(runs.len());
         for pair in rows.windows(2) {
             let ((a, a_end), (b, b_end)) = (pair[0], pair[1]);
             let (mut i, mut j) = (a, b);
             while i < a_end && j < b_end {
                 let (up, down) = (runs[i], runs[j]);
                 if up.0 < down.1 && down.0 < up.1 {
-                    let (ra, rb) = (find(&mut root, i as u32), find(&mut root, j as u32));
-                    root[ra.max(rb) as usize] = ra.min(rb);
+                    sets.union(i as u32, j as u32);
                 }
                 // Step past the run that ends first.
                 if up.1 <= down.1 {
@@ -371,9 +365,8 @@ impl Grid {
             }
         }
         let mut size = vec![0u32; runs.len()];
-        for r in 0..runs.len() {
-            let top = find(&mut root, r as u32);
-            root[r] = top;
+        let root: Vec<u32> = (0..runs.len() as u32).map(|r| sets.find(r)).collect();
+        for (r, &top) in root.iter().enumerate() {
             size[top as usize] += runs[r].1 - runs[r].0;
         }
         // The first root of the largest size.
