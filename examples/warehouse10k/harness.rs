@@ -171,6 +171,13 @@ pub fn run(o: &Options) -> Result<Summary, String> {
         let step = Instant::now();
         let m = sim.step();
         let ms = step.elapsed().as_secs_f64() * 1e3;
+        // The validator checks the motion (positions, obstacle changes, waits); the step's
+        // predicted collisions (thousands in the jams) and ranges would make the trace grow
+        // by tens of MB per step, so they are dropped as they come.
+        if let Some(last) = sim.trace_mut().and_then(|t| t.steps.last_mut()) {
+            last.collisions = Vec::new();
+            last.range = None;
+        }
         let arrived = sim
             .positions()
             .iter()

@@ -62,6 +62,14 @@ pub struct Resolution {
     pub method: Method,
 }
 
+/// A collision the avoidance function could not resolve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Unresolved {
+    /// For the collision's two robots (lower index, higher index): whether the full
+    /// space-time replan was tried and found no path.
+    pub replan_failed: [bool; 2],
+}
+
 /// Settings of the avoidance function.
 #[derive(Debug, Clone, Copy)]
 pub struct AvoidanceSettings {
@@ -121,7 +129,9 @@ impl CollisionAvoidance {
     }
 
     /// One call of the collision avoidance function (one cs): try to resolve `collision` at
-    /// time `now`. `targets` are the robots' targets (for the full replan).
+    /// time `now`. `targets` are the robots' targets (for the full replan); `skip_replan`
+    /// says, for the collision's two robots (lower index, higher index), whether the full
+    /// replan is not to be tried (the caller knows it to be hopeless).
     pub fn resolve(
         &mut self,
         grid: &Grid,
@@ -129,7 +139,8 @@ impl CollisionAvoidance {
         targets: &[Cell],
         collision: &Collision,
         now: u32,
-    ) -> Option<Resolution> {
+        skip_replan: [bool; 2],
+    ) -> Result<Resolution, Unresolved> {
         let (lo, hi) = collision.robots;
         let s = self.settings;
         for radius in s.radius..=s.max_radius {
@@ -154,7 +165,7 @@ impl CollisionAvoidance {
                 let mut path = index.path(robot).clone();
                 path.rebase(now);
                 path.splice(d.a, d.b, &d.cells);
-                return Some(Resolution {
+                return Ok(Resolution {
                     robot,
                     path,
                     delay: d.delay,
@@ -162,7 +173,13 @@ impl CollisionAvoidance {
                 });
             }
         }
-        for robot in [hi, lo] {
+        let mut unresolved = Unresolved {
+            replan_failed: [false; 2],
+        };
+        for (side, robot) in [(1, hi), (0, lo)] {
+            if skip_replan[side] {
+                continue;
+            }
             let here = index.position(robot, now);
             let target = targets[robot as usize];
             let budget = 4 * grid.manhattan(here, target) + 64;
@@ -180,15 +197,16 @@ impl CollisionAvoidance {
             ) {
                 let old_len = index.path(robot).end().saturating_sub(now);
                 let delay = (cells.len() as u32 - 1).saturating_sub(old_len);
-                return Some(Resolution {
+                return Ok(Resolution {
                     robot,
                     path: Path::new(now, cells),
                     delay,
                     method: Method::Replan,
                 });
             }
+            unresolved.replan_failed[side] = true;
         }
-        None
+        Err(unresolved)
     }
 
     /// The least-change detour of `robot` inside A_radius around `collision`, if any.
@@ -376,7 +394,7 @@ mod tests {
                 break;
             };
             let res = avoid
-                .resolve(grid, search.index(), targets, &c, 0)
+                .resolve(grid, search.index(), targets, &c, 0, [false; 2])
                 .expect("resolvable");
             search.set_path(res.robot, res.path);
             search.search(res.robot, 0);
@@ -454,8 +472,20 @@ mod tests {
         search.search(0, 0);
         let c = *search.known().first().unwrap();
         let mut avoid = CollisionAvoidance::new(settings());
-        assert!(avoid
-            .resolve(&grid, search.index(), &[2, 0], &c, 0)
-            .is_none());
+        let out = avoid.resolve(&grid, search.index(), &[2, 0], &c, 0, [false; 2]);
+        assert_eq!(
+            out.err(),
+            Some(Unresolved {
+                replan_failed: [true, true]
+            })
+        );
+        // A replan the caller rules out is not tried.
+        let out = avoid.resolve(&grid, search.index(), &[2, 0], &c, 0, [true, false]);
+        assert_eq!(
+            out.err(),
+            Some(Unresolved {
+                replan_failed: [false, true]
+            })
+        );
     }
 }

@@ -307,12 +307,14 @@ impl CollisionSearch {
     }
 
     /// Replace robot `robot`'s path in the index (its collisions are stale until it is
-    /// searched again).
-    pub fn set_path(&mut self, robot: u32, path: Path) {
+    /// searched again). Returns the first time at which the new path differs from the old
+    /// (`u32::MAX`: nowhere): the robot's collisions before it stay as they were.
+    pub fn set_path(&mut self, robot: u32, path: Path) -> u32 {
         let from = first_difference(self.index.path(robot), &path);
         let changed = &mut self.changed_from[robot as usize];
         *changed = (*changed).min(from);
         self.index.set_path(robot, path);
+        from
     }
 
     /// The known collisions, ordered by time, then pair.

@@ -13,6 +13,7 @@
 //! 6. the moves, arrivals and the step's metrics ([`crate::metrics`], [`crate::trace`]).
 
 use std::collections::BTreeMap;
+use std::ops::Bound;
 use std::time::Instant;
 
 use rand_chacha::ChaCha8Rng;
@@ -90,7 +91,16 @@ pub struct Simulation {
     workers: Replanners,
     /// Each robot's range at this step.
     ranges: Vec<Range>,
+    /// Per robot: the avoidance function does not try its full space-time replan before this
+    /// time (set when one found no path; see [`Simulation::avoid`]).
+    replan_after: Vec<u32>,
+    /// Per robot: its full replans that found no path in a row.
+    replan_failures: Vec<u32>,
 }
+
+/// A robot whose full replan found no path f times in a row tries again only after
+/// 2^(f − 1) steps, f at most this.
+const REPLAN_BACKOFF_CAP: u32 = 5;
 
 /// Below this many robots to replan, a step replans on one thread.
 const PARALLEL_REPLANS: usize = 32;
@@ -258,11 +268,19 @@ impl Simulation {
             dirty_list: Vec::new(),
             workers,
             ranges: vec![Range::Unlimited; n],
+            replan_after: vec![0; n],
+            replan_failures: vec![0; n],
             positions: starts,
             targets,
             grid,
             config: config.clone(),
         })
+    }
+
+    /// The trace recorded so far, if one is (see [`Simulation::with_trace`]): a long run may
+    /// thin out its steps as they come, keeping only what it needs.
+    pub fn trace_mut(&mut self) -> Option<&mut Trace> {
+        self.trace.as_mut()
     }
 
     /// Record a trace of the run (see [`crate::trace`]).
@@ -617,25 +635,48 @@ impl Simulation {
         failed.clear();
         let started = Instant::now();
         let mut search_time = 0.0;
+        // The scan resumes where the last one stopped: every known collision before `from`
+        // was failed, unknown or out of range, and stays so. A resolution changes the yielding
+        // robot's path from some time a on, so only collisions from min(a, τ) on can be new
+        // or come into range (a robot's horizon depends on its collisions and resolutions
+        // before it only); a failure changes nothing, and the scan goes on past it.
+        let mut from = Bound::Unbounded;
         loop {
             let candidate = self
                 .search
                 .known()
-                .iter()
+                .range((from, Bound::Unbounded))
                 .find(|c| {
                     failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
                 })
                 .copied();
+            debug_assert_eq!(
+                candidate,
+                self.search
+                    .known()
+                    .iter()
+                    .find(|c| {
+                        failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
+                    })
+                    .copied(),
+                "the resumed scan must find the earliest candidate of a whole scan"
+            );
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
                 break;
             }
             m.cs += 1;
+            let pair = [c.robots.0, c.robots.1];
+            let skip = pair.map(|k| now < self.replan_after[k as usize]);
             let resolution = match &self.knowledge {
-                None => {
-                    self.avoidance
-                        .resolve(&self.grid, self.search.index(), &self.targets, &c, now)
-                }
+                None => self.avoidance.resolve(
+                    &self.grid,
+                    self.search.index(),
+                    &self.targets,
+                    &c,
+                    now,
+                    skip,
+                ),
                 Some(kn) => resolve_known(
                     &mut self.avoidance,
                     kn,
@@ -643,16 +684,26 @@ impl Simulation {
                     &self.targets,
                     &c,
                     now,
+                    skip,
                 ),
             };
             match resolution {
-                Some(res) => {
+                Ok(res) => {
                     match res.method {
                         Method::Detour { .. } => self.totals.detours += 1,
-                        Method::Replan => self.totals.space_time_replans += 1,
+                        Method::Replan => {
+                            self.totals.space_time_replans += 1;
+                            self.replan_failures[res.robot as usize] = 0;
+                        }
                     }
                     let s = Instant::now();
-                    self.search.set_path(res.robot, res.path);
+                    let changed = self.search.set_path(res.robot, res.path);
+                    from = Bound::Included(Collision {
+                        time: changed.min(c.time),
+                        robots: (0, 0),
+                        kind: CollisionKind::Vertex,
+                        cells: (0, 0),
+                    });
                     self.search.search(res.robot, now);
                     search_time += s.elapsed().as_secs_f64();
                     m.cf += 1;
@@ -663,10 +714,19 @@ impl Simulation {
                         trim_kept(self.ranges[k as usize], kept);
                     }
                 }
-                None => {
+                Err(unresolved) => {
+                    for (k, failed) in pair.into_iter().zip(unresolved.replan_failed) {
+                        if failed {
+                            let k = k as usize;
+                            let f = &mut self.replan_failures[k];
+                            *f = (*f + 1).min(REPLAN_BACKOFF_CAP);
+                            self.replan_after[k] = now + (1 << (*f - 1));
+                        }
+                    }
                     self.totals.failed_resolutions += 1;
                     let at = failed.binary_search(&c).unwrap_or_else(|i| i);
                     failed.insert(at, c);
+                    from = Bound::Excluded(c);
                 }
             }
         }
@@ -821,7 +881,8 @@ fn resolve_known(
     targets: &[Cell],
     c: &Collision,
     now: u32,
-) -> Option<crate::avoidance::Resolution> {
+    skip_replan: [bool; 2],
+) -> Result<crate::avoidance::Resolution, crate::avoidance::Unresolved> {
     let (i, j) = c.robots;
     let known: Vec<u32> = (0..index.robots() as u32)
         .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
@@ -838,7 +899,14 @@ fn resolve_known(
         ..*c
     };
     avoidance
-        .resolve(belief, &view, &local_targets, &local_collision, now)
+        .resolve(
+            belief,
+            &view,
+            &local_targets,
+            &local_collision,
+            now,
+            skip_replan,
+        )
         .map(|mut res| {
             res.robot = known[res.robot as usize];
             res
