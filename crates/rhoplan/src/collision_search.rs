@@ -413,33 +413,44 @@ impl CollisionSearch {
     /// Robot `robot`'s known collisions from time `from` on become `found` (sorted; those
     /// before `from` are added where not known yet).
     fn replace_known(&mut self, robot: u32, from: u32, found: &[Collision]) {
-        let mut old = std::mem::take(&mut self.by_robot[robot as usize]);
+        let old = std::mem::take(&mut self.by_robot[robot as usize]);
         let keep = old.partition_point(|c| c.time < from);
+        // A collision both before and after the search stays where it is (a detour that
+        // rejoins the old path keeps the collisions after it).
         for c in &old[keep..] {
+            if found.binary_search(c).is_ok() {
+                continue;
+            }
             self.known.remove(c);
             let other = &mut self.by_robot[c.other(robot) as usize];
             if let Ok(at) = other.binary_search(c) {
                 other.remove(at);
             }
         }
-        old.truncate(keep);
+        let mut list = Vec::with_capacity(keep + found.len());
+        list.extend_from_slice(&old[..keep]);
         let mut added = false;
         for &c in found {
-            if c.time < from && old[..keep].binary_search(&c).is_ok() {
+            if c.time < from {
+                if old[..keep].binary_search(&c).is_ok() {
+                    continue;
+                }
+                added = true;
+            } else if old[keep..].binary_search(&c).is_ok() {
+                list.push(c);
                 continue;
             }
-            added |= c.time < from;
             self.known.insert(c);
             let other = &mut self.by_robot[c.other(robot) as usize];
             if let Err(at) = other.binary_search(&c) {
                 other.insert(at, c);
             }
-            old.push(c);
+            list.push(c);
         }
         if added {
-            old.sort_unstable();
+            list.sort_unstable();
         }
-        self.by_robot[robot as usize] = old;
+        self.by_robot[robot as usize] = list;
     }
 }
 
