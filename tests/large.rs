@@ -1,6 +1,7 @@
 //! The 10,000-agent warehouse run (`examples/warehouse10k`): the same harness, in the test
-//! process. The full run (10,000 agents, 500 steps) is ignored by default — `cargo test --test
-//! large -- --ignored` runs it; a small run of the same harness is part of the default tests.
+//! process. The full run (10,000 agents, 500 steps) is ignored by default — `cargo test
+//! --release --test large -- --ignored` runs it (about 25 minutes); a small run of the same
+//! harness is part of the default tests.
 
 #[path = "../examples/warehouse10k/harness.rs"]
 mod harness;
@@ -56,7 +57,7 @@ fn the_warehouse_harness_refuses_more_agents_than_rows() {
 }
 
 #[test]
-#[ignore = "the full 10,000-agent run: minutes to hours; cargo test --test large -- --ignored"]
+#[ignore = "the full 10,000-agent run, about 25 minutes: cargo test --release --test large -- --ignored"]
 fn ten_thousand_agents_for_500_steps_without_a_collision() {
     // The scale settings (BENCHMARKS.md): a time window and a 16-step replanning horizon.
     let o = harness::Options {

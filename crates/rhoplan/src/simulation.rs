@@ -102,6 +102,10 @@ pub struct Simulation {
 /// 2^(f − 1) steps, f at most this.
 const REPLAN_BACKOFF_CAP: u32 = 5;
 
+/// Debug builds check the avoidance loop's resumed scan against a whole scan of the known
+/// collisions up to this many of them.
+const CHECKED_SCAN: usize = 4096;
+
 /// Below this many robots to replan, a step replans on one thread.
 const PARALLEL_REPLANS: usize = 32;
 
@@ -650,17 +654,18 @@ impl Simulation {
                     failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
                 })
                 .copied();
-            debug_assert_eq!(
-                candidate,
-                self.search
-                    .known()
-                    .iter()
-                    .find(|c| {
-                        failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
-                    })
-                    .copied(),
-                "the resumed scan must find the earliest candidate of a whole scan"
-            );
+            // Debug builds check the resumed scan against a whole one (on small known sets
+            // only: the whole scan is what the resumption saves).
+            if cfg!(debug_assertions) && self.search.known().len() <= CHECKED_SCAN {
+                let whole = self.search.known().iter().find(|c| {
+                    failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
+                });
+                assert_eq!(
+                    candidate.as_ref(),
+                    whole,
+                    "the resumed scan must find the earliest candidate of a whole scan"
+                );
+            }
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
                 break;
