@@ -352,6 +352,9 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
         }
         Some(path) => {
             let grid = read_map(path, config.max_cells)?;
+            // The run's config (echoed in metrics.json) gives the size of the map it ran on.
+            config.width = grid.width();
+            config.height = grid.height();
             let pairs = match &map.scen {
                 Some(scen) => Some(read_scen(scen, &grid, path)?),
                 None => None,

@@ -304,6 +304,8 @@ fn movingai_maps_run_and_their_traces_validate() {
             "20".into(),
             "--trace".into(),
             "t.json".into(),
+            "--metrics".into(),
+            "m.json".into(),
         ];
         if let Some(scen) = scen {
             args.extend(["--scen".into(), map_data(scen).display().to_string()]);
@@ -318,6 +320,15 @@ fn movingai_maps_run_and_their_traces_validate() {
             (trace["width"].as_u64(), trace["height"].as_u64()),
             (Some(width), Some(height)),
             "{map}"
+        );
+        let metrics = json(&dir, "m.json");
+        assert_eq!(
+            (
+                metrics["config"]["width"].as_u64(),
+                metrics["config"]["height"].as_u64()
+            ),
+            (Some(width), Some(height)),
+            "{map}: the echoed config gives the map's size"
         );
         assert_valid(&dir, "t.json");
     }
