@@ -21,6 +21,7 @@ use plotters::prelude::*;
 use rhoplan::config::Config;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
+use rhoplan::repair::Replanning;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 use support::{drawing, Chart, FAMILY};
@@ -56,6 +57,9 @@ struct Args {
     /// Replan only for obstacles on the next N steps of a path (default: the whole path).
     #[arg(long, value_name = "N")]
     replan_horizon: Option<u32>,
+    /// Replanning of blocked paths: full (the paper's) or repair.
+    #[arg(long, default_value = "full", value_parser = support::parse_replanning)]
+    replanning: Replanning,
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -94,6 +98,7 @@ fn measure(a: &Args, robots: usize) -> Result<Point, String> {
         planner: a.planner,
         seed: a.seed,
         replan_horizon: a.replan_horizon,
+        replanning: a.replanning,
         ..Config::default()
     };
     let t = Instant::now();
@@ -152,18 +157,20 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
     std::fs::create_dir_all(&a.out)
         .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let mut csv = String::from(
-        "robots,side,obstacle_share,change_rate,policy,planner,steps,setup_s,step_median_ms,\
-         step_mean_ms,step_max_ms,cs_per_step,cf_per_step,peak_mib,executed_collisions,arrived\n",
+        "robots,side,obstacle_share,change_rate,policy,planner,replanning,replan_horizon,steps,\
+         setup_s,step_median_ms,step_mean_ms,step_max_ms,cs_per_step,cf_per_step,peak_mib,executed_collisions,arrived\n",
     );
     for p in points {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{:.1},{:.1},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{:.1},{:.1},{},{},{}\n",
             p.robots,
             a.side,
             a.obstacles,
             a.change_rate,
             a.policy,
             planner_name(a.planner),
+            a.replanning.name(),
+            a.replan_horizon.map_or_else(String::new, |h| h.to_string()),
             a.steps,
             p.setup_s,
             p.median_ms,
@@ -178,11 +185,12 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
     }
     support::write_file(&a.out.join("scale.csv"), csv.as_bytes())?;
     let title = format!(
-        "Step cost against robots: {s}×{s}, α = {} %, ω = {} %, {}, {}{}, {} steps per n",
+        "Step cost against robots: {s}×{s}, α = {} %, ω = {} %, {}, {}, {} replanning{}, {} steps per n",
         a.obstacles,
         a.change_rate,
         a.policy,
         planner_name(a.planner),
+        a.replanning.name(),
         a.replan_horizon
             .map_or_else(String::new, |h| format!(", replan horizon {h}")),
         a.steps,

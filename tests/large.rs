@@ -24,6 +24,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
         planner: PlannerKind::AStar,
         seed: 1,
         replan_horizon: None,
+        replanning: rhoplan::repair::Replanning::Full,
         out,
         progress: 0,
     }

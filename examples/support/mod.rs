@@ -8,6 +8,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rhoplan::planning::PlannerKind;
+use rhoplan::repair::Replanning;
 
 #[path = "../../src/font.rs"]
 mod font;
@@ -27,6 +28,24 @@ pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
         "bfs" => Ok(PlannerKind::Bfs),
         "astar" => Ok(PlannerKind::AStar),
         _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
+    }
+}
+
+/// Parse `--replanning`: full or repair.
+#[cfg_attr(
+    test,
+    expect(
+        dead_code,
+        reason = "`tests/large.rs` includes this module through the harness and parses no flags"
+    )
+)]
+pub fn parse_replanning(s: &str) -> Result<Replanning, String> {
+    match s {
+        "full" => Ok(Replanning::Full),
+        "repair" => Ok(Replanning::Repair),
+        _ => Err(format!(
+            "unknown replanning '{s}' (expected full or repair)"
+        )),
     }
 }
 

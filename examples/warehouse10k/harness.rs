@@ -45,6 +45,8 @@ pub struct Options {
     /// Replan only for obstacles on the next this many steps of a path (`None`: the whole
     /// path, the paper's rule).
     pub replan_horizon: Option<u32>,
+    /// Replanning of blocked paths: full (the paper's) or repair.
+    pub replanning: rhoplan::repair::Replanning,
     /// Folder of `steps.csv`, `arrivals.svg`/`.png` and `summary.txt` (`None`: no files).
     pub out: Option<PathBuf>,
     /// Print a progress line to stderr every this many steps (0: never).
@@ -156,6 +158,7 @@ pub fn run(o: &Options) -> Result<Summary, String> {
         planner: o.planner,
         seed: o.seed,
         replan_horizon: o.replan_horizon,
+        replanning: o.replanning,
         ..Config::default()
     };
     let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))

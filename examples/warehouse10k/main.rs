@@ -44,6 +44,9 @@ struct Args {
     /// Replan only for obstacles on the next N steps of a path (default: the whole path).
     #[arg(long, value_name = "N")]
     replan_horizon: Option<u32>,
+    /// Replanning of blocked paths: full (the paper's) or repair.
+    #[arg(long, default_value = "full", value_parser = harness::support::parse_replanning)]
+    replanning: rhoplan::repair::Replanning,
     /// The map.
     #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
     map: PathBuf,
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
         planner: a.planner,
         seed: a.seed,
         replan_horizon: a.replan_horizon,
+        replanning: a.replanning,
         out: Some(a.out.clone()),
         progress: a.progress,
     };

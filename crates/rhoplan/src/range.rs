@@ -303,6 +303,16 @@ pub fn horizon(range: Range, now: u32, kept: &[u32], found: impl IntoIterator<It
     }
 }
 
+/// The latest time [`horizon`] can give for `range` at `now`, whatever the robot's
+/// collisions: the window's end, or `u32::MAX` (a ρ-nearest range reaches as far as the
+/// robot's collisions go).
+pub fn latest_horizon(range: Range, now: u32) -> u32 {
+    match range {
+        Range::Window(w) => now.saturating_add(w),
+        Range::Unlimited | Range::Collisions(_) => u32::MAX,
+    }
+}
+
 /// Keep only the ρ nearest resolutions of a robot (`kept` sorted by time): a nearer
 /// resolution takes the slot of the farthest one, so a robot never keeps more than ρ.
 pub fn trim_kept(range: Range, kept: &mut Vec<u32>) {
@@ -387,6 +397,29 @@ mod tests {
         assert_eq!(horizon(Range::Unlimited, 0, &[], [1]), u32::MAX);
         // Ties between a kept resolution and a found collision count both.
         assert_eq!(horizon(Range::Collisions(2), 0, &[4], [4, 9]), 4);
+    }
+
+    #[test]
+    fn no_horizon_passes_the_latest() {
+        let ranges = [
+            Range::Unlimited,
+            Range::Window(0),
+            Range::Window(7),
+            Range::Collisions(1),
+            Range::Collisions(3),
+        ];
+        let lists: [&[u32]; 4] = [&[], &[4], &[2, 9], &[5, 6, 30, 31]];
+        for range in ranges {
+            for now in [0, 3, 10] {
+                for kept in lists {
+                    for found in lists {
+                        let h = horizon(range, now, kept, found.iter().copied());
+                        assert!(h <= latest_horizon(range, now), "{range:?} {now} {kept:?}");
+                    }
+                }
+            }
+        }
+        assert_eq!(latest_horizon(Range::Window(7), 10), 17);
     }
 
     #[test]

@@ -29,7 +29,7 @@ use crate::metrics::{RunMetrics, StepMetrics, Timings, RANKS};
 use crate::motion::{executed_collisions, MotionControl};
 use crate::path::Path;
 use crate::planning::TrajectoryPlanner;
-use crate::range::{horizon, trim_kept, Range};
+use crate::range::{horizon, latest_horizon, trim_kept, Range};
 use crate::repair::{LocalRepair, RepairBudget, Replanning};
 use crate::scenario::{rng, Scenario, ScenarioError, Stream};
 use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
@@ -645,11 +645,20 @@ impl Simulation {
         // or come into range (a robot's horizon depends on its collisions and resolutions
         // before it only); a failure changes nothing, and the scan goes on past it.
         let mut from = Bound::Unbounded;
+        // No robot's horizon reaches past `last` (a time window's end), and the known set is
+        // ordered by time: the scan stops there.
+        let last = self
+            .ranges
+            .iter()
+            .map(|&r| latest_horizon(r, now))
+            .max()
+            .unwrap_or(now);
         loop {
             let candidate = self
                 .search
                 .known()
                 .range((from, Bound::Unbounded))
+                .take_while(|c| c.time <= last)
                 .find(|c| {
                     failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
                 })
@@ -739,6 +748,7 @@ impl Simulation {
             .search
             .known()
             .iter()
+            .take_while(|c| c.time <= last)
             .filter(|c| self.knows(c) && self.in_range(now, c))
             .count() as u32;
         self.failed = failed;
