@@ -60,6 +60,9 @@ struct Args {
     /// Replanning of blocked paths: full (the paper's) or repair.
     #[arg(long, default_value = "full", value_parser = support::parse_replanning)]
     replanning: Replanning,
+    /// Search collisions only up to the time window's end (`bounded_search`; window policies).
+    #[arg(long)]
+    bounded_search: bool,
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -99,6 +102,7 @@ fn measure(a: &Args, robots: usize) -> Result<Point, String> {
         seed: a.seed,
         replan_horizon: a.replan_horizon,
         replanning: a.replanning,
+        bounded_search: a.bounded_search,
         ..Config::default()
     };
     let t = Instant::now();
@@ -157,12 +161,13 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
     std::fs::create_dir_all(&a.out)
         .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let mut csv = String::from(
-        "robots,side,obstacle_share,change_rate,policy,planner,replanning,replan_horizon,steps,\
+        "robots,side,obstacle_share,change_rate,policy,planner,replanning,replan_horizon,\
+         bounded_search,steps,\
          setup_s,step_median_ms,step_mean_ms,step_max_ms,cs_per_step,cf_per_step,peak_mib,executed_collisions,arrived\n",
     );
     for p in points {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{:.1},{:.1},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.3},{:.3},{:.1},{:.1},{},{},{}\n",
             p.robots,
             a.side,
             a.obstacles,
@@ -171,6 +176,7 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
             planner_name(a.planner),
             a.replanning.name(),
             a.replan_horizon.map_or_else(String::new, |h| h.to_string()),
+            a.bounded_search,
             a.steps,
             p.setup_s,
             p.median_ms,
@@ -192,7 +198,8 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
         planner_name(a.planner),
         a.replanning.name(),
         a.replan_horizon
-            .map_or_else(String::new, |h| format!(", replan horizon {h}")),
+            .map_or_else(String::new, |h| format!(", replan horizon {h}"))
+            + if a.bounded_search { ", bounded search" } else { "" },
         a.steps,
         s = a.side
     );

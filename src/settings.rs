@@ -68,6 +68,10 @@ pub struct ScenarioFlags {
     /// paper's rule).
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub replan_horizon: Option<u32>,
+    /// Search collisions only up to the end of the time window (window policies; the same
+    /// motion, far less work for large groups).
+    #[arg(long)]
+    pub bounded_search: bool,
     /// Target distribution: random, optimal or in-order.
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
     pub assignment: Option<Assignment>,
@@ -295,6 +299,9 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(replanning => replanning);
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
+    }
+    if flags.bounded_search {
+        config.bounded_search = true;
     }
     take!(dynamic_share => dynamic_share);
     take!(visibility => visibility);

@@ -849,3 +849,35 @@ fn radii_come_from_the_config_file_and_flags_override_them() {
     .stdout(contains("limited knowledge").not());
     assert!(json(&dir, "m.json")["config"].get("visibility").is_none());
 }
+
+#[test]
+fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run",
+        "--bounded-search",
+        "--steps",
+        "5",
+        "--metrics",
+        "m.json",
+    ])
+    .assert()
+    .code(2)
+    .stderr(contains("bounded_search: needs a time-window policy"))
+    .stderr(contains("not adaptive"));
+    assert!(!dir.path("m.json").exists(), "no output on bad input");
+    dir.rhoplan([
+        "run",
+        "--bounded-search",
+        "--policy",
+        "window:5",
+        "--steps",
+        "30",
+        "--trace",
+        "t.json",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("executed collisions 0"));
+    assert_valid(&dir, "t.json");
+}

@@ -25,6 +25,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
         seed: 1,
         replan_horizon: None,
         replanning: rhoplan::repair::Replanning::Full,
+        bounded_search: false,
         out,
         progress: 0,
     }
@@ -60,10 +61,12 @@ fn the_warehouse_harness_refuses_more_agents_than_rows() {
 #[test]
 #[ignore = "the full 10,000-agent run, about 25 minutes: cargo test --release --test large -- --ignored"]
 fn ten_thousand_agents_for_500_steps_without_a_collision() {
-    // The scale settings (BENCHMARKS.md): a time window and a 16-step replanning horizon.
+    // The scale settings (BENCHMARKS.md): a time window, a 16-step replanning horizon and the
+    // collision search bounded by the window.
     let o = harness::Options {
         policy: "window:adaptive".parse().unwrap(),
         replan_horizon: Some(16),
+        bounded_search: true,
         ..options(10_000, 500, None)
     };
     let s = harness::run(&o).unwrap();

@@ -47,6 +47,8 @@ pub struct Options {
     pub replan_horizon: Option<u32>,
     /// Replanning of blocked paths: full (the paper's) or repair.
     pub replanning: rhoplan::repair::Replanning,
+    /// Search collisions only up to the time window's end (window policies).
+    pub bounded_search: bool,
     /// Folder of `steps.csv`, `arrivals.svg`/`.png` and `summary.txt` (`None`: no files).
     pub out: Option<PathBuf>,
     /// Print a progress line to stderr every this many steps (0: never).
@@ -159,6 +161,7 @@ pub fn run(o: &Options) -> Result<Summary, String> {
         seed: o.seed,
         replan_horizon: o.replan_horizon,
         replanning: o.replanning,
+        bounded_search: o.bounded_search,
         ..Config::default()
     };
     let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))

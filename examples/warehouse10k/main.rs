@@ -47,6 +47,9 @@ struct Args {
     /// Replanning of blocked paths: full (the paper's) or repair.
     #[arg(long, default_value = "full", value_parser = harness::support::parse_replanning)]
     replanning: rhoplan::repair::Replanning,
+    /// Search collisions only up to the time window's end (window policies).
+    #[arg(long)]
+    bounded_search: bool,
     /// The map.
     #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
     map: PathBuf,
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         seed: a.seed,
         replan_horizon: a.replan_horizon,
         replanning: a.replanning,
+        bounded_search: a.bounded_search,
         out: Some(a.out.clone()),
         progress: a.progress,
     };

@@ -284,6 +284,9 @@ pub struct CollisionSearch {
     /// Per robot: the first time at which its path changed since its last search (`u32::MAX`:
     /// unchanged). Its known collisions before that time still hold, so a search starts there.
     changed_from: Vec<u32>,
+    /// With a bounded search ([`CollisionSearch::bounded`]): the known set holds the
+    /// collisions up to this time only (`u32::MAX`: the whole paths).
+    covered: u32,
 }
 
 impl CollisionSearch {
@@ -298,6 +301,40 @@ impl CollisionSearch {
             raw: Vec::new(),
             found: Vec::new(),
             changed_from: vec![0; robots],
+            covered: u32::MAX,
+        }
+    }
+
+    /// The same search, bounded: the known set holds only the collisions up to the time
+    /// [`CollisionSearch::advance`] last reached, and a search looks no further. For a range
+    /// that never reaches past a time window this is all the avoidance uses, at a fraction of
+    /// the cost (the collisions on whole paths grow as the square of the robots).
+    pub fn bounded(mut self) -> Self {
+        self.covered = 0;
+        self
+    }
+
+    /// With a bounded search: extend the known set to the collisions up to time `until`,
+    /// searching every robot's path at each newly covered time (each collision is found at
+    /// the first time of its run, as a whole search finds it). Does nothing unbounded, or
+    /// when `until` is covered already.
+    pub fn advance(&mut self, now: u32, until: u32) {
+        while self.covered < until {
+            let t = self.covered + 1;
+            self.covered = t;
+            for r in 0..self.index.robots() as u32 {
+                find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut self.found);
+                for &c in self.found.iter().filter(|c| c.time == t) {
+                    if self.known.insert(c) {
+                        for k in [c.robots.0, c.robots.1] {
+                            let list = &mut self.by_robot[k as usize];
+                            if let Err(at) = list.binary_search(&c) {
+                                list.insert(at, c);
+                            }
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -357,6 +394,7 @@ impl CollisionSearch {
             robot,
             now,
             from,
+            self.covered,
             &mut self.raw,
             &mut self.found,
         );
@@ -394,13 +432,14 @@ impl CollisionSearch {
             .map(|&r| self.take_changed_from(r, now))
             .collect();
         let index = &self.index;
+        let until = self.covered;
         let found: Vec<Vec<Collision>> = robots
             .par_iter()
             .zip(&starts)
             .map_init(
                 || (Vec::new(), Vec::new()),
                 |(raw, out), (&r, &from)| {
-                    find_collisions_from(index, r, now, from, raw, out);
+                    find_collisions_from(index, r, now, from, until, raw, out);
                     out.clone()
                 },
             )
@@ -481,17 +520,18 @@ pub fn find_collisions(
     raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     out: &mut Vec<Collision>,
 ) {
-    find_collisions_from(index, robot, now, now + 1, raw, out);
+    find_collisions_from(index, robot, now, now + 1, u32::MAX, raw, out);
 }
 
-/// [`find_collisions`] of the collisions at time `from` or later only (`from` > `now`): those
-/// a full search would report with such a time. A run of vertex conflicts that began before
-/// `from` is a collision of that earlier time, so it is left out.
+/// [`find_collisions`] of the collisions at time `from` or later only (`from` > `now`), and
+/// up to time `until`: those a full search would report with such a time. A run of vertex
+/// conflicts that began before `from` is a collision of that earlier time, so it is left out.
 fn find_collisions_from(
     index: &SpaceTimeIndex,
     robot: u32,
     now: u32,
     from: u32,
+    until: u32,
     raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
     out: &mut Vec<Collision>,
 ) {
@@ -501,7 +541,7 @@ fn find_collisions_from(
     let end = path.end();
     let after = end.max(now) + 1;
     // Vertex collisions while the path moves (parked robots included by `occupants`).
-    for t in from..=end {
+    for t in from..=end.min(until) {
         let c = path.at(t);
         for o in index.occupants(c, t) {
             if o != robot {
@@ -510,7 +550,7 @@ fn find_collisions_from(
         }
     }
     // Swap collisions: moving u → v while another robot moves v → u.
-    for t in now.max(from - 1)..end {
+    for t in now.max(from - 1)..end.min(until) {
         let (u, v) = (path.at(t), path.at(t + 1));
         if u == v {
             continue;
@@ -526,6 +566,9 @@ fn find_collisions_from(
     let visits = &index.visits[p as usize];
     let first = after.max(from);
     for &(t, o) in &visits[visits.partition_point(|&(t, _)| t < first)..] {
+        if t > until {
+            break;
+        }
         if o != robot {
             raw.push((o, CollisionKind::Vertex, t, p, p));
         }
@@ -533,7 +576,7 @@ fn find_collisions_from(
     for &(o, parked) in &index.parked[p as usize] {
         // Both parked from this time on: one collision, if it is not an earlier one.
         let t = parked.max(after);
-        if o != robot && t >= from {
+        if o != robot && t >= from && t <= until {
             raw.push((o, CollisionKind::Vertex, t, p, p));
         }
     }
@@ -782,31 +825,38 @@ mod tests {
         }
     }
 
+    /// Cells of the 4×4 grid of the random walks.
+    const WALK_CELLS: u32 = 16;
+
+    /// A random walk of `len` cells from `from` on that grid; it waits at least one move in three.
+    fn walk(rng: &mut rand_chacha::ChaCha8Rng, from: Cell, len: usize) -> Vec<Cell> {
+        use rand::Rng;
+        let (w, cells) = (4u32, WALK_CELLS);
+        let mut c = from;
+        let mut out = vec![c];
+        for _ in 1..len {
+            let options: Vec<Cell> = [
+                (c >= w).then(|| c - w),
+                (c % w + 1 < w).then(|| c + 1),
+                (c + w < cells).then(|| c + w),
+                (c % w > 0).then(|| c - 1),
+                Some(c),
+                Some(c),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            c = options[rng.random_range(0..options.len())];
+            out.push(c);
+        }
+        out
+    }
+
     #[test]
     fn searching_from_the_first_change_equals_searching_everything() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
-        let (w, cells) = (4u32, 16u32);
-        let walk = |rng: &mut rand_chacha::ChaCha8Rng, from: Cell, len: usize| -> Vec<Cell> {
-            let mut c = from;
-            let mut out = vec![c];
-            for _ in 1..len {
-                let options: Vec<Cell> = [
-                    (c >= w).then(|| c - w),
-                    (c % w + 1 < w).then(|| c + 1),
-                    (c + w < cells).then(|| c + w),
-                    (c % w > 0).then(|| c - 1),
-                    Some(c),
-                    Some(c),
-                ]
-                .into_iter()
-                .flatten()
-                .collect();
-                c = options[rng.random_range(0..options.len())];
-                out.push(c);
-            }
-            out
-        };
+        let cells = WALK_CELLS;
         for case in 0..1000 {
             let n = rng.random_range(2..6);
             let mut paths: Vec<Path> = (0..n)
@@ -855,6 +905,74 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_bounded_search_knows_what_a_whole_one_knows_up_to_its_bound() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(33);
+        let cells = WALK_CELLS;
+        let mut compared = 0usize;
+        for case in 0..1000 {
+            let n = rng.random_range(2..7);
+            let mut paths: Vec<Path> = (0..n)
+                .map(|_| {
+                    let (from, len) = (rng.random_range(0..cells), rng.random_range(1..16));
+                    Path::new(0, walk(&mut rng, from, len))
+                })
+                .collect();
+            let mut whole = CollisionSearch::new(cells as usize, paths.clone());
+            let mut bounded = CollisionSearch::new(cells as usize, paths.clone()).bounded();
+            bounded.advance(0, rng.random_range(2..6));
+            for r in 0..n as u32 {
+                whole.search(r, 0);
+                bounded.search(r, 0);
+            }
+            for now in 0..30u32 {
+                whole.forget_past(now);
+                bounded.forget_past(now);
+                // As in a step: the bound moves on before the changed paths are searched.
+                bounded.advance(now, now + rng.random_range(2..6));
+                for _ in 0..rng.random_range(0..3) {
+                    let k = rng.random_range(0..n);
+                    let mut p = paths[k].clone();
+                    p.rebase(now);
+                    if rng.random_bool(0.3) {
+                        p.wait_at(now);
+                    } else {
+                        let cut = rng.random_range(now..=p.end() + 2);
+                        let mut cells_new: Vec<Cell> = (now..cut).map(|t| p.at(t)).collect();
+                        let len = rng.random_range(1..12);
+                        cells_new.extend(walk(&mut rng, p.at(cut), len));
+                        p = Path::new(now, cells_new);
+                    }
+                    whole.set_path(k as u32, p.clone());
+                    bounded.set_path(k as u32, p.clone());
+                    paths[k] = p;
+                    whole.search(k as u32, now);
+                    bounded.search(k as u32, now);
+                }
+                let until = bounded.covered;
+                let expected: BTreeSet<Collision> = whole
+                    .known()
+                    .iter()
+                    .filter(|c| c.time <= until)
+                    .copied()
+                    .collect();
+                assert_eq!(bounded.known(), &expected, "case {case}, now {now}");
+                for r in 0..n as u32 {
+                    let mine: Vec<Collision> = whole
+                        .collisions_of(r)
+                        .iter()
+                        .filter(|c| c.time <= until)
+                        .copied()
+                        .collect();
+                    assert_eq!(bounded.collisions_of(r), &mine[..], "robot {r}");
+                }
+                compared += expected.len();
+            }
+        }
+        assert!(compared > 10_000, "the cases meet often enough: {compared}");
     }
 
     #[test]

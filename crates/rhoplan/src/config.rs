@@ -62,6 +62,11 @@ pub struct Config {
     /// unset, the paper's rule: any obstacle anywhere on the remaining path. Global
     /// visibility only (with a limited one, a robot replans on what its belief shows).
     pub replan_horizon: Option<u32>,
+    /// Search collisions only as far ahead as the range reaches (the end of its time window),
+    /// not on the whole paths: the robots move exactly as with the whole search, and the
+    /// collisions found (in metrics and traces) are those up to the window's end. Time-window
+    /// policies only; for large groups, whose collisions on whole paths grow as n².
+    pub bounded_search: bool,
     /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
     /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
     /// when the scenario fixes the pairs, `random` otherwise.
@@ -123,6 +128,7 @@ impl Default for Config {
             replanning: Replanning::Full,
             repair_slack: 8,
             replan_horizon: None,
+            bounded_search: false,
             assignment: None,
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,
@@ -237,6 +243,21 @@ impl Config {
             return err(
                 "replan_horizon",
                 "must be at least 1 (leave it unset for the whole path)".into(),
+            );
+        }
+        if self.bounded_search && !(self.resolution && self.policy.is_window()) {
+            return err(
+                "bounded_search",
+                format!(
+                    "needs a time-window policy (window:W or window:adaptive) and collision \
+                     avoidance on, not {}{}",
+                    self.policy,
+                    if self.resolution {
+                        ""
+                    } else {
+                        " without avoidance"
+                    }
+                ),
             );
         }
         if self.max_calls_per_robot == 0 {

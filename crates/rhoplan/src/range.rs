@@ -242,6 +242,12 @@ impl From<RangeTable> for Vec<(f64, u32)> {
 }
 
 impl RangePolicy {
+    /// Whether the policy is a time window (`window:W` or `window:adaptive`): its ranges
+    /// never reach past now + W.
+    pub fn is_window(self) -> bool {
+        matches!(self, RangePolicy::Window(_))
+    }
+
     /// The range this policy sets, given ω̂ (`estimated`), the configured ω (`oracle`) and the
     /// tables in force.
     pub fn range(

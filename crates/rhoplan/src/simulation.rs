@@ -239,7 +239,11 @@ impl Simulation {
                 config.change_mode,
             ),
             analysis: EnvironmentAnalysis::new(config.estimate_window),
-            search: CollisionSearch::new(grid.len(), paths),
+            search: if config.bounded_search {
+                CollisionSearch::new(grid.len(), paths).bounded()
+            } else {
+                CollisionSearch::new(grid.len(), paths)
+            },
             avoidance: CollisionAvoidance::new(AvoidanceSettings {
                 radius: config.area_radius,
                 max_radius: config.max_area_radius,
@@ -516,8 +520,24 @@ impl Simulation {
         self.timings.planning_seconds += planning.elapsed().as_secs_f64();
 
         // 4. Collision search of the changed paths, then avoidance within the range.
+        let c = &self.config;
+        for k in 0..n {
+            let omega_hat = self
+                .knowledge
+                .as_ref()
+                .map_or(m.omega_hat, |kn| kn.omega_hat(k));
+            self.ranges[k] =
+                c.policy
+                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
+        }
         let searching = Instant::now();
         self.search.forget_past(now);
+        if self.config.bounded_search {
+            // Every range ends by a window's end: the search covers that far (and a step
+            // more than now, so a run going on since now is never taken for a new one).
+            let until = self.latest_horizon(now).max(now + 2);
+            self.search.advance(now, until);
+        }
         let mut dirty = std::mem::take(&mut self.dirty_list);
         dirty.clear();
         for k in 0..n {
@@ -544,16 +564,6 @@ impl Simulation {
             .iter()
             .filter(|c| self.previous_found.binary_search(c).is_ok())
             .count() as u32;
-        let c = &self.config;
-        for k in 0..n {
-            let omega_hat = self
-                .knowledge
-                .as_ref()
-                .map_or(m.omega_hat, |kn| kn.omega_hat(k));
-            self.ranges[k] =
-                c.policy
-                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
-        }
         for (kept, &range) in self.kept.iter_mut().zip(&self.ranges) {
             kept.retain(|&u| u > now);
             trim_kept(range, kept);
@@ -647,12 +657,7 @@ impl Simulation {
         let mut from = Bound::Unbounded;
         // No robot's horizon reaches past `last` (a time window's end), and the known set is
         // ordered by time: the scan stops there.
-        let last = self
-            .ranges
-            .iter()
-            .map(|&r| latest_horizon(r, now))
-            .max()
-            .unwrap_or(now);
+        let last = self.latest_horizon(now);
         loop {
             let candidate = self
                 .search
@@ -754,6 +759,16 @@ impl Simulation {
         self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
+    }
+
+    /// The latest time any robot's range reaches at this step (a time window's end, or
+    /// `u32::MAX`).
+    fn latest_horizon(&self, now: u32) -> u32 {
+        self.ranges
+            .iter()
+            .map(|&r| latest_horizon(r, now))
+            .max()
+            .unwrap_or(now)
     }
 
     /// Whether collision `c` lies within the horizon h_k of one of its two robots (counting

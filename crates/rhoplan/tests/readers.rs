@@ -159,6 +159,7 @@ fn config_text() -> impl Strategy<Value = String> {
         "max_area_radius",
         "resolution",
         "record_plans",
+        "bounded_search",
         "max_cells",
         "max_calls_per_robot",
         "robts",
