@@ -1,7 +1,8 @@
 //! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
 //! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
-//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON]`
-//! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning). `RAYON_NUM_THREADS=1` keeps it on one core.
+//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON] [bounded]`
+//! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning, whole-path collision
+//! search; `bounded` sets `bounded_search`). `RAYON_NUM_THREADS=1` keeps it on one core.
 
 use std::time::Instant;
 
@@ -36,6 +37,7 @@ fn main() {
             _ => rhoplan::repair::Replanning::Full,
         },
         replan_horizon: std::env::args().nth(7).and_then(|s| s.parse().ok()),
+        bounded_search: std::env::args().nth(8).as_deref() == Some("bounded"),
         ..Config::default()
     };
     let t0 = Instant::now();
