@@ -162,8 +162,8 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
         .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let mut csv = String::from(
         "robots,side,obstacle_share,change_rate,policy,planner,replanning,replan_horizon,\
-         bounded_search,steps,\
-         setup_s,step_median_ms,step_mean_ms,step_max_ms,cs_per_step,cf_per_step,peak_mib,executed_collisions,arrived\n",
+         bounded_search,steps,setup_s,step_median_ms,step_mean_ms,step_max_ms,cs_per_step,\
+         cf_per_step,peak_mib,executed_collisions,arrived\n",
     );
     for p in points {
         csv.push_str(&format!(

@@ -7,6 +7,7 @@ mod display;
 mod error;
 mod files;
 mod font;
+mod names;
 mod paper;
 mod run;
 mod settings;

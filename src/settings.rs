@@ -22,6 +22,8 @@ use rhoplan::repair::Replanning;
 use rhoplan::scenario::{Scenario, ScenarioError};
 use serde::Deserialize;
 
+use crate::names::parse_enum;
+
 use crate::error::{CliError, CliResult};
 use crate::files::read_text;
 
@@ -129,15 +131,6 @@ fn parse_unseen(s: &str) -> Result<UnseenCells, String> {
 pub fn parse_policy(s: &str) -> Result<RangePolicy, String> {
     s.parse()
         .map_err(|e: rhoplan::range::RangeError| e.to_string())
-}
-
-fn parse_enum<T: for<'de> Deserialize<'de>>(
-    s: &str,
-    what: &str,
-    options: &str,
-) -> Result<T, String> {
-    T::deserialize(serde::de::value::StrDeserializer::<serde::de::value::Error>::new(s))
-        .map_err(|_| format!("unknown {what} '{s}' (expected {options})"))
 }
 
 fn parse_change_mode(s: &str) -> Result<ChangeMode, String> {

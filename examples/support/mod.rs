@@ -12,6 +12,8 @@ use rhoplan::repair::Replanning;
 
 #[path = "../../src/font.rs"]
 mod font;
+#[path = "../../src/names.rs"]
+mod names;
 
 pub use font::FAMILY;
 
@@ -24,11 +26,7 @@ pub use font::FAMILY;
     )
 )]
 pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
-    match s {
-        "bfs" => Ok(PlannerKind::Bfs),
-        "astar" => Ok(PlannerKind::AStar),
-        _ => Err(format!("unknown planner '{s}' (expected bfs or astar)")),
-    }
+    names::parse_enum(s, "planner", "bfs or astar")
 }
 
 /// Parse `--replanning`: full or repair.
@@ -40,13 +38,7 @@ pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
     )
 )]
 pub fn parse_replanning(s: &str) -> Result<Replanning, String> {
-    match s {
-        "full" => Ok(Replanning::Full),
-        "repair" => Ok(Replanning::Repair),
-        _ => Err(format!(
-            "unknown replanning '{s}' (expected full or repair)"
-        )),
-    }
+    names::parse_enum(s, "replanning", "full or repair")
 }
 
 /// `VmRSS` and `VmHWM` (peak resident set) of this process, in KiB, from `/proc/self/status`

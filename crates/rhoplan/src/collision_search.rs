@@ -326,12 +326,8 @@ impl CollisionSearch {
                 find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut self.found);
                 for &c in self.found.iter().filter(|c| c.time == t) {
                     if self.known.insert(c) {
-                        for k in [c.robots.0, c.robots.1] {
-                            let list = &mut self.by_robot[k as usize];
-                            if let Err(at) = list.binary_search(&c) {
-                                list.insert(at, c);
-                            }
-                        }
+                        insert_sorted(&mut self.by_robot[c.robots.0 as usize], c);
+                        insert_sorted(&mut self.by_robot[c.robots.1 as usize], c);
                     }
                 }
             }
@@ -371,13 +367,8 @@ impl CollisionSearch {
                 break;
             }
             if let Some(c) = self.known.pop_first() {
-                for k in [c.robots.0, c.robots.1] {
-                    // The earliest known collision is the first of both robots' lists.
-                    let list = &mut self.by_robot[k as usize];
-                    if let Ok(at) = list.binary_search(&c) {
-                        list.remove(at);
-                    }
-                }
+                remove_sorted(&mut self.by_robot[c.robots.0 as usize], &c);
+                remove_sorted(&mut self.by_robot[c.robots.1 as usize], &c);
             }
         }
     }
@@ -461,10 +452,7 @@ impl CollisionSearch {
                 continue;
             }
             self.known.remove(c);
-            let other = &mut self.by_robot[c.other(robot) as usize];
-            if let Ok(at) = other.binary_search(c) {
-                other.remove(at);
-            }
+            remove_sorted(&mut self.by_robot[c.other(robot) as usize], c);
         }
         let mut list = Vec::with_capacity(keep + found.len());
         list.extend_from_slice(&old[..keep]);
@@ -480,16 +468,27 @@ impl CollisionSearch {
                 continue;
             }
             self.known.insert(c);
-            let other = &mut self.by_robot[c.other(robot) as usize];
-            if let Err(at) = other.binary_search(&c) {
-                other.insert(at, c);
-            }
+            insert_sorted(&mut self.by_robot[c.other(robot) as usize], c);
             list.push(c);
         }
         if added {
             list.sort_unstable();
         }
         self.by_robot[robot as usize] = list;
+    }
+}
+
+/// Put `c` into the sorted `list` where it is not there yet.
+fn insert_sorted(list: &mut Vec<Collision>, c: Collision) {
+    if let Err(at) = list.binary_search(&c) {
+        list.insert(at, c);
+    }
+}
+
+/// Take `c` out of the sorted `list` where it is there.
+fn remove_sorted(list: &mut Vec<Collision>, c: &Collision) {
+    if let Ok(at) = list.binary_search(c) {
+        list.remove(at);
     }
 }
 

@@ -281,8 +281,7 @@ impl RangePolicy {
 /// than ρ of them, or for an unlimited range.
 pub fn horizon(range: Range, now: u32, kept: &[u32], found: impl IntoIterator<Item = u32>) -> u32 {
     match range {
-        Range::Unlimited => u32::MAX,
-        Range::Window(w) => now.saturating_add(w),
+        Range::Unlimited | Range::Window(_) => latest_horizon(range, now),
         Range::Collisions(rho) => {
             let mut kept = kept.iter().copied().filter(|&t| t > now).peekable();
             let mut found = found.into_iter().filter(|&t| t > now).peekable();

@@ -88,6 +88,8 @@ pub struct Simulation {
     /// `repair_slack` steps later, or a full search replaces it (repairs cannot pile up).
     planned_end: Vec<u32>,
     dirty_list: Vec<u32>,
+    /// The robots replanned at this step because their path was blocked.
+    replanned: Vec<u32>,
     workers: Replanners,
     /// Each robot's range at this step.
     ranges: Vec<Range>,
@@ -274,6 +276,7 @@ impl Simulation {
             ranks: vec![0; n],
             todo: Vec::new(),
             dirty_list: Vec::new(),
+            replanned: Vec::new(),
             workers,
             ranges: vec![Range::Unlimited; n],
             replan_after: vec![0; n],
@@ -451,7 +454,8 @@ impl Simulation {
 
         // 3. Replanning of blocked paths, and retries of robots without one.
         let planning = Instant::now();
-        let mut replanned = Vec::new();
+        let mut replanned = std::mem::take(&mut self.replanned);
+        replanned.clear();
         let knowledge = self.knowledge.as_ref();
         let grid = &self.grid;
         let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
@@ -634,6 +638,7 @@ impl Simulation {
         if self.trace.is_some() {
             self.record(&m, &change, &found, &held, &replanned, &surprised);
         }
+        self.replanned = replanned;
         std::mem::swap(&mut self.previous_found, &mut found);
         self.found = found;
         self.totals.add_step(&m);
@@ -664,16 +669,16 @@ impl Simulation {
                 .known()
                 .range((from, Bound::Unbounded))
                 .take_while(|c| c.time <= last)
-                .find(|c| {
-                    failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
-                })
+                .find(|c| self.to_resolve(now, &failed, c))
                 .copied();
             // Debug builds check the resumed scan against a whole one (on small known sets
             // only: the whole scan is what the resumption saves).
             if cfg!(debug_assertions) && self.search.known().len() <= CHECKED_SCAN {
-                let whole = self.search.known().iter().find(|c| {
-                    failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
-                });
+                let whole = self
+                    .search
+                    .known()
+                    .iter()
+                    .find(|c| self.to_resolve(now, &failed, c));
                 assert_eq!(
                     candidate.as_ref(),
                     whole,
@@ -754,11 +759,17 @@ impl Simulation {
             .known()
             .iter()
             .take_while(|c| c.time <= last)
-            .filter(|c| self.knows(c) && self.in_range(now, c))
+            .filter(|c| self.to_resolve(now, &[], c))
             .count() as u32;
         self.failed = failed;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
+    }
+
+    /// Whether the avoidance loop takes up known collision `c`: its robots know each other, it
+    /// is in range, and it has not `failed` (sorted) at this step.
+    fn to_resolve(&self, now: u32, failed: &[Collision], c: &Collision) -> bool {
+        failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
     }
 
     /// The latest time any robot's range reaches at this step (a time window's end, or
@@ -955,4 +966,50 @@ fn xy(grid: &Grid, c: Cell) -> Xy {
 pub fn run(config: &Config) -> Result<RunOutcome, ScenarioError> {
     let scenario = Scenario::generate(config)?;
     Ok(Simulation::new(config, scenario)?.run())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_robot_whose_full_replan_keeps_failing_backs_off() {
+        // Two robots head-on in a 5×1 corridor, each target behind the other: no detour and
+        // no replan can ever work, so every step's collision fails.
+        let scenario = Scenario {
+            grid: Grid::new(5, 1).unwrap(),
+            dynamic: Vec::new(),
+            starts: vec![0, 4],
+            targets: vec![4, 0],
+        };
+        let config = Config {
+            width: 5,
+            height: 1,
+            robots: 2,
+            change_rate: 0.0,
+            steps: 20,
+            ..Config::default()
+        };
+        let mut sim = Simulation::new(&config, scenario).unwrap();
+        // The steps (by `now`) at which a robot's full replan was tried again and failed.
+        let mut tried = Vec::new();
+        for now in 0..20 {
+            let before = sim.replan_failures.clone();
+            sim.step();
+            if sim.replan_failures != before {
+                tried.push(now);
+            }
+        }
+        assert_eq!(
+            tried,
+            [0, 1, 3, 7, 15],
+            "waits of 1, 2, 4 and 8 steps in between"
+        );
+        assert_eq!(sim.replan_failures, [REPLAN_BACKOFF_CAP; 2]);
+        assert_eq!(sim.replan_after, [15 + (1 << (REPLAN_BACKOFF_CAP - 1)); 2]);
+        assert!(
+            sim.metrics().failed_resolutions >= 20,
+            "the collision fails every step"
+        );
+    }
 }
