@@ -133,8 +133,8 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
     let m = &o.metrics;
     let t = &o.timings;
     println!(
-        "rhoplan run: {source}, {} robots, ω {} %, policy {}, {} steps, seed {}",
-        m.robots, config.change_rate, config.policy, m.steps, config.seed
+        "rhoplan run: {source}, {} robots, ω {} %, policy {} (range rule {}), {} steps, seed {}",
+        m.robots, config.change_rate, config.policy, config.range_rule, m.steps, config.seed
     );
     println!(
         "  cs {} (collision avoidance calls), cf {} (collision search calls)",

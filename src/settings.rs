@@ -17,7 +17,7 @@ use rhoplan::map::formats::{
 };
 use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
-use rhoplan::range::RangePolicy;
+use rhoplan::range::{RangePolicy, RangeRule};
 use rhoplan::repair::Replanning;
 use rhoplan::scenario::{Scenario, ScenarioError};
 use serde::Deserialize;
@@ -53,6 +53,11 @@ pub struct ScenarioFlags {
     /// window:adaptive:oracle.
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
+    /// Range rule: both (a collision is resolved when it lies in the range of both its
+    /// robots, so none holds more than ρ resolutions: the paper's) or either (the looser
+    /// reading, for comparison) [default: both].
+    #[arg(long, value_name = "RULE", value_parser = parse_range_rule)]
+    pub range_rule: Option<RangeRule>,
     /// Number of simulation steps.
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub steps: Option<u32>,
@@ -133,8 +138,20 @@ pub fn parse_policy(s: &str) -> Result<RangePolicy, String> {
         .map_err(|e: rhoplan::range::RangeError| e.to_string())
 }
 
-fn parse_change_mode(s: &str) -> Result<ChangeMode, String> {
+/// Parse a range rule: `both` or `either`.
+pub fn parse_range_rule(s: &str) -> Result<RangeRule, String> {
+    s.parse()
+        .map_err(|e: rhoplan::range::RangeError| e.to_string())
+}
+
+/// Parse a change mode: `move`, `teleport` or `mixed`.
+pub fn parse_change_mode(s: &str) -> Result<ChangeMode, String> {
     parse_enum(s, "change mode", "move, teleport or mixed")
+}
+
+/// Parse a yield rule: `cheaper` or `priority`.
+pub fn parse_yield_rule(s: &str) -> Result<rhoplan::avoidance::YieldRule, String> {
+    parse_enum(s, "yield rule", "cheaper or priority")
 }
 
 fn parse_planner(s: &str) -> Result<PlannerKind, String> {
@@ -286,6 +303,7 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(change_rate => change_rate);
     take!(change_mode => change_mode);
     take!(policy => policy);
+    take!(range_rule => range_rule);
     take!(steps => steps);
     take!(seed => seed);
     take!(planner => planner);

@@ -87,6 +87,47 @@ fn run_with_defaults_prints_a_summary() {
 }
 
 #[test]
+fn the_range_rule_is_a_flag_and_a_config_key_of_run() {
+    let dir = TestDir::new();
+    let cs = |args: &[&str]| -> (u64, u64) {
+        dir.rhoplan(
+            ["run", "--policy", "fixed:1", "--metrics", "m.json"]
+                .iter()
+                .chain(args),
+        )
+        .assert()
+        .code(0);
+        let m = json(&dir, "m.json");
+        (
+            m["metrics"]["cs"].as_u64().expect("cs"),
+            m["metrics"]["overdrawn"].as_u64().expect("overdrawn"),
+        )
+    };
+    let both = cs(&[]);
+    assert_eq!(both, cs(&["--range-rule", "both"]), "both is the default");
+    let either = cs(&["--range-rule", "either"]);
+    assert_eq!(both.1, 0, "the rule both never overdraws");
+    assert!(either.1 > 0 && either.0 > both.0, "{either:?} vs {both:?}");
+    dir.write(
+        "c.toml",
+        "[simulation]\npolicy = \"fixed:1\"\nrange_rule = \"either\"\n",
+    );
+    dir.rhoplan(["run", "--config", "c.toml", "--metrics", "m.json"])
+        .assert()
+        .code(0)
+        .stdout(contains("range rule either"));
+    assert_eq!(
+        json(&dir, "m.json")["metrics"]["cs"].as_u64(),
+        Some(either.0)
+    );
+    assert_refused(
+        &dir,
+        &["--range-rule", "any"],
+        &["range rule", "both or either"],
+    );
+}
+
+#[test]
 fn run_writes_trace_metrics_and_per_step_files() {
     let dir = TestDir::new();
     dir.rhoplan([

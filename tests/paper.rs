@@ -11,7 +11,8 @@ use std::sync::OnceLock;
 use assert_cmd::Command;
 use serde_json::Value;
 
-/// The small study: 3 rates, 3 sims, 30 steps, 10 robots on 20×20, 4 policies.
+/// The small study: 3 rates, 3 sims, 30 steps, 10 robots on 20×20, 7 policies (both tables
+/// made of other runs, and one policy under the other range rule).
 const STUDY: [&str; 14] = [
     "--rates",
     "0,5,30",
@@ -24,19 +25,21 @@ const STUDY: [&str; 14] = [
     "--size",
     "20x20",
     "--policies",
-    "none,fixed:1,adaptive,adaptive-derived",
+    "none,fixed:1,fixed:2,adaptive,adaptive-derived,adaptive-empirical,fixed:1@either",
     "--seed",
     "7",
 ];
 
 /// Files every finished study folder holds.
-const FILES: [&str; 18] = [
+const FILES: [&str; 22] = [
     "study.json",
     "runs.jsonl",
     "timings.jsonl",
     "stage1.csv",
     "stage1-ranks.csv",
     "stage2.csv",
+    "stage2-paired.csv",
+    "empirical.csv",
     "reductions.csv",
     "table2.csv",
     "table2.md",
@@ -49,6 +52,19 @@ const FILES: [&str; 18] = [
     "fig6.png",
     "fig6-cf.svg",
     "fig6-cf.png",
+    "fig6-paired.svg",
+    "fig6-paired.png",
+];
+
+/// The study's policies, in order.
+const POLICIES: [&str; 7] = [
+    "none",
+    "fixed:1",
+    "fixed:2",
+    "adaptive",
+    "adaptive-derived",
+    "adaptive-empirical",
+    "fixed:1@either",
 ];
 
 fn rhoplan() -> Command {
@@ -165,8 +181,8 @@ fn every_file_exists_and_parses() {
     assert_eq!(study["study"]["sims"], 3);
     assert_eq!(study["shard"], Value::Null);
     let runs = runs(dir);
-    // 3 rates × 3 sims in stage 1, 3 rates × 4 policies × 3 sims in stage 2.
-    assert_eq!(runs.len(), 9 + 36);
+    // 3 rates × 3 sims in stage 1, 3 rates × 7 policies × 3 sims in stage 2.
+    assert_eq!(runs.len(), 9 + 63);
     let timings = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
     assert_eq!(timings.lines().count(), runs.len(), "a timing per run");
     for line in timings.lines() {
@@ -176,13 +192,15 @@ fn every_file_exists_and_parses() {
     for (name, rows) in [
         ("stage1.csv", 3 * 30),
         ("stage1-ranks.csv", 3 * 8),
-        ("stage2.csv", 3 * 4),
+        ("stage2.csv", 3 * 7),
+        ("stage2-paired.csv", 3 * 7),
+        ("empirical.csv", 3 * 2),
         ("table2.csv", 3),
-        ("reductions.csv", 4 * 2 * 3),
+        ("reductions.csv", 7 * 2 * 3),
     ] {
         assert_eq!(csv_rows(&dir.join(name)).len(), rows, "{name}");
     }
-    for fig in ["fig4", "fig5", "fig6", "fig6-cf"] {
+    for fig in ["fig4", "fig5", "fig6", "fig6-cf", "fig6-paired"] {
         let png = fs::read(dir.join(format!("{fig}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png is a PNG");
         let svg = fs::read_to_string(dir.join(format!("{fig}.svg"))).unwrap();
@@ -213,10 +231,9 @@ fn every_file_exists_and_parses() {
 fn runs_are_complete_canonical_and_safe() {
     let runs = runs(reference());
     let key = |r: &Value| {
-        let policies = ["none", "fixed:1", "adaptive", "adaptive-derived"];
         let p = r["policy"]
             .as_str()
-            .map_or(0, |p| policies.iter().position(|q| *q == p).unwrap());
+            .map_or(0, |p| POLICIES.iter().position(|q| *q == p).unwrap());
         (
             r["stage"].as_u64().unwrap(),
             (r["omega"].as_f64().unwrap() * 1000.0) as u64,
@@ -239,19 +256,22 @@ fn runs_are_complete_canonical_and_safe() {
             assert_eq!(r["steps"]["collisions_found"].as_array().unwrap().len(), 30);
         }
     }
-    // The same seed for a setting in every policy and in stage 1.
-    let mut seeds: BTreeMap<(u64, u64), Vec<u64>> = BTreeMap::new();
+    // Common random numbers: the same seed for a simulation at every ω, in every policy and
+    // in stage 1; another seed for another simulation.
+    let mut seeds: BTreeMap<u64, Vec<u64>> = BTreeMap::new();
     for r in &runs {
-        let k = (key(r).1, key(r).3);
         seeds
-            .entry(k)
+            .entry(key(r).3)
             .or_default()
             .push(r["seed"].as_u64().unwrap());
     }
-    for (k, s) in seeds {
-        assert_eq!(s.len(), 5, "{k:?}");
-        assert!(s.iter().all(|&x| x == s[0]), "{k:?}: {s:?}");
+    assert_eq!(seeds.len(), 3);
+    for (sim, s) in &seeds {
+        assert_eq!(s.len(), 3 * (1 + POLICIES.len()), "sim {sim}");
+        assert!(s.iter().all(|&x| x == s[0]), "sim {sim}: {s:?}");
     }
+    let firsts: std::collections::BTreeSet<u64> = seeds.values().map(|s| s[0]).collect();
+    assert_eq!(firsts.len(), 3, "each simulation its own seed");
 }
 
 #[test]
@@ -350,6 +370,189 @@ fn aggregates_agree_with_the_runs() {
     }
 }
 
+/// Per (policy, ω): the metric of each simulation's run, by sim.
+fn per_sim(runs: &[Value], policy: &str, omega: f64, metric: &str) -> BTreeMap<u64, f64> {
+    runs.iter()
+        .filter(|r| {
+            r["stage"] == 2
+                && r["policy"].as_str() == Some(policy)
+                && close(r["omega"].as_f64().unwrap(), omega)
+        })
+        .map(|r| {
+            (
+                r["sim"].as_u64().unwrap(),
+                r["metrics"][metric].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn paired_tables_agree_with_the_runs() {
+    let dir = reference();
+    let runs = runs(dir);
+    let rates = [0.0, 5.0, 30.0];
+    // stage2-paired.csv: the mean of the per-simulation differences against none.
+    for row in csv_rows(&dir.join("stage2-paired.csv")) {
+        let omega: f64 = row["omega"].parse().unwrap();
+        for metric in ["cs", "safety_waits", "sum_of_costs"] {
+            let none = per_sim(&runs, "none", omega, metric);
+            let mine = per_sim(&runs, &row["policy"], omega, metric);
+            let diffs: Vec<f64> = mine.iter().map(|(s, v)| v - none[s]).collect();
+            let got: f64 = row[&format!("{metric}_diff_mean")].parse().unwrap();
+            assert!(close(got, mean(&diffs)), "{metric} {row:?}");
+        }
+    }
+    // reductions.csv: the ratio of totals from the runs, inside its paired interval.
+    for row in csv_rows(&dir.join("reductions.csv")) {
+        let in_band = |w: f64| match row["band"].as_str() {
+            "all" => true,
+            "low" => w < 5.0,
+            _ => w >= 5.0,
+        };
+        let total = |policy: &str| -> f64 {
+            rates
+                .iter()
+                .filter(|&&w| in_band(w))
+                .map(|&w| {
+                    per_sim(&runs, policy, w, &row["metric"])
+                        .values()
+                        .sum::<f64>()
+                })
+                .sum()
+        };
+        let (none, mine) = (total("none"), total(&row["policy"]));
+        let ratio: Result<f64, _> = row["ratio_of_totals"].parse();
+        if mine > 0.0 {
+            assert!(close(ratio.clone().unwrap(), none / mine), "{row:?}");
+        }
+        if let (Ok(r), Ok(lo), Ok(hi)) = (
+            ratio,
+            row["ratio_lo"].parse::<f64>(),
+            row["ratio_hi"].parse::<f64>(),
+        ) {
+            assert!(lo <= r + 1e-12 && r <= hi + 1e-12, "{row:?}");
+        }
+        assert_eq!(row["sims"], "3");
+    }
+    // The rule both never overdraws a slot; its own runs of fixed:1@either are the loose rule's.
+    for row in csv_rows(&dir.join("stage2.csv")) {
+        if row["policy"] != "fixed:1@either" {
+            assert_eq!(row["overdrawn_mean"], "0", "{row:?}");
+        }
+    }
+    // The derived table never grows with ω; the empirical table chose one of the fixed ranges.
+    let table2 = csv_rows(&dir.join("table2.csv"));
+    let derived: Vec<u32> = table2
+        .iter()
+        .map(|r| r["rho_derived"].parse().unwrap())
+        .collect();
+    assert!(derived.windows(2).all(|w| w[0] >= w[1]), "{derived:?}");
+    for row in &table2 {
+        assert!(
+            ["1", "2"].contains(&row["rho_empirical"].as_str()),
+            "{row:?}"
+        );
+        for k in 1..=5 {
+            if let (Ok(p), Ok(lo), Ok(hi)) = (
+                row[&format!("p{k}")].parse::<f64>(),
+                row[&format!("p{k}_lo")].parse::<f64>(),
+                row[&format!("p{k}_hi")].parse::<f64>(),
+            ) {
+                assert!(lo <= p && p <= hi, "{row:?}");
+            }
+        }
+    }
+    let chosen: Vec<_> = csv_rows(&dir.join("empirical.csv"))
+        .into_iter()
+        .filter(|r| r["chosen"] == "true")
+        .map(|r| r["rho"].clone())
+        .collect();
+    let from_table: Vec<_> = table2.iter().map(|r| r["rho_empirical"].clone()).collect();
+    assert_eq!(chosen, from_table);
+}
+
+#[test]
+fn the_ablation_reruns_the_study_once_per_choice() {
+    let dir = scratch("ablation");
+    let out = rhoplan()
+        .args([
+            "paper",
+            "--rates",
+            "0,5",
+            "--sims",
+            "2",
+            "--steps",
+            "20",
+            "--robots",
+            "6",
+            "--size",
+            "16x16",
+            "--policies",
+            "none,fixed:1",
+            "--ablation",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = csv_rows(&dir.join("ablation.csv"));
+    let names: Vec<&str> = rows.iter().map(|r| r["variant"].as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "study",
+            "rule-either",
+            "partner-slots-freed",
+            "robots-30",
+            "robots-40",
+            "change-teleport",
+            "change-mixed",
+            "yield-priority",
+            "area-radius-2"
+        ]
+    );
+    for name in &names[1..] {
+        let sub = dir.join("ablation").join(name);
+        assert!(sub.join("report.md").is_file(), "{name}");
+        let study: Value =
+            serde_json::from_str(&fs::read_to_string(sub.join("study.json")).unwrap()).unwrap();
+        assert_eq!(study["study"]["sims"], 2, "{name}: the same simulations");
+    }
+    let variant = |name: &str| {
+        let s: Value = serde_json::from_str(
+            &fs::read_to_string(dir.join("ablation").join(name).join("study.json")).unwrap(),
+        )
+        .unwrap();
+        s["study"].clone()
+    };
+    assert_eq!(variant("rule-either")["range_rule"], "either");
+    assert_eq!(variant("robots-40")["robots"], 40);
+    assert_eq!(
+        variant("change-teleport")["model"]["change_mode"],
+        "teleport"
+    );
+    // The study's own row is the study's own factor.
+    let study_row = &rows[0];
+    let reduction = csv_rows(&dir.join("reductions.csv"))
+        .into_iter()
+        .find(|r| r["policy"] == "fixed:1" && r["metric"] == "cs" && r["band"] == "all")
+        .unwrap();
+    assert_eq!(study_row["fixed:1_all"], reduction["ratio_of_totals"]);
+    let report = fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("| rule-either |"),
+        "the report has the ablation table"
+    );
+    assert!(report.contains("Which choice accounts for each gap"));
+}
+
 #[test]
 fn thread_counts_give_identical_files() {
     let dir = scratch("one-thread");
@@ -377,15 +580,17 @@ fn merged_shards_equal_the_whole_study() {
             "a shard writes no aggregate"
         );
         assert!(
-            runs(dir).iter().all(|r| r["policy"] != "adaptive-derived"),
-            "the derived-table runs are left to the merge"
+            runs(dir)
+                .iter()
+                .all(|r| r["policy"] != "adaptive-derived" && r["policy"] != "adaptive-empirical"),
+            "the runs that wait for a table of other runs are left to the merge"
         );
     }
     let (na, nb) = (runs(&a).len(), runs(&b).len());
     assert_eq!(
         na + nb,
-        9 + 27,
-        "the shards split every run but the derived ones"
+        9 + 3 * 5 * 3,
+        "the shards split every run but the derived and empirical tables' ones"
     );
     assert!(na.abs_diff(nb) <= 1);
     // Merging one shard alone is refused: runs are missing.

@@ -10,8 +10,7 @@ use std::time::{Duration, Instant};
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use rayon::prelude::*;
-use rhoplan::experiments::{RunKey, SimulateError, Study};
-use rhoplan::range::RangeTable;
+use rhoplan::experiments::{RunKey, SimulateError, Study, Tables};
 
 use super::store::{Line, RunLog, TimingRecord};
 use crate::error::{CliError, CliResult};
@@ -51,14 +50,14 @@ impl Runner {
         self.finished.load(Ordering::SeqCst)
     }
 
-    /// Run `keys` (with `table` as the derived ρ table), appending each finished run to `log`;
+    /// Run `keys` (with the ρ tables made of earlier runs), appending each finished run to `log`;
     /// returns their lines, in no particular order.
     pub fn run(
         &self,
         study: &Study,
         label: &str,
         keys: &[RunKey],
-        table: Option<&RangeTable>,
+        tables: &Tables,
         log: &RunLog,
     ) -> CliResult<Vec<Line>> {
         if keys.is_empty() || self.stopped() {
@@ -72,7 +71,7 @@ impl Runner {
                     return Ok(());
                 }
                 let (record, timings) = study
-                    .simulate(key, table)
+                    .simulate(key, tables)
                     .map_err(|e| run_error(study, key, e))?;
                 let text = serde_json::to_string(&record).map_err(CliError::failure)?;
                 let timing = serde_json::to_string(&TimingRecord {

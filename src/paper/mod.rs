@@ -6,6 +6,7 @@
 //! ([`exec`]), keeps `runs.jsonl` ([`store`]) and writes the tables ([`tables`]), the
 //! figures ([`plots`]) and the report ([`report`]). See `docs/paper-study.md`.
 
+mod ablation;
 mod exec;
 mod plots;
 mod report;
@@ -18,10 +19,14 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use clap::Args;
+use rhoplan::avoidance::YieldRule;
+use rhoplan::environment::ChangeMode;
 use rhoplan::experiments::{
-    MapData, ScenRows, Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy,
+    empirical_table, Empirical, Interval, MapData, ModelChoices, PairedRuns, RunKey, ScenRows,
+    Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy, Tables, Tolerance,
     DEFAULT_THETA, PAPER_RATES,
 };
+use rhoplan::range::RangeRule;
 
 use crate::error::{CliError, CliResult};
 use crate::settings::{parse_radius, parse_size, read_map, read_scen};
@@ -79,17 +84,52 @@ pub struct PaperArgs {
     #[arg(long, value_name = "PCT", requires = "map", value_parser = parse_share)]
     pub dynamic_share: Option<f64>,
     /// Stage-2 policies, comma-separated: none, fixed:N, adaptive (Table II), adaptive-derived
-    /// (the table derived from stage 1), adaptive:oracle, window:W, window:adaptive,
-    /// window:adaptive:oracle [default: none,fixed:1,fixed:2,fixed:3,adaptive,
-    /// adaptive-derived,adaptive:oracle,window:5,window:adaptive].
+    /// (the table derived from stage 1), adaptive-empirical (the table chosen from the fixed
+    /// ranges of stage 2), adaptive:oracle, window:W, window:adaptive, window:adaptive:oracle;
+    /// each may end in @both or @either to run under that range rule [default: none,fixed:1,
+    /// fixed:2,fixed:3,fixed:4,fixed:5,adaptive,adaptive-derived,adaptive-empirical,
+    /// adaptive:oracle,window:5,window:adaptive].
     #[arg(long, value_name = "LIST", value_parser = parse_policies)]
     pub policies: Option<Policies>,
-    /// Master seed: each run's seed comes from it, ω and the simulation number.
+    /// Range rule of the stage-2 runs (a policy ending in @both or @either has its own): both
+    /// (a resolution takes a slot of each of its two robots, the paper's) or either.
+    #[arg(long, value_name = "RULE", default_value = "both", value_parser = crate::settings::parse_range_rule)]
+    pub range_rule: RangeRule,
+    /// How obstacles change in every run: move, teleport or mixed.
+    #[arg(long, value_name = "MODE", default_value = "move", value_parser = crate::settings::parse_change_mode)]
+    pub change_mode: ChangeMode,
+    /// Who yields in a collision: cheaper (the cheaper detour) or priority (the higher index).
+    #[arg(long, value_name = "RULE", default_value = "cheaper", value_parser = crate::settings::parse_yield_rule)]
+    pub yield_rule: YieldRule,
+    /// First radius of the collision area, in cells (1 to 3).
+    #[arg(long, value_name = "R", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
+    pub area_radius: u32,
+    /// A robot that replans frees its partners' slots of its void resolutions too (default:
+    /// they keep them until time passes them).
+    #[arg(long)]
+    pub free_partner_slots: bool,
+    /// After the study, rerun it once per modelling choice that may explain a gap to the
+    /// paper's numbers (range rule, partner slots, robots, change mode, yield rule, area
+    /// radius), each into DIR/ablation/NAME with the paper's policies, and add the ablation
+    /// table to the report (docs/paper-study.md lists the variants).
+    #[arg(long, conflicts_with_all = ["shard", "radius_sweep"])]
+    pub ablation: bool,
+    /// Master seed: each run's seed comes from it and the simulation number (the same at
+    /// every ω and under every policy: common random numbers).
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// θ of the derived table: ρ(ω) = the largest rank r ≤ 5 whose realised share p_r ≥ θ.
+    /// θ of the derived table: ρ(ω) = the largest r ≤ 5 such that the lower 95 % bound of
+    /// every realised share p_1 … p_r is ≥ θ, made non-increasing in ω.
     #[arg(long, value_name = "SHARE", default_value_t = DEFAULT_THETA, value_parser = parse_theta)]
     pub theta: f64,
+    /// Tolerance of the empirical table: a fixed ρ is taken at ω when its mean paired increase
+    /// of safety waits per run against none is at most this.
+    #[arg(long, value_name = "N", default_value_t = Tolerance::default().safety_waits, value_parser = parse_tolerance)]
+    pub tolerance_waits: f64,
+    /// Tolerance of the empirical table: … and its mean paired increase of the sum of costs is
+    /// at most this many % of none's.
+    #[arg(long, value_name = "PCT", default_value_t = Tolerance::default().sum_of_costs, value_parser = parse_tolerance)]
+    pub tolerance_cost: f64,
     /// Worker threads (default: one per core).
     #[arg(long, value_name = "N", value_parser = parse_threads)]
     pub threads: Option<usize>,
@@ -170,6 +210,13 @@ fn parse_theta(s: &str) -> Result<f64, String> {
     }
 }
 
+fn parse_tolerance(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("'{s}' is not a tolerance ≥ 0")),
+    }
+}
+
 fn parse_scen_rows(s: &str) -> Result<ScenRows, String> {
     match s.trim() {
         "blocks" => Ok(ScenRows::Blocks),
@@ -240,6 +287,11 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
         sims: args.sims,
         seed: args.seed,
         theta: args.theta,
+        range_rule: args.range_rule,
+        tolerance: Tolerance {
+            safety_waits: args.tolerance_waits,
+            sum_of_costs: args.tolerance_cost,
+        },
         policies: args
             .policies
             .as_ref()
@@ -247,6 +299,12 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
         map: None,
         visibility: args.visibility.unwrap_or_default(),
         communication: args.communication.unwrap_or_default(),
+        model: ModelChoices {
+            change_mode: args.change_mode,
+            yield_rule: args.yield_rule,
+            area_radius: args.area_radius,
+            free_partner_slots: args.free_partner_slots,
+        },
     };
     let study = match &args.map {
         None => study,
@@ -259,7 +317,7 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
     // many robots for the map) show here.
     if let Some(first) = study.runs().first() {
         let config = study
-            .config(first, None)
+            .config(first, &Tables::default())
             .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
         let on = study
             .map
@@ -327,6 +385,72 @@ fn attach_map(study: &mut Study) -> CliResult {
     })
 }
 
+/// Everything the tables, figures and report are made of: the study and its statistics.
+pub struct Results<'a> {
+    /// The study.
+    pub study: &'a Study,
+    /// Stage 1's statistics and the derived table.
+    pub stage1: Stage1,
+    /// Stage 2's means and intervals per rate and policy.
+    pub stage2: Vec<Stage2Row>,
+    /// Stage 2's runs paired by simulation.
+    pub paired: PairedRuns,
+    /// The empirical table, when the study has `none` and fixed ranges.
+    pub empirical: Option<Empirical>,
+    /// Stage 1: per simulation, the mean over ω of the collisions per robot on the initial
+    /// plans (2 × pairs / n at t = 1); their mean and interval over the simulations.
+    pub initial_per_robot: Interval,
+    /// Stage 1: per simulation, the mean over ω of the distinct collisions ever predicted per
+    /// robot (first sightings at ranks 1…8, / n); mean and interval over the simulations.
+    pub distinct_per_robot: Interval,
+    /// Executed collisions in all stage-2 runs (must be 0).
+    pub executed: u64,
+    /// Stage-2 runs.
+    pub stage2_runs: usize,
+}
+
+impl<'a> Results<'a> {
+    /// The statistics of the finished runs `done` of `study`.
+    pub fn of(study: &'a Study, done: &[Line]) -> Self {
+        let records: Vec<_> = done.iter().map(|l| (l.key, &l.record)).collect();
+        let paired = PairedRuns::from_records(study, records.iter().copied());
+        let robots = study.robots.max(1) as f64;
+        let per_sim = |value: &dyn Fn(&Line) -> Option<f64>| {
+            let sims: Vec<f64> = (0..study.sims)
+                .filter_map(|sim| {
+                    let v: Vec<f64> = done
+                        .iter()
+                        .filter(|l| l.key.stage == Stage::Research && l.key.sim == sim)
+                        .filter_map(value)
+                        .collect();
+                    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                })
+                .collect();
+            Interval::of(&sims)
+        };
+        let initial_per_robot = per_sim(&|l| {
+            let first = l.record.steps.as_ref()?.collisions_found.first()?;
+            Some(2.0 * f64::from(*first) / robots)
+        });
+        let distinct_per_robot =
+            per_sim(&|l| Some(l.record.metrics.rank_predicted.iter().sum::<u64>() as f64 / robots));
+        let algorithm = || done.iter().filter(|l| l.key.stage == Stage::Algorithm);
+        Results {
+            study,
+            stage1: Stage1::from_records(study, records.iter().copied()),
+            stage2: Stage2Row::from_records(study, records.iter().copied()),
+            empirical: empirical_table(study, &paired),
+            paired,
+            initial_per_robot,
+            distinct_per_robot,
+            executed: algorithm()
+                .map(|l| l.record.metrics.executed_collisions)
+                .sum(),
+            stage2_runs: algorithm().count(),
+        }
+    }
+}
+
 /// What the command says as it goes, and how it runs.
 #[derive(Debug, Clone, Copy)]
 struct Options {
@@ -355,6 +479,12 @@ pub fn paper(args: PaperArgs) -> CliResult {
     }
     let started = Instant::now();
     let study = study_of(&args)?;
+    // The ablation's studies are checked before any file is touched.
+    let variants = if args.ablation {
+        ablation::studies(&study)?
+    } else {
+        Vec::new()
+    };
     let options = Options::paper(&args);
     store::prepare_dir(&args.out)?;
     let done = if args.resume {
@@ -363,7 +493,21 @@ pub fn paper(args: PaperArgs) -> CliResult {
         store::start(&args.out, &study, args.shard)?;
         Vec::new()
     };
-    execute(&args.out, &study, args.shard, done, options, started).map(drop)
+    let done = execute(&args.out, &study, args.shard, done, options, started)?;
+    if args.ablation {
+        let results = Results::of(&study, &done);
+        let rows = ablation::run(&args.out, args.resume, &results, &variants, options)?;
+        report::write(&args.out, &results, done.len(), Some(&rows))?;
+        if !args.quiet {
+            println!(
+                "rhoplan paper: ablation of {} variants in {:.1} s → {} (report.md updated)",
+                variants.len(),
+                started.elapsed().as_secs_f64(),
+                args.out.join("ablation.csv").display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `rhoplan merge`.
@@ -408,16 +552,25 @@ fn execute(
     let simulating = Instant::now();
     {
         let log = RunLog::append(out)?;
-        done.extend(runner.run(study, "stage 1", &pending1, None, &log)?);
-        // Stage 2 of the whole study needs the derived table, from all of stage 1; a shard
-        // leaves the derived-table runs to the merge (`Study::shard_runs`).
-        let table = match shard {
-            None if !runner.stopped() => {
-                Some(Stage1::from_records(study, done.iter().map(|l| (l.key, &l.record))).table)
-            }
-            _ => None,
-        };
-        done.extend(runner.run(study, "stage 2", &pending2, table.as_ref(), &log)?);
+        let mut tables = Tables::default();
+        done.extend(runner.run(study, "stage 1", &pending1, &tables, &log)?);
+        // The runs that wait for a table made of other runs: the derived table needs all of
+        // stage 1, the empirical table the stage-2 runs of none and the fixed ranges. A shard
+        // leaves them to the merge (`Study::shard_runs`).
+        let whole = shard.is_none();
+        if whole && !runner.stopped() {
+            let records = done.iter().map(|l| (l.key, &l.record));
+            tables.derived = Some(Stage1::from_records(study, records).table);
+        }
+        let (later, first): (Vec<RunKey>, Vec<RunKey>) = pending2
+            .iter()
+            .partition(|k| study.needs_empirical_table(k));
+        done.extend(runner.run(study, "stage 2", &first, &tables, &log)?);
+        if whole && !runner.stopped() && !later.is_empty() {
+            let paired = PairedRuns::from_records(study, done.iter().map(|l| (l.key, &l.record)));
+            tables.empirical = empirical_table(study, &paired).map(|e| e.table);
+        }
+        done.extend(runner.run(study, "stage 2, empirical table", &later, &tables, &log)?);
     }
     let simulation_time = simulating.elapsed();
     if runner.stopped() {
@@ -441,28 +594,22 @@ fn execute(
             );
             println!(
                 "  combine the shards with: rhoplan merge DIR... --out DIR (it also runs the \
-                 adaptive-derived policy, which needs all of stage 1)"
+                 adaptive-derived and adaptive-empirical policies, which need the other runs)"
             );
         }
         return Ok(done);
     }
-    let records: Vec<_> = done.iter().map(|l| (l.key, &l.record)).collect();
-    let stage1 = Stage1::from_records(study, records.iter().copied());
-    let stage2 = Stage2Row::from_records(study, records.iter().copied());
+    let results = Results::of(study, &done);
     let aggregation_time = writing.elapsed();
     let figures = Instant::now();
-    tables::write_all(out, study, &stage1, &stage2)?;
+    tables::write_all(out, &results)?;
     let tables_time = figures.elapsed();
     let drawing = Instant::now();
-    plots::write_all(out, study, &stage1, &stage2)?;
+    plots::write_all(out, &results)?;
     let plots_time = drawing.elapsed();
     let reporting = Instant::now();
-    let executed: u64 = done
-        .iter()
-        .filter(|l| l.key.stage == Stage::Algorithm)
-        .map(|l| l.record.metrics.executed_collisions)
-        .sum();
-    report::write(out, study, &stage1, &stage2, done.len())?;
+    let executed = results.executed;
+    report::write(out, &results, done.len(), None)?;
     let report_time = reporting.elapsed();
     if !options.quiet {
         let s1 = done

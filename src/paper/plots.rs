@@ -5,50 +5,217 @@
 //! - `fig5`: the same for the repeated collisions per step (Fig. 5);
 //! - `fig6`: mean cs per run against ω, one line per policy, with 95 % intervals (Fig. 6);
 //! - `fig6-cf`: the same for cf;
+//! - `fig6-paired`: the paired difference cs(policy) − cs(none) per run against ω, with the
+//!   95 % interval of the paired differences (the same simulations under both policies);
 //! - `radius-sweep` (with `--radius-sweep`): cs, safety waits and surprises per run against the
-//!   visibility/communication radius, three panels, one line per policy, 95 % intervals.
+//!   visibility/communication radius on a logarithmic axis (of 1 + R), three panels, one line
+//!   per policy, 95 % intervals.
 //!
-//! ω is on a categorical axis (equal spacing, labelled by the study's rates) because the
-//! rates span 0.04 to 60. The y axis of fig6 is logarithmic when the means span more than
-//! 20×, linear otherwise.
+//! The figures carry no title: the report gives each a caption. Lines are told apart by colour
+//! (the Okabe–Ito palette, safe for colour-blind readers), dash pattern and marker together,
+//! so that a grey print or a reader who does not see hues still tells every line apart. ω is
+//! on a categorical axis (equal spacing, labelled by the study's rates) because the rates span
+//! 0.04 to 60. The y axis of fig6 is logarithmic when the means span more than 20×, linear
+//! otherwise.
 
 use std::path::Path;
 
 use anyhow::anyhow;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
-use rhoplan::experiments::{Interval, Stage1, Stage2Row, Study, StudyPolicy, HIGH_RATE};
-use rhoplan::range::RangePolicy;
+use rhoplan::experiments::{Interval, Stage1, Study, StudyPolicy, HIGH_RATE};
 
+use super::Results;
 use crate::error::{CliError, CliResult};
 use crate::files::write_atomic;
 use crate::font::{ensure_registered, FAMILY};
 
 /// Size of the two-panel figures, in pixels.
-const PANELS: (u32, u32) = (1400, 560);
+const PANELS: (u32, u32) = (1400, 540);
 /// Size of the Fig. 6 figures, in pixels.
-const CALLS: (u32, u32) = (1200, 620);
+const CALLS: (u32, u32) = (1250, 620);
+
+/// The Okabe–Ito palette without its yellow (unreadable on white) and black (kept for
+/// `none`, black in the paper too): vermillion, blue, bluish green, reddish purple, orange,
+/// sky blue, and a dark grey.
+const OKABE_ITO: [RGBColor; 7] = [
+    RGBColor(213, 94, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(90, 90, 90),
+];
+
+/// How a line is dashed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+    Long,
+}
+
+/// The marker at each point of a line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Marker {
+    Circle,
+    Triangle,
+    Square,
+    Cross,
+    OpenCircle,
+}
+
+/// The look of one line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LineLook {
+    color: RGBColor,
+    dash: Dash,
+    marker: Marker,
+    width: u32,
+}
+
+const DASHES: [Dash; 4] = [Dash::Solid, Dash::Dashed, Dash::Dotted, Dash::Long];
+const MARKERS: [Marker; 5] = [
+    Marker::Triangle,
+    Marker::Square,
+    Marker::Circle,
+    Marker::Cross,
+    Marker::OpenCircle,
+];
+
+impl LineLook {
+    /// The j-th look of a set of lines: colour, dash and marker cycle with periods 7, 4 and 5,
+    /// so the first 140 looks are all different and neighbours differ in all three.
+    fn nth(j: usize, width: u32) -> Self {
+        Self {
+            color: OKABE_ITO[j % OKABE_ITO.len()],
+            dash: DASHES[j % DASHES.len()],
+            marker: MARKERS[j % MARKERS.len()],
+            width,
+        }
+    }
+
+    /// The look of the policies of a figure: `none` solid black and bold, as in the paper;
+    /// the others by their place among the rest.
+    fn of_policies(policies: &[StudyPolicy]) -> Vec<LineLook> {
+        let mut j = 0;
+        policies
+            .iter()
+            .map(|p| {
+                if p.is_baseline() {
+                    LineLook {
+                        color: BLACK,
+                        dash: Dash::Solid,
+                        marker: Marker::Circle,
+                        width: 3,
+                    }
+                } else {
+                    j += 1;
+                    LineLook::nth(j - 1, 2)
+                }
+            })
+            .collect()
+    }
+}
+
+/// Draw `points` (in chart coordinates) as one line of `look`, markers at every point.
+fn draw_line<DB, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    points: &[(f64, f64)],
+    look: LineLook,
+) -> anyhow::Result<()>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let style = look.color.stroke_width(look.width);
+    let pts = points.to_vec();
+    match look.dash {
+        Dash::Solid => chart.draw_series(LineSeries::new(pts, style)).map(drop),
+        Dash::Dashed => chart
+            .draw_series(DashedLineSeries::new(pts, 10, 6, style))
+            .map(drop),
+        Dash::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts, 2, 5, style))
+            .map(drop),
+        Dash::Long => chart
+            .draw_series(DashedLineSeries::new(pts, 18, 6, style))
+            .map(drop),
+    }
+    .map_err(drawing)?;
+    let fill = look.color.filled();
+    let thin = look.color.stroke_width(2);
+    let at = points.iter().copied();
+    match look.marker {
+        Marker::Circle => chart
+            .draw_series(at.map(|p| EmptyElement::at(p) + Circle::new((0, 0), 4, fill)))
+            .map(drop),
+        Marker::OpenCircle => chart
+            .draw_series(at.map(|p| EmptyElement::at(p) + Circle::new((0, 0), 4, thin)))
+            .map(drop),
+        Marker::Triangle => chart
+            .draw_series(at.map(|p| EmptyElement::at(p) + TriangleMarker::new((0, 0), 5, fill)))
+            .map(drop),
+        Marker::Square => chart
+            .draw_series(at.map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], fill)))
+            .map(drop),
+        Marker::Cross => chart
+            .draw_series(at.map(|p| EmptyElement::at(p) + Cross::new((0, 0), 5, thin)))
+            .map(drop),
+    }
+    .map_err(drawing)
+}
+
+/// A legend entry: a short stretch of the line with its marker, and the label, at pixel row
+/// `y` of `area`.
+fn legend_entry<DB: DrawingBackend>(
+    area: &Area<DB>,
+    y: i32,
+    look: LineLook,
+    label: &str,
+) -> anyhow::Result<()> {
+    let style = look.color.stroke_width(look.width);
+    let segment = vec![(8, y), (52, y)];
+    match look.dash {
+        Dash::Solid => area.draw(&PathElement::new(segment, style)),
+        Dash::Dashed => area.draw(&DashedPathElement::new(segment, 10, 6, style)),
+        Dash::Dotted => area.draw(&DashedPathElement::new(segment, 2, 5, style)),
+        Dash::Long => area.draw(&DashedPathElement::new(segment, 18, 6, style)),
+    }
+    .map_err(drawing)?;
+    let (fill, thin, c) = (look.color.filled(), look.color.stroke_width(2), (30, y));
+    match look.marker {
+        Marker::Circle => area.draw(&Circle::new(c, 4, fill)),
+        Marker::OpenCircle => area.draw(&Circle::new(c, 4, thin)),
+        Marker::Triangle => area.draw(&TriangleMarker::new(c, 5, fill)),
+        Marker::Square => area.draw(&Rectangle::new([(26, y - 4), (34, y + 4)], fill)),
+        Marker::Cross => area.draw(&Cross::new(c, 5, thin)),
+    }
+    .map_err(drawing)?;
+    area.draw(&Text::new(
+        label.to_string(),
+        (60, y - 8),
+        (FAMILY, 15).into_font(),
+    ))
+    .map_err(drawing)
+}
 
 /// Write every figure.
-pub fn write_all(out: &Path, study: &Study, stage1: &Stage1, stage2: &[Stage2Row]) -> CliResult {
+pub fn write_all(out: &Path, results: &Results) -> CliResult {
     ensure_registered();
+    let (study, stage1) = (results.study, &results.stage1);
     let per_robot = step_series(study, stage1, |s| s.collisions_per_robot.mean);
     let repeated = step_series(study, stage1, |s| s.repeated.mean);
-    let title4 = format!(
-        "Fig. 4 — mean collisions per robot at each step (stage 1, no avoidance; {} runs per ω)",
-        study.sims
-    );
-    let title5 = format!(
-        "Fig. 5 — repeated collisions per step, found again from the step before (stage 1; {} runs per ω)",
-        study.sims
-    );
     save(
         out,
         "fig4",
         PANELS,
         &Figure::Steps {
-            title: &title4,
             y_desc: "collisions per robot",
             lines: &per_robot,
         },
@@ -58,43 +225,37 @@ pub fn write_all(out: &Path, study: &Study, stage1: &Stage1, stage2: &[Stage2Row
         "fig5",
         PANELS,
         &Figure::Steps {
-            title: &title5,
             y_desc: "repeated collisions (pairs)",
             lines: &repeated,
         },
     )?;
-    for (metric, name, what) in [
-        (
-            "cs",
-            "fig6",
-            "cs: calls of the collision avoidance function per run",
-        ),
-        (
-            "cf",
-            "fig6-cf",
-            "cf: calls of the collision search function per run",
-        ),
-    ] {
-        let series = call_series(study, stage2, metric);
-        let title = format!(
-            "Fig. 6{} — {what} (mean of {} runs, 95 % interval)",
-            if metric == "cs" { "" } else { " (cf)" },
-            study.sims
-        );
+    for (metric, name) in [("cs", "fig6"), ("cf", "fig6-cf")] {
+        let series = call_series(results, metric);
         let y_desc = format!("{metric} per run");
         save(
             out,
             name,
             CALLS,
             &Figure::Calls {
-                title: &title,
                 y_desc: &y_desc,
                 study,
                 lines: &series,
+                paired: false,
             },
         )?;
     }
-    Ok(())
+    let paired = paired_series(results, "cs");
+    save(
+        out,
+        "fig6-paired",
+        CALLS,
+        &Figure::Calls {
+            y_desc: "cs(policy) − cs(none) per run, paired",
+            study,
+            lines: &paired,
+            paired: true,
+        },
+    )
 }
 
 type Area<DB> = DrawingArea<DB, Shift>;
@@ -107,20 +268,19 @@ fn drawing<E: std::fmt::Debug>(e: E) -> anyhow::Error {
 enum Figure<'a> {
     /// A two-panel figure of stage 1.
     Steps {
-        title: &'a str,
         y_desc: &'a str,
         lines: &'a [StepLine],
     },
-    /// A figure of stage 2 against ω.
+    /// A figure of stage 2 against ω (`paired`: differences against `none`, a zero line).
     Calls {
-        title: &'a str,
         y_desc: &'a str,
         study: &'a Study,
         lines: &'a [CallLine],
+        paired: bool,
     },
     /// The radius sweep: one panel per metric against the radius.
     Radii {
-        title: &'a str,
+        radii: &'a [f64],
         labels: &'a [String],
         panels: &'a [(&'a str, Vec<CallLine>)],
     },
@@ -129,22 +289,18 @@ enum Figure<'a> {
 impl Figure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> anyhow::Result<()> {
         match *self {
-            Figure::Steps {
-                title,
-                y_desc,
-                lines,
-            } => draw_steps(root, title, y_desc, lines),
+            Figure::Steps { y_desc, lines } => draw_steps(root, y_desc, lines),
             Figure::Calls {
-                title,
                 y_desc,
                 study,
                 lines,
-            } => draw_calls(root, title, y_desc, study, lines),
+                paired,
+            } => draw_calls(root, y_desc, study, lines, paired),
             Figure::Radii {
-                title,
+                radii,
                 labels,
                 panels,
-            } => draw_radii(root, title, labels, panels),
+            } => draw_radii(root, radii, labels, panels),
         }
     }
 }
@@ -205,41 +361,18 @@ fn step_series(
         .collect()
 }
 
-/// A colour along a viridis-like ramp (its yellow end left out: unreadable on white).
-fn ramp(i: usize, n: usize) -> RGBColor {
-    const STOPS: [(f64, f64, f64); 5] = [
-        (68.0, 1.0, 84.0),
-        (59.0, 82.0, 139.0),
-        (33.0, 145.0, 140.0),
-        (94.0, 201.0, 98.0),
-        (190.0, 200.0, 40.0),
-    ];
-    let x = if n <= 1 {
-        0.0
-    } else {
-        i as f64 / (n - 1) as f64
-    } * (STOPS.len() - 1) as f64;
-    let k = (x.floor() as usize).min(STOPS.len() - 2);
-    let f = x - k as f64;
-    let (a, b) = (STOPS[k], STOPS[k + 1]);
-    let mix = |p: f64, q: f64| (p + (q - p) * f).round().clamp(0.0, 255.0) as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
-}
-
 fn omega_label(w: f64) -> String {
     format!("ω = {w} %")
 }
 
-/// The two-panel figure of stage 1: low rates left, high rates right, on one y scale.
+/// The two-panel figure of stage 1: low rates left, high rates right, on one y scale. In each
+/// panel every rate has its own colour and dash; markers are left out (150 steps a line), and
+/// the study's lowest and highest ω are bold, as in the paper.
 fn draw_steps<DB: DrawingBackend>(
     root: &Area<DB>,
-    title: &str,
     y_desc: &str,
     lines: &[StepLine],
 ) -> anyhow::Result<()> {
-    let root = root
-        .titled(title, (FAMILY, 22).into_font())
-        .map_err(drawing)?;
     let panels = root.split_evenly((1, 2));
     let t_max = lines
         .iter()
@@ -293,18 +426,26 @@ fn draw_steps<DB: DrawingBackend>(
         }
         for (i, line) in mine.iter().enumerate() {
             let bold = Some(line.omega) == lowest || Some(line.omega) == highest;
-            let color = ramp(i, mine.len());
-            let style = color.stroke_width(if bold { 4 } else { 2 });
-            chart
-                .draw_series(LineSeries::new(line.points.iter().copied(), style))
-                .map_err(drawing)?
-                .label(omega_label(line.omega))
-                .legend(move |(x, y)| {
-                    PathElement::new(
-                        vec![(x, y), (x + 24, y)],
-                        color.stroke_width(if bold { 4 } else { 2 }),
-                    )
-                });
+            let look = LineLook::nth(i, if bold { 4 } else { 2 });
+            let style = look.color.stroke_width(look.width);
+            let pts = line.points.clone();
+            let legend = move |(x, y): (i32, i32)| {
+                let seg = vec![(x, y), (x + 28, y)];
+                match look.dash {
+                    Dash::Solid => DashedPathElement::new(seg, 1000, 1, style),
+                    Dash::Dashed => DashedPathElement::new(seg, 10, 6, style),
+                    Dash::Dotted => DashedPathElement::new(seg, 2, 5, style),
+                    Dash::Long => DashedPathElement::new(seg, 18, 6, style),
+                }
+            };
+            let series = match look.dash {
+                Dash::Solid => chart.draw_series(LineSeries::new(pts, style)),
+                Dash::Dashed => chart.draw_series(DashedLineSeries::new(pts, 10, 6, style)),
+                Dash::Dotted => chart.draw_series(DashedLineSeries::new(pts, 2, 5, style)),
+                Dash::Long => chart.draw_series(DashedLineSeries::new(pts, 18, 6, style)),
+            }
+            .map_err(drawing)?;
+            series.label(omega_label(line.omega)).legend(legend);
         }
         chart
             .configure_series_labels()
@@ -318,15 +459,37 @@ fn draw_steps<DB: DrawingBackend>(
     Ok(())
 }
 
-/// One line of Fig. 6: a policy and, per rate index, (mean, low, high).
+/// One line of Fig. 6: a policy and, per x index, (mean, low, high).
 struct CallLine {
     label: String,
     policy: StudyPolicy,
     points: Vec<(usize, f64, f64, f64)>,
 }
 
-fn call_series(study: &Study, rows: &[Stage2Row], metric: &str) -> Vec<CallLine> {
-    policy_lines(study, rows, |r| (r.policy, r.rate, r.metric(metric)))
+fn call_series(results: &Results, metric: &str) -> Vec<CallLine> {
+    policy_lines(results.study, &results.stage2, |r| {
+        (r.policy, r.rate, r.metric(metric).copied())
+    })
+}
+
+/// The paired differences metric(policy) − metric(none) per rate, for every policy but `none`
+/// (none at all without a `none`).
+fn paired_series(results: &Results, metric: &str) -> Vec<CallLine> {
+    let study = results.study;
+    let Some(none) = study.baseline() else {
+        return Vec::new();
+    };
+    let points: Vec<(usize, usize, Interval)> = (0..study.policies.len())
+        .filter(|&p| p != none)
+        .flat_map(|p| {
+            (0..study.rates.len())
+                .map(move |rate| (p, rate, results.paired.difference(rate, p, none, metric)))
+        })
+        .collect();
+    policy_lines(study, &points, |&(p, rate, i)| (p, rate, Some(i)))
+        .into_iter()
+        .filter(|l| !l.policy.is_baseline())
+        .collect()
 }
 
 /// One line per policy of `study`: per row of that policy, its x index and its interval
@@ -334,7 +497,7 @@ fn call_series(study: &Study, rows: &[Stage2Row], metric: &str) -> Vec<CallLine>
 fn policy_lines<R>(
     study: &Study,
     rows: &[R],
-    point: impl Fn(&R) -> (usize, usize, Option<&Interval>),
+    point: impl Fn(&R) -> (usize, usize, Option<Interval>),
 ) -> Vec<CallLine> {
     study
         .policies
@@ -357,25 +520,20 @@ fn policy_lines<R>(
         .collect()
 }
 
-/// Colours of the policies: `none` black as in the paper, the others distinct.
-fn policy_color(policy: StudyPolicy, i: usize) -> RGBColor {
-    const PALETTE: [RGBColor; 10] = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
-    if policy == StudyPolicy::Range(RangePolicy::None) {
-        BLACK
-    } else {
-        PALETTE[i % PALETTE.len()]
-    }
+/// The looks of `lines`, by their policies' place in the study (the same policy looks the same
+/// in every figure).
+fn looks_of(study: &Study, lines: &[CallLine]) -> Vec<LineLook> {
+    let all = LineLook::of_policies(&study.policies);
+    lines
+        .iter()
+        .map(|l| {
+            study
+                .policies
+                .iter()
+                .position(|&p| p == l.policy)
+                .map_or(LineLook::nth(0, 2), |i| all[i])
+        })
+        .collect()
 }
 
 /// "Nice" ticks 1, 2, 5 × 10^k from `lo` to `hi` (both > 0).
@@ -395,7 +553,7 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
 }
 
 fn tick_text(v: f64) -> String {
-    if v >= 1000.0 || v == v.round() {
+    if v.abs() >= 1000.0 || v == v.round() {
         format!("{v:.0}")
     } else {
         format!("{}", (v * 1000.0).round() / 1000.0)
@@ -405,85 +563,96 @@ fn tick_text(v: f64) -> String {
 /// Fig. 6: a metric against ω (categorical), one line per policy, a legend on the right.
 fn draw_calls<DB: DrawingBackend>(
     root: &Area<DB>,
-    title: &str,
     y_desc: &str,
     study: &Study,
     lines: &[CallLine],
+    paired: bool,
 ) -> anyhow::Result<()> {
-    let root = root
-        .titled(title, (FAMILY, 22).into_font())
-        .map_err(drawing)?;
-    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 270);
-    let values: Vec<f64> = lines
-        .iter()
-        .flat_map(|l| l.points.iter().flat_map(|p| [p.1, p.3]))
-        .collect();
-    let positive: Vec<f64> = lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.1))
-        .filter(|v| *v > 0.0)
-        .collect();
-    let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = values.iter().copied().fold(0.0, f64::max).max(1e-9);
-    let log = positive.len() > 1 && hi / lo > 20.0;
+    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 300);
+    let looks = looks_of(study, lines);
     let chart = CallChart {
         study,
         lines,
-        log,
-        floor: if log { lo / 1.5 } else { 0.0 },
+        looks: &looks,
+        log: false,
+        floor: 0.0,
+        zero_line: paired,
     };
-    if log {
-        let y_desc = format!("{y_desc} (log scale)");
-        let (bottom, top) = (lo / 1.5, hi * 1.3);
-        let ticks = log_ticks(bottom, top);
-        chart.draw(
-            &plot,
-            (bottom..top).log_scale().with_key_points(ticks),
-            &y_desc,
-        )?;
+    if paired {
+        let lo = lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(|p| p.2))
+            .fold(0.0, f64::min);
+        let hi = lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(|p| p.3))
+            .fold(0.0, f64::max);
+        let pad = (hi - lo).max(1.0) * 0.06;
+        chart.draw(&plot, (lo - pad)..(hi + pad), y_desc)?;
     } else {
-        chart.draw(&plot, 0.0..hi * 1.08, y_desc)?;
+        let values: Vec<f64> = lines
+            .iter()
+            .flat_map(|l| l.points.iter().flat_map(|p| [p.1, p.3]))
+            .collect();
+        let positive: Vec<f64> = lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(|p| p.1))
+            .filter(|v| *v > 0.0)
+            .collect();
+        let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(0.0, f64::max).max(1e-9);
+        let log = positive.len() > 1 && hi / lo > 20.0;
+        let chart = CallChart {
+            log,
+            floor: if log { lo / 1.5 } else { 0.0 },
+            ..chart
+        };
+        if log {
+            let y_desc = format!("{y_desc} (log scale)");
+            let (bottom, top) = (lo / 1.5, hi * 1.3);
+            let ticks = log_ticks(bottom, top);
+            chart.draw(
+                &plot,
+                (bottom..top).log_scale().with_key_points(ticks),
+                &y_desc,
+            )?;
+        } else {
+            chart.draw(&plot, 0.0..hi * 1.08, y_desc)?;
+        }
     }
-    // The legend, beside the plot.
-    let font = (FAMILY, 15).into_font();
+    draw_legend(&legend, lines, &looks)
+}
+
+/// The legend of a figure's policies, in a column of its own.
+fn draw_legend<DB: DrawingBackend>(
+    legend: &Area<DB>,
+    lines: &[CallLine],
+    looks: &[LineLook],
+) -> anyhow::Result<()> {
     legend
         .draw(&Text::new(
             "policy",
-            (10, 30),
-            font.clone().style(FontStyle::Bold),
+            (8, 30),
+            (FAMILY, 15).into_font().style(FontStyle::Bold),
         ))
         .map_err(drawing)?;
-    for (i, line) in lines.iter().enumerate() {
-        let color = policy_color(line.policy, i);
-        let y0 = 60 + 26 * i as i32;
-        let width = if line.policy == StudyPolicy::Range(RangePolicy::None) {
-            3
-        } else {
-            2
-        };
-        legend
-            .draw(&PathElement::new(
-                vec![(10, y0), (40, y0)],
-                color.stroke_width(width),
-            ))
-            .map_err(drawing)?;
-        legend
-            .draw(&Circle::new((25, y0), 3, color.filled()))
-            .map_err(drawing)?;
-        legend
-            .draw(&Text::new(line.label.clone(), (48, y0 - 8), font.clone()))
-            .map_err(drawing)?;
+    for (i, (line, &look)) in lines.iter().zip(looks).enumerate() {
+        legend_entry(legend, 60 + 26 * i as i32, look, &line.label)?;
     }
     Ok(())
 }
 
 /// The plot of Fig. 6, on a linear or a logarithmic y axis.
+#[derive(Clone, Copy)]
 struct CallChart<'a> {
     study: &'a Study,
     lines: &'a [CallLine],
+    looks: &'a [LineLook],
     log: bool,
     /// On a log axis, values below this (a mean of 0) are drawn at it.
     floor: f64,
+    /// Draw y = 0 (the paired differences' "no change").
+    zero_line: bool,
 }
 
 impl CallChart<'_> {
@@ -491,7 +660,7 @@ impl CallChart<'_> {
     where
         DB: DrawingBackend,
         Y: AsRangedCoord<Value = f64>,
-        Y::CoordDescType: ValueFormatter<f64>,
+        Y::CoordDescType: ValueFormatter<f64> + Ranged<ValueType = f64>,
     {
         let n = self.study.rates.len();
         let rates = &self.study.rates;
@@ -522,18 +691,20 @@ impl CallChart<'_> {
             .light_line_style(WHITE)
             .draw()
             .map_err(drawing)?;
+        if self.zero_line {
+            chart
+                .draw_series(LineSeries::new(
+                    [(-0.5, 0.0), (n as f64 - 0.5, 0.0)],
+                    BLACK.stroke_width(2),
+                ))
+                .map_err(drawing)?;
+        }
         let y = |v: f64| if self.log { v.max(self.floor) } else { v };
         let count = self.lines.len();
-        for (i, line) in self.lines.iter().enumerate() {
-            let color = policy_color(line.policy, i);
-            let width = if line.policy == StudyPolicy::Range(RangePolicy::None) {
-                3
-            } else {
-                2
-            };
+        for (i, (line, &look)) in self.lines.iter().zip(self.looks).enumerate() {
             // Nudge the lines apart a little so that the intervals do not hide each other.
             let dx = if count > 1 {
-                (i as f64 / (count - 1) as f64 - 0.5) * 0.24
+                (i as f64 / (count - 1) as f64 - 0.5) * 0.3
             } else {
                 0.0
             };
@@ -543,33 +714,34 @@ impl CallChart<'_> {
                 .map(|p| (p.0 as f64 + dx, y(p.1)))
                 .collect();
             chart
-                .draw_series(LineSeries::new(
-                    pts.iter().copied(),
-                    color.stroke_width(width),
-                ))
-                .map_err(drawing)?;
-            chart
                 .draw_series(line.points.iter().map(|p| {
                     ErrorBar::new_vertical(
                         p.0 as f64 + dx,
                         y(p.2),
                         y(p.1),
                         y(p.3),
-                        color.stroke_width(1),
+                        look.color.stroke_width(1),
                         6,
                     )
                 }))
                 .map_err(drawing)?;
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                .map_err(drawing)?;
+            draw_line(&mut chart, &pts, look)?;
         }
         Ok(())
     }
 }
 
 /// Size of the radius-sweep figure, in pixels.
-const RADII: (u32, u32) = (1500, 560);
+const RADII: (u32, u32) = (1550, 560);
+
+/// Where a radius sits on the sweep's logarithmic axis: at 1 + R for a finite radius;
+/// `global` half a decade beyond the largest finite one.
+fn radius_position(radius: rhoplan::belief::Radius, largest: f64) -> f64 {
+    match radius {
+        rhoplan::belief::Radius::Cells(r) => 1.0 + r,
+        rhoplan::belief::Radius::Global => (1.0 + largest) * 10f64.sqrt(),
+    }
+}
 
 /// Write `radius-sweep.svg` and `.png`.
 pub fn write_sweep(
@@ -579,44 +751,60 @@ pub fn write_sweep(
     rows: &[super::sweep::SweepRow],
 ) -> CliResult {
     ensure_registered();
+    let largest = radii
+        .iter()
+        .filter_map(|r| match r {
+            rhoplan::belief::Radius::Cells(c) => Some(*c),
+            rhoplan::belief::Radius::Global => None,
+        })
+        .fold(0.0, f64::max);
+    let positions: Vec<f64> = radii.iter().map(|&r| radius_position(r, largest)).collect();
     let labels: Vec<String> = radii.iter().map(|&r| super::sweep::label(r)).collect();
     let panels: Vec<(&str, Vec<CallLine>)> = super::sweep::SWEPT
         .iter()
         .map(|&(metric, desc)| {
-            let lines = policy_lines(study, rows, |r| (r.policy, r.radius, r.metric(metric)));
+            let lines = policy_lines(study, rows, |r| {
+                (r.policy, r.radius, r.metric(metric).copied())
+            });
             (desc, lines)
         })
         .collect();
-    let title = format!(
-        "Limited visibility and communication — per run against the radius (mean over every \
-         ω and {} runs per ω, 95 % interval)",
-        study.sims
-    );
     save(
         out,
         "radius-sweep",
         RADII,
         &Figure::Radii {
-            title: &title,
+            radii: &positions,
             labels: &labels,
             panels: &panels,
         },
     )
 }
 
-/// The radius sweep: three panels side by side (linear y from 0), a legend on the right.
+/// The radius sweep: three panels side by side (x: the radius on a log axis of 1 + R, linear
+/// y from 0), a legend on the right.
 fn draw_radii<DB: DrawingBackend>(
     root: &Area<DB>,
-    title: &str,
+    positions: &[f64],
     labels: &[String],
     panels: &[(&str, Vec<CallLine>)],
 ) -> anyhow::Result<()> {
-    let root = root
-        .titled(title, (FAMILY, 20).into_font())
-        .map_err(drawing)?;
-    let (plots, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 230);
+    let (plots, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 280);
     let areas = plots.split_evenly((1, panels.len().max(1)));
-    let n = labels.len();
+    let (x_lo, x_hi) = positions
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let (x_lo, x_hi) = if x_lo.is_finite() {
+        (x_lo / 1.4, x_hi * 1.4)
+    } else {
+        (1.0, 10.0)
+    };
+    let no_lines: Vec<CallLine> = Vec::new();
+    let first = panels.first().map_or(&no_lines, |p| &p.1);
+    let policies: Vec<StudyPolicy> = first.iter().map(|l| l.policy).collect();
+    let looks = LineLook::of_policies(&policies);
     for (area, (y_desc, lines)) in areas.iter().zip(panels) {
         let hi = lines
             .iter()
@@ -627,21 +815,21 @@ fn draw_radii<DB: DrawingBackend>(
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(60)
-            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..hi * 1.08)
+            .build_cartesian_2d(
+                (x_lo..x_hi).log_scale().with_key_points(positions.to_vec()),
+                0.0..hi * 1.08,
+            )
             .map_err(drawing)?;
         let x_label = |x: &f64| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
-                labels[i as usize].clone()
-            } else {
-                String::new()
-            }
+            positions
+                .iter()
+                .position(|p| (p - x).abs() <= 1e-9 * p.abs().max(1.0))
+                .map_or(String::new(), |i| labels[i].clone())
         };
         chart
             .configure_mesh()
-            .x_desc("radius, cells (categorical axis)")
+            .x_desc("radius R, cells (log axis of 1 + R)")
             .y_desc(*y_desc)
-            .x_labels(n)
             .x_label_formatter(&x_label)
             .y_label_formatter(&|v| tick_text(*v))
             .label_style((FAMILY, 13))
@@ -650,60 +838,24 @@ fn draw_radii<DB: DrawingBackend>(
             .light_line_style(WHITE)
             .draw()
             .map_err(drawing)?;
-        let count = lines.len();
-        for (i, line) in lines.iter().enumerate() {
-            let color = policy_color(line.policy, i);
-            let dx = if count > 1 {
-                (i as f64 / (count - 1) as f64 - 0.5) * 0.24
-            } else {
-                0.0
-            };
-            let pts: Vec<(f64, f64)> = line.points.iter().map(|p| (p.0 as f64 + dx, p.1)).collect();
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                .map_err(drawing)?;
+        let x_of = |i: usize| positions.get(i).copied().unwrap_or(0.0);
+        for (line, &look) in lines.iter().zip(&looks) {
+            let pts: Vec<(f64, f64)> = line.points.iter().map(|p| (x_of(p.0), p.1)).collect();
             chart
                 .draw_series(line.points.iter().map(|p| {
-                    ErrorBar::new_vertical(p.0 as f64 + dx, p.2, p.1, p.3, color.stroke_width(1), 6)
+                    ErrorBar::new_vertical(x_of(p.0), p.2, p.1, p.3, look.color.stroke_width(1), 6)
                 }))
                 .map_err(drawing)?;
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                .map_err(drawing)?;
+            draw_line(&mut chart, &pts, look)?;
         }
     }
-    let font = (FAMILY, 15).into_font();
-    legend
-        .draw(&Text::new(
-            "policy",
-            (10, 30),
-            font.clone().style(FontStyle::Bold),
-        ))
-        .map_err(drawing)?;
-    for (i, line) in panels
-        .first()
-        .map_or(&[][..], |p| &p.1[..])
-        .iter()
-        .enumerate()
-    {
-        let color = policy_color(line.policy, i);
-        let y0 = 60 + 26 * i as i32;
-        legend
-            .draw(&PathElement::new(
-                vec![(10, y0), (40, y0)],
-                color.stroke_width(2),
-            ))
-            .map_err(drawing)?;
-        legend
-            .draw(&Text::new(line.label.clone(), (48, y0 - 8), font.clone()))
-            .map_err(drawing)?;
-    }
-    Ok(())
+    draw_legend(&legend, first, &looks)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rhoplan::range::RangePolicy;
 
     #[test]
     fn ticks_are_nice() {
@@ -713,6 +865,30 @@ mod tests {
         );
         assert_eq!(tick_text(0.5), "0.5");
         assert_eq!(tick_text(200.0), "200");
-        assert_eq!(ramp(0, 3), RGBColor(68, 1, 84));
+        assert_eq!(tick_text(-3.0), "-3");
+    }
+
+    #[test]
+    fn every_policy_of_the_study_looks_different() {
+        let looks = LineLook::of_policies(&StudyPolicy::defaults());
+        for (i, a) in looks.iter().enumerate() {
+            for b in &looks[..i] {
+                // Told apart by dash and marker, not by colour alone.
+                assert!(
+                    (a.dash, a.marker) != (b.dash, b.marker),
+                    "{a:?} and {b:?} differ only in colour"
+                );
+            }
+        }
+        assert_eq!(looks[0].color, BLACK, "none is black, as in the paper");
+        assert!(StudyPolicy::defaults()[0] == StudyPolicy::range(RangePolicy::None));
+    }
+
+    #[test]
+    fn radii_sit_on_a_log_axis() {
+        use rhoplan::belief::Radius;
+        assert_eq!(radius_position(Radius::Cells(0.0), 80.0), 1.0);
+        assert_eq!(radius_position(Radius::Cells(9.0), 80.0), 10.0);
+        assert!(radius_position(Radius::Global, 80.0) > radius_position(Radius::Cells(80.0), 80.0));
     }
 }

@@ -144,11 +144,14 @@ fn differences(a: &Study, b: &Study) -> String {
 
 /// The files a finished study writes besides the three above (removed when a fresh study
 /// starts in the folder, so that no result of an earlier study stays beside new runs).
-pub const RESULTS: [&str; 15] = [
+pub const RESULTS: [&str; 20] = [
     "stage1.csv",
     "stage1-ranks.csv",
     "stage2.csv",
+    "stage2-paired.csv",
     "reductions.csv",
+    "empirical.csv",
+    "ablation.csv",
     "table2.csv",
     "table2.md",
     "report.md",
@@ -160,6 +163,8 @@ pub const RESULTS: [&str; 15] = [
     "fig6.png",
     "fig6-cf.svg",
     "fig6-cf.png",
+    "fig6-paired.svg",
+    "fig6-paired.png",
 ];
 
 /// Start a fresh study in `out`: remove an earlier study's results, write `study.json`, and
@@ -333,8 +338,8 @@ pub fn resume(out: &Path, study: &Study, shard: Option<Shard>) -> CliResult<Vec<
 }
 
 /// Read the shards' folders for `merge`: one study, its runs and timings. Every folder must
-/// hold the same study, and together every run but the derived-table ones (which `merge`
-/// runs).
+/// hold the same study, and together every run but those that wait for a table made of other
+/// runs (the derived and empirical tables' runs, which `merge` runs).
 pub fn gather(dirs: &[PathBuf]) -> CliResult<(Study, Vec<Line>)> {
     let mut study: Option<(Study, &Path)> = None;
     let mut shards = Vec::new();
@@ -393,7 +398,7 @@ pub fn gather(dirs: &[PathBuf]) -> CliResult<(Study, Vec<Line>)> {
     let missing: Vec<RunKey> = study
         .runs()
         .into_iter()
-        .filter(|k| !study.needs_derived_table(k) && !have.contains(k))
+        .filter(|k| !study.needs_table(k) && !have.contains(k))
         .collect();
     if let Some(first) = missing.first() {
         let policy = study.policy_name(first).unwrap_or_else(|| "-".into());

@@ -1,5 +1,6 @@
-//! The study's tables: `stage1.csv`, `stage1-ranks.csv`, `stage2.csv`, `reductions.csv`,
-//! `table2.csv` and `table2.md` (columns in `docs/paper-study.md`).
+//! The study's tables: `stage1.csv`, `stage1-ranks.csv`, `stage2.csv`, `stage2-paired.csv`,
+//! `reductions.csv`, `empirical.csv`, `table2.csv` and `table2.md` (columns in
+//! `docs/paper-study.md`).
 
 use std::path::Path;
 
@@ -9,6 +10,7 @@ use rhoplan::experiments::{
 use rhoplan::metrics::RANKS;
 use rhoplan::range::RangeTable;
 
+use super::Results;
 use crate::error::CliResult;
 use crate::files::write_atomic;
 
@@ -28,13 +30,26 @@ fn interval(i: &Interval) -> [String; 3] {
 /// The metrics `reductions.csv` gives factors for.
 pub const REDUCED: [&str; 2] = ["cs", "cf"];
 
+/// The metrics `stage2-paired.csv` gives paired differences against `none` for.
+pub const PAIRED: [&str; 6] = [
+    "cs",
+    "cf",
+    "safety_waits",
+    "sum_of_costs",
+    "makespan",
+    "arrival_rate",
+];
+
 /// Write every table.
-pub fn write_all(out: &Path, study: &Study, stage1: &Stage1, stage2: &[Stage2Row]) -> CliResult {
+pub fn write_all(out: &Path, results: &Results) -> CliResult {
+    let (study, stage1, stage2) = (results.study, &results.stage1, &results.stage2[..]);
     write_stage1(out, stage1)?;
     write_ranks(out, stage1)?;
     write_stage2(out, study, stage2)?;
-    write_reductions(out, study, stage2)?;
-    write_table2(out, study, stage1)
+    write_paired(out, results)?;
+    write_reductions(out, results)?;
+    write_empirical(out, results)?;
+    write_table2(out, results)
 }
 
 fn csv_file(path: &Path, header: &[String], rows: impl Iterator<Item = Vec<String>>) -> CliResult {
@@ -82,7 +97,15 @@ fn write_stage1(out: &Path, stage1: &Stage1) -> CliResult {
 }
 
 fn write_ranks(out: &Path, stage1: &Stage1) -> CliResult {
-    let header = strings(&["omega", "rank", "predicted", "realized", "share"]);
+    let header = strings(&[
+        "omega",
+        "rank",
+        "predicted",
+        "realized",
+        "share",
+        "share_lo",
+        "share_hi",
+    ]);
     csv_file(
         &out.join("stage1-ranks.csv"),
         &header,
@@ -94,6 +117,8 @@ fn write_ranks(out: &Path, stage1: &Stage1) -> CliResult {
                     d.shares.predicted[r - 1].to_string(),
                     d.shares.realized[r - 1].to_string(),
                     num(d.shares.share(r)),
+                    num(d.shares.low(r)),
+                    num(d.shares.high(r)),
                 ]
             })
         }),
@@ -135,13 +160,54 @@ fn write_stage2(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult {
     )
 }
 
-fn write_reductions(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult {
+fn write_paired(out: &Path, results: &Results) -> CliResult {
+    let study = results.study;
+    let mut header = strings(&["omega", "policy", "sims"]);
+    for m in PAIRED {
+        header.extend([
+            format!("{m}_diff_mean"),
+            format!("{m}_diff_lo"),
+            format!("{m}_diff_hi"),
+        ]);
+    }
+    let Some(none) = study.baseline() else {
+        return csv_file(&out.join("stage2-paired.csv"), &header, std::iter::empty());
+    };
+    let mut lines = Vec::new();
+    for rate in 0..study.rates.len() {
+        for (p, policy) in study.policies.iter().enumerate() {
+            let diffs: Vec<Interval> = PAIRED
+                .iter()
+                .map(|m| results.paired.difference(rate, p, none, m))
+                .collect();
+            if diffs[0].n == 0 {
+                continue;
+            }
+            let mut r = vec![
+                num(Some(study.rates[rate])),
+                policy.to_string(),
+                diffs[0].n.to_string(),
+            ];
+            for d in &diffs {
+                r.extend(interval(d));
+            }
+            lines.push(r);
+        }
+    }
+    csv_file(&out.join("stage2-paired.csv"), &header, lines.into_iter())
+}
+
+fn write_reductions(out: &Path, results: &Results) -> CliResult {
+    let (study, rows) = (results.study, &results.stage2[..]);
     let header = strings(&[
         "policy",
         "metric",
         "band",
         "rates",
         "ratio_of_totals",
+        "ratio_lo",
+        "ratio_hi",
+        "sims",
         "mean_of_ratios",
         "rates_skipped",
     ]);
@@ -149,21 +215,62 @@ fn write_reductions(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult 
     for (p, policy) in study.policies.iter().enumerate() {
         for metric in REDUCED {
             for band in Band::ALL {
-                if let Some(r) = policy_reduction(study, rows, p, metric, band) {
-                    lines.push(vec![
-                        policy.to_string(),
-                        metric.to_string(),
-                        band.name().to_string(),
-                        r.rates.to_string(),
-                        num(r.ratio_of_totals),
-                        num(r.mean_of_ratios),
-                        r.skipped.to_string(),
-                    ]);
-                }
+                let (Some(r), Some(paired)) = (
+                    policy_reduction(study, rows, p, metric, band),
+                    results.paired.reduction(study, p, metric, band),
+                ) else {
+                    continue;
+                };
+                let bounds = paired.bounds;
+                lines.push(vec![
+                    policy.to_string(),
+                    metric.to_string(),
+                    band.name().to_string(),
+                    r.rates.to_string(),
+                    num(r.ratio_of_totals),
+                    num(bounds.map(|b| b.low)),
+                    num(bounds.map(|b| b.high)),
+                    paired.sims.to_string(),
+                    num(r.mean_of_ratios),
+                    r.skipped.to_string(),
+                ]);
             }
         }
     }
     csv_file(&out.join("reductions.csv"), &header, lines.into_iter())
+}
+
+fn write_empirical(out: &Path, results: &Results) -> CliResult {
+    let header = strings(&[
+        "omega",
+        "rho",
+        "chosen",
+        "within",
+        "safety_waits_diff_mean",
+        "safety_waits_diff_lo",
+        "safety_waits_diff_hi",
+        "sum_of_costs_diff_pct_mean",
+        "sum_of_costs_diff_pct_lo",
+        "sum_of_costs_diff_pct_hi",
+    ]);
+    let rows = results.empirical.as_ref().map_or(&[][..], |e| &e.rows[..]);
+    csv_file(
+        &out.join("empirical.csv"),
+        &header,
+        rows.iter().flat_map(|row| {
+            row.candidates.iter().map(move |c| {
+                let mut r = vec![
+                    num(Some(row.omega)),
+                    c.rho.to_string(),
+                    (c.rho == row.rho).to_string(),
+                    c.within.to_string(),
+                ];
+                r.extend(interval(&c.safety_waits));
+                r.extend(interval(&c.sum_of_costs));
+                r
+            })
+        }),
+    )
 }
 
 /// The table as a TOML line for a config's `range_table`.
@@ -176,57 +283,97 @@ pub fn toml_table(t: &RangeTable) -> String {
     format!("range_table = [{}]", rows.join(", "))
 }
 
-fn write_table2(out: &Path, study: &Study, stage1: &Stage1) -> CliResult {
+fn write_table2(out: &Path, results: &Results) -> CliResult {
+    let (study, stage1) = (results.study, &results.stage1);
     let ranks = MAX_DERIVED_RANGE as usize;
-    let mut header = strings(&["omega", "rho_derived", "rho_paper", "rule"]);
-    header.extend((1..=ranks).map(|r| format!("p{r}")));
+    let empirical = |omega: f64| {
+        results
+            .empirical
+            .as_ref()
+            .and_then(|e| e.rows.iter().find(|r| r.omega == omega))
+    };
+    let mut header = strings(&[
+        "omega",
+        "rho_paper",
+        "rho_derived",
+        "rule",
+        "rho_empirical",
+        "empirical_within",
+    ]);
+    for r in 1..=ranks {
+        header.extend([format!("p{r}"), format!("p{r}_lo"), format!("p{r}_hi")]);
+    }
     header.extend((1..=ranks).map(|r| format!("predicted{r}")));
     csv_file(
         &out.join("table2.csv"),
         &header,
         stage1.derived.iter().map(|d| {
+            let e = empirical(d.omega);
             let mut r = vec![
                 num(Some(d.omega)),
-                d.rho.to_string(),
                 d.paper.to_string(),
+                d.rho.to_string(),
                 d.by.name().to_string(),
+                e.map_or(String::new(), |e| e.rho.to_string()),
+                e.map_or(String::new(), |e| e.within.to_string()),
             ];
-            r.extend((1..=ranks).map(|k| num(d.shares.share(k))));
+            for k in 1..=ranks {
+                r.extend([
+                    num(d.shares.share(k)),
+                    num(d.shares.low(k)),
+                    num(d.shares.high(k)),
+                ]);
+            }
             r.extend((1..=ranks).map(|k| d.shares.predicted[k - 1].to_string()));
             r
         }),
     )?;
     write_atomic(&out.join("table2.md"), |w| {
-        writeln!(
-            w,
-            "# Table II: the collision avoidance range ρ, derived and the paper's"
-        )?;
+        writeln!(w, "# Table II: the collision avoidance range ρ, three ways")?;
         writeln!(w)?;
         writeln!(
             w,
-            "Derived from stage 1 ({} simulations per ω): ρ(ω) = the largest rank r ≤ {ranks} \
-             whose realised share p_r(ω) ≥ θ = {}; 1 if none; {ranks} if nothing was predicted. \
-             p_r = realised / predicted collisions at rank r (1 = nearest on the robot's path).",
+            "- **paper**: the paper's Table II (as upper bounds: `{}`).",
+            toml_table(&RangeTable::paper())
+        )?;
+        writeln!(
+            w,
+            "- **derived** from stage 1 ({} simulations per ω): ρ(ω) = the largest r ≤ {ranks} \
+             such that the lower end of the 95 % interval of every realised share p_1 … p_r is \
+             ≥ θ = {} (p_j = realised / predicted collisions at rank j, each prediction counted \
+             once at its first sighting; 1 = nearest on the robot's path; the interval a \
+             bootstrap over the simulations); 1 if p_1 fails; {ranks} if nothing was predicted; \
+             then made non-increasing in ω.",
             study.sims, study.theta
         )?;
+        writeln!(
+            w,
+            "- **empirical** from stage 2: per ω the smallest fixed ρ whose mean paired \
+             increase against `none` is at most {} safety waits per run and {} % sum of costs \
+             (the largest ρ run where none is).",
+            study.tolerance.safety_waits, study.tolerance.sum_of_costs
+        )?;
         writeln!(w)?;
-        write!(w, "| ω (%) | ρ derived | ρ paper |")?;
+        write!(w, "| ω (%) | ρ paper | ρ derived | ρ empirical |")?;
         for r in 1..=ranks {
-            write!(w, " p{r} |")?;
+            write!(w, " p{r} [95 % interval] |")?;
         }
         writeln!(w)?;
-        write!(w, "|---:|---:|---:|")?;
+        write!(w, "|---:|---:|---:|---:|")?;
         for _ in 1..=ranks {
             write!(w, "---:|")?;
         }
         writeln!(w)?;
         for d in &stage1.derived {
-            let mark = if d.rho == d.paper { "" } else { " *" };
-            write!(w, "| {} | {}{mark} | {} |", d.omega, d.rho, d.paper)?;
+            let e = empirical(d.omega).map_or("–".to_string(), |e| {
+                format!("{}{}", e.rho, if e.within { "" } else { " †" })
+            });
+            write!(w, "| {} | {} | {} | {e} |", d.omega, d.paper, d.rho)?;
             for r in 1..=ranks {
-                match d.shares.share(r) {
-                    Some(p) => write!(w, " {p:.3} |")?,
-                    None => write!(w, " – |")?,
+                match (d.shares.share(r), d.shares.low(r), d.shares.high(r)) {
+                    (Some(p), Some(lo), Some(hi)) => write!(w, " {p:.3} [{lo:.3}, {hi:.3}] |")?,
+                    (Some(p), _, _) => write!(w, " {p:.3} |")?,
+                    _ => write!(w, " – |")?,
                 }
             }
             writeln!(w)?;
@@ -234,17 +381,19 @@ fn write_table2(out: &Path, study: &Study, stage1: &Stage1) -> CliResult {
         writeln!(w)?;
         writeln!(
             w,
-            "`*`: the derived ρ differs from the paper's. `–`: no prediction at that rank."
+            "`–`: no prediction at that rank (or no empirical choice). `†`: no fixed ρ within \
+             the tolerance at that ω."
         )?;
         writeln!(w)?;
-        writeln!(
-            w,
-            "As upper bounds (midpoints between the study's rates; the paper's Table II is \
-             `{}`), for a config file:",
-            toml_table(&RangeTable::paper())
-        )?;
+        writeln!(w, "The derived table as upper bounds, for a config file:")?;
         writeln!(w)?;
         writeln!(w, "```toml\n{}\n```", toml_table(&stage1.table))?;
+        if let Some(e) = &results.empirical {
+            writeln!(w)?;
+            writeln!(w, "The empirical table:")?;
+            writeln!(w)?;
+            writeln!(w, "```toml\n{}\n```", toml_table(&e.table))?;
+        }
         Ok(())
     })
 }

@@ -1,5 +1,5 @@
 //! The static case (ω = 0) of the paper's scenario: Table I's 50×50 map, α = 25 %, 150 steps,
-//! adaptive policy, on the 50 seeds `rhoplan paper` uses at ω = 0 (`run_seed(1, 0, sim)`,
+//! adaptive policy, on the 50 seeds `rhoplan paper` uses at ω = 0 (`run_seed(1, sim)`,
 //! sim 0…49), for each robot count given (default 20 and 100). Prints per instance the sum of
 //! costs, the makespan, the robots arrived and the time (setup + run), then a summary; checks
 //! every executed motion with the independent trace validator (exit 1 on a violation).
@@ -28,7 +28,7 @@ fn main() {
         let study = Study {
             rates: vec![0.0],
             robots,
-            policies: vec![StudyPolicy::Range(RangePolicy::Adaptive(
+            policies: vec![StudyPolicy::range(RangePolicy::Adaptive(
                 OmegaSource::Estimated,
             ))],
             ..Study::default()
@@ -43,7 +43,9 @@ fn main() {
                 sim,
             };
             let t = Instant::now();
-            let config = study.config(&key, None).expect("a valid study");
+            let config = study
+                .config(&key, &Default::default())
+                .expect("a valid study");
             let scenario = study.scenario(&key, &config).expect("a valid scenario");
             let outcome = Simulation::new(&config, scenario)
                 .expect("valid settings")

@@ -1,5 +1,5 @@
 //! The settings of one simulation: the scenario of the paper's Table I and every modelling
-//! choice MODEL.md leaves configurable.
+//! real modelling choice of the model (`docs/model.md`) the paper leaves open.
 //!
 //! [`Config::default`] is the paper's scenario (50×50, 20 robots, α = 25 %, 150 steps) at
 //! ω = 5 % with the adaptive policy. Every field has a default, so a TOML table may name only
@@ -13,7 +13,7 @@ use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
 use crate::planning::PlannerKind;
-use crate::range::{RangePolicy, RangeTable};
+use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
 
 /// The settings of one simulation.
@@ -42,6 +42,14 @@ pub struct Config {
     pub seed: u64,
     /// The range policy ρ.
     pub policy: RangePolicy,
+    /// Which robots' ranges a collision must lie in to be resolved: `both` (the paper's: a
+    /// resolution takes a slot of each of its two robots, so none holds more than ρ) or
+    /// `either` (the looser reading, for comparison).
+    pub range_rule: RangeRule,
+    /// When a robot replans, its resolutions are void and its slots free; its partners keep
+    /// their slots of those resolutions until time passes them (`false`, the model's reading:
+    /// a slot comes free when time passes it) or free them at once (`true`).
+    pub free_partner_slots: bool,
     /// ω̂ → ρ for the adaptive policy (default: the paper's Table II).
     pub range_table: RangeTable,
     /// ω̂ → W for the adaptive time window.
@@ -121,6 +129,8 @@ impl Default for Config {
             steps: 150,
             seed: 1,
             policy: RangePolicy::default(),
+            range_rule: RangeRule::Both,
+            free_partner_slots: false,
             range_table: RangeTable::paper(),
             window_table: RangeTable::default_window(),
             estimate_window: 20,

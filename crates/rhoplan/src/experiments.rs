@@ -2,8 +2,10 @@
 //!
 //! A [`Study`] is the list of settings of the paper's study (Table I by default). From it come
 //! the canonical run list ([`Study::runs`]), the seed of every run ([`run_seed`]: from the
-//! master seed, ω and the simulation number only, so every policy sees the same maps and the
-//! result does not depend on the order or the machine the runs are done on), and the
+//! master seed and the simulation number only, so that simulation s sees the same map,
+//! robots, targets and change stream at every ω and under every policy — common random
+//! numbers, which make every comparison paired — and the result does not depend on the order
+//! or the machine the runs are done on), and the
 //! [`Config`] of each run. A finished run is a [`RunRecord`]; from the records come the
 //! statistics of both stages:
 //!
@@ -29,12 +31,16 @@
 //! let study = Study { rates: vec![0.0, 10.0], sims: 2, steps: 20, robots: 5,
 //!                     width: 16, height: 16, ..Study::default() };
 //! let runs = study.runs();
-//! // Stage 1: 2 rates × 2 sims; stage 2: 2 rates × 9 policies × 2 sims.
-//! assert_eq!(runs.len(), 4 + 36);
+//! // Stage 1: 2 rates × 2 sims; stage 2: 2 rates × 12 policies × 2 sims.
+//! assert_eq!(runs.len(), 4 + 48);
 //! assert_eq!(runs[0].stage, Stage::Research);
-//! let (record, _timings) = study.simulate(&runs[0], None).unwrap();
+//! let (record, _timings) = study.simulate(&runs[0], &Default::default()).unwrap();
 //! assert_eq!(record.stage, 1);
 //! ```
+
+mod empirical;
+mod paired;
+mod statistics;
 
 use std::fmt;
 use std::str::FromStr;
@@ -42,13 +48,19 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::avoidance::YieldRule;
 use crate::belief::Radius;
 use crate::config::Config;
+use crate::environment::ChangeMode;
 use crate::map::{Grid, Position};
 use crate::metrics::{RunMetrics, Timings, RANKS};
-use crate::range::{OmegaSource, RangeError, RangePolicy, RangeTable, WindowSize};
+use crate::range::{OmegaSource, RangeError, RangePolicy, RangeRule, RangeTable, WindowSize};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::Simulation;
+
+pub use empirical::{empirical_table, Candidate, Empirical, EmpiricalRow, Tolerance};
+pub use paired::{run_metric, PairedReduction, PairedRuns};
+pub use statistics::{bootstrap_ratio, t_quantile_95, Bounds, Interval, BOOTSTRAP_RESAMPLES};
 
 /// The rates of map change ω of the paper's Table I, in % per step.
 pub const PAPER_RATES: [f64; 14] = [
@@ -73,52 +85,106 @@ pub const HIGH_RATE: f64 = 5.0;
 /// The upper bound of the last row of a derived table (ω is a percentage).
 pub const LAST_BOUND: f64 = 100.0;
 
-/// A policy of the study: a range policy of the simulator, or the adaptive policy with the
-/// table derived from stage 1 (known only once stage 1 is complete).
-///
-/// Written `none`, `fixed:N`, `adaptive`, `adaptive:oracle`, `window:W`, `window:adaptive`,
-/// `window:adaptive:oracle` (as [`RangePolicy`]) or `adaptive-derived`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(try_from = "String", into = "String")]
-pub enum StudyPolicy {
+/// What ρ a policy of the study sets: a range policy of the simulator, or the adaptive policy
+/// with a table known only once other runs are done (derived from stage 1, or chosen from the
+/// stage-2 sweep of fixed ranges).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyKind {
     /// A range policy of the simulator, with the paper's Table II for `adaptive`.
     Range(RangePolicy),
     /// `adaptive` (ω̂ estimated online) with the ρ table derived from stage 1.
     AdaptiveDerived,
+    /// `adaptive` (ω̂ estimated online) with the empirical table: per ω the smallest fixed ρ
+    /// whose price stays within the study's tolerance of `none` ([`empirical_table`]).
+    AdaptiveEmpirical,
+}
+
+/// A policy of the study: what ρ it sets, and the range rule of its runs.
+///
+/// Written `none`, `fixed:N`, `adaptive`, `adaptive:oracle`, `window:W`, `window:adaptive`,
+/// `window:adaptive:oracle` (as [`RangePolicy`]), `adaptive-derived` or `adaptive-empirical`,
+/// optionally followed by `@both` or `@either` to run it under that range rule instead of the
+/// study's ([`Study::range_rule`]): `fixed:1@either`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct StudyPolicy {
+    /// What ρ the policy sets.
+    pub kind: PolicyKind,
+    /// The range rule of its runs; `None`: the study's.
+    pub rule: Option<RangeRule>,
 }
 
 /// The name of the derived-table policy.
 pub const ADAPTIVE_DERIVED: &str = "adaptive-derived";
 
+/// The name of the empirical-table policy.
+pub const ADAPTIVE_EMPIRICAL: &str = "adaptive-empirical";
+
 impl StudyPolicy {
-    /// The study's default policies, in the order of its tables and figures: none, fixed:1,
-    /// fixed:2, fixed:3, adaptive (Table II), adaptive-derived, adaptive:oracle,
-    /// window:5 ([`STUDY_WINDOW`]) and window:adaptive.
+    /// A range policy of the simulator under the study's range rule.
+    pub const fn range(policy: RangePolicy) -> Self {
+        Self {
+            kind: PolicyKind::Range(policy),
+            rule: None,
+        }
+    }
+
+    /// A policy of `kind` under the study's range rule.
+    pub const fn of(kind: PolicyKind) -> Self {
+        Self { kind, rule: None }
+    }
+
+    /// The study's default policies, in the order of its tables and figures: none, fixed:1 …
+    /// fixed:5 (the sweep the empirical table chooses from), adaptive (Table II),
+    /// adaptive-derived, adaptive-empirical, adaptive:oracle, window:5 ([`STUDY_WINDOW`]) and
+    /// window:adaptive.
     pub fn defaults() -> Vec<StudyPolicy> {
         use RangePolicy as P;
-        vec![
-            StudyPolicy::Range(P::None),
-            StudyPolicy::Range(P::Fixed(1)),
-            StudyPolicy::Range(P::Fixed(2)),
-            StudyPolicy::Range(P::Fixed(3)),
-            StudyPolicy::Range(P::Adaptive(OmegaSource::Estimated)),
-            StudyPolicy::AdaptiveDerived,
-            StudyPolicy::Range(P::Adaptive(OmegaSource::Oracle)),
-            StudyPolicy::Range(P::Window(WindowSize::Fixed(STUDY_WINDOW))),
-            StudyPolicy::Range(P::Window(WindowSize::Adaptive(OmegaSource::Estimated))),
-        ]
+        let mut policies = vec![StudyPolicy::range(P::None)];
+        policies.extend((1..=MAX_DERIVED_RANGE).map(|n| StudyPolicy::range(P::Fixed(n))));
+        policies.extend([
+            StudyPolicy::range(P::Adaptive(OmegaSource::Estimated)),
+            StudyPolicy::of(PolicyKind::AdaptiveDerived),
+            StudyPolicy::of(PolicyKind::AdaptiveEmpirical),
+            StudyPolicy::range(P::Adaptive(OmegaSource::Oracle)),
+            StudyPolicy::range(P::Window(WindowSize::Fixed(STUDY_WINDOW))),
+            StudyPolicy::range(P::Window(WindowSize::Adaptive(OmegaSource::Estimated))),
+        ]);
+        policies
+    }
+
+    /// The range policy of the simulator this policy runs (`None` for the tables known only
+    /// later).
+    pub fn range_policy(self) -> Option<RangePolicy> {
+        match self.kind {
+            PolicyKind::Range(p) => Some(p),
+            PolicyKind::AdaptiveDerived | PolicyKind::AdaptiveEmpirical => None,
+        }
     }
 
     /// Whether the policy needs the derived table (and so all of stage 1) to run.
     pub fn needs_derived_table(self) -> bool {
-        matches!(self, StudyPolicy::AdaptiveDerived)
+        self.kind == PolicyKind::AdaptiveDerived
     }
 
-    /// A human label for legends and tables, e.g. `fixed ρ = 2` or `adaptive, Table II`.
+    /// Whether the policy needs the empirical table (and so the stage-2 runs of `none` and the
+    /// fixed ranges) to run.
+    pub fn needs_empirical_table(self) -> bool {
+        self.kind == PolicyKind::AdaptiveEmpirical
+    }
+
+    /// Whether the policy is the baseline `none` under the study's rule.
+    pub fn is_baseline(self) -> bool {
+        self == StudyPolicy::range(RangePolicy::None)
+    }
+
+    /// A human label for legends and tables, e.g. `fixed ρ = 2` or `adaptive, Table II`, with
+    /// the range rule when the policy has its own (`fixed ρ = 1, rule either`).
     pub fn label(self) -> String {
-        match self {
-            StudyPolicy::AdaptiveDerived => "adaptive, derived table".into(),
-            StudyPolicy::Range(p) => match p {
+        let base: String = match self.kind {
+            PolicyKind::AdaptiveDerived => "adaptive, derived table".into(),
+            PolicyKind::AdaptiveEmpirical => "adaptive, empirical table".into(),
+            PolicyKind::Range(p) => match p {
                 RangePolicy::None => "none (ρ = ∞)".into(),
                 RangePolicy::Fixed(n) => format!("fixed ρ = {n}"),
                 RangePolicy::Adaptive(OmegaSource::Estimated) => "adaptive, Table II".into(),
@@ -131,6 +197,10 @@ impl StudyPolicy {
                     "adaptive window, oracle ω".into()
                 }
             },
+        };
+        match self.rule {
+            Some(rule) => format!("{base}, rule {rule}"),
+            None => base,
         }
     }
 }
@@ -139,23 +209,38 @@ impl FromStr for StudyPolicy {
     type Err = RangeError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s.trim().eq_ignore_ascii_case(ADAPTIVE_DERIVED) {
-            return Ok(StudyPolicy::AdaptiveDerived);
-        }
-        s.parse().map(StudyPolicy::Range).map_err(|e| match e {
-            RangeError::UnknownPolicy(s) => RangeError::UnknownPolicy(format!(
-                "{s}' (or adaptive-derived, the adaptive policy with the table derived from stage 1"
-            )),
-            other => other,
-        })
+        let (name, rule) = match s.split_once('@') {
+            Some((name, rule)) => (name, Some(rule.parse::<RangeRule>()?)),
+            None => (s, None),
+        };
+        let kind = if name.trim().eq_ignore_ascii_case(ADAPTIVE_DERIVED) {
+            PolicyKind::AdaptiveDerived
+        } else if name.trim().eq_ignore_ascii_case(ADAPTIVE_EMPIRICAL) {
+            PolicyKind::AdaptiveEmpirical
+        } else {
+            PolicyKind::Range(name.parse().map_err(|e| match e {
+                RangeError::UnknownPolicy(s) => RangeError::UnknownPolicy(format!(
+                    "{s}' (or adaptive-derived, the adaptive policy with the table derived from \
+                     stage 1, or adaptive-empirical, with the table chosen from the fixed ranges \
+                     of stage 2; any of them may end in @both or @either"
+                )),
+                other => other,
+            })?)
+        };
+        Ok(StudyPolicy { kind, rule })
     }
 }
 
 impl fmt::Display for StudyPolicy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StudyPolicy::Range(p) => p.fmt(f),
-            StudyPolicy::AdaptiveDerived => f.write_str(ADAPTIVE_DERIVED),
+        match self.kind {
+            PolicyKind::Range(p) => p.fmt(f)?,
+            PolicyKind::AdaptiveDerived => f.write_str(ADAPTIVE_DERIVED)?,
+            PolicyKind::AdaptiveEmpirical => f.write_str(ADAPTIVE_EMPIRICAL)?,
+        }
+        match self.rule {
+            Some(rule) => write!(f, "@{rule}"),
+            None => Ok(()),
         }
     }
 }
@@ -265,6 +350,12 @@ pub enum StudyError {
     /// The derived table was asked for before stage 1 was complete.
     #[error("policy adaptive-derived needs the ρ table derived from all of stage 1")]
     NoDerivedTable,
+    /// The empirical table was asked for before the runs it is chosen from were complete.
+    #[error(
+        "policy adaptive-empirical needs the ρ table chosen from the stage-2 runs of none and \
+         the fixed ranges"
+    )]
+    NoEmpiricalTable,
     /// A study on a given map was asked to run before its map was attached.
     #[error("the study's map {0} is not loaded (attach it with StudyMap::attach)")]
     MapNotLoaded(String),
@@ -315,6 +406,12 @@ pub struct Study {
     pub seed: u64,
     /// θ of the derived-table rule, in (0, 1].
     pub theta: f64,
+    /// The range rule of the stage-2 runs (a policy may name its own: `fixed:1@either`).
+    #[serde(default)]
+    pub range_rule: RangeRule,
+    /// How far above `none` the empirical table lets a range's price go.
+    #[serde(default)]
+    pub tolerance: Tolerance,
     /// The stage-2 policies, in the order of the tables.
     pub policies: Vec<StudyPolicy>,
     /// A given map (a MovingAI benchmark map, say) in place of a generated map per run;
@@ -328,6 +425,43 @@ pub struct Study {
     /// The robots' communication radius in every run (default global).
     #[serde(default, skip_serializing_if = "Radius::is_global")]
     pub communication: Radius,
+    /// The model's open choices in every run (default: the simulator's defaults); a study that
+    /// changes one measures what it does (`rhoplan paper --ablation`).
+    #[serde(default, skip_serializing_if = "ModelChoices::is_default")]
+    pub model: ModelChoices,
+}
+
+/// The modelling choices the paper leaves open that a study may change for all its runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelChoices {
+    /// How a changed obstacle changes ([`Config::change_mode`]).
+    pub change_mode: ChangeMode,
+    /// Who yields in a collision ([`Config::yield_rule`]).
+    pub yield_rule: YieldRule,
+    /// The first radius of the collision area ([`Config::area_radius`]).
+    pub area_radius: u32,
+    /// Whether a replan frees the partners' slots too ([`Config::free_partner_slots`]).
+    pub free_partner_slots: bool,
+}
+
+impl Default for ModelChoices {
+    fn default() -> Self {
+        let c = Config::default();
+        Self {
+            change_mode: c.change_mode,
+            yield_rule: c.yield_rule,
+            area_radius: c.area_radius,
+            free_partner_slots: c.free_partner_slots,
+        }
+    }
+}
+
+impl ModelChoices {
+    /// Whether these are the simulator's defaults.
+    pub fn is_default(&self) -> bool {
+        *self == ModelChoices::default()
+    }
 }
 
 /// How the simulations of a study on a given map take their robots from a scenario file.
@@ -517,10 +651,13 @@ impl Default for Study {
             sims: 50,
             seed: 1,
             theta: DEFAULT_THETA,
+            range_rule: RangeRule::Both,
+            tolerance: Tolerance::default(),
             policies: StudyPolicy::defaults(),
             map: None,
             visibility: c.visibility,
             communication: c.communication,
+            model: ModelChoices::default(),
         }
     }
 }
@@ -533,15 +670,13 @@ fn splitmix64(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The seed of simulation `sim` at rate `omega` of a study with master seed `master`:
-/// splitmix64 chained over the master seed, the bits of ω (−0 taken as 0) and `sim`. It does
-/// not depend on the stage or the policy, so every policy (and stage 1) sees the same maps,
-/// starts, targets and obstacle dynamics.
-pub fn run_seed(master: u64, omega: f64, sim: u32) -> u64 {
-    let omega = if omega == 0.0 { 0.0f64 } else { omega };
-    let a = splitmix64(master);
-    let b = splitmix64(a ^ omega.to_bits());
-    splitmix64(b ^ u64::from(sim))
+/// The seed of simulation `sim` of a study with master seed `master`: splitmix64 chained over
+/// the master seed and `sim`. It depends neither on ω nor on the stage or the policy (common
+/// random numbers): simulation s has the same map, starts, targets and obstacle-change stream
+/// at every ω and under every policy, only the amount of change differs, so comparisons across
+/// ω and between policies are paired.
+pub fn run_seed(master: u64, sim: u32) -> u64 {
+    splitmix64(splitmix64(master) ^ u64::from(sim))
 }
 
 /// Whether two rates are the same ω (up to a rounding in a file).
@@ -586,6 +721,31 @@ impl Study {
         for (i, p) in self.policies.iter().enumerate() {
             if self.policies[..i].contains(p) {
                 return err("policies", format!("{p} is listed twice"));
+            }
+        }
+        let tol = self.tolerance;
+        for (key, v) in [
+            ("tolerance.safety_waits", tol.safety_waits),
+            ("tolerance.sum_of_costs", tol.sum_of_costs),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(key, format!("{v} is not a number ≥ 0"));
+            }
+        }
+        if self.policies.iter().any(|p| p.needs_empirical_table()) {
+            let fixed = (1..=MAX_DERIVED_RANGE).any(|r| {
+                self.policies
+                    .contains(&StudyPolicy::range(RangePolicy::Fixed(r)))
+            });
+            if self.baseline().is_none() || !fixed {
+                return err(
+                    "policies",
+                    format!(
+                        "{ADAPTIVE_EMPIRICAL} chooses among the fixed ranges fixed:1…fixed:{} \
+                         against none: list none and at least one of them",
+                        MAX_DERIVED_RANGE
+                    ),
+                );
             }
         }
         if let Some(map) = &self.map {
@@ -644,6 +804,10 @@ impl Study {
                 .map_or(Config::default().dynamic_share, |m| m.dynamic_share),
             visibility: self.visibility,
             communication: self.communication,
+            change_mode: self.model.change_mode,
+            yield_rule: self.model.yield_rule,
+            area_radius: self.model.area_radius,
+            free_partner_slots: self.model.free_partner_slots,
             ..Config::default()
         }
     }
@@ -725,17 +889,33 @@ impl Study {
                 .is_some_and(|p| p.needs_derived_table())
     }
 
+    /// Whether `key` is a run of the empirical-table policy (needs the stage-2 runs of `none`
+    /// and the fixed ranges).
+    pub fn needs_empirical_table(&self, key: &RunKey) -> bool {
+        key.stage == Stage::Algorithm
+            && self
+                .policies
+                .get(key.policy)
+                .is_some_and(|p| p.needs_empirical_table())
+    }
+
+    /// Whether `key` waits for a table made of other runs (derived or empirical): no shard can
+    /// run it on its own.
+    pub fn needs_table(&self, key: &RunKey) -> bool {
+        self.needs_derived_table(key) || self.needs_empirical_table(key)
+    }
+
     /// The runs of shard `shard` (all runs with `None`). The shards split the canonical list
-    /// without the derived-table runs, which no shard can do on its own (they need all of
-    /// stage 1) and which are left to the merge: shard K of N takes the runs at the positions
-    /// ≡ K − 1 (mod N) of that list.
+    /// without the runs that wait for a table ([`Study::needs_table`]), which no shard can do
+    /// on its own and which are left to the merge: shard K of N takes the runs at the
+    /// positions ≡ K − 1 (mod N) of that list.
     pub fn shard_runs(&self, shard: Option<Shard>) -> Vec<RunKey> {
         let runs = self.runs();
         match shard {
             None => runs,
             Some(s) => runs
                 .into_iter()
-                .filter(|k| !self.needs_derived_table(k))
+                .filter(|k| !self.needs_table(k))
                 .enumerate()
                 .filter(|&(i, _)| s.contains(i))
                 .map(|(_, k)| k)
@@ -756,31 +936,45 @@ impl Study {
         }
     }
 
-    /// The seed of a run ([`run_seed`] of the master seed, ω and sim).
+    /// The seed of a run ([`run_seed`] of the master seed and sim: the same at every ω, stage
+    /// and policy).
     pub fn seed_of(&self, key: &RunKey) -> u64 {
-        run_seed(self.seed, self.omega(key), key.sim)
+        run_seed(self.seed, key.sim)
     }
 
     /// The settings of a run. Stage 1 turns resolution off (policy `none`, which does not
-    /// matter there); stage 2 sets the run's policy, with `derived` as the ρ table of
-    /// `adaptive-derived`.
+    /// matter there); stage 2 sets the run's policy and range rule, with the `tables` of
+    /// `adaptive-derived` and `adaptive-empirical`.
     ///
     /// # Errors
-    /// [`StudyError::NoDerivedTable`] for a derived-table run without `derived`.
-    pub fn config(&self, key: &RunKey, derived: Option<&RangeTable>) -> Result<Config, StudyError> {
+    /// [`StudyError::NoDerivedTable`] or [`StudyError::NoEmpiricalTable`] for a run whose
+    /// table is not in `tables`.
+    pub fn config(&self, key: &RunKey, tables: &Tables) -> Result<Config, StudyError> {
         let mut config = self.base_config(self.omega(key), self.seed_of(key));
         match key.stage {
             Stage::Research => {
                 config.resolution = false;
                 config.policy = RangePolicy::None;
             }
-            Stage::Algorithm => match self.policies[key.policy] {
-                StudyPolicy::Range(p) => config.policy = p,
-                StudyPolicy::AdaptiveDerived => {
-                    config.policy = RangePolicy::Adaptive(OmegaSource::Estimated);
-                    config.range_table = derived.ok_or(StudyError::NoDerivedTable)?.clone();
+            Stage::Algorithm => {
+                let policy = self.policies[key.policy];
+                config.range_rule = policy.rule.unwrap_or(self.range_rule);
+                match policy.kind {
+                    PolicyKind::Range(p) => config.policy = p,
+                    PolicyKind::AdaptiveDerived => {
+                        config.policy = RangePolicy::Adaptive(OmegaSource::Estimated);
+                        config.range_table =
+                            tables.derived.clone().ok_or(StudyError::NoDerivedTable)?;
+                    }
+                    PolicyKind::AdaptiveEmpirical => {
+                        config.policy = RangePolicy::Adaptive(OmegaSource::Estimated);
+                        config.range_table = tables
+                            .empirical
+                            .clone()
+                            .ok_or(StudyError::NoEmpiricalTable)?;
+                    }
                 }
-            },
+            }
         }
         Ok(config)
     }
@@ -792,9 +986,9 @@ impl Study {
     pub fn simulate(
         &self,
         key: &RunKey,
-        derived: Option<&RangeTable>,
+        tables: &Tables,
     ) -> Result<(RunRecord, Timings), SimulateError> {
-        let config = self.config(key, derived)?;
+        let config = self.config(key, tables)?;
         let scenario = self.scenario(key, &config)?;
         let outcome = Simulation::new(&config, scenario)?.run();
         let steps = (key.stage == Stage::Research).then(|| StepSeries {
@@ -950,10 +1144,13 @@ impl Study {
             sims,
             seed,
             theta,
+            range_rule,
+            tolerance,
             policies,
             map,
             visibility,
             communication,
+            model,
         } = other;
         self.width == *width
             && self.height == *height
@@ -965,6 +1162,9 @@ impl Study {
             && self.sims == *sims
             && self.seed == *seed
             && same_rate(self.theta, *theta)
+            && self.range_rule == *range_rule
+            && same_rate(self.tolerance.safety_waits, tolerance.safety_waits)
+            && same_rate(self.tolerance.sum_of_costs, tolerance.sum_of_costs)
             && self.policies == *policies
             && match (&self.map, map) {
                 (None, None) => true,
@@ -973,14 +1173,22 @@ impl Study {
             }
             && self.visibility == *visibility
             && self.communication == *communication
+            && self.model == *model
     }
 
     /// The index of the `none` policy (the baseline of the reduction factors), if studied.
     pub fn baseline(&self) -> Option<usize> {
-        self.policies
-            .iter()
-            .position(|&p| p == StudyPolicy::Range(RangePolicy::None))
+        self.policies.iter().position(|p| p.is_baseline())
     }
+}
+
+/// The ρ tables made of other runs, for the policies that wait for them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tables {
+    /// The table derived from stage 1 ([`Stage1::table`]), for `adaptive-derived`.
+    pub derived: Option<RangeTable>,
+    /// The empirical table ([`empirical_table`]), for `adaptive-empirical`.
+    pub empirical: Option<RangeTable>,
 }
 
 /// Why a run could not be simulated.
@@ -1023,76 +1231,9 @@ pub struct RunRecord {
     pub steps: Option<StepSeries>,
 }
 
-/// Two-sided 95 % quantile of Student's t distribution with `df` degrees of freedom
-/// (exact to 4 decimals up to 30, a Cornish–Fisher expansion above; `df` = 0 gives ∞).
-pub fn t_quantile_95(df: u64) -> f64 {
-    const TABLE: [f64; 30] = [
-        12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281, 2.2010,
-        2.1788, 2.1604, 2.1448, 2.1314, 2.1199, 2.1098, 2.1009, 2.0930, 2.0860, 2.0796, 2.0739,
-        2.0687, 2.0639, 2.0595, 2.0555, 2.0518, 2.0484, 2.0452, 2.0423,
-    ];
-    match df {
-        0 => f64::INFINITY,
-        1..=30 => TABLE[df as usize - 1],
-        _ => {
-            let z = 1.959_963_984_540_054_f64;
-            let v = df as f64;
-            let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
-            z + (z3 + z) / (4.0 * v)
-                + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
-                + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
-        }
-    }
-}
-
-/// A sample mean with its 95 % confidence interval, t-based: mean ± t(0.975, n − 1) · s/√n,
-/// s the sample standard deviation (n − 1 in the denominator).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interval {
-    /// Sample size n.
-    pub n: usize,
-    /// The mean (`None` for n = 0).
-    pub mean: Option<f64>,
-    /// The half-width of the 95 % interval (`None` for n < 2).
-    pub half_width: Option<f64>,
-}
-
-impl Interval {
-    /// The mean and interval of `values`.
-    pub fn of(values: &[f64]) -> Interval {
-        let n = values.len();
-        if n == 0 {
-            return Interval {
-                n,
-                mean: None,
-                half_width: None,
-            };
-        }
-        let mean = values.iter().sum::<f64>() / n as f64;
-        let half_width = (n >= 2).then(|| {
-            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-            t_quantile_95(n as u64 - 1) * (var / n as f64).sqrt()
-        });
-        Interval {
-            n,
-            mean: Some(mean),
-            half_width,
-        }
-    }
-
-    /// The lower end of the interval.
-    pub fn low(&self) -> Option<f64> {
-        Some(self.mean? - self.half_width?)
-    }
-
-    /// The upper end of the interval.
-    pub fn high(&self) -> Option<f64> {
-        Some(self.mean? + self.half_width?)
-    }
-}
-
 /// The realised share of stage 1's predictions at one rate: per rank r = 1…[`RANKS`], the
-/// predictions summed over the rate's runs and how many of them happened.
+/// predictions summed over the rate's runs (each counted once, at its first sighting), how
+/// many of them happened, and the 95 % interval of the share over the simulations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RankShares {
     /// ω.
@@ -1101,9 +1242,44 @@ pub struct RankShares {
     pub predicted: [u64; RANKS],
     /// Σ of those that happened.
     pub realized: [u64; RANKS],
+    /// The percentile bootstrap 95 % interval of p_r, the simulations resampled (`None` with
+    /// no prediction at r).
+    pub bounds: [Option<Bounds>; RANKS],
 }
 
 impl RankShares {
+    /// The shares of the runs `per_sim` (one run per simulation) at rate ω, the bootstrap
+    /// seeded by `seed`.
+    pub fn of<'a>(
+        omega: f64,
+        per_sim: impl IntoIterator<Item = &'a RunMetrics>,
+        seed: u64,
+    ) -> Self {
+        let runs: Vec<&RunMetrics> = per_sim.into_iter().collect();
+        let mut shares = RankShares {
+            omega,
+            predicted: [0; RANKS],
+            realized: [0; RANKS],
+            bounds: [None; RANKS],
+        };
+        for r in &runs {
+            for i in 0..RANKS {
+                shares.predicted[i] += r.rank_predicted[i];
+                shares.realized[i] += r.rank_realized[i];
+            }
+        }
+        for i in 0..RANKS {
+            let units: Vec<(f64, f64)> = runs
+                .iter()
+                .map(|r| (r.rank_realized[i] as f64, r.rank_predicted[i] as f64))
+                .collect();
+            if shares.predicted[i] > 0 {
+                shares.bounds[i] = bootstrap_ratio(&units, BOOTSTRAP_RESAMPLES, seed);
+            }
+        }
+        shares
+    }
+
     /// p_r(ω) = Σ realised / Σ predicted at rank r (1-based), `None` with no prediction at r
     /// (or r outside 1…[`RANKS`]).
     pub fn share(&self, rank: usize) -> Option<f64> {
@@ -1113,61 +1289,80 @@ impl RankShares {
         let (p, r) = (self.predicted[rank - 1], self.realized[rank - 1]);
         (p > 0).then(|| r as f64 / p as f64)
     }
+
+    /// The lower end of p_r's 95 % interval (`None` with no prediction at r).
+    pub fn low(&self, rank: usize) -> Option<f64> {
+        self.bounds.get(rank.checked_sub(1)?)?.map(|b| b.low)
+    }
+
+    /// The upper end of p_r's 95 % interval.
+    pub fn high(&self, rank: usize) -> Option<f64> {
+        self.bounds.get(rank.checked_sub(1)?)?.map(|b| b.high)
+    }
 }
 
 /// How a derived ρ came about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DerivedBy {
-    /// The largest rank r ≤ 5 with p_r ≥ θ.
+    /// The largest r ≤ 5 whose ranks 1…r all have the lower bound of p_j ≥ θ.
     Threshold,
-    /// No rank had p_r ≥ θ: the floor ρ = 1 (the nearest collision is always resolved).
+    /// Rank 1 already fails: the floor ρ = 1 (the nearest collision is always resolved).
     Floor,
     /// No prediction at any rank (no collision seen): ρ = 5, resolve all.
     NoPredictions,
+    /// Lowered to the ρ of a smaller ω: a faster-changing map never earns a longer range.
+    Monotone,
 }
 
 impl DerivedBy {
-    /// A short name for tables: `threshold`, `floor` or `no-predictions`.
+    /// A short name for tables: `threshold`, `floor`, `no-predictions` or `monotone`.
     pub fn name(self) -> &'static str {
         match self {
             DerivedBy::Threshold => "threshold",
             DerivedBy::Floor => "floor",
             DerivedBy::NoPredictions => "no-predictions",
+            DerivedBy::Monotone => "monotone",
         }
     }
 }
 
-/// The derived-table rule: ρ(ω) = the largest r in 1…[`MAX_DERIVED_RANGE`] with
-/// p_r(ω) ≥ θ; ranks without predictions are skipped; 1 if no rank qualifies (the nearest
-/// collision is always resolved); [`MAX_DERIVED_RANGE`] if there is no prediction at all
-/// (nothing says far collisions vanish, so nothing is left out: the paper's value at ω = 0).
+/// The derived-table rule at one rate: ρ(ω) = the largest r in 1…[`MAX_DERIVED_RANGE`] such
+/// that for every rank j ≤ r the lower end of the 95 % interval of p_j(ω) is ≥ θ (ρ = r
+/// resolves ranks 1…r, so all of them must be likely to come true); ranks without predictions
+/// pass; 1 if rank 1 fails (the nearest collision is always resolved);
+/// [`MAX_DERIVED_RANGE`] if there is no prediction at all (nothing says far collisions vanish,
+/// so nothing is left out: the paper's value at ω = 0). [`Stage1::from_records`] then makes
+/// the rates' values non-increasing in ω ([`DerivedBy::Monotone`]).
 pub fn derive_range(shares: &RankShares, theta: f64) -> (u32, DerivedBy) {
     let max = MAX_DERIVED_RANGE as usize;
     if (1..=max).all(|r| shares.share(r).is_none()) {
         return (MAX_DERIVED_RANGE, DerivedBy::NoPredictions);
     }
-    match (1..=max)
-        .rev()
-        .find(|&r| shares.share(r).is_some_and(|p| p >= theta))
-    {
-        Some(r) => (r as u32, DerivedBy::Threshold),
-        None => (1, DerivedBy::Floor),
-    }
-}
-
-/// A stricter reading of the rule, for comparison: the largest r ≤ [`MAX_DERIVED_RANGE`] such
-/// that every rank 1…r has p ≥ θ (ranks without predictions pass); 1 if rank 1 fails. Equal to
-/// [`derive_range`] when p_r falls with r; smaller when a far rank comes true more often than
-/// a near one.
-pub fn derive_range_prefix(shares: &RankShares, theta: f64) -> u32 {
-    let mut rho = 1;
-    for r in 1..=MAX_DERIVED_RANGE as usize {
-        if shares.share(r).is_some_and(|p| p < theta) {
+    let mut rho = 0;
+    for r in 1..=max {
+        if shares.share(r).is_some() && shares.low(r).is_none_or(|low| low < theta) {
             break;
         }
         rho = r as u32;
     }
-    rho
+    if rho == 0 {
+        (1, DerivedBy::Floor)
+    } else {
+        (rho, DerivedBy::Threshold)
+    }
+}
+
+/// The first rule of the model, for comparison: the largest r ≤ [`MAX_DERIVED_RANGE`] with the
+/// point share p_r ≥ θ, ranks below r not looked at; 1 if none, 5 without predictions.
+pub fn derive_range_first_rule(shares: &RankShares, theta: f64) -> u32 {
+    let max = MAX_DERIVED_RANGE as usize;
+    if (1..=max).all(|r| shares.share(r).is_none()) {
+        return MAX_DERIVED_RANGE;
+    }
+    (1..=max)
+        .rev()
+        .find(|&r| shares.share(r).is_some_and(|p| p >= theta))
+        .map_or(1, |r| r as u32)
 }
 
 /// The derived ρ table as upper bounds: the bound of ω_i is the midpoint between ω_i and
@@ -1274,18 +1469,14 @@ impl Stage1 {
                     repeated: Interval::of(&repeated),
                 });
             }
-            let mut shares = RankShares {
-                omega,
-                predicted: [0; RANKS],
-                realized: [0; RANKS],
-            };
-            for r in runs {
-                for i in 0..RANKS {
-                    shares.predicted[i] += r.metrics.rank_predicted[i];
-                    shares.realized[i] += r.metrics.rank_realized[i];
+            let shares = RankShares::of(omega, runs.iter().map(|r| &r.metrics), study.seed);
+            let (mut rho, mut by) = derive_range(&shares, study.theta);
+            if let Some(last) = derived.last() {
+                let last: &DerivedRow = last;
+                if rho > last.rho {
+                    (rho, by) = (last.rho, DerivedBy::Monotone);
                 }
             }
-            let (rho, by) = derive_range(&shares, study.theta);
             derived.push(DerivedRow {
                 omega,
                 shares,
@@ -1396,10 +1587,12 @@ pub struct Stage2Row {
     /// Surprises: moves refused by an obstacle the robot did not know of (0 with global
     /// knowledge; not among [`STAGE2_METRICS`], so that `stage2.csv` keeps its columns).
     pub surprises: Interval,
+    /// Slots overdrawn per run (0 under the range rule `both`).
+    pub overdrawn: Interval,
 }
 
 /// The metric columns of [`Stage2Row`], in the order of `stage2.csv`.
-pub const STAGE2_METRICS: [&str; 12] = [
+pub const STAGE2_METRICS: [&str; 13] = [
     "cs",
     "cf",
     "collisions_found",
@@ -1412,6 +1605,7 @@ pub const STAGE2_METRICS: [&str; 12] = [
     "makespan",
     "sum_of_path_lengths",
     "sum_of_costs",
+    "overdrawn",
 ];
 
 impl Stage2Row {
@@ -1431,6 +1625,7 @@ impl Stage2Row {
             "sum_of_path_lengths" => &self.sum_of_path_lengths,
             "sum_of_costs" => &self.sum_of_costs,
             "surprises" => &self.surprises,
+            "overdrawn" => &self.overdrawn,
             _ => return None,
         })
     }
@@ -1454,32 +1649,34 @@ impl Stage2Row {
             if runs.is_empty() {
                 continue;
             }
-            let of = |f: &dyn Fn(&RunMetrics) -> f64| {
-                Interval::of(&runs.iter().map(|m| f(m)).collect::<Vec<_>>())
+            let of = |name: &str| {
+                Interval::of(
+                    &runs
+                        .iter()
+                        .filter_map(|m| run_metric(m, name))
+                        .collect::<Vec<_>>(),
+                )
             };
-            let makespans: Vec<f64> = runs
-                .iter()
-                .filter_map(|m| m.makespan.map(f64::from))
-                .collect();
             let (rate, policy) = (i / np, i % np);
             rows.push(Stage2Row {
                 rate,
                 omega: study.rates[rate],
                 policy,
                 runs: runs.len(),
-                cs: of(&|m| m.cs as f64),
-                cf: of(&|m| m.cf as f64),
-                collisions_found: of(&|m| m.collisions_found as f64),
-                collisions_unresolved: of(&|m| m.collisions_unresolved as f64),
-                failed_resolutions: of(&|m| m.failed_resolutions as f64),
-                replans: of(&|m| m.replans as f64),
-                safety_waits: of(&|m| m.safety_waits as f64),
-                executed_collisions: of(&|m| m.executed_collisions as f64),
-                arrival_rate: of(&|m| f64::from(m.arrived) / f64::from(m.robots.max(1))),
-                makespan: Interval::of(&makespans),
-                sum_of_path_lengths: of(&|m| m.sum_of_path_lengths as f64),
-                sum_of_costs: of(&|m| m.sum_of_costs as f64),
-                surprises: of(&|m| m.surprises as f64),
+                cs: of("cs"),
+                cf: of("cf"),
+                collisions_found: of("collisions_found"),
+                collisions_unresolved: of("collisions_unresolved"),
+                failed_resolutions: of("failed_resolutions"),
+                replans: of("replans"),
+                safety_waits: of("safety_waits"),
+                executed_collisions: of("executed_collisions"),
+                arrival_rate: of("arrival_rate"),
+                makespan: of("makespan"),
+                sum_of_path_lengths: of("sum_of_path_lengths"),
+                sum_of_costs: of("sum_of_costs"),
+                surprises: of("surprises"),
+                overdrawn: of("overdrawn"),
             });
         }
         rows
@@ -1596,30 +1793,28 @@ mod tests {
     #[test]
     fn seeds_are_stable_and_distinct() {
         // Pinned: a change of the derivation changes every published result.
-        assert_eq!(run_seed(1, 5.0, 0), run_seed(1, 5.0, 0));
-        const PINNED: u64 = 0xb18a_02f4_6d8d_86c3;
-        let pinned = run_seed(1, 0.0, 0);
-        assert_eq!(pinned, run_seed(1, -0.0, 0));
-        assert_eq!(pinned, PINNED);
+        const PINNED: u64 = 0x5e41_ab08_7439_611e; // splitmix64(splitmix64(1) ^ 0)
+        assert_eq!(run_seed(1, 0), PINNED);
         let mut seen = std::collections::HashSet::new();
         for master in [0, 1, 2] {
-            for &w in &PAPER_RATES {
-                for sim in 0..50 {
-                    assert!(seen.insert(run_seed(master, w, sim)), "{master} {w} {sim}");
-                }
+            for sim in 0..500 {
+                assert!(seen.insert(run_seed(master, sim)), "{master} {sim}");
             }
         }
-        // Independent of stage and policy.
+        // Common random numbers: the same seed for a simulation at every ω, in both stages
+        // and under every policy.
         let s = small();
         let runs = s.runs();
-        let stage1 = runs[0];
-        let same_sim = runs
-            .iter()
-            .filter(|k| k.rate == stage1.rate && k.sim == stage1.sim)
-            .map(|k| s.seed_of(k))
-            .collect::<Vec<_>>();
-        assert_eq!(same_sim.len(), 1 + s.policies.len());
-        assert!(same_sim.iter().all(|&x| x == same_sim[0]));
+        for sim in 0..s.sims {
+            let seeds: std::collections::BTreeSet<u64> = runs
+                .iter()
+                .filter(|k| k.sim == sim)
+                .map(|k| s.seed_of(k))
+                .collect();
+            assert_eq!(seeds.len(), 1, "sim {sim}: {seeds:?}");
+        }
+        let of_sim = |sim| s.seed_of(runs.iter().find(|k| k.sim == sim).unwrap());
+        assert_ne!(of_sim(0), of_sim(1));
     }
 
     #[test]
@@ -1634,7 +1829,7 @@ mod tests {
     fn run_list_is_canonical_and_shards_partition_it() {
         let s = small();
         let runs = s.runs();
-        assert_eq!(runs.len(), 3 * 2 + 3 * 9 * 2);
+        assert_eq!(runs.len(), 3 * 2 + 3 * 12 * 2);
         assert!(
             runs.windows(2).all(|w| w[0] < w[1]),
             "sorted, no duplicates"
@@ -1647,7 +1842,7 @@ mod tests {
             let expected: Vec<RunKey> = runs
                 .iter()
                 .copied()
-                .filter(|k| !s.needs_derived_table(k))
+                .filter(|k| !s.needs_derived_table(k) && !s.needs_empirical_table(k))
                 .collect();
             assert_eq!(all, expected, "{n} shards");
             let sizes: Vec<usize> = (1..=n)
@@ -1679,12 +1874,140 @@ mod tests {
             "adaptive-derived",
             "window:5",
             "window:adaptive",
+            "adaptive-empirical",
+            "fixed:1@either",
+            "adaptive-derived@both",
+            "window:5@either",
         ] {
             assert_eq!(s.parse::<StudyPolicy>().unwrap().to_string(), s);
         }
         let e = "lazy".parse::<StudyPolicy>().unwrap_err().to_string();
         assert!(e.contains("adaptive-derived"), "{e}");
         assert!("fixed:0".parse::<StudyPolicy>().is_err());
+        assert!("fixed:1@any".parse::<StudyPolicy>().is_err());
+        let p: StudyPolicy = "fixed:1@either".parse().unwrap();
+        assert_eq!(p.rule, Some(RangeRule::Either));
+        assert_eq!(p.label(), "fixed ρ = 1, rule either");
+    }
+
+    #[test]
+    fn a_policy_runs_under_its_own_rule_or_the_studys() {
+        let s = Study {
+            policies: vec![
+                "none".parse().unwrap(),
+                "fixed:1".parse().unwrap(),
+                "fixed:1@either".parse().unwrap(),
+            ],
+            range_rule: RangeRule::Both,
+            ..small()
+        };
+        let rule_of = |policy| {
+            let key = RunKey {
+                stage: Stage::Algorithm,
+                rate: 0,
+                policy,
+                sim: 0,
+            };
+            s.config(&key, &Tables::default()).unwrap().range_rule
+        };
+        assert_eq!(
+            [rule_of(0), rule_of(1), rule_of(2)],
+            [RangeRule::Both, RangeRule::Both, RangeRule::Either]
+        );
+        let either = Study {
+            range_rule: RangeRule::Either,
+            ..s.clone()
+        };
+        let key = RunKey {
+            stage: Stage::Algorithm,
+            rate: 0,
+            policy: 1,
+            sim: 0,
+        };
+        assert_eq!(
+            either.config(&key, &Tables::default()).unwrap().range_rule,
+            RangeRule::Either
+        );
+        assert!(!s.same_as(&either));
+        // The empirical table needs none and a fixed range.
+        let lone = Study {
+            policies: vec!["adaptive-empirical".parse().unwrap()],
+            ..small()
+        };
+        assert!(lone.validate().is_err());
+    }
+
+    #[test]
+    fn the_empirical_table_takes_the_smallest_range_within_the_tolerance() {
+        // none, fixed:1, fixed:2 at two rates; per sim the safety waits and sum of costs.
+        let s = Study {
+            rates: vec![0.0, 10.0],
+            sims: 4,
+            policies: vec![
+                "none".parse().unwrap(),
+                "fixed:1".parse().unwrap(),
+                "fixed:2".parse().unwrap(),
+            ],
+            tolerance: Tolerance {
+                safety_waits: 1.0,
+                sum_of_costs: 0.5,
+            },
+            ..small()
+        };
+        // (rate, policy) → (safety waits, sum of costs) in every simulation.
+        let price = |rate: usize, policy: usize| match (rate, policy) {
+            (_, 0) => (0, 1000),
+            (0, 1) => (1, 1004), // within: +1 wait, +0.4 %
+            (0, 2) => (0, 1000),
+            (1, 1) => (3, 1000), // +3 waits: out
+            (1, 2) => (0, 1010), // +1 %: out
+            _ => unreachable!(),
+        };
+        let mut records = Vec::new();
+        for rate in 0..2 {
+            for policy in 0..3 {
+                for sim in 0..4 {
+                    let (waits, cost) = price(rate, policy);
+                    let key = RunKey {
+                        stage: Stage::Algorithm,
+                        rate,
+                        policy,
+                        sim,
+                    };
+                    let metrics = RunMetrics {
+                        safety_waits: waits,
+                        sum_of_costs: cost,
+                        ..RunMetrics::default()
+                    };
+                    let record = RunRecord {
+                        stage: 2,
+                        policy: Some(s.policies[policy].to_string()),
+                        omega: s.rates[rate],
+                        sim,
+                        seed: s.seed_of(&key),
+                        metrics,
+                        steps: None,
+                    };
+                    records.push((key, record));
+                }
+            }
+        }
+        let paired = PairedRuns::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+        let e = empirical_table(&s, &paired).unwrap();
+        let chosen: Vec<(u32, bool)> = e.rows.iter().map(|r| (r.rho, r.within)).collect();
+        assert_eq!(chosen, [(1, true), (2, false)]);
+        assert_eq!(e.table.rows(), &[(5.0, 1), (100.0, 2)]);
+        let c = &e.rows[1].candidates[1];
+        assert_eq!((c.rho, c.sum_of_costs.mean), (2, Some(1.0)));
+        // A tighter tolerance moves ω = 0 to ρ = 2.
+        let strict = Study {
+            tolerance: Tolerance {
+                safety_waits: 0.5,
+                sum_of_costs: 0.5,
+            },
+            ..s.clone()
+        };
+        assert_eq!(empirical_table(&strict, &paired).unwrap().rows[0].rho, 2);
     }
 
     #[test]
@@ -1717,33 +2040,50 @@ mod tests {
         assert_eq!(flat.half_width, Some(0.0));
     }
 
+    /// Shares at one rate from `sims` simulations that each predicted and realised, rank by
+    /// rank, what `pairs` says (so the bootstrap over the simulations has no spread).
+    fn shares_over(sims: usize, pairs: &[(u64, u64)]) -> RankShares {
+        let runs: Vec<RunMetrics> = (0..sims)
+            .map(|_| {
+                let mut m = RunMetrics::default();
+                for (i, &(p, r)) in pairs.iter().enumerate() {
+                    m.rank_predicted[i] = p;
+                    m.rank_realized[i] = r;
+                }
+                m
+            })
+            .collect();
+        RankShares::of(1.0, &runs, 7)
+    }
+
     fn shares(pairs: &[(u64, u64)]) -> RankShares {
-        let mut s = RankShares {
-            omega: 1.0,
-            predicted: [0; RANKS],
-            realized: [0; RANKS],
-        };
-        for (i, &(p, r)) in pairs.iter().enumerate() {
-            s.predicted[i] = p;
-            s.realized[i] = r;
-        }
-        s
+        shares_over(10, pairs)
     }
 
     #[test]
-    fn derived_rule() {
-        // Largest r with p_r ≥ θ.
+    fn derived_rule_needs_every_rank_up_to_rho() {
+        // The largest r such that every rank j ≤ r has p_j ≥ θ (here each p_j is the same in
+        // every simulation, so its lower bound is p_j itself).
         let s = shares(&[(10, 9), (10, 6), (10, 4), (10, 1)]);
         assert_eq!(derive_range(&s, 0.5), (2, DerivedBy::Threshold));
         assert_eq!(derive_range(&s, 0.4), (3, DerivedBy::Threshold));
-        // θ is inclusive.
-        assert_eq!(derive_range(&s, 0.6), (2, DerivedBy::Threshold));
-        // Not necessarily a prefix: the largest qualifying rank counts.
+        assert_eq!(
+            derive_range(&s, 0.6),
+            (2, DerivedBy::Threshold),
+            "θ is inclusive"
+        );
+        // A far rank that comes true more often than a near one does not count: ρ = 2 would
+        // resolve rank 1 too, which rarely comes true.
         let s = shares(&[(10, 4), (10, 6)]);
-        assert_eq!(derive_range(&s, 0.5), (2, DerivedBy::Threshold));
-        // None qualifies: floor 1.
-        let s = shares(&[(10, 1), (10, 0)]);
         assert_eq!(derive_range(&s, 0.5), (1, DerivedBy::Floor));
+        assert_eq!(
+            derive_range_first_rule(&s, 0.5),
+            2,
+            "the first rule looked at rank 2 alone"
+        );
+        let s = shares(&[(10, 9), (10, 4), (10, 6)]);
+        assert_eq!(derive_range(&s, 0.5).0, 1);
+        assert_eq!(derive_range_first_rule(&s, 0.5), 3);
         // No predictions at all: 5.
         assert_eq!(
             derive_range(&shares(&[]), 0.5),
@@ -1752,20 +2092,82 @@ mod tests {
         // Capped at 5 even when ranks 6–8 qualify.
         let s = shares(&[(1, 1); 8]);
         assert_eq!(derive_range(&s, 1.0), (5, DerivedBy::Threshold));
-        // Ranks without predictions are skipped.
+        // Ranks without predictions pass.
         let s = shares(&[(10, 10), (0, 0)]);
-        assert_eq!(derive_range(&s, 0.5), (1, DerivedBy::Threshold));
+        assert_eq!(derive_range(&s, 0.5), (5, DerivedBy::Threshold));
     }
 
     #[test]
-    fn prefix_rule_stops_at_the_first_failing_rank() {
-        let s = shares(&[(10, 9), (10, 4), (10, 6)]);
-        assert_eq!(derive_range_prefix(&s, 0.5), 1);
-        assert_eq!(derive_range(&s, 0.5).0, 3);
-        let s = shares(&[(10, 9), (10, 8), (10, 1)]);
-        assert_eq!(derive_range_prefix(&s, 0.5), 2);
-        assert_eq!(derive_range_prefix(&shares(&[]), 0.5), 5);
-        assert_eq!(derive_range_prefix(&shares(&[(10, 1)]), 0.5), 1);
+    fn derived_rule_reads_the_lower_bound_over_simulations() {
+        // p_1 = 0.6 pooled, but the simulations disagree (one realises all, one none): the
+        // lower end of its interval is below θ = 0.5, so even rank 1 does not qualify.
+        let runs: Vec<RunMetrics> = [(10, 10), (10, 2), (10, 0), (10, 10)]
+            .iter()
+            .map(|&(p, r)| {
+                let mut m = RunMetrics::default();
+                m.rank_predicted[0] = p;
+                m.rank_realized[0] = r;
+                m
+            })
+            .collect();
+        let s = RankShares::of(1.0, &runs, 7);
+        assert_eq!(s.share(1), Some(0.55));
+        assert!(s.low(1).unwrap() < 0.5 && s.high(1).unwrap() > 0.55);
+        assert_eq!(derive_range(&s, 0.5), (1, DerivedBy::Floor));
+        assert_eq!(derive_range_first_rule(&s, 0.5), 1);
+        // The same shares with no spread qualify.
+        assert_eq!(
+            derive_range(&shares(&[(10, 6)]), 0.5),
+            (5, DerivedBy::Threshold)
+        );
+    }
+
+    #[test]
+    fn derived_table_never_grows_with_omega() {
+        // Stage-1 records whose shares rise again at a high rate: the derived ρ stays at the
+        // lower value of the rate before (monotone).
+        let s = Study {
+            rates: vec![0.0, 5.0, 30.0],
+            sims: 3,
+            ..small()
+        };
+        let p_at = [(10, 9), (10, 2), (10, 9)];
+        let mut records = Vec::new();
+        for (rate, &(p, r)) in p_at.iter().enumerate() {
+            for sim in 0..3 {
+                let mut m = RunMetrics::default();
+                for k in 0..RANKS {
+                    m.rank_predicted[k] = p;
+                    m.rank_realized[k] = r;
+                }
+                let key = RunKey {
+                    stage: Stage::Research,
+                    rate,
+                    policy: 0,
+                    sim,
+                };
+                let record = RunRecord {
+                    stage: 1,
+                    policy: None,
+                    omega: s.rates[rate],
+                    sim,
+                    seed: s.seed_of(&key),
+                    metrics: m,
+                    steps: None,
+                };
+                records.push((key, record));
+            }
+        }
+        let stage1 = Stage1::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+        let rhos: Vec<(u32, DerivedBy)> = stage1.derived.iter().map(|d| (d.rho, d.by)).collect();
+        assert_eq!(
+            rhos,
+            [
+                (5, DerivedBy::Threshold),
+                (1, DerivedBy::Floor),
+                (1, DerivedBy::Monotone)
+            ]
+        );
     }
 
     #[test]
@@ -1881,7 +2283,8 @@ mod tests {
             }),
             "robots"
         );
-        let twice = vec![StudyPolicy::AdaptiveDerived, StudyPolicy::AdaptiveDerived];
+        let derived = StudyPolicy::of(PolicyKind::AdaptiveDerived);
+        let twice = vec![derived, derived];
         assert_eq!(
             key(Study {
                 policies: twice,
@@ -1894,34 +2297,54 @@ mod tests {
     #[test]
     fn records_round_trip_and_aggregate() {
         let s = Study { sims: 3, ..small() };
-        let mut records = Vec::new();
-        let mut table = None;
-        for key in s.runs() {
-            if key.stage == Stage::Algorithm && table.is_none() {
+        let mut records: Vec<(RunKey, RunRecord)> = Vec::new();
+        let mut tables = Tables::default();
+        // In the order the command runs them: stage 1; stage 2 but the empirical table's
+        // runs, which need the fixed ranges' runs first.
+        let (later, first): (Vec<RunKey>, Vec<RunKey>) = s
+            .runs()
+            .into_iter()
+            .partition(|k| s.needs_empirical_table(k));
+        for key in first.into_iter().chain(later) {
+            if key.stage == Stage::Algorithm && tables.derived.is_none() {
                 let stage1 = Stage1::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
-                table = Some(stage1.table);
+                tables.derived = Some(stage1.table);
             }
             if s.needs_derived_table(&key) {
                 assert!(matches!(
-                    s.simulate(&key, None),
+                    s.simulate(&key, &Tables::default()),
                     Err(SimulateError::Study(StudyError::NoDerivedTable))
                 ));
             }
-            let (record, _) = s.simulate(&key, table.as_ref()).unwrap();
+            if s.needs_empirical_table(&key) {
+                assert!(
+                    matches!(
+                        s.simulate(&key, &tables),
+                        Err(SimulateError::Study(StudyError::NoEmpiricalTable))
+                    ) || tables.empirical.is_some()
+                );
+                if tables.empirical.is_none() {
+                    let paired = PairedRuns::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
+                    tables.empirical = Some(empirical_table(&s, &paired).unwrap().table);
+                }
+            }
+            let (record, _) = s.simulate(&key, &tables).unwrap();
             let text = serde_json::to_string(&record).unwrap();
             let back: RunRecord = serde_json::from_str(&text).unwrap();
             assert_eq!(s.key_of(&back).unwrap(), key);
             if key.stage == Stage::Algorithm {
                 assert_eq!(back.metrics.executed_collisions, 0);
+                assert_eq!(back.metrics.overdrawn, 0, "the rule both never overdraws");
             }
             records.push((key, back));
         }
+        records.sort_by_key(|(k, _)| *k);
         let stage1 = Stage1::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
         assert_eq!(stage1.steps.len(), 3 * 25);
         assert_eq!(stage1.derived.len(), 3);
         assert!(stage1.derived.iter().all(|d| (1..=5).contains(&d.rho)));
         let rows = Stage2Row::from_records(&s, records.iter().map(|(k, r)| (*k, r)));
-        assert_eq!(rows.len(), 3 * 9);
+        assert_eq!(rows.len(), 3 * s.policies.len());
         // The aggregate is the mean of the records.
         let (k0, _) = records
             .iter()
@@ -2004,13 +2427,15 @@ mod tests {
         s.validate().unwrap();
         let runs = s.runs();
         let key = runs[1]; // stage 1, first rate, sim 1: rows 4…7
-        let config = s.config(&key, None).unwrap();
+        let config = s.config(&key, &Tables::default()).unwrap();
         assert_eq!(config.dynamic_share, 50.0);
         let scenario = s.scenario(&key, &config).unwrap();
         assert_eq!(scenario.grid, map.data.as_ref().unwrap().grid);
         assert_eq!(scenario.dynamic.len(), 6, "half of the 12 obstacles");
         assert_eq!(scenario.starts, [4, 5, 6, 7]);
-        let (record, _) = s.simulate(&runs[runs.len() - 1], None).unwrap();
+        let (record, _) = s
+            .simulate(&runs[runs.len() - 1], &Tables::default())
+            .unwrap();
         assert_eq!(record.metrics.executed_collisions, 0);
         assert_eq!(s.key_of(&record).unwrap(), runs[runs.len() - 1]);
         // Too many robots for the scenario's rows.
@@ -2039,7 +2464,7 @@ mod tests {
         let mut back: Study = serde_json::from_str(&json).unwrap();
         assert!(back.same_as(&s));
         let key = back.runs()[0];
-        let config = back.config(&key, None).unwrap();
+        let config = back.config(&key, &Tables::default()).unwrap();
         assert!(matches!(
             back.scenario(&key, &config),
             Err(SimulateError::Study(StudyError::MapNotLoaded(_)))

@@ -29,6 +29,11 @@ pub struct StepMetrics {
     pub cs: u32,
     /// cf: calls of the collision search function.
     pub cf: u32,
+    /// Slots overdrawn by this step's resolutions: a robot party to a resolution that already
+    /// held ρ resolutions at or before its time (possible only under the range rule
+    /// `either`; always 0 under `both`, the paper's).
+    #[serde(default)]
+    pub overdrawn: u32,
     /// Robots that replanned because their path was blocked.
     pub replans: u32,
     /// Robots with no path to their target (waiting and retrying).
@@ -71,6 +76,9 @@ pub struct RunMetrics {
     pub space_time_replans: u64,
     /// Calls of the avoidance function that found no resolution.
     pub failed_resolutions: u64,
+    /// Σ slots overdrawn (see [`StepMetrics::overdrawn`]; 0 under the range rule `both`).
+    #[serde(default)]
+    pub overdrawn: u64,
     /// Σ replans because a path was blocked.
     pub replans: u64,
     /// Σ robot-steps with no path to the target.
@@ -96,8 +104,8 @@ pub struct RunMetrics {
     pub sum_of_costs: u64,
     /// Robots not on their target at the end.
     pub not_arrived: Vec<u32>,
-    /// Stage 1: predictions of collisions at rank r = 1… (index r − 1), counted once per step
-    /// and robot that predicted them.
+    /// Stage 1: predictions of collisions at rank r = 1… (index r − 1) on a robot's path,
+    /// each counted once, at the step it was first seen (one trial per prediction and robot).
     pub rank_predicted: [u64; RANKS],
     /// Stage 1: of those, the ones that happened in the executed motion when their time came.
     pub rank_realized: [u64; RANKS],
@@ -116,6 +124,7 @@ impl RunMetrics {
         self.steps += 1;
         self.cs += u64::from(s.cs);
         self.cf += u64::from(s.cf);
+        self.overdrawn += u64::from(s.overdrawn);
         self.collisions_found += u64::from(s.collisions_found);
         self.collisions_repeated += u64::from(s.collisions_repeated);
         self.collisions_unresolved += u64::from(s.collisions_unresolved);

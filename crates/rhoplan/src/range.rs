@@ -55,6 +55,57 @@ impl Default for RangePolicy {
     }
 }
 
+/// Which horizons a collision must lie within to be resolved: each robot k holds at most ρ
+/// resolutions (its horizon h_k is the time of its ρ-th nearest collision, kept resolutions
+/// counted), and a resolution involves two robots.
+///
+/// Written `both` (the default, the paper's "no more than ρ resolved collisions" per robot)
+/// or `either` (the looser reading, for comparison).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RangeRule {
+    /// A collision of robots k and j is resolved when it lies within the range of BOTH: the
+    /// resolution takes a slot of each, so no robot ever holds more than ρ. Where one robot's
+    /// nearest collision is out of its partner's range, it waits its turn.
+    #[default]
+    Both,
+    /// A collision is resolved when it lies within the range of EITHER robot; the partner's
+    /// slot is then overdrawn (it may be party to more than ρ resolutions). The first reading
+    /// of the range, kept to measure what the rule changes.
+    Either,
+}
+
+impl RangeRule {
+    /// Both rules, in the order of the docs.
+    pub const ALL: [RangeRule; 2] = [RangeRule::Both, RangeRule::Either];
+
+    /// `both` or `either`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RangeRule::Both => "both",
+            RangeRule::Either => "either",
+        }
+    }
+}
+
+impl fmt::Display for RangeRule {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for RangeRule {
+    type Err = RangeError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "both" => Ok(RangeRule::Both),
+            "either" => Ok(RangeRule::Either),
+            _ => Err(RangeError::UnknownRule(s.to_string())),
+        }
+    }
+}
+
 /// The range of one robot at one step, as the policy sets it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Range {
@@ -89,6 +140,9 @@ pub enum RangeError {
     /// A table is empty, not increasing, or holds a value below 1.
     #[error("range table: {0}")]
     BadTable(String),
+    /// The range rule is not `both` or `either`.
+    #[error("unknown range rule '{0}' (expected both or either)")]
+    UnknownRule(String),
 }
 
 impl FromStr for RangePolicy {
@@ -279,11 +333,16 @@ impl RangePolicy {
 /// `kept` and `found` must each be sorted by time (a robot's known collisions are); only their
 /// first ρ entries are read. Returns `u32::MAX` (everything in range) when the robot has fewer
 /// than ρ of them, or for an unlimited range.
-pub fn horizon(range: Range, now: u32, kept: &[u32], found: impl IntoIterator<Item = u32>) -> u32 {
+pub fn horizon(
+    range: Range,
+    now: u32,
+    kept: impl IntoIterator<Item = u32>,
+    found: impl IntoIterator<Item = u32>,
+) -> u32 {
     match range {
         Range::Unlimited | Range::Window(_) => latest_horizon(range, now),
         Range::Collisions(rho) => {
-            let mut kept = kept.iter().copied().filter(|&t| t > now).peekable();
+            let mut kept = kept.into_iter().filter(|&t| t > now).peekable();
             let mut found = found.into_iter().filter(|&t| t > now).peekable();
             let mut nth = u32::MAX;
             for _ in 0..rho {
@@ -318,11 +377,130 @@ pub fn latest_horizon(range: Range, now: u32) -> u32 {
     }
 }
 
-/// Keep only the ρ nearest resolutions of a robot (`kept` sorted by time): a nearer
-/// resolution takes the slot of the farthest one, so a robot never keeps more than ρ.
-pub fn trim_kept(range: Range, kept: &mut Vec<u32>) {
+/// One resolution a robot holds: the time of the resolved collision and the other robot of
+/// the pair (a resolution takes a slot of each of its two robots).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Held {
+    /// The time τ of the resolved collision.
+    pub time: u32,
+    /// The other robot of the pair.
+    pub partner: u32,
+}
+
+/// The resolutions each robot holds, its slots of the range ρ (CS_k ≤ ρ): per robot, sorted
+/// by time, only those that lie ahead.
+#[derive(Debug, Clone, Default)]
+pub struct Slots {
+    held: Vec<Vec<Held>>,
+}
+
+impl Slots {
+    /// No resolution held by any of `robots` robots.
+    pub fn new(robots: usize) -> Self {
+        Self {
+            held: vec![Vec::new(); robots],
+        }
+    }
+
+    /// Robot `robot`'s held resolutions, sorted by time (some may lie at or before now until
+    /// [`Slots::advance`]).
+    pub fn of(&self, robot: u32) -> &[Held] {
+        &self.held[robot as usize]
+    }
+
+    /// The times of robot `robot`'s held resolutions, in order.
+    pub fn times(&self, robot: u32) -> impl Iterator<Item = u32> + '_ {
+        self.held[robot as usize].iter().map(|h| h.time)
+    }
+
+    /// Whether a collision of robot `robot` at time `at` is within its range at `now`, `before`
+    /// of its collisions found now lying ahead of it (in the known set's order). Under a count
+    /// ρ, the collision must take one of the robot's ρ slots: the resolutions it holds at or
+    /// before `at`, plus the found collisions ahead of it, are fewer than ρ. This is the slot
+    /// reading of the rule [`RangeRule::Both`] uses: with ties in time, the earlier in order
+    /// takes the slot.
+    pub fn has_slot(&self, robot: u32, range: Range, now: u32, at: u32, before: usize) -> bool {
+        match range {
+            Range::Unlimited => true,
+            Range::Window(w) => at <= now.saturating_add(w),
+            Range::Collisions(rho) => {
+                let held = self.held[robot as usize]
+                    .iter()
+                    .filter(|h| h.time > now && h.time <= at)
+                    .count();
+                held + before < rho as usize
+            }
+        }
+    }
+
+    /// Record the resolution of a collision of robots `a` and `b` at time `time`, each robot
+    /// under its range; then keep each robot's ρ nearest ([`trim`]). Returns how many of the
+    /// two robots were overdrawn: they held ρ resolutions at or before `time` already, so the
+    /// new one does not fit in their range (never under [`RangeRule::Both`]).
+    pub fn record(&mut self, (a, b): (u32, u32), time: u32, now: u32, ranges: [Range; 2]) -> u32 {
+        let mut overdrawn = 0;
+        for ((k, partner), range) in [(a, b), (b, a)].into_iter().zip(ranges) {
+            let held = &mut self.held[k as usize];
+            if let Range::Collisions(rho) = range {
+                let before = held
+                    .iter()
+                    .filter(|h| h.time > now && h.time <= time)
+                    .count();
+                if before >= rho as usize {
+                    overdrawn += 1;
+                }
+            }
+            let entry = Held { time, partner };
+            let at = held.partition_point(|h| *h <= entry);
+            held.insert(at, entry);
+            trim(range, held);
+        }
+        overdrawn
+    }
+
+    /// Robot `robot` replanned: its resolutions are void (its slots are free). Its partners
+    /// keep their slots of them until time passes them, unless `free_partners`: then the
+    /// partners' slots of those resolutions are freed too.
+    pub fn void(&mut self, robot: u32, free_partners: bool) {
+        if !free_partners {
+            self.held[robot as usize].clear();
+            return;
+        }
+        let mut held = std::mem::take(&mut self.held[robot as usize]);
+        for h in &held {
+            let partner = &mut self.held[h.partner as usize];
+            if let Some(i) = partner
+                .iter()
+                .position(|p| p.time == h.time && p.partner == robot)
+            {
+                partner.remove(i);
+            }
+        }
+        held.clear();
+        self.held[robot as usize] = held;
+    }
+
+    /// Time `now` has come: the resolutions at or before it are passed (their slots are
+    /// free), and each robot keeps only the ρ nearest of the rest under its range now (the
+    /// adaptive ρ may have fallen).
+    pub fn advance(&mut self, now: u32, ranges: &[Range]) {
+        for (held, &range) in self.held.iter_mut().zip(ranges) {
+            held.retain(|h| h.time > now);
+            trim(range, held);
+        }
+    }
+
+    /// The largest number of resolutions any robot holds now.
+    pub fn most_held(&self) -> usize {
+        self.held.iter().map(Vec::len).max().unwrap_or(0)
+    }
+}
+
+/// Keep only the ρ nearest resolutions of a robot (`held` sorted by time): a nearer
+/// resolution takes the slot of the farthest one, so a robot never holds more than ρ.
+pub fn trim(range: Range, held: &mut Vec<Held>) {
     if let Range::Collisions(rho) = range {
-        kept.truncate(rho as usize);
+        held.truncate(rho as usize);
     }
 }
 
@@ -393,15 +571,15 @@ mod tests {
     #[test]
     fn horizon_counts_kept_and_found() {
         // ρ = 2, kept resolution at 7, found collisions at 5 and 9: h = 7.
-        assert_eq!(horizon(Range::Collisions(2), 3, &[7], [5, 9]), 7);
+        assert_eq!(horizon(Range::Collisions(2), 3, [7], [5, 9]), 7);
         // A kept resolution in the past frees its slot.
-        assert_eq!(horizon(Range::Collisions(2), 8, &[7], [9, 12]), 12);
+        assert_eq!(horizon(Range::Collisions(2), 8, [7], [9, 12]), 12);
         // Fewer than ρ: everything is in range.
-        assert_eq!(horizon(Range::Collisions(3), 0, &[], [4]), u32::MAX);
-        assert_eq!(horizon(Range::Window(5), 10, &[], []), 15);
-        assert_eq!(horizon(Range::Unlimited, 0, &[], [1]), u32::MAX);
+        assert_eq!(horizon(Range::Collisions(3), 0, [], [4]), u32::MAX);
+        assert_eq!(horizon(Range::Window(5), 10, [], []), 15);
+        assert_eq!(horizon(Range::Unlimited, 0, [], [1]), u32::MAX);
         // Ties between a kept resolution and a found collision count both.
-        assert_eq!(horizon(Range::Collisions(2), 0, &[4], [4, 9]), 4);
+        assert_eq!(horizon(Range::Collisions(2), 0, [4], [4, 9]), 4);
     }
 
     #[test]
@@ -418,7 +596,7 @@ mod tests {
             for now in [0, 3, 10] {
                 for kept in lists {
                     for found in lists {
-                        let h = horizon(range, now, kept, found.iter().copied());
+                        let h = horizon(range, now, kept.iter().copied(), found.iter().copied());
                         assert!(h <= latest_horizon(range, now), "{range:?} {now} {kept:?}");
                     }
                 }
@@ -427,13 +605,69 @@ mod tests {
         assert_eq!(latest_horizon(Range::Window(7), 10), 17);
     }
 
+    fn held(times: &[(u32, u32)]) -> Vec<Held> {
+        times
+            .iter()
+            .map(|&(time, partner)| Held { time, partner })
+            .collect()
+    }
+
     #[test]
     fn trimming_keeps_the_nearest() {
-        let mut kept = vec![3, 5, 8];
-        trim_kept(Range::Collisions(2), &mut kept);
-        assert_eq!(kept, vec![3, 5]);
-        trim_kept(Range::Unlimited, &mut kept);
-        assert_eq!(kept, vec![3, 5]);
+        let mut kept = held(&[(3, 1), (5, 2), (8, 1)]);
+        trim(Range::Collisions(2), &mut kept);
+        assert_eq!(kept, held(&[(3, 1), (5, 2)]));
+        trim(Range::Unlimited, &mut kept);
+        assert_eq!(kept.len(), 2);
+    }
+
+    #[test]
+    fn a_resolution_takes_a_slot_of_both_robots() {
+        let one = Range::Collisions(1);
+        let mut slots = Slots::new(3);
+        // Robots 0 and 1 resolve a collision at t = 5: both hold it.
+        assert_eq!(slots.record((0, 1), 5, 0, [one, one]), 0);
+        assert_eq!(slots.of(0), held(&[(5, 1)]).as_slice());
+        assert_eq!(slots.of(1), held(&[(5, 0)]).as_slice());
+        // Robot 1's slot is taken at or before 5, free before (a nearer collision would take
+        // it, the farther one is trimmed), and nothing found ahead counts yet.
+        assert!(!slots.has_slot(1, one, 0, 5, 0));
+        assert!(!slots.has_slot(1, one, 0, 9, 0));
+        assert!(slots.has_slot(1, one, 0, 4, 0));
+        assert!(
+            !slots.has_slot(1, one, 0, 4, 1),
+            "a found collision ahead takes it"
+        );
+        // A second resolution of robot 1 at 9 overdraws it (the loose rule's case).
+        assert_eq!(slots.record((1, 2), 9, 0, [one, one]), 1);
+        assert_eq!(slots.of(1).len(), 1, "trimmed to ρ");
+        // Robot 0 replans: its resolution is void; robot 1 keeps its slot until time passes
+        // it, or frees it too when partners' slots are freed.
+        let mut freeing = slots.clone();
+        slots.void(0, false);
+        assert!(slots.of(0).is_empty());
+        assert_eq!(slots.of(1), held(&[(5, 0)]).as_slice());
+        freeing.void(0, true);
+        assert!(freeing.of(0).is_empty() && freeing.of(1).is_empty());
+        slots.void(1, false);
+        // Time passes a resolution: its slot is free.
+        slots.record((1, 2), 3, 0, [one, one]);
+        slots.advance(3, &[one; 3]);
+        assert_eq!(slots.most_held(), 0);
+        // Windows and unlimited ranges count no slots.
+        assert!(slots.has_slot(0, Range::Window(4), 10, 14, 9));
+        assert!(!slots.has_slot(0, Range::Window(4), 10, 15, 0));
+        assert!(slots.has_slot(0, Range::Unlimited, 10, 1000, 1000));
+    }
+
+    #[test]
+    fn rules_parse_and_print_back() {
+        for rule in RangeRule::ALL {
+            assert_eq!(rule.to_string().parse::<RangeRule>(), Ok(rule));
+        }
+        assert_eq!("EITHER".parse::<RangeRule>(), Ok(RangeRule::Either));
+        assert!("any".parse::<RangeRule>().is_err());
+        assert_eq!(RangeRule::default(), RangeRule::Both);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The simulator: one step of the model, and a run of many.
 //!
-//! [`Simulation::step`] is the whole model in the order MODEL.md fixes; data flows one way:
+//! [`Simulation::step`] is the whole model in the order `docs/model.md` gives; data flows one way:
 //! 1. environment change ([`crate::environment`]);
 //! 2. environment analysis: the difference and ω̂ ([`crate::analysis`]); with limited
 //!    visibility, each robot's observation, its group's sharing and its own ω̂
@@ -12,7 +12,7 @@
 //!    check ([`crate::motion`]);
 //! 6. the moves, arrivals and the step's metrics ([`crate::metrics`], [`crate::trace`]).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Bound;
 use std::time::Instant;
 
@@ -29,7 +29,7 @@ use crate::metrics::{RunMetrics, StepMetrics, Timings, RANKS};
 use crate::motion::{executed_collisions, MotionControl};
 use crate::path::Path;
 use crate::planning::TrajectoryPlanner;
-use crate::range::{horizon, latest_horizon, trim_kept, Range};
+use crate::range::{horizon, latest_horizon, Range, RangeRule, Slots};
 use crate::repair::{LocalRepair, RepairBudget, Replanning};
 use crate::scenario::{rng, Scenario, ScenarioError, Stream};
 use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
@@ -62,8 +62,8 @@ pub struct Simulation {
     dynamics: ChaCha8Rng,
     targets: Vec<Cell>,
     positions: Vec<Cell>,
-    /// Per robot: the times of the resolutions it is party to (its kept resolutions).
-    kept: Vec<Vec<u32>>,
+    /// The resolutions each robot holds (its kept resolutions, the slots of its range).
+    slots: Slots,
     no_path: Vec<bool>,
     dirty: Vec<bool>,
     arrived_at: Vec<Option<u32>>,
@@ -73,6 +73,9 @@ pub struct Simulation {
     previous_found: Vec<Collision>,
     /// Stage 1: predictions awaiting their time, by time: (collision, rank).
     pending: BTreeMap<u32, Vec<(Collision, usize)>>,
+    /// Stage 1: the predicted collisions seen so far whose time lies ahead; a prediction is
+    /// one trial, counted at its first sighting only.
+    sighted: BTreeSet<Collision>,
     totals: RunMetrics,
     per_step: Vec<StepMetrics>,
     timings: Timings,
@@ -254,7 +257,7 @@ impl Simulation {
             motion: MotionControl::new(grid.len()),
             knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
-            kept: vec![Vec::new(); n],
+            slots: Slots::new(n),
             no_path,
             planned_end,
             dirty: vec![true; n],
@@ -263,6 +266,7 @@ impl Simulation {
             now: 0,
             previous_found: Vec::new(),
             pending: BTreeMap::new(),
+            sighted: BTreeSet::new(),
             totals: RunMetrics {
                 robots: n as u32,
                 ..RunMetrics::default()
@@ -357,7 +361,7 @@ impl Simulation {
     /// Robot `robot`'s kept resolutions (their times) that lie ahead.
     pub fn kept_resolutions(&self, robot: usize) -> impl Iterator<Item = u32> + '_ {
         let now = self.now;
-        self.kept[robot].iter().copied().filter(move |&t| t > now)
+        self.slots.times(robot as u32).filter(move |&t| t > now)
     }
 
     /// What each robot knows, with limited visibility (`None`: global knowledge).
@@ -516,7 +520,7 @@ impl Simulation {
                     Path::stay(now, here)
                 }
             };
-            self.kept[k].clear();
+            self.slots.void(k as u32, self.config.free_partner_slots);
             self.search.set_path(k as u32, path);
             self.dirty[k] = true;
         }
@@ -568,14 +572,11 @@ impl Simulation {
             .iter()
             .filter(|c| self.previous_found.binary_search(c).is_ok())
             .count() as u32;
-        for (kept, &range) in self.kept.iter_mut().zip(&self.ranges) {
-            kept.retain(|&u| u > now);
-            trim_kept(range, kept);
-        }
+        self.slots.advance(now, &self.ranges);
         if self.config.resolution {
             self.avoid(now, &mut m);
         } else {
-            self.predict();
+            self.predict(now);
         }
 
         // 5. The real map refuses a move into an obstacle the robot did not know of (a
@@ -731,12 +732,8 @@ impl Simulation {
                     self.search.search(res.robot, now);
                     search_time += s.elapsed().as_secs_f64();
                     m.cf += 1;
-                    for k in [c.robots.0, c.robots.1] {
-                        let kept = &mut self.kept[k as usize];
-                        let at = kept.partition_point(|&t| t <= c.time);
-                        kept.insert(at, c.time);
-                        trim_kept(self.ranges[k as usize], kept);
-                    }
+                    let ranges = pair.map(|k| self.ranges[k as usize]);
+                    m.overdrawn += self.slots.record(c.robots, c.time, now, ranges);
                 }
                 Err(unresolved) => {
                     for (k, failed) in pair.into_iter().zip(unresolved.replan_failed) {
@@ -782,19 +779,34 @@ impl Simulation {
             .unwrap_or(now)
     }
 
-    /// Whether collision `c` lies within the horizon h_k of one of its two robots (counting
-    /// the collisions each robot knows of).
+    /// Whether collision `c` is in range under the configured [`RangeRule`]: for `both`, it
+    /// takes a free slot of each of its two robots ([`Slots::has_slot`]); for `either`, it lies
+    /// within the horizon h_k of one of them ([`horizon`]). Both count the collisions each
+    /// robot knows of.
     fn in_range(&self, now: u32, c: &Collision) -> bool {
-        [c.robots.0, c.robots.1].into_iter().any(|k| {
-            let found = self
-                .search
+        let known = |k: u32| {
+            self.search
                 .collisions_of(k)
                 .iter()
-                .filter(|c| self.knows(c))
-                .map(|c| c.time);
-            let range = self.ranges[k as usize];
-            c.time <= horizon(range, now, &self.kept[k as usize], found)
-        })
+                .filter(move |f| self.knows(f))
+        };
+        let pair = [c.robots.0, c.robots.1];
+        match self.config.range_rule {
+            RangeRule::Both => pair.into_iter().all(|k| {
+                let range = self.ranges[k as usize];
+                let cap = match range {
+                    Range::Collisions(rho) => rho as usize,
+                    Range::Unlimited | Range::Window(_) => 0,
+                };
+                let before = known(k).take(cap).take_while(|f| *f < c).count();
+                self.slots.has_slot(k, range, now, c.time, before)
+            }),
+            RangeRule::Either => pair.into_iter().any(|k| {
+                let found = known(k).map(|f| f.time);
+                let range = self.ranges[k as usize];
+                c.time <= horizon(range, now, self.slots.times(k), found)
+            }),
+        }
     }
 
     /// Whether the robots of collision `c` know each other (always, with global knowledge):
@@ -803,20 +815,24 @@ impl Simulation {
         known_pair(self.knowledge.as_ref(), c)
     }
 
-    /// Stage 1: record each robot's predicted collisions with their rank on its path.
-    fn predict(&mut self) {
+    /// Stage 1: record each robot's predicted collisions with their rank on its path (1 = the
+    /// nearest of its known collisions now). A prediction is counted once, at the step it is
+    /// first seen, with its rank then: seen again at later steps it is the same trial.
+    fn predict(&mut self, now: u32) {
         let ranks = &mut self.ranks;
         ranks.iter_mut().for_each(|r| *r = 0);
+        self.sighted.retain(|c| c.time > now);
         // The known set is ordered by time, so ranks come in order.
         let knowledge = self.knowledge.as_ref();
         for c in self.search.known() {
             if !known_pair(knowledge, c) {
                 continue;
             }
+            let first = self.sighted.insert(*c);
             for r in [c.robots.0, c.robots.1] {
                 let k = r as usize;
                 ranks[k] += 1;
-                if ranks[k] <= RANKS {
+                if first && ranks[k] <= RANKS {
                     self.totals.rank_predicted[ranks[k] - 1] += 1;
                     self.pending.entry(c.time).or_default().push((*c, ranks[k]));
                 }

@@ -17,7 +17,7 @@ use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
 use rhoplan::path::Path;
 use rhoplan::planning::PlannerKind;
-use rhoplan::range::RangePolicy;
+use rhoplan::range::{RangePolicy, RangeRule};
 use rhoplan::repair::Replanning;
 use rhoplan::scenario::{rng, Scenario, ScenarioError, Stream};
 use rhoplan::simulation::Simulation;
@@ -247,7 +247,7 @@ fn describe(c: &Config) -> String {
     )
 }
 
-/// The paper's Table II as upper bounds (MODEL.md), written out on the test side.
+/// The paper's Table II as upper bounds (docs/model.md), written out on the test side.
 fn paper_rho(omega: f64) -> u32 {
     match omega {
         w if w <= 0.02 => 5,
@@ -383,14 +383,19 @@ proptest! {
     }
 
     /// 3. A robot never keeps more than ρ resolutions: `fixed:N`, and `adaptive:oracle` where
-    /// ρ = Table II(ω).
+    /// ρ = Table II(ω), under either range rule, with or without partner slots freed on a
+    /// replan; under the rule `both` no resolution ever overdraws a robot's slots (it held
+    /// fewer than ρ at or before the collision's time when it was made).
     #[test]
     fn no_robot_keeps_more_than_rho_resolutions(
         config in config_with(prop_oneof![
             (1u32..=5).prop_map(RangePolicy::Fixed),
             Just("adaptive:oracle".parse().expect("a policy")),
         ]),
+        rule in prop::sample::select(RangeRule::ALL.to_vec()),
+        free_partner_slots in any::<bool>(),
     ) {
+        let config = Config { range_rule: rule, free_partner_slots, ..config };
         let rho = match config.policy {
             RangePolicy::Fixed(n) => n,
             _ => paper_rho(config.change_rate),
@@ -398,6 +403,9 @@ proptest! {
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         for _ in 0..config.steps {
             let m = sim.step();
+            if rule == RangeRule::Both {
+                prop_assert_eq!(m.overdrawn, 0, "step {}\n{}", m.t, describe(&config));
+            }
             for k in 0..config.robots {
                 let kept: Vec<u32> = sim.kept_resolutions(k).collect();
                 prop_assert!(
@@ -568,11 +576,51 @@ fn regression_a_resolution_in_the_partners_range_is_not_kept_past_rho() {
         seed: 1,
         ..Config::default()
     };
-    let scenario = Scenario::generate(&config).expect("a scenario");
-    let mut sim = Simulation::new(&config, scenario).expect("a simulation");
-    sim.step();
-    for k in 0..config.robots {
-        let kept: Vec<u32> = sim.kept_resolutions(k).collect();
-        assert!(kept.len() <= 1, "robot {k} keeps {kept:?} with ρ = 1");
+    for rule in RangeRule::ALL {
+        let config = Config {
+            range_rule: rule,
+            ..config.clone()
+        };
+        let scenario = Scenario::generate(&config).expect("a scenario");
+        let mut sim = Simulation::new(&config, scenario).expect("a simulation");
+        sim.step();
+        for k in 0..config.robots {
+            let kept: Vec<u32> = sim.kept_resolutions(k).collect();
+            assert!(
+                kept.len() <= 1,
+                "{rule}: robot {k} keeps {kept:?} with ρ = 1"
+            );
+        }
     }
+}
+
+/// The rule `either` overdraws slots on the paper's scenario (the overdrawn count can tell the
+/// rules apart), `both` never does, and `both` resolves fewer collisions: it makes fewer calls
+/// of the avoidance function on the same instances.
+#[test]
+fn the_rule_both_never_overdraws_and_makes_fewer_calls_than_either() {
+    let (mut calls, mut overdrawn) = ([0u64; 2], [0u64; 2]);
+    for seed in 1..=6 {
+        for (i, rule) in RangeRule::ALL.into_iter().enumerate() {
+            let config = Config {
+                change_rate: 5.0,
+                policy: RangePolicy::Fixed(1),
+                range_rule: rule,
+                seed,
+                ..Config::default()
+            };
+            let outcome = rhoplan::simulation::run(&config).expect("a run");
+            assert_eq!(outcome.metrics.executed_collisions, 0);
+            calls[i] += outcome.metrics.cs;
+            overdrawn[i] += outcome.metrics.overdrawn;
+        }
+    }
+    assert_eq!(overdrawn[0], 0, "both");
+    assert!(overdrawn[1] > 0, "either overdraws: {overdrawn:?}");
+    assert!(
+        calls[0] < calls[1],
+        "calls both {} vs either {}",
+        calls[0],
+        calls[1]
+    );
 }

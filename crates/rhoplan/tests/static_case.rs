@@ -15,7 +15,7 @@ fn static_case(robots: usize) -> Vec<bool> {
     let study = Study {
         rates: vec![0.0],
         robots,
-        policies: vec![StudyPolicy::Range(RangePolicy::Adaptive(
+        policies: vec![StudyPolicy::range(RangePolicy::Adaptive(
             OmegaSource::Estimated,
         ))],
         ..Study::default()
@@ -29,7 +29,7 @@ fn static_case(robots: usize) -> Vec<bool> {
                 policy: 0,
                 sim,
             };
-            let config = study.config(&key, None).unwrap();
+            let config = study.config(&key, &Default::default()).unwrap();
             assert_eq!(config.change_rate, 0.0);
             let scenario = study.scenario(&key, &config).unwrap();
             let outcome = Simulation::new(&config, scenario)
