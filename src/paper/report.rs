@@ -587,7 +587,13 @@ fn summary_section(
             r,
             "| Fig. 5a: ω = 0 is the upper limit of the repeated collisions | always | at {above} of {total} (ω, t) points ({:.0} %) | {} |",
             100.0 * above as f64 / total.max(1) as f64,
-            if above == total { "yes" } else { "mostly" }
+            if above == total {
+                "yes"
+            } else if 20 * above >= 19 * total {
+                "almost always"
+            } else {
+                "no"
+            }
         )?;
     }
     writeln!(
@@ -679,8 +685,10 @@ fn stage1_section(r: &mut String, results: &Results, claims: &Claims) -> std::fm
             r,
             "**ω = 0 as the upper limit** (Fig. 5a): with common random numbers every ω starts \
              from the same instances, so the static curve is an upper limit where change only \
-             removes repeats. Ours lies on or above every other low rate's curve at {above} of \
-             {total} (ω, t) points."
+             removes repeats. Ours lies on or above the other low rates' curves at {above} of \
+             {total} (ω, t) points. Where it does not, change adds repeats: a replan moves a path \
+             onto new collisions, which then repeat from step to step until they happen (stage 1 \
+             resolves nothing), so the repeats of a low ω can exceed the static map's."
         )?;
         writeln!(r)?;
     }
@@ -1108,10 +1116,11 @@ fn ablation_section(
     writeln!(
         r,
         "**Which choice accounts for each gap.** For each number where the paper's value lies \
-         outside our interval (or, for counts, differs by more than 10 %), the variant whose \
-         value comes nearest the paper's: either the paper's value lies between ours and the \
-         variant's (that choice, taken part way, accounts for the gap), or the share of the gap \
-         it closes ((variant − ours) / (paper − ours)):"
+         outside our interval (or, for counts, differs by more than 10 %): the variant nearest \
+         the paper's value among those on its far side (the paper's value then lies between \
+         ours and the variant's: that choice, taken part way, accounts for the gap); and the \
+         variant short of it that closes the largest share of the gap ((variant − ours) / \
+         (paper − ours)), where nothing brackets it or it closes half or more:"
     )?;
     writeln!(r)?;
     let variants: Vec<(&Variant, Vec<Gauge>)> = rows
@@ -1137,48 +1146,63 @@ fn ablation_section(
             )?;
             continue;
         }
-        // The variant whose value comes nearest the paper's.
-        let nearest = variants
+        let values: Vec<(&Variant, f64)> = variants
             .iter()
             .filter_map(|(v, g)| Some((*v, g[i].value?)))
+            .collect();
+        // A variant on the far side of the paper's value brackets it: that choice, taken part
+        // way, accounts for the gap (the nearest such one). And the variant on our side that
+        // closes the largest share of the gap (shown when nothing brackets it, or when it
+        // closes at least half).
+        let bracketing = values
+            .iter()
+            .filter(|(_, x)| (x - paper).signum() != (ours - paper).signum())
             .min_by(|a, b| (a.1 - paper).abs().total_cmp(&(b.1 - paper).abs()));
-        match nearest {
-            Some((v, x)) if (x - paper).abs() < gap.abs() => {
-                let verdict = if (x - paper).signum() != (ours - paper).signum() {
-                    format!(
-                        "the paper's value lies between ours and `{}`'s: that choice moves ours \
-                         past it",
-                        v.name
-                    )
-                } else {
-                    let closed = 100.0 * (x - ours) / gap;
-                    format!(
-                        "`{}` closes {closed:.0} % of the gap{}",
-                        v.name,
-                        if closed < 50.0 {
-                            "; most of it stays unexplained by the choices tried"
-                        } else {
-                            ""
-                        }
-                    )
-                };
-                writeln!(
-                    r,
-                    "- {name}: ours {}, paper {paper}; nearest the paper's: `{}` with {}: {verdict}.",
-                    f(Some(ours), 2),
+        let closing = values
+            .iter()
+            .map(|&(v, x)| (v, x, (x - ours) / gap))
+            .filter(|c| c.2 > 0.0 && c.2 <= 1.0)
+            .max_by(|a, b| a.2.total_cmp(&b.2));
+        let ours_text = f(Some(ours), 2);
+        let mut parts = Vec::new();
+        if let Some((v, x)) = bracketing {
+            parts.push(format!(
+                "the paper's value lies between ours and `{}`'s ({}): that choice accounts for \
+                 the gap, taken part way",
+                v.name,
+                f(Some(*x), 2)
+            ));
+        }
+        match closing {
+            Some((v, x, closed)) if bracketing.is_none() || closed >= 0.5 => {
+                parts.push(format!(
+                    "`{}` moves it furthest toward the paper's ({}), closing {:.0} % of the \
+                     gap{}",
                     v.name,
                     f(Some(x), 2),
-                )?;
+                    100.0 * closed,
+                    if closed < 0.5 && bracketing.is_none() {
+                        "; most of it stays unexplained by the choices tried"
+                    } else {
+                        ""
+                    }
+                ));
             }
-            _ => writeln!(
-                r,
-                "- {name}: ours {}, paper {paper}: no variant comes nearer the paper's; the gap \
-                 comes from something the ablation does not vary (the paper's map generator, \
-                 collision search and avoidance of [11], or how it counts), not from these \
-                 choices.",
-                f(Some(ours), 2),
-            )?,
+            _ => {}
         }
+        if parts.is_empty() {
+            parts.push(
+                "no variant moves it toward the paper's; the gap comes from something the \
+                 ablation does not vary (the paper's map generator, collision search and \
+                 avoidance of [11], or how it counts), not from these choices"
+                    .to_string(),
+            );
+        }
+        writeln!(
+            r,
+            "- {name}: ours {ours_text}, paper {paper}: {}.",
+            parts.join("; ")
+        )?;
     }
     writeln!(r)?;
     Ok(())
