@@ -380,10 +380,13 @@ impl Simulation {
         self.finish()
     }
 
-    /// End the run: final totals, trace and timings.
-    pub fn finish(mut self) -> RunOutcome {
+    /// The run's totals as [`Simulation::finish`] would give them if the run ended now: the
+    /// counts so far, and the robots on their target, arrival rate, makespan, sum of costs and
+    /// the robots not arrived at the current time. For callers that read the totals while they
+    /// keep stepping (the Python package's `Simulation.metrics`).
+    pub fn summary(&self) -> RunMetrics {
         let steps = self.now;
-        let m = &mut self.totals;
+        let mut m = self.totals.clone();
         m.arrived = self.arrived_at.iter().filter(|a| a.is_some()).count() as u32;
         m.arrival_rate = if m.robots == 0 {
             1.0
@@ -403,8 +406,13 @@ impl Simulation {
         m.not_arrived = (0..self.arrived_at.len() as u32)
             .filter(|&k| self.arrived_at[k as usize].is_none())
             .collect();
+        m
+    }
+
+    /// End the run: final totals ([`Simulation::summary`]), trace and timings.
+    pub fn finish(self) -> RunOutcome {
         RunOutcome {
-            metrics: self.totals,
+            metrics: self.summary(),
             per_step: self.per_step,
             timings: self.timings,
             trace: self.trace,
@@ -971,6 +979,37 @@ pub fn run(config: &Config) -> Result<RunOutcome, ScenarioError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn summary_reads_the_totals_of_a_run_ending_now() {
+        let config = Config {
+            steps: 60,
+            ..Config::default()
+        };
+        let whole = run(&config).unwrap().metrics;
+        let mut sim = Simulation::new(&config, Scenario::generate(&config).unwrap()).unwrap();
+        let mut halfway = None;
+        for t in 1..=config.steps {
+            sim.step();
+            if t == 1 {
+                let m = sim.summary();
+                // After one step the robots still on their way count the step limit (1).
+                assert_eq!(m.steps, 1);
+                assert!(m.arrived < m.robots && m.makespan.is_none());
+                let on_way = m.not_arrived.len() as u64;
+                assert!(m.sum_of_costs >= on_way, "{m:?}");
+            }
+            if t == config.steps / 2 {
+                halfway = Some(sim.summary());
+            }
+        }
+        let halfway = halfway.unwrap();
+        assert_eq!(halfway.steps, config.steps / 2);
+        assert!(halfway.arrived <= whole.arrived && halfway.cs <= whole.cs);
+        // At the end it is what a whole run reports, and reading it changes nothing.
+        assert_eq!(sim.summary(), whole);
+        assert_eq!(sim.summary(), sim.finish().metrics);
+    }
 
     #[test]
     fn a_robot_whose_full_replan_keeps_failing_backs_off() {
