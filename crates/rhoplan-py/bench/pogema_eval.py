@@ -1,0 +1,135 @@
+"""rhoplan's POGEMA policy beside POGEMA's bundled BatchAStarAgent, on POGEMA random maps.
+
+    python crates/rhoplan-py/bench/pogema_eval.py                 # the table in BENCHMARKS.md
+    python crates/rhoplan-py/bench/pogema_eval.py --seeds 0,1 --cases 16:8,32:64 --modes nothing
+
+Each instance is ``pogema_v0(GridConfig(size=S, num_agents=N, density=0.25, seed=SEED,
+max_episode_steps=4*S, observation_type="MAPF", on_target=MODE,
+collision_system=COLLISIONS))``: a random map of 25 % obstacles, starts and targets drawn
+by POGEMA. Both planners play the same episodes. Per (mode, size, agents, planner) the script
+prints POGEMA's own episode metrics averaged over the seeds -- CSR and ISR (``finish`` and
+``nothing``), ``ep_length`` and, with ``nothing``, SoC; ``avg_throughput`` with ``restart``
+-- and the planner's time per step: the wall time of its ``act`` call (reading the
+environment and planning; POGEMA's own ``env.step`` excluded), mean over all steps of all
+seeds. Then one line per size class: the mean CSR and ISR of each planner over the class's
+agent counts and seeds, and the ratio of their times per step.
+
+BatchAStarAgent plans each agent on its own with A* over the obstacles it has seen (its
+observation window, obs_radius 5), ignoring the other agents, and takes a random action when
+it did not move; RhoplanPolicy reads the whole environment (global knowledge) and plans the
+group with rhoplan (settings below, ``--rhoplan KEY=VALUE`` changes them).
+"""
+
+import argparse
+import json
+import statistics
+import sys
+import time
+import warnings
+
+import pogema
+from pogema import BatchAStarAgent, GridConfig, pogema_v0
+
+import rhoplan
+from rhoplan.pogema import RhoplanPolicy
+
+CASES = "16:8,16:16,16:32,32:16,32:64,32:128,64:64,64:128,64:256"
+
+
+def episode(make_env, planner):
+    """One episode; POGEMA's metrics and the planner's mean act() time in ms."""
+    env = make_env()
+    obs, _ = env.reset()
+    policy = planner(env)
+    spent, steps = 0.0, 0
+    while True:
+        t = time.perf_counter()
+        actions = policy.act(obs)
+        spent += time.perf_counter() - t
+        obs, _, terminated, truncated, infos = env.step(actions)
+        steps += 1
+        if all(terminated) or all(truncated):
+            return dict(infos[0]["metrics"]), spent, steps
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", default="0,1,2", help="POGEMA seeds, comma-separated")
+    ap.add_argument("--cases", default=CASES, help="SIZE:AGENTS pairs, comma-separated")
+    ap.add_argument("--modes", default="finish", help="on_target modes: finish,nothing,restart")
+    ap.add_argument("--collisions", default="priority", help="POGEMA collision_system")
+    ap.add_argument("--planners", default="rhoplan,astar", help="rhoplan and/or astar")
+    ap.add_argument("--rhoplan", action="append", default=[], metavar="KEY=VALUE",
+                    help="a rhoplan Config key for the policy (VALUE read as JSON if it parses)")
+    ap.add_argument("--json", help="also write every episode's numbers to this file")
+    args = ap.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    cases = [tuple(int(v) for v in c.split(":")) for c in args.cases.split(",")]
+    keys = {}
+    for kv in args.rhoplan:
+        k, v = kv.split("=", 1)
+        try:
+            keys[k] = json.loads(v)
+        except json.JSONDecodeError:
+            keys[k] = v
+    config = rhoplan.Config(**{**RhoplanPolicy.DEFAULTS, **keys})
+    planners = {
+        "rhoplan": lambda env: RhoplanPolicy(env, config),
+        "astar": lambda env: BatchAStarAgent(),
+    }
+    chosen = args.planners.split(",")
+    print(f"pogema {pogema.__version__}, rhoplan {rhoplan.__version__}; seeds {seeds}; "
+          f"collision_system {args.collisions}; rhoplan settings {config!r}", flush=True)
+    warnings.simplefilter("ignore")  # POGEMA warns of regenerated tasks on crowded maps
+    rows, episodes = [], []
+    for mode in args.modes.split(","):
+        for size, agents in cases:
+            for name in chosen:
+                runs = []
+                for seed in seeds:
+                    grid_config = GridConfig(
+                        size=size, num_agents=agents, density=0.25, seed=seed,
+                        max_episode_steps=4 * size, observation_type="MAPF",
+                        on_target=mode, collision_system=args.collisions)
+                    metrics, spent, steps = episode(lambda: pogema_v0(grid_config), planners[name])
+                    runs.append((metrics, spent, steps))
+                    episodes.append(dict(mode=mode, size=size, agents=agents, planner=name,
+                                         seed=seed, steps=steps, seconds=spent, **metrics))
+                row = dict(mode=mode, size=size, agents=agents, planner=name,
+                           ms=1e3 * sum(r[1] for r in runs) / sum(r[2] for r in runs))
+                for key in runs[0][0]:
+                    row[key] = statistics.mean(r[0][key] for r in runs)
+                rows.append(row)
+                print(" ".join(f"{k}={_fmt(v)}" for k, v in row.items()), flush=True)
+    print("\n| on_target | size | agents | planner | CSR | ISR | ep_length | SoC | throughput | ms per step |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        cells = [r["mode"], r["size"], r["agents"], r["planner"]] + [
+            _fmt(r[k]) if k in r else "—" for k in ("CSR", "ISR", "ep_length", "SoC", "avg_throughput")]
+        print("| " + " | ".join(str(c) for c in cells) + f" | {r['ms']:.2f} |")
+    print("\nPer size class (mean over agent counts and seeds):")
+    for mode in args.modes.split(","):
+        for size in sorted({s for s, _ in cases}):
+            sel = {p: [r for r in rows if r["mode"] == mode and r["size"] == size and r["planner"] == p]
+                   for p in chosen}
+            line = [f"{mode} {size}x{size}"]
+            for p in chosen:
+                for key in ("CSR", "ISR", "avg_throughput"):
+                    if key in sel[p][0]:
+                        line.append(f"{p} {key} {statistics.mean(r[key] for r in sel[p]):.3f}")
+                line.append(f"{p} ms {statistics.mean(r['ms'] for r in sel[p]):.2f}")
+            if len(chosen) == 2:
+                ratio = statistics.mean(b["ms"] / a["ms"] for a, b in zip(sel[chosen[0]], sel[chosen[1]]))
+                line.append(f"time ratio {chosen[1]}/{chosen[0]} {ratio:.1f}x")
+            print("; ".join(line))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(episodes, f, indent=1)
+
+
+def _fmt(v):
+    return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

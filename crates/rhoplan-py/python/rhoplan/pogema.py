@@ -1,0 +1,187 @@
+"""rhoplan as a planner inside a POGEMA environment.
+
+``RhoplanPolicy(env)`` reads the obstacles, the agents and their targets of a POGEMA
+environment (``pogema_v0(GridConfig(...))``, any ``observation_type``; the policy reads the
+environment itself, so it plans with global knowledge), plans with a ``rhoplan.Simulation``
+and returns POGEMA's actions, one per agent, each step::
+
+    from pogema import pogema_v0, GridConfig
+    from rhoplan.pogema import RhoplanPolicy
+
+    env = pogema_v0(GridConfig(size=32, num_agents=64, density=0.25, seed=1,
+                               observation_type="MAPF", max_episode_steps=128))
+    obs, info = env.reset()
+    policy = RhoplanPolicy(env)
+    while True:
+        obs, rewards, terminated, truncated, infos = env.step(policy.act(obs))
+        if all(terminated) or all(truncated):
+            break
+    print(infos[0]["metrics"])      # POGEMA's CSR, ISR, ep_length (or SoC, throughput)
+
+How POGEMA's rules are met:
+
+- Coordinates: POGEMA's ``(x, y)`` is (row, column); rhoplan's is (column, row). Actions are
+  POGEMA's ``GridConfig.MOVES``: 0 wait, 1 row - 1, 2 row + 1, 3 column - 1, 4 column + 1.
+- Collision rules: rhoplan's motion has no vertex and no swap collision, but it lets a robot
+  move into a cell that another one leaves in the same step. ``collision_system="soft"``
+  allows that; ``"priority"`` (POGEMA's default) refuses it when the leaving agent has the
+  higher index, and ``"block_both"`` always does. POGEMA then keeps the agent in place. Each
+  step the policy compares the environment with its simulation, and where they differ (a move
+  refused, an agent gone, a target changed) it makes a new simulation from the environment as
+  it is: rhoplan plans again from the real state, so nothing is lost but the kept
+  resolutions. ``resyncs`` counts these.
+- ``on_target="finish"``: an agent on its target leaves the map (POGEMA hides it); the policy
+  drops it from the simulation. ``"nothing"``: agents stay; rhoplan keeps a robot on its
+  target and plans the others around it (or moves it aside and back). ``"restart"``
+  (lifelong): POGEMA gives the agent a new target; the policy follows it. Two agents given
+  the same target (possible in lifelong mode; rhoplan needs distinct targets) are told apart:
+  the later one heads for the nearest free cell that is nobody's target until the first has
+  arrived and moved on.
+- The map is static in POGEMA: the simulation runs with ``change_rate = 0`` and no dynamic
+  obstacles, whatever the config says.
+"""
+
+from collections import deque
+from typing import Any, Optional
+
+import numpy as np
+
+from . import Config, Simulation
+
+# POGEMA's action for each rhoplan move (dx, dy) = (column change, row change), indexed
+# (dx + 1) * 3 + (dy + 1); POGEMA's MOVES are (row change, column change).
+_ACTIONS = np.zeros(9, dtype=np.int64)
+for _action, (_drow, _dcol) in enumerate([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)]):
+    _ACTIONS[(_dcol + 1) * 3 + (_drow + 1)] = _action
+
+
+class RhoplanPolicy:
+    """rhoplan as a planner for a POGEMA environment.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A POGEMA environment (``pogema.pogema_v0(GridConfig(...))``, with any wrappers).
+    config : rhoplan.Config, optional
+        rhoplan's settings (planner, policy, yield rule, ...). ``robots``, ``width``,
+        ``height`` and the map come from the environment; ``change_rate`` and
+        ``dynamic_share`` are set to 0 (POGEMA's maps do not change).
+    **keys
+        Keys that change ``config`` (as ``Config.replace``).
+
+    Attributes
+    ----------
+    simulation : rhoplan.Simulation or None
+        The simulation that plans the current step.
+    resyncs : int
+        How many times the simulation was made anew from the environment (its first one
+        included) since the last ``reset_states``.
+    """
+
+    #: The rhoplan settings a policy starts from when no ``config`` is given.
+    DEFAULTS = {"policy": "window:5", "bounded_search": True}
+
+    def __init__(self, env: Any, config: Optional[Config] = None, **keys: Any) -> None:
+        self.env = env
+        base = config if config is not None else Config(**self.DEFAULTS)
+        self._config = base.replace(change_rate=0, dynamic_share=0, **keys)
+        self.simulation: Optional[Simulation] = None
+        self.resyncs = 0
+        self._agents = np.zeros(0, dtype=np.int64)
+        self._grid: Optional[np.ndarray] = None
+        self._targets: Optional[np.ndarray] = None
+        self._expected: Optional[np.ndarray] = None
+
+    def reset_states(self) -> None:
+        """Forget the episode (call after ``env.reset()``; a changed environment is also
+        noticed on its own)."""
+        self.simulation = None
+        self.resyncs = 0
+        self._expected = None
+
+    def act(self, observations: Any = None) -> list:
+        """POGEMA's actions for the agents' next step.
+
+        Parameters
+        ----------
+        observations : Any, optional
+            Ignored: the policy reads the environment (accepted so that it drops into a
+            loop written for ``BatchAStarAgent.act(observations)``).
+
+        Returns
+        -------
+        list of int
+            One action per agent of the environment (0 for an agent that has left the map).
+        """
+        # The state of POGEMA's Grid (its public attributes; the getters deep-copy them):
+        # positions and targets with the border of obs_radius cells, (row, column).
+        state = self.env.unwrapped.grid
+        n = len(state.positions_xy)
+        actions = np.zeros(n, dtype=np.int64)
+        active = np.fromiter((state.is_active[k] for k in range(n)), dtype=bool, count=n)
+        agents = np.flatnonzero(active)
+        if agents.size == 0:
+            return actions.tolist()
+        r = state.config.obs_radius
+        # rhoplan's (x, y) = (column, row) = POGEMA's (y, x).
+        positions = np.asarray(state.positions_xy, dtype=np.int64)[agents, ::-1] - r
+        targets = np.asarray(state.finishes_xy, dtype=np.int64)[agents, ::-1] - r
+        grid = state.obstacles[r:-r, r:-r] != 0
+        if not self._in_step(grid, agents, positions, targets):
+            self._start(grid, agents, positions, targets)
+        self.simulation.step()
+        after = self.simulation.positions
+        moves = after - positions
+        actions[agents] = _ACTIONS[(moves[:, 0] + 1) * 3 + (moves[:, 1] + 1)]
+        self._expected = after
+        return actions.tolist()
+
+    def _in_step(self, grid, agents, positions, targets) -> bool:
+        """Whether the simulation holds the environment as it is: the same map, agents,
+        targets, and every agent where the last step's plan put it."""
+        return (
+            self.simulation is not None
+            and self._expected is not None
+            and np.array_equal(agents, self._agents)
+            and np.array_equal(positions, self._expected)
+            and np.array_equal(targets, self._targets)
+            and np.array_equal(grid, self._grid)
+        )
+
+    def _start(self, grid, agents, positions, targets) -> None:
+        """A new simulation of the environment as it is."""
+        self.simulation = Simulation(
+            self._config,
+            grid=grid,
+            starts=positions,
+            targets=_distinct_targets(grid, targets),
+        )
+        self.resyncs += 1
+        self._agents, self._grid, self._targets = agents, grid, targets
+
+
+def _distinct_targets(grid: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """``targets`` with every repeated one (a later robot's) replaced by the nearest free
+    cell that is no robot's target (breadth-first over the free cells)."""
+    taken = set()
+    out = targets.copy()
+    repeated = []
+    for k, (x, y) in enumerate(targets.tolist()):
+        if (x, y) in taken:
+            repeated.append(k)
+        taken.add((x, y))
+    height, width = grid.shape
+    for k in repeated:
+        start = tuple(targets[k].tolist())
+        queue, seen = deque([start]), {start}
+        while queue:
+            x, y = queue.popleft()
+            if (x, y) not in taken:
+                out[k] = (x, y)
+                taken.add((x, y))
+                break
+            for nx, ny in ((x, y - 1), (x + 1, y), (x, y + 1), (x - 1, y)):
+                if 0 <= nx < width and 0 <= ny < height and not grid[ny, nx] and (nx, ny) not in seen:
+                    seen.add((nx, ny))
+                    queue.append((nx, ny))
+    return out

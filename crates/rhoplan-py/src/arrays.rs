@@ -1,0 +1,93 @@
+//! numpy arrays in and out. Every array handed to Python is built here, in Rust, as a new
+//! array that owns its data (never a view into a simulation), one array per call.
+
+use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use rhoplan::map::{Grid, GridError, Position};
+
+use crate::value_error;
+
+/// An obstacle array from Python: anything numpy turns into a 2-D `bool` array.
+pub(crate) type GridArray<'py> = PyArrayLike2<'py, bool, AllowTypeChange>;
+
+/// An `(n, 2)` array of `(x, y)` rows from Python, as `int64`.
+pub(crate) type XyArray<'py> = PyArrayLike2<'py, i64, AllowTypeChange>;
+
+/// Two `(n, 2)` arrays of `(x, y)` rows.
+pub(crate) type XyPair<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
+
+/// The obstacles of `grid` as a `(height, width)` `bool` array, `True` for an obstacle.
+pub(crate) fn grid_array<'py>(py: Python<'py>, grid: &Grid) -> Bound<'py, PyArray2<bool>> {
+    let shape = (grid.height() as usize, grid.width() as usize);
+    obstacle_array(py, shape, grid.blocked_cells().to_vec())
+}
+
+/// A `(height, width)` `bool` array of the row-major obstacle flags `cells`.
+pub(crate) fn obstacle_array(
+    py: Python<'_>,
+    shape: (usize, usize),
+    cells: Vec<bool>,
+) -> Bound<'_, PyArray2<bool>> {
+    Array2::from_shape_vec(shape, cells)
+        .expect("one flag per cell, row-major")
+        .into_pyarray(py)
+}
+
+/// A grid of the obstacles of a `(height, width)` array, at most `limit` cells.
+pub(crate) fn grid_from_array(array: &GridArray<'_>, limit: u64) -> PyResult<Grid> {
+    let view = array.as_array();
+    let (height, width) = view.dim();
+    let mut grid = Grid::with_limit(width as u64, height as u64, limit).map_err(|e| {
+        let hint = if matches!(e, GridError::TooLarge { .. }) {
+            " (max_cells)"
+        } else {
+            ""
+        };
+        value_error(format!("grid: {e}{hint}"))
+    })?;
+    for ((y, x), &blocked) in view.indexed_iter() {
+        if blocked {
+            grid.set_blocked(grid.cell(x as u32, y as u32), true);
+        }
+    }
+    Ok(grid)
+}
+
+/// `positions` as an `(n, 2)` `int64` array of `(x, y)` rows.
+pub(crate) fn xy_array<'py>(py: Python<'py>, positions: &[Position]) -> Bound<'py, PyArray2<i64>> {
+    let flat = positions
+        .iter()
+        .flat_map(|p| [i64::from(p.x), i64::from(p.y)])
+        .collect();
+    Array2::from_shape_vec((positions.len(), 2), flat)
+        .expect("two numbers per position")
+        .into_pyarray(py)
+}
+
+/// The rows of an `(n, 2)` array as positions; `which` (`start`, `target`) names them in
+/// errors. A coordinate that is no position (negative, too large) is off the map, as the
+/// library says of a position outside the grid.
+pub(crate) fn positions_of(array: &XyArray<'_>, which: &str) -> PyResult<Vec<Position>> {
+    let shape = array.shape();
+    if shape[1] != 2 {
+        return Err(value_error(format!(
+            "{which}s must be an (n, 2) array of (x, y) rows, not of shape ({}, {})",
+            shape[0], shape[1]
+        )));
+    }
+    let view = array.as_array();
+    view.rows()
+        .into_iter()
+        .enumerate()
+        .map(|(robot, row)| {
+            let (x, y) = (row[0], row[1]);
+            match (u32::try_from(x), u32::try_from(y)) {
+                (Ok(x), Ok(y)) => Ok(Position::new(x, y)),
+                _ => Err(value_error(format!(
+                    "robot {robot}: {which} ({x}, {y}) is off the map"
+                ))),
+            }
+        })
+        .collect()
+}

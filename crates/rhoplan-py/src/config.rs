@@ -1,0 +1,310 @@
+//! `rhoplan.Config`: the settings of one simulation, read through the same serde/TOML path as
+//! the command's config file, so that every key of the library's `Config` (and every key it
+//! gains later) is a keyword here with no change to the bindings.
+
+use std::path::{Path, PathBuf};
+
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+use rhoplan::config::{Config as Settings, ConfigError};
+use serde::Deserialize;
+
+use crate::convert::to_python;
+use crate::files::read_text;
+use crate::value_error;
+
+/// The settings of one simulation: the keys and defaults of the TOML config's
+/// ``[simulation]`` table.
+///
+/// Parameters
+/// ----------
+/// **keys
+///     Any key of the ``[simulation]`` table (``robots=50``, ``change_rate=1.0``,
+///     ``policy="window:adaptive"``, ``range_table=[[0.02, 5], [100, 1]]``, ...). A key set
+///     to ``None`` keeps its default. Values are converted to TOML (numpy scalars and arrays
+///     too) and read exactly as the ``rhoplan`` command reads its config file.
+///
+/// Raises
+/// ------
+/// ValueError
+///     For an unknown key, a value of the wrong type, or a value out of range, with the
+///     message the ``rhoplan`` command prints, the key in place of the file's line and
+///     column (``invalid setting change_rate: 101 is not a rate in % from 0 to 100``).
+///
+/// Notes
+/// -----
+/// A Config is immutable: ``replace`` returns a changed copy. Reading a key as an attribute
+/// (``config.robots``) gives its value as ``to_dict`` does.
+#[pyclass(module = "rhoplan", name = "Config", frozen, eq)]
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// The library's settings.
+    pub(crate) settings: Settings,
+    /// The `[map]` table of a config file (`file`, `scen`), relative to the file's folder.
+    pub(crate) map: MapSection,
+}
+
+/// The `[map]` table of a config file.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct MapSection {
+    /// The map file (MovingAI `.map`, or a plain text grid).
+    pub(crate) file: Option<PathBuf>,
+    /// The MovingAI `.scen` file with the robots' starts and goals.
+    pub(crate) scen: Option<PathBuf>,
+}
+
+/// A config file: the `[simulation]` table and the `[map]` table, as the command reads it.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    #[serde(default)]
+    simulation: Settings,
+    #[serde(default)]
+    map: MapSection,
+}
+
+#[pymethods]
+impl Config {
+    #[new]
+    #[pyo3(signature = (**keys))]
+    fn new(keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let settings = with_keys(&Settings::default(), keys)?;
+        Ok(Self {
+            settings,
+            map: MapSection::default(),
+        })
+    }
+
+    /// Read a TOML config file as ``rhoplan run --config`` does.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The file: a ``[simulation]`` table of settings and an optional ``[map]`` table
+    ///     (``file``, ``scen``, relative to the file's folder; see ``map_file``).
+    /// **keys
+    ///     Keys that override the file's, as the command's flags do.
+    ///
+    /// Returns
+    /// -------
+    /// Config
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     The message the ``rhoplan`` command prints for the same file
+    ///     (``c.toml:3:1: unknown field `robts`, expected one of ...``).
+    #[staticmethod]
+    #[pyo3(signature = (path, **keys))]
+    fn from_toml(path: PathBuf, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let text = read_text(&path)?;
+        let file: ConfigFile = toml::from_str(&text).map_err(|e| {
+            let place = e
+                .span()
+                .map(|span| {
+                    let (line, column) = line_column(&text, span.start);
+                    format!(":{line}:{column}")
+                })
+                .unwrap_or_default();
+            value_error(format!("{}{place}: {}", path.display(), e.message()))
+        })?;
+        let base = path.parent().unwrap_or(Path::new(""));
+        let map = MapSection {
+            file: file.map.file.map(|p| base.join(p)),
+            scen: file.map.scen.map(|p| base.join(p)),
+        };
+        let given = given_keys(keys);
+        let settings = merge(&file.simulation, keys)?;
+        settings.validate().map_err(|e| {
+            // Where the faulty value came from: a keyword (no place), or the file.
+            let place = if e.key.split('/').any(|k| given.iter().any(|g| g == k)) {
+                String::new()
+            } else {
+                match key_position(&text, e.key) {
+                    Some((line, column)) => format!("{}:{line}:{column}: ", path.display()),
+                    None => format!("{}: ", path.display()),
+                }
+            };
+            value_error(format!("{place}invalid setting {e}"))
+        })?;
+        Ok(Self { settings, map })
+    }
+
+    /// A copy with some keys changed (``None`` sets a key back to its default).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     As ``Config(**keys)``.
+    #[pyo3(signature = (**keys))]
+    fn replace(&self, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(Self {
+            settings: with_keys(&self.settings, keys)?,
+            map: self.map.clone(),
+        })
+    }
+
+    /// Every key and its value, as ``metrics.json`` echoes the settings of a run.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    ///     Key to value (``int``, ``float``, ``bool``, ``str``, ``list``, or ``None``). The
+    ///     library leaves a few keys out of its echo while they are at their default
+    ///     (``visibility``, ``communication``, ``unseen_cells``, ``record_views``); they are
+    ///     ``None`` here, which as a keyword also means "the default".
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let echo = to_python(py, &self.settings)?.cast_into::<PyDict>()?;
+        let all = PyDict::new(py);
+        for key in Self::keys() {
+            all.set_item(key, echo.get_item(key)?)?;
+        }
+        Ok(all)
+    }
+
+    /// The keys a Config (and the TOML ``[simulation]`` table) accepts, in the library's
+    /// order.
+    #[staticmethod]
+    fn keys() -> Vec<&'static str> {
+        serde_aux::serde_introspection::serde_introspect::<Settings>().to_vec()
+    }
+
+    /// The map file of the config file's ``[map]`` table (``None`` without one): a
+    /// ``Simulation`` of this config with no ``grid`` reads it, as the command does.
+    #[getter]
+    fn map_file(&self) -> Option<PathBuf> {
+        self.map.file.clone()
+    }
+
+    /// The scenario file (MovingAI ``.scen``) of the config file's ``[map]`` table, or
+    /// ``None``.
+    #[getter]
+    fn scen_file(&self) -> Option<PathBuf> {
+        self.map.scen.clone()
+    }
+
+    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        match self.to_dict(py)?.get_item(name)? {
+            Some(value) => Ok(value),
+            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                "'Config' has no key '{name}' (Config.keys() lists them)"
+            ))),
+        }
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let mine = self.to_dict(py)?;
+        let defaults = Self::new(None)?.to_dict(py)?;
+        let mut parts = Vec::new();
+        for (key, value) in mine.iter() {
+            if !defaults
+                .get_item(&key)?
+                .is_some_and(|d| d.eq(&value).unwrap_or(false))
+            {
+                parts.push(format!("{}={}", key.str()?, value.repr()?));
+            }
+        }
+        Ok(format!("rhoplan.Config({})", parts.join(", ")))
+    }
+}
+
+impl Config {
+    /// The library's settings.
+    pub(crate) fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// A config of these settings and no `[map]` table.
+    pub(crate) fn of(settings: Settings) -> Self {
+        Self {
+            settings,
+            map: MapSection::default(),
+        }
+    }
+}
+
+/// The names of the keywords given.
+fn given_keys(keys: Option<&Bound<'_, PyDict>>) -> Vec<String> {
+    keys.map(|d| {
+        d.keys()
+            .iter()
+            .filter_map(|k| k.extract::<String>().ok())
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
+/// `base` with `keys` applied, then validated; errors as the command prints them for flags.
+fn with_keys(base: &Settings, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
+    let settings = merge(base, keys)?;
+    settings
+        .validate()
+        .map_err(|e: ConfigError| value_error(format!("invalid setting {e}")))?;
+    Ok(settings)
+}
+
+/// `base` with `keys` applied (not validated): `base` as a TOML table, each key replaced (or
+/// removed, for `None`), read back as TOML text, as the command reads its config file.
+fn merge(base: &Settings, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
+    let Some(keys) = keys.filter(|k| !k.is_empty()) else {
+        return Ok(base.clone());
+    };
+    let mut table = toml::Table::try_from(base)
+        .map_err(|e| value_error(format!("the settings cannot be written as TOML: {e}")))?;
+    for (key, value) in keys.iter() {
+        let key: String = key.extract()?;
+        if value.is_none() {
+            table.remove(&key);
+            continue;
+        }
+        let value = toml_value(&key, &value)?;
+        // Read the key alone first, so that an error names it (the whole table could fail on
+        // any of the keys given).
+        let one = toml::Table::from_iter([(key.clone(), value.clone())]);
+        read_table::<Settings>(&one).map_err(|m| value_error(format!("{key}: {m}")))?;
+        table.insert(key, value);
+    }
+    read_table(&table).map_err(value_error)
+}
+
+/// A Python value as TOML: numpy arrays and scalars through `tolist()`, then as pythonize
+/// reads plain Python values (bool, int, float, str, list, tuple, dict).
+fn toml_value(key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    let plain = if value.hasattr("tolist")? && !value.is_instance_of::<PyString>() {
+        value.call_method0("tolist")?
+    } else {
+        value.clone()
+    };
+    pythonize::depythonize::<toml::Value>(&plain)
+        .map_err(|e| value_error(format!("{key}: {e} (not a TOML value)")))
+}
+
+/// `T` from `table` written as TOML text and read back with `toml::from_str`, the command's
+/// reader; the error is toml's message.
+fn read_table<T: serde::de::DeserializeOwned>(table: &toml::Table) -> Result<T, String> {
+    let text = toml::to_string(table).map_err(|e| e.to_string())?;
+    toml::from_str(&text).map_err(|e| e.message().to_owned())
+}
+
+/// 1-based line and column (in characters) of byte `offset` of `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let head = &text[..offset.min(text.len())];
+    let line_start = head.rfind('\n').map_or(0, |i| i + 1);
+    (
+        head.bytes().filter(|&b| b == b'\n').count() + 1,
+        head[line_start..].chars().count() + 1,
+    )
+}
+
+/// Where `key = …` is written in a config file's text (`width/height`: `width`, else
+/// `height`), as the command reports it: line and column of the key.
+fn key_position(text: &str, key: &str) -> Option<(usize, usize)> {
+    key.split('/').find_map(|k| {
+        text.lines().enumerate().find_map(|(i, line)| {
+            let indent = line.len() - line.trim_start().len();
+            let rest = line[indent..].strip_prefix(k)?.trim_start();
+            rest.starts_with('=').then_some((i + 1, indent + 1))
+        })
+    })
+}

@@ -1,0 +1,124 @@
+"""rhoplan.Config: the command's keys and defaults, its TOML reader and its messages."""
+
+import numpy as np
+import pytest
+
+import rhoplan
+from conftest import cli_error, load_json
+
+# Bad [simulation] lines, as a config file would hold them.
+BAD_LINES = [
+    "robts = 3",                      # unknown key
+    'robots = "x"',                   # wrong type
+    "steps = 1.5",                    # a float for an integer
+    "change_rate = 101",              # out of range
+    "robots = 0",
+    'policy = "fixed:0"',             # a bad value the key's own parser refuses
+    'visibility = -2',
+    'planner = "dijkstra"',
+    "replan_horizon = 0",
+    'bounded_search = true',          # needs a time-window policy
+]
+
+
+def test_defaults_are_the_commands(cli, tmp_path):
+    """Config() has the keys and defaults the command echoes for a run with no flags."""
+    out = tmp_path / "m.json"
+    done = cli("run", "--steps", "1", "--quiet", "--metrics", out)
+    assert done.returncode == 0, done.stderr
+    echoed = load_json(out)["config"]
+    mine = rhoplan.Config(steps=1).to_dict()
+    assert {k: v for k, v in mine.items() if k in echoed} == echoed
+    assert all(mine[k] is None for k in set(mine) - set(echoed))
+    # The keys the echo leaves out at their default are None, and None means the default.
+    assert set(mine) == set(rhoplan.Config.keys())
+    assert rhoplan.Config(**mine) == rhoplan.Config(steps=1)
+
+
+@pytest.mark.parametrize("line", BAD_LINES)
+def test_errors_are_the_commands(cli, tmp_path, line):
+    """A bad key or value raises ValueError with the message the command prints: from a file
+    the same text; as a keyword, the key in place of the file's line and column."""
+    path = tmp_path / "bad.toml"
+    path.write_text(f"[simulation]\n{line}\n")
+    expected = cli_error(cli("run", "--config", path, "--quiet"))
+    with pytest.raises(ValueError) as raised:
+        rhoplan.Config.from_toml(path)
+    assert str(raised.value) == expected
+    # The same line as a keyword.
+    key, value = (s.strip() for s in line.split("=", 1))
+    value = {"true": True, "false": False}.get(value, value)
+    if isinstance(value, str):
+        value = value.strip('"') if value.startswith('"') else float(value) if "." in value else int(value)
+    keywords = {key: value}
+    if key == "bounded_search":
+        keywords["policy"] = "adaptive"
+    with pytest.raises(ValueError) as raised:
+        rhoplan.Config(**keywords)
+    file_part = f"{path}:2:"
+    assert expected.startswith(file_part), expected
+    after_place = expected[len(file_part):].split(": ", 1)[1]
+    assert str(raised.value) in (after_place, f"{key}: {after_place}"), (raised.value, expected)
+
+
+def test_file_errors_are_the_commands(cli, tmp_path):
+    cases = {
+        "missing.toml": None,
+        "syntax.toml": "[simulation]\nrobots = = 3\n",
+        "table.toml": "[simulation]\nrobots = 3\n[maps]\nfile = 'x'\n",
+        "utf8.toml": b"[simulation]\nseed = 1 # \xff\n",
+    }
+    for name, text in cases.items():
+        path = tmp_path / name
+        if isinstance(text, bytes):
+            path.write_bytes(text)
+        elif text is not None:
+            path.write_text(text)
+        expected = cli_error(cli("run", "--config", path, "--quiet"))
+        with pytest.raises(ValueError) as raised:
+            rhoplan.Config.from_toml(path)
+        assert str(raised.value) == expected
+
+
+def test_from_toml_reads_the_file_and_keywords_override_it(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[simulation]\nrobots = 7\npolicy = "fixed:2"\n[map]\nfile = "m.map"\n')
+    c = rhoplan.Config.from_toml(path)
+    assert (c.robots, c.policy, c.seed) == (7, "fixed:2", 1)
+    assert c.map_file == tmp_path / "m.map" and c.scen_file is None
+    c = rhoplan.Config.from_toml(path, robots=9, seed=None)
+    assert (c.robots, c.policy) == (9, "fixed:2")
+    # A keyword's value error names no file place, as a flag's does in the command.
+    with pytest.raises(ValueError, match=r"^invalid setting change_rate: 200 "):
+        rhoplan.Config.from_toml(path, change_rate=200)
+
+
+def test_keys_read_as_attributes_and_replace_copies():
+    c = rhoplan.Config(robots=5, policy="window:adaptive", replan_horizon=16)
+    assert (c.robots, c.policy, c.replan_horizon, c.assignment) == (5, "window:adaptive", 16, None)
+    d = c.replace(robots=6, replan_horizon=None)
+    assert (d.robots, d.replan_horizon, c.robots) == (6, None, 5)
+    assert d.policy == "window:adaptive"
+    assert c == rhoplan.Config(**c.to_dict()) and c != d
+    with pytest.raises(AttributeError, match="no key 'robts'"):
+        c.robts
+    assert repr(rhoplan.Config(seed=3)) == "rhoplan.Config(seed=3)"
+
+
+def test_numpy_values_are_plain_values():
+    c = rhoplan.Config(seed=np.uint64(7), robots=np.int32(4), change_rate=np.float32(0.5),
+                       range_table=np.array([[0.5, 3], [100, 1]], dtype=object))
+    assert (c.seed, c.robots, c.change_rate) == (7, 4, 0.5)
+    assert c.range_table == [[0.5, 3], [100.0, 1]]
+    with pytest.raises(ValueError, match="^robots: "):
+        rhoplan.Config(robots={1, 2})
+
+
+def test_config_reads_new_keys_without_binding_changes():
+    """Every key the library's Config has is a keyword: the list comes from the library."""
+    keys = rhoplan.Config.keys()
+    assert keys[:3] == ["width", "height", "robots"]
+    assert {"bounded_search", "visibility", "record_views"} <= set(keys)
+    for key in keys:
+        value = rhoplan.Config().to_dict()[key]
+        assert rhoplan.Config(**{key: value}) == rhoplan.Config()

@@ -1,0 +1,92 @@
+"""rhoplan.pogema.RhoplanPolicy inside POGEMA environments."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+pogema = pytest.importorskip("pogema")
+from pogema import GridConfig, pogema_v0  # noqa: E402
+
+from rhoplan.pogema import RhoplanPolicy, _distinct_targets  # noqa: E402
+
+
+def play(grid_config, **keys):
+    """One episode: the policy's actions each step checked, POGEMA's final metrics."""
+    env = pogema_v0(grid_config)
+    obs, _ = env.reset()
+    policy = RhoplanPolicy(env, **keys)
+    while True:
+        actions = policy.act(obs)
+        assert len(actions) == grid_config.num_agents
+        assert all(type(a) is int and 0 <= a <= 4 for a in actions)
+        obs, _, terminated, truncated, infos = env.step(actions)
+        if all(terminated) or all(truncated):
+            return infos[0]["metrics"], policy
+
+
+@pytest.mark.parametrize("start, target, action", [
+    ((0, 0), (0, 3), 4),  # POGEMA's (row, column): column + 1 is action 4
+    ((0, 3), (0, 0), 3),
+    ((3, 0), (0, 0), 1),  # row - 1 is action 1
+    ((0, 0), (3, 0), 2),
+])
+def test_actions_follow_pogemas_moves(start, target, action):
+    rows = "....\n" * 4 if start[0] != target[0] else "....\n"
+    grid_config = GridConfig(map=rows, agents_xy=[list(start)], targets_xy=[list(target)],
+                             observation_type="MAPF", max_episode_steps=16, obs_radius=2)
+    env = pogema_v0(grid_config)
+    obs, _ = env.reset()
+    policy = RhoplanPolicy(env)
+    assert policy.act(obs) == [action]
+    metrics, _ = play(grid_config)
+    assert metrics["CSR"] == 1.0
+
+
+@pytest.mark.parametrize("on_target", ["finish", "nothing", "restart"])
+@pytest.mark.parametrize("collisions", ["priority", "block_both", "soft"])
+def test_every_mode_and_collision_rule(on_target, collisions):
+    """On an easy instance every agent reaches its target (lifelong: keeps reaching new
+    ones), whatever POGEMA's rules."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=16, num_agents=8, density=0.25, seed=3,
+                             max_episode_steps=64, observation_type="MAPF",
+                             on_target=on_target, collision_system=collisions)
+    metrics, policy = play(grid_config)
+    if on_target == "restart":
+        assert metrics["avg_throughput"] > 0.2
+    else:
+        assert metrics["CSR"] == 1.0 and metrics["ISR"] == 1.0
+    assert policy.resyncs >= 1
+
+
+def test_soft_rules_accept_rhoplans_moves():
+    """POGEMA's soft rule forbids what rhoplan forbids (vertex and swap collisions): with
+    agents staying on their targets the environment follows the simulation to the end, and
+    the policy never has to start again."""
+    grid_config = GridConfig(size=32, num_agents=32, density=0.25, seed=5,
+                             max_episode_steps=128, observation_type="MAPF",
+                             on_target="nothing", collision_system="soft")
+    metrics, policy = play(grid_config)
+    assert policy.resyncs == 1
+    assert metrics["CSR"] == 1.0
+    assert policy.simulation.metrics["executed_collisions"] == 0
+
+
+def test_the_policy_reads_the_environment_not_the_observation():
+    grid_config = GridConfig(size=16, num_agents=4, density=0.2, seed=1,
+                             observation_type="POMAPF", max_episode_steps=64)
+    metrics, _ = play(grid_config)
+    assert metrics["CSR"] == 1.0
+
+
+def test_repeated_targets_are_told_apart():
+    grid = np.zeros((3, 3), dtype=bool)
+    grid[1, 1] = True
+    targets = np.array([[0, 0], [2, 2], [0, 0], [0, 0]])
+    out = _distinct_targets(grid, targets)
+    assert out[:2].tolist() == [[0, 0], [2, 2]]
+    assert len({tuple(t) for t in out.tolist()}) == 4
+    assert all(not grid[y, x] for x, y in out.tolist())
+    # The nearest free cells that are nobody's target: (1, 0) and (0, 1), in that order.
+    assert out[2:].tolist() == [[1, 0], [0, 1]]

@@ -1,0 +1,211 @@
+"""rhoplan.Simulation, the map readers and validate: the command's results from Python."""
+
+import gc
+import threading
+
+import numpy as np
+import pytest
+
+import rhoplan
+from conftest import MAPS, cli_error, load_json
+
+MAP = MAPS / "random-32-32-10.map"
+SCEN = MAPS / "random-32-32-10-random-1.scen"
+
+
+def cli_run(cli, tmp_path, *flags):
+    """`rhoplan run FLAGS --trace --metrics`: (trace, metrics file) as dicts."""
+    trace, metrics = tmp_path / "t.json", tmp_path / "m.json"
+    done = cli("run", *flags, "--quiet", "--trace", trace, "--metrics", metrics)
+    assert done.returncode == 0, done.stderr
+    return load_json(trace), load_json(metrics)
+
+
+def assert_echo(config, echoed):
+    """`config` is the config the command echoes in metrics.json (the keys it leaves out at
+    their default are None)."""
+    mine = config.to_dict()
+    assert mine == {k: echoed.get(k) for k in rhoplan.Config.keys()}
+
+
+def test_same_seed_same_run_as_the_command(cli, tmp_path):
+    """The same settings give, step by step, the positions the command's trace holds (the
+    whole trace is the same), and the same totals."""
+    trace, metrics = cli_run(cli, tmp_path, "--seed", "7", "--robots", "25", "--steps", "60",
+                             "--change-rate", "10")
+    sim = rhoplan.Simulation(rhoplan.Config(seed=7, robots=25, steps=60, change_rate=10),
+                             trace=True)
+    for step in trace["steps"]:
+        sim.step()
+        assert sim.positions.tolist() == step["positions"]
+    assert sim.trace() == trace
+    assert sim.metrics == metrics["metrics"]
+    assert_echo(sim.config, metrics["config"])
+    # Another seed is another run.
+    other = rhoplan.Simulation(rhoplan.Config(seed=8, robots=25, steps=60, change_rate=10))
+    other.run()
+    assert other.positions.tolist() != trace["steps"][-1]["positions"]
+
+
+def test_map_and_scenario_as_the_command(cli, tmp_path):
+    """read_map/read_scen arrays into Simulation give the run of `--map --scen`, and a config
+    file's [map] table gives it too."""
+    flags = ["--map", MAP, "--scen", SCEN, "--robots", "30", "--dynamic-share", "50",
+             "--change-rate", "2", "--steps", "50", "--seed", "3"]
+    trace, metrics = cli_run(cli, tmp_path, *flags)
+    grid = rhoplan.read_map(MAP)
+    assert grid.shape == (32, 32) and grid.dtype == np.bool_
+    assert [[x, y] for y, x in zip(*np.nonzero(grid))] == trace["obstacles"]
+    starts, goals = rhoplan.read_scen(SCEN, grid)
+    config = rhoplan.Config(dynamic_share=50, change_rate=2, steps=50, seed=3)
+    sim = rhoplan.Simulation(config, grid, starts[:30], goals[:30], trace=True)
+    sim.run()
+    assert sim.trace() == trace
+    assert sim.metrics == metrics["metrics"]
+    assert_echo(sim.config, metrics["config"])
+    toml = tmp_path / "c.toml"
+    toml.write_text(f'[map]\nfile = "{MAP}"\nscen = "{SCEN}"\n[simulation]\nrobots = 30\n'
+                    "dynamic_share = 50\nchange_rate = 2\nsteps = 50\nseed = 3\n")
+    from_file = rhoplan.Simulation(rhoplan.Config.from_toml(toml), trace=True)
+    from_file.run()
+    assert from_file.trace() == trace
+
+
+def test_input_errors_are_the_commands(cli, tmp_path):
+    bad_map = tmp_path / "bad.map"
+    bad_map.write_text("type octile\nheight 2\nwidth 3\nmap\n..\n...\n")
+    expected = cli_error(cli("run", "--map", bad_map, "--quiet"))
+    with pytest.raises(ValueError) as raised:
+        rhoplan.read_map(bad_map)
+    assert str(raised.value) == expected
+    bad_scen = tmp_path / "bad.scen"
+    bad_scen.write_text("version 1\n0\trandom-32-32-10.map\t33\t32\t0\t0\t5\t5\t7.07\n")
+    expected = cli_error(cli("run", "--map", MAP, "--scen", bad_scen, "--quiet"))
+    with pytest.raises(ValueError) as raised:
+        rhoplan.read_scen(bad_scen, rhoplan.read_map(MAP))
+    assert str(raised.value) == expected.replace(f"{MAP}: ", "")
+    expected = cli_error(cli("run", "--robots", "2000", "--quiet"))
+    with pytest.raises(ValueError) as raised:
+        rhoplan.Simulation(rhoplan.Config(robots=2000))
+    assert str(raised.value) == expected
+    with pytest.raises(ValueError, match="^cannot read "):
+        rhoplan.read_map(tmp_path / "none.map")
+
+
+def test_bad_arrays_are_named():
+    grid = np.zeros((4, 5), dtype=bool)
+    grid[1, 2] = True
+    cases = [
+        (dict(starts=[[2, 1]], targets=[[0, 0]]), "robot 0: start (2, 1) is on an obstacle"),
+        (dict(starts=[[0, 0]], targets=[[5, 0]]), "robot 0: target (5, 0) is off the map"),
+        (dict(starts=[[-1, 0]], targets=[[1, 1]]), "robot 0: start (-1, 0) is off the map"),
+        (dict(starts=[[0, 0], [0, 0]], targets=[[1, 1], [3, 3]]),
+         "robots 0 and 1 have the same start (0, 0)"),
+        (dict(starts=[[0, 0]], targets=None), "starts and targets go together"),
+        (dict(starts=[[0, 0, 0]], targets=[[1, 1, 1]]), "starts must be an (n, 2) array"),
+        (dict(starts=[[0, 0]], targets=[[1, 1], [2, 2]]), "1 starts but 2 targets"),
+    ]
+    for arrays, message in cases:
+        with pytest.raises(ValueError) as raised:
+            rhoplan.Simulation(rhoplan.Config(), grid, **arrays)
+        assert str(raised.value).startswith(message), (arrays, raised.value)
+    with pytest.raises(ValueError, match="need a grid"):
+        rhoplan.Simulation(rhoplan.Config(), starts=[[0, 0]], targets=[[1, 1]])
+    with pytest.raises(ValueError, match="the map is empty"):
+        rhoplan.Simulation(rhoplan.Config(), np.zeros((0, 3), dtype=bool))
+
+
+def test_arrays_are_copies():
+    """Arrays are new arrays that own their data: changing one changes nothing else, and they
+    outlive the simulation."""
+    sim = rhoplan.Simulation(rhoplan.Config(robots=10, steps=30))
+    sim.run(5)
+    positions, targets, grid, paths = sim.positions, sim.targets, sim.grid, sim.paths()
+    kept = positions.copy(), targets.copy(), grid.copy()
+    again = sim.positions
+    assert again is not positions and not np.shares_memory(again, positions)
+    positions[:] = -1
+    grid[:] = True
+    paths[0][:] = -1
+    assert (sim.positions == kept[0]).all() and (sim.grid == kept[2]).all()
+    assert (sim.paths()[0][0] == kept[0][0]).all()
+    del sim, again
+    gc.collect()
+    assert (targets == kept[1]).all() and (positions == -1).all() and grid.all()
+    for a in (targets, kept[1]):
+        assert a.dtype == np.int64 and a.shape == (10, 2) and a.flags.c_contiguous
+
+
+def test_step_returns_scalars_and_arrays_come_whole_from_rust():
+    """The binding adds no per-robot Python work: a step's result is the same dozen scalars
+    whatever the robot count, and positions are one array made in Rust (not a list of rows
+    turned into an array)."""
+    small = rhoplan.Simulation(rhoplan.Config(robots=5, width=64, height=64))
+    large = rhoplan.Simulation(rhoplan.Config(robots=1000, width=256, height=256,
+                                              change_rate=1, policy="window:adaptive",
+                                              replanning="repair", replan_horizon=16,
+                                              bounded_search=True))
+    a, b = small.step(), large.step()
+    assert list(a) == list(b) and all(type(v) in (int, float) for v in b.values())
+    positions = large.positions
+    assert positions.shape == (1000, 2) and positions.base is not None
+    assert not isinstance(positions.base, (np.ndarray, list))
+    assert type(positions.base).__module__ != "numpy"
+
+
+def test_paths_start_at_the_robots_and_move_one_cell():
+    sim = rhoplan.Simulation(rhoplan.Config(robots=15, steps=40))
+    sim.run(10)
+    positions, targets, grid = sim.positions, sim.targets, sim.grid
+    for k, path in enumerate(sim.paths()):
+        assert (path[0] == positions[k]).all()
+        assert (np.abs(np.diff(path, axis=0)).sum(axis=1) <= 1).all()
+        assert not grid[path[:, 1], path[:, 0]][:1].any()
+        if sim.metrics["not_arrived"] and k not in sim.metrics["not_arrived"]:
+            assert (path[-1] == targets[k]).all()
+
+
+def test_validate_judges_traces():
+    sim = rhoplan.Simulation(rhoplan.Config(robots=10, steps=30), trace=True)
+    sim.run()
+    trace = sim.trace()
+    report = rhoplan.validate(trace)
+    assert report["valid"] and report["steps"] == 30 and report["robots"] == 10
+    assert report["summary"] == "valid: 10 robots, 30 steps, no violations"
+    x, y = trace["steps"][4]["positions"][3]
+    trace["steps"][5]["positions"][3] = [x + 2, y] if x + 2 < 50 else [x - 2, y]
+    report = rhoplan.validate(trace)
+    assert not report["valid"]
+    assert any(v.startswith("step 6, robot 3: moves from") for v in report["violations"]), report
+    with pytest.raises(ValueError, match="^not a valid trace: missing field `steps`"):
+        rhoplan.validate({k: v for k, v in trace.items() if k != "steps"})
+    with pytest.raises(ValueError, match="^not a rhoplan trace"):
+        rhoplan.validate({**trace, "format": "other"})
+    with pytest.raises(ValueError, match="records no trace"):
+        rhoplan.Simulation().trace()
+
+
+def test_threads_share_a_simulation():
+    sim = rhoplan.Simulation(rhoplan.Config(robots=40, steps=100))
+    reads = []
+
+    def work():
+        for _ in range(20):
+            sim.step()
+            reads.append(sim.positions.shape)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sim.time == 60 and sim.metrics["steps"] == 60
+    assert reads == [(40, 2)] * 60 and sim.metrics["executed_collisions"] == 0
+
+
+def test_run_defaults_to_the_configured_steps():
+    sim = rhoplan.Simulation(rhoplan.Config(steps=12))
+    assert sim.run()["steps"] == 12 and sim.time == 12
+    assert sim.run()["steps"] == 12
+    assert sim.run(3)["steps"] == 15
+    assert repr(sim) == "rhoplan.Simulation(20 robots, 50×50 map, t = 15)"
