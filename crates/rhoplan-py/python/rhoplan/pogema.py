@@ -53,6 +53,7 @@ from . import Config, Simulation
 _ACTIONS = np.zeros(9, dtype=np.int64)
 for _action, (_drow, _dcol) in enumerate([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)]):
     _ACTIONS[(_dcol + 1) * 3 + (_drow + 1)] = _action
+del _action, _drow, _dcol
 
 
 class RhoplanPolicy:
