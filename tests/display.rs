@@ -67,7 +67,7 @@ fn small_trace() -> Trace {
     s1.safety_waits = vec![2];
     s1.collisions = vec![TraceCollision {
         robots: [0, 1],
-        kind: "vertex".to_string(),
+        kind: rhoplan::trace::TraceCollisionKind::Vertex,
         cell: [5, 0],
         time: 4,
         resolved: true,

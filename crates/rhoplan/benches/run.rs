@@ -2,12 +2,7 @@
 //! α = 25 %, 150 steps, adaptive policy) at ω = 5 % and ω = 60 %.
 //!
 //! `cargo bench -p rhoplan --bench run`
-#![expect(
-    missing_docs,
-    reason = "criterion_group! generates an undocumented function"
-)]
-
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, Criterion};
 use rhoplan::config::Config;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -30,9 +25,9 @@ fn paper_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default().sample_size(20);
-    targets = paper_run
+// `criterion_group!` would generate an undocumented public function; the same by hand.
+fn main() {
+    let mut c = Criterion::default().sample_size(20).configure_from_args();
+    paper_run(&mut c);
+    c.final_summary();
 }
-criterion_main!(benches);

@@ -13,14 +13,9 @@
 //! as the map column may be a path from another machine) lies in DIR too, with its first
 //! [`EXTRA_QUERIES`] entries (for example the 10,000-agent warehouse scenario, which is not
 //! copied into the repository).
-#![expect(
-    missing_docs,
-    reason = "criterion_group! generates an undocumented function"
-)]
-
 use std::time::Duration;
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rhoplan::map::formats::{parse_movingai_map, parse_scen};
@@ -242,12 +237,13 @@ fn search(c: &mut Criterion) {
     }
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default()
+// `criterion_group!` would generate an undocumented public function; the same by hand.
+fn main() {
+    let mut c = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(3));
-    targets = search
+        .measurement_time(Duration::from_secs(3))
+        .configure_from_args();
+    search(&mut c);
+    c.final_summary();
 }
-criterion_main!(benches);

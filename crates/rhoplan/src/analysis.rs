@@ -16,7 +16,7 @@ use crate::environment::MapChange;
 
 /// The sliding-window estimate of ω.
 #[derive(Debug, Clone)]
-pub struct EnvironmentAnalysis {
+pub(crate) struct EnvironmentAnalysis {
     window: usize,
     rates: VecDeque<f64>,
 }
@@ -65,7 +65,8 @@ impl EnvironmentAnalysis {
 
 /// The difference between two maps of equal size: (cells freed, cells that became
 /// obstacles), each in index order.
-pub fn difference(before: &[bool], after: &[bool]) -> MapChange {
+#[cfg(test)]
+pub(crate) fn difference(before: &[bool], after: &[bool]) -> MapChange {
     let mut change = MapChange::default();
     for (c, (&b, &a)) in before.iter().zip(after).enumerate() {
         match (b, a) {

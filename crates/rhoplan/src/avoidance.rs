@@ -39,7 +39,7 @@ pub enum YieldRule {
 
 /// How a collision was resolved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
+pub(crate) enum Method {
     /// A detour inside the collision area of this radius.
     Detour {
         /// The radius r of the area.
@@ -51,20 +51,18 @@ pub enum Method {
 
 /// A successful resolution: the yielding robot and its new path.
 #[derive(Debug, Clone)]
-pub struct Resolution {
+pub(crate) struct Resolution {
     /// The robot whose path changes.
     pub robot: u32,
     /// Its new path (from now on).
     pub path: Path,
-    /// Extra steps d the change costs the robot.
-    pub delay: u32,
     /// How it was found.
     pub method: Method,
 }
 
 /// A collision the avoidance function could not resolve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Unresolved {
+pub(crate) struct Unresolved {
     /// For the collision's two robots (lower index, higher index): whether the full
     /// space-time replan was tried and found no path.
     pub replan_failed: [bool; 2],
@@ -72,7 +70,7 @@ pub struct Unresolved {
 
 /// Settings of the avoidance function.
 #[derive(Debug, Clone, Copy)]
-pub struct AvoidanceSettings {
+pub(crate) struct AvoidanceSettings {
     /// First radius r.
     pub radius: u32,
     /// Largest radius before a full replan.
@@ -88,7 +86,7 @@ const REPLAN_EXPANSIONS: usize = 20_000;
 
 /// The collision avoidance function with its scratch buffers.
 #[derive(Debug, Clone)]
-pub struct CollisionAvoidance {
+pub(crate) struct CollisionAvoidance {
     settings: AvoidanceSettings,
     cost: Vec<u32>,
     parent: Vec<u16>,
@@ -168,7 +166,6 @@ impl CollisionAvoidance {
                 return Ok(Resolution {
                     robot,
                     path,
-                    delay: d.delay,
                     method: Method::Detour { radius },
                 });
             }
@@ -195,12 +192,9 @@ impl CollisionAvoidance {
                 budget,
                 REPLAN_EXPANSIONS,
             ) {
-                let old_len = index.path(robot).end().saturating_sub(now);
-                let delay = (cells.len() as u32 - 1).saturating_sub(old_len);
                 return Ok(Resolution {
                     robot,
                     path: Path::new(now, cells),
-                    delay,
                     method: Method::Replan,
                 });
             }

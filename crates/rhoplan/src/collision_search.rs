@@ -52,10 +52,27 @@ pub struct Collision {
     pub cells: (Cell, Cell),
 }
 
+/// Where a scan of the known collisions starts ([`CollisionSearch::known_from`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum KnownFrom {
+    /// The first known collision.
+    Start,
+    /// The first collision at or after time t.
+    Time(u32),
+    /// The first collision after this one (in the known set's order).
+    After(Collision),
+}
+
 impl Collision {
-    /// Whether `robot` is one of the two.
-    pub fn involves(&self, robot: u32) -> bool {
-        self.robots.0 == robot || self.robots.1 == robot
+    /// The least collision of time `t` in the known set's order (time, then pair, kind and
+    /// cells): where a scan from time `t` starts.
+    fn first_possible_at(t: u32) -> Collision {
+        Collision {
+            time: t,
+            robots: (0, 0),
+            kind: CollisionKind::Vertex,
+            cells: (0, 0),
+        }
     }
 
     /// The other robot of the pair.
@@ -70,7 +87,7 @@ impl Collision {
 
 /// Which robots hold which cell at which time.
 #[derive(Debug, Clone)]
-pub struct SpaceTimeIndex {
+pub(crate) struct SpaceTimeIndex {
     /// Per cell: (time, robot) for every time a robot's path is there before its end, sorted.
     visits: Vec<Vec<(u32, u32)>>,
     /// Per cell: (robot, time) of each robot whose path ends there, from that time on.
@@ -226,7 +243,7 @@ impl SpaceTimeIndex {
 
 /// The index seen by one robot: every other robot's (cell, time) pairs are reserved.
 #[derive(Debug, Clone, Copy)]
-pub struct IndexView<'a> {
+pub(crate) struct IndexView<'a> {
     index: &'a SpaceTimeIndex,
     exclude: u32,
 }
@@ -273,7 +290,7 @@ impl Reservations for IndexView<'_> {
 
 /// The collision search function and the set of known collisions.
 #[derive(Debug, Clone)]
-pub struct CollisionSearch {
+pub(crate) struct CollisionSearch {
     index: SpaceTimeIndex,
     known: BTreeSet<Collision>,
     /// The known collisions of each robot, sorted (each collision is in both robots' lists;
@@ -353,6 +370,17 @@ impl CollisionSearch {
     /// The known collisions, ordered by time, then pair.
     pub fn known(&self) -> &BTreeSet<Collision> {
         &self.known
+    }
+
+    /// The known collisions from `from` on, in order.
+    pub fn known_from(&self, from: KnownFrom) -> std::collections::btree_set::Range<'_, Collision> {
+        use std::ops::Bound;
+        let lower = match from {
+            KnownFrom::Start => Bound::Unbounded,
+            KnownFrom::Time(t) => Bound::Included(Collision::first_possible_at(t)),
+            KnownFrom::After(c) => Bound::Excluded(c),
+        };
+        self.known.range((lower, Bound::Unbounded))
     }
 
     /// The known collisions of robot `robot`, ordered by time.
@@ -510,20 +538,9 @@ fn first_difference(old: &Path, new: &Path) -> u32 {
     }
 }
 
-/// Every collision of robot `robot`'s path with the other indexed paths after time `now`,
-/// written into `out` (sorted); `raw` is scratch space.
-pub fn find_collisions(
-    index: &SpaceTimeIndex,
-    robot: u32,
-    now: u32,
-    raw: &mut Vec<(u32, CollisionKind, u32, Cell, Cell)>,
-    out: &mut Vec<Collision>,
-) {
-    find_collisions_from(index, robot, now, now + 1, u32::MAX, raw, out);
-}
-
-/// [`find_collisions`] of the collisions at time `from` or later only (`from` > `now`), and
-/// up to time `until`: those a full search would report with such a time. A run of vertex
+/// Every collision of robot `robot`'s path with the other indexed paths after time `now`, at
+/// time `from` or later only (`from` > `now`) and up to time `until`: those a full search
+/// would report with such a time, written into `out` (sorted); `raw` is scratch space. A run of vertex
 /// conflicts that began before `from` is a collision of that earlier time, so it is left out.
 fn find_collisions_from(
     index: &SpaceTimeIndex,

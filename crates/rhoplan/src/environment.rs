@@ -42,7 +42,7 @@ pub struct MapChange {
 
 /// The dynamic environment: the movable obstacles and the rate ω.
 #[derive(Debug, Clone)]
-pub struct DynamicEnvironment {
+pub(crate) struct DynamicEnvironment {
     change_rate: f64,
     mode: ChangeMode,
     /// The dynamic obstacles (cell, column, row), in a fixed order (changed in place as they
@@ -74,11 +74,6 @@ impl DynamicEnvironment {
             touched: Vec::new(),
             snapshot: Vec::new(),
         }
-    }
-
-    /// ω, the configured rate of change in %.
-    pub fn change_rate(&self) -> f64 {
-        self.change_rate
     }
 
     /// Number of dynamic obstacles.

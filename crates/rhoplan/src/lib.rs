@@ -1,38 +1,53 @@
 //! rhoplan: collision-free path planning of a group of robots on a grid map whose obstacles
 //! keep moving, with the adaptive collision-avoidance range ρ.
 //!
-//! The model of the paper "Collision-Free Path Planning Algorithm for Group of Robots in
-//! Spatio-Situational Uncertainty", one module per concept, in the order data flows through
-//! a step ([`simulation::Simulation::step`]):
+//! # Start here
+//!
+//! A [`Config`] holds every setting (its defaults are the paper's Table I); a [`Scenario`] is
+//! a map with the robots' starts and targets ([`Scenario::generate`] from the config's seed,
+//! or [`Scenario::from_map`] for a MovingAI map read with [`parse_movingai_map`] and
+//! [`parse_scen`]); a [`Simulation`] steps it ([`Simulation::step`] returns the step's
+//! [`StepMetrics`]) or runs it to the end ([`Simulation::run`] gives a [`RunOutcome`]). A run
+//! recorded with [`Simulation::with_trace`] gives a [`Trace`], which [`validate`] checks on
+//! its own. `use rhoplan::prelude::*;` brings these names in; `examples/quickstart.rs` steps a
+//! MovingAI scenario one step at a time.
+//!
+//! ```
+//! use rhoplan::prelude::*;
+//! let config = Config { robots: 10, steps: 30, policy: RangePolicy::Fixed(1), ..Config::default() };
+//! let outcome = Simulation::new(&config, Scenario::generate(&config)?)?.with_trace().run();
+//! assert_eq!(outcome.metrics.executed_collisions, 0);
+//! assert!(validate(&outcome.trace.unwrap()).is_valid());
+//! # Ok::<(), rhoplan::ScenarioError>(())
+//! ```
+//!
+//! # The paper's modules
+//!
+//! One module per concept of the paper "Collision-Free Path Planning Algorithm for Group of
+//! Robots in Spatio-Situational Uncertainty", in the order data flows through a step:
 //!
 //! - [`map`]: the map E (and [`map::formats`]: MovingAI `.map`/`.scen` and plain text grids);
 //! - [`scenario`]: map, starts and targets from one seed;
-//! - [`environment`]: the dynamic environment, ω % of obstacles changing per step;
-//! - [`analysis`]: environment analysis, the map difference and the estimate ω̂;
-//! - [`belief`]: limited visibility and communication: each robot's belief of the map, its
-//!   group, the robots it knows;
-//! - [`planning`]: trajectory planning (breadth-first search, A*, space-time A*);
-//! - [`repair`]: local repair of a blocked path, the large-map alternative to replanning;
+//! - [`environment`]: the dynamic environment change module, ω % of obstacles per step;
+//! - [`analysis`]: the environmental analysis module, the map difference and the estimate ω̂;
+//! - [`belief`]: Table I's visibility and communication radii: each robot's belief of the map,
+//!   its group, the robots it knows;
+//! - [`planning`]: the trajectory algorithm (breadth-first search, A*);
+//! - [`repair`]: replanning at scale, local repair of a blocked path;
 //! - [`path`]: a robot's path L_k in time;
-//! - [`distribution`]: target distribution (group planning);
-//! - [`collision_search`]: collision search over a space-time index (cf);
-//! - [`avoidance`]: collision avoidance with minimal change to the path (cs);
-//! - [`range`]: the range policy ρ (none, fixed, adaptive, time window);
-//! - [`motion`]: robot motion control, the one-step safety check;
-//! - [`metrics`]: what a run measures;
-//! - [`trace`]: the public record of a run, and [`validation`], its independent check;
+//! - [`distribution`]: the module for planning group operations (target distribution);
+//! - [`collision_search`]: the collision search function (cf);
+//! - [`avoidance`]: the collision avoidance algorithm with minimal change to the path (cs);
+//! - [`range`]: the range policy ρ (none, fixed, adaptive, time window) and the range rule;
+//! - [`motion`]: the robot motion control module, the one-step safety check;
+//! - [`simulation`]: Fig. 3, the interconnection of the modules: one step, a run;
+//! - [`metrics`]: what a run measures; [`trace`]: the public record of a run (the map display's
+//!   input), and [`validation`], its independent check;
 //! - [`config`]: every setting, defaulting to the paper's Table I;
 //! - [`experiments`]: the paper's two-stage study as data: run list, seeds, statistics, the
-//!   derived ρ table and the reduction factors.
+//!   derived and empirical ρ tables and the reduction factors.
 //!
 //! The library never prints, reads files, parses arguments or draws: the `rhoplan` command does.
-//!
-//! # Example
-//! ```
-//! let config = rhoplan::config::Config { steps: 20, ..Default::default() };
-//! let outcome = rhoplan::simulation::run(&config).unwrap();
-//! assert_eq!(outcome.metrics.executed_collisions, 0);
-//! ```
 
 pub mod analysis;
 pub mod avoidance;
@@ -54,3 +69,28 @@ pub mod simulation;
 pub mod trace;
 mod union_find;
 pub mod validation;
+
+pub use config::{Config, ConfigError};
+pub use map::formats::{
+    check_scen, parse_movingai_map, parse_scen, parse_text_grid, write_movingai_map, FormatError,
+    ScenEntry,
+};
+pub use map::{Cell, Grid, GridError, Position};
+pub use metrics::{RunMetrics, StepMetrics, Timings};
+pub use range::{RangePolicy, RangeRule, RangeTable};
+pub use scenario::{Scenario, ScenarioError};
+pub use simulation::{run, RunOutcome, Simulation};
+pub use trace::Trace;
+pub use validation::{validate, Report};
+
+/// The names most programs need: `use rhoplan::prelude::*;`.
+pub mod prelude {
+    pub use crate::config::Config;
+    pub use crate::map::{Cell, Grid, Position};
+    pub use crate::metrics::{RunMetrics, StepMetrics};
+    pub use crate::range::{RangePolicy, RangeRule};
+    pub use crate::scenario::Scenario;
+    pub use crate::simulation::{run, RunOutcome, Simulation};
+    pub use crate::trace::Trace;
+    pub use crate::validation::validate;
+}

@@ -14,7 +14,7 @@ const NONE: u32 = u32::MAX;
 
 /// The safety check with its per-cell scratch arrays.
 #[derive(Debug, Clone)]
-pub struct MotionControl {
+pub(crate) struct MotionControl {
     /// Robot standing on each cell now.
     here: Vec<u32>,
     /// Robot claiming each cell next.

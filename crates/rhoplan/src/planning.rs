@@ -261,7 +261,7 @@ impl TrajectoryPlanner {
 /// Breadth-first distances from `from` to every cell, written into `dist` (`u32::MAX` where
 /// unreachable); `queue` is scratch space. Both buffers are reused, so a call allocates
 /// nothing once they have grown to the map's size.
-pub fn distances_into(grid: &Grid, from: Cell, dist: &mut Vec<u32>, queue: &mut Vec<Cell>) {
+pub(crate) fn distances_into(grid: &Grid, from: Cell, dist: &mut Vec<u32>, queue: &mut Vec<Cell>) {
     dist.clear();
     dist.resize(grid.len(), u32::MAX);
     if grid.is_blocked(from) {
@@ -285,7 +285,7 @@ pub fn distances_into(grid: &Grid, from: Cell, dist: &mut Vec<u32>, queue: &mut 
 }
 
 /// The (cell, time) pairs other robots hold, as space-time search sees them.
-pub trait Reservations {
+pub(crate) trait Reservations {
     /// Whether no other robot is on `cell` at time `t`.
     fn is_free(&self, cell: Cell, t: u32) -> bool;
     /// Whether moving from `from` (time `t`) to `to` (time `t + 1`) crosses no other robot
@@ -317,7 +317,7 @@ pub trait Reservations {
     clippy::too_many_arguments,
     reason = "a search's inputs, each one distinct"
 )]
-pub fn space_time_plan<R: Reservations, H: Fn(Cell) -> u32>(
+pub(crate) fn space_time_plan<R: Reservations, H: Fn(Cell) -> u32>(
     grid: &Grid,
     reserved: &R,
     heuristic: H,

@@ -333,7 +333,7 @@ impl RangePolicy {
 /// `kept` and `found` must each be sorted by time (a robot's known collisions are); only their
 /// first ρ entries are read. Returns `u32::MAX` (everything in range) when the robot has fewer
 /// than ρ of them, or for an unlimited range.
-pub fn horizon(
+pub(crate) fn horizon(
     range: Range,
     now: u32,
     kept: impl IntoIterator<Item = u32>,
@@ -370,7 +370,7 @@ pub fn horizon(
 /// The latest time [`horizon`] can give for `range` at `now`, whatever the robot's
 /// collisions: the window's end, or `u32::MAX` (a ρ-nearest range reaches as far as the
 /// robot's collisions go).
-pub fn latest_horizon(range: Range, now: u32) -> u32 {
+pub(crate) fn latest_horizon(range: Range, now: u32) -> u32 {
     match range {
         Range::Window(w) => now.saturating_add(w),
         Range::Unlimited | Range::Collisions(_) => u32::MAX,
@@ -380,7 +380,7 @@ pub fn latest_horizon(range: Range, now: u32) -> u32 {
 /// One resolution a robot holds: the time of the resolved collision and the other robot of
 /// the pair (a resolution takes a slot of each of its two robots).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Held {
+pub(crate) struct Held {
     /// The time τ of the resolved collision.
     pub time: u32,
     /// The other robot of the pair.
@@ -390,7 +390,7 @@ pub struct Held {
 /// The resolutions each robot holds, its slots of the range ρ (CS_k ≤ ρ): per robot, sorted
 /// by time, only those that lie ahead.
 #[derive(Debug, Clone, Default)]
-pub struct Slots {
+pub(crate) struct Slots {
     held: Vec<Vec<Held>>,
 }
 
@@ -404,6 +404,7 @@ impl Slots {
 
     /// Robot `robot`'s held resolutions, sorted by time (some may lie at or before now until
     /// [`Slots::advance`]).
+    #[cfg(test)]
     pub fn of(&self, robot: u32) -> &[Held] {
         &self.held[robot as usize]
     }
@@ -491,6 +492,7 @@ impl Slots {
     }
 
     /// The largest number of resolutions any robot holds now.
+    #[cfg(test)]
     pub fn most_held(&self) -> usize {
         self.held.iter().map(Vec::len).max().unwrap_or(0)
     }
@@ -498,7 +500,7 @@ impl Slots {
 
 /// Keep only the ρ nearest resolutions of a robot (`held` sorted by time): a nearer
 /// resolution takes the slot of the farthest one, so a robot never holds more than ρ.
-pub fn trim(range: Range, held: &mut Vec<Held>) {
+pub(crate) fn trim(range: Range, held: &mut Vec<Held>) {
     if let Range::Collisions(rho) = range {
         held.truncate(rho as usize);
     }

@@ -38,7 +38,7 @@ impl Replanning {
 
 /// Largest number of cells one bridge search may reach before repair gives up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct RepairBudget(pub usize);
+pub(crate) struct RepairBudget(pub usize);
 
 impl Default for RepairBudget {
     fn default() -> Self {
@@ -48,7 +48,7 @@ impl Default for RepairBudget {
 
 /// The repair search with its reusable buffers (stamps instead of clearing).
 #[derive(Debug, Clone, Default)]
-pub struct LocalRepair {
+pub(crate) struct LocalRepair {
     budget: RepairBudget,
     /// Per cell: the generation that last reached it, and its parent then.
     reached: Vec<u32>,
@@ -88,18 +88,9 @@ impl LocalRepair {
 
     /// The path `cells` (the robot's cell first) with every blocked stretch bridged, or `None`
     /// when a bridge is not found within the budget (or the first cell is blocked). A path
-    /// with no blocked cell comes back unchanged.
-    ///
-    /// # Example
-    /// ```
-    /// use rhoplan::map::Grid;
-    /// use rhoplan::repair::{LocalRepair, RepairBudget};
-    /// // A 3×2 grid; the old path runs along the top row, whose middle cell is now blocked.
-    /// let mut grid = Grid::new(3, 2).unwrap();
-    /// grid.set_blocked(1, true);
-    /// let mut repair = LocalRepair::new(RepairBudget::default());
-    /// assert_eq!(repair.repair(&grid, &[0, 1, 2]), Some(vec![0, 3, 4, 5, 2]));
-    /// ```
+    /// with no blocked cell comes back unchanged. (The simulator repairs within a horizon,
+    /// [`LocalRepair::repair_within`]; this whole-path form is the tests' reference.)
+    #[cfg(test)]
     pub fn repair(&mut self, grid: &Grid, cells: &[Cell]) -> Option<Vec<Cell>> {
         self.repair_within(grid, cells, usize::MAX)
     }

@@ -130,13 +130,32 @@ pub struct TraceCollision {
     /// The two robots, lower index first.
     pub robots: [u32; 2],
     /// `vertex` or `swap`.
-    pub kind: String,
+    pub kind: TraceCollisionKind,
     /// The shared cell (vertex) or the first robot's cell before the swap.
     pub cell: Xy,
     /// The absolute time at which the robots would meet.
     pub time: u32,
     /// Whether a call of the avoidance function removed it at this step.
     pub resolved: bool,
+}
+
+/// The kind of a recorded collision, written `vertex` or `swap`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TraceCollisionKind {
+    /// Both robots on one cell at one time.
+    Vertex,
+    /// The robots exchange cells in one step.
+    Swap,
+}
+
+impl From<crate::collision_search::CollisionKind> for TraceCollisionKind {
+    fn from(kind: crate::collision_search::CollisionKind) -> Self {
+        match kind {
+            crate::collision_search::CollisionKind::Vertex => TraceCollisionKind::Vertex,
+            crate::collision_search::CollisionKind::Swap => TraceCollisionKind::Swap,
+        }
+    }
 }
 
 impl Trace {

@@ -295,12 +295,6 @@ impl Grid {
         pa.x.abs_diff(pb.x) + pa.y.abs_diff(pb.y)
     }
 
-    /// Chebyshev distance max(|dx|, |dy|) between two cells.
-    pub fn chebyshev(&self, a: Cell, b: Cell) -> u32 {
-        let (pa, pb) = (self.position(a), self.position(b));
-        pa.x.abs_diff(pb.x).max(pa.y.abs_diff(pb.y))
-    }
-
     /// Whether two cells are equal or 4-neighbours (a legal move or wait).
     pub fn is_unit_move(&self, a: Cell, b: Cell) -> bool {
         self.manhattan(a, b) <= 1

@@ -1,0 +1,455 @@
+//! The simulator: one step of the model, and a run of many.
+//!
+//! [`Simulation::step`] is the whole model in the order `docs/model.md` gives, six calls that
+//! read like the paper's Fig. 3; data flows one way:
+//! 1. change the environment ([`crate::environment`]);
+//! 2. analyse it: the difference and ω̂ ([`crate::analysis`]); with limited visibility, each
+//!    robot's observation, its group's sharing and its own ω̂ ([`crate::belief`]);
+//! 3. replan the robots whose remaining path is blocked ([`crate::planning`]);
+//! 4. search collisions ([`crate::collision_search`]) and avoid them
+//!    ([`crate::avoidance`]) within the range ρ ([`crate::range`]);
+//! 5. check the motion: the real map refuses moves into obstacles (surprises), then the
+//!    motion-control safety check ([`crate::motion`]);
+//! 6. advance: the moves, arrivals and the step's metrics ([`crate::metrics`],
+//!    [`crate::trace`]).
+//!
+//! The stages live in files of their own: `step.rs` (the six calls), `replanning.rs`, the
+//! avoidance loop (`resolution.rs`), stage 1's observation (`research.rs`) and the trace
+//! (`recording.rs`).
+
+mod recording;
+mod replanning;
+mod research;
+mod resolution;
+mod step;
+
+use std::time::Instant;
+
+use rand_chacha::ChaCha8Rng;
+
+use crate::analysis::EnvironmentAnalysis;
+use crate::avoidance::{AvoidanceSettings, CollisionAvoidance};
+use crate::belief::{Knowledge, KnowledgeSettings};
+use crate::collision_search::{Collision, CollisionSearch};
+use crate::config::Config;
+use crate::environment::DynamicEnvironment;
+use crate::map::{Cell, Grid};
+use crate::metrics::{RunMetrics, StepMetrics, Timings};
+use crate::path::Path;
+use crate::range::{Range, Slots};
+use crate::scenario::{rng, Scenario, ScenarioError, Stream};
+use crate::trace::Trace;
+
+use self::replanning::{Mode, ReplanJob, Replanned, Replanners};
+use self::research::Research;
+
+/// The result of a whole run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// The totals.
+    pub metrics: RunMetrics,
+    /// One entry per step.
+    pub per_step: Vec<StepMetrics>,
+    /// Time spent (not deterministic).
+    pub timings: Timings,
+    /// The trace, if it was recorded.
+    pub trace: Option<Trace>,
+}
+
+/// A simulation of a robot group on a dynamic map.
+///
+/// # Example
+/// ```
+/// use rhoplan::{Config, Scenario, Simulation};
+/// let config = Config { robots: 5, steps: 10, ..Config::default() };
+/// let mut sim = Simulation::new(&config, Scenario::generate(&config).unwrap()).unwrap();
+/// let step = sim.step();
+/// assert_eq!(step.t, 1);
+/// assert_eq!(sim.positions().len(), 5);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    config: Config,
+    // The world.
+    grid: Grid,
+    environment: DynamicEnvironment,
+    dynamics: ChaCha8Rng,
+    targets: Vec<Cell>,
+    positions: Vec<Cell>,
+    now: u32,
+    // The model's modules.
+    analysis: EnvironmentAnalysis,
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    knowledge: Option<Knowledge>,
+    replanners: Replanners,
+    search: CollisionSearch,
+    avoidance: CollisionAvoidance,
+    motion: crate::motion::MotionControl,
+    /// Per robot: its range, slots, plan and arrival.
+    robots: Robots,
+    /// Stage 1's observation of the predictions.
+    research: Research,
+    // What the run measures.
+    totals: RunMetrics,
+    per_step: Vec<StepMetrics>,
+    timings: Timings,
+    trace: Option<Trace>,
+    /// The collisions found at the last step (for the repeated ones).
+    previous_found: Vec<Collision>,
+    /// Scratch space of the step, kept only to spare allocations.
+    buffers: Buffers,
+}
+
+/// What the simulator keeps per robot besides its cell and target.
+#[derive(Debug, Clone)]
+struct Robots {
+    /// The resolutions each robot holds (its kept resolutions, the slots of its range).
+    slots: Slots,
+    /// Each robot's range at this step.
+    ranges: Vec<Range>,
+    /// Whether the robot has no path to its target (it waits and retries every step).
+    no_path: Vec<bool>,
+    /// Its arrival time on its last fully planned path; a repair may arrive at most
+    /// `repair_slack` steps later, or a full search replaces it (repairs cannot pile up).
+    planned_end: Vec<u32>,
+    /// Whether its path changed since its last collision search.
+    dirty: Vec<bool>,
+    /// When it last reached its target, while it stands there.
+    arrived_at: Vec<Option<u32>>,
+    /// The avoidance function does not try its full space-time replan before this time (set
+    /// when one found no path; see `resolution.rs`).
+    replan_after: Vec<u32>,
+    /// Its full replans that found no path in a row.
+    replan_failures: Vec<u32>,
+}
+
+/// Scratch buffers of a step.
+#[derive(Debug, Clone, Default)]
+struct Buffers {
+    /// Targets marked, plus robots' cells during the environment change.
+    forbidden: Vec<bool>,
+    /// The next cell of every robot (then its cell after the moves).
+    next: Vec<Cell>,
+    /// The collisions found at this step.
+    found: Vec<Collision>,
+    /// The collisions whose resolution failed at this step (sorted).
+    failed: Vec<Collision>,
+    /// The robots to replan.
+    jobs: Vec<ReplanJob>,
+    /// The robots whose path is searched at this step.
+    dirty: Vec<u32>,
+    /// The robots replanned at this step because their path was blocked.
+    replanned: Vec<u32>,
+}
+
+impl Simulation {
+    /// A simulation of `scenario` under `config`, its robots' paths planned at t = 0.
+    ///
+    /// # Errors
+    /// A setting out of range.
+    pub fn new(config: &Config, scenario: Scenario) -> Result<Self, ScenarioError> {
+        config.validate()?;
+        let Scenario {
+            grid,
+            dynamic,
+            starts,
+            targets,
+        } = scenario;
+        let n = starts.len();
+        let mut replanners = Replanners::new(config.planner);
+        let mut no_path = vec![false; n];
+        let knowledge = config.limited_knowledge().then(|| {
+            Knowledge::new(
+                &grid,
+                &starts,
+                KnowledgeSettings {
+                    visibility: config.visibility,
+                    communication: config.communication,
+                    unseen: config.unseen_cells,
+                    estimate_window: config.estimate_window,
+                },
+            )
+        });
+        let jobs: Vec<ReplanJob> = (0..n)
+            .map(|k| ReplanJob {
+                robot: k as u32,
+                from: starts[k],
+                repair_until: None,
+            })
+            .collect();
+        let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
+        let paths: Vec<Path> = replanners
+            .replan(maps, None, &targets, &jobs, 0, Mode::FULL)
+            .into_iter()
+            .enumerate()
+            .map(|(k, planned)| match planned {
+                Replanned::Planned(cells) | Replanned::Repaired(cells) => Path::new(0, cells),
+                Replanned::NoPath => {
+                    no_path[k] = true;
+                    Path::stay(0, starts[k])
+                }
+            })
+            .collect();
+        let planned_end = paths.iter().map(Path::end).collect();
+        let mut forbidden = vec![false; grid.len()];
+        for &g in &targets {
+            forbidden[g as usize] = true;
+        }
+        let arrived_at = starts
+            .iter()
+            .zip(&targets)
+            .map(|(s, g)| (s == g).then_some(0))
+            .collect();
+        Ok(Self {
+            environment: DynamicEnvironment::new(
+                &grid,
+                dynamic,
+                config.change_rate,
+                config.change_mode,
+            ),
+            analysis: EnvironmentAnalysis::new(config.estimate_window),
+            search: if config.bounded_search {
+                CollisionSearch::new(grid.len(), paths).bounded()
+            } else {
+                CollisionSearch::new(grid.len(), paths)
+            },
+            avoidance: CollisionAvoidance::new(AvoidanceSettings {
+                radius: config.area_radius,
+                max_radius: config.max_area_radius,
+                yield_rule: config.yield_rule,
+            }),
+            motion: crate::motion::MotionControl::new(grid.len()),
+            knowledge,
+            dynamics: rng(config.seed, Stream::Dynamics),
+            robots: Robots {
+                slots: Slots::new(n),
+                ranges: vec![Range::Unlimited; n],
+                no_path,
+                planned_end,
+                dirty: vec![true; n],
+                arrived_at,
+                replan_after: vec![0; n],
+                replan_failures: vec![0; n],
+            },
+            research: Research::new(n),
+            now: 0,
+            previous_found: Vec::new(),
+            totals: RunMetrics {
+                robots: n as u32,
+                ..RunMetrics::default()
+            },
+            per_step: Vec::new(),
+            timings: Timings::default(),
+            trace: None,
+            buffers: Buffers {
+                forbidden,
+                next: vec![0; n],
+                ..Buffers::default()
+            },
+            replanners,
+            positions: starts,
+            targets,
+            grid,
+            config: config.clone(),
+        })
+    }
+
+    /// The trace recorded so far, if one is (see [`Simulation::with_trace`]): a long run may
+    /// thin out its steps as they come, keeping only what it needs.
+    pub fn trace_mut(&mut self) -> Option<&mut Trace> {
+        self.trace.as_mut()
+    }
+
+    /// The current time (steps done).
+    pub fn time(&self) -> u32 {
+        self.now
+    }
+
+    /// The settings of the run.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The map now.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Every robot's cell now.
+    pub fn positions(&self) -> &[Cell] {
+        &self.positions
+    }
+
+    /// Every robot's target.
+    pub fn targets(&self) -> &[Cell] {
+        &self.targets
+    }
+
+    /// Every robot's planned path.
+    pub fn paths(&self) -> &[Path] {
+        self.search.index().paths()
+    }
+
+    /// The collisions known on the current paths.
+    pub fn known_collisions(&self) -> impl Iterator<Item = &Collision> {
+        self.search.known().iter()
+    }
+
+    /// Robot `robot`'s kept resolutions (their times) that lie ahead.
+    pub fn kept_resolutions(&self, robot: usize) -> impl Iterator<Item = u32> + '_ {
+        let now = self.now;
+        self.robots
+            .slots
+            .times(robot as u32)
+            .filter(move |&t| t > now)
+    }
+
+    /// What each robot knows, with limited visibility (`None`: global knowledge).
+    pub fn knowledge(&self) -> Option<&crate::belief::Knowledge> {
+        self.knowledge.as_ref()
+    }
+
+    /// The totals so far.
+    pub fn metrics(&self) -> &RunMetrics {
+        &self.totals
+    }
+
+    /// Run the configured number of steps and return the outcome.
+    pub fn run(mut self) -> RunOutcome {
+        let start = Instant::now();
+        for _ in 0..self.config.steps {
+            self.step();
+        }
+        self.timings.total_seconds = start.elapsed().as_secs_f64();
+        self.finish()
+    }
+
+    /// The run's totals as [`Simulation::finish`] would give them if the run ended now: the
+    /// counts so far, and the robots on their target, arrival rate, makespan, sum of costs and
+    /// the robots not arrived at the current time. For callers that read the totals while they
+    /// keep stepping (the Python package's `Simulation.metrics`).
+    pub fn summary(&self) -> RunMetrics {
+        let steps = self.now;
+        let arrived_at = &self.robots.arrived_at;
+        let mut m = self.totals.clone();
+        m.arrived = arrived_at.iter().filter(|a| a.is_some()).count() as u32;
+        m.arrival_rate = if m.robots == 0 {
+            1.0
+        } else {
+            f64::from(m.arrived) / f64::from(m.robots)
+        };
+        m.makespan = if m.arrived == m.robots {
+            Some(arrived_at.iter().flatten().copied().max().unwrap_or(0))
+        } else {
+            None
+        };
+        m.sum_of_costs = arrived_at
+            .iter()
+            .map(|a| u64::from(a.unwrap_or(steps)))
+            .sum();
+        m.not_arrived = (0..arrived_at.len() as u32)
+            .filter(|&k| arrived_at[k as usize].is_none())
+            .collect();
+        m
+    }
+
+    /// End the run: final totals ([`Simulation::summary`]), trace and timings.
+    pub fn finish(self) -> RunOutcome {
+        RunOutcome {
+            metrics: self.summary(),
+            per_step: self.per_step,
+            timings: self.timings,
+            trace: self.trace,
+        }
+    }
+}
+
+/// Generate the scenario of `config` and run it: the common case in one call.
+///
+/// # Errors
+/// As [`Scenario::generate`].
+pub fn run(config: &Config) -> Result<RunOutcome, ScenarioError> {
+    let scenario = Scenario::generate(config)?;
+    Ok(Simulation::new(config, scenario)?.run())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resolution::REPLAN_BACKOFF_CAP;
+    use super::*;
+
+    #[test]
+    fn summary_reads_the_totals_of_a_run_ending_now() {
+        let config = Config {
+            steps: 60,
+            ..Config::default()
+        };
+        let whole = run(&config).unwrap().metrics;
+        let mut sim = Simulation::new(&config, Scenario::generate(&config).unwrap()).unwrap();
+        let mut halfway = None;
+        for t in 1..=config.steps {
+            sim.step();
+            if t == 1 {
+                let m = sim.summary();
+                // After one step the robots still on their way count the step limit (1).
+                assert_eq!(m.steps, 1);
+                assert!(m.arrived < m.robots && m.makespan.is_none());
+                let on_way = m.not_arrived.len() as u64;
+                assert!(m.sum_of_costs >= on_way, "{m:?}");
+            }
+            if t == config.steps / 2 {
+                halfway = Some(sim.summary());
+            }
+        }
+        let halfway = halfway.unwrap();
+        assert_eq!(halfway.steps, config.steps / 2);
+        assert!(halfway.arrived <= whole.arrived && halfway.cs <= whole.cs);
+        // At the end it is what a whole run reports, and reading it changes nothing.
+        assert_eq!(sim.summary(), whole);
+        assert_eq!(sim.summary(), sim.finish().metrics);
+    }
+
+    #[test]
+    fn a_robot_whose_full_replan_keeps_failing_backs_off() {
+        // Two robots head-on in a 5×1 corridor, each target behind the other: no detour and
+        // no replan can ever work, so every step's collision fails.
+        let scenario = Scenario {
+            grid: Grid::new(5, 1).unwrap(),
+            dynamic: Vec::new(),
+            starts: vec![0, 4],
+            targets: vec![4, 0],
+        };
+        let config = Config {
+            width: 5,
+            height: 1,
+            robots: 2,
+            change_rate: 0.0,
+            steps: 20,
+            ..Config::default()
+        };
+        let mut sim = Simulation::new(&config, scenario).unwrap();
+        // The steps (by `now`) at which a robot's full replan was tried again and failed.
+        let mut tried = Vec::new();
+        for now in 0..20 {
+            let before = sim.robots.replan_failures.clone();
+            sim.step();
+            if sim.robots.replan_failures != before {
+                tried.push(now);
+            }
+        }
+        assert_eq!(
+            tried,
+            [0, 1, 3, 7, 15],
+            "waits of 1, 2, 4 and 8 steps in between"
+        );
+        assert_eq!(sim.robots.replan_failures, [REPLAN_BACKOFF_CAP; 2]);
+        assert_eq!(
+            sim.robots.replan_after,
+            [15 + (1 << (REPLAN_BACKOFF_CAP - 1)); 2]
+        );
+        assert!(
+            sim.metrics().failed_resolutions >= 20,
+            "the collision fails every step"
+        );
+    }
+}

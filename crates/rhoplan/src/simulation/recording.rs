@@ -1,0 +1,99 @@
+//! The trace of a run ([`crate::trace`]): its header, and one step after every step.
+
+use super::step::Stopped;
+use super::Simulation;
+use crate::environment::MapChange;
+use crate::map::{Cell, Grid};
+use crate::metrics::StepMetrics;
+use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
+
+impl Simulation {
+    /// Record a trace of the run (see [`crate::trace`]).
+    pub fn with_trace(mut self) -> Self {
+        let xy = |c: Cell| xy(&self.grid, c);
+        let mut trace = Trace::new(self.grid.width(), self.grid.height());
+        trace.obstacles = self.grid.obstacles().map(xy).collect();
+        trace.robots = self
+            .positions
+            .iter()
+            .zip(&self.targets)
+            .map(|(&s, &g)| TraceRobot {
+                start: xy(s),
+                target: xy(g),
+            })
+            .collect();
+        trace.info = Some(TraceInfo {
+            policy: self.config.policy.to_string(),
+            change_rate: self.config.change_rate,
+            seed: self.config.seed,
+            resolution: self.config.resolution,
+            visibility: self.config.visibility.cells(),
+            communication: self
+                .config
+                .limited_knowledge()
+                .then(|| self.config.communication.cells())
+                .flatten(),
+        });
+        self.trace = Some(trace);
+        self
+    }
+
+    /// Append the step just done to the trace.
+    pub(super) fn record(&mut self, m: &StepMetrics, change: &MapChange, stopped: &Stopped) {
+        let grid = &self.grid;
+        let xy = |c: Cell| xy(grid, c);
+        let mut step = TraceStep::new(
+            m.t,
+            change.removed.iter().map(|&c| xy(c)).collect(),
+            change.added.iter().map(|&c| xy(c)).collect(),
+            self.positions.iter().map(|&c| xy(c)).collect(),
+        );
+        step.omega_hat = Some(m.omega_hat);
+        step.range = Some(self.robots.ranges.iter().map(|r| r.rho()).collect());
+        step.cs = Some(u64::from(m.cs));
+        step.cf = Some(u64::from(m.cf));
+        step.collisions = self
+            .buffers
+            .found
+            .iter()
+            .map(|c| TraceCollision {
+                robots: [c.robots.0, c.robots.1],
+                kind: c.kind.into(),
+                cell: xy(c.cells.0),
+                time: c.time,
+                resolved: self.config.resolution && !self.search.known().contains(c),
+            })
+            .collect();
+        step.safety_waits = stopped.held.clone();
+        step.replans = self.buffers.replanned.clone();
+        step.surprises = stopped.surprised.clone();
+        if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
+            step.groups = Some(kn.groups().to_vec());
+            step.views = Some(
+                (0..self.positions.len())
+                    .map(|k| kn.view(k).to_vec())
+                    .collect(),
+            );
+        }
+        if self.config.record_plans {
+            let now = self.now;
+            step.plans = Some(
+                self.search
+                    .index()
+                    .paths()
+                    .iter()
+                    .map(|p| p.remaining(now).iter().map(|&c| xy(c)).collect())
+                    .collect(),
+            );
+        }
+        if let Some(trace) = &mut self.trace {
+            trace.steps.push(step);
+        }
+    }
+}
+
+/// A cell as the trace writes it: `[x, y]`.
+fn xy(grid: &Grid, c: Cell) -> Xy {
+    let p = grid.position(c);
+    [p.x, p.y]
+}

@@ -1,0 +1,98 @@
+//! Stage 1's observation ("collision research", resolution off): each robot's predicted
+//! collisions with their rank on its path, counted once at their first sighting, and whether
+//! they came true when their time came.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use super::resolution::known_pair;
+use crate::belief::Knowledge;
+use crate::collision_search::{Collision, CollisionKind};
+use crate::map::Cell;
+use crate::metrics::{RunMetrics, RANKS};
+
+/// The predictions of stage 1 and their bookkeeping.
+#[derive(Debug, Clone)]
+pub(super) struct Research {
+    /// Predictions awaiting their time, by time.
+    pending: BTreeMap<u32, Vec<Prediction>>,
+    /// The predicted collisions seen so far whose time lies ahead; a prediction is one trial,
+    /// counted at its first sighting only.
+    sighted: BTreeSet<Collision>,
+    /// Per robot: its collisions counted so far at this step (the rank of the next one).
+    ranks: Vec<usize>,
+}
+
+/// A prediction of one robot: a collision on its path, at a rank.
+#[derive(Debug, Clone, Copy)]
+struct Prediction {
+    collision: Collision,
+    /// 1 = the robot's nearest known collision.
+    rank: usize,
+}
+
+impl Research {
+    /// No prediction yet, for `robots` robots.
+    pub fn new(robots: usize) -> Self {
+        Self {
+            pending: BTreeMap::new(),
+            sighted: BTreeSet::new(),
+            ranks: vec![0; robots],
+        }
+    }
+
+    /// Record each robot's predicted collisions (of the `known` set) with their rank on its
+    /// path (1 = the nearest of its known collisions now). A prediction is counted once, at
+    /// the step it is first seen, with its rank then: seen again at later steps it is the same
+    /// trial.
+    pub fn predict(
+        &mut self,
+        now: u32,
+        known: &BTreeSet<Collision>,
+        knowledge: Option<&Knowledge>,
+        totals: &mut RunMetrics,
+    ) {
+        let ranks = &mut self.ranks;
+        ranks.iter_mut().for_each(|r| *r = 0);
+        self.sighted.retain(|c| c.time > now);
+        // The known set is ordered by time, so ranks come in order.
+        for c in known {
+            if !known_pair(knowledge, c) {
+                continue;
+            }
+            let first = self.sighted.insert(*c);
+            for r in [c.robots.0, c.robots.1] {
+                let k = r as usize;
+                ranks[k] += 1;
+                if first && ranks[k] <= RANKS {
+                    totals.rank_predicted[ranks[k] - 1] += 1;
+                    self.pending.entry(c.time).or_default().push(Prediction {
+                        collision: *c,
+                        rank: ranks[k],
+                    });
+                }
+            }
+        }
+    }
+
+    /// Which predictions due at time `t` happened in the moves from `positions` to `next`.
+    pub fn realize(&mut self, t: u32, positions: &[Cell], next: &[Cell], totals: &mut RunMetrics) {
+        let Some(due) = self.pending.remove(&t) else {
+            return;
+        };
+        for Prediction { collision: c, rank } in due {
+            let (i, j) = (c.robots.0 as usize, c.robots.1 as usize);
+            let happened = match c.kind {
+                CollisionKind::Vertex => next[i] == c.cells.0 && next[j] == c.cells.0,
+                CollisionKind::Swap => {
+                    positions[i] == c.cells.0
+                        && next[i] == c.cells.1
+                        && positions[j] == c.cells.1
+                        && next[j] == c.cells.0
+                }
+            };
+            if happened {
+                totals.rank_realized[rank - 1] += 1;
+            }
+        }
+    }
+}

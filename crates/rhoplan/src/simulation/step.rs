@@ -1,0 +1,296 @@
+//! One step of the model, as six calls in the order of the paper's Fig. 3.
+
+use std::time::Instant;
+
+use super::replanning::{Mode, ReplanJob, Replanned};
+use super::Simulation;
+use crate::environment::MapChange;
+use crate::metrics::StepMetrics;
+use crate::motion::executed_collisions;
+use crate::path::Path;
+
+/// The robots the motion check stopped at a step.
+pub(super) struct Stopped {
+    /// Held by the motion-control safety check.
+    pub held: Vec<u32>,
+    /// Refused by an obstacle they did not know of (a surprise).
+    pub surprised: Vec<u32>,
+}
+
+impl Simulation {
+    /// One simulation step t = now + 1.
+    pub fn step(&mut self) -> crate::metrics::StepMetrics {
+        let mut m = StepMetrics {
+            t: self.now + 1,
+            ..StepMetrics::default()
+        };
+        let change = self.change_environment(&mut m);
+        self.analyse(&change, &mut m);
+        self.replan_blocked(&change, &mut m);
+        self.search_and_avoid(&mut m);
+        let stopped = self.check_motion(&mut m);
+        self.advance(&change, &stopped, m)
+    }
+
+    /// 1. The environment changes: ω % of the dynamic obstacles, never onto a robot or a
+    ///    target.
+    fn change_environment(&mut self, m: &mut StepMetrics) -> MapChange {
+        let forbidden = &mut self.buffers.forbidden;
+        for &c in &self.positions {
+            forbidden[c as usize] = true;
+        }
+        let change = self
+            .environment
+            .step(&mut self.grid, forbidden, &mut self.dynamics);
+        for &c in &self.positions {
+            forbidden[c as usize] = false;
+        }
+        for &g in &self.targets {
+            forbidden[g as usize] = true;
+        }
+        m.changed_obstacles = change.added.len() as u32;
+        change
+    }
+
+    /// 2. Environment analysis: ω̂ from the difference; with limited visibility each robot
+    ///    observes its surroundings, its group shares, and it estimates ω̂ itself.
+    fn analyse(&mut self, change: &MapChange, m: &mut StepMetrics) {
+        let dynamic = self.environment.dynamic_count();
+        m.omega_hat = self.analysis.observe(change, dynamic);
+        if let Some(kn) = &mut self.knowledge {
+            kn.observe(m.t, &self.grid, &self.positions, &change.added, dynamic);
+            m.omega_hat = kn.mean_omega_hat();
+        }
+    }
+
+    /// 3. Replanning of the robots whose remaining path is blocked, and retries of the robots
+    ///    without a path. A replan voids the robot's resolutions.
+    fn replan_blocked(&mut self, change: &MapChange, m: &mut StepMetrics) {
+        let planning = Instant::now();
+        let now = self.now;
+        let n = self.positions.len();
+        let mut replanned = std::mem::take(&mut self.buffers.replanned);
+        replanned.clear();
+        let knowledge = self.knowledge.as_ref();
+        let grid = &self.grid;
+        let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
+        if knowledge.is_some() || self.config.replan_horizon.is_some() {
+            // Beliefs change by observation too, and a horizon counts old obstacles that come
+            // near: each path's next steps (all of them, or the horizon's) against its map.
+            let steps = self
+                .config
+                .replan_horizon
+                .map_or(usize::MAX, |h| h as usize);
+            let index = self.search.index();
+            replanned.extend((0..n as u32).filter(|&k| {
+                let map = maps(k);
+                index.path(k).crosses(now, steps, |c| map.is_blocked(c))
+            }));
+        } else if !change.added.is_empty() {
+            self.search
+                .index()
+                .robots_crossing(&change.added, now, &mut replanned);
+        }
+        m.replans = replanned.len() as u32;
+        let robots = &mut self.robots;
+        let mut jobs = std::mem::take(&mut self.buffers.jobs);
+        jobs.clear();
+        jobs.extend(replanned.iter().map(|&k| {
+            let i = k as usize;
+            let old = self.search.index().path(k).remaining(now);
+            let repairable = !robots.no_path[i] && old.last() == Some(&self.targets[i]);
+            let until = robots.planned_end[i].max(now) + self.config.repair_slack;
+            ReplanJob {
+                robot: k,
+                from: self.positions[i],
+                repair_until: repairable.then_some(until),
+            }
+        }));
+        for k in 0..n {
+            if robots.no_path[k] && replanned.binary_search(&(k as u32)).is_err() {
+                jobs.push(ReplanJob {
+                    robot: k as u32,
+                    from: self.positions[k],
+                    repair_until: None,
+                });
+            }
+        }
+        jobs.sort_unstable();
+        let mode = Mode {
+            how: self.config.replanning,
+            horizon: self.config.replan_horizon,
+        };
+        let results = self.replanners.replan(
+            maps,
+            Some(self.search.index()),
+            &self.targets,
+            &jobs,
+            now,
+            mode,
+        );
+        for (job, result) in jobs.iter().zip(results) {
+            let k = job.robot as usize;
+            let path = match result {
+                Replanned::Planned(cells) => {
+                    robots.no_path[k] = false;
+                    robots.planned_end[k] = now + cells.len() as u32 - 1;
+                    Path::new(now, cells)
+                }
+                Replanned::Repaired(cells) => {
+                    robots.no_path[k] = false;
+                    Path::new(now, cells)
+                }
+                Replanned::NoPath => {
+                    robots.no_path[k] = true;
+                    m.no_path += 1;
+                    Path::stay(now, job.from)
+                }
+            };
+            robots.slots.void(job.robot, self.config.free_partner_slots);
+            self.search.set_path(job.robot, path);
+            robots.dirty[k] = true;
+        }
+        self.buffers.jobs = jobs;
+        self.buffers.replanned = replanned;
+        self.timings.planning_seconds += planning.elapsed().as_secs_f64();
+    }
+
+    /// 4. Collision search of the changed paths (cf), then avoidance within each robot's range
+    ///    (cs); with resolution off (stage 1), the predictions are observed instead.
+    fn search_and_avoid(&mut self, m: &mut StepMetrics) {
+        let now = self.now;
+        let n = self.positions.len();
+        let c = &self.config;
+        for k in 0..n {
+            let omega_hat = self
+                .knowledge
+                .as_ref()
+                .map_or(m.omega_hat, |kn| kn.omega_hat(k));
+            self.robots.ranges[k] =
+                c.policy
+                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
+        }
+        let searching = Instant::now();
+        self.search.forget_past(now);
+        if self.config.bounded_search {
+            // Every range ends by a window's end: the search covers that far (and a step
+            // more than now, so a run going on since now is never taken for a new one).
+            let until = self.latest_horizon(now).max(now + 2);
+            self.search.advance(now, until);
+        }
+        let mut dirty = std::mem::take(&mut self.buffers.dirty);
+        dirty.clear();
+        for k in 0..n {
+            if self.robots.dirty[k] {
+                dirty.push(k as u32);
+                self.robots.dirty[k] = false;
+            }
+        }
+        m.cf += dirty.len() as u32;
+        self.search.search_all(&dirty, now);
+        self.buffers.dirty = dirty;
+        self.timings.search_seconds += searching.elapsed().as_secs_f64();
+        let mut found = std::mem::take(&mut self.buffers.found);
+        found.clear();
+        found.extend(
+            self.search
+                .known()
+                .iter()
+                .filter(|c| self.knows(c))
+                .copied(),
+        );
+        m.collisions_found = found.len() as u32;
+        m.collisions_repeated = found
+            .iter()
+            .filter(|c| self.previous_found.binary_search(c).is_ok())
+            .count() as u32;
+        self.buffers.found = found;
+        self.robots.slots.advance(now, &self.robots.ranges);
+        if self.config.resolution {
+            self.avoid(now, m);
+        } else {
+            let known = self.search.known();
+            self.research
+                .predict(now, known, self.knowledge.as_ref(), &mut self.totals);
+        }
+    }
+
+    /// 5. The motion check: the real map refuses a move into an obstacle the robot did not
+    ///    know of (a surprise: it waits, learns the cell, and replans at the next step); then
+    ///    motion control, the one-step safety check, holds robots that would still meet.
+    fn check_motion(&mut self, m: &mut StepMetrics) -> Stopped {
+        let (now, t) = (self.now, m.t);
+        let next = &mut self.buffers.next;
+        let mut surprised = Vec::new();
+        for (k, cell) in next.iter_mut().enumerate() {
+            *cell = self.search.index().position(k as u32, t);
+            if self.grid.is_blocked(*cell) {
+                if let Some(kn) = &mut self.knowledge {
+                    kn.bump(k, *cell, t);
+                }
+                *cell = self.positions[k];
+                let mut path = self.search.index().path(k as u32).clone();
+                path.wait_at(now);
+                self.search.set_path(k as u32, path);
+                self.robots.dirty[k] = true;
+                surprised.push(k as u32);
+            }
+        }
+        m.surprises = surprised.len() as u32;
+        let held = if self.config.resolution {
+            let held = self.motion.check(&self.grid, &self.positions, next);
+            for &k in &held {
+                let mut path = self.search.index().path(k).clone();
+                path.wait_at(now);
+                self.search.set_path(k, path);
+                self.robots.dirty[k as usize] = true;
+            }
+            held
+        } else {
+            Vec::new()
+        };
+        m.safety_waits = held.len() as u32;
+        Stopped { held, surprised }
+    }
+
+    /// 6. The moves: every robot moves one cell along its path (or waits); arrivals, the
+    ///    step's metrics and its trace.
+    fn advance(
+        &mut self,
+        change: &MapChange,
+        stopped: &Stopped,
+        mut m: StepMetrics,
+    ) -> StepMetrics {
+        let t = m.t;
+        let next = &self.buffers.next;
+        m.executed_collisions = executed_collisions(&self.positions, next) as u32;
+        if !self.config.resolution {
+            self.research
+                .realize(t, &self.positions, next, &mut self.totals);
+        }
+        let arrived_at = &mut self.robots.arrived_at;
+        for (k, arrived) in arrived_at.iter_mut().enumerate() {
+            if next[k] != self.positions[k] {
+                m.moves += 1;
+            }
+            if next[k] == self.targets[k] {
+                if arrived.is_none() {
+                    *arrived = Some(t);
+                    m.arrivals += 1;
+                }
+            } else {
+                *arrived = None;
+            }
+        }
+        m.arrived = arrived_at.iter().filter(|a| a.is_some()).count() as u32;
+        std::mem::swap(&mut self.positions, &mut self.buffers.next);
+        self.now = t;
+        if self.trace.is_some() {
+            self.record(&m, change, stopped);
+        }
+        std::mem::swap(&mut self.previous_found, &mut self.buffers.found);
+        self.totals.add_step(&m);
+        self.per_step.push(m.clone());
+        m
+    }
+}
