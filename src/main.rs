@@ -6,8 +6,6 @@
 mod display;
 mod error;
 mod files;
-mod font;
-mod names;
 mod paper;
 mod run;
 mod settings;

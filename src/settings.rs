@@ -22,7 +22,7 @@ use rhoplan::repair::Replanning;
 use rhoplan::scenario::{Scenario, ScenarioError};
 use serde::Deserialize;
 
-use crate::names::parse_enum;
+use rhoplan::config::parse_name as parse_enum;
 
 use crate::error::{CliError, CliResult};
 use crate::files::read_text;

@@ -1290,7 +1290,7 @@ fn crlf_map_and_scen_are_accepted() {
 
 #[test]
 fn example_config_with_a_bad_flag_is_refused_and_writes_nothing() {
-    let example = repo_file("examples/paper-high-omega.toml");
+    let example = repo_file("configs/paper-high-omega.toml");
     let case = Case {
         name: "example config, --change-rate 300",
         args: [

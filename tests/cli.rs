@@ -467,7 +467,7 @@ fn example_configs_run_and_validate() {
     ];
     for (example, key, value) in examples {
         let dir = TestDir::new();
-        let config = repo_file(&format!("examples/{example}"));
+        let config = repo_file(&format!("configs/{example}"));
         dir.rhoplan([
             "run",
             "--config",
@@ -489,7 +489,7 @@ fn example_configs_run_and_validate() {
     }
     // The room example runs on the room map, with ω = 2.
     let dir = TestDir::new();
-    let config = repo_file("examples/movingai-room.toml");
+    let config = repo_file("configs/movingai-room.toml");
     dir.rhoplan([
         "run",
         "--config",

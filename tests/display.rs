@@ -520,7 +520,12 @@ fn bad_input_is_an_input_error_and_writes_nothing() {
         &["view", "--out", "o.html"],
         "not a valid trace",
     );
-    fails_cleanly(d, &inconsistent, &png, "step 2: 2 positions for 3 robots");
+    fails_cleanly(
+        d,
+        &inconsistent,
+        &png,
+        "step 2: has 2 positions for 3 robots",
+    );
     fails_cleanly(
         d,
         &inconsistent,
@@ -800,7 +805,7 @@ fn fov_needs_recorded_views_and_a_robot_of_the_trace() {
         dir.path(),
         &bad,
         &["render", "--out", "f.png"],
-        "step 1: robot 0's view: cell [9, 0] is outside",
+        "step 1, robot 0: view cell (9, 0) is outside the map",
     );
 }
 

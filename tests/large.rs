@@ -1,10 +1,9 @@
-//! The 10,000-agent warehouse run (`examples/warehouse10k`): the same harness, in the test
+//! The 10,000-agent warehouse run (`rhoplan-bench`'s `warehouse10k`): the same harness, in the test
 //! process. The full run (10,000 agents, 500 steps) is ignored by default — `cargo test
 //! --release --test large -- --ignored` runs it (about 25 minutes); a small run of the same
 //! harness is part of the default tests.
 
-#[path = "../examples/warehouse10k/harness.rs"]
-mod harness;
+use rhoplan_bench::warehouse as harness;
 
 use std::path::{Path, PathBuf};
 
@@ -20,12 +19,14 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
         steps,
         dynamic_share: 5.0,
         change_rate: 1.0,
-        policy: RangePolicy::Adaptive(rhoplan::range::OmegaSource::Estimated),
-        planner: PlannerKind::AStar,
-        seed: 1,
-        replan_horizon: None,
-        replanning: rhoplan::repair::Replanning::Full,
-        bounded_search: false,
+        planning: rhoplan_bench::Planning {
+            policy: RangePolicy::Adaptive(rhoplan::range::OmegaSource::Estimated),
+            planner: Some(PlannerKind::AStar),
+            seed: 1,
+            replan_horizon: None,
+            replanning: rhoplan::repair::Replanning::Full,
+            bounded_search: false,
+        },
         out,
         progress: 0,
     }
@@ -54,7 +55,9 @@ fn the_warehouse_harness_runs_a_small_case_and_writes_its_files() {
 
 #[test]
 fn the_warehouse_harness_refuses_more_agents_than_rows() {
-    let e = harness::run(&options(10_001, 1, None)).unwrap_err();
+    let e = harness::run(&options(10_001, 1, None))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("fewer than the 10001 agents"), "{e}");
 }
 
@@ -63,12 +66,10 @@ fn the_warehouse_harness_refuses_more_agents_than_rows() {
 fn ten_thousand_agents_for_500_steps_without_a_collision() {
     // The scale settings (BENCHMARKS.md): a time window, a 16-step replanning horizon and the
     // collision search bounded by the window.
-    let o = harness::Options {
-        policy: "window:adaptive".parse().unwrap(),
-        replan_horizon: Some(16),
-        bounded_search: true,
-        ..options(10_000, 500, None)
-    };
+    let mut o = options(10_000, 500, None);
+    o.planning.policy = "window:adaptive".parse().unwrap();
+    o.planning.replan_horizon = Some(16);
+    o.planning.bounded_search = true;
     let s = harness::run(&o).unwrap();
     eprint!("{}", s.text());
     check(&s);

@@ -1,5 +1,5 @@
-//! Fuzz target `simulation`: see [`rhoplan_fuzz::simulation`] for what it checks.
+//! Fuzz target `simulation`: see [`rhoplan_testkit::fuzz::simulation`] for what it checks.
 
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| rhoplan_fuzz::simulation(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| rhoplan_testkit::fuzz::simulation(data));

@@ -1,5 +1,5 @@
-//! Fuzz target `trace`: see [`rhoplan_fuzz::trace`] for what it checks.
+//! Fuzz target `trace`: see [`rhoplan_testkit::fuzz::trace`] for what it checks.
 
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| rhoplan_fuzz::trace(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| rhoplan_testkit::fuzz::trace(data));

@@ -166,7 +166,7 @@ impl<B: DrawingBackend> Pen<'_, B> {
     fn text(&mut self, s: &str, at: (i32, i32), size: f64, c: Rgb, anchor: Pos) -> Result<()> {
         let colour = rgb(c);
         let style = FontDesc::new(
-            FontFamily::Name(crate::font::FAMILY),
+            FontFamily::Name(rhoplan_draw::font::FAMILY),
             size,
             FontStyle::Normal,
         )
@@ -191,7 +191,7 @@ pub fn paint<B: DrawingBackend>(
     replay: &Replay<'_>,
     options: Options,
 ) -> Result<()> {
-    crate::font::ensure_registered();
+    rhoplan_draw::font::ensure_registered();
     let mut pen = Pen { b: backend };
     let s = layout.scale;
     let si = s as i32;

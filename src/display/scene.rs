@@ -1,143 +1,27 @@
 //! What the display shows at step t, replayed from a trace.
 //!
-//! [`check`] makes sure a trace is consistent enough to draw (sizes, lengths, cells inside the
-//! map, obstacle changes that can be replayed forwards and backwards); it is weaker than
-//! `rhoplan validate` on purpose: a stage-1 run, where robots pass through each other, is
-//! still a run one wants to watch. [`Replay`] then walks the map from step to step, and
+//! [`check`] makes sure a trace is consistent enough to draw: the library's validation without
+//! the rules of the executed motion, because a stage-1 run, where robots pass through each
+//! other, is still a run one wants to watch. [`Replay`] then walks the map from step to step, and
 //! [`Scene`] answers what a frame at step t holds.
 
-use anyhow::{anyhow, bail, Result};
-use rhoplan::trace::{Trace, TraceCollision, Xy, FORMAT, VERSION};
+use anyhow::{bail, Result};
+use rhoplan::trace::{Trace, TraceCollision, Xy};
+use rhoplan::validation::validate_without_motion;
 
-/// The largest map the display draws (W × H cells), as `rhoplan validate` accepts.
-pub const MAX_CELLS: u64 = 1 << 24;
-
-/// Check that `trace` can be drawn; the error names the first problem and where it is.
+/// Check that `trace` can be drawn: every rule of `rhoplan validate` except those of the
+/// executed motion holds (the library's [`validate_without_motion`]). The error names the
+/// first problem and where it is, and how many more there are.
 pub fn check(trace: &Trace) -> Result<()> {
-    if trace.format != FORMAT {
-        bail!(
-            "format is {:?}, expected {FORMAT:?}: not a rhoplan trace",
-            trace.format
-        );
-    }
-    if trace.version != VERSION {
-        bail!(
-            "version {} is not supported (this build reads version {VERSION})",
-            trace.version
-        );
-    }
-    let (w, h) = (trace.width, trace.height);
-    if w == 0 || h == 0 {
-        bail!("the map is empty: {w}×{h}");
-    }
-    let cells = u64::from(w) * u64::from(h);
-    if cells > MAX_CELLS {
-        bail!("the map is too large to draw: {w}×{h} = {cells} cells, the limit is {MAX_CELLS}");
-    }
-    let inside = |c: &Xy, what: &dyn Fn() -> String| -> Result<()> {
-        if c[0] < w && c[1] < h {
-            Ok(())
-        } else {
-            Err(anyhow!(
-                "{}: cell [{}, {}] is outside the {w}×{h} map",
-                what(),
-                c[0],
-                c[1]
-            ))
-        }
+    let report = validate_without_motion(trace);
+    let Some(first) = report.violations.first() else {
+        return Ok(());
     };
-    let mut blocked = vec![false; cells as usize];
-    let index = |c: &Xy| c[1] as usize * w as usize + c[0] as usize;
-    for (i, c) in trace.obstacles.iter().enumerate() {
-        inside(c, &|| format!("obstacle {i}"))?;
-        blocked[index(c)] = true;
+    let more = report.violations.len() - 1 + report.omitted;
+    if more == 0 {
+        bail!("{first}");
     }
-    for (k, r) in trace.robots.iter().enumerate() {
-        inside(&r.start, &|| format!("robot {k}'s start"))?;
-        inside(&r.target, &|| format!("robot {k}'s target"))?;
-    }
-    let n = trace.robots.len();
-    for (i, step) in trace.steps.iter().enumerate() {
-        let t = i + 1;
-        if step.t as usize != t {
-            bail!("step {t} (entry {i} of \"steps\") has t = {}", step.t);
-        }
-        if step.positions.len() != n {
-            bail!(
-                "step {t}: {} positions for {n} robots",
-                step.positions.len()
-            );
-        }
-        for c in &step.removed {
-            inside(c, &|| format!("step {t}: removed"))?;
-            let b = &mut blocked[index(c)];
-            if !*b {
-                bail!(
-                    "step {t}: removed cell [{}, {}] is not an obstacle",
-                    c[0],
-                    c[1]
-                );
-            }
-            *b = false;
-        }
-        for c in &step.added {
-            inside(c, &|| format!("step {t}: added"))?;
-            let b = &mut blocked[index(c)];
-            if *b {
-                bail!(
-                    "step {t}: added cell [{}, {}] is already an obstacle",
-                    c[0],
-                    c[1]
-                );
-            }
-            *b = true;
-        }
-        for (k, c) in step.positions.iter().enumerate() {
-            inside(c, &|| format!("step {t}: robot {k}'s position"))?;
-        }
-        if let Some(range) = &step.range {
-            if range.len() != n {
-                bail!("step {t}: {} ranges for {n} robots", range.len());
-            }
-        }
-        if let Some(plans) = &step.plans {
-            if plans.len() != n {
-                bail!("step {t}: {} planned paths for {n} robots", plans.len());
-            }
-            for (k, plan) in plans.iter().enumerate() {
-                for c in plan {
-                    inside(c, &|| format!("step {t}: robot {k}'s planned path"))?;
-                }
-            }
-        }
-        for c in &step.collisions {
-            for &r in &c.robots {
-                if r as usize >= n {
-                    bail!("step {t}: a collision names robot {r}, but there are {n} robots");
-                }
-            }
-            inside(&c.cell, &|| format!("step {t}: collision"))?;
-        }
-        if let Some(views) = &step.views {
-            if views.len() != n {
-                bail!("step {t}: {} views for {n} robots", views.len());
-            }
-            for (k, view) in views.iter().enumerate() {
-                for &[y, x0, x1] in view {
-                    if x0 > x1 {
-                        bail!("step {t}: robot {k}'s view has a span from x {x0} back to x {x1}");
-                    }
-                    inside(&[x1, y], &|| format!("step {t}: robot {k}'s view"))?;
-                }
-            }
-        }
-        for &r in step.safety_waits.iter().chain(&step.replans) {
-            if r as usize >= n {
-                bail!("step {t}: robot {r} is listed, but there are {n} robots");
-            }
-        }
-    }
-    Ok(())
+    bail!("{first} (and {more} more problems; `rhoplan validate` lists them)");
 }
 
 /// The obstacles of the map, walked step by step (forwards and backwards).
@@ -484,18 +368,32 @@ pub(crate) mod tests {
         let mut t = small();
         t.steps[1].positions.pop();
         let e = check(&t).unwrap_err().to_string();
-        assert_eq!(e, "step 2: 1 positions for 2 robots");
+        assert_eq!(e, "step 2: has 1 positions for 2 robots");
         let mut t = small();
         t.steps[0].removed = vec![[3, 3]];
         let e = check(&t).unwrap_err().to_string();
-        assert!(e.contains("removed cell [3, 3] is not an obstacle"), "{e}");
+        assert_eq!(e, "step 1: removed cell (3, 3) was not an obstacle");
         let mut t = small();
         t.robots[1].target = [6, 0];
         let e = check(&t).unwrap_err().to_string();
+        assert_eq!(e, "robot 1: target cell (6, 0) is outside the map");
+        // Two problems: the first is named and the rest counted.
+        t.robots[0].target = [9, 9];
+        let e = check(&t).unwrap_err().to_string();
         assert!(
-            e.contains("robot 1's target: cell [6, 0] is outside"),
+            e.ends_with("(and 1 more problems; `rhoplan validate` lists them)"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn motion_violations_still_draw() {
+        // Both robots on one cell, and a jump: a stage-1 run's kind of trace.
+        let mut t = small();
+        let p = t.steps[0].positions[0];
+        t.steps[0].positions[1] = p;
+        check(&t).unwrap();
+        assert!(!rhoplan::validate(&t).is_valid());
     }
 
     #[test]

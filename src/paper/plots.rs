@@ -20,17 +20,19 @@
 
 use std::path::Path;
 
-use anyhow::anyhow;
+use plotters::chart::MeshStyle;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use rhoplan::experiments::{Interval, Stage1, Study, StudyPolicy, HIGH_RATE};
 
+use rhoplan_draw::font::{ensure_registered, FAMILY};
+use rhoplan_draw::{drawing, render, Chart};
+
 use super::Results;
 use crate::error::{CliError, CliResult};
 use crate::files::write_atomic;
-use crate::font::{ensure_registered, FAMILY};
 
 /// Size of the two-panel figures, in pixels.
 const PANELS: (u32, u32) = (1400, 540);
@@ -260,10 +262,6 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
 
 type Area<DB> = DrawingArea<DB, Shift>;
 
-fn drawing<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("drawing failed: {e:?}")
-}
-
 /// A figure to draw on any backend.
 enum Figure<'a> {
     /// A two-panel figure of stage 1.
@@ -286,7 +284,7 @@ enum Figure<'a> {
     },
 }
 
-impl Figure<'_> {
+impl Chart for Figure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> anyhow::Result<()> {
         match *self {
             Figure::Steps { y_desc, lines } => draw_steps(root, y_desc, lines),
@@ -308,33 +306,70 @@ impl Figure<'_> {
 /// Draw a figure twice, as SVG and as PNG, and write both atomically.
 fn save(out: &Path, name: &str, (w, h): (u32, u32), figure: &Figure<'_>) -> CliResult {
     let fail = |e: anyhow::Error| CliError::failure(e.context(format!("{name}: cannot draw")));
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(drawing).map_err(fail)?;
-        figure.draw(&root).map_err(fail)?;
-        root.present().map_err(drawing).map_err(fail)?;
-    }
-    let mut pixels = vec![255u8; w as usize * h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(drawing).map_err(fail)?;
-        figure.draw(&root).map_err(fail)?;
-        root.present().map_err(drawing).map_err(fail)?;
-    }
+    let drawn = render((w, h), figure).map_err(fail)?;
     write_atomic(&out.join(format!("{name}.svg")), |f| {
-        f.write_all(svg.as_bytes())?;
+        f.write_all(drawn.svg.as_bytes())?;
         Ok(())
     })?;
     write_atomic(&out.join(format!("{name}.png")), |f| {
-        let mut encoder = png::Encoder::new(f, w, h);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header()?;
-        writer.write_image_data(&pixels)?;
-        writer.finish()?;
+        f.write_all(&drawn.png)?;
         Ok(())
     })
+}
+
+/// The mesh of every figure: tick labels at `size` points (the y axis's as [`tick_text`]),
+/// axis names 2 points larger, light grey major lines and no minor ones.
+fn styled<'m, 'a, 'b, X, Y, DB>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    size: u32,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged,
+    Y: Ranged<ValueType = f64>,
+    DB: DrawingBackend,
+{
+    mesh.y_label_formatter(&|v| tick_text(*v))
+        .label_style((FAMILY, size))
+        .axis_desc_style((FAMILY, size + 2))
+        .bold_line_style(RGBColor(222, 222, 222))
+        .light_line_style(WHITE)
+}
+
+/// `pick` (`f64::max` or `f64::min`) folded from `start` over `value` of every point of
+/// every line.
+fn extreme<L: Points>(
+    lines: &[L],
+    value: impl Fn(&L::Point) -> f64,
+    start: f64,
+    pick: fn(f64, f64) -> f64,
+) -> f64 {
+    lines
+        .iter()
+        .flat_map(|l| l.points())
+        .map(value)
+        .fold(start, pick)
+}
+
+/// A line of a figure: its points.
+trait Points {
+    /// One point.
+    type Point;
+    /// The points, in drawing order.
+    fn points(&self) -> &[Self::Point];
+}
+
+impl Points for StepLine {
+    type Point = (f64, f64);
+    fn points(&self) -> &[(f64, f64)] {
+        &self.points
+    }
+}
+
+impl Points for CallLine {
+    type Point = (usize, f64, f64, f64);
+    fn points(&self) -> &[(usize, f64, f64, f64)] {
+        &self.points
+    }
 }
 
 /// One line of a step figure: ω and (t, value) points.
@@ -374,14 +409,8 @@ fn draw_steps<DB: DrawingBackend>(
     lines: &[StepLine],
 ) -> anyhow::Result<()> {
     let panels = root.split_evenly((1, 2));
-    let t_max = lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.0))
-        .fold(1.0, f64::max);
-    let y_max = lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.1))
-        .fold(0.0, f64::max);
+    let t_max = extreme(lines, |p| p.0, 1.0, f64::max);
+    let y_max = extreme(lines, |p| p.1, 0.0, f64::max);
     let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
     let (lowest, highest) = (
         lines.first().map(|l| l.omega),
@@ -402,18 +431,16 @@ fn draw_steps<DB: DrawingBackend>(
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..t_max, 0.0..y_max)
             .map_err(drawing)?;
-        chart
-            .configure_mesh()
-            .x_desc("simulation step t")
-            .y_desc(y_desc)
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_label_formatter(&|y| tick_text(*y))
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 16))
-            .bold_line_style(RGBColor(222, 222, 222))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(drawing)?;
+        styled(
+            chart
+                .configure_mesh()
+                .x_desc("simulation step t")
+                .y_desc(y_desc)
+                .x_label_formatter(&|x| format!("{x:.0}")),
+            14,
+        )
+        .draw()
+        .map_err(drawing)?;
         if mine.is_empty() {
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -579,14 +606,8 @@ fn draw_calls<DB: DrawingBackend>(
         zero_line: paired,
     };
     if paired {
-        let lo = lines
-            .iter()
-            .flat_map(|l| l.points.iter().map(|p| p.2))
-            .fold(0.0, f64::min);
-        let hi = lines
-            .iter()
-            .flat_map(|l| l.points.iter().map(|p| p.3))
-            .fold(0.0, f64::max);
+        let lo = extreme(lines, |p| p.2, 0.0, f64::min);
+        let hi = extreme(lines, |p| p.3, 0.0, f64::max);
         let pad = (hi - lo).max(1.0) * 0.06;
         chart.draw(&plot, (lo - pad)..(hi + pad), y_desc)?;
     } else {
@@ -678,19 +699,17 @@ impl CallChart<'_> {
                 String::new()
             }
         };
-        chart
-            .configure_mesh()
-            .x_desc("ω: rate of map change, % of obstacles per step (categorical axis)")
-            .y_desc(y_desc)
-            .x_labels(n)
-            .x_label_formatter(&x_label)
-            .y_label_formatter(&|v| tick_text(*v))
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 16))
-            .bold_line_style(RGBColor(222, 222, 222))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(drawing)?;
+        styled(
+            chart
+                .configure_mesh()
+                .x_desc("ω: rate of map change, % of obstacles per step (categorical axis)")
+                .y_desc(y_desc)
+                .x_labels(n)
+                .x_label_formatter(&x_label),
+            14,
+        )
+        .draw()
+        .map_err(drawing)?;
         if self.zero_line {
             chart
                 .draw_series(LineSeries::new(
@@ -806,11 +825,7 @@ fn draw_radii<DB: DrawingBackend>(
     let policies: Vec<StudyPolicy> = first.iter().map(|l| l.policy).collect();
     let looks = LineLook::of_policies(&policies);
     for (area, (y_desc, lines)) in areas.iter().zip(panels) {
-        let hi = lines
-            .iter()
-            .flat_map(|l| l.points.iter().map(|p| p.3.max(p.1)))
-            .fold(0.0, f64::max)
-            .max(1.0);
+        let hi = extreme(lines, |p| p.3.max(p.1), 0.0, f64::max).max(1.0);
         let mut chart = ChartBuilder::on(area)
             .margin(12)
             .x_label_area_size(44)
@@ -826,18 +841,16 @@ fn draw_radii<DB: DrawingBackend>(
                 .position(|p| (p - x).abs() <= 1e-9 * p.abs().max(1.0))
                 .map_or(String::new(), |i| labels[i].clone())
         };
-        chart
-            .configure_mesh()
-            .x_desc("radius R, cells (log axis of 1 + R)")
-            .y_desc(*y_desc)
-            .x_label_formatter(&x_label)
-            .y_label_formatter(&|v| tick_text(*v))
-            .label_style((FAMILY, 13))
-            .axis_desc_style((FAMILY, 15))
-            .bold_line_style(RGBColor(222, 222, 222))
-            .light_line_style(WHITE)
-            .draw()
-            .map_err(drawing)?;
+        styled(
+            chart
+                .configure_mesh()
+                .x_desc("radius R, cells (log axis of 1 + R)")
+                .y_desc(*y_desc)
+                .x_label_formatter(&x_label),
+            13,
+        )
+        .draw()
+        .map_err(drawing)?;
         let x_of = |i: usize| positions.get(i).copied().unwrap_or(0.0);
         for (line, &look) in lines.iter().zip(&looks) {
             let pts: Vec<(f64, f64)> = line.points.iter().map(|p| (x_of(p.0), p.1)).collect();

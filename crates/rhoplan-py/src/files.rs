@@ -5,10 +5,8 @@ use std::path::{Path, PathBuf};
 
 use numpy::PyArray2;
 use pyo3::prelude::*;
-use rhoplan::map::formats::{
-    check_scen, parse_movingai_map, parse_scen, parse_text_grid, FormatError, FormatErrorKind,
-};
-use rhoplan::map::{Grid, GridError, Position, DEFAULT_MAX_CELLS};
+use rhoplan::map::formats::{check_scen, parse_scen, FormatError, MapFormat};
+use rhoplan::map::{Grid, Position, DEFAULT_MAX_CELLS};
 
 use crate::arrays::{grid_array, grid_from_array, xy_array, GridArray, XyPair};
 use crate::value_error;
@@ -36,20 +34,9 @@ fn at(path: &Path, e: &FormatError) -> String {
 /// (`.` free, `#` or `@` obstacle) otherwise; at most `limit` cells.
 pub(crate) fn load_map(path: &Path, limit: u64) -> PyResult<Grid> {
     let text = read_text(path)?;
-    let movingai = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("map"));
-    let parsed = if movingai {
-        parse_movingai_map(&text, limit)
-    } else {
-        parse_text_grid(&text, limit)
-    };
-    parsed.map_err(|e| {
-        let hint = if matches!(e.kind, FormatErrorKind::Grid(GridError::TooLarge { .. })) {
-            " (max_cells)"
-        } else {
-            ""
-        };
+    let format = MapFormat::of_file_name(&path.to_string_lossy());
+    format.parse(&text, limit).map_err(|e| {
+        let hint = if e.is_too_large() { " (max_cells)" } else { "" };
         value_error(format!("{}{hint}", at(path, &e)))
     })
 }

@@ -296,9 +296,38 @@ impl Config {
     }
 }
 
+/// The setting `T` spelled `s` as a config file spells it (its serde name: `astar` for
+/// [`PlannerKind::AStar`], `in-order` for [`Assignment::InOrder`], …), or a message naming
+/// `what` was asked for and its `options`; the command line and the measurement programs read
+/// names with it.
+pub fn parse_name<T: for<'de> Deserialize<'de>>(
+    s: &str,
+    what: &str,
+    options: &str,
+) -> Result<T, String> {
+    T::deserialize(serde::de::value::StrDeserializer::<serde::de::value::Error>::new(s))
+        .map_err(|_| format!("unknown {what} '{s}' (expected {options})"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_parse_as_config_files_spell_them() {
+        assert_eq!(
+            parse_name::<PlannerKind>("astar", "planner", "bfs or astar"),
+            Ok(PlannerKind::AStar)
+        );
+        assert_eq!(
+            parse_name::<Assignment>("in-order", "assignment", "…"),
+            Ok(Assignment::InOrder)
+        );
+        assert_eq!(
+            parse_name::<PlannerKind>("dijkstra", "planner", "bfs or astar"),
+            Err("unknown planner 'dijkstra' (expected bfs or astar)".to_string())
+        );
+    }
 
     #[test]
     fn default_is_the_papers_scenario() {

@@ -118,8 +118,9 @@ pub enum Range {
 }
 
 impl Range {
-    /// ρ as a number, or `None` for an unlimited range or a time window.
-    pub fn rho(self) -> Option<u32> {
+    /// The range's number, as a trace's `range` field records it: ρ for a range of
+    /// collisions, W for a time window, `None` for an unlimited range.
+    pub fn value(self) -> Option<u32> {
         match self {
             Range::Collisions(r) => Some(r),
             Range::Window(w) => Some(w),

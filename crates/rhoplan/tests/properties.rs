@@ -8,7 +8,6 @@
 use std::collections::{BTreeSet, VecDeque};
 
 use proptest::prelude::*;
-use proptest::test_runner::Config as ProptestConfig;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::collision_search::{Collision, CollisionKind};
 use rhoplan::config::Config;
@@ -23,20 +22,7 @@ use rhoplan::scenario::{rng, Scenario, ScenarioError, Stream};
 use rhoplan::simulation::Simulation;
 use rhoplan::trace::Trace;
 use rhoplan::validation::{validate, ViolationKind};
-
-/// Cases per property: `PROPTEST_CASES`, or 64.
-fn proptest_config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(64);
-    ProptestConfig {
-        cases,
-        // No regression files in the source tree: a failure prints its minimal input.
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use rhoplan_testkit::proptest_config;
 
 // ---------------------------------------------------------------------------------------------
 // Strategies
@@ -311,7 +297,7 @@ fn trace_of(outcome: &rhoplan::simulation::RunOutcome) -> &Trace {
 // ---------------------------------------------------------------------------------------------
 
 proptest! {
-    #![proptest_config(proptest_config())]
+    #![proptest_config(proptest_config(64))]
 
     /// 1. With resolution on, the executed trace passes the independent validator and no
     /// collision is executed.

@@ -2,7 +2,7 @@
 //! `parse_text_grid`, `parse_scen` + `check_scen`, TOML → `Config` + `validate`, JSON → `Trace` +
 //! `validation::validate`, and a whole short simulation built from bytes.
 //!
-//! The checks are the fuzz targets' own (`fuzz/src/lib.rs`, included below), so the normal test
+//! The checks are the fuzz targets' own (`rhoplan_testkit::fuzz`), so the normal test
 //! suite runs on stable what `cargo fuzz` runs on nightly: bounded proptests over arbitrary bytes
 //! and over near-valid texts (which reach deeper than noise), then every input of the fuzz
 //! corpus (`fuzz/corpus/<target>/`) and every input the fuzzer ever flagged or that pins an
@@ -10,34 +10,18 @@
 //!
 //! 256 cases per property by default; `PROPTEST_CASES=N` overrides the count.
 
-#[path = "../../../fuzz/src/lib.rs"]
-mod harness;
+use rhoplan_testkit::fuzz as harness;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use proptest::test_runner::Config as ProptestConfig;
 use rhoplan::config::Config;
 use rhoplan::map::formats::parse_movingai_map;
 use rhoplan::simulation::Simulation;
 use rhoplan::trace::Trace;
 use rhoplan::validation::validate;
-
-/// Cases per property: `PROPTEST_CASES`, or 256.
-fn proptest_config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(256);
-    ProptestConfig {
-        cases,
-        // No regression files in the source tree: a failure prints its minimal input, which
-        // then goes to fuzz/regressions/<target>/.
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use rhoplan_testkit::proptest_config;
 
 // ---------------------------------------------------------------------------------------------
 // Near-valid texts
@@ -254,7 +238,7 @@ fn tampered_trace() -> impl Strategy<Value = Vec<u8>> {
 // ---------------------------------------------------------------------------------------------
 
 proptest! {
-    #![proptest_config(proptest_config())]
+    #![proptest_config(proptest_config(256))]
 
     #[test]
     fn map_readers_never_panic_on_bytes(data in prop::collection::vec(any::<u8>(), 0..400)) {

@@ -2,7 +2,7 @@
 //! the adaptive policy, on the 50 seeds `rhoplan paper` uses at ω = 0. With 20 robots every
 //! robot of every seed reaches its target; with 100 robots on the same maps, every robot does in
 //! at least 45 of the 50. Every executed motion is checked by the independent trace validator,
-//! which shares nothing with the planner. The measurement: `examples/static.rs`.
+//! which shares nothing with the planner. The measurement: `crates/rhoplan-bench/src/bin/static.rs`.
 
 use rhoplan::experiments::{RunKey, Stage, Study, StudyPolicy};
 use rhoplan::range::{OmegaSource, RangePolicy};

@@ -4,19 +4,13 @@
 //! every step's avoidance calls stay within the budget `max_calls_per_robot × n`, and the
 //! metrics must add up (per-step sums = totals, and the trace agrees with both).
 //!
-//! The checks are those of the fuzz target `simulation` (`fuzz/src/lib.rs`, included below).
+//! The checks are those of the fuzz target `simulation` (`rhoplan_testkit::fuzz`).
 //! The whole file runs in well under a minute at the test profile's opt-level 2; the proptest
 //! runs 24 cases by default, `PROPTEST_CASES=N` overrides the count.
 
-#[path = "../../../fuzz/src/lib.rs"]
-#[expect(
-    dead_code,
-    reason = "the stress tests use only the run checks of the fuzz harness"
-)]
-mod harness;
+use rhoplan_testkit::fuzz as harness;
 
 use proptest::prelude::*;
-use proptest::test_runner::Config as ProptestConfig;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::config::Config;
 use rhoplan::environment::ChangeMode;
@@ -24,19 +18,7 @@ use rhoplan::map::{generate, DEFAULT_MAX_CELLS};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::{rng, Scenario, Stream};
-
-/// Cases of the proptest: `PROPTEST_CASES`, or 24.
-fn proptest_config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(24);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use rhoplan_testkit::proptest_config;
 
 /// Every form of range policy.
 const POLICIES: [&str; 10] = [
@@ -231,7 +213,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
 }
 
 proptest! {
-    #![proptest_config(proptest_config())]
+    #![proptest_config(proptest_config(24))]
 
     #[test]
     fn dense_crowds_validate_and_add_up(config in dense_config()) {

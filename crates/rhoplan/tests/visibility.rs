@@ -5,7 +5,6 @@
 //! The property tests run 32 cases each by default; `PROPTEST_CASES=N` overrides the count.
 
 use proptest::prelude::*;
-use proptest::test_runner::Config as ProptestConfig;
 use rhoplan::belief::{Radius, UnseenCells};
 use rhoplan::config::Config;
 use rhoplan::environment::ChangeMode;
@@ -14,18 +13,7 @@ use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::{RunOutcome, Simulation};
 use rhoplan::validation::{validate, ViolationKind};
-
-fn proptest_config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(32);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use rhoplan_testkit::proptest_config;
 
 fn run(config: &Config) -> (RunOutcome, bool) {
     let scenario = Scenario::generate(config).expect("a valid scenario");
@@ -237,7 +225,7 @@ fn small_limited_config() -> impl Strategy<Value = Config> {
 }
 
 proptest! {
-    #![proptest_config(proptest_config())]
+    #![proptest_config(proptest_config(32))]
 
     /// At small radii the executed motion holds no collision, never enters an obstacle (the
     /// validator checks both), and the same seed gives the same bytes.

@@ -104,6 +104,44 @@ impl FormatError {
     pub fn location(&self) -> Option<(usize, usize)> {
         (self.line > 0).then_some((self.line, self.column))
     }
+
+    /// Whether the map has more cells than the limit it was read with (a caller names the
+    /// setting that raises the limit, `max_cells`).
+    #[must_use]
+    pub fn is_too_large(&self) -> bool {
+        matches!(self.kind, FormatErrorKind::Grid(GridError::TooLarge { .. }))
+    }
+}
+
+/// The two map formats, told apart by a file's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapFormat {
+    /// A MovingAI `.map` ([`parse_movingai_map`]).
+    MovingAi,
+    /// A plain text grid ([`parse_text_grid`]).
+    TextGrid,
+}
+
+impl MapFormat {
+    /// The format of a file named `name`: MovingAI for a `.map` extension (any case), a plain
+    /// text grid otherwise.
+    #[must_use]
+    pub fn of_file_name(name: &str) -> Self {
+        let ext = name.rsplit_once('.').map(|(_, e)| e);
+        if ext.is_some_and(|e| e.eq_ignore_ascii_case("map")) {
+            Self::MovingAi
+        } else {
+            Self::TextGrid
+        }
+    }
+
+    /// Read `text` in this format, at most `limit` cells.
+    pub fn parse(self, text: &str, limit: u64) -> Result<Grid, FormatError> {
+        match self {
+            Self::MovingAi => parse_movingai_map(text, limit),
+            Self::TextGrid => parse_text_grid(text, limit),
+        }
+    }
 }
 
 /// The `line:column: ` prefix of a displayed [`FormatError`].
@@ -801,6 +839,20 @@ pub fn write_movingai_map(grid: &Grid) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn map_formats_by_file_name() {
+        assert_eq!(MapFormat::of_file_name("maps/a.map"), MapFormat::MovingAi);
+        assert_eq!(MapFormat::of_file_name("A.MAP"), MapFormat::MovingAi);
+        assert_eq!(MapFormat::of_file_name("grid.txt"), MapFormat::TextGrid);
+        assert_eq!(MapFormat::of_file_name("map"), MapFormat::TextGrid);
+        let e = MapFormat::TextGrid.parse("...\n...\n", 4).unwrap_err();
+        assert!(e.is_too_large(), "{e}");
+        assert!(!MapFormat::TextGrid
+            .parse("..x\n", 10)
+            .unwrap_err()
+            .is_too_large());
+    }
     use crate::map::DEFAULT_MAX_CELLS;
 
     const EMPTY_32: &str = include_str!("../../../../tests/data/maps/empty-32-32.map");

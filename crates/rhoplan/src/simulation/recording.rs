@@ -49,7 +49,7 @@ impl Simulation {
             self.positions.iter().map(|&c| xy(c)).collect(),
         );
         step.omega_hat = Some(m.omega_hat);
-        step.range = Some(self.robots.ranges.iter().map(|r| r.rho()).collect());
+        step.range = Some(self.robots.ranges.iter().map(|r| r.value()).collect());
         step.cs = Some(u64::from(m.cs));
         step.cf = Some(u64::from(m.cf));
         step.collisions = self

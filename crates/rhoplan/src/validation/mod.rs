@@ -97,7 +97,24 @@ impl fmt::Display for Report {
 /// Checks `trace` against every rule of the module documentation and returns all violations
 /// found (at most [`MAX_VIOLATIONS`] kept, the rest counted).
 pub fn validate(trace: &Trace) -> Report {
-    let mut out = Collector::default();
+    check_with(trace, Collector::default())
+}
+
+/// Checks `trace` against every rule except those of the executed motion
+/// ([`ViolationKind::is_motion`]): the trace is well-formed and its map changes replay, but
+/// robots may jump, stand on obstacles or collide, as in a stage-1 run (no avoidance) or a
+/// hand-edited trace one still wants to draw.
+pub fn validate_without_motion(trace: &Trace) -> Report {
+    check_with(
+        trace,
+        Collector {
+            skip_motion: true,
+            ..Collector::default()
+        },
+    )
+}
+
+fn check_with(trace: &Trace, mut out: Collector) -> Report {
     replay::check(trace, &mut out);
     Report {
         violations: out.violations,
@@ -112,10 +129,15 @@ pub fn validate(trace: &Trace) -> Report {
 struct Collector {
     violations: Vec<Violation>,
     omitted: usize,
+    /// Whether motion violations are left out (not kept, not counted).
+    skip_motion: bool,
 }
 
 impl Collector {
     fn push(&mut self, step: Option<u32>, robot: Option<usize>, kind: ViolationKind) {
+        if self.skip_motion && kind.is_motion() {
+            return;
+        }
         if self.violations.len() < MAX_VIOLATIONS {
             self.violations.push(Violation { step, robot, kind });
         } else {

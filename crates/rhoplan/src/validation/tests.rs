@@ -917,3 +917,22 @@ fn many_robots_in_lockstep() {
         ]
     );
 }
+
+#[test]
+fn without_motion_keeps_every_rule_but_the_motion_ones() {
+    let mut t = valid();
+    // Motion: a vertex collision at step 3 and a jump at step 1.
+    t.steps[2].positions[3] = [2, 0];
+    t.steps[0].positions[2] = [0, 0];
+    let all = validate(&t);
+    assert!(all.violations.iter().all(|v| v.kind.is_motion()));
+    assert!(all.violations.len() >= 2, "{all}");
+    let drawable = validate_without_motion(&t);
+    assert!(drawable.is_valid(), "{drawable}");
+    // Form: a removed cell that is no obstacle is reported by both.
+    t.steps[1].removed = vec![[4, 3]];
+    let drawable = validate_without_motion(&t);
+    assert_eq!(drawable.violations.len(), 2, "{drawable}");
+    assert!(drawable.violations.iter().all(|v| !v.kind.is_motion()));
+    assert!(validate(&t).violations.len() > drawable.violations.len());
+}

@@ -318,6 +318,21 @@ impl fmt::Display for Cell {
     }
 }
 
+impl ViolationKind {
+    /// Whether the violation is one of the executed motion, not of the trace's form or of its
+    /// map changes: a robot on an obstacle, a move of more than one cell, a vertex or a swap
+    /// collision. A run without avoidance (stage 1) breaks these rules by design.
+    pub fn is_motion(&self) -> bool {
+        matches!(
+            self,
+            Self::OnObstacle { .. }
+                | Self::TooLongMove { .. }
+                | Self::VertexCollision { .. }
+                | Self::SwapCollision { .. }
+        )
+    }
+}
+
 impl fmt::Display for ViolationKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

@@ -1,6 +1,6 @@
 //! A whole-process benchmark of one large step: n robots on a W×H map with α = 25 % at
 //! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
-//! `cargo run --release -p rhoplan --example large [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON] [bounded]`
+//! `cargo run --release -p rhoplan-bench --bin large -- [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON] [bounded]`
 //! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning, whole-path collision
 //! search; `bounded` sets `bounded_search`). `RAYON_NUM_THREADS=1` keeps it on one core.
 

@@ -1,5 +1,5 @@
 //! A whole-process benchmark of the core: the paper's scenario at every ω of Table I under
-//! several policies, single-threaded. `cargo run --release -p rhoplan --example sweep [SIMS] [bfs|astar]`
+//! several policies, single-threaded. `cargo run --release -p rhoplan-bench --bin sweep -- [SIMS] [bfs|astar]`
 
 use std::time::Instant;
 

@@ -4,7 +4,7 @@
 //! costs, the makespan, the robots arrived and the time (setup + run), then a summary; checks
 //! every executed motion with the independent trace validator (exit 1 on a violation).
 //!
-//! `cargo run --release -p rhoplan --example static [ROBOTS...]`
+//! `cargo run --release -p rhoplan-bench --bin static -- [ROBOTS...]`
 
 use std::time::Instant;
 

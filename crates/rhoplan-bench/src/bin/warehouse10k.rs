@@ -5,17 +5,15 @@
 //! (VmHWM) and checks the executed motion with the independent trace validator: any collision
 //! (or other violation) is printed and the exit code is 1.
 //!
-//! `cargo run --release --example warehouse10k -- [--agents N] [--steps N] [--out DIR] …`
+//! `cargo run --release -p rhoplan-bench --bin warehouse10k -- [--agents N] [--steps N] [--out DIR] …`
 //! (`--help` lists the flags). The test `tests/large.rs` runs it (ignored by default).
 
-mod harness;
+use rhoplan_bench::warehouse as harness;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use rhoplan::planning::PlannerKind;
-use rhoplan::range::RangePolicy;
 
 /// The 10,000-agent warehouse run.
 #[derive(Debug, Parser)]
@@ -32,24 +30,9 @@ struct Args {
     /// ω: % of the dynamic obstacles changed per step.
     #[arg(long, default_value_t = 1.0)]
     change_rate: f64,
-    /// Range policy: none, fixed:N, adaptive, window:W, …
-    #[arg(long, default_value = "adaptive")]
-    policy: RangePolicy,
-    /// Trajectory planner: bfs or astar.
-    #[arg(long, default_value = "astar", value_parser = harness::support::parse_planner)]
-    planner: PlannerKind,
-    /// Master seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Replan only for obstacles on the next N steps of a path (default: the whole path).
-    #[arg(long, value_name = "N")]
-    replan_horizon: Option<u32>,
-    /// Replanning of blocked paths: full (the paper's) or repair.
-    #[arg(long, default_value = "full", value_parser = harness::support::parse_replanning)]
-    replanning: rhoplan::repair::Replanning,
-    /// Search collisions only up to the time window's end (window policies).
-    #[arg(long)]
-    bounded_search: bool,
+    /// Policy, planner (default astar), seed, replanning.
+    #[command(flatten)]
+    planning: rhoplan_bench::Planning,
     /// The map.
     #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
     map: PathBuf,
@@ -76,12 +59,7 @@ fn main() -> ExitCode {
         steps: a.steps,
         dynamic_share: a.dynamic_share,
         change_rate: a.change_rate,
-        policy: a.policy,
-        planner: a.planner,
-        seed: a.seed,
-        replan_horizon: a.replan_horizon,
-        replanning: a.replanning,
-        bounded_search: a.bounded_search,
+        planning: a.planning,
         out: Some(a.out.clone()),
         progress: a.progress,
     };

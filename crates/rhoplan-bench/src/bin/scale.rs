@@ -5,11 +5,10 @@
 //! `scale.svg`/`.png` of the median step (and the setup) against n with the fitted exponent k of
 //! cost ∝ n^k; both are rewritten after each n, so a run cut short keeps what it measured.
 //!
-//! `cargo run --release --example scale -- [--robots 100,200,…] [--steps 5] [--planner bfs]
+//! `cargo run --release -p rhoplan-bench --bin scale -- [--robots 100,200,…] [--steps 5] [--planner bfs]
 //! [--policy adaptive] [--side 512] [--out DIR]` (`--help` lists the flags).
 
-#[path = "support/mod.rs"]
-mod support;
+use rhoplan_bench as support;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,8 +19,6 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use rhoplan::config::Config;
 use rhoplan::planning::PlannerKind;
-use rhoplan::range::RangePolicy;
-use rhoplan::repair::Replanning;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 use support::{drawing, Chart, FAMILY};
@@ -48,24 +45,9 @@ struct Args {
     /// Steps per n (the median of these is the figure).
     #[arg(long, default_value_t = 5)]
     steps: u32,
-    /// Range policy: none, fixed:N, adaptive, window:W, …
-    #[arg(long, default_value = "adaptive")]
-    policy: RangePolicy,
-    /// Trajectory planner: bfs or astar.
-    #[arg(long, default_value = "bfs", value_parser = support::parse_planner)]
-    planner: PlannerKind,
-    /// Replan only for obstacles on the next N steps of a path (default: the whole path).
-    #[arg(long, value_name = "N")]
-    replan_horizon: Option<u32>,
-    /// Replanning of blocked paths: full (the paper's) or repair.
-    #[arg(long, default_value = "full", value_parser = support::parse_replanning)]
-    replanning: Replanning,
-    /// Search collisions only up to the time window's end (`bounded_search`; window policies).
-    #[arg(long)]
-    bounded_search: bool,
-    /// Master seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Policy, planner (default bfs), seed, replanning.
+    #[command(flatten)]
+    planning: support::Planning,
     /// Start no further n once this many seconds have passed (0: no limit).
     #[arg(long, default_value_t = 0.0)]
     budget: f64,
@@ -88,7 +70,7 @@ struct Point {
     arrived: u32,
 }
 
-fn measure(a: &Args, robots: usize) -> Result<Point, String> {
+fn measure(a: &Args, robots: usize) -> anyhow::Result<Point> {
     let reset = support::reset_peak_memory();
     let config = Config {
         width: a.side,
@@ -97,17 +79,13 @@ fn measure(a: &Args, robots: usize) -> Result<Point, String> {
         obstacle_share: a.obstacles,
         change_rate: a.change_rate,
         steps: a.steps,
-        policy: a.policy,
-        planner: a.planner,
-        seed: a.seed,
-        replan_horizon: a.replan_horizon,
-        replanning: a.replanning,
-        bounded_search: a.bounded_search,
         ..Config::default()
     };
+    let config = a.planning.apply(config, PlannerKind::Bfs);
     let t = Instant::now();
-    let scenario = Scenario::generate(&config).map_err(|e| format!("{robots} robots: {e}"))?;
-    let mut sim = Simulation::new(&config, scenario).map_err(|e| e.to_string())?;
+    let scenario =
+        Scenario::generate(&config).map_err(|e| anyhow::anyhow!("{robots} robots: {e}"))?;
+    let mut sim = Simulation::new(&config, scenario).map_err(|e| anyhow::anyhow!("{e}"))?;
     let setup_s = t.elapsed().as_secs_f64();
     let mut times = Vec::with_capacity(a.steps as usize);
     for _ in 0..a.steps {
@@ -157,9 +135,9 @@ fn fit(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some((k, my - k * mx))
 }
 
-fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
+fn write_outputs(a: &Args, points: &[Point]) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out)
-        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
     let mut csv = String::from(
         "robots,side,obstacle_share,change_rate,policy,planner,replanning,replan_horizon,\
          bounded_search,steps,setup_s,step_median_ms,step_mean_ms,step_max_ms,cs_per_step,\
@@ -172,11 +150,13 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
             a.side,
             a.obstacles,
             a.change_rate,
-            a.policy,
-            planner_name(a.planner),
-            a.replanning.name(),
-            a.replan_horizon.map_or_else(String::new, |h| h.to_string()),
-            a.bounded_search,
+            a.planning.policy,
+            planner_name(a.planning.planner.unwrap_or(PlannerKind::Bfs)),
+            a.planning.replanning.name(),
+            a.planning
+                .replan_horizon
+                .map_or_else(String::new, |h| h.to_string()),
+            a.planning.bounded_search,
             a.steps,
             p.setup_s,
             p.median_ms,
@@ -194,12 +174,12 @@ fn write_outputs(a: &Args, points: &[Point]) -> Result<(), String> {
         "Step cost against robots: {s}×{s}, α = {} %, ω = {} %, {}, {}, {} replanning{}, {} steps per n",
         a.obstacles,
         a.change_rate,
-        a.policy,
-        planner_name(a.planner),
-        a.replanning.name(),
-        a.replan_horizon
+        a.planning.policy,
+        planner_name(a.planning.planner.unwrap_or(PlannerKind::Bfs)),
+        a.planning.replanning.name(),
+        a.planning.replan_horizon
             .map_or_else(String::new, |h| format!(", replan horizon {h}"))
-            + if a.bounded_search { ", bounded search" } else { "" },
+            + if a.planning.bounded_search { ", bounded search" } else { "" },
         a.steps,
         s = a.side
     );
@@ -224,7 +204,7 @@ struct Scaling<'a> {
 }
 
 impl Chart for Scaling<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         let step: Vec<(f64, f64)> = self
             .points
             .iter()
@@ -267,8 +247,8 @@ impl Chart for Scaling<'_> {
             .configure_mesh()
             .x_desc("robots n (log)")
             .y_desc("time in ms (log)")
-            .x_label_formatter(&support::log_tick)
-            .y_label_formatter(&support::log_tick)
+            .x_label_formatter(&|v: &f64| support::log_tick(*v))
+            .y_label_formatter(&|v: &f64| support::log_tick(*v))
             .light_line_style(WHITE)
             .label_style((FAMILY, 15))
             .draw()

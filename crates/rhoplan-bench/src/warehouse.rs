@@ -1,4 +1,4 @@
-//! The run behind `examples/warehouse10k` and `tests/large.rs`: a MovingAI map and scenario,
+//! The run behind `rhoplan-bench --bin warehouse10k` and `tests/large.rs`: a MovingAI map and scenario,
 //! the first n agents, a share of the map's obstacles dynamic, a number of steps; per step its
 //! time and the arrivals; at the end the executed motion checked by the independent trace
 //! validator, the peak memory, a CSV and a plot.
@@ -11,15 +11,16 @@ use plotters::prelude::*;
 use rhoplan::config::Config;
 use rhoplan::map::formats::{check_scen, parse_movingai_map, parse_scen};
 use rhoplan::planning::PlannerKind;
-use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 use rhoplan::validation::validate;
 
-#[path = "../support/mod.rs"]
-pub mod support;
+use crate as support;
+use crate::{drawing, Chart, Planning, FAMILY};
 
-use support::{drawing, Chart, FAMILY};
+/// The planner of the warehouse run unless `--planner` says otherwise: A*, as a map of this
+/// size wants (BENCHMARKS.md).
+pub const PLANNER: PlannerKind = PlannerKind::AStar;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -36,19 +37,8 @@ pub struct Options {
     pub dynamic_share: f64,
     /// ω, % of the dynamic obstacles changed per step.
     pub change_rate: f64,
-    /// The range policy.
-    pub policy: RangePolicy,
-    /// The trajectory planner.
-    pub planner: PlannerKind,
-    /// The master seed (which obstacles are dynamic, how they move).
-    pub seed: u64,
-    /// Replan only for obstacles on the next this many steps of a path (`None`: the whole
-    /// path, the paper's rule).
-    pub replan_horizon: Option<u32>,
-    /// Replanning of blocked paths: full (the paper's) or repair.
-    pub replanning: rhoplan::repair::Replanning,
-    /// Search collisions only up to the time window's end (window policies).
-    pub bounded_search: bool,
+    /// The planning settings (the planner defaults to [`PLANNER`]).
+    pub planning: Planning,
     /// Folder of `steps.csv`, `arrivals.svg`/`.png` and `summary.txt` (`None`: no files).
     pub out: Option<PathBuf>,
     /// Print a progress line to stderr every this many steps (0: never).
@@ -128,22 +118,25 @@ impl Summary {
     }
 }
 
-fn read(path: &Path) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+fn read(path: &Path) -> anyhow::Result<String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))
 }
 
 /// Run it. An error is a bad input or a failed write; a collision is in the summary (its
 /// `violations`), for the caller to fail on.
-pub fn run(o: &Options) -> Result<Summary, String> {
+pub fn run(o: &Options) -> anyhow::Result<Summary> {
     let reset = support::reset_peak_memory();
     let started = Instant::now();
     let grid = parse_movingai_map(&read(&o.map)?, rhoplan::map::DEFAULT_MAX_CELLS)
-        .map_err(|e| format!("{}:{e}", o.map.display()))?;
-    let entries = parse_scen(&read(&o.scen)?).map_err(|e| format!("{}:{e}", o.scen.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}:{e}", o.map.display()))?;
+    let entries =
+        parse_scen(&read(&o.scen)?).map_err(|e| anyhow::anyhow!("{}:{e}", o.scen.display()))?;
     let map_name = o.map.file_name().and_then(|n| n.to_str());
-    check_scen(&entries, &grid, map_name).map_err(|e| format!("{}:{e}", o.scen.display()))?;
+    check_scen(&entries, &grid, map_name)
+        .map_err(|e| anyhow::anyhow!("{}:{e}", o.scen.display()))?;
     if entries.len() < o.agents {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{}: {} rows, fewer than the {} agents asked for",
             o.scen.display(),
             entries.len(),
@@ -156,19 +149,14 @@ pub fn run(o: &Options) -> Result<Summary, String> {
         steps: o.steps,
         dynamic_share: o.dynamic_share,
         change_rate: o.change_rate,
-        policy: o.policy,
-        planner: o.planner,
-        seed: o.seed,
-        replan_horizon: o.replan_horizon,
-        replanning: o.replanning,
-        bounded_search: o.bounded_search,
         ..Config::default()
     };
+    let config = o.planning.apply(config, PLANNER);
     let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))
-        .map_err(|e| format!("{}: {e}", o.scen.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", o.scen.display()))?;
     let dynamic = scenario.dynamic.len();
     let mut sim = Simulation::new(&config, scenario)
-        .map_err(|e| e.to_string())?
+        .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_trace();
     let setup_seconds = started.elapsed().as_secs_f64();
     let running = Instant::now();
@@ -210,7 +198,12 @@ pub fn run(o: &Options) -> Result<Summary, String> {
     }
     let run_seconds = running.elapsed().as_secs_f64();
     let outcome = sim.finish();
-    let report = validate(outcome.trace.as_ref().ok_or("no trace was recorded")?);
+    let report = validate(
+        outcome
+            .trace
+            .as_ref()
+            .ok_or_else(|| anyhow::anyhow!("no trace was recorded"))?,
+    );
     let mut times: Vec<f64> = rows.iter().map(|r| r.ms).collect();
     times.sort_by(f64::total_cmp);
     let m = &outcome.metrics;
@@ -239,7 +232,7 @@ pub fn run(o: &Options) -> Result<Summary, String> {
     };
     if let Some(out) = &o.out {
         std::fs::create_dir_all(out)
-            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
         let mut csv = String::from("t,step_ms,arrived,arrival_rate,cs,cf,replans,safety_waits\n");
         for r in &rows {
             csv.push_str(&format!(
@@ -263,8 +256,8 @@ pub fn run(o: &Options) -> Result<Summary, String> {
             o.agents,
             o.dynamic_share,
             o.change_rate,
-            o.policy,
-            match o.planner {
+            config.policy,
+            match config.planner {
                 PlannerKind::Bfs => "BFS",
                 PlannerKind::AStar => "A*",
             }
@@ -302,7 +295,7 @@ struct Arrivals<'a> {
 }
 
 impl Chart for Arrivals<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         let root = root.titled(&self.title, (FAMILY, 20)).map_err(drawing)?;
         let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 3 / 5);
         let steps = self.rows.last().map_or(1, |r| r.t).max(1);
@@ -337,7 +330,7 @@ impl Chart for Arrivals<'_> {
             .configure_mesh()
             .x_desc("step t")
             .y_desc("step time (ms)")
-            .y_label_formatter(&support::log_tick)
+            .y_label_formatter(&|v: &f64| support::log_tick(*v))
             .label_style((FAMILY, 15))
             .draw()
             .map_err(drawing)?;

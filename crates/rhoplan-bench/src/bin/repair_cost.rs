@@ -1,7 +1,7 @@
 //! What local repair costs against full replanning: the same scenarios run in both modes, with
 //! the paths' lengths, the sum of costs, arrivals, replans and CPU time side by side (repair
 //! with `repair_slack` 8, the default, and 32; and both with a replanning horizon of 16 steps).
-//! `cargo run --release -p rhoplan --example repair_cost [SEEDS]`
+//! `cargo run --release -p rhoplan-bench --bin repair_cost -- [SEEDS]`
 //!
 //! Scenarios: the paper's (50×50, 20 robots, ω = 5 %, 150 steps), and a large one (256×256,
 //! 500 robots, ω = 1 %, 600 steps, A*, `window:adaptive`), each over seeds 1..=SEEDS (5).
