@@ -3,7 +3,7 @@
 //! Each function takes arbitrary bytes and panics only when rhoplan breaks a promise: a reader
 //! that panics or hangs, an error that points outside the text, a map past its cell limit, a
 //! simulation whose trace does not validate or that executes a collision. The same functions
-//! run in the normal test suite: `crates/rhoplan/tests/readers.rs` calls them and feeds
+//! run in the normal test suite: `crates/rhoplan/tests/integration/readers.rs` calls them and feeds
 //! it bounded random inputs, the fuzz corpus and every input the fuzzer ever flagged
 //! (`fuzz/regressions/<target>/`). See `docs/hardening.md` for the commands.
 

@@ -20,7 +20,7 @@
 //!
 //! With both radii at least the map's diagonal, every belief equals the true map, there is one
 //! group and every robot knows every other: the model is the paper's global one, bit for bit
-//! (a test in `tests/visibility.rs` runs both).
+//! (a test in `tests/integration/visibility.rs` runs both).
 
 use std::fmt;
 use std::str::FromStr;

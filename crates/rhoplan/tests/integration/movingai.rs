@@ -18,51 +18,51 @@ use rhoplan::planning::{PlannerKind, TrajectoryPlanner};
 const MAPS: [(&str, &str, Option<&str>, usize); 8] = [
     (
         "empty-32-32",
-        include_str!("../../../tests/data/maps/empty-32-32.map"),
+        include_str!("../../../../tests/data/maps/empty-32-32.map"),
         None,
         100,
     ),
     (
         "random-32-32-10",
-        include_str!("../../../tests/data/maps/random-32-32-10.map"),
+        include_str!("../../../../tests/data/maps/random-32-32-10.map"),
         Some(include_str!(
-            "../../../tests/data/maps/random-32-32-10-random-1.scen"
+            "../../../../tests/data/maps/random-32-32-10-random-1.scen"
         )),
         100,
     ),
     (
         "random-32-32-20",
-        include_str!("../../../tests/data/maps/random-32-32-20.map"),
+        include_str!("../../../../tests/data/maps/random-32-32-20.map"),
         None,
         100,
     ),
     (
         "maze-32-32-2",
-        include_str!("../../../tests/data/maps/maze-32-32-2.map"),
+        include_str!("../../../../tests/data/maps/maze-32-32-2.map"),
         None,
         100,
     ),
     (
         "room-64-64-8",
-        include_str!("../../../tests/data/maps/room-64-64-8.map"),
+        include_str!("../../../../tests/data/maps/room-64-64-8.map"),
         None,
         60,
     ),
     (
         "warehouse-10-20-10-2-1",
-        include_str!("../../../tests/data/maps/warehouse-10-20-10-2-1.map"),
+        include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map"),
         None,
         40,
     ),
     (
         "den520d",
-        include_str!("../../../tests/data/maps/den520d.map"),
+        include_str!("../../../../tests/data/maps/den520d.map"),
         None,
         12,
     ),
     (
         "Berlin_1_256",
-        include_str!("../../../tests/data/maps/Berlin_1_256.map"),
+        include_str!("../../../../tests/data/maps/Berlin_1_256.map"),
         None,
         12,
     ),

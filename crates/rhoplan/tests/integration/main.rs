@@ -1,0 +1,12 @@
+//! The library's integration tests, as one test binary (one link instead of nine): each module
+//! is one theme, run with `cargo test -p rhoplan --test integration [MODULE::]`.
+
+mod bounded_search;
+mod movingai;
+mod parallel;
+mod properties;
+mod readers;
+mod replanning;
+mod static_case;
+mod stress;
+mod visibility;
