@@ -12,6 +12,7 @@ use crate::belief::{Radius, UnseenCells};
 use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
+use crate::motion::Motion;
 use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
@@ -90,6 +91,11 @@ pub struct Config {
     /// paper's stage 1, where robots follow their paths through each other and collisions are
     /// only observed.
     pub resolution: bool,
+    /// The motion layer: `hold` (the paper's safety check holds a robot whose move would
+    /// collide) or `pibt` (priority inheritance with backtracking moves the robot in the way
+    /// elsewhere; [`crate::motion::pibt`]). Needs `resolution` on.
+    #[serde(skip_serializing_if = "Motion::is_hold")]
+    pub motion: Motion,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
     /// Largest map accepted, in cells; checked before allocation.
@@ -144,6 +150,7 @@ impl Default for Config {
             area_radius: 1,
             max_area_radius: 3,
             resolution: true,
+            motion: Motion::Hold,
             record_plans: false,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,
@@ -268,6 +275,14 @@ impl Config {
                         " without avoidance"
                     }
                 ),
+            );
+        }
+        if self.motion == Motion::Pibt && !self.resolution {
+            return err(
+                "motion",
+                "pibt needs collision avoidance on (resolution = true): without it robots \
+                 pass through each other (the paper's stage 1)"
+                    .into(),
             );
         }
         if self.max_calls_per_robot == 0 {
@@ -412,6 +427,14 @@ mod tests {
                 },
                 "communication",
             ),
+            (
+                Config {
+                    motion: Motion::Pibt,
+                    resolution: false,
+                    ..Config::default()
+                },
+                "motion",
+            ),
         ];
         for (c, key) in cases {
             assert_eq!(c.validate().unwrap_err().key, key);
@@ -447,5 +470,28 @@ mod tests {
         // The default writes no new key, so old outputs stay as they were.
         let text = serde_json::to_string(&Config::default()).unwrap();
         assert!(!text.contains("visibility") && !text.contains("record_views"));
+    }
+
+    #[test]
+    fn motion_reads_from_toml_and_hold_writes_nothing() {
+        let c: Config = toml::from_str("motion = \"pibt\"\n").unwrap();
+        assert_eq!(c.motion, Motion::Pibt);
+        assert!(c.validate().is_ok());
+        let c: Config = toml::from_str("motion = \"hold\"\n").unwrap();
+        assert_eq!(c, Config::default());
+        assert!(toml::from_str::<Config>("motion = \"push\"\n").is_err());
+        assert_eq!(
+            parse_name::<Motion>("pibt", "motion", "hold or pibt"),
+            Ok(Motion::Pibt)
+        );
+        let text = serde_json::to_string(&Config::default()).unwrap();
+        assert!(!text.contains("motion"), "{text}");
+        let pibt = Config {
+            motion: Motion::Pibt,
+            ..Config::default()
+        };
+        assert!(serde_json::to_string(&pibt)
+            .unwrap()
+            .contains("\"motion\":\"pibt\""));
     }
 }

@@ -85,6 +85,8 @@ pub struct Simulation {
     search: CollisionSearch,
     avoidance: CollisionAvoidance,
     motion: crate::motion::MotionControl,
+    /// The motion layer `pibt`, when configured.
+    pibt: Option<crate::motion::pibt::Pibt>,
     /// Per robot: its range, slots, plan and arrival.
     robots: Robots,
     /// Stage 1's observation of the predictions.
@@ -130,6 +132,8 @@ struct Buffers {
     forbidden: Vec<bool>,
     /// The next cell of every robot (then its cell after the moves).
     next: Vec<Cell>,
+    /// With `motion = "pibt"`: the next cell of every robot's path.
+    preferred: Vec<Cell>,
     /// The collisions found at this step.
     found: Vec<Collision>,
     /// The collisions whose resolution failed at this step (sorted).
@@ -219,6 +223,8 @@ impl Simulation {
                 yield_rule: config.yield_rule,
             }),
             motion: crate::motion::MotionControl::new(grid.len()),
+            pibt: (config.motion == crate::motion::Motion::Pibt)
+                .then(|| crate::motion::pibt::Pibt::new(grid.len())),
             knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             robots: Robots {
@@ -307,6 +313,13 @@ impl Simulation {
     /// What each robot knows, with limited visibility (`None`: global knowledge).
     pub fn knowledge(&self) -> Option<&crate::belief::Knowledge> {
         self.knowledge.as_ref()
+    }
+
+    /// With `motion = "pibt"`: how many distance fields the motion layer has computed so far,
+    /// and the bytes it holds now (its per-cell arrays and the kept fields); `None` with
+    /// `hold`.
+    pub fn pibt_usage(&self) -> Option<(u64, usize)> {
+        self.pibt.as_ref().map(|p| (p.fields_computed(), p.bytes()))
     }
 
     /// The totals so far.

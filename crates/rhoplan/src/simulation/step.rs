@@ -49,6 +49,11 @@ impl Simulation {
             forbidden[g as usize] = true;
         }
         m.changed_obstacles = change.added.len() as u32;
+        if let Some(pibt) = &mut self.pibt {
+            if !change.added.is_empty() || !change.removed.is_empty() {
+                pibt.map_changed();
+            }
+        }
         change
     }
 
@@ -237,7 +242,9 @@ impl Simulation {
             }
         }
         m.surprises = surprised.len() as u32;
-        let held = if self.config.resolution {
+        let held = if self.pibt.is_some() {
+            self.move_by_pibt(now, t)
+        } else if self.config.resolution {
             let held = self.motion.check(&self.grid, &self.positions, next);
             for &k in &held {
                 let mut path = self.search.index().path(k).clone();
@@ -251,6 +258,87 @@ impl Simulation {
         };
         m.safety_waits = held.len() as u32;
         Stopped { held, surprised }
+    }
+
+    /// 5'. With `motion = "pibt"`, the motion layer instead of the safety check: every robot's
+    ///     next cell by priority inheritance with backtracking ([`crate::motion::pibt`]), its
+    ///     path's next cell first. A robot the layer stops waits on its path; one it moves
+    ///     elsewhere gets a new path from that cell (a full search on its map). Returns those
+    ///     robots (the step's safety waits).
+    fn move_by_pibt(&mut self, now: u32, t: u32) -> Vec<u32> {
+        let Some(pibt) = &mut self.pibt else {
+            return Vec::new();
+        };
+        let next = &mut self.buffers.next;
+        let preferred = &mut self.buffers.preferred;
+        preferred.clear();
+        preferred.extend_from_slice(next);
+        pibt.choose(
+            &self.grid,
+            t,
+            &self.positions,
+            preferred,
+            &self.targets,
+            next,
+        );
+        let mut diverted = Vec::new();
+        let mut jobs = std::mem::take(&mut self.buffers.jobs);
+        jobs.clear();
+        for k in 0..next.len() {
+            if next[k] == preferred[k] {
+                continue;
+            }
+            diverted.push(k as u32);
+            if next[k] == self.positions[k] {
+                let mut path = self.search.index().path(k as u32).clone();
+                path.wait_at(now);
+                self.search.set_path(k as u32, path);
+                self.robots.dirty[k] = true;
+            } else {
+                jobs.push(ReplanJob {
+                    robot: k as u32,
+                    from: next[k],
+                    repair_until: None,
+                });
+            }
+        }
+        if !jobs.is_empty() {
+            let planning = Instant::now();
+            let knowledge = self.knowledge.as_ref();
+            let grid = &self.grid;
+            let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
+            let results = self.replanners.replan(
+                maps,
+                Some(self.search.index()),
+                &self.targets,
+                &jobs,
+                now,
+                Mode::FULL,
+            );
+            let robots = &mut self.robots;
+            for (job, result) in jobs.iter().zip(results) {
+                let k = job.robot as usize;
+                // The new path: here now, the chosen cell at t, then the search's path from it.
+                let mut cells = vec![self.positions[k]];
+                match result {
+                    Replanned::Planned(found) | Replanned::Repaired(found) => {
+                        robots.no_path[k] = false;
+                        robots.planned_end[k] = now + found.len() as u32;
+                        cells.extend(found);
+                    }
+                    Replanned::NoPath => {
+                        robots.no_path[k] = true;
+                        cells.push(job.from);
+                    }
+                }
+                robots.slots.void(job.robot, self.config.free_partner_slots);
+                self.search.set_path(job.robot, Path::new(now, cells));
+                robots.dirty[k] = true;
+            }
+            self.timings.planning_seconds += planning.elapsed().as_secs_f64();
+        }
+        self.buffers.jobs = jobs;
+        diverted
     }
 
     /// 6. The moves: every robot moves one cell along its path (or waits); arrivals, the

@@ -4,6 +4,7 @@
 mod bounded_search;
 mod movingai;
 mod parallel;
+mod pibt;
 mod properties;
 mod readers;
 mod replanning;

@@ -245,9 +245,9 @@ fn paper_rho(omega: f64) -> u32 {
 }
 
 /// A collision as compared: time, pair, kind, cells.
-type Key = (u32, (u32, u32), CollisionKind, (u32, u32));
+pub(crate) type Key = (u32, (u32, u32), CollisionKind, (u32, u32));
 
-fn key(c: &Collision) -> Key {
+pub(crate) fn key(c: &Collision) -> Key {
     (c.time, c.robots, c.kind, c.cells)
 }
 
@@ -255,7 +255,7 @@ fn key(c: &Collision) -> Key {
 /// paths cell by cell up to one step past the last path's end. Vertex: same cell at the same
 /// time, consecutive times of one pair on one cell merged into one at its first time. Swap:
 /// the two exchange cells between τ − 1 and τ (τ − 1 ≥ `from`), cells of the lower robot.
-fn brute_force(paths: &[Path], from: u32) -> BTreeSet<Key> {
+pub(crate) fn brute_force(paths: &[Path], from: u32) -> BTreeSet<Key> {
     let horizon = paths.iter().map(Path::end).max().unwrap_or(0).max(from) + 1;
     let mut out = BTreeSet::new();
     for i in 0..paths.len() {

@@ -7,8 +7,45 @@
 //! cells — or where the next cell is an obstacle. A waiting robot can force the robot behind it
 //! to wait; the check repeats until no conflict is left, so the executed motion never holds a
 //! collision. Each held robot is one safety wait.
+//!
+//! That is the motion layer `hold` (the paper's, the default). The layer `pibt` ([`Motion`])
+//! replaces it by priority inheritance with backtracking ([`pibt`]): instead of holding a
+//! robot whose move would collide, the robots choose their next cells in priority order, and a
+//! robot in the way is asked to move elsewhere.
+
+pub mod pibt;
+
+use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
+
+/// The motion layer: what happens to a robot whose next move would collide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Motion {
+    /// The paper's safety check: the robot is held on its cell (a safety wait).
+    #[default]
+    Hold,
+    /// Priority inheritance with backtracking (Okumura et al., AIJ 2022): robots in priority
+    /// order take their preferred next cell, and a robot in the way inherits the priority and
+    /// must move elsewhere, or the request backtracks ([`pibt`]).
+    Pibt,
+}
+
+impl Motion {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hold => "hold",
+            Self::Pibt => "pibt",
+        }
+    }
+
+    /// Whether this is the paper's layer, `hold` (a config file that does not name the key).
+    pub fn is_hold(&self) -> bool {
+        *self == Self::Hold
+    }
+}
 
 const NONE: u32 = u32::MAX;
 
