@@ -71,6 +71,10 @@ pub struct ScenarioFlags {
     /// (local repair around the blocked cells, for large maps).
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
+    /// Motion layer: hold (the paper's safety check holds a robot whose move would collide) or
+    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere).
+    #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
+    pub motion: Option<rhoplan::motion::Motion>,
     /// Replan only for obstacles on the next N steps of a path (default: the whole path, the
     /// paper's rule).
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
@@ -160,6 +164,11 @@ fn parse_planner(s: &str) -> Result<PlannerKind, String> {
 
 fn parse_replanning(s: &str) -> Result<Replanning, String> {
     parse_enum(s, "replanning", "full or repair")
+}
+
+/// Parse a motion layer: `hold` or `pibt`.
+pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
+    parse_enum(s, "motion layer", "hold or pibt")
 }
 
 fn parse_assignment(s: &str) -> Result<Assignment, String> {
@@ -308,6 +317,7 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     take!(seed => seed);
     take!(planner => planner);
     take!(replanning => replanning);
+    take!(motion => motion);
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
     }

@@ -101,6 +101,9 @@ pub struct PaperArgs {
     /// Who yields in a collision: cheaper (the cheaper detour) or priority (the higher index).
     #[arg(long, value_name = "RULE", default_value = "cheaper", value_parser = crate::settings::parse_yield_rule)]
     pub yield_rule: YieldRule,
+    /// Motion layer of stage 2's runs: hold (the paper's safety check) or pibt.
+    #[arg(long, value_name = "LAYER", default_value = "hold", value_parser = crate::settings::parse_motion)]
+    pub motion: rhoplan::motion::Motion,
     /// First radius of the collision area, in cells (1 to 3).
     #[arg(long, value_name = "R", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub area_radius: u32,
@@ -304,6 +307,7 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
             yield_rule: args.yield_rule,
             area_radius: args.area_radius,
             free_partner_slots: args.free_partner_slots,
+            motion: args.motion,
         },
     };
     let study = match &args.map {

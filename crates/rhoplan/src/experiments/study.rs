@@ -11,6 +11,7 @@ use crate::belief::Radius;
 use crate::config::Config;
 use crate::environment::ChangeMode;
 use crate::metrics::Timings;
+use crate::motion::Motion;
 use crate::range::{OmegaSource, RangePolicy, RangeRule, RangeTable};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::Simulation;
@@ -125,6 +126,9 @@ pub struct ModelChoices {
     pub area_radius: u32,
     /// Whether a replan frees the partners' slots too ([`Config::free_partner_slots`]).
     pub free_partner_slots: bool,
+    /// The motion layer of stage 2's runs ([`Config::motion`]; stage 1 has none).
+    #[serde(skip_serializing_if = "Motion::is_hold")]
+    pub motion: Motion,
 }
 
 impl Default for ModelChoices {
@@ -135,6 +139,7 @@ impl Default for ModelChoices {
             yield_rule: c.yield_rule,
             area_radius: c.area_radius,
             free_partner_slots: c.free_partner_slots,
+            motion: c.motion,
         }
     }
 }
@@ -294,6 +299,7 @@ impl Study {
             yield_rule: self.model.yield_rule,
             area_radius: self.model.area_radius,
             free_partner_slots: self.model.free_partner_slots,
+            motion: self.model.motion,
             ..Config::default()
         }
     }
@@ -348,6 +354,7 @@ impl Study {
         match key.stage {
             Stage::Research => {
                 config.resolution = false;
+                config.motion = Motion::Hold;
                 config.policy = RangePolicy::None;
             }
             Stage::Algorithm => {
