@@ -3,6 +3,12 @@
 //! A thin shell: it turns flags and files into library calls, and results into files, plots,
 //! pictures and a short summary. See `rhoplan --help`.
 
+// Every print goes through `output` (a closed pipe or a full disk must not panic).
+#![deny(clippy::print_stdout, clippy::print_stderr)]
+
+#[macro_use]
+mod output;
+
 mod display;
 mod error;
 mod files;
@@ -46,7 +52,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return ExitCode::from(output::clap_message(&e)),
+    };
     let result = match cli.command {
         Command::Run(args) => run::run(*args),
         Command::Validate(args) => validate::validate(args),
@@ -59,7 +68,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            output::report(&e);
             ExitCode::from(e.code)
         }
     }

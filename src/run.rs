@@ -84,7 +84,7 @@ pub fn run(args: RunArgs) -> CliResult {
     let outcome = sim.run();
     write_outputs(&args, &config, &outcome)?;
     if !args.quiet {
-        print_summary(&config, &source, &outcome);
+        print_summary(&config, &source, &outcome)?;
     }
     Ok(())
 }
@@ -129,27 +129,33 @@ fn write_outputs(
     Ok(())
 }
 
-fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) {
+fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) -> CliResult {
     let m = &o.metrics;
     let t = &o.timings;
-    println!(
+    outln!(
         "rhoplan run: {source}, {} robots, ω {} %, policy {} (range rule {}), {} steps, seed {}",
-        m.robots, config.change_rate, config.policy, config.range_rule, m.steps, config.seed
-    );
-    println!(
+        m.robots,
+        config.change_rate,
+        config.policy,
+        config.range_rule,
+        m.steps,
+        config.seed
+    )?;
+    outln!(
         "  cs {} (collision avoidance calls), cf {} (collision search calls)",
-        m.cs, m.cf
-    );
-    println!(
+        m.cs,
+        m.cf
+    )?;
+    outln!(
         "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}",
         m.collisions_found,
         m.collisions_repeated,
         m.collisions_unresolved,
         m.replans,
         m.safety_waits
-    );
+    )?;
     if config.limited_knowledge() {
-        println!(
+        outln!(
             "  limited knowledge: visibility {}, communication {}, unseen cells {}; surprises {}",
             config.visibility,
             config.communication,
@@ -158,9 +164,9 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
                 rhoplan::belief::UnseenCells::Free => "free",
             },
             m.surprises
-        );
+        )?;
     }
-    println!(
+    outln!(
         "  executed collisions {}{}",
         m.executed_collisions,
         if config.resolution {
@@ -168,22 +174,22 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
         } else {
             " (resolution off: stage-1 observation)"
         }
-    );
+    )?;
     let makespan = m
         .makespan
         .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
-    println!(
+    outln!(
         "  arrived {}/{} ({:.0} %), makespan {makespan}, sum of costs {}, sum of path lengths {}",
         m.arrived,
         m.robots,
         m.arrival_rate * 100.0,
         m.sum_of_costs,
         m.sum_of_path_lengths
-    );
+    )?;
     if !m.not_arrived.is_empty() {
         let list: Vec<String> = m.not_arrived.iter().take(20).map(u32::to_string).collect();
         let more = m.not_arrived.len().saturating_sub(20);
-        println!(
+        outln!(
             "  not on target at the end: robots {}{}",
             list.join(", "),
             if more > 0 {
@@ -191,13 +197,13 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
             } else {
                 String::new()
             }
-        );
+        )?;
     }
-    println!(
+    outln!(
         "  time {:.1} ms (search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
         t.total_seconds * 1e3,
         t.search_seconds * 1e3,
         t.avoidance_seconds * 1e3,
         t.planning_seconds * 1e3
-    );
+    )
 }

@@ -50,7 +50,7 @@ pub fn validate(args: ValidateArgs) -> CliResult {
     }
     let report = check(&trace);
     if report.is_valid() {
-        println!("{}: {report}", args.trace.display());
+        outln!("{}: {report}", args.trace.display())?;
         Ok(())
     } else {
         Err(CliError::failure(anyhow!(

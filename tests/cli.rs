@@ -922,3 +922,186 @@ fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
     .stdout(contains("executed collisions 0"));
     assert_valid(&dir, "t.json");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Unwritable standard streams (issue 13): a closed pipe ends quietly, a failed write is exit 1
+// ---------------------------------------------------------------------------------------------
+
+/// The writing end of a pipe whose reading end is already closed: every write to it fails
+/// with `EPIPE`, from the first one on (no race with a reader that goes away later).
+fn closed_pipe() -> std::process::Stdio {
+    let mut reader = std::process::Command::new("true")
+        .stdin(std::process::Stdio::piped())
+        .spawn()
+        .expect("`true` runs");
+    let end = reader.stdin.take().expect("its stdin");
+    reader.wait().expect("`true` ends");
+    std::process::Stdio::from(end)
+}
+
+/// `/dev/full`: every write to it fails with `ENOSPC`.
+fn full_device() -> Option<std::process::Stdio> {
+    fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .ok()
+        .map(std::process::Stdio::from)
+}
+
+/// A folder with a short trace `t.json` and a shard of a tiny study in `s1/`.
+fn stream_fixtures() -> TestDir {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run", "--steps", "8", "--robots", "4", "--trace", "t.json", "-q",
+    ])
+    .assert()
+    .code(0);
+    dir.rhoplan([
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--shard",
+        "1/1",
+        "--out",
+        "s1",
+        "-q",
+    ])
+    .assert()
+    .code(0);
+    dir
+}
+
+/// Every command that prints, as it prints on success.
+const PRINTING: [&[&str]; 6] = [
+    &["run", "--steps", "5", "--robots", "4"],
+    &["validate", "t.json"],
+    &[
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--out",
+        "p",
+    ],
+    &["merge", "s1", "--out", "m"],
+    &["run", "--help"],
+    &["--version"],
+];
+
+/// Run `rhoplan ARGS` in `dir` with these streams; (exit code, stderr if captured).
+fn with_streams(
+    dir: &TestDir,
+    args: &[&str],
+    stdout: std::process::Stdio,
+    stderr: Option<std::process::Stdio>,
+) -> (Option<i32>, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_rhoplan"));
+    cmd.current_dir(dir.path("")).args(args).stdout(stdout);
+    let captured = stderr.is_none();
+    cmd.stderr(stderr.unwrap_or_else(std::process::Stdio::piped));
+    let out = cmd.output().expect("rhoplan runs");
+    let text = if captured {
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    } else {
+        String::new()
+    };
+    (out.status.code(), text)
+}
+
+#[test]
+fn a_closed_stdout_ends_every_command_quietly_with_exit_0() {
+    let dir = stream_fixtures();
+    for args in PRINTING {
+        let (code, stderr) = with_streams(&dir, args, closed_pipe(), None);
+        assert_eq!(code, Some(0), "rhoplan {}: {stderr}", args.join(" "));
+        assert!(
+            !stderr.contains("panicked"),
+            "rhoplan {}: {stderr}",
+            args.join(" ")
+        );
+        assert!(
+            !stderr.contains("error"),
+            "rhoplan {}: {stderr}",
+            args.join(" ")
+        );
+    }
+    // The work was done all the same: the study and the pictures are complete.
+    for file in ["p/report.md", "m/report.md"] {
+        assert!(dir.path(file).is_file(), "{file} missing");
+    }
+}
+
+#[test]
+fn closed_stdout_and_stderr_keep_the_exit_code() {
+    let dir = stream_fixtures();
+    // Progress lines (stderr) and the summary (stdout) both go nowhere.
+    let args = [
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--out",
+        "q",
+    ];
+    let (code, _) = with_streams(&dir, &args, closed_pipe(), Some(closed_pipe()));
+    assert_eq!(code, Some(0));
+    assert!(dir.path("q/report.md").is_file());
+    // An input error keeps its exit code when its message cannot be shown.
+    for args in [
+        &["run", "--steps", "0"][..],
+        &["run", "--bogus"],
+        &["validate", "nope.json"],
+    ] {
+        let (code, _) = with_streams(&dir, args, closed_pipe(), Some(closed_pipe()));
+        assert_eq!(code, Some(2), "rhoplan {}", args.join(" "));
+    }
+}
+
+#[test]
+fn a_full_stdout_is_exit_1_with_one_line() {
+    let dir = stream_fixtures();
+    if full_device().is_none() {
+        eprintln!("skipped: no /dev/full here");
+        return;
+    }
+    for args in PRINTING {
+        let (code, stderr) = with_streams(&dir, args, full_device().expect("/dev/full"), None);
+        let what = format!("rhoplan {}: {stderr}", args.join(" "));
+        assert_eq!(code, Some(1), "{what}");
+        assert!(!stderr.contains("panicked"), "{what}");
+        let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(errors.len(), 1, "{what}");
+        assert!(
+            errors[0].starts_with("error: cannot write to standard output: "),
+            "{what}"
+        );
+        assert!(errors[0].contains("No space left on device"), "{what}");
+    }
+    // A failed stderr keeps the exit code of the error it could not show.
+    for args in [&["run", "--steps", "0"][..], &["run", "--bogus"]] {
+        let (code, _) = with_streams(&dir, args, closed_pipe(), full_device());
+        assert_eq!(code, Some(2), "rhoplan {}", args.join(" "));
+    }
+}

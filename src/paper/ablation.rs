@@ -141,10 +141,11 @@ pub fn run(
             Vec::new()
         };
         if !options.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: ablation {} ({})",
-                variant.name, variant.what
-            );
+                variant.name,
+                variant.what
+            )?;
         }
         let lines = execute(&dir, study, None, done, options, Instant::now())?;
         let results = Results::of(study, &lines);

@@ -63,7 +63,7 @@ impl Runner {
         if keys.is_empty() || self.stopped() {
             return Ok(Vec::new());
         }
-        let progress = Progress::new(label, keys.len() as u64, self.quiet);
+        let progress = Progress::new(label, keys.len() as u64, self.quiet)?;
         let lines = Mutex::new(Vec::with_capacity(keys.len()));
         self.pool.install(|| {
             keys.par_iter().try_for_each(|key| -> CliResult {
@@ -92,7 +92,7 @@ impl Runner {
                         record,
                         timing: Some(timing),
                     });
-                progress.inc();
+                progress.inc()?;
                 let n = self.finished.fetch_add(1, Ordering::SeqCst) + 1;
                 if self.stop_after.is_some_and(|s| n >= s) {
                     self.stopped.store(true, Ordering::SeqCst);
@@ -100,7 +100,7 @@ impl Runner {
                 Ok(())
             })
         })?;
-        progress.finish();
+        progress.finish()?;
         Ok(lines
             .into_inner()
             .unwrap_or_else(std::sync::PoisonError::into_inner))
@@ -122,6 +122,29 @@ fn run_error(study: &Study, key: &RunKey, e: SimulateError) -> CliError {
     }
 }
 
+/// A progress bar of `total` runs drawn to `target`. indicatif ignores a failed draw (a
+/// closed or full terminal), so the bar never ends the command; the test below holds it to
+/// that.
+fn bar(label: &str, total: u64, target: ProgressDrawTarget) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(total), target);
+    let style = ProgressStyle::with_template(
+        "{prefix:>8} [{bar:30}] {pos}/{len} runs, {rate}, {elapsed} gone, about {eta} left",
+    )
+    .map(|s| {
+        s.progress_chars("=> ").with_key(
+            "rate",
+            |state: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0} runs/s", state.per_sec());
+            },
+        )
+    })
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.set_prefix(label.to_string());
+    bar.enable_steady_tick(Duration::from_millis(200));
+    bar
+}
+
 /// Progress of a batch on stderr.
 enum Progress {
     Quiet,
@@ -135,43 +158,31 @@ enum Progress {
 }
 
 impl Progress {
-    fn new(label: &str, total: u64, quiet: bool) -> Progress {
+    fn new(label: &str, total: u64, quiet: bool) -> CliResult<Progress> {
         if quiet {
-            return Progress::Quiet;
+            return Ok(Progress::Quiet);
         }
         if std::io::stderr().is_terminal() {
-            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-            let style = ProgressStyle::with_template(
-                "{prefix:>8} [{bar:30}] {pos}/{len} runs, {rate}, {elapsed} gone, about {eta} left",
-            )
-            .map(|s| {
-                s.progress_chars("=> ").with_key(
-                    "rate",
-                    |state: &ProgressState, w: &mut dyn std::fmt::Write| {
-                        let _ = write!(w, "{:.0} runs/s", state.per_sec());
-                    },
-                )
-            })
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-            bar.set_style(style);
-            bar.set_prefix(label.to_string());
-            bar.enable_steady_tick(Duration::from_millis(200));
-            Progress::Bar(bar)
+            let bar = bar(label, total, ProgressDrawTarget::stderr());
+            Ok(Progress::Bar(bar))
         } else {
-            eprintln!("{label}: {total} runs");
-            Progress::Lines {
+            errln!("{label}: {total} runs")?;
+            Ok(Progress::Lines {
                 label: label.to_string(),
                 total,
                 done: AtomicU64::new(0),
                 started: Instant::now(),
-            }
+            })
         }
     }
 
-    fn inc(&self) {
+    fn inc(&self) -> CliResult {
         match self {
-            Progress::Quiet => {}
-            Progress::Bar(bar) => bar.inc(1),
+            Progress::Quiet => Ok(()),
+            Progress::Bar(bar) => {
+                bar.inc(1);
+                Ok(())
+            }
             Progress::Lines {
                 label,
                 total,
@@ -184,31 +195,94 @@ impl Progress {
                     let secs = started.elapsed().as_secs_f64();
                     let rate = n as f64 / secs.max(1e-9);
                     let left = (total - n) as f64 / rate;
-                    eprintln!(
+                    errln!(
                         "{label}: {n}/{total} runs ({} %), {rate:.0} runs/s, about {left:.0} s left",
                         n * 100 / total
-                    );
+                    )?;
                 }
+                Ok(())
             }
         }
     }
 
-    fn finish(&self) {
+    fn finish(&self) -> CliResult {
         match self {
-            Progress::Quiet => {}
-            Progress::Bar(bar) => bar.finish(),
+            Progress::Quiet => Ok(()),
+            Progress::Bar(bar) => {
+                bar.finish();
+                Ok(())
+            }
             Progress::Lines {
                 label,
                 done,
                 started,
                 ..
             } => {
-                eprintln!(
+                errln!(
                     "{label}: {} runs in {:.1} s",
                     done.load(Ordering::SeqCst),
                     started.elapsed().as_secs_f64()
-                );
+                )
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A terminal every write to which fails with `error`.
+    #[derive(Debug)]
+    struct Broken(std::io::ErrorKind);
+
+    impl indicatif::TermLike for Broken {
+        fn width(&self) -> u16 {
+            80
+        }
+        fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn write_line(&self, _: &str) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn write_str(&self, _: &str) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn clear_line(&self) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+        fn flush(&self) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+    }
+
+    #[test]
+    fn a_bar_on_a_closed_or_full_terminal_does_not_panic() {
+        for kind in [
+            std::io::ErrorKind::BrokenPipe,
+            std::io::ErrorKind::StorageFull,
+        ] {
+            let bar = bar(
+                "stage 1",
+                50,
+                ProgressDrawTarget::term_like(Box::new(Broken(kind))),
+            );
+            for _ in 0..50 {
+                bar.inc(1);
+                bar.tick();
+            }
+            bar.finish();
+            assert!(bar.is_finished());
         }
     }
 }

@@ -499,12 +499,12 @@ pub fn paper(args: PaperArgs) -> CliResult {
         let rows = ablation::run(&args.out, args.resume, &results, &variants, options)?;
         report::write(&args.out, &results, done.len(), Some(&rows))?;
         if !args.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: ablation of {} variants in {:.1} s → {} (report.md updated)",
                 variants.len(),
                 started.elapsed().as_secs_f64(),
                 args.out.join("ablation.csv").display()
-            );
+            )?;
         }
     }
     Ok(())
@@ -586,16 +586,16 @@ fn execute(
     let writing = Instant::now();
     if let Some(s) = shard {
         if !options.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: shard {s} done, {} runs ({new} of them now) in {:.1} s → {}",
                 done.len(),
                 started.elapsed().as_secs_f64(),
                 out.display()
-            );
-            println!(
+            )?;
+            outln!(
                 "  combine the shards with: rhoplan merge DIR... --out DIR (it also runs the \
                  adaptive-derived and adaptive-empirical policies, which need the other runs)"
-            );
+            )?;
         }
         return Ok(done);
     }
@@ -616,14 +616,14 @@ fn execute(
             .iter()
             .filter(|l| l.key.stage == Stage::Research)
             .count();
-        println!(
+        outln!(
             "rhoplan {}: {s1} stage-1 and {} stage-2 runs ({new} of them now) in {:.1} s → {}",
             options.command,
             done.len() - s1,
             started.elapsed().as_secs_f64(),
             out.display()
-        );
-        println!(
+        )?;
+        outln!(
             "  time: simulation {:.2} s, aggregation {:.3} s, tables {:.3} s, figures {:.2} s, \
              report {:.3} s",
             simulation_time.as_secs_f64(),
@@ -631,8 +631,8 @@ fn execute(
             tables_time.as_secs_f64(),
             plots_time.as_secs_f64(),
             report_time.as_secs_f64()
-        );
-        println!("  executed collisions in stage 2: {executed} (must be 0); see report.md");
+        )?;
+        outln!("  executed collisions in stage 2: {executed} (must be 0); see report.md")?;
     }
     if executed > 0 {
         return Err(CliError::failure(anyhow!(

@@ -144,12 +144,12 @@ pub fn sweep(args: &PaperArgs, radii: &Radii) -> CliResult {
             Vec::new()
         };
         if !args.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: radius {} (visibility {}, communication {})",
                 label(r),
                 study.visibility,
                 study.communication
-            );
+            )?;
         }
         let lines = execute(&dir, study, None, done, options, Instant::now())?;
         rows.extend(rows_of(i, study, &lines));
@@ -157,12 +157,12 @@ pub fn sweep(args: &PaperArgs, radii: &Radii) -> CliResult {
     write_csv(&args.out, &studies, &radii.0, &rows)?;
     plots::write_sweep(&args.out, &base, &radii.0, &rows)?;
     if !args.quiet {
-        println!(
+        outln!(
             "rhoplan paper: radius sweep over {} radii in {:.1} s → {}",
             radii.0.len(),
             started.elapsed().as_secs_f64(),
             args.out.join("radius-sweep.csv").display()
-        );
+        )?;
     }
     Ok(())
 }
