@@ -5,11 +5,11 @@
 //! or the new one, never a torn one.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::error::CliError;
+use crate::error::{CliError, CliResult};
 
 /// Read a whole text file; a missing or unreadable file is an input error.
 pub fn read_text(path: &Path) -> Result<String, CliError> {
@@ -60,6 +60,112 @@ pub fn check_output(path: &Path) -> Result<(), CliError> {
             path.display(),
             parent.display()
         )));
+    }
+    Ok(())
+}
+
+/// A file a command reads or writes, with the flag (or argument) that names it.
+#[derive(Debug, Clone)]
+pub struct Named {
+    /// How the command line or config names it: `--trace`, `the trace`, `[map] file of c.toml`.
+    pub by: String,
+    /// The path as given.
+    pub path: PathBuf,
+    /// Written by the command (otherwise read).
+    pub output: bool,
+}
+
+impl Named {
+    /// An input named `by`.
+    pub fn input(by: impl Into<String>, path: &Path) -> Self {
+        Self {
+            by: by.into(),
+            path: path.to_path_buf(),
+            output: false,
+        }
+    }
+
+    /// An output named `by`.
+    pub fn output(by: impl Into<String>, path: &Path) -> Self {
+        Self {
+            by: by.into(),
+            path: path.to_path_buf(),
+            output: true,
+        }
+    }
+}
+
+/// What makes two paths one file: the canonical path (for a file not yet there, the canonical
+/// folder and the name), and on Unix the device and inode of an existing file (hard links).
+#[derive(Debug, PartialEq, Eq)]
+struct Identity {
+    canonical: PathBuf,
+    inode: Option<(u64, u64)>,
+}
+
+impl Identity {
+    fn of(path: &Path) -> Self {
+        let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| {
+            let parent = match path.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            let base = std::fs::canonicalize(parent).unwrap_or_else(|_| {
+                std::env::current_dir()
+                    .map(|d| d.join(parent))
+                    .unwrap_or_else(|_| parent.to_path_buf())
+            });
+            match path.file_name() {
+                Some(name) => base.join(name),
+                None => base,
+            }
+        });
+        #[cfg(unix)]
+        let inode = {
+            use std::os::unix::fs::MetadataExt;
+            std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+        };
+        #[cfg(not(unix))]
+        let inode = None;
+        Self { canonical, inode }
+    }
+
+    fn same(&self, other: &Self) -> bool {
+        self.canonical == other.canonical || (self.inode.is_some() && self.inode == other.inode)
+    }
+}
+
+/// Refuse (an input error, before any work) two paths of one command that name the same file
+/// when at least one of them is written: an output over another output, or over an input.
+pub fn check_distinct(files: &[Named]) -> CliResult {
+    let ids: Vec<Identity> = files.iter().map(|f| Identity::of(&f.path)).collect();
+    for (i, a) in files.iter().enumerate() {
+        for (j, b) in files.iter().enumerate().skip(i + 1) {
+            if !(a.output || b.output) || !ids[i].same(&ids[j]) {
+                continue;
+            }
+            let file = ids[i].canonical.display();
+            let message = match (a.output, b.output) {
+                (true, true) => format!(
+                    "{} {} and {} {} name the same file ({file}): one would overwrite the other",
+                    a.by,
+                    a.path.display(),
+                    b.by,
+                    b.path.display()
+                ),
+                _ => {
+                    let (out, input) = if a.output { (a, b) } else { (b, a) };
+                    format!(
+                        "{} {} is the input {} {} ({file}): writing it would destroy the input",
+                        out.by,
+                        out.path.display(),
+                        input.by,
+                        input.path.display()
+                    )
+                }
+            };
+            return Err(CliError::input(anyhow::anyhow!(message)));
+        }
     }
     Ok(())
 }
@@ -133,6 +239,47 @@ mod tests {
         let e = check_output(&file.join("x.json")).unwrap_err();
         assert_eq!(e.code, 2);
         assert!(e.to_string().contains("notes.txt is not a folder"), "{e}");
+    }
+
+    #[test]
+    fn two_spellings_of_one_file_are_refused_when_one_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("m.map");
+        std::fs::write(&input, "x").unwrap();
+        let other = dir.path().join("sub/../m.map");
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        // Two inputs may be one file; an output may not be an input or another output.
+        let ok = [
+            Named::input("--map", &input),
+            Named::input("--scen", &other),
+        ];
+        assert!(check_distinct(&ok).is_ok());
+        let e = check_distinct(&[
+            Named::input("--map", &input),
+            Named::output("--trace", &other),
+        ])
+        .unwrap_err();
+        assert_eq!(e.code, 2);
+        let msg = e.to_string();
+        assert!(msg.contains("--trace") && msg.contains("--map"), "{msg}");
+        assert!(msg.contains("destroy the input"), "{msg}");
+        let new = dir.path().join("new.json");
+        let e = check_distinct(&[
+            Named::output("--trace", &new),
+            Named::output("--metrics", &dir.path().join("sub/../new.json")),
+        ])
+        .unwrap_err();
+        assert!(e.to_string().contains("name the same file"), "{e}");
+        #[cfg(unix)]
+        {
+            let link = dir.path().join("hard.map");
+            std::fs::hard_link(&input, &link).unwrap();
+            let e = check_distinct(&[
+                Named::input("--map", &input),
+                Named::output("--view", &link),
+            ]);
+            assert!(e.is_err(), "a hard link is the same file");
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use rhoplan::simulation::{RunOutcome, Simulation};
 use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{check_output, write_atomic};
+use crate::files::{check_output, write_atomic, Named};
 use crate::settings::{load, ScenarioFlags, Setup};
 
 /// Flags of `rhoplan run`.
@@ -59,11 +59,21 @@ pub fn run(args: RunArgs) -> CliResult {
     {
         check_output(out)?;
     }
+    // No output over an input or over another output (checked by `load`, before the map).
+    let mut outputs = Vec::new();
+    for (flag, path) in [
+        ("--trace", &args.trace),
+        ("--metrics", &args.metrics),
+        ("--per-step", &args.per_step),
+        ("--view", &args.view),
+    ] {
+        outputs.extend(path.iter().map(|p| Named::output(flag, p)));
+    }
     let Setup {
         mut config,
         scenario,
         source,
-    } = load(&args.scenario)?;
+    } = load(&args.scenario, &outputs)?;
     config.record_plans = args.record_plans;
     config.record_views |= args.record_views;
     if args.record_views && !config.limited_knowledge() {

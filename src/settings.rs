@@ -25,7 +25,7 @@ use serde::Deserialize;
 use crate::names::parse_enum;
 
 use crate::error::{CliError, CliResult};
-use crate::files::read_text;
+use crate::files::{check_distinct, read_text, Named};
 
 /// The flags that describe one scenario (shared by `run`; each overrides the config file).
 #[derive(Debug, Clone, Default, Args)]
@@ -281,8 +281,10 @@ pub fn read_scen(
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
 
-/// Combine the config file and the flags into a validated setup.
-pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
+/// Combine the config file and the flags into a validated setup. Before the map is read, the
+/// inputs (the config, the map and the scenario, from the flags or the config's `[map]`) and
+/// the command's `outputs` are checked to be distinct files ([`check_distinct`]).
+pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     let (mut config, mut map) = match &flags.config {
         Some(path) => read_config(path)?,
         None => (Config::default(), MapSection::default()),
@@ -324,10 +326,23 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     if flags.no_resolution {
         config.resolution = false;
     }
+    let mut inputs: Vec<Named> = flags
+        .config
+        .iter()
+        .map(|c| Named::input("--config", c))
+        .collect();
     if flags.map.is_some() {
         map.file.clone_from(&flags.map);
         map.scen.clone_from(&flags.scen);
+        inputs.extend(flags.map.iter().map(|p| Named::input("--map", p)));
+        inputs.extend(flags.scen.iter().map(|p| Named::input("--scen", p)));
+    } else if let Some(config) = &flags.config {
+        let of = |key: &str| format!("[map] {key} of {}", config.display());
+        inputs.extend(map.file.iter().map(|p| Named::input(of("file"), p)));
+        inputs.extend(map.scen.iter().map(|p| Named::input(of("scen"), p)));
     }
+    inputs.extend_from_slice(outputs);
+    check_distinct(&inputs)?;
     config.validate().map_err(|e| {
         // Where the value came from: a flag, or the config file (then its line and column).
         let from_flag = match e.key {

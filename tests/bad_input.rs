@@ -997,6 +997,148 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["cannot read out"],
         ),
+        // ---- one command's files name the same file (issue 13) -----------------------------
+        command(
+            "same file: --trace and --metrics",
+            &["run", "--trace", "s.json", "--metrics", "s.json"],
+            &[],
+            2,
+            &[
+                "--trace s.json and --metrics s.json name the same file",
+                "overwrite",
+            ],
+        ),
+        command(
+            "same file: --per-step and --view, two spellings",
+            &[
+                "run",
+                "--per-step",
+                "out/p.csv",
+                "--view",
+                "./out/../out/p.csv",
+            ],
+            &[],
+            2,
+            &["--per-step out/p.csv and --view ./out/../out/p.csv name the same file"],
+        ),
+        command(
+            "same file: --trace over the --map file",
+            &["run", "--map", "m.map", "--trace", "m.map"],
+            &[("m.map", ROOM.as_bytes())],
+            2,
+            &[
+                "--trace m.map is the input --map m.map",
+                "destroy the input",
+            ],
+        ),
+        command(
+            "same file: --metrics over the --scen file",
+            &[
+                "run",
+                "--map",
+                "m.map",
+                "--scen",
+                "s.scen",
+                "--robots",
+                "2",
+                "--metrics",
+                "s.scen",
+            ],
+            &[("m.map", ROOM.as_bytes()), ("s.scen", good_scen.as_bytes())],
+            2,
+            &["--metrics s.scen is the input --scen s.scen"],
+        ),
+        command(
+            "same file: --metrics over the config file",
+            &["run", "--config", "c.toml", "--metrics", "c.toml"],
+            &[("c.toml", b"[simulation]\nsteps = 3\n")],
+            2,
+            &["--metrics c.toml is the input --config c.toml"],
+        ),
+        command(
+            "same file: --trace over the config's [map] file",
+            &["run", "--config", "c.toml", "--trace", "m.map"],
+            &[
+                ("c.toml", b"[map]\nfile = \"m.map\"\n"),
+                ("m.map", ROOM.as_bytes()),
+            ],
+            2,
+            &["--trace m.map is the input [map] file of c.toml"],
+        ),
+        command(
+            "same file: view --out is its trace",
+            &["view", "t.json", "--out", "t.json"],
+            &[("t.json", full.as_bytes())],
+            2,
+            &["--out t.json is the input trace t.json"],
+        ),
+        command(
+            "same file: render --out is its trace",
+            &["render", "t.svg", "--out", "./t.svg"],
+            &[("t.svg", full.as_bytes())],
+            2,
+            &["--out ./t.svg is the input trace t.svg"],
+        ),
+        command(
+            "same file: export --out is its trace",
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "movingai-map",
+                "--out",
+                "t.json",
+            ],
+            &[("t.json", full.as_bytes())],
+            2,
+            &["--out t.json is the input trace t.json"],
+        ),
+        command(
+            "same file: export --out and --map-out",
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "mapf-visualizer",
+                "--out",
+                "out/x",
+                "--map-out",
+                "out/x",
+            ],
+            &[("t.json", full.as_bytes())],
+            2,
+            &["--out out/x and --map-out out/x name the same file"],
+        ),
+        command(
+            "same file: paper --map is a file the study writes",
+            &[
+                "paper",
+                "--sims",
+                "1",
+                "--rates",
+                "0",
+                "--steps",
+                "5",
+                "--map",
+                "report.md",
+                "--out",
+                ".",
+            ],
+            &[("report.md", b"......\n......\n......\n")],
+            2,
+            &[
+                "--out .:",
+                "is the input --map report.md",
+                "destroy the input",
+            ],
+        ),
+        command(
+            "same file: merge --out is a shard folder",
+            &["merge", "out", "--out", "./out"],
+            &[],
+            2,
+            &["--out ./out is the input shard folder out"],
+        ),
         command(
             "fs: output in a missing folder",
             &[
@@ -1086,6 +1228,12 @@ fn check(case: &Case) -> Vec<String> {
     for e in &case.expected {
         if !stderr.contains(e) {
             problems.push(format!("{e:?} not in stderr"));
+        }
+    }
+    // Inputs are never written over.
+    for (name, contents) in &case.files {
+        if fs::read(dir.path(name)).ok().as_ref() != Some(contents) {
+            problems.push(format!("the input {name} changed"));
         }
     }
     let mut expected: Vec<PathBuf> = case.files.iter().map(|f| PathBuf::from(f.0)).collect();

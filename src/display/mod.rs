@@ -25,7 +25,7 @@ use plotters::backend::{BitMapBackend, DrawingBackend, SVGBackend};
 use rhoplan::trace::Trace;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{check_output, write_atomic, write_bytes};
+use crate::files::{check_distinct, check_output, write_atomic, write_bytes, Named};
 use crate::validate::read_trace;
 use frame::{Layout, Options};
 use scene::{Replay, Scene};
@@ -198,6 +198,10 @@ pub fn render(args: RenderArgs) -> CliResult {
             )));
         }
     }
+    check_distinct(&[
+        Named::input("trace", &args.trace),
+        Named::output("--out", &args.out),
+    ])?;
     check_output(&args.out)?;
     let trace = load(&args.trace)?;
     let last = trace.steps.len();
@@ -310,6 +314,10 @@ fn vector(
 
 /// Run `rhoplan view`: write the self-contained HTML replay of a trace.
 pub fn view(args: ViewArgs) -> CliResult {
+    check_distinct(&[
+        Named::input("trace", &args.trace),
+        Named::output("--out", &args.out),
+    ])?;
     check_output(&args.out)?;
     let trace = load(&args.trace)?;
     write_atomic(&args.out, |w| viewer::write_html(w, &trace))
@@ -344,6 +352,12 @@ pub fn export(args: ExportArgs) -> CliResult {
             }
         }
     }
+    let mut files = vec![
+        Named::input("trace", &args.trace),
+        Named::output("--out", &args.out),
+    ];
+    files.extend(args.map_out.iter().map(|m| Named::output("--map-out", m)));
+    check_distinct(&files)?;
     check_output(&args.out)?;
     if let Some(map) = &args.map_out {
         check_output(map)?;

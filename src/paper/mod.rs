@@ -29,6 +29,7 @@ use rhoplan::experiments::{
 use rhoplan::range::RangeRule;
 
 use crate::error::{CliError, CliResult};
+use crate::files::{check_distinct, Named};
 use crate::settings::{parse_radius, parse_size, read_map, read_scen};
 use rhoplan::belief::Radius;
 
@@ -472,8 +473,40 @@ impl Options {
     }
 }
 
+/// Refuse, before any work, an input of `paper` (`--map`, `--scen`) that is one of the files
+/// the study would write or remove in `--out` (its sub-studies' folders included).
+fn check_files(args: &PaperArgs) -> CliResult {
+    let mut files: Vec<Named> = Vec::new();
+    files.extend(args.map.iter().map(|p| Named::input("--map", p)));
+    files.extend(args.scen.iter().map(|p| Named::input("--scen", p)));
+    if files.is_empty() {
+        return Ok(());
+    }
+    let mut outputs = store::study_files(&args.out);
+    if let Some(radii) = &args.radius_sweep {
+        for name in ["radius-sweep.csv", "radius-sweep.svg", "radius-sweep.png"] {
+            outputs.push(args.out.join(name));
+        }
+        for &r in &radii.0 {
+            outputs.extend(store::study_files(
+                &args.out.join(format!("radius-{}", sweep::label(r))),
+            ));
+        }
+    }
+    if args.ablation {
+        outputs.push(args.out.join("ablation.csv"));
+        for v in &ablation::VARIANTS {
+            outputs.extend(store::study_files(&args.out.join("ablation").join(v.name)));
+        }
+    }
+    let by = format!("--out {}:", args.out.display());
+    files.extend(outputs.iter().map(|p| Named::output(by.as_str(), p)));
+    check_distinct(&files)
+}
+
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
+    check_files(&args)?;
     if let Some(radii) = &args.radius_sweep {
         return sweep::sweep(&args, radii);
     }
@@ -513,6 +546,14 @@ pub fn paper(args: PaperArgs) -> CliResult {
 /// `rhoplan merge`.
 pub fn merge(args: MergeArgs) -> CliResult {
     let started = Instant::now();
+    // The output folder is rewritten: it may not be one of the shards' folders.
+    let mut folders: Vec<Named> = args
+        .dirs
+        .iter()
+        .map(|d| Named::input("shard folder", d))
+        .collect();
+    folders.push(Named::output("--out", &args.out));
+    check_distinct(&folders)?;
     let (mut study, lines) = store::gather(&args.dirs)?;
     attach_map(&mut study)?;
     let options = Options {

@@ -167,6 +167,15 @@ pub const RESULTS: [&str; 20] = [
     "fig6-paired.png",
 ];
 
+/// Every file a study writes in its folder `out`.
+pub fn study_files(out: &Path) -> Vec<PathBuf> {
+    [STUDY, RUNS, TIMINGS]
+        .into_iter()
+        .chain(RESULTS)
+        .map(|name| out.join(name))
+        .collect()
+}
+
 /// Start a fresh study in `out`: remove an earlier study's results, write `study.json`, and
 /// empty `runs.jsonl` and `timings.jsonl` (an earlier study's runs there are replaced).
 pub fn start(out: &Path, study: &Study, shard: Option<Shard>) -> CliResult {
