@@ -3,6 +3,12 @@
 //! Every output is written to a temporary file in the destination folder and renamed over
 //! the destination only when complete, so a killed or failed run leaves either the old file
 //! or the new one, never a torn one.
+//!
+//! A temporary file is named after its target and the process that writes it,
+//! `.rhoplan-tmp-<target name>-<pid>-<6 random letters or digits>`, so that the next command
+//! writing the same target (or `paper --resume` in a study folder) recognises one left by a
+//! killed process and removes it ([`remove_stale_temps`]); one whose process still runs is
+//! left alone.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -25,7 +31,90 @@ pub fn read_text(path: &Path) -> Result<String, CliError> {
     })
 }
 
-/// Check, before any work, that `path` can be written: its folder exists and is a folder.
+/// The folder of `path` (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// The start of the temporary files' names of a target named `name`: `.rhoplan-tmp-<name>-`
+/// (a long name cut to 100 characters, so that the temporary name stays a valid file name).
+fn temp_prefix(name: &str) -> String {
+    let cut: String = name.chars().take(100).collect();
+    format!(".rhoplan-tmp-{cut}-")
+}
+
+/// Random letters or digits that end a temporary file's name.
+const TEMP_RANDOM: usize = 6;
+
+/// A builder of temporary files for `target`, in its folder: `.rhoplan-tmp-<name>-<pid>-XXXXXX`.
+fn temp_file(target: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!("{}{}-", temp_prefix(&name), std::process::id());
+    tempfile::Builder::new()
+        .prefix(&prefix)
+        .rand_bytes(TEMP_RANDOM)
+        .tempfile_in(folder_of(target))
+}
+
+/// Whether process `pid` is running (this process; on Linux, any process in `/proc`).
+/// Elsewhere only this process is known to run, and other processes' files count as stale.
+fn running(pid: u32) -> bool {
+    pid == std::process::id() || Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// The process of a temporary file named `file` of a target whose prefix is `prefix`, if
+/// `file` is one: `<prefix><pid>-<TEMP_RANDOM letters or digits>`.
+fn temp_owner(file: &str, prefix: &str) -> Option<u32> {
+    let (pid, random) = file.strip_prefix(prefix)?.split_once('-')?;
+    let ours = !pid.is_empty()
+        && pid.bytes().all(|b| b.is_ascii_digit())
+        && random.len() == TEMP_RANDOM
+        && random.bytes().all(|b| b.is_ascii_alphanumeric());
+    ours.then(|| pid.parse().ok()).flatten()
+}
+
+/// Remove the stale temporary files of the targets `names` in `dir`: those a killed process
+/// left (its process no longer runs). Returns how many were removed; a folder that cannot be
+/// read has none.
+pub fn remove_stale_temps_in(dir: &Path, names: &[&str]) -> usize {
+    let prefixes: Vec<String> = names.iter().map(|n| temp_prefix(n)).collect();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(file) = file.to_str() else { continue };
+        let stale = prefixes
+            .iter()
+            .filter_map(|p| temp_owner(file, p))
+            .any(|pid| !running(pid));
+        if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
+            // Another command may have removed it first: nothing left to do then.
+            if std::fs::remove_file(entry.path()).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
+/// Remove the stale temporary files of the target `path` (see [`remove_stale_temps_in`]).
+pub fn remove_stale_temps(path: &Path) -> usize {
+    match path.file_name().map(|n| n.to_string_lossy()) {
+        Some(name) => remove_stale_temps_in(folder_of(path), &[&name]),
+        None => 0,
+    }
+}
+
+/// Check, before any work, that `path` can be written: its folder exists and is a folder;
+/// then remove the stale temporary files a killed command left for it.
 pub fn check_output(path: &Path) -> Result<(), CliError> {
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
@@ -51,16 +140,14 @@ pub fn check_output(path: &Path) -> Result<(), CliError> {
             path.display()
         )));
     }
-    let probe = tempfile::Builder::new()
-        .prefix(".rhoplan-probe")
-        .tempfile_in(parent);
-    if let Err(e) = probe {
+    if let Err(e) = temp_file(path) {
         return Err(CliError::input(anyhow::anyhow!(
             "cannot write {}: folder {} is not writable ({e})",
             path.display(),
             parent.display()
         )));
     }
+    remove_stale_temps(path);
     Ok(())
 }
 
@@ -175,14 +262,9 @@ pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> anyhow::Result<()>,
 ) -> Result<(), CliError> {
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let parent = folder_of(path);
     let result = (|| -> anyhow::Result<()> {
-        let tmp = tempfile::Builder::new()
-            .prefix(".rhoplan-")
-            .tempfile_in(parent)
+        let tmp = temp_file(path)
             .with_context(|| format!("cannot create a temporary file in {}", parent.display()))?;
         {
             let mut w = std::io::BufWriter::new(tmp.as_file());
@@ -229,6 +311,45 @@ mod tests {
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
         write_bytes(&p, b"new").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"new");
+    }
+
+    #[test]
+    fn only_stale_temporary_files_of_the_target_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let dead = u32::MAX; // no process has this id
+        let me = std::process::id();
+        let keep = [
+            format!(".rhoplan-tmp-t.json-{me}-abc123"), // this process: still running
+            format!(".rhoplan-tmp-t.json-x-{dead}-abc123"), // another target, `t.json-x`
+            format!(".rhoplan-tmp-u.json-{dead}-abc123"), // another target
+            format!(".rhoplan-tmp-t.json-{dead}-abc12"), // not a name we make
+            format!(".rhoplan-tmp-t.json-{dead}-abc123.bak"),
+            ".rhoplan-abc123".to_string(),
+            "t.json".to_string(),
+        ];
+        let stale = format!(".rhoplan-tmp-t.json-{dead}-Zz09aB");
+        for name in keep.iter().chain([&stale]) {
+            std::fs::write(dir.path().join(name), "x").unwrap();
+        }
+        assert_eq!(remove_stale_temps(&dir.path().join("t.json")), 1);
+        assert!(!dir.path().join(&stale).exists());
+        for name in &keep {
+            assert!(dir.path().join(name).exists(), "{name} removed");
+        }
+        // The temporary files it makes are the ones it recognises.
+        let tmp = temp_file(&dir.path().join("t.json")).unwrap();
+        let name = tmp
+            .path()
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            temp_owner(&name, &temp_prefix("t.json")),
+            Some(me),
+            "{name}"
+        );
     }
 
     #[test]

@@ -923,6 +923,46 @@ fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
     assert_valid(&dir, "t.json");
 }
 
+#[test]
+fn run_removes_the_temporary_files_a_killed_run_left_for_its_outputs() {
+    let dir = TestDir::new();
+    // A run killed while writing out/t.json left its temporary file (the process id
+    // 4294967295 runs nowhere); the others are not stale ones of this run's outputs.
+    let stale = "out/.rhoplan-tmp-t.json-4294967295-a1B2c3";
+    let me = std::process::id();
+    let kept = [
+        format!("out/.rhoplan-tmp-t.json-{me}-a1B2c3"), // its process (this test) runs
+        "out/.rhoplan-tmp-u.json-4294967295-a1B2c3".to_string(), // another file's
+        "out/.rhoplan-tmp-t.json-4294967295-a1B2c3.txt".to_string(),
+        "out/notes.txt".to_string(),
+    ];
+    for name in kept.iter().map(String::as_str).chain([stale]) {
+        dir.write(name, "partial");
+    }
+    dir.rhoplan(["run", "--steps", "3", "--trace", "out/t.json", "-q"])
+        .assert()
+        .code(0);
+    assert!(
+        !dir.path(stale).exists(),
+        "the stale temporary file is left"
+    );
+    for name in &kept {
+        assert!(dir.path(name).exists(), "{name} removed");
+    }
+    assert_valid(&dir, "out/t.json");
+    // What the run writes leaves no temporary file behind.
+    let names: Vec<String> = fs::read_dir(dir.path("out"))
+        .expect("out/")
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    assert_eq!(names.len(), kept.len() + 1, "{names:?}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Unwritable standard streams (issue 13): a closed pipe ends quietly, a failed write is exit 1
 // ---------------------------------------------------------------------------------------------

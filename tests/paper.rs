@@ -739,6 +739,40 @@ fn a_stopped_study_resumes_to_the_same_files() {
 }
 
 #[test]
+fn resume_removes_the_temporary_files_a_killed_study_left() {
+    let dir = scratch("stale");
+    copy_logs(reference(), &dir);
+    // A study killed while writing runs.jsonl and report.md left their temporary files (the
+    // process id 4294967295 runs nowhere); beside them, files that are not its own.
+    let stale = [
+        ".rhoplan-tmp-runs.jsonl-4294967295-a1B2c3",
+        ".rhoplan-tmp-report.md-4294967295-Zz9Zz9",
+    ];
+    let foreign = [
+        ".rhoplan-tmp-notes.txt-4294967295-a1B2c3",
+        "notes.txt",
+        ".rhoplan-tmp-report.md-4294967295-short",
+    ];
+    for name in stale.iter().chain(&foreign) {
+        fs::write(dir.join(name), "partial").unwrap();
+    }
+    let out = study(&dir, &["--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for name in stale {
+        assert!(!dir.join(name).exists(), "{name} left");
+    }
+    for name in foreign {
+        assert!(dir.join(name).exists(), "{name} removed");
+        fs::remove_file(dir.join(name)).unwrap();
+    }
+    assert_same(reference(), &dir);
+}
+
+#[test]
 fn resume_refuses_another_study_and_a_fresh_run_replaces() {
     let dir = scratch("replace");
     copy_logs(reference(), &dir);

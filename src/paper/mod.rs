@@ -484,7 +484,7 @@ fn check_files(args: &PaperArgs) -> CliResult {
     }
     let mut outputs = store::study_files(&args.out);
     if let Some(radii) = &args.radius_sweep {
-        for name in ["radius-sweep.csv", "radius-sweep.svg", "radius-sweep.png"] {
+        for name in &store::TOP_RESULTS[..3] {
             outputs.push(args.out.join(name));
         }
         for &r in &radii.0 {
@@ -494,7 +494,7 @@ fn check_files(args: &PaperArgs) -> CliResult {
         }
     }
     if args.ablation {
-        outputs.push(args.out.join("ablation.csv"));
+        outputs.push(args.out.join(store::TOP_RESULTS[3]));
         for v in &ablation::VARIANTS {
             outputs.extend(store::study_files(&args.out.join("ablation").join(v.name)));
         }

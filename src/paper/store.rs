@@ -18,7 +18,7 @@ use rhoplan::metrics::Timings;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{CliError, CliResult};
-use crate::files::{read_text, write_atomic};
+use crate::files::{read_text, remove_stale_temps_in, write_atomic};
 
 /// The settings file.
 pub const STUDY: &str = "study.json";
@@ -71,7 +71,8 @@ pub struct TimingRecord {
     pub timings: Timings,
 }
 
-/// Make sure `out` is a folder (created if missing).
+/// Make sure `out` is a folder (created if missing), and remove the stale temporary files a
+/// killed study left there (see `files::remove_stale_temps_in`).
 pub fn prepare_dir(out: &Path) -> CliResult {
     if out.exists() && !out.is_dir() {
         return Err(CliError::input(anyhow!(
@@ -81,7 +82,14 @@ pub fn prepare_dir(out: &Path) -> CliResult {
     }
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create folder {}", out.display()))
-        .map_err(CliError::failure)
+        .map_err(CliError::failure)?;
+    let names: Vec<&str> = [STUDY, RUNS, TIMINGS]
+        .into_iter()
+        .chain(RESULTS)
+        .chain(TOP_RESULTS)
+        .collect();
+    remove_stale_temps_in(out, &names);
+    Ok(())
 }
 
 fn write_study(out: &Path, study: &Study, shard: Option<Shard>) -> CliResult {
@@ -165,6 +173,15 @@ pub const RESULTS: [&str; 20] = [
     "fig6-cf.png",
     "fig6-paired.svg",
     "fig6-paired.png",
+];
+
+/// The files a study with `--radius-sweep` or `--ablation` writes beside its sub-studies'
+/// folders.
+pub const TOP_RESULTS: [&str; 4] = [
+    "radius-sweep.csv",
+    "radius-sweep.svg",
+    "radius-sweep.png",
+    "ablation.csv",
 ];
 
 /// Every file a study writes in its folder `out`.
