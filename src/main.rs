@@ -9,6 +9,7 @@
 #[macro_use]
 mod output;
 
+mod config_text;
 mod display;
 mod error;
 mod files;

@@ -19,8 +19,9 @@ pub struct RunArgs {
     /// Write the trace (JSON, format rhoplan-trace v1) here.
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
-    /// Record every robot's planned remaining path in the trace (large).
-    #[arg(long, requires = "trace")]
+    /// Record every robot's planned remaining path in the trace (large; needs --trace or
+    /// --view, which draws them).
+    #[arg(long)]
     pub record_plans: bool,
     /// Record each robot's communication group and the cells it saw at every step in the
     /// trace (with a limited --visibility; `render --fov` and the HTML replay show them).
@@ -74,17 +75,40 @@ pub fn run(args: RunArgs) -> CliResult {
         scenario,
         source,
     } = load(&args.scenario, &outputs)?;
-    config.record_plans = args.record_plans;
+    config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
-    if args.record_views && !config.limited_knowledge() {
+    // Recording settings without a trace to record into have no effect.
+    let traced = args.trace.is_some() || args.view.is_some();
+    for (on, recorded, flag, key) in [
+        (
+            args.record_plans,
+            config.record_plans,
+            "--record-plans",
+            "record_plans",
+        ),
+        (
+            args.record_views,
+            config.record_views,
+            "--record-views",
+            "record_views",
+        ),
+    ] {
+        // Without the flag, the config file turned it on.
+        if recorded && !traced {
+            let what = if on {
+                flag.to_string()
+            } else {
+                format!("`{key} = true` in the config file")
+            };
+            return Err(CliError::input(anyhow::anyhow!(
+                "{what} needs --trace or --view (there is no trace to record into)"
+            )));
+        }
+    }
+    if config.record_views && !config.limited_knowledge() {
         return Err(CliError::input(anyhow::anyhow!(
             "--record-views needs a limited --visibility (with global knowledge every robot sees \
              every cell)"
-        )));
-    }
-    if args.record_views && args.trace.is_none() && args.view.is_none() {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--record-views needs --trace or --view"
         )));
     }
     let mut sim = Simulation::new(&config, scenario).map_err(CliError::input)?;
@@ -142,12 +166,19 @@ fn write_outputs(
 fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) -> CliResult {
     let m = &o.metrics;
     let t = &o.timings;
+    // What ran: with resolution off there is no policy, whatever the config says.
+    let avoidance = if config.resolution {
+        format!(
+            "policy {} (range rule {})",
+            config.policy, config.range_rule
+        )
+    } else {
+        "no resolution (stage 1: no avoidance, collisions only observed)".to_string()
+    };
     outln!(
-        "rhoplan run: {source}, {} robots, ω {} %, policy {} (range rule {}), {} steps, seed {}",
+        "rhoplan run: {source}, {} robots, ω {} %, {avoidance}, {} steps, seed {}",
         m.robots,
         config.change_rate,
-        config.policy,
-        config.range_rule,
         m.steps,
         config.seed
     )?;

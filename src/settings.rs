@@ -24,6 +24,7 @@ use serde::Deserialize;
 
 use crate::names::parse_enum;
 
+use crate::config_text::{self, Places};
 use crate::error::{CliError, CliResult};
 use crate::files::{check_distinct, read_text, Named};
 
@@ -194,47 +195,67 @@ pub struct Setup {
     pub source: String,
 }
 
-/// Read a TOML config file into settings and map paths (relative to the file).
-fn read_config(path: &Path) -> CliResult<(Config, MapSection)> {
+/// The keys of the struct `T` as its `Deserialize` names them (its serde field names), taken
+/// from the derive itself so that the list never drifts from the struct.
+fn struct_keys<T: for<'de> Deserialize<'de>>() -> &'static [&'static str] {
+    use serde::de::{self, Visitor};
+    use std::cell::Cell;
+
+    /// A deserializer that only notes the fields a struct asks for.
+    struct Keys<'a>(&'a Cell<&'static [&'static str]>);
+
+    impl<'de> de::Deserializer<'de> for Keys<'_> {
+        type Error = de::value::Error;
+
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("not a struct"))
+        }
+
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0.set(fields);
+            Err(de::Error::custom("keys noted"))
+        }
+
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+            option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+            ignored_any
+        }
+    }
+
+    let keys = Cell::new(&[][..]);
+    let _ = T::deserialize(Keys(&keys));
+    keys.get()
+}
+
+/// Read a TOML config file into settings, map paths (relative to the file) and the places of
+/// its keys.
+fn read_config(path: &Path) -> CliResult<(Config, MapSection, Places)> {
     let text = read_text(path)?;
-    let file: ConfigFile = toml::from_str(&text).map_err(|e| {
-        let place = e
-            .span()
-            .map(|span| {
-                let (line, col) = line_col(&text, span.start);
-                format!(":{line}:{col}")
-            })
-            .unwrap_or_default();
-        CliError::input(anyhow!("{}{place}: {}", path.display(), e.message()))
-    })?;
+    let places = config_text::check_keys(path, &text, struct_keys::<Config>())
+        .map_err(|e| CliError::input(anyhow!(e)))?;
+    let file: ConfigFile = toml::from_str(&text)
+        .map_err(|e| CliError::input(anyhow!(config_text::type_error(path, &text, &places, &e))))?;
     let base = path.parent().unwrap_or(Path::new(""));
+    for (key, value) in [("file", &file.map.file), ("scen", &file.map.scen)] {
+        if value.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+            return Err(CliError::input(anyhow!(
+                "{}`{key}` in [map] is empty: give the {} file, relative to the config file",
+                places.prefix("map", key),
+                if key == "file" { "map" } else { "scenario" }
+            )));
+        }
+    }
     let map = MapSection {
         file: file.map.file.map(|p| base.join(p)),
         scen: file.map.scen.map(|p| base.join(p)),
     };
-    Ok((file.simulation, map))
-}
-
-/// The line and column of `key = …` in a config file (`width/height` looks for `width` then
-/// `height`), if it is there.
-fn locate_key(path: &Path, key: &str) -> Option<(usize, usize)> {
-    let text = std::fs::read_to_string(path).ok()?;
-    key.split('/').find_map(|k| {
-        text.lines().enumerate().find_map(|(i, line)| {
-            let trimmed = line.trim_start();
-            let rest = trimmed.strip_prefix(k)?;
-            rest.trim_start()
-                .starts_with('=')
-                .then(|| (i + 1, line.len() - trimmed.len() + 1))
-        })
-    })
-}
-
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
+    Ok((file.simulation, map, places))
 }
 
 /// Read a map file: MovingAI `.map` by extension, a plain text grid otherwise.
@@ -281,13 +302,194 @@ pub fn read_scen(
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
 
+/// The flag that set config key `key` on this command line, if one did.
+fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
+    let (flag, given) = match key {
+        "width" | "height" | "width/height" => ("--size", flags.size.is_some()),
+        "robots" => ("--robots", flags.robots.is_some()),
+        "obstacle_share" => ("--obstacles", flags.obstacles.is_some()),
+        "change_rate" => ("--change-rate", flags.change_rate.is_some()),
+        "change_mode" => ("--change-mode", flags.change_mode.is_some()),
+        "policy" => ("--policy", flags.policy.is_some()),
+        "range_rule" => ("--range-rule", flags.range_rule.is_some()),
+        "steps" => ("--steps", flags.steps.is_some()),
+        "seed" => ("--seed", flags.seed.is_some()),
+        "planner" => ("--planner", flags.planner.is_some()),
+        "replanning" => ("--replanning", flags.replanning.is_some()),
+        "replan_horizon" => ("--replan-horizon", flags.replan_horizon.is_some()),
+        "bounded_search" => ("--bounded-search", flags.bounded_search),
+        "assignment" => ("--assignment", flags.assignment.is_some()),
+        "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
+        "resolution" => ("--no-resolution", flags.no_resolution),
+        "visibility" => ("--visibility", flags.visibility.is_some()),
+        "communication" => ("--communication", flags.communication.is_some()),
+        "unseen_cells" => ("--unseen-cells", flags.unseen_cells.is_some()),
+        _ => return None,
+    };
+    given.then_some(flag)
+}
+
+/// Where a setting's value came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Source {
+    /// Its default.
+    Default,
+    /// A flag, as written (`--size`).
+    Flag(String),
+    /// The config file: `file:line:column: ` of its key.
+    Config(String),
+}
+
+/// Where config key `key` of this run came from.
+fn source(flags: &ScenarioFlags, places: &Places, key: &str) -> Source {
+    if let Some(flag) = flag_of(flags, key) {
+        return Source::Flag(flag.to_string());
+    }
+    match places.place("simulation", key) {
+        Some(_) => Source::Config(places.prefix("simulation", key)),
+        None => Source::Default,
+    }
+}
+
+/// The settings that have no effect given the others (docs/hardening.md, "Settings without
+/// effect"): each is refused when given explicitly, unless it is a config key made moot by a
+/// flag (a flag overrides the config file, so a config file stays usable as a base).
+fn check_effect(
+    flags: &ScenarioFlags,
+    config: &Config,
+    places: &Places,
+    map: Option<Source>,
+) -> CliResult {
+    // (keys without effect, what makes them so, as `with …`, and the cause's source).
+    let mut moot: Vec<(&[&str], String, Source)> = Vec::new();
+    if let Some(map) = map {
+        let with = match &map {
+            Source::Flag(f) => format!("with {f} (the map file gives the map)"),
+            _ => "with a map file (`file` in [map]: the map file gives the map)".to_string(),
+        };
+        moot.push((&["width/height", "obstacle_share"], with, map));
+    }
+    if !config.resolution {
+        let cause = source(flags, places, "resolution");
+        let with = match &cause {
+            Source::Flag(_) => "with --no-resolution (no collision is avoided)".to_string(),
+            _ => "with `resolution = false` (no collision is avoided)".to_string(),
+        };
+        moot.push((
+            &[
+                "policy",
+                "range_rule",
+                "range_table",
+                "window_table",
+                "free_partner_slots",
+                "yield_rule",
+                "area_radius",
+                "max_area_radius",
+                "max_calls_per_robot",
+            ],
+            with,
+            cause,
+        ));
+    }
+    if config.visibility.is_global() {
+        let cause = source(flags, places, "visibility");
+        let with = match &cause {
+            Source::Default => {
+                "with a global visibility (the default: every robot knows the whole map; give \
+                 --visibility R)"
+                    .to_string()
+            }
+            _ => "with a global visibility (every robot knows the whole map)".to_string(),
+        };
+        moot.push((&["communication", "unseen_cells"], with, cause));
+    }
+    if config.change_rate == 0.0 || config.dynamic_share == 0.0 {
+        let key = if config.change_rate == 0.0 {
+            "change_rate"
+        } else {
+            "dynamic_share"
+        };
+        let with = if key == "change_rate" {
+            "with a change rate of 0 (no obstacle changes)"
+        } else {
+            "with a dynamic share of 0 (no obstacle changes)"
+        };
+        moot.push((
+            &["change_mode"],
+            with.to_string(),
+            source(flags, places, key),
+        ));
+    }
+    if config.replanning != Replanning::Repair {
+        let with = "without `replanning = \"repair\"` (--replanning repair)".to_string();
+        moot.push((&["repair_slack"], with, source(flags, places, "replanning")));
+    }
+    if !matches!(config.policy, RangePolicy::Adaptive(_)) {
+        let with = format!(
+            "with the policy {} (only adaptive reads the table)",
+            config.policy
+        );
+        moot.push((&["range_table"], with, source(flags, places, "policy")));
+    }
+    if !matches!(
+        config.policy,
+        RangePolicy::Window(rhoplan::range::WindowSize::Adaptive(_))
+    ) {
+        let with = format!(
+            "with the policy {} (only window:adaptive reads the table)",
+            config.policy
+        );
+        moot.push((&["window_table"], with, source(flags, places, "policy")));
+    }
+    for (keys, with, cause) in moot {
+        for key in keys {
+            let message = match source(flags, places, key) {
+                Source::Default => continue,
+                // A flag overrides the config file: its key made moot is not an error.
+                Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
+                Source::Flag(flag) => format!("{flag} has no effect {with}: leave it out"),
+                Source::Config(place) => {
+                    let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
+                    let cause_at = match &cause {
+                        Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
+                        _ => String::new(),
+                    };
+                    format!(
+                        "{place}{} in [simulation] has no effect {with}{cause_at}: remove it",
+                        names.join("/")
+                    )
+                }
+            };
+            return Err(CliError::input(anyhow!(message)));
+        }
+    }
+    Ok(())
+}
+
 /// Combine the config file and the flags into a validated setup. Before the map is read, the
 /// inputs (the config, the map and the scenario, from the flags or the config's `[map]`) and
 /// the command's `outputs` are checked to be distinct files ([`check_distinct`]).
 pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
-    let (mut config, mut map) = match &flags.config {
+    let (mut config, mut map, places) = match &flags.config {
         Some(path) => read_config(path)?,
-        None => (Config::default(), MapSection::default()),
+        None => (Config::default(), MapSection::default(), Places::default()),
+    };
+    // Where a setting came from, for its messages: `file:line:column: ` of its key in the
+    // config file (`file: ` when the file leaves it at its default), nothing when a flag gave
+    // it (the message names the setting) or without a config file.
+    let place = |key: &str| -> String {
+        if flags.config.is_none() || flag_of(flags, key).is_some() {
+            return String::new();
+        }
+        places.prefix("simulation", key)
+    };
+    // The same, only for a key the config file sets.
+    let set_at = |key: &str| -> String {
+        if places.place("simulation", key).is_some() {
+            place(key)
+        } else {
+            String::new()
+        }
     };
     if let Some((w, h)) = flags.size {
         config.width = w;
@@ -343,39 +545,55 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     }
     inputs.extend_from_slice(outputs);
     check_distinct(&inputs)?;
-    config.validate().map_err(|e| {
-        // Where the value came from: a flag, or the config file (then its line and column).
-        let from_flag = match e.key {
-            "robots" => flags.robots.is_some(),
-            "obstacle_share" => flags.obstacles.is_some(),
-            "change_rate" => flags.change_rate.is_some(),
-            "dynamic_share" => flags.dynamic_share.is_some(),
-            "steps" => flags.steps.is_some(),
-            "width/height" => flags.size.is_some(),
-            "visibility" => flags.visibility.is_some(),
-            "communication" => flags.communication.is_some(),
-            _ => false,
-        };
-        let place = match (&flags.config, from_flag) {
-            (Some(path), false) => locate_key(path, e.key)
-                .map(|(line, col)| format!("{}:{line}:{col}: ", path.display()))
-                .unwrap_or_else(|| format!("{}: ", path.display())),
-            _ => String::new(),
-        };
-        CliError::input(anyhow!("{place}invalid setting {e}"))
-    })?;
+    config
+        .validate()
+        .map_err(|e| CliError::input(anyhow!("{}invalid setting {e}", place(e.key))))?;
+    let map_from = if flags.map.is_some() {
+        Some(Source::Flag("--map".to_string()))
+    } else {
+        map.file
+            .as_ref()
+            .map(|_| Source::Config(places.prefix("map", "file")))
+    };
+    check_effect(flags, &config, &places, map_from)?;
+    // A map or scenario file named by the config's [map] says so.
+    let from_config = flags.map.is_none() && flags.config.is_some();
+    let places = &places;
+    let named = |key: &'static str| {
+        move |e: CliError| {
+            if from_config {
+                CliError {
+                    code: e.code,
+                    error: anyhow!("{}`{key}` in [map]: {e}", places.prefix("map", key)),
+                }
+            } else {
+                e
+            }
+        }
+    };
     let (scenario, source) = match &map.file {
         None => {
             if map.scen.is_some() {
-                return Err(CliError::input(anyhow!("a scenario file needs a map file")));
+                return Err(named("scen")(CliError::input(anyhow!(
+                    "a scenario file needs a map file (`file` in [map], or --map)"
+                ))));
             }
             let s = Scenario::generate(&config).map_err(|e| {
-                let hint = if matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })) {
-                    " (max_cells)"
-                } else {
-                    ""
+                let (key, hint) = match e {
+                    ScenarioError::Grid(GridError::TooLarge { .. }) => {
+                        ("width/height", " (max_cells)")
+                    }
+                    ScenarioError::TooManyRobots { .. } => ("robots", ""),
+                    _ => ("", ""),
                 };
-                CliError::input(anyhow!("{e}{hint}"))
+                let at = set_at(key);
+                let named = if at.is_empty() {
+                    String::new()
+                } else {
+                    let keys: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
+                    format!("{} in [simulation]: ", keys.join("/"))
+                };
+                CliError::input(anyhow!("{at}{named}{e}{hint}"))
             })?;
             let source = format!(
                 "generated {}×{} map, α {} %",
@@ -384,12 +602,12 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             (s, source)
         }
         Some(path) => {
-            let grid = read_map(path, config.max_cells)?;
+            let grid = read_map(path, config.max_cells).map_err(named("file"))?;
             // The run's config (echoed in metrics.json) gives the size of the map it ran on.
             config.width = grid.width();
             config.height = grid.height();
             let pairs = match &map.scen {
-                Some(scen) => Some(read_scen(scen, &grid, path)?),
+                Some(scen) => Some(read_scen(scen, &grid, path).map_err(named("scen"))?),
                 None => None,
             };
             let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
@@ -426,6 +644,30 @@ mod tests {
         assert!(parse_planner("dijkstra")
             .unwrap_err()
             .contains("bfs or astar"));
+    }
+
+    #[test]
+    fn the_config_keys_are_the_structs_fields() {
+        let keys = struct_keys::<Config>();
+        let json = serde_json::to_value(Config {
+            visibility: Radius::Cells(3.0),
+            communication: Radius::Cells(3.0),
+            unseen_cells: UnseenCells::Free,
+            record_views: true,
+            ..Config::default()
+        })
+        .unwrap();
+        let fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let mut sorted = keys.to_vec();
+        sorted.sort_unstable();
+        let mut expected = fields.clone();
+        expected.sort_unstable();
+        assert_eq!(sorted, expected);
     }
 
     #[test]

@@ -167,22 +167,34 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: wrong type",
             "[simulation]\nrobots = \"many\"\n",
-            &["c.toml:2:", "invalid type", "usize"],
+            &[
+                "c.toml:2:10: robots: invalid type",
+                "usize",
+            ],
         ),
         config(
             "config: unknown key",
             "[simulation]\nrobots = 5\nrobts = 3\n",
-            &["c.toml:3:1", "unknown field `robts`"],
+            &[
+                "c.toml:3:1",
+                "unknown key `robts` in [simulation] (did you mean `robots`?)",
+            ],
         ),
         config(
             "config: unknown table",
             "[simulaton]\nrobots = 5\n",
-            &["c.toml:1:", "unknown field `simulaton`"],
+            &[
+                "c.toml:1:2",
+                "unknown table `simulaton` (did you mean `simulation`?)",
+            ],
         ),
         config(
             "config: unknown key in [map]",
             "[map]\nfle = \"x.map\"\n",
-            &["c.toml:2:1", "unknown field `fle`"],
+            &[
+                "c.toml:2:1",
+                "unknown key `fle` in [map] (did you mean `file`?)",
+            ],
         ),
         config(
             "config: TOML syntax error",
@@ -254,7 +266,10 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: visibility misspelt",
             "[simulation]\nvisibilty = 5\n",
-            &["c.toml:2:1", "unknown field `visibilty`"],
+            &[
+                "c.toml:2:1",
+                "unknown key `visibilty` in [simulation] (did you mean `visibility`?)",
+            ],
         ),
         config(
             "config: α negative",
@@ -274,7 +289,10 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: robots more than free cells",
             "[simulation]\nwidth = 5\nheight = 5\nobstacle_share = 0\nrobots = 30\n",
-            &["30 robots need 60 distinct free cells", "25"],
+            &[
+                "c.toml:5:1: `robots` in [simulation]: 30 robots need 60 distinct free cells",
+                "25",
+            ],
         ),
         config(
             "config: zero width",
@@ -353,12 +371,97 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: map file missing",
             "[map]\nfile = \"nope.map\"\n",
-            &["cannot read", "nope.map"],
+            &["c.toml:2:1: `file` in [map]: cannot read", "nope.map"],
         ),
         config(
             "config: scen without map",
             "[map]\nscen = \"s.scen\"\n",
-            &["scenario file needs a map file"],
+            &[
+                "c.toml:2:1: `scen` in [map]",
+                "scenario file needs a map file",
+            ],
+        ),
+        config(
+            "config: a key misspelt by one letter",
+            "[simulation]\nvisiblity = 5\n",
+            &["c.toml:2:1: unknown key `visiblity` in [simulation] (did you mean `visibility`?)"],
+        ),
+        config(
+            "config: a key nothing like a setting",
+            "[simulation]\nxyzzy = 1\n",
+            &[
+                "c.toml:2:1: unknown key `xyzzy` in [simulation]",
+                "the keys of [simulation]: width",
+            ],
+        ),
+        config(
+            "config: a map key under [simulation]",
+            "[simulation]\nfile = \"m.map\"\n",
+            &["c.toml:2:1: unknown key `file` in [simulation] (it belongs in [map])"],
+        ),
+        config(
+            "config: a setting outside a table",
+            "robots = 3\n",
+            &["c.toml:1:1: key `robots` outside a table: settings go under [simulation]"],
+        ),
+        config(
+            "config: [[simulation]], an array of tables",
+            "[[simulation]]\nrobots = 3\n",
+            &[
+                "c.toml:1:3",
+                "[[simulation]] is an array of tables",
+                "write [simulation]",
+            ],
+        ),
+        config(
+            "config: simulation a value, not a table",
+            "simulation = 3\n",
+            &["c.toml:1:1", "`simulation` must be a table"],
+        ),
+        config(
+            "config: [simulation] twice",
+            "[simulation]\nrobots = 3\n[simulation]\nsteps = 3\n",
+            &["c.toml:3:1", "duplicate key `simulation`"],
+        ),
+        config(
+            "config: a wrong type inside range_table",
+            "[simulation]\nrange_table = [[1.0, \"x\"]]\n",
+            &[
+                "c.toml:2:22: range_table: invalid type",
+                "u32",
+            ],
+        ),
+        config(
+            "config: a wrong type under a dotted key",
+            "simulation.robots = \"x\"\n",
+            &["c.toml:1:21: robots: invalid type"],
+        ),
+        config(
+            "config: [map] file empty",
+            "[map]\nfile = \"\"\n",
+            &["c.toml:2:1: `file` in [map] is empty"],
+        ),
+        config(
+            "config: [map] scen empty",
+            "[map]\nfile = \"m.map\"\nscen = \"\"\n",
+            &["c.toml:3:1: `scen` in [map] is empty"],
+        ),
+        run(
+            "config: [map] file that is not a map",
+            &["--config", "c.toml"],
+            &[
+                ("c.toml", b"[map]\nfile = \"m.map\"\n"),
+                ("m.map", b"type octile\nheight x\n"),
+            ],
+            &[
+                "c.toml:2:1: `file` in [map]: m.map:2:8",
+                "`height` must be a positive integer",
+            ],
+        ),
+        config(
+            "config: steps 0, its key and place",
+            "[simulation]\nrobots = 3\nsteps = 0\n",
+            &["c.toml:3:1: invalid setting steps"],
         ),
         run(
             "config: file not UTF-8",
@@ -795,7 +898,7 @@ fn catalogue() -> Vec<Case> {
             &["run", "--record-plans", "--metrics", "out/m.json"],
             &[],
             2,
-            &["--trace"],
+            &["--record-plans needs --trace or --view"],
         ),
         run(
             "flags: --size 0x0",
@@ -996,6 +1099,120 @@ fn catalogue() -> Vec<Case> {
             &["--map", "out"],
             &[],
             &["cannot read out"],
+        ),
+        // ---- settings without effect (issue 13) --------------------------------------------
+        run(
+            "no effect: --size with --map",
+            &["--map", "m.map", "--size", "64x64"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--size has no effect with --map (the map file gives the map)"],
+        ),
+        run(
+            "no effect: --obstacles with --map",
+            &["--map", "m.map", "--obstacles", "40", "--robots", "2"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--obstacles has no effect with --map"],
+        ),
+        run(
+            "no effect: --size with the config's [map] file",
+            &["--config", "c.toml", "--size", "64x64"],
+            &[("c.toml", b"[map]\nfile = \"m.map\"\n"), ("m.map", ROOM.as_bytes())],
+            &["--size has no effect with a map file (`file` in [map]"],
+        ),
+        config(
+            "no effect: width and a [map] file in one config",
+            "[simulation]\nwidth = 64\n[map]\nfile = \"m.map\"\n",
+            &[
+                "c.toml:2:1: `width`/`height` in [simulation] has no effect with a map file",
+                "(c.toml:4:1)",
+            ],
+        ),
+        run(
+            "no effect: --policy with --no-resolution",
+            &["--no-resolution", "--policy", "fixed:1"],
+            &[],
+            &["--policy has no effect with --no-resolution"],
+        ),
+        run(
+            "no effect: --range-rule with --no-resolution",
+            &["--no-resolution", "--range-rule", "either"],
+            &[],
+            &["--range-rule has no effect with --no-resolution"],
+        ),
+        config(
+            "no effect: a range_table with resolution off",
+            "[simulation]\nresolution = false\nrange_table = [[100.0, 2]]\n",
+            &["c.toml:3:1: `range_table` in [simulation] has no effect with `resolution = false`"],
+        ),
+        run(
+            "no effect: --communication with the default visibility",
+            &["--communication", "5"],
+            &[],
+            &["--communication has no effect with a global visibility (the default"],
+        ),
+        run(
+            "no effect: --unseen-cells with --visibility global",
+            &["--visibility", "global", "--unseen-cells", "free"],
+            &[],
+            &["--unseen-cells has no effect with a global visibility"],
+        ),
+        config(
+            "no effect: communication in a config without visibility",
+            "[simulation]\ncommunication = 3\n",
+            &["c.toml:2:1: `communication` in [simulation] has no effect with a global visibility"],
+        ),
+        run(
+            "no effect: --change-mode with --change-rate 0",
+            &["--change-rate", "0", "--change-mode", "teleport"],
+            &[],
+            &["--change-mode has no effect with a change rate of 0"],
+        ),
+        run(
+            "no effect: --change-mode with --dynamic-share 0",
+            &["--dynamic-share", "0", "--change-mode", "mixed"],
+            &[],
+            &["--change-mode has no effect with a dynamic share of 0"],
+        ),
+        config(
+            "no effect: repair_slack without repair",
+            "[simulation]\nrepair_slack = 4\n",
+            &["c.toml:2:1: `repair_slack` in [simulation] has no effect without `replanning = \"repair\"`"],
+        ),
+        config(
+            "no effect: a range_table with a fixed range",
+            "[simulation]\npolicy = \"fixed:2\"\nrange_table = [[100.0, 2]]\n",
+            &["c.toml:3:1: `range_table` in [simulation] has no effect with the policy fixed:2", "(c.toml:2:1)"],
+        ),
+        config(
+            "no effect: a window_table with the adaptive range",
+            "[simulation]\nwindow_table = [[100.0, 2]]\n",
+            &["c.toml:2:1: `window_table` in [simulation] has no effect with the policy adaptive"],
+        ),
+        command(
+            "no effect: record_plans in a config without a trace",
+            &["run", "--config", "c.toml"],
+            &[("c.toml", b"[simulation]\nrecord_plans = true\n")],
+            2,
+            &["`record_plans = true` in the config file needs --trace or --view"],
+        ),
+        paper(
+            "no effect: paper --communication with a global visibility",
+            &["--communication", "3"],
+            &[],
+            &["--communication 3 has no effect with a global visibility"],
+        ),
+        paper(
+            "no effect: paper --radius-sweep with --visibility global",
+            &["--radius-sweep", "1,2", "--visibility", "global"],
+            &[],
+            &["--radius-sweep with --visibility global", "no effect"],
+        ),
+        command(
+            "fs: paper --out under a regular file",
+            &["paper", "--sims", "1", "--rates", "0", "--steps", "5", "-q", "--out", "notes.txt/p"],
+            &[("notes.txt", b"a file, not a folder")],
+            2,
+            &["--out notes.txt/p: cannot create the folder"],
         ),
         // ---- one command's files name the same file (issue 13) -----------------------------
         command(

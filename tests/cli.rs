@@ -891,6 +891,56 @@ fn radii_come_from_the_config_file_and_flags_override_them() {
     assert!(json(&dir, "m.json")["config"].get("visibility").is_none());
 }
 
+/// A flag overrides the config file: a config key it makes moot is not an error, while the
+/// same flag against the default (or a key against the same file) is (tests/bad_input.rs).
+#[test]
+fn a_flag_may_make_a_config_key_moot() {
+    let dir = TestDir::new();
+    dir.write(
+        "c.toml",
+        "[simulation]\nwidth = 64\nheight = 64\nobstacle_share = 10\nsteps = 5\n",
+    );
+    dir.rhoplan([
+        "run",
+        "--config",
+        "c.toml",
+        "--map",
+        map_data("random-32-32-10.map")
+            .to_str()
+            .expect("a UTF-8 path"),
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("random-32-32-10.map (32×32)"));
+}
+
+#[test]
+fn a_stage_1_run_says_what_ran() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run", "--no-resolution", "--steps", "10"])
+        .assert()
+        .code(0)
+        .stdout(contains("no resolution (stage 1"))
+        .stdout(contains("policy").not());
+}
+
+#[test]
+fn plans_are_recorded_for_the_view_alone() {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run",
+        "--steps",
+        "6",
+        "--record-plans",
+        "--view",
+        "v.html",
+        "-q",
+    ])
+    .assert()
+    .code(0);
+    assert!(dir.read("v.html").contains("\"plans\""));
+}
+
 #[test]
 fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
     let dir = TestDir::new();

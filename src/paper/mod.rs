@@ -504,9 +504,35 @@ fn check_files(args: &PaperArgs) -> CliResult {
     check_distinct(&files)
 }
 
+/// Refuse the flags of `paper` that have no effect given the others.
+fn check_effect(args: &PaperArgs) -> CliResult {
+    let global = args.visibility.is_none_or(|v| v.is_global());
+    if global && args.radius_sweep.is_none() {
+        if let Some(c) = args.communication {
+            return Err(CliError::input(anyhow!(
+                "--communication {c} has no effect with a global visibility (every robot knows \
+                 the whole map{}): leave it out",
+                if args.visibility.is_none() {
+                    "; the default; give --visibility R"
+                } else {
+                    ""
+                }
+            )));
+        }
+    }
+    if args.radius_sweep.is_some() && args.visibility.is_some_and(|v| v.is_global()) {
+        return Err(CliError::input(anyhow!(
+            "--radius-sweep with --visibility global sweeps only the communication radius, which \
+             has no effect with a global visibility: leave out --visibility global"
+        )));
+    }
+    Ok(())
+}
+
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
     check_files(&args)?;
+    check_effect(&args)?;
     if let Some(radii) = &args.radius_sweep {
         return sweep::sweep(&args, radii);
     }

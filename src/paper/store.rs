@@ -18,7 +18,7 @@ use rhoplan::metrics::Timings;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{CliError, CliResult};
-use crate::files::{read_text, remove_stale_temps_in, write_atomic};
+use crate::files::{check_output, read_text, remove_stale_temps_in, write_atomic};
 
 /// The settings file.
 pub const STUDY: &str = "study.json";
@@ -80,9 +80,12 @@ pub fn prepare_dir(out: &Path) -> CliResult {
             out.display()
         )));
     }
+    // A folder that cannot be made or written is the user's to fix: an input error (exit 2),
+    // found before any run.
     std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create folder {}", out.display()))
-        .map_err(CliError::failure)?;
+        .with_context(|| format!("--out {}: cannot create the folder", out.display()))
+        .map_err(CliError::input)?;
+    check_output(&out.join(STUDY))?;
     let names: Vec<&str> = [STUDY, RUNS, TIMINGS]
         .into_iter()
         .chain(RESULTS)

@@ -9,6 +9,7 @@ use pyo3::types::{PyDict, PyString};
 use rhoplan::config::{Config as Settings, ConfigError};
 use serde::Deserialize;
 
+use crate::config_text;
 use crate::convert::to_python;
 use crate::files::read_text;
 use crate::value_error;
@@ -94,21 +95,14 @@ impl Config {
     /// ------
     /// ValueError
     ///     The message the ``rhoplan`` command prints for the same file
-    ///     (``c.toml:3:1: unknown field `robts`, expected one of ...``).
+    ///     (``c.toml:3:1: unknown key `robts` in [simulation] (did you mean `robots`?)``).
     #[staticmethod]
     #[pyo3(signature = (path, **keys))]
     fn from_toml(path: PathBuf, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let text = read_text(&path)?;
-        let file: ConfigFile = toml::from_str(&text).map_err(|e| {
-            let place = e
-                .span()
-                .map(|span| {
-                    let (line, column) = line_column(&text, span.start);
-                    format!(":{line}:{column}")
-                })
-                .unwrap_or_default();
-            value_error(format!("{}{place}: {}", path.display(), e.message()))
-        })?;
+        let places = config_text::check_keys(&path, &text, &Self::keys()).map_err(value_error)?;
+        let file: ConfigFile = toml::from_str(&text)
+            .map_err(|e| value_error(config_text::type_error(&path, &text, &places, &e)))?;
         let base = path.parent().unwrap_or(Path::new(""));
         let map = MapSection {
             file: file.map.file.map(|p| base.join(p)),
@@ -121,10 +115,7 @@ impl Config {
             let place = if e.key.split('/').any(|k| given.iter().any(|g| g == k)) {
                 String::new()
             } else {
-                match key_position(&text, e.key) {
-                    Some((line, column)) => format!("{}:{line}:{column}: ", path.display()),
-                    None => format!("{}: ", path.display()),
-                }
+                places.prefix("simulation", e.key)
             };
             value_error(format!("{place}invalid setting {e}"))
         })?;
@@ -258,11 +249,17 @@ fn merge(base: &Settings, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Settings
             table.remove(&key);
             continue;
         }
+        // The command's messages for the same key in its config file's [simulation].
+        let keys = Config::keys();
+        if let Some(message) = config_text::unknown_key("simulation", &key, &keys) {
+            return Err(value_error(message));
+        }
         let value = toml_value(&key, &value)?;
         // Read the key alone first, so that an error names it (the whole table could fail on
         // any of the keys given).
         let one = toml::Table::from_iter([(key.clone(), value.clone())]);
-        read_table::<Settings>(&one).map_err(|m| value_error(format!("{key}: {m}")))?;
+        read_table::<Settings>(&one)
+            .map_err(|m| value_error(config_text::keyed("simulation", &key, &m)))?;
         table.insert(key, value);
     }
     read_table(&table).map_err(value_error)
@@ -285,26 +282,4 @@ fn toml_value(key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
 fn read_table<T: serde::de::DeserializeOwned>(table: &toml::Table) -> Result<T, String> {
     let text = toml::to_string(table).map_err(|e| e.to_string())?;
     toml::from_str(&text).map_err(|e| e.message().to_owned())
-}
-
-/// 1-based line and column (in characters) of byte `offset` of `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let head = &text[..offset.min(text.len())];
-    let line_start = head.rfind('\n').map_or(0, |i| i + 1);
-    (
-        head.bytes().filter(|&b| b == b'\n').count() + 1,
-        head[line_start..].chars().count() + 1,
-    )
-}
-
-/// Where `key = …` is written in a config file's text (`width/height`: `width`, else
-/// `height`), as the command reports it: line and column of the key.
-fn key_position(text: &str, key: &str) -> Option<(usize, usize)> {
-    key.split('/').find_map(|k| {
-        text.lines().enumerate().find_map(|(i, line)| {
-            let indent = line.len() - line.trim_start().len();
-            let rest = line[indent..].strip_prefix(k)?.trim_start();
-            rest.starts_with('=').then_some((i + 1, indent + 1))
-        })
-    })
 }
