@@ -19,9 +19,18 @@ use crate::error::{CliError, CliResult};
 
 /// Read a whole text file; a missing or unreadable file is an input error.
 pub fn read_text(path: &Path) -> Result<String, CliError> {
-    let bytes = std::fs::read(path)
+    utf8(path, read_bytes(path)?)
+}
+
+/// Read a whole file; a missing or unreadable file is an input error.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, CliError> {
+    std::fs::read(path)
         .with_context(|| format!("cannot read {}", path.display()))
-        .map_err(CliError::input)?;
+        .map_err(CliError::input)
+}
+
+/// The bytes read from `path` as text; not UTF-8 is an input error naming the offset.
+pub fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String, CliError> {
     String::from_utf8(bytes).map_err(|e| {
         CliError::input(anyhow::anyhow!(
             "{}: not UTF-8 text (invalid byte at offset {})",
@@ -29,6 +38,18 @@ pub fn read_text(path: &Path) -> Result<String, CliError> {
             e.utf8_error().valid_up_to()
         ))
     })
+}
+
+/// The size of the file `path` for a message: `812 B`, `14.2 KiB`, `3.1 MiB`.
+pub fn size_of(path: &Path) -> String {
+    let Ok(bytes) = std::fs::metadata(path).map(|m| m.len()) else {
+        return "size unknown".to_string();
+    };
+    match bytes {
+        b if b < 1024 => format!("{b} B"),
+        b if b < 1024 * 1024 => format!("{:.1} KiB", b as f64 / 1024.0),
+        b => format!("{:.1} MiB", b as f64 / (1024.0 * 1024.0)),
+    }
 }
 
 /// The folder of `path` (`.` for a bare file name).

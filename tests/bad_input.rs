@@ -1100,6 +1100,46 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["cannot read out"],
         ),
+        // ---- not a trace: the kind of file named (issue 13) --------------------------------
+        trace(
+            "not a trace: a metrics file",
+            "{\n  \"format\": \"rhoplan-metrics\",\n  \"version\": 1,\n  \"config\": {}\n}\n",
+            2,
+            &["t.json: this is a metrics file (rhoplan run --metrics), not a trace"],
+        ),
+        trace(
+            "not a trace: a per-step CSV",
+            "t,changed_obstacles,omega_hat,cs\n1,3,4.5,0\n",
+            2,
+            &["t.json: this is a per-step CSV (rhoplan run --per-step), not a trace"],
+        ),
+        trace(
+            "not a trace: a config file",
+            "[simulation]\nrobots = 3\n",
+            2,
+            &["this is a config file (rhoplan run --config), not a trace"],
+        ),
+        trace("not a trace: a map", ROOM, 2, &["this is a MovingAI map (.map), not a trace"]),
+        trace(
+            "not a trace: a study's settings",
+            "{\"format\": \"rhoplan-paper-study\", \"version\": 1}",
+            2,
+            &["this is a study's settings (study.json of rhoplan paper), not a trace"],
+        ),
+        command(
+            "not a trace: render a metrics file",
+            &["render", "m.json", "--out", "out/f.png"],
+            &[("m.json", b"{\"format\": \"rhoplan-metrics\", \"config\": {}}")],
+            2,
+            &["m.json: this is a metrics file (rhoplan run --metrics), not a trace"],
+        ),
+        command(
+            "not a trace: view a PNG picture",
+            &["view", "f.png", "--out", "out/v.html"],
+            &[("f.png", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR")],
+            2,
+            &["f.png: this is a PNG picture (rhoplan render), not a trace"],
+        ),
         // ---- settings without effect (issue 13) --------------------------------------------
         run(
             "no effect: --size with --map",

@@ -1070,7 +1070,7 @@ fn stream_fixtures() -> TestDir {
 }
 
 /// Every command that prints, as it prints on success.
-const PRINTING: [&[&str]; 6] = [
+const PRINTING: [&[&str]; 11] = [
     &["run", "--steps", "5", "--robots", "4"],
     &["validate", "t.json"],
     &[
@@ -1089,6 +1089,25 @@ const PRINTING: [&[&str]; 6] = [
         "p",
     ],
     &["merge", "s1", "--out", "m"],
+    &["render", "t.json", "--out", "f.png"],
+    &["render", "t.json", "--out", "f.gif", "--to", "3"],
+    &["view", "t.json", "--out", "v.html"],
+    &[
+        "export",
+        "t.json",
+        "--format",
+        "mapf-visualizer",
+        "--out",
+        "plan.txt",
+    ],
+    &[
+        "export",
+        "t.json",
+        "--format",
+        "movingai-map",
+        "--out",
+        "m.map",
+    ],
     &["run", "--help"],
     &["--version"],
 ];
@@ -1131,8 +1150,88 @@ fn a_closed_stdout_ends_every_command_quietly_with_exit_0() {
         );
     }
     // The work was done all the same: the study and the pictures are complete.
-    for file in ["p/report.md", "m/report.md"] {
+    for file in [
+        "p/report.md",
+        "m/report.md",
+        "f.png",
+        "f.gif",
+        "v.html",
+        "plan.txt",
+        "m.map",
+    ] {
         assert!(dir.path(file).is_file(), "{file} missing");
+    }
+}
+
+#[test]
+fn render_view_and_export_say_what_they_wrote_unless_quiet() {
+    let dir = stream_fixtures();
+    let cases: [(&[&str], &[&str]); 5] = [
+        (
+            &["render", "t.json", "--out", "f.png"],
+            &[
+                "rhoplan render: wrote f.png (the frame of step 8 of 0–8, ",
+                " px, ",
+            ],
+        ),
+        (
+            &[
+                "render", "t.json", "--out", "f.gif", "--from", "2", "--fps", "5",
+            ],
+            &["rhoplan render: wrote f.gif (7 frames, steps 2–8 at 5 fps, "],
+        ),
+        (
+            &["view", "t.json", "--out", "v.html"],
+            &["rhoplan view: wrote v.html (the replay of 8 steps of 4 robots on 50×50, "],
+        ),
+        (
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "mapf-visualizer",
+                "--out",
+                "p.txt",
+                "--map-out",
+                "p.map",
+            ],
+            &[
+                "rhoplan export: wrote p.txt (mapf-visualizer plan: 4 robots, steps 0–8) and \
+                 p.map (its static map, 50×50)",
+            ],
+        ),
+        (
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "movingai-map",
+                "--step",
+                "3",
+                "--out",
+                "s.map",
+            ],
+            &["rhoplan export: wrote s.map (the map at step 3, 50×50, MovingAI .map)"],
+        ),
+    ];
+    for (args, expected) in cases {
+        let out = dir.rhoplan(args).assert().code(0).get_output().clone();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            stdout.lines().count(),
+            1,
+            "rhoplan {}: {stdout}",
+            args.join(" ")
+        );
+        for e in expected {
+            assert!(
+                stdout.contains(e),
+                "rhoplan {}: {e:?} not in {stdout}",
+                args.join(" ")
+            );
+        }
+        let quiet: Vec<&str> = args.iter().copied().chain(["-q"]).collect();
+        dir.rhoplan(&quiet).assert().code(0).stdout("");
     }
 }
 

@@ -25,7 +25,7 @@ use plotters::backend::{BitMapBackend, DrawingBackend, SVGBackend};
 use rhoplan::trace::Trace;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{check_distinct, check_output, write_atomic, write_bytes, Named};
+use crate::files::{check_distinct, check_output, size_of, write_atomic, write_bytes, Named};
 use crate::validate::read_trace;
 use frame::{Layout, Options};
 use scene::{Replay, Scene};
@@ -65,6 +65,9 @@ pub struct RenderArgs {
     /// have been recorded with `run --visibility R --record-views`).
     #[arg(long, value_name = "ROBOT")]
     pub fov: Option<usize>,
+    /// Print nothing on success (by default, one line says what was written).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Flags of `rhoplan view`.
@@ -75,6 +78,9 @@ pub struct ViewArgs {
     /// Output HTML file (self-contained: data, script and style inside).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Print nothing on success (by default, one line says what was written).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// The formats of `rhoplan export`.
@@ -107,6 +113,9 @@ pub struct ExportArgs {
     /// With movingai-map: the static map, the cells that are obstacles at every step.
     #[arg(long = "static")]
     pub static_map: bool,
+    /// Print nothing on success (by default, one line says what was written).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// What `--out` of `render` asks for.
@@ -229,7 +238,7 @@ pub fn render(args: RenderArgs) -> CliResult {
         plans: !args.no_plans,
         fov: args.fov,
     };
-    match picture {
+    let what = match picture {
         Picture::Png | Picture::Svg => {
             let t = in_range("--step", args.step.unwrap_or(last), last)?;
             let mut replay = Replay::new(&trace);
@@ -239,11 +248,12 @@ pub fn render(args: RenderArgs) -> CliResult {
                 let rgb = raster(&layout, &scene, &replay, options)?;
                 write_atomic(&args.out, |w| {
                     encode::write_png(w, &rgb, layout.width, layout.height)
-                })
+                })?;
             } else {
                 let svg = vector(&layout, &scene, &replay, options)?;
-                write_bytes(&args.out, svg.as_bytes())
+                write_bytes(&args.out, svg.as_bytes())?;
             }
+            format!("the frame of step {t} of 0–{last}")
         }
         Picture::Gif => {
             let from = in_range("--from", args.from.unwrap_or(0), last)?;
@@ -260,9 +270,20 @@ pub fn render(args: RenderArgs) -> CliResult {
                     gif.frame(&rgb)?;
                 }
                 gif.finish()
-            })
+            })?;
+            format!("{} frames, steps {from}–{to} at {fps} fps", to - from + 1)
         }
+    };
+    if !args.quiet {
+        outln!(
+            "rhoplan render: wrote {} ({what}, {}×{} px, {})",
+            args.out.display(),
+            layout.width,
+            layout.height,
+            size_of(&args.out)
+        )?;
     }
+    Ok(())
 }
 
 /// The trail length when none is given: the whole trail, but only the last
@@ -320,7 +341,20 @@ pub fn view(args: ViewArgs) -> CliResult {
     ])?;
     check_output(&args.out)?;
     let trace = load(&args.trace)?;
-    write_atomic(&args.out, |w| viewer::write_html(w, &trace))
+    write_atomic(&args.out, |w| viewer::write_html(w, &trace))?;
+    if !args.quiet {
+        outln!(
+            "rhoplan view: wrote {} (the replay of {} steps of {} robots on {}×{}, {}; open it \
+             in a browser)",
+            args.out.display(),
+            trace.steps.len(),
+            trace.robots.len(),
+            trace.width,
+            trace.height,
+            size_of(&args.out)
+        )?;
+    }
+    Ok(())
 }
 
 /// Write the HTML replay of `trace` to `path` (used by `run --view`).
@@ -363,7 +397,8 @@ pub fn export(args: ExportArgs) -> CliResult {
         check_output(map)?;
     }
     let trace = load(&args.trace)?;
-    match args.format {
+    let size = format!("{}×{}", trace.width, trace.height);
+    let what = match args.format {
         ExportFormat::MapfVisualizer => {
             let plan = export::mapf_visualizer_plan(&trace).map_err(CliError::input)?;
             let map = match &args.map_out {
@@ -374,17 +409,31 @@ pub fn export(args: ExportArgs) -> CliResult {
             if let (Some(path), Some(map)) = (&args.map_out, map) {
                 write_bytes(path, map.as_bytes())?;
             }
-            Ok(())
+            let plan = format!(
+                "{} (mapf-visualizer plan: {} robots, steps 0–{})",
+                args.out.display(),
+                trace.robots.len(),
+                trace.steps.len()
+            );
+            match &args.map_out {
+                Some(map) => format!("{plan} and {} (its static map, {size})", map.display()),
+                None => plan,
+            }
         }
         ExportFormat::MovingaiMap => {
-            let map = if args.static_map {
-                export::static_map(&trace)
+            let (map, which) = if args.static_map {
+                (export::static_map(&trace), "the static map".to_string())
             } else {
                 let t = in_range("--step", args.step.unwrap_or(0), trace.steps.len())?;
-                export::map_at(&trace, t)
-            }
-            .map_err(CliError::input)?;
-            write_bytes(&args.out, map.as_bytes())
+                (export::map_at(&trace, t), format!("the map at step {t}"))
+            };
+            let map = map.map_err(CliError::input)?;
+            write_bytes(&args.out, map.as_bytes())?;
+            format!("{} ({which}, {size}, MovingAI .map)", args.out.display())
         }
+    };
+    if !args.quiet {
+        outln!("rhoplan export: wrote {what}")?;
     }
+    Ok(())
 }
