@@ -15,6 +15,7 @@ mod error;
 mod files;
 mod font;
 mod names;
+mod numbers;
 mod paper;
 mod run;
 mod settings;

@@ -154,7 +154,12 @@ fn write_outputs(
         write_atomic(path, |w| {
             let mut csv = csv::Writer::from_writer(w);
             for s in &outcome.per_step {
-                csv.serialize(s).context("per-step row")?;
+                // ω̂ at six significant digits (crate::numbers), every count as it is.
+                let row = rhoplan::metrics::StepMetrics {
+                    omega_hat: crate::numbers::round(s.omega_hat),
+                    ..s.clone()
+                };
+                csv.serialize(&row).context("per-step row")?;
             }
             csv.flush()?;
             Ok(())

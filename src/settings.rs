@@ -32,26 +32,27 @@ use crate::files::{check_distinct, read_text, Named};
 #[derive(Debug, Clone, Default, Args)]
 pub struct ScenarioFlags {
     /// TOML config file: a `[simulation]` table of settings and an optional `[map]` table
-    /// (`file`, `scen`, relative to the config file). Unknown keys are an error.
+    /// (`file`, `scen`, relative to the config file). Unknown keys are an error. The flags
+    /// below override it; a flag not given takes the file's value, else the default shown.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Size of a generated map, W×H (e.g. 50x50).
+    /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Number of robots n.
+    /// Number of robots n [default: 20].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub robots: Option<usize>,
-    /// α: obstacle share of a generated map, in % (0 to < 100).
+    /// α: obstacle share of a generated map, in % (0 to < 100) [default: 25].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub obstacles: Option<f64>,
-    /// ω: rate of map change, in % of the dynamic obstacles per step (0–100).
+    /// ω: rate of map change, in % of the dynamic obstacles per step (0–100) [default: 5].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub change_rate: Option<f64>,
-    /// How obstacles change: move, teleport or mixed.
+    /// How obstacles change: move, teleport or mixed [default: move].
     #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
     pub change_mode: Option<ChangeMode>,
     /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive,
-    /// window:adaptive:oracle.
+    /// window:adaptive:oracle [default: adaptive].
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
     /// Range rule: both (a collision is resolved when it lies in the range of both its
@@ -59,28 +60,29 @@ pub struct ScenarioFlags {
     /// reading, for comparison) [default: both].
     #[arg(long, value_name = "RULE", value_parser = parse_range_rule)]
     pub range_rule: Option<RangeRule>,
-    /// Number of simulation steps.
+    /// Number of simulation steps [default: 150].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub steps: Option<u32>,
-    /// Master seed.
+    /// Master seed [default: 1].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub seed: Option<u64>,
-    /// Trajectory planner: bfs (the paper's) or astar.
+    /// Trajectory planner: bfs (the paper's) or astar [default: bfs].
     #[arg(long, value_name = "KIND", value_parser = parse_planner)]
     pub planner: Option<PlannerKind>,
     /// Replanning of blocked paths: full (a new search to the target, the paper's) or repair
-    /// (local repair around the blocked cells, for large maps).
+    /// (local repair around the blocked cells, for large maps) [default: full].
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
-    /// Replan only for obstacles on the next N steps of a path (default: the whole path, the
-    /// paper's rule).
+    /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
+    /// paper's rule].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub replan_horizon: Option<u32>,
     /// Search collisions only up to the end of the time window (window policies; the same
     /// motion, far less work for large groups).
     #[arg(long)]
     pub bounded_search: bool,
-    /// Target distribution: random, optimal or in-order.
+    /// Target distribution: random, optimal or in-order [default: random; in-order with
+    /// --scen].
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
     pub assignment: Option<Assignment>,
     /// Map file: MovingAI `.map`, or a plain text grid (any other extension).
@@ -89,7 +91,8 @@ pub struct ScenarioFlags {
     /// MovingAI `.scen` file with the robots' starts and goals (needs --map).
     #[arg(long, value_name = "FILE", requires = "map")]
     pub scen: Option<PathBuf>,
-    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls).
+    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls)
+    /// [default: 100].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub dynamic_share: Option<f64>,
     /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
@@ -104,7 +107,8 @@ pub struct ScenarioFlags {
     /// visibility).
     #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
     pub communication: Option<Radius>,
-    /// What a robot believes of a cell it never saw: initial (as at t = 0) or free.
+    /// What a robot believes of a cell it never saw: initial (as at t = 0) or free [default:
+    /// initial].
     #[arg(long, value_name = "HOW", value_parser = parse_unseen)]
     pub unseen_cells: Option<UnseenCells>,
 }
@@ -644,6 +648,71 @@ mod tests {
         assert!(parse_planner("dijkstra")
             .unwrap_err()
             .contains("bfs or astar"));
+    }
+
+    #[test]
+    fn run_help_shows_the_defaults_of_config() {
+        use clap::Args as _;
+        let d = Config::default();
+        let expected = [
+            ("size", format!("{}x{}", d.width, d.height)),
+            ("robots", d.robots.to_string()),
+            ("obstacles", d.obstacle_share.to_string()),
+            ("change_rate", d.change_rate.to_string()),
+            (
+                "change_mode",
+                serde_json::to_value(d.change_mode)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            ("policy", d.policy.to_string()),
+            ("range_rule", d.range_rule.to_string()),
+            ("steps", d.steps.to_string()),
+            ("seed", d.seed.to_string()),
+            (
+                "planner",
+                serde_json::to_value(d.planner)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            (
+                "replanning",
+                serde_json::to_value(d.replanning)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            ("dynamic_share", d.dynamic_share.to_string()),
+            ("visibility", d.visibility.to_string()),
+            ("communication", d.communication.to_string()),
+            (
+                "unseen_cells",
+                serde_json::to_value(d.unseen_cells)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+        ];
+        let command = ScenarioFlags::augment_args(clap::Command::new("run"));
+        for (id, value) in expected {
+            let arg = command
+                .get_arguments()
+                .find(|a| a.get_id() == id)
+                .unwrap_or_else(|| panic!("no flag {id}"));
+            let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+            let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+            assert!(
+                help.contains(&format!("[default: {value}")),
+                "--{id}: {help}"
+            );
+        }
+        assert!(d.replan_horizon.is_none() && d.assignment.is_none());
     }
 
     #[test]

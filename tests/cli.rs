@@ -891,6 +891,29 @@ fn radii_come_from_the_config_file_and_flags_override_them() {
     assert!(json(&dir, "m.json")["config"].get("visibility").is_none());
 }
 
+#[test]
+fn the_per_step_csv_writes_the_estimate_at_six_significant_digits() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run", "--steps", "40", "--per-step", "p.csv", "-q"])
+        .assert()
+        .code(0);
+    let text = dir.read("p.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let column = header
+        .iter()
+        .position(|h| *h == "omega_hat")
+        .expect("omega_hat");
+    let mut fractions = 0;
+    for line in lines {
+        let cell = line.split(',').nth(column).expect("an omega_hat cell");
+        let digits = cell.chars().filter(char::is_ascii_digit).count();
+        assert!(digits <= 7, "ω̂ {cell} in {line}");
+        fractions += usize::from(cell.contains('.') && !cell.ends_with(".0"));
+    }
+    assert!(fractions > 0, "no fractional estimate to look at");
+}
+
 /// A flag overrides the config file: a config key it makes moot is not an error, while the
 /// same flag against the default (or a key against the same file) is (tests/bad_input.rs).
 #[test]

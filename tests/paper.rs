@@ -166,8 +166,64 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// Equal as a CSV number and a number computed here are: the tables write six significant
+/// digits (src/numbers.rs).
 fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+    (a - b).abs() <= 5e-6 * a.abs().max(b.abs()) + 1e-12
+}
+
+/// The significant digits of a decimal written in a CSV cell (`0.0123` has 3, `120` has 3),
+/// or `None` when the cell is not a number.
+fn significant_digits(cell: &str) -> Option<usize> {
+    cell.parse::<f64>().ok()?;
+    let digits: String = cell
+        .trim_start_matches('-')
+        .chars()
+        .filter(char::is_ascii_digit)
+        .collect();
+    let digits = digits.trim_start_matches('0');
+    // In an integer, trailing zeros may be significant; count them (a bound: it never helps).
+    Some(if cell.contains('.') {
+        digits.len()
+    } else {
+        digits.trim_end_matches('0').len()
+    })
+}
+
+/// Every number of every CSV file of `dir` is written at six significant digits at most, or is
+/// an integer (counts, ranks): no float noise such as `37.68000000000001`.
+fn assert_short_numbers(dir: &Path) {
+    let mut files = 0;
+    for entry in fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "csv") {
+            continue;
+        }
+        files += 1;
+        let mut reader = csv::Reader::from_path(&path).unwrap();
+        for (i, record) in reader.records().enumerate() {
+            for cell in record.unwrap().iter() {
+                if !cell.contains('.') {
+                    continue;
+                }
+                let digits = significant_digits(cell);
+                assert!(
+                    digits.is_none_or(|d| d <= 6),
+                    "{}, row {}: {cell} has {digits:?} significant digits",
+                    path.display(),
+                    i + 1
+                );
+            }
+        }
+    }
+    assert!(files > 0, "no CSV file in {}", dir.display());
+}
+
+#[test]
+fn csv_numbers_are_written_at_six_significant_digits() {
+    assert_eq!(significant_digits("37.68000000000001"), Some(16));
+    assert_eq!(significant_digits("0.00123"), Some(3));
+    assert_short_numbers(reference());
 }
 
 #[test]
@@ -545,6 +601,7 @@ fn the_ablation_reruns_the_study_once_per_choice() {
         .find(|r| r["policy"] == "fixed:1" && r["metric"] == "cs" && r["band"] == "all")
         .unwrap();
     assert_eq!(study_row["fixed:1_all"], reduction["ratio_of_totals"]);
+    assert_short_numbers(&dir);
     let report = fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(
         report.contains("| rule-either |"),
@@ -1084,6 +1141,7 @@ fn the_radius_sweep_writes_a_folder_per_radius_a_table_and_a_figure() {
     for f in ["radius-sweep.csv", "radius-sweep.svg", "radius-sweep.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    assert_short_numbers(&out);
     let rows = csv_rows(&out.join("radius-sweep.csv"));
     let order: Vec<(&str, &str)> = rows
         .iter()

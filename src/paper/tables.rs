@@ -14,12 +14,15 @@ use super::Results;
 use crate::error::CliResult;
 use crate::files::write_atomic;
 
-/// A number as written in the tables: shortest round-trip decimal, empty when undefined.
+/// A derived statistic as written in the tables: six significant digits
+/// ([`crate::numbers`]), empty when undefined.
 pub fn num(v: Option<f64>) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x}"),
-        _ => String::new(),
-    }
+    v.map_or_else(String::new, crate::numbers::decimal)
+}
+
+/// A rate ω as the user gave it.
+fn omega_text(omega: f64) -> String {
+    crate::numbers::given(omega)
 }
 
 /// The three columns of an interval: mean, low, high.
@@ -85,7 +88,7 @@ fn write_stage1(out: &Path, stage1: &Stage1) -> CliResult {
         &header,
         stage1.steps.iter().map(|s| {
             let mut r = vec![
-                num(Some(s.omega)),
+                omega_text(s.omega),
                 s.t.to_string(),
                 s.collisions_per_robot.n.to_string(),
             ];
@@ -112,7 +115,7 @@ fn write_ranks(out: &Path, stage1: &Stage1) -> CliResult {
         stage1.derived.iter().flat_map(|d| {
             (1..=RANKS).map(move |r| {
                 vec![
-                    num(Some(d.omega)),
+                    omega_text(d.omega),
                     r.to_string(),
                     d.shares.predicted[r - 1].to_string(),
                     d.shares.realized[r - 1].to_string(),
@@ -142,7 +145,7 @@ fn write_stage2(out: &Path, study: &Study, rows: &[Stage2Row]) -> CliResult {
         &header,
         rows.iter().map(|row| {
             let mut r = vec![
-                num(Some(row.omega)),
+                omega_text(row.omega),
                 study.policies[row.policy].to_string(),
                 row.runs.to_string(),
             ];
@@ -184,7 +187,7 @@ fn write_paired(out: &Path, results: &Results) -> CliResult {
                 continue;
             }
             let mut r = vec![
-                num(Some(study.rates[rate])),
+                omega_text(study.rates[rate]),
                 policy.to_string(),
                 diffs[0].n.to_string(),
             ];
@@ -260,7 +263,7 @@ fn write_empirical(out: &Path, results: &Results) -> CliResult {
         rows.iter().flat_map(|row| {
             row.candidates.iter().map(move |c| {
                 let mut r = vec![
-                    num(Some(row.omega)),
+                    omega_text(row.omega),
                     c.rho.to_string(),
                     (c.rho == row.rho).to_string(),
                     c.within.to_string(),
@@ -310,7 +313,7 @@ fn write_table2(out: &Path, results: &Results) -> CliResult {
         stage1.derived.iter().map(|d| {
             let e = empirical(d.omega);
             let mut r = vec![
-                num(Some(d.omega)),
+                omega_text(d.omega),
                 d.paper.to_string(),
                 d.rho.to_string(),
                 d.by.name().to_string(),
