@@ -631,21 +631,33 @@ fn chromium(exe: &Path, profile: &Path, mode: &str, url: &str) -> String {
     }
 }
 
-/// The viewer in a real browser: it plays, it draws, and it reports no error.
+/// The viewer in a real browser: it plays, it draws, and it reports no error. It needs
+/// Chromium, so it is ignored by default and the test summary says so (`ignored, needs
+/// Chromium …`) rather than reporting `ok` for a test that did not run. Run it with
+/// `cargo test --test display -- --ignored` (Chromium on `$PATH` or `RHOPLAN_CHROMIUM`);
+/// under `CI=true`, [`the_browser_test_runs_under_ci`] runs it in the normal test run.
 #[test]
+#[ignore = "needs Chromium: cargo test --test display -- --ignored (CI=true runs it always)"]
 fn html_viewer_plays_in_headless_chromium() {
+    viewer_in_chromium();
+}
+
+/// Under `CI=true` the browser test is part of the normal run and fails without Chromium;
+/// elsewhere this test checks nothing (the browser test itself shows as ignored).
+#[test]
+fn the_browser_test_runs_under_ci() {
+    if std::env::var("CI").as_deref() == Ok("true") {
+        viewer_in_chromium();
+    }
+}
+
+/// The browser test; it fails when no Chromium is found.
+fn viewer_in_chromium() {
     let Some(exe) = find_chromium() else {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!(
-                "CI=true but no Chromium was found: install Debian's `chromium` package \
-                 (apt-get install -y chromium) or set RHOPLAN_CHROMIUM to the browser"
-            );
-        }
-        eprintln!(
-            "SKIPPED html_viewer_plays_in_headless_chromium: no Chromium found (install \
-             `chromium` or set RHOPLAN_CHROMIUM); under CI=true this test fails instead"
+        panic!(
+            "no Chromium found: install Debian's `chromium` package (apt-get install -y \
+             chromium) or set RHOPLAN_CHROMIUM to the browser"
         );
-        return;
     };
     let dir = tempfile::tempdir().unwrap();
     let trace = generated_trace(dir.path());
