@@ -115,12 +115,48 @@ pub fn run(args: RunArgs) -> CliResult {
     if args.trace.is_some() || args.view.is_some() {
         sim = sim.with_trace();
     }
-    let outcome = sim.run();
+    // `Simulation::run`, step by step, to see at the end where the robots not on their
+    // target stand (for the summary).
+    let started = std::time::Instant::now();
+    for _ in 0..config.steps {
+        sim.step();
+    }
+    let end = EndState::of(&sim);
+    let mut outcome = sim.finish();
+    outcome.timings.total_seconds = started.elapsed().as_secs_f64();
     write_outputs(&args, &config, &outcome)?;
     if !args.quiet {
-        print_summary(&config, &source, &outcome)?;
+        print_summary(&config, &source, &outcome, &end)?;
     }
     Ok(())
+}
+
+/// Where the robots that are not on their target stand when the run ends.
+#[derive(Debug, Default)]
+struct EndState {
+    /// Robots with a planned path to their target: the steps more their plans need, sorted.
+    on_the_way: Vec<u32>,
+    /// Robots without a path to their target (obstacles close it off, for now).
+    no_path: usize,
+}
+
+impl EndState {
+    fn of(sim: &Simulation) -> Self {
+        let now = sim.time();
+        let mut end = EndState::default();
+        for ((&at, &target), path) in sim.positions().iter().zip(sim.targets()).zip(sim.paths()) {
+            if at == target {
+                continue;
+            }
+            if path.last() == target {
+                end.on_the_way.push(path.end().saturating_sub(now).max(1));
+            } else {
+                end.no_path += 1;
+            }
+        }
+        end.on_the_way.sort_unstable();
+        end
+    }
 }
 
 fn write_outputs(
@@ -168,7 +204,12 @@ fn write_outputs(
     Ok(())
 }
 
-fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) -> CliResult {
+fn print_summary(
+    config: &rhoplan::config::Config,
+    source: &str,
+    o: &RunOutcome,
+    end: &EndState,
+) -> CliResult {
     let m = &o.metrics;
     let t = &o.timings;
     // What ran: with resolution off there is no policy, whatever the config says.
@@ -200,6 +241,14 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
         m.replans,
         m.safety_waits
     )?;
+    if m.collisions_unresolved > 0 {
+        outln!(
+            "  (left unresolved: collisions in range that avoidance did not resolve at their \
+             step, no detour or replan found or the step's {} calls spent; the motion-control \
+             safety check then holds a robot back rather than let the collision happen)",
+            u64::from(config.max_calls_per_robot) * u64::from(m.robots)
+        )?;
+    }
     if config.limited_knowledge() {
         outln!(
             "  limited knowledge: visibility {}, communication {}, unseen cells {}; surprises {}",
@@ -225,18 +274,47 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
         .makespan
         .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
     outln!(
-        "  arrived {}/{} ({:.0} %), makespan {makespan}, sum of costs {}, sum of path lengths {}",
+        "  arrived {}/{} ({:.0} %) within {} steps, makespan {makespan}, sum of costs {}, sum of \
+         path lengths {}",
         m.arrived,
         m.robots,
         m.arrival_rate * 100.0,
+        m.steps,
         m.sum_of_costs,
         m.sum_of_path_lengths
     )?;
     if !m.not_arrived.is_empty() {
+        let mut parts = Vec::new();
+        if let (Some(first), Some(last)) = (end.on_the_way.first(), end.on_the_way.last()) {
+            let median = end.on_the_way[end.on_the_way.len() / 2];
+            parts.push(format!(
+                "{} still on their way (their plans reach the target {} after the last step, \
+                 median {median}: the run ended first)",
+                end.on_the_way.len(),
+                if first == last {
+                    format!("{first} steps")
+                } else {
+                    format!("{first} to {last} steps")
+                }
+            ));
+        }
+        if end.no_path > 0 {
+            parts.push(format!(
+                "{} with no path to their target at the last step (obstacles close it off; they \
+                 wait and retry)",
+                end.no_path
+            ));
+        }
+        let n = m.not_arrived.len();
+        outln!(
+            "  not on target at the end: {n} robot{}: {}",
+            if n == 1 { "" } else { "s" },
+            parts.join("; ")
+        )?;
         let list: Vec<String> = m.not_arrived.iter().take(20).map(u32::to_string).collect();
         let more = m.not_arrived.len().saturating_sub(20);
         outln!(
-            "  not on target at the end: robots {}{}",
+            "    robots {}{}",
             list.join(", "),
             if more > 0 {
                 format!(" and {more} more")

@@ -450,7 +450,9 @@ fn impossible_but_well_formed_scenario_runs_and_reports_who_did_not_arrive() {
     .assert()
     .code(0)
     .stdout(contains("arrived 1/2"))
-    .stdout(contains("not on target at the end: robots 0"));
+    .stdout(contains("not on target at the end: 1 robot: "))
+    .stdout(contains("1 with no path to their target at the last step"))
+    .stdout(contains("\n    robots 0\n"));
     let m = &json(&dir, "m.json")["metrics"];
     assert_eq!(m["not_arrived"], serde_json::json!([0]));
     assert_eq!(m["arrived"], 1);
@@ -935,6 +937,53 @@ fn a_flag_may_make_a_config_key_moot() {
     .assert()
     .code(0)
     .stdout(contains("random-32-32-10.map (32×32)"));
+}
+
+#[test]
+fn the_summary_explains_unresolved_collisions_and_missed_arrivals() {
+    let dir = TestDir::new();
+    // Too few steps for anyone to arrive: every robot is still on its way.
+    let out = dir
+        .rhoplan(["run", "--steps", "3"])
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("arrived 0/20 (0 %) within 3 steps"), "{text}");
+    assert!(
+        text.contains("not on target at the end: 20 robots: ")
+            && text.contains(" still on their way (their plans reach the target "),
+        "{text}"
+    );
+    // A crowd on a fast map leaves collisions unresolved: the summary says what that means.
+    let out = dir
+        .rhoplan([
+            "run",
+            "--steps",
+            "40",
+            "--robots",
+            "40",
+            "--change-rate",
+            "30",
+        ])
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let unresolved: u64 = text
+        .split("left unresolved ")
+        .nth(1)
+        .and_then(|r| r.split(';').next())
+        .and_then(|n| n.parse().ok())
+        .expect("the count of unresolved collisions");
+    assert!(unresolved > 0, "{text}");
+    assert!(
+        text.contains("(left unresolved: collisions in range that avoidance did not resolve"),
+        "{text}"
+    );
+    assert!(text.contains("executed collisions 0"), "{text}");
 }
 
 #[test]
