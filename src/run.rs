@@ -8,7 +8,7 @@ use rhoplan::simulation::{RunOutcome, Simulation};
 use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{check_output, write_atomic};
+use crate::files::{check_output, write_atomic, Named};
 use crate::settings::{load, ScenarioFlags, Setup};
 
 /// Flags of `rhoplan run`.
@@ -19,8 +19,9 @@ pub struct RunArgs {
     /// Write the trace (JSON, format rhoplan-trace v1) here.
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
-    /// Record every robot's planned remaining path in the trace (large).
-    #[arg(long, requires = "trace")]
+    /// Record every robot's planned remaining path in the trace (large; needs --trace or
+    /// --view, which draws them).
+    #[arg(long)]
     pub record_plans: bool,
     /// Record each robot's communication group and the cells it saw at every step in the
     /// trace (with a limited --visibility; `render --fov` and the HTML replay show them).
@@ -59,34 +60,103 @@ pub fn run(args: RunArgs) -> CliResult {
     {
         check_output(out)?;
     }
+    // No output over an input or over another output (checked by `load`, before the map).
+    let mut outputs = Vec::new();
+    for (flag, path) in [
+        ("--trace", &args.trace),
+        ("--metrics", &args.metrics),
+        ("--per-step", &args.per_step),
+        ("--view", &args.view),
+    ] {
+        outputs.extend(path.iter().map(|p| Named::output(flag, p)));
+    }
     let Setup {
         mut config,
         scenario,
         source,
-    } = load(&args.scenario)?;
-    config.record_plans = args.record_plans;
+    } = load(&args.scenario, &outputs)?;
+    config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
-    if args.record_views && !config.limited_knowledge() {
+    // Recording settings without a trace to record into have no effect.
+    let traced = args.trace.is_some() || args.view.is_some();
+    for (on, recorded, flag, key) in [
+        (
+            args.record_plans,
+            config.record_plans,
+            "--record-plans",
+            "record_plans",
+        ),
+        (
+            args.record_views,
+            config.record_views,
+            "--record-views",
+            "record_views",
+        ),
+    ] {
+        // Without the flag, the config file turned it on.
+        if recorded && !traced {
+            let what = if on {
+                flag.to_string()
+            } else {
+                format!("`{key} = true` in the config file")
+            };
+            return Err(CliError::input(anyhow::anyhow!(
+                "{what} needs --trace or --view (there is no trace to record into)"
+            )));
+        }
+    }
+    if config.record_views && !config.limited_knowledge() {
         return Err(CliError::input(anyhow::anyhow!(
             "--record-views needs a limited --visibility (with global knowledge every robot sees \
              every cell)"
-        )));
-    }
-    if args.record_views && args.trace.is_none() && args.view.is_none() {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--record-views needs --trace or --view"
         )));
     }
     let mut sim = Simulation::new(&config, scenario).map_err(CliError::input)?;
     if args.trace.is_some() || args.view.is_some() {
         sim = sim.with_trace();
     }
-    let outcome = sim.run();
+    // `Simulation::run`, step by step, to see at the end where the robots not on their
+    // target stand (for the summary).
+    let started = std::time::Instant::now();
+    for _ in 0..config.steps {
+        sim.step();
+    }
+    let end = EndState::of(&sim);
+    let mut outcome = sim.finish();
+    outcome.timings.total_seconds = started.elapsed().as_secs_f64();
     write_outputs(&args, &config, &outcome)?;
     if !args.quiet {
-        print_summary(&config, &source, &outcome);
+        print_summary(&config, &source, &outcome, &end)?;
     }
     Ok(())
+}
+
+/// Where the robots that are not on their target stand when the run ends.
+#[derive(Debug, Default)]
+struct EndState {
+    /// Robots with a planned path to their target: the steps more their plans need, sorted.
+    on_the_way: Vec<u32>,
+    /// Robots without a path to their target (obstacles close it off, for now).
+    no_path: usize,
+}
+
+impl EndState {
+    fn of(sim: &Simulation) -> Self {
+        let now = sim.time();
+        let mut end = EndState::default();
+        for ((&at, &target), path) in sim.positions().iter().zip(sim.targets()).zip(sim.paths()) {
+            if at == target {
+                continue;
+            }
+            if path.last() == target {
+                end.on_the_way.push(path.end().saturating_sub(now).max(1));
+            } else {
+                end.no_path += 1;
+            }
+        }
+        end.on_the_way.sort_unstable();
+        end
+    }
 }
 
 fn write_outputs(
@@ -120,7 +190,12 @@ fn write_outputs(
         write_atomic(path, |w| {
             let mut csv = csv::Writer::from_writer(w);
             for s in &outcome.per_step {
-                csv.serialize(s).context("per-step row")?;
+                // ω̂ at six significant digits (crate::numbers), every count as it is.
+                let row = rhoplan::metrics::StepMetrics {
+                    omega_hat: crate::numbers::round(s.omega_hat),
+                    ..s.clone()
+                };
+                csv.serialize(&row).context("per-step row")?;
             }
             csv.flush()?;
             Ok(())
@@ -129,27 +204,53 @@ fn write_outputs(
     Ok(())
 }
 
-fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome) {
+fn print_summary(
+    config: &rhoplan::config::Config,
+    source: &str,
+    o: &RunOutcome,
+    end: &EndState,
+) -> CliResult {
     let m = &o.metrics;
     let t = &o.timings;
-    println!(
-        "rhoplan run: {source}, {} robots, ω {} %, policy {} (range rule {}), {} steps, seed {}",
-        m.robots, config.change_rate, config.policy, config.range_rule, m.steps, config.seed
-    );
-    println!(
+    // What ran: with resolution off there is no policy, whatever the config says.
+    let avoidance = if config.resolution {
+        format!(
+            "policy {} (range rule {})",
+            config.policy, config.range_rule
+        )
+    } else {
+        "no resolution (stage 1: no avoidance, collisions only observed)".to_string()
+    };
+    outln!(
+        "rhoplan run: {source}, {} robots, ω {} %, {avoidance}, {} steps, seed {}",
+        m.robots,
+        config.change_rate,
+        m.steps,
+        config.seed
+    )?;
+    outln!(
         "  cs {} (collision avoidance calls), cf {} (collision search calls)",
-        m.cs, m.cf
-    );
-    println!(
+        m.cs,
+        m.cf
+    )?;
+    outln!(
         "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}",
         m.collisions_found,
         m.collisions_repeated,
         m.collisions_unresolved,
         m.replans,
         m.safety_waits
-    );
+    )?;
+    if m.collisions_unresolved > 0 {
+        outln!(
+            "  (left unresolved: collisions in range that avoidance did not resolve at their \
+             step, no detour or replan found or the step's {} calls spent; the motion-control \
+             safety check then holds a robot back rather than let the collision happen)",
+            u64::from(config.max_calls_per_robot) * u64::from(m.robots)
+        )?;
+    }
     if config.limited_knowledge() {
-        println!(
+        outln!(
             "  limited knowledge: visibility {}, communication {}, unseen cells {}; surprises {}",
             config.visibility,
             config.communication,
@@ -158,9 +259,9 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
                 rhoplan::belief::UnseenCells::Free => "free",
             },
             m.surprises
-        );
+        )?;
     }
-    println!(
+    outln!(
         "  executed collisions {}{}",
         m.executed_collisions,
         if config.resolution {
@@ -168,36 +269,65 @@ fn print_summary(config: &rhoplan::config::Config, source: &str, o: &RunOutcome)
         } else {
             " (resolution off: stage-1 observation)"
         }
-    );
+    )?;
     let makespan = m
         .makespan
         .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
-    println!(
-        "  arrived {}/{} ({:.0} %), makespan {makespan}, sum of costs {}, sum of path lengths {}",
+    outln!(
+        "  arrived {}/{} ({:.0} %) within {} steps, makespan {makespan}, sum of costs {}, sum of \
+         path lengths {}",
         m.arrived,
         m.robots,
         m.arrival_rate * 100.0,
+        m.steps,
         m.sum_of_costs,
         m.sum_of_path_lengths
-    );
+    )?;
     if !m.not_arrived.is_empty() {
+        let mut parts = Vec::new();
+        if let (Some(first), Some(last)) = (end.on_the_way.first(), end.on_the_way.last()) {
+            let median = end.on_the_way[end.on_the_way.len() / 2];
+            parts.push(format!(
+                "{} still on their way (their plans reach the target {} after the last step, \
+                 median {median}: the run ended first)",
+                end.on_the_way.len(),
+                if first == last {
+                    format!("{first} steps")
+                } else {
+                    format!("{first} to {last} steps")
+                }
+            ));
+        }
+        if end.no_path > 0 {
+            parts.push(format!(
+                "{} with no path to their target at the last step (obstacles close it off; they \
+                 wait and retry)",
+                end.no_path
+            ));
+        }
+        let n = m.not_arrived.len();
+        outln!(
+            "  not on target at the end: {n} robot{}: {}",
+            if n == 1 { "" } else { "s" },
+            parts.join("; ")
+        )?;
         let list: Vec<String> = m.not_arrived.iter().take(20).map(u32::to_string).collect();
         let more = m.not_arrived.len().saturating_sub(20);
-        println!(
-            "  not on target at the end: robots {}{}",
+        outln!(
+            "    robots {}{}",
             list.join(", "),
             if more > 0 {
                 format!(" and {more} more")
             } else {
                 String::new()
             }
-        );
+        )?;
     }
-    println!(
+    outln!(
         "  time {:.1} ms (search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
         t.total_seconds * 1e3,
         t.search_seconds * 1e3,
         t.avoidance_seconds * 1e3,
         t.planning_seconds * 1e3
-    );
+    )
 }

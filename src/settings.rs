@@ -24,33 +24,35 @@ use serde::Deserialize;
 
 use rhoplan::config::parse_name as parse_enum;
 
+use crate::config_text::{self, Places};
 use crate::error::{CliError, CliResult};
-use crate::files::read_text;
+use crate::files::{check_distinct, read_text, Named};
 
 /// The flags that describe one scenario (shared by `run`; each overrides the config file).
 #[derive(Debug, Clone, Default, Args)]
 pub struct ScenarioFlags {
     /// TOML config file: a `[simulation]` table of settings and an optional `[map]` table
-    /// (`file`, `scen`, relative to the config file). Unknown keys are an error.
+    /// (`file`, `scen`, relative to the config file). Unknown keys are an error. The flags
+    /// below override it; a flag not given takes the file's value, else the default shown.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Size of a generated map, W×H (e.g. 50x50).
+    /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Number of robots n.
+    /// Number of robots n [default: 20].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub robots: Option<usize>,
-    /// α: obstacle share of a generated map, in % (0 to < 100).
+    /// α: obstacle share of a generated map, in % (0 to < 100) [default: 25].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub obstacles: Option<f64>,
-    /// ω: rate of map change, in % of the dynamic obstacles per step (0–100).
+    /// ω: rate of map change, in % of the dynamic obstacles per step (0–100) [default: 5].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub change_rate: Option<f64>,
-    /// How obstacles change: move, teleport or mixed.
+    /// How obstacles change: move, teleport or mixed [default: move].
     #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
     pub change_mode: Option<ChangeMode>,
     /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive,
-    /// window:adaptive:oracle.
+    /// window:adaptive:oracle [default: adaptive].
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
     /// Range rule: both (a collision is resolved when it lies in the range of both its
@@ -58,32 +60,34 @@ pub struct ScenarioFlags {
     /// reading, for comparison) [default: both].
     #[arg(long, value_name = "RULE", value_parser = parse_range_rule)]
     pub range_rule: Option<RangeRule>,
-    /// Number of simulation steps.
+    /// Number of simulation steps [default: 150].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub steps: Option<u32>,
-    /// Master seed.
+    /// Master seed [default: 1].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub seed: Option<u64>,
-    /// Trajectory planner: bfs (the paper's) or astar.
+    /// Trajectory planner: bfs (the paper's) or astar [default: bfs].
     #[arg(long, value_name = "KIND", value_parser = parse_planner)]
     pub planner: Option<PlannerKind>,
     /// Replanning of blocked paths: full (a new search to the target, the paper's) or repair
-    /// (local repair around the blocked cells, for large maps).
+    /// (local repair around the blocked cells, for large maps) [default: full].
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
     /// Motion layer: hold (the paper's safety check holds a robot whose move would collide) or
-    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere).
+    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere)
+    /// [default: hold].
     #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
-    /// Replan only for obstacles on the next N steps of a path (default: the whole path, the
-    /// paper's rule).
+    /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
+    /// paper's rule].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub replan_horizon: Option<u32>,
     /// Search collisions only up to the end of the time window (window policies; the same
     /// motion, far less work for large groups).
     #[arg(long)]
     pub bounded_search: bool,
-    /// Target distribution: random, optimal or in-order.
+    /// Target distribution: random, optimal or in-order [default: random; in-order with
+    /// --scen].
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
     pub assignment: Option<Assignment>,
     /// Map file: MovingAI `.map`, or a plain text grid (any other extension).
@@ -92,7 +96,8 @@ pub struct ScenarioFlags {
     /// MovingAI `.scen` file with the robots' starts and goals (needs --map).
     #[arg(long, value_name = "FILE", requires = "map")]
     pub scen: Option<PathBuf>,
-    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls).
+    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls)
+    /// [default: 100].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub dynamic_share: Option<f64>,
     /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
@@ -107,7 +112,8 @@ pub struct ScenarioFlags {
     /// visibility).
     #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
     pub communication: Option<Radius>,
-    /// What a robot believes of a cell it never saw: initial (as at t = 0) or free.
+    /// What a robot believes of a cell it never saw: initial (as at t = 0) or free [default:
+    /// initial].
     #[arg(long, value_name = "HOW", value_parser = parse_unseen)]
     pub unseen_cells: Option<UnseenCells>,
 }
@@ -203,47 +209,67 @@ pub struct Setup {
     pub source: String,
 }
 
-/// Read a TOML config file into settings and map paths (relative to the file).
-fn read_config(path: &Path) -> CliResult<(Config, MapSection)> {
+/// The keys of the struct `T` as its `Deserialize` names them (its serde field names), taken
+/// from the derive itself so that the list never drifts from the struct.
+fn struct_keys<T: for<'de> Deserialize<'de>>() -> &'static [&'static str] {
+    use serde::de::{self, Visitor};
+    use std::cell::Cell;
+
+    /// A deserializer that only notes the fields a struct asks for.
+    struct Keys<'a>(&'a Cell<&'static [&'static str]>);
+
+    impl<'de> de::Deserializer<'de> for Keys<'_> {
+        type Error = de::value::Error;
+
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("not a struct"))
+        }
+
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0.set(fields);
+            Err(de::Error::custom("keys noted"))
+        }
+
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+            option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+            ignored_any
+        }
+    }
+
+    let keys = Cell::new(&[][..]);
+    let _ = T::deserialize(Keys(&keys));
+    keys.get()
+}
+
+/// Read a TOML config file into settings, map paths (relative to the file) and the places of
+/// its keys.
+fn read_config(path: &Path) -> CliResult<(Config, MapSection, Places)> {
     let text = read_text(path)?;
-    let file: ConfigFile = toml::from_str(&text).map_err(|e| {
-        let place = e
-            .span()
-            .map(|span| {
-                let (line, col) = line_col(&text, span.start);
-                format!(":{line}:{col}")
-            })
-            .unwrap_or_default();
-        CliError::input(anyhow!("{}{place}: {}", path.display(), e.message()))
-    })?;
+    let places = config_text::check_keys(path, &text, struct_keys::<Config>())
+        .map_err(|e| CliError::input(anyhow!(e)))?;
+    let file: ConfigFile = toml::from_str(&text)
+        .map_err(|e| CliError::input(anyhow!(config_text::type_error(path, &text, &places, &e))))?;
     let base = path.parent().unwrap_or(Path::new(""));
+    for (key, value) in [("file", &file.map.file), ("scen", &file.map.scen)] {
+        if value.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+            return Err(CliError::input(anyhow!(
+                "{}`{key}` in [map] is empty: give the {} file, relative to the config file",
+                places.prefix("map", key),
+                if key == "file" { "map" } else { "scenario" }
+            )));
+        }
+    }
     let map = MapSection {
         file: file.map.file.map(|p| base.join(p)),
         scen: file.map.scen.map(|p| base.join(p)),
     };
-    Ok((file.simulation, map))
-}
-
-/// The line and column of `key = …` in a config file (`width/height` looks for `width` then
-/// `height`), if it is there.
-fn locate_key(path: &Path, key: &str) -> Option<(usize, usize)> {
-    let text = std::fs::read_to_string(path).ok()?;
-    key.split('/').find_map(|k| {
-        text.lines().enumerate().find_map(|(i, line)| {
-            let trimmed = line.trim_start();
-            let rest = trimmed.strip_prefix(k)?;
-            rest.trim_start()
-                .starts_with('=')
-                .then(|| (i + 1, line.len() - trimmed.len() + 1))
-        })
-    })
-}
-
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
+    Ok((file.simulation, map, places))
 }
 
 /// Read a map file: MovingAI `.map` by extension, a plain text grid otherwise.
@@ -290,11 +316,194 @@ pub fn read_scen(
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
 
-/// Combine the config file and the flags into a validated setup.
-pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
-    let (mut config, mut map) = match &flags.config {
+/// The flag that set config key `key` on this command line, if one did.
+fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
+    let (flag, given) = match key {
+        "width" | "height" | "width/height" => ("--size", flags.size.is_some()),
+        "robots" => ("--robots", flags.robots.is_some()),
+        "obstacle_share" => ("--obstacles", flags.obstacles.is_some()),
+        "change_rate" => ("--change-rate", flags.change_rate.is_some()),
+        "change_mode" => ("--change-mode", flags.change_mode.is_some()),
+        "policy" => ("--policy", flags.policy.is_some()),
+        "range_rule" => ("--range-rule", flags.range_rule.is_some()),
+        "steps" => ("--steps", flags.steps.is_some()),
+        "seed" => ("--seed", flags.seed.is_some()),
+        "planner" => ("--planner", flags.planner.is_some()),
+        "replanning" => ("--replanning", flags.replanning.is_some()),
+        "replan_horizon" => ("--replan-horizon", flags.replan_horizon.is_some()),
+        "bounded_search" => ("--bounded-search", flags.bounded_search),
+        "assignment" => ("--assignment", flags.assignment.is_some()),
+        "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
+        "resolution" => ("--no-resolution", flags.no_resolution),
+        "visibility" => ("--visibility", flags.visibility.is_some()),
+        "communication" => ("--communication", flags.communication.is_some()),
+        "unseen_cells" => ("--unseen-cells", flags.unseen_cells.is_some()),
+        _ => return None,
+    };
+    given.then_some(flag)
+}
+
+/// Where a setting's value came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Source {
+    /// Its default.
+    Default,
+    /// A flag, as written (`--size`).
+    Flag(String),
+    /// The config file: `file:line:column: ` of its key.
+    Config(String),
+}
+
+/// Where config key `key` of this run came from.
+fn source(flags: &ScenarioFlags, places: &Places, key: &str) -> Source {
+    if let Some(flag) = flag_of(flags, key) {
+        return Source::Flag(flag.to_string());
+    }
+    match places.place("simulation", key) {
+        Some(_) => Source::Config(places.prefix("simulation", key)),
+        None => Source::Default,
+    }
+}
+
+/// The settings that have no effect given the others (docs/hardening.md, "Settings without
+/// effect"): each is refused when given explicitly, unless it is a config key made moot by a
+/// flag (a flag overrides the config file, so a config file stays usable as a base).
+fn check_effect(
+    flags: &ScenarioFlags,
+    config: &Config,
+    places: &Places,
+    map: Option<Source>,
+) -> CliResult {
+    // (keys without effect, what makes them so, as `with …`, and the cause's source).
+    let mut moot: Vec<(&[&str], String, Source)> = Vec::new();
+    if let Some(map) = map {
+        let with = match &map {
+            Source::Flag(f) => format!("with {f} (the map file gives the map)"),
+            _ => "with a map file (`file` in [map]: the map file gives the map)".to_string(),
+        };
+        moot.push((&["width/height", "obstacle_share"], with, map));
+    }
+    if !config.resolution {
+        let cause = source(flags, places, "resolution");
+        let with = match &cause {
+            Source::Flag(_) => "with --no-resolution (no collision is avoided)".to_string(),
+            _ => "with `resolution = false` (no collision is avoided)".to_string(),
+        };
+        moot.push((
+            &[
+                "policy",
+                "range_rule",
+                "range_table",
+                "window_table",
+                "free_partner_slots",
+                "yield_rule",
+                "area_radius",
+                "max_area_radius",
+                "max_calls_per_robot",
+            ],
+            with,
+            cause,
+        ));
+    }
+    if config.visibility.is_global() {
+        let cause = source(flags, places, "visibility");
+        let with = match &cause {
+            Source::Default => {
+                "with a global visibility (the default: every robot knows the whole map; give \
+                 --visibility R)"
+                    .to_string()
+            }
+            _ => "with a global visibility (every robot knows the whole map)".to_string(),
+        };
+        moot.push((&["communication", "unseen_cells"], with, cause));
+    }
+    if config.change_rate == 0.0 || config.dynamic_share == 0.0 {
+        let key = if config.change_rate == 0.0 {
+            "change_rate"
+        } else {
+            "dynamic_share"
+        };
+        let with = if key == "change_rate" {
+            "with a change rate of 0 (no obstacle changes)"
+        } else {
+            "with a dynamic share of 0 (no obstacle changes)"
+        };
+        moot.push((
+            &["change_mode"],
+            with.to_string(),
+            source(flags, places, key),
+        ));
+    }
+    if config.replanning != Replanning::Repair {
+        let with = "without `replanning = \"repair\"` (--replanning repair)".to_string();
+        moot.push((&["repair_slack"], with, source(flags, places, "replanning")));
+    }
+    if !matches!(config.policy, RangePolicy::Adaptive(_)) {
+        let with = format!(
+            "with the policy {} (only adaptive reads the table)",
+            config.policy
+        );
+        moot.push((&["range_table"], with, source(flags, places, "policy")));
+    }
+    if !matches!(
+        config.policy,
+        RangePolicy::Window(rhoplan::range::WindowSize::Adaptive(_))
+    ) {
+        let with = format!(
+            "with the policy {} (only window:adaptive reads the table)",
+            config.policy
+        );
+        moot.push((&["window_table"], with, source(flags, places, "policy")));
+    }
+    for (keys, with, cause) in moot {
+        for key in keys {
+            let message = match source(flags, places, key) {
+                Source::Default => continue,
+                // A flag overrides the config file: its key made moot is not an error.
+                Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
+                Source::Flag(flag) => format!("{flag} has no effect {with}: leave it out"),
+                Source::Config(place) => {
+                    let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
+                    let cause_at = match &cause {
+                        Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
+                        _ => String::new(),
+                    };
+                    format!(
+                        "{place}{} in [simulation] has no effect {with}{cause_at}: remove it",
+                        names.join("/")
+                    )
+                }
+            };
+            return Err(CliError::input(anyhow!(message)));
+        }
+    }
+    Ok(())
+}
+
+/// Combine the config file and the flags into a validated setup. Before the map is read, the
+/// inputs (the config, the map and the scenario, from the flags or the config's `[map]`) and
+/// the command's `outputs` are checked to be distinct files ([`check_distinct`]).
+pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
+    let (mut config, mut map, places) = match &flags.config {
         Some(path) => read_config(path)?,
-        None => (Config::default(), MapSection::default()),
+        None => (Config::default(), MapSection::default(), Places::default()),
+    };
+    // Where a setting came from, for its messages: `file:line:column: ` of its key in the
+    // config file (`file: ` when the file leaves it at its default), nothing when a flag gave
+    // it (the message names the setting) or without a config file.
+    let place = |key: &str| -> String {
+        if flags.config.is_none() || flag_of(flags, key).is_some() {
+            return String::new();
+        }
+        places.prefix("simulation", key)
+    };
+    // The same, only for a key the config file sets.
+    let set_at = |key: &str| -> String {
+        if places.place("simulation", key).is_some() {
+            place(key)
+        } else {
+            String::new()
+        }
     };
     if let Some((w, h)) = flags.size {
         config.width = w;
@@ -334,43 +543,72 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
     if flags.no_resolution {
         config.resolution = false;
     }
+    let mut inputs: Vec<Named> = flags
+        .config
+        .iter()
+        .map(|c| Named::input("--config", c))
+        .collect();
     if flags.map.is_some() {
         map.file.clone_from(&flags.map);
         map.scen.clone_from(&flags.scen);
+        inputs.extend(flags.map.iter().map(|p| Named::input("--map", p)));
+        inputs.extend(flags.scen.iter().map(|p| Named::input("--scen", p)));
+    } else if let Some(config) = &flags.config {
+        let of = |key: &str| format!("[map] {key} of {}", config.display());
+        inputs.extend(map.file.iter().map(|p| Named::input(of("file"), p)));
+        inputs.extend(map.scen.iter().map(|p| Named::input(of("scen"), p)));
     }
-    config.validate().map_err(|e| {
-        // Where the value came from: a flag, or the config file (then its line and column).
-        let from_flag = match e.key {
-            "robots" => flags.robots.is_some(),
-            "obstacle_share" => flags.obstacles.is_some(),
-            "change_rate" => flags.change_rate.is_some(),
-            "dynamic_share" => flags.dynamic_share.is_some(),
-            "steps" => flags.steps.is_some(),
-            "width/height" => flags.size.is_some(),
-            "visibility" => flags.visibility.is_some(),
-            "communication" => flags.communication.is_some(),
-            _ => false,
-        };
-        let place = match (&flags.config, from_flag) {
-            (Some(path), false) => locate_key(path, e.key)
-                .map(|(line, col)| format!("{}:{line}:{col}: ", path.display()))
-                .unwrap_or_else(|| format!("{}: ", path.display())),
-            _ => String::new(),
-        };
-        CliError::input(anyhow!("{place}invalid setting {e}"))
-    })?;
+    inputs.extend_from_slice(outputs);
+    check_distinct(&inputs)?;
+    config
+        .validate()
+        .map_err(|e| CliError::input(anyhow!("{}invalid setting {e}", place(e.key))))?;
+    let map_from = if flags.map.is_some() {
+        Some(Source::Flag("--map".to_string()))
+    } else {
+        map.file
+            .as_ref()
+            .map(|_| Source::Config(places.prefix("map", "file")))
+    };
+    check_effect(flags, &config, &places, map_from)?;
+    // A map or scenario file named by the config's [map] says so.
+    let from_config = flags.map.is_none() && flags.config.is_some();
+    let places = &places;
+    let named = |key: &'static str| {
+        move |e: CliError| {
+            if from_config {
+                CliError {
+                    code: e.code,
+                    error: anyhow!("{}`{key}` in [map]: {e}", places.prefix("map", key)),
+                }
+            } else {
+                e
+            }
+        }
+    };
     let (scenario, source) = match &map.file {
         None => {
             if map.scen.is_some() {
-                return Err(CliError::input(anyhow!("a scenario file needs a map file")));
+                return Err(named("scen")(CliError::input(anyhow!(
+                    "a scenario file needs a map file (`file` in [map], or --map)"
+                ))));
             }
             let s = Scenario::generate(&config).map_err(|e| {
-                let hint = if matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })) {
-                    " (max_cells)"
-                } else {
-                    ""
+                let (key, hint) = match e {
+                    ScenarioError::Grid(GridError::TooLarge { .. }) => {
+                        ("width/height", " (max_cells)")
+                    }
+                    ScenarioError::TooManyRobots { .. } => ("robots", ""),
+                    _ => ("", ""),
                 };
-                CliError::input(anyhow!("{e}{hint}"))
+                let at = set_at(key);
+                let named = if at.is_empty() {
+                    String::new()
+                } else {
+                    let keys: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
+                    format!("{} in [simulation]: ", keys.join("/"))
+                };
+                CliError::input(anyhow!("{at}{named}{e}{hint}"))
             })?;
             let source = format!(
                 "generated {}×{} map, α {} %",
@@ -379,12 +617,12 @@ pub fn load(flags: &ScenarioFlags) -> CliResult<Setup> {
             (s, source)
         }
         Some(path) => {
-            let grid = read_map(path, config.max_cells)?;
+            let grid = read_map(path, config.max_cells).map_err(named("file"))?;
             // The run's config (echoed in metrics.json) gives the size of the map it ran on.
             config.width = grid.width();
             config.height = grid.height();
             let pairs = match &map.scen {
-                Some(scen) => Some(read_scen(scen, &grid, path)?),
+                Some(scen) => Some(read_scen(scen, &grid, path).map_err(named("scen"))?),
                 None => None,
             };
             let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
@@ -421,6 +659,95 @@ mod tests {
         assert!(parse_planner("dijkstra")
             .unwrap_err()
             .contains("bfs or astar"));
+    }
+
+    #[test]
+    fn run_help_shows_the_defaults_of_config() {
+        use clap::Args as _;
+        let d = Config::default();
+        let expected = [
+            ("size", format!("{}x{}", d.width, d.height)),
+            ("robots", d.robots.to_string()),
+            ("obstacles", d.obstacle_share.to_string()),
+            ("change_rate", d.change_rate.to_string()),
+            (
+                "change_mode",
+                serde_json::to_value(d.change_mode)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            ("policy", d.policy.to_string()),
+            ("range_rule", d.range_rule.to_string()),
+            ("steps", d.steps.to_string()),
+            ("seed", d.seed.to_string()),
+            (
+                "planner",
+                serde_json::to_value(d.planner)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            (
+                "replanning",
+                serde_json::to_value(d.replanning)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            ("dynamic_share", d.dynamic_share.to_string()),
+            ("visibility", d.visibility.to_string()),
+            ("communication", d.communication.to_string()),
+            (
+                "unseen_cells",
+                serde_json::to_value(d.unseen_cells)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+        ];
+        let command = ScenarioFlags::augment_args(clap::Command::new("run"));
+        for (id, value) in expected {
+            let arg = command
+                .get_arguments()
+                .find(|a| a.get_id() == id)
+                .unwrap_or_else(|| panic!("no flag {id}"));
+            let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+            let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+            assert!(
+                help.contains(&format!("[default: {value}")),
+                "--{id}: {help}"
+            );
+        }
+        assert!(d.replan_horizon.is_none() && d.assignment.is_none());
+    }
+
+    #[test]
+    fn the_config_keys_are_the_structs_fields() {
+        let keys = struct_keys::<Config>();
+        let json = serde_json::to_value(Config {
+            visibility: Radius::Cells(3.0),
+            communication: Radius::Cells(3.0),
+            unseen_cells: UnseenCells::Free,
+            record_views: true,
+            ..Config::default()
+        })
+        .unwrap();
+        let fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let mut sorted = keys.to_vec();
+        sorted.sort_unstable();
+        let mut expected = fields.clone();
+        expected.sort_unstable();
+        assert_eq!(sorted, expected);
     }
 
     #[test]

@@ -450,7 +450,9 @@ fn impossible_but_well_formed_scenario_runs_and_reports_who_did_not_arrive() {
     .assert()
     .code(0)
     .stdout(contains("arrived 1/2"))
-    .stdout(contains("not on target at the end: robots 0"));
+    .stdout(contains("not on target at the end: 1 robot: "))
+    .stdout(contains("1 with no path to their target at the last step"))
+    .stdout(contains("\n    robots 0\n"));
     let m = &json(&dir, "m.json")["metrics"];
     assert_eq!(m["not_arrived"], serde_json::json!([0]));
     assert_eq!(m["arrived"], 1);
@@ -892,6 +894,126 @@ fn radii_come_from_the_config_file_and_flags_override_them() {
 }
 
 #[test]
+fn the_per_step_csv_writes_the_estimate_at_six_significant_digits() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run", "--steps", "40", "--per-step", "p.csv", "-q"])
+        .assert()
+        .code(0);
+    let text = dir.read("p.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let column = header
+        .iter()
+        .position(|h| *h == "omega_hat")
+        .expect("omega_hat");
+    let mut fractions = 0;
+    for line in lines {
+        let cell = line.split(',').nth(column).expect("an omega_hat cell");
+        let digits = cell.chars().filter(char::is_ascii_digit).count();
+        assert!(digits <= 7, "ω̂ {cell} in {line}");
+        fractions += usize::from(cell.contains('.') && !cell.ends_with(".0"));
+    }
+    assert!(fractions > 0, "no fractional estimate to look at");
+}
+
+/// A flag overrides the config file: a config key it makes moot is not an error, while the
+/// same flag against the default (or a key against the same file) is (tests/bad_input.rs).
+#[test]
+fn a_flag_may_make_a_config_key_moot() {
+    let dir = TestDir::new();
+    dir.write(
+        "c.toml",
+        "[simulation]\nwidth = 64\nheight = 64\nobstacle_share = 10\nsteps = 5\n",
+    );
+    dir.rhoplan([
+        "run",
+        "--config",
+        "c.toml",
+        "--map",
+        map_data("random-32-32-10.map")
+            .to_str()
+            .expect("a UTF-8 path"),
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("random-32-32-10.map (32×32)"));
+}
+
+#[test]
+fn the_summary_explains_unresolved_collisions_and_missed_arrivals() {
+    let dir = TestDir::new();
+    // Too few steps for anyone to arrive: every robot is still on its way.
+    let out = dir
+        .rhoplan(["run", "--steps", "3"])
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("arrived 0/20 (0 %) within 3 steps"), "{text}");
+    assert!(
+        text.contains("not on target at the end: 20 robots: ")
+            && text.contains(" still on their way (their plans reach the target "),
+        "{text}"
+    );
+    // A crowd on a fast map leaves collisions unresolved: the summary says what that means.
+    let out = dir
+        .rhoplan([
+            "run",
+            "--steps",
+            "40",
+            "--robots",
+            "40",
+            "--change-rate",
+            "30",
+        ])
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let unresolved: u64 = text
+        .split("left unresolved ")
+        .nth(1)
+        .and_then(|r| r.split(';').next())
+        .and_then(|n| n.parse().ok())
+        .expect("the count of unresolved collisions");
+    assert!(unresolved > 0, "{text}");
+    assert!(
+        text.contains("(left unresolved: collisions in range that avoidance did not resolve"),
+        "{text}"
+    );
+    assert!(text.contains("executed collisions 0"), "{text}");
+}
+
+#[test]
+fn a_stage_1_run_says_what_ran() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run", "--no-resolution", "--steps", "10"])
+        .assert()
+        .code(0)
+        .stdout(contains("no resolution (stage 1"))
+        .stdout(contains("policy").not());
+}
+
+#[test]
+fn plans_are_recorded_for_the_view_alone() {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run",
+        "--steps",
+        "6",
+        "--record-plans",
+        "--view",
+        "v.html",
+        "-q",
+    ])
+    .assert()
+    .code(0);
+    assert!(dir.read("v.html").contains("\"plans\""));
+}
+
+#[test]
 fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
     let dir = TestDir::new();
     dir.rhoplan([
@@ -921,4 +1043,326 @@ fn a_bounded_search_without_a_time_window_is_refused_and_with_one_runs() {
     .code(0)
     .stdout(contains("executed collisions 0"));
     assert_valid(&dir, "t.json");
+}
+
+#[test]
+fn run_removes_the_temporary_files_a_killed_run_left_for_its_outputs() {
+    let dir = TestDir::new();
+    // A run killed while writing out/t.json left its temporary file (the process id
+    // 4294967295 runs nowhere); the others are not stale ones of this run's outputs.
+    let stale = "out/.rhoplan-tmp-t.json-4294967295-a1B2c3";
+    let me = std::process::id();
+    let kept = [
+        format!("out/.rhoplan-tmp-t.json-{me}-a1B2c3"), // its process (this test) runs
+        "out/.rhoplan-tmp-u.json-4294967295-a1B2c3".to_string(), // another file's
+        "out/.rhoplan-tmp-t.json-4294967295-a1B2c3.txt".to_string(),
+        "out/notes.txt".to_string(),
+    ];
+    for name in kept.iter().map(String::as_str).chain([stale]) {
+        dir.write(name, "partial");
+    }
+    dir.rhoplan(["run", "--steps", "3", "--trace", "out/t.json", "-q"])
+        .assert()
+        .code(0);
+    assert!(
+        !dir.path(stale).exists(),
+        "the stale temporary file is left"
+    );
+    for name in &kept {
+        assert!(dir.path(name).exists(), "{name} removed");
+    }
+    assert_valid(&dir, "out/t.json");
+    // What the run writes leaves no temporary file behind.
+    let names: Vec<String> = fs::read_dir(dir.path("out"))
+        .expect("out/")
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    assert_eq!(names.len(), kept.len() + 1, "{names:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Unwritable standard streams (issue 13): a closed pipe ends quietly, a failed write is exit 1
+// ---------------------------------------------------------------------------------------------
+
+/// The writing end of a pipe whose reading end is already closed: every write to it fails
+/// with `EPIPE`, from the first one on (no race with a reader that goes away later).
+fn closed_pipe() -> std::process::Stdio {
+    let mut reader = std::process::Command::new("true")
+        .stdin(std::process::Stdio::piped())
+        .spawn()
+        .expect("`true` runs");
+    let end = reader.stdin.take().expect("its stdin");
+    reader.wait().expect("`true` ends");
+    std::process::Stdio::from(end)
+}
+
+/// `/dev/full`: every write to it fails with `ENOSPC`.
+fn full_device() -> Option<std::process::Stdio> {
+    fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .ok()
+        .map(std::process::Stdio::from)
+}
+
+/// A folder with a short trace `t.json` and a shard of a tiny study in `s1/`.
+fn stream_fixtures() -> TestDir {
+    let dir = TestDir::new();
+    dir.rhoplan([
+        "run", "--steps", "8", "--robots", "4", "--trace", "t.json", "-q",
+    ])
+    .assert()
+    .code(0);
+    dir.rhoplan([
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--shard",
+        "1/1",
+        "--out",
+        "s1",
+        "-q",
+    ])
+    .assert()
+    .code(0);
+    dir
+}
+
+/// Every command that prints, as it prints on success.
+const PRINTING: [&[&str]; 11] = [
+    &["run", "--steps", "5", "--robots", "4"],
+    &["validate", "t.json"],
+    &[
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--out",
+        "p",
+    ],
+    &["merge", "s1", "--out", "m"],
+    &["render", "t.json", "--out", "f.png"],
+    &["render", "t.json", "--out", "f.gif", "--to", "3"],
+    &["view", "t.json", "--out", "v.html"],
+    &[
+        "export",
+        "t.json",
+        "--format",
+        "mapf-visualizer",
+        "--out",
+        "plan.txt",
+    ],
+    &[
+        "export",
+        "t.json",
+        "--format",
+        "movingai-map",
+        "--out",
+        "m.map",
+    ],
+    &["run", "--help"],
+    &["--version"],
+];
+
+/// Run `rhoplan ARGS` in `dir` with these streams; (exit code, stderr if captured).
+fn with_streams(
+    dir: &TestDir,
+    args: &[&str],
+    stdout: std::process::Stdio,
+    stderr: Option<std::process::Stdio>,
+) -> (Option<i32>, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_rhoplan"));
+    cmd.current_dir(dir.path("")).args(args).stdout(stdout);
+    let captured = stderr.is_none();
+    cmd.stderr(stderr.unwrap_or_else(std::process::Stdio::piped));
+    let out = cmd.output().expect("rhoplan runs");
+    let text = if captured {
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    } else {
+        String::new()
+    };
+    (out.status.code(), text)
+}
+
+#[test]
+fn a_closed_stdout_ends_every_command_quietly_with_exit_0() {
+    let dir = stream_fixtures();
+    for args in PRINTING {
+        let (code, stderr) = with_streams(&dir, args, closed_pipe(), None);
+        assert_eq!(code, Some(0), "rhoplan {}: {stderr}", args.join(" "));
+        assert!(
+            !stderr.contains("panicked"),
+            "rhoplan {}: {stderr}",
+            args.join(" ")
+        );
+        assert!(
+            !stderr.contains("error"),
+            "rhoplan {}: {stderr}",
+            args.join(" ")
+        );
+    }
+    // The work was done all the same: the study and the pictures are complete.
+    for file in [
+        "p/report.md",
+        "m/report.md",
+        "f.png",
+        "f.gif",
+        "v.html",
+        "plan.txt",
+        "m.map",
+    ] {
+        assert!(dir.path(file).is_file(), "{file} missing");
+    }
+}
+
+#[test]
+fn render_view_and_export_say_what_they_wrote_unless_quiet() {
+    let dir = stream_fixtures();
+    let cases: [(&[&str], &[&str]); 5] = [
+        (
+            &["render", "t.json", "--out", "f.png"],
+            &[
+                "rhoplan render: wrote f.png (the frame of step 8 of 0–8, ",
+                " px, ",
+            ],
+        ),
+        (
+            &[
+                "render", "t.json", "--out", "f.gif", "--from", "2", "--fps", "5",
+            ],
+            &["rhoplan render: wrote f.gif (7 frames, steps 2–8 at 5 fps, "],
+        ),
+        (
+            &["view", "t.json", "--out", "v.html"],
+            &["rhoplan view: wrote v.html (the replay of 8 steps of 4 robots on 50×50, "],
+        ),
+        (
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "mapf-visualizer",
+                "--out",
+                "p.txt",
+                "--map-out",
+                "p.map",
+            ],
+            &[
+                "rhoplan export: wrote p.txt (mapf-visualizer plan: 4 robots, steps 0–8) and \
+                 p.map (its static map, 50×50)",
+            ],
+        ),
+        (
+            &[
+                "export",
+                "t.json",
+                "--format",
+                "movingai-map",
+                "--step",
+                "3",
+                "--out",
+                "s.map",
+            ],
+            &["rhoplan export: wrote s.map (the map at step 3, 50×50, MovingAI .map)"],
+        ),
+    ];
+    for (args, expected) in cases {
+        let out = dir.rhoplan(args).assert().code(0).get_output().clone();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            stdout.lines().count(),
+            1,
+            "rhoplan {}: {stdout}",
+            args.join(" ")
+        );
+        for e in expected {
+            assert!(
+                stdout.contains(e),
+                "rhoplan {}: {e:?} not in {stdout}",
+                args.join(" ")
+            );
+        }
+        let quiet: Vec<&str> = args.iter().copied().chain(["-q"]).collect();
+        dir.rhoplan(&quiet).assert().code(0).stdout("");
+    }
+}
+
+#[test]
+fn closed_stdout_and_stderr_keep_the_exit_code() {
+    let dir = stream_fixtures();
+    // Progress lines (stderr) and the summary (stdout) both go nowhere.
+    let args = [
+        "paper",
+        "--sims",
+        "1",
+        "--rates",
+        "0",
+        "--steps",
+        "5",
+        "--robots",
+        "4",
+        "--policies",
+        "none",
+        "--out",
+        "q",
+    ];
+    let (code, _) = with_streams(&dir, &args, closed_pipe(), Some(closed_pipe()));
+    assert_eq!(code, Some(0));
+    assert!(dir.path("q/report.md").is_file());
+    // An input error keeps its exit code when its message cannot be shown.
+    for args in [
+        &["run", "--steps", "0"][..],
+        &["run", "--bogus"],
+        &["validate", "nope.json"],
+    ] {
+        let (code, _) = with_streams(&dir, args, closed_pipe(), Some(closed_pipe()));
+        assert_eq!(code, Some(2), "rhoplan {}", args.join(" "));
+    }
+}
+
+#[test]
+fn a_full_stdout_is_exit_1_with_one_line() {
+    let dir = stream_fixtures();
+    if full_device().is_none() {
+        eprintln!("skipped: no /dev/full here");
+        return;
+    }
+    for args in PRINTING {
+        let (code, stderr) = with_streams(&dir, args, full_device().expect("/dev/full"), None);
+        let what = format!("rhoplan {}: {stderr}", args.join(" "));
+        assert_eq!(code, Some(1), "{what}");
+        assert!(!stderr.contains("panicked"), "{what}");
+        let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(errors.len(), 1, "{what}");
+        assert!(
+            errors[0].starts_with("error: cannot write to standard output: "),
+            "{what}"
+        );
+        assert!(errors[0].contains("No space left on device"), "{what}");
+    }
+    // A failed stderr keeps the exit code of the error it could not show.
+    for args in [&["run", "--steps", "0"][..], &["run", "--bogus"]] {
+        let (code, _) = with_streams(&dir, args, closed_pipe(), full_device());
+        assert_eq!(code, Some(2), "rhoplan {}", args.join(" "));
+    }
 }

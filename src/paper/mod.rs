@@ -29,6 +29,7 @@ use rhoplan::experiments::{
 use rhoplan::range::RangeRule;
 
 use crate::error::{CliError, CliResult};
+use crate::files::{check_distinct, Named};
 use crate::settings::{parse_radius, parse_size, read_map, read_scen};
 use rhoplan::belief::Radius;
 
@@ -476,8 +477,66 @@ impl Options {
     }
 }
 
+/// Refuse, before any work, an input of `paper` (`--map`, `--scen`) that is one of the files
+/// the study would write or remove in `--out` (its sub-studies' folders included).
+fn check_files(args: &PaperArgs) -> CliResult {
+    let mut files: Vec<Named> = Vec::new();
+    files.extend(args.map.iter().map(|p| Named::input("--map", p)));
+    files.extend(args.scen.iter().map(|p| Named::input("--scen", p)));
+    if files.is_empty() {
+        return Ok(());
+    }
+    let mut outputs = store::study_files(&args.out);
+    if let Some(radii) = &args.radius_sweep {
+        for name in &store::TOP_RESULTS[..3] {
+            outputs.push(args.out.join(name));
+        }
+        for &r in &radii.0 {
+            outputs.extend(store::study_files(
+                &args.out.join(format!("radius-{}", sweep::label(r))),
+            ));
+        }
+    }
+    if args.ablation {
+        outputs.push(args.out.join(store::TOP_RESULTS[3]));
+        for v in &ablation::VARIANTS {
+            outputs.extend(store::study_files(&args.out.join("ablation").join(v.name)));
+        }
+    }
+    let by = format!("--out {}:", args.out.display());
+    files.extend(outputs.iter().map(|p| Named::output(by.as_str(), p)));
+    check_distinct(&files)
+}
+
+/// Refuse the flags of `paper` that have no effect given the others.
+fn check_effect(args: &PaperArgs) -> CliResult {
+    let global = args.visibility.is_none_or(|v| v.is_global());
+    if global && args.radius_sweep.is_none() {
+        if let Some(c) = args.communication {
+            return Err(CliError::input(anyhow!(
+                "--communication {c} has no effect with a global visibility (every robot knows \
+                 the whole map{}): leave it out",
+                if args.visibility.is_none() {
+                    "; the default; give --visibility R"
+                } else {
+                    ""
+                }
+            )));
+        }
+    }
+    if args.radius_sweep.is_some() && args.visibility.is_some_and(|v| v.is_global()) {
+        return Err(CliError::input(anyhow!(
+            "--radius-sweep with --visibility global sweeps only the communication radius, which \
+             has no effect with a global visibility: leave out --visibility global"
+        )));
+    }
+    Ok(())
+}
+
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
+    check_files(&args)?;
+    check_effect(&args)?;
     if let Some(radii) = &args.radius_sweep {
         return sweep::sweep(&args, radii);
     }
@@ -503,12 +562,12 @@ pub fn paper(args: PaperArgs) -> CliResult {
         let rows = ablation::run(&args.out, args.resume, &results, &variants, options)?;
         report::write(&args.out, &results, done.len(), Some(&rows))?;
         if !args.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: ablation of {} variants in {:.1} s → {} (report.md updated)",
                 variants.len(),
                 started.elapsed().as_secs_f64(),
                 args.out.join("ablation.csv").display()
-            );
+            )?;
         }
     }
     Ok(())
@@ -517,6 +576,14 @@ pub fn paper(args: PaperArgs) -> CliResult {
 /// `rhoplan merge`.
 pub fn merge(args: MergeArgs) -> CliResult {
     let started = Instant::now();
+    // The output folder is rewritten: it may not be one of the shards' folders.
+    let mut folders: Vec<Named> = args
+        .dirs
+        .iter()
+        .map(|d| Named::input("shard folder", d))
+        .collect();
+    folders.push(Named::output("--out", &args.out));
+    check_distinct(&folders)?;
     let (mut study, lines) = store::gather(&args.dirs)?;
     attach_map(&mut study)?;
     let options = Options {
@@ -590,16 +657,16 @@ fn execute(
     let writing = Instant::now();
     if let Some(s) = shard {
         if !options.quiet {
-            println!(
+            outln!(
                 "rhoplan paper: shard {s} done, {} runs ({new} of them now) in {:.1} s → {}",
                 done.len(),
                 started.elapsed().as_secs_f64(),
                 out.display()
-            );
-            println!(
+            )?;
+            outln!(
                 "  combine the shards with: rhoplan merge DIR... --out DIR (it also runs the \
                  adaptive-derived and adaptive-empirical policies, which need the other runs)"
-            );
+            )?;
         }
         return Ok(done);
     }
@@ -620,14 +687,14 @@ fn execute(
             .iter()
             .filter(|l| l.key.stage == Stage::Research)
             .count();
-        println!(
+        outln!(
             "rhoplan {}: {s1} stage-1 and {} stage-2 runs ({new} of them now) in {:.1} s → {}",
             options.command,
             done.len() - s1,
             started.elapsed().as_secs_f64(),
             out.display()
-        );
-        println!(
+        )?;
+        outln!(
             "  time: simulation {:.2} s, aggregation {:.3} s, tables {:.3} s, figures {:.2} s, \
              report {:.3} s",
             simulation_time.as_secs_f64(),
@@ -635,8 +702,8 @@ fn execute(
             tables_time.as_secs_f64(),
             plots_time.as_secs_f64(),
             report_time.as_secs_f64()
-        );
-        println!("  executed collisions in stage 2: {executed} (must be 0); see report.md");
+        )?;
+        outln!("  executed collisions in stage 2: {executed} (must be 0); see report.md")?;
     }
     if executed > 0 {
         return Err(CliError::failure(anyhow!(
