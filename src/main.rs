@@ -9,7 +9,6 @@
 #[macro_use]
 mod output;
 
-mod config_text;
 mod display;
 mod error;
 mod files;

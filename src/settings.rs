@@ -12,9 +12,7 @@ use rhoplan::belief::{Radius, UnseenCells};
 use rhoplan::config::Config;
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
-use rhoplan::map::formats::{
-    check_scen, parse_movingai_map, parse_scen, parse_text_grid, FormatError, FormatErrorKind,
-};
+use rhoplan::map::formats::{check_scen, parse_scen, FormatError, MapFormat};
 use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::{RangePolicy, RangeRule};
@@ -24,9 +22,9 @@ use serde::Deserialize;
 
 use rhoplan::config::parse_name as parse_enum;
 
-use crate::config_text::{self, Places};
 use crate::error::{CliError, CliResult};
 use crate::files::{check_distinct, read_text, Named};
+use rhoplan_config_text::{self as config_text, Places};
 
 /// The flags that describe one scenario (shared by `run`; each overrides the config file).
 #[derive(Debug, Clone, Default, Args)]
@@ -275,21 +273,10 @@ fn read_config(path: &Path) -> CliResult<(Config, MapSection, Places)> {
 /// Read a map file: MovingAI `.map` by extension, a plain text grid otherwise.
 pub fn read_map(path: &Path, limit: u64) -> CliResult<Grid> {
     let text = read_text(path)?;
-    let movingai = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("map"));
-    let parsed = if movingai {
-        parse_movingai_map(&text, limit)
-    } else {
-        parse_text_grid(&text, limit)
-    };
-    parsed.map_err(|e| {
+    let format = MapFormat::of_file_name(&path.to_string_lossy());
+    format.parse(&text, limit).map_err(|e| {
         // The setting that raises the limit, so that the message names it.
-        let hint = if matches!(e.kind, FormatErrorKind::Grid(GridError::TooLarge { .. })) {
-            " (max_cells)"
-        } else {
-            ""
-        };
+        let hint = if e.is_too_large() { " (max_cells)" } else { "" };
         CliError::input(anyhow!("{}{hint}", located(path, &e)))
     })
 }

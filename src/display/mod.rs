@@ -207,12 +207,7 @@ pub fn render(args: RenderArgs) -> CliResult {
             )));
         }
     }
-    check_distinct(&[
-        Named::input("trace", &args.trace),
-        Named::output("--out", &args.out),
-    ])?;
-    check_output(&args.out)?;
-    let trace = load(&args.trace)?;
+    let trace = load_for(&args.trace, &args.out)?;
     let last = trace.steps.len();
     let scale = args
         .scale
@@ -297,6 +292,18 @@ const LONG_RUN: usize = 20_000;
 /// The trail length of a large run, in moves.
 const SHORT_TRAIL: usize = 20;
 
+/// The trace at `trace`, once the output `out` is known not to be it and to be writable.
+fn load_for(trace: &Path, out: &Path) -> CliResult<Trace> {
+    check_distinct(&[Named::input("trace", trace), Named::output("--out", out)])?;
+    check_output(out)?;
+    load(trace)
+}
+
+/// A plotters backend's error, as a failure of the command.
+fn drawing_failed(e: impl std::fmt::Display) -> CliError {
+    CliError::failure(anyhow!("drawing failed: {e}"))
+}
+
 /// Draw a frame into an RGB buffer.
 fn raster(
     layout: &Layout,
@@ -308,9 +315,7 @@ fn raster(
     {
         let mut backend = BitMapBackend::with_buffer(&mut rgb, (layout.width, layout.height));
         frame::paint(&mut backend, layout, scene, replay, options).map_err(CliError::failure)?;
-        backend
-            .present()
-            .map_err(|e| CliError::failure(anyhow!("drawing failed: {e}")))?;
+        backend.present().map_err(drawing_failed)?;
     }
     Ok(rgb)
 }
@@ -326,21 +331,14 @@ fn vector(
     {
         let mut backend = SVGBackend::with_string(&mut svg, (layout.width, layout.height));
         frame::paint(&mut backend, layout, scene, replay, options).map_err(CliError::failure)?;
-        backend
-            .present()
-            .map_err(|e| CliError::failure(anyhow!("drawing failed: {e}")))?;
+        backend.present().map_err(drawing_failed)?;
     }
     Ok(svg)
 }
 
 /// Run `rhoplan view`: write the self-contained HTML replay of a trace.
 pub fn view(args: ViewArgs) -> CliResult {
-    check_distinct(&[
-        Named::input("trace", &args.trace),
-        Named::output("--out", &args.out),
-    ])?;
-    check_output(&args.out)?;
-    let trace = load(&args.trace)?;
+    let trace = load_for(&args.trace, &args.out)?;
     write_atomic(&args.out, |w| viewer::write_html(w, &trace))?;
     if !args.quiet {
         outln!(

@@ -2,7 +2,7 @@
 //! `static`, `repair_cost`; BENCHMARKS.md gives the command of each and its figures) and what
 //! they share: peak memory from `/proc/self/status`, atomic output files, charts saved as SVG
 //! and PNG, the flag names of the library's settings, and the warehouse run ([`warehouse`]),
-//! which `tests/large.rs` runs too.
+//! which `tests/commands/large.rs` runs too.
 
 pub mod warehouse;
 

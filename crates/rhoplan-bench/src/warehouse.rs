@@ -1,4 +1,4 @@
-//! The run behind `rhoplan-bench --bin warehouse10k` and `tests/large.rs`: a MovingAI map and scenario,
+//! The run behind `rhoplan-bench --bin warehouse10k` and `tests/commands/large.rs`: a MovingAI map and scenario,
 //! the first n agents, a share of the map's obstacles dynamic, a number of steps; per step its
 //! time and the arrivals; at the end the executed motion checked by the independent trace
 //! validator, the peak memory, a CSV and a plot.

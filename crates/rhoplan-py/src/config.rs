@@ -9,10 +9,10 @@ use pyo3::types::{PyDict, PyString};
 use rhoplan::config::{Config as Settings, ConfigError};
 use serde::Deserialize;
 
-use crate::config_text;
 use crate::convert::to_python;
 use crate::files::read_text;
 use crate::value_error;
+use rhoplan_config_text as config_text;
 
 /// The settings of one simulation: the keys and defaults of the TOML config's
 /// ``[simulation]`` table.

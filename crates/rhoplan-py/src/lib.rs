@@ -9,9 +9,6 @@
 
 mod arrays;
 mod config;
-// The command's reader of config files, for the same messages (src/config_text.rs).
-#[path = "../../../src/config_text.rs"]
-mod config_text;
 mod convert;
 mod files;
 mod simulation;

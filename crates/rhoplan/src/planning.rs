@@ -258,25 +258,57 @@ impl TrajectoryPlanner {
     }
 }
 
-/// Breadth-first distances from `from` to every cell, written into `dist` (`u32::MAX` where
-/// unreachable); `queue` is scratch space. Both buffers are reused, so a call allocates
-/// nothing once they have grown to the map's size.
-pub(crate) fn distances_into(grid: &Grid, from: Cell, dist: &mut Vec<u32>, queue: &mut Vec<Cell>) {
+/// A breadth-first distance: `u32` for the planners, `u16` for the motion layer's per-robot
+/// fields (half the memory; distances saturate one below [`Distance::UNREACHABLE`]).
+pub(crate) trait Distance: Copy + Eq {
+    /// The distance of an unreachable cell.
+    const UNREACHABLE: Self;
+    /// The distance of the start.
+    const ZERO: Self;
+    /// One step further.
+    fn plus_one(self) -> Self;
+}
+
+impl Distance for u32 {
+    const UNREACHABLE: Self = u32::MAX;
+    const ZERO: Self = 0;
+    fn plus_one(self) -> Self {
+        self + 1
+    }
+}
+
+impl Distance for u16 {
+    const UNREACHABLE: Self = u16::MAX;
+    const ZERO: Self = 0;
+    fn plus_one(self) -> Self {
+        self.saturating_add(1).min(u16::MAX - 1)
+    }
+}
+
+/// Breadth-first distances from `from` to every cell, written into `dist`
+/// ([`Distance::UNREACHABLE`] where unreachable); `queue` is scratch space. Both buffers are
+/// reused, so a call allocates nothing once they have grown to the map's size.
+pub(crate) fn distances_into<D: Distance>(
+    grid: &Grid,
+    from: Cell,
+    dist: &mut Vec<D>,
+    queue: &mut Vec<Cell>,
+) {
     dist.clear();
-    dist.resize(grid.len(), u32::MAX);
+    dist.resize(grid.len(), D::UNREACHABLE);
     if grid.is_blocked(from) {
         return;
     }
     queue.clear();
-    dist[from as usize] = 0;
+    dist[from as usize] = D::ZERO;
     queue.push(from);
     let mut head = 0;
     while head < queue.len() {
         let c = queue[head];
         head += 1;
-        let d = dist[c as usize] + 1;
+        let d = dist[c as usize].plus_one();
         for n in grid.passable_neighbours(c) {
-            if dist[n as usize] == u32::MAX {
+            if dist[n as usize] == D::UNREACHABLE {
                 dist[n as usize] = d;
                 queue.push(n);
             }

@@ -6,7 +6,7 @@
 //! (or other violation) is printed and the exit code is 1.
 //!
 //! `cargo run --release -p rhoplan-bench --bin warehouse10k -- [--agents N] [--steps N] [--out DIR] …`
-//! (`--help` lists the flags). The test `tests/large.rs` runs it (ignored by default).
+//! (`--help` lists the flags). The test `tests/commands/large.rs` runs it (ignored by default).
 
 use rhoplan_bench::warehouse as harness;
 

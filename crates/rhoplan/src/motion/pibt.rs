@@ -31,8 +31,6 @@ use crate::map::{Cell, Grid};
 const NONE: u32 = u32::MAX;
 /// A robot's next cell before it has chosen.
 pub(crate) const UNDECIDED: Cell = Cell::MAX;
-/// The distance of a cell from which the target cannot be reached.
-const UNREACHABLE: u16 = u16::MAX;
 
 /// Per robot: a breadth-first distance field from its target, kept while the map is unchanged.
 #[derive(Debug, Clone, Default)]
@@ -89,28 +87,10 @@ impl DistanceFields {
     }
 }
 
-/// Breadth-first distances to `target` over the passable cells of `grid`, written into `dist`.
+/// Breadth-first distances to `target` over the passable cells of `grid`, written into `dist`
+/// (the grid is undirected: the distances from the target).
 fn distances_to(grid: &Grid, target: Cell, dist: &mut Vec<u16>, queue: &mut Vec<Cell>) {
-    dist.clear();
-    dist.resize(grid.len(), UNREACHABLE);
-    queue.clear();
-    if grid.is_blocked(target) {
-        return;
-    }
-    dist[target as usize] = 0;
-    queue.push(target);
-    let mut head = 0;
-    while head < queue.len() {
-        let c = queue[head];
-        head += 1;
-        let d = dist[c as usize].saturating_add(1).min(UNREACHABLE - 1);
-        for nb in grid.passable_neighbours(c) {
-            if dist[nb as usize] == UNREACHABLE {
-                dist[nb as usize] = d;
-                queue.push(nb);
-            }
-        }
-    }
+    crate::planning::distances_into(grid, target, dist, queue);
 }
 
 /// One robot's choice in progress: its candidates are `cands[start..start + len]`, the next to
@@ -532,6 +512,6 @@ mod tests {
         let (mut dist, mut q) = (Vec::new(), Vec::new());
         distances_to(&g, g.cell(0, 1), &mut dist, &mut q);
         assert_eq!(dist[g.cell(2, 1) as usize], 4);
-        assert_eq!(dist[g.cell(1, 1) as usize], UNREACHABLE);
+        assert_eq!(dist[g.cell(1, 1) as usize], u16::MAX);
     }
 }

@@ -120,3 +120,21 @@ impl Replanners {
         parts.into_iter().flatten().collect()
     }
 }
+
+impl super::Simulation {
+    /// The replanning searches of `jobs` in `mode`, each on its robot's map (its belief with a
+    /// limited visibility, else the map), against the current index.
+    pub(super) fn plan_jobs(&mut self, jobs: &[ReplanJob], mode: Mode) -> Vec<Replanned> {
+        let knowledge = self.knowledge.as_ref();
+        let grid = &self.grid;
+        let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
+        self.replanners.replan(
+            maps,
+            Some(self.search.index()),
+            &self.targets,
+            jobs,
+            self.now,
+            mode,
+        )
+    }
+}

@@ -125,14 +125,8 @@ impl Simulation {
             how: self.config.replanning,
             horizon: self.config.replan_horizon,
         };
-        let results = self.replanners.replan(
-            maps,
-            Some(self.search.index()),
-            &self.targets,
-            &jobs,
-            now,
-            mode,
-        );
+        let results = self.plan_jobs(&jobs, mode);
+        let robots = &mut self.robots;
         for (job, result) in jobs.iter().zip(results) {
             let k = job.robot as usize;
             let path = match result {
@@ -304,17 +298,7 @@ impl Simulation {
         }
         if !jobs.is_empty() {
             let planning = Instant::now();
-            let knowledge = self.knowledge.as_ref();
-            let grid = &self.grid;
-            let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
-            let results = self.replanners.replan(
-                maps,
-                Some(self.search.index()),
-                &self.targets,
-                &jobs,
-                now,
-                Mode::FULL,
-            );
+            let results = self.plan_jobs(&jobs, Mode::FULL);
             let robots = &mut self.robots;
             for (job, result) in jobs.iter().zip(results) {
                 let k = job.robot as usize;

@@ -2,11 +2,9 @@
 //! files and flags, MovingAI maps, `validate` on good, tampered and malformed traces, the
 //! example configs, and every kind of bad input (exit 2, one clear message, nothing written).
 
-mod common;
-
 use std::fs;
 
-use common::{map_data, repo_file, TestDir};
+use crate::common::{map_data, repo_file, TestDir};
 use predicates::prelude::*;
 use predicates::str::{contains, is_match};
 use serde_json::Value;
@@ -917,7 +915,7 @@ fn the_per_step_csv_writes_the_estimate_at_six_significant_digits() {
 }
 
 /// A flag overrides the config file: a config key it makes moot is not an error, while the
-/// same flag against the default (or a key against the same file) is (tests/bad_input.rs).
+/// same flag against the default (or a key against the same file) is (tests/commands/bad_input.rs).
 #[test]
 fn a_flag_may_make_a_config_key_moot() {
     let dir = TestDir::new();

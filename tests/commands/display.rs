@@ -639,10 +639,10 @@ fn chromium(exe: &Path, profile: &Path, mode: &str, url: &str) -> String {
 /// The viewer in a real browser: it plays, it draws, and it reports no error. It needs
 /// Chromium, so it is ignored by default and the test summary says so (`ignored, needs
 /// Chromium …`) rather than reporting `ok` for a test that did not run. Run it with
-/// `cargo test --test display -- --ignored` (Chromium on `$PATH` or `RHOPLAN_CHROMIUM`);
+/// `cargo test --test commands display:: -- --ignored` (Chromium on `$PATH` or `RHOPLAN_CHROMIUM`);
 /// under `CI=true`, [`the_browser_test_runs_under_ci`] runs it in the normal test run.
 #[test]
-#[ignore = "needs Chromium: cargo test --test display -- --ignored (CI=true runs it always)"]
+#[ignore = "needs Chromium: cargo test --test commands display:: -- --ignored (CI=true runs it always)"]
 fn html_viewer_plays_in_headless_chromium() {
     viewer_in_chromium();
 }

@@ -11,12 +11,10 @@
 //! well-formed but impossible scenarios (exit 0, and the metrics say who did not arrive), CRLF
 //! files (accepted), and a read-only output folder (skipped with a message when run as root).
 
-mod common;
-
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use common::{map_data, repo_file, TestDir};
+use crate::common::{map_data, repo_file, TestDir};
 use serde_json::Value;
 
 /// One row of the catalogue.

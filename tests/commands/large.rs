@@ -1,6 +1,6 @@
 //! The 10,000-agent warehouse run (`rhoplan-bench`'s `warehouse10k`): the same harness, in the test
 //! process. The full run (10,000 agents, 500 steps) is ignored by default — `cargo test
-//! --release --test large -- --ignored` runs it (about 25 minutes); a small run of the same
+//! --release --test commands large:: -- --ignored` runs it (about 25 minutes); a small run of the same
 //! harness is part of the default tests.
 
 use rhoplan_bench::warehouse as harness;
@@ -62,7 +62,7 @@ fn the_warehouse_harness_refuses_more_agents_than_rows() {
 }
 
 #[test]
-#[ignore = "the full 10,000-agent run, about 25 minutes: cargo test --release --test large -- --ignored"]
+#[ignore = "the full 10,000-agent run, about 25 minutes: cargo test --release --test commands large:: -- --ignored"]
 fn ten_thousand_agents_for_500_steps_without_a_collision() {
     // The scale settings (BENCHMARKS.md): a time window, a 16-step replanning horizon and the
     // collision search bounded by the window.

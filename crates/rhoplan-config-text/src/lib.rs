@@ -1,9 +1,9 @@
 //! The text of a config file: its tables and keys checked against the settings, with the
 //! place of every key, and toml's errors told with the file, the key, its line and column.
 //!
-//! Shared through `#[path]` by the command (`src/settings.rs`) and the Python package's
-//! `Config.from_toml` (`crates/rhoplan-py/src/config.rs`), so that both give one message for
-//! one file. It depends on `toml`, `toml_edit` (toml's own parser, for the spans of keys) and
+//! A crate of its own so that the command (`src/settings.rs`) and the Python package's
+//! `Config.from_toml` (`crates/rhoplan-py/src/config.rs`) give one message for one file. It
+//! reads no file: callers pass the text and the path to name. It depends on `toml`, `toml_edit` (toml's own parser, for the spans of keys) and
 //! `strsim` (for "did you mean").
 
 use std::collections::HashMap;
