@@ -721,6 +721,8 @@ mod tests {
             communication: Radius::Cells(3.0),
             unseen_cells: UnseenCells::Free,
             record_views: true,
+            // Written only when not the default (the paper's outputs stay as they were).
+            motion: rhoplan::motion::Motion::Pibt,
             ..Config::default()
         })
         .unwrap();
