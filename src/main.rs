@@ -22,11 +22,6 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-/// mimalloc as the global allocator: a simulation step allocates and frees many small
-/// vectors, and the study spends measurably less time in the allocator (BENCHMARKS.md).
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 /// Collision-free path planning of a robot group on a grid map whose obstacles keep moving,
 /// with the adaptive collision-avoidance range ρ.
 #[derive(Debug, Parser)]
