@@ -214,8 +214,12 @@ fn print_summary(
     let t = &o.timings;
     // What ran: with resolution off there is no policy, whatever the config says.
     let avoidance = if config.resolution {
+        let motion = match config.motion {
+            rhoplan::motion::Motion::Hold => "",
+            rhoplan::motion::Motion::Pibt => ", motion pibt",
+        };
         format!(
-            "policy {} (range rule {})",
+            "policy {} (range rule {}){motion}",
             config.policy, config.range_rule
         )
     } else {
@@ -242,10 +246,19 @@ fn print_summary(
         m.safety_waits
     )?;
     if m.collisions_unresolved > 0 {
+        let then = match config.motion {
+            rhoplan::motion::Motion::Hold => {
+                "the motion-control safety check then holds a robot back rather than let the \
+                 collision happen"
+            }
+            rhoplan::motion::Motion::Pibt => {
+                "the PIBT motion layer then moves one of the robots elsewhere or keeps it \
+                 waiting rather than let the collision happen"
+            }
+        };
         outln!(
             "  (left unresolved: collisions in range that avoidance did not resolve at their \
-             step, no detour or replan found or the step's {} calls spent; the motion-control \
-             safety check then holds a robot back rather than let the collision happen)",
+             step, no detour or replan found or the step's {} calls spent; {then})",
             u64::from(config.max_calls_per_robot) * u64::from(m.robots)
         )?;
     }

@@ -34,6 +34,12 @@ pub struct ScenarioFlags {
     /// below override it; a flag not given takes the file's value, else the default shown.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// A named set of settings, applied over the config file, under the flags below: paper
+    /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --planner
+    /// astar, --policy window:adaptive, --replan-horizon 16, --bounded-search, --motion pibt)
+    /// [default: paper].
+    #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
+    pub profile: Option<rhoplan::config::Profile>,
     /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
@@ -168,6 +174,11 @@ fn parse_planner(s: &str) -> Result<PlannerKind, String> {
 
 fn parse_replanning(s: &str) -> Result<Replanning, String> {
     parse_enum(s, "replanning", "full or repair")
+}
+
+/// Parse a profile: `paper` or `scale`.
+pub fn parse_profile(s: &str) -> Result<rhoplan::config::Profile, String> {
+    parse_enum(s, "profile", "paper or scale")
 }
 
 /// Parse a motion layer: `hold` or `pibt`.
@@ -492,6 +503,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             String::new()
         }
     };
+    if let Some(profile) = flags.profile {
+        config = profile.apply(config);
+    }
     if let Some((w, h)) = flags.size {
         config.width = w;
         config.height = h;

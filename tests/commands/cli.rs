@@ -1364,3 +1364,61 @@ fn a_full_stdout_is_exit_1_with_one_line() {
         assert_eq!(code, Some(2), "rhoplan {}", args.join(" "));
     }
 }
+
+#[test]
+fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
+    let dir = TestDir::new();
+    let config_of = |args: &[&str]| {
+        dir.rhoplan(
+            [
+                "run",
+                "--robots",
+                "30",
+                "--steps",
+                "40",
+                "--metrics",
+                "m.json",
+            ]
+            .iter()
+            .chain(args),
+        )
+        .assert()
+        .code(0);
+        // The totals hold the settings the run used.
+        json(&dir, "m.json")["config"].clone()
+    };
+    let paper = config_of(&[]);
+    assert_eq!(paper["planner"], "bfs");
+    assert_eq!(paper["policy"], "adaptive");
+    assert!(
+        paper.get("motion").is_none(),
+        "hold is not written: {paper}"
+    );
+    let scale = config_of(&["--profile", "scale"]);
+    assert_eq!(scale["planner"], "astar");
+    assert_eq!(scale["policy"], "window:adaptive");
+    assert_eq!(scale["replan_horizon"], 16);
+    assert_eq!(scale["bounded_search"], true);
+    assert_eq!(scale["motion"], "pibt");
+    let overridden = config_of(&["--profile", "scale", "--planner", "bfs"]);
+    assert_eq!(overridden["planner"], "bfs");
+    assert_eq!(overridden["motion"], "pibt");
+    dir.rhoplan([
+        "run",
+        "--robots",
+        "30",
+        "--steps",
+        "40",
+        "--profile",
+        "scale",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains(
+        "policy window:adaptive (range rule both), motion pibt",
+    ));
+    dir.rhoplan(["run", "--profile", "huge"])
+        .assert()
+        .code(2)
+        .stderr(contains("unknown profile 'huge' (expected paper or scale)"));
+}

@@ -311,6 +311,52 @@ impl Config {
     }
 }
 
+/// A named set of settings, applied over a config before its own flags (`--profile`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    /// The defaults: the paper's Table I rules (breadth-first search, the adaptive range,
+    /// whole-path replanning and collision search, the safety check holding robots).
+    #[default]
+    Paper,
+    /// What a big map and a dense crowd want: A* ([`PlannerKind::AStar`]), the adaptive time
+    /// window (`window:adaptive`), replanning only for obstacles on the next
+    /// [`Profile::SCALE_HORIZON`] steps of a path, the collision search bounded by the window,
+    /// and the PIBT motion layer ([`Motion::Pibt`]), so that crowds do not jam.
+    Scale,
+}
+
+impl Profile {
+    /// The replanning horizon of [`Profile::Scale`], in steps.
+    pub const SCALE_HORIZON: u32 = 16;
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Scale => "scale",
+        }
+    }
+
+    /// `config` with this profile's settings (every other setting kept).
+    #[must_use]
+    pub fn apply(self, config: Config) -> Config {
+        match self {
+            Self::Paper => config,
+            Self::Scale => Config {
+                planner: PlannerKind::AStar,
+                policy: RangePolicy::Window(crate::range::WindowSize::Adaptive(
+                    crate::range::OmegaSource::Estimated,
+                )),
+                replan_horizon: Some(Self::SCALE_HORIZON),
+                bounded_search: true,
+                motion: Motion::Pibt,
+                ..config
+            },
+        }
+    }
+}
+
 /// The setting `T` spelled `s` as a config file spells it (its serde name: `astar` for
 /// [`PlannerKind::AStar`], `in-order` for [`Assignment::InOrder`], …), or a message naming
 /// `what` was asked for and its `options`; the command line and the measurement programs read
@@ -327,6 +373,24 @@ pub fn parse_name<T: for<'de> Deserialize<'de>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_scale_profile_sets_its_five_settings_and_keeps_the_rest() {
+        let base = Config {
+            robots: 300,
+            seed: 9,
+            ..Config::default()
+        };
+        assert_eq!(Profile::Paper.apply(base.clone()), base);
+        let scale = Profile::Scale.apply(base.clone());
+        assert_eq!(scale.planner, PlannerKind::AStar);
+        assert_eq!(scale.policy.to_string(), "window:adaptive");
+        assert_eq!(scale.replan_horizon, Some(16));
+        assert!(scale.bounded_search);
+        assert_eq!(scale.motion, Motion::Pibt);
+        assert_eq!((scale.robots, scale.seed), (300, 9));
+        scale.validate().unwrap();
+    }
 
     #[test]
     fn names_parse_as_config_files_spell_them() {
