@@ -15,6 +15,7 @@ use rhoplan::map::formats::{
     check_scen, parse_movingai_map, parse_scen, parse_text_grid, write_movingai_map, FormatError,
 };
 use rhoplan::map::{Grid, Position};
+use rhoplan::motion::Motion;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
@@ -205,7 +206,7 @@ const POLICIES: [&str; 10] = [
 fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
     let area_radius = bytes.within(1, 3);
     let policy: RangePolicy = bytes.pick(&POLICIES).parse().expect("a listed policy");
-    Config {
+    let config = Config {
         width: bytes.within(4, 16),
         height: bytes.within(4, 16),
         robots: bytes.within(1, 8) as usize,
@@ -231,7 +232,16 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
         record_plans: bytes.byte() % 2 == 0,
         max_calls_per_robot: bytes.pick(&[8, 1, 2]),
         ..Config::default()
-    }
+    };
+    // The motion layer from the seed's lowest bit, so that the bytes of the corpus and of the
+    // regression inputs still make the settings they were found with: PIBT on an odd seed
+    // (it needs resolution on).
+    let motion = if config.resolution && config.seed & 1 == 1 {
+        Motion::Pibt
+    } else {
+        Motion::Hold
+    };
+    Config { motion, ..config }
 }
 
 /// Target `simulation`: a tiny config from the bytes (see `tiny_config`) on a generated map,

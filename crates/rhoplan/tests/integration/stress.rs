@@ -1,6 +1,6 @@
 //! The simulator's invariants at scale (issue 5): dense crowds (robots on at least 30 % of the
 //! free cells), ω up to 100 %, long runs of 300 steps and more, every range policy and change
-//! mode. Every executed trace must pass `validation::validate`, no collision may be executed,
+//! mode, under both motion layers (the safety check and PIBT). Every executed trace must pass `validation::validate`, no collision may be executed,
 //! every step's avoidance calls stay within the budget `max_calls_per_robot × n`, and the
 //! metrics must add up (per-step sums = totals, and the trace agrees with both).
 //!
@@ -15,6 +15,7 @@ use rhoplan::avoidance::YieldRule;
 use rhoplan::config::Config;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::{generate, DEFAULT_MAX_CELLS};
+use rhoplan::motion::Motion;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::{rng, Scenario, Stream};
@@ -89,11 +90,17 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
                 ..Config::default()
             };
             let config = crowded(base, 0.35).expect("room for a 35 % crowd");
-            check(&config);
-            runs += 1;
+            // Both motion layers: the paper's safety check, and PIBT.
+            for motion in [Motion::Hold, Motion::Pibt] {
+                check(&Config {
+                    motion,
+                    ..config.clone()
+                });
+                runs += 1;
+            }
         }
     }
-    assert_eq!(runs, POLICIES.len() * MODES.len());
+    assert_eq!(runs, 2 * POLICIES.len() * MODES.len());
 }
 
 #[test]
@@ -180,6 +187,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
         prop::sample::select(vec![YieldRule::Cheaper, YieldRule::Priority]),
         60u32..=120,
         any::<u64>(),
+        prop::sample::select(vec![Motion::Hold, Motion::Pibt]),
     )
         .prop_filter_map(
             "no room for a 30 % crowd",
@@ -192,6 +200,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
                 yr,
                 steps,
                 seed,
+                motion,
             )| {
                 let policy: RangePolicy = policy.parse().expect("a listed policy");
                 let base = Config {
@@ -205,6 +214,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
                     yield_rule: yr,
                     steps,
                     seed,
+                    motion,
                     ..Config::default()
                 };
                 crowded(base, crowd)
