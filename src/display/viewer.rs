@@ -129,6 +129,7 @@ mod tests {
             resolution: true,
             visibility: None,
             communication: None,
+            motion: None,
         });
         let mut out = Vec::new();
         write_html(&mut out, &trace).unwrap();

@@ -1417,6 +1417,27 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     .stdout(contains(
         "policy window:adaptive (range rule both), motion pibt",
     ));
+    // The trace names the layer when it is not the paper's.
+    for (profile, motion) in [("scale", Some("pibt")), ("paper", None)] {
+        dir.rhoplan([
+            "run",
+            "--robots",
+            "30",
+            "--steps",
+            "5",
+            "--profile",
+            profile,
+            "--trace",
+            "t.json",
+        ])
+        .assert()
+        .code(0);
+        assert_eq!(
+            json(&dir, "t.json")["info"]["motion"].as_str(),
+            motion,
+            "{profile}"
+        );
+    }
     dir.rhoplan(["run", "--profile", "huge"])
         .assert()
         .code(2)

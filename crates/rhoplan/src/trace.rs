@@ -70,6 +70,9 @@ pub struct TraceInfo {
     /// The communication radius R_c in cells, when limited.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub communication: Option<f64>,
+    /// The motion layer, when not the paper's safety check (`"pibt"`; absent: `hold`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<String>,
 }
 
 /// One step t: obstacle changes, then moves.

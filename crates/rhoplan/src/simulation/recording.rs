@@ -33,6 +33,8 @@ impl Simulation {
                 .limited_knowledge()
                 .then(|| self.config.communication.cells())
                 .flatten(),
+            motion: (self.config.motion != crate::motion::Motion::Hold)
+                .then(|| self.config.motion.name().to_string()),
         });
         self.trace = Some(trace);
         self
