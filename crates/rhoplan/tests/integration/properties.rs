@@ -14,6 +14,7 @@ use rhoplan::config::Config;
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
+use rhoplan::motion::Motion;
 use rhoplan::path::Path;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::{RangePolicy, RangeRule};
@@ -90,6 +91,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
         (
             prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
             prop::option::of(1u32..=12),
+            prop::sample::select(vec![Motion::Hold, Motion::Pibt]),
         ),
     )
         .prop_map(
@@ -103,7 +105,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
-                (replanning, replan_horizon),
+                (replanning, replan_horizon, motion),
             )| Config {
                 width,
                 height,
@@ -119,9 +121,24 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 seed,
                 replanning,
                 replan_horizon,
+                motion,
                 ..Config::default()
             },
         )
+}
+
+/// `config` as the paper's stage 1 (resolution off) when `stage_one`: with the safety check's
+/// motion layer, as PIBT needs resolution on.
+fn staged(config: Config, stage_one: bool) -> Config {
+    if stage_one {
+        Config {
+            resolution: false,
+            motion: Motion::Hold,
+            ..config
+        }
+    } else {
+        config
+    }
 }
 
 fn any_config() -> impl Strategy<Value = Config> {
@@ -406,7 +423,7 @@ proptest! {
     /// 4. Determinism: the same config twice gives the same trace bytes and metrics.
     #[test]
     fn same_config_same_trace_bytes(config in any_config(), stage_one in any::<bool>()) {
-        let config = Config { resolution: !stage_one, record_plans: true, ..config };
+        let config = Config { record_plans: true, ..staged(config, stage_one) };
         let Some(first) = simulation(&config)? else { return Ok(()) };
         let second = simulation(&config)?.expect("the same scenario twice");
         let (a, b) = (first.with_trace().run(), second.with_trace().run());
@@ -422,7 +439,7 @@ proptest! {
     /// collisions were executed, and only for collisions.
     #[test]
     fn stage_one_is_flagged_exactly_for_executed_collisions(config in any_config()) {
-        let config = Config { resolution: false, ..config };
+        let config = staged(config, true);
         let Some(sim) = simulation(&config)? else { return Ok(()) };
         let outcome = sim.with_trace().run();
         let report = validate(trace_of(&outcome));
@@ -451,7 +468,7 @@ proptest! {
     /// sum of costs agree with the trace's positions.
     #[test]
     fn metrics_add_up(config in any_config(), stage_one in any::<bool>()) {
-        let config = Config { resolution: !stage_one, ..config };
+        let config = staged(config, stage_one);
         let Some(sim) = simulation(&config)? else { return Ok(()) };
         let outcome = sim.with_trace().run();
         let (m, steps) = (&outcome.metrics, &outcome.per_step);
@@ -525,7 +542,7 @@ proptest! {
     /// the next step).
     #[test]
     fn known_collisions_match_brute_force(config in any_config(), stage_one in any::<bool>()) {
-        let config = Config { resolution: !stage_one, ..config };
+        let config = staged(config, stage_one);
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         for _ in 0..config.steps {
             let m = sim.step();
