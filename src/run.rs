@@ -74,6 +74,7 @@ pub fn run(args: RunArgs) -> CliResult {
         mut config,
         scenario,
         source,
+        task_list,
     } = load(&args.scenario, &outputs)?;
     config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
@@ -111,7 +112,9 @@ pub fn run(args: RunArgs) -> CliResult {
              every cell)"
         )));
     }
-    let mut sim = Simulation::new(&config, scenario).map_err(CliError::input)?;
+    let mut sim = Simulation::new(&config, scenario)
+        .map_err(CliError::input)?
+        .with_task_list(task_list);
     if args.trace.is_some() || args.view.is_some() {
         sim = sim.with_trace();
     }
@@ -283,6 +286,26 @@ fn print_summary(
             " (resolution off: stage-1 observation)"
         }
     )?;
+    if let Some(throughput) = m.throughput {
+        // Lifelong tasks: throughput instead of arrivals.
+        let bound = match m.throughput_bound {
+            Some(b) => format!(
+                "; bound n / d̄ = {b:.3} (d̄ = {:.1}, the mean shortest distance of the tasks): \
+                 {:.0} % of it",
+                f64::from(m.robots) / b,
+                100.0 * throughput / b
+            ),
+            None => String::new(),
+        };
+        outln!(
+            "  lifelong tasks: {} finished in {} steps, throughput {throughput:.3} per \
+             step{bound}; sum of path lengths {}",
+            m.tasks_finished,
+            m.steps,
+            m.sum_of_path_lengths
+        )?;
+        return print_times(t);
+    }
     let makespan = m
         .makespan
         .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
@@ -336,6 +359,11 @@ fn print_summary(
             }
         )?;
     }
+    print_times(t)
+}
+
+/// The summary's last line: where the time went.
+fn print_times(t: &rhoplan::metrics::Timings) -> CliResult {
     outln!(
         "  time {:.1} ms (search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
         t.total_seconds * 1e3,

@@ -82,6 +82,11 @@ pub struct ScenarioFlags {
     /// [default: hold].
     #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
+    /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot
+    /// that reaches its target gets the next one at once: the next goal of --scen's rows after
+    /// the robots' own, in order, else a seeded free cell) [default: once].
+    #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
+    pub tasks: Option<rhoplan::tasks::Tasks>,
     /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
     /// paper's rule].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
@@ -186,6 +191,11 @@ pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
     parse_enum(s, "motion layer", "hold or pibt")
 }
 
+/// Parse the tasks: `once` or `lifelong`.
+pub fn parse_tasks(s: &str) -> Result<rhoplan::tasks::Tasks, String> {
+    parse_enum(s, "tasks", "once or lifelong")
+}
+
 fn parse_assignment(s: &str) -> Result<Assignment, String> {
     parse_enum(s, "assignment", "random, optimal or in-order")
 }
@@ -216,6 +226,9 @@ pub struct Setup {
     pub scenario: Scenario,
     /// Where the map came from, for the summary.
     pub source: String,
+    /// With lifelong tasks and a `.scen`: the goals of its rows after the robots' own, then
+    /// of the robots' rows, in order (the task list; empty otherwise).
+    pub task_list: Vec<rhoplan::map::Cell>,
 }
 
 /// The keys of the struct `T` as its `Deserialize` names them (its serde field names), taken
@@ -528,6 +541,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(planner => planner);
     take!(replanning => replanning);
     take!(motion => motion);
+    take!(tasks => tasks);
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
     }
@@ -587,6 +601,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             }
         }
     };
+    let mut task_list = Vec::new();
     let (scenario, source) = match &map.file {
         None => {
             if map.scen.is_some() {
@@ -627,6 +642,14 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
                 None => None,
             };
             let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
+            if let (Some(pairs), rhoplan::tasks::Tasks::Lifelong) = (&pairs, config.tasks) {
+                let n = config.robots.min(pairs.len());
+                task_list = pairs[n..]
+                    .iter()
+                    .chain(&pairs[..n])
+                    .filter_map(|&(_, goal)| grid.cell_at(goal))
+                    .collect();
+            }
             let s = Scenario::from_map(grid, &config, pairs.as_deref())
                 .map_err(|e| CliError::input(anyhow!("{}: {e}", path.display())))?;
             (s, source)
@@ -636,6 +659,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
         config,
         scenario,
         source,
+        task_list,
     })
 }
 
@@ -737,6 +761,7 @@ mod tests {
             record_views: true,
             // Written only when not the default (the paper's outputs stay as they were).
             motion: rhoplan::motion::Motion::Pibt,
+            tasks: rhoplan::tasks::Tasks::Lifelong,
             ..Config::default()
         })
         .unwrap();

@@ -130,6 +130,7 @@ mod tests {
             visibility: None,
             communication: None,
             motion: None,
+            tasks: None,
         });
         let mut out = Vec::new();
         write_html(&mut out, &trace).unwrap();

@@ -831,7 +831,11 @@ fn run_with_limited_visibility_and_communication() {
         .sum();
     assert_eq!(listed, surprises);
     let per_step = dir.read("p.csv");
-    assert!(per_step.lines().next().unwrap().ends_with(",surprises"));
+    assert!(per_step
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",surprises,tasks_finished"));
 
     // Radii covering the 50×50 map (diagonal 70.7): the global run's totals.
     dir.rhoplan(["run", "--metrics", "global.json", "--quiet"])
@@ -1442,4 +1446,90 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
         .assert()
         .code(2)
         .stderr(contains("unknown profile 'huge' (expected paper or scale)"));
+}
+
+/// `run --tasks lifelong` with a `.scen`: the summary gives the throughput and its bound, the
+/// metrics and the per-step CSV count the finished tasks, the trace validates, and the first
+/// task handed out is the goal of the first `.scen` row after the robots' own that is no
+/// robot's target.
+#[test]
+fn run_lifelong_tasks_from_a_scen() {
+    let dir = TestDir::new();
+    let map = map_data("random-32-32-10.map");
+    let scen = map_data("random-32-32-10-random-1.scen");
+    dir.rhoplan([
+        "run",
+        "--map",
+        map.to_str().unwrap(),
+        "--scen",
+        scen.to_str().unwrap(),
+        "--robots",
+        "10",
+        "--change-rate",
+        "0",
+        "--tasks",
+        "lifelong",
+        "--steps",
+        "200",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+        "--per-step",
+        "p.csv",
+    ])
+    .assert()
+    .code(0)
+    .stdout(contains("lifelong tasks: "))
+    .stdout(contains("throughput "))
+    .stdout(contains("bound n / d̄ = "))
+    .stdout(contains("makespan").not());
+    assert_valid(&dir, "t.json");
+    let m = json(&dir, "m.json");
+    assert_eq!(m["config"]["tasks"], "lifelong");
+    let finished = m["metrics"]["tasks_finished"].as_u64().unwrap();
+    assert!(finished > 10, "{finished}");
+    let throughput = m["metrics"]["throughput"].as_f64().unwrap();
+    assert!((throughput - finished as f64 / 200.0).abs() < 1e-12);
+    assert!(m["metrics"]["throughput_bound"].as_f64().unwrap() > throughput);
+    let per_step: u64 = dir
+        .read("p.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(per_step, finished);
+    // The goals of the file, in row order.
+    let goals: Vec<[u64; 2]> = fs::read_to_string(&scen)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            [f[6].parse().unwrap(), f[7].parse().unwrap()]
+        })
+        .collect();
+    let first = goals[10..]
+        .iter()
+        .find(|g| !goals[..10].contains(g))
+        .unwrap();
+    let t = json(&dir, "t.json");
+    assert_eq!(t["info"]["tasks"], "lifelong");
+    let given = t["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["tasks"].as_array().cloned().unwrap_or_default())
+        .next()
+        .expect("a task handed out");
+    assert_eq!(given["target"], serde_json::json!(first));
+}
+
+#[test]
+fn unknown_tasks_are_an_input_error() {
+    let dir = TestDir::new();
+    dir.rhoplan(["run", "--tasks", "forever"])
+        .assert()
+        .code(2)
+        .stderr(contains("once or lifelong"));
 }

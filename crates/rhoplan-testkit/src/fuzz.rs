@@ -20,6 +20,7 @@ use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::{RunOutcome, Simulation};
+use rhoplan::tasks::Tasks;
 use rhoplan::trace::Trace;
 use rhoplan::validation::validate;
 
@@ -233,15 +234,24 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
         max_calls_per_robot: bytes.pick(&[8, 1, 2]),
         ..Config::default()
     };
-    // The motion layer from the seed's lowest bit, so that the bytes of the corpus and of the
-    // regression inputs still make the settings they were found with: PIBT on an odd seed
-    // (it needs resolution on).
+    // The motion layer and the tasks from the seed's two lowest bits, so that the bytes of the
+    // corpus and of the regression inputs still make the settings they were found with: PIBT
+    // on an odd seed (it needs resolution on), lifelong tasks when the seed's second bit is set.
     let motion = if config.resolution && config.seed & 1 == 1 {
         Motion::Pibt
     } else {
         Motion::Hold
     };
-    Config { motion, ..config }
+    let tasks = if config.seed & 2 == 2 {
+        Tasks::Lifelong
+    } else {
+        Tasks::Once
+    };
+    Config {
+        motion,
+        tasks,
+        ..config
+    }
 }
 
 /// Target `simulation`: a tiny config from the bytes (see `tiny_config`) on a generated map,
@@ -324,6 +334,18 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
         "executed collisions"
     );
     assert_eq!(m.sum_of_path_lengths, sum(|s| s.moves), "path lengths");
+    assert_eq!(
+        m.tasks_finished,
+        sum(|s| s.tasks_finished),
+        "tasks finished"
+    );
+    match config.tasks {
+        Tasks::Once => assert!(m.tasks_finished == 0 && m.throughput.is_none(), "{m:?}"),
+        Tasks::Lifelong => {
+            let expected = m.tasks_finished as f64 / f64::from(config.steps.max(1));
+            assert_eq!(m.throughput, Some(expected), "throughput");
+        }
+    }
     assert!(
         m.detours + m.space_time_replans + m.failed_resolutions == m.cs,
         "every cs is a detour, a replan or a failure: {m:?}"
@@ -356,6 +378,7 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
                 s.t
             );
             assert_eq!(t.plans.is_some(), config.record_plans, "step {}", s.t);
+            assert_eq!(t.tasks.len() as u32, s.tasks_finished, "step {}", s.t);
         }
     }
 }

@@ -16,6 +16,7 @@ use crate::motion::Motion;
 use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
+use crate::tasks::Tasks;
 
 /// The settings of one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,6 +97,10 @@ pub struct Config {
     /// elsewhere; [`crate::motion::pibt`]). Needs `resolution` on.
     #[serde(skip_serializing_if = "Motion::is_hold")]
     pub motion: Motion,
+    /// What a robot does once it reaches its target: `once` (it stays, the paper's) or
+    /// `lifelong` (it gets the next task at once; [`crate::tasks`]).
+    #[serde(skip_serializing_if = "Tasks::is_once")]
+    pub tasks: Tasks,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
     /// Largest map accepted, in cells; checked before allocation.
@@ -151,6 +156,7 @@ impl Default for Config {
             max_area_radius: 3,
             resolution: true,
             motion: Motion::Hold,
+            tasks: Tasks::Once,
             record_plans: false,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,

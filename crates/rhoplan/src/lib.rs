@@ -40,6 +40,8 @@
 //! - [`avoidance`]: the collision avoidance algorithm with minimal change to the path (cs);
 //! - [`range`]: the range policy ρ (none, fixed, adaptive, time window) and the range rule;
 //! - [`motion`]: the robot motion control module, the one-step safety check;
+//! - [`tasks`]: beyond the paper, lifelong tasks: a robot that reaches its target gets the
+//!   next one;
 //! - [`simulation`]: Fig. 3, the interconnection of the modules: one step, a run;
 //! - [`metrics`]: what a run measures; [`trace`]: the public record of a run (the map display's
 //!   input), and [`validation`], its independent check;
@@ -66,6 +68,7 @@ pub mod range;
 pub mod repair;
 pub mod scenario;
 pub mod simulation;
+pub mod tasks;
 pub mod trace;
 mod union_find;
 pub mod validation;

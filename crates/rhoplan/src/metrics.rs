@@ -51,6 +51,10 @@ pub struct StepMetrics {
     /// Surprises: robots whose next cell turned out to be an obstacle they did not know of
     /// (the move is refused; the robot waits and replans). Always 0 with global knowledge.
     pub surprises: u32,
+    /// With lifelong tasks: the robots that finished a task at this step and got the next
+    /// one (the step's throughput; 0 with `tasks = "once"`).
+    #[serde(default)]
+    pub tasks_finished: u32,
 }
 
 /// The totals of one run.
@@ -109,6 +113,16 @@ pub struct RunMetrics {
     pub rank_predicted: [u64; RANKS],
     /// Stage 1: of those, the ones that happened in the executed motion when their time came.
     pub rank_realized: [u64; RANKS],
+    /// With lifelong tasks: the tasks finished (a robot reached its target and got the next).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tasks_finished: u64,
+    /// With lifelong tasks: the throughput, tasks finished per step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throughput: Option<f64>,
+    /// With lifelong tasks: the bound n / d̄ on the throughput, d̄ the mean length of the
+    /// tasks' first shortest paths (`None` before any task's path is known).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throughput_bound: Option<f64>,
 }
 
 impl RunMetrics {
@@ -133,6 +147,7 @@ impl RunMetrics {
         self.safety_waits += u64::from(s.safety_waits);
         self.executed_collisions += u64::from(s.executed_collisions);
         self.surprises += u64::from(s.surprises);
+        self.tasks_finished += u64::from(s.tasks_finished);
         self.sum_of_path_lengths += u64::from(s.moves);
     }
 }

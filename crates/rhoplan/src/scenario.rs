@@ -24,6 +24,8 @@ pub enum Stream {
     Dynamics = 1,
     /// The target distribution.
     Assignment = 2,
+    /// The next targets of lifelong tasks drawn from the free cells ([`crate::tasks`]).
+    Tasks = 3,
 }
 
 /// The portable generator (ChaCha8) of `stream` of `seed`: the same numbers on every machine.

@@ -73,6 +73,9 @@ pub struct TraceInfo {
     /// The motion layer, when not the paper's safety check (`"pibt"`; absent: `hold`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<String>,
+    /// The tasks, when not the paper's one per robot (`"lifelong"`; absent: `once`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tasks: Option<String>,
 }
 
 /// One step t: obstacle changes, then moves.
@@ -124,6 +127,21 @@ pub struct TraceStep {
     /// `[y, x_first, x_last]` (recorded on request, limited visibility only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub views: Option<Vec<Vec<[u32; 3]>>>,
+    /// With lifelong tasks: the robots that finished a task at this step (each stands on its
+    /// target after the moves) and the next target each got, in robot order. The new target
+    /// holds from the next step on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tasks: Vec<TraceTask>,
+}
+
+/// A finished task and the robot's next target (lifelong tasks).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceTask {
+    /// The robot.
+    pub robot: u32,
+    /// Its next target.
+    pub target: Xy,
 }
 
 /// A collision found on the planned paths.
@@ -196,6 +214,7 @@ impl TraceStep {
             surprises: Vec::new(),
             groups: None,
             views: None,
+            tasks: Vec::new(),
         }
     }
 }

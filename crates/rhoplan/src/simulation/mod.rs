@@ -38,6 +38,7 @@ use crate::metrics::{RunMetrics, StepMetrics, Timings};
 use crate::path::Path;
 use crate::range::{Range, Slots};
 use crate::scenario::{rng, Scenario, ScenarioError, Stream};
+use crate::tasks::{TaskStream, TaskTally, Tasks};
 use crate::trace::Trace;
 
 use self::replanning::{Mode, ReplanJob, Replanned, Replanners};
@@ -91,6 +92,10 @@ pub struct Simulation {
     robots: Robots,
     /// Stage 1's observation of the predictions.
     research: Research,
+    /// With `tasks = "lifelong"`: where the robots' next targets come from.
+    tasks: Option<TaskStream>,
+    /// With `tasks = "lifelong"`: the tasks' shortest distances so far (for the bound).
+    task_tally: TaskTally,
     // What the run measures.
     totals: RunMetrics,
     per_step: Vec<StepMetrics>,
@@ -123,6 +128,10 @@ struct Robots {
     replan_after: Vec<u32>,
     /// Its full replans that found no path in a row.
     replan_failures: Vec<u32>,
+    /// Whether it got a new task at the last step (it is planned at the next).
+    new_task: Vec<bool>,
+    /// Whether its task's shortest distance is still to be measured (by its first full plan).
+    task_unmeasured: Vec<bool>,
 }
 
 /// Scratch buffers of a step.
@@ -144,6 +153,9 @@ struct Buffers {
     dirty: Vec<u32>,
     /// The robots replanned at this step because their path was blocked.
     replanned: Vec<u32>,
+    /// With lifelong tasks: the robots that finished a task at this step, and their next
+    /// targets.
+    finished: Vec<(u32, Cell)>,
 }
 
 impl Simulation {
@@ -195,6 +207,21 @@ impl Simulation {
             })
             .collect();
         let planned_end = paths.iter().map(Path::end).collect();
+        let lifelong = config.tasks == Tasks::Lifelong;
+        let mut task_tally = TaskTally::default();
+        if lifelong {
+            for (path, &missing) in paths.iter().zip(&no_path) {
+                if !missing {
+                    task_tally.distance_sum += u64::from(path.end());
+                    task_tally.measured += 1;
+                }
+            }
+        }
+        let task_unmeasured = if lifelong {
+            no_path.clone()
+        } else {
+            vec![false; n]
+        };
         let mut forbidden = vec![false; grid.len()];
         for &g in &targets {
             forbidden[g as usize] = true;
@@ -236,8 +263,12 @@ impl Simulation {
                 arrived_at,
                 replan_after: vec![0; n],
                 replan_failures: vec![0; n],
+                new_task: vec![false; n],
+                task_unmeasured,
             },
             research: Research::new(n),
+            tasks: lifelong.then(|| TaskStream::uniform(&grid, rng(config.seed, Stream::Tasks))),
+            task_tally,
             now: 0,
             previous_found: Vec::new(),
             totals: RunMetrics {
@@ -322,6 +353,16 @@ impl Simulation {
         self.pibt.as_ref().map(|p| (p.fields_computed(), p.bytes()))
     }
 
+    /// Take the next targets of lifelong tasks from `cells` in order (whoever finishes next
+    /// takes the next cell, wrapping around; [`TaskStream::list`]) instead of seeded draws of
+    /// free cells, e.g. a MovingAI `.scen`'s goals. No effect with `tasks = "once"`.
+    pub fn with_task_list(mut self, cells: Vec<Cell>) -> Self {
+        if self.tasks.is_some() && !cells.is_empty() {
+            self.tasks = Some(TaskStream::list(cells));
+        }
+        self
+    }
+
     /// The totals so far.
     pub fn metrics(&self) -> &RunMetrics {
         &self.totals
@@ -363,6 +404,16 @@ impl Simulation {
         m.not_arrived = (0..arrived_at.len() as u32)
             .filter(|&k| arrived_at[k as usize].is_none())
             .collect();
+        if self.tasks.is_some() {
+            let tally = &self.task_tally;
+            m.throughput = Some(if steps == 0 {
+                0.0
+            } else {
+                m.tasks_finished as f64 / f64::from(steps)
+            });
+            m.throughput_bound = (tally.distance_sum > 0)
+                .then(|| f64::from(m.robots) * tally.measured as f64 / tally.distance_sum as f64);
+        }
         m
     }
 

@@ -5,7 +5,7 @@ use super::Simulation;
 use crate::environment::MapChange;
 use crate::map::{Cell, Grid};
 use crate::metrics::StepMetrics;
-use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, Xy};
+use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, TraceTask, Xy};
 
 impl Simulation {
     /// Record a trace of the run (see [`crate::trace`]).
@@ -35,6 +35,7 @@ impl Simulation {
                 .flatten(),
             motion: (self.config.motion != crate::motion::Motion::Hold)
                 .then(|| self.config.motion.name().to_string()),
+            tasks: (!self.config.tasks.is_once()).then(|| self.config.tasks.name().to_string()),
         });
         self.trace = Some(trace);
         self
@@ -69,6 +70,15 @@ impl Simulation {
         step.safety_waits = stopped.held.clone();
         step.replans = self.buffers.replanned.clone();
         step.surprises = stopped.surprised.clone();
+        step.tasks = self
+            .buffers
+            .finished
+            .iter()
+            .map(|&(robot, target)| TraceTask {
+                robot,
+                target: xy(target),
+            })
+            .collect();
         if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
             step.groups = Some(kn.groups().to_vec());
             step.views = Some(

@@ -68,8 +68,9 @@ impl Simulation {
         }
     }
 
-    /// 3. Replanning of the robots whose remaining path is blocked, and retries of the robots
-    ///    without a path. A replan voids the robot's resolutions.
+    /// 3. Replanning of the robots whose remaining path is blocked, retries of the robots
+    ///    without a path, and the first plans of new tasks. A replan voids the robot's
+    ///    resolutions.
     fn replan_blocked(&mut self, change: &MapChange, m: &mut StepMetrics) {
         let planning = Instant::now();
         let now = self.now;
@@ -112,7 +113,9 @@ impl Simulation {
             }
         }));
         for k in 0..n {
-            if robots.no_path[k] && replanned.binary_search(&(k as u32)).is_err() {
+            let waiting = robots.no_path[k] || robots.new_task[k];
+            robots.new_task[k] = false;
+            if waiting && replanned.binary_search(&(k as u32)).is_err() {
                 jobs.push(ReplanJob {
                     robot: k as u32,
                     from: self.positions[k],
@@ -133,6 +136,11 @@ impl Simulation {
                 Replanned::Planned(cells) => {
                     robots.no_path[k] = false;
                     robots.planned_end[k] = now + cells.len() as u32 - 1;
+                    if robots.task_unmeasured[k] {
+                        robots.task_unmeasured[k] = false;
+                        self.task_tally.distance_sum += cells.len() as u64 - 1;
+                        self.task_tally.measured += 1;
+                    }
                     Path::new(now, cells)
                 }
                 Replanned::Repaired(cells) => {
@@ -325,8 +333,8 @@ impl Simulation {
         diverted
     }
 
-    /// 6. The moves: every robot moves one cell along its path (or waits); arrivals, the
-    ///    step's metrics and its trace.
+    /// 6. The moves: every robot moves one cell along its path (or waits); arrivals, with
+    ///    lifelong tasks the next tasks, the step's metrics and its trace.
     fn advance(
         &mut self,
         change: &MapChange,
@@ -354,9 +362,15 @@ impl Simulation {
                 *arrived = None;
             }
         }
-        m.arrived = arrived_at.iter().filter(|a| a.is_some()).count() as u32;
         std::mem::swap(&mut self.positions, &mut self.buffers.next);
         self.now = t;
+        self.next_tasks(&mut m);
+        m.arrived = self
+            .robots
+            .arrived_at
+            .iter()
+            .filter(|a| a.is_some())
+            .count() as u32;
         if self.trace.is_some() {
             self.record(&m, change, stopped);
         }
@@ -364,5 +378,36 @@ impl Simulation {
         self.totals.add_step(&m);
         self.per_step.push(m.clone());
         m
+    }
+}
+
+impl Simulation {
+    /// With lifelong tasks, after the moves: every robot on its target has finished its task
+    /// and gets the next target from the task stream (in robot order); it is planned at the
+    /// next step's replanning. A robot the stream has no cell for keeps its target and asks
+    /// again at the next step.
+    fn next_tasks(&mut self, m: &mut StepMetrics) {
+        self.buffers.finished.clear();
+        let Some(tasks) = &mut self.tasks else {
+            return;
+        };
+        let forbidden = &mut self.buffers.forbidden;
+        for k in 0..self.positions.len() {
+            let at = self.positions[k];
+            if at != self.targets[k] {
+                continue;
+            }
+            let Some(next) = tasks.next(&self.grid, forbidden, at) else {
+                continue;
+            };
+            forbidden[at as usize] = false;
+            forbidden[next as usize] = true;
+            self.targets[k] = next;
+            self.robots.arrived_at[k] = None;
+            self.robots.new_task[k] = true;
+            self.robots.task_unmeasured[k] = true;
+            self.buffers.finished.push((k as u32, next));
+            m.tasks_finished += 1;
+        }
     }
 }

@@ -12,6 +12,9 @@
 //!   or on a robot's target); one position per robot, inside the map and off the obstacles
 //!   after the change; moves of at most one cell (N, E, S, W or wait); no vertex collision
 //!   (two robots on one cell) and no swap collision (two robots exchanging cells);
+//! - with lifelong tasks, each step's `tasks`: in increasing robot order, each robot on its
+//!   target after the moves, its next target inside the map, off the obstacles and no other
+//!   robot's target (the rules on targets above then hold for the new targets);
 //! - the optional fields when present: one range per robot, one planned path per robot that
 //!   starts at the robot's position, stays in the map and moves at most one cell at a time,
 //!   robot indices in `safety_waits`, `replans`, `surprises`, `groups` and `collisions` below

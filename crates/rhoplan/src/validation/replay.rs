@@ -25,6 +25,7 @@ pub(super) fn check(trace: &Trace, out: &mut Collector) {
         }
         replay.change(step, t, out);
         replay.moves(step, t, out);
+        replay.tasks(step, t, out);
         check_optional(step, t, &replay.bounds, &replay.new_pos, out);
         replay.advance();
     }
@@ -60,6 +61,8 @@ struct Replay<'t> {
     obstacle: Vec<bool>,
     /// Per cell: the robot whose target it is (`NONE`: nobody's).
     target_owner: Vec<usize>,
+    /// Per robot: its target now (it changes with lifelong tasks).
+    targets: Vec<Xy>,
     /// The robots' cells before the step's moves, and after.
     pos: Vec<Xy>,
     new_pos: Vec<Xy>,
@@ -113,6 +116,7 @@ impl<'t> Replay<'t> {
             bounds: Bounds { width, height },
             obstacle: vec![false; cells],
             target_owner: vec![NONE; cells],
+            targets: trace.robots.iter().map(|r| r.target).collect(),
             new_pos: pos.clone(),
             pos,
             head_old: vec![NONE; cells],
@@ -359,6 +363,75 @@ impl<'t> Replay<'t> {
                 }
                 j = self.next_old[j];
             }
+        }
+    }
+
+    /// Step t's finished tasks (lifelong tasks): in increasing robot order, each robot on its
+    /// target after the moves; its next target inside the map, off the obstacles after the
+    /// change, and no other robot's target. The new targets hold from the next step on.
+    fn tasks(&mut self, step: &TraceStep, t: u32, out: &mut Collector) {
+        let at = Some(t);
+        let n = self.pos.len();
+        let mut last: Option<usize> = None;
+        for task in &step.tasks {
+            let k = task.robot as usize;
+            if k >= n {
+                out.push(
+                    at,
+                    None,
+                    ViolationKind::RobotIndex {
+                        list: RobotList::Tasks,
+                        index: task.robot,
+                    },
+                );
+                continue;
+            }
+            if last.is_some_and(|j| j >= k) {
+                out.push(at, Some(k), ViolationKind::TaskOrder);
+            }
+            last = Some(k);
+            let (target, position) = (self.targets[k], self.new_pos[k]);
+            if position != target {
+                out.push(
+                    at,
+                    Some(k),
+                    ViolationKind::TaskNotFinished { target, position },
+                );
+            }
+            let cell = task.target;
+            let Some(i) = self.bounds.index(cell) else {
+                out.push(
+                    at,
+                    Some(k),
+                    ViolationKind::OutOfBounds {
+                        field: CellField::Task,
+                        cell,
+                    },
+                );
+                continue;
+            };
+            if self.obstacle[i] {
+                out.push(at, Some(k), ViolationKind::TargetOnObstacle { cell });
+            }
+            let owner = self.target_owner[i];
+            if owner != NONE && owner != k {
+                out.push(
+                    at,
+                    Some(k.min(owner)),
+                    ViolationKind::SharedTarget {
+                        other: k.max(owner),
+                        cell,
+                    },
+                );
+                continue;
+            }
+            if let Some(old) = self.bounds.index(target) {
+                if self.target_owner[old] == k {
+                    self.target_owner[old] = NONE;
+                }
+            }
+            self.target_owner[i] = k;
+            self.targets[k] = cell;
         }
     }
 

@@ -936,3 +936,102 @@ fn without_motion_keeps_every_rule_but_the_motion_ones() {
     assert!(drawable.violations.iter().all(|v| !v.kind.is_motion()));
     assert!(validate(&t).violations.len() > drawable.violations.len());
 }
+
+/// `valid()` with lifelong tasks at step 2, where every robot stands on its target: the
+/// robots and next targets given.
+fn with_tasks(tasks: &[(u32, Xy)]) -> Trace {
+    let mut t = valid();
+    t.steps[1].tasks = tasks
+        .iter()
+        .map(|&(robot, target)| crate::trace::TraceTask { robot, target })
+        .collect();
+    t
+}
+
+#[test]
+fn finished_tasks_move_the_targets() {
+    let mut t = with_tasks(&[(0, [2, 3]), (3, [1, 3])]);
+    assert!(validate(&t).is_valid(), "{}", validate(&t));
+    // Robot 0 leaves its old target at step 3; at step 4 the old target may become an
+    // obstacle, the new one may not.
+    t.steps[2].positions[0] = [2, 1];
+    let mut step4 = TraceStep::new(4, vec![[1, 1]], vec![[2, 0]], t.steps[2].positions.clone());
+    t.steps.push(step4.clone());
+    assert!(validate(&t).is_valid(), "{}", validate(&t));
+    step4.added = vec![[2, 3]];
+    t.steps[3] = step4;
+    assert_only(
+        &t,
+        v(
+            Some(4),
+            Some(0),
+            ViolationKind::AddedOnTarget { cell: [2, 3] },
+        ),
+    );
+}
+
+#[test]
+fn a_task_is_finished_only_on_the_target() {
+    let mut t = valid();
+    t.steps[0].tasks = vec![crate::trace::TraceTask {
+        robot: 0,
+        target: [2, 3],
+    }];
+    assert_only(
+        &t,
+        v(
+            Some(1),
+            Some(0),
+            ViolationKind::TaskNotFinished {
+                target: [2, 0],
+                position: [1, 0],
+            },
+        ),
+    );
+}
+
+#[test]
+fn task_targets_are_free_inside_and_nobody_elses() {
+    assert_only(
+        &with_tasks(&[(0, [4, 1])]),
+        v(
+            Some(2),
+            Some(0),
+            ViolationKind::SharedTarget {
+                other: 1,
+                cell: [4, 1],
+            },
+        ),
+    );
+    assert_only(
+        &with_tasks(&[(0, [2, 2])]),
+        v(
+            Some(2),
+            Some(0),
+            ViolationKind::TargetOnObstacle { cell: [2, 2] },
+        ),
+    );
+    assert_only(
+        &with_tasks(&[(0, [9, 9])]),
+        v(Some(2), Some(0), oob(CellField::Task, [9, 9])),
+    );
+}
+
+#[test]
+fn tasks_in_robot_order_and_of_real_robots() {
+    assert_only(
+        &with_tasks(&[(1, [2, 3]), (0, [1, 3])]),
+        v(Some(2), Some(0), ViolationKind::TaskOrder),
+    );
+    assert_only(
+        &with_tasks(&[(9, [2, 3])]),
+        v(
+            Some(2),
+            None,
+            ViolationKind::RobotIndex {
+                list: RobotList::Tasks,
+                index: 9,
+            },
+        ),
+    );
+}

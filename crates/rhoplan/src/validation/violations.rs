@@ -54,6 +54,8 @@ pub enum CellField {
     Collision,
     /// A span of a step's `views` (the span's first and last cell).
     View,
+    /// The next `target` of one of a step's `tasks`.
+    Task,
 }
 
 impl fmt::Display for CellField {
@@ -68,6 +70,7 @@ impl fmt::Display for CellField {
             Self::Plan => "plan",
             Self::Collision => "collision",
             Self::View => "view",
+            Self::Task => "task target",
         })
     }
 }
@@ -85,6 +88,8 @@ pub enum RobotList {
     Surprises,
     /// `groups` (a group id).
     Groups,
+    /// `tasks`.
+    Tasks,
 }
 
 impl fmt::Display for RobotList {
@@ -95,6 +100,7 @@ impl fmt::Display for RobotList {
             Self::Collisions => "collisions",
             Self::Surprises => "surprises",
             Self::Groups => "groups",
+            Self::Tasks => "tasks",
         })
     }
 }
@@ -146,7 +152,8 @@ pub enum ViolationKind {
         /// The start cell.
         cell: Xy,
     },
-    /// The robot's target is an obstacle at t = 0. No step.
+    /// The robot's target is an obstacle at t = 0 (no step), or the next target of one of a
+    /// step's `tasks` is an obstacle after that step's change.
     TargetOnObstacle {
         /// The target cell.
         cell: Xy,
@@ -158,7 +165,8 @@ pub enum ViolationKind {
         /// The shared start.
         cell: Xy,
     },
-    /// The robot (the lower index) and `other` have the same target. No step.
+    /// The robot (the lower index) and `other` have the same target at t = 0 (no step), or
+    /// one of a step's `tasks` gives the robot the target `other` holds (the step's).
     SharedTarget {
         /// The robot with the higher index.
         other: usize,
@@ -307,6 +315,16 @@ pub enum ViolationKind {
         /// The robot named twice.
         index: u32,
     },
+    /// One of a step's `tasks` names a robot that does not stand on its target after the
+    /// step's moves (a robot finishes a task only there).
+    TaskNotFinished {
+        /// The robot's target.
+        target: Xy,
+        /// Where it stands.
+        position: Xy,
+    },
+    /// A step's `tasks` name the robot twice, or not in increasing robot order.
+    TaskOrder,
 }
 
 /// A cell written as `(x, y)`.
@@ -359,7 +377,7 @@ impl fmt::Display for ViolationKind {
                 write!(f, "starts on obstacle {}", Cell(*cell))
             }
             Self::TargetOnObstacle { cell } => {
-                write!(f, "target {} is an obstacle at t = 0", Cell(*cell))
+                write!(f, "target {} is an obstacle", Cell(*cell))
             }
             Self::SharedStart { other, cell } => {
                 write!(f, "has the same start {} as robot {other}", Cell(*cell))
@@ -448,6 +466,16 @@ impl fmt::Display for ViolationKind {
             Self::CollisionSameRobot { index } => {
                 write!(f, "a collision names robot {index} twice")
             }
+            Self::TaskNotFinished { target, position } => write!(
+                f,
+                "finishes a task at {}, but its target is {}",
+                Cell(*position),
+                Cell(*target)
+            ),
+            Self::TaskOrder => write!(
+                f,
+                "tasks name this robot out of increasing robot order (or twice)"
+            ),
         }
     }
 }

@@ -1,0 +1,143 @@
+//! Lifelong tasks (issue 15) end to end: a robot that reaches its target gets the next one. Every
+//! run's trace passes the independent validator, whose task rules check from the trace alone
+//! that a task ends only on its robot's target and that a new target is free and nobody else's;
+//! the throughput is the tasks finished per step and stays below its bound n / d̄.
+
+use rhoplan::config::{Config, Profile};
+use rhoplan::map::Grid;
+use rhoplan::motion::Motion;
+use rhoplan::scenario::Scenario;
+use rhoplan::simulation::Simulation;
+use rhoplan::tasks::Tasks;
+use rhoplan_testkit::fuzz::run_and_check;
+
+fn lifelong(motion: Motion, robots: usize, steps: u32, seed: u64) -> Config {
+    Config {
+        robots,
+        steps,
+        seed,
+        motion,
+        tasks: Tasks::Lifelong,
+        ..Config::default()
+    }
+}
+
+#[test]
+fn lifelong_runs_are_valid_and_keep_finishing_tasks() {
+    for motion in [Motion::Hold, Motion::Pibt] {
+        for seed in [1, 2] {
+            let c = lifelong(motion, 20, 300, seed);
+            let out = run_and_check(&c, Scenario::generate(&c).unwrap());
+            let m = &out.metrics;
+            // Every robot finishes several tasks in 300 steps on a 50×50 map.
+            assert!(m.tasks_finished > 3 * 20, "{motion:?} seed {seed}: {m:?}");
+            let (throughput, bound) = (m.throughput.unwrap(), m.throughput_bound.unwrap());
+            assert!(throughput < bound, "{throughput} ≥ bound {bound}");
+            // The last third of the run finishes tasks as the first does (no decline into a
+            // jam): at least half as many.
+            let third = |i: usize| -> u32 {
+                out.per_step[i * 100..(i + 1) * 100]
+                    .iter()
+                    .map(|s| s.tasks_finished)
+                    .sum()
+            };
+            assert!(
+                2 * third(2) >= third(0),
+                "{motion:?}: {} then {}",
+                third(0),
+                third(2)
+            );
+            // Each finished task is a robot on its target, which then changes.
+            let trace = out.trace.as_ref().unwrap();
+            let mut targets: Vec<_> = trace.robots.iter().map(|r| r.target).collect();
+            for step in &trace.steps {
+                for task in &step.tasks {
+                    let k = task.robot as usize;
+                    assert_eq!(step.positions[k], targets[k], "step {}", step.t);
+                    assert_ne!(task.target, targets[k]);
+                    targets[k] = task.target;
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn once_is_the_paper_and_records_no_task() {
+    let c = Config {
+        robots: 20,
+        steps: 100,
+        ..Config::default()
+    };
+    let out = run_and_check(&c, Scenario::generate(&c).unwrap());
+    assert_eq!(out.metrics.tasks_finished, 0);
+    assert!(out.metrics.throughput.is_none() && out.metrics.throughput_bound.is_none());
+    let trace = out.trace.unwrap();
+    assert!(trace.steps.iter().all(|s| s.tasks.is_empty()));
+    assert_eq!(trace.info.unwrap().tasks, None);
+}
+
+#[test]
+fn a_task_list_is_taken_in_order_by_whoever_finishes() {
+    // An open 8×8 map, ω = 0: every list cell is free, and a cell is skipped only while it is
+    // another robot's target or the finishing robot's own cell.
+    let grid = Grid::new(8, 8).unwrap();
+    let c = Config {
+        robots: 3,
+        steps: 120,
+        change_rate: 0.0,
+        tasks: Tasks::Lifelong,
+        ..Config::default()
+    };
+    let scenario = Scenario {
+        grid: grid.clone(),
+        dynamic: Vec::new(),
+        starts: vec![0, 7, 56],
+        targets: vec![9, 14, 49],
+    };
+    let list: Vec<u32> = vec![63, 0, 27, 36, 7, 56, 18, 45];
+    let out = Simulation::new(&c, scenario)
+        .unwrap()
+        .with_trace()
+        .with_task_list(list.clone())
+        .run();
+    let trace = out.trace.unwrap();
+    assert!(rhoplan::validation::validate(&trace).is_valid());
+    let given: Vec<u32> = trace
+        .steps
+        .iter()
+        .flat_map(|s| &s.tasks)
+        .map(|t| grid.cell(t.target[0], t.target[1]))
+        .collect();
+    assert!(given.len() >= 10, "{given:?}");
+    // The first round: the list in order, none taken yet (the initial targets are not in it).
+    assert_eq!(given[..3], list[..3]);
+    // Every cell given is the next list cell after the one before it, or a later one.
+    let place = |c: u32| list.iter().position(|&l| l == c).unwrap();
+    for pair in given.windows(2) {
+        let (a, b) = (place(pair[0]), place(pair[1]));
+        assert_ne!(a, b, "{given:?}");
+    }
+}
+
+#[test]
+fn lifelong_on_a_warehouse_with_the_scale_profile() {
+    // The peers' warehouse-10-20-10-2-1 with 200 robots, seeded tasks: the crowd keeps moving.
+    let text = include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map");
+    let grid =
+        rhoplan::map::formats::parse_movingai_map(text, rhoplan::map::DEFAULT_MAX_CELLS).unwrap();
+    let c = Profile::Scale.apply(Config {
+        robots: 200,
+        steps: 300,
+        change_rate: 0.0,
+        tasks: Tasks::Lifelong,
+        ..Config::default()
+    });
+    let out = run_and_check(&c, Scenario::from_map(grid, &c, None).unwrap());
+    let m = &out.metrics;
+    let (throughput, bound) = (m.throughput.unwrap(), m.throughput_bound.unwrap());
+    assert!(
+        throughput > 0.5 * bound,
+        "{throughput} against {bound}: {m:?}"
+    );
+}
