@@ -69,10 +69,31 @@ pub(crate) fn xy_array<'py>(py: Python<'py>, positions: &[Position]) -> Bound<'p
 /// errors. A coordinate that is no position (negative, too large) is off the map, as the
 /// library says of a position outside the grid.
 pub(crate) fn positions_of(array: &XyArray<'_>, which: &str) -> PyResult<Vec<Position>> {
+    rows_of(array, &format!("{which}s"), "n", |robot, x, y| {
+        format!("robot {robot}: {which} ({x}, {y}) is off the map")
+    })
+}
+
+/// The rows of an `(m, 2)` array of lifelong tasks' cells as positions; an error names the
+/// row (`task 3: (60, 2) is off the map`).
+pub(crate) fn task_positions_of(array: &XyArray<'_>) -> PyResult<Vec<Position>> {
+    rows_of(array, "tasks", "m", |row, x, y| {
+        format!("task {row}: ({x}, {y}) is off the map")
+    })
+}
+
+/// The rows of an `(count, 2)` array named `plural` as positions; `off(row, x, y)` is the
+/// message for a coordinate that is no position.
+fn rows_of(
+    array: &XyArray<'_>,
+    plural: &str,
+    count: &str,
+    off: impl Fn(usize, i64, i64) -> String,
+) -> PyResult<Vec<Position>> {
     let shape = array.shape();
     if shape[1] != 2 {
         return Err(value_error(format!(
-            "{which}s must be an (n, 2) array of (x, y) rows, not of shape ({}, {})",
+            "{plural} must be an ({count}, 2) array of (x, y) rows, not of shape ({}, {})",
             shape[0], shape[1]
         )));
     }
@@ -80,13 +101,11 @@ pub(crate) fn positions_of(array: &XyArray<'_>, which: &str) -> PyResult<Vec<Pos
     view.rows()
         .into_iter()
         .enumerate()
-        .map(|(robot, row)| {
-            let (x, y) = (row[0], row[1]);
+        .map(|(row, xy)| {
+            let (x, y) = (xy[0], xy[1]);
             match (u32::try_from(x), u32::try_from(y)) {
                 (Ok(x), Ok(y)) => Ok(Position::new(x, y)),
-                _ => Err(value_error(format!(
-                    "robot {robot}: {which} ({x}, {y}) is off the map"
-                ))),
+                _ => Err(value_error(off(row, x, y))),
             }
         })
         .collect()

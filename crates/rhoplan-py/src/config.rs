@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use rhoplan::config::{Config as Settings, ConfigError};
+use rhoplan::config::{parse_name, Config as Settings, ConfigError, Profile};
 use serde::Deserialize;
 
 use crate::convert::to_python;
@@ -19,18 +19,27 @@ use rhoplan_config_text as config_text;
 ///
 /// Parameters
 /// ----------
+/// profile : str, optional
+///     A named set of settings applied first, as the command's ``--profile``: ``"paper"``
+///     (the defaults, the paper's rules; the same as none) or ``"scale"`` (for big maps and
+///     dense crowds: ``planner="astar"``, ``policy="window:adaptive"``,
+///     ``replan_horizon=16``, ``bounded_search=True``, ``motion="pibt"``). The keys given
+///     override it. The profile is not a key: the Config holds the settings it made.
 /// **keys
 ///     Any key of the ``[simulation]`` table (``robots=50``, ``change_rate=1.0``,
-///     ``policy="window:adaptive"``, ``range_table=[[0.02, 5], [100, 1]]``, ...). A key set
-///     to ``None`` keeps its default. Values are converted to TOML (numpy scalars and arrays
-///     too) and read exactly as the ``rhoplan`` command reads its config file.
+///     ``policy="window:adaptive"``, ``range_table=[[0.02, 5], [100, 1]]``,
+///     ``tasks="lifelong"``, ...). A key set to ``None`` keeps its default (with a profile,
+///     the profile's value). Values are converted to TOML (numpy scalars and arrays too) and
+///     read exactly as the ``rhoplan`` command reads its config file.
 ///
 /// Raises
 /// ------
 /// ValueError
 ///     For an unknown key, a value of the wrong type, or a value out of range, with the
 ///     message the ``rhoplan`` command prints, the key in place of the file's line and
-///     column (``invalid setting change_rate: 101 is not a rate in % from 0 to 100``).
+///     column (``invalid setting change_rate: 101 is not a rate in % from 0 to 100``,
+///     ``tasks: unknown variant `forever`, expected `once` or `lifelong```); for an unknown
+///     profile (``unknown profile 'big' (expected paper or scale)``).
 ///
 /// Notes
 /// -----
@@ -68,9 +77,10 @@ struct ConfigFile {
 #[pymethods]
 impl Config {
     #[new]
-    #[pyo3(signature = (**keys))]
-    fn new(keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let settings = with_keys(&Settings::default(), keys)?;
+    #[pyo3(signature = (*, profile = None, **keys))]
+    fn new(profile: Option<&str>, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let profile = profile_of(profile)?;
+        let settings = with_keys(&profile.apply(Settings::default()), profile, keys)?;
         Ok(Self {
             settings,
             map: MapSection::default(),
@@ -84,8 +94,13 @@ impl Config {
     /// path : str or os.PathLike
     ///     The file: a ``[simulation]`` table of settings and an optional ``[map]`` table
     ///     (``file``, ``scen``, relative to the file's folder; see ``map_file``).
+    /// profile : str, optional
+    ///     A profile applied over the file's settings and under the keywords, as
+    ///     ``rhoplan run --config FILE --profile NAME`` does (``"paper"`` or ``"scale"``; see
+    ///     ``Config``).
     /// **keys
-    ///     Keys that override the file's, as the command's flags do.
+    ///     Keys that override the file's (and the profile's), as the command's flags do;
+    ///     ``None`` sets a key to its default (with a profile, the profile's value).
     ///
     /// Returns
     /// -------
@@ -97,8 +112,13 @@ impl Config {
     ///     The message the ``rhoplan`` command prints for the same file
     ///     (``c.toml:3:1: unknown key `robts` in [simulation] (did you mean `robots`?)``).
     #[staticmethod]
-    #[pyo3(signature = (path, **keys))]
-    fn from_toml(path: PathBuf, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    #[pyo3(signature = (path, *, profile = None, **keys))]
+    fn from_toml(
+        path: PathBuf,
+        profile: Option<&str>,
+        keys: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let profile = profile_of(profile)?;
         let text = read_text(&path)?;
         let places = config_text::check_keys(&path, &text, &Self::keys()).map_err(value_error)?;
         let file: ConfigFile = toml::from_str(&text)
@@ -109,7 +129,7 @@ impl Config {
             scen: file.map.scen.map(|p| base.join(p)),
         };
         let given = given_keys(keys);
-        let settings = merge(&file.simulation, keys)?;
+        let settings = merge(&profile.apply(file.simulation), profile, keys)?;
         settings.validate().map_err(|e| {
             // Where the faulty value came from: a keyword (no place), or the file.
             let place = if e.key.split('/').any(|k| given.iter().any(|g| g == k)) {
@@ -124,14 +144,23 @@ impl Config {
 
     /// A copy with some keys changed (``None`` sets a key back to its default).
     ///
+    /// Parameters
+    /// ----------
+    /// profile : str, optional
+    ///     A profile applied over this config's settings and under the keys (``"paper"`` or
+    ///     ``"scale"``; see ``Config``); then ``None`` sets a key to the profile's value.
+    /// **keys
+    ///     The keys to change.
+    ///
     /// Raises
     /// ------
     /// ValueError
     ///     As ``Config(**keys)``.
-    #[pyo3(signature = (**keys))]
-    fn replace(&self, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    #[pyo3(signature = (*, profile = None, **keys))]
+    fn replace(&self, profile: Option<&str>, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let profile = profile_of(profile)?;
         Ok(Self {
-            settings: with_keys(&self.settings, keys)?,
+            settings: with_keys(&profile.apply(self.settings.clone()), profile, keys)?,
             map: self.map.clone(),
         })
     }
@@ -186,7 +215,7 @@ impl Config {
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let mine = self.to_dict(py)?;
-        let defaults = Self::new(None)?.to_dict(py)?;
+        let defaults = Self::of(Settings::default()).to_dict(py)?;
         let mut parts = Vec::new();
         for (key, value) in mine.iter() {
             if !defaults
@@ -226,27 +255,53 @@ fn given_keys(keys: Option<&Bound<'_, PyDict>>) -> Vec<String> {
     .unwrap_or_default()
 }
 
+/// The profile named `name` (none: [`Profile::Paper`], the defaults), as the command's
+/// `--profile` reads it.
+fn profile_of(name: Option<&str>) -> PyResult<Profile> {
+    match name {
+        None => Ok(Profile::Paper),
+        Some(name) => parse_name(name, "profile", "paper or scale").map_err(value_error),
+    }
+}
+
 /// `base` with `keys` applied, then validated; errors as the command prints them for flags.
-fn with_keys(base: &Settings, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
-    let settings = merge(base, keys)?;
+/// A key set to `None` takes its value under `profile`.
+fn with_keys(
+    base: &Settings,
+    profile: Profile,
+    keys: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Settings> {
+    let settings = merge(base, profile, keys)?;
     settings
         .validate()
         .map_err(|e: ConfigError| value_error(format!("invalid setting {e}")))?;
     Ok(settings)
 }
 
-/// `base` with `keys` applied (not validated): `base` as a TOML table, each key replaced (or
-/// removed, for `None`), read back as TOML text, as the command reads its config file.
-fn merge(base: &Settings, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
+/// `base` with `keys` applied (not validated): `base` as a TOML table, each key replaced (for
+/// `None`, by its default under `profile`, or removed when that default is not written),
+/// read back as TOML text, as the command reads its config file.
+fn merge(
+    base: &Settings,
+    profile: Profile,
+    keys: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Settings> {
     let Some(keys) = keys.filter(|k| !k.is_empty()) else {
         return Ok(base.clone());
     };
-    let mut table = toml::Table::try_from(base)
-        .map_err(|e| value_error(format!("the settings cannot be written as TOML: {e}")))?;
+    let as_table = |s: &Settings| {
+        toml::Table::try_from(s)
+            .map_err(|e| value_error(format!("the settings cannot be written as TOML: {e}")))
+    };
+    let mut table = as_table(base)?;
+    let defaults = as_table(&profile.apply(Settings::default()))?;
     for (key, value) in keys.iter() {
         let key: String = key.extract()?;
         if value.is_none() {
-            table.remove(&key);
+            match defaults.get(&key) {
+                Some(default) => table.insert(key, default.clone()),
+                None => table.remove(&key),
+            };
             continue;
         }
         // The command's messages for the same key in its config file's [simulation].

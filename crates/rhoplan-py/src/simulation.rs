@@ -8,8 +8,11 @@ use pyo3::prelude::*;
 use rhoplan::map::{Cell, Grid, GridError, Position};
 use rhoplan::scenario::{Scenario, ScenarioError};
 use rhoplan::simulation::Simulation as Model;
+use rhoplan::tasks::Tasks;
 
-use crate::arrays::{grid_from_array, obstacle_array, positions_of, xy_array, GridArray, XyArray};
+use crate::arrays::{
+    grid_from_array, obstacle_array, positions_of, task_positions_of, xy_array, GridArray, XyArray,
+};
 use crate::config::Config;
 use crate::convert::{json_loads, to_python};
 use crate::files::{load_map, load_scen};
@@ -32,6 +35,15 @@ use crate::value_error;
 ///     or neither, and only with a map. Then the robot count is n, whatever the config's
 ///     ``robots`` says, and robot k goes to target k (unless ``assignment`` says otherwise).
 ///     Without them, starts and targets are drawn from the config's seed.
+/// tasks : array_like of int, optional
+///     With ``Config(tasks="lifelong")`` only: the task list, shape ``(m, 2)``, one ``(x, y)``
+///     cell per row. A robot that finishes a task takes the list's next cell (whoever
+///     finishes first takes it; after the last row the list starts again), skipping a cell
+///     that is an obstacle now, another robot's target or the robot's own cell. Without it
+///     (or with an empty list), next targets are drawn from the free cells with the config's
+///     seed; with a config file's ``[map]`` ``.scen`` and no ``tasks``, the list is that
+///     file's goals after the robots' rows, then the robots' own, as ``rhoplan run --tasks
+///     lifelong --scen`` takes them (from arrays: ``np.concatenate([goals[n:], goals[:n]])``).
 /// trace : bool, optional
 ///     Record the trace (``trace()``), default ``False``.
 ///
@@ -39,7 +51,9 @@ use crate::value_error;
 /// ------
 /// ValueError
 ///     A bad map, a start or target off the map or on an obstacle, two robots on one cell,
-///     too many robots for the free area: the message the ``rhoplan`` command prints.
+///     too many robots for the free area: the message the ``rhoplan`` command prints. A
+///     ``tasks`` row off the map (``task 3: (60, 2) is off the map``), or ``tasks`` with a
+///     config whose ``tasks`` is ``"once"``.
 ///
 /// Notes
 /// -----
@@ -70,12 +84,13 @@ impl Simulation {
 #[pymethods]
 impl Simulation {
     #[new]
-    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, *, trace = false))]
+    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false))]
     fn new(
         config: Option<PyRef<'_, Config>>,
         grid: Option<GridArray<'_>>,
         starts: Option<XyArray<'_>>,
         targets: Option<XyArray<'_>>,
+        tasks: Option<XyArray<'_>>,
         trace: bool,
     ) -> PyResult<Self> {
         let config = match config {
@@ -83,6 +98,15 @@ impl Simulation {
             None => Config::of(Default::default()),
         };
         let mut settings = config.settings().clone();
+        let task_list = match tasks {
+            None => None,
+            Some(_) if settings.tasks != Tasks::Lifelong => {
+                return Err(value_error(
+                    "a task list (tasks) needs lifelong tasks: Config(tasks=\"lifelong\")",
+                ))
+            }
+            Some(t) => Some(task_positions_of(&t)?),
+        };
         let pairs: Option<Vec<(Position, Position)>> = match (starts, targets) {
             (None, None) => None,
             (Some(s), Some(t)) => {
@@ -109,6 +133,9 @@ impl Simulation {
             (None, Some(path)) => (Some(load_map(path, settings.max_cells)?), Some(path)),
             (None, None) => (None, None),
         };
+        // With lifelong tasks and a config file's .scen: its goals after the robots' rows,
+        // then the robots' own, as the command takes them.
+        let mut scen_tasks = Vec::new();
         let scenario = match grid {
             None => {
                 if pairs.is_some() {
@@ -129,7 +156,18 @@ impl Simulation {
                 settings.height = grid.height();
                 validate(&settings)?;
                 let pairs = match (&pairs, map_path, &config.map.scen) {
-                    (None, Some(map), Some(scen)) => Some(load_scen(scen, Some(&grid), Some(map))?),
+                    (None, Some(map), Some(scen)) => {
+                        let from_file = load_scen(scen, Some(&grid), Some(map))?;
+                        if settings.tasks == Tasks::Lifelong {
+                            let n = settings.robots.min(from_file.len());
+                            scen_tasks = from_file[n..]
+                                .iter()
+                                .chain(&from_file[..n])
+                                .map(|&(_, goal)| goal)
+                                .collect();
+                        }
+                        Some(from_file)
+                    }
                     _ => pairs,
                 };
                 Scenario::from_map(grid, &settings, pairs.as_deref()).map_err(
@@ -141,6 +179,20 @@ impl Simulation {
             }
         };
         let mut model = Model::new(&settings, scenario).map_err(|e| value_error(e.to_string()))?;
+        let task_list = task_list.unwrap_or(scen_tasks);
+        if !task_list.is_empty() {
+            let grid = model.grid();
+            let cells = task_list
+                .iter()
+                .enumerate()
+                .map(|(row, &p)| {
+                    grid.cell_at(p).ok_or_else(|| {
+                        value_error(format!("task {row}: ({}, {}) is off the map", p.x, p.y))
+                    })
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            model = model.with_task_list(cells);
+        }
         if trace {
             model = model.with_trace();
         }
@@ -160,7 +212,9 @@ impl Simulation {
     /// dict
     ///     The step's metrics, one number per key (``t``, ``cs``, ``cf``,
     ///     ``collisions_found``, ``replans``, ``safety_waits``, ``arrivals``, ``arrived``,
-    ///     ``moves``, ``executed_collisions``, ...), as a row of the command's per-step CSV.
+    ///     ``moves``, ``executed_collisions``, ..., ``tasks_finished``: the robots that finished
+    ///     a lifelong task at this step and got the next, 0 with ``tasks="once"``), as a row
+    ///     of the command's per-step CSV.
     fn step<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let metrics = self.with(py, |m| m.step())?;
         to_python(py, &metrics)
@@ -198,7 +252,10 @@ impl Simulation {
     /// The run's totals so far, as the command's ``metrics.json`` gives them for a run that
     /// ended now: ``cs``, ``cf``, ``collisions_found``, ``replans``, ``safety_waits``,
     /// ``executed_collisions``, ``arrived``, ``arrival_rate``, ``makespan`` (``None`` until
-    /// every robot is on its target), ``sum_of_costs``, ``not_arrived``, ...
+    /// every robot is on its target), ``sum_of_costs``, ``not_arrived``, ... With
+    /// ``tasks="lifelong"`` also ``throughput`` (tasks finished per step), ``tasks_finished``
+    /// (left out while 0, as in ``metrics.json``) and ``throughput_bound`` (the bound n / d̄,
+    /// d̄ the mean shortest distance of the tasks; left out until one is known).
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let summary = self.with(py, |m| m.summary())?;
@@ -231,7 +288,8 @@ impl Simulation {
         Ok(xy_array(py, &positions))
     }
 
-    /// Every robot's target: ``int64`` array of shape ``(n, 2)``, ``(x, y)`` rows.
+    /// Every robot's target now: ``int64`` array of shape ``(n, 2)``, ``(x, y)`` rows. With
+    /// lifelong tasks it changes as robots finish tasks (read at each call).
     #[getter]
     fn targets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let targets = self.with(py, |m| xy_of(m.grid(), m.targets()))?;

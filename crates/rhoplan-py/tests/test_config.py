@@ -18,6 +18,8 @@ BAD_LINES = [
     'planner = "dijkstra"',
     "replan_horizon = 0",
     'bounded_search = true',          # needs a time-window policy
+    'tasks = "forever"',              # once or lifelong
+    "tasks = 1",
 ]
 
 
@@ -122,3 +124,76 @@ def test_config_reads_new_keys_without_binding_changes():
     for key in keys:
         value = rhoplan.Config().to_dict()[key]
         assert rhoplan.Config(**{key: value}) == rhoplan.Config()
+
+
+SCALE = dict(planner="astar", policy="window:adaptive", replan_horizon=16,
+             bounded_search=True, motion="pibt")
+
+
+def test_tasks_key():
+    """tasks = "once" (the default, left out of the echo) or "lifelong", as a keyword and in
+    a config file; a bad value names the key."""
+    assert rhoplan.Config().tasks is None and rhoplan.Config(tasks="once") == rhoplan.Config()
+    c = rhoplan.Config(tasks="lifelong")
+    assert c.tasks == "lifelong" and c.to_dict()["tasks"] == "lifelong"
+    assert "tasks" in rhoplan.Config.keys()
+    assert repr(c) == "rhoplan.Config(tasks='lifelong')"
+    assert c.replace(tasks=None) == rhoplan.Config()
+    with pytest.raises(ValueError, match=r"^tasks: unknown variant `forever`, expected `once` or `lifelong`"):
+        rhoplan.Config(tasks="forever")
+    with pytest.raises(ValueError, match=r"^tasks: "):
+        c.replace(tasks=2)
+
+
+def test_tasks_in_a_config_file(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[simulation]\nrobots = 7\ntasks = "lifelong"\n')
+    c = rhoplan.Config.from_toml(path)
+    assert (c.robots, c.tasks) == (7, "lifelong")
+    assert rhoplan.Config.from_toml(path, tasks="once").tasks is None
+    path.write_text('[simulation]\ntasks = "Lifelong"\n')
+    with pytest.raises(ValueError, match=r"c\.toml:2:\d+: .*unknown variant `Lifelong`"):
+        rhoplan.Config.from_toml(path)
+
+
+def test_scale_profile_then_keys():
+    """profile="scale" sets the command's five scale settings first; keys override them, and
+    a key set to None takes the profile's value."""
+    scale = rhoplan.Config(profile="scale")
+    assert scale == rhoplan.Config(**SCALE)
+    assert rhoplan.Config(profile="paper") == rhoplan.Config()
+    c = rhoplan.Config(profile="scale", robots=500, planner="bfs", replan_horizon=None)
+    assert (c.robots, c.planner, c.replan_horizon, c.motion) == (500, "bfs", 16, "pibt")
+    # Over a config's settings, under the keys, as --profile over a config file.
+    base = rhoplan.Config(robots=9, policy="fixed:2", tasks="lifelong")
+    d = base.replace(profile="scale", motion="hold")
+    assert d == rhoplan.Config(robots=9, tasks="lifelong", **{**SCALE, "motion": "hold"})
+    assert base.replace(profile="paper") == base
+    # Not a key: not in keys() or to_dict(); the Config holds the settings it made.
+    assert "profile" not in rhoplan.Config.keys() and "profile" not in scale.to_dict()
+    with pytest.raises(ValueError, match=r"^unknown profile 'big' \(expected paper or scale\)$"):
+        rhoplan.Config(profile="big")
+    with pytest.raises(ValueError, match="unknown profile"):
+        rhoplan.Config.from_toml("none.toml", profile="Scale")
+
+
+def test_scale_profile_as_the_command(cli, tmp_path):
+    """Config(profile=..., **keys) and from_toml(path, profile=..., **keys) are the command's
+    --profile with flags after it, over its --config file."""
+    out = tmp_path / "m.json"
+    done = cli("run", "--profile", "scale", "--robots", "30", "--steps", "1", "--quiet",
+               "--metrics", out)
+    assert done.returncode == 0, done.stderr
+    echoed = load_json(out)["config"]
+    mine = rhoplan.Config(profile="scale", robots=30, steps=1)
+    assert mine.to_dict() == {k: echoed.get(k) for k in rhoplan.Config.keys()}
+    path = tmp_path / "c.toml"
+    path.write_text('[simulation]\nplanner = "bfs"\nreplan_horizon = 4\nsteps = 1\n'
+                    'tasks = "lifelong"\n')
+    done = cli("run", "--config", path, "--profile", "scale", "--motion", "hold", "--quiet",
+               "--metrics", out)
+    assert done.returncode == 0, done.stderr
+    echoed = load_json(out)["config"]
+    mine = rhoplan.Config.from_toml(path, profile="scale", motion="hold")
+    assert mine.to_dict() == {k: echoed.get(k) for k in rhoplan.Config.keys()}
+    assert (mine.planner, mine.replan_horizon, mine.motion) == ("astar", 16, None)

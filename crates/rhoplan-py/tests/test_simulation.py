@@ -209,3 +209,122 @@ def test_run_defaults_to_the_configured_steps():
     assert sim.run()["steps"] == 12
     assert sim.run(3)["steps"] == 15
     assert repr(sim) == "rhoplan.Simulation(20 robots, 50×50 map, t = 15)"
+
+
+def test_lifelong_tasks_as_the_command(cli, tmp_path):
+    """A lifelong run of 20 robots gives, step by step, the command's positions, finished
+    tasks and new targets (sim.targets is read anew at each call), and its totals."""
+    trace, metrics = cli_run(cli, tmp_path, "--seed", "4", "--robots", "20", "--steps", "100",
+                             "--tasks", "lifelong")
+    config = rhoplan.Config(seed=4, robots=20, steps=100, tasks="lifelong")
+    sim = rhoplan.Simulation(config, trace=True)
+    finished = 0
+    for step in trace["steps"]:
+        targets = sim.targets
+        row = sim.step()
+        assert sim.positions.tolist() == step["positions"]
+        tasks = step.get("tasks", [])
+        assert row["tasks_finished"] == len(tasks)
+        for task in tasks:
+            assert sim.positions[task["robot"]].tolist() == targets[task["robot"]].tolist()
+            targets[task["robot"]] = task["target"]
+        assert sim.targets.tolist() == targets.tolist()
+        finished += len(tasks)
+    assert finished > 0
+    assert trace["info"]["tasks"] == "lifelong"
+    assert sim.trace() == trace
+    totals = sim.metrics
+    assert totals == metrics["metrics"]
+    assert totals["tasks_finished"] == finished and totals["throughput"] == finished / 100
+    assert 0 < totals["throughput"] <= totals["throughput_bound"]
+    assert_echo(sim.config, metrics["config"])
+    assert rhoplan.validate(trace)["valid"]
+
+
+def test_lifelong_tasks_with_the_scale_profile_as_the_command(cli, tmp_path):
+    trace, metrics = cli_run(cli, tmp_path, "--profile", "scale", "--seed", "3", "--robots",
+                             "40", "--steps", "60", "--tasks", "lifelong")
+    sim = rhoplan.Simulation(rhoplan.Config(profile="scale", seed=3, robots=40, steps=60,
+                                            tasks="lifelong"), trace=True)
+    sim.run()
+    assert sim.trace() == trace
+    assert sim.metrics == metrics["metrics"] and sim.metrics["tasks_finished"] > 0
+    assert_echo(sim.config, metrics["config"])
+
+
+def test_lifelong_tasks_from_a_scen_as_the_command(cli, tmp_path):
+    """With a .scen the command takes its goals after the robots' rows, then the robots'
+    own, as the task list: a config file's [map] does the same, and so do the arrays."""
+    flags = ["--map", MAP, "--scen", SCEN, "--robots", "20", "--change-rate", "0", "--steps",
+             "80", "--seed", "2", "--tasks", "lifelong"]
+    trace, metrics = cli_run(cli, tmp_path, *flags)
+    toml = tmp_path / "c.toml"
+    toml.write_text(f'[map]\nfile = "{MAP}"\nscen = "{SCEN}"\n[simulation]\nrobots = 20\n'
+                    'change_rate = 0\nsteps = 80\nseed = 2\ntasks = "lifelong"\n')
+    from_file = rhoplan.Simulation(rhoplan.Config.from_toml(toml), trace=True)
+    from_file.run()
+    assert from_file.trace() == trace
+    assert from_file.metrics == metrics["metrics"]
+    grid = rhoplan.read_map(MAP)
+    starts, goals = rhoplan.read_scen(SCEN, grid)
+    config = rhoplan.Config(change_rate=0, steps=80, seed=2, tasks="lifelong")
+    sim = rhoplan.Simulation(config, grid, starts[:20], goals[:20],
+                             tasks=np.concatenate([goals[20:], goals[:20]]), trace=True)
+    sim.run()
+    assert sim.trace() == trace
+    first = next(s["tasks"] for s in trace["steps"] if s.get("tasks"))
+    assert first[0]["target"] == goals[20].tolist()
+    # Without the list the next targets are seeded draws: another run.
+    drawn = rhoplan.Simulation(config, grid, starts[:20], goals[:20], trace=True)
+    drawn.run()
+    assert drawn.trace()["steps"] != trace["steps"]
+
+
+def test_a_task_list_is_taken_in_order():
+    """One robot in a corridor: its targets are the list's cells in order, then again from
+    the first."""
+    grid = np.zeros((1, 8), dtype=bool)
+    config = rhoplan.Config(tasks="lifelong", change_rate=0, steps=60)
+    sim = rhoplan.Simulation(config, grid, [[0, 0]], [[2, 0]],
+                             tasks=np.array([[5, 0], [1, 0], [7, 0]], dtype=np.int32))
+    seen = [sim.targets.tolist()]
+    for _ in range(30):
+        sim.step()
+        if sim.targets.tolist() != seen[-1]:
+            seen.append(sim.targets.tolist())
+    assert [t[0] for t in seen[:5]] == [[2, 0], [5, 0], [1, 0], [7, 0], [5, 0]]
+    assert sim.metrics["tasks_finished"] >= 4
+
+
+def test_task_list_errors_name_the_row():
+    grid = np.zeros((4, 5), dtype=bool)
+    lifelong = rhoplan.Config(tasks="lifelong")
+    arrays = dict(starts=[[0, 0]], targets=[[1, 1]])
+    cases = [
+        ([[1, 2], [5, 0]], "task 1: (5, 0) is off the map"),
+        ([[1, 2], [2, 2], [0, -1]], "task 2: (0, -1) is off the map"),
+        ([[1, 2, 3]], "tasks must be an (m, 2) array of (x, y) rows, not of shape (1, 3)"),
+    ]
+    for tasks, message in cases:
+        with pytest.raises(ValueError) as raised:
+            rhoplan.Simulation(lifelong, grid, tasks=tasks, **arrays)
+        assert str(raised.value) == message
+    # On a generated map too (50×50 by default).
+    with pytest.raises(ValueError, match=r"^task 0: \(50, 3\) is off the map$"):
+        rhoplan.Simulation(lifelong, tasks=[[50, 3]])
+    with pytest.raises(ValueError, match='needs lifelong tasks: Config\\(tasks="lifelong"\\)'):
+        rhoplan.Simulation(rhoplan.Config(), grid, tasks=[[1, 2]], **arrays)
+    # An empty list is no list: seeded draws.
+    config = lifelong.replace(robots=5, steps=20)
+    a = rhoplan.Simulation(config, tasks=np.zeros((0, 2), dtype=np.int64), trace=True)
+    b = rhoplan.Simulation(config, trace=True)
+    a.run(), b.run()
+    assert a.trace() == b.trace()
+
+
+def test_once_runs_have_no_lifelong_totals():
+    sim = rhoplan.Simulation(rhoplan.Config(steps=5))
+    assert sim.step()["tasks_finished"] == 0
+    totals = sim.run()
+    assert not {"tasks_finished", "throughput", "throughput_bound"} & set(totals)
+    assert "tasks" not in rhoplan.Simulation(rhoplan.Config(steps=1), trace=True).trace()["info"]

@@ -2,12 +2,13 @@
 
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Dict, List, Literal, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 _PathLike = Union[str, "os.PathLike[str]"]
+_Profile = Literal["paper", "scale"]
 
 TRACE_FORMAT: str
 """The trace format name written in every trace: ``"rhoplan-trace"``."""
@@ -19,20 +20,32 @@ class Config:
     """The settings of one simulation: the keys and defaults of the TOML config's
     ``[simulation]`` table (README, "Configuration").
 
-    ``Config(**keys)`` takes any of those keys; ``None`` keeps a key's default. Values go
-    through the TOML reader of the ``rhoplan`` command, so an unknown key, a wrong type or a
-    value out of range raises ``ValueError`` with the command's message, the key in place of
-    the file position. A Config is immutable; ``replace`` returns a changed copy, and a key
-    reads as an attribute (``config.robots``), as ``to_dict`` gives it.
+    ``Config(**keys)`` takes any of those keys (``tasks="lifelong"`` for lifelong tasks);
+    ``None`` keeps a key's default. Values go through the TOML reader of the ``rhoplan``
+    command, so an unknown key, a wrong type or a value out of range raises ``ValueError``
+    with the command's message, the key in place of the file position. A Config is
+    immutable; ``replace`` returns a changed copy, and a key reads as an attribute
+    (``config.robots``), as ``to_dict`` gives it.
+
+    ``profile`` is applied first, as the command's ``--profile``, and the keys given override
+    it: ``"paper"`` (the defaults) or ``"scale"`` (``planner="astar"``,
+    ``policy="window:adaptive"``, ``replan_horizon=16``, ``bounded_search=True``,
+    ``motion="pibt"``), so ``Config(profile="scale", robots=500)`` is ``rhoplan run
+    --profile scale --robots 500``. Under a profile a key set to ``None`` takes the
+    profile's value. The profile is not a key: the Config holds the settings it made.
     """
 
-    def __init__(self, **keys: Any) -> None: ...
+    def __init__(self, *, profile: Optional[_Profile] = None, **keys: Any) -> None: ...
     @staticmethod
-    def from_toml(path: _PathLike, **keys: Any) -> "Config":
-        """Read a TOML config file as ``rhoplan run --config`` does (keywords override the
-        file's keys, as the command's flags do); errors carry ``file:line:column``."""
-    def replace(self, **keys: Any) -> "Config":
-        """A copy with some keys changed (``None``: back to the default)."""
+    def from_toml(
+        path: _PathLike, *, profile: Optional[_Profile] = None, **keys: Any
+    ) -> "Config":
+        """Read a TOML config file as ``rhoplan run --config`` does: the file's keys, then
+        the profile, then the keywords, as the command's ``--profile`` and flags; errors
+        carry ``file:line:column``."""
+    def replace(self, *, profile: Optional[_Profile] = None, **keys: Any) -> "Config":
+        """A copy with the profile (if any) applied, then some keys changed (``None``: back
+        to the default, or the profile's value)."""
     def to_dict(self) -> Dict[str, Any]:
         """Every key and its value, as ``metrics.json`` echoes them; the keys the library
         leaves out of its echo while at their default are ``None``."""
@@ -56,6 +69,12 @@ class Simulation:
     with a grid (then the robot count is n). Without a grid the map is the config file's
     ``[map]`` file or one generated from the config's seed.
 
+    ``tasks`` (with ``Config(tasks="lifelong")`` only) is an ``(m, 2)`` int array of
+    ``(x, y)`` cells, the lifelong task list: a robot that finishes a task takes the next
+    cell in order (whoever finishes first; wrapping around). Without it next targets are
+    drawn from the config's seed (or, with a config file's ``.scen``, are its goals after
+    the robots' rows, as the command takes them).
+
     ``step`` and ``run`` release the GIL. A Simulation may be shared between threads: its
     calls take a lock and run one after the other. Every array returned is a new copy.
     """
@@ -66,18 +85,22 @@ class Simulation:
         grid: Optional[npt.ArrayLike] = None,
         starts: Optional[npt.ArrayLike] = None,
         targets: Optional[npt.ArrayLike] = None,
+        tasks: Optional[npt.ArrayLike] = None,
         *,
         trace: bool = False,
     ) -> None: ...
     def step(self) -> Dict[str, Union[int, float]]:
         """Simulate one step; its metrics (``t``, ``cs``, ``cf``, ``collisions_found``,
         ``replans``, ``safety_waits``, ``arrivals``, ``arrived``, ``moves``,
-        ``executed_collisions``, ...)."""
+        ``executed_collisions``, ..., ``tasks_finished``: lifelong tasks finished at this
+        step, 0 with ``tasks="once"``)."""
     def run(self, steps: Optional[int] = None) -> Dict[str, Any]:
         """Simulate ``steps`` steps (default: up to the config's ``steps``); the totals."""
     @property
     def metrics(self) -> Dict[str, Any]:
-        """The totals so far, as ``metrics.json`` gives them for a run ending now."""
+        """The totals so far, as ``metrics.json`` gives them for a run ending now; with
+        lifelong tasks also ``throughput``, ``tasks_finished`` (absent while 0) and
+        ``throughput_bound`` (absent until a task's distance is known)."""
     @property
     def time(self) -> int:
         """Steps simulated so far."""
@@ -92,7 +115,7 @@ class Simulation:
         """Every robot's cell now, ``(n, 2)`` of ``(x, y)``."""
     @property
     def targets(self) -> npt.NDArray[np.int64]:
-        """Every robot's target, ``(n, 2)`` of ``(x, y)``."""
+        """Every robot's target now, ``(n, 2)`` of ``(x, y)`` (lifelong tasks change it)."""
     @property
     def grid(self) -> npt.NDArray[np.bool_]:
         """The map now, ``(height, width)``, ``True`` = obstacle."""
