@@ -90,3 +90,25 @@ def test_repeated_targets_are_told_apart():
     assert all(not grid[y, x] for x, y in out.tolist())
     # The nearest free cells that are nobody's target: (1, 0) and (0, 1), in that order.
     assert out[2:].tolist() == [[1, 0], [0, 1]]
+
+
+def test_lifelong_mode_keeps_pogemas_targets():
+    """In POGEMA's lifelong mode POGEMA draws the new targets: the simulation runs with
+    tasks = "once" even when asked for lifelong tasks (it would draw its own), and the scale
+    profile is a keyword like any other."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=16, num_agents=8, density=0.25, seed=3,
+                             max_episode_steps=64, observation_type="MAPF",
+                             on_target="restart")
+    metrics, policy = play(grid_config, tasks="lifelong", profile="scale")
+    config = policy.simulation.config
+    assert config.tasks is None and config.planner == "astar" and config.motion == "pibt"
+    assert metrics["avg_throughput"] > 0.2
+    env = pogema_v0(grid_config)
+    env.reset()
+    state = env.unwrapped.grid
+    policy = RhoplanPolicy(env)
+    policy.act()
+    r = state.config.obs_radius
+    expected = (np.asarray(state.finishes_xy)[:, ::-1] - r).tolist()
+    assert policy.simulation.targets.tolist() == expected

@@ -36,7 +36,11 @@ How POGEMA's rules are met:
   (lifelong): POGEMA gives the agent a new target; the policy follows it. Two agents given
   the same target (possible in lifelong mode; rhoplan needs distinct targets) are told apart:
   the later one heads for the nearest free cell that is nobody's target until the first has
-  arrived and moved on.
+  arrived and moved on. POGEMA draws each agent's next targets itself (one generator per
+  agent, or per-agent sequences from ``GridConfig.targets_xy``, repeats allowed), so the
+  policy cannot hand them to rhoplan's own lifelong tasks (``tasks="lifelong"``: one shared
+  list or draw, distinct targets, its own seed): the simulation runs with
+  ``tasks = "once"``, whatever the config says, and follows POGEMA's new targets.
 - The map is static in POGEMA: the simulation runs with ``change_rate = 0`` and no dynamic
   obstacles, whatever the config says.
 """
@@ -66,9 +70,11 @@ class RhoplanPolicy:
     config : rhoplan.Config, optional
         rhoplan's settings (planner, policy, yield rule, ...). ``robots``, ``width``,
         ``height`` and the map come from the environment; ``change_rate`` and
-        ``dynamic_share`` are set to 0 (POGEMA's maps do not change).
+        ``dynamic_share`` are set to 0 (POGEMA's maps do not change), and ``tasks`` to
+        ``"once"`` (POGEMA gives the new targets of its lifelong mode).
     **keys
-        Keys that change ``config`` (as ``Config.replace``).
+        Keys that change ``config`` (as ``Config.replace``; ``profile="scale"`` applies the
+        scale profile over it).
 
     Attributes
     ----------
@@ -85,7 +91,8 @@ class RhoplanPolicy:
     def __init__(self, env: Any, config: Optional[Config] = None, **keys: Any) -> None:
         self.env = env
         base = config if config is not None else Config(**self.DEFAULTS)
-        self._config = base.replace(change_rate=0, dynamic_share=0, **keys)
+        self._config = base.replace(**keys).replace(change_rate=0, dynamic_share=0,
+                                                    tasks="once")
         self.simulation: Optional[Simulation] = None
         self.resyncs = 0
         self._agents = np.zeros(0, dtype=np.int64)
