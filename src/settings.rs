@@ -87,6 +87,11 @@ pub struct ScenarioFlags {
     /// the robots' own, in order, else a seeded free cell) [default: once].
     #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
     pub tasks: Option<rhoplan::tasks::Tasks>,
+    /// The avoidance function's last escalation, a full space-time replan of the yielding
+    /// robot where no local detour exists: true or false (leave the collision to the motion
+    /// layer) [default: true; false with --profile scale].
+    #[arg(long, value_name = "BOOL")]
+    pub space_time_replan: Option<bool>,
     /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
     /// paper's rule].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
@@ -410,6 +415,7 @@ fn check_effect(
                 "yield_rule",
                 "area_radius",
                 "max_area_radius",
+                "space_time_replan",
                 "max_calls_per_robot",
             ],
             with,
@@ -542,6 +548,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(replanning => replanning);
     take!(motion => motion);
     take!(tasks => tasks);
+    take!(space_time_replan => space_time_replan);
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
     }
@@ -762,6 +769,7 @@ mod tests {
             // Written only when not the default (the paper's outputs stay as they were).
             motion: rhoplan::motion::Motion::Pibt,
             tasks: rhoplan::tasks::Tasks::Lifelong,
+            space_time_replan: false,
             ..Config::default()
         })
         .unwrap();

@@ -88,6 +88,12 @@ pub struct Config {
     pub area_radius: u32,
     /// Largest radius the area may grow to before a full space-time replan.
     pub max_area_radius: u32,
+    /// The avoidance function's last escalation: where no detour up to `max_area_radius`
+    /// exists, a full space-time replan of the yielding robot to its target (`true`, the
+    /// default). `false` leaves such a collision unresolved at this step, to the motion layer
+    /// (with `pibt`, the robot in the way moves elsewhere): far less work in dense crowds.
+    #[serde(skip_serializing_if = "is_true")]
+    pub space_time_replan: bool,
     /// Collision avoidance and the motion-control safety check on (`true`), or off for the
     /// paper's stage 1, where robots follow their paths through each other and collisions are
     /// only observed.
@@ -154,6 +160,7 @@ impl Default for Config {
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,
             max_area_radius: 3,
+            space_time_replan: true,
             resolution: true,
             motion: Motion::Hold,
             tasks: Tasks::Once,
@@ -361,6 +368,11 @@ impl Profile {
             },
         }
     }
+}
+
+/// Whether a setting is `true` (a config file leaves a key that is `true` by default out).
+fn is_true(v: &bool) -> bool {
+    *v
 }
 
 /// The setting `T` spelled `s` as a config file spells it (its serde name: `astar` for

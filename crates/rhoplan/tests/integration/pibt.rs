@@ -294,3 +294,28 @@ fn random_32_32_20_with_200_agents_all_arrive_under_pibt_not_under_hold() {
     let hold = run(Motion::Hold);
     assert!(hold.arrived < 200, "hold jams here: {hold:?}");
 }
+
+/// `space_time_replan = false`: the avoidance function stops at the local detours (no full
+/// space-time replan is ever counted), the collisions it leaves go to the motion layer, and
+/// the run stays valid and collision-free; with the default the same crowd does use replans.
+#[test]
+fn without_space_time_replans_the_motion_layer_takes_the_rest() {
+    for space_time_replan in [true, false] {
+        let c = Config {
+            robots: 150,
+            steps: 120,
+            change_rate: 1.0,
+            motion: Motion::Pibt,
+            space_time_replan,
+            ..Config::default()
+        };
+        let out = run_and_check(&c, Scenario::generate(&c).unwrap());
+        let m = &out.metrics;
+        if space_time_replan {
+            assert!(m.space_time_replans > 0, "{m:?}");
+        } else {
+            assert_eq!(m.space_time_replans, 0, "{m:?}");
+            assert!(m.detours > 0 && m.arrived > 100, "{m:?}");
+        }
+    }
+}
