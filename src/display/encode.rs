@@ -40,9 +40,17 @@ pub struct GifWriter<'w> {
 }
 
 impl<'w> GifWriter<'w> {
-    /// Start a looping GIF of `width` × `height` pixels at `fps` frames per second.
-    pub fn new(w: &'w mut dyn Write, width: u32, height: u32, fps: u32) -> Result<Self> {
-        let palette = palette();
+    /// Start a looping GIF of `width` × `height` pixels at `fps` frames per second, with
+    /// `extra` colours kept exact besides the display's usual ones (those only some traces
+    /// draw, so that the others' GIFs keep their palette).
+    pub fn new(
+        w: &'w mut dyn Write,
+        width: u32,
+        height: u32,
+        fps: u32,
+        extra: &[Rgb],
+    ) -> Result<Self> {
+        let palette = palette(extra);
         let mut flat: Vec<u8> = palette.iter().flatten().copied().collect();
         flat.resize(256 * 3, 0);
         let (gw, gh) = (
@@ -184,9 +192,10 @@ fn blend(a: Rgb, b: Rgb, alpha: f64) -> Rgb {
     [0, 1, 2].map(|i| (f64::from(a[i]) * alpha + f64::from(b[i]) * (1.0 - alpha)).round() as u8)
 }
 
-/// The GIF palette: the display's colours, the robots' colours and their blends with the
-/// background, and a grey ramp; at most 255 colours (index 255 is transparent).
-fn palette() -> Vec<Rgb> {
+/// The GIF palette: the display's colours, the `extra` ones, the robots' colours and their
+/// blends with the background, and a grey ramp; at most 255 colours (index 255 is
+/// transparent).
+fn palette(extra: &[Rgb]) -> Vec<Rgb> {
     let mut p = vec![
         style::BACKGROUND,
         style::GRID,
@@ -201,6 +210,7 @@ fn palette() -> Vec<Rgb> {
         style::ROBOT_OUTLINE,
         [0xFF, 0xFF, 0xFF],
     ];
+    p.extend_from_slice(extra);
     for &c in &style::ROBOT_PALETTE {
         p.push(c);
         p.push(blend(c, style::BACKGROUND, style::PLAN_ALPHA));
@@ -223,8 +233,16 @@ mod tests {
 
     #[test]
     fn palette_keeps_the_display_colours_exactly() {
-        let p = palette();
+        let p = palette(&[]);
         assert!(p.len() <= 255);
+        // The finished tasks' colour is kept exact when asked for, and only then.
+        let with = palette(&[style::TASK_DONE]);
+        assert_eq!(with.len(), p.len() + 1);
+        assert_eq!(
+            with[nearest(&with, style::TASK_DONE) as usize],
+            style::TASK_DONE
+        );
+        assert!(!p.contains(&style::TASK_DONE));
         for c in style::ROBOT_PALETTE.iter().chain(&[
             style::OBSTACLE,
             style::BACKGROUND,
@@ -244,7 +262,7 @@ mod tests {
         b[9..12].copy_from_slice(&style::ROBOT_PALETTE[3]);
         let mut out = Vec::new();
         {
-            let mut g = GifWriter::new(&mut out, w, h, 10).unwrap();
+            let mut g = GifWriter::new(&mut out, w, h, 10, &[]).unwrap();
             g.frame(&a).unwrap();
             g.frame(&b).unwrap();
             g.frame(&b).unwrap();

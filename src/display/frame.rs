@@ -11,7 +11,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color, FontDesc, FontFamily, FontStyle, RGBColor, ShapeStyle};
 use rhoplan::trace::Xy;
 
-use super::scene::{Replay, Scene};
+use super::scene::{lifelong, Replay, Scene};
 use super::style::{self, Rgb};
 
 /// Pixels between the map and the image's left, right and bottom edges.
@@ -237,6 +237,14 @@ pub fn paint<B: DrawingBackend>(
     for c in scene.vanished() {
         pen.fill(layout.cell_rect(c[0], c[1]), style::VANISHED)?;
     }
+    // Lifelong tasks finished at this step: the cell lights up (a ring follows with the
+    // markers). The robot stands there, on the target it just reached.
+    let positions = scene.positions();
+    for task in scene.finished() {
+        if let Some(&p) = positions.get(task.robot as usize) {
+            pen.fill(layout.cell_rect(p[0], p[1]), style::TASK_DONE)?;
+        }
+    }
     pen.frame((mx0 - 1, my0 - 1, mx1 + 1, my1 + 1), 1, style::BORDER)?;
 
     let n = scene.trace.robots.len();
@@ -262,22 +270,21 @@ pub fn paint<B: DrawingBackend>(
             pen.path(&points, stroke(style::robot_colour(k), w))?;
         }
     }
-    // Targets: hollow squares of the robot's colour.
+    // Targets (each robot's current one): hollow squares of the robot's colour.
     let inset = (s / 8) as i32;
-    for (k, r) in scene.trace.robots.iter().enumerate() {
-        let (x0, y0, x1, y1) = layout.cell_rect(r.target[0], r.target[1]);
+    for (k, target) in scene.targets().into_iter().enumerate() {
+        let (x0, y0, x1, y1) = layout.cell_rect(target[0], target[1]);
         let rect = (x0 + inset, y0 + inset, x1 - inset, y1 - inset);
         let c = style::robot_colour(k);
         if s >= 4 {
             pen.frame(rect, (s / 8).max(1) as i32, c)?;
         } else {
             // Too small for a hollow square: the centre pixel, so that robots stand out.
-            let (cx, cy) = layout.cell_centre(r.target[0], r.target[1]);
+            let (cx, cy) = layout.cell_centre(target[0], target[1]);
             pen.fill((cx, cy, cx + 1, cy + 1), c)?;
         }
     }
     // Robots.
-    let positions = scene.positions();
     let radius = (s * 2 / 5).max(1);
     for (k, &p) in positions.iter().enumerate() {
         let c = style::robot_colour(k);
@@ -303,7 +310,7 @@ pub fn paint<B: DrawingBackend>(
             )?;
         }
     }
-    // Markers: collisions found this step, safety waits.
+    // Markers: collisions found this step, safety waits, tasks finished.
     let arm = (si * 2 / 5).max(1);
     let mark_w = (s / 6).max(1);
     for col in scene.collisions() {
@@ -328,6 +335,17 @@ pub fn paint<B: DrawingBackend>(
             )?;
         }
     }
+    for task in scene.finished() {
+        if let Some(&p) = positions.get(task.robot as usize) {
+            let ring = radius + 3 + 2 * mark_w;
+            pen.circle(
+                layout.centre_of(p),
+                ring,
+                stroke(style::TASK_DONE, mark_w + 1),
+                false,
+            )?;
+        }
+    }
 
     // Header.
     let lines = scene.header().lines();
@@ -335,11 +353,12 @@ pub fn paint<B: DrawingBackend>(
     pen.text(&lines[0], (MARGIN as i32, 6), TEXT_SIZE, style::TEXT, top)?;
     pen.text(&lines[1], (MARGIN as i32, 27), TEXT_SIZE, style::TEXT, top)?;
 
-    legend(&mut pen, layout)
+    legend(&mut pen, layout, lifelong(scene.trace))
 }
 
-/// The legend: ten swatches in two rows of five.
-fn legend<B: DrawingBackend>(pen: &mut Pen<'_, B>, layout: &Layout) -> Result<()> {
+/// The legend: ten swatches in two rows of five; with lifelong tasks an eleventh, the
+/// finished task, ends the first row (then of six).
+fn legend<B: DrawingBackend>(pen: &mut Pen<'_, B>, layout: &Layout, tasks: bool) -> Result<()> {
     #[derive(Clone, Copy)]
     enum Mark {
         Cell(Rgb),
@@ -349,8 +368,9 @@ fn legend<B: DrawingBackend>(pen: &mut Pen<'_, B>, layout: &Layout) -> Result<()
         Plan,
         Cross(Rgb),
         Ring,
+        TaskDone,
     }
-    let items = [
+    let mut items = vec![
         (Mark::Cell(style::OBSTACLE), "obstacle"),
         (Mark::Cell(style::APPEARED), "new obstacle"),
         (Mark::Cell(style::VANISHED), "freed cell"),
@@ -365,12 +385,23 @@ fn legend<B: DrawingBackend>(pen: &mut Pen<'_, B>, layout: &Layout) -> Result<()
         (Mark::Cross(style::COLLISION_OPEN), "collision, open"),
         (Mark::Ring, "safety wait"),
     ];
+    // Items in each row: the first row's last index (excluded), the row's columns.
+    let mut first_row = 5;
+    if tasks {
+        items.insert(5, (Mark::TaskDone, "task finished"));
+        first_row = 6;
+    }
     let c = style::robot_colour(0);
     let top = layout.legend_top();
-    let column = ((layout.width - 2 * MARGIN) / 5) as i32;
+    let inner = (layout.width - 2 * MARGIN) as i32;
     for (i, (mark, label)) in items.into_iter().enumerate() {
-        let x = MARGIN as i32 + (i as i32 % 5) * column;
-        let y = top + 4 + (i as i32 / 5) * 22;
+        let (row, place, columns) = if i < first_row {
+            (0, i, first_row)
+        } else {
+            (1, i - first_row, 5)
+        };
+        let x = MARGIN as i32 + place as i32 * (inner / columns as i32);
+        let y = top + 4 + row * 22;
         let (sx, sy) = (x + 8, y + 8);
         match mark {
             Mark::Cell(colour) => pen.fill((x + 1, y + 1, x + 16, y + 16), colour)?,
@@ -390,6 +421,10 @@ fn legend<B: DrawingBackend>(pen: &mut Pen<'_, B>, layout: &Layout) -> Result<()
                 pen.line((x + 2, y + 14), (x + 14, y + 2), stroke(colour, 2))?;
             }
             Mark::Ring => pen.circle((sx, sy), 6, stroke(style::SAFETY_WAIT, 2), false)?,
+            Mark::TaskDone => {
+                pen.fill((x + 3, y + 3, x + 14, y + 14), style::TASK_DONE)?;
+                pen.circle((sx, sy), 7, stroke(style::TASK_DONE, 2), false)?;
+            }
         }
         pen.text(
             label,

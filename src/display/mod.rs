@@ -255,7 +255,13 @@ pub fn render(args: RenderArgs) -> CliResult {
             let to = in_range("--to", args.to.unwrap_or(last), last)?;
             let fps = args.fps.unwrap_or(10);
             write_atomic(&args.out, |w| {
-                let mut gif = encode::GifWriter::new(w, layout.width, layout.height, fps)?;
+                // The finished tasks' colour only for the runs that draw it.
+                let extra: &[style::Rgb] = if scene::lifelong(&trace) {
+                    &[style::TASK_DONE]
+                } else {
+                    &[]
+                };
+                let mut gif = encode::GifWriter::new(w, layout.width, layout.height, fps, extra)?;
                 let mut replay = Replay::new(&trace);
                 for t in from..=to {
                     replay.seek(t);

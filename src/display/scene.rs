@@ -6,7 +6,7 @@
 //! [`Scene`] answers what a frame at step t holds.
 
 use anyhow::{bail, Result};
-use rhoplan::trace::{Trace, TraceCollision, Xy};
+use rhoplan::trace::{Trace, TraceCollision, TraceTask, Xy};
 use rhoplan::validation::validate_without_motion;
 
 /// Check that `trace` can be drawn: every rule of `rhoplan validate` except those of the
@@ -22,6 +22,13 @@ pub fn check(trace: &Trace) -> Result<()> {
         bail!("{first}");
     }
     bail!("{first} (and {more} more problems; `rhoplan validate` lists them)");
+}
+
+/// Whether `trace` is of a run with lifelong tasks: its `info` says so, or some step lists
+/// finished tasks. Only such traces show the tasks (a once-run is drawn as it always was).
+pub fn lifelong(trace: &Trace) -> bool {
+    trace.info.as_ref().and_then(|i| i.tasks.as_deref()) == Some("lifelong")
+        || trace.steps.iter().any(|s| !s.tasks.is_empty())
 }
 
 /// The obstacles of the map, walked step by step (forwards and backwards).
@@ -129,6 +136,29 @@ impl<'a> Scene<'a> {
             .collect()
     }
 
+    /// Every robot's target at the shown step: the one it was heading for during step t, on
+    /// which a task finished at step t ends. That is the trace's `robots[k].target` with the
+    /// tasks of steps 1 … t − 1 applied (a task's next target holds from the next step on);
+    /// at t = 0 and t = 1 the first targets.
+    pub fn targets(&self) -> Vec<Xy> {
+        let mut targets: Vec<Xy> = self.trace.robots.iter().map(|r| r.target).collect();
+        let before = self.t.saturating_sub(1).min(self.trace.steps.len());
+        for step in &self.trace.steps[..before] {
+            for task in &step.tasks {
+                if let Some(target) = targets.get_mut(task.robot as usize) {
+                    *target = task.target;
+                }
+            }
+        }
+        targets
+    }
+
+    /// The tasks finished at the shown step (none at t = 0): each robot stands on its target
+    /// of [`Self::targets`], and `target` is the one it has from step t + 1 on.
+    pub fn finished(&self) -> &'a [TraceTask] {
+        self.step_data().map_or(&[], |s| &s.tasks)
+    }
+
     /// The cells that became obstacles at the shown step (none at t = 0).
     pub fn appeared(&self) -> &'a [Xy] {
         self.step_data().map_or(&[], |s| &s.added)
@@ -189,9 +219,13 @@ impl<'a> Scene<'a> {
         let positions = self.positions();
         let arrived = positions
             .iter()
-            .zip(&self.trace.robots)
-            .filter(|(p, r)| **p == r.target)
+            .zip(self.targets())
+            .filter(|(p, g)| **p == *g)
             .count();
+        let tasks = lifelong(self.trace).then(|| TaskCount {
+            total: steps.iter().map(|s| s.tasks.len()).sum(),
+            now: self.finished().len(),
+        });
         Header {
             t: self.t,
             last: self.last(),
@@ -206,6 +240,7 @@ impl<'a> Scene<'a> {
             safety_waits: self.safety_waits().len(),
             arrived,
             robots: self.trace.robots.len(),
+            tasks,
         }
     }
 }
@@ -281,6 +316,17 @@ pub struct Header {
     pub arrived: usize,
     /// Number of robots.
     pub robots: usize,
+    /// With lifelong tasks: the tasks finished so far (`None` for a once-run).
+    pub tasks: Option<TaskCount>,
+}
+
+/// The throughput of a lifelong run at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskCount {
+    /// Tasks finished over steps 1 … t.
+    pub total: usize,
+    /// Tasks finished at step t.
+    pub now: usize,
 }
 
 impl Header {
@@ -289,6 +335,12 @@ impl Header {
         let dash = || "–".to_string();
         let pct = |v: Option<f64>| v.map_or_else(dash, |v| format!("{} %", round(v)));
         let count = |v: Option<u64>| v.map_or_else(dash, |v| v.to_string());
+        // With lifelong tasks a robot stands on its target only at the step it finishes, so
+        // the throughput takes the place of the arrivals.
+        let last = match self.tasks {
+            Some(TaskCount { total, now }) => format!("tasks done {total} (+{now})"),
+            None => format!("arrived {} / {}", self.arrived, self.robots),
+        };
         [
             format!(
                 "step {} / {}  ·  ω {}  ·  est. ω {}  ·  policy {}  ·  ρ {}",
@@ -300,14 +352,12 @@ impl Header {
                 self.range.map_or_else(dash, |r| r.to_string()),
             ),
             format!(
-                "cs {}  ·  cf {}  ·  collisions {} ({} resolved)  ·  safety waits {}  ·  arrived {} / {}",
+                "cs {}  ·  cf {}  ·  collisions {} ({} resolved)  ·  safety waits {}  ·  {last}",
                 count(self.cs_total),
                 count(self.cf_total),
                 self.collisions,
                 self.resolved,
                 self.safety_waits,
-                self.arrived,
-                self.robots,
             ),
         ]
     }
@@ -408,6 +458,84 @@ pub(crate) mod tests {
         assert_eq!(h.cs_total, Some(0));
         assert_eq!(round(4.0), "4");
         assert_eq!(round(0.04), "0.04");
+    }
+
+    /// `small()` with lifelong tasks: robot 0's first target is (1,0), reached at step 1,
+    /// and its next one (3,3); robot 1 reaches its second target (5,2) at step 2.
+    pub(crate) fn lifelong_small() -> Trace {
+        let mut t = small();
+        t.robots[0].target = [1, 0];
+        t.steps[0].tasks = vec![TraceTask {
+            robot: 0,
+            target: [3, 3],
+        }];
+        t.robots[1].target = [5, 1];
+        t.steps[0].tasks.push(TraceTask {
+            robot: 1,
+            target: [5, 2],
+        });
+        t.steps[1].tasks = vec![TraceTask {
+            robot: 1,
+            target: [0, 4],
+        }];
+        t
+    }
+
+    #[test]
+    fn targets_follow_the_tasks_from_the_next_step_on() {
+        let t = lifelong_small();
+        check(&t).unwrap();
+        assert!(lifelong(&t) && !lifelong(&small()));
+        let at = |step| Scene { trace: &t, t: step };
+        // Steps 0 and 1: the first targets; robots 0 and 1 stand on theirs after step 1.
+        assert_eq!(at(0).targets(), vec![[1, 0], [5, 1]]);
+        assert_eq!(at(1).targets(), vec![[1, 0], [5, 1]]);
+        assert_eq!(at(1).positions(), at(1).targets());
+        let robots = |s: Scene<'_>| s.finished().iter().map(|k| k.robot).collect::<Vec<_>>();
+        assert_eq!(robots(at(1)), vec![0, 1]);
+        // Step 2: the next targets of step 1's tasks; robot 1 finishes its second one.
+        assert_eq!(at(2).targets(), vec![[3, 3], [5, 2]]);
+        assert_eq!(robots(at(2)), vec![1]);
+        assert!(at(0).finished().is_empty());
+        // Past the end nothing breaks.
+        assert_eq!(at(9).targets(), vec![[3, 3], [0, 4]]);
+    }
+
+    #[test]
+    fn the_header_counts_tasks_instead_of_arrivals() {
+        let t = lifelong_small();
+        let h = Scene { trace: &t, t: 1 }.header();
+        assert_eq!(h.tasks, Some(TaskCount { total: 2, now: 2 }));
+        assert_eq!(h.arrived, 2);
+        assert!(h.lines()[1].ends_with("safety waits 0  ·  tasks done 2 (+2)"));
+        let h = Scene { trace: &t, t: 2 }.header();
+        assert_eq!(h.tasks, Some(TaskCount { total: 3, now: 1 }));
+        assert!(
+            h.lines()[1].ends_with("tasks done 3 (+1)"),
+            "{}",
+            h.lines()[1]
+        );
+        let h = Scene { trace: &t, t: 0 }.header();
+        assert!(h.lines()[1].ends_with("tasks done 0 (+0)"));
+        // A lifelong run that has not finished a task yet still counts (from its info).
+        let mut none = small();
+        none.info = Some(rhoplan::trace::TraceInfo {
+            policy: "adaptive".to_string(),
+            change_rate: 5.0,
+            seed: 1,
+            resolution: true,
+            visibility: None,
+            communication: None,
+            motion: None,
+            tasks: Some("lifelong".to_string()),
+        });
+        let h = Scene { trace: &none, t: 2 }.header();
+        assert_eq!(h.tasks, Some(TaskCount { total: 0, now: 0 }));
+        // A once-run keeps its arrivals.
+        let t = small();
+        let h = Scene { trace: &t, t: 2 }.header();
+        assert_eq!(h.tasks, None);
+        assert!(h.lines()[1].ends_with("arrived 0 / 2"), "{}", h.lines()[1]);
     }
 
     #[test]

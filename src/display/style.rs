@@ -31,6 +31,8 @@ pub const COLLISION_OPEN: Rgb = [0xFF, 0x00, 0x00];
 pub const SAFETY_WAIT: Rgb = [0xFF, 0x00, 0xFF];
 /// A free cell that the chosen robot saw at this step (its field of view).
 pub const FIELD_OF_VIEW: Rgb = [0xFF, 0xEE, 0x99];
+/// A lifelong task finished at this step: its cell, and a ring around the robot on it.
+pub const TASK_DONE: Rgb = [0x00, 0xD2, 0x6A];
 /// The outline of a robot.
 pub const ROBOT_OUTLINE: Rgb = [0x00, 0x00, 0x00];
 
@@ -103,6 +105,7 @@ pub struct ViewerStyle {
     safety_wait: String,
     robot_outline: String,
     field_of_view: String,
+    task_done: String,
     robots: Vec<String>,
     plan_alpha: f64,
     grid_min_scale: u32,
@@ -125,6 +128,7 @@ impl ViewerStyle {
             safety_wait: hex(SAFETY_WAIT),
             robot_outline: hex(ROBOT_OUTLINE),
             field_of_view: hex(FIELD_OF_VIEW),
+            task_done: hex(TASK_DONE),
             robots: ROBOT_PALETTE.iter().map(|&c| hex(c)).collect(),
             plan_alpha: PLAN_ALPHA,
             grid_min_scale: GRID_MIN_SCALE,
@@ -149,6 +153,7 @@ mod tests {
             TEXT,
             SAFETY_WAIT,
             FIELD_OF_VIEW,
+            TASK_DONE,
         ];
         for (i, c) in ROBOT_PALETTE.iter().enumerate() {
             assert!(!map.contains(c), "robot colour {i} is a map colour");

@@ -142,6 +142,7 @@ mod tests {
         let style: serde_json::Value =
             serde_json::from_str(&embedded(&html, "rhoplan-style")).unwrap();
         assert_eq!(style["obstacle"], "#4D4D4D");
+        assert_eq!(style["task_done"], "#00D26A");
         assert!(!html.contains("{{"), "a placeholder left in the page");
     }
 }

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use assert_cmd::Command;
 use predicates::prelude::*;
-use rhoplan::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep};
+use rhoplan::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, TraceTask};
 
 /// The frame geometry (docs/display.md).
 const MARGIN: u32 = 10;
@@ -24,6 +24,7 @@ const OBSTACLE: [u8; 3] = [0x4D, 0x4D, 0x4D];
 const APPEARED: [u8; 3] = [0xA6, 0x61, 0x1A];
 const VANISHED: [u8; 3] = [0xA8, 0xDD, 0xB5];
 const ROBOTS: [[u8; 3]; 3] = [[0x1F, 0x77, 0xB4], [0xFF, 0x7F, 0x0E], [0x2C, 0xA0, 0x2C]];
+const TASK_DONE: [u8; 3] = [0x00, 0xD2, 0x6A];
 
 fn rhoplan() -> Command {
     Command::cargo_bin("rhoplan").expect("the rhoplan binary is built")
@@ -873,4 +874,250 @@ fn a_limited_run_records_views_that_render_and_replay() {
     let page = std::fs::read_to_string(&html).unwrap();
     assert!(page.contains("id=\"fov\""));
     assert_eq!(embedded_trace(&page), trace);
+}
+
+/// The small trace as a lifelong run: robot 0's first target is (1,0), reached at step 1,
+/// and its next (5,3); robot 2's first is (1,3), reached at step 2, and its next (6,5).
+fn lifelong_trace() -> Trace {
+    let mut t = small_trace();
+    t.robots[0].target = [1, 0];
+    t.robots[2].target = [1, 3];
+    t.info.as_mut().unwrap().tasks = Some("lifelong".to_string());
+    t.steps[0].tasks = vec![TraceTask {
+        robot: 0,
+        target: [5, 3],
+    }];
+    t.steps[1].tasks = vec![TraceTask {
+        robot: 2,
+        target: [6, 5],
+    }];
+    t
+}
+
+impl Image {
+    /// At scale 10, the pixel of cell (x, y) on the left side of a target's hollow square.
+    fn target_side(&self, x: u32, y: u32) -> [u8; 3] {
+        self.at(MARGIN + x * 10 + 1, HEADER + y * 10 + 5)
+    }
+
+    /// At scale 10, the cell's last pixel (bottom right): outside the robot's disc and the
+    /// target's square, so it is the cell's own colour.
+    fn corner(&self, x: u32, y: u32) -> [u8; 3] {
+        self.at(MARGIN + x * 10 + 9, HEADER + y * 10 + 9)
+    }
+}
+
+#[test]
+fn lifelong_frames_draw_the_current_targets_and_the_finished_tasks() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = write_trace(dir.path(), &lifelong_trace());
+    rhoplan().arg("validate").arg(&trace).assert().success();
+    let frame = |step: &str| {
+        let out = dir.path().join(format!("f{step}.png"));
+        rhoplan()
+            .arg("render")
+            .arg(&trace)
+            .arg("--out")
+            .arg(&out)
+            .args(["--step", step, "--scale", "10"])
+            .assert()
+            .success();
+        decode_png(&out)
+    };
+    // Step 0: the first targets.
+    let img = frame("0");
+    assert_eq!(img.target_side(1, 0), ROBOTS[0], "robot 0's first target");
+    assert_eq!(img.target_side(5, 3), BACKGROUND);
+    assert_eq!(img.corner(1, 0), BACKGROUND);
+    // Step 1: robot 0 stands on its first target and finishes it; its next target is not
+    // drawn yet (it holds from step 2 on).
+    let img = frame("1");
+    assert_eq!(img.cell(10, 1, 0), ROBOTS[0], "robot 0 on its target");
+    assert_eq!(
+        img.corner(1, 0),
+        TASK_DONE,
+        "the finished task's cell lights up"
+    );
+    assert_eq!(
+        img.target_side(5, 3),
+        BACKGROUND,
+        "the next target only from step 2"
+    );
+    assert_eq!(img.target_side(1, 3), ROBOTS[2], "robot 2's first target");
+    // Step 2: robot 0's next target is drawn, the flash is gone; robot 2 finishes.
+    let img = frame("2");
+    assert_eq!(img.target_side(5, 3), ROBOTS[0], "robot 0's next target");
+    assert_eq!(img.corner(1, 0), BACKGROUND, "no flash after the step");
+    assert_eq!(img.corner(1, 3), TASK_DONE, "robot 2's finished task");
+    assert_eq!(
+        img.target_side(6, 5),
+        BACKGROUND,
+        "robot 2's next target from step 3"
+    );
+    // The same trace without its tasks: the first targets throughout, no flash.
+    let mut once = lifelong_trace();
+    once.info.as_mut().unwrap().tasks = None;
+    once.steps.iter_mut().for_each(|s| s.tasks.clear());
+    // Same path as before: the closure renders it.
+    write_trace(dir.path(), &once);
+    let img = frame("2");
+    assert_eq!(img.target_side(5, 3), BACKGROUND);
+    assert_eq!(img.corner(1, 3), BACKGROUND);
+}
+
+#[test]
+fn lifelong_header_counts_the_tasks_and_the_legend_names_the_mark() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg_at = |trace: &Path, step: &str| {
+        let out = dir.path().join("f.svg");
+        rhoplan()
+            .arg("render")
+            .arg(trace)
+            .arg("--out")
+            .arg(&out)
+            .args(["--step", step])
+            .assert()
+            .success();
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let life = dir.path().join("life.json");
+    std::fs::write(&life, serde_json::to_string(&lifelong_trace()).unwrap()).unwrap();
+    let once = write_trace(dir.path(), &small_trace());
+    for (step, counter) in [
+        ("0", "tasks done 0 (+0)"),
+        ("1", "tasks done 1 (+1)"),
+        ("2", "tasks done 2 (+1)"),
+    ] {
+        let svg = svg_at(&life, step);
+        assert!(svg.contains(counter), "step {step}: no {counter:?}");
+        assert!(!svg.contains("arrived"), "step {step}: arrivals shown");
+        assert!(svg.contains("task finished"), "the legend's mark");
+    }
+    let svg = svg_at(&once, "2");
+    assert!(svg.contains("arrived 0 / 3"));
+    assert!(!svg.contains("tasks done") && !svg.contains("task finished"));
+}
+
+#[test]
+fn lifelong_gif_keeps_the_finished_tasks_colour() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = write_trace(dir.path(), &lifelong_trace());
+    let out = dir.path().join("a.gif");
+    rhoplan()
+        .arg("render")
+        .arg(&trace)
+        .arg("--out")
+        .arg(&out)
+        .args(["--scale", "10"])
+        .assert()
+        .success();
+    let frames = decode_gif(&out);
+    assert_eq!(frames.len(), 3);
+    assert_eq!(frames[1].corner(1, 0), TASK_DONE);
+    assert_eq!(frames[1].target_side(5, 3), BACKGROUND);
+    assert_eq!(frames[2].target_side(5, 3), ROBOTS[0]);
+    assert_eq!(frames[2].corner(1, 0), BACKGROUND);
+}
+
+#[test]
+fn lifelong_replay_embeds_the_tasks() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = write_trace(dir.path(), &lifelong_trace());
+    let out = dir.path().join("v.html");
+    rhoplan()
+        .arg("view")
+        .arg(&trace)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let html = std::fs::read_to_string(&out).unwrap();
+    assert_self_contained(&html);
+    assert_eq!(embedded_trace(&html), lifelong_trace());
+    assert!(
+        html.contains("\"task_done\":\"#00D26A\""),
+        "the mark's colour"
+    );
+}
+
+/// A simulated lifelong run: the header's counter is the trace's tasks, and a finished
+/// task's next target is drawn from the next step on.
+#[test]
+fn a_lifelong_run_renders_its_throughput_and_next_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.json");
+    let html = dir.path().join("run.html");
+    rhoplan()
+        .args([
+            "run", "--size", "16x16", "--robots", "6", "--steps", "60", "--quiet",
+        ])
+        .args(["--tasks", "lifelong", "--trace"])
+        .arg(&path)
+        .arg("--view")
+        .arg(&html)
+        .assert()
+        .success();
+    let trace: Trace = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(
+        embedded_trace(&std::fs::read_to_string(&html).unwrap()),
+        trace
+    );
+    let total: usize = trace.steps.iter().map(|s| s.tasks.len()).sum();
+    assert!(total > 0, "no task finished in 60 steps");
+    let last = trace.steps.last().unwrap().tasks.len();
+    let svg = dir.path().join("last.svg");
+    rhoplan()
+        .arg("render")
+        .arg(&path)
+        .arg("--out")
+        .arg(&svg)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let counter = format!("tasks done {total} (+{last})");
+    assert!(text.contains(&counter), "no {counter:?} in the last frame");
+    // The first task whose next target's cell shows nothing else at its step and the next:
+    // no robot, no freed cell, no collision mark.
+    let shows_nothing = |t: usize, c: [u32; 2]| {
+        let s = &trace.steps[t - 1];
+        !s.positions.contains(&c)
+            && !s.removed.contains(&c)
+            && s.collisions.iter().all(|col| col.cell != c)
+    };
+    let (t, task) = trace
+        .steps
+        .iter()
+        .enumerate()
+        .flat_map(|(i, s)| s.tasks.iter().map(move |k| (i + 1, k)))
+        .filter(|(t, _)| *t < trace.steps.len())
+        .find(|(t, k)| shows_nothing(*t, k.target) && shows_nothing(t + 1, k.target))
+        .expect("a task with a visible next target");
+    // The palette's first six colours (docs/display.md).
+    let palette = [
+        ROBOTS[0],
+        ROBOTS[1],
+        ROBOTS[2],
+        [0xD6, 0x27, 0x28],
+        [0x94, 0x67, 0xBD],
+        [0x8C, 0x56, 0x4B],
+    ];
+    let [x, y] = task.target;
+    for (step, colour) in [(t, BACKGROUND), (t + 1, palette[task.robot as usize])] {
+        let out = dir.path().join(format!("s{step}.png"));
+        rhoplan()
+            .arg("render")
+            .arg(&path)
+            .arg("--out")
+            .arg(&out)
+            .args(["--step", &step.to_string(), "--scale", "10"])
+            .args(["--trail", "0", "--no-plans"])
+            .assert()
+            .success();
+        assert_eq!(
+            decode_png(&out).target_side(x, y),
+            colour,
+            "step {step}: robot {}'s next target ({x}, {y})",
+            task.robot
+        );
+    }
 }
