@@ -6,7 +6,8 @@
  * trails and planned paths are drawn in one path per palette colour. Errors are reported in
  * the page: the title becomes "rhoplan-error: ..." and body[data-status] "error", so that a
  * headless browser can detect them; after a clean start data-status is "ok" and
- * body[data-step] is the step shown.
+ * body[data-step] is the step shown (and, with lifelong tasks, body[data-tasks] the tasks finished
+ * up to it).
  *
  * URL parameters: step=N, autoplay=1, until=N, speed=N, loop=1, trails=0|1, trail=N|all,
  * plans=0|1, ids=0|1, markers=0|1, fov=K, bench=N (see docs/display.md).
@@ -104,6 +105,59 @@
       return any ? sums : null;
     }
     var csSum = totals('cs'), cfSum = totals('cf');
+
+    /* Lifelong tasks. A task finished at step t ends on the robot's target of frame t; its
+       next target is the robot's target from frame t + 1 on. tgt holds every robot's target
+       with the tasks of steps 1 .. tgtAt applied (the frame of step tgtAt + 1), walked both
+       ways like the map: taskPrev[i] keeps the targets step i + 1's tasks replaced.
+       taskSum[t] counts the tasks finished over steps 1 .. t. */
+    var lifelong = !!(T.info && T.info.tasks === 'lifelong');
+    var tgt = new Int32Array(n * 2);
+    for (k = 0; k < n; k++) {
+      tgt[2 * k] = T.robots[k].target[0];
+      tgt[2 * k + 1] = T.robots[k].target[1];
+    }
+    var taskPrev = [], taskSum = new Int32Array(last + 1);
+    (function () {
+      var cur = Int32Array.from(tgt);
+      for (var i = 0; i < last; i++) {
+        var tasks = T.steps[i].tasks || [];
+        var prev = new Int32Array(tasks.length * 2);
+        for (var j = 0; j < tasks.length; j++) {
+          var r = tasks[j].robot;
+          prev[2 * j] = cur[2 * r];
+          prev[2 * j + 1] = cur[2 * r + 1];
+          cur[2 * r] = tasks[j].target[0];
+          cur[2 * r + 1] = tasks[j].target[1];
+        }
+        if (tasks.length > 0) {
+          lifelong = true;
+        }
+        taskPrev.push(prev);
+        taskSum[i + 1] = taskSum[i] + tasks.length;
+      }
+    })();
+    var tgtAt = 0;
+    function seekTargets(t) {
+      var want = Math.max(0, t - 1), tasks, j;
+      while (tgtAt < want) {
+        tasks = T.steps[tgtAt].tasks || [];
+        for (j = 0; j < tasks.length; j++) {
+          tgt[2 * tasks[j].robot] = tasks[j].target[0];
+          tgt[2 * tasks[j].robot + 1] = tasks[j].target[1];
+        }
+        tgtAt++;
+      }
+      while (tgtAt > want) {
+        tgtAt--;
+        tasks = T.steps[tgtAt].tasks || [];
+        var prev = taskPrev[tgtAt];
+        for (j = tasks.length - 1; j >= 0; j--) {
+          tgt[2 * tasks[j].robot] = prev[2 * j];
+          tgt[2 * tasks[j].robot + 1] = prev[2 * j + 1];
+        }
+      }
+    }
 
     /* Robots grouped by palette colour, so that each group is drawn as one path. */
     var groups = [];
@@ -348,6 +402,16 @@
         drawGrid(c, ox, oy);
       }
       var j, g, list, k, base, x, y;
+      base = t * n * 2;
+      /* Tasks finished at this step: their cells light up (and get a ring, below). */
+      var finished = (boxes.markers.checked && step && step.tasks) || [];
+      if (finished.length > 0) {
+        ctx.fillStyle = S.task_done;
+        finished.forEach(function (task) {
+          var b = base + 2 * task.robot;
+          ctx.fillRect(ox + pos[b] * c, oy + pos[b + 1] * c, c, c);
+        });
+      }
       line.view(c, ox, oy);
       ctx.lineCap = 'round';
       ctx.lineJoin = 'round';
@@ -399,15 +463,15 @@
           }
         }
       }
-      /* Targets. */
+      /* Targets: each robot's current one. */
       var inset = c / 8;
       ctx.lineWidth = Math.max(1, c / 8);
       for (g = 0; g < P; g++) {
         list = groups[g];
         ctx.beginPath();
         for (j = 0; j < list.length; j++) {
-          var tg = T.robots[list[j]].target;
-          ctx.rect(ox + tg[0] * c + inset, oy + tg[1] * c + inset, c - 2 * inset, c - 2 * inset);
+          k = list[j];
+          ctx.rect(ox + tgt[2 * k] * c + inset, oy + tgt[2 * k + 1] * c + inset, c - 2 * inset, c - 2 * inset);
         }
         if (c >= 4) {
           ctx.strokeStyle = S.robots[g];
@@ -483,6 +547,17 @@
         ctx.lineWidth = Math.max(1.5, c / 6);
         ctx.strokeStyle = S.safety_wait;
         ctx.stroke();
+        ctx.beginPath();
+        finished.forEach(function (task) {
+          var b = base + 2 * task.robot;
+          var cx = ox + pos[b] * c + half, cy = oy + pos[b + 1] * c + half;
+          var rr = Math.max(3, c * 0.75);
+          ctx.moveTo(cx + rr, cy);
+          ctx.arc(cx, cy, rr, 0, 2 * Math.PI);
+        });
+        ctx.lineWidth = Math.max(2, c / 5);
+        ctx.strokeStyle = S.task_done;
+        ctx.stroke();
       }
       frames++;
     }
@@ -544,8 +619,8 @@
         }
       });
       for (var k = 0; k < n; k++) {
-        var b = (t * n + k) * 2, tg = T.robots[k].target;
-        if (pos[b] === tg[0] && pos[b + 1] === tg[1]) {
+        var b = (t * n + k) * 2;
+        if (pos[b] === tgt[2 * k] && pos[b + 1] === tgt[2 * k + 1]) {
           arrived++;
         }
       }
@@ -559,12 +634,18 @@
         'cf ' + (cfSum ? cfSum[t] : '\u2013'),
         'collisions ' + cols.length + ' (' + resolved + ' resolved)',
         'safety waits ' + ((s && s.safety_waits) || []).length,
-        'arrived ' + arrived + ' / ' + n
+        /* With lifelong tasks the throughput takes the place of the arrivals. */
+        lifelong
+          ? 'tasks done ' + taskSum[t] + ' (+' + (taskSum[t] - (t > 0 ? taskSum[t - 1] : 0)) + ')'
+          : 'arrived ' + arrived + ' / ' + n
       ];
       info.replaceChildren.apply(info, items.map(span));
       stepno.textContent = t + ' / ' + last;
       scrub.value = String(t);
       document.body.setAttribute('data-step', String(t));
+      if (lifelong) {
+        document.body.setAttribute('data-tasks', String(taskSum[t]));
+      }
     }
 
     /* Stepping and playing. */
@@ -581,6 +662,7 @@
     function setStep(t, now) {
       state.t = Math.max(0, Math.min(last, t));
       seekMap(state.t);
+      seekTargets(state.t);
       updateInfo();
       if (now) {
         draw();
@@ -778,6 +860,9 @@
     item('collision, resolved', { background: 'linear-gradient(45deg, transparent 43%, ' + S.collision_resolved + ' 43%, ' + S.collision_resolved + ' 57%, transparent 57%)' });
     item('collision, open', { background: 'linear-gradient(45deg, transparent 40%, ' + S.collision_open + ' 40%, ' + S.collision_open + ' 60%, transparent 60%)' });
     item('safety wait', { borderRadius: '50%', border: '2px solid ' + S.safety_wait });
+    if (lifelong) {
+      item('task finished', { background: S.task_done, borderRadius: '50%' });
+    }
 
     /* Start. */
     resize();

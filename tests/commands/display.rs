@@ -744,6 +744,95 @@ fn viewer_in_chromium() {
         assert!(colours.len() > 3, "{}: the canvas is blank", shot.display());
         assert!(obstacles > 100, "{}: no obstacles drawn", shot.display());
     }
+    lifelong_in_chromium(&exe, dir.path());
+}
+
+/// The replay of the hand-made lifelong trace: the counter, and robot 0's next target drawn
+/// from step 2 on (not at step 1, where it finishes its first task).
+fn lifelong_in_chromium(exe: &Path, dir: &Path) {
+    let trace = dir.join("life.json");
+    std::fs::write(&trace, serde_json::to_string(&lifelong_trace()).unwrap()).unwrap();
+    let html = dir.join("life.html");
+    rhoplan()
+        .arg("view")
+        .arg(&trace)
+        .arg("--out")
+        .arg(&html)
+        .assert()
+        .success();
+    let page = format!("file://{}?trails=0&markers=0&ids=0", html.display());
+    // Steps 1 and 2 opened, and step 1 again after stepping 2, 0, 1 (`bench=3` steps on,
+    // wrapping round): the targets walk back too.
+    let pages = [
+        ("1", format!("{page}&step=1")),
+        ("2", format!("{page}&step=2")),
+        ("back", format!("{page}&step=1&bench=3")),
+    ];
+    let runs: Vec<(String, String)> = pages
+        .iter()
+        .flat_map(|(name, url)| {
+            let shot = dir.join(format!("life-{name}.png"));
+            [
+                ("--dump-dom".to_string(), url.clone()),
+                (format!("--screenshot={}", shot.display()), url.clone()),
+            ]
+        })
+        .collect();
+    let outputs: Vec<String> = std::thread::scope(|s| {
+        let handles: Vec<_> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (mode, url))| {
+                let profile = dir.join(format!("life-profile-{i}"));
+                s.spawn(move || chromium(exe, &profile, mode, url))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (i, t) in [1, 2, 1].into_iter().enumerate() {
+        let dom = &outputs[2 * i];
+        let body = dom.lines().find(|l| l.contains("<body")).unwrap_or("");
+        assert!(
+            body.contains("data-status=\"ok\"")
+                && body.contains(&format!("data-step=\"{t}\""))
+                && body.contains(&format!("data-tasks=\"{t}\"")),
+            "{}: {body}",
+            pages[i].0
+        );
+        assert!(
+            dom.contains(&format!("<span>tasks done {t} (+1)</span>")),
+            "{}: no counter",
+            pages[i].0
+        );
+    }
+    // Find the map from its obstacles at steps 1 and 2: columns 3 to 6, rows 1 to 4 (on the
+    // canvas, between the controls and the legend, whose swatch has the obstacles' colour).
+    let near = |a: [u8; 3], b: [u8; 3]| a.iter().zip(&b).all(|(p, q)| p.abs_diff(*q) <= 2);
+    let target_side = |name: &str| {
+        let img = decode_png(&dir.join(format!("life-{name}.png")));
+        let (mut x0, mut y0, mut x1) = (u32::MAX, u32::MAX, 0);
+        for y in 100..img.height - 60 {
+            for x in 0..img.width {
+                if near(img.at(x, y), OBSTACLE) {
+                    x0 = x0.min(x);
+                    y0 = y0.min(y);
+                    x1 = x1.max(x + 1);
+                }
+            }
+        }
+        assert!(x1 > x0, "{name}: no obstacle on the screenshot");
+        let c = f64::from(x1 - x0) / 4.0;
+        let (left, top) = (f64::from(x0) - 3.0 * c, f64::from(y0) - c);
+        // The left side of the square on cell (5,3): c / 8 in from the cell's edge.
+        img.at(
+            (left + 5.125 * c).round() as u32,
+            (top + 3.5 * c).round() as u32,
+        )
+    };
+    for (name, colour) in [("1", BACKGROUND), ("2", ROBOTS[0]), ("back", BACKGROUND)] {
+        let seen = target_side(name);
+        assert!(near(seen, colour), "{name}: {seen:?} on (5,3)");
+    }
 }
 
 /// The small trace with robot 0's field of view at step 1: a disk of radius 1 around its
