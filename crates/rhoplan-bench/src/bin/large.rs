@@ -2,7 +2,9 @@
 //! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
 //! `cargo run --release -p rhoplan-bench --bin large -- [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON] [bounded]`
 //! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning, whole-path collision
-//! search; `bounded` sets `bounded_search`). `RAYON_NUM_THREADS=1` keeps it on one core.
+//! search; `bounded` sets `bounded_search`), or `… [ROBOTS] [SIDE] [STEPS] scale [full|repair]`:
+//! `--profile scale` (its five settings, the PIBT motion layer among them), with full
+//! replanning or local repair. `RAYON_NUM_THREADS=1` keeps it on one core.
 
 use std::time::Instant;
 
@@ -18,27 +20,43 @@ fn main() {
             .unwrap_or(default)
     };
     let (robots, side, steps) = (arg(1, 1000), arg(2, 256), arg(3, 100));
-    let config = Config {
-        width: side as u32,
-        height: side as u32,
-        robots: robots as usize,
-        change_rate: 1.0,
-        steps: steps as u32,
-        planner: match std::env::args().nth(4).as_deref() {
-            Some("astar") => rhoplan::planning::PlannerKind::AStar,
-            _ => rhoplan::planning::PlannerKind::Bfs,
-        },
-        policy: std::env::args()
-            .nth(5)
-            .map_or(Ok(rhoplan::range::RangePolicy::default()), |s| s.parse())
-            .expect("a range policy"),
-        replanning: match std::env::args().nth(6).as_deref() {
-            Some("repair") => rhoplan::repair::Replanning::Repair,
-            _ => rhoplan::repair::Replanning::Full,
-        },
-        replan_horizon: std::env::args().nth(7).and_then(|s| s.parse().ok()),
-        bounded_search: std::env::args().nth(8).as_deref() == Some("bounded"),
-        ..Config::default()
+    let scale = std::env::args().nth(4).as_deref() == Some("scale");
+    let config = if scale {
+        rhoplan::config::Profile::Scale.apply(Config {
+            width: side as u32,
+            height: side as u32,
+            robots: robots as usize,
+            change_rate: 1.0,
+            steps: steps as u32,
+            replanning: match std::env::args().nth(5).as_deref() {
+                Some("repair") => rhoplan::repair::Replanning::Repair,
+                _ => rhoplan::repair::Replanning::Full,
+            },
+            ..Config::default()
+        })
+    } else {
+        Config {
+            width: side as u32,
+            height: side as u32,
+            robots: robots as usize,
+            change_rate: 1.0,
+            steps: steps as u32,
+            planner: match std::env::args().nth(4).as_deref() {
+                Some("astar") => rhoplan::planning::PlannerKind::AStar,
+                _ => rhoplan::planning::PlannerKind::Bfs,
+            },
+            policy: std::env::args()
+                .nth(5)
+                .map_or(Ok(rhoplan::range::RangePolicy::default()), |s| s.parse())
+                .expect("a range policy"),
+            replanning: match std::env::args().nth(6).as_deref() {
+                Some("repair") => rhoplan::repair::Replanning::Repair,
+                _ => rhoplan::repair::Replanning::Full,
+            },
+            replan_horizon: std::env::args().nth(7).and_then(|s| s.parse().ok()),
+            bounded_search: std::env::args().nth(8).as_deref() == Some("bounded"),
+            ..Config::default()
+        }
     };
     let t0 = Instant::now();
     let scenario = Scenario::generate(&config).expect("a valid scenario");
