@@ -84,7 +84,8 @@ pub struct ScenarioFlags {
     pub motion: Option<rhoplan::motion::Motion>,
     /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot
     /// that reaches its target gets the next one at once: the next goal of --scen's rows after
-    /// the robots' own, in order, else a seeded free cell) [default: once].
+    /// the robots' own, in order, else, or where none fits, a seeded free cell) [default:
+    /// once].
     #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
     pub tasks: Option<rhoplan::tasks::Tasks>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding

@@ -3,11 +3,13 @@
 //! With [`Tasks::Once`] (the paper's, the default) a robot that reaches its target stays there
 //! and the run measures arrivals. With [`Tasks::Lifelong`] (warehouses), a robot that stands on
 //! its target after a step's moves has finished a task and at once gets the next one: its next
-//! target comes from a [`TaskStream`], either a list of cells taken in order by whoever finishes
-//! next (a MovingAI `.scen`'s goals, [`TaskStream::list`]) or a seeded draw of free cells
-//! ([`TaskStream::uniform`]). Either way a new target is never an obstacle of the current map,
-//! never another robot's target and never the robot's own cell; a list entry that is any of
-//! these is skipped (and stays in the list for the next round).
+//! target comes from a [`TaskStream`]: a seeded draw of free cells ([`TaskStream::uniform`]),
+//! or first a list of cells taken in order by whoever finishes next (a MovingAI `.scen`'s
+//! goals, [`TaskStream::with_list`]). Either way a new target is never an obstacle of the
+//! current map, never another robot's target and never the robot's own cell; a list entry that
+//! is any of these is skipped (and stays in the list for the next round), and where no list
+//! entry fits (a `.scen` with no rows beyond the robots' own: every entry is a robot's target)
+//! the draw gives the target.
 //!
 //! The run then measures throughput, the tasks finished per step, against the bound
 //! n / d̄, where d̄ is the mean length of the tasks' first shortest paths (a robot cannot finish
@@ -51,37 +53,35 @@ const UNIFORM_TRIES: usize = 64;
 /// Where the next targets of lifelong tasks come from.
 #[derive(Debug, Clone)]
 pub struct TaskStream {
-    source: Source,
-}
-
-#[derive(Debug, Clone)]
-enum Source {
-    /// Cells in order, from `next` on, wrapping around.
-    List { cells: Vec<Cell>, next: usize },
-    /// Seeded draws from `cells` (the free cells of the largest connected area at t = 0).
-    Uniform {
-        cells: Vec<Cell>,
-        rng: Box<ChaCha8Rng>,
-    },
+    /// Cells taken in order, from `next` on, wrapping around (empty: none).
+    list: Vec<Cell>,
+    next: usize,
+    /// The cells drawn from (the free cells of the largest connected area at t = 0).
+    area: Vec<Cell>,
+    rng: Box<ChaCha8Rng>,
 }
 
 impl TaskStream {
-    /// Tasks taken from `cells` in order, whoever finishes first taking the next; after the last
-    /// the list starts again from its first cell.
-    pub fn list(cells: Vec<Cell>) -> Self {
-        Self {
-            source: Source::List { cells, next: 0 },
-        }
-    }
-
     /// Tasks drawn uniformly by `rng` from the passable cells of `grid`'s largest connected
     /// free area (the area generated targets come from).
     pub fn uniform(grid: &Grid, rng: ChaCha8Rng) -> Self {
         Self {
-            source: Source::Uniform {
-                cells: grid.largest_component(),
-                rng: Box::new(rng),
-            },
+            list: Vec::new(),
+            next: 0,
+            area: grid.largest_component(),
+            rng: Box::new(rng),
+        }
+    }
+
+    /// This stream taking its tasks from `cells` first, in order, whoever finishes first taking
+    /// the next; after the last the list starts again from its first cell. A draw gives the
+    /// task only where no list cell fits.
+    #[must_use]
+    pub fn with_list(self, cells: Vec<Cell>) -> Self {
+        Self {
+            list: cells,
+            next: 0,
+            ..self
         }
     }
 
@@ -90,34 +90,28 @@ impl TaskStream {
     /// no such cell now (the robot keeps its target and asks again at the next step).
     pub(crate) fn next(&mut self, grid: &Grid, taken: &[bool], at: Cell) -> Option<Cell> {
         let fits = |c: Cell| c != at && grid.is_passable(c) && !taken[c as usize];
-        match &mut self.source {
-            Source::List { cells, next } => {
-                for _ in 0..cells.len() {
-                    let c = cells[*next];
-                    *next = (*next + 1) % cells.len();
-                    if fits(c) {
-                        return Some(c);
-                    }
-                }
-                None
-            }
-            Source::Uniform { cells, rng } => {
-                if cells.is_empty() {
-                    return None;
-                }
-                for _ in 0..UNIFORM_TRIES {
-                    let c = cells[rng.random_range(0..cells.len())];
-                    if fits(c) {
-                        return Some(c);
-                    }
-                }
-                // Crowded: the first fitting cell from a drawn place on.
-                let from = rng.random_range(0..cells.len());
-                (0..cells.len())
-                    .map(|i| cells[(from + i) % cells.len()])
-                    .find(|&c| fits(c))
+        for _ in 0..self.list.len() {
+            let c = self.list[self.next];
+            self.next = (self.next + 1) % self.list.len();
+            if fits(c) {
+                return Some(c);
             }
         }
+        let cells = &self.area;
+        if cells.is_empty() {
+            return None;
+        }
+        for _ in 0..UNIFORM_TRIES {
+            let c = cells[self.rng.random_range(0..cells.len())];
+            if fits(c) {
+                return Some(c);
+            }
+        }
+        // Crowded: the first fitting cell from a drawn place on.
+        let from = self.rng.random_range(0..cells.len());
+        (0..cells.len())
+            .map(|i| cells[(from + i) % cells.len()])
+            .find(|&c| fits(c))
     }
 }
 
@@ -137,17 +131,21 @@ mod tests {
 
     #[test]
     fn a_list_skips_taken_blocked_and_own_cells_and_wraps() {
-        let mut grid = Grid::new(4, 1).unwrap();
+        let mut grid = Grid::new(5, 1).unwrap();
+        let uniform = TaskStream::uniform(&grid, rng(1, Stream::Tasks));
         grid.set_blocked(2, true);
-        let mut s = TaskStream::list(vec![0, 1, 2, 3]);
-        let mut taken = vec![false; 4];
+        let mut s = uniform.with_list(vec![0, 1, 2, 3]);
+        let mut taken = vec![false; 5];
         taken[1] = true;
         // 0 is the robot's own cell, 1 is taken, 2 blocked: 3.
         assert_eq!(s.next(&grid, &taken, 0), Some(3));
         // The list starts again: 0 fits a robot on 3.
         assert_eq!(s.next(&grid, &taken, 3), Some(0));
+        // No list cell fits: the draw gives the only fitting cell of the area, 4.
         taken[0] = true;
         taken[3] = true;
+        assert_eq!(s.next(&grid, &taken, 1), Some(4));
+        taken[4] = true;
         assert_eq!(s.next(&grid, &taken, 1), None);
     }
 

@@ -354,12 +354,11 @@ impl Simulation {
     }
 
     /// Take the next targets of lifelong tasks from `cells` in order (whoever finishes next
-    /// takes the next cell, wrapping around; [`TaskStream::list`]) instead of seeded draws of
-    /// free cells, e.g. a MovingAI `.scen`'s goals. No effect with `tasks = "once"`.
+    /// takes the next cell, wrapping around; [`TaskStream::with_list`]) before seeded draws of
+    /// free cells, e.g. a MovingAI `.scen`'s goals; a draw gives a task only where no list cell
+    /// fits. No effect with `tasks = "once"`.
     pub fn with_task_list(mut self, cells: Vec<Cell>) -> Self {
-        if self.tasks.is_some() && !cells.is_empty() {
-            self.tasks = Some(TaskStream::list(cells));
-        }
+        self.tasks = self.tasks.take().map(|s| s.with_list(cells));
         self
     }
 

@@ -141,3 +141,17 @@ fn lifelong_on_a_warehouse_with_the_scale_profile() {
         "{throughput} against {bound}: {m:?}"
     );
 }
+
+#[test]
+fn a_list_of_only_the_robots_own_goals_falls_back_to_draws() {
+    // A `.scen` with no rows beyond the robots': its goals are all robots' targets, so no list
+    // cell ever fits and the seeded draw hands out the tasks.
+    let c = lifelong(Motion::Pibt, 20, 200, 3);
+    let scenario = Scenario::generate(&c).unwrap();
+    let own = scenario.targets.clone();
+    let out = Simulation::new(&c, scenario)
+        .unwrap()
+        .with_task_list(own)
+        .run();
+    assert!(out.metrics.tasks_finished > 20, "{:?}", out.metrics);
+}
