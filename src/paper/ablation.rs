@@ -95,8 +95,11 @@ pub fn studies(study: &Study) -> CliResult<Vec<(&'static Variant, Study)>> {
     VARIANTS
         .iter()
         .map(|v| {
+            // The variants measure the paper's numbers: under the study's first motion layer
+            // alone.
             let mut s = Study {
                 policies: policies.clone(),
+                motions: Vec::new(),
                 ..study.clone()
             };
             (v.change)(&mut s);

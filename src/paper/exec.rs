@@ -77,6 +77,7 @@ impl Runner {
                 let timing = serde_json::to_string(&TimingRecord {
                     stage: record.stage,
                     policy: record.policy.clone(),
+                    motion: record.motion,
                     omega: record.omega,
                     sim: record.sim,
                     timings,

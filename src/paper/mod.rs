@@ -22,8 +22,8 @@ use clap::Args;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::environment::ChangeMode;
 use rhoplan::experiments::{
-    empirical_table, Empirical, Interval, MapData, ModelChoices, PairedRuns, RunKey, ScenRows,
-    Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy, Tables, Tolerance,
+    empirical_table, Empirical, Interval, MapData, ModelChoices, MotionRuns, PairedRuns, RunKey,
+    ScenRows, Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy, Tables, Tolerance,
     DEFAULT_THETA, PAPER_RATES,
 };
 use rhoplan::range::RangeRule;
@@ -39,6 +39,10 @@ use self::store::{Line, RunLog};
 /// The comma-separated rates of `--rates`.
 #[derive(Debug, Clone)]
 pub struct Rates(pub Vec<f64>);
+
+/// The comma-separated motion layers of `--motions`.
+#[derive(Debug, Clone)]
+pub struct Motions(pub Vec<rhoplan::motion::Motion>);
 
 /// The comma-separated policies of `--policies`.
 #[derive(Debug, Clone)]
@@ -102,9 +106,15 @@ pub struct PaperArgs {
     /// Who yields in a collision: cheaper (the cheaper detour) or priority (the higher index).
     #[arg(long, value_name = "RULE", default_value = "cheaper", value_parser = crate::settings::parse_yield_rule)]
     pub yield_rule: YieldRule,
-    /// Motion layer of stage 2's runs: hold (the paper's safety check) or pibt.
-    #[arg(long, value_name = "LAYER", default_value = "hold", value_parser = crate::settings::parse_motion)]
+    /// Motion layer of stage 2's runs: hold (the paper's safety check) or pibt (the same as
+    /// --motions LAYER).
+    #[arg(long, value_name = "LAYER", default_value = "hold", value_parser = crate::settings::parse_motion, conflicts_with = "motions")]
     pub motion: rhoplan::motion::Motion,
+    /// Motion layers of stage 2, comma-separated (hold, pibt): every stage-2 run is done under
+    /// each, with the same seed (paired); the study's tables and figures are the first
+    /// layer's, and motions.csv and the report set the layers side by side [default: hold].
+    #[arg(long, value_name = "LIST", value_parser = parse_motions)]
+    pub motions: Option<Motions>,
     /// First radius of the collision area, in cells (1 to 3).
     #[arg(long, value_name = "R", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub area_radius: u32,
@@ -261,6 +271,19 @@ fn parse_rates(s: &str) -> Result<Rates, String> {
     Ok(Rates(rates))
 }
 
+/// Parse `--motions`: motion layers, distinct, in the given order.
+fn parse_motions(s: &str) -> Result<Motions, String> {
+    let mut layers = Vec::new();
+    for part in s.split(',') {
+        let m = crate::settings::parse_motion(part.trim())?;
+        if layers.contains(&m) {
+            return Err(format!("motion layer {} is given twice", m.name()));
+        }
+        layers.push(m);
+    }
+    Ok(Motions(layers))
+}
+
 /// Parse `--policies`: study policy names, distinct, in the given order.
 fn parse_policies(s: &str) -> Result<Policies, String> {
     let mut policies = Vec::new();
@@ -278,6 +301,12 @@ fn parse_policies(s: &str) -> Result<Policies, String> {
 
 /// The study the flags describe, validated.
 fn study_of(args: &PaperArgs) -> CliResult<Study> {
+    // --motions with one layer is --motion; with more, the first is the study's layer.
+    let (motion, motions) = match &args.motions {
+        Some(m) if m.0.len() > 1 => (m.0[0], m.0.clone()),
+        Some(m) => (m.0[0], Vec::new()),
+        None => (args.motion, Vec::new()),
+    };
     let study = Study {
         width: args.size.0,
         height: args.size.1,
@@ -308,8 +337,9 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
             yield_rule: args.yield_rule,
             area_radius: args.area_radius,
             free_partner_slots: args.free_partner_slots,
-            motion: args.motion,
+            motion,
         },
+        motions,
     };
     let study = match &args.map {
         None => study,
@@ -398,8 +428,10 @@ pub struct Results<'a> {
     pub stage1: Stage1,
     /// Stage 2's means and intervals per rate and policy.
     pub stage2: Vec<Stage2Row>,
-    /// Stage 2's runs paired by simulation.
+    /// Stage 2's runs paired by simulation (the first motion layer's).
     pub paired: PairedRuns,
+    /// Stage 2's runs under every motion layer, when the study compares layers.
+    pub motions: Option<MotionRuns>,
     /// The empirical table, when the study has `none` and fixed ranges.
     pub empirical: Option<Empirical>,
     /// Stage 1: per simulation, the mean over ω of the collisions per robot on the initial
@@ -410,7 +442,7 @@ pub struct Results<'a> {
     pub distinct_per_robot: Interval,
     /// Executed collisions in all stage-2 runs (must be 0).
     pub executed: u64,
-    /// Stage-2 runs.
+    /// Stage-2 runs (under every motion layer).
     pub stage2_runs: usize,
 }
 
@@ -446,6 +478,9 @@ impl<'a> Results<'a> {
             stage2: Stage2Row::from_records(study, records.iter().copied()),
             empirical: empirical_table(study, &paired),
             paired,
+            motions: study
+                .compares_motions()
+                .then(|| MotionRuns::from_records(study, records.iter().copied())),
             initial_per_robot,
             distinct_per_robot,
             executed: algorithm()

@@ -62,6 +62,9 @@ pub struct TimingRecord {
     pub stage: u8,
     /// The policy (`null` in stage 1).
     pub policy: Option<String>,
+    /// The motion layer, as in the run's record (only when the study compares layers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<rhoplan::motion::Motion>,
     /// ω.
     pub omega: f64,
     /// Simulation number.
@@ -155,13 +158,14 @@ fn differences(a: &Study, b: &Study) -> String {
 
 /// The files a finished study writes besides the three above (removed when a fresh study
 /// starts in the folder, so that no result of an earlier study stays beside new runs).
-pub const RESULTS: [&str; 20] = [
+pub const RESULTS: [&str; 21] = [
     "stage1.csv",
     "stage1-ranks.csv",
     "stage2.csv",
     "stage2-paired.csv",
     "reductions.csv",
     "empirical.csv",
+    "motions.csv",
     "ablation.csv",
     "table2.csv",
     "table2.md",
@@ -313,7 +317,7 @@ fn attach_timings(study: &Study, lines: &mut [Line], timings: Vec<String>) {
         let Ok(r) = serde_json::from_str::<TimingRecord>(&t) else {
             continue;
         };
-        if let Ok(key) = study.locate(r.stage, r.policy.as_deref(), r.omega, r.sim) {
+        if let Ok(key) = study.locate(r.stage, r.policy.as_deref(), r.motion, r.omega, r.sim) {
             by_key.entry(key).or_insert(t);
         }
     }
@@ -430,7 +434,10 @@ pub fn gather(dirs: &[PathBuf]) -> CliResult<(Study, Vec<Line>)> {
         .filter(|k| !study.needs_table(k) && !have.contains(k))
         .collect();
     if let Some(first) = missing.first() {
-        let policy = study.policy_name(first).unwrap_or_else(|| "-".into());
+        let mut policy = study.policy_name(first).unwrap_or_else(|| "-".into());
+        if let Some(m) = study.record_motion(first) {
+            policy = format!("{policy}, motion {}", m.name());
+        }
         return Err(CliError::input(anyhow!(
             "{} runs are missing (the first: stage {}, policy {policy}, ω {}, sim {}); the \
              folders hold shards {}: are all shards given and finished?",

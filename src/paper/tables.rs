@@ -1,11 +1,12 @@
 //! The study's tables: `stage1.csv`, `stage1-ranks.csv`, `stage2.csv`, `stage2-paired.csv`,
-//! `reductions.csv`, `empirical.csv`, `table2.csv` and `table2.md` (columns in
-//! `docs/paper-study.md`).
+//! `reductions.csv`, `empirical.csv`, `table2.csv`, `table2.md` and, when the study compares
+//! motion layers, `motions.csv` (columns in `docs/paper-study.md`).
 
 use std::path::Path;
 
 use rhoplan::experiments::{
-    policy_reduction, Band, Interval, Stage1, Stage2Row, Study, MAX_DERIVED_RANGE, STAGE2_METRICS,
+    policy_reduction, Band, Interval, Stage1, Stage2Row, Study, MAX_DERIVED_RANGE, MOTION_METRICS,
+    STAGE2_METRICS,
 };
 use rhoplan::metrics::RANKS;
 use rhoplan::range::RangeTable;
@@ -52,7 +53,55 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
     write_paired(out, results)?;
     write_reductions(out, results)?;
     write_empirical(out, results)?;
+    write_motions(out, results)?;
     write_table2(out, results)
+}
+
+/// `motions.csv` (only when the study compares motion layers): per ω, policy and layer, the
+/// mean and interval of each of [`MOTION_METRICS`] and its paired difference to the first
+/// layer over the simulations (empty for the first layer), then the runs where every robot
+/// arrived (those the makespan is over).
+fn write_motions(out: &Path, results: &Results) -> CliResult {
+    let Some(runs) = &results.motions else {
+        return Ok(());
+    };
+    let study = results.study;
+    let layers = study.layers();
+    let mut header = strings(&["omega", "policy", "motion", "runs"]);
+    for m in MOTION_METRICS {
+        for part in ["mean", "lo", "hi", "diff_mean", "diff_lo", "diff_hi"] {
+            header.push(format!("{m}_{part}"));
+        }
+    }
+    header.push("makespan_runs".into());
+    let mut rows = Vec::new();
+    for (rate, &omega) in study.rates.iter().enumerate() {
+        for (policy, name) in study.policies.iter().enumerate() {
+            for (layer, motion) in layers.iter().enumerate() {
+                let done = runs.runs(&[rate], policy, layer);
+                if done == 0 {
+                    continue;
+                }
+                let mut r = vec![
+                    omega_text(omega),
+                    name.to_string(),
+                    motion.name().to_string(),
+                    done.to_string(),
+                ];
+                for m in MOTION_METRICS {
+                    r.extend(interval(&runs.mean(&[rate], policy, layer, m)));
+                    if layer == 0 {
+                        r.extend([String::new(), String::new(), String::new()]);
+                    } else {
+                        r.extend(interval(&runs.difference(&[rate], policy, layer, 0, m)));
+                    }
+                }
+                r.push(runs.defined(&[rate], policy, layer, "makespan").to_string());
+                rows.push(r);
+            }
+        }
+    }
+    csv_file(&out.join("motions.csv"), &header, rows.into_iter())
 }
 
 fn csv_file(path: &Path, header: &[String], rows: impl Iterator<Item = Vec<String>>) -> CliResult {

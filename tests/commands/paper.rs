@@ -1196,3 +1196,224 @@ fn the_radius_sweep_writes_a_folder_per_radius_a_table_and_a_figure() {
         .unwrap()
         .contains("visibility"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Motion layers side by side: --motions hold,pibt
+// ---------------------------------------------------------------------------------------------
+
+/// A small study under both motion layers (or, with `layers` empty, the same study under
+/// `hold` alone).
+fn motion_study(out: &Path, layers: &[&str], extra: &[&str]) -> std::process::Output {
+    let mut cmd = rhoplan();
+    cmd.arg("paper")
+        .args([
+            "--rates", "0,5,30", "--sims", "2", "--steps", "40", "--robots", "14",
+        ])
+        .args(["--size", "16x16", "--seed", "7"])
+        .args(["--policies", "none,fixed:1,adaptive-empirical"])
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet");
+    if !layers.is_empty() {
+        cmd.arg("--motions").arg(layers.join(","));
+    }
+    cmd.args(extra).output().expect("rhoplan runs")
+}
+
+/// The uninterrupted study under both layers, made once.
+fn motion_reference() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("motions-reference");
+        assert_success(&motion_study(&dir, &["hold", "pibt"], &["--threads", "2"]));
+        dir
+    })
+}
+
+#[test]
+fn both_motion_layers_run_paired_and_are_set_side_by_side() {
+    let dir = motion_reference();
+    let all = runs(dir);
+    let stage2: Vec<&Value> = all.iter().filter(|r| r["stage"] == 2).collect();
+    assert_eq!(stage2.len(), 3 * 3 * 2 * 2, "every policy under each layer");
+    assert!(all
+        .iter()
+        .filter(|r| r["stage"] == 1)
+        .all(|r| r.get("motion").is_none()));
+    for layer in ["hold", "pibt"] {
+        assert_eq!(
+            stage2.iter().filter(|r| r["motion"] == layer).count(),
+            18,
+            "{layer}"
+        );
+    }
+    // Paired: a simulation has one seed under both layers.
+    for r in &stage2 {
+        let twin = stage2
+            .iter()
+            .find(|q| {
+                q["policy"] == r["policy"]
+                    && q["omega"] == r["omega"]
+                    && q["sim"] == r["sim"]
+                    && q["motion"] != r["motion"]
+            })
+            .expect("the other layer's run");
+        assert_eq!(twin["seed"], r["seed"]);
+    }
+    let timings = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
+    assert_eq!(timings.lines().count(), all.len());
+    assert_eq!(timings.matches("\"motion\":\"pibt\"").count(), 18);
+
+    // motions.csv: a row per ω, policy and layer; one cell recomputed from runs.jsonl.
+    let rows = csv_rows(&dir.join("motions.csv"));
+    assert_eq!(rows.len(), 3 * 3 * 2);
+    let metric = |r: &Value, m: &str| r["metrics"][m].as_f64().unwrap();
+    let of = |layer: &str, omega: f64| -> Vec<&&Value> {
+        let mut v: Vec<&&Value> = stage2
+            .iter()
+            .filter(|r| {
+                r["policy"] == "fixed:1"
+                    && r["motion"] == layer
+                    && r["omega"].as_f64() == Some(omega)
+            })
+            .collect();
+        v.sort_by_key(|r| r["sim"].as_u64());
+        v
+    };
+    for omega in [5.0, 30.0] {
+        let (hold, pibt) = (of("hold", omega), of("pibt", omega));
+        let row = rows
+            .iter()
+            .find(|r| {
+                r["policy"] == "fixed:1"
+                    && r["motion"] == "pibt"
+                    && r["omega"].parse::<f64>().unwrap() == omega
+            })
+            .unwrap();
+        assert_eq!(row["runs"], "2");
+        let cell = |name: &str| row[name].parse::<f64>().unwrap();
+        let cs: Vec<f64> = pibt.iter().map(|r| metric(r, "cs")).collect();
+        assert!(close(cell("cs_mean"), mean(&cs)), "{row:?}");
+        let waits: Vec<f64> = pibt
+            .iter()
+            .zip(&hold)
+            .map(|(p, h)| metric(p, "safety_waits") - metric(h, "safety_waits"))
+            .collect();
+        assert!(
+            close(cell("safety_waits_diff_mean"), mean(&waits)),
+            "{row:?}"
+        );
+        let costs: Vec<f64> = pibt
+            .iter()
+            .zip(&hold)
+            .map(|(p, h)| metric(p, "sum_of_costs") - metric(h, "sum_of_costs"))
+            .collect();
+        assert!(
+            close(cell("sum_of_costs_diff_mean"), mean(&costs)),
+            "{row:?}"
+        );
+        let arrived = pibt
+            .iter()
+            .filter(|r| !r["metrics"]["makespan"].is_null())
+            .count();
+        assert_eq!(row["makespan_runs"], arrived.to_string());
+    }
+    // The first layer's rows have no difference; the report has the section.
+    assert!(rows
+        .iter()
+        .filter(|r| r["motion"] == "hold")
+        .all(|r| r["cs_diff_mean"].is_empty()));
+    let report = fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("## Motion layers side by side: `hold`, `pibt`"),
+        "{report}"
+    );
+    assert!(report.contains("common random numbers"));
+
+    // The study's own tables are hold's: those of the same study without --motions.
+    let single = scratch("motions-single");
+    assert_success(&motion_study(&single, &[], &[]));
+    assert!(!single.join("motions.csv").exists());
+    for name in [
+        "stage1.csv",
+        "stage2.csv",
+        "stage2-paired.csv",
+        "reductions.csv",
+        "empirical.csv",
+        "table2.csv",
+        "fig6.svg",
+    ] {
+        assert!(
+            fs::read(dir.join(name)).unwrap() == fs::read(single.join(name)).unwrap(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn a_motion_comparison_resumes_and_merges_to_the_same_files() {
+    let dir = scratch("motions-stopped");
+    let out = motion_study(
+        &dir,
+        &["hold", "pibt"],
+        &["--stop-after", "20", "--threads", "2"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(runs(&dir).len() < 6 + 36);
+    assert_success(&motion_study(&dir, &["hold", "pibt"], &["--resume"]));
+    assert_same(motion_reference(), &dir);
+    // Another list of layers is another study.
+    let out = motion_study(&dir, &[], &["--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("motions"));
+
+    let (a, b, merged) = (
+        scratch("motions-shard-1"),
+        scratch("motions-shard-2"),
+        scratch("motions-merged"),
+    );
+    assert_success(&motion_study(&a, &["hold", "pibt"], &["--shard", "1/2"]));
+    assert_success(&motion_study(&b, &["hold", "pibt"], &["--shard", "2/2"]));
+    let out = rhoplan()
+        .arg("merge")
+        .arg(&a)
+        .arg(&b)
+        .arg("--out")
+        .arg(&merged)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert_success(&out);
+    assert_same(motion_reference(), &merged);
+}
+
+#[test]
+fn bad_motion_layers_are_input_errors() {
+    let out_dir = scratch("motions-bad");
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["--motions", "hold,push"],
+            "unknown motion layer 'push' (expected hold or pibt)",
+        ),
+        (
+            &["--motions", "pibt,pibt"],
+            "motion layer pibt is given twice",
+        ),
+        (
+            &["--motions", "hold,pibt", "--motion", "pibt"],
+            "cannot be used with",
+        ),
+    ];
+    for (flags, needle) in cases {
+        let out = rhoplan()
+            .arg("paper")
+            .args(flags)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{flags:?}: {err}");
+    }
+}

@@ -20,10 +20,12 @@ use crate::files::write_atomic;
 /// The paper's reduction factors of cs against "without algorithm", in the order of
 /// [`Claims::FACTORS`].
 mod gaps;
+mod motions;
 mod setup;
 mod stages;
 
 use gaps::ablation_section;
+use motions::motions_section;
 use setup::{figures_section, setup_section};
 use stages::{price_section, rule_section, stage1_section, stage2_section, tables_section};
 
@@ -278,6 +280,7 @@ fn report(
     stage2_section(r, results)?;
     tables_section(r, results)?;
     price_section(r, results)?;
+    motions_section(r, results)?;
     ablation_section(r, results, &claims, ablation)?;
     figures_section(r, study)?;
     writeln!(r, "## Files")?;
@@ -287,7 +290,12 @@ fn report(
         "`runs.jsonl` (every run), `stage1.csv`, `stage1-ranks.csv`, `table2.csv`, `table2.md`, \
          `stage2.csv`, `stage2-paired.csv`, `reductions.csv`, `empirical.csv`, `fig4`, `fig5`, \
          `fig6`, `fig6-cf`, `fig6-paired` (`.svg` and `.png`), `study.json` (the settings), \
-         `timings.jsonl` (not deterministic){}.",
+         `timings.jsonl` (not deterministic){}{}.",
+        if results.motions.is_some() {
+            ", `motions.csv` (every motion layer side by side, per ω)"
+        } else {
+            ""
+        },
         if ablation.is_some() {
             ", `ablation.csv` and `ablation/NAME/` (one complete result folder per variant)"
         } else {

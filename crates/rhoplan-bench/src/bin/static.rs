@@ -40,6 +40,7 @@ fn main() {
                 stage: Stage::Algorithm,
                 rate: 0,
                 policy: 0,
+                motion: 0,
                 sim,
             };
             let t = Instant::now();

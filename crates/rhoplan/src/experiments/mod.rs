@@ -15,7 +15,9 @@
 //!   derived ρ table ([`derive_range`], [`derived_table`]);
 //! - stage 2, the algorithm ([`Stage2Row::from_records`]): per ω and policy, the means and
 //!   95 % intervals ([`Interval`]) of cs, cf and the price of laziness, and the reduction
-//!   factors against `none` ([`reduction`]).
+//!   factors against `none` ([`reduction`]);
+//! - with [`Study::motions`], stage 2 under each motion layer side by side, paired by
+//!   simulation ([`MotionRuns`]); the statistics above are those of the first layer.
 //!
 //! A study may run on a given map ([`StudyMap`], e.g. a MovingAI benchmark map) instead of a
 //! generated map per run: its starts and targets then come from a scenario file (the rows of
@@ -39,6 +41,7 @@
 //! ```
 
 mod empirical;
+mod motions;
 mod paired;
 mod policy;
 mod records;
@@ -52,6 +55,7 @@ mod study_map;
 mod tests;
 
 pub use empirical::{empirical_table, Candidate, Empirical, EmpiricalRow, Tolerance};
+pub use motions::{MotionRuns, MOTION_METRICS};
 pub use paired::{run_metric, PairedReduction, PairedRuns};
 pub use policy::{PolicyKind, StudyPolicy, ADAPTIVE_DERIVED, ADAPTIVE_EMPIRICAL};
 pub use records::{RunRecord, StepSeries};

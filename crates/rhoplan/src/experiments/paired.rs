@@ -54,7 +54,8 @@ pub struct PairedRuns {
 }
 
 impl PairedRuns {
-    /// The stage-2 records of `study` (others are ignored), by rate, policy and simulation.
+    /// The stage-2 records of `study` under its first motion layer (others are ignored; the
+    /// layers are compared in [`super::MotionRuns`]), by rate, policy and simulation.
     pub fn from_records<'a>(
         study: &Study,
         records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
@@ -64,6 +65,7 @@ impl PairedRuns {
         let mut cells = vec![None; rates * policies * sims];
         for (key, record) in records {
             if key.stage == Stage::Algorithm
+                && key.motion == 0
                 && key.rate < rates
                 && key.policy < policies
                 && (key.sim as usize) < sims
@@ -159,6 +161,7 @@ mod tests {
         RunRecord {
             stage: 2,
             policy: None,
+            motion: None,
             omega: 0.0,
             sim: 0,
             seed: 0,
@@ -199,6 +202,7 @@ mod tests {
                         stage: Stage::Algorithm,
                         rate,
                         policy,
+                        motion: 0,
                         sim,
                     };
                     records.push((key, record(cs, policy as u64)));

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{same_rate, RunKey, Stage, Study, StudyError, StudyPolicy};
 use crate::metrics::RunMetrics;
+use crate::motion::Motion;
 
 /// Stage 1's per-step counts of one run (for the paper's Fig. 4 and 5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,6 +22,10 @@ pub struct RunRecord {
     pub stage: u8,
     /// The policy name (`None` in stage 1).
     pub policy: Option<String>,
+    /// The motion layer of a stage-2 run of a study that compares layers
+    /// ([`Study::motions`]); left out otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<Motion>,
     /// ω, in % per step.
     pub omega: f64,
     /// Simulation number, from 0.
@@ -43,6 +48,7 @@ impl Study {
         let key = self.locate(
             record.stage,
             record.policy.as_deref(),
+            record.motion,
             record.omega,
             record.sim,
         )?;
@@ -85,8 +91,9 @@ impl Study {
         Ok(key)
     }
 
-    /// The run named by stage, policy name, ω and sim (as in `runs.jsonl` and
-    /// `timings.jsonl`).
+    /// The run named by stage, policy name, motion layer, ω and sim (as in `runs.jsonl` and
+    /// `timings.jsonl`). The layer is named in the stage-2 runs of a study that compares
+    /// layers, and only there.
     ///
     /// # Errors
     /// [`StudyError::ForeignRecord`] when the study has no such run.
@@ -94,6 +101,7 @@ impl Study {
         &self,
         stage: u8,
         policy: Option<&str>,
+        motion: Option<Motion>,
         omega: f64,
         sim: u32,
     ) -> Result<RunKey, StudyError> {
@@ -127,10 +135,29 @@ impl Study {
                 }
             }
         };
+        let motion_index = match (stage_value, motion, self.compares_motions()) {
+            (Stage::Research, None, _) | (Stage::Algorithm, None, false) => 0,
+            (Stage::Research, Some(_), _) => {
+                return fail("a stage-1 run has no motion layer".into())
+            }
+            (Stage::Algorithm, None, true) => {
+                return fail(
+                    "the study compares motion layers: a stage-2 run names its layer".into(),
+                )
+            }
+            (Stage::Algorithm, Some(_), false) => {
+                return fail("the study has one motion layer: a run does not name it".into())
+            }
+            (Stage::Algorithm, Some(m), true) => match self.motions.iter().position(|&l| l == m) {
+                Some(i) => i,
+                None => return fail(format!("the study has no motion layer {}", m.name())),
+            },
+        };
         Ok(RunKey {
             stage: stage_value,
             rate,
             policy: policy_index,
+            motion: motion_index,
             sim,
         })
     }

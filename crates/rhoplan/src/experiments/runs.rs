@@ -28,9 +28,10 @@ impl Stage {
 }
 
 /// One run of the study: its stage, its rate (index into [`Study::rates`]), its policy
-/// (index into [`Study::policies`]; 0 in stage 1, which has no policy) and its simulation
-/// number. The derived order (stage, ω, policy, sim) is the canonical order of the run list
-/// and of `runs.jsonl`.
+/// (index into [`Study::policies`]; 0 in stage 1, which has no policy), its motion layer
+/// (index into [`Study::layers`]; 0 in stage 1 and in a study of one layer) and its
+/// simulation number. The derived order (stage, ω, policy, layer, sim) is the canonical order
+/// of the run list and of `runs.jsonl`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RunKey {
     /// The stage.
@@ -39,6 +40,8 @@ pub struct RunKey {
     pub rate: usize,
     /// Index of the policy in [`Study::policies`] (0 in stage 1).
     pub policy: usize,
+    /// Index of the motion layer in [`Study::layers`] (0 in stage 1).
+    pub motion: usize,
     /// Simulation number, from 0.
     pub sim: u32,
 }
@@ -102,29 +105,35 @@ pub fn run_seed(master: u64, sim: u32) -> u64 {
 
 impl Study {
     /// The canonical run list: stage 1 (for each ω, each sim), then stage 2 (for each ω,
-    /// each policy, each sim).
+    /// each policy, each motion layer, each sim).
     pub fn runs(&self) -> Vec<RunKey> {
         let rates = self.rates.len();
-        let mut runs = Vec::with_capacity(rates * self.sims as usize * (1 + self.policies.len()));
+        let layers = self.layers().len();
+        let mut runs =
+            Vec::with_capacity(rates * self.sims as usize * (1 + self.policies.len() * layers));
         for rate in 0..rates {
             for sim in 0..self.sims {
                 runs.push(RunKey {
                     stage: Stage::Research,
                     rate,
                     policy: 0,
+                    motion: 0,
                     sim,
                 });
             }
         }
         for rate in 0..rates {
             for policy in 0..self.policies.len() {
-                for sim in 0..self.sims {
-                    runs.push(RunKey {
-                        stage: Stage::Algorithm,
-                        rate,
-                        policy,
-                        sim,
-                    });
+                for motion in 0..layers {
+                    for sim in 0..self.sims {
+                        runs.push(RunKey {
+                            stage: Stage::Algorithm,
+                            rate,
+                            policy,
+                            motion,
+                            sim,
+                        });
+                    }
                 }
             }
         }
@@ -187,8 +196,15 @@ impl Study {
         }
     }
 
-    /// The seed of a run ([`run_seed`] of the master seed and sim: the same at every ω, stage
-    /// and policy).
+    /// The motion layer's name of a run as its record keeps it: only in stage 2 of a study
+    /// that compares layers (`None` otherwise, so that a study of one layer writes the
+    /// records it always wrote).
+    pub fn record_motion(&self, key: &RunKey) -> Option<crate::motion::Motion> {
+        (key.stage == Stage::Algorithm && self.compares_motions()).then(|| self.layer(key.motion))
+    }
+
+    /// The seed of a run ([`run_seed`] of the master seed and sim: the same at every ω, stage,
+    /// policy and motion layer).
     pub fn seed_of(&self, key: &RunKey) -> u64 {
         run_seed(self.seed, key.sim)
     }

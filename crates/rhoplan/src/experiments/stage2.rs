@@ -89,7 +89,8 @@ impl Stage2Row {
 
     /// Stage 2's rows from its records, in order (ω, policy); settings without records are
     /// left out. Only counts are read from the records (arrival rate = arrived / robots), so
-    /// the result does not depend on how floats were rounded in a file.
+    /// the result does not depend on how floats were rounded in a file. Only the runs of the
+    /// study's first motion layer count (the others are compared in [`super::MotionRuns`]).
     pub fn from_records<'a>(
         study: &Study,
         records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
@@ -97,7 +98,11 @@ impl Stage2Row {
         let np = study.policies.len();
         let mut cells: Vec<Vec<&RunMetrics>> = vec![Vec::new(); study.rates.len() * np];
         for (key, record) in records {
-            if key.stage == Stage::Algorithm && key.rate < study.rates.len() && key.policy < np {
+            if key.stage == Stage::Algorithm
+                && key.motion == 0
+                && key.rate < study.rates.len()
+                && key.policy < np
+            {
                 cells[key.rate * np + key.policy].push(&record.metrics);
             }
         }

@@ -112,6 +112,13 @@ pub struct Study {
     /// changes one measures what it does (`rhoplan paper --ablation`).
     #[serde(default, skip_serializing_if = "ModelChoices::is_default")]
     pub model: ModelChoices,
+    /// The motion layers stage 2 compares side by side (`rhoplan paper --motions hold,pibt`).
+    /// Empty (the default, left out of `study.json`): every stage-2 run under `model.motion`
+    /// alone. Otherwise at least two distinct layers, the first `model.motion`: every stage-2
+    /// run (ω, policy, sim) is done under each, with the same seed (paired), and the study's
+    /// tables are those of the first layer ([`Study::layers`], [`MotionRuns`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub motions: Vec<Motion>,
 }
 
 /// The modelling choices the paper leaves open that a study may change for all its runs.
@@ -171,6 +178,7 @@ impl Default for Study {
             visibility: c.visibility,
             communication: c.communication,
             model: ModelChoices::default(),
+            motions: Vec::new(),
         }
     }
 }
@@ -235,6 +243,30 @@ impl Study {
                         "{ADAPTIVE_EMPIRICAL} chooses among the fixed ranges fixed:1…fixed:{} \
                          against none: list none and at least one of them",
                         MAX_DERIVED_RANGE
+                    ),
+                );
+            }
+        }
+        if !self.motions.is_empty() {
+            if self.motions.len() < 2 {
+                return err(
+                    "motions",
+                    "a comparison needs at least two motion layers (one layer: model.motion)"
+                        .into(),
+                );
+            }
+            for (i, m) in self.motions.iter().enumerate() {
+                if self.motions[..i].contains(m) {
+                    return err("motions", format!("{} is listed twice", m.name()));
+                }
+            }
+            if self.motions[0] != self.model.motion {
+                return err(
+                    "motions",
+                    format!(
+                        "the first layer ({}) must be model.motion ({})",
+                        self.motions[0].name(),
+                        self.model.motion.name()
                     ),
                 );
             }
@@ -358,6 +390,7 @@ impl Study {
                 config.policy = RangePolicy::None;
             }
             Stage::Algorithm => {
+                config.motion = self.layer(key.motion);
                 let policy = self.policies[key.policy];
                 config.range_rule = policy.rule.unwrap_or(self.range_rule);
                 match policy.kind {
@@ -407,6 +440,7 @@ impl Study {
         let record = RunRecord {
             stage: key.stage.number(),
             policy: self.policy_name(key),
+            motion: self.record_motion(key),
             omega: self.omega(key),
             sim: key.sim,
             seed: config.seed,
@@ -435,6 +469,7 @@ impl Study {
             visibility,
             communication,
             model,
+            motions,
         } = other;
         self.width == *width
             && self.height == *height
@@ -458,6 +493,31 @@ impl Study {
             && self.visibility == *visibility
             && self.communication == *communication
             && self.model == *model
+            && self.motions == *motions
+    }
+
+    /// The motion layers of stage 2, in order: `motions`, or `model.motion` alone when the
+    /// study compares none. A run's [`RunKey::motion`] indexes this list.
+    pub fn layers(&self) -> Vec<Motion> {
+        if self.motions.is_empty() {
+            vec![self.model.motion]
+        } else {
+            self.motions.clone()
+        }
+    }
+
+    /// The motion layer of index `index` in [`Study::layers`] (`model.motion` for index 0).
+    pub fn layer(&self, index: usize) -> Motion {
+        if index == 0 {
+            self.model.motion
+        } else {
+            self.motions[index]
+        }
+    }
+
+    /// Whether the study runs stage 2 under more than one motion layer.
+    pub fn compares_motions(&self) -> bool {
+        self.motions.len() > 1
     }
 
     /// The index of the `none` policy (the baseline of the reduction factors), if studied.

@@ -134,6 +134,7 @@ fn a_policy_runs_under_its_own_rule_or_the_studys() {
             stage: Stage::Algorithm,
             rate: 0,
             policy,
+            motion: 0,
             sim: 0,
         };
         s.config(&key, &Tables::default()).unwrap().range_rule
@@ -150,6 +151,7 @@ fn a_policy_runs_under_its_own_rule_or_the_studys() {
         stage: Stage::Algorithm,
         rate: 0,
         policy: 1,
+        motion: 0,
         sim: 0,
     };
     assert_eq!(
@@ -200,6 +202,7 @@ fn the_empirical_table_takes_the_smallest_range_within_the_tolerance() {
                     stage: Stage::Algorithm,
                     rate,
                     policy,
+                    motion: 0,
                     sim,
                 };
                 let metrics = RunMetrics {
@@ -210,6 +213,7 @@ fn the_empirical_table_takes_the_smallest_range_within_the_tolerance() {
                 let record = RunRecord {
                     stage: 2,
                     policy: Some(s.policies[policy].to_string()),
+                    motion: None,
                     omega: s.rates[rate],
                     sim,
                     seed: s.seed_of(&key),
@@ -372,11 +376,13 @@ fn derived_table_never_grows_with_omega() {
                 stage: Stage::Research,
                 rate,
                 policy: 0,
+                motion: 0,
                 sim,
             };
             let record = RunRecord {
                 stage: 1,
                 policy: None,
+                motion: None,
                 omega: s.rates[rate],
                 sim,
                 seed: s.seed_of(&key),
@@ -713,4 +719,67 @@ fn a_study_map_is_compared_by_contents_and_reattached_only_to_the_same_map() {
     // The paper's study has no map key at all.
     let plain = serde_json::to_value(Study::default()).unwrap();
     assert!(plain.get("map").is_none());
+}
+
+#[test]
+fn a_motion_comparison_runs_each_policy_under_each_layer_with_one_seed() {
+    use crate::motion::Motion;
+    let s = Study {
+        rates: vec![5.0],
+        policies: vec!["none".parse().unwrap(), "fixed:1".parse().unwrap()],
+        motions: vec![Motion::Hold, Motion::Pibt],
+        ..small()
+    };
+    s.validate().unwrap();
+    let runs = s.runs();
+    let stage2: Vec<&RunKey> = runs
+        .iter()
+        .filter(|k| k.stage == Stage::Algorithm)
+        .collect();
+    // Canonical order: policy, then layer, then sim.
+    let order: Vec<(usize, usize, u32)> =
+        stage2.iter().map(|k| (k.policy, k.motion, k.sim)).collect();
+    assert_eq!(
+        order,
+        [
+            (0, 0, 0),
+            (0, 0, 1),
+            (0, 1, 0),
+            (0, 1, 1),
+            (1, 0, 0),
+            (1, 0, 1),
+            (1, 1, 0),
+            (1, 1, 1)
+        ]
+    );
+    let tables = Tables::default();
+    for k in &stage2 {
+        let config = s.config(k, &tables).unwrap();
+        assert_eq!(config.motion, s.layers()[k.motion]);
+        // Paired: the seed is the simulation's, whatever the layer.
+        assert_eq!(config.seed, run_seed(s.seed, k.sim));
+    }
+    assert_eq!(s.config(&runs[0], &tables).unwrap().motion, Motion::Hold);
+    // A record names its layer and comes back to its key; the other layer's is another run.
+    let pibt = stage2[2];
+    let (record, _) = s.simulate(pibt, &tables).unwrap();
+    assert_eq!(record.motion, Some(Motion::Pibt));
+    assert_eq!(s.key_of(&record).unwrap(), *pibt);
+    let (stage1, _) = s.simulate(&runs[0], &tables).unwrap();
+    assert_eq!(stage1.motion, None);
+    let unnamed = RunRecord {
+        motion: None,
+        ..record.clone()
+    };
+    assert!(s.key_of(&unnamed).is_err(), "a compared layer is named");
+    // A study of one layer neither names it nor accepts a record that does.
+    let single = Study {
+        motions: Vec::new(),
+        ..s.clone()
+    };
+    assert!(single.key_of(&record).is_err());
+    assert_eq!(single.key_of(&unnamed).unwrap().motion, 0);
+    assert!(!single.same_as(&s));
+    let text = serde_json::to_string(&single).unwrap();
+    assert!(!text.contains("motions"), "{text}");
 }

@@ -27,6 +27,7 @@ fn static_case(robots: usize) -> Vec<bool> {
                 stage: Stage::Algorithm,
                 rate: 0,
                 policy: 0,
+                motion: 0,
                 sim,
             };
             let config = study.config(&key, &Default::default()).unwrap();
