@@ -36,7 +36,8 @@ pub struct ScenarioFlags {
     pub config: Option<PathBuf>,
     /// A named set of settings, applied over the config file, under the flags below: paper
     /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --planner
-    /// astar, --policy window:adaptive, --replan-horizon 16, --bounded-search, --motion pibt)
+    /// astar, --policy window:adaptive, --replan-horizon 16, --replanning repair,
+    /// --bounded-search, --motion pibt)
     /// [default: paper].
     #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,

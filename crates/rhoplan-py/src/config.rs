@@ -23,7 +23,8 @@ use rhoplan_config_text as config_text;
 ///     A named set of settings applied first, as the command's ``--profile``: ``"paper"``
 ///     (the defaults, the paper's rules; the same as none) or ``"scale"`` (for big maps and
 ///     dense crowds: ``planner="astar"``, ``policy="window:adaptive"``,
-///     ``replan_horizon=16``, ``bounded_search=True``, ``motion="pibt"``). The keys given
+///     ``replan_horizon=16``, ``replanning="repair"``, ``bounded_search=True``,
+///     ``motion="pibt"``). The keys given
 ///     override it. The profile is not a key: the Config holds the settings it made.
 /// **keys
 ///     Any key of the ``[simulation]`` table (``robots=50``, ``change_rate=1.0``,

@@ -334,8 +334,9 @@ pub enum Profile {
     Paper,
     /// What a big map and a dense crowd want: A* ([`PlannerKind::AStar`]), the adaptive time
     /// window (`window:adaptive`), replanning only for obstacles on the next
-    /// [`Profile::SCALE_HORIZON`] steps of a path, the collision search bounded by the window,
-    /// and the PIBT motion layer ([`Motion::Pibt`]), so that crowds do not jam.
+    /// [`Profile::SCALE_HORIZON`] steps of a path and by local repair ([`Replanning::Repair`]),
+    /// the collision search bounded by the window, and the PIBT motion layer
+    /// ([`Motion::Pibt`]), so that crowds do not jam.
     Scale,
 }
 
@@ -362,6 +363,7 @@ impl Profile {
                     crate::range::OmegaSource::Estimated,
                 )),
                 replan_horizon: Some(Self::SCALE_HORIZON),
+                replanning: Replanning::Repair,
                 bounded_search: true,
                 motion: Motion::Pibt,
                 ..config
@@ -393,7 +395,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_scale_profile_sets_its_five_settings_and_keeps_the_rest() {
+    fn the_scale_profile_sets_its_six_settings_and_keeps_the_rest() {
         let base = Config {
             robots: 300,
             seed: 9,
@@ -404,6 +406,7 @@ mod tests {
         assert_eq!(scale.planner, PlannerKind::AStar);
         assert_eq!(scale.policy.to_string(), "window:adaptive");
         assert_eq!(scale.replan_horizon, Some(16));
+        assert_eq!(scale.replanning, Replanning::Repair);
         assert!(scale.bounded_search);
         assert_eq!(scale.motion, Motion::Pibt);
         assert_eq!((scale.robots, scale.seed), (300, 9));
