@@ -1,7 +1,9 @@
 //! Property tests of the simulator's invariants over small random scenarios (issue 2): no
 //! executed collision, every collision resolved under `none`, at most ρ kept resolutions,
 //! determinism, stage-1 observation, metrics that add up, and a collision set that matches a
-//! brute-force recomputation.
+//! brute-force recomputation. Every property runs over both motion layers, both kinds of
+//! tasks (once and lifelong, whose arrivals the metrics check recomputes with the targets the
+//! trace's tasks move) and with and without the avoidance's space-time replan.
 //!
 //! 64 cases per property by default; `PROPTEST_CASES=N` overrides the count.
 
@@ -21,6 +23,7 @@ use rhoplan::range::{RangePolicy, RangeRule};
 use rhoplan::repair::Replanning;
 use rhoplan::scenario::{rng, Scenario, ScenarioError, Stream};
 use rhoplan::simulation::Simulation;
+use rhoplan::tasks::Tasks;
 use rhoplan::trace::Trace;
 use rhoplan::validation::{validate, ViolationKind};
 use rhoplan_testkit::proptest_config;
@@ -92,6 +95,8 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
             prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
             prop::option::of(1u32..=12),
             prop::sample::select(vec![Motion::Hold, Motion::Pibt]),
+            prop::sample::select(vec![Tasks::Once, Tasks::Lifelong]),
+            any::<bool>(),
         ),
     )
         .prop_map(
@@ -105,7 +110,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
-                (replanning, replan_horizon, motion),
+                (replanning, replan_horizon, motion, tasks, space_time_replan),
             )| Config {
                 width,
                 height,
@@ -122,6 +127,8 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 replanning,
                 replan_horizon,
                 motion,
+                tasks,
+                space_time_replan,
                 ..Config::default()
             },
         )
@@ -500,6 +507,8 @@ proptest! {
         // Per robot: the time it last came onto its target and stayed (None while off it).
         let mut since: Vec<Option<u32>> =
             trace.robots.iter().map(|r| (r.start == r.target).then_some(0)).collect();
+        // Each robot's target now (lifelong tasks change it).
+        let mut targets: Vec<[u32; 2]> = trace.robots.iter().map(|r| r.target).collect();
         for (step, s) in trace.steps.iter().zip(steps) {
             prop_assert_eq!(step.cs, Some(u64::from(s.cs)));
             prop_assert_eq!(step.cf, Some(u64::from(s.cf)));
@@ -509,8 +518,8 @@ proptest! {
             prop_assert_eq!(step_moves, s.moves as usize, "step {}", s.t);
             moves += step_moves as u64;
             let mut arrivals = 0;
-            for ((on, p), robot) in since.iter_mut().zip(&step.positions).zip(&trace.robots) {
-                if *p == robot.target {
+            for ((on, p), target) in since.iter_mut().zip(&step.positions).zip(&targets) {
+                if p == target {
                     if on.is_none() {
                         *on = Some(step.t);
                         arrivals += 1;
@@ -520,6 +529,14 @@ proptest! {
                 }
             }
             prop_assert_eq!(arrivals, s.arrivals, "step {}", s.t);
+            // Lifelong tasks: a robot that finished one is off its (new) target from now on.
+            prop_assert_eq!(step.tasks.len(), s.tasks_finished as usize, "step {}", s.t);
+            for task in &step.tasks {
+                let k = task.robot as usize;
+                prop_assert_eq!(step.positions[k], targets[k], "step {}", s.t);
+                targets[k] = task.target;
+                since[k] = None;
+            }
             let on_target = since.iter().filter(|a| a.is_some()).count();
             prop_assert_eq!(on_target, s.arrived as usize, "step {}", s.t);
             before.clone_from(&step.positions);
