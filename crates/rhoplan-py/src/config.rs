@@ -298,17 +298,18 @@ fn merge(
     let defaults = as_table(&profile.apply(Settings::default()))?;
     for (key, value) in keys.iter() {
         let key: String = key.extract()?;
+        // The command's messages for the same key in its config file's [simulation] (a key
+        // set to `None` too: a misspelled key is an error, whatever its value).
+        let keys = Config::keys();
+        if let Some(message) = config_text::unknown_key("simulation", &key, &keys) {
+            return Err(value_error(message));
+        }
         if value.is_none() {
             match defaults.get(&key) {
                 Some(default) => table.insert(key, default.clone()),
                 None => table.remove(&key),
             };
             continue;
-        }
-        // The command's messages for the same key in its config file's [simulation].
-        let keys = Config::keys();
-        if let Some(message) = config_text::unknown_key("simulation", &key, &keys) {
-            return Err(value_error(message));
         }
         let value = toml_value(&key, &value)?;
         // Read the key alone first, so that an error names it (the whole table could fail on

@@ -127,7 +127,7 @@ def test_config_reads_new_keys_without_binding_changes():
 
 
 SCALE = dict(planner="astar", policy="window:adaptive", replan_horizon=16,
-             bounded_search=True, motion="pibt")
+             replanning="repair", bounded_search=True, motion="pibt")
 
 
 def test_tasks_key():
@@ -197,3 +197,13 @@ def test_scale_profile_as_the_command(cli, tmp_path):
     mine = rhoplan.Config.from_toml(path, profile="scale", motion="hold")
     assert mine.to_dict() == {k: echoed.get(k) for k in rhoplan.Config.keys()}
     assert (mine.planner, mine.replan_horizon, mine.motion) == ("astar", 16, None)
+
+
+def test_a_misspelled_key_set_to_none_is_an_error_too():
+    """None means "the default" for a key, but a key that does not exist is refused whatever
+    its value, with the command's suggestion."""
+    with pytest.raises(ValueError, match="robts") as raised:
+        rhoplan.Config(robts=None)
+    assert "robots" in str(raised.value)
+    with pytest.raises(ValueError, match="robts"):
+        rhoplan.Config().replace(robts=None)
