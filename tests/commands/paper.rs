@@ -1329,6 +1329,9 @@ fn both_motion_layers_run_paired_and_are_set_side_by_side() {
         "{report}"
     );
     assert!(report.contains("common random numbers"));
+    // The collision line credits every layer, not the safety check alone.
+    assert!(report.contains("0 in all"), "{report}");
+    assert!(report.contains("under every motion layer"), "{report}");
 
     // The study's own tables are hold's: those of the same study without --motions.
     let single = scratch("motions-single");

@@ -319,11 +319,20 @@ pub(super) fn price_section(r: &mut String, results: &Results) -> std::fmt::Resu
         "## What the paper did not measure: the price of laziness"
     )?;
     writeln!(r)?;
-    if results.executed == 0 {
+    let only_hold = study.motions.is_empty() && study.model.motion.is_hold();
+    if results.executed == 0 && only_hold {
         writeln!(
             r,
             "**Executed collisions: 0 in all {} stage-2 runs**: the motion-control safety check \
              catches whatever a lazy range leaves unresolved, at the price of waits.",
+            results.stage2_runs
+        )?;
+    } else if results.executed == 0 {
+        writeln!(
+            r,
+            "**Executed collisions: 0 in all {} stage-2 runs, under every motion layer**: the \
+             layer (the safety check holding a robot, or PIBT moving the robot in the way) \
+             catches whatever a lazy range leaves unresolved, at the price of waits or detours.",
             results.stage2_runs
         )?;
     } else {
