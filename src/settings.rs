@@ -91,7 +91,7 @@ pub struct ScenarioFlags {
     pub tasks: Option<rhoplan::tasks::Tasks>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding
     /// robot where no local detour exists: true or false (leave the collision to the motion
-    /// layer) [default: true; false with --profile scale].
+    /// layer) [default: true].
     #[arg(long, value_name = "BOOL")]
     pub space_time_replan: Option<bool>,
     /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
@@ -733,6 +733,9 @@ mod tests {
                     .into(),
             ),
             ("dynamic_share", d.dynamic_share.to_string()),
+            ("tasks", d.tasks.name().to_string()),
+            ("space_time_replan", d.space_time_replan.to_string()),
+            ("motion", d.motion.name().to_string()),
             ("visibility", d.visibility.to_string()),
             ("communication", d.communication.to_string()),
             (
