@@ -652,12 +652,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             };
             let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
             if let (Some(pairs), rhoplan::tasks::Tasks::Lifelong) = (&pairs, config.tasks) {
-                let n = config.robots.min(pairs.len());
-                task_list = pairs[n..]
-                    .iter()
-                    .chain(&pairs[..n])
-                    .filter_map(|&(_, goal)| grid.cell_at(goal))
-                    .collect();
+                task_list = rhoplan::tasks::scen_task_list(&grid, pairs, config.robots);
             }
             let s = Scenario::from_map(grid, &config, pairs.as_deref())
                 .map_err(|e| CliError::input(anyhow!("{}: {e}", path.display())))?;
@@ -759,6 +754,13 @@ mod tests {
                 help.contains(&format!("[default: {value}")),
                 "--{id}: {help}"
             );
+            // A default the profile does not change is said plainly, with no exception.
+            if ["tasks", "space_time_replan"].contains(&id) {
+                assert!(
+                    help.contains(&format!("[default: {value}]")),
+                    "--{id}: {help}"
+                );
+            }
         }
         assert!(d.replan_horizon.is_none() && d.assignment.is_none());
     }

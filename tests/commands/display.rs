@@ -82,6 +82,18 @@ fn small_trace() -> Trace {
     t
 }
 
+/// `rhoplan render TRACE --out OUT ARGS…`, which must succeed.
+fn render(trace: &Path, out: &Path, args: &[&str]) {
+    rhoplan()
+        .arg("render")
+        .arg(trace)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .assert()
+        .success();
+}
+
 fn write_trace(dir: &Path, trace: &Trace) -> PathBuf {
     let path = dir.join("t.json");
     std::fs::write(&path, serde_json::to_string(trace).unwrap()).unwrap();
@@ -243,14 +255,7 @@ fn png_size_follows_scale_and_map_size() {
     let trace = generated_trace(dir.path());
     for scale in [4u32, 40] {
         let out = dir.path().join(format!("s{scale}.png"));
-        rhoplan()
-            .arg("render")
-            .arg(&trace)
-            .arg("--out")
-            .arg(&out)
-            .args(["--scale", &scale.to_string()])
-            .assert()
-            .success();
+        render(&trace, &out, &["--scale", &scale.to_string()]);
         let img = decode_png(&out);
         assert_eq!(
             (img.width, img.height),
@@ -268,14 +273,11 @@ fn gif_has_one_frame_per_step_and_the_robots_move() {
     let dir = tempfile::tempdir().unwrap();
     let trace = write_trace(dir.path(), &small_trace());
     let out = dir.path().join("a.gif");
-    rhoplan()
-        .arg("render")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&out)
-        .args(["--from", "1", "--to", "2", "--scale", "10", "--fps", "5"])
-        .assert()
-        .success();
+    render(
+        &trace,
+        &out,
+        &["--from", "1", "--to", "2", "--scale", "10", "--fps", "5"],
+    );
     let frames = decode_gif(&out);
     assert_eq!(frames.len(), 2 - 1 + 1);
     assert_eq!(
@@ -300,13 +302,7 @@ fn gif_has_one_frame_per_step_and_the_robots_move() {
     );
     assert_eq!(frames[1].cell(10, 3, 1), OBSTACLE);
     // The default range is every step, 0 to the last.
-    rhoplan()
-        .arg("render")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
+    render(&trace, &out, &[]);
     assert_eq!(decode_gif(&out).len(), 3);
 }
 
@@ -315,14 +311,7 @@ fn svg_has_a_rect_per_obstacle_and_a_circle_per_robot() {
     let dir = tempfile::tempdir().unwrap();
     let trace = write_trace(dir.path(), &small_trace());
     let out = dir.path().join("f.svg");
-    rhoplan()
-        .arg("render")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&out)
-        .args(["--step", "2", "--scale", "12"])
-        .assert()
-        .success();
+    render(&trace, &out, &["--step", "2", "--scale", "12"]);
     let svg = std::fs::read_to_string(&out).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     let rects = svg
@@ -952,14 +941,7 @@ fn a_limited_run_records_views_that_render_and_replay() {
         .count();
     assert_eq!(cells, inside);
     let out = dir.path().join("fov.png");
-    rhoplan()
-        .arg("render")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out)
-        .args(["--step", "5", "--fov", "0"])
-        .assert()
-        .success();
+    render(&path, &out, &["--step", "5", "--fov", "0"]);
     let page = std::fs::read_to_string(&html).unwrap();
     assert!(page.contains("id=\"fov\""));
     assert_eq!(embedded_trace(&page), trace);
@@ -1003,14 +985,7 @@ fn lifelong_frames_draw_the_current_targets_and_the_finished_tasks() {
     rhoplan().arg("validate").arg(&trace).assert().success();
     let frame = |step: &str| {
         let out = dir.path().join(format!("f{step}.png"));
-        rhoplan()
-            .arg("render")
-            .arg(&trace)
-            .arg("--out")
-            .arg(&out)
-            .args(["--step", step, "--scale", "10"])
-            .assert()
-            .success();
+        render(&trace, &out, &["--step", step, "--scale", "10"]);
         decode_png(&out)
     };
     // Step 0: the first targets.
@@ -1059,14 +1034,7 @@ fn lifelong_header_counts_the_tasks_and_the_legend_names_the_mark() {
     let dir = tempfile::tempdir().unwrap();
     let svg_at = |trace: &Path, step: &str| {
         let out = dir.path().join("f.svg");
-        rhoplan()
-            .arg("render")
-            .arg(trace)
-            .arg("--out")
-            .arg(&out)
-            .args(["--step", step])
-            .assert()
-            .success();
+        render(trace, &out, &["--step", step]);
         std::fs::read_to_string(&out).unwrap()
     };
     let life = dir.path().join("life.json");
@@ -1092,14 +1060,7 @@ fn lifelong_gif_keeps_the_finished_tasks_colour() {
     let dir = tempfile::tempdir().unwrap();
     let trace = write_trace(dir.path(), &lifelong_trace());
     let out = dir.path().join("a.gif");
-    rhoplan()
-        .arg("render")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&out)
-        .args(["--scale", "10"])
-        .assert()
-        .success();
+    render(&trace, &out, &["--scale", "10"]);
     let frames = decode_gif(&out);
     assert_eq!(frames.len(), 3);
     assert_eq!(frames[1].corner(1, 0), TASK_DONE);
@@ -1155,13 +1116,7 @@ fn a_lifelong_run_renders_its_throughput_and_next_targets() {
     assert!(total > 0, "no task finished in 60 steps");
     let last = trace.steps.last().unwrap().tasks.len();
     let svg = dir.path().join("last.svg");
-    rhoplan()
-        .arg("render")
-        .arg(&path)
-        .arg("--out")
-        .arg(&svg)
-        .assert()
-        .success();
+    render(&path, &svg, &[]);
     let text = std::fs::read_to_string(&svg).unwrap();
     let counter = format!("tasks done {total} (+{last})");
     assert!(text.contains(&counter), "no {counter:?} in the last frame");

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use rhoplan::map::{Cell, Grid, GridError, Position};
 use rhoplan::scenario::{Scenario, ScenarioError};
 use rhoplan::simulation::Simulation as Model;
-use rhoplan::tasks::Tasks;
+use rhoplan::tasks::{scen_task_list, Tasks};
 
 use crate::arrays::{
     grid_from_array, obstacle_array, positions_of, task_positions_of, xy_array, GridArray, XyArray,
@@ -159,12 +159,7 @@ impl Simulation {
                     (None, Some(map), Some(scen)) => {
                         let from_file = load_scen(scen, Some(&grid), Some(map))?;
                         if settings.tasks == Tasks::Lifelong {
-                            let n = settings.robots.min(from_file.len());
-                            scen_tasks = from_file[n..]
-                                .iter()
-                                .chain(&from_file[..n])
-                                .map(|&(_, goal)| goal)
-                                .collect();
+                            scen_tasks = scen_task_list(&grid, &from_file, settings.robots);
                         }
                         Some(from_file)
                     }
@@ -179,18 +174,22 @@ impl Simulation {
             }
         };
         let mut model = Model::new(&settings, scenario).map_err(|e| value_error(e.to_string()))?;
-        let task_list = task_list.unwrap_or(scen_tasks);
-        if !task_list.is_empty() {
-            let grid = model.grid();
-            let cells = task_list
-                .iter()
-                .enumerate()
-                .map(|(row, &p)| {
-                    grid.cell_at(p).ok_or_else(|| {
-                        value_error(format!("task {row}: ({}, {}) is off the map", p.x, p.y))
+        let cells = match task_list {
+            None => scen_tasks,
+            Some(positions) => {
+                let grid = model.grid();
+                positions
+                    .iter()
+                    .enumerate()
+                    .map(|(row, &p)| {
+                        grid.cell_at(p).ok_or_else(|| {
+                            value_error(format!("task {row}: ({}, {}) is off the map", p.x, p.y))
+                        })
                     })
-                })
-                .collect::<PyResult<Vec<_>>>()?;
+                    .collect::<PyResult<Vec<_>>>()?
+            }
+        };
+        if !cells.is_empty() {
             model = model.with_task_list(cells);
         }
         if trace {

@@ -15,8 +15,9 @@
 //!
 //! Escalation: the robot whose detour is cheaper yields (ties: the higher index; or, with
 //! [`YieldRule::Priority`], the higher index first); where neither has a detour, r grows up to
-//! a bound; then a full space-time replan of the yielding robot to its target. A resolution
-//! that still fails leaves the collision to the motion-control safety check.
+//! a bound; then (unless `space_time_replan` is off) a full space-time replan of the yielding
+//! robot to its target. A resolution that still fails leaves the collision to the motion
+//! layer.
 
 use serde::{Deserialize, Serialize};
 
@@ -77,6 +78,9 @@ pub(crate) struct AvoidanceSettings {
     pub max_radius: u32,
     /// Who yields.
     pub yield_rule: YieldRule,
+    /// Whether the last escalation, the full space-time replan, is tried
+    /// (`Config::space_time_replan`).
+    pub space_time_replan: bool,
 }
 
 /// Largest delay d a detour may add.
@@ -174,7 +178,7 @@ impl CollisionAvoidance {
             replan_failed: [false; 2],
         };
         for (side, robot) in [(1, hi), (0, lo)] {
-            if skip_replan[side] {
+            if skip_replan[side] || !s.space_time_replan {
                 continue;
             }
             let here = index.position(robot, now);
@@ -374,6 +378,7 @@ mod tests {
             radius: 1,
             max_radius: 3,
             yield_rule: YieldRule::Cheaper,
+            space_time_replan: true,
         }
     }
 

@@ -19,7 +19,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::map::{Cell, Grid};
+use crate::map::{Cell, Grid, Position};
 
 /// What a robot does once it reaches its target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -115,6 +115,19 @@ impl TaskStream {
     }
 }
 
+/// The task list a MovingAI `.scen`'s `(start, goal)` rows give `robots` robots: the goals of
+/// the rows after the robots' own, in order, then of the robots' own rows (their first
+/// targets, which come free as the robots move on), as cells of `grid` (a goal off the map is
+/// left out). The list [`TaskStream::with_list`] takes.
+pub fn scen_task_list(grid: &Grid, pairs: &[(Position, Position)], robots: usize) -> Vec<Cell> {
+    let n = robots.min(pairs.len());
+    pairs[n..]
+        .iter()
+        .chain(&pairs[..n])
+        .filter_map(|&(_, goal)| grid.cell_at(goal))
+        .collect()
+}
+
 /// What the lifelong tasks of a run measure.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct TaskTally {
@@ -168,6 +181,18 @@ mod tests {
         assert_eq!(a, draw());
         // Crowded (30 of 36 cells taken), the scan still finds the free ones.
         assert_eq!(a.len(), 30);
+    }
+
+    #[test]
+    fn a_scen_lists_the_goals_after_the_robots_rows_first() {
+        let grid = Grid::new(4, 1).unwrap();
+        let p = |x| Position::new(x, 0);
+        let rows = [(p(0), p(3)), (p(1), p(2)), (p(2), p(1)), (p(3), p(0))];
+        assert_eq!(scen_task_list(&grid, &rows, 1), vec![2, 1, 0, 3]);
+        assert_eq!(scen_task_list(&grid, &rows, 4), vec![3, 2, 1, 0]);
+        // A goal off the map is left out; more robots than rows take every row.
+        let off = [(p(0), p(9)), (p(1), p(2))];
+        assert_eq!(scen_task_list(&grid, &off, 5), vec![2]);
     }
 
     #[test]

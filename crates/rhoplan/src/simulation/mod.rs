@@ -248,6 +248,7 @@ impl Simulation {
                 radius: config.area_radius,
                 max_radius: config.max_area_radius,
                 yield_rule: config.yield_rule,
+                space_time_replan: config.space_time_replan,
             }),
             motion: crate::motion::MotionControl::new(grid.len()),
             pibt: (config.motion == crate::motion::Motion::Pibt)

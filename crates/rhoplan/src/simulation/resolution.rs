@@ -65,9 +65,7 @@ impl Simulation {
             }
             m.cs += 1;
             let pair = [c.robots.0, c.robots.1];
-            let skip = pair.map(|k| {
-                !self.config.space_time_replan || now < self.robots.replan_after[k as usize]
-            });
+            let skip = pair.map(|k| now < self.robots.replan_after[k as usize]);
             let resolution = match &self.knowledge {
                 None => self.avoidance.resolve(
                     &self.grid,

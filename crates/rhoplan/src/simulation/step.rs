@@ -379,9 +379,7 @@ impl Simulation {
         self.per_step.push(m.clone());
         m
     }
-}
 
-impl Simulation {
     /// With lifelong tasks, after the moves: every robot on its target has finished its task
     /// and gets the next target from the task stream (in robot order); it is planned at the
     /// next step's replanning. A robot the stream has no cell for keeps its target and asks

@@ -112,11 +112,13 @@ fn a_task_list_is_taken_in_order_by_whoever_finishes() {
     assert!(given.len() >= 10, "{given:?}");
     // The first round: the list in order, none taken yet (the initial targets are not in it).
     assert_eq!(given[..3], list[..3]);
-    // Every cell given is the next list cell after the one before it, or a later one.
-    let place = |c: u32| list.iter().position(|&l| l == c).unwrap();
+    // The cursor only moves on: each cell given is the list cell after the one before it, or
+    // one of the next four (a cell is skipped only while it is one of the 3 robots' targets,
+    // the finishing robot's own among them), so never a cell out of order or a draw.
+    let place = |c: u32| list.iter().position(|&l| l == c).expect("a list cell");
     for pair in given.windows(2) {
-        let (a, b) = (place(pair[0]), place(pair[1]));
-        assert_ne!(a, b, "{given:?}");
+        let step = (place(pair[1]) + list.len() - place(pair[0])) % list.len();
+        assert!((1..=4).contains(&step), "{pair:?} in {given:?}");
     }
 }
 
