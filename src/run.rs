@@ -220,6 +220,7 @@ fn print_summary(
         let motion = match config.motion {
             rhoplan::motion::Motion::Hold => "",
             rhoplan::motion::Motion::Pibt => ", motion pibt",
+            rhoplan::motion::Motion::Lacam => ", motion lacam",
         };
         format!(
             "policy {} (range rule {}){motion}",
@@ -254,7 +255,7 @@ fn print_summary(
                 "the motion-control safety check then holds a robot back rather than let the \
                  collision happen"
             }
-            rhoplan::motion::Motion::Pibt => {
+            rhoplan::motion::Motion::Pibt | rhoplan::motion::Motion::Lacam => {
                 "the PIBT motion layer then moves one of the robots elsewhere or keeps it \
                  waiting rather than let the collision happen"
             }

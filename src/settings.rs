@@ -37,7 +37,7 @@ pub struct ScenarioFlags {
     /// A named set of settings, applied over the config file, under the flags below: paper
     /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --planner
     /// astar, --policy window:adaptive, --replan-horizon 16, --replanning repair,
-    /// --bounded-search, --motion pibt)
+    /// --bounded-search, --motion lacam)
     /// [default: paper].
     #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,
@@ -78,9 +78,10 @@ pub struct ScenarioFlags {
     /// (local repair around the blocked cells, for large maps) [default: full].
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
-    /// Motion layer: hold (the paper's safety check holds a robot whose move would collide) or
-    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere)
-    /// [default: hold].
+    /// Motion layer: hold (the paper's safety check holds a robot whose move would collide),
+    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere) or
+    /// lacam (pibt, and where the crowd stalls for 32 steps a search over joint
+    /// configurations plans everyone to their targets) [default: hold].
     #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
     /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot
@@ -195,7 +196,7 @@ pub fn parse_profile(s: &str) -> Result<rhoplan::config::Profile, String> {
 
 /// Parse a motion layer: `hold` or `pibt`.
 pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
-    parse_enum(s, "motion layer", "hold or pibt")
+    parse_enum(s, "motion layer", "hold, pibt or lacam")
 }
 
 /// Parse the tasks: `once` or `lifelong`.

@@ -1403,10 +1403,10 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     assert_eq!(scale["policy"], "window:adaptive");
     assert_eq!(scale["replan_horizon"], 16);
     assert_eq!(scale["bounded_search"], true);
-    assert_eq!(scale["motion"], "pibt");
+    assert_eq!(scale["motion"], "lacam");
     let overridden = config_of(&["--profile", "scale", "--planner", "bfs"]);
     assert_eq!(overridden["planner"], "bfs");
-    assert_eq!(overridden["motion"], "pibt");
+    assert_eq!(overridden["motion"], "lacam");
     dir.rhoplan([
         "run",
         "--robots",
@@ -1419,10 +1419,10 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     .assert()
     .code(0)
     .stdout(contains(
-        "policy window:adaptive (range rule both), motion pibt",
+        "policy window:adaptive (range rule both), motion lacam",
     ));
     // The trace names the layer when it is not the paper's.
-    for (profile, motion) in [("scale", Some("pibt")), ("paper", None)] {
+    for (profile, motion) in [("scale", Some("lacam")), ("paper", None)] {
         dir.rhoplan([
             "run",
             "--robots",

@@ -290,10 +290,10 @@ impl Config {
                 ),
             );
         }
-        if self.motion == Motion::Pibt && !self.resolution {
+        if self.motion.uses_pibt() && !self.resolution {
             return err(
                 "motion",
-                "pibt needs collision avoidance on (resolution = true): without it robots \
+                "pibt and lacam need collision avoidance on (resolution = true): without it robots \
                  pass through each other (the paper's stage 1)"
                     .into(),
             );
@@ -335,8 +335,9 @@ pub enum Profile {
     /// What a big map and a dense crowd want: A* ([`PlannerKind::AStar`]), the adaptive time
     /// window (`window:adaptive`), replanning only for obstacles on the next
     /// [`Profile::SCALE_HORIZON`] steps of a path and by local repair ([`Replanning::Repair`]),
-    /// the collision search bounded by the window, and the PIBT motion layer
-    /// ([`Motion::Pibt`]), so that crowds do not jam.
+    /// the collision search bounded by the window, and the motion layer `lacam` (PIBT, with a
+    /// search over joint configurations where the crowd stalls; [`Motion::Lacam`]), so that
+    /// crowds do not jam.
     Scale,
 }
 
@@ -365,7 +366,7 @@ impl Profile {
                 replan_horizon: Some(Self::SCALE_HORIZON),
                 replanning: Replanning::Repair,
                 bounded_search: true,
-                motion: Motion::Pibt,
+                motion: Motion::Lacam,
                 ..config
             },
         }
@@ -408,7 +409,7 @@ mod tests {
         assert_eq!(scale.replan_horizon, Some(16));
         assert_eq!(scale.replanning, Replanning::Repair);
         assert!(scale.bounded_search);
-        assert_eq!(scale.motion, Motion::Pibt);
+        assert_eq!(scale.motion, Motion::Lacam);
         assert_eq!((scale.robots, scale.seed), (300, 9));
         scale.validate().unwrap();
     }
@@ -566,9 +567,17 @@ mod tests {
         assert_eq!(c, Config::default());
         assert!(toml::from_str::<Config>("motion = \"push\"\n").is_err());
         assert_eq!(
-            parse_name::<Motion>("pibt", "motion", "hold or pibt"),
+            parse_name::<Motion>("pibt", "motion", "hold, pibt or lacam"),
             Ok(Motion::Pibt)
         );
+        let c: Config = toml::from_str("motion = \"lacam\"\n").unwrap();
+        assert_eq!(c.motion, Motion::Lacam);
+        assert!(Config {
+            resolution: false,
+            ..c
+        }
+        .validate()
+        .is_err());
         let text = serde_json::to_string(&Config::default()).unwrap();
         assert!(!text.contains("motion"), "{text}");
         let pibt = Config {

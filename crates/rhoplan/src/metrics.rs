@@ -123,6 +123,13 @@ pub struct RunMetrics {
     /// tasks' first shortest paths (`None` before any task's path is known).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub throughput_bound: Option<f64>,
+    /// With `motion = "lacam"`: the searches over joint configurations run (the crowd had
+    /// stalled), and the ones that found a plan.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lacam_searches: u64,
+    /// With `motion = "lacam"`: the searches that found a plan (it became the paths).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lacam_plans: u64,
 }
 
 impl RunMetrics {

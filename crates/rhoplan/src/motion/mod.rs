@@ -11,8 +11,11 @@
 //! That is the motion layer `hold` (the paper's, the default). The layer `pibt` ([`Motion`])
 //! replaces it by priority inheritance with backtracking ([`pibt`]): instead of holding a
 //! robot whose move would collide, the robots choose their next cells in priority order, and a
-//! robot in the way is asked to move elsewhere.
+//! robot in the way is asked to move elsewhere. The layer `lacam` is `pibt` with an escape from
+//! the loops PIBT alone can fall into: where the crowd stalls, a search over joint
+//! configurations ([`lacam`]) plans everyone to their targets.
 
+pub mod lacam;
 pub mod pibt;
 
 use serde::{Deserialize, Serialize};
@@ -30,6 +33,11 @@ pub enum Motion {
     /// order take their preferred next cell, and a robot in the way inherits the priority and
     /// must move elsewhere, or the request backtracks ([`pibt`]).
     Pibt,
+    /// PIBT, and where the crowd stalls (no robot newly on its target and no task finished for
+    /// [`lacam::STALL_STEPS`] steps), LaCAM's search over joint configurations from the robots'
+    /// cells on the current map, with PIBT as its successor generator ([`lacam`]); the plan it
+    /// finds becomes the robots' paths.
+    Lacam,
 }
 
 impl Motion {
@@ -38,12 +46,18 @@ impl Motion {
         match self {
             Self::Hold => "hold",
             Self::Pibt => "pibt",
+            Self::Lacam => "lacam",
         }
     }
 
     /// Whether this is the paper's layer, `hold` (a config file that does not name the key).
     pub fn is_hold(&self) -> bool {
         *self == Self::Hold
+    }
+
+    /// Whether the layer moves robots by PIBT (`pibt` and `lacam`).
+    pub fn uses_pibt(self) -> bool {
+        self != Self::Hold
     }
 }
 

@@ -348,7 +348,7 @@ struct World<'a> {
 
 /// A deterministic tie-break between cells of equal distance (a hash of step, robot and cell),
 /// so that equal choices do not always lean the same way.
-fn tie(t: u32, robot: u32, cell: Cell) -> u64 {
+pub(crate) fn tie(t: u32, robot: u32, cell: Cell) -> u64 {
     let mut x = (u64::from(t) << 32 | u64::from(robot))
         ^ u64::from(cell).wrapping_mul(0x9E37_79B9_7F4A_7C15);
     x ^= x >> 30;

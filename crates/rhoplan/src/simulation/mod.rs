@@ -88,6 +88,8 @@ pub struct Simulation {
     motion: crate::motion::MotionControl,
     /// The motion layer `pibt`, when configured.
     pibt: Option<crate::motion::pibt::Pibt>,
+    /// The motion layer `lacam`'s stall watch and search, when configured.
+    escape: Option<crate::motion::lacam::Escape>,
     /// Per robot: its range, slots, plan and arrival.
     robots: Robots,
     /// Stage 1's observation of the predictions.
@@ -141,7 +143,7 @@ struct Buffers {
     forbidden: Vec<bool>,
     /// The next cell of every robot (then its cell after the moves).
     next: Vec<Cell>,
-    /// With `motion = "pibt"`: the next cell of every robot's path.
+    /// With `motion = "pibt"` or `"lacam"`: the next cell of every robot's path.
     preferred: Vec<Cell>,
     /// The collisions found at this step.
     found: Vec<Collision>,
@@ -251,8 +253,12 @@ impl Simulation {
                 space_time_replan: config.space_time_replan,
             }),
             motion: crate::motion::MotionControl::new(grid.len()),
-            pibt: (config.motion == crate::motion::Motion::Pibt)
+            pibt: config
+                .motion
+                .uses_pibt()
                 .then(|| crate::motion::pibt::Pibt::new(grid.len())),
+            escape: (config.motion == crate::motion::Motion::Lacam)
+                .then(crate::motion::lacam::Escape::default),
             knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             robots: Robots {
@@ -347,11 +353,14 @@ impl Simulation {
         self.knowledge.as_ref()
     }
 
-    /// With `motion = "pibt"`: how many distance fields the motion layer has computed so far,
-    /// and the bytes it holds now (its per-cell arrays and the kept fields); `None` with
-    /// `hold`.
+    /// With `motion = "pibt"` or `"lacam"`: how many distance fields the motion layer has
+    /// computed so far, and the bytes it holds now (its per-cell arrays, the kept fields and
+    /// with `lacam` the last search's nodes); `None` with `hold`.
     pub fn pibt_usage(&self) -> Option<(u64, usize)> {
-        self.pibt.as_ref().map(|p| (p.fields_computed(), p.bytes()))
+        let search = self.escape.as_ref().map_or(0, |e| e.bytes());
+        self.pibt
+            .as_ref()
+            .map(|p| (p.fields_computed(), p.bytes() + search))
     }
 
     /// Take the next targets of lifelong tasks from `cells` in order (whoever finishes next

@@ -1,7 +1,7 @@
 //! Property tests of the simulator's invariants over small random scenarios (issue 2): no
 //! executed collision, every collision resolved under `none`, at most ρ kept resolutions,
 //! determinism, stage-1 observation, metrics that add up, and a collision set that matches a
-//! brute-force recomputation. Every property runs over both motion layers, both kinds of
+//! brute-force recomputation. Every property runs over the three motion layers, both kinds of
 //! tasks (once and lifelong, whose arrivals the metrics check recomputes with the targets the
 //! trace's tasks move) and with and without the avoidance's space-time replan.
 //!
@@ -94,7 +94,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
         (
             prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
             prop::option::of(1u32..=12),
-            prop::sample::select(vec![Motion::Hold, Motion::Pibt]),
+            prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
             prop::sample::select(vec![Tasks::Once, Tasks::Lifelong]),
             any::<bool>(),
         ),

@@ -90,8 +90,8 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
                 ..Config::default()
             };
             let config = crowded(base, 0.35).expect("room for a 35 % crowd");
-            // Both motion layers: the paper's safety check, and PIBT.
-            for motion in [Motion::Hold, Motion::Pibt] {
+            // Every motion layer: the paper's safety check, PIBT, and PIBT with LaCAM's search.
+            for motion in [Motion::Hold, Motion::Pibt, Motion::Lacam] {
                 check(&Config {
                     motion,
                     ..config.clone()
@@ -100,7 +100,7 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
             }
         }
     }
-    assert_eq!(runs, 2 * POLICIES.len() * MODES.len());
+    assert_eq!(runs, 3 * POLICIES.len() * MODES.len());
 }
 
 #[test]
@@ -187,7 +187,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
         prop::sample::select(vec![YieldRule::Cheaper, YieldRule::Priority]),
         60u32..=120,
         any::<u64>(),
-        prop::sample::select(vec![Motion::Hold, Motion::Pibt]),
+        prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
     )
         .prop_filter_map(
             "no room for a 30 % crowd",

@@ -1,0 +1,92 @@
+//! The motion layer `lacam` (issue 15) end to end: PIBT, plus a search over joint
+//! configurations where the crowd stalls. Every run goes through the fuzz harness's checks (the
+//! independent validator on the trace, no executed collision, metrics that add up). The peers'
+//! instance warehouse-10-20-10-2-1 with 500 agents is the case PIBT alone does not finish (two
+//! robots in a 1-wide aisle with their targets in the opposite order); dense crowds on small
+//! static maps check that everyone arrives wherever the map lets them.
+
+use rhoplan::config::{Config, Profile};
+use rhoplan::map::formats::{parse_movingai_map, parse_scen};
+use rhoplan::map::DEFAULT_MAX_CELLS;
+use rhoplan::motion::Motion;
+use rhoplan::scenario::{rng, Scenario, Stream};
+use rhoplan_testkit::fuzz::run_and_check;
+
+/// warehouse-10-20-10-2-1, the peers' first 500 agents, ω = 0, `--profile scale`: under `pibt`
+/// three robots never arrive (a livelock in a 1-wide aisle); under `lacam` the stall is
+/// searched and everyone arrives.
+#[test]
+fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
+    let grid = parse_movingai_map(
+        include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map"),
+        DEFAULT_MAX_CELLS,
+    )
+    .expect("the map");
+    let entries = parse_scen(include_str!(
+        "../../../../tests/data/maps/warehouse-10-20-10-2-1-gen-1-500.scen"
+    ))
+    .expect("the scenario");
+    let pairs: Vec<_> = entries.iter().map(|e| (e.start, e.goal)).collect();
+    let run = |motion: Motion, steps: u32| {
+        let config = Config {
+            motion,
+            ..Profile::Scale.apply(Config {
+                robots: 500,
+                steps,
+                change_rate: 0.0,
+                ..Config::default()
+            })
+        };
+        let scenario =
+            Scenario::from_map(grid.clone(), &config, Some(&pairs)).expect("the instance");
+        run_and_check(&config, scenario).metrics
+    };
+    let lacam = run(Motion::Lacam, 600);
+    assert_eq!(lacam.arrived, 500, "not arrived: {:?}", lacam.not_arrived);
+    assert!(lacam.lacam_plans >= 1, "{lacam:?}");
+    assert_eq!(lacam.executed_collisions, 0);
+    let pibt = run(Motion::Pibt, 600);
+    assert!(pibt.arrived < 500, "pibt alone stalls here: {pibt:?}");
+    assert_eq!(pibt.lacam_searches, 0);
+}
+
+/// Dense crowds (40 % of the free cells) on small static random maps with 25 % obstacles:
+/// with `lacam` every robot arrives (the targets are in the largest connected area, where every
+/// robot starts); with `pibt` alone some of the same crowds stall.
+#[test]
+fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
+    let mut pibt_stalled = 0;
+    for seed in 0..12 {
+        let grid =
+            rhoplan::map::generate(10, 10, 25.0, DEFAULT_MAX_CELLS, &mut rng(seed, Stream::Map))
+                .expect("a small map");
+        let free = grid.len() - grid.obstacle_count();
+        let robots = (free * 2 / 5).min(grid.largest_component().len() / 2);
+        let run = |motion: Motion| {
+            let config = Config {
+                width: 10,
+                height: 10,
+                obstacle_share: 25.0,
+                change_rate: 0.0,
+                steps: 400,
+                seed,
+                robots,
+                motion,
+                ..Config::default()
+            };
+            let scenario = Scenario::generate(&config).expect("a crowd that fits");
+            run_and_check(&config, scenario).metrics
+        };
+        let lacam = run(Motion::Lacam);
+        assert_eq!(
+            lacam.arrived as usize, robots,
+            "seed {seed}: not arrived {:?}",
+            lacam.not_arrived
+        );
+        pibt_stalled += usize::from(run(Motion::Pibt).arrived as usize != robots);
+    }
+    assert!(
+        pibt_stalled > 0,
+        "no crowd stalled under pibt: the test shows nothing"
+    );
+}
