@@ -737,8 +737,8 @@ mod tests {
                     }
                 }
                 let last = plan.last().unwrap();
-                for i in 0..start.len() {
-                    assert!(problem.done(i, last[i]), "robot {i} at {}", last[i]);
+                for (i, &c) in last.iter().enumerate() {
+                    assert!(problem.done(i, c), "robot {i} at {c}");
                 }
                 Some(plan.len() - 1)
             }
@@ -796,7 +796,7 @@ mod tests {
             crate::planning::distances_into(&g, free[0], &mut d, &mut q);
             free.retain(|&c| d[c as usize] != u16::MAX);
             let n = free.len() * 2 / 5;
-            let mut pick = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let pick = |rng: &mut rand_chacha::ChaCha8Rng| {
                 let mut cells = free.clone();
                 for i in 0..n {
                     let j = rng.random_range(i..cells.len());
