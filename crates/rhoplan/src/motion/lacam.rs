@@ -126,10 +126,23 @@ impl Escape {
         targets: &[Cell],
         moving: &[bool],
     ) -> Option<Plan> {
-        self.searches += 1;
         let n = positions.len();
-        let off: Vec<usize> = (0..n).filter(|&k| positions[k] != targets[k]).collect();
+        // The robots off their targets that can reach them on the map (robots aside): with
+        // none, no plan can bring anyone home, and no search runs.
         let mut queue = Vec::new();
+        let area = components(grid, &mut queue);
+        let off: Vec<usize> = (0..n)
+            .filter(|&k| {
+                let (at, goal) = (positions[k] as usize, targets[k] as usize);
+                at != goal && area[at] == area[goal] && area[at] != u32::MAX
+            })
+            .collect();
+        if off.is_empty() {
+            self.since = t;
+            self.wait = self.wait.saturating_mul(2);
+            return None;
+        }
+        self.searches += 1;
         let mut best: Option<((std::cmp::Reverse<usize>, usize), Plan)> = None;
         let mut whole = false;
         for (radius, extra) in AREAS {
@@ -214,6 +227,9 @@ impl Escape {
                 let score = (std::cmp::Reverse(arrivals), configs.len());
                 if arrivals > 0 && best.as_ref().is_none_or(|(s, _)| score < *s) {
                     best = Some((score, Plan { robots, configs }));
+                }
+                if arrivals == off.len() {
+                    break; // everyone who can is home: no larger area is tried
                 }
             }
         }
@@ -676,6 +692,34 @@ impl Lacam {
     }
 }
 
+/// The connected area of every passable cell of `grid` (numbered from 0; `u32::MAX`: an
+/// obstacle).
+fn components(grid: &Grid, queue: &mut Vec<Cell>) -> Vec<u32> {
+    let mut area = vec![u32::MAX; grid.len()];
+    let mut next = 0;
+    for c in 0..grid.len() as Cell {
+        if area[c as usize] != u32::MAX || !grid.is_passable(c) {
+            continue;
+        }
+        area[c as usize] = next;
+        queue.clear();
+        queue.push(c);
+        let mut head = 0;
+        while head < queue.len() {
+            let u = queue[head];
+            head += 1;
+            for v in grid.passable_neighbours(u) {
+                if area[v as usize] == u32::MAX {
+                    area[v as usize] = next;
+                    queue.push(v);
+                }
+            }
+        }
+        next += 1;
+    }
+    area
+}
+
 /// Whether `to` is one legal joint step from `from` (`occ[c]`: the robot on cell `c` in
 /// `from`): every robot stays or moves to a neighbour, and no two exchange cells. `to` is a
 /// configuration (no two robots on one cell).
@@ -812,6 +856,28 @@ mod tests {
                 "seed {seed}: {n} robots"
             );
         }
+    }
+
+    #[test]
+    fn no_search_where_no_robot_off_its_target_can_reach_it() {
+        // Robot 0's target is walled off; robot 1 stands on its own.
+        let g = grid_of(&["..#.", "..#."]);
+        let mut esc = Escape::default();
+        assert!(!esc.stalled(8, 1, 2, 0), "one robot newly on its target: progress");
+        assert!(!esc.stalled(39, 1, 2, 0));
+        assert!(esc.stalled(40, 1, 2, 0), "32 steps without progress");
+        let none = esc.search(40, &g, &[0, 4], &[3, 4], &[false, false]);
+        assert_eq!((none, esc.searches, esc.plans), (None, 0, 0));
+        // Not again before twice the wait, then a reachable target is searched and planned.
+        assert!(!esc.stalled(40 + STALL_STEPS, 1, 2, 0));
+        assert!(esc.stalled(40 + 2 * STALL_STEPS, 1, 2, 0));
+        let plan = esc.search(104, &g, &[0, 4], &[1, 4], &[false, false]).expect("a plan");
+        assert_eq!((esc.searches, esc.plans), (1, 1));
+        assert_eq!(plan.robots, vec![0, 1]);
+        assert_eq!(plan.configs.first(), Some(&vec![0, 4]));
+        assert_eq!(plan.configs.last(), Some(&vec![1, 4]));
+        // No new search while the plan runs.
+        assert!(!esc.stalled(104 + STALL_STEPS, 1, 2, 0));
     }
 
     #[test]
