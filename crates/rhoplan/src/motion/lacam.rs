@@ -863,7 +863,10 @@ mod tests {
         // Robot 0's target is walled off; robot 1 stands on its own.
         let g = grid_of(&["..#.", "..#."]);
         let mut esc = Escape::default();
-        assert!(!esc.stalled(8, 1, 2, 0), "one robot newly on its target: progress");
+        assert!(
+            !esc.stalled(8, 1, 2, 0),
+            "one robot newly on its target: progress"
+        );
         assert!(!esc.stalled(39, 1, 2, 0));
         assert!(esc.stalled(40, 1, 2, 0), "32 steps without progress");
         let none = esc.search(40, &g, &[0, 4], &[3, 4], &[false, false]);
@@ -871,7 +874,9 @@ mod tests {
         // Not again before twice the wait, then a reachable target is searched and planned.
         assert!(!esc.stalled(40 + STALL_STEPS, 1, 2, 0));
         assert!(esc.stalled(40 + 2 * STALL_STEPS, 1, 2, 0));
-        let plan = esc.search(104, &g, &[0, 4], &[1, 4], &[false, false]).expect("a plan");
+        let plan = esc
+            .search(104, &g, &[0, 4], &[1, 4], &[false, false])
+            .expect("a plan");
         assert_eq!((esc.searches, esc.plans), (1, 1));
         assert_eq!(plan.robots, vec![0, 1]);
         assert_eq!(plan.configs.first(), Some(&vec![0, 4]));

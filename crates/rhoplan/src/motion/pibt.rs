@@ -32,13 +32,31 @@ const NONE: u32 = u32::MAX;
 /// A robot's next cell before it has chosen.
 pub(crate) const UNDECIDED: Cell = Cell::MAX;
 
-/// Per robot: a breadth-first distance field from its target, kept while the map is unchanged.
-#[derive(Debug, Clone, Default)]
+/// The bytes the kept distance fields may take together (768 MiB): beyond it, the field used
+/// least recently is dropped and made again when next needed (the same field: only time is
+/// spent). At 10,000 robots on the 340×164 warehouse (55,760 cells, 111.5 KB a field) that is
+/// 7,221 fields.
+pub const FIELD_BUDGET: usize = 768 << 20;
+
+/// Per robot: a breadth-first distance field from its target, kept while the map is unchanged,
+/// the fields together within a byte budget (least recently used dropped first).
+#[derive(Debug, Clone)]
 pub(crate) struct DistanceFields {
     fields: Vec<Option<Field>>,
     queue: Vec<Cell>,
     /// How many fields were computed (a measure of the layer's work).
     computed: u64,
+    /// The bytes the fields may take.
+    budget: usize,
+    /// Fields kept now, and a use counter (for the least recently used).
+    live: usize,
+    clock: u64,
+}
+
+impl Default for DistanceFields {
+    fn default() -> Self {
+        Self::with_budget(FIELD_BUDGET)
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -46,35 +64,78 @@ struct Field {
     target: Cell,
     /// The map version the field was computed on.
     version: u64,
+    /// The use counter at its last use.
+    used: u64,
     dist: Vec<u16>,
 }
 
 impl DistanceFields {
+    /// Fields kept within `budget` bytes (at least one field).
+    pub fn with_budget(budget: usize) -> Self {
+        Self {
+            fields: Vec::new(),
+            queue: Vec::new(),
+            computed: 0,
+            budget,
+            live: 0,
+            clock: 0,
+        }
+    }
+
     /// Robot `robot`'s field towards `target` on `grid` (whose version is `version`): the
     /// kept one if it is of that target and version, else a new breadth-first search.
     fn field(&mut self, grid: &Grid, version: u64, robot: usize, target: Cell) -> &[u16] {
         if self.fields.len() <= robot {
             self.fields.resize(robot + 1, None);
         }
+        self.clock += 1;
+        let clock = self.clock;
         let fresh =
             matches!(&self.fields[robot], Some(f) if f.target == target && f.version == version);
         if !fresh {
-            let mut dist = self.fields[robot]
-                .take()
-                .map(|f| f.dist)
-                .unwrap_or_default();
+            let mut dist = match self.fields[robot].take() {
+                Some(f) => f.dist,
+                None => {
+                    let cap = (self.budget / (grid.len().max(1) * 2)).max(1);
+                    if self.live >= cap {
+                        self.evict()
+                    } else {
+                        self.live += 1;
+                        Vec::new()
+                    }
+                }
+            };
             distances_to(grid, target, &mut dist, &mut self.queue);
             self.computed += 1;
             self.fields[robot] = Some(Field {
                 target,
                 version,
+                used: clock,
                 dist,
             });
         }
-        match &self.fields[robot] {
-            Some(f) => &f.dist,
+        match &mut self.fields[robot] {
+            Some(f) => {
+                f.used = clock;
+                &f.dist
+            }
             None => unreachable!("the field was just made"),
         }
+    }
+
+    /// Drop the field used least recently; its buffer, for reuse.
+    fn evict(&mut self) -> Vec<u16> {
+        let oldest = self
+            .fields
+            .iter()
+            .enumerate()
+            .filter_map(|(k, f)| f.as_ref().map(|f| (f.used, k)))
+            .min()
+            .map(|(_, k)| k);
+        oldest
+            .and_then(|k| self.fields[k].take())
+            .map(|f| f.dist)
+            .unwrap_or_default()
     }
 
     /// The bytes the kept fields take.
@@ -136,8 +197,13 @@ pub(crate) struct Pibt {
 }
 
 impl Pibt {
-    /// The layer for a map of `cells` cells.
+    /// The layer for a map of `cells` cells, its distance fields within [`FIELD_BUDGET`].
     pub fn new(cells: usize) -> Self {
+        Self::with_field_budget(cells, FIELD_BUDGET)
+    }
+
+    /// The layer for a map of `cells` cells, its distance fields within `budget` bytes.
+    pub fn with_field_budget(cells: usize, budget: usize) -> Self {
         Self {
             here: vec![NONE; cells],
             claim: vec![NONE; cells],
@@ -146,7 +212,7 @@ impl Pibt {
             order: Vec::new(),
             cands: Vec::new(),
             stack: Vec::new(),
-            fields: DistanceFields::default(),
+            fields: DistanceFields::with_budget(budget),
             version: 0,
         }
     }
@@ -504,6 +570,43 @@ mod tests {
         assert_eq!(pibt.fields_computed(), 2);
         assert_eq!(next, vec![2, 3]);
         assert!(pibt.bytes() >= 5 * 2);
+    }
+
+    #[test]
+    fn a_field_budget_changes_the_work_not_the_moves() {
+        // A ring of 8 round a wall, full; room for one field only: fields are dropped and
+        // made again, the choices are those of an unbounded layer.
+        let g = grid_of(&["...", ".#.", "..."]);
+        let ring: Vec<Cell> = [
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (2, 1),
+            (2, 2),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+        ]
+        .iter()
+        .map(|&(x, y)| g.cell(x, y))
+        .collect();
+        let targets: Vec<Cell> = (0..8).map(|i| ring[(i + 3) % 8]).collect();
+        let moves = |pibt: &mut Pibt| {
+            let (mut cur, mut next) = (ring.clone(), vec![0; 8]);
+            let mut all = Vec::new();
+            for t in 1..=30 {
+                pibt.choose(&g, t, &cur, &[UNDECIDED; 8], &targets, &mut next);
+                std::mem::swap(&mut cur, &mut next);
+                all.push(cur.clone());
+            }
+            all
+        };
+        let mut wide = Pibt::new(g.len());
+        let mut tight = Pibt::with_field_budget(g.len(), g.len() * 2);
+        assert_eq!(moves(&mut tight), moves(&mut wide));
+        assert!(tight.fields_computed() > wide.fields_computed());
+        assert!(tight.bytes() <= wide.bytes());
+        assert_eq!(tight.fields.live, 1);
     }
 
     #[test]
