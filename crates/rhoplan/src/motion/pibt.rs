@@ -508,11 +508,9 @@ mod tests {
         assert_eq!(hold.check(&g, &[0, 1], &mut next), vec![0]);
     }
 
-    #[test]
-    fn a_full_cycle_rotates() {
-        // A ring of 8 cells round a wall, full: each robot's target is two cells on.
-        let g = grid_of(&["...", ".#.", "..."]);
-        let ring: Vec<Cell> = [
+    /// The 8 cells round the wall of a 3×3 map with its centre walled, in order.
+    fn ring_of_eight(g: &Grid) -> Vec<Cell> {
+        [
             (0, 0),
             (1, 0),
             (2, 0),
@@ -524,7 +522,14 @@ mod tests {
         ]
         .iter()
         .map(|&(x, y)| g.cell(x, y))
-        .collect();
+        .collect()
+    }
+
+    #[test]
+    fn a_full_cycle_rotates() {
+        // A ring of 8 cells round a wall, full: each robot's target is two cells on.
+        let g = grid_of(&["...", ".#.", "..."]);
+        let ring = ring_of_eight(&g);
         let targets: Vec<Cell> = (0..8).map(|i| ring[(i + 2) % 8]).collect();
         assert!(run_alone(&g, &ring, &targets, 50).is_some());
     }
@@ -577,19 +582,7 @@ mod tests {
         // A ring of 8 round a wall, full; room for one field only: fields are dropped and
         // made again, the choices are those of an unbounded layer.
         let g = grid_of(&["...", ".#.", "..."]);
-        let ring: Vec<Cell> = [
-            (0, 0),
-            (1, 0),
-            (2, 0),
-            (2, 1),
-            (2, 2),
-            (1, 2),
-            (0, 2),
-            (0, 1),
-        ]
-        .iter()
-        .map(|&(x, y)| g.cell(x, y))
-        .collect();
+        let ring = ring_of_eight(&g);
         let targets: Vec<Cell> = (0..8).map(|i| ring[(i + 3) % 8]).collect();
         let moves = |pibt: &mut Pibt| {
             let (mut cur, mut next) = (ring.clone(), vec![0; 8]);
