@@ -2,8 +2,9 @@
 //! configurations where the crowd stalls. Every run goes through the fuzz harness's checks (the
 //! independent validator on the trace, no executed collision, metrics that add up). The peers'
 //! instance warehouse-10-20-10-2-1 with 500 agents is the case PIBT alone does not finish (two
-//! robots in a 1-wide aisle with their targets in the opposite order); dense crowds on small
-//! static maps check that everyone arrives wherever the map lets them.
+//! robots in a 1-wide aisle with their targets in the opposite order), on one thread as on
+//! two; dense crowds on small static maps check that everyone arrives wherever the map lets
+//! them.
 
 use rhoplan::config::{Config, Profile};
 use rhoplan::map::formats::{parse_movingai_map, parse_scen};
@@ -45,6 +46,13 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     assert_eq!(lacam.arrived, 500, "not arrived: {:?}", lacam.not_arrived);
     assert!(lacam.lacam_plans >= 1, "{lacam:?}");
     assert_eq!(lacam.executed_collisions, 0);
+    // The same on one thread (the replans run on the pool; the search on the caller's).
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a pool")
+        .install(|| run(Motion::Lacam, 600));
+    assert_eq!(one, lacam, "the thread count changed the run");
     let pibt = run(Motion::Pibt, 600);
     assert!(pibt.arrived < 500, "pibt alone stalls here: {pibt:?}");
     assert_eq!(pibt.lacam_searches, 0);
