@@ -15,7 +15,11 @@
 //! Here the map is the current one, taken as static for the search; a robot whose target cannot
 //! be reached on it counts as arrived wherever it is. The search stops at the first goal
 //! configuration (no refinement: the plan is an escape, not an optimum) or after `budget`
-//! low-level expansions.
+//! low-level expansions. Its plan is the fewest steps over every successor it found, then
+//! shortened by jumping to the last later configuration one legal joint step away.
+//!
+//! The stall watch (`Escape`) decides when to search (the crowd has stalled) and whom: the robots near those
+//! off their targets, in the areas of [`AREAS`], the others standing still as obstacles.
 //!
 //! Priorities, as LaCAM's: at the start, a robot's distance to its target divided by the number
 //! of robots; at each successor, one more where the robot is not on its target, else only the
@@ -37,10 +41,11 @@ const NONE: u32 = u32::MAX;
 pub const STALL_STEPS: u32 = 32;
 
 /// The areas searched, one after another: the robots within `radius` cells (on the map) of a
-/// robot off its target are searched, and they move within `radius` plus `extra` percent of
-/// it; the others stand still, as obstacles. `u32::MAX`: the whole map. The shortest plan of
-/// all is taken (one search's plan is far from optimal, and which area gives the shortest
-/// varies).
+/// robot off its target that can reach it are searched, and they move within `radius` plus
+/// `extra` percent of it; the others stand still, as obstacles. `u32::MAX`: the whole map. Of
+/// the plans, the one that brings the most robots home is taken, then the shortest (one
+/// search's plan is far from optimal, and which area gives the shortest varies); a plan that
+/// brings every such robot home ends the tries.
 pub const AREAS: [(u32, u32); 7] = [
     (8, 0),
     (8, 50),
