@@ -81,7 +81,7 @@ pub struct ScenarioFlags {
     /// Motion layer: hold (the paper's safety check holds a robot whose move would collide),
     /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere) or
     /// lacam (pibt, and where the crowd stalls for 32 steps a search over joint
-    /// configurations plans everyone to their targets) [default: hold].
+    /// configurations plans the robots there to their targets) [default: hold].
     #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
     /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot

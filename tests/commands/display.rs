@@ -374,13 +374,7 @@ fn html_viewer_is_self_contained_and_embeds_the_trace() {
     let dir = tempfile::tempdir().unwrap();
     let trace_path = generated_trace(dir.path());
     let out = dir.path().join("v.html");
-    rhoplan()
-        .arg("view")
-        .arg(&trace_path)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
+    view(&trace_path, &out);
     let html = std::fs::read_to_string(&out).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert_self_contained(&html);
@@ -659,13 +653,7 @@ fn viewer_in_chromium() {
     let dir = tempfile::tempdir().unwrap();
     let trace = generated_trace(dir.path());
     let html = dir.path().join("v.html");
-    rhoplan()
-        .arg("view")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&html)
-        .assert()
-        .success();
+    view(&trace, &html);
     let page = format!("file://{}", html.display());
     let still = format!("{page}?step=0");
     let played = format!("{page}?autoplay=1&speed=60&until=15");
@@ -677,18 +665,7 @@ fn viewer_in_chromium() {
         (format!("--screenshot={}", shot_b.display()), played.clone()),
         ("--dump-dom".to_string(), played.clone()),
     ];
-    let outputs: Vec<String> = std::thread::scope(|s| {
-        let handles: Vec<_> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, (mode, url))| {
-                let profile = dir.path().join(format!("profile-{i}"));
-                let exe = &exe;
-                s.spawn(move || chromium(exe, &profile, mode, url))
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
+    let outputs = chromium_all(&exe, dir.path(), "profile", &runs);
     let dom = &outputs[2];
     let title = dom
         .split_once("<title>")
@@ -725,7 +702,7 @@ fn viewer_in_chromium() {
             for x in 0..img.width {
                 let c = img.at(x, y);
                 colours.insert(c);
-                if c.iter().zip(&OBSTACLE).all(|(p, q)| p.abs_diff(*q) <= 2) {
+                if near(c, OBSTACLE) {
                     obstacles += 1;
                 }
             }
@@ -736,19 +713,44 @@ fn viewer_in_chromium() {
     lifelong_in_chromium(&exe, dir.path());
 }
 
+/// Whether two screenshot colours are the same within 2 per channel.
+fn near(a: [u8; 3], b: [u8; 3]) -> bool {
+    a.iter().zip(&b).all(|(p, q)| p.abs_diff(*q) <= 2)
+}
+
+/// `rhoplan view TRACE --out HTML`, which must succeed.
+fn view(trace: &Path, html: &Path) {
+    rhoplan()
+        .arg("view")
+        .arg(trace)
+        .arg("--out")
+        .arg(html)
+        .assert()
+        .success();
+}
+
+/// One headless Chromium per `(mode, url)` of `runs`, at once, each with its own profile
+/// folder `dir/PREFIX-i`; their outputs in order.
+fn chromium_all(exe: &Path, dir: &Path, prefix: &str, runs: &[(String, String)]) -> Vec<String> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (mode, url))| {
+                let profile = dir.join(format!("{prefix}-{i}"));
+                s.spawn(move || chromium(exe, &profile, mode, url))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
 /// The replay of the hand-made lifelong trace: the counter, and robot 0's next target drawn
 /// from step 2 on (not at step 1, where it finishes its first task).
 fn lifelong_in_chromium(exe: &Path, dir: &Path) {
-    let trace = dir.join("life.json");
-    std::fs::write(&trace, serde_json::to_string(&lifelong_trace()).unwrap()).unwrap();
+    let trace = write_trace(dir, &lifelong_trace());
     let html = dir.join("life.html");
-    rhoplan()
-        .arg("view")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&html)
-        .assert()
-        .success();
+    view(&trace, &html);
     let page = format!("file://{}?trails=0&markers=0&ids=0", html.display());
     // Steps 1 and 2 opened, and step 1 again after stepping 2, 0, 1 (`bench=3` steps on,
     // wrapping round): the targets walk back too.
@@ -767,17 +769,7 @@ fn lifelong_in_chromium(exe: &Path, dir: &Path) {
             ]
         })
         .collect();
-    let outputs: Vec<String> = std::thread::scope(|s| {
-        let handles: Vec<_> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, (mode, url))| {
-                let profile = dir.join(format!("life-profile-{i}"));
-                s.spawn(move || chromium(exe, &profile, mode, url))
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
+    let outputs = chromium_all(exe, dir, "life-profile", &runs);
     for (i, t) in [1, 2, 1].into_iter().enumerate() {
         let dom = &outputs[2 * i];
         let body = dom.lines().find(|l| l.contains("<body")).unwrap_or("");
@@ -796,7 +788,6 @@ fn lifelong_in_chromium(exe: &Path, dir: &Path) {
     }
     // Find the map from its obstacles at steps 1 and 2: columns 3 to 6, rows 1 to 4 (on the
     // canvas, between the controls and the legend, whose swatch has the obstacles' colour).
-    let near = |a: [u8; 3], b: [u8; 3]| a.iter().zip(&b).all(|(p, q)| p.abs_diff(*q) <= 2);
     let target_side = |name: &str| {
         let img = decode_png(&dir.join(format!("life-{name}.png")));
         let (mut x0, mut y0, mut x1) = (u32::MAX, u32::MAX, 0);
@@ -1074,13 +1065,7 @@ fn lifelong_replay_embeds_the_tasks() {
     let dir = tempfile::tempdir().unwrap();
     let trace = write_trace(dir.path(), &lifelong_trace());
     let out = dir.path().join("v.html");
-    rhoplan()
-        .arg("view")
-        .arg(&trace)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
+    view(&trace, &out);
     let html = std::fs::read_to_string(&out).unwrap();
     assert_self_contained(&html);
     assert_eq!(embedded_trace(&html), lifelong_trace());

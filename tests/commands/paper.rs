@@ -862,16 +862,7 @@ fn bad_flags_are_input_errors() {
     ];
     let out_dir = scratch("bad-flags");
     for (flags, needle) in cases {
-        let out = rhoplan()
-            .arg("paper")
-            .args(flags)
-            .arg("--out")
-            .arg(&out_dir)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{flags:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(needle), "{flags:?}: {err}");
+        assert_refused(flags, &out_dir, needle);
     }
     // Too many robots for the map: an input error too.
     let out = rhoplan()
@@ -1408,15 +1399,20 @@ fn bad_motion_layers_are_input_errors() {
         ),
     ];
     for (flags, needle) in cases {
-        let out = rhoplan()
-            .arg("paper")
-            .args(flags)
-            .arg("--out")
-            .arg(&out_dir)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{flags:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(needle), "{flags:?}: {err}");
+        assert_refused(flags, &out_dir, needle);
     }
+}
+
+/// `rhoplan paper FLAGS --out DIR` exits 2 (an input error) with `needle` in its message.
+fn assert_refused(flags: &[&str], out_dir: &std::path::Path, needle: &str) {
+    let out = rhoplan()
+        .arg("paper")
+        .args(flags)
+        .arg("--out")
+        .arg(out_dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{flags:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{flags:?}: {err}");
 }

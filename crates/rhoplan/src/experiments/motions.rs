@@ -23,10 +23,10 @@ pub const MOTION_METRICS: [&str; 5] = [
 /// Stage 2's run metrics by rate, policy, motion layer ([`Study::layers`]) and simulation.
 #[derive(Debug, Clone)]
 pub struct MotionRuns {
-    rates: usize,
+    pub(super) rates: usize,
     policies: usize,
     layers: usize,
-    sims: usize,
+    pub(super) sims: usize,
     cells: Vec<Option<RunMetrics>>,
 }
 
@@ -37,12 +37,17 @@ impl MotionRuns {
         study: &Study,
         records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
     ) -> Self {
-        let (rates, policies, layers, sims) = (
-            study.rates.len(),
-            study.policies.len(),
-            study.layers().len(),
-            study.sims as usize,
-        );
+        Self::with_layers(study, study.layers().len(), records)
+    }
+
+    /// The same grid with the first `layers` layers only (records of the others ignored).
+    pub(super) fn with_layers<'a>(
+        study: &Study,
+        layers: usize,
+        records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
+    ) -> Self {
+        let (rates, policies, sims) =
+            (study.rates.len(), study.policies.len(), study.sims as usize);
         let mut runs = Self {
             rates,
             policies,

@@ -3,8 +3,9 @@
 //! policies are compared on the same instances: per-simulation differences, and reduction
 //! factors with a bootstrap over the simulations.
 
+use super::motions::MotionRuns;
 use super::statistics::{bootstrap_ratio, Bounds, Interval, BOOTSTRAP_RESAMPLES};
-use super::{Band, RunKey, RunRecord, Stage, Study};
+use super::{Band, RunKey, RunRecord, Study};
 use crate::metrics::RunMetrics;
 
 /// A metric of one run by its name (one of [`super::STAGE2_METRICS`], `surprises` or
@@ -43,14 +44,12 @@ pub struct PairedReduction {
     pub sims: usize,
 }
 
-/// Stage 2's run metrics by rate, policy and simulation.
+/// Stage 2's run metrics by rate, policy and simulation (the grid of [`MotionRuns`] with
+/// the first motion layer alone).
 #[derive(Debug, Clone)]
 pub struct PairedRuns {
-    rates: usize,
-    policies: usize,
-    sims: usize,
+    runs: MotionRuns,
     seed: u64,
-    cells: Vec<Option<RunMetrics>>,
 }
 
 impl PairedRuns {
@@ -60,35 +59,15 @@ impl PairedRuns {
         study: &Study,
         records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
     ) -> Self {
-        let (rates, policies, sims) =
-            (study.rates.len(), study.policies.len(), study.sims as usize);
-        let mut cells = vec![None; rates * policies * sims];
-        for (key, record) in records {
-            if key.stage == Stage::Algorithm
-                && key.motion == 0
-                && key.rate < rates
-                && key.policy < policies
-                && (key.sim as usize) < sims
-            {
-                cells[(key.rate * policies + key.policy) * sims + key.sim as usize] =
-                    Some(record.metrics.clone());
-            }
-        }
         Self {
-            rates,
-            policies,
-            sims,
+            runs: MotionRuns::with_layers(study, 1, records),
             seed: study.seed,
-            cells,
         }
     }
 
     /// The metrics of one run, if it is done.
     pub fn metrics(&self, rate: usize, policy: usize, sim: usize) -> Option<&RunMetrics> {
-        if rate >= self.rates || policy >= self.policies || sim >= self.sims {
-            return None;
-        }
-        self.cells[(rate * self.policies + policy) * self.sims + sim].as_ref()
+        self.runs.metrics(rate, policy, 0, sim)
     }
 
     /// A metric of one run ([`run_metric`]).
@@ -106,7 +85,7 @@ impl PairedRuns {
         baseline: usize,
         metric: &str,
     ) -> Interval {
-        let diffs: Vec<f64> = (0..self.sims)
+        let diffs: Vec<f64> = (0..self.runs.sims)
             .filter_map(|s| {
                 Some(self.value(rate, policy, s, metric)? - self.value(rate, baseline, s, metric)?)
             })
@@ -126,10 +105,10 @@ impl PairedRuns {
         band: Band,
     ) -> Option<PairedReduction> {
         let baseline = study.baseline()?;
-        let rates: Vec<usize> = (0..self.rates)
+        let rates: Vec<usize> = (0..self.runs.rates)
             .filter(|&r| band.contains(study.rates[r]))
             .collect();
-        let units: Vec<(f64, f64)> = (0..self.sims)
+        let units: Vec<(f64, f64)> = (0..self.runs.sims)
             .filter_map(|s| {
                 let (mut a, mut b) = (0.0, 0.0);
                 for &r in &rates {

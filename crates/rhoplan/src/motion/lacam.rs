@@ -13,10 +13,12 @@
 //! collision-free joint steps to the targets whenever one exists.
 //!
 //! Here the map is the current one, taken as static for the search; a robot whose target cannot
-//! be reached on it counts as arrived wherever it is. The search stops at the first goal
-//! configuration (no refinement: the plan is an escape, not an optimum) or after `budget`
-//! low-level expansions. Its plan is the fewest steps over every successor it found, then
-//! shortened by jumping to the last later configuration one legal joint step away.
+//! be reached on it counts as arrived wherever it is. After the first goal configuration the
+//! search goes on for as many low-level expansions again (within `budget`), for the shortcuts
+//! that successors of configurations seen before give; there is no refinement of costs (the
+//! plan is an escape, not an optimum). Its plan is the fewest steps over every successor it
+//! found to the nearest goal configuration, then shortened by jumping to the last later
+//! configuration one legal joint step away.
 //!
 //! The stall watch (`Escape`) decides when to search (the crowd has stalled) and whom: the robots near those
 //! off their targets, in the areas of [`AREAS`], the others standing still as obstacles.
@@ -119,9 +121,10 @@ impl Escape {
     }
 
     /// Search at step `t` on `grid` (the current map) from the robots' cells `positions` to
-    /// their `targets`: first among the robots within each of [`RADII`] of a robot off its
-    /// target (the others stand still, as obstacles), until a plan brings every robot off its
-    /// target that can reach it there. `moving` marks the robots whose paths still move: they
+    /// their `targets`: among the robots within each of the [`AREAS`] of the robots off their
+    /// targets that can reach them (the others stand still, as obstacles), until a plan brings
+    /// all of those home; an area that gives the same problem as the one before is not
+    /// searched again. `moving` marks the robots whose paths still move: they
     /// are always searched (standing still is not their plan).
     pub fn search(
         &mut self,
@@ -148,45 +151,47 @@ impl Escape {
             return None;
         }
         self.searches += 1;
+        // Every cell's distance from the nearest of those robots (`u32::MAX`: unreachable):
+        // each area is a threshold of it.
+        let mut reach = vec![u32::MAX; grid.len()];
+        queue.clear();
+        for &k in &off {
+            reach[positions[k] as usize] = 0;
+            queue.push(positions[k]);
+        }
+        let mut head = 0;
+        while head < queue.len() {
+            let c = queue[head];
+            head += 1;
+            let d = reach[c as usize] + 1;
+            for v in grid.passable_neighbours(c) {
+                if reach[v as usize] == u32::MAX {
+                    reach[v as usize] = d;
+                    queue.push(v);
+                }
+            }
+        }
         let mut best: Option<((std::cmp::Reverse<usize>, usize), Plan)> = None;
-        let mut whole = false;
+        let mut previous: Option<(Vec<u32>, u32)> = None;
         for (radius, extra) in AREAS {
-            // The cells within `margin` of a robot off its target: the robots within `radius`
-            // are searched, and they move within `margin`.
+            // The robots within `radius` are searched, and they move within `margin`.
             let margin = radius.saturating_add((u64::from(radius) * u64::from(extra) / 100) as u32);
-            let mut reach = vec![u32::MAX; grid.len()];
-            queue.clear();
-            for &k in &off {
-                reach[positions[k] as usize] = 0;
-                queue.push(positions[k]);
-            }
-            let mut head = 0;
-            while head < queue.len() {
-                let c = queue[head];
-                head += 1;
-                let d = reach[c as usize];
-                if d >= margin {
-                    continue;
-                }
-                for v in grid.passable_neighbours(c) {
-                    if reach[v as usize] == u32::MAX {
-                        reach[v as usize] = d + 1;
-                        queue.push(v);
-                    }
-                }
-            }
             let robots: Vec<u32> = (0..n as u32)
                 .filter(|&k| moving[k as usize] || reach[positions[k as usize] as usize] <= radius)
                 .collect();
-            if robots.len() == n && margin == u32::MAX {
-                if whole {
+            // The same robots within the same cells as the area before: the same search.
+            if let Some((before, before_margin)) = &previous {
+                let same_cells = !reach
+                    .iter()
+                    .any(|&d| d != u32::MAX && d > *before_margin && d <= margin);
+                if *before == robots && same_cells {
                     continue;
                 }
-                whole = true;
             }
+            previous = Some((robots.clone(), margin));
             let mut local = grid.clone();
             for (c, &d) in reach.iter().enumerate() {
-                if d == u32::MAX {
+                if d == u32::MAX || d > margin {
                     local.set_blocked(c as Cell, true);
                 }
             }
@@ -259,7 +264,7 @@ impl Escape {
             + s.nodes.capacity() * std::mem::size_of::<HNode>()
             + s.nodes
                 .iter()
-                .map(|h| h.priorities.capacity() * 8 + h.tree.capacity() * 4)
+                .map(|h| (h.priorities.capacity() + h.order.capacity() + h.tree.capacity()) * 4)
                 .sum::<usize>()
             + s.lnodes.capacity() * std::mem::size_of::<LNode>()
     }
@@ -391,9 +396,7 @@ impl Lacam {
                 if goals.is_empty() {
                     limit = budget.min(tried.max(1).saturating_mul(2));
                 }
-                if !goals.contains(&h) {
-                    goals.push(h);
-                }
+                goals.push(h); // a node is on top as a goal once: it is popped now
                 open.pop();
                 continue;
             }
@@ -409,11 +412,13 @@ impl Lacam {
             if (low.depth as usize) < n {
                 let i = self.nodes[hu].order[low.depth as usize];
                 let c = self.configs[hu * n + i as usize];
-                let mut next_cells: Vec<Cell> = std::iter::once(c)
-                    .chain(problem.grid.passable_neighbours(c))
-                    .collect();
-                next_cells.sort_unstable_by_key(|&v| tie(h, i, v));
-                for v in next_cells {
+                let (mut cells, mut len) = ([0; 5], 0);
+                for v in std::iter::once(c).chain(problem.grid.passable_neighbours(c)) {
+                    cells[len] = v;
+                    len += 1;
+                }
+                cells[..len].sort_unstable_by_key(|&v| tie(h, i, v));
+                for &v in &cells[..len] {
                     self.nodes[hu].tree.push_back(self.lnodes.len() as u32);
                     self.lnodes.push(LNode {
                         parent: l,
@@ -517,9 +522,9 @@ impl Lacam {
 
     /// Shorten a plan: from each configuration on, jump to the last later one that is a single
     /// legal joint step away (every robot stays or moves to a neighbour, no two swap).
-    fn shortcut(&mut self, grid: &Grid, plan: Vec<Vec<Cell>>) -> Vec<Vec<Cell>> {
+    fn shortcut(&mut self, grid: &Grid, mut plan: Vec<Vec<Cell>>) -> Vec<Vec<Cell>> {
         let last = plan.len() - 1;
-        let mut out = vec![plan[0].clone()];
+        let mut kept = vec![0];
         let mut i = 0;
         while i < last {
             let from = &plan[i];
@@ -533,10 +538,12 @@ impl Lacam {
             for &c in from {
                 self.occ_now[c as usize] = NONE;
             }
-            out.push(plan[step].clone());
+            kept.push(step);
             i = step;
         }
-        out
+        kept.into_iter()
+            .map(|j| std::mem::take(&mut plan[j]))
+            .collect()
     }
 
     fn hash(q: &[Cell]) -> u64 {
@@ -886,8 +893,8 @@ mod tests {
         assert_eq!(plan.robots, vec![0, 1]);
         assert_eq!(plan.configs.first(), Some(&vec![0, 4]));
         assert_eq!(plan.configs.last(), Some(&vec![1, 4]));
-        // No new search while the plan runs.
-        assert!(!esc.stalled(104 + STALL_STEPS, 1, 2, 0));
+        // No new search while the plan runs: the watch counts from its end.
+        assert_eq!(esc.since, 104 + plan.configs.len() as u32 - 1);
     }
 
     #[test]

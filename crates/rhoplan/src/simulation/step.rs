@@ -266,47 +266,12 @@ impl Simulation {
     ///     next cell by priority inheritance with backtracking ([`crate::motion::pibt`]), its
     ///     path's next cell first. A robot the layer stops waits on its path; one it moves
     ///     elsewhere gets a new path from that cell (a full search on its map). Returns those
-    ///     robots (the step's safety waits). With `motion = "lacam"`, where the crowd has
-    ///     stalled, LaCAM's search first ([`crate::motion::lacam`]): its plan becomes the paths
-    ///     of the robots it searched, and so their next cells.
+    ///     robots (the step's safety waits). With `motion = "lacam"`, `escape_stall` first.
     fn move_by_pibt(&mut self, now: u32, t: u32) -> Vec<u32> {
+        self.escape_stall(now, t);
         let Some(pibt) = &mut self.pibt else {
             return Vec::new();
         };
-        if let Some(esc) = &mut self.escape {
-            let n = self.positions.len();
-            let on = (0..n)
-                .filter(|&k| self.positions[k] == self.targets[k])
-                .count();
-            if esc.stalled(t, on, n, self.totals.tasks_finished) {
-                let searching = Instant::now();
-                let index = self.search.index();
-                let moving: Vec<bool> = (0..n)
-                    .map(|k| {
-                        let at = self.positions[k];
-                        index.path(k as u32).remaining(now).iter().any(|&c| c != at)
-                    })
-                    .collect();
-                let plan = esc.search(t, &self.grid, &self.positions, &self.targets, &moving);
-                self.totals.lacam_searches = esc.searches;
-                self.totals.lacam_plans = esc.plans;
-                if let Some(plan) = plan {
-                    let robots = &mut self.robots;
-                    let end = now + plan.configs.len() as u32 - 1;
-                    for (i, &k) in plan.robots.iter().enumerate() {
-                        let cells: Vec<_> = plan.configs.iter().map(|q| q[i]).collect();
-                        let r = k as usize;
-                        robots.no_path[r] = cells[cells.len() - 1] != self.targets[r];
-                        robots.planned_end[r] = end;
-                        robots.slots.void(k, self.config.free_partner_slots);
-                        robots.dirty[r] = true;
-                        self.buffers.next[r] = cells[1];
-                        self.search.set_path(k, Path::new(now, cells));
-                    }
-                }
-                self.timings.planning_seconds += searching.elapsed().as_secs_f64();
-            }
-        }
         let next = &mut self.buffers.next;
         let preferred = &mut self.buffers.preferred;
         preferred.clear();
@@ -367,6 +332,48 @@ impl Simulation {
         }
         self.buffers.jobs = jobs;
         diverted
+    }
+
+    /// 5'a. With `motion = "lacam"`, before PIBT: where the crowd has stalled, LaCAM's search
+    ///      ([`crate::motion::lacam`]); its plan becomes the paths of the robots it searched,
+    ///      and so their next cells.
+    fn escape_stall(&mut self, now: u32, t: u32) {
+        let Some(esc) = &mut self.escape else {
+            return;
+        };
+        let n = self.positions.len();
+        let on = (0..n)
+            .filter(|&k| self.positions[k] == self.targets[k])
+            .count();
+        if !esc.stalled(t, on, n, self.totals.tasks_finished) {
+            return;
+        }
+        let searching = Instant::now();
+        let index = self.search.index();
+        let moving: Vec<bool> = (0..n)
+            .map(|k| {
+                let at = self.positions[k];
+                index.path(k as u32).remaining(now).iter().any(|&c| c != at)
+            })
+            .collect();
+        let plan = esc.search(t, &self.grid, &self.positions, &self.targets, &moving);
+        self.totals.lacam_searches = esc.searches;
+        self.totals.lacam_plans = esc.plans;
+        if let Some(plan) = plan {
+            let robots = &mut self.robots;
+            let end = now + plan.configs.len() as u32 - 1;
+            for (i, &k) in plan.robots.iter().enumerate() {
+                let cells: Vec<_> = plan.configs.iter().map(|q| q[i]).collect();
+                let r = k as usize;
+                robots.no_path[r] = cells[cells.len() - 1] != self.targets[r];
+                robots.planned_end[r] = end;
+                robots.slots.void(k, self.config.free_partner_slots);
+                robots.dirty[r] = true;
+                self.buffers.next[r] = cells[1];
+                self.search.set_path(k, Path::new(now, cells));
+            }
+        }
+        self.timings.planning_seconds += searching.elapsed().as_secs_f64();
     }
 
     /// 6. The moves: every robot moves one cell along its path (or waits); arrivals, with
