@@ -26,6 +26,8 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
             replan_horizon: None,
             replanning: rhoplan::repair::Replanning::Full,
             bounded_search: false,
+            motion: rhoplan::motion::Motion::Hold,
+            no_space_time_replan: false,
         },
         out,
         progress: 0,
@@ -51,6 +53,34 @@ fn the_warehouse_harness_runs_a_small_case_and_writes_its_files() {
     for name in ["arrivals.svg", "arrivals.png", "summary.txt"] {
         assert!(dir.path().join(name).is_file(), "{name}");
     }
+}
+
+#[test]
+fn the_warehouse_harness_runs_the_motion_layers_it_is_given() {
+    // The flags of BENCHMARKS.md's 10,000-agent step time, on 2,000 agents at ω = 0: the
+    // layer is the one asked for, and the motion is valid.
+    let mut o = options(2_000, 60, None);
+    o.change_rate = 0.0;
+    o.planning.policy = "window:3".parse().unwrap();
+    o.planning.bounded_search = true;
+    o.planning.no_space_time_replan = true;
+    let mut waits = Vec::new();
+    for motion in [
+        rhoplan::motion::Motion::Hold,
+        rhoplan::motion::Motion::Lacam,
+    ] {
+        o.planning.motion = motion;
+        let s = harness::run(&o).unwrap();
+        check(&s);
+        assert_eq!(s.motion, motion);
+        assert!(
+            s.text().contains(&format!("motion {}", motion.name())),
+            "{}",
+            s.text()
+        );
+        waits.push(s.safety_waits);
+    }
+    assert_ne!(waits[0], waits[1], "the layers ran differently");
 }
 
 #[test]

@@ -10,6 +10,7 @@ use std::io::Write;
 use std::path::Path;
 
 use rhoplan::config::{parse_name, Config};
+use rhoplan::motion::Motion;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::repair::Replanning;
@@ -21,6 +22,11 @@ pub use rhoplan_draw::{drawing, log_tick, Chart};
 /// Parse `--planner`: bfs or astar.
 pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
     parse_name(s, "planner", "bfs or astar")
+}
+
+/// Parse `--motion`: hold, pibt or lacam.
+pub fn parse_motion(s: &str) -> Result<Motion, String> {
+    parse_name(s, "motion layer", "hold, pibt or lacam")
 }
 
 /// Parse `--replanning`: full or repair.
@@ -50,6 +56,13 @@ pub struct Planning {
     /// Search collisions only up to the time window's end (`bounded_search`; window policies).
     #[arg(long)]
     pub bounded_search: bool,
+    /// Motion layer: hold (the paper's safety check), pibt or lacam.
+    #[arg(long, default_value = "hold", value_parser = parse_motion)]
+    pub motion: Motion,
+    /// Leave out the avoidance's last escalation, the full space-time replan
+    /// (`space_time_replan = false`).
+    #[arg(long)]
+    pub no_space_time_replan: bool,
 }
 
 impl Planning {
@@ -62,6 +75,8 @@ impl Planning {
             replan_horizon: self.replan_horizon,
             replanning: self.replanning,
             bounded_search: self.bounded_search,
+            motion: self.motion,
+            space_time_replan: !self.no_space_time_replan,
             ..config
         }
     }
@@ -113,4 +128,34 @@ pub fn save_chart(stem: &Path, size: (u32, u32), chart: &impl Chart) -> anyhow::
     write_file(&stem.with_extension("svg"), drawn.svg.as_bytes())?;
     write_file(&stem.with_extension("png"), &drawn.png)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        planning: Planning,
+    }
+
+    fn applied(args: &[&str]) -> Config {
+        let flags =
+            Flags::try_parse_from(std::iter::once("bench").chain(args.iter().copied())).unwrap();
+        flags.planning.apply(Config::default(), PlannerKind::Bfs)
+    }
+
+    #[test]
+    fn the_motion_and_replan_flags_reach_the_config() {
+        let c = applied(&[]);
+        assert_eq!((c.motion, c.space_time_replan), (Motion::Hold, true));
+        let c = applied(&["--motion", "lacam", "--no-space-time-replan"]);
+        assert_eq!((c.motion, c.space_time_replan), (Motion::Lacam, false));
+        let e = Flags::try_parse_from(["bench", "--motion", "shove"])
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("hold, pibt or lacam"), "{e}");
+    }
 }

@@ -64,6 +64,8 @@ pub struct Summary {
     pub arrived: usize,
     /// Dynamic obstacles.
     pub dynamic: usize,
+    /// The motion layer that ran (`hold`, `pibt` or `lacam`).
+    pub motion: rhoplan::motion::Motion,
     /// The trace validator's violations (0: a valid motion).
     pub violations: usize,
     /// The validator's report, as text.
@@ -89,7 +91,7 @@ impl Summary {
     /// The summary as text lines.
     pub fn text(&self) -> String {
         format!(
-            "{} agents, {} steps, {} dynamic obstacles\n\
+            "{} agents, {} steps, {} dynamic obstacles, motion {}\n\
              setup {:.2} s; steps {:.2} s = {:.3} steps/s; step median {:.1} ms, max {:.1} ms\n\
              arrived {}/{} ({:.1} %); cs {}, cf {}, safety waits {}\n\
              peak memory (VmHWM) {}\n\
@@ -97,6 +99,7 @@ impl Summary {
             self.agents,
             self.steps,
             self.dynamic,
+            self.motion.name(),
             self.setup_seconds,
             self.run_seconds,
             self.steps_per_second(),
@@ -216,6 +219,7 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
         max_step_ms: times.last().copied().unwrap_or(0.0),
         arrived: m.arrived as usize,
         dynamic,
+        motion: config.motion,
         violations: report.violations.len() + report.omitted,
         report: if report.is_valid() {
             report.to_string()
@@ -249,7 +253,7 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
         }
         support::write_file(&out.join("steps.csv"), csv.as_bytes())?;
         let title = format!(
-            "{}: {} agents, {} % of the obstacles dynamic, ω = {} %, {}, {}",
+            "{}: {} agents, {} % of the obstacles dynamic, ω = {} %, {}, {}, motion {}",
             o.map
                 .file_name()
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
@@ -260,7 +264,8 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
             match config.planner {
                 PlannerKind::Bfs => "BFS",
                 PlannerKind::AStar => "A*",
-            }
+            },
+            config.motion.name()
         );
         support::save_chart(
             &out.join("arrivals"),
