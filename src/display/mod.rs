@@ -255,13 +255,16 @@ pub fn render(args: RenderArgs) -> CliResult {
             let to = in_range("--to", args.to.unwrap_or(last), last)?;
             let fps = args.fps.unwrap_or(10);
             write_atomic(&args.out, |w| {
-                // The finished tasks' colour only for the runs that draw it.
-                let extra: &[style::Rgb] = if scene::lifelong(&trace) {
-                    &[style::TASK_DONE]
-                } else {
-                    &[]
-                };
-                let mut gif = encode::GifWriter::new(w, layout.width, layout.height, fps, extra)?;
+                // The finished tasks' colour and the field-of-view tint only for the GIFs
+                // that draw them, so that they stay exact (not the palette's nearest).
+                let mut extra = Vec::new();
+                if scene::lifelong(&trace) {
+                    extra.push(style::TASK_DONE);
+                }
+                if options.fov.is_some() {
+                    extra.push(style::FIELD_OF_VIEW);
+                }
+                let mut gif = encode::GifWriter::new(w, layout.width, layout.height, fps, &extra)?;
                 let mut replay = Replay::new(&trace);
                 for t in from..=to {
                     replay.seek(t);

@@ -866,6 +866,34 @@ fn render_fov_tints_the_cells_the_robot_saw() {
 }
 
 #[test]
+fn gif_fov_keeps_the_tint_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = write_trace(dir.path(), &trace_with_views());
+    let out = dir.path().join("f.gif");
+    let render = |fov: &[&str]| {
+        rhoplan()
+            .args(["render"])
+            .arg(&trace)
+            .arg("--out")
+            .arg(&out)
+            .args(["--scale", "10"])
+            .args(fov)
+            .assert()
+            .success();
+        decode_gif(&out)
+    };
+    // The GIF's frame of step 1 (frame 0 is t = 0, before any view) is the PNG's.
+    let frames = render(&["--fov", "2"]);
+    assert_eq!(frames[1].cell(10, 0, 2), FIELD_OF_VIEW);
+    assert_eq!(frames[1].cell(10, 1, 3), FIELD_OF_VIEW);
+    assert_eq!(frames[1].cell(10, 0, 3), ROBOTS[2]);
+    assert_eq!(frames[1].cell(10, 1, 2), BACKGROUND);
+    assert_eq!(frames[0].cell(10, 0, 2), BACKGROUND, "no view at t = 0");
+    let frames = render(&[]);
+    assert_eq!(frames[1].cell(10, 0, 2), BACKGROUND);
+}
+
+#[test]
 fn fov_needs_recorded_views_and_a_robot_of_the_trace() {
     let dir = tempfile::tempdir().unwrap();
     let plain = write_trace(dir.path(), &small_trace());
