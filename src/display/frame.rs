@@ -272,7 +272,7 @@ pub fn paint<B: DrawingBackend>(
     }
     // Targets (each robot's current one): hollow squares of the robot's colour.
     let inset = (s / 8) as i32;
-    for (k, target) in scene.targets().into_iter().enumerate() {
+    for (k, target) in scene.targets().iter().enumerate() {
         let (x0, y0, x1, y1) = layout.cell_rect(target[0], target[1]);
         let rect = (x0 + inset, y0 + inset, x1 - inset, y1 - inset);
         let c = style::robot_colour(k);

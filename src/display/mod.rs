@@ -238,7 +238,7 @@ pub fn render(args: RenderArgs) -> CliResult {
             let t = in_range("--step", args.step.unwrap_or(last), last)?;
             let mut replay = Replay::new(&trace);
             replay.seek(t);
-            let scene = Scene { trace: &trace, t };
+            let scene = replay.scene();
             if picture == Picture::Png {
                 let rgb = raster(&layout, &scene, &replay, options)?;
                 write_atomic(&args.out, |w| {
@@ -268,7 +268,7 @@ pub fn render(args: RenderArgs) -> CliResult {
                 let mut replay = Replay::new(&trace);
                 for t in from..=to {
                     replay.seek(t);
-                    let scene = Scene { trace: &trace, t };
+                    let scene = replay.scene();
                     let rgb = raster(&layout, &scene, &replay, options)
                         .map_err(|e| anyhow!("{}", e.error))?;
                     gif.frame(&rgb)?;

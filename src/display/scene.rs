@@ -31,12 +31,17 @@ pub fn lifelong(trace: &Trace) -> bool {
         || trace.steps.iter().any(|s| !s.tasks.is_empty())
 }
 
-/// The obstacles of the map, walked step by step (forwards and backwards).
+/// The obstacles of the map and the robots' targets, walked step by step (forwards and
+/// backwards), so that a frame costs the changes since the last one, not the whole trace.
 #[derive(Debug, Clone)]
 pub struct Replay<'a> {
     trace: &'a Trace,
     t: usize,
     blocked: Vec<bool>,
+    /// Every robot's target at step t (see [`Scene::targets`]).
+    targets: Vec<Xy>,
+    /// The steps whose finished tasks `targets` holds: the first t − 1.
+    tasks_applied: usize,
 }
 
 impl<'a> Replay<'a> {
@@ -52,6 +57,17 @@ impl<'a> Replay<'a> {
             trace,
             t: 0,
             blocked,
+            targets: trace.robots.iter().map(|r| r.target).collect(),
+            tasks_applied: 0,
+        }
+    }
+
+    /// What a frame at the current step shows.
+    pub fn scene(&self) -> Scene<'_> {
+        Scene {
+            trace: self.trace,
+            t: self.t,
+            targets: &self.targets,
         }
     }
 
@@ -90,6 +106,22 @@ impl<'a> Replay<'a> {
             self.set(&step.removed, true);
             self.t -= 1;
         }
+        // A task finished at step s gives its robot the next target from step s + 1 on.
+        let applied = self.t.saturating_sub(1);
+        if applied < self.tasks_applied {
+            for (target, robot) in self.targets.iter_mut().zip(&self.trace.robots) {
+                *target = robot.target;
+            }
+            self.tasks_applied = 0;
+        }
+        for step in &self.trace.steps[self.tasks_applied..applied] {
+            for task in &step.tasks {
+                if let Some(target) = self.targets.get_mut(task.robot as usize) {
+                    *target = task.target;
+                }
+            }
+        }
+        self.tasks_applied = applied;
     }
 
     fn set(&mut self, cells: &[Xy], value: bool) {
@@ -106,13 +138,15 @@ fn cell_index(trace: &Trace, c: &Xy) -> usize {
     c[1] as usize * trace.width as usize + c[0] as usize
 }
 
-/// What a frame at step t shows, besides the map (read from a checked trace).
+/// What a frame at step t shows, besides the map (read from a checked trace; made by
+/// [`Replay::scene`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Scene<'a> {
     /// The trace.
     pub trace: &'a Trace,
     /// The step shown: 0 is the initial state, t ≥ 1 the state after step t's moves.
     pub t: usize,
+    targets: &'a [Xy],
 }
 
 impl<'a> Scene<'a> {
@@ -139,18 +173,9 @@ impl<'a> Scene<'a> {
     /// Every robot's target at the shown step: the one it was heading for during step t, on
     /// which a task finished at step t ends. That is the trace's `robots[k].target` with the
     /// tasks of steps 1 … t − 1 applied (a task's next target holds from the next step on);
-    /// at t = 0 and t = 1 the first targets.
-    pub fn targets(&self) -> Vec<Xy> {
-        let mut targets: Vec<Xy> = self.trace.robots.iter().map(|r| r.target).collect();
-        let before = self.t.saturating_sub(1).min(self.trace.steps.len());
-        for step in &self.trace.steps[..before] {
-            for task in &step.tasks {
-                if let Some(target) = targets.get_mut(task.robot as usize) {
-                    *target = task.target;
-                }
-            }
-        }
-        targets
+    /// at t = 0 and t = 1 the first targets. Kept by the [`Replay`] the scene came from.
+    pub fn targets(&self) -> &'a [Xy] {
+        self.targets
     }
 
     /// The tasks finished at the shown step (none at t = 0): each robot stands on its target
@@ -220,7 +245,7 @@ impl<'a> Scene<'a> {
         let arrived = positions
             .iter()
             .zip(self.targets())
-            .filter(|(p, g)| **p == *g)
+            .filter(|(p, g)| *p == *g)
             .count();
         let tasks = lifelong(self.trace).then(|| TaskCount {
             total: steps.iter().map(|s| s.tasks.len()).sum(),
@@ -375,6 +400,13 @@ pub(crate) mod tests {
     use super::*;
     use rhoplan::trace::{TraceRobot, TraceStep};
 
+    /// A fresh replay of `trace` moved to step `t`.
+    fn replay_at(trace: &Trace, t: usize) -> Replay<'_> {
+        let mut r = Replay::new(trace);
+        r.seek(t);
+        r
+    }
+
     /// A 6×5 map, two robots, two steps; an obstacle moves from (2,1) to (2,2) at step 1.
     pub(crate) fn small() -> Trace {
         let mut t = Trace::new(6, 5);
@@ -449,12 +481,12 @@ pub(crate) mod tests {
     #[test]
     fn header_sums_cs_and_cf_up_to_the_step() {
         let t = small();
-        let h = Scene { trace: &t, t: 2 }.header();
+        let h = replay_at(&t, 2).scene().header();
         assert_eq!((h.cs_total, h.cf_total), (Some(3), Some(3)));
-        let h = Scene { trace: &t, t: 1 }.header();
+        let h = replay_at(&t, 1).scene().header();
         assert_eq!(h.range, Some(RangeSummary::Spread(2, None)));
         assert!(h.lines()[0].contains("ρ 2…∞"), "{}", h.lines()[0]);
-        let h = Scene { trace: &t, t: 0 }.header();
+        let h = replay_at(&t, 0).scene().header();
         assert_eq!(h.cs_total, Some(0));
         assert_eq!(round(4.0), "4");
         assert_eq!(round(0.04), "0.04");
@@ -486,36 +518,55 @@ pub(crate) mod tests {
         let t = lifelong_small();
         check(&t).unwrap();
         assert!(lifelong(&t) && !lifelong(&small()));
-        let at = |step| Scene { trace: &t, t: step };
+        let targets = |step| replay_at(&t, step).scene().targets().to_vec();
         // Steps 0 and 1: the first targets; robots 0 and 1 stand on theirs after step 1.
-        assert_eq!(at(0).targets(), vec![[1, 0], [5, 1]]);
-        assert_eq!(at(1).targets(), vec![[1, 0], [5, 1]]);
-        assert_eq!(at(1).positions(), at(1).targets());
-        let robots = |s: Scene<'_>| s.finished().iter().map(|k| k.robot).collect::<Vec<_>>();
-        assert_eq!(robots(at(1)), vec![0, 1]);
+        assert_eq!(targets(0), vec![[1, 0], [5, 1]]);
+        assert_eq!(targets(1), vec![[1, 0], [5, 1]]);
+        assert_eq!(replay_at(&t, 1).scene().positions(), targets(1));
+        let robots = |step| {
+            let r = replay_at(&t, step);
+            let finished = r.scene().finished();
+            finished.iter().map(|k| k.robot).collect::<Vec<_>>()
+        };
+        assert_eq!(robots(1), vec![0, 1]);
         // Step 2: the next targets of step 1's tasks; robot 1 finishes its second one.
-        assert_eq!(at(2).targets(), vec![[3, 3], [5, 2]]);
-        assert_eq!(robots(at(2)), vec![1]);
-        assert!(at(0).finished().is_empty());
-        // Past the end nothing breaks.
-        assert_eq!(at(9).targets(), vec![[3, 3], [0, 4]]);
+        assert_eq!(targets(2), vec![[3, 3], [5, 2]]);
+        assert_eq!(robots(2), vec![1]);
+        assert!(robots(0).is_empty());
+        // Past the end: the last step.
+        assert_eq!(targets(9), targets(2));
+    }
+
+    #[test]
+    fn targets_walk_backwards_as_forwards() {
+        let t = lifelong_small();
+        let mut walked = Replay::new(&t);
+        for step in [2, 0, 2, 1, 2, 1, 0, 1] {
+            walked.seek(step);
+            assert_eq!(walked.scene().t, step);
+            assert_eq!(
+                walked.scene().targets(),
+                replay_at(&t, step).scene().targets(),
+                "step {step}"
+            );
+        }
     }
 
     #[test]
     fn the_header_counts_tasks_instead_of_arrivals() {
         let t = lifelong_small();
-        let h = Scene { trace: &t, t: 1 }.header();
+        let h = replay_at(&t, 1).scene().header();
         assert_eq!(h.tasks, Some(TaskCount { total: 2, now: 2 }));
         assert_eq!(h.arrived, 2);
         assert!(h.lines()[1].ends_with("safety waits 0  ·  tasks done 2 (+2)"));
-        let h = Scene { trace: &t, t: 2 }.header();
+        let h = replay_at(&t, 2).scene().header();
         assert_eq!(h.tasks, Some(TaskCount { total: 3, now: 1 }));
         assert!(
             h.lines()[1].ends_with("tasks done 3 (+1)"),
             "{}",
             h.lines()[1]
         );
-        let h = Scene { trace: &t, t: 0 }.header();
+        let h = replay_at(&t, 0).scene().header();
         assert!(h.lines()[1].ends_with("tasks done 0 (+0)"));
         // A lifelong run that has not finished a task yet still counts (from its info).
         let mut none = small();
@@ -529,11 +580,11 @@ pub(crate) mod tests {
             motion: None,
             tasks: Some("lifelong".to_string()),
         });
-        let h = Scene { trace: &none, t: 2 }.header();
+        let h = replay_at(&none, 2).scene().header();
         assert_eq!(h.tasks, Some(TaskCount { total: 0, now: 0 }));
         // A once-run keeps its arrivals.
         let t = small();
-        let h = Scene { trace: &t, t: 2 }.header();
+        let h = replay_at(&t, 2).scene().header();
         assert_eq!(h.tasks, None);
         assert!(h.lines()[1].ends_with("arrived 0 / 2"), "{}", h.lines()[1]);
     }
@@ -541,7 +592,8 @@ pub(crate) mod tests {
     #[test]
     fn trail_is_cut_to_its_length() {
         let t = small();
-        let s = Scene { trace: &t, t: 2 };
+        let r = replay_at(&t, 2);
+        let s = r.scene();
         assert_eq!(s.trail(0, None), vec![[0, 0], [1, 0], [2, 0]]);
         assert_eq!(s.trail(0, Some(1)), vec![[1, 0], [2, 0]]);
     }
