@@ -241,8 +241,15 @@ fn print_summary(
         m.cs,
         m.cf
     )?;
+    let diversions = match config.motion {
+        rhoplan::motion::Motion::Hold => String::new(),
+        _ => format!(
+            ", diversions {} (robots the motion layer moved off their paths)",
+            m.diversions
+        ),
+    };
     outln!(
-        "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}",
+        "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}{diversions}",
         m.collisions_found,
         m.collisions_repeated,
         m.collisions_unresolved,

@@ -1448,6 +1448,61 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
         .stderr(contains("unknown profile 'huge' (expected paper or scale)"));
 }
 
+/// Under a motion layer the robots it stopped (safety waits) and the robots it moved off their
+/// paths (diversions) are counted apart, in the summary, the metrics and the per-step CSV,
+/// and the three agree; under `hold` there are no diversions.
+#[test]
+fn run_counts_the_motion_layers_stops_and_diversions_apart() {
+    let dir = TestDir::new();
+    for motion in ["pibt", "hold"] {
+        let out = dir
+            .rhoplan([
+                "run",
+                "--size",
+                "16x16",
+                "--robots",
+                "80",
+                "--steps",
+                "60",
+                "--motion",
+                motion,
+                "--metrics",
+                "m.json",
+                "--per-step",
+                "p.csv",
+            ])
+            .assert()
+            .code(0);
+        let stdout = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+        let m = json(&dir, "m.json")["metrics"].clone();
+        let csv = std::fs::read_to_string(dir.path("p.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let sum = |name: &str| -> u64 {
+            let i = col(name);
+            csv.lines()
+                .skip(1)
+                .map(|l| l.split(',').nth(i).unwrap().parse::<u64>().unwrap())
+                .sum()
+        };
+        let waits = m["safety_waits"].as_u64().unwrap();
+        assert_eq!(sum("safety_waits"), waits, "{motion}");
+        if motion == "pibt" {
+            let diversions = m["diversions"].as_u64().unwrap();
+            assert!(diversions > 0 && waits > 0, "a crowd both ways: {m}");
+            assert_eq!(sum("diversions"), diversions);
+            assert!(
+                stdout.contains(&format!("safety waits {waits}, diversions {diversions} ")),
+                "{stdout}"
+            );
+        } else {
+            assert!(m.get("diversions").is_none(), "not written under hold: {m}");
+            assert_eq!(sum("diversions"), 0);
+            assert!(!stdout.contains("diversions"), "{stdout}");
+        }
+    }
+}
+
 /// `run --tasks lifelong` with a `.scen`: the summary gives the throughput and its bound, the
 /// metrics and the per-step CSV count the finished tasks, the trace validates, and the first
 /// task handed out is the goal of the first `.scen` row after the robots' own that is no

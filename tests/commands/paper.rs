@@ -1258,6 +1258,15 @@ fn both_motion_layers_run_paired_and_are_set_side_by_side() {
     // motions.csv: a row per ω, policy and layer; one cell recomputed from runs.jsonl.
     let rows = csv_rows(&dir.join("motions.csv"));
     assert_eq!(rows.len(), 3 * 3 * 2);
+    // hold diverts nobody; pibt's robots moved off their paths are counted apart.
+    let diversions = |layer: &str| -> f64 {
+        let layer_rows = rows.iter().filter(|r| r["motion"] == layer);
+        layer_rows
+            .map(|r| r["diversions_mean"].parse::<f64>().unwrap())
+            .sum()
+    };
+    assert_eq!(diversions("hold"), 0.0);
+    assert!(diversions("pibt") > 0.0);
     let metric = |r: &Value, m: &str| r["metrics"][m].as_f64().unwrap();
     let of = |layer: &str, omega: f64| -> Vec<&&Value> {
         let mut v: Vec<&&Value> = stage2

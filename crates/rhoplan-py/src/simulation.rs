@@ -212,8 +212,9 @@ impl Simulation {
     ///     The step's metrics, one number per key (``t``, ``cs``, ``cf``,
     ///     ``collisions_found``, ``replans``, ``safety_waits``, ``arrivals``, ``arrived``,
     ///     ``moves``, ``executed_collisions``, ..., ``tasks_finished``: the robots that finished
-    ///     a lifelong task at this step and got the next, 0 with ``tasks="once"``), as a row
-    ///     of the command's per-step CSV.
+    ///     a lifelong task at this step and got the next, 0 with ``tasks="once"``;
+    ///     ``diversions``: the robots the motion layer moved off their paths, 0 with
+    ///     ``motion="hold"``), as a row of the command's per-step CSV.
     fn step<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let metrics = self.with(py, |m| m.step())?;
         to_python(py, &metrics)

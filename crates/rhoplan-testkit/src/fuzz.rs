@@ -328,6 +328,10 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
     assert_eq!(m.replans, sum(|s| s.replans), "replans");
     assert_eq!(m.no_path, sum(|s| s.no_path), "no path");
     assert_eq!(m.safety_waits, sum(|s| s.safety_waits), "safety waits");
+    assert_eq!(m.diversions, sum(|s| s.diversions), "diversions");
+    if config.motion == Motion::Hold {
+        assert_eq!(m.diversions, 0, "hold diverts nobody");
+    }
     assert_eq!(
         m.executed_collisions,
         sum(|s| s.executed_collisions),
@@ -370,6 +374,7 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
             assert_eq!(t.cf, Some(u64::from(s.cf)), "trace cf of step {}", s.t);
             assert_eq!(t.added.len() as u32, s.changed_obstacles, "step {}", s.t);
             assert_eq!(t.safety_waits.len() as u32, s.safety_waits, "step {}", s.t);
+            assert_eq!(t.diversions.len() as u32, s.diversions, "step {}", s.t);
             assert_eq!(t.replans.len() as u32, s.replans, "step {}", s.t);
             assert_eq!(
                 t.collisions.len() as u32,
@@ -379,6 +384,24 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
             );
             assert_eq!(t.plans.is_some(), config.record_plans, "step {}", s.t);
             assert_eq!(t.tasks.len() as u32, s.tasks_finished, "step {}", s.t);
+        }
+        // From the executed motion alone: a robot listed as held back stayed on its cell,
+        // one listed as diverted moved, and none is both.
+        let mut before: Vec<_> = trace.robots.iter().map(|r| r.start).collect();
+        for t in &trace.steps {
+            for &k in &t.safety_waits {
+                let k = k as usize;
+                assert_eq!(t.positions[k], before[k], "held robot {k} at step {}", t.t);
+            }
+            for &k in &t.diversions {
+                let k = k as usize;
+                assert_ne!(
+                    t.positions[k], before[k],
+                    "diverted robot {k} at step {}",
+                    t.t
+                );
+            }
+            before.clone_from(&t.positions);
         }
     }
 }

@@ -38,8 +38,13 @@ pub struct StepMetrics {
     pub replans: u32,
     /// Robots with no path to their target (waiting and retrying).
     pub no_path: u32,
-    /// Robots held by the motion-control safety check.
+    /// Robots held back: by the motion-control safety check (`hold`), or stopped on their
+    /// cells by the motion layer while their paths moved on (`pibt`, `lacam`).
     pub safety_waits: u32,
+    /// Robots the motion layer (`pibt`, `lacam`) moved to another cell than their path's next
+    /// one (each then gets a new path from there); always 0 under `hold`.
+    #[serde(default)]
+    pub diversions: u32,
     /// Robots that reached their target at this step.
     pub arrivals: u32,
     /// Robots on their target after this step.
@@ -89,6 +94,10 @@ pub struct RunMetrics {
     pub no_path: u64,
     /// Σ safety waits.
     pub safety_waits: u64,
+    /// Σ diversions (see [`StepMetrics::diversions`]); written only when not 0, so that the
+    /// outputs of `hold` stay as they were.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub diversions: u64,
     /// Σ collisions in the executed motion (must be 0 with resolution on).
     pub executed_collisions: u64,
     /// Σ surprises (moves refused by an obstacle the robot did not know of); written only
@@ -152,6 +161,7 @@ impl RunMetrics {
         self.replans += u64::from(s.replans);
         self.no_path += u64::from(s.no_path);
         self.safety_waits += u64::from(s.safety_waits);
+        self.diversions += u64::from(s.diversions);
         self.executed_collisions += u64::from(s.executed_collisions);
         self.surprises += u64::from(s.surprises);
         self.tasks_finished += u64::from(s.tasks_finished);

@@ -105,9 +105,14 @@ pub struct TraceStep {
     /// The collisions found on the planned paths at this step, before avoidance.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub collisions: Vec<TraceCollision>,
-    /// Robots held back by the motion-control safety check at this step.
+    /// Robots held back at this step: by the motion-control safety check (`hold`), or stopped
+    /// on their cells by the motion layer while their paths moved on (`pibt`, `lacam`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub safety_waits: Vec<u32>,
+    /// Robots the motion layer (`pibt`, `lacam`) moved to another cell than their path's next
+    /// one at this step (never under `hold`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diversions: Vec<u32>,
     /// Robots that replanned at this step because their path was blocked.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub replans: Vec<u32>,
@@ -209,6 +214,7 @@ impl TraceStep {
             cf: None,
             collisions: Vec::new(),
             safety_waits: Vec::new(),
+            diversions: Vec::new(),
             replans: Vec::new(),
             plans: None,
             surprises: Vec::new(),

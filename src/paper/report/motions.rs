@@ -26,7 +26,8 @@ pub(super) fn motions_section(r: &mut String, results: &Results) -> std::fmt::Re
          simulation (common random numbers), with a t-interval over the {} simulations. The \
          tables and figures above are {first}'s. Per run: per simulation the mean over the \
          band's rates, then the mean over the simulations [95 % interval]. Safety waits under \
-         `pibt` are the robots the layer stopped or moved off their paths. The makespan is over \
+         `pibt` and `lacam` are the robots the layer stopped (as under `hold`); the robots it \
+         moved off their paths are `motions.csv`'s `diversions`. The makespan is over \
          the runs where every robot arrived (Δ: over the simulations where both layers' runs \
          did); where some run of the cell did not, the cell says over how many runs and adds \
          the arrival rate (*arr.*; its Δ in percentage points). Per ω: `motions.csv`.",

@@ -93,7 +93,8 @@ class Simulation:
         """Simulate one step; its metrics (``t``, ``cs``, ``cf``, ``collisions_found``,
         ``replans``, ``safety_waits``, ``arrivals``, ``arrived``, ``moves``,
         ``executed_collisions``, ..., ``tasks_finished``: lifelong tasks finished at this
-        step, 0 with ``tasks="once"``)."""
+        step, 0 with ``tasks="once"``; ``diversions``: robots the motion layer moved off
+        their paths, 0 with ``motion="hold"``)."""
     def run(self, steps: Optional[int] = None) -> Dict[str, Any]:
         """Simulate ``steps`` steps (default: up to the config's ``steps``); the totals."""
     @property

@@ -9,12 +9,13 @@ use super::{RunKey, RunRecord, Stage, Study};
 use crate::metrics::RunMetrics;
 
 /// The metrics the motion comparison reports, in the order of `motions.csv`: the avoidance's
-/// calls, the motion layer's waits (under `pibt` the robots it stopped or moved off their
-/// paths), the sum of costs, the makespan (only where every robot arrived) and the arrival
-/// rate.
-pub const MOTION_METRICS: [&str; 5] = [
+/// calls, the robots held back (under `pibt` and `lacam` the robots the layer stopped), the
+/// robots the layer moved off their paths (0 under `hold`), the sum of costs, the makespan
+/// (only where every robot arrived) and the arrival rate.
+pub const MOTION_METRICS: [&str; 6] = [
     "cs",
     "safety_waits",
+    "diversions",
     "sum_of_costs",
     "makespan",
     "arrival_rate",

@@ -20,6 +20,7 @@ pub fn run_metric(m: &RunMetrics, name: &str) -> Option<f64> {
         "failed_resolutions" => m.failed_resolutions as f64,
         "replans" => m.replans as f64,
         "safety_waits" => m.safety_waits as f64,
+        "diversions" => m.diversions as f64,
         "executed_collisions" => m.executed_collisions as f64,
         "arrival_rate" => f64::from(m.arrived) / f64::from(m.robots.max(1)),
         "makespan" => f64::from(m.makespan?),

@@ -68,6 +68,7 @@ impl Simulation {
             })
             .collect();
         step.safety_waits = stopped.held.clone();
+        step.diversions = stopped.diverted.clone();
         step.replans = self.buffers.replanned.clone();
         step.surprises = stopped.surprised.clone();
         step.tasks = self

@@ -11,8 +11,10 @@ use crate::path::Path;
 
 /// The robots the motion check stopped at a step.
 pub(super) struct Stopped {
-    /// Held by the motion-control safety check.
+    /// Held by the motion-control safety check, or stopped by the motion layer.
     pub held: Vec<u32>,
+    /// Moved by the motion layer to another cell than their path's next.
+    pub diverted: Vec<u32>,
     /// Refused by an obstacle they did not know of (a surprise).
     pub surprised: Vec<u32>,
 }
@@ -244,8 +246,11 @@ impl Simulation {
             }
         }
         m.surprises = surprised.len() as u32;
+        let mut diverted = Vec::new();
         let held = if self.pibt.is_some() {
-            self.move_by_pibt(now, t)
+            let (stopped, moved) = self.move_by_pibt(now, t);
+            diverted = moved;
+            stopped
         } else if self.config.resolution {
             let held = self.motion.check(&self.grid, &self.positions, next);
             for &k in &held {
@@ -259,18 +264,24 @@ impl Simulation {
             Vec::new()
         };
         m.safety_waits = held.len() as u32;
-        Stopped { held, surprised }
+        m.diversions = diverted.len() as u32;
+        Stopped {
+            held,
+            diverted,
+            surprised,
+        }
     }
 
     /// 5'. With `motion = "pibt"`, the motion layer instead of the safety check: every robot's
     ///     next cell by priority inheritance with backtracking ([`crate::motion::pibt`]), its
     ///     path's next cell first. A robot the layer stops waits on its path; one it moves
-    ///     elsewhere gets a new path from that cell (a full search on its map). Returns those
-    ///     robots (the step's safety waits). With `motion = "lacam"`, `escape_stall` first.
-    fn move_by_pibt(&mut self, now: u32, t: u32) -> Vec<u32> {
+    ///     elsewhere gets a new path from that cell (a full search on its map). Returns the
+    ///     robots stopped (the step's safety waits) and the robots moved elsewhere (its
+    ///     diversions). With `motion = "lacam"`, `escape_stall` first.
+    fn move_by_pibt(&mut self, now: u32, t: u32) -> (Vec<u32>, Vec<u32>) {
         self.escape_stall(now, t);
         let Some(pibt) = &mut self.pibt else {
-            return Vec::new();
+            return (Vec::new(), Vec::new());
         };
         let next = &mut self.buffers.next;
         let preferred = &mut self.buffers.preferred;
@@ -284,20 +295,21 @@ impl Simulation {
             &self.targets,
             next,
         );
-        let mut diverted = Vec::new();
+        let (mut stopped, mut diverted) = (Vec::new(), Vec::new());
         let mut jobs = std::mem::take(&mut self.buffers.jobs);
         jobs.clear();
         for k in 0..next.len() {
             if next[k] == preferred[k] {
                 continue;
             }
-            diverted.push(k as u32);
             if next[k] == self.positions[k] {
+                stopped.push(k as u32);
                 let mut path = self.search.index().path(k as u32).clone();
                 path.wait_at(now);
                 self.search.set_path(k as u32, path);
                 self.robots.dirty[k] = true;
             } else {
+                diverted.push(k as u32);
                 jobs.push(ReplanJob {
                     robot: k as u32,
                     from: next[k],
@@ -331,7 +343,7 @@ impl Simulation {
             self.timings.planning_seconds += planning.elapsed().as_secs_f64();
         }
         self.buffers.jobs = jobs;
-        diverted
+        (stopped, diverted)
     }
 
     /// 5'a. With `motion = "lacam"`, before PIBT: where the crowd has stalled, LaCAM's search

@@ -17,7 +17,7 @@
 //!   robot's target (the rules on targets above then hold for the new targets);
 //! - the optional fields when present: one range per robot, one planned path per robot that
 //!   starts at the robot's position, stays in the map and moves at most one cell at a time,
-//!   robot indices in `safety_waits`, `replans`, `surprises`, `groups` and `collisions` below
+//!   robot indices in `safety_waits`, `diversions`, `replans`, `surprises`, `groups` and `collisions` below
 //!   the robot count (the two robots of a collision distinct), one group and one view per
 //!   robot, and view spans `[y, x_first, x_last]` inside the map with `x_first ≤ x_last`.
 //!

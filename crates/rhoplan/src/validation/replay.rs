@@ -605,6 +605,7 @@ fn check_optional(
     };
     let lists = [
         (RobotList::SafetyWaits, &step.safety_waits),
+        (RobotList::Diversions, &step.diversions),
         (RobotList::Replans, &step.replans),
         (RobotList::Surprises, &step.surprises),
     ];

@@ -737,6 +737,19 @@ fn robot_index() {
         ),
     );
     let mut t = valid();
+    t.steps[0].diversions = vec![4];
+    assert_only(
+        &t,
+        v(
+            Some(1),
+            None,
+            ViolationKind::RobotIndex {
+                list: RobotList::Diversions,
+                index: 4,
+            },
+        ),
+    );
+    let mut t = valid();
     t.steps[1].replans = vec![7];
     assert_only(
         &t,

@@ -80,6 +80,8 @@ impl fmt::Display for CellField {
 pub enum RobotList {
     /// `safety_waits`.
     SafetyWaits,
+    /// `diversions`.
+    Diversions,
     /// `replans`.
     Replans,
     /// `collisions` (its `robots` pair).
@@ -96,6 +98,7 @@ impl fmt::Display for RobotList {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Self::SafetyWaits => "safety_waits",
+            Self::Diversions => "diversions",
             Self::Replans => "replans",
             Self::Collisions => "collisions",
             Self::Surprises => "surprises",

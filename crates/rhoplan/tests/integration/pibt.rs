@@ -212,7 +212,7 @@ proptest! {
                 prop_assert_eq!(p.at(now), c, "robot {} at step {}", k, now);
                 prop_assert!(p.start() <= now, "robot {}", k);
             }
-            if m.safety_waits > 0 {
+            if m.safety_waits > 0 || m.diversions > 0 {
                 continue;
             }
             let known: BTreeSet<Key> = sim.known_collisions().map(key).collect();

@@ -365,6 +365,7 @@ proptest! {
                     "step {}: left {:?}\n{}", m.t, known, describe(&config)
                 );
                 prop_assert_eq!(m.safety_waits, 0, "step {}: {}", m.t, describe(&config));
+                prop_assert_eq!(m.diversions, 0, "step {}: {}", m.t, describe(&config));
                 let brute = brute_force(sim.paths(), now);
                 prop_assert!(brute.is_empty(), "step {}: paths collide {:?}\n{}",
                     m.t, brute, describe(&config));
@@ -563,7 +564,7 @@ proptest! {
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         for _ in 0..config.steps {
             let m = sim.step();
-            if m.safety_waits > 0 {
+            if m.safety_waits > 0 || m.diversions > 0 {
                 continue;
             }
             // The search of this step looked from the step's start, t − 1.
