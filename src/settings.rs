@@ -37,7 +37,7 @@ pub struct ScenarioFlags {
     /// A named set of settings, applied over the config file, under the flags below: paper
     /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --planner
     /// astar, --policy window:adaptive, --replan-horizon 16, --replanning repair,
-    /// --bounded-search, --motion lacam)
+    /// --bounded-search, --motion lacam, --index-horizon 32)
     /// [default: paper].
     #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,
@@ -103,6 +103,11 @@ pub struct ScenarioFlags {
     /// motion, far less work for large groups).
     #[arg(long)]
     pub bounded_search: bool,
+    /// With --bounded-search and a motion layer: the space-time index holds the paths' next N
+    /// steps only (a change of a path touches N entries, not all; detours see no reservation
+    /// beyond); 0: the whole paths [default: the whole paths; 32 with --profile scale].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub index_horizon: Option<u32>,
     /// Target distribution: random, optimal or in-order [default: random; in-order with
     /// --scen].
     #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
@@ -351,6 +356,7 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "replanning" => ("--replanning", flags.replanning.is_some()),
         "replan_horizon" => ("--replan-horizon", flags.replan_horizon.is_some()),
         "bounded_search" => ("--bounded-search", flags.bounded_search),
+        "index_horizon" => ("--index-horizon", flags.index_horizon.is_some()),
         "assignment" => ("--assignment", flags.assignment.is_some()),
         "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
         "resolution" => ("--no-resolution", flags.no_resolution),
@@ -453,6 +459,12 @@ fn check_effect(
             with.to_string(),
             source(flags, places, key),
         ));
+    }
+    if config.index_horizon.is_some_and(|h| h > 0) && config.index_horizon_in_effect().is_none() {
+        let with = "without --bounded-search, a motion layer (--motion pibt or lacam) and \
+                    --replan-horizon (or a limited --visibility)"
+            .to_string();
+        moot.push((&["index_horizon"], with, source(flags, places, "motion")));
     }
     if config.replanning != Replanning::Repair {
         let with = "without `replanning = \"repair\"` (--replanning repair)".to_string();
@@ -557,6 +569,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     }
     if flags.bounded_search {
         config.bounded_search = true;
+    }
+    if flags.index_horizon.is_some() {
+        config.index_horizon = flags.index_horizon;
     }
     take!(dynamic_share => dynamic_share);
     take!(visibility => visibility);
@@ -778,6 +793,7 @@ mod tests {
             motion: rhoplan::motion::Motion::Pibt,
             tasks: rhoplan::tasks::Tasks::Lifelong,
             space_time_replan: false,
+            index_horizon: Some(32),
             ..Config::default()
         })
         .unwrap();

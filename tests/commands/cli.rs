@@ -1404,6 +1404,7 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     assert_eq!(scale["replan_horizon"], 16);
     assert_eq!(scale["bounded_search"], true);
     assert_eq!(scale["motion"], "lacam");
+    assert_eq!(scale["index_horizon"], 32);
     let overridden = config_of(&["--profile", "scale", "--planner", "bfs"]);
     assert_eq!(overridden["planner"], "bfs");
     assert_eq!(overridden["motion"], "lacam");
@@ -1441,6 +1442,21 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
             motion,
             "{profile}"
         );
+    }
+    // The index horizon needs the bounded search and a motion layer: given where it has no
+    // effect it is refused; set by the profile and then moot, it is let be.
+    dir.rhoplan(["run", "--index-horizon", "8"])
+        .assert()
+        .code(2)
+        .stderr(contains(
+            "--index-horizon has no effect without --bounded-search, a motion layer",
+        ));
+    for args in [
+        &["--profile", "scale", "--motion", "hold"][..],
+        &["--profile", "scale", "--index-horizon", "0"][..],
+    ] {
+        let config = config_of(args);
+        assert_eq!(config["bounded_search"], true, "{args:?}");
     }
     dir.rhoplan(["run", "--profile", "huge"])
         .assert()

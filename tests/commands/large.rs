@@ -28,6 +28,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
             bounded_search: false,
             motion: rhoplan::motion::Motion::Hold,
             no_space_time_replan: false,
+            index_horizon: None,
         },
         out,
         progress: 0,

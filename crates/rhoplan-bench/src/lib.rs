@@ -63,6 +63,10 @@ pub struct Planning {
     /// (`space_time_replan = false`).
     #[arg(long)]
     pub no_space_time_replan: bool,
+    /// Index the paths' next N steps only (`index_horizon`; needs --bounded-search, a motion
+    /// layer and --replan-horizon).
+    #[arg(long, value_name = "N")]
+    pub index_horizon: Option<u32>,
 }
 
 impl Planning {
@@ -77,6 +81,7 @@ impl Planning {
             bounded_search: self.bounded_search,
             motion: self.motion,
             space_time_replan: !self.no_space_time_replan,
+            index_horizon: self.index_horizon,
             ..config
         }
     }

@@ -127,7 +127,7 @@ def test_config_reads_new_keys_without_binding_changes():
 
 
 SCALE = dict(planner="astar", policy="window:adaptive", replan_horizon=16,
-             replanning="repair", bounded_search=True, motion="lacam")
+             replanning="repair", bounded_search=True, motion="lacam", index_horizon=32)
 
 
 def test_tasks_key():
@@ -157,7 +157,7 @@ def test_tasks_in_a_config_file(tmp_path):
 
 
 def test_scale_profile_then_keys():
-    """profile="scale" sets the command's five scale settings first; keys override them, and
+    """profile="scale" sets the command's seven scale settings first; keys override them, and
     a key set to None takes the profile's value."""
     scale = rhoplan.Config(profile="scale")
     assert scale == rhoplan.Config(**SCALE)

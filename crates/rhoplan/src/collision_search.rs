@@ -93,6 +93,9 @@ pub(crate) struct SpaceTimeIndex {
     /// Per cell: (robot, time) of each robot whose path ends there, from that time on.
     parked: Vec<Vec<(u32, u32)>>,
     paths: Vec<Path>,
+    /// Visits are indexed at times before this one only (`u32::MAX`: the whole paths; see
+    /// [`SpaceTimeIndex::limit`]).
+    until: u32,
 }
 
 impl SpaceTimeIndex {
@@ -102,6 +105,7 @@ impl SpaceTimeIndex {
             visits: vec![Vec::new(); cells],
             parked: vec![Vec::new(); cells],
             paths: Vec::new(),
+            until: u32::MAX,
         };
         for (k, p) in paths.iter().enumerate() {
             index.insert(k as u32, p);
@@ -136,9 +140,35 @@ impl SpaceTimeIndex {
         self.parked[path.last() as usize].push((robot, path.end()));
     }
 
+    /// Index only the visits at times before `until` from now on (the index horizon): the
+    /// visits at `until` and later are dropped, and [`SpaceTimeIndex::extend`] adds them as
+    /// time goes on. What lies beyond is unknown to every query of visits (the robots parked
+    /// at their paths' ends stay known at any time).
+    pub fn limit(&mut self, until: u32) {
+        self.until = until;
+        for visits in &mut self.visits {
+            visits.truncate(visits.partition_point(|&(t, _)| t < until));
+        }
+    }
+
+    /// With an index horizon: index every path's visits at times up to `until` (exclusive).
+    /// Does nothing without a horizon or where `until` is indexed already.
+    pub fn extend(&mut self, until: u32) {
+        while self.until < until {
+            let t = self.until;
+            for (k, path) in self.paths.iter().enumerate() {
+                if path.start() <= t && t < path.end() {
+                    // Every indexed time is earlier, and robots come in order: it goes last.
+                    self.visits[path.at(t) as usize].push((t, k as u32));
+                }
+            }
+            self.until = t + 1;
+        }
+    }
+
     /// Index robot `robot`'s visits of `path` at times `from..to` (within the path's visits).
     fn insert_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        for t in from.max(path.start())..to.min(path.end()) {
+        for t in from.max(path.start())..to.min(path.end()).min(self.until) {
             let visits = &mut self.visits[path.at(t) as usize];
             let entry = (t, robot);
             // Most paths are indexed in time order, so the entry usually goes last.
@@ -152,7 +182,7 @@ impl SpaceTimeIndex {
 
     /// Drop robot `robot`'s visits of `path` at times `from..to` from the index.
     fn remove_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        for t in from.max(path.start())..to.min(path.end()) {
+        for t in from.max(path.start())..to.min(path.end()).min(self.until) {
             let visits = &mut self.visits[path.at(t) as usize];
             if let Ok(at) = visits.binary_search(&(t, robot)) {
                 visits.remove(at);
@@ -349,6 +379,17 @@ impl CollisionSearch {
                 }
             }
         }
+    }
+
+    /// Give the index a horizon: visits at `until` and later are not indexed
+    /// ([`SpaceTimeIndex::limit`]) until [`CollisionSearch::extend_index`] reaches them.
+    pub fn limit_index(&mut self, until: u32) {
+        self.index.limit(until);
+    }
+
+    /// With an index horizon: index the visits up to time `until` (exclusive).
+    pub fn extend_index(&mut self, until: u32) {
+        self.index.extend(until);
     }
 
     /// The space-time index of the current paths.
@@ -800,6 +841,15 @@ mod tests {
 
     #[test]
     fn changing_paths_leaves_the_index_as_built_from_scratch() {
+        // The whole paths, and an index horizon of 3 steps past now.
+        for horizon in [None, Some(3)] {
+            paths_changed_at_random(horizon);
+        }
+    }
+
+    /// Random changes of four paths; after each, the index equals one built from scratch
+    /// (limited to `horizon` steps past now, as a simulation does).
+    fn paths_changed_at_random(horizon: Option<u32>) {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let cells = 12u32;
@@ -812,10 +862,13 @@ mod tests {
                 Path::new(0, walk(&mut rng, len))
             })
             .collect();
+        let until = |now: u32| horizon.map_or(u32::MAX, |h| now + h + 1);
         let mut index = SpaceTimeIndex::new(cells as usize, paths.clone());
+        index.limit(until(0));
         for step in 0..2000u32 {
             let k = rng.random_range(0..paths.len());
             let now = step / 50;
+            index.extend(until(now));
             let mut p = paths[k].clone();
             match rng.random_range(0..5) {
                 // A detour: a stretch replaced by one as long, or longer.
@@ -836,8 +889,9 @@ mod tests {
             }
             index.set_path(k as u32, p.clone());
             paths[k] = p;
-            let fresh = SpaceTimeIndex::new(cells as usize, paths.clone());
-            assert_eq!(entries(&index), entries(&fresh), "step {step}");
+            let mut fresh = SpaceTimeIndex::new(cells as usize, paths.clone());
+            fresh.limit(until(now));
+            assert_eq!(entries(&index), entries(&fresh), "step {step}, {horizon:?}");
         }
     }
 

@@ -77,6 +77,17 @@ pub struct Config {
     /// collisions found (in metrics and traces) are those up to the window's end. Time-window
     /// policies only; for large groups, whose collisions on whole paths grow as n².
     pub bounded_search: bool,
+    /// With `bounded_search`, a motion layer (`pibt`, `lacam`) and `replan_horizon` (or a
+    /// limited visibility): the space-time index holds the paths' next `index_horizon` steps
+    /// only (and always past the window the bounded search covers), and learns a step more of
+    /// every path at each step. A path's change then touches that many index entries at most,
+    /// not its whole remaining length; detours and space-time replans see no reservation
+    /// beyond the horizon (a collision there is found when the window reaches it, and the
+    /// motion layer keeps the executed motion collision-free). Without those three settings
+    /// it has no effect ([`Config::index_horizon_in_effect`]). Unset or 0: the whole paths
+    /// (0 turns off the horizon `--profile scale` sets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub index_horizon: Option<u32>,
     /// Target distribution: `random` (the paper's), `optimal` (min sum of distances) or
     /// `in-order` (robot k gets target k, as a scenario file pairs them). Unset: `in-order`
     /// when the scenario fixes the pairs, `random` otherwise.
@@ -156,6 +167,7 @@ impl Default for Config {
             repair_slack: 8,
             replan_horizon: None,
             bounded_search: false,
+            index_horizon: None,
             assignment: None,
             yield_rule: YieldRule::Cheaper,
             area_radius: 1,
@@ -322,6 +334,17 @@ impl Config {
     pub fn limited_knowledge(&self) -> bool {
         !self.visibility.is_global()
     }
+
+    /// The index horizon the simulation uses: `index_horizon` where the collision search is
+    /// bounded, a motion layer keeps the executed motion collision-free and obstacles are
+    /// looked up on the paths themselves (a replanning horizon or a limited visibility), not
+    /// through the index; else `None` (the whole paths are indexed).
+    pub fn index_horizon_in_effect(&self) -> Option<u32> {
+        let applies = self.bounded_search
+            && self.motion.uses_pibt()
+            && (self.replan_horizon.is_some() || self.limited_knowledge());
+        self.index_horizon.filter(|&h| applies && h > 0)
+    }
 }
 
 /// A named set of settings, applied over a config before its own flags (`--profile`).
@@ -337,13 +360,17 @@ pub enum Profile {
     /// [`Profile::SCALE_HORIZON`] steps of a path and by local repair ([`Replanning::Repair`]),
     /// the collision search bounded by the window, and the motion layer `lacam` (PIBT, with a
     /// search over joint configurations where the crowd stalls; [`Motion::Lacam`]), so that
-    /// crowds do not jam.
+    /// crowds do not jam; and the space-time index limited to the paths' next
+    /// [`Profile::SCALE_INDEX_HORIZON`] steps (`index_horizon`).
     Scale,
 }
 
 impl Profile {
     /// The replanning horizon of [`Profile::Scale`], in steps.
     pub const SCALE_HORIZON: u32 = 16;
+
+    /// The index horizon of [`Profile::Scale`], in steps.
+    pub const SCALE_INDEX_HORIZON: u32 = 32;
 
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
@@ -367,6 +394,7 @@ impl Profile {
                 replanning: Replanning::Repair,
                 bounded_search: true,
                 motion: Motion::Lacam,
+                index_horizon: Some(Self::SCALE_INDEX_HORIZON),
                 ..config
             },
         }
@@ -396,7 +424,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_scale_profile_sets_its_six_settings_and_keeps_the_rest() {
+    fn the_scale_profile_sets_its_seven_settings_and_keeps_the_rest() {
         let base = Config {
             robots: 300,
             seed: 9,
@@ -410,8 +438,26 @@ mod tests {
         assert_eq!(scale.replanning, Replanning::Repair);
         assert!(scale.bounded_search);
         assert_eq!(scale.motion, Motion::Lacam);
+        assert_eq!(scale.index_horizon, Some(32));
+        assert_eq!(scale.index_horizon_in_effect(), Some(32));
         assert_eq!((scale.robots, scale.seed), (300, 9));
         scale.validate().unwrap();
+        // Under hold, or without the bounded search, the horizon has no effect.
+        let hold = Config {
+            motion: Motion::Hold,
+            ..scale.clone()
+        };
+        assert_eq!(hold.index_horizon_in_effect(), None);
+        let whole = Config {
+            bounded_search: false,
+            ..scale.clone()
+        };
+        assert_eq!(whole.index_horizon_in_effect(), None);
+        let no_replan_horizon = Config {
+            replan_horizon: None,
+            ..scale
+        };
+        assert_eq!(no_replan_horizon.index_horizon_in_effect(), None);
     }
 
     #[test]

@@ -241,10 +241,15 @@ impl Simulation {
                 config.change_mode,
             ),
             analysis: EnvironmentAnalysis::new(config.estimate_window),
-            search: if config.bounded_search {
-                CollisionSearch::new(grid.len(), paths).bounded()
-            } else {
-                CollisionSearch::new(grid.len(), paths)
+            search: {
+                let mut search = CollisionSearch::new(grid.len(), paths);
+                if config.bounded_search {
+                    search = search.bounded();
+                }
+                if let Some(h) = config.index_horizon_in_effect() {
+                    search.limit_index(h + 1);
+                }
+                search
             },
             avoidance: CollisionAvoidance::new(AvoidanceSettings {
                 radius: config.area_radius,

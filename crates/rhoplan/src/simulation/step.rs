@@ -185,6 +185,10 @@ impl Simulation {
             // Every range ends by a window's end: the search covers that far (and a step
             // more than now, so a run going on since now is never taken for a new one).
             let until = self.latest_horizon(now).max(now + 2);
+            if let Some(h) = self.config.index_horizon_in_effect() {
+                // The index always reaches past what the search covers.
+                self.search.extend_index(until.max(now + h) + 1);
+            }
             self.search.advance(now, until);
         }
         let mut dirty = std::mem::take(&mut self.buffers.dirty);

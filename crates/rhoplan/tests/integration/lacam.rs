@@ -13,9 +13,10 @@ use rhoplan::motion::Motion;
 use rhoplan::scenario::{rng, Scenario, Stream};
 use rhoplan_testkit::fuzz::run_and_check;
 
-/// warehouse-10-20-10-2-1, the peers' first 500 agents, ω = 0, `--profile scale`: under `pibt`
+/// warehouse-10-20-10-2-1, the peers' first 500 agents, ω = 0, `--profile scale` with the
+/// whole paths indexed (`index_horizon = 0`, the profile before 2026-12-20): under `pibt`
 /// three robots never arrive (a livelock in a 1-wide aisle); under `lacam` the stall is
-/// searched and everyone arrives.
+/// searched and everyone arrives. With the profile's index horizon everyone arrives too.
 #[test]
 fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     let grid = parse_movingai_map(
@@ -28,9 +29,10 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     ))
     .expect("the scenario");
     let pairs: Vec<_> = entries.iter().map(|e| (e.start, e.goal)).collect();
-    let run = |motion: Motion, steps: u32| {
+    let run_with = |motion: Motion, steps: u32, index_horizon: u32| {
         let config = Config {
             motion,
+            index_horizon: Some(index_horizon),
             ..Profile::Scale.apply(Config {
                 robots: 500,
                 steps,
@@ -42,6 +44,7 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
             Scenario::from_map(grid.clone(), &config, Some(&pairs)).expect("the instance");
         run_and_check(&config, scenario).metrics
     };
+    let run = |motion: Motion, steps: u32| run_with(motion, steps, 0);
     let lacam = run(Motion::Lacam, 600);
     assert_eq!(lacam.arrived, 500, "not arrived: {:?}", lacam.not_arrived);
     assert!(lacam.lacam_plans >= 1, "{lacam:?}");
@@ -56,6 +59,13 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     let pibt = run(Motion::Pibt, 600);
     assert!(pibt.arrived < 500, "pibt alone stalls here: {pibt:?}");
     assert_eq!(pibt.lacam_searches, 0);
+    let profile = run_with(Motion::Lacam, 600, Profile::SCALE_INDEX_HORIZON);
+    assert_eq!(
+        profile.arrived, 500,
+        "not arrived: {:?}",
+        profile.not_arrived
+    );
+    assert_ne!(profile, lacam, "the index horizon changed nothing");
 }
 
 /// Dense crowds (40 % of the free cells) on small static random maps with 25 % obstacles:

@@ -221,6 +221,34 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(proptest_config(24))]
+
+    /// The scale settings (a time window, the bounded search, a replanning horizon) with a
+    /// short index horizon, 1–8 steps past now, under both motion layers: dense crowds still
+    /// run collision-free, the validator and the harness's checks pass.
+    #[test]
+    fn short_index_horizons_keep_crowds_collision_free(
+        config in crowd_config(),
+        horizon in 1u32..=8,
+        window in 1u32..=6,
+        lacam in any::<bool>(),
+    ) {
+        let config = Config {
+            policy: format!("window:{window}").parse().expect("a policy"),
+            bounded_search: true,
+            replan_horizon: Some(8),
+            index_horizon: Some(horizon),
+            motion: if lacam { Motion::Lacam } else { Motion::Pibt },
+            ..config
+        };
+        prop_assert_eq!(config.index_horizon_in_effect(), Some(horizon));
+        let Ok(scenario) = Scenario::generate(&config) else { return Ok(()) };
+        let out = run_and_check(&config, scenario);
+        prop_assert_eq!(out.metrics.executed_collisions, 0);
+    }
+}
+
 #[test]
 fn pibt_runs_are_deterministic_whatever_the_thread_count() {
     let config = crowd(
