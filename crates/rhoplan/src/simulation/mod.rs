@@ -339,7 +339,9 @@ impl Simulation {
         self.search.index().paths()
     }
 
-    /// The collisions known on the current paths.
+    /// The collisions known on the current paths, as of the step's collision search: paths
+    /// the motion layer changed after it (held and diverted robots, a LaCAM plan's robots) are
+    /// searched at the next step.
     pub fn known_collisions(&self) -> impl Iterator<Item = &Collision> {
         self.search.known().iter()
     }

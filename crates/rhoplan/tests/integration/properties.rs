@@ -556,15 +556,16 @@ proptest! {
     }
 
     /// 7. The known collision set is the set of collisions among the current paths, as a brute
-    /// force finds it (after each step without safety waits, whose held paths are searched at
-    /// the next step).
+    /// force finds it (after each step in which the motion layer changed no path: held and
+    /// diverted robots and a LaCAM plan's robots are searched at the next step).
     #[test]
     fn known_collisions_match_brute_force(config in any_config(), stage_one in any::<bool>()) {
         let config = staged(config, stage_one);
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         for _ in 0..config.steps {
+            let plans = sim.metrics().lacam_plans;
             let m = sim.step();
-            if m.safety_waits > 0 || m.diversions > 0 {
+            if m.safety_waits > 0 || m.diversions > 0 || sim.metrics().lacam_plans > plans {
                 continue;
             }
             // The search of this step looked from the step's start, t − 1.
@@ -644,4 +645,52 @@ fn the_rule_both_never_overdraws_and_makes_fewer_calls_than_either() {
         calls[0],
         calls[1]
     );
+}
+
+/// Regression of property 7: under `lacam`, the known set after step 69 held a collision of
+/// robots 4 and 13 that the paths no longer had: a LaCAM plan was installed in that step, and
+/// its robots' paths are searched at the next step, as held and diverted ones are. The
+/// property skips such steps; here the plan is at step 69 and the known set matches at the
+/// steps in which the motion layer changed no path (this crowd is dense: there are few).
+#[test]
+fn regression_a_lacam_plan_is_searched_at_the_next_step() {
+    let config = Config {
+        width: 10,
+        height: 8,
+        robots: 25,
+        obstacle_share: 30.157970687226523,
+        change_rate: 1.0,
+        change_mode: ChangeMode::Teleport,
+        steps: 70,
+        seed: 17000809846638657599,
+        policy: RangePolicy::None,
+        planner: PlannerKind::Bfs,
+        replanning: Replanning::Full,
+        yield_rule: YieldRule::Cheaper,
+        space_time_replan: false,
+        motion: Motion::Lacam,
+        ..Config::default()
+    };
+    let mut sim = simulation(&config)
+        .expect("a scenario")
+        .expect("not refused");
+    let mut planned_at = Vec::new();
+    let mut compared = 0;
+    for _ in 0..config.steps {
+        let plans = sim.metrics().lacam_plans;
+        let m = sim.step();
+        if sim.metrics().lacam_plans > plans {
+            planned_at.push(m.t);
+            continue;
+        }
+        if m.safety_waits > 0 || m.diversions > 0 {
+            continue;
+        }
+        let known: BTreeSet<Key> = sim.known_collisions().map(key).collect();
+        let brute = brute_force(sim.paths(), sim.time() - 1);
+        assert_eq!(known, brute, "step {}", m.t);
+        compared += 1;
+    }
+    assert_eq!(planned_at, [69], "the LaCAM plans");
+    assert!(compared > 0, "no step compared");
 }
