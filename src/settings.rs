@@ -103,8 +103,8 @@ pub struct ScenarioFlags {
     /// motion, far less work for large groups).
     #[arg(long)]
     pub bounded_search: bool,
-    /// With --bounded-search and a motion layer: the space-time index holds the paths' next N
-    /// steps only (a change of a path touches N entries, not all; detours see no reservation
+    /// With --bounded-search, a motion layer and --replan-horizon (or a limited visibility):
+    /// the space-time index holds the paths' next N steps only (a change of a path touches N entries, not all; detours see no reservation
     /// beyond); 0: the whole paths [default: the whole paths; 32 with --profile scale].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub index_horizon: Option<u32>,
