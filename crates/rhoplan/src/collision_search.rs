@@ -57,24 +57,11 @@ pub struct Collision {
 pub(crate) enum KnownFrom {
     /// The first known collision.
     Start,
-    /// The first collision at or after time t.
-    Time(u32),
     /// The first collision after this one (in the known set's order).
     After(Collision),
 }
 
 impl Collision {
-    /// The least collision of time `t` in the known set's order (time, then pair, kind and
-    /// cells): where a scan from time `t` starts.
-    fn first_possible_at(t: u32) -> Collision {
-        Collision {
-            time: t,
-            robots: (0, 0),
-            kind: CollisionKind::Vertex,
-            cells: (0, 0),
-        }
-    }
-
     /// The other robot of the pair.
     pub fn other(&self, robot: u32) -> u32 {
         if self.robots.0 == robot {
@@ -418,7 +405,6 @@ impl CollisionSearch {
         use std::ops::Bound;
         let lower = match from {
             KnownFrom::Start => Bound::Unbounded,
-            KnownFrom::Time(t) => Bound::Included(Collision::first_possible_at(t)),
             KnownFrom::After(c) => Bound::Excluded(c),
         };
         self.known.range((lower, Bound::Unbounded))

@@ -149,6 +149,10 @@ struct Buffers {
     found: Vec<Collision>,
     /// The collisions whose resolution failed at this step (sorted).
     failed: Vec<Collision>,
+    /// The avoidance loop's collisions to take up again (behind its scan's frontier).
+    recheck: std::collections::BTreeSet<Collision>,
+    /// The robots a resolution affects.
+    affected: Vec<u32>,
     /// The robots to replan.
     jobs: Vec<ReplanJob>,
     /// The robots whose path is searched at this step.

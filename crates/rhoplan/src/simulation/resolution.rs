@@ -29,24 +29,43 @@ impl Simulation {
         failed.clear();
         let started = Instant::now();
         let mut search_time = 0.0;
-        // The scan resumes where the last one stopped: every known collision before `from`
-        // was failed, unknown or out of range, and stays so. A resolution changes the yielding
-        // robot's path from some time a on, so only collisions from min(a, τ) on can be new
-        // or come into range (a robot's range depends on its collisions and resolutions
-        // before it only); a failure changes nothing, and the scan goes on past it.
+        // The scan goes forward through the known set, ordered by time: every collision up to
+        // `frontier` was failed, unknown or out of range when the scan passed it, and stays so
+        // unless a resolution affects one of its robots. A resolution changes the yielding
+        // robot's path from some time a on: collisions of that robot can be new, and the ranges
+        // of the pair and of the robots whose collisions with it came or went can change (a
+        // robot's range depends on its collisions and resolutions before a collision only),
+        // from min(a, τ) on. Those robots' collisions from then up to the frontier are taken up
+        // again (`recheck`), the rest are not scanned twice; a failure changes nothing.
         let mut from = KnownFrom::Start;
+        let mut frontier: Option<Collision> = None;
+        let mut recheck = std::mem::take(&mut self.buffers.recheck);
+        recheck.clear();
         // No robot's range reaches past `last` (a time window's end), and the known set is
         // ordered by time: the scan stops there.
         let last = self.latest_horizon(now);
         loop {
-            let candidate = self
-                .search
-                .known_from(from)
-                .take_while(|c| c.time <= last)
-                .find(|c| self.to_resolve(now, &failed, c))
-                .copied();
-            // Debug builds check the resumed scan against a whole one (on small known sets
-            // only: the whole scan is what the resumption saves).
+            let mut candidate = None;
+            while let Some(c) = recheck.pop_first() {
+                if self.search.known().contains(&c) && self.to_resolve(now, &failed, &c) {
+                    candidate = Some(c);
+                    break;
+                }
+            }
+            if candidate.is_none() {
+                candidate = self
+                    .search
+                    .known_from(from)
+                    .take_while(|c| c.time <= last)
+                    .find(|c| self.to_resolve(now, &failed, c))
+                    .copied();
+                if let Some(c) = candidate {
+                    frontier = Some(c);
+                    from = KnownFrom::After(c);
+                }
+            }
+            // Debug builds check the scan against a whole one (on small known sets only: the
+            // whole scan is what the frontier saves).
             if cfg!(debug_assertions) && self.search.known().len() <= CHECKED_SCAN {
                 let whole = self
                     .search
@@ -56,7 +75,7 @@ impl Simulation {
                 assert_eq!(
                     candidate.as_ref(),
                     whole,
-                    "the resumed scan must find the earliest candidate of a whole scan"
+                    "the scan must find the earliest candidate of a whole scan"
                 );
             }
             let Some(c) = candidate else { break };
@@ -95,13 +114,34 @@ impl Simulation {
                         }
                     }
                     let s = Instant::now();
+                    let mut affected = std::mem::take(&mut self.buffers.affected);
+                    affected.clear();
+                    affected.extend(pair);
+                    let others = |k: u32, list: &[Collision]| {
+                        list.iter().map(move |f| f.other(k)).collect::<Vec<_>>()
+                    };
+                    affected.extend(others(res.robot, self.search.collisions_of(res.robot)));
                     let changed = self.search.set_path(res.robot, res.path);
-                    from = KnownFrom::Time(changed.min(c.time));
                     self.search.search(res.robot, now);
+                    affected.extend(others(res.robot, self.search.collisions_of(res.robot)));
                     search_time += s.elapsed().as_secs_f64();
                     m.cf += 1;
                     let ranges = pair.map(|k| self.robots.ranges[k as usize]);
                     m.overdrawn += self.robots.slots.record(c.robots, c.time, now, ranges);
+                    if let Some(edge) = frontier {
+                        let since = changed.min(c.time);
+                        affected.sort_unstable();
+                        affected.dedup();
+                        for &k in &affected {
+                            recheck.extend(
+                                self.search
+                                    .collisions_of(k)
+                                    .iter()
+                                    .filter(|f| f.time >= since && **f <= edge),
+                            );
+                        }
+                    }
+                    self.buffers.affected = affected;
                 }
                 Err(unresolved) => {
                     for (k, failed) in pair.into_iter().zip(unresolved.replan_failed) {
@@ -115,7 +155,6 @@ impl Simulation {
                     self.totals.failed_resolutions += 1;
                     let at = failed.binary_search(&c).unwrap_or_else(|i| i);
                     failed.insert(at, c);
-                    from = KnownFrom::After(c);
                 }
             }
         }
@@ -127,6 +166,7 @@ impl Simulation {
             .filter(|c| self.to_resolve(now, &[], c))
             .count() as u32;
         self.buffers.failed = failed;
+        self.buffers.recheck = recheck;
         self.timings.search_seconds += search_time;
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
