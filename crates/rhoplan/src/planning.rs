@@ -302,16 +302,35 @@ pub(crate) fn distances_into<D: Distance>(
     queue.clear();
     dist[from as usize] = D::ZERO;
     queue.push(from);
+    // The hot loop of the motion layer's distance fields (one per new target): the four
+    // neighbours by index arithmetic, a visited cell rejected before its passability is read
+    // (measured against `Grid::passable_neighbours`: BENCHMARKS.md, "Lifelong tasks").
+    let (w, h) = (grid.width(), grid.height());
     let mut head = 0;
     while head < queue.len() {
         let c = queue[head];
         head += 1;
         let d = dist[c as usize].plus_one();
-        for n in grid.passable_neighbours(c) {
-            if dist[n as usize] == D::UNREACHABLE {
-                dist[n as usize] = d;
+        let (x, y) = (c % w, c / w);
+        let mut visit = |n: Cell| {
+            let slot = &mut dist[n as usize];
+            if *slot == D::UNREACHABLE && grid.is_passable(n) {
+                *slot = d;
                 queue.push(n);
             }
+        };
+        // N, E, S, W: the order of `Grid::passable_neighbours`, so the queue is the same.
+        if y > 0 {
+            visit(c - w);
+        }
+        if x + 1 < w {
+            visit(c + 1);
+        }
+        if y + 1 < h {
+            visit(c + w);
+        }
+        if x > 0 {
+            visit(c - 1);
         }
     }
 }
@@ -443,6 +462,45 @@ mod tests {
         agree_on(1, 70, 16);
         agree_on(128, 6, 17);
         agree_on(2, 2, 18);
+    }
+
+    #[test]
+    fn distances_agree_with_the_pathfinding_crate() {
+        // Maps of one row, one column, and wider ones, obstacles at 30 %; distances from
+        // several cells, in both widths (u16 as the motion layer keeps them).
+        for (w, h, seed) in [
+            (40, 30, 21),
+            (1, 50, 22),
+            (77, 1, 23),
+            (65, 17, 24),
+            (2, 2, 25),
+        ] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let grid = generate(w, h, 30.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+            let (mut wide, mut narrow, mut queue) = (Vec::<u32>::new(), Vec::<u16>::new(), vec![]);
+            for from in (0..grid.len() as Cell).step_by(7) {
+                distances_into(&grid, from, &mut wide, &mut queue);
+                distances_into(&grid, from, &mut narrow, &mut queue);
+                let mut oracle = vec![u32::MAX; grid.len()];
+                if grid.is_passable(from) {
+                    oracle[from as usize] = 0;
+                    let all = pathfinding::prelude::dijkstra_all(&from, |&c| {
+                        grid.passable_neighbours(c)
+                            .map(|n| (n, 1u32))
+                            .collect::<Vec<_>>()
+                    });
+                    for (c, (_, d)) in all {
+                        oracle[c as usize] = d;
+                    }
+                }
+                assert_eq!(wide, oracle, "{w}x{h} from {from}");
+                let narrowed: Vec<u16> = oracle
+                    .iter()
+                    .map(|&d| if d == u32::MAX { u16::MAX } else { d as u16 })
+                    .collect();
+                assert_eq!(narrow, narrowed, "{w}x{h} from {from}");
+            }
+        }
     }
 
     /// The path the layered search must give: from the target back, the first neighbour (N,
