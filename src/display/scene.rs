@@ -204,6 +204,18 @@ impl<'a> Scene<'a> {
         self.step_data().map_or(&[], |s| &s.safety_waits)
     }
 
+    /// The robots a motion layer (`pibt`, `lacam`) moved off their paths at the shown step.
+    pub fn diversions(&self) -> &'a [u32] {
+        self.step_data().map_or(&[], |s| &s.diversions)
+    }
+
+    /// Whether the run's motion layer moves robots off their paths (`pibt`, `lacam`), so that
+    /// its diversions are counted apart from its safety waits.
+    fn diverts(&self) -> bool {
+        let motion = self.trace.info.as_ref().and_then(|i| i.motion.as_deref());
+        motion.is_some_and(|m| m != "hold")
+    }
+
     /// The cells robot `k` saw at the shown step, as row spans `[y, x_first, x_last]`, when
     /// the trace has them (recorded with `--record-views`; none at t = 0).
     pub fn view(&self, k: usize) -> &'a [[u32; 3]] {
@@ -263,6 +275,7 @@ impl<'a> Scene<'a> {
             collisions: collisions.len(),
             resolved: collisions.iter().filter(|c| c.resolved).count(),
             safety_waits: self.safety_waits().len(),
+            diversions: self.diverts().then(|| self.diversions().len()),
             arrived,
             robots: self.trace.robots.len(),
             tasks,
@@ -337,6 +350,9 @@ pub struct Header {
     pub resolved: usize,
     /// Safety waits at this step.
     pub safety_waits: usize,
+    /// Under a motion layer that moves robots off their paths (`pibt`, `lacam`): the robots it
+    /// moved at this step (`None` under `hold`, which only stops robots).
+    pub diversions: Option<usize>,
     /// Robots standing on their targets.
     pub arrived: usize,
     /// Number of robots.
@@ -377,12 +393,14 @@ impl Header {
                 self.range.map_or_else(dash, |r| r.to_string()),
             ),
             format!(
-                "cs {}  ·  cf {}  ·  collisions {} ({} resolved)  ·  safety waits {}  ·  {last}",
+                "cs {}  ·  cf {}  ·  collisions {} ({} resolved)  ·  safety waits {}{}  ·  {last}",
                 count(self.cs_total),
                 count(self.cf_total),
                 self.collisions,
                 self.resolved,
                 self.safety_waits,
+                self.diversions
+                    .map_or_else(String::new, |d| format!("  ·  diversions {d}")),
             ),
         ]
     }
@@ -550,6 +568,35 @@ pub(crate) mod tests {
                 "step {step}"
             );
         }
+    }
+
+    #[test]
+    fn the_header_counts_diversions_under_a_motion_layer() {
+        let mut t = small();
+        t.steps[0].diversions = vec![1];
+        let line = |t: &Trace| replay_at(t, 1).scene().header().lines()[1].clone();
+        // No motion layer named (or `hold`): no diversions in the header.
+        assert_eq!(replay_at(&t, 1).scene().header().diversions, None);
+        assert!(!line(&t).contains("diversions"), "{}", line(&t));
+        t.info = Some(rhoplan::trace::TraceInfo {
+            policy: "adaptive".to_string(),
+            change_rate: 5.0,
+            seed: 1,
+            resolution: true,
+            visibility: None,
+            communication: None,
+            motion: Some("pibt".to_string()),
+            tasks: None,
+        });
+        assert_eq!(replay_at(&t, 1).scene().header().diversions, Some(1));
+        assert!(
+            line(&t).contains("safety waits 0  ·  diversions 1  ·  arrived"),
+            "{}",
+            line(&t)
+        );
+        assert_eq!(replay_at(&t, 0).scene().header().diversions, Some(0));
+        t.info.as_mut().expect("info").motion = Some("hold".into());
+        assert!(!line(&t).contains("diversions"));
     }
 
     #[test]

@@ -112,6 +112,7 @@
        ways like the map: taskPrev[i] keeps the targets step i + 1's tasks replaced.
        taskSum[t] counts the tasks finished over steps 1 .. t. */
     var lifelong = !!(T.info && T.info.tasks === 'lifelong');
+    var diverts = !!(T.info && T.info.motion && T.info.motion !== 'hold');
     var tgt = new Int32Array(n * 2);
     for (k = 0; k < n; k++) {
       tgt[2 * k] = T.robots[k].target[0];
@@ -633,12 +634,18 @@
         'cs ' + (csSum ? csSum[t] : '\u2013'),
         'cf ' + (cfSum ? cfSum[t] : '\u2013'),
         'collisions ' + cols.length + ' (' + resolved + ' resolved)',
-        'safety waits ' + ((s && s.safety_waits) || []).length,
+        'safety waits ' + ((s && s.safety_waits) || []).length
+      ];
+      /* A motion layer that moves robots off their paths counts them apart. */
+      if (diverts) {
+        items.push('diversions ' + ((s && s.diversions) || []).length);
+      }
+      items.push(
         /* With lifelong tasks the throughput takes the place of the arrivals. */
         lifelong
           ? 'tasks done ' + taskSum[t] + ' (+' + (taskSum[t] - (t > 0 ? taskSum[t - 1] : 0)) + ')'
           : 'arrived ' + arrived + ' / ' + n
-      ];
+      );
       info.replaceChildren.apply(info, items.map(span));
       stepno.textContent = t + ' / ' + last;
       scrub.value = String(t);

@@ -711,6 +711,37 @@ fn viewer_in_chromium() {
         assert!(obstacles > 100, "{}: no obstacles drawn", shot.display());
     }
     lifelong_in_chromium(&exe, dir.path());
+    diversions_in_chromium(&exe, dir.path());
+}
+
+/// Under a motion layer that moves robots off their paths the header counts them (at step 1
+/// of this trace, robot 1), apart from the safety waits; under `hold` it does not.
+fn diversions_in_chromium(exe: &Path, dir: &Path) {
+    let mut pibt = small_trace();
+    pibt.info.as_mut().unwrap().motion = Some("pibt".to_string());
+    pibt.steps[0].diversions = vec![1];
+    let with = write_trace(dir, &pibt);
+    let with_html = dir.join("pibt.html");
+    view(&with, &with_html);
+    let without = dir.join("hold.html");
+    view(&write_trace(dir, &small_trace()), &without);
+    let url = |html: &Path, step: u32| format!("file://{}?step={step}", html.display());
+    let runs: Vec<(String, String)> = [url(&with_html, 1), url(&with_html, 2), url(&without, 1)]
+        .into_iter()
+        .map(|u| ("--dump-dom".to_string(), u))
+        .collect();
+    let doms = chromium_all(exe, dir, "diversions-profile", &runs);
+    assert!(
+        doms[0].contains("<span>diversions 1</span>"),
+        "step 1: {}",
+        doms[0]
+    );
+    assert!(
+        doms[1].contains("<span>diversions 0</span>"),
+        "step 2: {}",
+        doms[1]
+    );
+    assert!(doms[2].contains("data-status=\"ok\"") && !doms[2].contains("<span>diversions"));
 }
 
 /// Whether two screenshot colours are the same within 2 per channel.
