@@ -570,6 +570,20 @@ pub(crate) mod tests {
         }
     }
 
+    /// A trace's info with this motion layer and these tasks.
+    fn info(motion: Option<&str>, tasks: Option<&str>) -> rhoplan::trace::TraceInfo {
+        rhoplan::trace::TraceInfo {
+            policy: "adaptive".to_string(),
+            change_rate: 5.0,
+            seed: 1,
+            resolution: true,
+            visibility: None,
+            communication: None,
+            motion: motion.map(str::to_string),
+            tasks: tasks.map(str::to_string),
+        }
+    }
+
     #[test]
     fn the_header_counts_diversions_under_a_motion_layer() {
         let mut t = small();
@@ -578,16 +592,7 @@ pub(crate) mod tests {
         // No motion layer named (or `hold`): no diversions in the header.
         assert_eq!(replay_at(&t, 1).scene().header().diversions, None);
         assert!(!line(&t).contains("diversions"), "{}", line(&t));
-        t.info = Some(rhoplan::trace::TraceInfo {
-            policy: "adaptive".to_string(),
-            change_rate: 5.0,
-            seed: 1,
-            resolution: true,
-            visibility: None,
-            communication: None,
-            motion: Some("pibt".to_string()),
-            tasks: None,
-        });
+        t.info = Some(info(Some("pibt"), None));
         assert_eq!(replay_at(&t, 1).scene().header().diversions, Some(1));
         assert!(
             line(&t).contains("safety waits 0  ·  diversions 1  ·  arrived"),
@@ -617,16 +622,7 @@ pub(crate) mod tests {
         assert!(h.lines()[1].ends_with("tasks done 0 (+0)"));
         // A lifelong run that has not finished a task yet still counts (from its info).
         let mut none = small();
-        none.info = Some(rhoplan::trace::TraceInfo {
-            policy: "adaptive".to_string(),
-            change_rate: 5.0,
-            seed: 1,
-            resolution: true,
-            visibility: None,
-            communication: None,
-            motion: None,
-            tasks: Some("lifelong".to_string()),
-        });
+        none.info = Some(info(None, Some("lifelong")));
         let h = replay_at(&none, 2).scene().header();
         assert_eq!(h.tasks, Some(TaskCount { total: 0, now: 0 }));
         // A once-run keeps its arrivals.
