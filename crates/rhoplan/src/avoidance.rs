@@ -271,22 +271,33 @@ impl CollisionAvoidance {
         let max_delay = MAX_DELAY.min((tau - a) + 2 * r + 3);
         let layers = (b - a + max_delay + 1) as usize;
         const UNREACHED: u32 = u32::MAX;
+        // Layers are set up as the search reaches them (most failed calls are boxed in after
+        // a few): layers 0 and 1 now, layer k + 1 before layer k is expanded.
         self.cost.clear();
-        self.cost.resize(layers * area, UNREACHED);
+        self.cost.resize(2 * area, UNREACHED);
         self.parent.clear();
-        self.parent.resize(layers * area, u16::MAX);
+        self.parent.resize(2 * area, u16::MAX);
         let from_local = local(from)?;
         self.cost[from_local] = 0;
         self.cells.clear();
         self.cells.extend((0..area).map(global));
         self.moves.clear();
-        for &cell in &self.cells {
+        // Each cell's moves: itself, then its passable neighbours inside the area, in the order
+        // N, E, S, W of `Grid::passable_neighbours` (by the area's own coordinates).
+        for l in 0..area as u32 {
             let mut m = ([0u16; 5], 0u8);
-            if grid.is_passable(cell) {
-                m.0[0] = local(cell).unwrap_or(0) as u16;
+            if grid.is_passable(self.cells[l as usize]) {
+                m.0[0] = l as u16;
                 m.1 = 1;
-                for n in grid.passable_neighbours(cell) {
-                    if let Some(nl) = local(n) {
+                let (lx, ly) = (l % bw, l / bw);
+                let around = [
+                    (ly > 0).then(|| l - bw),
+                    (lx + 1 < bw).then_some(l + 1),
+                    (ly + 1 < bh).then_some(l + bw),
+                    (lx > 0).then(|| l - 1),
+                ];
+                for nl in around.into_iter().flatten() {
+                    if grid.is_passable(self.cells[nl as usize]) {
                         m.0[m.1 as usize] = nl as u16;
                         m.1 += 1;
                     }
@@ -296,6 +307,10 @@ impl CollisionAvoidance {
         }
         for layer in 0..layers - 1 {
             let t = a + layer as u32;
+            if self.cost.len() < (layer + 2) * area {
+                self.cost.resize((layer + 2) * area, UNREACHED);
+                self.parent.resize((layer + 2) * area, u16::MAX);
+            }
             // Arrival at the end cell at this time?
             if t >= b {
                 let c = self.cost[layer * area + to_local];
