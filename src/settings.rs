@@ -104,8 +104,9 @@ pub struct ScenarioFlags {
     #[arg(long)]
     pub bounded_search: bool,
     /// With --bounded-search, a motion layer and --replan-horizon (or a limited visibility):
-    /// the space-time index holds the paths' next N steps only (a change of a path touches N entries, not all; detours see no reservation
-    /// beyond); 0: the whole paths [default: the whole paths; 32 with --profile scale].
+    /// the space-time index holds the paths' next N steps only (a change of a path touches N
+    /// entries, not all; detours see no reservation beyond); 0: the whole paths [default: the
+    /// whole paths; 32 with --profile scale].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub index_horizon: Option<u32>,
     /// Target distribution: random, optimal or in-order [default: random; in-order with

@@ -233,6 +233,15 @@ fn search(c: &mut Criterion) {
                 }
             })
         });
+        // Whole-map breadth-first distances (the motion layer's distance fields), from the
+        // first 20 queries' starts.
+        group.bench_function("rhoplan_distances", |bch| {
+            bch.iter(|| {
+                for &(a, _) in qs.iter().take(20) {
+                    black_box(bfs.distances(&grid, a));
+                }
+            })
+        });
         group.finish();
     }
 }

@@ -22,7 +22,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::collision_search::{Collision, CollisionKind, SpaceTimeIndex};
-use crate::map::{Cell, Grid};
+use crate::map::{neighbour_slots, Cell, Grid};
 use crate::path::Path;
 use crate::planning::{distances_into, space_time_plan, Reservations};
 
@@ -272,39 +272,16 @@ impl CollisionAvoidance {
         let layers = (b - a + max_delay + 1) as usize;
         const UNREACHED: u32 = u32::MAX;
         // Layers are set up as the search reaches them (most failed calls are boxed in after
-        // a few): layers 0 and 1 now, layer k + 1 before layer k is expanded.
+        // a few): layer 0 now, layer k + 1 before layer k is expanded.
         self.cost.clear();
-        self.cost.resize(2 * area, UNREACHED);
+        self.cost.resize(area, UNREACHED);
         self.parent.clear();
-        self.parent.resize(2 * area, u16::MAX);
+        self.parent.resize(area, u16::MAX);
         let from_local = local(from)?;
         self.cost[from_local] = 0;
         self.cells.clear();
         self.cells.extend((0..area).map(global));
-        self.moves.clear();
-        // Each cell's moves: itself, then its passable neighbours inside the area, in the order
-        // N, E, S, W of `Grid::passable_neighbours` (by the area's own coordinates).
-        for l in 0..area as u32 {
-            let mut m = ([0u16; 5], 0u8);
-            if grid.is_passable(self.cells[l as usize]) {
-                m.0[0] = l as u16;
-                m.1 = 1;
-                let (lx, ly) = (l % bw, l / bw);
-                let around = [
-                    (ly > 0).then(|| l - bw),
-                    (lx + 1 < bw).then_some(l + 1),
-                    (ly + 1 < bh).then_some(l + bw),
-                    (lx > 0).then(|| l - 1),
-                ];
-                for nl in around.into_iter().flatten() {
-                    if grid.is_passable(self.cells[nl as usize]) {
-                        m.0[m.1 as usize] = nl as u16;
-                        m.1 += 1;
-                    }
-                }
-            }
-            self.moves.push(m);
-        }
+        area_moves(grid, &self.cells, bw, bh, &mut self.moves);
         for layer in 0..layers - 1 {
             let t = a + layer as u32;
             if self.cost.len() < (layer + 2) * area {
@@ -383,10 +360,72 @@ impl CollisionAvoidance {
     }
 }
 
+/// The moves of each cell of an area of `bw` × `bh` cells (`cells`: local index → cell, row
+/// by row) into `moves`: itself, then its passable neighbours inside the area, as local
+/// indices in the order N, E, S, W of [`Grid::passable_neighbours`]; none for a blocked cell.
+fn area_moves(grid: &Grid, cells: &[Cell], bw: u32, bh: u32, moves: &mut Vec<([u16; 5], u8)>) {
+    moves.clear();
+    for l in 0..cells.len() as u32 {
+        let mut m = ([0u16; 5], 0u8);
+        if grid.is_passable(cells[l as usize]) {
+            m.0[0] = l as u16;
+            m.1 = 1;
+            for nl in neighbour_slots(l, l % bw, l / bw, bw, bh)
+                .into_iter()
+                .flatten()
+            {
+                if grid.is_passable(cells[nl as usize]) {
+                    m.0[m.1 as usize] = nl as u16;
+                    m.1 += 1;
+                }
+            }
+        }
+        moves.push(m);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::collision_search::CollisionSearch;
+
+    #[test]
+    fn area_moves_are_the_grids_passable_neighbours_inside_the_area() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let grid = crate::map::generate(12, 9, 35.0, crate::map::DEFAULT_MAX_CELLS, &mut rng)
+            .expect("a map");
+        let mut moves = Vec::new();
+        // Boxes at the corners, the edges and inside, down to one cell and one row.
+        for (x0, y0, bw, bh) in [
+            (0, 0, 12, 9),
+            (0, 0, 3, 4),
+            (9, 6, 3, 3),
+            (4, 2, 5, 1),
+            (7, 3, 1, 1),
+        ] {
+            let cells: Vec<Cell> = (0..bw * bh)
+                .map(|l| grid.cell(x0 + l % bw, y0 + l / bw))
+                .collect();
+            area_moves(&grid, &cells, bw, bh, &mut moves);
+            assert_eq!(moves.len(), cells.len());
+            for (l, &cell) in cells.iter().enumerate() {
+                let (list, count) = moves[l];
+                let got: Vec<Cell> = list[..count as usize]
+                    .iter()
+                    .map(|&k| cells[k as usize])
+                    .collect();
+                let expected: Vec<Cell> = if grid.is_passable(cell) {
+                    std::iter::once(cell)
+                        .chain(grid.passable_neighbours(cell).filter(|n| cells.contains(n)))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                assert_eq!(got, expected, "box ({x0}, {y0}) {bw}×{bh}, cell {cell}");
+            }
+        }
+    }
 
     fn settings() -> AvoidanceSettings {
         AvoidanceSettings {

@@ -11,7 +11,7 @@ use rustc_hash::FxHashMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::{Cell, Grid};
+use crate::map::{neighbour_slots, Cell, Grid};
 
 mod layered;
 use layered::LayeredBfs;
@@ -303,34 +303,22 @@ pub(crate) fn distances_into<D: Distance>(
     dist[from as usize] = D::ZERO;
     queue.push(from);
     // The hot loop of the motion layer's distance fields (one per new target): the four
-    // neighbours by index arithmetic, a visited cell rejected before its passability is read
-    // (measured against `Grid::passable_neighbours`: BENCHMARKS.md, "Lifelong tasks").
+    // neighbours in a plain loop (through `Grid::passable_neighbours`' iterator adapters a
+    // search took twice the instructions: BENCHMARKS.md, "Lifelong tasks"), a visited one
+    // rejected before its passability is read.
     let (w, h) = (grid.width(), grid.height());
     let mut head = 0;
     while head < queue.len() {
         let c = queue[head];
         head += 1;
         let d = dist[c as usize].plus_one();
-        let (x, y) = (c % w, c / w);
-        let mut visit = |n: Cell| {
+        for n in neighbour_slots(c, c % w, c / w, w, h) {
+            let Some(n) = n else { continue };
             let slot = &mut dist[n as usize];
             if *slot == D::UNREACHABLE && grid.is_passable(n) {
                 *slot = d;
                 queue.push(n);
             }
-        };
-        // N, E, S, W: the order of `Grid::passable_neighbours`, so the queue is the same.
-        if y > 0 {
-            visit(c - w);
-        }
-        if x + 1 < w {
-            visit(c + 1);
-        }
-        if y + 1 < h {
-            visit(c + w);
-        }
-        if x > 0 {
-            visit(c - 1);
         }
     }
 }

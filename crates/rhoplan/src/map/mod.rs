@@ -96,6 +96,25 @@ pub struct Grid {
     passable: Vec<u64>,
 }
 
+/// The 4-neighbours of cell `cell`, at column `x` and row `y` of a `width` × `height` grid
+/// (row-major), in the fixed order N, E, S, W; `None` where the neighbour is off the grid. For
+/// callers that know `x` and `y` already, or that walk a sub-rectangle in its own coordinates.
+#[inline]
+pub(crate) fn neighbour_slots(
+    cell: u32,
+    x: u32,
+    y: u32,
+    width: u32,
+    height: u32,
+) -> [Option<u32>; 4] {
+    [
+        (y > 0).then(|| cell - width),
+        (x + 1 < width).then(|| cell + 1),
+        (y + 1 < height).then(|| cell + width),
+        (x > 0).then(|| cell - 1),
+    ]
+}
+
 impl Grid {
     /// An all-passable grid of `width` × `height` cells, within [`DEFAULT_MAX_CELLS`].
     ///
@@ -275,12 +294,9 @@ impl Grid {
     #[inline]
     pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> {
         let (w, h) = (self.width, self.height);
-        let (x, y) = (cell % w, cell / w);
-        let n = (y > 0).then(|| cell - w);
-        let e = (x + 1 < w).then(|| cell + 1);
-        let s = (y + 1 < h).then(|| cell + w);
-        let west = (x > 0).then(|| cell - 1);
-        [n, e, s, west].into_iter().flatten()
+        neighbour_slots(cell, cell % w, cell / w, w, h)
+            .into_iter()
+            .flatten()
     }
 
     /// The passable 4-neighbours of `cell`, in the order N, E, S, W.

@@ -344,10 +344,18 @@ impl Simulation {
     }
 
     /// The collisions known on the current paths, as of the step's collision search: paths
-    /// the motion layer changed after it (held and diverted robots, a LaCAM plan's robots) are
-    /// searched at the next step.
+    /// changed after it (held and diverted robots, a LaCAM plan's robots, surprised robots)
+    /// are searched at the next step ([`Simulation::known_collisions_are_current`]).
     pub fn known_collisions(&self) -> impl Iterator<Item = &Collision> {
         self.search.known().iter()
+    }
+
+    /// Whether no path changed since the last collision search, so that
+    /// [`Simulation::known_collisions`] are those among the current paths (up to the bound,
+    /// with `bounded_search`). False before the first step and after a step in which the
+    /// motion check or layer changed a path.
+    pub fn known_collisions_are_current(&self) -> bool {
+        !self.robots.dirty.contains(&true)
     }
 
     /// Robot `robot`'s kept resolutions (their times) that lie ahead.

@@ -37,7 +37,6 @@ impl Simulation {
         // robot's range depends on its collisions and resolutions before a collision only),
         // from min(a, τ) on. Those robots' collisions from then up to the frontier are taken up
         // again (`recheck`), the rest are not scanned twice; a failure changes nothing.
-        let mut from = KnownFrom::Start;
         let mut frontier: Option<Collision> = None;
         let mut recheck = std::mem::take(&mut self.buffers.recheck);
         recheck.clear();
@@ -53,16 +52,14 @@ impl Simulation {
                 }
             }
             if candidate.is_none() {
+                let from = frontier.map_or(KnownFrom::Start, KnownFrom::After);
                 candidate = self
                     .search
                     .known_from(from)
                     .take_while(|c| c.time <= last)
                     .find(|c| self.to_resolve(now, &failed, c))
                     .copied();
-                if let Some(c) = candidate {
-                    frontier = Some(c);
-                    from = KnownFrom::After(c);
-                }
+                frontier = candidate.or(frontier);
             }
             // Debug builds check the scan against a whole one (on small known sets only: the
             // whole scan is what the frontier saves).
@@ -114,16 +111,16 @@ impl Simulation {
                         }
                     }
                     let s = Instant::now();
+                    // The robots it affects: the pair, and the partners of the yielding
+                    // robot's collisions before and after its new path is searched.
+                    let y = res.robot;
                     let mut affected = std::mem::take(&mut self.buffers.affected);
                     affected.clear();
                     affected.extend(pair);
-                    let others = |k: u32, list: &[Collision]| {
-                        list.iter().map(move |f| f.other(k)).collect::<Vec<_>>()
-                    };
-                    affected.extend(others(res.robot, self.search.collisions_of(res.robot)));
-                    let changed = self.search.set_path(res.robot, res.path);
-                    self.search.search(res.robot, now);
-                    affected.extend(others(res.robot, self.search.collisions_of(res.robot)));
+                    affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
+                    let changed = self.search.set_path(y, res.path);
+                    self.search.search(y, now);
+                    affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
                     search_time += s.elapsed().as_secs_f64();
                     m.cf += 1;
                     let ranges = pair.map(|k| self.robots.ranges[k as usize]);
@@ -133,12 +130,10 @@ impl Simulation {
                         affected.sort_unstable();
                         affected.dedup();
                         for &k in &affected {
-                            recheck.extend(
-                                self.search
-                                    .collisions_of(k)
-                                    .iter()
-                                    .filter(|f| f.time >= since && **f <= edge),
-                            );
+                            // A robot's collisions are in the known set's order.
+                            let list = self.search.collisions_of(k);
+                            let first = list.partition_point(|f| f.time < since);
+                            recheck.extend(list[first..].iter().take_while(|f| **f <= edge));
                         }
                     }
                     self.buffers.affected = affected;

@@ -556,8 +556,9 @@ proptest! {
     }
 
     /// 7. The known collision set is the set of collisions among the current paths, as a brute
-    /// force finds it (after each step in which the motion layer changed no path: held and
-    /// diverted robots and a LaCAM plan's robots are searched at the next step).
+    /// force finds it, after each step in which the motion layer changed no path (held and
+    /// diverted robots and a LaCAM plan's robots are searched at the next step); and the
+    /// simulation says its known set is not current after such steps only.
     #[test]
     fn known_collisions_match_brute_force(config in any_config(), stage_one in any::<bool>()) {
         let config = staged(config, stage_one);
@@ -565,7 +566,14 @@ proptest! {
         for _ in 0..config.steps {
             let plans = sim.metrics().lacam_plans;
             let m = sim.step();
-            if m.safety_waits > 0 || m.diversions > 0 || sim.metrics().lacam_plans > plans {
+            if !sim.known_collisions_are_current() {
+                let planned = sim.metrics().lacam_plans > plans;
+                prop_assert!(
+                    m.safety_waits > 0 || m.diversions > 0 || planned,
+                    "step {}: not current, yet the motion changed no path\n{}",
+                    m.t,
+                    describe(&config)
+                );
                 continue;
             }
             // The search of this step looked from the step's start, t − 1.
@@ -650,8 +658,9 @@ fn the_rule_both_never_overdraws_and_makes_fewer_calls_than_either() {
 /// Regression of property 7: under `lacam`, the known set after step 69 held a collision of
 /// robots 4 and 13 that the paths no longer had: a LaCAM plan was installed in that step, and
 /// its robots' paths are searched at the next step, as held and diverted ones are. The
-/// property skips such steps; here the plan is at step 69 and the known set matches at the
-/// steps in which the motion layer changed no path (this crowd is dense: there are few).
+/// property skips the steps after which the known set is not current; here the plan is at
+/// step 69, the simulation says the known set is not current then, and it matches at the
+/// steps it is (this crowd is dense: there are few).
 #[test]
 fn regression_a_lacam_plan_is_searched_at_the_next_step() {
     let config = Config {
@@ -679,11 +688,23 @@ fn regression_a_lacam_plan_is_searched_at_the_next_step() {
     for _ in 0..config.steps {
         let plans = sim.metrics().lacam_plans;
         let m = sim.step();
+        let current = sim.known_collisions_are_current();
         if sim.metrics().lacam_plans > plans {
             planned_at.push(m.t);
-            continue;
+            assert!(
+                !current,
+                "step {}: a plan's paths are not searched yet",
+                m.t
+            );
         }
         if m.safety_waits > 0 || m.diversions > 0 {
+            assert!(
+                !current,
+                "step {}: held or diverted paths are not searched yet",
+                m.t
+            );
+        }
+        if !current {
             continue;
         }
         let known: BTreeSet<Key> = sim.known_collisions().map(key).collect();
