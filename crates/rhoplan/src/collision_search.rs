@@ -83,6 +83,9 @@ pub(crate) struct SpaceTimeIndex {
     /// Visits are indexed at times before this one only (`u32::MAX`: the whole paths; see
     /// [`SpaceTimeIndex::limit`]).
     until: u32,
+    /// Visits are indexed at this time and later only: the past is forgotten
+    /// ([`SpaceTimeIndex::forget_before`]).
+    since: u32,
 }
 
 impl SpaceTimeIndex {
@@ -93,6 +96,7 @@ impl SpaceTimeIndex {
             parked: vec![Vec::new(); cells],
             paths: Vec::new(),
             until: u32::MAX,
+            since: 0,
         };
         for (k, p) in paths.iter().enumerate() {
             index.insert(k as u32, p);
@@ -153,9 +157,28 @@ impl SpaceTimeIndex {
         }
     }
 
+    /// Forget the visits at times before `t` (time has passed them: every query of the index
+    /// is at the present or later). Each cell then holds only the visits still to come, which
+    /// keeps its lookups short and spares the removal of a path's past when it is replaced.
+    pub fn forget_before(&mut self, t: u32) {
+        for x in self.since..t.min(self.until) {
+            for (k, path) in self.paths.iter().enumerate() {
+                if path.start() <= x && x < path.end() {
+                    // Earlier visits are gone: the entry is among the cell's first.
+                    let visits = &mut self.visits[path.at(x) as usize];
+                    if let Some(i) = visits.iter().position(|&e| e == (x, k as u32)) {
+                        visits.remove(i);
+                    }
+                }
+            }
+        }
+        self.since = self.since.max(t);
+    }
+
     /// Index robot `robot`'s visits of `path` at times `from..to` (within the path's visits).
     fn insert_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        for t in from.max(path.start())..to.min(path.end()).min(self.until) {
+        let from = from.max(path.start()).max(self.since);
+        for t in from..to.min(path.end()).min(self.until) {
             let visits = &mut self.visits[path.at(t) as usize];
             let entry = (t, robot);
             // Most paths are indexed in time order, so the entry usually goes last.
@@ -169,7 +192,8 @@ impl SpaceTimeIndex {
 
     /// Drop robot `robot`'s visits of `path` at times `from..to` from the index.
     fn remove_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        for t in from.max(path.start())..to.min(path.end()).min(self.until) {
+        let from = from.max(path.start()).max(self.since);
+        for t in from..to.min(path.end()).min(self.until) {
             let visits = &mut self.visits[path.at(t) as usize];
             if let Ok(at) = visits.binary_search(&(t, robot)) {
                 visits.remove(at);
@@ -417,6 +441,7 @@ impl CollisionSearch {
 
     /// Forget the collisions at or before `now` (time has passed them).
     pub fn forget_past(&mut self, now: u32) {
+        self.index.forget_before(now);
         while let Some(first) = self.known.first() {
             if first.time > now {
                 break;
@@ -829,13 +854,16 @@ mod tests {
     fn changing_paths_leaves_the_index_as_built_from_scratch() {
         // The whole paths, and an index horizon of 3 steps past now.
         for horizon in [None, Some(3)] {
-            paths_changed_at_random(horizon);
+            for forget in [false, true] {
+                paths_changed_at_random(horizon, forget);
+            }
         }
     }
 
     /// Random changes of four paths; after each, the index equals one built from scratch
-    /// (limited to `horizon` steps past now, as a simulation does).
-    fn paths_changed_at_random(horizon: Option<u32>) {
+    /// (limited to `horizon` steps past now, as a simulation does; with `forget`, the past
+    /// forgotten at each time, as a simulation does too).
+    fn paths_changed_at_random(horizon: Option<u32>, forget: bool) {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let cells = 12u32;
@@ -855,6 +883,9 @@ mod tests {
             let k = rng.random_range(0..paths.len());
             let now = step / 50;
             index.extend(until(now));
+            if forget {
+                index.forget_before(now);
+            }
             let mut p = paths[k].clone();
             match rng.random_range(0..5) {
                 // A detour: a stretch replaced by one as long, or longer.
@@ -877,7 +908,14 @@ mod tests {
             paths[k] = p;
             let mut fresh = SpaceTimeIndex::new(cells as usize, paths.clone());
             fresh.limit(until(now));
-            assert_eq!(entries(&index), entries(&fresh), "step {step}, {horizon:?}");
+            if forget {
+                fresh.forget_before(now);
+            }
+            assert_eq!(
+                entries(&index),
+                entries(&fresh),
+                "step {step}, {horizon:?}, forget {forget}"
+            );
         }
     }
 
