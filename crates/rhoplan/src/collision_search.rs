@@ -377,18 +377,49 @@ impl CollisionSearch {
     /// the first time of its run, as a whole search finds it). Does nothing unbounded, or
     /// when `until` is covered already.
     pub fn advance(&mut self, now: u32, until: u32) {
+        let robots = self.index.robots() as u32;
+        let parallel = robots as usize >= PARALLEL_ADVANCE && rayon::current_num_threads() >= 2;
         while self.covered < until {
             let t = self.covered + 1;
             self.covered = t;
-            for r in 0..self.index.robots() as u32 {
-                find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut self.found);
-                for &c in self.found.iter().filter(|c| c.time == t) {
-                    if self.known.insert(c) {
-                        insert_sorted(&mut self.by_robot[c.robots.0 as usize], c);
-                        insert_sorted(&mut self.by_robot[c.robots.1 as usize], c);
+            if parallel {
+                // The searches only read the index: on the pool, their finds added in robot
+                // order as below.
+                use rayon::prelude::*;
+                let index = &self.index;
+                let found: Vec<Vec<Collision>> = (0..robots)
+                    .into_par_iter()
+                    .with_min_len(PARALLEL_ADVANCE / 4)
+                    .map_init(
+                        || (Vec::new(), Vec::new()),
+                        |(raw, out), r| {
+                            find_collisions_from(index, r, now, t, t, raw, out);
+                            out.iter().filter(|c| c.time == t).copied().collect()
+                        },
+                    )
+                    .collect();
+                for c in found.iter().flatten() {
+                    self.add_known(*c);
+                }
+            } else {
+                for r in 0..robots {
+                    find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut self.found);
+                    for k in 0..self.found.len() {
+                        let c = self.found[k];
+                        if c.time == t {
+                            self.add_known(c);
+                        }
                     }
                 }
             }
+        }
+    }
+
+    /// Add collision `c` to the known set and to its robots' lists, unless it is known.
+    fn add_known(&mut self, c: Collision) {
+        if self.known.insert(c) {
+            insert_sorted(&mut self.by_robot[c.robots.0 as usize], c);
+            insert_sorted(&mut self.by_robot[c.robots.1 as usize], c);
         }
     }
 
@@ -574,6 +605,10 @@ fn remove_sorted(list: &mut Vec<Collision>, c: &Collision) {
 
 /// Below this many paths to search, [`CollisionSearch::search_all`] stays on one thread.
 const PARALLEL_SEARCHES: usize = 64;
+
+/// Below this many robots, [`CollisionSearch::advance`] stays on one thread (its searches
+/// cover one time each, a fraction of a microsecond).
+const PARALLEL_ADVANCE: usize = 2048;
 
 /// The first time at which `new` puts the robot elsewhere than `old` (from the later start of
 /// the two on), or `u32::MAX` where they agree for ever.
@@ -924,8 +959,13 @@ mod tests {
 
     /// A random walk of `len` cells from `from` on that grid; it waits at least one move in three.
     fn walk(rng: &mut rand_chacha::ChaCha8Rng, from: Cell, len: usize) -> Vec<Cell> {
+        walk_on(rng, 4, from, len)
+    }
+
+    /// A random walk of `len` cells from `from` on a `w` × `w` grid, as [`walk`].
+    fn walk_on(rng: &mut rand_chacha::ChaCha8Rng, w: u32, from: Cell, len: usize) -> Vec<Cell> {
         use rand::Rng;
-        let (w, cells) = (4u32, WALK_CELLS);
+        let cells = w * w;
         let mut c = from;
         let mut out = vec![c];
         for _ in 1..len {
@@ -944,6 +984,39 @@ mod tests {
             out.push(c);
         }
         out
+    }
+
+    #[test]
+    fn advancing_on_several_threads_knows_what_one_thread_knows() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let w = 48u32;
+        let n = PARALLEL_ADVANCE + 52;
+        let paths: Vec<Path> = (0..n)
+            .map(|_| {
+                let (from, len) = (rng.random_range(0..w * w), rng.random_range(1..20));
+                Path::new(0, walk_on(&mut rng, w, from, len))
+            })
+            .collect();
+        let known_on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            pool.install(|| {
+                let mut s = CollisionSearch::new((w * w) as usize, paths.clone()).bounded();
+                for now in 0..12 {
+                    s.forget_past(now);
+                    s.advance(now, now + 3);
+                }
+                let lists: Vec<Vec<Collision>> =
+                    (0..n as u32).map(|r| s.collisions_of(r).to_vec()).collect();
+                (s.known().clone(), lists)
+            })
+        };
+        let one = known_on(1);
+        assert!(one.0.len() > 1000, "a crowd with many collisions");
+        assert_eq!(one, known_on(2));
     }
 
     #[test]
