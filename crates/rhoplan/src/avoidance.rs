@@ -19,6 +19,8 @@
 //! robot to its target. A resolution that still fails leaves the collision to the motion
 //! layer.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use serde::{Deserialize, Serialize};
 
 use crate::collision_search::{Collision, CollisionKind, SpaceTimeIndex};
@@ -133,7 +135,10 @@ impl CollisionAvoidance {
     /// One call of the collision avoidance function (one cs): try to resolve `collision` at
     /// time `now`. `targets` are the robots' targets (for the full replan); `skip_replan`
     /// says, for the collision's two robots (lower index, higher index), whether the full
-    /// replan is not to be tried (the caller knows it to be hopeless).
+    /// replan is not to be tried (the caller knows it to be hopeless). Once `stop` is set
+    /// (by another thread), the call gives up as soon as it sees it: its answer is then
+    /// meaningless, and the caller, who set it, drops it.
+    #[expect(clippy::too_many_arguments, reason = "one call's inputs, each named")]
     pub fn resolve(
         &mut self,
         grid: &Grid,
@@ -142,15 +147,22 @@ impl CollisionAvoidance {
         collision: &Collision,
         now: u32,
         skip_replan: [bool; 2],
+        stop: &AtomicBool,
     ) -> Result<Resolution, Unresolved> {
         let (lo, hi) = collision.robots;
         let s = self.settings;
+        let gave_up = Unresolved {
+            replan_failed: [false; 2],
+        };
         for radius in s.radius..=s.max_radius {
-            let d_hi = self.detour(grid, index, hi, collision, radius, now);
+            let d_hi = self.detour(grid, index, hi, collision, radius, now, stop);
             let d_lo = match (s.yield_rule, &d_hi) {
                 (YieldRule::Priority, Some(_)) => None,
-                _ => self.detour(grid, index, lo, collision, radius, now),
+                _ => self.detour(grid, index, lo, collision, radius, now, stop),
             };
+            if stop.load(Ordering::Relaxed) {
+                return Err(gave_up);
+            }
             let pick = match (d_hi, d_lo) {
                 (Some(h), Some(l)) => {
                     if (l.delay, l.changed) < (h.delay, h.changed) {
@@ -181,6 +193,9 @@ impl CollisionAvoidance {
             if skip_replan[side] || !s.space_time_replan {
                 continue;
             }
+            if stop.load(Ordering::Relaxed) {
+                return Err(gave_up);
+            }
             let here = index.position(robot, now);
             let target = targets[robot as usize];
             let budget = 4 * grid.manhattan(here, target) + 64;
@@ -207,7 +222,9 @@ impl CollisionAvoidance {
         Err(unresolved)
     }
 
-    /// The least-change detour of `robot` inside A_radius around `collision`, if any.
+    /// The least-change detour of `robot` inside A_radius around `collision`, if any (`None`
+    /// also once `stop` is set).
+    #[expect(clippy::too_many_arguments, reason = "a private helper of `resolve`")]
     fn detour(
         &mut self,
         grid: &Grid,
@@ -216,6 +233,7 @@ impl CollisionAvoidance {
         collision: &Collision,
         radius: u32,
         now: u32,
+        stop: &AtomicBool,
     ) -> Option<Detour> {
         let path = index.path(robot);
         let free = index.without(robot);
@@ -283,6 +301,9 @@ impl CollisionAvoidance {
         self.cells.extend((0..area).map(global));
         area_moves(grid, &self.cells, bw, bh, &mut self.moves);
         for layer in 0..layers - 1 {
+            if stop.load(Ordering::Relaxed) {
+                return None;
+            }
             let t = a + layer as u32;
             if self.cost.len() < (layer + 2) * area {
                 self.cost.resize((layer + 2) * area, UNREACHED);
@@ -447,7 +468,15 @@ mod tests {
                 break;
             };
             let res = avoid
-                .resolve(grid, search.index(), targets, &c, 0, [false; 2])
+                .resolve(
+                    grid,
+                    search.index(),
+                    targets,
+                    &c,
+                    0,
+                    [false; 2],
+                    &AtomicBool::new(false),
+                )
                 .expect("resolvable");
             search.set_path(res.robot, res.path);
             search.search(res.robot, 0);
@@ -525,7 +554,15 @@ mod tests {
         search.search(0, 0);
         let c = *search.known().first().unwrap();
         let mut avoid = CollisionAvoidance::new(settings());
-        let out = avoid.resolve(&grid, search.index(), &[2, 0], &c, 0, [false; 2]);
+        let out = avoid.resolve(
+            &grid,
+            search.index(),
+            &[2, 0],
+            &c,
+            0,
+            [false; 2],
+            &AtomicBool::new(false),
+        );
         assert_eq!(
             out.err(),
             Some(Unresolved {
@@ -533,7 +570,15 @@ mod tests {
             })
         );
         // A replan the caller rules out is not tried.
-        let out = avoid.resolve(&grid, search.index(), &[2, 0], &c, 0, [true, false]);
+        let out = avoid.resolve(
+            &grid,
+            search.index(),
+            &[2, 0],
+            &c,
+            0,
+            [true, false],
+            &AtomicBool::new(false),
+        );
         assert_eq!(
             out.err(),
             Some(Unresolved {

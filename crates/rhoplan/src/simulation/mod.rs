@@ -85,6 +85,10 @@ pub struct Simulation {
     replanners: Replanners,
     search: CollisionSearch,
     avoidance: CollisionAvoidance,
+    /// The scratch buffers of the avoidance calls made ahead on a second thread.
+    avoidance_ahead: CollisionAvoidance,
+    /// How many of those calls' answers were used (a measure of the parallel work).
+    calls_ahead: u64,
     motion: crate::motion::MotionControl,
     /// The motion layer `pibt`, when configured.
     pibt: Option<crate::motion::pibt::Pibt>,
@@ -237,6 +241,12 @@ impl Simulation {
             .zip(&targets)
             .map(|(s, g)| (s == g).then_some(0))
             .collect();
+        let avoidance_settings = AvoidanceSettings {
+            radius: config.area_radius,
+            max_radius: config.max_area_radius,
+            yield_rule: config.yield_rule,
+            space_time_replan: config.space_time_replan,
+        };
         Ok(Self {
             environment: DynamicEnvironment::new(
                 &grid,
@@ -255,12 +265,9 @@ impl Simulation {
                 }
                 search
             },
-            avoidance: CollisionAvoidance::new(AvoidanceSettings {
-                radius: config.area_radius,
-                max_radius: config.max_area_radius,
-                yield_rule: config.yield_rule,
-                space_time_replan: config.space_time_replan,
-            }),
+            avoidance: CollisionAvoidance::new(avoidance_settings),
+            avoidance_ahead: CollisionAvoidance::new(avoidance_settings),
+            calls_ahead: 0,
             motion: crate::motion::MotionControl::new(grid.len()),
             pibt: config
                 .motion
@@ -370,6 +377,13 @@ impl Simulation {
     /// What each robot knows, with limited visibility (`None`: global knowledge).
     pub fn knowledge(&self) -> Option<&crate::belief::Knowledge> {
         self.knowledge.as_ref()
+    }
+
+    /// How many calls of the collision avoidance function were made ahead on a second thread
+    /// and their answers used (see the avoidance loop; 0 on one thread). A measure of the
+    /// parallel work only: the outcome is the same on any number of threads.
+    pub fn avoidance_calls_ahead(&self) -> u64 {
+        self.calls_ahead
     }
 
     /// With `motion = "pibt"` or `"lacam"`: how many distance fields the motion layer has

@@ -2,13 +2,15 @@
 //! collision avoidance function (one cs each), under the range rule; the full space-time
 //! replan's back-off; and the resolution of a collision with limited knowledge.
 
+use std::collections::{BTreeSet, VecDeque};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use super::Simulation;
 use crate::avoidance::{CollisionAvoidance, Method, Resolution, Unresolved};
 use crate::belief::Knowledge;
 use crate::collision_search::{Collision, KnownFrom, SpaceTimeIndex};
-use crate::map::Cell;
+use crate::map::{Cell, Grid};
 use crate::metrics::StepMetrics;
 use crate::range::{horizon, latest_horizon, Range, RangeRule};
 
@@ -22,7 +24,42 @@ const CHECKED_SCAN: usize = 4096;
 
 impl Simulation {
     /// Resolve, earliest first, every known collision in range.
+    ///
+    /// With two threads or more and a busy known set, calls are made ahead, two at a time: a
+    /// call that fails changes nothing the next one reads but the failed list (and most fail
+    /// in a crowd), so the collisions the loop would take up one after another while calls
+    /// fail are known in advance, a chain ([`Simulation::chain`]). Its calls are shared by
+    /// two threads ([`Calls::round`]) up to the first that succeeds; the loop then takes up
+    /// its collisions one by one as before and uses a call's answer only where it takes up
+    /// exactly that collision with the same replan back-off. The outcome is that of the
+    /// calls one after another, on any number of threads.
     pub(super) fn avoid(&mut self, now: u32, m: &mut StepMetrics) {
+        let ahead = rayon::current_num_threads() >= 2 && self.search.known().len() >= AHEAD_MIN;
+        if ahead {
+            // The loop runs on a worker of the pool, where `rayon::join` hands work to the
+            // other workers at little cost (from outside the pool each join would wait for
+            // a worker). While it runs, a second worker looks for that work without pause:
+            // the calls take microseconds, less than a sleeping worker takes to wake.
+            let done = AtomicBool::new(false);
+            rayon::scope(|s| {
+                s.spawn(|_| {
+                    while !done.load(Ordering::Acquire) {
+                        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                            std::hint::spin_loop();
+                        }
+                    }
+                });
+                self.avoid_loop(now, m, true);
+                done.store(true, Ordering::Release);
+            });
+        } else {
+            self.avoid_loop(now, m, false);
+        }
+    }
+
+    /// The avoidance loop of [`Simulation::avoid`]; with `ahead`, calls are made ahead in
+    /// chains.
+    fn avoid_loop(&mut self, now: u32, m: &mut StepMetrics, ahead: bool) {
         let n = self.positions.len();
         let budget = self.config.max_calls_per_robot as usize * n.max(1);
         let mut failed = std::mem::take(&mut self.buffers.failed);
@@ -43,6 +80,8 @@ impl Simulation {
         // No robot's range reaches past `last` (a time window's end), and the known set is
         // ordered by time: the scan stops there.
         let last = self.latest_horizon(now);
+        // The call made ahead for the collision to take up next should this one fail.
+        let mut pending: VecDeque<Ahead> = VecDeque::new();
         loop {
             let mut candidate = None;
             while let Some(c) = recheck.pop_first() {
@@ -75,34 +114,68 @@ impl Simulation {
                     "the scan must find the earliest candidate of a whole scan"
                 );
             }
+            // A call made ahead is for the collision the loop now takes up (its one before
+            // failed).
+            debug_assert!(
+                pending
+                    .front()
+                    .is_none_or(|p| Some(p.collision) == candidate),
+                "the call made ahead must be for the next candidate"
+            );
             let Some(c) = candidate else { break };
             if m.cs as usize >= budget {
                 break;
             }
             m.cs += 1;
             let pair = [c.robots.0, c.robots.1];
-            let skip = pair.map(|k| now < self.robots.replan_after[k as usize]);
-            let resolution = match &self.knowledge {
-                None => self.avoidance.resolve(
-                    &self.grid,
-                    self.search.index(),
-                    &self.targets,
-                    &c,
+            let skip = self.skip_replan(now, &c);
+            let made = match pending.pop_front() {
+                Some(p) if p.collision == c && p.skip == skip => Some(p.result),
+                Some(_) => {
+                    // Not the call the loop takes up (a failed replan changed a back-off).
+                    pending.clear();
+                    None
+                }
+                None => None,
+            };
+            let resolution = if let Some(result) = made {
+                self.calls_ahead += 1;
+                result
+            } else if ahead {
+                let room = budget - m.cs as usize;
+                let chain = self.chain(now, &failed, &recheck, frontier, last, (c, skip), room);
+                let calls = Calls {
+                    grid: &self.grid,
+                    knowledge: self.knowledge.as_ref(),
+                    index: self.search.index(),
+                    targets: &self.targets,
                     now,
-                    skip,
-                ),
-                Some(kn) => resolve_known(
-                    &mut self.avoidance,
-                    kn,
-                    self.search.index(),
-                    &self.targets,
-                    &c,
+                };
+                let mut results =
+                    calls.round([&mut self.avoidance, &mut self.avoidance_ahead], &chain);
+                let first = results.remove(0);
+                pending.extend(chain[1..].iter().zip(results).map(
+                    |(&(collision, skip), result)| Ahead {
+                        collision,
+                        skip,
+                        result,
+                    },
+                ));
+                first
+            } else {
+                let calls = Calls {
+                    grid: &self.grid,
+                    knowledge: self.knowledge.as_ref(),
+                    index: self.search.index(),
+                    targets: &self.targets,
                     now,
-                    skip,
-                ),
+                };
+                calls.call(&mut self.avoidance, &c, skip, &NEVER)
             };
             match resolution {
                 Ok(res) => {
+                    // The index changes: an answer made ahead may no longer hold.
+                    pending.clear();
                     match res.method {
                         Method::Detour { .. } => self.totals.detours += 1,
                         Method::Replan => {
@@ -166,6 +239,47 @@ impl Simulation {
         self.timings.avoidance_seconds += started.elapsed().as_secs_f64() - search_time;
     }
 
+    /// For collision `c`'s two robots (lower index, higher index): whether the avoidance
+    /// function is not to try the full replan (the back-off after failed ones).
+    fn skip_replan(&self, now: u32, c: &Collision) -> [bool; 2] {
+        pair_skip(&self.robots.replan_after, now, c)
+    }
+
+    /// The collisions the avoidance loop takes up from `first` on should each call before
+    /// fail (a failure changes nothing but the failed list, and the replan back-offs of its
+    /// pair), with their replan back-offs now: `first`, then the collisions to take up
+    /// again that are still known and to resolve, then the scan's next ones after
+    /// `frontier` up to time `last` (the collisions taken up again all lie before the
+    /// frontier, the scan's after it); at most [`AHEAD_CHAIN`], and `room` after `first`
+    /// (the calls left in the step's budget).
+    #[expect(clippy::too_many_arguments, reason = "the loop's state, each named")]
+    fn chain(
+        &self,
+        now: u32,
+        failed: &[Collision],
+        recheck: &BTreeSet<Collision>,
+        frontier: Option<Collision>,
+        last: u32,
+        first: (Collision, [bool; 2]),
+        room: usize,
+    ) -> Vec<(Collision, [bool; 2])> {
+        let take_up = |d: &&Collision| **d != first.0 && self.to_resolve(now, failed, d);
+        let again = recheck
+            .iter()
+            .filter(|d| self.search.known().contains(d))
+            .filter(take_up);
+        let from = frontier.map_or(KnownFrom::Start, KnownFrom::After);
+        let scan = self
+            .search
+            .known_from(from)
+            .take_while(|d| d.time <= last)
+            .filter(take_up);
+        std::iter::once(first)
+            .chain(again.chain(scan).map(|d| (*d, self.skip_replan(now, d))))
+            .take(AHEAD_CHAIN.min(room.saturating_add(1)))
+            .collect()
+    }
+
     /// Whether the avoidance loop takes up known collision `c`: its robots know each other, it
     /// is in range, and it has not `failed` (sorted) at this step.
     fn to_resolve(&self, now: u32, failed: &[Collision], c: &Collision) -> bool {
@@ -226,6 +340,118 @@ pub(super) fn known_pair(knowledge: Option<&Knowledge>, c: &Collision) -> bool {
     knowledge.is_none_or(|kn| kn.knows(c.robots.0, c.robots.1))
 }
 
+/// The longest chain of calls made side by side (see [`Calls::round`]): in a crowd about
+/// three calls in four fail, so a chain seldom runs this long before one succeeds.
+const AHEAD_CHAIN: usize = 8;
+
+/// The avoidance loop makes the next call ahead only where the known set holds this many
+/// collisions (below, a step's few calls are not worth the second thread's hand-over).
+const AHEAD_MIN: usize = 16;
+
+/// For collision `c`'s two robots (lower index, higher index): whether the full replan is
+/// backed off at `now` (`replan_after`, per robot).
+fn pair_skip(replan_after: &[u32], now: u32, c: &Collision) -> [bool; 2] {
+    [c.robots.0, c.robots.1].map(|k| now < replan_after[k as usize])
+}
+
+/// A call of the avoidance function made ahead: its collision, its replan back-off and its
+/// answer.
+struct Ahead {
+    collision: Collision,
+    skip: [bool; 2],
+    result: Result<Resolution, Unresolved>,
+}
+
+/// A call that is never given up.
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// One call's own inputs: its collision, its replan back-off, and the flag that gives it up.
+struct Call<'a> {
+    c: &'a Collision,
+    skip: [bool; 2],
+    stop: &'a AtomicBool,
+}
+
+/// What a call of the avoidance function reads (shared by the calls made side by side).
+struct Calls<'a> {
+    grid: &'a Grid,
+    knowledge: Option<&'a Knowledge>,
+    index: &'a SpaceTimeIndex,
+    targets: &'a [Cell],
+    now: u32,
+}
+
+impl Calls<'_> {
+    /// The calls of a `chain` of collisions (each to be taken up should the calls before it
+    /// fail), on two threads, each with its scratch buffers: each thread takes the next call
+    /// of the chain when free; a call that succeeds gives up the calls after it. The answers
+    /// of the calls up to and including the first that succeeds, in chain order (all of
+    /// them where none does): each one what the call alone would answer.
+    fn round(
+        &self,
+        scratch: [&mut CollisionAvoidance; 2],
+        chain: &[(Collision, [bool; 2])],
+    ) -> Vec<Result<Resolution, Unresolved>> {
+        let next = AtomicUsize::new(0);
+        let stops: Vec<AtomicBool> = chain.iter().map(|_| AtomicBool::new(false)).collect();
+        let work = |avoidance: &mut CollisionAvoidance| {
+            let mut answers = Vec::new();
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= chain.len() || stops[i].load(Ordering::Relaxed) {
+                    return answers;
+                }
+                let (c, skip) = &chain[i];
+                let answer = self.call(avoidance, c, *skip, &stops[i]);
+                if answer.is_ok() {
+                    for stop in &stops[i + 1..] {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+                answers.push((i, answer));
+            }
+        };
+        let [one, two] = scratch;
+        let (mut answers, more) = rayon::join(|| work(one), || work(two));
+        answers.extend(more);
+        answers.sort_unstable_by_key(|&(i, _)| i);
+        let mut kept = Vec::with_capacity(answers.len());
+        for (i, answer) in answers {
+            // Calls after a success were given up or are of no use; before it, none is
+            // missing (calls are taken in order and only later ones are given up).
+            debug_assert_eq!(
+                i,
+                kept.len(),
+                "the chain's calls up to a success are all made"
+            );
+            let ok = answer.is_ok();
+            kept.push(answer);
+            if ok {
+                break;
+            }
+        }
+        kept
+    }
+
+    /// One call (one cs) for collision `c` with these scratch buffers, given up once `stop`
+    /// is set.
+    fn call(
+        &self,
+        avoidance: &mut CollisionAvoidance,
+        c: &Collision,
+        skip: [bool; 2],
+        stop: &AtomicBool,
+    ) -> Result<Resolution, Unresolved> {
+        match self.knowledge {
+            None => avoidance.resolve(self.grid, self.index, self.targets, c, self.now, skip, stop),
+            Some(kn) => {
+                let call = Call { c, skip, stop };
+                resolve_known(avoidance, kn, self.index, self.targets, self.now, call)
+            }
+        }
+    }
+}
+
 /// One call of the avoidance function with limited knowledge: the collision of robots i and j
 /// is resolved on the belief of i (both hold it when they are in one group) and against the
 /// paths of the robots either of them knows, and of no other. The avoidance function is given
@@ -236,10 +462,14 @@ fn resolve_known(
     knowledge: &Knowledge,
     index: &SpaceTimeIndex,
     targets: &[Cell],
-    c: &Collision,
     now: u32,
-    skip_replan: [bool; 2],
+    call: Call<'_>,
 ) -> Result<Resolution, Unresolved> {
+    let Call {
+        c,
+        skip: skip_replan,
+        stop,
+    } = call;
     let (i, j) = c.robots;
     let known: Vec<u32> = (0..index.robots() as u32)
         .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
@@ -263,6 +493,7 @@ fn resolve_known(
             &local_collision,
             now,
             skip_replan,
+            stop,
         )
         .map(|mut res| {
             res.robot = known[res.robot as usize];

@@ -1,12 +1,15 @@
 //! Parallelism inside a step (issue 6): replanning and collision search split over the rayon
-//! pool when many robots need them, with results applied in robot order. The same seed must
-//! give the same bytes on one thread and on several.
+//! pool when many robots need them, with results applied in robot order; and (issue 15) the
+//! avoidance loop's calls made ahead on a second thread, used only where the loop takes them
+//! up. The same seed must give the same bytes on one thread and on several.
 
-use rhoplan::config::Config;
+use rhoplan::belief::Radius;
+use rhoplan::config::{Config, Profile};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::repair::Replanning;
 use rhoplan::simulation::RunOutcome;
+use rhoplan::tasks::Tasks;
 
 /// A scenario busy enough that some steps replan and search more robots than the
 /// single-thread thresholds (32 replans, 64 searches).
@@ -25,12 +28,16 @@ fn busy(replanning: Replanning, planner: PlannerKind) -> Config {
     }
 }
 
-fn on_threads(threads: usize, config: &Config) -> RunOutcome {
-    let pool = rayon::ThreadPoolBuilder::new()
+/// A thread pool of `threads`.
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .expect("a thread pool");
-    pool.install(|| {
+        .expect("a thread pool")
+}
+
+fn on_threads(threads: usize, config: &Config) -> RunOutcome {
+    pool(threads).install(|| {
         let scenario = rhoplan::scenario::Scenario::generate(config).expect("a valid scenario");
         rhoplan::simulation::Simulation::new(config, scenario)
             .expect("valid settings")
@@ -67,5 +74,70 @@ fn one_thread_and_several_give_the_same_bytes() {
             assert_eq!(one.metrics, many.metrics);
         }
         assert_eq!(one.metrics.executed_collisions, 0);
+    }
+}
+
+/// A dense crowd under `--profile scale`, where most calls of the avoidance function fail:
+/// the avoidance loop makes calls ahead on a second thread (issue 15). `tasks`, `visibility`
+/// and `space_time_replan` vary the inputs of a call (the replan back-off; the beliefs and
+/// local indexes of limited knowledge).
+fn crowd(lifelong: bool, visibility: Radius, space_time_replan: bool) -> Config {
+    let base = Config {
+        width: 32,
+        height: 32,
+        obstacle_share: 20.0,
+        robots: 260,
+        change_rate: 1.0,
+        steps: 60,
+        seed: 6,
+        tasks: if lifelong {
+            Tasks::Lifelong
+        } else {
+            Tasks::Once
+        },
+        visibility,
+        communication: visibility,
+        ..Config::default()
+    };
+    Config {
+        space_time_replan,
+        ..Profile::Scale.apply(base)
+    }
+}
+
+/// The run on a pool of `threads`, step by step: its trace, and how many calls of the
+/// avoidance function were made ahead and used.
+fn crowd_on(threads: usize, config: &Config) -> (String, u64) {
+    pool(threads).install(|| {
+        let scenario = rhoplan::scenario::Scenario::generate(config).expect("a crowd that fits");
+        let mut sim = rhoplan::simulation::Simulation::new(config, scenario)
+            .expect("valid settings")
+            .with_trace();
+        for _ in 0..config.steps {
+            sim.step();
+        }
+        let ahead = sim.avoidance_calls_ahead();
+        let outcome = sim.finish();
+        assert_eq!(outcome.metrics.executed_collisions, 0);
+        (bytes(&outcome), ahead)
+    })
+}
+
+#[test]
+fn calls_made_ahead_change_nothing() {
+    for (lifelong, visibility, space_time_replan) in [
+        (false, Radius::Global, true),
+        (true, Radius::Global, false),
+        (true, Radius::Cells(6.0), true),
+    ] {
+        let config = crowd(lifelong, visibility, space_time_replan);
+        let what = format!("lifelong {lifelong}, {visibility:?}, replan {space_time_replan}");
+        let (one, none_ahead) = crowd_on(1, &config);
+        assert_eq!(none_ahead, 0, "{what}: one thread makes no call ahead");
+        for threads in [2, 3] {
+            let (many, ahead) = crowd_on(threads, &config);
+            assert!(ahead > 0, "{what}: the calls ahead must really be used");
+            assert_eq!(one, many, "{what}, {threads} threads");
+        }
     }
 }
