@@ -34,6 +34,21 @@ pub fn parse_replanning(s: &str) -> Result<Replanning, String> {
     parse_name(s, "replanning", "full or repair")
 }
 
+/// The warehouse instance of issue 15 (`tests/data/large/`) as flags (`#[command(flatten)]`):
+/// the MovingAI map and its 10,000-agent scenario.
+#[derive(Debug, Clone, clap::Args)]
+pub struct WarehouseFiles {
+    /// The map.
+    #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
+    pub map: std::path::PathBuf,
+    /// The scenario.
+    #[arg(
+        long,
+        default_value = "tests/data/large/warehouse-20-40-10-2-2-10000agents-1.scen"
+    )]
+    pub scen: std::path::PathBuf,
+}
+
 /// The planning settings every measurement program takes as flags (`#[command(flatten)]`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct Planning {

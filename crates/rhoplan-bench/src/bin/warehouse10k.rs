@@ -33,15 +33,9 @@ struct Args {
     /// Policy, planner (default astar), seed, replanning.
     #[command(flatten)]
     planning: rhoplan_bench::Planning,
-    /// The map.
-    #[arg(long, default_value = "tests/data/large/warehouse-20-40-10-2-2.map")]
-    map: PathBuf,
-    /// The scenario.
-    #[arg(
-        long,
-        default_value = "tests/data/large/warehouse-20-40-10-2-2-10000agents-1.scen"
-    )]
-    scen: PathBuf,
+    /// The map and the scenario.
+    #[command(flatten)]
+    files: rhoplan_bench::WarehouseFiles,
     /// Output folder (steps.csv, arrivals.svg/.png, summary.txt).
     #[arg(long, default_value = "results/warehouse10k")]
     out: PathBuf,
@@ -53,8 +47,8 @@ struct Args {
 fn main() -> ExitCode {
     let a = Args::parse();
     let options = harness::Options {
-        map: a.map,
-        scen: a.scen,
+        map: a.files.map,
+        scen: a.files.scen,
         agents: a.agents,
         steps: a.steps,
         dynamic_share: a.dynamic_share,
