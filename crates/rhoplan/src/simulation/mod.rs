@@ -89,6 +89,8 @@ pub struct Simulation {
     avoidance_ahead: CollisionAvoidance,
     /// How many of those calls' answers were used (a measure of the parallel work).
     calls_ahead: u64,
+    /// The last avoidance loop's failed calls and calls (whether calls ahead pay).
+    last_calls: (u64, u64),
     motion: crate::motion::MotionControl,
     /// The motion layer `pibt`, when configured.
     pibt: Option<crate::motion::pibt::Pibt>,
@@ -268,6 +270,7 @@ impl Simulation {
             avoidance: CollisionAvoidance::new(avoidance_settings),
             avoidance_ahead: CollisionAvoidance::new(avoidance_settings),
             calls_ahead: 0,
+            last_calls: (0, 0),
             motion: crate::motion::MotionControl::new(grid.len()),
             pibt: config
                 .motion

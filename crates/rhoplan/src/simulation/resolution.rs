@@ -25,7 +25,8 @@ const CHECKED_SCAN: usize = 4096;
 impl Simulation {
     /// Resolve, earliest first, every known collision in range.
     ///
-    /// With two threads or more and a busy known set, calls are made ahead, two at a time: a
+    /// With two threads or more, a busy known set and at least half of the last step's calls
+    /// failed, calls are made ahead, two at a time: a
     /// call that fails changes nothing the next one reads but the failed list (and most fail
     /// in a crowd), so the collisions the loop would take up one after another while calls
     /// fail are known in advance, a chain ([`Simulation::chain`]). Its calls are shared by
@@ -34,7 +35,15 @@ impl Simulation {
     /// exactly that collision with the same replan back-off. The outcome is that of the
     /// calls one after another, on any number of threads.
     pub(super) fn avoid(&mut self, now: u32, m: &mut StepMetrics) {
-        let ahead = rayon::current_num_threads() >= 2 && self.search.known().len() >= AHEAD_MIN;
+        // Calls ahead pay only where most calls fail (at 4,000 lifelong robots nearly all
+        // succeed, and the second thread's work would be thrown away): the last step's
+        // calls decide.
+        let (failed, calls) = self.last_calls;
+        let ahead = rayon::current_num_threads() >= 2
+            && self.search.known().len() >= AHEAD_MIN
+            && failed * 2 >= calls
+            && calls > 0;
+        let (failed_before, calls_before) = (self.totals.failed_resolutions, m.cs);
         if ahead {
             // The loop runs on a worker of the pool, where `rayon::join` hands work to the
             // other workers at little cost (from outside the pool each join would wait for
@@ -55,6 +64,10 @@ impl Simulation {
         } else {
             self.avoid_loop(now, m, false);
         }
+        self.last_calls = (
+            self.totals.failed_resolutions - failed_before,
+            u64::from(m.cs - calls_before),
+        );
     }
 
     /// The avoidance loop of [`Simulation::avoid`]; with `ahead`, calls are made ahead in
