@@ -10,6 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use rhoplan::config::Config;
 use rhoplan::map::formats::{check_scen, parse_movingai_map, parse_scen};
+use rhoplan::map::{Grid, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -126,27 +127,32 @@ fn read(path: &Path) -> anyhow::Result<String> {
         .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))
 }
 
+/// A MovingAI map and its scenario: the grid and the rows' (start, goal) pairs, checked
+/// against the map. An error names the file and, for a parse error, the line.
+pub fn read_instance(map: &Path, scen: &Path) -> anyhow::Result<(Grid, Vec<(Position, Position)>)> {
+    let grid = parse_movingai_map(&read(map)?, rhoplan::map::DEFAULT_MAX_CELLS)
+        .map_err(|e| anyhow::anyhow!("{}:{e}", map.display()))?;
+    let entries =
+        parse_scen(&read(scen)?).map_err(|e| anyhow::anyhow!("{}:{e}", scen.display()))?;
+    let map_name = map.file_name().and_then(|n| n.to_str());
+    check_scen(&entries, &grid, map_name).map_err(|e| anyhow::anyhow!("{}:{e}", scen.display()))?;
+    Ok((grid, entries.iter().map(|e| (e.start, e.goal)).collect()))
+}
+
 /// Run it. An error is a bad input or a failed write; a collision is in the summary (its
 /// `violations`), for the caller to fail on.
 pub fn run(o: &Options) -> anyhow::Result<Summary> {
     let reset = support::reset_peak_memory();
     let started = Instant::now();
-    let grid = parse_movingai_map(&read(&o.map)?, rhoplan::map::DEFAULT_MAX_CELLS)
-        .map_err(|e| anyhow::anyhow!("{}:{e}", o.map.display()))?;
-    let entries =
-        parse_scen(&read(&o.scen)?).map_err(|e| anyhow::anyhow!("{}:{e}", o.scen.display()))?;
-    let map_name = o.map.file_name().and_then(|n| n.to_str());
-    check_scen(&entries, &grid, map_name)
-        .map_err(|e| anyhow::anyhow!("{}:{e}", o.scen.display()))?;
-    if entries.len() < o.agents {
+    let (grid, pairs) = read_instance(&o.map, &o.scen)?;
+    if pairs.len() < o.agents {
         return Err(anyhow::anyhow!(
             "{}: {} rows, fewer than the {} agents asked for",
             o.scen.display(),
-            entries.len(),
+            pairs.len(),
             o.agents
         ));
     }
-    let pairs: Vec<_> = entries.iter().map(|e| (e.start, e.goal)).collect();
     let config = Config {
         robots: o.agents,
         steps: o.steps,

@@ -402,15 +402,14 @@ impl CollisionSearch {
                     self.add_known(*c);
                 }
             } else {
+                let mut found = std::mem::take(&mut self.found);
                 for r in 0..robots {
-                    find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut self.found);
-                    for k in 0..self.found.len() {
-                        let c = self.found[k];
-                        if c.time == t {
-                            self.add_known(c);
-                        }
+                    find_collisions_from(&self.index, r, now, t, t, &mut self.raw, &mut found);
+                    for &c in found.iter().filter(|c| c.time == t) {
+                        self.add_known(c);
                     }
                 }
+                self.found = found;
             }
         }
     }

@@ -13,7 +13,6 @@ use std::time::Instant;
 
 use clap::Parser;
 use rhoplan::config::{Config, Profile};
-use rhoplan::map::formats::{parse_movingai_map, parse_scen};
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -45,14 +44,7 @@ fn main() -> anyhow::Result<()> {
         a.threads.len() == 2 && a.policies.len() == 2,
         "--threads and --policies take two values each, for the two runs (e.g. 1,2)"
     );
-    let grid = parse_movingai_map(
-        &std::fs::read_to_string(&a.files.map)?,
-        rhoplan::map::DEFAULT_MAX_CELLS,
-    )
-    .map_err(|e| anyhow::anyhow!("{}:{e}", a.files.map.display()))?;
-    let entries = parse_scen(&std::fs::read_to_string(&a.files.scen)?)
-        .map_err(|e| anyhow::anyhow!("{}:{e}", a.files.scen.display()))?;
-    let pairs: Vec<_> = entries.iter().map(|e| (e.start, e.goal)).collect();
+    let (grid, pairs) = rhoplan_bench::warehouse::read_instance(&a.files.map, &a.files.scen)?;
     let configs = a
         .policies
         .iter()

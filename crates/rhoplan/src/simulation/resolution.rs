@@ -26,14 +26,14 @@ impl Simulation {
     /// Resolve, earliest first, every known collision in range.
     ///
     /// With two threads or more, a busy known set and at least half of the last step's calls
-    /// failed, calls are made ahead, two at a time: a
-    /// call that fails changes nothing the next one reads but the failed list (and most fail
-    /// in a crowd), so the collisions the loop would take up one after another while calls
-    /// fail are known in advance, a chain ([`Simulation::chain`]). Its calls are shared by
-    /// two threads ([`Calls::round`]) up to the first that succeeds; the loop then takes up
-    /// its collisions one by one as before and uses a call's answer only where it takes up
-    /// exactly that collision with the same replan back-off. The outcome is that of the
-    /// calls one after another, on any number of threads.
+    /// failed, calls are made ahead, two at a time: a call that fails changes nothing the
+    /// next one reads but the failed list (and most fail in a crowd), so the collisions the
+    /// loop would take up one after another while calls fail are known in advance, a chain
+    /// ([`Simulation::chain`]). Its calls are shared by two threads ([`Calls::round`]) up to
+    /// the first that succeeds; the loop then takes up its collisions one by one as before
+    /// and uses a call's answer only where it takes up exactly that collision with the same
+    /// replan back-off. The outcome is that of the calls one after another, on any number of
+    /// threads.
     pub(super) fn avoid(&mut self, now: u32, m: &mut StepMetrics) {
         // Calls ahead pay only where most calls fail (at 4,000 lifelong robots nearly all
         // succeed, and the second thread's work would be thrown away): the last step's
@@ -95,6 +95,8 @@ impl Simulation {
         let last = self.latest_horizon(now);
         // The call made ahead for the collision to take up next should this one fail.
         let mut pending: VecDeque<Ahead> = VecDeque::new();
+        // The chain of collisions whose calls are made side by side (reused).
+        let mut chain = Vec::with_capacity(AHEAD_CHAIN);
         loop {
             let mut candidate = None;
             while let Some(c) = recheck.pop_first() {
@@ -151,19 +153,30 @@ impl Simulation {
                 }
                 None => None,
             };
+            if made.is_none() && ahead {
+                let room = budget - m.cs as usize;
+                self.chain(
+                    now,
+                    &failed,
+                    &recheck,
+                    frontier,
+                    last,
+                    (c, skip),
+                    room,
+                    &mut chain,
+                );
+            }
+            let calls = Calls {
+                grid: &self.grid,
+                knowledge: self.knowledge.as_ref(),
+                index: self.search.index(),
+                targets: &self.targets,
+                now,
+            };
             let resolution = if let Some(result) = made {
                 self.calls_ahead += 1;
                 result
             } else if ahead {
-                let room = budget - m.cs as usize;
-                let chain = self.chain(now, &failed, &recheck, frontier, last, (c, skip), room);
-                let calls = Calls {
-                    grid: &self.grid,
-                    knowledge: self.knowledge.as_ref(),
-                    index: self.search.index(),
-                    targets: &self.targets,
-                    now,
-                };
                 let mut results =
                     calls.round([&mut self.avoidance, &mut self.avoidance_ahead], &chain);
                 let first = results.remove(0);
@@ -176,13 +189,6 @@ impl Simulation {
                 ));
                 first
             } else {
-                let calls = Calls {
-                    grid: &self.grid,
-                    knowledge: self.knowledge.as_ref(),
-                    index: self.search.index(),
-                    targets: &self.targets,
-                    now,
-                };
                 calls.call(&mut self.avoidance, &c, skip, &NEVER)
             };
             match resolution {
@@ -265,6 +271,7 @@ impl Simulation {
     /// `frontier` up to time `last` (the collisions taken up again all lie before the
     /// frontier, the scan's after it); at most [`AHEAD_CHAIN`], and `room` after `first`
     /// (the calls left in the step's budget).
+    /// The chain is written into `chain`.
     #[expect(clippy::too_many_arguments, reason = "the loop's state, each named")]
     fn chain(
         &self,
@@ -275,7 +282,8 @@ impl Simulation {
         last: u32,
         first: (Collision, [bool; 2]),
         room: usize,
-    ) -> Vec<(Collision, [bool; 2])> {
+        chain: &mut Vec<(Collision, [bool; 2])>,
+    ) {
         let take_up = |d: &&Collision| **d != first.0 && self.to_resolve(now, failed, d);
         let again = recheck
             .iter()
@@ -287,10 +295,12 @@ impl Simulation {
             .known_from(from)
             .take_while(|d| d.time <= last)
             .filter(take_up);
-        std::iter::once(first)
-            .chain(again.chain(scan).map(|d| (*d, self.skip_replan(now, d))))
-            .take(AHEAD_CHAIN.min(room.saturating_add(1)))
-            .collect()
+        chain.clear();
+        chain.extend(
+            std::iter::once(first)
+                .chain(again.chain(scan).map(|d| (*d, self.skip_replan(now, d))))
+                .take(AHEAD_CHAIN.min(room.saturating_add(1))),
+        );
     }
 
     /// Whether the avoidance loop takes up known collision `c`: its robots know each other, it
@@ -378,13 +388,6 @@ struct Ahead {
 /// A call that is never given up.
 static NEVER: AtomicBool = AtomicBool::new(false);
 
-/// One call's own inputs: its collision, its replan back-off, and the flag that gives it up.
-struct Call<'a> {
-    c: &'a Collision,
-    skip: [bool; 2],
-    stop: &'a AtomicBool,
-}
-
 /// What a call of the avoidance function reads (shared by the calls made side by side).
 struct Calls<'a> {
     grid: &'a Grid,
@@ -405,8 +408,10 @@ impl Calls<'_> {
         scratch: [&mut CollisionAvoidance; 2],
         chain: &[(Collision, [bool; 2])],
     ) -> Vec<Result<Resolution, Unresolved>> {
+        debug_assert!(chain.len() <= AHEAD_CHAIN);
         let next = AtomicUsize::new(0);
-        let stops: Vec<AtomicBool> = chain.iter().map(|_| AtomicBool::new(false)).collect();
+        let stops: [AtomicBool; AHEAD_CHAIN] = std::array::from_fn(|_| AtomicBool::new(false));
+        let stops = &stops[..chain.len()];
         let work = |avoidance: &mut CollisionAvoidance| {
             let mut answers = Vec::new();
             loop {
@@ -428,22 +433,18 @@ impl Calls<'_> {
         let (mut answers, more) = rayon::join(|| work(one), || work(two));
         answers.extend(more);
         answers.sort_unstable_by_key(|&(i, _)| i);
-        let mut kept = Vec::with_capacity(answers.len());
-        for (i, answer) in answers {
-            // Calls after a success were given up or are of no use; before it, none is
-            // missing (calls are taken in order and only later ones are given up).
-            debug_assert_eq!(
-                i,
-                kept.len(),
-                "the chain's calls up to a success are all made"
-            );
-            let ok = answer.is_ok();
-            kept.push(answer);
-            if ok {
-                break;
-            }
-        }
-        kept
+        // Calls after a success were given up or are of no use; before it, none is missing
+        // (calls are taken in order and only later ones are given up).
+        let kept = answers
+            .iter()
+            .position(|(_, answer)| answer.is_ok())
+            .map_or(answers.len(), |ok| ok + 1);
+        answers.truncate(kept);
+        debug_assert!(
+            answers.iter().enumerate().all(|(k, &(i, _))| i == k),
+            "the chain's calls up to a success are all made"
+        );
+        answers.into_iter().map(|(_, answer)| answer).collect()
     }
 
     /// One call (one cs) for collision `c` with these scratch buffers, given up once `stop`
@@ -457,59 +458,53 @@ impl Calls<'_> {
     ) -> Result<Resolution, Unresolved> {
         match self.knowledge {
             None => avoidance.resolve(self.grid, self.index, self.targets, c, self.now, skip, stop),
-            Some(kn) => {
-                let call = Call { c, skip, stop };
-                resolve_known(avoidance, kn, self.index, self.targets, self.now, call)
-            }
+            Some(kn) => self.call_known(avoidance, kn, c, skip, stop),
         }
     }
-}
 
-/// One call of the avoidance function with limited knowledge: the collision of robots i and j
-/// is resolved on the belief of i (both hold it when they are in one group) and against the
-/// paths of the robots either of them knows, and of no other. The avoidance function is given
-/// a space-time index of just those robots, numbered in their order (so the yield rules, which
-/// look at robot indices, decide as they would), and its answer is mapped back.
-fn resolve_known(
-    avoidance: &mut CollisionAvoidance,
-    knowledge: &Knowledge,
-    index: &SpaceTimeIndex,
-    targets: &[Cell],
-    now: u32,
-    call: Call<'_>,
-) -> Result<Resolution, Unresolved> {
-    let Call {
-        c,
-        skip: skip_replan,
-        stop,
-    } = call;
-    let (i, j) = c.robots;
-    let known: Vec<u32> = (0..index.robots() as u32)
-        .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
-        .collect();
-    let local = |r: u32| known.partition_point(|&k| k < r) as u32;
-    let belief = knowledge.belief(i as usize);
-    let view = SpaceTimeIndex::new(
-        belief.len(),
-        known.iter().map(|&r| index.path(r).clone()).collect(),
-    );
-    let local_targets: Vec<Cell> = known.iter().map(|&r| targets[r as usize]).collect();
-    let local_collision = Collision {
-        robots: (local(i), local(j)),
-        ..*c
-    };
-    avoidance
-        .resolve(
-            belief,
-            &view,
-            &local_targets,
-            &local_collision,
-            now,
-            skip_replan,
-            stop,
-        )
-        .map(|mut res| {
-            res.robot = known[res.robot as usize];
-            res
-        })
+    /// One call of the avoidance function with limited knowledge: the collision of robots i
+    /// and j is resolved on the belief of i (both hold it when they are in one group) and
+    /// against the paths of the robots either of them knows, and of no other. The avoidance
+    /// function is given a space-time index of just those robots, numbered in their order
+    /// (so the yield rules, which look at robot indices, decide as they would), and its
+    /// answer is mapped back.
+    fn call_known(
+        &self,
+        avoidance: &mut CollisionAvoidance,
+        knowledge: &Knowledge,
+        c: &Collision,
+        skip_replan: [bool; 2],
+        stop: &AtomicBool,
+    ) -> Result<Resolution, Unresolved> {
+        let (index, targets, now) = (self.index, self.targets, self.now);
+        let (i, j) = c.robots;
+        let known: Vec<u32> = (0..index.robots() as u32)
+            .filter(|&r| knowledge.knows(i, r) || knowledge.knows(j, r))
+            .collect();
+        let local = |r: u32| known.partition_point(|&k| k < r) as u32;
+        let belief = knowledge.belief(i as usize);
+        let view = SpaceTimeIndex::new(
+            belief.len(),
+            known.iter().map(|&r| index.path(r).clone()).collect(),
+        );
+        let local_targets: Vec<Cell> = known.iter().map(|&r| targets[r as usize]).collect();
+        let local_collision = Collision {
+            robots: (local(i), local(j)),
+            ..*c
+        };
+        avoidance
+            .resolve(
+                belief,
+                &view,
+                &local_targets,
+                &local_collision,
+                now,
+                skip_replan,
+                stop,
+            )
+            .map(|mut res| {
+                res.robot = known[res.robot as usize];
+                res
+            })
+    }
 }
