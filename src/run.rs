@@ -373,8 +373,9 @@ fn print_summary(
 /// The summary's last line: where the time went.
 fn print_times(t: &rhoplan::metrics::Timings) -> CliResult {
     outln!(
-        "  time {:.1} ms (search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
+        "  time {:.1} ms (environment {:.1} ms, search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
         t.total_seconds * 1e3,
+        t.environment_seconds * 1e3,
         t.search_seconds * 1e3,
         t.avoidance_seconds * 1e3,
         t.planning_seconds * 1e3

@@ -56,6 +56,11 @@ pub struct ScenarioFlags {
     /// How obstacles change: move, teleport or mixed [default: move].
     #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
     pub change_mode: Option<ChangeMode>,
+    /// A changed obstacle never takes a cell that would cut the passable cells apart, so every
+    /// target stays reachable (beyond the paper, whose obstacles move anywhere free; e.g. for
+    /// maps with one-cell aisles).
+    #[arg(long)]
+    pub keep_connected: bool,
     /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive,
     /// window:adaptive:oracle [default: adaptive].
     #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
@@ -349,6 +354,7 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "obstacle_share" => ("--obstacles", flags.obstacles.is_some()),
         "change_rate" => ("--change-rate", flags.change_rate.is_some()),
         "change_mode" => ("--change-mode", flags.change_mode.is_some()),
+        "keep_connected" => ("--keep-connected", flags.keep_connected),
         "policy" => ("--policy", flags.policy.is_some()),
         "range_rule" => ("--range-rule", flags.range_rule.is_some()),
         "steps" => ("--steps", flags.steps.is_some()),
@@ -456,7 +462,7 @@ fn check_effect(
             "with a dynamic share of 0 (no obstacle changes)"
         };
         moot.push((
-            &["change_mode"],
+            &["change_mode", "keep_connected"],
             with.to_string(),
             source(flags, places, key),
         ));
@@ -556,6 +562,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(obstacles => obstacle_share);
     take!(change_rate => change_rate);
     take!(change_mode => change_mode);
+    if flags.keep_connected {
+        config.keep_connected = true;
+    }
     take!(policy => policy);
     take!(range_rule => range_rule);
     take!(steps => steps);
@@ -795,6 +804,7 @@ mod tests {
             tasks: rhoplan::tasks::Tasks::Lifelong,
             space_time_replan: false,
             index_horizon: Some(32),
+            keep_connected: true,
             ..Config::default()
         })
         .unwrap();

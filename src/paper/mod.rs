@@ -103,6 +103,10 @@ pub struct PaperArgs {
     /// How obstacles change in every run: move, teleport or mixed.
     #[arg(long, value_name = "MODE", default_value = "move", value_parser = crate::settings::parse_change_mode)]
     pub change_mode: ChangeMode,
+    /// In every run, a changed obstacle never takes a cell that would cut the map apart, so
+    /// every target stays reachable (beyond the paper; e.g. for maps with one-cell aisles).
+    #[arg(long)]
+    pub keep_connected: bool,
     /// Who yields in a collision: cheaper (the cheaper detour) or priority (the higher index).
     #[arg(long, value_name = "RULE", default_value = "cheaper", value_parser = crate::settings::parse_yield_rule)]
     pub yield_rule: YieldRule,
@@ -334,6 +338,7 @@ fn study_of(args: &PaperArgs) -> CliResult<Study> {
         communication: args.communication.unwrap_or_default(),
         model: ModelChoices {
             change_mode: args.change_mode,
+            keep_connected: args.keep_connected,
             yield_rule: args.yield_rule,
             area_radius: args.area_radius,
             free_partner_slots: args.free_partner_slots,

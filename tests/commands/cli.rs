@@ -184,6 +184,7 @@ fn run_writes_trace_metrics_and_per_step_files() {
     assert_eq!(m["steps"], 40);
     assert_eq!(m["executed_collisions"], 0);
     for key in [
+        "environment_seconds",
         "search_seconds",
         "avoidance_seconds",
         "planning_seconds",

@@ -203,7 +203,7 @@ const POLICIES: [&str; 10] = [
 ];
 
 /// A tiny config from the fuzzer's bytes: 4–16 cells a side, 1–8 robots, any α below 70 %,
-/// any ω, every policy, change mode, planner, assignment and yield rule, at most 30 steps.
+/// any ω, every policy, change mode (with and without keep_connected), planner, assignment and yield rule, at most 30 steps.
 fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
     let area_radius = bytes.within(1, 3);
     let policy: RangePolicy = bytes.pick(&POLICIES).parse().expect("a listed policy");
@@ -214,6 +214,7 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
         obstacle_share: f64::from(bytes.within(0, 69)),
         change_rate: f64::from(bytes.within(0, 100)),
         change_mode: bytes.pick(&[ChangeMode::Move, ChangeMode::Teleport, ChangeMode::Mixed]),
+        keep_connected: bytes.pick(&[false, true]),
         dynamic_share: bytes.pick(&[100.0, 50.0, 0.0]),
         steps: bytes.within(1, 30),
         seed: bytes.u64(),

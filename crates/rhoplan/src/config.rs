@@ -34,6 +34,11 @@ pub struct Config {
     pub change_rate: f64,
     /// How a changed obstacle changes: `move`, `teleport` or `mixed`.
     pub change_mode: ChangeMode,
+    /// A changed obstacle never takes a cell that would cut the passable cells apart (beyond
+    /// the paper, whose obstacles move anywhere free): every target stays reachable, however
+    /// long the obstacles move. See [`crate::environment`].
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub keep_connected: bool,
     /// Share of a map's obstacles that are dynamic, in % (the rest are static walls). The
     /// paper's obstacles are all dynamic (100); for a benchmark map, a smaller share keeps its
     /// walls in place. The dynamic ones are drawn from the map stream.
@@ -153,6 +158,7 @@ impl Default for Config {
             obstacle_share: 25.0,
             change_rate: 5.0,
             change_mode: ChangeMode::Move,
+            keep_connected: false,
             dynamic_share: 100.0,
             steps: 150,
             seed: 1,

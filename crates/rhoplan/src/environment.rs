@@ -12,6 +12,16 @@
 //! "Free" means passable, not under a robot and not a robot's target: obstacles never appear
 //! there. The obstacle count stays constant. Static obstacles (walls of a file map kept in
 //! place) never change. An obstacle with no free cell anywhere stays where it is.
+//!
+//! With `keep_connected` (an option beyond the paper), a changed obstacle also never takes a
+//! cell that would cut the passable cells apart: it may take cell c only if the passable
+//! 4-neighbours of c (after it left its own cell) stay connected to one another without c, so
+//! no change ever splits a connected part of the map and every target stays reachable. A
+//! move then draws among the free neighbours that cut nothing (teleporting where none does),
+//! a teleport among the free cells that cut nothing. Whether c cuts is decided exactly, by
+//! two breadth-first searches grown in turn from two of its neighbours until they meet (c
+//! cuts nothing) or one runs out of cells (c would cut its part off): the work is bounded by
+//! twice the smaller side.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -53,6 +63,8 @@ pub(crate) struct DynamicEnvironment {
     before: Vec<u8>,
     touched: Vec<Cell>,
     snapshot: Vec<u64>,
+    /// The test of the `keep_connected` rule, or `None` without it.
+    cut: Option<CutTest>,
 }
 
 const UNTOUCHED: u8 = 2;
@@ -60,8 +72,15 @@ const TELEPORT_TRIES: usize = 64;
 
 impl DynamicEnvironment {
     /// The environment of `grid` whose obstacles at `dynamic` (cells, each an obstacle) move at
-    /// rate `change_rate` (ω, %) in `mode`.
-    pub fn new(grid: &Grid, dynamic: Vec<Cell>, change_rate: f64, mode: ChangeMode) -> Self {
+    /// rate `change_rate` (ω, %) in `mode`; with `keep_connected`, no change cuts the passable
+    /// cells apart.
+    pub fn new(
+        grid: &Grid,
+        dynamic: Vec<Cell>,
+        change_rate: f64,
+        mode: ChangeMode,
+        keep_connected: bool,
+    ) -> Self {
         debug_assert!(dynamic.iter().all(|&c| grid.is_blocked(c)));
         Self {
             change_rate,
@@ -73,6 +92,7 @@ impl DynamicEnvironment {
             before: vec![UNTOUCHED; grid.len()],
             touched: Vec::new(),
             snapshot: Vec::new(),
+            cut: keep_connected.then(|| CutTest::new(grid.len())),
         }
     }
 
@@ -118,13 +138,27 @@ impl DynamicEnvironment {
                 ChangeMode::Teleport => true,
                 ChangeMode::Mixed => rng.random_bool(0.5),
             };
-            let to = if teleport {
-                None
-            } else {
-                random_free_neighbour(grid, forbidden, from, fx, fy, rng)
+            let to = match &mut self.cut {
+                None => if teleport {
+                    None
+                } else {
+                    random_free_neighbour(grid, forbidden, from, fx, fy, rng)
+                }
+                .or_else(|| random_free_cell(grid, forbidden, rng).map(|c| (c, c % w, c / w))),
+                Some(cut) => {
+                    // The obstacle leaves its cell first: the cells it may take are judged on
+                    // the map without it.
+                    grid.set_blocked_at(from, fx, fy, false);
+                    let to = if teleport {
+                        None
+                    } else {
+                        connected_neighbour(grid, forbidden, cut, from, rng)
+                    }
+                    .or_else(|| connected_cell(grid, forbidden, cut, from, rng));
+                    grid.set_blocked_at(from, fx, fy, true);
+                    to.map(|c| (c, c % w, c / w))
+                }
             };
-            let to =
-                to.or_else(|| random_free_cell(grid, forbidden, rng).map(|c| (c, c % w, c / w)));
             if let Some((to, tx, ty)) = to {
                 if sparse {
                     self.mark(grid, from);
@@ -255,6 +289,140 @@ fn random_free_cell<R: Rng>(grid: &Grid, forbidden: &[bool], rng: &mut R) -> Opt
         .nth(pick)
 }
 
+/// The exact test of the `keep_connected` rule: whether an obstacle on a passable cell c cuts
+/// the passable cells apart. Its scratch (visit stamps and the two queues) is kept between
+/// calls.
+#[derive(Debug, Clone)]
+struct CutTest {
+    /// Per cell, the stamp of the search that reached it (two stamps per test).
+    seen: Vec<u32>,
+    stamp: u32,
+    from_a: Vec<Cell>,
+    from_b: Vec<Cell>,
+}
+
+impl CutTest {
+    fn new(cells: usize) -> Self {
+        Self {
+            seen: vec![0; cells],
+            stamp: 0,
+            from_a: Vec::new(),
+            from_b: Vec::new(),
+        }
+    }
+
+    /// Whether the passable 4-neighbours of the passable cell `c` stay connected to one
+    /// another through passable cells other than `c`.
+    fn keeps_connected(&mut self, grid: &Grid, c: Cell) -> bool {
+        let mut around = [0 as Cell; 4];
+        let mut k = 0;
+        for n in grid.passable_neighbours(c) {
+            around[k] = n;
+            k += 1;
+        }
+        (1..k).all(|j| self.joined(grid, c, around[0], around[j]))
+    }
+
+    /// Whether `a` and `b` are connected through passable cells other than `c`: two
+    /// breadth-first searches, one from each, grown one cell at a time in turn until one
+    /// reaches a cell of the other (connected) or runs out of cells (not).
+    fn joined(&mut self, grid: &Grid, c: Cell, a: Cell, b: Cell) -> bool {
+        if self.stamp >= u32::MAX - 2 {
+            self.seen.fill(0);
+            self.stamp = 0;
+        }
+        let (mark_a, mark_b) = (self.stamp + 1, self.stamp + 2);
+        self.stamp += 2;
+        self.seen[a as usize] = mark_a;
+        self.seen[b as usize] = mark_b;
+        self.from_a.clear();
+        self.from_b.clear();
+        self.from_a.push(a);
+        self.from_b.push(b);
+        let (mut next_a, mut next_b) = (0, 0);
+        loop {
+            for (queue, next, own, other) in [
+                (&mut self.from_a, &mut next_a, mark_a, mark_b),
+                (&mut self.from_b, &mut next_b, mark_b, mark_a),
+            ] {
+                let Some(&cell) = queue.get(*next) else {
+                    return false;
+                };
+                *next += 1;
+                for n in grid.passable_neighbours(cell) {
+                    if n == c {
+                        continue;
+                    }
+                    let seen = &mut self.seen[n as usize];
+                    if *seen == other {
+                        return true;
+                    }
+                    if *seen != own {
+                        *seen = own;
+                        queue.push(n);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A free neighbour of `from` (passable, the obstacle having left `from`) that cuts nothing,
+/// drawn uniformly among those that do not.
+fn connected_neighbour<R: Rng>(
+    grid: &Grid,
+    forbidden: &[bool],
+    cut: &mut CutTest,
+    from: Cell,
+    rng: &mut R,
+) -> Option<Cell> {
+    let mut options = [0 as Cell; 4];
+    let mut k = 0;
+    for n in grid.passable_neighbours(from) {
+        if !forbidden[n as usize] {
+            options[k] = n;
+            k += 1;
+        }
+    }
+    // Draw without replacement until one cuts nothing.
+    while k > 0 {
+        let j = rng.random_range(0..k);
+        if cut.keeps_connected(grid, options[j]) {
+            return Some(options[j]);
+        }
+        k -= 1;
+        options.swap(j, k);
+    }
+    None
+}
+
+/// A free cell other than `from` that cuts nothing, drawn uniformly: [`TELEPORT_TRIES`]
+/// rejection tries, then a draw without replacement among all free cells.
+fn connected_cell<R: Rng>(
+    grid: &Grid,
+    forbidden: &[bool],
+    cut: &mut CutTest,
+    from: Cell,
+    rng: &mut R,
+) -> Option<Cell> {
+    let len = grid.len();
+    let fits = |c: Cell| c != from && is_free(grid, forbidden, c);
+    for _ in 0..TELEPORT_TRIES {
+        let c = rng.random_range(0..len) as Cell;
+        if fits(c) && cut.keeps_connected(grid, c) {
+            return Some(c);
+        }
+    }
+    let mut free: Vec<Cell> = (0..len as Cell).filter(|&c| fits(c)).collect();
+    while !free.is_empty() {
+        let c = free.swap_remove(rng.random_range(0..free.len()));
+        if cut.keeps_connected(grid, c) {
+            return Some(c);
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -266,7 +434,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let grid = generate(30, 30, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
         let dynamic: Vec<Cell> = grid.obstacles().collect();
-        let env = DynamicEnvironment::new(&grid, dynamic, rate, mode);
+        let env = DynamicEnvironment::new(&grid, dynamic, rate, mode, false);
         let mut forbidden = vec![false; grid.len()];
         for c in (0..grid.len() as Cell)
             .filter(|&c| grid.is_passable(c))
@@ -310,7 +478,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(4);
             let mut grid = generate(side, side, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
             let dynamic: Vec<Cell> = grid.obstacles().collect();
-            let mut env = DynamicEnvironment::new(&grid, dynamic, rate, ChangeMode::Mixed);
+            let mut env = DynamicEnvironment::new(&grid, dynamic, rate, ChangeMode::Mixed, false);
             let forbidden = vec![false; grid.len()];
             for _ in 0..20 {
                 let before = grid.clone();
@@ -333,7 +501,7 @@ mod tests {
         let mut grid = Grid::new(5, 5).unwrap();
         let c = grid.cell(2, 2);
         grid.set_blocked(c, true);
-        let mut env = DynamicEnvironment::new(&grid, vec![c], 100.0, ChangeMode::Move);
+        let mut env = DynamicEnvironment::new(&grid, vec![c], 100.0, ChangeMode::Move, false);
         let forbidden = vec![false; grid.len()];
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let change = env.step(&mut grid, &forbidden, &mut rng);
@@ -348,7 +516,7 @@ mod tests {
         let mut grid = generate(50, 50, 25.0, DEFAULT_MAX_CELLS, &mut rng).unwrap();
         let dynamic: Vec<Cell> = grid.obstacles().collect();
         assert_eq!(dynamic.len(), 625);
-        let mut env = DynamicEnvironment::new(&grid, dynamic, 0.04, ChangeMode::Move);
+        let mut env = DynamicEnvironment::new(&grid, dynamic, 0.04, ChangeMode::Move, false);
         let forbidden = vec![false; grid.len()];
         let steps = 4000;
         let changes: usize = (0..steps)
@@ -356,6 +524,142 @@ mod tests {
             .sum();
         let share = changes as f64 / steps as f64;
         assert!((0.2..0.3).contains(&share), "share {share}");
+    }
+
+    /// A warehouse floor: 2×4 shelf blocks with one-cell aisles between them, in a ring of
+    /// free cells.
+    fn aisles(blocks_x: u32, blocks_y: u32) -> Grid {
+        let (w, h) = (2 + blocks_x * 5, 2 + blocks_y * 3);
+        let mut grid = Grid::new(u64::from(w), u64::from(h)).unwrap();
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                if (x - 1) % 5 != 4 && (y - 1) % 3 != 2 {
+                    let c = grid.cell(x, y);
+                    grid.set_blocked(c, true);
+                }
+            }
+        }
+        grid
+    }
+
+    /// The label of each passable cell's 4-connected part (`u32::MAX` on obstacles), by a
+    /// plain breadth-first search.
+    fn parts(grid: &Grid) -> Vec<u32> {
+        let mut label = vec![u32::MAX; grid.len()];
+        let mut next = 0;
+        for s in 0..grid.len() as Cell {
+            if grid.is_blocked(s) || label[s as usize] != u32::MAX {
+                continue;
+            }
+            label[s as usize] = next;
+            let mut queue = std::collections::VecDeque::from([s]);
+            while let Some(c) = queue.pop_front() {
+                for n in grid.neighbours(c) {
+                    if grid.is_passable(n) && label[n as usize] == u32::MAX {
+                        label[n as usize] = next;
+                        queue.push_back(n);
+                    }
+                }
+            }
+            next += 1;
+        }
+        label
+    }
+
+    /// Number of steps in which a part of the map was cut in two: two cells passable before
+    /// and after the step, connected before, are not connected after.
+    fn steps_that_cut(keep_connected: bool, mode: ChangeMode, rate: f64) -> usize {
+        let mut grid = aisles(6, 6);
+        let dynamic: Vec<Cell> = grid.obstacles().collect();
+        let count = grid.obstacle_count();
+        let mut env = DynamicEnvironment::new(&grid, dynamic, rate, mode, keep_connected);
+        let mut forbidden = vec![false; grid.len()];
+        for c in (0..grid.len() as Cell)
+            .filter(|&c| grid.is_passable(c))
+            .step_by(11)
+        {
+            forbidden[c as usize] = true;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let mut cuts = 0;
+        for _ in 0..150 {
+            let before = parts(&grid);
+            let change = env.step(&mut grid, &forbidden, &mut rng);
+            assert_eq!(grid.obstacle_count(), count);
+            assert!(change.added.iter().all(|&c| !forbidden[c as usize]));
+            let after = parts(&grid);
+            // Each part before must lie in one part after.
+            let mut image = vec![u32::MAX; grid.len()];
+            let split = (0..grid.len()).any(|c| {
+                let (b, a) = (before[c], after[c]);
+                if b == u32::MAX || a == u32::MAX {
+                    return false;
+                }
+                let seen = &mut image[b as usize];
+                let split = *seen != u32::MAX && *seen != a;
+                *seen = a;
+                split
+            });
+            cuts += usize::from(split);
+        }
+        cuts
+    }
+
+    #[test]
+    fn keep_connected_never_cuts_the_map() {
+        for mode in [ChangeMode::Move, ChangeMode::Teleport, ChangeMode::Mixed] {
+            for rate in [2.0, 20.0] {
+                assert_eq!(steps_that_cut(true, mode, rate), 0, "{mode:?} at {rate} %");
+                // Without the rule the same floor is cut: the check can fail.
+                assert!(
+                    steps_that_cut(false, mode, rate) > 0,
+                    "{mode:?} at {rate} %"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn keep_connected_still_changes_obstacles() {
+        // The rule refuses cells, not changes: a changed obstacle finds a cell that cuts
+        // nothing (here, the ring around the floor or a block's own neighbours), so the
+        // change count is that of the free rule.
+        let mut grid = aisles(4, 4);
+        let dynamic: Vec<Cell> = grid.obstacles().collect();
+        let m = dynamic.len();
+        let mut env = DynamicEnvironment::new(&grid, dynamic, 10.0, ChangeMode::Move, true);
+        let forbidden = vec![false; grid.len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let moved: usize = (0..50)
+            .map(|_| env.step(&mut grid, &forbidden, &mut rng).added.len())
+            .sum();
+        // 10 % of m obstacles a step; a few land where another left in the same step.
+        let expected = m as f64 * 0.1 * 50.0;
+        assert!(moved as f64 > 0.9 * expected, "{moved} of {expected}");
+    }
+
+    #[test]
+    fn a_cut_cell_is_refused_and_a_loop_cell_taken() {
+        // A 1-wide corridor: blocking its middle cuts it; on a ring it does not.
+        let mut corridor = Grid::new(5, 3).unwrap();
+        for x in 0..5 {
+            for y in [0, 2] {
+                let c = corridor.cell(x, y);
+                corridor.set_blocked(c, true);
+            }
+        }
+        let mut cut = CutTest::new(corridor.len());
+        assert!(!cut.keeps_connected(&corridor, corridor.cell(2, 1)));
+        // Its end cells are dead ends: taking one cuts nothing.
+        assert!(cut.keeps_connected(&corridor, corridor.cell(0, 1)));
+        let mut ring = Grid::new(3, 3).unwrap();
+        let centre = ring.cell(1, 1);
+        ring.set_blocked(centre, true);
+        for c in 0..ring.len() as Cell {
+            if c != centre {
+                assert!(cut.keeps_connected(&ring, c), "ring cell {c}");
+            }
+        }
     }
 
     #[test]

@@ -176,6 +176,10 @@ fn is_zero(v: &u64) -> bool {
 /// Wall-clock time spent in the parts of a run, in seconds (not deterministic).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
+    /// In the environment change (step 1: the obstacles that move, with `keep_connected` the
+    /// test that no change cuts the map apart).
+    #[serde(default)]
+    pub environment_seconds: f64,
     /// In the collision search function.
     pub search_seconds: f64,
     /// In the collision avoidance function.

@@ -43,8 +43,13 @@ pub(super) fn setup_section(r: &mut String, study: &Study) -> std::fmt::Result {
         let m = study.model;
         writeln!(
             r,
-            "| model choices | change mode `{:?}`, yield rule `{:?}`, area radius {}, partner slots {} on a replan | – |",
+            "| model choices | change mode `{:?}`{}, yield rule `{:?}`, area radius {}, partner slots {} on a replan | – |",
             m.change_mode,
+            if m.keep_connected {
+                " (no change cuts the map apart)"
+            } else {
+                ""
+            },
             m.yield_rule,
             m.area_radius,
             if m.free_partner_slots { "freed" } else { "kept" }

@@ -127,6 +127,9 @@ pub struct Study {
 pub struct ModelChoices {
     /// How a changed obstacle changes ([`Config::change_mode`]).
     pub change_mode: ChangeMode,
+    /// Whether no change cuts the map apart ([`Config::keep_connected`]).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub keep_connected: bool,
     /// Who yields in a collision ([`Config::yield_rule`]).
     pub yield_rule: YieldRule,
     /// The first radius of the collision area ([`Config::area_radius`]).
@@ -143,6 +146,7 @@ impl Default for ModelChoices {
         let c = Config::default();
         Self {
             change_mode: c.change_mode,
+            keep_connected: c.keep_connected,
             yield_rule: c.yield_rule,
             area_radius: c.area_radius,
             free_partner_slots: c.free_partner_slots,
@@ -328,6 +332,7 @@ impl Study {
             visibility: self.visibility,
             communication: self.communication,
             change_mode: self.model.change_mode,
+            keep_connected: self.model.keep_connected,
             yield_rule: self.model.yield_rule,
             area_radius: self.model.area_radius,
             free_partner_slots: self.model.free_partner_slots,

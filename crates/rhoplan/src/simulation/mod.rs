@@ -255,6 +255,7 @@ impl Simulation {
                 dynamic,
                 config.change_rate,
                 config.change_mode,
+                config.keep_connected,
             ),
             analysis: EnvironmentAnalysis::new(config.estimate_window),
             search: {

@@ -37,6 +37,7 @@ impl Simulation {
     /// 1. The environment changes: ω % of the dynamic obstacles, never onto a robot or a
     ///    target.
     fn change_environment(&mut self, m: &mut StepMetrics) -> MapChange {
+        let changing = Instant::now();
         let forbidden = &mut self.buffers.forbidden;
         for &c in &self.positions {
             forbidden[c as usize] = true;
@@ -51,6 +52,7 @@ impl Simulation {
             forbidden[g as usize] = true;
         }
         m.changed_obstacles = change.added.len() as u32;
+        self.timings.environment_seconds += changing.elapsed().as_secs_f64();
         if let Some(pibt) = &mut self.pibt {
             if !change.added.is_empty() || !change.removed.is_empty() {
                 pibt.map_changed();

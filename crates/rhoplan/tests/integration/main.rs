@@ -2,6 +2,7 @@
 //! is one theme, run with `cargo test -p rhoplan --test integration [MODULE::]`.
 
 mod bounded_search;
+mod connected;
 mod lacam;
 mod lifelong;
 mod movingai;

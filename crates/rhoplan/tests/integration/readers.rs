@@ -129,6 +129,7 @@ fn config_text() -> impl Strategy<Value = String> {
         "obstacle_share",
         "change_rate",
         "change_mode",
+        "keep_connected",
         "dynamic_share",
         "steps",
         "seed",
