@@ -22,11 +22,15 @@
 //! now with the mover's cell excluded. The tests check it on the executed moves themselves.
 //!
 //! Distances: per robot, a breadth-first distance field from its target over the current map,
-//! made only when the robot needs more than its path's next cell, and made again only when the
-//! map has changed since (or the target did). A field is `cells × 2` bytes (u16; distances from
-//! 65,534 up count as equal).
+//! made only when the robot needs more than its path's next cell, and brought up to date only
+//! when the map has changed since (or the target did). A field is `cells × 2` bytes (u16;
+//! distances from 65,534 up count as equal). An out-of-date field is repaired rather than made
+//! again where few cells changed since it was made ([`repair_field`]: the distances that the
+//! changed cells held up are invalidated and found again from their neighbours, the exact
+//! breadth-first distances on the current map either way).
 
-use crate::map::{Cell, Grid};
+use crate::map::{neighbour_slots, Cell, Grid};
+use crate::planning::Distance;
 
 const NONE: u32 = u32::MAX;
 /// A robot's next cell before it has chosen.
@@ -38,14 +42,26 @@ pub(crate) const UNDECIDED: Cell = Cell::MAX;
 /// 7,221 fields.
 pub const FIELD_BUDGET: usize = 768 << 20;
 
-/// Per robot: a breadth-first distance field from its target, kept while the map is unchanged,
-/// the fields together within a byte budget (least recently used dropped first).
+/// How many map versions of changes the layer keeps: a field older than that is made again.
+const CHANGE_LOG: usize = 64;
+
+/// Per robot: a breadth-first distance field from its target, kept while the map is unchanged
+/// and repaired after a small change, the fields together within a byte budget (least recently
+/// used dropped first).
 #[derive(Debug, Clone)]
 pub(crate) struct DistanceFields {
     fields: Vec<Option<Field>>,
     queue: Vec<Cell>,
+    /// The map's changed cells of the last [`CHANGE_LOG`] versions (version, cells), oldest
+    /// first.
+    log: std::collections::VecDeque<(u64, Vec<Cell>)>,
+    /// The changed cells since a field's version, gathered from `log`.
+    since: Vec<Cell>,
+    repair: Repair,
     /// How many fields were computed (a measure of the layer's work).
     computed: u64,
+    /// How many out-of-date fields were repaired instead.
+    repaired: u64,
     /// The bytes the fields may take.
     budget: usize,
     /// Fields kept now, and a use counter (for the least recently used).
@@ -75,15 +91,53 @@ impl DistanceFields {
         Self {
             fields: Vec::new(),
             queue: Vec::new(),
+            log: std::collections::VecDeque::new(),
+            since: Vec::new(),
+            repair: Repair::default(),
             computed: 0,
+            repaired: 0,
             budget,
             live: 0,
             clock: 0,
         }
     }
 
+    /// The map's version `version` differs from the one before in `changed` cells.
+    fn map_changed(&mut self, version: u64, changed: impl Iterator<Item = Cell>) {
+        let mut cells = if self.log.len() == CHANGE_LOG {
+            self.log.pop_front().map(|(_, c)| c).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        cells.clear();
+        cells.extend(changed);
+        self.log.push_back((version, cells));
+    }
+
+    /// The cells changed since `version` into `self.since`, if the log holds them all and they
+    /// are few enough for a repair to beat a new search (at most a 32nd of the map).
+    fn changed_since(&mut self, version: u64, cells: usize) -> bool {
+        let Some(&(first, _)) = self.log.front() else {
+            return false;
+        };
+        if version + 1 < first {
+            return false;
+        }
+        self.since.clear();
+        for (v, changed) in &self.log {
+            if *v > version {
+                self.since.extend_from_slice(changed);
+                if self.since.len() > cells / 32 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
     /// Robot `robot`'s field towards `target` on `grid` (whose version is `version`): the
-    /// kept one if it is of that target and version, else a new breadth-first search.
+    /// kept one if it is of that target and version, the kept one repaired if only a few cells
+    /// changed since, else a new breadth-first search.
     fn field(&mut self, grid: &Grid, version: u64, robot: usize, target: Cell) -> &[u16] {
         if self.fields.len() <= robot {
             self.fields.resize(robot + 1, None);
@@ -92,7 +146,20 @@ impl DistanceFields {
         let clock = self.clock;
         let fresh =
             matches!(&self.fields[robot], Some(f) if f.target == target && f.version == version);
-        if !fresh {
+        let stale = match &self.fields[robot] {
+            Some(f) if !fresh && f.target == target => Some(f.version),
+            _ => None,
+        };
+        // Distances below the u16 cap are exact, so a repair gives the search's field.
+        let repairable = grid.len() < usize::from(u16::MAX - 1);
+        if let Some(old) = stale.filter(|&v| repairable && self.changed_since(v, grid.len())) {
+            if let Some(f) = &mut self.fields[robot] {
+                repair_field(grid, &mut f.dist, &self.since, &mut self.repair);
+                f.version = version;
+                self.repaired += 1;
+            }
+            debug_assert!(old < version);
+        } else if !fresh {
             let mut dist = match self.fields[robot].take() {
                 Some(f) => f.dist,
                 None => {
@@ -152,6 +219,152 @@ impl DistanceFields {
 /// (the grid is undirected: the distances from the target).
 fn distances_to(grid: &Grid, target: Cell, dist: &mut Vec<u16>, queue: &mut Vec<Cell>) {
     crate::planning::distances_into(grid, target, dist, queue);
+}
+
+/// Scratch of [`repair_field`]: the cells it invalidated (by stamp) and its queues.
+#[derive(Debug, Clone, Default)]
+struct Repair {
+    invalid: Vec<u32>,
+    stamp: u32,
+    cells: Vec<Cell>,
+    queue: ByDistance,
+}
+
+/// A queue of cells that gives them in increasing distance when the cells pushed after the
+/// start are each one further than the cell taken last: the starting cells, sorted, merged with
+/// a first-in first-out queue of the later ones (a breadth-first search from many sources at
+/// different distances).
+#[derive(Debug, Clone, Default)]
+struct ByDistance {
+    sources: Vec<(u16, Cell)>,
+    next_source: usize,
+    later: Vec<(u16, Cell)>,
+    next_later: usize,
+}
+
+impl ByDistance {
+    fn clear(&mut self) {
+        self.sources.clear();
+        self.later.clear();
+        self.next_source = 0;
+        self.next_later = 0;
+    }
+
+    /// Sort the starting cells (pushed with `source`) before the first `pop`.
+    fn start(&mut self) {
+        self.sources.sort_unstable();
+    }
+
+    fn source(&mut self, d: u16, c: Cell) {
+        self.sources.push((d, c));
+    }
+
+    fn push(&mut self, d: u16, c: Cell) {
+        self.later.push((d, c));
+    }
+
+    fn pop(&mut self) -> Option<(u16, Cell)> {
+        let a = self.sources.get(self.next_source);
+        let b = self.later.get(self.next_later);
+        match (a, b) {
+            (Some(&a), Some(&b)) if b.0 < a.0 => {
+                self.next_later += 1;
+                Some(b)
+            }
+            (Some(&a), _) => {
+                self.next_source += 1;
+                Some(a)
+            }
+            (None, Some(&b)) => {
+                self.next_later += 1;
+                Some(b)
+            }
+            (None, None) => None,
+        }
+    }
+}
+
+/// Bring the breadth-first distance field `dist` (towards a target, made on an earlier map) up
+/// to date on `grid`, where the cells `changed` (obstacles added or removed; repeats allowed,
+/// never the target) changed since. The result equals a new search on `grid`, while distances
+/// stay below the u16 cap.
+///
+/// 1. Invalidate what the changed cells held up: a changed cell, and, in increasing order of
+///    the old distance, every cell whose old distance came only through invalidated cells (no
+///    neighbour one closer is left). The cells kept have their old distance along a path of
+///    kept cells, all passable now: an upper bound of the new one.
+/// 2. Find the invalidated cells' distances again from their kept neighbours, a breadth-first
+///    search from them at their distances, which also carries decreases through freed cells
+///    into the kept ones.
+fn repair_field(grid: &Grid, dist: &mut [u16], changed: &[Cell], r: &mut Repair) {
+    const FAR: u16 = u16::MAX;
+    if r.invalid.len() != grid.len() {
+        r.invalid = vec![0; grid.len()];
+        r.stamp = 0;
+    }
+    if r.stamp == u32::MAX {
+        r.invalid.fill(0);
+        r.stamp = 0;
+    }
+    r.stamp += 1;
+    let stamp = r.stamp;
+    let (w, h) = (grid.width(), grid.height());
+    let neighbours = |c: Cell| neighbour_slots(c, c % w, c / w, w, h).into_iter().flatten();
+    r.cells.clear();
+    r.queue.clear();
+    for &c in changed {
+        if r.invalid[c as usize] != stamp {
+            r.invalid[c as usize] = stamp;
+            r.cells.push(c);
+            r.queue.source(dist[c as usize], c);
+        }
+    }
+    // 1. Invalidation, in increasing old distance.
+    r.queue.start();
+    while let Some((d, x)) = r.queue.pop() {
+        if d >= FAR - 1 {
+            continue; // no cell's distance came through it
+        }
+        for n in neighbours(x) {
+            if r.invalid[n as usize] == stamp || dist[n as usize] != d + 1 {
+                continue;
+            }
+            let held = neighbours(n).any(|p| {
+                r.invalid[p as usize] != stamp && dist[p as usize] == d && grid.is_passable(p)
+            });
+            if !held {
+                r.invalid[n as usize] = stamp;
+                r.cells.push(n);
+                r.queue.push(d + 1, n);
+            }
+        }
+    }
+    // 2. The invalidated cells from their kept neighbours.
+    for &x in &r.cells {
+        dist[x as usize] = FAR;
+    }
+    r.queue.clear();
+    for &x in &r.cells {
+        for u in neighbours(x) {
+            let d = dist[u as usize];
+            if r.invalid[u as usize] != stamp && d < FAR && grid.is_passable(u) {
+                r.queue.source(d, u);
+            }
+        }
+    }
+    r.queue.start();
+    while let Some((d, c)) = r.queue.pop() {
+        if d != dist[c as usize] {
+            continue;
+        }
+        let next = d.plus_one();
+        for n in neighbours(c) {
+            if next < dist[n as usize] && grid.is_passable(n) {
+                dist[n as usize] = next;
+                r.queue.push(next, n);
+            }
+        }
+    }
 }
 
 /// One robot's choice in progress: its candidates are `cands[start..start + len]`, the next to
@@ -217,14 +430,22 @@ impl Pibt {
         }
     }
 
-    /// The map changed: distance fields made before are out of date.
-    pub fn map_changed(&mut self) {
+    /// The map changed in the cells `changed` (obstacles added and removed): distance fields
+    /// made before are out of date.
+    pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
         self.version += 1;
+        self.fields.map_changed(self.version, changed);
     }
 
     /// How many distance fields were computed so far.
     pub fn fields_computed(&self) -> u64 {
         self.fields.computed
+    }
+
+    /// How many out-of-date distance fields were repaired so far (instead of made again).
+    #[cfg(test)]
+    pub fn fields_repaired(&self) -> u64 {
+        self.fields.repaired
     }
 
     /// The bytes the layer holds (its per-cell arrays and distance fields).
@@ -570,9 +791,10 @@ mod tests {
         }
         assert_eq!(pibt.fields_computed(), 1, "one field, kept");
         g.set_blocked(4, true);
-        pibt.map_changed();
+        pibt.map_changed([4].into_iter());
         pibt.choose(&g, 4, &[1, 2], &[2, 2], &[3, 2], &mut next);
-        assert_eq!(pibt.fields_computed(), 2);
+        // One cell of five changed: more than a 32nd of the map, so the field is made again.
+        assert_eq!((pibt.fields_computed(), pibt.fields_repaired()), (2, 0));
         assert_eq!(next, vec![2, 3]);
         assert!(pibt.bytes() >= 5 * 2);
     }
@@ -600,6 +822,76 @@ mod tests {
         assert!(tight.fields_computed() > wide.fields_computed());
         assert!(tight.bytes() <= wide.bytes());
         assert_eq!(tight.fields.live, 1);
+    }
+
+    #[test]
+    fn a_repaired_field_is_the_new_search() {
+        use rand::{Rng, SeedableRng};
+        // Random maps, random batches of flipped cells (a field left stale over several
+        // batches sees them all at once, repeats included): the repair gives exactly the
+        // breadth-first distances of the new map, unreachable cells and obstacles included.
+        for seed in 0..40u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let (w, h) = (rng.random_range(2..24u64), rng.random_range(2..24u64));
+            let mut g = Grid::new(w, h).unwrap();
+            let share = rng.random_range(0.0..0.45);
+            for c in 0..g.len() as Cell {
+                if rng.random_bool(share) {
+                    g.set_blocked(c, true);
+                }
+            }
+            let target = rng.random_range(0..g.len() as Cell);
+            g.set_blocked(target, false);
+            let (mut dist, mut fresh, mut q) = (Vec::new(), Vec::new(), Vec::new());
+            distances_to(&g, target, &mut dist, &mut q);
+            let mut repair = Repair::default();
+            for _ in 0..30 {
+                let mut changed = Vec::new();
+                for _ in 0..rng.random_range(1..4 * (batches(seed) + 1)) {
+                    let c = rng.random_range(0..g.len() as Cell);
+                    if c != target {
+                        g.set_blocked(c, !g.is_blocked(c));
+                        changed.push(c);
+                    }
+                }
+                repair_field(&g, &mut dist, &changed, &mut repair);
+                distances_to(&g, target, &mut fresh, &mut q);
+                assert_eq!(dist, fresh, "seed {seed}, {w}×{h}");
+            }
+        }
+    }
+
+    /// 1, 2 or 3: how many flips a batch has at most, times 4.
+    fn batches(seed: u64) -> usize {
+        (seed % 3) as usize
+    }
+
+    #[test]
+    fn fields_are_repaired_after_a_small_change_and_made_again_after_a_large_one() {
+        let mut g = Grid::new(10, 10).unwrap();
+        let mut fields = DistanceFields::default();
+        let (mut fresh, mut q) = (Vec::new(), Vec::new());
+        let target = g.cell(2, 2);
+        let _ = fields.field(&g, 0, 0, target);
+        // One wall cell of 100 (at most a 32nd of the map): repaired.
+        g.set_blocked(g.cell(3, 2), true);
+        fields.map_changed(1, [g.cell(3, 2)].into_iter());
+        let repaired = fields.field(&g, 1, 0, target).to_vec();
+        distances_to(&g, target, &mut fresh, &mut q);
+        assert_eq!(repaired, fresh);
+        assert_eq!((fields.computed, fields.repaired), (1, 1));
+        // Four more cells over two versions: more than a 32nd, made again.
+        let more = [g.cell(5, 5), g.cell(5, 6), g.cell(6, 5), g.cell(6, 6)];
+        for (v, pair) in (2..).zip(more.chunks(2)) {
+            for &c in pair {
+                g.set_blocked(c, true);
+            }
+            fields.map_changed(v, pair.iter().copied());
+        }
+        let made = fields.field(&g, 3, 0, target).to_vec();
+        distances_to(&g, target, &mut fresh, &mut q);
+        assert_eq!(made, fresh);
+        assert_eq!((fields.computed, fields.repaired), (2, 1));
     }
 
     #[test]

@@ -55,7 +55,7 @@ impl Simulation {
         self.timings.environment_seconds += changing.elapsed().as_secs_f64();
         if let Some(pibt) = &mut self.pibt {
             if !change.added.is_empty() || !change.removed.is_empty() {
-                pibt.map_changed();
+                pibt.map_changed(change.added.iter().chain(&change.removed).copied());
             }
         }
         change
