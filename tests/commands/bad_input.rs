@@ -1211,6 +1211,17 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["--change-mode has no effect with a dynamic share of 0"],
         ),
+        run(
+            "no effect: --keep-connected with --change-rate 0",
+            &["--change-rate", "0", "--keep-connected"],
+            &[],
+            &["--keep-connected has no effect with a change rate of 0"],
+        ),
+        config(
+            "no effect: keep_connected in a config with change_rate 0",
+            "[simulation]\nchange_rate = 0\nkeep_connected = true\n",
+            &["c.toml:3:1: `keep_connected` in [simulation] has no effect with a change rate of 0", "(c.toml:2:1)"],
+        ),
         config(
             "no effect: repair_slack without repair",
             "[simulation]\nrepair_slack = 4\n",

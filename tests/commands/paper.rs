@@ -1425,3 +1425,47 @@ fn assert_refused(flags: &[&str], out_dir: &std::path::Path, needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(needle), "{flags:?}: {err}");
 }
+
+/// `--keep-connected` reaches every run: the study records it (study.json's model choices, the
+/// report's setup table); the runs at ω = 0 are the reference's, and at ω > 0 some differ (the
+/// obstacles go elsewhere) while no stage-2 run executes a collision.
+#[test]
+fn keep_connected_reaches_every_run() {
+    let dir = scratch("connected");
+    let o = study(&dir, &["--keep-connected"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let settings: Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("study.json")).unwrap()).unwrap();
+    assert_eq!(settings["study"]["model"]["keep_connected"], true);
+    let report = fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("(no change cuts the map apart)"));
+    let key = |r: &Value| {
+        (
+            r["stage"].clone(),
+            r["policy"].clone(),
+            r["omega"].clone(),
+            r["sim"].clone(),
+        )
+    };
+    let reference: BTreeMap<String, Value> = runs(reference())
+        .into_iter()
+        .map(|r| (format!("{:?}", key(&r)), r["metrics"].clone()))
+        .collect();
+    let (mut same, mut differ) = (0, 0);
+    for run in runs(&dir) {
+        if run["stage"] == 2 {
+            assert_eq!(run["metrics"]["executed_collisions"], 0, "{run}");
+        }
+        let before = &reference[&format!("{:?}", key(&run))];
+        if run["omega"].as_f64() == Some(0.0) {
+            assert_eq!(&run["metrics"], before, "ω = 0 changes no obstacle");
+            same += 1;
+        } else if &run["metrics"] != before {
+            differ += 1;
+        }
+    }
+    assert!(
+        same > 0 && differ > 0,
+        "{same} runs at ω = 0, {differ} changed"
+    );
+}
