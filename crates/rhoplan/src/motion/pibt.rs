@@ -27,7 +27,8 @@
 //! distances from 65,534 up count as equal). An out-of-date field is repaired rather than made
 //! again where few cells changed since it was made ([`repair_field`]: the distances that the
 //! changed cells held up are invalidated and found again from their neighbours, the exact
-//! breadth-first distances on the current map either way).
+//! breadth-first distances on the current map either way), and read as it is where no change
+//! since can alter the distances of the cells read ([`exact_up_to`]).
 
 use crate::map::{neighbour_slots, Cell, Grid};
 use crate::planning::Distance;
@@ -62,6 +63,8 @@ pub(crate) struct DistanceFields {
     computed: u64,
     /// How many out-of-date fields were repaired instead.
     repaired: u64,
+    /// How many out-of-date fields were read as they were (exact at the cells read).
+    kept: u64,
     /// The bytes the fields may take.
     budget: usize,
     /// Fields kept now, and a use counter (for the least recently used).
@@ -96,6 +99,7 @@ impl DistanceFields {
             repair: Repair::default(),
             computed: 0,
             repaired: 0,
+            kept: 0,
             budget,
             live: 0,
             clock: 0,
@@ -135,10 +139,19 @@ impl DistanceFields {
         true
     }
 
-    /// Robot `robot`'s field towards `target` on `grid` (whose version is `version`): the
-    /// kept one if it is of that target and version, the kept one repaired if only a few cells
-    /// changed since, else a new breadth-first search.
-    fn field(&mut self, grid: &Grid, version: u64, robot: usize, target: Cell) -> &[u16] {
+    /// Robot `robot`'s field towards `target` on `grid` (whose version is `version`), exact
+    /// at least at the cells `query`: the kept one if it is of that target and version, or if
+    /// no cell changed since is near enough to the target to alter the distances of `query`
+    /// ([`exact_up_to`]); the kept one repaired if only a few cells changed since; else a new
+    /// breadth-first search.
+    fn field(
+        &mut self,
+        grid: &Grid,
+        version: u64,
+        robot: usize,
+        target: Cell,
+        query: &[Cell],
+    ) -> &[u16] {
         if self.fields.len() <= robot {
             self.fields.resize(robot + 1, None);
         }
@@ -154,9 +167,15 @@ impl DistanceFields {
         let repairable = grid.len() < usize::from(u16::MAX - 1);
         if let Some(old) = stale.filter(|&v| repairable && self.changed_since(v, grid.len())) {
             if let Some(f) = &mut self.fields[robot] {
-                repair_field(grid, &mut f.dist, &self.since, &mut self.repair);
-                f.version = version;
-                self.repaired += 1;
+                let bound = exact_up_to(grid, &f.dist, &self.since);
+                if query.iter().all(|&v| f.dist[v as usize] <= bound) {
+                    // Exact where it is read: kept as it is, the changes stay pending.
+                    self.kept += 1;
+                } else {
+                    repair_field(grid, &mut f.dist, &self.since, &mut self.repair);
+                    f.version = version;
+                    self.repaired += 1;
+                }
             }
             debug_assert!(old < version);
         } else if !fresh {
@@ -282,6 +301,38 @@ impl ByDistance {
             (None, None) => None,
         }
     }
+}
+
+/// The old distance up to which the breadth-first field `dist`, made before the cells
+/// `changed` changed (obstacles added or removed), is still exact: a cell passable now whose
+/// old distance is at most that keeps its distance.
+///
+/// A cell c that was reachable at distance d_c and may now be an obstacle lengthens only
+/// distances beyond d_c: a cell at d ≤ d_c has a shortest path through cells nearer than d, so
+/// not through c. A freed cell r can shorten only distances beyond e_r + 1, where e_r is one
+/// more than the old distance of its nearest neighbour: a path through freed cells reaches the
+/// first of them along old cells, so no sooner than e_r.
+fn exact_up_to(grid: &Grid, dist: &[u16], changed: &[Cell]) -> u16 {
+    const FAR: u16 = u16::MAX;
+    let (w, h) = (grid.width(), grid.height());
+    changed
+        .iter()
+        .map(|&c| {
+            let d = dist[c as usize];
+            if d < FAR {
+                d
+            } else {
+                neighbour_slots(c, c % w, c / w, w, h)
+                    .into_iter()
+                    .flatten()
+                    .map(|n| dist[n as usize])
+                    .min()
+                    .unwrap_or(FAR)
+                    .saturating_add(2)
+            }
+        })
+        .min()
+        .unwrap_or(FAR)
 }
 
 /// Bring the breadth-first distance field `dist` (towards a target, made on an earlier map) up
@@ -568,15 +619,19 @@ impl Pibt {
         debug_assert_eq!(self.cands.len(), (f.start + f.len) as usize);
         let c = world.current[r];
         let first = (f.len > 0).then(|| self.cands[f.start as usize]);
-        let dist = self
-            .fields
-            .field(world.grid, self.version, r, world.targets[r]);
         let from = self.cands.len();
         for v in std::iter::once(c).chain(world.grid.passable_neighbours(c)) {
             if Some(v) != first {
                 self.cands.push(v);
             }
         }
+        let dist = self.fields.field(
+            world.grid,
+            self.version,
+            r,
+            world.targets[r],
+            &self.cands[from..],
+        );
         let t = world.t;
         self.cands[from..].sort_unstable_by_key(|&v| (dist[v as usize], tie(t, f.robot, v)));
         f.len = self.cands.len() as u32 - f.start;
@@ -830,6 +885,7 @@ mod tests {
         // Random maps, random batches of flipped cells (a field left stale over several
         // batches sees them all at once, repeats included): the repair gives exactly the
         // breadth-first distances of the new map, unreachable cells and obstacles included.
+        let (mut within, mut beyond) = (0, 0);
         for seed in 0..40u64 {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let (w, h) = (rng.random_range(2..24u64), rng.random_range(2..24u64));
@@ -854,11 +910,26 @@ mod tests {
                         changed.push(c);
                     }
                 }
+                let (before, bound) = (dist.clone(), exact_up_to(&g, &dist, &changed));
                 repair_field(&g, &mut dist, &changed, &mut repair);
                 distances_to(&g, target, &mut fresh, &mut q);
                 assert_eq!(dist, fresh, "seed {seed}, {w}×{h}");
+                // Up to the bound the old field is already the new one (on passable cells).
+                for (c, (&old, &new)) in before.iter().zip(&fresh).enumerate() {
+                    if old <= bound && g.is_passable(c as Cell) {
+                        assert_eq!(old, new, "seed {seed}: cell {c} under the bound {bound}");
+                        within += 1;
+                    } else if old != new {
+                        beyond += 1;
+                    }
+                }
             }
         }
+        // The bound spares cells, and the changes did move distances beyond it.
+        assert!(
+            within > 0 && beyond > 0,
+            "{within} within, {beyond} changed beyond"
+        );
     }
 
     /// 1, 2 or 3: how many flips a batch has at most, times 4.
@@ -872,11 +943,12 @@ mod tests {
         let mut fields = DistanceFields::default();
         let (mut fresh, mut q) = (Vec::new(), Vec::new());
         let target = g.cell(2, 2);
-        let _ = fields.field(&g, 0, 0, target);
+        let all: Vec<Cell> = (0..g.len() as Cell).collect();
+        let _ = fields.field(&g, 0, 0, target, &all);
         // One wall cell of 100 (at most a 32nd of the map): repaired.
         g.set_blocked(g.cell(3, 2), true);
         fields.map_changed(1, [g.cell(3, 2)].into_iter());
-        let repaired = fields.field(&g, 1, 0, target).to_vec();
+        let repaired = fields.field(&g, 1, 0, target, &all).to_vec();
         distances_to(&g, target, &mut fresh, &mut q);
         assert_eq!(repaired, fresh);
         assert_eq!((fields.computed, fields.repaired), (1, 1));
@@ -888,7 +960,7 @@ mod tests {
             }
             fields.map_changed(v, pair.iter().copied());
         }
-        let made = fields.field(&g, 3, 0, target).to_vec();
+        let made = fields.field(&g, 3, 0, target, &all).to_vec();
         distances_to(&g, target, &mut fresh, &mut q);
         assert_eq!(made, fresh);
         assert_eq!((fields.computed, fields.repaired), (2, 1));
