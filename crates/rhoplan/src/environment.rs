@@ -152,9 +152,9 @@ impl DynamicEnvironment {
                     let to = if teleport {
                         None
                     } else {
-                        connected_neighbour(grid, forbidden, cut, from, rng)
+                        cut.free_neighbour(grid, forbidden, from, rng)
                     }
-                    .or_else(|| connected_cell(grid, forbidden, cut, from, rng));
+                    .or_else(|| cut.free_cell(grid, forbidden, from, rng));
                     grid.set_blocked_at(from, fx, fy, true);
                     to.map(|c| (c, c % w, c / w))
                 }
@@ -289,9 +289,9 @@ fn random_free_cell<R: Rng>(grid: &Grid, forbidden: &[bool], rng: &mut R) -> Opt
         .nth(pick)
 }
 
-/// The exact test of the `keep_connected` rule: whether an obstacle on a passable cell c cuts
-/// the passable cells apart. Its scratch (visit stamps and the two queues) is kept between
-/// calls.
+/// The `keep_connected` rule: the exact test of whether an obstacle on a passable cell c cuts
+/// the passable cells apart, and the draws of cells that cut nothing. Its scratch (visit
+/// stamps and the two queues) is kept between calls.
 #[derive(Debug, Clone)]
 struct CutTest {
     /// Per cell, the stamp of the search that reached it (two stamps per test).
@@ -365,62 +365,62 @@ impl CutTest {
             }
         }
     }
-}
 
-/// A free neighbour of `from` (passable, the obstacle having left `from`) that cuts nothing,
-/// drawn uniformly among those that do not.
-fn connected_neighbour<R: Rng>(
-    grid: &Grid,
-    forbidden: &[bool],
-    cut: &mut CutTest,
-    from: Cell,
-    rng: &mut R,
-) -> Option<Cell> {
-    let mut options = [0 as Cell; 4];
-    let mut k = 0;
-    for n in grid.passable_neighbours(from) {
-        if !forbidden[n as usize] {
-            options[k] = n;
-            k += 1;
+    /// A free neighbour of `from` (passable, the obstacle having left `from`) that cuts
+    /// nothing, drawn uniformly among those that do not.
+    fn free_neighbour<R: Rng>(
+        &mut self,
+        grid: &Grid,
+        forbidden: &[bool],
+        from: Cell,
+        rng: &mut R,
+    ) -> Option<Cell> {
+        let mut options = [0 as Cell; 4];
+        let mut k = 0;
+        for n in grid.passable_neighbours(from) {
+            if !forbidden[n as usize] {
+                options[k] = n;
+                k += 1;
+            }
         }
-    }
-    // Draw without replacement until one cuts nothing.
-    while k > 0 {
-        let j = rng.random_range(0..k);
-        if cut.keeps_connected(grid, options[j]) {
-            return Some(options[j]);
+        // Draw without replacement until one cuts nothing.
+        while k > 0 {
+            let j = rng.random_range(0..k);
+            if self.keeps_connected(grid, options[j]) {
+                return Some(options[j]);
+            }
+            k -= 1;
+            options.swap(j, k);
         }
-        k -= 1;
-        options.swap(j, k);
+        None
     }
-    None
-}
 
-/// A free cell other than `from` that cuts nothing, drawn uniformly: [`TELEPORT_TRIES`]
-/// rejection tries, then a draw without replacement among all free cells.
-fn connected_cell<R: Rng>(
-    grid: &Grid,
-    forbidden: &[bool],
-    cut: &mut CutTest,
-    from: Cell,
-    rng: &mut R,
-) -> Option<Cell> {
-    let len = grid.len();
-    let fits = |c: Cell| c != from && is_free(grid, forbidden, c);
-    for _ in 0..TELEPORT_TRIES {
-        let c = rng.random_range(0..len) as Cell;
-        if fits(c) && cut.keeps_connected(grid, c) {
-            return Some(c);
+    /// A free cell other than `from` that cuts nothing, drawn uniformly: [`TELEPORT_TRIES`]
+    /// rejection tries, then a draw without replacement among all free cells.
+    fn free_cell<R: Rng>(
+        &mut self,
+        grid: &Grid,
+        forbidden: &[bool],
+        from: Cell,
+        rng: &mut R,
+    ) -> Option<Cell> {
+        let len = grid.len();
+        let fits = |c: Cell| c != from && is_free(grid, forbidden, c);
+        for _ in 0..TELEPORT_TRIES {
+            let c = rng.random_range(0..len) as Cell;
+            if fits(c) && self.keeps_connected(grid, c) {
+                return Some(c);
+            }
         }
-    }
-    let mut free: Vec<Cell> = (0..len as Cell).filter(|&c| fits(c)).collect();
-    while !free.is_empty() {
-        let c = free.swap_remove(rng.random_range(0..free.len()));
-        if cut.keeps_connected(grid, c) {
-            return Some(c);
+        let mut free: Vec<Cell> = (0..len as Cell).filter(|&c| fits(c)).collect();
+        while !free.is_empty() {
+            let c = free.swap_remove(rng.random_range(0..free.len()));
+            if self.keeps_connected(grid, c) {
+                return Some(c);
+            }
         }
+        None
     }
-    None
 }
 
 #[cfg(test)]

@@ -30,7 +30,7 @@
 //! breadth-first distances on the current map either way), and read as it is where no change
 //! since can alter the distances of the cells read ([`exact_up_to`]).
 
-use crate::map::{neighbour_slots, Cell, Grid};
+use crate::map::{Cell, Grid};
 use crate::planning::Distance;
 
 const NONE: u32 = u32::MAX;
@@ -314,7 +314,6 @@ impl ByDistance {
 /// first of them along old cells, so no sooner than e_r.
 fn exact_up_to(grid: &Grid, dist: &[u16], changed: &[Cell]) -> u16 {
     const FAR: u16 = u16::MAX;
-    let (w, h) = (grid.width(), grid.height());
     changed
         .iter()
         .map(|&c| {
@@ -322,9 +321,7 @@ fn exact_up_to(grid: &Grid, dist: &[u16], changed: &[Cell]) -> u16 {
             if d < FAR {
                 d
             } else {
-                neighbour_slots(c, c % w, c / w, w, h)
-                    .into_iter()
-                    .flatten()
+                grid.neighbours(c)
                     .map(|n| dist[n as usize])
                     .min()
                     .unwrap_or(FAR)
@@ -359,8 +356,7 @@ fn repair_field(grid: &Grid, dist: &mut [u16], changed: &[Cell], r: &mut Repair)
     }
     r.stamp += 1;
     let stamp = r.stamp;
-    let (w, h) = (grid.width(), grid.height());
-    let neighbours = |c: Cell| neighbour_slots(c, c % w, c / w, w, h).into_iter().flatten();
+    let neighbours = |c: Cell| grid.neighbours(c);
     r.cells.clear();
     r.queue.clear();
     for &c in changed {
@@ -938,7 +934,7 @@ mod tests {
     }
 
     #[test]
-    fn fields_are_repaired_after_a_small_change_and_made_again_after_a_large_one() {
+    fn fields_are_kept_repaired_or_made_again_by_what_changed() {
         let mut g = Grid::new(10, 10).unwrap();
         let mut fields = DistanceFields::default();
         let (mut fresh, mut q) = (Vec::new(), Vec::new());
@@ -952,18 +948,28 @@ mod tests {
         distances_to(&g, target, &mut fresh, &mut q);
         assert_eq!(repaired, fresh);
         assert_eq!((fields.computed, fields.repaired), (1, 1));
-        // Four more cells over two versions: more than a 32nd, made again.
+        // A far wall cell (old distance 14), read only next to the target (distance 1): read
+        // as it is, and exact there.
+        g.set_blocked(g.cell(9, 9), true);
+        fields.map_changed(2, [g.cell(9, 9)].into_iter());
+        let near = [g.cell(2, 3)];
+        let read = fields.field(&g, 2, 0, target, &near)[near[0] as usize];
+        distances_to(&g, target, &mut fresh, &mut q);
+        assert_eq!(read, fresh[near[0] as usize]);
+        assert_eq!((fields.computed, fields.repaired, fields.kept), (1, 1, 1));
+        // Four more cells over two versions: more than a 32nd with the pending one, made
+        // again.
         let more = [g.cell(5, 5), g.cell(5, 6), g.cell(6, 5), g.cell(6, 6)];
-        for (v, pair) in (2..).zip(more.chunks(2)) {
+        for (v, pair) in (3..).zip(more.chunks(2)) {
             for &c in pair {
                 g.set_blocked(c, true);
             }
             fields.map_changed(v, pair.iter().copied());
         }
-        let made = fields.field(&g, 3, 0, target, &all).to_vec();
+        let made = fields.field(&g, 4, 0, target, &all).to_vec();
         distances_to(&g, target, &mut fresh, &mut q);
         assert_eq!(made, fresh);
-        assert_eq!((fields.computed, fields.repaired), (2, 1));
+        assert_eq!((fields.computed, fields.repaired, fields.kept), (2, 1, 1));
     }
 
     #[test]
