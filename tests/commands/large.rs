@@ -30,6 +30,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
             no_space_time_replan: false,
             index_horizon: None,
         },
+        tasks: rhoplan::tasks::Tasks::Once,
         out,
         progress: 0,
     }
@@ -82,6 +83,34 @@ fn the_warehouse_harness_runs_the_motion_layers_it_is_given() {
         waits.push(s.safety_waits);
     }
     assert_ne!(waits[0], waits[1], "the layers ran differently");
+}
+
+#[test]
+fn the_warehouse_harness_runs_lifelong_tasks_and_counts_them_per_step() {
+    // The 10,000-robot lifelong settings of BENCHMARKS.md on 300 robots: tasks are finished,
+    // the CSV's per-step counts add up to the summary's total, and the motion is valid
+    // (the validator also checks every new target from the trace).
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(300, 80, Some(dir.path().to_path_buf()));
+    o.change_rate = 0.0;
+    o.tasks = rhoplan::tasks::Tasks::Lifelong;
+    o.planning.policy = "window:1".parse().unwrap();
+    o.planning.bounded_search = true;
+    o.planning.no_space_time_replan = true;
+    o.planning.motion = rhoplan::motion::Motion::Lacam;
+    let s = harness::run(&o).unwrap();
+    check(&s);
+    assert!(s.tasks_finished > 0, "{}", s.text());
+    assert!(s.text().contains("lifelong tasks finished"), "{}", s.text());
+    let csv = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|&h| h == "tasks_finished").unwrap();
+    let per_step: u64 = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(per_step, s.tasks_finished);
 }
 
 #[test]

@@ -29,6 +29,11 @@ pub fn parse_motion(s: &str) -> Result<Motion, String> {
     parse_name(s, "motion layer", "hold, pibt or lacam")
 }
 
+/// Parse `--tasks`: once or lifelong.
+pub fn parse_tasks(s: &str) -> Result<rhoplan::tasks::Tasks, String> {
+    parse_name(s, "tasks", "once or lifelong")
+}
+
 /// Parse `--replanning`: full or repair.
 pub fn parse_replanning(s: &str) -> Result<Replanning, String> {
     parse_name(s, "replanning", "full or repair")

@@ -14,6 +14,7 @@ use rhoplan::map::{Grid, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
+use rhoplan::tasks::{scen_task_list, Tasks};
 use rhoplan::validation::validate;
 
 use crate as support;
@@ -40,6 +41,9 @@ pub struct Options {
     pub change_rate: f64,
     /// The planning settings (the planner defaults to [`PLANNER`]).
     pub planning: Planning,
+    /// Tasks: `once` (each robot to its row's goal) or `lifelong` (the next goals of the
+    /// scenario's rows after the robots' own, in order).
+    pub tasks: Tasks,
     /// Folder of `steps.csv`, `arrivals.svg`/`.png` and `summary.txt` (`None`: no files).
     pub out: Option<PathBuf>,
     /// Print a progress line to stderr every this many steps (0: never).
@@ -79,6 +83,10 @@ pub struct Summary {
     pub cf: u64,
     /// Safety waits.
     pub safety_waits: u64,
+    /// The tasks the run had (`once` or `lifelong`).
+    pub tasks: Tasks,
+    /// Lifelong tasks finished (0 with `once`).
+    pub tasks_finished: u64,
     /// Peak resident memory since the run started (VmHWM after a reset), in KiB.
     pub peak_kib: Option<u64>,
 }
@@ -95,6 +103,7 @@ impl Summary {
             "{} agents, {} steps, {} dynamic obstacles, motion {}\n\
              setup {:.2} s; steps {:.2} s = {:.3} steps/s; step median {:.1} ms, max {:.1} ms\n\
              arrived {}/{} ({:.1} %); cs {}, cf {}, safety waits {}\n\
+             {}\
              peak memory (VmHWM) {}\n\
              executed collisions (simulation's count) {}; trace validator: {}\n",
             self.agents,
@@ -112,6 +121,15 @@ impl Summary {
             self.cs,
             self.cf,
             self.safety_waits,
+            if self.tasks == Tasks::Lifelong {
+                format!(
+                    "lifelong tasks finished {}, throughput {:.3} per step\n",
+                    self.tasks_finished,
+                    self.tasks_finished as f64 / f64::from(self.steps.max(1))
+                )
+            } else {
+                String::new()
+            },
             self.peak_kib.map_or_else(
                 || "not measurable".into(),
                 |k| format!("{:.1} MiB", k as f64 / 1024.0)
@@ -158,15 +176,20 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
         steps: o.steps,
         dynamic_share: o.dynamic_share,
         change_rate: o.change_rate,
+        tasks: o.tasks,
         ..Config::default()
     };
     let config = o.planning.apply(config, PLANNER);
+    let tasks = (o.tasks == Tasks::Lifelong).then(|| scen_task_list(&grid, &pairs, o.agents));
     let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))
         .map_err(|e| anyhow::anyhow!("{}: {e}", o.scen.display()))?;
     let dynamic = scenario.dynamic.len();
     let mut sim = Simulation::new(&config, scenario)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_trace();
+    if let Some(list) = tasks {
+        sim = sim.with_task_list(list);
+    }
     let setup_seconds = started.elapsed().as_secs_f64();
     let running = Instant::now();
     let mut rows: Vec<Row> = Vec::with_capacity(o.steps as usize);
@@ -195,6 +218,7 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
             cf: m.cf,
             replans: m.replans,
             safety_waits: m.safety_waits,
+            tasks_finished: m.tasks_finished,
         });
         if o.progress > 0 && t % o.progress == 0 {
             eprintln!(
@@ -236,6 +260,8 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
         cs: m.cs,
         cf: m.cf,
         safety_waits: m.safety_waits,
+        tasks: o.tasks,
+        tasks_finished: m.tasks_finished,
         peak_kib: support::memory_kib()
             .filter(|_| reset)
             .map(|(_, peak)| peak),
@@ -243,10 +269,12 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
     if let Some(out) = &o.out {
         std::fs::create_dir_all(out)
             .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
-        let mut csv = String::from("t,step_ms,arrived,arrival_rate,cs,cf,replans,safety_waits\n");
+        let mut csv = String::from(
+            "t,step_ms,arrived,arrival_rate,cs,cf,replans,safety_waits,tasks_finished\n",
+        );
         for r in &rows {
             csv.push_str(&format!(
-                "{},{:.3},{},{},{},{},{},{}\n",
+                "{},{:.3},{},{},{},{},{},{},{}\n",
                 r.t,
                 r.ms,
                 r.arrived,
@@ -254,7 +282,8 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
                 r.cs,
                 r.cf,
                 r.replans,
-                r.safety_waits
+                r.safety_waits,
+                r.tasks_finished
             ));
         }
         support::write_file(&out.join("steps.csv"), csv.as_bytes())?;
@@ -279,6 +308,7 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
             &Arrivals {
                 title,
                 agents: o.agents,
+                lifelong: o.tasks == Tasks::Lifelong,
                 rows: &rows,
             },
         )?;
@@ -296,12 +326,15 @@ struct Row {
     cf: u32,
     replans: u32,
     safety_waits: u32,
+    tasks_finished: u32,
 }
 
-/// The plot: arrival rate against the step (top), step time (bottom).
+/// The plot: arrival rate (lifelong: tasks finished) against the step (top), step time
+/// (bottom).
 struct Arrivals<'a> {
     title: String,
     agents: usize,
+    lifelong: bool,
     rows: &'a [Row],
 }
 
@@ -310,23 +343,37 @@ impl Chart for Arrivals<'_> {
         let root = root.titled(&self.title, (FAMILY, 20)).map_err(drawing)?;
         let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 3 / 5);
         let steps = self.rows.last().map_or(1, |r| r.t).max(1);
+        let value = |r: &Row| {
+            if self.lifelong {
+                f64::from(r.tasks_finished)
+            } else {
+                100.0 * r.arrived as f64 / self.agents.max(1) as f64
+            }
+        };
+        let top_value = if self.lifelong {
+            self.rows.iter().map(value).fold(1.0f64, f64::max) * 1.05
+        } else {
+            100.0
+        };
         let mut chart = ChartBuilder::on(&top)
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(64)
-            .build_cartesian_2d(0u32..steps, 0f64..100f64)
+            .build_cartesian_2d(0u32..steps, 0f64..top_value)
             .map_err(drawing)?;
         chart
             .configure_mesh()
-            .y_desc("robots on their target (%)")
+            .y_desc(if self.lifelong {
+                "tasks finished per step"
+            } else {
+                "robots on their target (%)"
+            })
             .label_style((FAMILY, 15))
             .draw()
             .map_err(drawing)?;
         chart
             .draw_series(LineSeries::new(
-                self.rows
-                    .iter()
-                    .map(|r| (r.t, 100.0 * r.arrived as f64 / self.agents.max(1) as f64)),
+                self.rows.iter().map(|r| (r.t, value(r))),
                 BLUE.stroke_width(2),
             ))
             .map_err(drawing)?;

@@ -93,11 +93,12 @@ fn main() -> anyhow::Result<()> {
     }
     for (k, sim) in sims.into_iter().enumerate() {
         let ahead = sim.avoidance_calls_ahead();
+        let (fields, bytes) = sim.pibt_usage().unwrap_or_default();
         let o = sim.finish();
         let t = o.timings;
         println!(
             "{}, {} thread(s): step {:.2} s, avoidance {:.2} s, search {:.2} s, planning \
-             {:.2} s, calls made ahead and used {ahead} of {}, tasks finished {}",
+             {:.2} s, calls made ahead and used {ahead} of {}, tasks finished {}, distance fields made {fields}, motion layer {} MiB",
             a.policies[k],
             a.threads[k],
             step_seconds[k],
@@ -105,7 +106,8 @@ fn main() -> anyhow::Result<()> {
             t.search_seconds,
             t.planning_seconds,
             o.metrics.cs,
-            o.metrics.tasks_finished
+            o.metrics.tasks_finished,
+            bytes >> 20
         );
     }
     Ok(())

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
+use rhoplan::tasks::Tasks;
 
 /// The 10,000-agent warehouse run.
 #[derive(Debug, Parser)]
@@ -36,6 +37,10 @@ struct Args {
     /// The map and the scenario.
     #[command(flatten)]
     files: rhoplan_bench::WarehouseFiles,
+    /// Tasks: once (each robot to its row's goal) or lifelong (a robot that arrives gets the
+    /// next goal of the scenario's rows after the robots' own, in order).
+    #[arg(long, default_value = "once", value_parser = rhoplan_bench::parse_tasks)]
+    tasks: Tasks,
     /// Output folder (steps.csv, arrivals.svg/.png, summary.txt).
     #[arg(long, default_value = "results/warehouse10k")]
     out: PathBuf,
@@ -54,6 +59,7 @@ fn main() -> ExitCode {
         dynamic_share: a.dynamic_share,
         change_rate: a.change_rate,
         planning: a.planning,
+        tasks: a.tasks,
         out: Some(a.out.clone()),
         progress: a.progress,
     };
