@@ -68,6 +68,7 @@ pub mod range;
 pub mod repair;
 pub mod scenario;
 pub mod simulation;
+mod stamps;
 pub mod tasks;
 pub mod trace;
 mod union_find;

@@ -12,6 +12,7 @@ use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::map::{neighbour_slots, Cell, Grid};
+use crate::stamps::Stamps;
 
 mod layered;
 use layered::LayeredBfs;
@@ -35,10 +36,10 @@ pub enum PlannerKind {
 #[derive(Debug, Clone)]
 pub struct TrajectoryPlanner {
     kind: PlannerKind,
-    stamp: Vec<u32>,
+    /// The cells the current search reached.
+    reached: Stamps,
     parent: Vec<Cell>,
     g: Vec<u32>,
-    generation: u32,
     queue: Vec<Cell>,
     /// A*'s open list: one stack of (cell, g) per f − f(start).
     buckets: Vec<Vec<(Cell, u32)>>,
@@ -58,10 +59,9 @@ impl TrajectoryPlanner {
     pub fn new(kind: PlannerKind, cells: usize) -> Self {
         Self {
             kind,
-            stamp: vec![0; cells],
+            reached: Stamps::default(),
             parent: vec![0; cells],
             g: vec![0; cells],
-            generation: 0,
             queue: Vec::new(),
             buckets: Vec::new(),
             sides: Vec::new(),
@@ -70,6 +70,7 @@ impl TrajectoryPlanner {
         }
     }
 
+    /// Fit the buffers to `grid` and start a new search (no cell reached).
     fn prepare(&mut self, grid: &Grid) {
         if self.sides.len() != grid.len() || self.width != grid.width() {
             let (w, h) = (grid.width(), grid.height());
@@ -83,24 +84,15 @@ impl TrajectoryPlanner {
                         | u8::from(x > 0) << 3
                 })
                 .collect();
-            self.stamp = vec![0; grid.len()];
             self.parent = vec![0; grid.len()];
             self.g = vec![0; grid.len()];
-            self.generation = 0;
         }
+        self.reached.clear(grid.len());
     }
 
     /// The kind of search.
     pub fn kind(&self) -> PlannerKind {
         self.kind
-    }
-
-    fn next_generation(&mut self) {
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.generation = 1;
-        }
     }
 
     /// A shortest 4-connected path from `from` to `to` over passable cells, both ends
@@ -155,13 +147,11 @@ impl TrajectoryPlanner {
 
     fn bfs(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
         self.prepare(grid);
-        self.next_generation();
-        let generation = self.generation;
         let blocked = grid.blocked_cells();
         let w = self.width as i64;
         let offsets = [-w, 1, w, -1];
         self.queue.clear();
-        self.stamp[from as usize] = generation;
+        self.reached.mark(from);
         self.queue.push(from);
         let mut head = 0;
         while head < self.queue.len() {
@@ -173,10 +163,10 @@ impl TrajectoryPlanner {
                     continue;
                 }
                 let n = (i64::from(c) + off) as usize;
-                if self.stamp[n] == generation || blocked[n] {
+                if self.reached.is_marked(n as Cell) || blocked[n] {
                     continue;
                 }
-                self.stamp[n] = generation;
+                self.reached.mark(n as Cell);
                 self.parent[n] = c;
                 if n as Cell == to {
                     return true;
@@ -192,8 +182,6 @@ impl TrajectoryPlanner {
     /// the last pushed breaks ties (see [`PlannerKind::AStar`]: not strictly toward larger g).
     fn astar(&mut self, grid: &Grid, from: Cell, to: Cell) -> bool {
         self.prepare(grid);
-        self.next_generation();
-        let generation = self.generation;
         let blocked = grid.blocked_cells();
         let w = self.width;
         let (tx, ty) = (to % w, to / w);
@@ -205,7 +193,7 @@ impl TrajectoryPlanner {
         if self.buckets.is_empty() {
             self.buckets.push(Vec::new());
         }
-        self.stamp[from as usize] = generation;
+        self.reached.mark(from);
         self.g[from as usize] = 0;
         self.buckets[0].push((from, 0));
         let mut fi = 0;
@@ -236,8 +224,8 @@ impl TrajectoryPlanner {
                     continue;
                 }
                 let ng = g + 1;
-                if self.stamp[slot] != generation || ng < self.g[slot] {
-                    self.stamp[slot] = generation;
+                if !self.reached.is_marked(n) || ng < self.g[slot] {
+                    self.reached.mark(n);
                     self.g[slot] = ng;
                     self.parent[slot] = c;
                     let f = (ng + h(nx, ny) - f0) as usize;

@@ -14,6 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
+use crate::stamps::Stamps;
 
 /// How a robot whose path is blocked gets a new one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -50,13 +51,12 @@ impl Default for RepairBudget {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LocalRepair {
     budget: RepairBudget,
-    /// Per cell: the generation that last reached it, and its parent then.
-    reached: Vec<u32>,
+    /// The cells the current bridge search reached, and each one's parent then.
+    reached: Stamps,
     parent: Vec<Cell>,
-    /// Per cell: the generation that marked it on the old path, and its latest index there.
-    marked: Vec<u32>,
+    /// The free cells of the old path after the entry, and each one's latest index there.
+    on_path: Stamps,
     index_on_path: Vec<u32>,
-    generation: u32,
     layer: Vec<Cell>,
     next: Vec<Cell>,
 }
@@ -70,20 +70,14 @@ impl LocalRepair {
         }
     }
 
-    fn next_generation(&mut self, cells: usize) {
-        if self.reached.len() != cells {
-            self.reached = vec![0; cells];
+    /// Fit the buffers to a map of `cells` cells and start a new bridge search.
+    fn start(&mut self, cells: usize) {
+        if self.parent.len() != cells {
             self.parent = vec![0; cells];
-            self.marked = vec![0; cells];
             self.index_on_path = vec![0; cells];
-            self.generation = 0;
         }
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.reached.iter_mut().for_each(|s| *s = 0);
-            self.marked.iter_mut().for_each(|s| *s = 0);
-            self.generation = 1;
-        }
+        self.reached.clear(cells);
+        self.on_path.clear(cells);
     }
 
     /// The path `cells` (the robot's cell first) with every blocked stretch bridged, or `None`
@@ -128,25 +122,24 @@ impl LocalRepair {
     /// the bridge's cells from `path[entry]` on (rejoin cell excluded), and the index of the
     /// rejoin cell in `path`.
     fn bridge(&mut self, grid: &Grid, path: &[Cell], entry: usize) -> Option<(Vec<Cell>, usize)> {
-        self.next_generation(grid.len());
-        let generation = self.generation;
+        self.start(grid.len());
         for (j, &c) in path.iter().enumerate().skip(entry + 2) {
             if grid.is_passable(c) {
-                self.marked[c as usize] = generation;
+                self.on_path.mark(c);
                 self.index_on_path[c as usize] = j as u32;
             }
         }
         let start = path[entry];
         self.layer.clear();
         self.layer.push(start);
-        self.reached[start as usize] = generation;
+        self.reached.mark(start);
         let mut count = 1;
         while !self.layer.is_empty() {
             // The latest rejoin on this layer.
             let best = self
                 .layer
                 .iter()
-                .filter(|&&c| self.marked[c as usize] == generation)
+                .filter(|&&c| self.on_path.is_marked(c))
                 .max_by_key(|&&c| self.index_on_path[c as usize])
                 .copied();
             if let Some(end) = best {
@@ -163,8 +156,8 @@ impl LocalRepair {
             for k in 0..self.layer.len() {
                 let c = self.layer[k];
                 for n in grid.passable_neighbours(c) {
-                    if self.reached[n as usize] != generation {
-                        self.reached[n as usize] = generation;
+                    if !self.reached.is_marked(n) {
+                        self.reached.mark(n);
                         self.parent[n as usize] = c;
                         self.next.push(n);
                     }

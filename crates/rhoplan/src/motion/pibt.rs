@@ -34,6 +34,7 @@
 
 use crate::map::{neighbour_slots, Cell, Grid};
 use crate::planning::Distance;
+use crate::stamps::Stamps;
 
 const NONE: u32 = u32::MAX;
 /// A robot's next cell before it has chosen.
@@ -356,11 +357,10 @@ fn distances_to(grid: &Grid, target: Cell, dist: &mut Vec<u16>, queue: &mut Vec<
     crate::planning::distances_into(grid, target, dist, queue);
 }
 
-/// Scratch of [`repair_field`]: the cells it invalidated (by stamp) and its queues.
+/// Scratch of [`repair_field`]: the cells it invalidated and its queues.
 #[derive(Debug, Clone, Default)]
 struct Repair {
-    invalid: Vec<u32>,
-    stamp: u32,
+    invalid: Stamps,
     cells: Vec<Cell>,
     queue: ByDistance,
 }
@@ -461,22 +461,13 @@ fn exact_up_to(grid: &Grid, dist: &[u16], changed: &[Cell]) -> u16 {
 ///    search from them at their distances, which also carries decreases through freed cells
 ///    into the kept ones, up to `reach` (a distance beyond it comes only from cells beyond it).
 fn repair_field(grid: &Grid, dist: &mut [u16], reach: u16, changed: &[Cell], r: &mut Repair) {
-    if r.invalid.len() != grid.len() {
-        r.invalid = vec![0; grid.len()];
-        r.stamp = 0;
-    }
-    if r.stamp == u32::MAX {
-        r.invalid.fill(0);
-        r.stamp = 0;
-    }
-    r.stamp += 1;
-    let stamp = r.stamp;
+    r.invalid.clear(grid.len());
     let neighbours = |c: Cell| grid.neighbours(c);
     r.cells.clear();
     r.queue.clear();
     for &c in changed {
-        if r.invalid[c as usize] != stamp {
-            r.invalid[c as usize] = stamp;
+        if !r.invalid.is_marked(c) {
+            r.invalid.mark(c);
             r.cells.push(c);
             r.queue.source(dist[c as usize], c);
         }
@@ -488,14 +479,13 @@ fn repair_field(grid: &Grid, dist: &mut [u16], reach: u16, changed: &[Cell], r: 
             continue; // no cell's distance came through it
         }
         for n in neighbours(x) {
-            if r.invalid[n as usize] == stamp || dist[n as usize] != d + 1 {
+            if r.invalid.is_marked(n) || dist[n as usize] != d + 1 {
                 continue;
             }
-            let held = neighbours(n).any(|p| {
-                r.invalid[p as usize] != stamp && dist[p as usize] == d && grid.is_passable(p)
-            });
+            let held = neighbours(n)
+                .any(|p| !r.invalid.is_marked(p) && dist[p as usize] == d && grid.is_passable(p));
             if !held {
-                r.invalid[n as usize] = stamp;
+                r.invalid.mark(n);
                 r.cells.push(n);
                 r.queue.push(d + 1, n);
             }
@@ -509,7 +499,7 @@ fn repair_field(grid: &Grid, dist: &mut [u16], reach: u16, changed: &[Cell], r: 
     for &x in &r.cells {
         for u in neighbours(x) {
             let d = dist[u as usize];
-            if r.invalid[u as usize] != stamp && d < FAR && grid.is_passable(u) {
+            if !r.invalid.is_marked(u) && d < FAR && grid.is_passable(u) {
                 r.queue.source(d, u);
             }
         }
