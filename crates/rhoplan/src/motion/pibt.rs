@@ -24,9 +24,10 @@
 //! Distances: per robot, a breadth-first distance field from its target over the current map,
 //! made only when the robot needs more than its path's next cell, and brought up to date only
 //! when the map has changed since (or the target did). A field is `cells × 2` bytes (u16;
-//! distances from 65,534 up count as equal). The search of a new field stops at the first
-//! whole layer that holds every cell read ([`grow`]: on the 10,000-robot warehouse 39 % of
-//! the cells on average), and goes on from there when a cell beyond is read on the same map. An out-of-date field is repaired rather than made
+//! distances from 65,534 up count as equal). The search of a new field stops two layers past
+//! the first whole layer that holds every cell read ([`grow`]: on the 10,000-robot warehouse
+//! about 39 % of the cells on average), and goes on from there when a cell beyond is read on
+//! the same map. An out-of-date field is repaired rather than made
 //! again where few cells changed since it was made ([`repair_field`]: the distances that the
 //! changed cells held up are invalidated and found again from their neighbours, the exact
 //! breadth-first distances on the current map either way), and read as it is where no change
@@ -305,8 +306,14 @@ fn start_field(grid: &Grid, target: Cell, dist: &mut Vec<u16>, queue: &mut Vec<C
     }
 }
 
+/// Layers a field grows past the one that holds the last cell read: a robot pushed one step
+/// away from its target reads cells two further than before (on 300 lifelong steps at 10,000
+/// robots, 4,828 fields grown again without a margin, 569 with this one).
+const GROW_MARGIN: u16 = 2;
+
 /// Grow the breadth-first field `dist` layer by layer until every cell of `query` has its
-/// distance, or the search runs out of cells ([`COMPLETE`]). On entry `queue` holds the cells
+/// distance and [`GROW_MARGIN`] layers more are done, or the search runs out of cells
+/// ([`COMPLETE`]). On entry `queue` holds the cells
 /// at distance `reach` (set, not yet expanded) and every cell within `reach` is set; on return
 /// the same holds for the new `reach`. `layer` is scratch space.
 fn grow(
@@ -324,8 +331,12 @@ fn grow(
             .flatten()
             .any(|n| dist[n as usize] == FAR && grid.is_passable(n))
     };
+    let mut until = None;
     loop {
-        if query.iter().all(|&v| dist[v as usize] != FAR) {
+        if until.is_none() && query.iter().all(|&v| dist[v as usize] != FAR) {
+            until = Some(reach.saturating_add(GROW_MARGIN));
+        }
+        if until.is_some_and(|u| *reach >= u) {
             if !queue.iter().any(|&c| beyond(dist, c)) {
                 *reach = COMPLETE; // nothing left beyond this layer
             }
@@ -337,13 +348,28 @@ fn grow(
         }
         let d = *reach + 1;
         layer.clear();
+        // The four neighbours written out (N, E, S, W): through the array's iterator
+        // adapters the loop took about twice the instructions (callgrind).
+        let mut visit = |n: Cell| {
+            let slot = &mut dist[n as usize];
+            if *slot == FAR && grid.is_passable(n) {
+                *slot = d;
+                layer.push(n);
+            }
+        };
         for &c in queue.iter() {
-            for n in neighbour_slots(c, c % w, c / w, w, h).into_iter().flatten() {
-                let slot = &mut dist[n as usize];
-                if *slot == FAR && grid.is_passable(n) {
-                    *slot = d;
-                    layer.push(n);
-                }
+            let (x, y) = (c % w, c / w);
+            if y > 0 {
+                visit(c - w);
+            }
+            if x + 1 < w {
+                visit(c + 1);
+            }
+            if y + 1 < h {
+                visit(c + w);
+            }
+            if x > 0 {
+                visit(c - 1);
             }
         }
         std::mem::swap(queue, layer);
