@@ -11,7 +11,7 @@ use rustc_hash::FxHashMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::{neighbour_slots, Cell, Grid};
+use crate::map::{Cell, Grid};
 use crate::stamps::Stamps;
 
 mod layered;
@@ -290,23 +290,36 @@ pub(crate) fn distances_into<D: Distance>(
     queue.clear();
     dist[from as usize] = D::ZERO;
     queue.push(from);
-    // The hot loop of the motion layer's distance fields (one per new target): the four
-    // neighbours in a plain loop (through `Grid::passable_neighbours`' iterator adapters a
-    // search took twice the instructions: BENCHMARKS.md, "Lifelong tasks"), a visited one
-    // rejected before its passability is read.
+    // The hot loop of the LaCAM search's and the space-time replan's distances: the four
+    // neighbours as four tests (through `Grid::passable_neighbours`' iterator adapters a
+    // search took twice the instructions: BENCHMARKS.md, "Lifelong tasks"; through the
+    // neighbour array's iterator a few per cent more), a visited one rejected before its
+    // passability is read.
     let (w, h) = (grid.width(), grid.height());
     let mut head = 0;
     while head < queue.len() {
         let c = queue[head];
         head += 1;
         let d = dist[c as usize].plus_one();
-        for n in neighbour_slots(c, c % w, c / w, w, h) {
-            let Some(n) = n else { continue };
+        let mut visit = |n: Cell| {
             let slot = &mut dist[n as usize];
             if *slot == D::UNREACHABLE && grid.is_passable(n) {
                 *slot = d;
                 queue.push(n);
             }
+        };
+        let (x, y) = (c % w, c / w);
+        if y > 0 {
+            visit(c - w);
+        }
+        if x + 1 < w {
+            visit(c + 1);
+        }
+        if y + 1 < h {
+            visit(c + w);
+        }
+        if x > 0 {
+            visit(c - 1);
         }
     }
 }
