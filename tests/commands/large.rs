@@ -111,6 +111,39 @@ fn the_warehouse_harness_runs_lifelong_tasks_and_counts_them_per_step() {
         .map(|l| l.split(',').nth(col).unwrap().parse::<u64>().unwrap())
         .sum();
     assert_eq!(per_step, s.tasks_finished);
+    // The next targets are the scenario's goals after the robots' rows: the same simulation
+    // built here with that list finishes the same tasks, and with seeded draws instead others.
+    let (grid, pairs) = harness::read_instance(&o.map, &o.scen).unwrap();
+    let config = o.planning.apply(
+        rhoplan::config::Config {
+            robots: o.agents,
+            steps: o.steps,
+            dynamic_share: o.dynamic_share,
+            change_rate: o.change_rate,
+            tasks: o.tasks,
+            ..rhoplan::config::Config::default()
+        },
+        harness::PLANNER,
+    );
+    let finished = |list: bool| {
+        let scenario =
+            rhoplan::scenario::Scenario::from_map(grid.clone(), &config, Some(&pairs[..o.agents]))
+                .unwrap();
+        let mut sim = rhoplan::simulation::Simulation::new(&config, scenario).unwrap();
+        if list {
+            sim = sim.with_task_list(rhoplan::tasks::scen_task_list(&grid, &pairs, o.agents));
+        }
+        (0..o.steps).for_each(|_| {
+            sim.step();
+        });
+        sim.finish().metrics.tasks_finished
+    };
+    assert_eq!(finished(true), s.tasks_finished);
+    assert_ne!(
+        finished(false),
+        s.tasks_finished,
+        "the list must matter here"
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
-//! The run behind `rhoplan-bench --bin warehouse10k` and `tests/commands/large.rs`: a MovingAI map and scenario,
-//! the first n agents, a share of the map's obstacles dynamic, a number of steps; per step its
-//! time and the arrivals; at the end the executed motion checked by the independent trace
+//! The run behind `rhoplan-bench --bin warehouse10k` and `tests/commands/large.rs`: a MovingAI
+//! map and scenario, the first n agents, a share of the map's obstacles dynamic, a number of
+//! steps, tasks once or lifelong (the scenario's next goals); per step its time, the arrivals
+//! and the tasks finished; at the end the executed motion checked by the independent trace
 //! validator, the peak memory, a CSV and a plot.
 
 use std::path::{Path, PathBuf};

@@ -383,16 +383,7 @@ impl CutTest {
                 k += 1;
             }
         }
-        // Draw without replacement until one cuts nothing.
-        while k > 0 {
-            let j = rng.random_range(0..k);
-            if self.keeps_connected(grid, options[j]) {
-                return Some(options[j]);
-            }
-            k -= 1;
-            options.swap(j, k);
-        }
-        None
+        self.draw_connected(grid, &mut options[..k], rng)
     }
 
     /// A free cell other than `from` that cuts nothing, drawn uniformly: [`TELEPORT_TRIES`]
@@ -413,11 +404,26 @@ impl CutTest {
             }
         }
         let mut free: Vec<Cell> = (0..len as Cell).filter(|&c| fits(c)).collect();
-        while !free.is_empty() {
-            let c = free.swap_remove(rng.random_range(0..free.len()));
-            if self.keeps_connected(grid, c) {
-                return Some(c);
+        self.draw_connected(grid, &mut free, rng)
+    }
+
+    /// One of `cells` that cuts nothing, drawn uniformly among those that do not: draws
+    /// without replacement (the drawn cell's place taken by the last one left) until one
+    /// cuts nothing. `cells` is reordered.
+    fn draw_connected<R: Rng>(
+        &mut self,
+        grid: &Grid,
+        cells: &mut [Cell],
+        rng: &mut R,
+    ) -> Option<Cell> {
+        let mut k = cells.len();
+        while k > 0 {
+            let j = rng.random_range(0..k);
+            if self.keeps_connected(grid, cells[j]) {
+                return Some(cells[j]);
             }
+            k -= 1;
+            cells.swap(j, k);
         }
         None
     }

@@ -11,7 +11,7 @@ use rustc_hash::FxHashMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::{Cell, Grid};
+use crate::map::{for_each_neighbour, Cell, Grid};
 use crate::stamps::Stamps;
 
 mod layered;
@@ -291,36 +291,22 @@ pub(crate) fn distances_into<D: Distance>(
     dist[from as usize] = D::ZERO;
     queue.push(from);
     // The hot loop of the LaCAM search's and the space-time replan's distances: the four
-    // neighbours as four tests (through `Grid::passable_neighbours`' iterator adapters a
-    // search took twice the instructions: BENCHMARKS.md, "Lifelong tasks"; through the
-    // neighbour array's iterator a few per cent more), a visited one rejected before its
-    // passability is read.
+    // neighbours as four tests (`for_each_neighbour`; through `Grid::passable_neighbours`'
+    // iterator adapters a search took twice the instructions: BENCHMARKS.md, "Lifelong
+    // tasks"), a visited one rejected before its passability is read.
     let (w, h) = (grid.width(), grid.height());
     let mut head = 0;
     while head < queue.len() {
         let c = queue[head];
         head += 1;
         let d = dist[c as usize].plus_one();
-        let mut visit = |n: Cell| {
+        for_each_neighbour(c, w, h, |n| {
             let slot = &mut dist[n as usize];
             if *slot == D::UNREACHABLE && grid.is_passable(n) {
                 *slot = d;
                 queue.push(n);
             }
-        };
-        let (x, y) = (c % w, c / w);
-        if y > 0 {
-            visit(c - w);
-        }
-        if x + 1 < w {
-            visit(c + 1);
-        }
-        if y + 1 < h {
-            visit(c + w);
-        }
-        if x > 0 {
-            visit(c - 1);
-        }
+        });
     }
 }
 

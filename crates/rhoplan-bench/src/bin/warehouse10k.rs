@@ -1,7 +1,8 @@
 //! The 10,000-agent warehouse scenario with dynamic obstacles: the MovingAI map
 //! `warehouse-20-40-10-2-2` (340×164) and the first n rows of its 10,000-agent scenario
-//! (`tests/data/large/`), a share of the map's obstacles dynamic, ≥ 500 steps. Reports steps
-//! per second, the arrival rate over time (`steps.csv`, `arrivals.svg`/`.png`), the peak memory
+//! (`tests/data/large/`), a share of the map's obstacles dynamic, ≥ 500 steps, tasks once or
+//! lifelong (`--tasks`). Reports steps per second, the median step, the arrival rate (lifelong:
+//! the tasks finished) over time (`steps.csv`, `arrivals.svg`/`.png`), the peak memory
 //! (VmHWM) and checks the executed motion with the independent trace validator: any collision
 //! (or other violation) is printed and the exit code is 1.
 //!

@@ -115,6 +115,27 @@ pub(crate) fn neighbour_slots(
     ]
 }
 
+/// Call `visit` with each 4-neighbour of cell `cell` of a `width` × `height` grid (row-major),
+/// in the order N, E, S, W: [`neighbour_slots`] as four tests, the form of the breadth-first
+/// searches' hot loops (through the neighbour array's iterator adapters the growing field
+/// search took about twice the instructions).
+#[inline(always)]
+pub(crate) fn for_each_neighbour(cell: Cell, width: u32, height: u32, mut visit: impl FnMut(Cell)) {
+    let (x, y) = (cell % width, cell / width);
+    if y > 0 {
+        visit(cell - width);
+    }
+    if x + 1 < width {
+        visit(cell + 1);
+    }
+    if y + 1 < height {
+        visit(cell + width);
+    }
+    if x > 0 {
+        visit(cell - 1);
+    }
+}
+
 impl Grid {
     /// An all-passable grid of `width` × `height` cells, within [`DEFAULT_MAX_CELLS`].
     ///

@@ -33,7 +33,7 @@
 //! breadth-first distances on the current map either way), and read as it is where no change
 //! since can alter the distances of the cells read ([`exact_up_to`]).
 
-use crate::map::{neighbour_slots, Cell, Grid};
+use crate::map::{for_each_neighbour, Cell, Grid};
 use crate::planning::Distance;
 use crate::stamps::Stamps;
 
@@ -326,10 +326,11 @@ fn grow(
 ) {
     let (w, h) = (grid.width(), grid.height());
     let beyond = |dist: &[u16], c: Cell| {
-        neighbour_slots(c, c % w, c / w, w, h)
-            .into_iter()
-            .flatten()
-            .any(|n| dist[n as usize] == FAR && grid.is_passable(n))
+        let mut any = false;
+        for_each_neighbour(c, w, h, |n| {
+            any |= dist[n as usize] == FAR && grid.is_passable(n);
+        });
+        any
     };
     let mut until = None;
     loop {
@@ -348,29 +349,14 @@ fn grow(
         }
         let d = *reach + 1;
         layer.clear();
-        // The four neighbours written out (N, E, S, W): through the array's iterator
-        // adapters the loop took about twice the instructions (callgrind).
-        let mut visit = |n: Cell| {
-            let slot = &mut dist[n as usize];
-            if *slot == FAR && grid.is_passable(n) {
-                *slot = d;
-                layer.push(n);
-            }
-        };
         for &c in queue.iter() {
-            let (x, y) = (c % w, c / w);
-            if y > 0 {
-                visit(c - w);
-            }
-            if x + 1 < w {
-                visit(c + 1);
-            }
-            if y + 1 < h {
-                visit(c + w);
-            }
-            if x > 0 {
-                visit(c - 1);
-            }
+            for_each_neighbour(c, w, h, |n| {
+                let slot = &mut dist[n as usize];
+                if *slot == FAR && grid.is_passable(n) {
+                    *slot = d;
+                    layer.push(n);
+                }
+            });
         }
         std::mem::swap(queue, layer);
         *reach = d;
