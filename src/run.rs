@@ -285,6 +285,22 @@ fn print_summary(
             m.surprises
         )?;
     }
+    if let Some(j) = &m.joint_plan {
+        outln!(
+            "  joint initial plan: {}/{} robots planned together in space-time ({} pass{} of \
+             prioritized planning), sum of costs {} → {} after {} refinement rounds ({} \
+             improved), {:.2} s",
+            j.planned,
+            m.robots,
+            j.passes,
+            if j.passes == 1 { "" } else { "es" },
+            j.initial_cost,
+            j.final_cost,
+            config.refine_rounds,
+            j.improved_rounds,
+            t.joint_plan_seconds
+        )?;
+    }
     outln!(
         "  executed collisions {}{}",
         m.executed_collisions,

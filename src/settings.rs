@@ -95,6 +95,16 @@ pub struct ScenarioFlags {
     /// once].
     #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
     pub tasks: Option<rhoplan::tasks::Tasks>,
+    /// How the robots' first paths are planned: independent (each alone on the map, the
+    /// paper's) or joint (together in space-time, so that they never meet: prioritized
+    /// planning, then --refine-rounds rounds of large-neighbourhood refinement; for a map
+    /// known at t = 0, global visibility only) [default: independent].
+    #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
+    pub initial_plan: Option<rhoplan::config::InitialPlan>,
+    /// With --initial-plan joint: rounds of refinement (0: prioritized planning only)
+    /// [default: 2000].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub refine_rounds: Option<u32>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding
     /// robot where no local detour exists: true or false (leave the collision to the motion
     /// layer) [default: true].
@@ -213,6 +223,10 @@ pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
 /// Parse the tasks: `once` or `lifelong`.
 pub fn parse_tasks(s: &str) -> Result<rhoplan::tasks::Tasks, String> {
     parse_enum(s, "tasks", "once or lifelong")
+}
+
+fn parse_initial_plan(s: &str) -> Result<rhoplan::config::InitialPlan, String> {
+    parse_enum(s, "initial plan", "independent or joint")
 }
 
 fn parse_assignment(s: &str) -> Result<Assignment, String> {
@@ -364,6 +378,8 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "replan_horizon" => ("--replan-horizon", flags.replan_horizon.is_some()),
         "bounded_search" => ("--bounded-search", flags.bounded_search),
         "index_horizon" => ("--index-horizon", flags.index_horizon.is_some()),
+        "initial_plan" => ("--initial-plan", flags.initial_plan.is_some()),
+        "refine_rounds" => ("--refine-rounds", flags.refine_rounds.is_some()),
         "assignment" => ("--assignment", flags.assignment.is_some()),
         "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
         "resolution" => ("--no-resolution", flags.no_resolution),
@@ -473,6 +489,14 @@ fn check_effect(
             .to_string();
         moot.push((&["index_horizon"], with, source(flags, places, "motion")));
     }
+    if config.initial_plan != rhoplan::config::InitialPlan::Joint {
+        let with = "without a joint initial plan (--initial-plan joint)".to_string();
+        moot.push((
+            &["refine_rounds"],
+            with,
+            source(flags, places, "initial_plan"),
+        ));
+    }
     if config.replanning != Replanning::Repair {
         let with = "without `replanning = \"repair\"` (--replanning repair)".to_string();
         moot.push((&["repair_slack"], with, source(flags, places, "replanning")));
@@ -574,6 +598,8 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(motion => motion);
     take!(tasks => tasks);
     take!(space_time_replan => space_time_replan);
+    take!(initial_plan => initial_plan);
+    take!(refine_rounds => refine_rounds);
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
     }
@@ -756,6 +782,15 @@ mod tests {
             ("dynamic_share", d.dynamic_share.to_string()),
             ("tasks", d.tasks.name().to_string()),
             ("space_time_replan", d.space_time_replan.to_string()),
+            (
+                "initial_plan",
+                serde_json::to_value(d.initial_plan)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .into(),
+            ),
+            ("refine_rounds", d.refine_rounds.to_string()),
             ("motion", d.motion.name().to_string()),
             ("visibility", d.visibility.to_string()),
             ("communication", d.communication.to_string()),
@@ -805,6 +840,8 @@ mod tests {
             space_time_replan: false,
             index_horizon: Some(32),
             keep_connected: true,
+            initial_plan: rhoplan::config::InitialPlan::Joint,
+            refine_rounds: 5,
             ..Config::default()
         })
         .unwrap();

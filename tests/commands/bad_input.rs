@@ -1222,6 +1222,29 @@ fn catalogue() -> Vec<Case> {
             "[simulation]\nchange_rate = 0\nkeep_connected = true\n",
             &["c.toml:3:1: `keep_connected` in [simulation] has no effect with a change rate of 0", "(c.toml:2:1)"],
         ),
+        run(
+            "no effect: --refine-rounds without a joint initial plan",
+            &["--refine-rounds", "50"],
+            &[],
+            &["--refine-rounds has no effect without a joint initial plan (--initial-plan joint)"],
+        ),
+        config(
+            "no effect: refine_rounds in a config with an independent initial plan",
+            "[simulation]\ninitial_plan = \"independent\"\nrefine_rounds = 5\n",
+            &["c.toml:3:1: `refine_rounds` in [simulation] has no effect without a joint initial plan", "(c.toml:2:1)"],
+        ),
+        run(
+            "a joint initial plan with a limited visibility",
+            &["--initial-plan", "joint", "--visibility", "5"],
+            &[],
+            &["initial_plan: joint needs a global visibility"],
+        ),
+        run(
+            "an initial plan that does not exist",
+            &["--initial-plan", "together"],
+            &[],
+            &["together", "independent or joint"],
+        ),
         config(
             "no effect: repair_slack without repair",
             "[simulation]\nrepair_slack = 4\n",

@@ -1605,3 +1605,56 @@ fn unknown_tasks_are_an_input_error() {
         .code(2)
         .stderr(contains("once or lifelong"));
 }
+
+/// `--initial-plan joint` reaches the run: the config records it, the metrics give the joint
+/// plan's report (its cost is the run's at ω = 0) and its time, the summary says what it did,
+/// and the trace passes the validator.
+#[test]
+fn run_with_a_joint_initial_plan_reports_it() {
+    let dir = TestDir::new();
+    let crowd = [
+        "run",
+        "--size",
+        "20x20",
+        "--robots",
+        "40",
+        "--change-rate",
+        "0",
+    ];
+    let joint = [
+        "--steps",
+        "120",
+        "--initial-plan",
+        "joint",
+        "--refine-rounds",
+        "50",
+        "--trace",
+        "t.json",
+        "--metrics",
+        "m.json",
+    ];
+    let out = dir.rhoplan(crowd.iter().chain(&joint)).assert().code(0);
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout).to_string();
+    assert!(
+        stdout.contains("joint initial plan: 40/40 robots planned together")
+            && stdout.contains("after 50 refinement rounds"),
+        "{stdout}"
+    );
+    assert_valid(&dir, "t.json");
+    let file = json(&dir, "m.json");
+    assert_eq!(file["config"]["initial_plan"], "joint");
+    assert_eq!(file["config"]["refine_rounds"], 50);
+    let m = &file["metrics"];
+    assert_eq!(m["joint_plan"]["planned"], 40);
+    assert_eq!(m["sum_of_costs"], m["joint_plan"]["final_cost"]);
+    assert_eq!(m["cs"], 0);
+    assert!(file["timings"]["joint_plan_seconds"].as_f64() > Some(0.0));
+    // Without the flag, none of it.
+    dir.rhoplan(crowd.iter().chain(&["--metrics", "n.json", "-q"]))
+        .assert()
+        .code(0);
+    let plain = json(&dir, "n.json");
+    assert!(plain["metrics"].get("joint_plan").is_none());
+    assert!(plain["config"].get("initial_plan").is_none());
+    assert!(plain["timings"].get("joint_plan_seconds").is_none());
+}

@@ -123,6 +123,15 @@ pub struct Config {
     /// `lifelong` (it gets the next task at once; [`crate::tasks`]).
     #[serde(skip_serializing_if = "Tasks::is_once")]
     pub tasks: Tasks,
+    /// How the robots' first paths are planned: `independent` (each alone on the map, the
+    /// paper's) or `joint` (together in space-time so that they never meet: prioritized
+    /// planning, then `refine_rounds` rounds of large-neighbourhood refinement;
+    /// [`crate::joint_plan`]). Global visibility only.
+    #[serde(skip_serializing_if = "InitialPlan::is_independent")]
+    pub initial_plan: InitialPlan,
+    /// With `initial_plan = "joint"`: the rounds of refinement (0: prioritized planning only).
+    #[serde(skip_serializing_if = "is_default_refine")]
+    pub refine_rounds: u32,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
     /// Largest map accepted, in cells; checked before allocation.
@@ -182,6 +191,8 @@ impl Default for Config {
             resolution: true,
             motion: Motion::Hold,
             tasks: Tasks::Once,
+            initial_plan: InitialPlan::Independent,
+            refine_rounds: DEFAULT_REFINE_ROUNDS,
             record_plans: false,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,
@@ -191,6 +202,31 @@ impl Default for Config {
             record_views: false,
         }
     }
+}
+
+/// How the robots' first paths are planned ([`Config::initial_plan`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialPlan {
+    /// Each robot alone on the map, by the trajectory planner (the paper's).
+    #[default]
+    Independent,
+    /// Together in space-time, so that the paths never meet ([`crate::joint_plan`]).
+    Joint,
+}
+
+impl InitialPlan {
+    /// Whether it is the paper's (for `skip_serializing_if`).
+    pub fn is_independent(&self) -> bool {
+        *self == Self::Independent
+    }
+}
+
+/// The default of [`Config::refine_rounds`].
+pub const DEFAULT_REFINE_ROUNDS: u32 = 2000;
+
+fn is_default_refine(v: &u32) -> bool {
+    *v == DEFAULT_REFINE_ROUNDS
 }
 
 /// A setting out of its range.
@@ -313,6 +349,14 @@ impl Config {
                 "motion",
                 "pibt and lacam need collision avoidance on (resolution = true): without it robots \
                  pass through each other (the paper's stage 1)"
+                    .into(),
+            );
+        }
+        if self.initial_plan == InitialPlan::Joint && self.limited_knowledge() {
+            return err(
+                "initial_plan",
+                "joint needs a global visibility: a joint plan is made on the whole map, which \
+                 robots with a limited visibility do not know"
                     .into(),
             );
         }

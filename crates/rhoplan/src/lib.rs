@@ -36,6 +36,8 @@
 //! - [`repair`]: replanning at scale, local repair of a blocked path;
 //! - [`path`]: a robot's path L_k in time;
 //! - [`distribution`]: the module for planning group operations (target distribution);
+//! - [`joint_plan`]: beyond the paper, the robots' first paths planned together in
+//!   space-time (prioritized planning and large-neighbourhood refinement);
 //! - [`collision_search`]: the collision search function (cf);
 //! - [`avoidance`]: the collision avoidance algorithm with minimal change to the path (cs);
 //! - [`range`]: the range policy ρ (none, fixed, adaptive, time window) and the range rule;
@@ -59,6 +61,7 @@ pub mod config;
 pub mod distribution;
 pub mod environment;
 pub mod experiments;
+pub mod joint_plan;
 pub mod map;
 pub mod metrics;
 pub mod motion;

@@ -139,6 +139,9 @@ pub struct RunMetrics {
     /// With `motion = "lacam"`: the searches that found a plan (it became the paths).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub lacam_plans: u64,
+    /// With `initial_plan = "joint"`: what the joint initial plan did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_plan: Option<crate::joint_plan::JointPlanReport>,
 }
 
 impl RunMetrics {
@@ -173,6 +176,10 @@ fn is_zero(v: &u64) -> bool {
     *v == 0
 }
 
+fn is_zero_seconds(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// Wall-clock time spent in the parts of a run, in seconds (not deterministic).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
@@ -180,6 +187,9 @@ pub struct Timings {
     /// test that no change cuts the map apart).
     #[serde(default)]
     pub environment_seconds: f64,
+    /// With `initial_plan = "joint"`: in the joint initial plan (before the first step).
+    #[serde(default, skip_serializing_if = "is_zero_seconds")]
+    pub joint_plan_seconds: f64,
     /// In the collision search function.
     pub search_seconds: f64,
     /// In the collision avoidance function.

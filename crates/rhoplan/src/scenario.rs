@@ -26,6 +26,8 @@ pub enum Stream {
     Assignment = 2,
     /// The next targets of lifelong tasks drawn from the free cells ([`crate::tasks`]).
     Tasks = 3,
+    /// The joint initial plan's refinement ([`crate::joint_plan`]).
+    JointPlan = 4,
 }
 
 /// The portable generator (ChaCha8) of `stream` of `seed`: the same numbers on every machine.

@@ -206,7 +206,7 @@ impl Simulation {
             })
             .collect();
         let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
-        let paths: Vec<Path> = replanners
+        let mut paths: Vec<Path> = replanners
             .replan(maps, None, &targets, &jobs, 0, Mode::FULL)
             .into_iter()
             .enumerate()
@@ -218,6 +218,30 @@ impl Simulation {
                 }
             })
             .collect();
+        let mut joint_report = None;
+        let mut joint_seconds = 0.0;
+        if config.initial_plan == crate::config::InitialPlan::Joint {
+            let clock = Instant::now();
+            let settings = crate::joint_plan::JointPlanSettings {
+                refine: config.refine_rounds,
+                neighbourhood: 8,
+                max_duration: config.steps,
+            };
+            let (joint, report) = crate::joint_plan::joint_plan(
+                &grid,
+                &starts,
+                &targets,
+                settings,
+                &mut rng(config.seed, Stream::JointPlan),
+            );
+            for (k, cells) in joint.into_iter().enumerate() {
+                if let Some(cells) = cells {
+                    paths[k] = Path::new(0, cells);
+                }
+            }
+            joint_report = Some(report);
+            joint_seconds = clock.elapsed().as_secs_f64();
+        }
         let planned_end = paths.iter().map(Path::end).collect();
         let lifelong = config.tasks == Tasks::Lifelong;
         let mut task_tally = TaskTally::default();
@@ -300,10 +324,14 @@ impl Simulation {
             previous_found: Vec::new(),
             totals: RunMetrics {
                 robots: n as u32,
+                joint_plan: joint_report,
                 ..RunMetrics::default()
             },
             per_step: Vec::new(),
-            timings: Timings::default(),
+            timings: Timings {
+                joint_plan_seconds: joint_seconds,
+                ..Timings::default()
+            },
             trace: None,
             buffers: Buffers {
                 forbidden,

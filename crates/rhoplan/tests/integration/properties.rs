@@ -3,7 +3,8 @@
 //! determinism, stage-1 observation, metrics that add up, and a collision set that matches a
 //! brute-force recomputation. Every property runs over the three motion layers, both kinds of
 //! tasks (once and lifelong, whose arrivals the metrics check recomputes with the targets the
-//! trace's tasks move) and with and without the avoidance's space-time replan.
+//! trace's tasks move), with and without the avoidance's space-time replan and with
+//! independent and joint initial plans.
 //!
 //! 64 cases per property by default; `PROPTEST_CASES=N` overrides the count.
 
@@ -12,7 +13,7 @@ use std::collections::{BTreeSet, VecDeque};
 use proptest::prelude::*;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::collision_search::{Collision, CollisionKind};
-use rhoplan::config::Config;
+use rhoplan::config::{Config, InitialPlan};
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
@@ -97,6 +98,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
             prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
             prop::sample::select(vec![Tasks::Once, Tasks::Lifelong]),
             any::<bool>(),
+            prop::sample::select(vec![InitialPlan::Independent, InitialPlan::Joint]),
         ),
     )
         .prop_map(
@@ -110,7 +112,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
-                (replanning, replan_horizon, motion, tasks, space_time_replan),
+                (replanning, replan_horizon, motion, tasks, space_time_replan, initial_plan),
             )| Config {
                 width,
                 height,
@@ -129,6 +131,8 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 motion,
                 tasks,
                 space_time_replan,
+                initial_plan,
+                refine_rounds: 20,
                 ..Config::default()
             },
         )
@@ -561,7 +565,16 @@ proptest! {
     /// simulation says its known set is not current after such steps only.
     #[test]
     fn known_collisions_match_brute_force(config in any_config(), stage_one in any::<bool>()) {
-        let config = staged(config, stage_one);
+        let mut config = staged(config, stage_one);
+        if stage_one {
+            // Without resolution, a robot a joint plan left out may stay parked on a cell
+            // where a joint path waits several steps: one collision run that straddles a step.
+            // The known set holds a run once, at its first time, and forgets it when that time
+            // passes; the brute force reports its rest again at the next step's start. With
+            // resolution on, no run reaches the present (the executed motion is
+            // collision-free), so only stage one differs.
+            config.initial_plan = InitialPlan::Independent;
+        }
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         for _ in 0..config.steps {
             let plans = sim.metrics().lacam_plans;

@@ -1,0 +1,806 @@
+//! Beyond the paper: a joint initial plan. Before the first step, the robots' paths are
+//! planned together in space-time so that they never meet, instead of each alone on the map
+//! (the paper's trajectory algorithm), which leaves the meetings to collision avoidance and
+//! the motion layer.
+//!
+//! Two stages, both seeded and single-threaded, so a plan is the same on every machine:
+//! 1. **Prioritized planning**: robots in order of decreasing shortest distance, each by
+//!    space-time A* ([`crate::planning`]) around the (cell, time) pairs of those before it; a
+//!    robot on its target stays there for ever, so the ones after it pass elsewhere and none
+//!    arrives where a robot still has to pass. A robot that finds no path moves to the front
+//!    and the pass starts again, a few times.
+//! 2. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
+//!    number of rounds, the paths of a few robots are removed and planned again, in a random
+//!    order, around all the others; the new paths are kept when their sum of costs is no
+//!    larger. The robots are chosen by one of three rules, taken by adaptive weights:
+//!    the most delayed robot and those on its shortest way; the robots through one junction;
+//!    robots at random.
+//!
+//! Robots the first stage could not plan keep their independent paths (the simulation's
+//! other layers resolve their meetings); the second stage refines only the others.
+
+use rand::seq::SliceRandom;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::map::{Cell, Grid};
+use crate::planning::{distances_into, Reservations};
+
+/// How a joint initial plan is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JointPlanSettings {
+    /// Rounds of large-neighbourhood refinement after prioritized planning (0: none).
+    pub refine: u32,
+    /// Robots replanned in one round.
+    pub neighbourhood: usize,
+    /// No path may be longer (in steps) than this: the run's length.
+    pub max_duration: u32,
+}
+
+/// What a joint plan did, for the run's metrics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct JointPlanReport {
+    /// Robots in the joint plan (the others keep their independent paths).
+    pub planned: u32,
+    /// Passes of prioritized planning (1 when the first pass planned every robot).
+    pub passes: u32,
+    /// The sum of costs (arrival times) of the planned robots after prioritized planning.
+    pub initial_cost: u64,
+    /// The same after refinement.
+    pub final_cost: u64,
+    /// Refinement rounds whose paths were kept.
+    pub improved_rounds: u32,
+}
+
+/// Passes of prioritized planning before robots are left out.
+const MAX_PASSES: u32 = 5;
+
+/// Robot on no cell.
+const NONE: u32 = u32::MAX;
+
+/// The (cell, time) pairs the planned robots hold: per cell, the visits as (time, robot)
+/// sorted by time, and the robot that stays there for ever from some time on.
+#[derive(Debug, Clone)]
+struct Table {
+    visits: Vec<Vec<(u32, u32)>>,
+    /// Per cell: (robot, from) of the robot parked there for ever, or (NONE, _).
+    parked: Vec<(u32, u32)>,
+}
+
+impl Table {
+    fn new(cells: usize) -> Self {
+        Self {
+            visits: vec![Vec::new(); cells],
+            parked: vec![(NONE, 0); cells],
+        }
+    }
+
+    /// The robot on `cell` at time `t`, if any.
+    fn occupant(&self, cell: Cell, t: u32) -> Option<u32> {
+        let (p, from) = self.parked[cell as usize];
+        if p != NONE && t >= from {
+            return Some(p);
+        }
+        let v = &self.visits[cell as usize];
+        let i = v.partition_point(|&(u, _)| u < t);
+        v.get(i).filter(|&&(u, _)| u == t).map(|&(_, r)| r)
+    }
+
+    /// Whether `cell` can take a robot parked there for ever (no one else parks there).
+    fn can_park(&self, cell: Cell) -> bool {
+        self.parked[cell as usize].0 == NONE
+    }
+
+    /// The first time ≥ `t` at which `cell` is free (`None`: a robot parks there first).
+    fn next_free(&self, cell: Cell, mut t: u32) -> Option<u32> {
+        let v = &self.visits[cell as usize];
+        let mut i = v.partition_point(|&(u, _)| u < t);
+        while i < v.len() && v[i].0 == t {
+            t += 1;
+            i += 1;
+        }
+        let (p, from) = self.parked[cell as usize];
+        (p == NONE || t < from).then_some(t)
+    }
+
+    /// The safe interval of free cell `cell` around free time `t`: its first and last time
+    /// (`u32::MAX`: free for ever).
+    fn interval(&self, cell: Cell, t: u32) -> (u32, u32) {
+        let v = &self.visits[cell as usize];
+        let i = v.partition_point(|&(u, _)| u < t);
+        let first = if i > 0 { v[i - 1].0 + 1 } else { 0 };
+        let (p, from) = self.parked[cell as usize];
+        let last = match v.get(i) {
+            Some(&(u, _)) => u - 1,
+            None if p != NONE => from - 1,
+            None => u32::MAX,
+        };
+        (first, last)
+    }
+
+    fn insert(&mut self, robot: u32, path: &[Cell]) {
+        let last = path.len() - 1;
+        for (t, &c) in path[..last].iter().enumerate() {
+            let v = &mut self.visits[c as usize];
+            let t = t as u32;
+            let i = v.partition_point(|&(u, _)| u < t);
+            v.insert(i, (t, robot));
+        }
+        self.parked[path[last] as usize] = (robot, last as u32);
+    }
+
+    fn remove(&mut self, robot: u32, path: &[Cell]) {
+        let last = path.len() - 1;
+        for (t, &c) in path[..last].iter().enumerate() {
+            let v = &mut self.visits[c as usize];
+            let t = t as u32;
+            let i = v.partition_point(|&(u, _)| u < t);
+            debug_assert_eq!(v.get(i), Some(&(t, robot)));
+            v.remove(i);
+        }
+        self.parked[path[last] as usize] = (NONE, 0);
+    }
+}
+
+impl Reservations for Table {
+    fn is_free(&self, cell: Cell, t: u32) -> bool {
+        self.occupant(cell, t).is_none()
+    }
+
+    fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool {
+        match self.occupant(to, t) {
+            Some(r) => self.occupant(from, t + 1) != Some(r),
+            None => true,
+        }
+    }
+
+    fn free_from(&self, cell: Cell, t: u32) -> bool {
+        self.can_park(cell)
+            && self.visits[cell as usize]
+                .last()
+                .is_none_or(|&(u, _)| u < t)
+    }
+
+    fn free_for_ever_from(&self, cell: Cell) -> Option<u32> {
+        if !self.can_park(cell) {
+            return None;
+        }
+        Some(self.visits[cell as usize].last().map_or(0, |&(u, _)| u + 1))
+    }
+}
+
+/// The planner's state: the grid, the robots, the distances to each target (kept while they
+/// fit a budget, otherwise computed again when needed) and the table.
+struct Planner<'a> {
+    grid: &'a Grid,
+    starts: &'a [Cell],
+    targets: &'a [Cell],
+    settings: JointPlanSettings,
+    /// Per robot, the distances to its target, if kept.
+    fields: Vec<Option<Vec<u16>>>,
+    keep_fields: bool,
+    scratch: Vec<u16>,
+    queue: Vec<Cell>,
+    table: Table,
+    /// Per robot: its joint path, if it has one.
+    paths: Vec<Option<Vec<Cell>>>,
+    /// Per robot: the shortest distance to its target on the map (u32::MAX: unreachable).
+    shortest: Vec<u32>,
+}
+
+/// The bytes the kept distance fields may take.
+const FIELD_BUDGET: usize = 256 << 20;
+
+impl<'a> Planner<'a> {
+    fn new(
+        grid: &'a Grid,
+        starts: &'a [Cell],
+        targets: &'a [Cell],
+        settings: JointPlanSettings,
+    ) -> Self {
+        let n = starts.len();
+        let keep_fields = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
+        let mut p = Self {
+            grid,
+            starts,
+            targets,
+            settings,
+            fields: vec![None; n],
+            keep_fields,
+            scratch: Vec::new(),
+            queue: Vec::new(),
+            table: Table::new(grid.len()),
+            paths: vec![None; n],
+            shortest: vec![u32::MAX; n],
+        };
+        for (k, &start) in starts.iter().enumerate() {
+            let d = p.field(k)[start as usize];
+            p.shortest[k] = if d == u16::MAX {
+                u32::MAX
+            } else {
+                u32::from(d)
+            };
+        }
+        p
+    }
+
+    /// Robot `k`'s distances to its target.
+    fn field(&mut self, k: usize) -> &[u16] {
+        if self.keep_fields {
+            if self.fields[k].is_none() {
+                let mut f = Vec::new();
+                distances_into(self.grid, self.targets[k], &mut f, &mut self.queue);
+                self.fields[k] = Some(f);
+            }
+            self.fields[k].as_deref().expect("just made")
+        } else {
+            distances_into(
+                self.grid,
+                self.targets[k],
+                &mut self.scratch,
+                &mut self.queue,
+            );
+            &self.scratch
+        }
+    }
+
+    /// Plan robot `k` around the table, arriving by time `deadline` at the latest; on
+    /// success its path is inserted.
+    fn plan_one(&mut self, k: usize, deadline: u32) -> bool {
+        if self.shortest[k] > deadline {
+            return false;
+        }
+        let max_expansions = (self.grid.len() * 64).max(1 << 20);
+        let (grid, from, to, max_duration) = (
+            self.grid,
+            self.starts[k],
+            self.targets[k],
+            deadline.min(self.settings.max_duration),
+        );
+        // The field is taken out for the search (the table is borrowed beside it).
+        let field: Vec<u16> = if self.keep_fields {
+            self.field(k);
+            self.fields[k].take().expect("just made")
+        } else {
+            self.field(k);
+            std::mem::take(&mut self.scratch)
+        };
+        let h = |c: Cell| {
+            let d = field[c as usize];
+            if d == u16::MAX {
+                u32::MAX
+            } else {
+                u32::from(d)
+            }
+        };
+        let found = sipp(&self.table, grid, h, from, to, max_duration, max_expansions);
+        if self.keep_fields {
+            self.fields[k] = Some(field);
+        } else {
+            self.scratch = field;
+        }
+        match found {
+            Some(path) => {
+                self.table.insert(k as u32, &path);
+                self.paths[k] = Some(path);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn unplan(&mut self, k: usize) -> Option<Vec<Cell>> {
+        let path = self.paths[k].take()?;
+        self.table.remove(k as u32, &path);
+        Some(path)
+    }
+
+    fn cost(&self, k: usize) -> u64 {
+        self.paths[k].as_ref().map_or(0, |p| p.len() as u64 - 1)
+    }
+
+    /// Prioritized planning: returns the passes made.
+    fn prioritized(&mut self) -> u32 {
+        let n = self.starts.len();
+        let mut order: Vec<usize> = (0..n).filter(|&k| self.shortest[k] != u32::MAX).collect();
+        // Longest first; ties by robot number (stable sort).
+        order.sort_by_key(|&k| std::cmp::Reverse(self.shortest[k]));
+        let mut passes = 0;
+        loop {
+            passes += 1;
+            let mut failed = Vec::new();
+            for &k in &order {
+                if !self.plan_one(k, u32::MAX) {
+                    failed.push(k);
+                }
+            }
+            if failed.is_empty() || passes == MAX_PASSES {
+                return passes;
+            }
+            for k in 0..n {
+                self.unplan(k);
+            }
+            order.retain(|k| !failed.contains(k));
+            failed.extend(order);
+            order = failed;
+        }
+    }
+
+    /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random).
+    fn neighbourhood(&self, rule: usize, rng: &mut ChaCha8Rng, planned: &[usize]) -> Vec<usize> {
+        let size = self.settings.neighbourhood.min(planned.len());
+        let mut chosen: Vec<usize> = Vec::with_capacity(size);
+        let add = |k: usize, chosen: &mut Vec<usize>| {
+            if chosen.len() < size && !chosen.contains(&k) {
+                chosen.push(k);
+            }
+        };
+        match rule {
+            0 => {
+                // The most delayed robot (ties at random) and those on its shortest way.
+                let delay = |k: usize| self.cost(k) - u64::from(self.shortest[k]);
+                let worst = planned.iter().map(|&k| delay(k)).max().unwrap_or(0);
+                let candidates: Vec<usize> = planned
+                    .iter()
+                    .copied()
+                    .filter(|&k| delay(k) == worst)
+                    .collect();
+                let a = candidates[rng.random_range(0..candidates.len())];
+                add(a, &mut chosen);
+                // Walk its shortest way by the field (ties at random), taking the robots
+                // that hold its cells around the time it would be there.
+                if let Some(field) = self.fields[a].as_ref() {
+                    let mut c = self.starts[a];
+                    let mut t = 0u32;
+                    while chosen.len() < size && c != self.targets[a] {
+                        let d = field[c as usize];
+                        let next: Vec<Cell> = self
+                            .grid
+                            .passable_neighbours(c)
+                            .filter(|&n| field[n as usize] < d)
+                            .collect();
+                        c = next[rng.random_range(0..next.len())];
+                        t += 1;
+                        for u in t.saturating_sub(1)..=t + 1 {
+                            if let Some(r) = self.table.occupant(c, u) {
+                                add(r as usize, &mut chosen);
+                            }
+                        }
+                    }
+                }
+            }
+            1 => {
+                // A random junction (three or more ways) and the robots through it and around.
+                let cells = self.grid.len() as u32;
+                let mut c = rng.random_range(0..cells);
+                for _ in 0..64 {
+                    if self.grid.is_passable(c) && self.grid.passable_neighbours(c).count() >= 3 {
+                        break;
+                    }
+                    c = rng.random_range(0..cells);
+                }
+                let mut ring = vec![c];
+                let mut seen = vec![c];
+                let mut i = 0;
+                while chosen.len() < size && i < ring.len() && i < 64 {
+                    let cell = ring[i];
+                    i += 1;
+                    let mut here: Vec<u32> = self.table.visits[cell as usize]
+                        .iter()
+                        .map(|&(_, r)| r)
+                        .collect();
+                    let (p, _) = self.table.parked[cell as usize];
+                    if p != NONE {
+                        here.push(p);
+                    }
+                    here.shuffle(rng);
+                    for r in here {
+                        add(r as usize, &mut chosen);
+                    }
+                    for n in self.grid.passable_neighbours(cell) {
+                        if !seen.contains(&n) {
+                            seen.push(n);
+                            ring.push(n);
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+        // Fill up at random.
+        while chosen.len() < size {
+            add(planned[rng.random_range(0..planned.len())], &mut chosen);
+        }
+        chosen
+    }
+
+    /// Large-neighbourhood refinement: returns the rounds whose paths were kept.
+    fn refine(&mut self, rng: &mut ChaCha8Rng) -> u32 {
+        let planned: Vec<usize> = (0..self.starts.len())
+            .filter(|&k| self.paths[k].is_some())
+            .collect();
+        if planned.len() < 2 || self.settings.neighbourhood < 2 {
+            return 0;
+        }
+        let mut weights = [1.0f64; 3];
+        let mut kept = 0;
+        for _ in 0..self.settings.refine {
+            let total: f64 = weights.iter().sum();
+            let mut x = rng.random::<f64>() * total;
+            let mut rule = 2;
+            for (i, w) in weights.iter().enumerate() {
+                if x < *w {
+                    rule = i;
+                    break;
+                }
+                x -= w;
+            }
+            let mut group = self.neighbourhood(rule, rng, &planned);
+            let old: Vec<(usize, Vec<Cell>)> = group
+                .iter()
+                .map(|&k| (k, self.unplan(k).expect("planned")))
+                .collect();
+            let old_cost: u64 = old.iter().map(|(_, p)| p.len() as u64 - 1).sum();
+            group.shuffle(rng);
+            // Each robot may take what the group's old cost leaves after the others' new
+            // costs and the shortest distances of those still to plan: a round that could
+            // only cost more stops early.
+            let mut left: u64 = old_cost
+                - group
+                    .iter()
+                    .map(|&k| u64::from(self.shortest[k]))
+                    .sum::<u64>();
+            let mut ok = true;
+            for &k in &group {
+                let deadline = u64::from(self.shortest[k]) + left;
+                if !self.plan_one(k, deadline.min(u64::from(u32::MAX)) as u32) {
+                    ok = false;
+                    break;
+                }
+                left -= self.cost(k) - u64::from(self.shortest[k]);
+            }
+            let new_cost: u64 = group.iter().map(|&k| self.cost(k)).sum();
+            let better = ok && new_cost <= old_cost;
+            if better {
+                if new_cost < old_cost {
+                    kept += 1;
+                }
+                weights[rule] = 0.9 * weights[rule] + 0.1 * (old_cost - new_cost) as f64;
+            } else {
+                weights[rule] *= 0.9;
+                for &k in &group {
+                    self.unplan(k);
+                }
+                for (k, path) in old {
+                    self.table.insert(k as u32, &path);
+                    self.paths[k] = Some(path);
+                }
+            }
+            for w in &mut weights {
+                *w = w.max(0.01);
+            }
+        }
+        kept
+    }
+}
+
+/// A joint plan of the robots from `starts` to `targets` on `grid`: per robot, its path from
+/// time 0 (arrival last), or `None` for a robot left out (no joint path found). The planned
+/// paths never meet: no two robots on one cell at one time, none swapping cells, none
+/// passing through a robot that stays on its target.
+pub fn joint_plan(
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+    settings: JointPlanSettings,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Option<Vec<Cell>>>, JointPlanReport) {
+    let mut planner = Planner::new(grid, starts, targets, settings);
+    let passes = planner.prioritized();
+    let total = |p: &Planner| (0..starts.len()).map(|k| p.cost(k)).sum::<u64>();
+    let initial_cost = total(&planner);
+    let improved_rounds = planner.refine(rng);
+    let report = JointPlanReport {
+        planned: planner.paths.iter().filter(|p| p.is_some()).count() as u32,
+        passes,
+        initial_cost,
+        final_cost: total(&planner),
+        improved_rounds,
+    };
+    (planner.paths, report)
+}
+
+/// A SIPP state: a cell and the first time of one of its safe intervals.
+type State = (Cell, u32);
+
+/// Per SIPP state reached: its earliest arrival and the state before it.
+type Arrivals = rustc_hash::FxHashMap<State, (u32, State)>;
+
+/// Safe-interval path planning (SIPP, Phillips and Likhachev, ICRA 2011): space-time A* whose
+/// states are a cell and one of its safe intervals (a maximal stretch of times no planned
+/// robot holds it), reached as early as possible, so that waiting adds no states. Finds the
+/// earliest arrival on `to` from which it stays free for ever, by `deadline`, from `from` at
+/// time 0; the cells at times 0, 1, …, arrival last. Gives up after `max_expansions` states.
+fn sipp(
+    table: &Table,
+    grid: &Grid,
+    h: impl Fn(Cell) -> u32,
+    from: Cell,
+    to: Cell,
+    deadline: u32,
+    max_expansions: usize,
+) -> Option<Vec<Cell>> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    if !table.is_free(from, 0) || table.free_for_ever_from(to).is_none_or(|t| t > deadline) {
+        return None;
+    }
+    // Per state (cell, its interval's first time): the earliest arrival and the state before.
+    let mut best: Arrivals = Default::default();
+    // Open: f, then the later arrival first (deeper), then the order of insertion.
+    let mut open = BinaryHeap::new();
+    let start = (from, table.interval(from, 0).0);
+    best.insert(start, (0, start));
+    open.push(Reverse((h(from), Reverse(0u32), 0u64, start)));
+    let mut pushed = 1u64;
+    let mut expansions = 0usize;
+    while let Some(Reverse((_, Reverse(g), _, state))) = open.pop() {
+        if best[&state].0 < g {
+            continue;
+        }
+        let (c, _) = state;
+        let (_, last) = table.interval(c, g);
+        if c == to && last == u32::MAX {
+            return Some(reconstruct(&best, state, g));
+        }
+        expansions += 1;
+        if expansions > max_expansions {
+            return None;
+        }
+        // Leave c at any time from g to its interval's end: into each safe interval of a
+        // neighbour that opens by then, as early as the edge allows.
+        let hi = last.saturating_add(1).min(deadline);
+        for n in grid.passable_neighbours(c) {
+            let hn = h(n);
+            if hn == u32::MAX {
+                continue;
+            }
+            let mut t = g + 1;
+            while t <= hi {
+                let Some(free) = table.next_free(n, t) else {
+                    break;
+                };
+                if free > hi || free.saturating_add(hn) > deadline {
+                    break;
+                }
+                let (first, end) = table.interval(n, free);
+                let end_here = end.min(hi);
+                // Only at the interval's first time can the robot there come into c (a swap).
+                let mut u = free;
+                while u <= end_here && !table.edge_free(c, n, u - 1) {
+                    u += 1;
+                }
+                if u <= end_here {
+                    let key = (n, first);
+                    if best.get(&key).is_none_or(|&(b, _)| u < b) {
+                        best.insert(key, (u, state));
+                        open.push(Reverse((u + hn, Reverse(u), pushed, key)));
+                        pushed += 1;
+                    }
+                }
+                if end == u32::MAX {
+                    break;
+                }
+                t = end + 2;
+            }
+        }
+    }
+    None
+}
+
+/// The cells at times 0 … `g` of the SIPP path that reaches `state` at `g`.
+fn reconstruct(best: &Arrivals, mut state: State, g: u32) -> Vec<Cell> {
+    let mut cells = vec![0; g as usize + 1];
+    let mut arrival = g;
+    let mut fill_to = g as usize;
+    loop {
+        let (_, parent) = best[&state];
+        // The robot is on state's cell from its arrival until the next state's arrival.
+        for slot in &mut cells[arrival as usize..=fill_to] {
+            *slot = state.0;
+        }
+        if arrival == 0 {
+            return cells;
+        }
+        fill_to = arrival as usize - 1;
+        state = parent;
+        arrival = best[&state].0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::{generate, DEFAULT_MAX_CELLS};
+    use crate::planning::space_time_plan;
+    use rand::SeedableRng;
+
+    /// A random map, and `n` robots with distinct starts and distinct targets on its largest
+    /// component.
+    fn instance(seed: u64, side: u64, alpha: f64, n: usize) -> (Grid, Vec<Cell>, Vec<Cell>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let grid = generate(side, side, alpha, DEFAULT_MAX_CELLS, &mut rng).unwrap();
+        let mut cells = grid.largest_component();
+        cells.shuffle(&mut rng);
+        let n = n.min(cells.len() / 2);
+        let starts = cells[..n].to_vec();
+        let mut targets = cells[n..2 * n].to_vec();
+        // Some robots start on their target, some target another's start.
+        if n > 2 {
+            targets[0] = starts[0];
+            targets[1] = starts[2];
+        }
+        (grid, starts, targets)
+    }
+
+    /// Checks a joint plan on its own, from the cells alone: each path starts on its start,
+    /// ends on its target, moves one cell or waits on passable cells; no two robots on one
+    /// cell at one time (a robot stays on its last cell for ever), none swap.
+    fn assert_never_meet(grid: &Grid, starts: &[Cell], targets: &[Cell], paths: &[Vec<Cell>]) {
+        let horizon = paths.iter().map(Vec::len).max().unwrap_or(1) + 1;
+        let at = |p: &Vec<Cell>, t: usize| p[t.min(p.len() - 1)];
+        for (k, p) in paths.iter().enumerate() {
+            assert_eq!(
+                (p[0], *p.last().unwrap()),
+                (starts[k], targets[k]),
+                "robot {k}"
+            );
+            for w in p.windows(2) {
+                assert!(grid.is_passable(w[1]));
+                assert!(
+                    w[0] == w[1] || grid.is_unit_move(w[0], w[1]),
+                    "robot {k} jumps"
+                );
+            }
+        }
+        for t in 0..horizon {
+            let mut seen = std::collections::HashMap::new();
+            for (k, p) in paths.iter().enumerate() {
+                if let Some(j) = seen.insert(at(p, t), k) {
+                    panic!("robots {j} and {k} on cell {} at time {t}", at(p, t));
+                }
+            }
+            for (a, p) in paths.iter().enumerate() {
+                for (b, q) in paths.iter().enumerate().skip(a + 1) {
+                    let swap = at(p, t) == at(q, t + 1) && at(p, t + 1) == at(q, t);
+                    assert!(!swap || at(p, t) == at(p, t + 1), "{a} and {b} swap at {t}");
+                }
+            }
+        }
+    }
+
+    fn settings(refine: u32) -> JointPlanSettings {
+        JointPlanSettings {
+            refine,
+            neighbourhood: 4,
+            max_duration: 200,
+        }
+    }
+
+    #[test]
+    fn joint_plans_never_meet_and_refinement_never_costs_more() {
+        let mut refined = 0;
+        for seed in 0..30 {
+            let (grid, starts, targets) = instance(seed, 12, 20.0, 24);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (paths, report) = joint_plan(&grid, &starts, &targets, settings(100), &mut rng);
+            let planned: Vec<usize> = (0..starts.len()).filter(|&k| paths[k].is_some()).collect();
+            assert_eq!(planned.len() as u32, report.planned);
+            let cells: Vec<Vec<Cell>> =
+                planned.iter().map(|&k| paths[k].clone().unwrap()).collect();
+            let sub = |v: &[Cell]| planned.iter().map(|&k| v[k]).collect::<Vec<_>>();
+            assert_never_meet(&grid, &sub(&starts), &sub(&targets), &cells);
+            let cost: u64 = cells.iter().map(|p| p.len() as u64 - 1).sum();
+            assert_eq!(cost, report.final_cost);
+            assert!(
+                report.final_cost <= report.initial_cost,
+                "seed {seed}: {report:?}"
+            );
+            refined += u32::from(report.final_cost < report.initial_cost);
+            // Same seed, same plan.
+            let again = joint_plan(
+                &grid,
+                &starts,
+                &targets,
+                settings(100),
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            );
+            assert_eq!(again.0, paths);
+        }
+        assert!(
+            refined > 5,
+            "refinement lowered the cost on {refined} of 30"
+        );
+    }
+
+    #[test]
+    fn safe_interval_search_arrives_when_space_time_astar_does() {
+        // Around random joint plans, SIPP's arrival is space-time A*'s (both are earliest),
+        // and its path keeps clear of every reservation.
+        let mut found = 0;
+        for seed in 0..40 {
+            let (grid, starts, targets) = instance(seed, 10, 20.0, 12);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (paths, _) = joint_plan(&grid, &starts, &targets, settings(0), &mut rng);
+            let mut table = Table::new(grid.len());
+            for (k, p) in paths.iter().enumerate().skip(1) {
+                if let Some(p) = p {
+                    table.insert(k as u32, p);
+                }
+            }
+            let mut field = Vec::new();
+            distances_into::<u32>(&grid, targets[0], &mut field, &mut Vec::new());
+            let h = |c: Cell| field[c as usize];
+            let a = sipp(&table, &grid, h, starts[0], targets[0], 60, 1 << 20);
+            let b = space_time_plan(&grid, &table, h, starts[0], targets[0], 0, 60, 1 << 20);
+            assert_eq!(
+                a.as_ref().map(Vec::len),
+                b.as_ref().map(Vec::len),
+                "seed {seed}"
+            );
+            if let Some(p) = a {
+                found += 1;
+                for t in 0..p.len() {
+                    assert!(table.is_free(p[t], t as u32), "seed {seed}, time {t}");
+                    if t > 0 {
+                        assert!(table.edge_free(p[t - 1], p[t], t as u32 - 1), "seed {seed}");
+                    }
+                }
+                assert!(table.free_from(*p.last().unwrap(), p.len() as u32 - 1));
+            }
+        }
+        assert!(found > 30, "{found} of 40 found a path");
+    }
+
+    #[test]
+    fn a_corridor_swap_is_planned_through_the_side_pocket() {
+        // Two robots swap ends of a corridor with a one-cell pocket: one steps aside.
+        let grid =
+            crate::map::formats::parse_text_grid("#.###\n.....\n", DEFAULT_MAX_CELLS).unwrap();
+        let (a, b) = (grid.cell(0, 1), grid.cell(4, 1));
+        let (paths, report) = joint_plan(
+            &grid,
+            &[a, b],
+            &[b, a],
+            settings(10),
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert_eq!(report.planned, 2);
+        let paths: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
+        assert_never_meet(&grid, &[a, b], &[b, a], &paths);
+        assert!(
+            paths.iter().flatten().any(|&c| c == grid.cell(1, 0)),
+            "{paths:?}"
+        );
+    }
+
+    #[test]
+    fn a_robot_with_no_way_is_left_out_and_the_others_planned() {
+        // Robot 1's target is walled off; robots 0 and 2 are planned.
+        let grid =
+            crate::map::formats::parse_text_grid("....#.\n....#.\n", DEFAULT_MAX_CELLS).unwrap();
+        let starts = [grid.cell(0, 0), grid.cell(1, 0), grid.cell(2, 0)];
+        let targets = [grid.cell(3, 1), grid.cell(5, 0), grid.cell(0, 1)];
+        let (paths, report) = joint_plan(
+            &grid,
+            &starts,
+            &targets,
+            settings(10),
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert!(paths[1].is_none());
+        assert!(paths[0].is_some() && paths[2].is_some());
+        assert_eq!(report.planned, 2);
+    }
+}

@@ -1,0 +1,70 @@
+//! The joint initial plan (`initial_plan = "joint"`), end to end: on a map that does not
+//! change, the robots' paths never meet, so no collision is found, none is avoided and the
+//! motion layer never steps in; the crowd arrives sooner than with independent paths. On a
+//! changing map the other layers take over from the plan. Every trace passes the independent
+//! validator.
+
+use rhoplan::config::{Config, InitialPlan, Profile};
+use rhoplan::motion::Motion;
+use rhoplan::scenario::Scenario;
+use rhoplan_testkit::fuzz::run_and_check;
+
+fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion) -> Config {
+    Config {
+        width: 24,
+        height: 24,
+        robots: 90,
+        obstacle_share: 20.0,
+        change_rate,
+        dynamic_share: 30.0,
+        steps: 200,
+        seed,
+        initial_plan,
+        refine_rounds: 200,
+        motion,
+        ..Profile::Scale.apply(Config::default())
+    }
+}
+
+#[test]
+fn on_a_map_that_does_not_change_joint_paths_never_meet() {
+    for (seed, motion) in [(1, Motion::Lacam), (2, Motion::Hold), (3, Motion::Pibt)] {
+        let run = |plan| {
+            let c = crowd(seed, 0.0, plan, motion);
+            run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics
+        };
+        let (alone, joint) = (run(InitialPlan::Independent), run(InitialPlan::Joint));
+        let report = joint.joint_plan.expect("a joint plan's report");
+        assert_eq!(report.planned, 90, "seed {seed}: {report:?}");
+        assert_eq!(
+            (
+                joint.collisions_found,
+                joint.cs,
+                joint.safety_waits,
+                joint.diversions
+            ),
+            (0, 0, 0, 0),
+            "seed {seed}: {joint:?}"
+        );
+        assert_eq!(joint.arrived, 90, "seed {seed}");
+        // The executed cost is the plan's.
+        assert_eq!(joint.sum_of_costs, report.final_cost, "seed {seed}");
+        assert!(alone.joint_plan.is_none());
+        assert!(
+            joint.sum_of_costs < alone.sum_of_costs,
+            "seed {seed}: joint {} against independent {}",
+            joint.sum_of_costs,
+            alone.sum_of_costs
+        );
+    }
+}
+
+#[test]
+fn on_a_changing_map_the_other_layers_take_over_from_a_joint_plan() {
+    for seed in [4, 5] {
+        let c = crowd(seed, 5.0, InitialPlan::Joint, Motion::Lacam);
+        let m = run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics;
+        assert!(m.replans > 0, "seed {seed}: the map changed ({m:?})");
+        assert!(m.arrived >= 85, "seed {seed}: {m:?}");
+    }
+}
