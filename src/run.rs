@@ -288,12 +288,17 @@ fn print_summary(
     if let Some(j) = &m.joint_plan {
         outln!(
             "  joint initial plan: {}/{} robots planned together in space-time ({} pass{} of \
-             prioritized planning), sum of costs {} → {} after {} refinement rounds ({} \
+             prioritized planning{}), sum of costs {} → {} after {} refinement rounds ({} \
              improved), {:.2} s",
             j.planned,
             m.robots,
             j.passes,
             if j.passes == 1 { "" } else { "es" },
+            if j.by_lacam {
+                ", which left robots out: LaCAM's search planned the whole crowd"
+            } else {
+                ""
+            },
             j.initial_cost,
             j.final_cost,
             config.refine_rounds,

@@ -97,8 +97,9 @@ pub struct ScenarioFlags {
     pub tasks: Option<rhoplan::tasks::Tasks>,
     /// How the robots' first paths are planned: independent (each alone on the map, the
     /// paper's) or joint (together in space-time, so that they never meet: prioritized
-    /// planning, then --refine-rounds rounds of large-neighbourhood refinement; for a map
-    /// known at t = 0, global visibility only) [default: independent].
+    /// planning, LaCAM's search where that leaves robots out, then --refine-rounds rounds of
+    /// large-neighbourhood refinement; for a map known at t = 0, global visibility only)
+    /// [default: independent].
     #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
     pub initial_plan: Option<rhoplan::config::InitialPlan>,
     /// With --initial-plan joint: rounds of refinement (0: prioritized planning only)

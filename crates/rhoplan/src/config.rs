@@ -125,7 +125,8 @@ pub struct Config {
     pub tasks: Tasks,
     /// How the robots' first paths are planned: `independent` (each alone on the map, the
     /// paper's) or `joint` (together in space-time so that they never meet: prioritized
-    /// planning, then `refine_rounds` rounds of large-neighbourhood refinement;
+    /// planning, LaCAM's search where that leaves robots out, then `refine_rounds` rounds of
+    /// large-neighbourhood refinement;
     /// [`crate::joint_plan`]). Global visibility only.
     #[serde(skip_serializing_if = "InitialPlan::is_independent")]
     pub initial_plan: InitialPlan,

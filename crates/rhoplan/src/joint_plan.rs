@@ -7,8 +7,9 @@
 //! 1. **Prioritized planning**: robots in order of decreasing shortest distance, each by
 //!    space-time A* ([`crate::planning`]) around the (cell, time) pairs of those before it; a
 //!    robot on its target stays there for ever, so the ones after it pass elsewhere and none
-//!    arrives where a robot still has to pass. A robot that finds no path moves to the front
-//!    and the pass starts again, a few times.
+//!    arrives where a robot still has to pass; a robot not yet planned holds its start for
+//!    the first step. A robot that finds no path moves to the front and the pass starts
+//!    again, a few times.
 //! 2. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
 //!    number of rounds, the paths of a few robots are removed and planned again, in a random
 //!    order, around all the others; the new paths are kept when their sum of costs is no
@@ -16,8 +17,11 @@
 //!    the most delayed robot and those on its shortest way; the robots through one junction;
 //!    robots at random.
 //!
-//! Robots the first stage could not plan keep their independent paths (the simulation's
-//! other layers resolve their meetings); the second stage refines only the others.
+//! Where the first stage leaves robots out, LaCAM's search over joint configurations
+//! ([`crate::motion::lacam`]) plans the whole crowd instead, and the second stage refines its
+//! plan (as lacam3 refines its first solution). Robots neither could plan keep their
+//! independent paths (the simulation's other layers resolve their meetings); the second
+//! stage refines only the others.
 
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -45,16 +49,24 @@ pub struct JointPlanReport {
     pub planned: u32,
     /// Passes of prioritized planning (1 when the first pass planned every robot).
     pub passes: u32,
-    /// The sum of costs (arrival times) of the planned robots after prioritized planning.
+    /// The sum of costs (arrival times) of the planned robots before refinement: after
+    /// prioritized planning, or of LaCAM's plan where that replaced it.
     pub initial_cost: u64,
     /// The same after refinement.
     pub final_cost: u64,
     /// Refinement rounds whose paths were kept.
     pub improved_rounds: u32,
+    /// Whether prioritized planning left robots out and LaCAM's search planned the whole
+    /// crowd instead (the plan refined is then LaCAM's).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub by_lacam: bool,
 }
 
 /// Passes of prioritized planning before robots are left out.
 const MAX_PASSES: u32 = 5;
+
+/// The last time at which a robot not yet planned holds its start (from time 0).
+const START_HOLD: u32 = 1;
 
 /// Robot on no cell.
 const NONE: u32 = u32::MAX;
@@ -117,6 +129,20 @@ impl Table {
             None => u32::MAX,
         };
         (first, last)
+    }
+
+    /// Hold `cell` for `robot` at times 0 ..= `until` (a robot not yet planned, on its start).
+    fn hold(&mut self, robot: u32, cell: Cell, until: u32) {
+        let v = &mut self.visits[cell as usize];
+        for t in 0..=until {
+            let i = v.partition_point(|&(u, _)| u < t);
+            v.insert(i, (t, robot));
+        }
+    }
+
+    /// Release what [`Table::hold`] held.
+    fn release(&mut self, robot: u32, cell: Cell) {
+        self.visits[cell as usize].retain(|&(_, r)| r != robot);
     }
 
     fn insert(&mut self, robot: u32, path: &[Cell]) {
@@ -309,11 +335,21 @@ impl<'a> Planner<'a> {
         let mut passes = 0;
         loop {
             passes += 1;
+            // A robot not yet planned holds its start for the first steps, so that the robots
+            // before it do not step onto it before it can move away.
+            for &k in &order {
+                self.table.hold(k as u32, self.starts[k], START_HOLD);
+            }
             let mut failed = Vec::new();
             for &k in &order {
+                self.table.release(k as u32, self.starts[k]);
                 if !self.plan_one(k, u32::MAX) {
+                    self.table.hold(k as u32, self.starts[k], START_HOLD);
                     failed.push(k);
                 }
+            }
+            for &k in &failed {
+                self.table.release(k as u32, self.starts[k]);
             }
             if failed.is_empty() || passes == MAX_PASSES {
                 return passes;
@@ -325,6 +361,53 @@ impl<'a> Planner<'a> {
             failed.extend(order);
             order = failed;
         }
+    }
+
+    /// Where prioritized planning left robots out: LaCAM's search over joint configurations
+    /// for the whole crowd ([`crate::motion::lacam`], complete on a static map), within its
+    /// budget; its plan, each robot's path cut at its last arrival, replaces the prioritized
+    /// one (refinement then shortens it). Only when every target is reachable and the
+    /// distances are kept. Returns whether it did.
+    fn complete_by_lacam(&mut self) -> bool {
+        let n = self.starts.len();
+        let all_planned = self.paths.iter().all(Option::is_some);
+        if all_planned || !self.keep_fields || self.shortest.contains(&u32::MAX) {
+            return false;
+        }
+        for k in 0..n {
+            self.field(k);
+        }
+        let fields: Vec<&[u16]> = self
+            .fields
+            .iter()
+            .map(|f| f.as_deref().expect("kept"))
+            .collect();
+        let problem = crate::motion::lacam::Problem {
+            grid: self.grid,
+            targets: self.targets,
+            fields: &fields,
+        };
+        let mut search = crate::motion::lacam::Lacam::default();
+        let crate::motion::lacam::Search::Found(configs) =
+            search.solve(&problem, self.starts, crate::motion::lacam::WORK)
+        else {
+            return false;
+        };
+        if configs.len() as u64 > u64::from(self.settings.max_duration) + 1 {
+            return false;
+        }
+        for k in 0..n {
+            self.unplan(k);
+        }
+        for k in 0..n {
+            let mut cells: Vec<Cell> = configs.iter().map(|q| q[k]).collect();
+            while cells.len() > 1 && cells[cells.len() - 2] == self.targets[k] {
+                cells.pop();
+            }
+            self.table.insert(k as u32, &cells);
+            self.paths[k] = Some(cells);
+        }
+        true
     }
 
     /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random).
@@ -498,6 +581,7 @@ pub fn joint_plan(
 ) -> (Vec<Option<Vec<Cell>>>, JointPlanReport) {
     let mut planner = Planner::new(grid, starts, targets, settings);
     let passes = planner.prioritized();
+    let by_lacam = planner.complete_by_lacam();
     let total = |p: &Planner| (0..starts.len()).map(|k| p.cost(k)).sum::<u64>();
     let initial_cost = total(&planner);
     let improved_rounds = planner.refine(rng);
@@ -507,6 +591,7 @@ pub fn joint_plan(
         initial_cost,
         final_cost: total(&planner),
         improved_rounds,
+        by_lacam,
     };
     (planner.paths, report)
 }
@@ -721,6 +806,29 @@ mod tests {
         assert!(
             refined > 5,
             "refinement lowered the cost on {refined} of 30"
+        );
+    }
+
+    #[test]
+    fn where_prioritized_planning_leaves_robots_out_lacam_plans_the_whole_crowd() {
+        // Dense crowds (about 40 % of the free cells): some defeat prioritized planning, and
+        // LaCAM's plan, refined, takes every robot in.
+        let mut completed = 0;
+        for seed in 0..3 {
+            let (grid, starts, targets) = instance(seed, 8, 20.0, 25);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (paths, report) = joint_plan(&grid, &starts, &targets, settings(50), &mut rng);
+            if report.by_lacam {
+                completed += 1;
+                assert_eq!(report.planned as usize, starts.len(), "seed {seed}");
+                let cells: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
+                assert_never_meet(&grid, &starts, &targets, &cells);
+                assert!(report.final_cost <= report.initial_cost);
+            }
+        }
+        assert_eq!(
+            completed, 3,
+            "LaCAM completed {completed} of 3 dense crowds"
         );
     }
 
