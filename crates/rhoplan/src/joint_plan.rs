@@ -618,16 +618,20 @@ fn sipp(
 ) -> Option<Vec<Cell>> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
-    if !table.is_free(from, 0) || table.free_for_ever_from(to).is_none_or(|t| t > deadline) {
-        return None;
-    }
+    // The robot cannot stay on its target before the last planned robot has passed there:
+    // no arrival is earlier, so f is at least that time too. Without this bound a robot whose
+    // target is passed late searched every state of lower f first (in a crowd, most of them).
+    let ready = match table.free_for_ever_from(to) {
+        Some(t) if t <= deadline && table.is_free(from, 0) => t,
+        _ => return None,
+    };
     // Per state (cell, its interval's first time): the earliest arrival and the state before.
     let mut best: Arrivals = Default::default();
     // Open: f, then the later arrival first (deeper), then the order of insertion.
     let mut open = BinaryHeap::new();
     let start = (from, table.interval(from, 0).0);
     best.insert(start, (0, start));
-    open.push(Reverse((h(from), Reverse(0u32), 0u64, start)));
+    open.push(Reverse((h(from).max(ready), Reverse(0u32), 0u64, start)));
     let mut pushed = 1u64;
     let mut expansions = 0usize;
     while let Some(Reverse((_, Reverse(g), _, state))) = open.pop() {
@@ -670,7 +674,7 @@ fn sipp(
                     let key = (n, first);
                     if best.get(&key).is_none_or(|&(b, _)| u < b) {
                         best.insert(key, (u, state));
-                        open.push(Reverse((u + hn, Reverse(u), pushed, key)));
+                        open.push(Reverse(((u + hn).max(ready), Reverse(u), pushed, key)));
                         pushed += 1;
                     }
                 }
@@ -811,25 +815,20 @@ mod tests {
 
     #[test]
     fn where_prioritized_planning_leaves_robots_out_lacam_plans_the_whole_crowd() {
-        // Dense crowds (about 40 % of the free cells): some defeat prioritized planning, and
-        // LaCAM's plan, refined, takes every robot in.
+        // Dense crowds (25 robots on about 51 free cells): prioritized planning leaves robots
+        // out of some, and LaCAM's plan, refined, takes every robot in; in all, every robot.
         let mut completed = 0;
         for seed in 0..3 {
             let (grid, starts, targets) = instance(seed, 8, 20.0, 25);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let (paths, report) = joint_plan(&grid, &starts, &targets, settings(50), &mut rng);
-            if report.by_lacam {
-                completed += 1;
-                assert_eq!(report.planned as usize, starts.len(), "seed {seed}");
-                let cells: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
-                assert_never_meet(&grid, &starts, &targets, &cells);
-                assert!(report.final_cost <= report.initial_cost);
-            }
+            assert_eq!(report.planned as usize, starts.len(), "seed {seed}: {report:?}");
+            completed += u32::from(report.by_lacam);
+            let cells: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
+            assert_never_meet(&grid, &starts, &targets, &cells);
+            assert!(report.final_cost <= report.initial_cost);
         }
-        assert_eq!(
-            completed, 3,
-            "LaCAM completed {completed} of 3 dense crowds"
-        );
+        assert!(completed >= 1, "LaCAM completed {completed} of 3 dense crowds");
     }
 
     #[test]
