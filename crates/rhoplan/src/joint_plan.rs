@@ -3,25 +3,25 @@
 //! (the paper's trajectory algorithm), which leaves the meetings to collision avoidance and
 //! the motion layer.
 //!
-//! Two stages, both seeded and single-threaded, so a plan is the same on every machine:
+//! Three stages, all seeded and single-threaded, so a plan is the same on every machine:
 //! 1. **Prioritized planning**: robots in order of decreasing shortest distance, each by
-//!    space-time A* ([`crate::planning`]) around the (cell, time) pairs of those before it; a
-//!    robot on its target stays there for ever, so the ones after it pass elsewhere and none
-//!    arrives where a robot still has to pass; a robot not yet planned holds its start for
-//!    the first step. A robot that finds no path moves to the front and the pass starts
-//!    again, a few times.
-//! 2. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
+//!    safe-interval path planning (SIPP, Phillips and Likhachev, ICRA 2011: space-time A*
+//!    whose states are a cell and one of its free intervals) around the (cell, time) pairs of
+//!    those before it; a robot on its target stays there for ever, so the ones after it pass
+//!    elsewhere and none arrives where a robot still has to pass; a robot not yet planned
+//!    holds its start for the first step. A robot that finds no path moves to the front and
+//!    the pass starts again, a few times.
+//! 2. **Completion by LaCAM**: where robots are still left out, LaCAM's search over joint
+//!    configurations ([`crate::motion::lacam`]) plans the whole crowd instead, and the next
+//!    stage refines its plan (as lacam3 refines its first solution). Robots neither could plan
+//!    keep their independent paths (the simulation's other layers resolve their meetings);
+//!    the next stage refines only the others.
+//! 3. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
 //!    number of rounds, the paths of a few robots are removed and planned again, in a random
 //!    order, around all the others; the new paths are kept when their sum of costs is no
 //!    larger. The robots are chosen by one of three rules, taken by adaptive weights:
 //!    the most delayed robot and those on its shortest way; the robots through one junction;
 //!    robots at random.
-//!
-//! Where the first stage leaves robots out, LaCAM's search over joint configurations
-//! ([`crate::motion::lacam`]) plans the whole crowd instead, and the second stage refines its
-//! plan (as lacam3 refines its first solution). Robots neither could plan keep their
-//! independent paths (the simulation's other layers resolve their meetings); the second
-//! stage refines only the others.
 
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -822,13 +822,20 @@ mod tests {
             let (grid, starts, targets) = instance(seed, 8, 20.0, 25);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let (paths, report) = joint_plan(&grid, &starts, &targets, settings(50), &mut rng);
-            assert_eq!(report.planned as usize, starts.len(), "seed {seed}: {report:?}");
+            assert_eq!(
+                report.planned as usize,
+                starts.len(),
+                "seed {seed}: {report:?}"
+            );
             completed += u32::from(report.by_lacam);
             let cells: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
             assert_never_meet(&grid, &starts, &targets, &cells);
             assert!(report.final_cost <= report.initial_cost);
         }
-        assert!(completed >= 1, "LaCAM completed {completed} of 3 dense crowds");
+        assert!(
+            completed >= 1,
+            "LaCAM completed {completed} of 3 dense crowds"
+        );
     }
 
     #[test]
