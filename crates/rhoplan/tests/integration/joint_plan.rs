@@ -68,3 +68,41 @@ fn on_a_changing_map_the_other_layers_take_over_from_a_joint_plan() {
         assert!(m.arrived >= 85, "seed {seed}: {m:?}");
     }
 }
+
+#[test]
+fn a_dense_crowd_planned_by_lacam_moves_as_planned() {
+    // About 45 % of the free cells taken: prioritized planning leaves robots out of some of
+    // these crowds, and LaCAM plans them whole; the executed motion is the plan's, which the
+    // validator checks on its own.
+    let mut by_lacam = 0;
+    for seed in 1..=6 {
+        let c = Config {
+            width: 10,
+            height: 10,
+            robots: 36,
+            obstacle_share: 20.0,
+            change_rate: 0.0,
+            steps: 150,
+            seed,
+            initial_plan: InitialPlan::Joint,
+            refine_rounds: 50,
+            ..Profile::Scale.apply(Config::default())
+        };
+        let Ok(scenario) = Scenario::generate(&c) else {
+            continue;
+        };
+        let m = run_and_check(&c, scenario).metrics;
+        let report = m.joint_plan.expect("a joint plan's report");
+        if report.by_lacam {
+            by_lacam += 1;
+            assert_eq!(report.planned, 36, "seed {seed}: {report:?}");
+            assert_eq!(
+                (m.arrived, m.collisions_found, m.cs),
+                (36, 0, 0),
+                "seed {seed}: {m:?}"
+            );
+            assert_eq!(m.sum_of_costs, report.final_cost, "seed {seed}");
+        }
+    }
+    assert!(by_lacam >= 2, "LaCAM planned {by_lacam} of 6 crowds");
+}
