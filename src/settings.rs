@@ -102,8 +102,8 @@ pub struct ScenarioFlags {
     /// [default: independent].
     #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
     pub initial_plan: Option<rhoplan::config::InitialPlan>,
-    /// With --initial-plan joint: rounds of refinement (0: prioritized planning only)
-    /// [default: 2000].
+    /// With --initial-plan joint: rounds of refinement, 0 (none) to 1000000 [default:
+    /// 2000].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub refine_rounds: Option<u32>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding

@@ -1240,6 +1240,12 @@ fn catalogue() -> Vec<Case> {
             &["initial_plan: joint needs a global visibility"],
         ),
         run(
+            "refinement rounds past the bound",
+            &["--initial-plan", "joint", "--refine-rounds", "4000000000"],
+            &[],
+            &["refine_rounds: 4000000000 is not from 0 to 1000000"],
+        ),
+        run(
             "an initial plan that does not exist",
             &["--initial-plan", "together"],
             &[],

@@ -130,7 +130,8 @@ pub struct Config {
     /// [`crate::joint_plan`]). Global visibility only.
     #[serde(skip_serializing_if = "InitialPlan::is_independent")]
     pub initial_plan: InitialPlan,
-    /// With `initial_plan = "joint"`: the rounds of refinement (0: prioritized planning only).
+    /// With `initial_plan = "joint"`: the rounds of refinement (0: none), at most
+    /// [`MAX_REFINE_ROUNDS`].
     #[serde(skip_serializing_if = "is_default_refine")]
     pub refine_rounds: u32,
     /// Record every robot's planned remaining path in the trace (large).
@@ -225,6 +226,10 @@ impl InitialPlan {
 
 /// The default of [`Config::refine_rounds`].
 pub const DEFAULT_REFINE_ROUNDS: u32 = 2000;
+
+/// Upper bound on [`Config::refine_rounds`] (a round takes about a millisecond on a few
+/// hundred robots, so a million is a quarter of an hour or more).
+pub const MAX_REFINE_ROUNDS: u32 = 1_000_000;
 
 fn is_default_refine(v: &u32) -> bool {
     *v == DEFAULT_REFINE_ROUNDS
@@ -351,6 +356,15 @@ impl Config {
                 "pibt and lacam need collision avoidance on (resolution = true): without it robots \
                  pass through each other (the paper's stage 1)"
                     .into(),
+            );
+        }
+        if self.refine_rounds > MAX_REFINE_ROUNDS {
+            return err(
+                "refine_rounds",
+                format!(
+                    "{} is not from 0 to {MAX_REFINE_ROUNDS}",
+                    self.refine_rounds
+                ),
             );
         }
         if self.initial_plan == InitialPlan::Joint && self.limited_knowledge() {
