@@ -743,6 +743,15 @@ mod tests {
             .contains("bfs or astar"));
     }
 
+    /// A value's name as the config file spells it (its serde string).
+    fn serde_name(v: impl serde::Serialize) -> String {
+        serde_json::to_value(v)
+            .unwrap()
+            .as_str()
+            .unwrap()
+            .to_string()
+    }
+
     #[test]
     fn run_help_shows_the_defaults_of_config() {
         use clap::Args as _;
@@ -752,57 +761,22 @@ mod tests {
             ("robots", d.robots.to_string()),
             ("obstacles", d.obstacle_share.to_string()),
             ("change_rate", d.change_rate.to_string()),
-            (
-                "change_mode",
-                serde_json::to_value(d.change_mode)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .into(),
-            ),
+            ("change_mode", serde_name(d.change_mode)),
             ("policy", d.policy.to_string()),
             ("range_rule", d.range_rule.to_string()),
             ("steps", d.steps.to_string()),
             ("seed", d.seed.to_string()),
-            (
-                "planner",
-                serde_json::to_value(d.planner)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .into(),
-            ),
-            (
-                "replanning",
-                serde_json::to_value(d.replanning)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .into(),
-            ),
+            ("planner", serde_name(d.planner)),
+            ("replanning", serde_name(d.replanning)),
             ("dynamic_share", d.dynamic_share.to_string()),
             ("tasks", d.tasks.name().to_string()),
             ("space_time_replan", d.space_time_replan.to_string()),
-            (
-                "initial_plan",
-                serde_json::to_value(d.initial_plan)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .into(),
-            ),
+            ("initial_plan", serde_name(d.initial_plan)),
             ("refine_rounds", d.refine_rounds.to_string()),
             ("motion", d.motion.name().to_string()),
             ("visibility", d.visibility.to_string()),
             ("communication", d.communication.to_string()),
-            (
-                "unseen_cells",
-                serde_json::to_value(d.unseen_cells)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .into(),
-            ),
+            ("unseen_cells", serde_name(d.unseen_cells)),
         ];
         let command = ScenarioFlags::augment_args(clap::Command::new("run"));
         for (id, value) in expected {

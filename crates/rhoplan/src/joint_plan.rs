@@ -62,6 +62,9 @@ pub struct JointPlanReport {
     pub by_lacam: bool,
 }
 
+/// Robots replanned in one round of refinement (the simulation's [`JointPlanSettings`]).
+pub const NEIGHBOURHOOD: usize = 8;
+
 /// Passes of prioritized planning before robots are left out.
 const MAX_PASSES: u32 = 5;
 
@@ -215,6 +218,15 @@ struct Planner<'a> {
     shortest: Vec<u32>,
 }
 
+/// A field's distance as steps (`u32::MAX`: unreachable).
+fn steps(d: u16) -> u32 {
+    if d == u16::MAX {
+        u32::MAX
+    } else {
+        u32::from(d)
+    }
+}
+
 /// The bytes the kept distance fields may take.
 const FIELD_BUDGET: usize = 256 << 20;
 
@@ -241,12 +253,7 @@ impl<'a> Planner<'a> {
             shortest: vec![u32::MAX; n],
         };
         for (k, &start) in starts.iter().enumerate() {
-            let d = p.field(k)[start as usize];
-            p.shortest[k] = if d == u16::MAX {
-                u32::MAX
-            } else {
-                u32::from(d)
-            };
+            p.shortest[k] = steps(p.field(k)[start as usize]);
         }
         p
     }
@@ -284,28 +291,14 @@ impl<'a> Planner<'a> {
             self.targets[k],
             deadline.min(self.settings.max_duration),
         );
-        // The field is taken out for the search (the table is borrowed beside it).
-        let field: Vec<u16> = if self.keep_fields {
-            self.field(k);
-            self.fields[k].take().expect("just made")
-        } else {
-            self.field(k);
-            std::mem::take(&mut self.scratch)
+        self.field(k);
+        // Read where `field` left it, beside the table.
+        let field = match &self.fields[k] {
+            Some(kept) => kept.as_slice(),
+            None => self.scratch.as_slice(),
         };
-        let h = |c: Cell| {
-            let d = field[c as usize];
-            if d == u16::MAX {
-                u32::MAX
-            } else {
-                u32::from(d)
-            }
-        };
+        let h = |c: Cell| steps(field[c as usize]);
         let found = sipp(&self.table, grid, h, from, to, max_duration, max_expansions);
-        if self.keep_fields {
-            self.fields[k] = Some(field);
-        } else {
-            self.scratch = field;
-        }
         match found {
             Some(path) => {
                 self.table.insert(k as u32, &path);
@@ -374,9 +367,7 @@ impl<'a> Planner<'a> {
         if all_planned || !self.keep_fields || self.shortest.contains(&u32::MAX) {
             return false;
         }
-        for k in 0..n {
-            self.field(k);
-        }
+        // Kept fields were all made by `Planner::new`.
         let fields: Vec<&[u16]> = self
             .fields
             .iter()
@@ -777,6 +768,25 @@ mod tests {
         }
     }
 
+    /// The plan of `joint_plan` checked against its report: its planned robots never meet,
+    /// their cost is the report's, and refinement did not raise it.
+    fn assert_sound(
+        grid: &Grid,
+        starts: &[Cell],
+        targets: &[Cell],
+        paths: &[Option<Vec<Cell>>],
+        report: &JointPlanReport,
+    ) {
+        let planned: Vec<usize> = (0..starts.len()).filter(|&k| paths[k].is_some()).collect();
+        assert_eq!(planned.len() as u32, report.planned);
+        let cells: Vec<Vec<Cell>> = planned.iter().map(|&k| paths[k].clone().unwrap()).collect();
+        let sub = |v: &[Cell]| planned.iter().map(|&k| v[k]).collect::<Vec<_>>();
+        assert_never_meet(grid, &sub(starts), &sub(targets), &cells);
+        let cost: u64 = cells.iter().map(|p| p.len() as u64 - 1).sum();
+        assert_eq!(cost, report.final_cost);
+        assert!(report.final_cost <= report.initial_cost, "{report:?}");
+    }
+
     #[test]
     fn joint_plans_never_meet_and_refinement_never_costs_more() {
         let mut refined = 0;
@@ -784,18 +794,7 @@ mod tests {
             let (grid, starts, targets) = instance(seed, 12, 20.0, 24);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let (paths, report) = joint_plan(&grid, &starts, &targets, settings(100), &mut rng);
-            let planned: Vec<usize> = (0..starts.len()).filter(|&k| paths[k].is_some()).collect();
-            assert_eq!(planned.len() as u32, report.planned);
-            let cells: Vec<Vec<Cell>> =
-                planned.iter().map(|&k| paths[k].clone().unwrap()).collect();
-            let sub = |v: &[Cell]| planned.iter().map(|&k| v[k]).collect::<Vec<_>>();
-            assert_never_meet(&grid, &sub(&starts), &sub(&targets), &cells);
-            let cost: u64 = cells.iter().map(|p| p.len() as u64 - 1).sum();
-            assert_eq!(cost, report.final_cost);
-            assert!(
-                report.final_cost <= report.initial_cost,
-                "seed {seed}: {report:?}"
-            );
+            assert_sound(&grid, &starts, &targets, &paths, &report);
             refined += u32::from(report.final_cost < report.initial_cost);
             // Same seed, same plan.
             let again = joint_plan(
@@ -828,9 +827,7 @@ mod tests {
                 "seed {seed}: {report:?}"
             );
             completed += u32::from(report.by_lacam);
-            let cells: Vec<Vec<Cell>> = paths.into_iter().map(Option::unwrap).collect();
-            assert_never_meet(&grid, &starts, &targets, &cells);
-            assert!(report.final_cost <= report.initial_cost);
+            assert_sound(&grid, &starts, &targets, &paths, &report);
         }
         assert!(
             completed >= 1,

@@ -218,13 +218,24 @@ impl Simulation {
                 }
             })
             .collect();
+        // The tasks' shortest distances, from the independent paths (a joint path may wait).
+        let lifelong = config.tasks == Tasks::Lifelong;
+        let mut task_tally = TaskTally::default();
+        if lifelong {
+            for (path, &missing) in paths.iter().zip(&no_path) {
+                if !missing {
+                    task_tally.distance_sum += u64::from(path.end());
+                    task_tally.measured += 1;
+                }
+            }
+        }
         let mut joint_report = None;
         let mut joint_seconds = 0.0;
         if config.initial_plan == crate::config::InitialPlan::Joint {
             let clock = Instant::now();
             let settings = crate::joint_plan::JointPlanSettings {
                 refine: config.refine_rounds,
-                neighbourhood: 8,
+                neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
                 max_duration: config.steps,
             };
             let (joint, report) = crate::joint_plan::joint_plan(
@@ -243,16 +254,6 @@ impl Simulation {
             joint_seconds = clock.elapsed().as_secs_f64();
         }
         let planned_end = paths.iter().map(Path::end).collect();
-        let lifelong = config.tasks == Tasks::Lifelong;
-        let mut task_tally = TaskTally::default();
-        if lifelong {
-            for (path, &missing) in paths.iter().zip(&no_path) {
-                if !missing {
-                    task_tally.distance_sum += u64::from(path.end());
-                    task_tally.measured += 1;
-                }
-            }
-        }
         let task_unmeasured = if lifelong {
             no_path.clone()
         } else {

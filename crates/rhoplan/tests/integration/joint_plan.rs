@@ -7,6 +7,7 @@
 use rhoplan::config::{Config, InitialPlan, Profile};
 use rhoplan::motion::Motion;
 use rhoplan::scenario::Scenario;
+use rhoplan::simulation::Simulation;
 use rhoplan_testkit::fuzz::run_and_check;
 
 fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion) -> Config {
@@ -105,4 +106,26 @@ fn a_dense_crowd_planned_by_lacam_moves_as_planned() {
         }
     }
     assert!(by_lacam >= 2, "LaCAM planned {by_lacam} of 6 crowds");
+}
+
+#[test]
+fn a_joint_plan_leaves_the_lifelong_bound_on_shortest_distances() {
+    // The bound n / d̄ reads the tasks' shortest distances. After one step only the first
+    // tasks are measured, so it is the same with or without a joint plan (whose paths wait).
+    let after_one_step = |initial_plan| {
+        let c = Config {
+            tasks: rhoplan::tasks::Tasks::Lifelong,
+            ..crowd(6, 0.0, initial_plan, Motion::Lacam)
+        };
+        let mut sim = Simulation::new(&c, Scenario::generate(&c).expect("a scenario"))
+            .expect("a valid config");
+        sim.step();
+        sim.summary()
+    };
+    let alone = after_one_step(InitialPlan::Independent);
+    let joint = after_one_step(InitialPlan::Joint);
+    let report = joint.joint_plan.expect("a joint plan's report");
+    assert_eq!(report.planned, 90, "{report:?}");
+    assert!(alone.throughput_bound.is_some());
+    assert_eq!(joint.throughput_bound, alone.throughput_bound);
 }
