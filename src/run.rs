@@ -286,19 +286,25 @@ fn print_summary(
         )?;
     }
     if let Some(j) = &m.joint_plan {
+        let first = if j.rehearsed {
+            "the run rehearsed by the online layers on the map at t = 0".to_string()
+        } else {
+            format!(
+                "{} pass{} of prioritized planning{}",
+                j.passes,
+                if j.passes == 1 { "" } else { "es" },
+                if j.by_lacam {
+                    ", which left robots out: LaCAM's search planned the whole crowd"
+                } else {
+                    ""
+                }
+            )
+        };
         outln!(
-            "  joint initial plan: {}/{} robots planned together in space-time ({} pass{} of \
-             prioritized planning{}), sum of costs {} → {} after {} refinement rounds ({} \
-             improved), {:.2} s",
+            "  joint initial plan: {}/{} robots planned together in space-time ({first}), sum \
+             of costs {} → {} after {} refinement rounds ({} improved), {:.2} s",
             j.planned,
             m.robots,
-            j.passes,
-            if j.passes == 1 { "" } else { "es" },
-            if j.by_lacam {
-                ", which left robots out: LaCAM's search planned the whole crowd"
-            } else {
-                ""
-            },
             j.initial_cost,
             j.final_cost,
             config.refine_rounds,

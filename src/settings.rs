@@ -96,14 +96,16 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
     pub tasks: Option<rhoplan::tasks::Tasks>,
     /// How the robots' first paths are planned: independent (each alone on the map, the
-    /// paper's) or joint (together in space-time, so that they never meet: prioritized
+    /// paper's), joint (together in space-time, so that they never meet: prioritized
     /// planning, LaCAM's search where that leaves robots out, then --refine-rounds rounds of
-    /// large-neighbourhood refinement; for a map known at t = 0, global visibility only)
-    /// [default: independent].
+    /// large-neighbourhood refinement) or rehearsed (together as well, for crowds too large
+    /// for prioritized planning: the run rehearsed by the online layers on the map at t = 0,
+    /// then refined the same way). Both are made on the map known at t = 0, global visibility
+    /// only [default: independent].
     #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
     pub initial_plan: Option<rhoplan::config::InitialPlan>,
-    /// With --initial-plan joint: rounds of refinement, 0 (none) to 1000000 [default:
-    /// 2000].
+    /// With --initial-plan joint or rehearsed: rounds of refinement, 0 (none) to 1000000
+    /// [default: 2000].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub refine_rounds: Option<u32>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding
@@ -227,7 +229,7 @@ pub fn parse_tasks(s: &str) -> Result<rhoplan::tasks::Tasks, String> {
 }
 
 fn parse_initial_plan(s: &str) -> Result<rhoplan::config::InitialPlan, String> {
-    parse_enum(s, "initial plan", "independent or joint")
+    parse_enum(s, "initial plan", "independent, joint or rehearsed")
 }
 
 fn parse_assignment(s: &str) -> Result<Assignment, String> {
@@ -490,8 +492,8 @@ fn check_effect(
             .to_string();
         moot.push((&["index_horizon"], with, source(flags, places, "motion")));
     }
-    if config.initial_plan != rhoplan::config::InitialPlan::Joint {
-        let with = "without a joint initial plan (--initial-plan joint)".to_string();
+    if !config.initial_plan.is_joint() {
+        let with = "without a joint initial plan (--initial-plan joint or rehearsed)".to_string();
         moot.push((
             &["refine_rounds"],
             with,

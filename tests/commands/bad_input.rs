@@ -1226,7 +1226,7 @@ fn catalogue() -> Vec<Case> {
             "no effect: --refine-rounds without a joint initial plan",
             &["--refine-rounds", "50"],
             &[],
-            &["--refine-rounds has no effect without a joint initial plan (--initial-plan joint)"],
+            &["--refine-rounds has no effect without a joint initial plan (--initial-plan joint or rehearsed)"],
         ),
         config(
             "no effect: refine_rounds in a config with an independent initial plan",
@@ -1240,6 +1240,12 @@ fn catalogue() -> Vec<Case> {
             &["initial_plan: joint needs a global visibility"],
         ),
         run(
+            "a rehearsed initial plan with a limited visibility",
+            &["--initial-plan", "rehearsed", "--visibility", "5"],
+            &[],
+            &["initial_plan: rehearsed needs a global visibility"],
+        ),
+        run(
             "refinement rounds past the bound",
             &["--initial-plan", "joint", "--refine-rounds", "4000000000"],
             &[],
@@ -1249,7 +1255,7 @@ fn catalogue() -> Vec<Case> {
             "an initial plan that does not exist",
             &["--initial-plan", "together"],
             &[],
-            &["together", "independent or joint"],
+            &["together", "independent, joint or rehearsed"],
         ),
         config(
             "no effect: repair_slack without repair",

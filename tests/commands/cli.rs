@@ -1606,11 +1606,17 @@ fn unknown_tasks_are_an_input_error() {
         .stderr(contains("once or lifelong"));
 }
 
-/// `--initial-plan joint` reaches the run: the config records it, the metrics give the joint
-/// plan's report (its cost is the run's at ω = 0) and its time, the summary says what it did,
-/// and the trace passes the validator.
+/// `--initial-plan joint` and `rehearsed` reach the run: the config records it, the metrics
+/// give the joint plan's report (its cost is the run's at ω = 0) and its time, the summary
+/// says what it did, and the trace passes the validator.
 #[test]
 fn run_with_a_joint_initial_plan_reports_it() {
+    for plan in ["joint", "rehearsed"] {
+        run_with_initial_plan(plan);
+    }
+}
+
+fn run_with_initial_plan(plan: &str) {
     let dir = TestDir::new();
     let crowd = [
         "run",
@@ -1625,7 +1631,7 @@ fn run_with_a_joint_initial_plan_reports_it() {
         "--steps",
         "120",
         "--initial-plan",
-        "joint",
+        plan,
         "--refine-rounds",
         "50",
         "--trace",
@@ -1637,12 +1643,17 @@ fn run_with_a_joint_initial_plan_reports_it() {
     let stdout = String::from_utf8_lossy(&out.get_output().stdout).to_string();
     assert!(
         stdout.contains("joint initial plan: 40/40 robots planned together")
-            && stdout.contains("after 50 refinement rounds"),
+            && stdout.contains("after 50 refinement rounds")
+            && stdout.contains("rehearsed by the online layers") == (plan == "rehearsed"),
         "{stdout}"
     );
     assert_valid(&dir, "t.json");
     let file = json(&dir, "m.json");
-    assert_eq!(file["config"]["initial_plan"], "joint");
+    assert_eq!(file["config"]["initial_plan"], plan);
+    assert_eq!(
+        file["metrics"]["joint_plan"].get("rehearsed").is_some(),
+        plan == "rehearsed"
+    );
     assert_eq!(file["config"]["refine_rounds"], 50);
     let m = &file["metrics"];
     assert_eq!(m["joint_plan"]["planned"], 40);

@@ -330,20 +330,23 @@ def test_once_runs_have_no_lifelong_totals():
     assert "tasks" not in rhoplan.Simulation(rhoplan.Config(steps=1), trace=True).trace()["info"]
 
 
-def test_joint_initial_plan_as_the_command(cli, tmp_path):
-    """Config(initial_plan="joint") plans the crowd together as --initial-plan joint does: the
-    same trace and totals, the plan's report in the metrics, and no collision found at ω = 0."""
+@pytest.mark.parametrize("plan", ["joint", "rehearsed"])
+def test_joint_initial_plan_as_the_command(cli, tmp_path, plan):
+    """Config(initial_plan="joint" or "rehearsed") plans the crowd together as --initial-plan
+    does: the same trace and totals, the plan's report in the metrics, and no collision found
+    at ω = 0."""
     flags = ("--seed", "5", "--robots", "40", "--size", "20x20", "--change-rate", "0",
-             "--steps", "80", "--initial-plan", "joint", "--refine-rounds", "30")
+             "--steps", "80", "--initial-plan", plan, "--refine-rounds", "30")
     trace, metrics = cli_run(cli, tmp_path, *flags)
     config = rhoplan.Config(seed=5, robots=40, width=20, height=20, change_rate=0, steps=80,
-                            initial_plan="joint", refine_rounds=30)
+                            initial_plan=plan, refine_rounds=30)
     sim = rhoplan.Simulation(config, trace=True)
     sim.run()
     assert sim.trace() == trace
     assert sim.metrics == metrics["metrics"]
     report = sim.metrics["joint_plan"]
     assert report["planned"] == 40 and report["final_cost"] <= report["initial_cost"]
+    assert report.get("rehearsed", False) == (plan == "rehearsed")
     assert sim.metrics["collisions_found"] == 0
     assert_echo(sim.config, metrics["config"])
     assert rhoplan.validate(trace)["valid"]

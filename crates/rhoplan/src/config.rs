@@ -124,13 +124,14 @@ pub struct Config {
     #[serde(skip_serializing_if = "Tasks::is_once")]
     pub tasks: Tasks,
     /// How the robots' first paths are planned: `independent` (each alone on the map, the
-    /// paper's) or `joint` (together in space-time so that they never meet: prioritized
+    /// paper's), `joint` (together in space-time so that they never meet: prioritized
     /// planning, LaCAM's search where that leaves robots out, then `refine_rounds` rounds of
-    /// large-neighbourhood refinement;
-    /// [`crate::joint_plan`]). Global visibility only.
+    /// large-neighbourhood refinement; [`crate::joint_plan`]) or `rehearsed` (the run
+    /// rehearsed by the online layers on the map at t = 0, then refined the same way;
+    /// [`InitialPlan::Rehearsed`]). Global visibility only.
     #[serde(skip_serializing_if = "InitialPlan::is_independent")]
     pub initial_plan: InitialPlan,
-    /// With `initial_plan = "joint"`: the rounds of refinement (0: none), at most
+    /// With `initial_plan = "joint"` or `"rehearsed"`: the rounds of refinement (0: none), at most
     /// [`MAX_REFINE_ROUNDS`].
     #[serde(skip_serializing_if = "is_default_refine")]
     pub refine_rounds: u32,
@@ -213,14 +214,26 @@ pub enum InitialPlan {
     /// Each robot alone on the map, by the trajectory planner (the paper's).
     #[default]
     Independent,
-    /// Together in space-time, so that the paths never meet ([`crate::joint_plan`]).
+    /// Together in space-time, so that the paths never meet ([`crate::joint_plan`]):
+    /// prioritized planning, LaCAM's search where that leaves robots out, then refinement.
     Joint,
+    /// Together in space-time as well, from another first solution: the run rehearsed by the
+    /// online layers on the map as it is at t = 0 (no change, the other settings the run's),
+    /// its executed motion cut at each robot's last arrival, then refined as `Joint` refines
+    /// ([`crate::joint_plan::refine_joint_plan`]). For crowds too large for prioritized
+    /// planning; robots the rehearsal does not bring home keep their independent paths.
+    Rehearsed,
 }
 
 impl InitialPlan {
     /// Whether it is the paper's (for `skip_serializing_if`).
     pub fn is_independent(&self) -> bool {
         *self == Self::Independent
+    }
+
+    /// Whether the first paths are a joint plan (`Joint` or `Rehearsed`).
+    pub fn is_joint(&self) -> bool {
+        !self.is_independent()
     }
 }
 
@@ -367,12 +380,17 @@ impl Config {
                 ),
             );
         }
-        if self.initial_plan == InitialPlan::Joint && self.limited_knowledge() {
+        if self.initial_plan.is_joint() && self.limited_knowledge() {
+            let name = match self.initial_plan {
+                InitialPlan::Rehearsed => "rehearsed",
+                _ => "joint",
+            };
             return err(
                 "initial_plan",
-                "joint needs a global visibility: a joint plan is made on the whole map, which \
-                 robots with a limited visibility do not know"
-                    .into(),
+                format!(
+                    "{name} needs a global visibility: a joint plan is made on the whole map, \
+                     which robots with a limited visibility do not know"
+                ),
             );
         }
         if self.max_calls_per_robot == 0 {

@@ -18,10 +18,13 @@
 //!    the next stage refines only the others.
 //! 3. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
 //!    number of rounds, the paths of a few robots are removed and planned again, in a random
-//!    order, around all the others; the new paths are kept when their sum of costs is no
-//!    larger. The robots are chosen by one of three rules, taken by adaptive weights:
-//!    the most delayed robot and those on its shortest way; the robots through one junction;
-//!    robots at random.
+//!    order, around all the others, none arriving after the plan's makespan; the new paths
+//!    are kept when their sum of costs is no larger. The robots are chosen by one of four rules, taken by adaptive weights:
+//!    the most delayed robot and those on its shortest way; the last robot to arrive and
+//!    those on its shortest way; the robots through one junction; robots at random.
+//!
+//! Another first solution may take the place of stages 1 and 2 ([`refine_joint_plan`]): the
+//! run rehearsed by the online layers, for crowds too large for prioritized planning.
 
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -60,6 +63,10 @@ pub struct JointPlanReport {
     /// crowd instead (the plan refined is then LaCAM's).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub by_lacam: bool,
+    /// Whether the plan refined is the online layers' rehearsal of the run
+    /// ([`refine_joint_plan`]; no prioritized planning then).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rehearsed: bool,
 }
 
 /// Robots replanned in one round of refinement (the simulation's [`JointPlanSettings`]).
@@ -157,6 +164,20 @@ impl Table {
             v.insert(i, (t, robot));
         }
         self.parked[path[last] as usize] = (robot, last as u32);
+    }
+
+    /// Whether `path` (from time 0, staying on its last cell for ever) meets a robot of the
+    /// table: on a cell at a time, by a swap, or where it stays.
+    fn meets(&self, path: &[Cell]) -> bool {
+        let last = path.len() - 1;
+        path.iter()
+            .enumerate()
+            .any(|(t, &c)| !self.is_free(c, t as u32))
+            || path
+                .windows(2)
+                .enumerate()
+                .any(|(t, w)| !self.edge_free(w[0], w[1], t as u32))
+            || !self.free_from(path[last], last as u32)
     }
 
     fn remove(&mut self, robot: u32, path: &[Cell]) {
@@ -401,7 +422,8 @@ impl<'a> Planner<'a> {
         true
     }
 
-    /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random).
+    /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random, 3: last
+    /// robot).
     fn neighbourhood(&self, rule: usize, rng: &mut ChaCha8Rng, planned: &[usize]) -> Vec<usize> {
         let size = self.settings.neighbourhood.min(planned.len());
         let mut chosen: Vec<usize> = Vec::with_capacity(size);
@@ -411,20 +433,44 @@ impl<'a> Planner<'a> {
             }
         };
         match rule {
-            0 => {
-                // The most delayed robot (ties at random) and those on its shortest way.
-                let delay = |k: usize| self.cost(k) - u64::from(self.shortest[k]);
-                let worst = planned.iter().map(|&k| delay(k)).max().unwrap_or(0);
+            0 | 3 => {
+                // The most delayed robot (rule 0) or the last to arrive (rule 3), ties at
+                // random, those that pass its target late, and those on its shortest way.
+                let key = |k: usize| {
+                    let delay = u64::from(self.shortest[k]);
+                    self.cost(k) - if rule == 0 { delay } else { 0 }
+                };
+                let worst = planned.iter().map(|&k| key(k)).max().unwrap_or(0);
                 let candidates: Vec<usize> = planned
                     .iter()
                     .copied()
-                    .filter(|&k| delay(k) == worst)
+                    .filter(|&k| key(k) == worst)
                     .collect();
                 let a = candidates[rng.random_range(0..candidates.len())];
                 add(a, &mut chosen);
+                // The robots that pass its target after it could be there, latest first (up
+                // to half the group): they keep it from staying there sooner.
+                let soonest = self.shortest[a];
+                for &(t, r) in self.table.visits[self.targets[a] as usize].iter().rev() {
+                    if t < soonest || chosen.len() >= size.div_ceil(2) {
+                        break;
+                    }
+                    add(r as usize, &mut chosen);
+                }
                 // Walk its shortest way by the field (ties at random), taking the robots
-                // that hold its cells around the time it would be there.
-                if let Some(field) = self.fields[a].as_ref() {
+                // that hold its cells around the time it would be there. The field is made
+                // here if it is not kept.
+                let made;
+                let field = match self.fields[a].as_deref() {
+                    Some(kept) => kept,
+                    None => {
+                        let (mut f, mut queue) = (Vec::new(), Vec::new());
+                        distances_into(self.grid, self.targets[a], &mut f, &mut queue);
+                        made = f;
+                        &made
+                    }
+                };
+                {
                     let mut c = self.starts[a];
                     let mut t = 0u32;
                     while chosen.len() < size && c != self.targets[a] {
@@ -497,8 +543,11 @@ impl<'a> Planner<'a> {
         if planned.len() < 2 || self.settings.neighbourhood < 2 {
             return 0;
         }
-        let mut weights = [1.0f64; 3];
+        let mut weights = [1.0f64; 4];
         let mut kept = 0;
+        // The plan's makespan: no new path may end later, so it never grows.
+        let makespan = |p: &Self| planned.iter().map(|&k| p.cost(k)).max().unwrap_or(0);
+        let mut span = makespan(self);
         for _ in 0..self.settings.refine {
             let total: f64 = weights.iter().sum();
             let mut x = rng.random::<f64>() * total;
@@ -518,8 +567,8 @@ impl<'a> Planner<'a> {
             let old_cost: u64 = old.iter().map(|(_, p)| p.len() as u64 - 1).sum();
             group.shuffle(rng);
             // Each robot may take what the group's old cost leaves after the others' new
-            // costs and the shortest distances of those still to plan: a round that could
-            // only cost more stops early.
+            // costs and the shortest distances of those still to plan (a round that could
+            // only cost more stops early), and arrive by the makespan.
             let mut left: u64 = old_cost
                 - group
                     .iter()
@@ -527,7 +576,7 @@ impl<'a> Planner<'a> {
                     .sum::<u64>();
             let mut ok = true;
             for &k in &group {
-                let deadline = u64::from(self.shortest[k]) + left;
+                let deadline = (u64::from(self.shortest[k]) + left).min(span);
                 if !self.plan_one(k, deadline.min(u64::from(u32::MAX)) as u32) {
                     ok = false;
                     break;
@@ -540,6 +589,7 @@ impl<'a> Planner<'a> {
                 if new_cost < old_cost {
                     kept += 1;
                 }
+                span = makespan(self);
                 weights[rule] = 0.9 * weights[rule] + 0.1 * (old_cost - new_cost) as f64;
             } else {
                 weights[rule] *= 0.9;
@@ -583,6 +633,48 @@ pub fn joint_plan(
         final_cost: total(&planner),
         improved_rounds,
         by_lacam,
+        rehearsed: false,
+    };
+    (planner.paths, report)
+}
+
+/// A joint plan refined from `seed` (per robot, its path from time 0 to its last arrival on
+/// its target, or `None` for a robot left out): stage 3 alone, from another first solution
+/// (the online layers' rehearsal of the run, see [`crate::config::InitialPlan::Rehearsed`]).
+/// A seed path that meets one before it (which a seed from collision-free motion never does)
+/// is left out too. The report's `passes` is 0.
+pub fn refine_joint_plan(
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+    seed: Vec<Option<Vec<Cell>>>,
+    settings: JointPlanSettings,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Option<Vec<Cell>>>, JointPlanReport) {
+    let mut planner = Planner::new(grid, starts, targets, settings);
+    for (k, path) in seed.into_iter().enumerate() {
+        let fits = |p: &Vec<Cell>| {
+            p.first() == Some(&starts[k])
+                && p.last() == Some(&targets[k])
+                && p.windows(2)
+                    .all(|w| w[0] == w[1] || grid.is_unit_move(w[0], w[1]))
+        };
+        if let Some(path) = path.filter(|p| fits(p) && !planner.table.meets(p)) {
+            planner.table.insert(k as u32, &path);
+            planner.paths[k] = Some(path);
+        }
+    }
+    let total = |p: &Planner| (0..starts.len()).map(|k| p.cost(k)).sum::<u64>();
+    let initial_cost = total(&planner);
+    let improved_rounds = planner.refine(rng);
+    let report = JointPlanReport {
+        planned: planner.paths.iter().filter(|p| p.is_some()).count() as u32,
+        passes: 0,
+        initial_cost,
+        final_cost: total(&planner),
+        improved_rounds,
+        by_lacam: false,
+        rehearsed: true,
     };
     (planner.paths, report)
 }
@@ -872,6 +964,84 @@ mod tests {
             }
         }
         assert!(found > 30, "{found} of 40 found a path");
+    }
+
+    /// Refinement from a given first solution (as the rehearsal gives it): the seed's left-out
+    /// robot stays out, the others never meet, cost no more and end no later; no rounds keep
+    /// the seed.
+    #[test]
+    fn a_seed_plan_is_refined_and_its_left_out_robots_stay_out() {
+        let mut refined = 0;
+        for seed in 0..20 {
+            let (grid, starts, targets) = instance(seed, 12, 20.0, 24);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (mut first, _) = joint_plan(&grid, &starts, &targets, settings(0), &mut rng);
+            first[3] = None;
+            let seed_cost: u64 = first.iter().flatten().map(|p| p.len() as u64 - 1).sum();
+            let (kept, report) = refine_joint_plan(
+                &grid,
+                &starts,
+                &targets,
+                first.clone(),
+                settings(0),
+                &mut rng,
+            );
+            assert_eq!(kept, first);
+            assert_eq!(
+                (report.initial_cost, report.final_cost),
+                (seed_cost, seed_cost)
+            );
+            let (paths, report) = refine_joint_plan(
+                &grid,
+                &starts,
+                &targets,
+                first.clone(),
+                settings(100),
+                &mut rng,
+            );
+            assert!(paths[3].is_none());
+            // Refinement never raises the makespan either.
+            let span = |p: &[Option<Vec<Cell>>]| p.iter().flatten().map(Vec::len).max();
+            assert!(span(&paths) <= span(&first), "seed {seed}");
+            assert!(report.rehearsed && report.passes == 0 && !report.by_lacam);
+            assert_eq!(report.initial_cost, seed_cost);
+            assert_sound(&grid, &starts, &targets, &paths, &report);
+            refined += u32::from(report.final_cost < seed_cost);
+        }
+        assert!(
+            refined > 3,
+            "refinement lowered the cost on {refined} of 20"
+        );
+    }
+
+    #[test]
+    fn a_seed_path_that_meets_one_before_it_is_left_out() {
+        // Corridor seeds (x per time) where the second meets the first: a swap, one cell at
+        // one time, staying where the first passes later. The second is left out each time;
+        // a second that enters the first's start after it has left is kept.
+        let grid =
+            crate::map::formats::parse_text_grid("#.###\n.....\n", DEFAULT_MAX_CELLS).unwrap();
+        let cells = |xs: &[u32]| -> Vec<Cell> { xs.iter().map(|&x| grid.cell(x, 1)).collect() };
+        for (first, second, kept) in [
+            (&[0, 1, 2, 3][..], &[3, 2, 1, 0][..], false),
+            (&[0, 1, 2, 3, 4], &[4, 3, 2, 1, 0], false),
+            (&[0, 1, 2, 3, 4], &[2][..], false),
+            (&[1, 2, 3, 4], &[0, 0, 1], true),
+        ] {
+            let (a, b) = (cells(first), cells(second));
+            let (starts, targets) = ([a[0], b[0]], [*a.last().unwrap(), *b.last().unwrap()]);
+            let (paths, report) = refine_joint_plan(
+                &grid,
+                &starts,
+                &targets,
+                vec![Some(a.clone()), Some(b.clone())],
+                settings(0),
+                &mut ChaCha8Rng::seed_from_u64(1),
+            );
+            let expected = vec![Some(a), kept.then_some(b)];
+            assert_eq!(paths, expected, "{first:?} {second:?}");
+            assert_eq!(report.planned, 1 + u32::from(kept));
+        }
     }
 
     #[test]

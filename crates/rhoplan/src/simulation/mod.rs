@@ -231,20 +231,27 @@ impl Simulation {
         }
         let mut joint_report = None;
         let mut joint_seconds = 0.0;
-        if config.initial_plan == crate::config::InitialPlan::Joint {
+        if config.initial_plan.is_joint() {
             let clock = Instant::now();
             let settings = crate::joint_plan::JointPlanSettings {
                 refine: config.refine_rounds,
                 neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
                 max_duration: config.steps,
             };
-            let (joint, report) = crate::joint_plan::joint_plan(
-                &grid,
-                &starts,
-                &targets,
-                settings,
-                &mut rng(config.seed, Stream::JointPlan),
-            );
+            let mut stream = rng(config.seed, Stream::JointPlan);
+            let (joint, report) = if config.initial_plan == crate::config::InitialPlan::Rehearsed {
+                let seed = rehearse(config, &grid, &starts, &targets)?;
+                crate::joint_plan::refine_joint_plan(
+                    &grid,
+                    &starts,
+                    &targets,
+                    seed,
+                    settings,
+                    &mut stream,
+                )
+            } else {
+                crate::joint_plan::joint_plan(&grid, &starts, &targets, settings, &mut stream)
+            };
             for (k, cells) in joint.into_iter().enumerate() {
                 if let Some(cells) = cells {
                     paths[k] = Path::new(0, cells);
@@ -501,6 +508,52 @@ impl Simulation {
             trace: self.trace,
         }
     }
+}
+
+/// The first solution of `InitialPlan::Rehearsed`: the run rehearsed on `grid` as it is at
+/// t = 0 (no change, independent first paths, each robot's first task, collisions resolved
+/// even where the run observes stage 1 without resolution), until every robot is
+/// home or the run's steps are done; per robot, its executed cells from t = 0 to its last
+/// arrival, or `None` if it is not home at the end. The executed motion never meets (the
+/// motion control's guarantee), so the paths are a joint plan.
+fn rehearse(
+    config: &Config,
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+) -> Result<Vec<Option<Vec<Cell>>>, ScenarioError> {
+    let rehearsal = Config {
+        change_rate: 0.0,
+        resolution: true,
+        initial_plan: crate::config::InitialPlan::Independent,
+        tasks: Tasks::Once,
+        refine_rounds: crate::config::DEFAULT_REFINE_ROUNDS,
+        ..config.clone()
+    };
+    let scenario = Scenario {
+        grid: grid.clone(),
+        dynamic: Vec::new(),
+        starts: starts.to_vec(),
+        targets: targets.to_vec(),
+    };
+    let mut sim = Simulation::new(&rehearsal, scenario)?;
+    let mut cells: Vec<Vec<Cell>> = starts.iter().map(|&s| vec![s]).collect();
+    while sim.now < rehearsal.steps && sim.robots.arrived_at.iter().any(Option::is_none) {
+        sim.step();
+        for (path, &c) in cells.iter_mut().zip(&sim.positions) {
+            path.push(c);
+        }
+    }
+    Ok(cells
+        .into_iter()
+        .zip(&sim.robots.arrived_at)
+        .map(|(mut path, arrived)| {
+            arrived.map(|a| {
+                path.truncate(a as usize + 1);
+                path
+            })
+        })
+        .collect())
 }
 
 /// Generate the scenario of `config` and run it: the common case in one call.

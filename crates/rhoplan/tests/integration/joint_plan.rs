@@ -1,4 +1,4 @@
-//! The joint initial plan (`initial_plan = "joint"`), end to end: on a map that does not
+//! The joint initial plan (`initial_plan = "joint"` or `"rehearsed"`), end to end: on a map that does not
 //! change, the robots' paths never meet, so no collision is found, none is avoided and the
 //! motion layer never steps in; the crowd arrives sooner than with independent paths. On a
 //! changing map the other layers take over from the plan. Every trace passes the independent
@@ -58,6 +58,43 @@ fn on_a_map_that_does_not_change_joint_paths_never_meet() {
             alone.sum_of_costs
         );
     }
+}
+
+#[test]
+fn a_rehearsed_plan_starts_from_the_independent_run_and_moves_as_refined() {
+    // At ω = 0 the rehearsal is the independent run itself: the refinement starts from its
+    // sum of costs, and the run then executes the refined plan and no collision is found.
+    for (seed, motion) in [(7, Motion::Lacam), (8, Motion::Pibt)] {
+        let run = |plan| {
+            let c = crowd(seed, 0.0, plan, motion);
+            run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics
+        };
+        let (alone, rehearsed) = (run(InitialPlan::Independent), run(InitialPlan::Rehearsed));
+        let report = rehearsed.joint_plan.expect("a joint plan's report");
+        assert_eq!(alone.arrived, 90, "seed {seed}: {alone:?}");
+        assert!(report.rehearsed && report.passes == 0, "{report:?}");
+        assert_eq!(report.planned, 90, "seed {seed}: {report:?}");
+        assert_eq!(report.initial_cost, alone.sum_of_costs, "seed {seed}");
+        assert!(
+            report.final_cost < report.initial_cost,
+            "seed {seed}: {report:?}"
+        );
+        assert_eq!(
+            (rehearsed.collisions_found, rehearsed.cs, rehearsed.arrived),
+            (0, 0, 90),
+            "seed {seed}: {rehearsed:?}"
+        );
+        assert_eq!(rehearsed.sum_of_costs, report.final_cost, "seed {seed}");
+    }
+}
+
+#[test]
+fn on_a_changing_map_the_other_layers_take_over_from_a_rehearsed_plan() {
+    let c = crowd(9, 5.0, InitialPlan::Rehearsed, Motion::Lacam);
+    let m = run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics;
+    assert!(m.joint_plan.is_some_and(|r| r.rehearsed), "{m:?}");
+    assert!(m.replans > 0, "the map changed ({m:?})");
+    assert!(m.arrived >= 85, "{m:?}");
 }
 
 #[test]

@@ -98,7 +98,11 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
             prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
             prop::sample::select(vec![Tasks::Once, Tasks::Lifelong]),
             any::<bool>(),
-            prop::sample::select(vec![InitialPlan::Independent, InitialPlan::Joint]),
+            prop::sample::select(vec![
+                InitialPlan::Independent,
+                InitialPlan::Joint,
+                InitialPlan::Rehearsed,
+            ]),
         ),
     )
         .prop_map(
