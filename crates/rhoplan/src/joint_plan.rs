@@ -114,18 +114,6 @@ impl Table {
         self.parked[cell as usize].0 == NONE
     }
 
-    /// The first time ≥ `t` at which `cell` is free (`None`: a robot parks there first).
-    fn next_free(&self, cell: Cell, mut t: u32) -> Option<u32> {
-        let v = &self.visits[cell as usize];
-        let mut i = v.partition_point(|&(u, _)| u < t);
-        while i < v.len() && v[i].0 == t {
-            t += 1;
-            i += 1;
-        }
-        let (p, from) = self.parked[cell as usize];
-        (p == NONE || t < from).then_some(t)
-    }
-
     /// The safe interval of free cell `cell` around free time `t`: its first and last time
     /// (`u32::MAX`: free for ever).
     fn interval(&self, cell: Cell, t: u32) -> (u32, u32) {
@@ -738,19 +726,40 @@ fn sipp(
             if hn == u32::MAX {
                 continue;
             }
+            // n's safe intervals from time g + 1 on, walked along its visits (sorted by
+            // time): `i` is the first visit at or after `t`.
+            let visits = &table.visits[n as usize];
+            let (parked, parked_from) = table.parked[n as usize];
             let mut t = g + 1;
+            let mut i = visits.partition_point(|&(u, _)| u < t);
             while t <= hi {
-                let Some(free) = table.next_free(n, t) else {
+                // The first free time from t; none once a robot parks on n.
+                while i < visits.len() && visits[i].0 == t {
+                    t += 1;
+                    i += 1;
+                }
+                if parked != NONE && t >= parked_from {
                     break;
-                };
+                }
+                let free = t;
                 if free > hi || free.saturating_add(hn) > deadline {
                     break;
                 }
-                let (first, end) = table.interval(n, free);
+                // Its safe interval (as `Table::interval` finds it).
+                let first = if i > 0 { visits[i - 1].0 + 1 } else { 0 };
+                let end = match visits.get(i) {
+                    Some(&(u, _)) => u - 1,
+                    None if parked != NONE => parked_from - 1,
+                    None => u32::MAX,
+                };
                 let end_here = end.min(hi);
-                // Only at the interval's first time can the robot there come into c (a swap).
+                // Only at the interval's first time can the robot there come into c (a swap):
+                // the robot on n just before, if it is on c then.
                 let mut u = free;
-                while u <= end_here && !table.edge_free(c, n, u - 1) {
+                if i > 0
+                    && visits[i - 1].0 == free - 1
+                    && table.occupant(c, free) == Some(visits[i - 1].1)
+                {
                     u += 1;
                 }
                 if u <= end_here {
@@ -765,6 +774,9 @@ fn sipp(
                     break;
                 }
                 t = end + 2;
+                while i < visits.len() && visits[i].0 < t {
+                    i += 1;
+                }
             }
         }
     }
