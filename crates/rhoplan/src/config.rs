@@ -131,8 +131,8 @@ pub struct Config {
     /// [`InitialPlan::Rehearsed`]). Global visibility only.
     #[serde(skip_serializing_if = "InitialPlan::is_independent")]
     pub initial_plan: InitialPlan,
-    /// With `initial_plan = "joint"` or `"rehearsed"`: the rounds of refinement (0: none), at most
-    /// [`MAX_REFINE_ROUNDS`].
+    /// With `initial_plan = "joint"` or `"rehearsed"`: the rounds of refinement (0: none), at
+    /// most [`MAX_REFINE_ROUNDS`].
     #[serde(skip_serializing_if = "is_default_refine")]
     pub refine_rounds: u32,
     /// Record every robot's planned remaining path in the trace (large).

@@ -19,9 +19,10 @@
 //! 3. **Large-neighbourhood refinement** (as in MAPF-LNS, Li et al., IJCAI 2021): for a
 //!    number of rounds, the paths of a few robots are removed and planned again, in a random
 //!    order, around all the others, none arriving after the plan's makespan; the new paths
-//!    are kept when their sum of costs is no larger. The robots are chosen by one of four rules, taken by adaptive weights:
-//!    the most delayed robot and those on its shortest way; the last robot to arrive and
-//!    those on its shortest way; the robots through one junction; robots at random.
+//!    are kept when their sum of costs is no larger. The robots are chosen by one of four
+//!    rules, taken by adaptive weights: the most delayed robot, those that pass its target
+//!    late and those on its shortest way; the same from the last robot to arrive; the robots
+//!    through one junction; robots at random.
 //!
 //! Another first solution may take the place of stages 1 and 2 ([`refine_joint_plan`]): the
 //! run rehearsed by the online layers, for crowds too large for prioritized planning.
@@ -425,8 +426,11 @@ impl<'a> Planner<'a> {
                 // The most delayed robot (rule 0) or the last to arrive (rule 3), ties at
                 // random, those that pass its target late, and those on its shortest way.
                 let key = |k: usize| {
-                    let delay = u64::from(self.shortest[k]);
-                    self.cost(k) - if rule == 0 { delay } else { 0 }
+                    if rule == 0 {
+                        self.cost(k) - u64::from(self.shortest[k])
+                    } else {
+                        self.cost(k)
+                    }
                 };
                 let worst = planned.iter().map(|&k| key(k)).max().unwrap_or(0);
                 let candidates: Vec<usize> = planned
@@ -629,8 +633,9 @@ pub fn joint_plan(
 /// A joint plan refined from `seed` (per robot, its path from time 0 to its last arrival on
 /// its target, or `None` for a robot left out): stage 3 alone, from another first solution
 /// (the online layers' rehearsal of the run, see [`crate::config::InitialPlan::Rehearsed`]).
-/// A seed path that meets one before it (which a seed from collision-free motion never does)
-/// is left out too. The report's `passes` is 0.
+/// A seed path that is not a path from the robot's start to its target on `grid`, or that
+/// meets one before it (which a seed from collision-free motion never does), is left out
+/// too. The report's `passes` is 0.
 pub fn refine_joint_plan(
     grid: &Grid,
     starts: &[Cell],
@@ -644,6 +649,7 @@ pub fn refine_joint_plan(
         let fits = |p: &Vec<Cell>| {
             p.first() == Some(&starts[k])
                 && p.last() == Some(&targets[k])
+                && p.iter().all(|&c| grid.is_passable(c))
                 && p.windows(2)
                     .all(|w| w[0] == w[1] || grid.is_unit_move(w[0], w[1]))
         };

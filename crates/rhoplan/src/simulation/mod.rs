@@ -512,10 +512,11 @@ impl Simulation {
 
 /// The first solution of `InitialPlan::Rehearsed`: the run rehearsed on `grid` as it is at
 /// t = 0 (no change, independent first paths, each robot's first task, collisions resolved
-/// even where the run observes stage 1 without resolution), until every robot is
-/// home or the run's steps are done; per robot, its executed cells from t = 0 to its last
-/// arrival, or `None` if it is not home at the end. The executed motion never meets (the
-/// motion control's guarantee), so the paths are a joint plan.
+/// even where the run observes stage 1 without resolution), until every robot is home or
+/// the run's steps are done; per robot, its executed cells from t = 0 to its last arrival,
+/// or `None` if it is not home at the end. The executed motion never meets (the motion
+/// control's guarantee, which the joint plan's check confirms), so the paths are a joint
+/// plan.
 fn rehearse(
     config: &Config,
     grid: &Grid,
