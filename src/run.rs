@@ -287,7 +287,10 @@ fn print_summary(
     }
     if let Some(j) = &m.joint_plan {
         let first = if j.rehearsed {
-            "the run rehearsed by the online layers on the map at t = 0".to_string()
+            format!(
+                "the run rehearsed by the online layers on the map at t = 0, {} steps",
+                j.rehearsal_steps
+            )
         } else {
             format!(
                 "{} pass{} of prioritized planning{}",

@@ -68,6 +68,14 @@ pub struct JointPlanReport {
     /// ([`refine_joint_plan`]; no prioritized planning then).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub rehearsed: bool,
+    /// With a rehearsal: the steps it ran (until every robot with a way home was there, or
+    /// the run's steps).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rehearsal_steps: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 /// Robots replanned in one round of refinement (the simulation's [`JointPlanSettings`]).
@@ -626,6 +634,7 @@ pub fn joint_plan(
         improved_rounds,
         by_lacam,
         rehearsed: false,
+        rehearsal_steps: 0,
     };
     (planner.paths, report)
 }
@@ -669,6 +678,7 @@ pub fn refine_joint_plan(
         improved_rounds,
         by_lacam: false,
         rehearsed: true,
+        rehearsal_steps: 0,
     };
     (planner.paths, report)
 }

@@ -240,15 +240,17 @@ impl Simulation {
             };
             let mut stream = rng(config.seed, Stream::JointPlan);
             let (joint, report) = if config.initial_plan == crate::config::InitialPlan::Rehearsed {
-                let seed = rehearse(config, &grid, &starts, &targets)?;
-                crate::joint_plan::refine_joint_plan(
+                let rehearsal = rehearse(config, &grid, &starts, &targets)?;
+                let (paths, mut report) = crate::joint_plan::refine_joint_plan(
                     &grid,
                     &starts,
                     &targets,
-                    seed,
+                    rehearsal.paths,
                     settings,
                     &mut stream,
-                )
+                );
+                report.rehearsal_steps = rehearsal.steps;
+                (paths, report)
             } else {
                 crate::joint_plan::joint_plan(&grid, &starts, &targets, settings, &mut stream)
             };
@@ -512,17 +514,17 @@ impl Simulation {
 
 /// The first solution of `InitialPlan::Rehearsed`: the run rehearsed on `grid` as it is at
 /// t = 0 (no change, independent first paths, each robot's first task, collisions resolved
-/// even where the run observes stage 1 without resolution), until every robot is home or
-/// the run's steps are done; per robot, its executed cells from t = 0 to its last arrival,
-/// or `None` if it is not home at the end. The executed motion never meets (the motion
-/// control's guarantee, which the joint plan's check confirms), so the paths are a joint
-/// plan.
+/// even where the run observes stage 1 without resolution), until every robot with a way
+/// home is there or the run's steps are done. Per robot, its executed cells from t = 0 to its
+/// last arrival, or `None` if it is not home at the end; and the steps rehearsed. The
+/// executed motion never meets (the motion control's guarantee, which the joint plan's check
+/// confirms), so the paths are a joint plan.
 fn rehearse(
     config: &Config,
     grid: &Grid,
     starts: &[Cell],
     targets: &[Cell],
-) -> Result<Vec<Option<Vec<Cell>>>, ScenarioError> {
+) -> Result<Rehearsal, ScenarioError> {
     let rehearsal = Config {
         change_rate: 0.0,
         resolution: true,
@@ -538,23 +540,52 @@ fn rehearse(
         targets: targets.to_vec(),
     };
     let mut sim = Simulation::new(&rehearsal, scenario)?;
+    // Per robot, its cells up to its last step off its target, and the steps it has stood on
+    // its target since (written out only if it leaves again): a robot at home takes no
+    // memory while the others finish.
     let mut cells: Vec<Vec<Cell>> = starts.iter().map(|&s| vec![s]).collect();
-    while sim.now < rehearsal.steps && sim.robots.arrived_at.iter().any(Option::is_none) {
+    let mut at_home = vec![0usize; starts.len()];
+    // Until the robots that have a way home are there (on a map that does not change, a
+    // robot without one never gets one).
+    let away = |sim: &Simulation| {
+        (0..starts.len()).any(|k| sim.robots.arrived_at[k].is_none() && !sim.robots.no_path[k])
+    };
+    while sim.now < rehearsal.steps && away(&sim) {
         sim.step();
-        for (path, &c) in cells.iter_mut().zip(&sim.positions) {
-            path.push(c);
+        for (k, &c) in sim.positions.iter().enumerate() {
+            if c == targets[k] {
+                at_home[k] += 1;
+            } else {
+                let waited = cells[k].len() + std::mem::take(&mut at_home[k]);
+                cells[k].resize(waited, targets[k]);
+                cells[k].push(c);
+            }
         }
     }
-    Ok(cells
+    let paths = cells
         .into_iter()
         .zip(&sim.robots.arrived_at)
-        .map(|(mut path, arrived)| {
+        .zip(targets)
+        .map(|((mut path, arrived), &target)| {
             arrived.map(|a| {
-                path.truncate(a as usize + 1);
+                // On its target from time a on: its cells at 0 ..= a.
+                path.resize(a as usize + 1, target);
                 path
             })
         })
-        .collect())
+        .collect();
+    Ok(Rehearsal {
+        paths,
+        steps: sim.now,
+    })
+}
+
+/// What [`rehearse`] gives.
+struct Rehearsal {
+    /// Per robot, its executed cells to its last arrival, or `None` if it is not home.
+    paths: Vec<Option<Vec<Cell>>>,
+    /// The steps rehearsed.
+    steps: u32,
 }
 
 /// Generate the scenario of `config` and run it: the common case in one call.

@@ -89,6 +89,38 @@ fn a_rehearsed_plan_starts_from_the_independent_run_and_moves_as_refined() {
 }
 
 #[test]
+fn a_rehearsal_ends_when_every_robot_with_a_way_home_is_there() {
+    // Robot 0 is walled in, so it never arrives: the rehearsal stops when robot 1 is home
+    // (time 4), not after the run's 1,000 steps, and robot 0 is left out of the plan.
+    let grid = rhoplan::map::formats::parse_text_grid(
+        ".#.....\n##.....\n.......\n",
+        rhoplan::map::DEFAULT_MAX_CELLS,
+    )
+    .expect("a grid");
+    let scenario = Scenario {
+        starts: vec![grid.cell(0, 0), grid.cell(2, 0)],
+        targets: vec![grid.cell(6, 2), grid.cell(6, 0)],
+        dynamic: Vec::new(),
+        grid,
+    };
+    let c = Config {
+        robots: 2,
+        steps: 1000,
+        change_rate: 0.0,
+        initial_plan: InitialPlan::Rehearsed,
+        ..Profile::Scale.apply(Config::default())
+    };
+    let m = run_and_check(&c, scenario).metrics;
+    let report = m.joint_plan.expect("a joint plan's report");
+    assert_eq!(
+        (report.rehearsal_steps, report.planned),
+        (4, 1),
+        "{report:?}"
+    );
+    assert_eq!(m.arrived, 1, "{m:?}");
+}
+
+#[test]
 fn on_a_changing_map_the_other_layers_take_over_from_a_rehearsed_plan() {
     let c = crowd(9, 5.0, InitialPlan::Rehearsed, Motion::Lacam);
     let m = run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics;
