@@ -105,7 +105,8 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
     pub initial_plan: Option<rhoplan::config::InitialPlan>,
     /// With --initial-plan joint or rehearsed: rounds of refinement, 0 (none) to 1000000
-    /// [default: 2000].
+    /// (a round takes milliseconds with a few hundred robots, 1-2 s with 10,000 in a
+    /// warehouse, where 50 rounds take the makespan within 1.2x lacam3's) [default: 2000].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub refine_rounds: Option<u32>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding
