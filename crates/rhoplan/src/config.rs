@@ -235,6 +235,15 @@ impl InitialPlan {
     pub fn is_joint(&self) -> bool {
         !self.is_independent()
     }
+
+    /// Its name in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Independent => "independent",
+            Self::Joint => "joint",
+            Self::Rehearsed => "rehearsed",
+        }
+    }
 }
 
 /// The default of [`Config::refine_rounds`].
@@ -381,15 +390,12 @@ impl Config {
             );
         }
         if self.initial_plan.is_joint() && self.limited_knowledge() {
-            let name = match self.initial_plan {
-                InitialPlan::Rehearsed => "rehearsed",
-                _ => "joint",
-            };
             return err(
                 "initial_plan",
                 format!(
-                    "{name} needs a global visibility: a joint plan is made on the whole map, \
-                     which robots with a limited visibility do not know"
+                    "{} needs a global visibility: a joint plan is made on the whole map, \
+                     which robots with a limited visibility do not know",
+                    self.initial_plan.name()
                 ),
             );
         }

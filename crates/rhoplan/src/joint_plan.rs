@@ -70,13 +70,13 @@ pub struct JointPlanReport {
     pub rehearsed: bool,
     /// With a rehearsal: the steps it ran (until every robot with a way home was there, or
     /// the run's steps).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::metrics::is_zero")]
     pub rehearsal_steps: u32,
 }
 
-fn is_zero(v: &u32) -> bool {
-    *v == 0
-}
+/// A joint plan: per robot, its path from time 0 to its last arrival on its target, or
+/// `None` for a robot left out (it keeps its independent path).
+pub type JointPaths = Vec<Option<Vec<Cell>>>;
 
 /// Robots replanned in one round of refinement (the simulation's [`JointPlanSettings`]).
 pub const NEIGHBOURHOOD: usize = 8;
@@ -126,8 +126,13 @@ impl Table {
     /// The safe interval of free cell `cell` around free time `t`: its first and last time
     /// (`u32::MAX`: free for ever).
     fn interval(&self, cell: Cell, t: u32) -> (u32, u32) {
+        let i = self.visits[cell as usize].partition_point(|&(u, _)| u < t);
+        self.interval_at(cell, i)
+    }
+
+    /// The safe interval of `cell` between its visits `i - 1` and `i` (by time).
+    fn interval_at(&self, cell: Cell, i: usize) -> (u32, u32) {
         let v = &self.visits[cell as usize];
-        let i = v.partition_point(|&(u, _)| u < t);
         let first = if i > 0 { v[i - 1].0 + 1 } else { 0 };
         let (p, from) = self.parked[cell as usize];
         let last = match v.get(i) {
@@ -231,7 +236,7 @@ struct Planner<'a> {
     queue: Vec<Cell>,
     table: Table,
     /// Per robot: its joint path, if it has one.
-    paths: Vec<Option<Vec<Cell>>>,
+    paths: JointPaths,
     /// Per robot: the shortest distance to its target on the map (u32::MAX: unreachable).
     shortest: Vec<u32>,
 }
@@ -296,6 +301,12 @@ impl<'a> Planner<'a> {
         }
     }
 
+    /// Robot `k`'s distances where [`Planner::field`] last left them (kept, or in the
+    /// scratch field), read beside the rest of the planner.
+    fn field_made(&self, k: usize) -> &[u16] {
+        self.fields[k].as_deref().unwrap_or(&self.scratch)
+    }
+
     /// Plan robot `k` around the table, arriving by time `deadline` at the latest; on
     /// success its path is inserted.
     fn plan_one(&mut self, k: usize, deadline: u32) -> bool {
@@ -310,11 +321,7 @@ impl<'a> Planner<'a> {
             deadline.min(self.settings.max_duration),
         );
         self.field(k);
-        // Read where `field` left it, beside the table.
-        let field = match &self.fields[k] {
-            Some(kept) => kept.as_slice(),
-            None => self.scratch.as_slice(),
-        };
+        let field = self.field_made(k);
         let h = |c: Cell| steps(field[c as usize]);
         let found = sipp(&self.table, grid, h, from, to, max_duration, max_expansions);
         match found {
@@ -421,7 +428,12 @@ impl<'a> Planner<'a> {
 
     /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random, 3: last
     /// robot).
-    fn neighbourhood(&self, rule: usize, rng: &mut ChaCha8Rng, planned: &[usize]) -> Vec<usize> {
+    fn neighbourhood(
+        &mut self,
+        rule: usize,
+        rng: &mut ChaCha8Rng,
+        planned: &[usize],
+    ) -> Vec<usize> {
         let size = self.settings.neighbourhood.min(planned.len());
         let mut chosen: Vec<usize> = Vec::with_capacity(size);
         let add = |k: usize, chosen: &mut Vec<usize>| {
@@ -458,34 +470,23 @@ impl<'a> Planner<'a> {
                     add(r as usize, &mut chosen);
                 }
                 // Walk its shortest way by the field (ties at random), taking the robots
-                // that hold its cells around the time it would be there. The field is made
-                // here if it is not kept.
-                let made;
-                let field = match self.fields[a].as_deref() {
-                    Some(kept) => kept,
-                    None => {
-                        let (mut f, mut queue) = (Vec::new(), Vec::new());
-                        distances_into(self.grid, self.targets[a], &mut f, &mut queue);
-                        made = f;
-                        &made
-                    }
-                };
-                {
-                    let mut c = self.starts[a];
-                    let mut t = 0u32;
-                    while chosen.len() < size && c != self.targets[a] {
-                        let d = field[c as usize];
-                        let next: Vec<Cell> = self
-                            .grid
-                            .passable_neighbours(c)
-                            .filter(|&n| field[n as usize] < d)
-                            .collect();
-                        c = next[rng.random_range(0..next.len())];
-                        t += 1;
-                        for u in t.saturating_sub(1)..=t + 1 {
-                            if let Some(r) = self.table.occupant(c, u) {
-                                add(r as usize, &mut chosen);
-                            }
+                // that hold its cells around the time it would be there.
+                self.field(a);
+                let field = self.field_made(a);
+                let mut c = self.starts[a];
+                let mut t = 0u32;
+                while chosen.len() < size && c != self.targets[a] {
+                    let d = field[c as usize];
+                    let next: Vec<Cell> = self
+                        .grid
+                        .passable_neighbours(c)
+                        .filter(|&n| field[n as usize] < d)
+                        .collect();
+                    c = next[rng.random_range(0..next.len())];
+                    t += 1;
+                    for u in t.saturating_sub(1)..=t + 1 {
+                        if let Some(r) = self.table.occupant(c, u) {
+                            add(r as usize, &mut chosen);
                         }
                     }
                 }
@@ -607,6 +608,26 @@ impl<'a> Planner<'a> {
         }
         kept
     }
+
+    /// Refine the first solution in the table and give the paths with `report` completed
+    /// (its robots planned, costs and rounds).
+    fn refined(
+        mut self,
+        rng: &mut ChaCha8Rng,
+        report: JointPlanReport,
+    ) -> (JointPaths, JointPlanReport) {
+        let total = |p: &Self| (0..p.starts.len()).map(|k| p.cost(k)).sum::<u64>();
+        let initial_cost = total(&self);
+        let improved_rounds = self.refine(rng);
+        let report = JointPlanReport {
+            planned: self.paths.iter().filter(|p| p.is_some()).count() as u32,
+            initial_cost,
+            final_cost: total(&self),
+            improved_rounds,
+            ..report
+        };
+        (self.paths, report)
+    }
 }
 
 /// A joint plan of the robots from `starts` to `targets` on `grid`: per robot, its path from
@@ -619,24 +640,18 @@ pub fn joint_plan(
     targets: &[Cell],
     settings: JointPlanSettings,
     rng: &mut ChaCha8Rng,
-) -> (Vec<Option<Vec<Cell>>>, JointPlanReport) {
+) -> (JointPaths, JointPlanReport) {
     let mut planner = Planner::new(grid, starts, targets, settings);
     let passes = planner.prioritized();
     let by_lacam = planner.complete_by_lacam();
-    let total = |p: &Planner| (0..starts.len()).map(|k| p.cost(k)).sum::<u64>();
-    let initial_cost = total(&planner);
-    let improved_rounds = planner.refine(rng);
-    let report = JointPlanReport {
-        planned: planner.paths.iter().filter(|p| p.is_some()).count() as u32,
-        passes,
-        initial_cost,
-        final_cost: total(&planner),
-        improved_rounds,
-        by_lacam,
-        rehearsed: false,
-        rehearsal_steps: 0,
-    };
-    (planner.paths, report)
+    planner.refined(
+        rng,
+        JointPlanReport {
+            passes,
+            by_lacam,
+            ..JointPlanReport::default()
+        },
+    )
 }
 
 /// A joint plan refined from `seed` (per robot, its path from time 0 to its last arrival on
@@ -649,10 +664,10 @@ pub fn refine_joint_plan(
     grid: &Grid,
     starts: &[Cell],
     targets: &[Cell],
-    seed: Vec<Option<Vec<Cell>>>,
+    seed: JointPaths,
     settings: JointPlanSettings,
     rng: &mut ChaCha8Rng,
-) -> (Vec<Option<Vec<Cell>>>, JointPlanReport) {
+) -> (JointPaths, JointPlanReport) {
     let mut planner = Planner::new(grid, starts, targets, settings);
     for (k, path) in seed.into_iter().enumerate() {
         let fits = |p: &Vec<Cell>| {
@@ -667,20 +682,13 @@ pub fn refine_joint_plan(
             planner.paths[k] = Some(path);
         }
     }
-    let total = |p: &Planner| (0..starts.len()).map(|k| p.cost(k)).sum::<u64>();
-    let initial_cost = total(&planner);
-    let improved_rounds = planner.refine(rng);
-    let report = JointPlanReport {
-        planned: planner.paths.iter().filter(|p| p.is_some()).count() as u32,
-        passes: 0,
-        initial_cost,
-        final_cost: total(&planner),
-        improved_rounds,
-        by_lacam: false,
-        rehearsed: true,
-        rehearsal_steps: 0,
-    };
-    (planner.paths, report)
+    planner.refined(
+        rng,
+        JointPlanReport {
+            rehearsed: true,
+            ..JointPlanReport::default()
+        },
+    )
 }
 
 /// A SIPP state: a cell and the first time of one of its safe intervals.
@@ -761,13 +769,7 @@ fn sipp(
                 if free > hi || free.saturating_add(hn) > deadline {
                     break;
                 }
-                // Its safe interval (as `Table::interval` finds it).
-                let first = if i > 0 { visits[i - 1].0 + 1 } else { 0 };
-                let end = match visits.get(i) {
-                    Some(&(u, _)) => u - 1,
-                    None if parked != NONE => parked_from - 1,
-                    None => u32::MAX,
-                };
+                let (first, end) = table.interval_at(n, i);
                 let end_here = end.min(hi);
                 // Only at the interval's first time can the robot there come into c (a swap):
                 // the robot on n just before, if it is on c then.

@@ -139,7 +139,7 @@ pub struct RunMetrics {
     /// With `motion = "lacam"`: the searches that found a plan (it became the paths).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub lacam_plans: u64,
-    /// With `initial_plan = "joint"`: what the joint initial plan did.
+    /// With `initial_plan = "joint"` or `"rehearsed"`: what the joint initial plan did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_plan: Option<crate::joint_plan::JointPlanReport>,
 }
@@ -172,8 +172,9 @@ impl RunMetrics {
     }
 }
 
-fn is_zero(v: &u64) -> bool {
-    *v == 0
+/// Whether a count is 0 (for `skip_serializing_if`).
+pub(crate) fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 fn is_zero_seconds(v: &f64) -> bool {
@@ -187,7 +188,8 @@ pub struct Timings {
     /// test that no change cuts the map apart).
     #[serde(default)]
     pub environment_seconds: f64,
-    /// With `initial_plan = "joint"`: in the joint initial plan (before the first step).
+    /// With `initial_plan = "joint"` or `"rehearsed"`: in the joint initial plan (before the
+    /// first step; with `"rehearsed"`, the rehearsal included).
     #[serde(default, skip_serializing_if = "is_zero_seconds")]
     pub joint_plan_seconds: f64,
     /// In the collision search function.

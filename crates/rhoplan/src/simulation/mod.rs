@@ -31,8 +31,9 @@ use crate::analysis::EnvironmentAnalysis;
 use crate::avoidance::{AvoidanceSettings, CollisionAvoidance};
 use crate::belief::{Knowledge, KnowledgeSettings};
 use crate::collision_search::{Collision, CollisionSearch};
-use crate::config::Config;
+use crate::config::{Config, InitialPlan};
 use crate::environment::DynamicEnvironment;
+use crate::joint_plan::{JointPaths, JointPlanReport, JointPlanSettings};
 use crate::map::{Cell, Grid};
 use crate::metrics::{RunMetrics, StepMetrics, Timings};
 use crate::path::Path;
@@ -233,27 +234,7 @@ impl Simulation {
         let mut joint_seconds = 0.0;
         if config.initial_plan.is_joint() {
             let clock = Instant::now();
-            let settings = crate::joint_plan::JointPlanSettings {
-                refine: config.refine_rounds,
-                neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
-                max_duration: config.steps,
-            };
-            let mut stream = rng(config.seed, Stream::JointPlan);
-            let (joint, report) = if config.initial_plan == crate::config::InitialPlan::Rehearsed {
-                let rehearsal = rehearse(config, &grid, &starts, &targets)?;
-                let (paths, mut report) = crate::joint_plan::refine_joint_plan(
-                    &grid,
-                    &starts,
-                    &targets,
-                    rehearsal.paths,
-                    settings,
-                    &mut stream,
-                );
-                report.rehearsal_steps = rehearsal.steps;
-                (paths, report)
-            } else {
-                crate::joint_plan::joint_plan(&grid, &starts, &targets, settings, &mut stream)
-            };
+            let (joint, report) = joint_initial_plan(config, &grid, &starts, &targets)?;
             for (k, cells) in joint.into_iter().enumerate() {
                 if let Some(cells) = cells {
                     paths[k] = Path::new(0, cells);
@@ -512,6 +493,47 @@ impl Simulation {
     }
 }
 
+/// The joint initial plan of `config` (`joint` or `rehearsed`): per robot, its joint path or
+/// `None` (it keeps its independent one), and the plan's report.
+fn joint_initial_plan(
+    config: &Config,
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+) -> Result<(JointPaths, JointPlanReport), ScenarioError> {
+    let settings = JointPlanSettings {
+        refine: config.refine_rounds,
+        neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
+        max_duration: config.steps,
+    };
+    let mut stream = rng(config.seed, Stream::JointPlan);
+    if config.initial_plan != InitialPlan::Rehearsed {
+        return Ok(crate::joint_plan::joint_plan(
+            grid,
+            starts,
+            targets,
+            settings,
+            &mut stream,
+        ));
+    }
+    let rehearsal = rehearse(config, grid, starts, targets)?;
+    let (paths, report) = crate::joint_plan::refine_joint_plan(
+        grid,
+        starts,
+        targets,
+        rehearsal.paths,
+        settings,
+        &mut stream,
+    );
+    Ok((
+        paths,
+        JointPlanReport {
+            rehearsal_steps: rehearsal.steps,
+            ..report
+        },
+    ))
+}
+
 /// The first solution of `InitialPlan::Rehearsed`: the run rehearsed on `grid` as it is at
 /// t = 0 (no change, independent first paths, each robot's first task, collisions resolved
 /// even where the run observes stage 1 without resolution), until every robot with a way
@@ -528,7 +550,7 @@ fn rehearse(
     let rehearsal = Config {
         change_rate: 0.0,
         resolution: true,
-        initial_plan: crate::config::InitialPlan::Independent,
+        initial_plan: InitialPlan::Independent,
         tasks: Tasks::Once,
         refine_rounds: crate::config::DEFAULT_REFINE_ROUNDS,
         ..config.clone()
@@ -583,7 +605,7 @@ fn rehearse(
 /// What [`rehearse`] gives.
 struct Rehearsal {
     /// Per robot, its executed cells to its last arrival, or `None` if it is not home.
-    paths: Vec<Option<Vec<Cell>>>,
+    paths: JointPaths,
     /// The steps rehearsed.
     steps: u32,
 }

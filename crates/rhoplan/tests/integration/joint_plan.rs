@@ -10,6 +10,11 @@ use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 use rhoplan_testkit::fuzz::run_and_check;
 
+/// The metrics of `c`'s generated scenario, its trace checked by the validator.
+fn metrics(c: &Config) -> rhoplan::metrics::RunMetrics {
+    run_and_check(c, Scenario::generate(c).expect("a scenario")).metrics
+}
+
 fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion) -> Config {
     Config {
         width: 24,
@@ -30,10 +35,7 @@ fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion)
 #[test]
 fn on_a_map_that_does_not_change_joint_paths_never_meet() {
     for (seed, motion) in [(1, Motion::Lacam), (2, Motion::Hold), (3, Motion::Pibt)] {
-        let run = |plan| {
-            let c = crowd(seed, 0.0, plan, motion);
-            run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics
-        };
+        let run = |plan| metrics(&crowd(seed, 0.0, plan, motion));
         let (alone, joint) = (run(InitialPlan::Independent), run(InitialPlan::Joint));
         let report = joint.joint_plan.expect("a joint plan's report");
         assert_eq!(report.planned, 90, "seed {seed}: {report:?}");
@@ -65,10 +67,7 @@ fn a_rehearsed_plan_starts_from_the_independent_run_and_moves_as_refined() {
     // At ω = 0 the rehearsal is the independent run itself: the refinement starts from its
     // sum of costs, and the run then executes the refined plan and no collision is found.
     for (seed, motion) in [(7, Motion::Lacam), (8, Motion::Pibt)] {
-        let run = |plan| {
-            let c = crowd(seed, 0.0, plan, motion);
-            run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics
-        };
+        let run = |plan| metrics(&crowd(seed, 0.0, plan, motion));
         let (alone, rehearsed) = (run(InitialPlan::Independent), run(InitialPlan::Rehearsed));
         let report = rehearsed.joint_plan.expect("a joint plan's report");
         assert_eq!(alone.arrived, 90, "seed {seed}: {alone:?}");
@@ -121,9 +120,22 @@ fn a_rehearsal_ends_when_every_robot_with_a_way_home_is_there() {
 }
 
 #[test]
+fn a_stage_one_run_is_rehearsed_with_resolution_on() {
+    // Without resolution robots pass through each other; the rehearsal resolves collisions
+    // all the same, so its motion is a joint plan of every robot.
+    let c = Config {
+        resolution: false,
+        bounded_search: false,
+        ..crowd(10, 0.0, InitialPlan::Rehearsed, Motion::Hold)
+    };
+    let report = metrics(&c).joint_plan.expect("a joint plan's report");
+    assert_eq!(report.planned, 90, "{report:?}");
+}
+
+#[test]
 fn on_a_changing_map_the_other_layers_take_over_from_a_rehearsed_plan() {
     let c = crowd(9, 5.0, InitialPlan::Rehearsed, Motion::Lacam);
-    let m = run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics;
+    let m = metrics(&c);
     assert!(m.joint_plan.is_some_and(|r| r.rehearsed), "{m:?}");
     assert!(m.replans > 0, "the map changed ({m:?})");
     assert!(m.arrived >= 85, "{m:?}");
@@ -133,7 +145,7 @@ fn on_a_changing_map_the_other_layers_take_over_from_a_rehearsed_plan() {
 fn on_a_changing_map_the_other_layers_take_over_from_a_joint_plan() {
     for seed in [4, 5] {
         let c = crowd(seed, 5.0, InitialPlan::Joint, Motion::Lacam);
-        let m = run_and_check(&c, Scenario::generate(&c).expect("a scenario")).metrics;
+        let m = metrics(&c);
         assert!(m.replans > 0, "seed {seed}: the map changed ({m:?})");
         assert!(m.arrived >= 85, "seed {seed}: {m:?}");
     }
