@@ -17,7 +17,7 @@ use std::collections::BTreeSet;
 
 use crate::map::Cell;
 use crate::path::Path;
-use crate::planning::Reservations;
+pub(crate) use crate::reservations::SpaceTimeIndex;
 
 /// The kind of a collision.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -69,263 +69,6 @@ impl Collision {
         } else {
             self.robots.0
         }
-    }
-}
-
-/// Which robots hold which cell at which time.
-#[derive(Debug, Clone)]
-pub(crate) struct SpaceTimeIndex {
-    /// Per cell: (time, robot) for every time a robot's path is there before its end, sorted.
-    visits: Vec<Vec<(u32, u32)>>,
-    /// Per cell: (robot, time) of each robot whose path ends there, from that time on.
-    parked: Vec<Vec<(u32, u32)>>,
-    paths: Vec<Path>,
-    /// Visits are indexed at times before this one only (`u32::MAX`: the whole paths; see
-    /// [`SpaceTimeIndex::limit`]).
-    until: u32,
-    /// Visits are indexed at this time and later only: the past is forgotten
-    /// ([`SpaceTimeIndex::forget_before`]).
-    since: u32,
-}
-
-impl SpaceTimeIndex {
-    /// An index over a map of `cells` cells holding `paths` (robot k's at index k).
-    pub fn new(cells: usize, paths: Vec<Path>) -> Self {
-        let mut index = Self {
-            visits: vec![Vec::new(); cells],
-            parked: vec![Vec::new(); cells],
-            paths: Vec::new(),
-            until: u32::MAX,
-            since: 0,
-        };
-        for (k, p) in paths.iter().enumerate() {
-            index.insert(k as u32, p);
-        }
-        index.paths = paths;
-        index
-    }
-
-    /// Number of robots.
-    pub fn robots(&self) -> usize {
-        self.paths.len()
-    }
-
-    /// Robot `robot`'s indexed path.
-    pub fn path(&self, robot: u32) -> &Path {
-        &self.paths[robot as usize]
-    }
-
-    /// All indexed paths, in robot order.
-    pub fn paths(&self) -> &[Path] {
-        &self.paths
-    }
-
-    /// Robot `robot`'s cell at time `t`.
-    #[inline]
-    pub fn position(&self, robot: u32, t: u32) -> Cell {
-        self.paths[robot as usize].at(t)
-    }
-
-    fn insert(&mut self, robot: u32, path: &Path) {
-        self.insert_visits(robot, path, path.start(), path.end());
-        self.parked[path.last() as usize].push((robot, path.end()));
-    }
-
-    /// Index only the visits at times before `until` from now on (the index horizon): the
-    /// visits at `until` and later are dropped, and [`SpaceTimeIndex::extend`] adds them as
-    /// time goes on. What lies beyond is unknown to every query of visits (the robots parked
-    /// at their paths' ends stay known at any time).
-    pub fn limit(&mut self, until: u32) {
-        self.until = until;
-        for visits in &mut self.visits {
-            visits.truncate(visits.partition_point(|&(t, _)| t < until));
-        }
-    }
-
-    /// With an index horizon: index every path's visits at times up to `until` (exclusive).
-    /// Does nothing without a horizon or where `until` is indexed already.
-    pub fn extend(&mut self, until: u32) {
-        while self.until < until {
-            let t = self.until;
-            for (k, path) in self.paths.iter().enumerate() {
-                if path.start() <= t && t < path.end() {
-                    // Every indexed time is earlier, and robots come in order: it goes last.
-                    self.visits[path.at(t) as usize].push((t, k as u32));
-                }
-            }
-            self.until = t + 1;
-        }
-    }
-
-    /// Forget the visits at times before `t` (time has passed them: every query of the index
-    /// is at the present or later). Each cell then holds only the visits still to come, which
-    /// keeps its lookups short and spares the removal of a path's past when it is replaced.
-    pub fn forget_before(&mut self, t: u32) {
-        for x in self.since..t.min(self.until) {
-            for (k, path) in self.paths.iter().enumerate() {
-                if path.start() <= x && x < path.end() {
-                    // Earlier visits are gone: the entry is among the cell's first.
-                    let visits = &mut self.visits[path.at(x) as usize];
-                    if let Some(i) = visits.iter().position(|&e| e == (x, k as u32)) {
-                        visits.remove(i);
-                    }
-                }
-            }
-        }
-        self.since = self.since.max(t);
-    }
-
-    /// Index robot `robot`'s visits of `path` at times `from..to` (within the path's visits).
-    fn insert_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        let from = from.max(path.start()).max(self.since);
-        for t in from..to.min(path.end()).min(self.until) {
-            let visits = &mut self.visits[path.at(t) as usize];
-            let entry = (t, robot);
-            // Most paths are indexed in time order, so the entry usually goes last.
-            let at = match visits.last() {
-                Some(&last) if last > entry => visits.partition_point(|&v| v < entry),
-                _ => visits.len(),
-            };
-            visits.insert(at, entry);
-        }
-    }
-
-    /// Drop robot `robot`'s visits of `path` at times `from..to` from the index.
-    fn remove_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
-        let from = from.max(path.start()).max(self.since);
-        for t in from..to.min(path.end()).min(self.until) {
-            let visits = &mut self.visits[path.at(t) as usize];
-            if let Ok(at) = visits.binary_search(&(t, robot)) {
-                visits.remove(at);
-            }
-        }
-    }
-
-    /// The robots whose paths are on `cell` at time `t` before their ends.
-    #[inline]
-    fn moving(&self, cell: Cell, t: u32) -> impl Iterator<Item = u32> + '_ {
-        let visits = &self.visits[cell as usize];
-        let from = visits.partition_point(|&(u, _)| u < t);
-        visits[from..]
-            .iter()
-            .take_while(move |&&(u, _)| u == t)
-            .map(|&(_, r)| r)
-    }
-
-    /// Replace robot `robot`'s path. Only the entries of the times where the two paths differ
-    /// are touched: a detour or a repair keeps the path before it, and where it adds no
-    /// delay, after it too.
-    pub fn set_path(&mut self, robot: u32, path: Path) {
-        let old = std::mem::replace(&mut self.paths[robot as usize], Path::stay(0, 0));
-        // Both paths hold visits (times before their ends) on s0..lo, and the same cells there.
-        let s0 = old.start().max(path.start());
-        let both = old.end().min(path.end());
-        let mut lo = s0;
-        while lo < both && old.at(lo) == path.at(lo) {
-            lo += 1;
-        }
-        // Where both end on the same cell at the same time, they also agree on hi..end.
-        let same_end = old.end() == path.end() && old.last() == path.last();
-        let (old_hi, new_hi) = if same_end {
-            let mut hi = path.end();
-            while hi > lo && old.at(hi - 1) == path.at(hi - 1) {
-                hi -= 1;
-            }
-            (hi, hi)
-        } else {
-            (old.end(), path.end())
-        };
-        self.remove_visits(robot, &old, old.start(), s0);
-        self.remove_visits(robot, &old, lo, old_hi);
-        self.insert_visits(robot, &path, path.start(), s0);
-        self.insert_visits(robot, &path, lo, new_hi);
-        if !same_end {
-            self.parked[old.last() as usize].retain(|&(r, _)| r != robot);
-            self.parked[path.last() as usize].push((robot, path.end()));
-        }
-        self.paths[robot as usize] = path;
-    }
-
-    /// The robots on `cell` at time `t`.
-    #[inline]
-    pub fn occupants(&self, cell: Cell, t: u32) -> impl Iterator<Item = u32> + '_ {
-        let moving = self.moving(cell, t);
-        let parked = self.parked[cell as usize]
-            .iter()
-            .filter(move |&&(_, from)| from <= t)
-            .map(|&(r, _)| r);
-        moving.chain(parked)
-    }
-
-    /// The robots whose paths hold one of `cells` at some time after `now`, in robot order,
-    /// written into `out`: the robots whose remaining paths these cells block. Reads only the
-    /// index entries of those cells, not every path.
-    pub fn robots_crossing(&self, cells: &[Cell], now: u32, out: &mut Vec<u32>) {
-        out.clear();
-        for &c in cells {
-            let visits = &self.visits[c as usize];
-            let later = &visits[visits.partition_point(|&(t, _)| t <= now)..];
-            out.extend(later.iter().map(|&(_, r)| r));
-            let parked = self.parked[c as usize].iter();
-            out.extend(parked.filter(|&&(_, end)| end > now).map(|&(r, _)| r));
-        }
-        out.sort_unstable();
-        out.dedup();
-    }
-
-    /// A view of the index without robot `robot`: what `robot` must avoid.
-    pub fn without(&self, robot: u32) -> IndexView<'_> {
-        IndexView {
-            index: self,
-            exclude: robot,
-        }
-    }
-}
-
-/// The index seen by one robot: every other robot's (cell, time) pairs are reserved.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct IndexView<'a> {
-    index: &'a SpaceTimeIndex,
-    exclude: u32,
-}
-
-impl Reservations for IndexView<'_> {
-    fn is_free(&self, cell: Cell, t: u32) -> bool {
-        self.index.occupants(cell, t).all(|r| r == self.exclude)
-    }
-
-    fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool {
-        self.index
-            .occupants(to, t)
-            .all(|r| r == self.exclude || self.index.position(r, t + 1) != from)
-    }
-
-    fn free_from(&self, cell: Cell, t: u32) -> bool {
-        let i = self.index;
-        i.visits[cell as usize]
-            .iter()
-            .all(|&(u, r)| r == self.exclude || u < t)
-            && i.parked[cell as usize]
-                .iter()
-                .all(|&(r, _)| r == self.exclude)
-    }
-
-    fn free_for_ever_from(&self, cell: Cell) -> Option<u32> {
-        let i = self.index;
-        if i.parked[cell as usize]
-            .iter()
-            .any(|&(r, _)| r != self.exclude)
-        {
-            return None;
-        }
-        Some(
-            i.visits[cell as usize]
-                .iter()
-                .filter(|&&(_, r)| r != self.exclude)
-                .map(|&(u, _)| u + 1)
-                .max()
-                .unwrap_or(0),
-        )
     }
 }
 
@@ -665,7 +408,7 @@ fn find_collisions_from(
     }
     // After its end the robot stays on its last cell: whoever comes there later collides.
     let p = path.last();
-    let visits = &index.visits[p as usize];
+    let visits = index.visits(p);
     let first = after.max(from);
     for &(t, o) in &visits[visits.partition_point(|&(t, _)| t < first)..] {
         if t > until {
@@ -675,7 +418,7 @@ fn find_collisions_from(
             raw.push((o, CollisionKind::Vertex, t, p, p));
         }
     }
-    for &(o, parked) in &index.parked[p as usize] {
+    for &(o, parked) in index.parked(p) {
         // Both parked from this time on: one collision, if it is not an earlier one.
         let t = parked.max(after);
         if o != robot && t >= from && t <= until {
@@ -875,9 +618,13 @@ mod tests {
     fn entries(index: &SpaceTimeIndex) -> (Vec<Entry>, Vec<Entry>) {
         let mut visits = Vec::new();
         let mut parked = Vec::new();
-        for c in 0..index.visits.len() {
-            visits.extend(index.visits[c].iter().map(|&(t, r)| (c, t, r)));
-            let mut p: Vec<_> = index.parked[c].iter().map(|&(r, t)| (c, r, t)).collect();
+        for c in 0..index.cells() {
+            visits.extend(index.visits(c as Cell).iter().map(|&(t, r)| (c, t, r)));
+            let mut p: Vec<_> = index
+                .parked(c as Cell)
+                .iter()
+                .map(|&(r, t)| (c, r, t))
+                .collect();
             p.sort_unstable();
             parked.extend(p);
         }

@@ -33,7 +33,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
+use crate::mapf::sipp::{sipp, Query, View};
+use crate::path::Path;
 use crate::planning::{distances_into, Reservations};
+use crate::reservations::SpaceTimeIndex;
 
 /// How a joint initial plan is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,141 +90,6 @@ const MAX_PASSES: u32 = 5;
 /// The last time at which a robot not yet planned holds its start (from time 0).
 const START_HOLD: u32 = 1;
 
-/// Robot on no cell.
-const NONE: u32 = u32::MAX;
-
-/// The (cell, time) pairs the planned robots hold: per cell, the visits as (time, robot)
-/// sorted by time, and the robot that stays there for ever from some time on.
-#[derive(Debug, Clone)]
-struct Table {
-    visits: Vec<Vec<(u32, u32)>>,
-    /// Per cell: (robot, from) of the robot parked there for ever, or (NONE, _).
-    parked: Vec<(u32, u32)>,
-}
-
-impl Table {
-    fn new(cells: usize) -> Self {
-        Self {
-            visits: vec![Vec::new(); cells],
-            parked: vec![(NONE, 0); cells],
-        }
-    }
-
-    /// The robot on `cell` at time `t`, if any.
-    fn occupant(&self, cell: Cell, t: u32) -> Option<u32> {
-        let (p, from) = self.parked[cell as usize];
-        if p != NONE && t >= from {
-            return Some(p);
-        }
-        let v = &self.visits[cell as usize];
-        let i = v.partition_point(|&(u, _)| u < t);
-        v.get(i).filter(|&&(u, _)| u == t).map(|&(_, r)| r)
-    }
-
-    /// Whether `cell` can take a robot parked there for ever (no one else parks there).
-    fn can_park(&self, cell: Cell) -> bool {
-        self.parked[cell as usize].0 == NONE
-    }
-
-    /// The safe interval of free cell `cell` around free time `t`: its first and last time
-    /// (`u32::MAX`: free for ever).
-    fn interval(&self, cell: Cell, t: u32) -> (u32, u32) {
-        let i = self.visits[cell as usize].partition_point(|&(u, _)| u < t);
-        self.interval_at(cell, i)
-    }
-
-    /// The safe interval of `cell` between its visits `i - 1` and `i` (by time).
-    fn interval_at(&self, cell: Cell, i: usize) -> (u32, u32) {
-        let v = &self.visits[cell as usize];
-        let first = if i > 0 { v[i - 1].0 + 1 } else { 0 };
-        let (p, from) = self.parked[cell as usize];
-        let last = match v.get(i) {
-            Some(&(u, _)) => u - 1,
-            None if p != NONE => from - 1,
-            None => u32::MAX,
-        };
-        (first, last)
-    }
-
-    /// Hold `cell` for `robot` at times 0 ..= `until` (a robot not yet planned, on its start).
-    fn hold(&mut self, robot: u32, cell: Cell, until: u32) {
-        let v = &mut self.visits[cell as usize];
-        for t in 0..=until {
-            let i = v.partition_point(|&(u, _)| u < t);
-            v.insert(i, (t, robot));
-        }
-    }
-
-    /// Release what [`Table::hold`] held.
-    fn release(&mut self, robot: u32, cell: Cell) {
-        self.visits[cell as usize].retain(|&(_, r)| r != robot);
-    }
-
-    fn insert(&mut self, robot: u32, path: &[Cell]) {
-        let last = path.len() - 1;
-        for (t, &c) in path[..last].iter().enumerate() {
-            let v = &mut self.visits[c as usize];
-            let t = t as u32;
-            let i = v.partition_point(|&(u, _)| u < t);
-            v.insert(i, (t, robot));
-        }
-        self.parked[path[last] as usize] = (robot, last as u32);
-    }
-
-    /// Whether `path` (from time 0, staying on its last cell for ever) meets a robot of the
-    /// table: on a cell at a time, by a swap, or where it stays.
-    fn meets(&self, path: &[Cell]) -> bool {
-        let last = path.len() - 1;
-        path.iter()
-            .enumerate()
-            .any(|(t, &c)| !self.is_free(c, t as u32))
-            || path
-                .windows(2)
-                .enumerate()
-                .any(|(t, w)| !self.edge_free(w[0], w[1], t as u32))
-            || !self.free_from(path[last], last as u32)
-    }
-
-    fn remove(&mut self, robot: u32, path: &[Cell]) {
-        let last = path.len() - 1;
-        for (t, &c) in path[..last].iter().enumerate() {
-            let v = &mut self.visits[c as usize];
-            let t = t as u32;
-            let i = v.partition_point(|&(u, _)| u < t);
-            debug_assert_eq!(v.get(i), Some(&(t, robot)));
-            v.remove(i);
-        }
-        self.parked[path[last] as usize] = (NONE, 0);
-    }
-}
-
-impl Reservations for Table {
-    fn is_free(&self, cell: Cell, t: u32) -> bool {
-        self.occupant(cell, t).is_none()
-    }
-
-    fn edge_free(&self, from: Cell, to: Cell, t: u32) -> bool {
-        match self.occupant(to, t) {
-            Some(r) => self.occupant(from, t + 1) != Some(r),
-            None => true,
-        }
-    }
-
-    fn free_from(&self, cell: Cell, t: u32) -> bool {
-        self.can_park(cell)
-            && self.visits[cell as usize]
-                .last()
-                .is_none_or(|&(u, _)| u < t)
-    }
-
-    fn free_for_ever_from(&self, cell: Cell) -> Option<u32> {
-        if !self.can_park(cell) {
-            return None;
-        }
-        Some(self.visits[cell as usize].last().map_or(0, |&(u, _)| u + 1))
-    }
-}
-
 /// The planner's state: the grid, the robots, the distances to each target (kept while they
 /// fit a budget, otherwise computed again when needed) and the table.
 struct Planner<'a> {
@@ -234,9 +102,8 @@ struct Planner<'a> {
     keep_fields: bool,
     scratch: Vec<u16>,
     queue: Vec<Cell>,
-    table: Table,
-    /// Per robot: its joint path, if it has one.
-    paths: JointPaths,
+    /// The reservation table of the joint paths: a robot is in it once it has one.
+    index: SpaceTimeIndex,
     /// Per robot: the shortest distance to its target on the map (u32::MAX: unreachable).
     shortest: Vec<u32>,
 }
@@ -271,8 +138,7 @@ impl<'a> Planner<'a> {
             keep_fields,
             scratch: Vec::new(),
             queue: Vec::new(),
-            table: Table::new(grid.len()),
-            paths: vec![None; n],
+            index: SpaceTimeIndex::empty(grid.len(), n),
             shortest: vec![u32::MAX; n],
         };
         for (k, &start) in starts.iter().enumerate() {
@@ -323,25 +189,59 @@ impl<'a> Planner<'a> {
         self.field(k);
         let field = self.field_made(k);
         let h = |c: Cell| steps(field[c as usize]);
-        let found = sipp(&self.table, grid, h, from, to, max_duration, max_expansions);
-        match found {
+        let view = View {
+            index: &self.index,
+            robot: k as u32,
+            until: u32::MAX,
+        };
+        let query = Query {
+            from,
+            to,
+            start: 0,
+            deadline: max_duration,
+            max_expansions,
+        };
+        match sipp(&view, grid, h, query).cells {
             Some(path) => {
-                self.table.insert(k as u32, &path);
-                self.paths[k] = Some(path);
+                self.index.set_path(k as u32, Path::new(0, path));
                 true
             }
             None => false,
         }
     }
 
-    fn unplan(&mut self, k: usize) -> Option<Vec<Cell>> {
-        let path = self.paths[k].take()?;
-        self.table.remove(k as u32, &path);
-        Some(path)
+    fn unplan(&mut self, k: usize) -> Option<Path> {
+        self.index
+            .is_present(k as u32)
+            .then(|| self.index.remove(k as u32))
     }
 
     fn cost(&self, k: usize) -> u64 {
-        self.paths[k].as_ref().map_or(0, |p| p.len() as u64 - 1)
+        let k = k as u32;
+        if self.index.is_present(k) {
+            u64::from(self.index.path(k).end())
+        } else {
+            0
+        }
+    }
+
+    fn is_planned(&self, k: usize) -> bool {
+        self.index.is_present(k as u32)
+    }
+
+    /// Whether `path` (from time 0, staying on its last cell for ever) meets a robot of the
+    /// table: on a cell at a time, by a swap, or where it stays.
+    fn meets(&self, path: &[Cell]) -> bool {
+        let view = self.index.without(u32::MAX);
+        let last = path.len() - 1;
+        path.iter()
+            .enumerate()
+            .any(|(t, &c)| !view.is_free(c, t as u32))
+            || path
+                .windows(2)
+                .enumerate()
+                .any(|(t, w)| !view.edge_free(w[0], w[1], t as u32))
+            || !view.free_from(path[last], last as u32)
     }
 
     /// Prioritized planning: returns the passes made.
@@ -356,18 +256,18 @@ impl<'a> Planner<'a> {
             // A robot not yet planned holds its start for the first steps, so that the robots
             // before it do not step onto it before it can move away.
             for &k in &order {
-                self.table.hold(k as u32, self.starts[k], START_HOLD);
+                self.index.hold(k as u32, self.starts[k], 0, START_HOLD);
             }
             let mut failed = Vec::new();
             for &k in &order {
-                self.table.release(k as u32, self.starts[k]);
+                self.index.release(k as u32, self.starts[k], 0, START_HOLD);
                 if !self.plan_one(k, u32::MAX) {
-                    self.table.hold(k as u32, self.starts[k], START_HOLD);
+                    self.index.hold(k as u32, self.starts[k], 0, START_HOLD);
                     failed.push(k);
                 }
             }
             for &k in &failed {
-                self.table.release(k as u32, self.starts[k]);
+                self.index.release(k as u32, self.starts[k], 0, START_HOLD);
             }
             if failed.is_empty() || passes == MAX_PASSES {
                 return passes;
@@ -388,7 +288,7 @@ impl<'a> Planner<'a> {
     /// distances are kept. Returns whether it did.
     fn complete_by_lacam(&mut self) -> bool {
         let n = self.starts.len();
-        let all_planned = self.paths.iter().all(Option::is_some);
+        let all_planned = (0..n).all(|k| self.is_planned(k));
         if all_planned || !self.keep_fields || self.shortest.contains(&u32::MAX) {
             return false;
         }
@@ -420,8 +320,7 @@ impl<'a> Planner<'a> {
             while cells.len() > 1 && cells[cells.len() - 2] == self.targets[k] {
                 cells.pop();
             }
-            self.table.insert(k as u32, &cells);
-            self.paths[k] = Some(cells);
+            self.index.set_path(k as u32, Path::new(0, cells));
         }
         true
     }
@@ -463,7 +362,7 @@ impl<'a> Planner<'a> {
                 // The robots that pass its target after it could be there, latest first (up
                 // to half the group): they keep it from staying there sooner.
                 let soonest = self.shortest[a];
-                for &(t, r) in self.table.visits[self.targets[a] as usize].iter().rev() {
+                for &(t, r) in self.index.visits(self.targets[a]).iter().rev() {
                     if t < soonest || chosen.len() >= size.div_ceil(2) {
                         break;
                     }
@@ -485,7 +384,7 @@ impl<'a> Planner<'a> {
                     c = next[rng.random_range(0..next.len())];
                     t += 1;
                     for u in t.saturating_sub(1)..=t + 1 {
-                        if let Some(r) = self.table.occupant(c, u) {
+                        if let Some(r) = self.index.occupants(c, u).next() {
                             add(r as usize, &mut chosen);
                         }
                     }
@@ -507,14 +406,9 @@ impl<'a> Planner<'a> {
                 while chosen.len() < size && i < ring.len() && i < 64 {
                     let cell = ring[i];
                     i += 1;
-                    let mut here: Vec<u32> = self.table.visits[cell as usize]
-                        .iter()
-                        .map(|&(_, r)| r)
-                        .collect();
-                    let (p, _) = self.table.parked[cell as usize];
-                    if p != NONE {
-                        here.push(p);
-                    }
+                    let mut here: Vec<u32> =
+                        self.index.visits(cell).iter().map(|&(_, r)| r).collect();
+                    here.extend(self.index.parked(cell).iter().map(|&(r, _)| r));
                     here.shuffle(rng);
                     for r in here {
                         add(r as usize, &mut chosen);
@@ -539,7 +433,7 @@ impl<'a> Planner<'a> {
     /// Large-neighbourhood refinement: returns the rounds whose paths were kept.
     fn refine(&mut self, rng: &mut ChaCha8Rng) -> u32 {
         let planned: Vec<usize> = (0..self.starts.len())
-            .filter(|&k| self.paths[k].is_some())
+            .filter(|&k| self.is_planned(k))
             .collect();
         if planned.len() < 2 || self.settings.neighbourhood < 2 {
             return 0;
@@ -561,11 +455,11 @@ impl<'a> Planner<'a> {
                 x -= w;
             }
             let mut group = self.neighbourhood(rule, rng, &planned);
-            let old: Vec<(usize, Vec<Cell>)> = group
+            let old: Vec<(usize, Path)> = group
                 .iter()
                 .map(|&k| (k, self.unplan(k).expect("planned")))
                 .collect();
-            let old_cost: u64 = old.iter().map(|(_, p)| p.len() as u64 - 1).sum();
+            let old_cost: u64 = old.iter().map(|(_, p)| u64::from(p.end())).sum();
             group.shuffle(rng);
             // Each robot may take what the group's old cost leaves after the others' new
             // costs and the shortest distances of those still to plan (a round that could
@@ -598,8 +492,7 @@ impl<'a> Planner<'a> {
                     self.unplan(k);
                 }
                 for (k, path) in old {
-                    self.table.insert(k as u32, &path);
-                    self.paths[k] = Some(path);
+                    self.index.set_path(k as u32, path);
                 }
             }
             for w in &mut weights {
@@ -619,14 +512,21 @@ impl<'a> Planner<'a> {
         let total = |p: &Self| (0..p.starts.len()).map(|k| p.cost(k)).sum::<u64>();
         let initial_cost = total(&self);
         let improved_rounds = self.refine(rng);
+        let n = self.starts.len();
         let report = JointPlanReport {
-            planned: self.paths.iter().filter(|p| p.is_some()).count() as u32,
+            planned: (0..n).filter(|&k| self.is_planned(k)).count() as u32,
             initial_cost,
             final_cost: total(&self),
             improved_rounds,
             ..report
         };
-        (self.paths, report)
+        let paths = (0..n)
+            .map(|k| {
+                self.is_planned(k)
+                    .then(|| self.index.path(k as u32).cells().to_vec())
+            })
+            .collect();
+        (paths, report)
     }
 }
 
@@ -677,9 +577,8 @@ pub fn refine_joint_plan(
                 && p.windows(2)
                     .all(|w| w[0] == w[1] || grid.is_unit_move(w[0], w[1]))
         };
-        if let Some(path) = path.filter(|p| fits(p) && !planner.table.meets(p)) {
-            planner.table.insert(k as u32, &path);
-            planner.paths[k] = Some(path);
+        if let Some(path) = path.filter(|p| fits(p) && !planner.meets(p)) {
+            planner.index.set_path(k as u32, Path::new(0, path));
         }
     }
     planner.refined(
@@ -691,141 +590,10 @@ pub fn refine_joint_plan(
     )
 }
 
-/// A SIPP state: a cell and the first time of one of its safe intervals.
-type State = (Cell, u32);
-
-/// Per SIPP state reached: its earliest arrival and the state before it.
-type Arrivals = rustc_hash::FxHashMap<State, (u32, State)>;
-
-/// Safe-interval path planning (SIPP, Phillips and Likhachev, ICRA 2011): space-time A* whose
-/// states are a cell and one of its safe intervals (a maximal stretch of times no planned
-/// robot holds it), reached as early as possible, so that waiting adds no states. Finds the
-/// earliest arrival on `to` from which it stays free for ever, by `deadline`, from `from` at
-/// time 0; the cells at times 0, 1, …, arrival last. Gives up after `max_expansions` states.
-fn sipp(
-    table: &Table,
-    grid: &Grid,
-    h: impl Fn(Cell) -> u32,
-    from: Cell,
-    to: Cell,
-    deadline: u32,
-    max_expansions: usize,
-) -> Option<Vec<Cell>> {
-    use std::cmp::Reverse;
-    use std::collections::BinaryHeap;
-    // The robot cannot stay on its target before the last planned robot has passed there:
-    // no arrival is earlier, so f is at least that time too. Without this bound a robot whose
-    // target is passed late searched every state of lower f first (in a crowd, most of them).
-    let ready = match table.free_for_ever_from(to) {
-        Some(t) if t <= deadline && table.is_free(from, 0) => t,
-        _ => return None,
-    };
-    // Per state (cell, its interval's first time): the earliest arrival and the state before.
-    let mut best: Arrivals = Default::default();
-    // Open: f, then the later arrival first (deeper), then the order of insertion.
-    let mut open = BinaryHeap::new();
-    let start = (from, table.interval(from, 0).0);
-    best.insert(start, (0, start));
-    open.push(Reverse((h(from).max(ready), Reverse(0u32), 0u64, start)));
-    let mut pushed = 1u64;
-    let mut expansions = 0usize;
-    while let Some(Reverse((_, Reverse(g), _, state))) = open.pop() {
-        if best[&state].0 < g {
-            continue;
-        }
-        let (c, _) = state;
-        let (_, last) = table.interval(c, g);
-        if c == to && last == u32::MAX {
-            return Some(reconstruct(&best, state, g));
-        }
-        expansions += 1;
-        if expansions > max_expansions {
-            return None;
-        }
-        // Leave c at any time from g to its interval's end: into each safe interval of a
-        // neighbour that opens by then, as early as the edge allows.
-        let hi = last.saturating_add(1).min(deadline);
-        for n in grid.passable_neighbours(c) {
-            let hn = h(n);
-            if hn == u32::MAX {
-                continue;
-            }
-            // n's safe intervals from time g + 1 on, walked along its visits (sorted by
-            // time): `i` is the first visit at or after `t`.
-            let visits = &table.visits[n as usize];
-            let (parked, parked_from) = table.parked[n as usize];
-            let mut t = g + 1;
-            let mut i = visits.partition_point(|&(u, _)| u < t);
-            while t <= hi {
-                // The first free time from t; none once a robot parks on n.
-                while i < visits.len() && visits[i].0 == t {
-                    t += 1;
-                    i += 1;
-                }
-                if parked != NONE && t >= parked_from {
-                    break;
-                }
-                let free = t;
-                if free > hi || free.saturating_add(hn) > deadline {
-                    break;
-                }
-                let (first, end) = table.interval_at(n, i);
-                let end_here = end.min(hi);
-                // Only at the interval's first time can the robot there come into c (a swap):
-                // the robot on n just before, if it is on c then.
-                let mut u = free;
-                if i > 0
-                    && visits[i - 1].0 == free - 1
-                    && table.occupant(c, free) == Some(visits[i - 1].1)
-                {
-                    u += 1;
-                }
-                if u <= end_here {
-                    let key = (n, first);
-                    if best.get(&key).is_none_or(|&(b, _)| u < b) {
-                        best.insert(key, (u, state));
-                        open.push(Reverse(((u + hn).max(ready), Reverse(u), pushed, key)));
-                        pushed += 1;
-                    }
-                }
-                if end == u32::MAX {
-                    break;
-                }
-                t = end + 2;
-                while i < visits.len() && visits[i].0 < t {
-                    i += 1;
-                }
-            }
-        }
-    }
-    None
-}
-
-/// The cells at times 0 … `g` of the SIPP path that reaches `state` at `g`.
-fn reconstruct(best: &Arrivals, mut state: State, g: u32) -> Vec<Cell> {
-    let mut cells = vec![0; g as usize + 1];
-    let mut arrival = g;
-    let mut fill_to = g as usize;
-    loop {
-        let (_, parent) = best[&state];
-        // The robot is on state's cell from its arrival until the next state's arrival.
-        for slot in &mut cells[arrival as usize..=fill_to] {
-            *slot = state.0;
-        }
-        if arrival == 0 {
-            return cells;
-        }
-        fill_to = arrival as usize - 1;
-        state = parent;
-        arrival = best[&state].0;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::map::{generate, DEFAULT_MAX_CELLS};
-    use crate::planning::space_time_plan;
     use rand::SeedableRng;
 
     /// A random map, and `n` robots with distinct starts and distinct targets on its largest
@@ -955,45 +723,6 @@ mod tests {
             completed >= 1,
             "LaCAM completed {completed} of 3 dense crowds"
         );
-    }
-
-    #[test]
-    fn safe_interval_search_arrives_when_space_time_astar_does() {
-        // Around random joint plans, SIPP's arrival is space-time A*'s (both are earliest),
-        // and its path keeps clear of every reservation.
-        let mut found = 0;
-        for seed in 0..40 {
-            let (grid, starts, targets) = instance(seed, 10, 20.0, 12);
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let (paths, _) = joint_plan(&grid, &starts, &targets, settings(0), &mut rng);
-            let mut table = Table::new(grid.len());
-            for (k, p) in paths.iter().enumerate().skip(1) {
-                if let Some(p) = p {
-                    table.insert(k as u32, p);
-                }
-            }
-            let mut field = Vec::new();
-            distances_into::<u32>(&grid, targets[0], &mut field, &mut Vec::new());
-            let h = |c: Cell| field[c as usize];
-            let a = sipp(&table, &grid, h, starts[0], targets[0], 60, 1 << 20);
-            let b = space_time_plan(&grid, &table, h, starts[0], targets[0], 0, 60, 1 << 20);
-            assert_eq!(
-                a.as_ref().map(Vec::len),
-                b.as_ref().map(Vec::len),
-                "seed {seed}"
-            );
-            if let Some(p) = a {
-                found += 1;
-                for t in 0..p.len() {
-                    assert!(table.is_free(p[t], t as u32), "seed {seed}, time {t}");
-                    if t > 0 {
-                        assert!(table.edge_free(p[t - 1], p[t], t as u32 - 1), "seed {seed}");
-                    }
-                }
-                assert!(table.free_from(*p.last().unwrap(), p.len() as u32 - 1));
-            }
-        }
-        assert!(found > 30, "{found} of 40 found a path");
     }
 
     /// Refinement from a given first solution (as the rehearsal gives it): the seed's left-out
