@@ -33,9 +33,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
+use crate::mapf::distances::DistanceTable;
 use crate::mapf::sipp::{sipp, Query, View};
 use crate::path::Path;
-use crate::planning::{distances_into, Reservations};
+use crate::planning::Reservations;
 use crate::reservations::SpaceTimeIndex;
 
 /// How a joint initial plan is made.
@@ -97,11 +98,10 @@ struct Planner<'a> {
     starts: &'a [Cell],
     targets: &'a [Cell],
     settings: JointPlanSettings,
-    /// Per robot, the distances to its target, if kept.
-    fields: Vec<Option<Vec<u16>>>,
+    /// The distances to each robot's target, kept within [`FIELD_BUDGET`].
+    fields: DistanceTable,
+    /// Whether every robot's field fits the budget (so that all are kept at once).
     keep_fields: bool,
-    scratch: Vec<u16>,
-    queue: Vec<Cell>,
     /// The reservation table of the joint paths: a robot is in it once it has one.
     index: SpaceTimeIndex,
     /// Per robot: the shortest distance to its target on the map (u32::MAX: unreachable).
@@ -134,10 +134,8 @@ impl<'a> Planner<'a> {
             starts,
             targets,
             settings,
-            fields: vec![None; n],
+            fields: DistanceTable::with_budget(FIELD_BUDGET),
             keep_fields,
-            scratch: Vec::new(),
-            queue: Vec::new(),
             index: SpaceTimeIndex::empty(grid.len(), n),
             shortest: vec![u32::MAX; n],
         };
@@ -149,28 +147,15 @@ impl<'a> Planner<'a> {
 
     /// Robot `k`'s distances to its target.
     fn field(&mut self, k: usize) -> &[u16] {
-        if self.keep_fields {
-            if self.fields[k].is_none() {
-                let mut f = Vec::new();
-                distances_into(self.grid, self.targets[k], &mut f, &mut self.queue);
-                self.fields[k] = Some(f);
-            }
-            self.fields[k].as_deref().expect("just made")
-        } else {
-            distances_into(
-                self.grid,
-                self.targets[k],
-                &mut self.scratch,
-                &mut self.queue,
-            );
-            &self.scratch
-        }
+        self.fields.complete(self.grid, k, self.targets[k])
     }
 
-    /// Robot `k`'s distances where [`Planner::field`] last left them (kept, or in the
-    /// scratch field), read beside the rest of the planner.
+    /// Robot `k`'s distances where [`Planner::field`] left them, read beside the rest of the
+    /// planner.
     fn field_made(&self, k: usize) -> &[u16] {
-        self.fields[k].as_deref().unwrap_or(&self.scratch)
+        self.fields
+            .kept_complete(k, self.targets[k])
+            .expect("made by Planner::field")
     }
 
     /// Plan robot `k` around the table, arriving by time `deadline` at the latest; on
@@ -293,10 +278,8 @@ impl<'a> Planner<'a> {
             return false;
         }
         // Kept fields were all made by `Planner::new`.
-        let fields: Vec<&[u16]> = self
-            .fields
-            .iter()
-            .map(|f| f.as_deref().expect("kept"))
+        let fields: Vec<&[u16]> = (0..n)
+            .map(|k| self.fields.kept_complete(k, self.targets[k]).expect("kept"))
             .collect();
         let problem = crate::motion::lacam::Problem {
             grid: self.grid,

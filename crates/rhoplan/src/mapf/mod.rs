@@ -3,4 +3,5 @@
 //! - [`sipp`]: safe-interval path planning of one robot around the others' paths in the
 //!   reservation table, windowed or over the whole plan.
 
+pub(crate) mod distances;
 pub(crate) mod sipp;
