@@ -27,17 +27,13 @@
 //! Another first solution may take the place of stages 1 and 2 ([`refine_joint_plan`]): the
 //! run rehearsed by the online layers, for crowds too large for prioritized planning.
 
-use rand::seq::SliceRandom;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::map::{Cell, Grid};
-use crate::mapf::distances::DistanceTable;
-use crate::mapf::sipp::{sipp, Query, View};
+use crate::mapf::planner::Planner;
+use crate::mapf::refine::{Budget, Refiner};
 use crate::path::Path;
-use crate::planning::Reservations;
-use crate::reservations::SpaceTimeIndex;
 
 /// How a joint initial plan is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,432 +81,63 @@ pub type JointPaths = Vec<Option<Vec<Cell>>>;
 /// Robots replanned in one round of refinement (the simulation's [`JointPlanSettings`]).
 pub const NEIGHBOURHOOD: usize = 8;
 
-/// Passes of prioritized planning before robots are left out.
-const MAX_PASSES: u32 = 5;
-
-/// The last time at which a robot not yet planned holds its start (from time 0).
-const START_HOLD: u32 = 1;
-
-/// The planner's state: the grid, the robots, the distances to each target (kept while they
-/// fit a budget, otherwise computed again when needed) and the table.
-struct Planner<'a> {
-    grid: &'a Grid,
-    starts: &'a [Cell],
-    targets: &'a [Cell],
-    settings: JointPlanSettings,
-    /// The distances to each robot's target, kept within [`FIELD_BUDGET`].
-    fields: DistanceTable,
-    /// Whether every robot's field fits the budget (so that all are kept at once).
-    keep_fields: bool,
-    /// The reservation table of the joint paths: a robot is in it once it has one.
-    index: SpaceTimeIndex,
-    /// Per robot: the shortest distance to its target on the map (u32::MAX: unreachable).
-    shortest: Vec<u32>,
-}
-
-/// A field's distance as steps (`u32::MAX`: unreachable).
-fn steps(d: u16) -> u32 {
-    if d == u16::MAX {
-        u32::MAX
-    } else {
-        u32::from(d)
-    }
-}
-
 /// The bytes the kept distance fields may take.
 const FIELD_BUDGET: usize = 256 << 20;
 
-impl<'a> Planner<'a> {
-    fn new(
-        grid: &'a Grid,
-        starts: &'a [Cell],
-        targets: &'a [Cell],
-        settings: JointPlanSettings,
-    ) -> Self {
-        let n = starts.len();
-        let keep_fields = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
-        let mut p = Self {
-            grid,
-            starts,
-            targets,
-            settings,
-            fields: DistanceTable::with_budget(FIELD_BUDGET),
-            keep_fields,
-            index: SpaceTimeIndex::empty(grid.len(), n),
-            shortest: vec![u32::MAX; n],
-        };
-        for (k, &start) in starts.iter().enumerate() {
-            p.shortest[k] = steps(p.field(k)[start as usize]);
-        }
-        p
-    }
+/// A planner of `starts` → `targets` on `grid` from time 0, and whether every robot's field
+/// fits its distance table at once (so that LaCAM can read them all).
+fn planner(
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+    settings: JointPlanSettings,
+) -> (Planner, bool) {
+    let n = starts.len();
+    let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
+    let planner = Planner::new(
+        grid.len(),
+        starts.to_vec(),
+        targets.to_vec(),
+        0,
+        settings.max_duration,
+        FIELD_BUDGET,
+    );
+    (planner, fits)
+}
 
-    /// Robot `k`'s distances to its target.
-    fn field(&mut self, k: usize) -> &[u16] {
-        self.fields.complete(self.grid, k, self.targets[k])
-    }
-
-    /// Robot `k`'s distances where [`Planner::field`] left them, read beside the rest of the
-    /// planner.
-    fn field_made(&self, k: usize) -> &[u16] {
-        self.fields
-            .kept_complete(k, self.targets[k])
-            .expect("made by Planner::field")
-    }
-
-    /// Plan robot `k` around the table, arriving by time `deadline` at the latest; on
-    /// success its path is inserted.
-    fn plan_one(&mut self, k: usize, deadline: u32) -> bool {
-        if self.shortest[k] > deadline {
-            return false;
-        }
-        let max_expansions = (self.grid.len() * 64).max(1 << 20);
-        let (grid, from, to, max_duration) = (
-            self.grid,
-            self.starts[k],
-            self.targets[k],
-            deadline.min(self.settings.max_duration),
-        );
-        self.field(k);
-        let field = self.field_made(k);
-        let h = |c: Cell| steps(field[c as usize]);
-        let view = View {
-            index: &self.index,
-            robot: k as u32,
-            until: u32::MAX,
-        };
-        let query = Query {
-            from,
-            to,
-            start: 0,
-            deadline: max_duration,
-            max_expansions,
-        };
-        match sipp(&view, grid, h, query).cells {
-            Some(path) => {
-                self.index.set_path(k as u32, Path::new(0, path));
-                true
-            }
-            None => false,
-        }
-    }
-
-    fn unplan(&mut self, k: usize) -> Option<Path> {
-        self.index
-            .is_present(k as u32)
-            .then(|| self.index.remove(k as u32))
-    }
-
-    fn cost(&self, k: usize) -> u64 {
-        let k = k as u32;
-        if self.index.is_present(k) {
-            u64::from(self.index.path(k).end())
-        } else {
-            0
-        }
-    }
-
-    fn is_planned(&self, k: usize) -> bool {
-        self.index.is_present(k as u32)
-    }
-
-    /// Whether `path` (from time 0, staying on its last cell for ever) meets a robot of the
-    /// table: on a cell at a time, by a swap, or where it stays.
-    fn meets(&self, path: &[Cell]) -> bool {
-        let view = self.index.without(u32::MAX);
-        let last = path.len() - 1;
-        path.iter()
-            .enumerate()
-            .any(|(t, &c)| !view.is_free(c, t as u32))
-            || path
-                .windows(2)
-                .enumerate()
-                .any(|(t, w)| !view.edge_free(w[0], w[1], t as u32))
-            || !view.free_from(path[last], last as u32)
-    }
-
-    /// Prioritized planning: returns the passes made.
-    fn prioritized(&mut self) -> u32 {
-        let n = self.starts.len();
-        let mut order: Vec<usize> = (0..n).filter(|&k| self.shortest[k] != u32::MAX).collect();
-        // Longest first; ties by robot number (stable sort).
-        order.sort_by_key(|&k| std::cmp::Reverse(self.shortest[k]));
-        let mut passes = 0;
-        loop {
-            passes += 1;
-            // A robot not yet planned holds its start for the first steps, so that the robots
-            // before it do not step onto it before it can move away.
-            for &k in &order {
-                self.index.hold(k as u32, self.starts[k], 0, START_HOLD);
-            }
-            let mut failed = Vec::new();
-            for &k in &order {
-                self.index.release(k as u32, self.starts[k], 0, START_HOLD);
-                if !self.plan_one(k, u32::MAX) {
-                    self.index.hold(k as u32, self.starts[k], 0, START_HOLD);
-                    failed.push(k);
-                }
-            }
-            for &k in &failed {
-                self.index.release(k as u32, self.starts[k], 0, START_HOLD);
-            }
-            if failed.is_empty() || passes == MAX_PASSES {
-                return passes;
-            }
-            for k in 0..n {
-                self.unplan(k);
-            }
-            order.retain(|k| !failed.contains(k));
-            failed.extend(order);
-            order = failed;
-        }
-    }
-
-    /// Where prioritized planning left robots out: LaCAM's search over joint configurations
-    /// for the whole crowd ([`crate::motion::lacam`], complete on a static map), within its
-    /// budget; its plan, each robot's path cut at its last arrival, replaces the prioritized
-    /// one (refinement then shortens it). Only when every target is reachable and the
-    /// distances are kept. Returns whether it did.
-    fn complete_by_lacam(&mut self) -> bool {
-        let n = self.starts.len();
-        let all_planned = (0..n).all(|k| self.is_planned(k));
-        if all_planned || !self.keep_fields || self.shortest.contains(&u32::MAX) {
-            return false;
-        }
-        // Kept fields were all made by `Planner::new`.
-        let fields: Vec<&[u16]> = (0..n)
-            .map(|k| self.fields.kept_complete(k, self.targets[k]).expect("kept"))
-            .collect();
-        let problem = crate::motion::lacam::Problem {
-            grid: self.grid,
-            targets: self.targets,
-            fields: &fields,
-        };
-        let mut search = crate::motion::lacam::Lacam::default();
-        let crate::motion::lacam::Search::Found(configs) =
-            search.solve(&problem, self.starts, crate::motion::lacam::WORK)
-        else {
-            return false;
-        };
-        if configs.len() as u64 > u64::from(self.settings.max_duration) + 1 {
-            return false;
-        }
-        for k in 0..n {
-            self.unplan(k);
-        }
-        for k in 0..n {
-            let mut cells: Vec<Cell> = configs.iter().map(|q| q[k]).collect();
-            while cells.len() > 1 && cells[cells.len() - 2] == self.targets[k] {
-                cells.pop();
-            }
-            self.index.set_path(k as u32, Path::new(0, cells));
-        }
-        true
-    }
-
-    /// Choose a neighbourhood by `rule` (0: delayed robot, 1: junction, 2: random, 3: last
-    /// robot).
-    fn neighbourhood(
-        &mut self,
-        rule: usize,
-        rng: &mut ChaCha8Rng,
-        planned: &[usize],
-    ) -> Vec<usize> {
-        let size = self.settings.neighbourhood.min(planned.len());
-        let mut chosen: Vec<usize> = Vec::with_capacity(size);
-        let add = |k: usize, chosen: &mut Vec<usize>| {
-            if chosen.len() < size && !chosen.contains(&k) {
-                chosen.push(k);
-            }
-        };
-        match rule {
-            0 | 3 => {
-                // The most delayed robot (rule 0) or the last to arrive (rule 3), ties at
-                // random, those that pass its target late, and those on its shortest way.
-                let key = |k: usize| {
-                    if rule == 0 {
-                        self.cost(k) - u64::from(self.shortest[k])
-                    } else {
-                        self.cost(k)
-                    }
-                };
-                let worst = planned.iter().map(|&k| key(k)).max().unwrap_or(0);
-                let candidates: Vec<usize> = planned
-                    .iter()
-                    .copied()
-                    .filter(|&k| key(k) == worst)
-                    .collect();
-                let a = candidates[rng.random_range(0..candidates.len())];
-                add(a, &mut chosen);
-                // The robots that pass its target after it could be there, latest first (up
-                // to half the group): they keep it from staying there sooner.
-                let soonest = self.shortest[a];
-                for &(t, r) in self.index.visits(self.targets[a]).iter().rev() {
-                    if t < soonest || chosen.len() >= size.div_ceil(2) {
-                        break;
-                    }
-                    add(r as usize, &mut chosen);
-                }
-                // Walk its shortest way by the field (ties at random), taking the robots
-                // that hold its cells around the time it would be there.
-                self.field(a);
-                let field = self.field_made(a);
-                let mut c = self.starts[a];
-                let mut t = 0u32;
-                while chosen.len() < size && c != self.targets[a] {
-                    let d = field[c as usize];
-                    let next: Vec<Cell> = self
-                        .grid
-                        .passable_neighbours(c)
-                        .filter(|&n| field[n as usize] < d)
-                        .collect();
-                    c = next[rng.random_range(0..next.len())];
-                    t += 1;
-                    for u in t.saturating_sub(1)..=t + 1 {
-                        if let Some(r) = self.index.occupants(c, u).next() {
-                            add(r as usize, &mut chosen);
-                        }
-                    }
-                }
-            }
-            1 => {
-                // A random junction (three or more ways) and the robots through it and around.
-                let cells = self.grid.len() as u32;
-                let mut c = rng.random_range(0..cells);
-                for _ in 0..64 {
-                    if self.grid.is_passable(c) && self.grid.passable_neighbours(c).count() >= 3 {
-                        break;
-                    }
-                    c = rng.random_range(0..cells);
-                }
-                let mut ring = vec![c];
-                let mut seen = vec![c];
-                let mut i = 0;
-                while chosen.len() < size && i < ring.len() && i < 64 {
-                    let cell = ring[i];
-                    i += 1;
-                    let mut here: Vec<u32> =
-                        self.index.visits(cell).iter().map(|&(_, r)| r).collect();
-                    here.extend(self.index.parked(cell).iter().map(|&(r, _)| r));
-                    here.shuffle(rng);
-                    for r in here {
-                        add(r as usize, &mut chosen);
-                    }
-                    for n in self.grid.passable_neighbours(cell) {
-                        if !seen.contains(&n) {
-                            seen.push(n);
-                            ring.push(n);
-                        }
-                    }
-                }
-            }
-            _ => {}
-        }
-        // Fill up at random.
-        while chosen.len() < size {
-            add(planned[rng.random_range(0..planned.len())], &mut chosen);
-        }
-        chosen
-    }
-
-    /// Large-neighbourhood refinement: returns the rounds whose paths were kept.
-    fn refine(&mut self, rng: &mut ChaCha8Rng) -> u32 {
-        let planned: Vec<usize> = (0..self.starts.len())
-            .filter(|&k| self.is_planned(k))
-            .collect();
-        if planned.len() < 2 || self.settings.neighbourhood < 2 {
-            return 0;
-        }
-        let mut weights = [1.0f64; 4];
-        let mut kept = 0;
-        // The plan's makespan: no new path may end later, so it never grows.
-        let makespan = |p: &Self| planned.iter().map(|&k| p.cost(k)).max().unwrap_or(0);
-        let mut span = makespan(self);
-        for _ in 0..self.settings.refine {
-            let total: f64 = weights.iter().sum();
-            let mut x = rng.random::<f64>() * total;
-            let mut rule = 2;
-            for (i, w) in weights.iter().enumerate() {
-                if x < *w {
-                    rule = i;
-                    break;
-                }
-                x -= w;
-            }
-            let mut group = self.neighbourhood(rule, rng, &planned);
-            let old: Vec<(usize, Path)> = group
-                .iter()
-                .map(|&k| (k, self.unplan(k).expect("planned")))
-                .collect();
-            let old_cost: u64 = old.iter().map(|(_, p)| u64::from(p.end())).sum();
-            group.shuffle(rng);
-            // Each robot may take what the group's old cost leaves after the others' new
-            // costs and the shortest distances of those still to plan (a round that could
-            // only cost more stops early), and arrive by the makespan.
-            let mut left: u64 = old_cost
-                - group
-                    .iter()
-                    .map(|&k| u64::from(self.shortest[k]))
-                    .sum::<u64>();
-            let mut ok = true;
-            for &k in &group {
-                let deadline = (u64::from(self.shortest[k]) + left).min(span);
-                if !self.plan_one(k, deadline.min(u64::from(u32::MAX)) as u32) {
-                    ok = false;
-                    break;
-                }
-                left -= self.cost(k) - u64::from(self.shortest[k]);
-            }
-            let new_cost: u64 = group.iter().map(|&k| self.cost(k)).sum();
-            let better = ok && new_cost <= old_cost;
-            if better {
-                if new_cost < old_cost {
-                    kept += 1;
-                }
-                span = makespan(self);
-                weights[rule] = 0.9 * weights[rule] + 0.1 * (old_cost - new_cost) as f64;
-            } else {
-                weights[rule] *= 0.9;
-                for &k in &group {
-                    self.unplan(k);
-                }
-                for (k, path) in old {
-                    self.index.set_path(k as u32, path);
-                }
-            }
-            for w in &mut weights {
-                *w = w.max(0.01);
-            }
-        }
-        kept
-    }
-
-    /// Refine the first solution in the table and give the paths with `report` completed
-    /// (its robots planned, costs and rounds).
-    fn refined(
-        mut self,
-        rng: &mut ChaCha8Rng,
-        report: JointPlanReport,
-    ) -> (JointPaths, JointPlanReport) {
-        let total = |p: &Self| (0..p.starts.len()).map(|k| p.cost(k)).sum::<u64>();
-        let initial_cost = total(&self);
-        let improved_rounds = self.refine(rng);
-        let n = self.starts.len();
-        let report = JointPlanReport {
-            planned: (0..n).filter(|&k| self.is_planned(k)).count() as u32,
-            initial_cost,
-            final_cost: total(&self),
-            improved_rounds,
-            ..report
-        };
-        let paths = (0..n)
-            .map(|k| {
-                self.is_planned(k)
-                    .then(|| self.index.path(k as u32).cells().to_vec())
-            })
-            .collect();
-        (paths, report)
-    }
+/// Refine the first solution in `planner` and give the paths with `report` completed (its
+/// robots planned, costs and rounds).
+fn refined(
+    mut planner: Planner,
+    grid: &Grid,
+    settings: JointPlanSettings,
+    rng: &mut ChaCha8Rng,
+    report: JointPlanReport,
+) -> (JointPaths, JointPlanReport) {
+    let initial_cost = planner.total_cost();
+    let budget = Budget {
+        rounds: settings.refine,
+        work: u64::MAX,
+        until: None,
+    };
+    let improved_rounds =
+        Refiner::new(settings.neighbourhood).refine(&mut planner, grid, rng, budget);
+    let n = planner.robots();
+    let report = JointPlanReport {
+        planned: (0..n).filter(|&k| planner.is_planned(k)).count() as u32,
+        initial_cost,
+        final_cost: planner.total_cost(),
+        improved_rounds,
+        ..report
+    };
+    let paths = (0..n)
+        .map(|k| {
+            planner
+                .is_planned(k)
+                .then(|| planner.index.path(k as u32).cells().to_vec())
+        })
+        .collect();
+    (paths, report)
 }
 
 /// A joint plan of the robots from `starts` to `targets` on `grid`: per robot, its path from
@@ -524,10 +151,13 @@ pub fn joint_plan(
     settings: JointPlanSettings,
     rng: &mut ChaCha8Rng,
 ) -> (JointPaths, JointPlanReport) {
-    let mut planner = Planner::new(grid, starts, targets, settings);
-    let passes = planner.prioritized();
-    let by_lacam = planner.complete_by_lacam();
-    planner.refined(
+    let (mut planner, fits) = planner(grid, starts, targets, settings);
+    let passes = planner.prioritized(grid);
+    let by_lacam = planner.complete_by_lacam(grid, fits);
+    refined(
+        planner,
+        grid,
+        settings,
         rng,
         JointPlanReport {
             passes,
@@ -551,7 +181,7 @@ pub fn refine_joint_plan(
     settings: JointPlanSettings,
     rng: &mut ChaCha8Rng,
 ) -> (JointPaths, JointPlanReport) {
-    let mut planner = Planner::new(grid, starts, targets, settings);
+    let (mut planner, _) = planner(grid, starts, targets, settings);
     for (k, path) in seed.into_iter().enumerate() {
         let fits = |p: &Vec<Cell>| {
             p.first() == Some(&starts[k])
@@ -560,11 +190,16 @@ pub fn refine_joint_plan(
                 && p.windows(2)
                     .all(|w| w[0] == w[1] || grid.is_unit_move(w[0], w[1]))
         };
-        if let Some(path) = path.filter(|p| fits(p) && !planner.meets(p)) {
-            planner.index.set_path(k as u32, Path::new(0, path));
+        if let Some(path) = path.filter(|p| fits(p)).map(|p| Path::new(0, p)) {
+            if !planner.meets(&path) {
+                planner.index.set_path(k as u32, path);
+            }
         }
     }
-    planner.refined(
+    refined(
+        planner,
+        grid,
+        settings,
         rng,
         JointPlanReport {
             rehearsed: true,
@@ -577,6 +212,7 @@ pub fn refine_joint_plan(
 mod tests {
     use super::*;
     use crate::map::{generate, DEFAULT_MAX_CELLS};
+    use rand::seq::SliceRandom;
     use rand::SeedableRng;
 
     /// A random map, and `n` robots with distinct starts and distinct targets on its largest

@@ -4,4 +4,6 @@
 //!   reservation table, windowed or over the whole plan.
 
 pub(crate) mod distances;
+pub(crate) mod planner;
+pub(crate) mod refine;
 pub(crate) mod sipp;

@@ -1,0 +1,282 @@
+//! A joint plan in the making: every robot's path in one reservation table, planned one robot
+//! at a time by SIPP around the others, with what prioritized planning, LaCAM's completion
+//! and the refinement ([`crate::mapf::refine`]) share.
+//!
+//! The plan starts at a time (`start`: 0 for a first plan, the present for a plan kept
+//! online) from the robots' cells then, and its reservations count up to a window's end
+//! (`until`; `u32::MAX`: the whole plan). A robot is planned (its path in the table) or not.
+
+use crate::map::{Cell, Grid};
+use crate::mapf::distances::DistanceTable;
+use crate::mapf::sipp::{sipp, Query, View};
+use crate::path::Path;
+use crate::planning::Reservations;
+use crate::reservations::SpaceTimeIndex;
+
+/// Passes of prioritized planning before robots are left out.
+const MAX_PASSES: u32 = 5;
+
+/// The last step (after the start) at which a robot not yet planned holds its cell.
+pub(crate) const START_HOLD: u32 = 1;
+
+/// A field's distance as steps (`u32::MAX`: unreachable).
+pub(crate) fn steps(d: u16) -> u32 {
+    if d == u16::MAX {
+        u32::MAX
+    } else {
+        u32::from(d)
+    }
+}
+
+/// The state of a joint plan: the robots, their paths in the reservation table and their
+/// distances.
+#[derive(Debug, Clone)]
+pub(crate) struct Planner {
+    /// Each robot's cell at `start`.
+    pub from: Vec<Cell>,
+    /// Each robot's target.
+    pub targets: Vec<Cell>,
+    /// The time the paths planned now leave from.
+    pub start: u32,
+    /// The last time whose reservations count (`u32::MAX`: the whole plan).
+    pub until: u32,
+    /// No path planned now may arrive later than `start + max_duration`.
+    pub max_duration: u32,
+    /// The distances to each robot's target.
+    pub fields: DistanceTable,
+    /// The reservation table: a robot is in it while it has a path.
+    pub index: SpaceTimeIndex,
+    /// Per robot: its earliest arrival from `from` at `start` (`start` + its distance;
+    /// `u32::MAX`: unreachable), once [`Planner::shortest`] found it for this start.
+    shortest: Vec<u32>,
+    /// Per robot: the start `shortest` was found for (`u32::MAX`: not yet).
+    shortest_at: Vec<u32>,
+    /// SIPP states expanded so far (the planner's work).
+    pub expansions: u64,
+}
+
+impl Planner {
+    /// A planner of the robots at `from` at time `start` towards `targets` on a map of `cells`
+    /// cells, none planned yet; distance fields within `field_budget` bytes.
+    pub fn new(
+        cells: usize,
+        from: Vec<Cell>,
+        targets: Vec<Cell>,
+        start: u32,
+        max_duration: u32,
+        field_budget: usize,
+    ) -> Self {
+        let n = from.len();
+        Self {
+            from,
+            targets,
+            start,
+            until: u32::MAX,
+            max_duration,
+            fields: DistanceTable::with_budget(field_budget),
+            index: SpaceTimeIndex::empty(cells, n),
+            shortest: vec![u32::MAX; n],
+            shortest_at: vec![u32::MAX; n],
+            expansions: 0,
+        }
+    }
+
+    /// The number of robots.
+    pub fn robots(&self) -> usize {
+        self.from.len()
+    }
+
+    /// Robot `k`'s distances to its target on `grid`.
+    pub fn field(&mut self, grid: &Grid, k: usize) -> &[u16] {
+        self.fields.complete(grid, k, self.targets[k])
+    }
+
+    /// Robot `k`'s distances where [`Planner::field`] left them.
+    pub fn field_made(&self, k: usize) -> &[u16] {
+        self.fields
+            .kept_complete(k, self.targets[k])
+            .expect("made by Planner::field")
+    }
+
+    /// Robot `k`'s earliest arrival from its cell at the start, as if alone (`u32::MAX`:
+    /// its target is out of reach).
+    pub fn shortest(&mut self, grid: &Grid, k: usize) -> u32 {
+        if self.shortest_at[k] != self.start {
+            let at = self.from[k] as usize;
+            let d = steps(self.field(grid, k)[at]);
+            self.shortest[k] = d.saturating_add(self.start);
+            self.shortest_at[k] = self.start;
+        }
+        self.shortest[k]
+    }
+
+    /// Plan robot `k` from its cell at the start around the table, arriving by time
+    /// `deadline` at the latest (and by `start + max_duration`); on success its path is
+    /// in the table. At most `max_expansions` SIPP states.
+    pub fn plan_one(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        deadline: u32,
+        max_expansions: usize,
+    ) -> bool {
+        if self.shortest(grid, k) > deadline {
+            return false;
+        }
+        let deadline = deadline.min(self.start.saturating_add(self.max_duration));
+        let (from, to, start) = (self.from[k], self.targets[k], self.start);
+        self.field(grid, k);
+        let field = self.field_made(k);
+        let h = |c: Cell| steps(field[c as usize]);
+        let view = View {
+            index: &self.index,
+            robot: k as u32,
+            until: self.until,
+        };
+        let query = Query {
+            from,
+            to,
+            start,
+            deadline,
+            max_expansions,
+        };
+        let found = sipp(&view, grid, h, query);
+        self.expansions += found.expansions as u64;
+        match found.cells {
+            Some(cells) => {
+                self.index.set_path(k as u32, Path::new(start, cells));
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The SIPP states a search of robot `k` may expand on `grid` by default.
+    pub fn default_expansions(grid: &Grid) -> usize {
+        (grid.len() * 64).max(1 << 20)
+    }
+
+    /// Take robot `k`'s path out of the table; its path, if it had one.
+    pub fn unplan(&mut self, k: usize) -> Option<Path> {
+        self.index
+            .is_present(k as u32)
+            .then(|| self.index.remove(k as u32))
+    }
+
+    /// Robot `k`'s arrival time on its path (0 if it has none).
+    pub fn cost(&self, k: usize) -> u64 {
+        let k = k as u32;
+        if self.index.is_present(k) {
+            u64::from(self.index.path(k).end())
+        } else {
+            0
+        }
+    }
+
+    /// Whether robot `k` has a path in the table.
+    pub fn is_planned(&self, k: usize) -> bool {
+        self.index.is_present(k as u32)
+    }
+
+    /// Whether `path` (staying on its last cell for ever) meets a robot of the table: on a
+    /// cell at a time, by a swap, or where it stays.
+    pub fn meets(&self, path: &Path) -> bool {
+        let view = self.index.without(u32::MAX);
+        let cells = path.cells();
+        let t0 = path.start();
+        cells.iter().zip(t0..).any(|(&c, t)| !view.is_free(c, t))
+            || cells
+                .windows(2)
+                .zip(t0..)
+                .any(|(w, t)| !view.edge_free(w[0], w[1], t))
+            || !view.free_from(path.last(), path.end())
+    }
+
+    /// Prioritized planning of the robots not planned yet, in order of decreasing shortest
+    /// distance (ties by robot number); a robot not yet planned holds its cell for the first
+    /// step; the robots that find no path go first in the next pass, at most [`MAX_PASSES`]
+    /// passes. Returns the passes made; robots still without a path are left out.
+    pub fn prioritized(&mut self, grid: &Grid) -> u32 {
+        let n = self.robots();
+        let (start, hold) = (self.start, self.start + START_HOLD);
+        let mut order: Vec<usize> = (0..n)
+            .filter(|&k| !self.is_planned(k) && self.shortest(grid, k) != u32::MAX)
+            .collect();
+        order.sort_by_key(|&k| std::cmp::Reverse(self.shortest[k]));
+        let max_expansions = Self::default_expansions(grid);
+        let mut passes = 0;
+        loop {
+            passes += 1;
+            for &k in &order {
+                self.index.hold(k as u32, self.from[k], start, hold);
+            }
+            let mut failed = Vec::new();
+            for &k in &order {
+                self.index.release(k as u32, self.from[k], start, hold);
+                if !self.plan_one(grid, k, u32::MAX, max_expansions) {
+                    self.index.hold(k as u32, self.from[k], start, hold);
+                    failed.push(k);
+                }
+            }
+            for &k in &failed {
+                self.index.release(k as u32, self.from[k], start, hold);
+            }
+            if failed.is_empty() || passes == MAX_PASSES {
+                return passes;
+            }
+            for &k in &order {
+                self.unplan(k);
+            }
+            order.retain(|k| !failed.contains(k));
+            failed.extend(order);
+            order = failed;
+        }
+    }
+
+    /// Where prioritized planning left robots out: LaCAM's search over joint configurations
+    /// for the whole crowd ([`crate::motion::lacam`], complete on a static map), within its
+    /// budget; its plan, each robot's path cut at its last arrival, replaces every path
+    /// (refinement then shortens it). Only when every target is reachable and every field
+    /// fits the distance table's budget at once. Returns whether it did.
+    pub fn complete_by_lacam(&mut self, grid: &Grid, fields_fit: bool) -> bool {
+        let n = self.robots();
+        let all_planned = (0..n).all(|k| self.is_planned(k));
+        if all_planned || !fields_fit || (0..n).any(|k| self.shortest(grid, k) == u32::MAX) {
+            return false;
+        }
+        for k in 0..n {
+            self.field(grid, k);
+        }
+        let fields: Vec<&[u16]> = (0..n).map(|k| self.field_made(k)).collect();
+        let problem = crate::motion::lacam::Problem {
+            grid,
+            targets: &self.targets,
+            fields: &fields,
+        };
+        let mut search = crate::motion::lacam::Lacam::default();
+        let crate::motion::lacam::Search::Found(configs) =
+            search.solve(&problem, &self.from, crate::motion::lacam::WORK)
+        else {
+            return false;
+        };
+        if configs.len() as u64 > u64::from(self.max_duration) + 1 {
+            return false;
+        }
+        for k in 0..n {
+            self.unplan(k);
+        }
+        for k in 0..n {
+            let mut cells: Vec<Cell> = configs.iter().map(|q| q[k]).collect();
+            while cells.len() > 1 && cells[cells.len() - 2] == self.targets[k] {
+                cells.pop();
+            }
+            self.index.set_path(k as u32, Path::new(self.start, cells));
+        }
+        true
+    }
+
+    /// The sum of the planned robots' arrival times.
+    pub fn total_cost(&self) -> u64 {
+        (0..self.robots()).map(|k| self.cost(k)).sum()
+    }
+}
