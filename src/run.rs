@@ -141,14 +141,26 @@ struct EndState {
     on_the_way: Vec<u32>,
     /// Robots without a path to their target (obstacles close it off, for now).
     no_path: usize,
+    /// Robots with a path that have come no closer to their targets for the last steps
+    /// (a livelock or a jam).
+    stalled: Vec<u32>,
 }
 
 impl EndState {
     fn of(sim: &Simulation) -> Self {
         let now = sim.time();
-        let mut end = EndState::default();
-        for ((&at, &target), path) in sim.positions().iter().zip(sim.targets()).zip(sim.paths()) {
-            if at == target {
+        let mut end = EndState {
+            stalled: sim.stalled_robots(),
+            ..EndState::default()
+        };
+        for (k, ((&at, &target), path)) in sim
+            .positions()
+            .iter()
+            .zip(sim.targets())
+            .zip(sim.paths())
+            .enumerate()
+        {
+            if at == target || end.stalled.binary_search(&(k as u32)).is_ok() {
                 continue;
             }
             if path.last() == target {
@@ -221,6 +233,7 @@ fn print_summary(
             rhoplan::motion::Motion::Hold => "",
             rhoplan::motion::Motion::Pibt => ", motion pibt",
             rhoplan::motion::Motion::Lacam => ", motion lacam",
+            rhoplan::motion::Motion::Joint => ", motion joint",
         };
         format!(
             "policy {} (range rule {}){motion}",
@@ -262,7 +275,9 @@ fn print_summary(
                 "the motion-control safety check then holds a robot back rather than let the \
                  collision happen"
             }
-            rhoplan::motion::Motion::Pibt | rhoplan::motion::Motion::Lacam => {
+            rhoplan::motion::Motion::Pibt
+            | rhoplan::motion::Motion::Lacam
+            | rhoplan::motion::Motion::Joint => {
                 "the PIBT motion layer then moves one of the robots elsewhere or keeps it \
                  waiting rather than let the collision happen"
             }
@@ -377,6 +392,17 @@ fn print_summary(
                 "{} with no path to their target at the last step (obstacles close it off; they \
                  wait and retry)",
                 end.no_path
+            ));
+        }
+        if !end.stalled.is_empty() {
+            let list: Vec<String> = end.stalled.iter().take(10).map(u32::to_string).collect();
+            parts.push(format!(
+                "{} stalled, in a livelock or a jam (no closer to their targets for the last {} \
+                 steps: {}{})",
+                end.stalled.len(),
+                rhoplan::motion::joint::STALL_STEPS,
+                list.join(", "),
+                if end.stalled.len() > 10 { ", …" } else { "" }
             ));
         }
         let n = m.not_arrived.len();

@@ -84,9 +84,12 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
     /// Motion layer: hold (the paper's safety check holds a robot whose move would collide),
-    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere) or
+    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere),
     /// lacam (pibt, and where the crowd stalls for 32 steps a search over joint
-    /// configurations plans the robots there to their targets) [default: hold].
+    /// configurations plans the robots there to their targets) or joint (a joint plan free of
+    /// conflicts over the next --plan-window steps, planned together at t = 0, repaired by
+    /// safe-interval search where the map changes, refined each step, LaCAM's search of the
+    /// whole crowd where robots stall; executed by pibt) [default: hold].
     #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
     /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot
@@ -104,11 +107,28 @@ pub struct ScenarioFlags {
     /// only [default: independent].
     #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
     pub initial_plan: Option<rhoplan::config::InitialPlan>,
-    /// With --initial-plan joint or rehearsed: rounds of refinement, 0 (none) to 1000000
+    /// With --initial-plan joint or rehearsed, or --motion joint: rounds of refinement of the
+    /// first plan, 0 (none) to 1000000
     /// (a round takes milliseconds with a few hundred robots, 1-2 s with 10,000 in a
     /// warehouse, where 50 rounds take the makespan within 1.2x lacam3's) [default: 2000].
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub refine_rounds: Option<u32>,
+    /// With --motion joint: the steps ahead the joint plan keeps free of conflicts: adaptive
+    /// (from ω̂: the whole plan on a map that does not change, 64, 32, 16 or 8 steps as it
+    /// changes faster), adaptive:oracle (from the configured ω), whole, or a number of steps
+    /// [default: adaptive].
+    #[arg(long, value_name = "W", value_parser = parse_plan_window)]
+    pub plan_window: Option<rhoplan::motion::joint::PlanWindow>,
+    /// With --motion joint: the refinement's work at each step, in states of the
+    /// safe-interval search (0: none after the first plan; 10,000 take a few milliseconds),
+    /// the same on every machine [default: 10000].
+    #[arg(long, value_name = "STATES")]
+    pub refine_work: Option<u64>,
+    /// With --motion joint: instead of --refine-work, the milliseconds each step's refinement
+    /// may take, 0 to 60000 (not reproducible: the outcome depends on the machine's speed)
+    /// [default: the work budget].
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    pub refine_ms: Option<f64>,
     /// The avoidance function's last escalation, a full space-time replan of the yielding
     /// robot where no local detour exists: true or false (leave the collision to the motion
     /// layer) [default: true].
@@ -214,6 +234,12 @@ fn parse_replanning(s: &str) -> Result<Replanning, String> {
     parse_enum(s, "replanning", "full or repair")
 }
 
+/// Parse a plan window: `adaptive`, `adaptive:oracle`, `whole` or a number of steps.
+pub fn parse_plan_window(s: &str) -> Result<rhoplan::motion::joint::PlanWindow, String> {
+    s.parse()
+        .map_err(|e: rhoplan::motion::joint::PlanWindowError| e.to_string())
+}
+
 /// Parse a profile: `paper` or `scale`.
 pub fn parse_profile(s: &str) -> Result<rhoplan::config::Profile, String> {
     parse_enum(s, "profile", "paper or scale")
@@ -221,7 +247,7 @@ pub fn parse_profile(s: &str) -> Result<rhoplan::config::Profile, String> {
 
 /// Parse a motion layer: `hold` or `pibt`.
 pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
-    parse_enum(s, "motion layer", "hold, pibt or lacam")
+    parse_enum(s, "motion layer", "hold, pibt, lacam or joint")
 }
 
 /// Parse the tasks: `once` or `lifelong`.
@@ -384,6 +410,9 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "index_horizon" => ("--index-horizon", flags.index_horizon.is_some()),
         "initial_plan" => ("--initial-plan", flags.initial_plan.is_some()),
         "refine_rounds" => ("--refine-rounds", flags.refine_rounds.is_some()),
+        "plan_window" => ("--plan-window", flags.plan_window.is_some()),
+        "refine_work" => ("--refine-work", flags.refine_work.is_some()),
+        "refine_ms" => ("--refine-ms", flags.refine_ms.is_some()),
         "assignment" => ("--assignment", flags.assignment.is_some()),
         "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
         "resolution" => ("--no-resolution", flags.no_resolution),
@@ -493,8 +522,49 @@ fn check_effect(
             .to_string();
         moot.push((&["index_horizon"], with, source(flags, places, "motion")));
     }
-    if !config.initial_plan.is_joint() {
-        let with = "without a joint initial plan (--initial-plan joint or rehearsed)".to_string();
+    if config.motion != rhoplan::motion::Motion::Joint {
+        let with = "without the motion layer joint (--motion joint)".to_string();
+        moot.push((
+            &[
+                "plan_window",
+                "plan_window_table",
+                "refine_work",
+                "refine_ms",
+            ],
+            with,
+            source(flags, places, "motion"),
+        ));
+    } else {
+        if config.refine_ms.is_some() {
+            let with = "with --refine-ms (a time budget instead of the work budget)".to_string();
+            moot.push((&["refine_work"], with, source(flags, places, "refine_ms")));
+        }
+        if !matches!(
+            config.plan_window,
+            rhoplan::motion::joint::PlanWindow::Adaptive(_)
+        ) {
+            let with = format!(
+                "with the plan window {} (only adaptive reads the table)",
+                config.plan_window
+            );
+            moot.push((
+                &["plan_window_table"],
+                with,
+                source(flags, places, "plan_window"),
+            ));
+        }
+        let with =
+            "with --motion joint (the joint layer plans and repairs the paths itself)".to_string();
+        moot.push((
+            &["replanning", "repair_slack", "replan_horizon"],
+            with,
+            source(flags, places, "motion"),
+        ));
+    }
+    if !config.initial_plan.is_joint() && config.motion != rhoplan::motion::Motion::Joint {
+        let with = "without a joint initial plan (--initial-plan joint or rehearsed, or \
+                    --motion joint)"
+            .to_string();
         moot.push((
             &["refine_rounds"],
             with,
@@ -604,6 +674,11 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(space_time_replan => space_time_replan);
     take!(initial_plan => initial_plan);
     take!(refine_rounds => refine_rounds);
+    take!(plan_window => plan_window);
+    take!(refine_work => refine_work);
+    if flags.refine_ms.is_some() {
+        config.refine_ms = flags.refine_ms;
+    }
     if flags.replan_horizon.is_some() {
         config.replan_horizon = flags.replan_horizon;
     }
@@ -820,6 +895,10 @@ mod tests {
             keep_connected: true,
             initial_plan: rhoplan::config::InitialPlan::Joint,
             refine_rounds: 5,
+            plan_window: rhoplan::motion::joint::PlanWindow::Steps(16),
+            plan_window_table: rhoplan::range::RangeTable::default_window(),
+            refine_work: 7,
+            refine_ms: Some(2.0),
             ..Config::default()
         })
         .unwrap();

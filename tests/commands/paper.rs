@@ -1396,7 +1396,7 @@ fn bad_motion_layers_are_input_errors() {
     let cases: [(&[&str], &str); 3] = [
         (
             &["--motions", "hold,push"],
-            "unknown motion layer 'push' (expected hold, pibt or lacam)",
+            "unknown motion layer 'push' (expected hold, pibt, lacam or joint)",
         ),
         (
             &["--motions", "pibt,pibt"],

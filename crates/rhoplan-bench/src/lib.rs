@@ -24,9 +24,9 @@ pub fn parse_planner(s: &str) -> Result<PlannerKind, String> {
     parse_name(s, "planner", "bfs or astar")
 }
 
-/// Parse `--motion`: hold, pibt or lacam.
+/// Parse `--motion`: hold, pibt, lacam or joint.
 pub fn parse_motion(s: &str) -> Result<Motion, String> {
-    parse_name(s, "motion layer", "hold, pibt or lacam")
+    parse_name(s, "motion layer", "hold, pibt, lacam or joint")
 }
 
 /// Parse `--tasks`: once or lifelong.
@@ -181,6 +181,6 @@ mod tests {
         let e = Flags::try_parse_from(["bench", "--motion", "shove"])
             .err()
             .unwrap();
-        assert!(e.to_string().contains("hold, pibt or lacam"), "{e}");
+        assert!(e.to_string().contains("hold, pibt, lacam or joint"), "{e}");
     }
 }

@@ -235,11 +235,17 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
         max_calls_per_robot: bytes.pick(&[8, 1, 2]),
         ..Config::default()
     };
-    // The motion layer and the tasks from the seed's two lowest bits, so that the bytes of the
+    // The motion layer and the tasks from the seed's lowest bits, so that the bytes of the
     // corpus and of the regression inputs still make the settings they were found with: PIBT
-    // on an odd seed (it needs resolution on), lifelong tasks when the seed's second bit is set.
+    // on an odd seed (it needs resolution on; the joint plan where the fourth bit is set too),
+    // lifelong tasks when the seed's second bit is set.
     let motion = if config.resolution && config.seed & 1 == 1 {
-        Motion::Pibt
+        // And the joint plan on an odd seed whose fourth bit is set too.
+        if config.seed & 8 == 8 {
+            Motion::Joint
+        } else {
+            Motion::Pibt
+        }
     } else {
         Motion::Hold
     };

@@ -12,6 +12,7 @@ use crate::belief::{Radius, UnseenCells};
 use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
+use crate::motion::joint::PlanWindow;
 use crate::motion::Motion;
 use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeRule, RangeTable};
@@ -131,10 +132,30 @@ pub struct Config {
     /// [`InitialPlan::Rehearsed`]). Global visibility only.
     #[serde(skip_serializing_if = "InitialPlan::is_independent")]
     pub initial_plan: InitialPlan,
-    /// With `initial_plan = "joint"` or `"rehearsed"`: the rounds of refinement (0: none), at
-    /// most [`MAX_REFINE_ROUNDS`].
+    /// With `initial_plan = "joint"` or `"rehearsed"`, or `motion = "joint"` (its first
+    /// plan): the rounds of refinement (0: none), at most [`MAX_REFINE_ROUNDS`].
     #[serde(skip_serializing_if = "is_default_refine")]
     pub refine_rounds: u32,
+    /// With `motion = "joint"`: the window W of the joint plan, the steps ahead that it keeps
+    /// free of conflicts: `adaptive` (the default: `plan_window_table` at ω̂),
+    /// `adaptive:oracle` (at the configured ω), `whole` (the whole plan) or a number of steps.
+    #[serde(default, skip_serializing_if = "PlanWindow::is_default")]
+    pub plan_window: PlanWindow,
+    /// ω̂ → W for `plan_window = "adaptive"`, in steps; a value of 1000000 (the longest run)
+    /// is the whole plan. Default: ω̂ ≤ 0.02 → whole, ≤ 0.7 → 64, ≤ 2.5 → 32, ≤ 7.5 → 16,
+    /// above → 8.
+    #[serde(skip_serializing_if = "is_default_plan_table")]
+    pub plan_window_table: RangeTable,
+    /// With `motion = "joint"`: the refinement's work at each step, in SIPP states expanded
+    /// (0: no refinement after the first plan), at most [`MAX_REFINE_WORK`]. Reproducible: the
+    /// same on every machine.
+    #[serde(skip_serializing_if = "is_default_refine_work")]
+    pub refine_work: u64,
+    /// With `motion = "joint"`: instead of `refine_work`, the milliseconds each step's
+    /// refinement may take (0 to 60000; unset: the work budget). Not reproducible: how much
+    /// is refined depends on the machine and its load.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_ms: Option<f64>,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
     /// Largest map accepted, in cells; checked before allocation.
@@ -196,6 +217,10 @@ impl Default for Config {
             tasks: Tasks::Once,
             initial_plan: InitialPlan::Independent,
             refine_rounds: DEFAULT_REFINE_ROUNDS,
+            plan_window: PlanWindow::default(),
+            plan_window_table: crate::motion::joint::default_window_table(),
+            refine_work: DEFAULT_REFINE_WORK,
+            refine_ms: None,
             record_plans: false,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,
@@ -255,6 +280,20 @@ pub const MAX_REFINE_ROUNDS: u32 = 1_000_000;
 
 fn is_default_refine(v: &u32) -> bool {
     *v == DEFAULT_REFINE_ROUNDS
+}
+
+/// The default of [`Config::refine_work`]: SIPP states a step (a few milliseconds).
+pub const DEFAULT_REFINE_WORK: u64 = 10_000;
+
+/// Upper bound on [`Config::refine_work`].
+pub const MAX_REFINE_WORK: u64 = 1_000_000_000;
+
+fn is_default_refine_work(v: &u64) -> bool {
+    *v == DEFAULT_REFINE_WORK
+}
+
+fn is_default_plan_table(t: &RangeTable) -> bool {
+    *t == crate::motion::joint::default_window_table()
 }
 
 /// A setting out of its range.
@@ -375,8 +414,8 @@ impl Config {
         if self.motion.uses_pibt() && !self.resolution {
             return err(
                 "motion",
-                "pibt and lacam need collision avoidance on (resolution = true): without it robots \
-                 pass through each other (the paper's stage 1)"
+                "pibt, lacam and joint need collision avoidance on (resolution = true): without \
+                 it robots pass through each other (the paper's stage 1)"
                     .into(),
             );
         }
@@ -387,6 +426,38 @@ impl Config {
                     "{} is not from 0 to {MAX_REFINE_ROUNDS}",
                     self.refine_rounds
                 ),
+            );
+        }
+        if self.refine_work > MAX_REFINE_WORK {
+            return err(
+                "refine_work",
+                format!("{} is not from 0 to {MAX_REFINE_WORK}", self.refine_work),
+            );
+        }
+        if let Some(ms) = self.refine_ms {
+            if !(ms.is_finite() && (0.0..=60_000.0).contains(&ms)) {
+                return err(
+                    "refine_ms",
+                    format!("{ms} is not a number of milliseconds from 0 to 60000"),
+                );
+            }
+        }
+        if self.motion == Motion::Joint && self.initial_plan.is_joint() {
+            return err(
+                "initial_plan",
+                format!(
+                    "{} does not go with motion = joint, which makes its own first plan \
+                     together (leave initial_plan out)",
+                    self.initial_plan.name()
+                ),
+            );
+        }
+        if self.motion == Motion::Joint && self.limited_knowledge() {
+            return err(
+                "motion",
+                "joint needs a global visibility: the joint plan is made on the whole map, \
+                 which robots with a limited visibility do not know"
+                    .into(),
             );
         }
         if self.initial_plan.is_joint() && self.limited_knowledge() {
@@ -431,7 +502,9 @@ impl Config {
     pub fn index_horizon_in_effect(&self) -> Option<u32> {
         let applies = self.bounded_search
             && self.motion.uses_pibt()
-            && (self.replan_horizon.is_some() || self.limited_knowledge());
+            && (self.replan_horizon.is_some()
+                || self.limited_knowledge()
+                || self.motion == Motion::Joint);
         self.index_horizon.filter(|&h| applies && h > 0)
     }
 }

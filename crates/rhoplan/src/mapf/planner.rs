@@ -53,6 +53,8 @@ pub(crate) struct Planner {
     shortest_at: Vec<u32>,
     /// SIPP states expanded so far (the planner's work).
     pub expansions: u64,
+    /// The robots planned since the last [`Planner::restart`] (repeats possible).
+    pub touched: Vec<u32>,
 }
 
 impl Planner {
@@ -78,12 +80,53 @@ impl Planner {
             shortest: vec![u32::MAX; n],
             shortest_at: vec![u32::MAX; n],
             expansions: 0,
+            touched: Vec::new(),
         }
     }
 
     /// The number of robots.
     pub fn robots(&self) -> usize {
         self.from.len()
+    }
+
+    /// Plan from time `start` on, from the cells `from` (the robots' cells then).
+    pub fn restart(&mut self, start: u32, from: &[Cell]) {
+        self.start = start;
+        self.from.clear();
+        self.from.extend_from_slice(from);
+        self.shortest_at.fill(u32::MAX);
+        self.touched.clear();
+    }
+
+    /// The map changed in `changed` (fields and shortest distances are out of date).
+    pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
+        self.fields.map_changed(changed);
+        self.shortest_at.fill(u32::MAX);
+    }
+
+    /// Robot `k` has a new target.
+    pub fn set_target(&mut self, k: usize, target: Cell) {
+        self.targets[k] = target;
+        self.shortest_at[k] = u32::MAX;
+    }
+
+    /// Robot `k`'s shortest way from cell `from` at time `start` on `grid`, waits and other
+    /// robots aside (downhill along its field; only `from` where its target is out of reach).
+    pub fn shortest_way(&mut self, grid: &Grid, k: usize, from: Cell) -> Vec<Cell> {
+        let field = self.field(grid, k);
+        let mut cells = vec![from];
+        let mut c = from;
+        while field[c as usize] != 0 && field[c as usize] != u16::MAX {
+            let d = field[c as usize];
+            match grid.passable_neighbours(c).find(|&n| field[n as usize] < d) {
+                Some(n) => {
+                    cells.push(n);
+                    c = n;
+                }
+                None => break,
+            }
+        }
+        cells
     }
 
     /// Robot `k`'s distances to its target on `grid`.
@@ -145,6 +188,7 @@ impl Planner {
         match found.cells {
             Some(cells) => {
                 self.index.set_path(k as u32, Path::new(start, cells));
+                self.touched.push(k as u32);
                 true
             }
             None => false,

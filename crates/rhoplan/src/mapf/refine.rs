@@ -68,8 +68,9 @@ impl Refiner {
         rng: &mut ChaCha8Rng,
         budget: Budget,
     ) -> u32 {
+        // Robots whose paths ended before the start are home for good: theirs stay.
         let planned: Vec<usize> = (0..planner.robots())
-            .filter(|&k| planner.is_planned(k))
+            .filter(|&k| planner.is_planned(k) && planner.cost(k) >= u64::from(planner.start))
             .collect();
         if planned.len() < 2 || self.neighbourhood < 2 {
             return 0;
@@ -79,8 +80,10 @@ impl Refiner {
         let makespan = |p: &Planner| planned.iter().map(|&k| p.cost(k)).max().unwrap_or(0);
         let mut span = makespan(planner);
         let work_start = planner.expansions;
-        for _ in 0..budget.rounds {
-            let spent = planner.expansions - work_start;
+        for round in 0..budget.rounds {
+            // A round counts at least one state a robot, even one that expands none.
+            let spent =
+                planner.expansions - work_start + u64::from(round) * self.neighbourhood as u64;
             if spent >= budget.work || budget.until.is_some_and(|u| Instant::now() >= u) {
                 break;
             }
@@ -128,7 +131,7 @@ impl Refiner {
                     ok = false;
                     break;
                 }
-                left -= planner.cost(k) - earliest;
+                left = left.saturating_sub(planner.cost(k).saturating_sub(earliest));
             }
             let new_cost: u64 = group.iter().map(|&k| planner.cost(k)).sum();
             let better = ok && new_cost <= old_cost;
@@ -165,8 +168,13 @@ impl Refiner {
     ) -> Vec<usize> {
         let size = self.neighbourhood.min(planned.len());
         let mut chosen: Vec<usize> = Vec::with_capacity(size);
+        // Only robots of `planned` (not one held without a path, nor one home for good).
+        let mut eligible = vec![false; planner.robots()];
+        for &k in planned {
+            eligible[k] = true;
+        }
         let add = |k: usize, chosen: &mut Vec<usize>| {
-            if chosen.len() < size && !chosen.contains(&k) {
+            if chosen.len() < size && eligible[k] && !chosen.contains(&k) {
                 chosen.push(k);
             }
         };
@@ -184,7 +192,11 @@ impl Refiner {
                 };
                 let mut key = |k: usize| {
                     if rule == 0 {
-                        planner.cost(k) - u64::from(planner.shortest(grid, k))
+                        // A tail past the window may cross a new obstacle: its path may
+                        // then be shorter than the shortest way now.
+                        planner
+                            .cost(k)
+                            .saturating_sub(u64::from(planner.shortest(grid, k)))
                     } else {
                         planner.cost(k)
                     }

@@ -15,6 +15,7 @@
 //! the loops PIBT alone can fall into: where the crowd stalls, a search over joint
 //! configurations ([`lacam`]) plans the robots there to their targets.
 
+pub mod joint;
 pub mod lacam;
 pub mod pibt;
 
@@ -38,6 +39,11 @@ pub enum Motion {
     /// cells on the current map, with PIBT as its successor generator ([`lacam`]); the plan it
     /// finds becomes the robots' paths.
     Lacam,
+    /// One planner for crowds ([`joint`]): a joint plan free of conflicts over a window W (the
+    /// whole plan on a static map), repaired by SIPP where the map changes, refined each step
+    /// within a budget, LaCAM's search of the whole crowd where robots stall, and executed by
+    /// PIBT.
+    Joint,
 }
 
 impl Motion {
@@ -47,6 +53,7 @@ impl Motion {
             Self::Hold => "hold",
             Self::Pibt => "pibt",
             Self::Lacam => "lacam",
+            Self::Joint => "joint",
         }
     }
 
@@ -55,7 +62,7 @@ impl Motion {
         *self == Self::Hold
     }
 
-    /// Whether the layer moves robots by PIBT (`pibt` and `lacam`).
+    /// Whether the layer moves robots by PIBT (`pibt`, `lacam` and `joint`).
     pub fn uses_pibt(self) -> bool {
         self != Self::Hold
     }

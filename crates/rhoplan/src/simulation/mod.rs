@@ -97,6 +97,8 @@ pub struct Simulation {
     pibt: Option<crate::motion::pibt::Pibt>,
     /// The motion layer `lacam`'s stall watch and search, when configured.
     escape: Option<crate::motion::lacam::Escape>,
+    /// The motion layer `joint`'s plan, when configured.
+    joint: Option<crate::motion::joint::JointLayer>,
     /// Per robot: its range, slots, plan and arrival.
     robots: Robots,
     /// Stage 1's observation of the predictions.
@@ -141,6 +143,9 @@ struct Robots {
     new_task: Vec<bool>,
     /// Whether its task's shortest distance is still to be measured (by its first full plan).
     task_unmeasured: Vec<bool>,
+    /// Its closest approach to its target so far (Manhattan distance), and when: a robot that
+    /// comes no closer for [`crate::motion::joint::STALL_STEPS`] steps is stalled.
+    progress: Vec<(u32, u32)>,
 }
 
 /// Scratch buffers of a step.
@@ -207,8 +212,14 @@ impl Simulation {
             })
             .collect();
         let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
-        let mut paths: Vec<Path> = replanners
-            .replan(maps, None, &targets, &jobs, 0, Mode::FULL)
+        // The motion layer `joint` plans the first paths itself (below).
+        let jointly = config.motion == crate::motion::Motion::Joint;
+        let independent = if jointly {
+            Vec::new()
+        } else {
+            replanners.replan(maps, None, &targets, &jobs, 0, Mode::FULL)
+        };
+        let mut paths: Vec<Path> = independent
             .into_iter()
             .enumerate()
             .map(|(k, planned)| match planned {
@@ -232,6 +243,32 @@ impl Simulation {
         }
         let mut joint_report = None;
         let mut joint_seconds = 0.0;
+        let mut joint = None;
+        if jointly {
+            let clock = Instant::now();
+            let mut layer = crate::motion::joint::JointLayer::new(
+                grid.len(),
+                &starts,
+                &targets,
+                config.steps,
+                rng(config.seed, Stream::JointPlan),
+            );
+            let window =
+                config
+                    .plan_window
+                    .steps(0.0, config.change_rate, &config.plan_window_table);
+            joint_report = Some(layer.first_plan(&grid, window, config.refine_rounds));
+            for k in 0..n {
+                paths.push(layer.path_of(&grid, k, 0, starts[k]));
+                no_path[k] = layer.cut_off(&grid, k);
+                if lifelong && !no_path[k] {
+                    task_tally.distance_sum += u64::from(layer.distance(&grid, k));
+                    task_tally.measured += 1;
+                }
+            }
+            joint = Some(layer);
+            joint_seconds = clock.elapsed().as_secs_f64();
+        }
         if config.initial_plan.is_joint() {
             let clock = Instant::now();
             let (joint, report) = joint_initial_plan(config, &grid, &starts, &targets)?;
@@ -294,6 +331,7 @@ impl Simulation {
                 .then(|| crate::motion::pibt::Pibt::new(grid.len())),
             escape: (config.motion == crate::motion::Motion::Lacam)
                 .then(crate::motion::lacam::Escape::default),
+            joint,
             knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             robots: Robots {
@@ -307,6 +345,7 @@ impl Simulation {
                 replan_failures: vec![0; n],
                 new_task: vec![false; n],
                 task_unmeasured,
+                progress: vec![(u32::MAX, 0); n],
             },
             research: Research::new(n),
             tasks: lifelong.then(|| TaskStream::uniform(&grid, rng(config.seed, Stream::Tasks))),
@@ -426,6 +465,28 @@ impl Simulation {
     pub fn with_task_list(mut self, cells: Vec<Cell>) -> Self {
         self.tasks = self.tasks.take().map(|s| s.with_list(cells));
         self
+    }
+
+    /// The robots stalled now, in robot order: off their targets, with a path to them, and no
+    /// closer to them (Manhattan distance) for the last [`crate::motion::joint::STALL_STEPS`]
+    /// steps — in a livelock (cycling) or a jam. Under `motion = "joint"`, a robot whose path
+    /// is part of a whole plan free of conflicts is on its way, not stalled (it arrives as
+    /// planned however long it waits).
+    pub fn stalled_robots(&self) -> Vec<u32> {
+        let bound = crate::motion::joint::STALL_STEPS;
+        (0..self.positions.len())
+            .filter(|&k| {
+                let (at, target) = (self.positions[k], self.targets[k]);
+                let since = self.robots.progress[k].1;
+                let stuck = at != target && !self.robots.no_path[k] && self.now >= since + bound;
+                stuck
+                    && self
+                        .joint
+                        .as_ref()
+                        .is_none_or(|j| j.is_stalled(self.now, k, at))
+            })
+            .map(|k| k as u32)
+            .collect()
     }
 
     /// The totals so far.

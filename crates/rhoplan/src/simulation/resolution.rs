@@ -211,6 +211,9 @@ impl Simulation {
                     affected.extend(pair);
                     affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
                     let changed = self.search.set_path(y, res.path);
+                    if let Some(joint) = &mut self.joint {
+                        joint.touch(y as usize);
+                    }
                     self.search.search(y, now);
                     affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
                     search_time += s.elapsed().as_secs_f64();

@@ -53,9 +53,13 @@ impl Simulation {
         }
         m.changed_obstacles = change.added.len() as u32;
         self.timings.environment_seconds += changing.elapsed().as_secs_f64();
-        if let Some(pibt) = &mut self.pibt {
-            if !change.added.is_empty() || !change.removed.is_empty() {
-                pibt.map_changed(change.added.iter().chain(&change.removed).copied());
+        if !change.added.is_empty() || !change.removed.is_empty() {
+            let changed = || change.added.iter().chain(&change.removed).copied();
+            if let Some(pibt) = &mut self.pibt {
+                pibt.map_changed(changed());
+            }
+            if let Some(joint) = &mut self.joint {
+                joint.map_changed(changed());
             }
         }
         change
@@ -76,6 +80,9 @@ impl Simulation {
     ///    without a path, and the first plans of new tasks. A replan voids the robot's
     ///    resolutions.
     fn replan_blocked(&mut self, change: &MapChange, m: &mut StepMetrics) {
+        if self.joint.is_some() {
+            return self.plan_jointly(change, m);
+        }
         let planning = Instant::now();
         let now = self.now;
         let n = self.positions.len();
@@ -163,6 +170,72 @@ impl Simulation {
         }
         self.buffers.jobs = jobs;
         self.buffers.replanned = replanned;
+        self.timings.planning_seconds += planning.elapsed().as_secs_f64();
+    }
+
+    /// 3'. With `motion = "joint"`, instead of the replanning: the joint plan brought up to
+    ///     date ([`crate::motion::joint`]: repairs by SIPP, the window's newly covered times,
+    ///     refinement, LaCAM where robots stall); the paths it changed become the robots'.
+    fn plan_jointly(&mut self, change: &MapChange, m: &mut StepMetrics) {
+        let planning = Instant::now();
+        let Some(joint) = &mut self.joint else {
+            return;
+        };
+        let now = self.now;
+        let c = &self.config;
+        let window = c
+            .plan_window
+            .steps(m.omega_hat, c.change_rate, &c.plan_window_table);
+        let settings = crate::motion::joint::JointStep {
+            window,
+            refine_work: c.refine_work,
+            refine_time: c
+                .refine_ms
+                .map(|ms| std::time::Duration::from_secs_f64(ms / 1000.0)),
+        };
+        let (searches, plans) = (joint.stats.searches, joint.stats.plans);
+        let mut changed = std::mem::take(&mut self.buffers.replanned);
+        joint.plan(
+            &self.grid,
+            now,
+            &self.positions,
+            &change.added,
+            &settings,
+            &mut changed,
+        );
+        let robots = &mut self.robots;
+        let mut kept = 0;
+        for j in 0..changed.len() {
+            let k = changed[j];
+            let i = k as usize;
+            let path = joint.path_of(&self.grid, i, now, self.positions[i]);
+            robots.no_path[i] = joint.cut_off(&self.grid, i);
+            // A path the refinement tried and put back, or planned again as it was.
+            let current = self.search.index().path(k);
+            if current.at(now) == self.positions[i]
+                && path.remaining(now) == current.remaining(now)
+                && path.end().max(now) == current.end().max(now)
+            {
+                continue;
+            }
+            changed[kept] = k;
+            kept += 1;
+            if robots.task_unmeasured[i] && !robots.no_path[i] {
+                robots.task_unmeasured[i] = false;
+                self.task_tally.distance_sum += u64::from(joint.distance(&self.grid, i));
+                self.task_tally.measured += 1;
+            }
+            robots.slots.void(k, c.free_partner_slots);
+            self.search.set_path(k, path);
+            robots.dirty[i] = true;
+        }
+        changed.truncate(kept);
+        robots.new_task.fill(false);
+        m.replans = changed.len() as u32;
+        m.no_path = robots.no_path.iter().filter(|&&b| b).count() as u32;
+        self.totals.lacam_searches += joint.stats.searches - searches;
+        self.totals.lacam_plans += joint.stats.plans - plans;
+        self.buffers.replanned = changed;
         self.timings.planning_seconds += planning.elapsed().as_secs_f64();
     }
 
@@ -314,6 +387,13 @@ impl Simulation {
                 path.wait_at(now);
                 self.search.set_path(k as u32, path);
                 self.robots.dirty[k] = true;
+            } else if let Some(joint) = &mut self.joint {
+                // The joint layer plans it again at the next step, from its new cell.
+                diverted.push(k as u32);
+                let path = Path::new(now, vec![self.positions[k], next[k]]);
+                self.search.set_path(k as u32, path);
+                self.robots.dirty[k] = true;
+                joint.touch(k);
             } else {
                 diverted.push(k as u32);
                 jobs.push(ReplanJob {
@@ -321,6 +401,11 @@ impl Simulation {
                     from: next[k],
                     repair_until: None,
                 });
+            }
+            if next[k] == self.positions[k] {
+                if let Some(joint) = &mut self.joint {
+                    joint.touch(k);
+                }
             }
         }
         if !jobs.is_empty() {
@@ -425,6 +510,12 @@ impl Simulation {
         }
         std::mem::swap(&mut self.positions, &mut self.buffers.next);
         self.now = t;
+        for (k, p) in self.robots.progress.iter_mut().enumerate() {
+            let d = self.grid.manhattan(self.positions[k], self.targets[k]);
+            if d < p.0 {
+                *p = (d, t);
+            }
+        }
         self.next_tasks(&mut m);
         m.arrived = self
             .robots
@@ -462,6 +553,10 @@ impl Simulation {
             forbidden[at as usize] = false;
             forbidden[next as usize] = true;
             self.targets[k] = next;
+            self.robots.progress[k] = (u32::MAX, m.t);
+            if let Some(joint) = &mut self.joint {
+                joint.set_target(k, next);
+            }
             self.robots.arrived_at[k] = None;
             self.robots.new_task[k] = true;
             self.robots.task_unmeasured[k] = true;

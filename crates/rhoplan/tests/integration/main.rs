@@ -3,6 +3,7 @@
 
 mod bounded_search;
 mod connected;
+mod joint_motion;
 mod joint_plan;
 mod lacam;
 mod lifelong;

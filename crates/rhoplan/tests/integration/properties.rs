@@ -95,7 +95,12 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
         (
             prop::sample::select(vec![Replanning::Full, Replanning::Repair]),
             prop::option::of(1u32..=12),
-            prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
+            prop::sample::select(vec![
+                Motion::Hold,
+                Motion::Pibt,
+                Motion::Lacam,
+                Motion::Joint,
+            ]),
             prop::sample::select(vec![Tasks::Once, Tasks::Lifelong]),
             any::<bool>(),
             prop::sample::select(vec![
@@ -135,7 +140,12 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 motion,
                 tasks,
                 space_time_replan,
-                initial_plan,
+                // The layer `joint` makes its own first plan.
+                initial_plan: if motion == Motion::Joint {
+                    InitialPlan::Independent
+                } else {
+                    initial_plan
+                },
                 refine_rounds: 20,
                 ..Config::default()
             },

@@ -90,8 +90,9 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
                 ..Config::default()
             };
             let config = crowded(base, 0.35).expect("room for a 35 % crowd");
-            // Every motion layer: the paper's safety check, PIBT, and PIBT with LaCAM's search.
-            for motion in [Motion::Hold, Motion::Pibt, Motion::Lacam] {
+            // Every motion layer: the paper's safety check, PIBT, PIBT with LaCAM's search, and
+            // the joint plan.
+            for motion in [Motion::Hold, Motion::Pibt, Motion::Lacam, Motion::Joint] {
                 check(&Config {
                     motion,
                     ..config.clone()
@@ -100,7 +101,7 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
             }
         }
     }
-    assert_eq!(runs, 3 * POLICIES.len() * MODES.len());
+    assert_eq!(runs, 4 * POLICIES.len() * MODES.len());
 }
 
 #[test]
@@ -187,7 +188,12 @@ fn dense_config() -> impl Strategy<Value = Config> {
         prop::sample::select(vec![YieldRule::Cheaper, YieldRule::Priority]),
         60u32..=120,
         any::<u64>(),
-        prop::sample::select(vec![Motion::Hold, Motion::Pibt, Motion::Lacam]),
+        prop::sample::select(vec![
+            Motion::Hold,
+            Motion::Pibt,
+            Motion::Lacam,
+            Motion::Joint,
+        ]),
     )
         .prop_filter_map(
             "no room for a 30 % crowd",

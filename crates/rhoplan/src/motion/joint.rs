@@ -1,0 +1,637 @@
+//! The motion layer `joint`: one planner for crowds that keeps a joint plan while the map
+//! changes (beyond the paper).
+//!
+//! At every step the robots hold a joint plan whose next W steps are free of conflicts
+//! (no two robots on one cell, none swapping cells, none entering a cell where a robot stays
+//! for ever): the plan's window. W is the paper's idea as a horizon: with
+//! `plan_window = "adaptive"` it is read from `plan_window_table` at ω̂, the whole plan on a
+//! map that does not change and a few steps where it changes fast, since far conflicts on a
+//! changing map are seldom the ones that come true. Past the window each robot's path goes on
+//! along its shortest way, and conflicts there are repaired when the window reaches them.
+//!
+//! - **The first plan** (t = 0) is made together: prioritized planning by SIPP, LaCAM's search
+//!   over joint configurations where that leaves robots out, then `refine_rounds` rounds of
+//!   large-neighbourhood refinement ([`crate::mapf`]).
+//! - **Repaired, not rebuilt.** At each step only the robots concerned are planned again by
+//!   SIPP around the others' reservations: those whose path within the window crosses a new
+//!   obstacle, those in a conflict the window's end has come to, those with a new task, and
+//!   those whose path another layer changed (a wait or a move of the motion's PIBT, a detour
+//!   of the collision avoidance). A robot that finds no path is planned again first, with
+//!   the robots in its way taken out and planned after it; if that fails too it is left out
+//!   of the plan for the step (it follows its shortest way, and PIBT moves it).
+//! - **Refined in the time that is left**: each step, refinement rounds within a work budget
+//!   (`refine_work`, SIPP states: the same on every machine) or, with `refine_ms`, a time
+//!   budget on the clock (not reproducible).
+//! - **Complete where a plan exists**: a robot off its target that has come no closer to it
+//!   (Manhattan distance) for [`STALL_STEPS`] steps, outside a whole plan free of conflicts
+//!   (a livelock or a jam), makes the layer run LaCAM's
+//!   search over the joint configurations of the whole crowd on the current map, with PIBT as
+//!   its successor generator; its plan replaces every path. On a map that does not change the
+//!   search is complete: given its budget it finds a plan whenever one exists, and after a
+//!   search without one the next waits twice as long and gets twice the budget.
+//! - The executed motion is PIBT's ([`crate::motion::pibt`]) with each robot's planned next
+//!   cell first, so a conflict-free plan is executed exactly and any conflict left (a robot
+//!   out of the plan) never becomes a collision.
+
+use std::time::{Duration, Instant};
+
+use rand_chacha::ChaCha8Rng;
+
+use crate::map::{Cell, Grid};
+use crate::mapf::planner::{Planner, START_HOLD};
+use crate::mapf::refine::{Budget, Refiner};
+use crate::path::Path;
+
+/// Steps without progress (a robot off its target whose remaining plan came no closer to its
+/// arrival) after which the layer searches the whole crowd by LaCAM.
+pub const STALL_STEPS: u32 = 32;
+
+/// Robots replanned in one round of refinement.
+pub const NEIGHBOURHOOD: usize = 8;
+
+/// Doublings of the wait of a robot out of the plan before it tries again (at most 2^4 = 16
+/// steps).
+pub const RETRY_CAP: u32 = 5;
+
+/// The distance table's budget (bytes) of the joint layer.
+pub const FIELD_BUDGET: usize = 768 << 20;
+
+/// What the layer does with its work, for the run's metrics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct JointStats {
+    /// Robots planned again at a step (repairs).
+    pub repairs: u64,
+    /// Repairs that found no path (the robot left out for the step).
+    pub left_out: u64,
+    /// Refinement rounds kept (they lowered the cost).
+    pub improved_rounds: u64,
+    /// LaCAM searches of the whole crowd, and those that found a plan.
+    pub searches: u64,
+    /// The searches that found a plan.
+    pub plans: u64,
+}
+
+/// What one step's planning may do (from the run's config and ω̂).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct JointStep {
+    /// The plan's window W: steps, `None` for the whole plan.
+    pub window: Option<u32>,
+    /// The refinement's work: SIPP states expanded at most.
+    pub refine_work: u64,
+    /// A time budget of the refinement instead of `refine_work` (not reproducible).
+    pub refine_time: Option<Duration>,
+}
+
+/// The layer: the plan, its refinement and the stall watch.
+#[derive(Debug, Clone)]
+pub(crate) struct JointLayer {
+    planner: Planner,
+    refiner: Refiner,
+    rng: ChaCha8Rng,
+    /// The last time up to which the plan was checked free of conflicts (`u32::MAX`: all).
+    covered: u32,
+    /// Per robot: to be planned again at the next step.
+    pending: Vec<bool>,
+    /// Per robot: out of the plan now (no path found).
+    out: Vec<bool>,
+    /// Per robot out of the plan: its failures in a row, and when it tries again (after
+    /// 2^(f − 1) steps, at most [`RETRY_CAP`] doublings).
+    failures: Vec<(u32, u32)>,
+    /// Per robot: its closest approach to its target (Manhattan distance), and when.
+    closest: Vec<(u32, u32)>,
+    /// No LaCAM search before this time; the wait and the budget of the next.
+    search_after: u32,
+    wait: u32,
+    budget: usize,
+    /// What the layer did.
+    pub stats: JointStats,
+}
+
+impl JointLayer {
+    /// The layer over a map of `cells` cells, for robots on `starts` bound for `targets`,
+    /// none planned yet.
+    pub fn new(
+        cells: usize,
+        starts: &[Cell],
+        targets: &[Cell],
+        max_duration: u32,
+        rng: ChaCha8Rng,
+    ) -> Self {
+        let n = starts.len();
+        Self {
+            planner: Planner::new(
+                cells,
+                starts.to_vec(),
+                targets.to_vec(),
+                0,
+                max_duration,
+                FIELD_BUDGET,
+            ),
+            refiner: Refiner::new(NEIGHBOURHOOD),
+            rng,
+            covered: 0,
+            pending: vec![true; n],
+            out: vec![false; n],
+            failures: vec![(0, 0); n],
+            closest: vec![(u32::MAX, 0); n],
+            search_after: STALL_STEPS,
+            wait: STALL_STEPS,
+            budget: crate::motion::lacam::WORK,
+            stats: JointStats::default(),
+        }
+    }
+
+    /// The first plan on `grid` at t = 0 (the window of ω̂ = 0), refined for `rounds` rounds:
+    /// prioritized planning, LaCAM's search of the whole crowd where that leaves robots out.
+    /// Returns the plan's report.
+    pub fn first_plan(
+        &mut self,
+        grid: &Grid,
+        window: Option<u32>,
+        rounds: u32,
+    ) -> crate::joint_plan::JointPlanReport {
+        let p = &mut self.planner;
+        p.until = window.map_or(u32::MAX, |w| w);
+        let n = p.robots();
+        let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
+        let passes = p.prioritized(grid);
+        let by_lacam = p.complete_by_lacam(grid, fits);
+        let initial_cost = p.total_cost();
+        let budget = Budget {
+            rounds,
+            work: u64::MAX,
+            until: None,
+        };
+        let improved = self.refiner.refine(p, grid, &mut self.rng, budget);
+        self.covered = p.until;
+        for k in 0..n {
+            self.pending[k] = !p.is_planned(k);
+        }
+        crate::joint_plan::JointPlanReport {
+            planned: (0..n).filter(|&k| p.is_planned(k)).count() as u32,
+            passes,
+            initial_cost,
+            final_cost: p.total_cost(),
+            improved_rounds: improved,
+            by_lacam,
+            ..Default::default()
+        }
+    }
+
+    /// The map changed in `changed` (obstacles added and removed).
+    pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
+        self.planner.map_changed(changed);
+    }
+
+    /// Robot `k` must be planned again at the next step (its path changed elsewhere, or it
+    /// has a new target).
+    pub fn touch(&mut self, k: usize) {
+        self.pending[k] = true;
+    }
+
+    /// Robot `k`'s new target (a lifelong task).
+    pub fn set_target(&mut self, k: usize, target: Cell) {
+        self.planner.set_target(k, target);
+        self.pending[k] = true;
+        self.closest[k] = (u32::MAX, 0);
+    }
+
+    /// Robot `k`'s path: its planned one, or its shortest way from `at` at `now` where it is
+    /// out of the plan (only its cell where its target is out of reach).
+    pub fn path_of(&mut self, grid: &Grid, k: usize, now: u32, at: Cell) -> Path {
+        if self.planner.is_planned(k) {
+            self.planner.index.path(k as u32).clone()
+        } else {
+            Path::new(now, self.planner.shortest_way(grid, k, at))
+        }
+    }
+
+    /// Robot `k`'s shortest distance to its target from where it stood at the last planning
+    /// (`u32::MAX`: out of reach).
+    pub fn distance(&mut self, grid: &Grid, k: usize) -> u32 {
+        let start = self.planner.start;
+        self.planner.shortest(grid, k).saturating_sub(start)
+    }
+
+    /// Whether robot `k`'s target is out of reach from where it stood at the last planning.
+    pub fn cut_off(&mut self, grid: &Grid, k: usize) -> bool {
+        self.planner.shortest(grid, k) == u32::MAX
+    }
+
+    /// Whether robot `k`, on `at`, is stalled now: off its target, no closer to it for
+    /// [`STALL_STEPS`] steps.
+    pub fn is_stalled(&self, now: u32, k: usize, at: Cell) -> bool {
+        at != self.planner.targets[k] && now >= self.closest[k].1 + STALL_STEPS
+    }
+
+    /// Bring the plan up to date at time `now` on `grid` (the map after this step's change,
+    /// with `added` its new obstacles), the robots on `positions`, within `settings` (the
+    /// window at this step's ω̂ and the refinement's budget). Writes into `changed` the robots
+    /// whose paths may have changed (sorted).
+    pub fn plan(
+        &mut self,
+        grid: &Grid,
+        now: u32,
+        positions: &[Cell],
+        added: &[Cell],
+        settings: &JointStep,
+        changed: &mut Vec<u32>,
+    ) {
+        changed.clear();
+        let n = positions.len();
+        let p = &mut self.planner;
+        p.index.forget_before(now);
+        p.restart(now, positions);
+        let end = settings.window.map_or(u32::MAX, |w| now.saturating_add(w));
+        p.until = end;
+        // Paths that a new obstacle blocks within the window.
+        let mut crossing = Vec::new();
+        p.index.robots_crossing(added, now, &mut crossing);
+        for &k in &crossing {
+            let path = p.index.path(k);
+            let blocked = added.iter().any(|&c| {
+                (now + 1..=path.end().min(end)).any(|t| path.at(t) == c)
+                    || (path.last() == c && path.end() <= end)
+            });
+            if blocked {
+                self.pending[k as usize] = true;
+            }
+        }
+        // The window's end has come further: conflicts (and obstacles) on the times newly
+        // covered.
+        if end > self.covered {
+            let last = (0..n as u32)
+                .filter(|&k| p.index.is_present(k))
+                .map(|k| p.index.path(k).end())
+                .max()
+                .unwrap_or(now);
+            let from = self.covered.max(now) + 1;
+            for t in from..=end.min(last + 1) {
+                for k in 0..n as u32 {
+                    if !p.index.is_present(k) || self.pending[k as usize] {
+                        continue;
+                    }
+                    let path = p.index.path(k);
+                    let (a, b) = (path.at(t - 1), path.at(t));
+                    let clash = grid.is_blocked(b)
+                        || p.index
+                            .occupants(b, t)
+                            .any(|o| o != k && !self.pending[o as usize])
+                        || (a != b
+                            && p.index
+                                .occupants(b, t - 1)
+                                .any(|o| o != k && p.index.path(o).at(t) == a));
+                    if clash {
+                        self.pending[k as usize] = true;
+                    }
+                }
+            }
+        }
+        self.covered = end;
+        // Plan the robots concerned again: those out of the plan first, then by decreasing
+        // shortest distance (ties by robot number).
+        let mut order: Vec<usize> = (0..n)
+            .filter(|&k| self.pending[k] && !(self.out[k] && now < self.failures[k].1))
+            .collect();
+        for &k in &order {
+            p.unplan(k);
+            p.index.hold(k as u32, positions[k], now, now + START_HOLD);
+        }
+        let mut key: Vec<(bool, u32)> = vec![(false, 0); n];
+        for &k in &order {
+            key[k] = (!self.out[k], u32::MAX - p.shortest(grid, k));
+        }
+        order.sort_by_key(|&k| key[k]);
+        let max_expansions = Planner::default_expansions(grid);
+        let mut failed = Vec::new();
+        for &k in &order {
+            p.index
+                .release(k as u32, positions[k], now, now + START_HOLD);
+            self.stats.repairs += 1;
+            if p.shortest(grid, k) == u32::MAX || !p.plan_one(grid, k, u32::MAX, max_expansions) {
+                p.index.hold(k as u32, positions[k], now, now + START_HOLD);
+                failed.push(k);
+            }
+        }
+        for &k in &failed {
+            if self.planner.shortest(grid, k) != u32::MAX
+                && self.plan_around(grid, k, positions, changed)
+            {
+                continue;
+            }
+            self.stats.left_out += 1;
+        }
+        let p = &mut self.planner;
+        for &k in &order {
+            let planned = p.is_planned(k);
+            self.out[k] = !planned;
+            let (f, _) = self.failures[k];
+            self.failures[k] = if planned {
+                (0, 0)
+            } else {
+                let f = (f + 1).min(RETRY_CAP);
+                (f, now + (1 << (f - 1)))
+            };
+            changed.push(k as u32);
+        }
+        for k in 0..n {
+            self.pending[k] = self.out[k];
+        }
+        // Refinement in the time that is left.
+        let budget = Budget {
+            rounds: u32::MAX,
+            work: if settings.refine_time.is_some() {
+                u64::MAX
+            } else {
+                settings.refine_work
+            },
+            until: settings.refine_time.map(|d| Instant::now() + d),
+        };
+        if budget.work > 0 && settings.refine_time != Some(Duration::ZERO) {
+            self.refiner.candidates = 64;
+            let kept = self.refiner.refine(p, grid, &mut self.rng, budget);
+            self.stats.improved_rounds += u64::from(kept);
+        }
+        changed.extend_from_slice(&p.touched);
+        // Robots out of the plan keep their cells only for the first step, and follow their
+        // shortest way from where they are.
+        for (k, &at) in positions.iter().enumerate() {
+            if self.out[k] {
+                p.index.release(k as u32, at, now, now + START_HOLD);
+                changed.push(k as u32);
+            }
+        }
+        // The stall watch: a robot's new closest approach to its target (Manhattan distance)
+        // is progress, and so is a path of the whole plan, which is free of conflicts to its
+        // end (on a map that does not change it arrives as planned).
+        for (k, &at) in positions.iter().enumerate() {
+            let d = grid.manhattan(at, p.targets[k]);
+            let sure = p.until == u32::MAX && p.is_planned(k);
+            if sure || d < self.closest[k].0 {
+                self.closest[k] = (d, now);
+            }
+        }
+        self.search_stalled(grid, now, positions, changed);
+        changed.sort_unstable();
+        changed.dedup();
+    }
+
+    /// Robot `k`, which found no path: the robots in its way (on its shortest way around the
+    /// times it would be there, or staying there) taken out, it planned first and they after
+    /// it. Keeps the new paths where all are found, else puts the old ones back. Whether `k`
+    /// has a path now.
+    fn plan_around(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        positions: &[Cell],
+        changed: &mut Vec<u32>,
+    ) -> bool {
+        let p = &mut self.planner;
+        let now = p.start;
+        let way = p.shortest_way(grid, k, positions[k]);
+        let mut group: Vec<usize> = Vec::new();
+        for (i, &c) in way.iter().enumerate().skip(1) {
+            let t = now + i as u32;
+            for o in p.index.occupants(c, t).chain(p.index.occupants(c, t + 1)) {
+                let o = o as usize;
+                // Only robots with a path (a hold is a robot left out, as `k` is).
+                if o != k
+                    && p.is_planned(o)
+                    && !group.contains(&o)
+                    && group.len() + 1 < NEIGHBOURHOOD
+                {
+                    group.push(o);
+                }
+            }
+        }
+        group.sort_by_key(|&o| std::cmp::Reverse(p.cost(o)));
+        let old: Vec<(usize, Path)> = group
+            .iter()
+            .map(|&o| (o, p.unplan(o).expect("in the table")))
+            .collect();
+        for &o in &group {
+            p.index.hold(o as u32, positions[o], now, now + START_HOLD);
+        }
+        p.index
+            .release(k as u32, positions[k], now, now + START_HOLD);
+        let max_expansions = Planner::default_expansions(grid);
+        let mut ok = p.plan_one(grid, k, u32::MAX, max_expansions);
+        for &o in &group {
+            p.index
+                .release(o as u32, positions[o], now, now + START_HOLD);
+            ok = ok && p.plan_one(grid, o, u32::MAX, max_expansions);
+            if !ok {
+                p.index.hold(o as u32, positions[o], now, now + START_HOLD);
+            }
+        }
+        if ok {
+            changed.extend(group.iter().map(|&o| o as u32));
+            return true;
+        }
+        for &o in &group {
+            if p.unplan(o).is_none() {
+                p.index
+                    .release(o as u32, positions[o], now, now + START_HOLD);
+            }
+        }
+        p.unplan(k);
+        p.index.hold(k as u32, positions[k], now, now + START_HOLD);
+        for (o, path) in old {
+            p.index.set_path(o as u32, path);
+        }
+        false
+    }
+
+    /// Where robots have stalled, LaCAM's search over the whole crowd's joint configurations
+    /// on `grid`; its plan, each robot's path cut at its last arrival, replaces every path.
+    fn search_stalled(
+        &mut self,
+        grid: &Grid,
+        now: u32,
+        positions: &[Cell],
+        changed: &mut Vec<u32>,
+    ) {
+        let n = positions.len();
+        if now < self.search_after {
+            return;
+        }
+        let p = &mut self.planner;
+        let stalled = (0..n).any(|k| {
+            positions[k] != p.targets[k]
+                && now >= self.closest[k].1 + STALL_STEPS
+                && p.shortest(grid, k) != u32::MAX
+        });
+        if !stalled {
+            return;
+        }
+        let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
+        self.stats.searches += 1;
+        if fits {
+            for k in 0..n {
+                p.field(grid, k);
+            }
+        }
+        let found = fits.then(|| {
+            let fields: Vec<&[u16]> = (0..n).map(|k| p.field_made(k)).collect();
+            let problem = crate::motion::lacam::Problem {
+                grid,
+                targets: &p.targets,
+                fields: &fields,
+            };
+            crate::motion::lacam::Lacam::default().solve(&problem, positions, self.budget)
+        });
+        let Some(crate::motion::lacam::Search::Found(configs)) = found else {
+            self.wait = self.wait.saturating_mul(2);
+            self.budget = self.budget.saturating_mul(2);
+            self.search_after = now + self.wait;
+            return;
+        };
+        self.stats.plans += 1;
+        for k in 0..n {
+            p.unplan(k);
+        }
+        for k in 0..n {
+            let mut cells: Vec<Cell> = configs.iter().map(|q| q[k]).collect();
+            while cells.len() > 1 && cells[cells.len() - 2] == cells[cells.len() - 1] {
+                cells.pop();
+            }
+            p.index.set_path(k as u32, Path::new(now, cells));
+            self.out[k] = false;
+            self.pending[k] = false;
+            self.closest[k] = (u32::MAX, now);
+            changed.push(k as u32);
+        }
+        self.covered = u32::MAX;
+        self.wait = STALL_STEPS;
+        self.search_after = now + configs.len() as u32;
+    }
+}
+
+/// The joint plan's window W ([`crate::config::Config::plan_window`]).
+///
+/// Written `adaptive` (W from `plan_window_table` at ω̂), `adaptive:oracle` (at the configured
+/// ω), `whole` (the whole plan) or a number of steps from 1 to [`WHOLE`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanWindow {
+    /// W = plan_window_table(ω̂).
+    Adaptive(crate::range::OmegaSource),
+    /// W steps; [`WHOLE`] or more: the whole plan.
+    Steps(u32),
+}
+
+/// A window this long (the longest run) or longer is the whole plan.
+pub const WHOLE: u32 = crate::config::MAX_STEPS;
+
+impl Default for PlanWindow {
+    fn default() -> Self {
+        Self::Adaptive(crate::range::OmegaSource::Estimated)
+    }
+}
+
+impl PlanWindow {
+    /// The window at ω̂ `estimated` (the configured ω is `oracle`) with `table`: steps, or
+    /// `None` for the whole plan.
+    pub fn steps(
+        self,
+        estimated: f64,
+        oracle: f64,
+        table: &crate::range::RangeTable,
+    ) -> Option<u32> {
+        use crate::range::OmegaSource;
+        let w = match self {
+            Self::Steps(w) => w,
+            Self::Adaptive(OmegaSource::Estimated) => table.lookup(estimated),
+            Self::Adaptive(OmegaSource::Oracle) => table.lookup(oracle),
+        };
+        (w < WHOLE).then_some(w)
+    }
+
+    /// Whether it is the default (`adaptive`), for `skip_serializing_if`.
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+impl std::fmt::Display for PlanWindow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::range::OmegaSource;
+        match self {
+            Self::Adaptive(OmegaSource::Estimated) => f.write_str("adaptive"),
+            Self::Adaptive(OmegaSource::Oracle) => f.write_str("adaptive:oracle"),
+            Self::Steps(w) if *w >= WHOLE => f.write_str("whole"),
+            Self::Steps(w) => write!(f, "{w}"),
+        }
+    }
+}
+
+/// A window that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}' is not a plan window (expected adaptive, adaptive:oracle, whole or a number of steps from 1 to {WHOLE})")]
+pub struct PlanWindowError(pub String);
+
+impl std::str::FromStr for PlanWindow {
+    type Err = PlanWindowError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        use crate::range::OmegaSource;
+        match s.trim().to_ascii_lowercase().as_str() {
+            "adaptive" | "adaptive:estimated" => Ok(Self::Adaptive(OmegaSource::Estimated)),
+            "adaptive:oracle" => Ok(Self::Adaptive(OmegaSource::Oracle)),
+            "whole" => Ok(Self::Steps(WHOLE)),
+            t => match t.parse::<u32>() {
+                Ok(w) if (1..=WHOLE).contains(&w) => Ok(Self::Steps(w)),
+                _ => Err(PlanWindowError(s.to_string())),
+            },
+        }
+    }
+}
+
+impl serde::Serialize for PlanWindow {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Steps(w) if *w < WHOLE => s.serialize_u32(*w),
+            _ => s.serialize_str(&self.to_string()),
+        }
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for PlanWindow {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = PlanWindow;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(
+                    f,
+                    "a plan window: adaptive, adaptive:oracle, whole or a number of steps"
+                )
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<PlanWindow, E> {
+                v.to_string().parse().map_err(E::custom)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<PlanWindow, E> {
+                v.to_string().parse().map_err(E::custom)
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<PlanWindow, E> {
+                v.parse().map_err(E::custom)
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
+/// The default `plan_window_table`: ω̂ ≤ 0.02 → the whole plan ([`WHOLE`]), ≤ 0.7 → 64,
+/// ≤ 2.5 → 32, ≤ 7.5 → 16, above → 8 steps (our choice; always at least the default time
+/// window of the range policy `window:adaptive` at the same ω̂, so that its collision
+/// avoidance finds no collision inside the joint plan's window).
+pub fn default_window_table() -> crate::range::RangeTable {
+    crate::range::RangeTable::new(vec![
+        (0.02, WHOLE),
+        (0.7, 64),
+        (2.5, 32),
+        (7.5, 16),
+        (100.0, 8),
+    ])
+    .expect("a valid table")
+}

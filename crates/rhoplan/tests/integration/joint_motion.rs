@@ -1,0 +1,226 @@
+//! The motion layer `joint` end to end: a joint plan kept online. On small maps built to be
+//! hard for robots that plan alone (a corridor swap, a dead end whose targets must be entered
+//! in order, a full ring that must rotate, a 2×2 block whose robots go to the opposite corner)
+//! and in dense crowds (40 % and more of the free cells), every robot arrives wherever a plan
+//! exists; every run's trace passes the independent validator (so the executed motion never
+//! meets), on a map that does not change the executed cost is at most the first plan's (the
+//! refinement never costs more), and the thread count changes nothing.
+
+use rhoplan::config::Config;
+use rhoplan::map::formats::parse_text_grid;
+use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
+use rhoplan::metrics::RunMetrics;
+use rhoplan::motion::Motion;
+use rhoplan::scenario::{rng, Scenario, Stream};
+use rhoplan_testkit::fuzz::run_and_check;
+
+/// A map from rows of `.` (free) and `#` (wall).
+fn grid(rows: &[&str]) -> Grid {
+    parse_text_grid(&rows.join("\n"), DEFAULT_MAX_CELLS).expect("a map")
+}
+
+fn joint(robots: usize, steps: u32, change_rate: f64) -> Config {
+    Config {
+        robots,
+        steps,
+        change_rate,
+        motion: Motion::Joint,
+        ..Config::default()
+    }
+}
+
+/// Run `config` on `grid` with the robots' `starts` and `targets` (no dynamic obstacle), the
+/// trace checked by the validator.
+fn run_on(config: &Config, grid: &Grid, starts: &[Cell], targets: &[Cell]) -> RunMetrics {
+    let scenario = Scenario {
+        grid: grid.clone(),
+        dynamic: Vec::new(),
+        starts: starts.to_vec(),
+        targets: targets.to_vec(),
+    };
+    run_and_check(config, scenario).metrics
+}
+
+/// Every robot home, and on a static map, as the joint plan said (no collision found, none
+/// avoided, no robot stopped or moved off its path by PIBT).
+fn assert_planned_and_home(m: &RunMetrics, what: &str) {
+    assert_eq!(m.arrived, m.robots, "{what}: not home {:?}", m.not_arrived);
+    assert_eq!(
+        (m.collisions_found, m.cs, m.safety_waits, m.diversions),
+        (0, 0, 0, 0),
+        "{what}: {m:?}"
+    );
+}
+
+#[test]
+fn a_corridor_swap_goes_through_the_side_pocket() {
+    let g = grid(&["#.###", "....."]);
+    let (a, b) = (g.cell(0, 1), g.cell(4, 1));
+    let m = run_on(&joint(2, 30, 0.0), &g, &[a, b], &[b, a]);
+    assert_planned_and_home(&m, "swap");
+    // One of them steps into the pocket: the pair needs more than the four steps of each.
+    assert!(m.makespan.is_some_and(|t| t > 4), "{m:?}");
+}
+
+#[test]
+fn a_dead_end_is_filled_from_its_far_end() {
+    // Four targets in a one-cell dead end below the corridor; the robot bound for the
+    // deepest comes last along the corridor, so the others must leave room for it.
+    let g = grid(&["........", "###.####", "###.####", "###.####", "###.####"]);
+    let deep: Vec<Cell> = (1..=4).map(|y| g.cell(3, y)).collect();
+    let starts = [g.cell(0, 0), g.cell(1, 0), g.cell(6, 0), g.cell(7, 0)];
+    // Robot 3 (farthest right) is bound for the deepest cell, robot 0 for the shallowest.
+    let targets = [deep[0], deep[1], deep[2], deep[3]];
+    let m = run_on(&joint(4, 60, 0.0), &g, &starts, &targets);
+    assert_planned_and_home(&m, "dead end");
+}
+
+#[test]
+fn a_full_ring_rotates() {
+    // Eight robots on the eight cells around a wall, each bound for the next cell: the whole
+    // ring moves at once (a robot may follow another into the cell it leaves).
+    let g = grid(&["...", ".#.", "..."]);
+    let ring: Vec<Cell> = [
+        (0, 0),
+        (1, 0),
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (1, 2),
+        (0, 2),
+        (0, 1),
+    ]
+    .iter()
+    .map(|&(x, y)| g.cell(x, y))
+    .collect();
+    for shift in [1, 3] {
+        let targets: Vec<Cell> = (0..8).map(|i| ring[(i + shift) % 8]).collect();
+        let m = run_on(&joint(8, 40, 0.0), &g, &ring, &targets);
+        assert_planned_and_home(&m, &format!("ring, shift {shift}"));
+    }
+}
+
+#[test]
+fn a_two_by_two_block_goes_to_the_opposite_corners() {
+    // Four robots filling a 2×2 map, each bound for the opposite corner: only rotations move.
+    let g = grid(&["..", ".."]);
+    let cells = [g.cell(0, 0), g.cell(1, 0), g.cell(1, 1), g.cell(0, 1)];
+    let targets = [cells[2], cells[3], cells[0], cells[1]];
+    let m = run_on(&joint(4, 20, 0.0), &g, &cells, &targets);
+    assert_planned_and_home(&m, "2×2");
+    assert_eq!(m.makespan, Some(2), "two quarter turns");
+}
+
+/// A generated map of `side`² with α = 20 % and a crowd of `share` % of its largest area's
+/// cells, ω as given (30 % of the walls dynamic, the map kept connected).
+fn crowd(seed: u64, side: u32, share: f64, change_rate: f64) -> (Config, Scenario) {
+    let probe = Config {
+        width: side,
+        height: side,
+        obstacle_share: 20.0,
+        seed,
+        ..Config::default()
+    };
+    let map = rhoplan::map::generate(
+        u64::from(side),
+        u64::from(side),
+        20.0,
+        DEFAULT_MAX_CELLS,
+        &mut rng(seed, Stream::Map),
+    )
+    .expect("a map");
+    let free = map.largest_component().len();
+    let robots = ((free as f64 * share / 100.0) as usize).max(2);
+    let config = Config {
+        robots,
+        steps: 300,
+        change_rate,
+        dynamic_share: 30.0,
+        keep_connected: change_rate > 0.0,
+        motion: Motion::Joint,
+        refine_rounds: 200,
+        ..probe
+    };
+    let scenario = Scenario::from_map(map, &config, None).expect("a scenario");
+    (config, scenario)
+}
+
+#[test]
+fn dense_crowds_all_arrive_on_static_and_changing_maps() {
+    for seed in 0..6 {
+        for share in [40.0, 45.0] {
+            let (config, scenario) = crowd(seed, 10, share, 0.0);
+            let m = run_and_check(&config, scenario).metrics;
+            assert_eq!(
+                m.arrived, m.robots,
+                "seed {seed}, {share} %: not home {:?}",
+                m.not_arrived
+            );
+            let plan = m.joint_plan.expect("the first plan's report");
+            assert!(m.sum_of_costs <= plan.final_cost, "seed {seed}: {m:?}");
+        }
+        let (config, scenario) = crowd(seed, 16, 20.0, 1.0);
+        let m = run_and_check(&config, scenario).metrics;
+        assert_eq!(
+            m.arrived, m.robots,
+            "seed {seed}, changing: {:?}",
+            m.not_arrived
+        );
+    }
+}
+
+#[test]
+fn refinement_at_each_step_never_costs_more_on_a_static_map() {
+    let mut lower = 0;
+    for seed in 0..5 {
+        let (config, scenario) = crowd(seed, 16, 25.0, 0.0);
+        let without = Config {
+            refine_work: 0,
+            ..config.clone()
+        };
+        let a = run_and_check(&config, scenario.clone()).metrics;
+        let b = run_and_check(&without, scenario).metrics;
+        assert_eq!(b.sum_of_costs, b.joint_plan.expect("a report").final_cost);
+        assert!(a.sum_of_costs <= b.sum_of_costs, "seed {seed}: {a:?} {b:?}");
+        lower += u32::from(a.sum_of_costs < b.sum_of_costs);
+    }
+    assert!(lower >= 1, "the refinement at each step lowered no cost");
+}
+
+#[test]
+fn a_changing_map_is_the_same_on_one_thread_as_on_two() {
+    let (config, scenario) = crowd(3, 24, 20.0, 2.0);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool")
+            .install(|| run_and_check(&config, scenario.clone()))
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.metrics, two.metrics);
+    assert_eq!(one.per_step, two.per_step);
+    assert_eq!(one.trace, two.trace);
+    assert!(one.metrics.replans > 0, "the map's changes made no repair");
+}
+
+#[test]
+fn a_walled_off_target_is_a_robot_with_no_path_and_the_others_arrive() {
+    // Robot 1's target lies behind a wall: it has no path and waits; the others arrive.
+    let g = grid(&["....#.", "....#."]);
+    let starts = [g.cell(0, 0), g.cell(1, 0), g.cell(2, 0)];
+    let targets = [g.cell(3, 1), g.cell(5, 0), g.cell(0, 1)];
+    let config = joint(3, 30, 0.0);
+    let scenario = Scenario {
+        grid: g,
+        dynamic: Vec::new(),
+        starts: starts.to_vec(),
+        targets: targets.to_vec(),
+    };
+    let outcome = run_and_check(&config, scenario);
+    assert_eq!(outcome.metrics.not_arrived, vec![1]);
+    assert_eq!(
+        outcome.metrics.no_path, 30,
+        "robot 1 has no path at every step"
+    );
+}
