@@ -288,19 +288,7 @@ impl Planner {
         if all_planned || !fields_fit || (0..n).any(|k| self.shortest(grid, k) == u32::MAX) {
             return false;
         }
-        for k in 0..n {
-            self.field(grid, k);
-        }
-        let fields: Vec<&[u16]> = (0..n).map(|k| self.field_made(k)).collect();
-        let problem = crate::motion::lacam::Problem {
-            grid,
-            targets: &self.targets,
-            fields: &fields,
-        };
-        let mut search = crate::motion::lacam::Lacam::default();
-        let crate::motion::lacam::Search::Found(configs) =
-            search.solve(&problem, &self.from, crate::motion::lacam::WORK)
-        else {
+        let Some(configs) = self.lacam(grid, &self.from.clone(), crate::motion::lacam::WORK) else {
             return false;
         };
         if configs.len() as u64 > u64::from(self.max_duration) + 1 {
@@ -317,6 +305,23 @@ impl Planner {
             self.index.set_path(k as u32, Path::new(self.start, cells));
         }
         true
+    }
+
+    /// LaCAM's search of the whole crowd from `from` on `grid` within `budget` low-level nodes
+    /// (robots that cannot reach their targets count as arrived); its configurations, if it
+    /// found a plan.
+    pub fn lacam(&mut self, grid: &Grid, from: &[Cell], budget: usize) -> Option<Vec<Vec<Cell>>> {
+        use crate::mapf::lacam::{reachable, Lacam, Problem, Search};
+        let can = reachable(grid, from, &self.targets);
+        let problem = Problem {
+            grid,
+            targets: &self.targets,
+            reachable: &can,
+        };
+        match Lacam::default().solve(&problem, &mut self.fields, from, budget) {
+            Search::Found(configs) => Some(configs),
+            Search::Exhausted => None,
+        }
     }
 
     /// The sum of the planned robots' arrival times.

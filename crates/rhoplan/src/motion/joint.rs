@@ -153,9 +153,9 @@ impl JointLayer {
         let p = &mut self.planner;
         p.until = window.map_or(u32::MAX, |w| w);
         let n = p.robots();
-        let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
         let passes = p.prioritized(grid);
-        let by_lacam = p.complete_by_lacam(grid, fits);
+        // LaCAM reads the distance table as far as it needs, whatever the crowd's size.
+        let by_lacam = p.complete_by_lacam(grid, true);
         let initial_cost = p.total_cost();
         let budget = Budget {
             rounds,
@@ -465,23 +465,9 @@ impl JointLayer {
         if !stalled {
             return;
         }
-        let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
         self.stats.searches += 1;
-        if fits {
-            for k in 0..n {
-                p.field(grid, k);
-            }
-        }
-        let found = fits.then(|| {
-            let fields: Vec<&[u16]> = (0..n).map(|k| p.field_made(k)).collect();
-            let problem = crate::motion::lacam::Problem {
-                grid,
-                targets: &p.targets,
-                fields: &fields,
-            };
-            crate::motion::lacam::Lacam::default().solve(&problem, positions, self.budget)
-        });
-        let Some(crate::motion::lacam::Search::Found(configs)) = found else {
+        let found = p.lacam(grid, positions, self.budget);
+        let Some(configs) = found else {
             self.wait = self.wait.saturating_mul(2);
             self.budget = self.budget.saturating_mul(2);
             self.search_after = now + self.wait;

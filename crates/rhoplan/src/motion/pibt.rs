@@ -21,63 +21,24 @@
 //! the mover's cell, which it would have claimed and so made the mover choose first) or chose
 //! now with the mover's cell excluded. The tests check it on the executed moves themselves.
 //!
+//! The joint step itself is [`crate::mapf::pibt`]'s, the one PIBT that LaCAM's search uses too.
+//!
 //! Distances: per robot, a breadth-first distance field from its target over the current map,
-//! made only when the robot needs more than its path's next cell, and brought up to date only
-//! when the map has changed since (or the target did). A field is `cells × 2` bytes (u16;
-//! distances from 65,534 up count as equal). The search of a new field stops two layers past
-//! the first whole layer that holds every cell read ([`grow`]: on the 10,000-robot warehouse
-//! about 39 % of the cells on average), and goes on from there when a cell beyond is read on
-//! the same map. An out-of-date field is repaired rather than made
-//! again where few cells changed since it was made ([`repair_field`]: the distances that the
-//! changed cells held up are invalidated and found again from their neighbours, the exact
-//! breadth-first distances on the current map either way), and read as it is where no change
-//! since can alter the distances of the cells read ([`exact_up_to`]).
+//! made only when the robot needs more than its path's next cell, kept in the distance table
+//! ([`crate::mapf::distances`]: grown only as far as it is read, repaired after a map change).
 
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
 pub use crate::mapf::distances::FIELD_BUDGET;
-
-const NONE: u32 = u32::MAX;
-/// A robot's next cell before it has chosen.
-pub(crate) const UNDECIDED: Cell = Cell::MAX;
-
-/// One robot's choice in progress: its candidates are `cands[start..start + len]`, the next to
-/// try at `idx`.
-#[derive(Debug, Clone, Copy)]
-struct Frame {
-    robot: u32,
-    /// The robot that asked it to move (`NONE`: it chooses in its own turn).
-    parent: u32,
-    start: u32,
-    len: u32,
-    idx: u32,
-    /// Whether the candidates beyond the path's next cell are listed.
-    expanded: bool,
-}
-
-/// What trying a robot's candidates gave.
-enum Outcome {
-    /// It chose (`true`), or has to stay (`false`).
-    Done(bool),
-    /// It claimed a cell whose robot has not chosen yet: that robot chooses first.
-    Ask(u32),
-}
+pub(crate) use crate::mapf::pibt::{tie, UNDECIDED};
 
 /// The PIBT motion layer with its per-cell and per-robot state.
 #[derive(Debug, Clone)]
 pub(crate) struct Pibt {
-    /// Robot standing on each cell now.
-    here: Vec<u32>,
-    /// Robot that claimed each cell for the next step.
-    claim: Vec<u32>,
-    touched: Vec<Cell>,
+    step: crate::mapf::pibt::Pibt,
     /// Per robot: steps since it last stood on its target (its priority).
     elapsed: Vec<u32>,
     order: Vec<u32>,
-    /// The candidates of the robots on the stack, one stretch each.
-    cands: Vec<Cell>,
-    /// The robots choosing, the one asked last on top (priority inheritance as a loop).
-    stack: Vec<Frame>,
     fields: DistanceTable,
 }
 
@@ -90,13 +51,9 @@ impl Pibt {
     /// The layer for a map of `cells` cells, its distance fields within `budget` bytes.
     pub fn with_field_budget(cells: usize, budget: usize) -> Self {
         Self {
-            here: vec![NONE; cells],
-            claim: vec![NONE; cells],
-            touched: Vec::new(),
+            step: crate::mapf::pibt::Pibt::new(cells),
             elapsed: Vec::new(),
             order: Vec::new(),
-            cands: Vec::new(),
-            stack: Vec::new(),
             fields: DistanceTable::with_budget(budget),
         }
     }
@@ -120,7 +77,7 @@ impl Pibt {
 
     /// The bytes the layer holds (its per-cell arrays and distance fields).
     pub fn bytes(&self) -> usize {
-        (self.here.capacity() + self.claim.capacity()) * 4 + self.fields.bytes()
+        self.step.bytes() + self.fields.bytes()
     }
 
     /// Choose every robot's cell at step `t`: `current` the cells now (collision-free, off the
@@ -138,35 +95,28 @@ impl Pibt {
     ) {
         let n = current.len();
         self.elapsed.resize(n, 0);
-        for (k, &c) in current.iter().enumerate() {
-            self.here[c as usize] = k as u32;
-        }
+        self.step.place(current);
         next.fill(UNDECIDED);
         let mut order = std::mem::take(&mut self.order);
         order.clear();
         order.extend(0..n as u32);
         let elapsed = &self.elapsed;
         order.sort_unstable_by_key(|&k| (std::cmp::Reverse(elapsed[k as usize]), k));
-        let world = World {
+        let mut world = World {
             grid,
             t,
             current,
             preferred,
             targets,
+            fields: &mut self.fields,
         };
         for &k in &order {
             if next[k as usize] == UNDECIDED {
-                self.choose_from(&world, k, next);
+                self.step.choose(&mut world, current, next, k);
             }
         }
         self.order = order;
-        for &c in current {
-            self.here[c as usize] = NONE;
-        }
-        for &c in &self.touched {
-            self.claim[c as usize] = NONE;
-        }
-        self.touched.clear();
+        self.step.clear(current);
         for k in 0..n {
             self.elapsed[k] = if next[k] == targets[k] {
                 0
@@ -175,144 +125,46 @@ impl Pibt {
             };
         }
     }
-
-    /// Robot `root` chooses in its turn, and every robot it asks to move, and so on.
-    fn choose_from(&mut self, world: &World, root: u32, next: &mut [Cell]) {
-        self.push(world, root, NONE);
-        let mut answer: Option<bool> = None;
-        while let Some(&top) = self.stack.last() {
-            let mut f = top;
-            if answer.take() == Some(true) {
-                // The robot it asked moved away: its choice stands.
-                self.stack.pop();
-                self.cands.truncate(f.start as usize);
-                answer = Some(true);
-                continue;
-            }
-            let outcome = self.try_candidates(world, &mut f, next);
-            if let Some(last) = self.stack.last_mut() {
-                *last = f;
-            }
-            match outcome {
-                Outcome::Done(ok) => {
-                    self.stack.pop();
-                    self.cands.truncate(f.start as usize);
-                    answer = Some(ok);
-                }
-                Outcome::Ask(k) => self.push(world, k, f.robot),
-            }
-        }
-    }
-
-    /// Put robot `robot` (asked by `parent`) on the stack with its first candidate: its path's
-    /// next cell where that is a legal move, else all of them.
-    fn push(&mut self, world: &World, robot: u32, parent: u32) {
-        let start = self.cands.len() as u32;
-        let r = robot as usize;
-        let p = world.preferred[r];
-        if p != UNDECIDED
-            && (p as usize) < world.grid.len()
-            && world.grid.is_passable(p)
-            && world.grid.is_unit_move(world.current[r], p)
-        {
-            self.cands.push(p);
-        }
-        let mut f = Frame {
-            robot,
-            parent,
-            start,
-            len: self.cands.len() as u32 - start,
-            idx: 0,
-            expanded: false,
-        };
-        if f.len == 0 {
-            self.expand(world, &mut f);
-        }
-        self.stack.push(f);
-    }
-
-    /// List the rest of `f`'s candidates: its cell and passable neighbours other than the
-    /// first, nearest to its target first.
-    fn expand(&mut self, world: &World, f: &mut Frame) {
-        let r = f.robot as usize;
-        debug_assert_eq!(self.cands.len(), (f.start + f.len) as usize);
-        let c = world.current[r];
-        let first = (f.len > 0).then(|| self.cands[f.start as usize]);
-        let from = self.cands.len();
-        for v in std::iter::once(c).chain(world.grid.passable_neighbours(c)) {
-            if Some(v) != first {
-                self.cands.push(v);
-            }
-        }
-        let dist = self
-            .fields
-            .field(world.grid, r, world.targets[r], &self.cands[from..]);
-        let t = world.t;
-        self.cands[from..].sort_unstable_by_key(|&v| (dist[v as usize], tie(t, f.robot, v)));
-        f.len = self.cands.len() as u32 - f.start;
-        f.expanded = true;
-    }
-
-    /// Try `f`'s candidates from the next one on.
-    fn try_candidates(&mut self, world: &World, f: &mut Frame, next: &mut [Cell]) -> Outcome {
-        let r = f.robot as usize;
-        loop {
-            if f.idx == f.len {
-                if !f.expanded {
-                    self.expand(world, f);
-                    continue;
-                }
-                // Nothing left: it stays (only its asker can have claimed its cell).
-                let c = world.current[r];
-                next[r] = c;
-                self.set_claim(c, f.robot);
-                return Outcome::Done(false);
-            }
-            let v = self.cands[(f.start + f.idx) as usize];
-            f.idx += 1;
-            if self.claim[v as usize] != NONE {
-                continue;
-            }
-            if f.parent != NONE && v == world.current[f.parent as usize] {
-                continue; // no swap with the robot that asked
-            }
-            self.set_claim(v, f.robot);
-            next[r] = v;
-            let k = self.here[v as usize];
-            if k != NONE && k != f.robot && next[k as usize] == UNDECIDED {
-                return Outcome::Ask(k);
-            }
-            return Outcome::Done(true);
-        }
-    }
-
-    fn set_claim(&mut self, cell: Cell, robot: u32) {
-        if self.claim[cell as usize] == NONE {
-            self.touched.push(cell);
-        }
-        self.claim[cell as usize] = robot;
-    }
 }
 
-/// What a step's choices read.
+/// What a step's choices read: a robot's candidates are its path's next cell where that is a
+/// legal move, then its cell and passable neighbours, nearest to its target first (ties by a
+/// hash of the step, the robot and the cell).
 struct World<'a> {
     grid: &'a Grid,
     t: u32,
     current: &'a [Cell],
     preferred: &'a [Cell],
     targets: &'a [Cell],
+    fields: &'a mut DistanceTable,
 }
 
-/// A deterministic tie-break between cells of equal distance (a hash of step, robot and cell),
-/// so that equal choices do not always lean the same way.
-pub(crate) fn tie(t: u32, robot: u32, cell: Cell) -> u64 {
-    let mut x = (u64::from(t) << 32 | u64::from(robot))
-        ^ u64::from(cell).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    x ^= x >> 30;
-    x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x ^= x >> 27;
-    x = x.wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
+impl crate::mapf::pibt::Candidates for World<'_> {
+    fn first(&mut self, robot: u32) -> Option<Cell> {
+        let r = robot as usize;
+        let p = self.preferred[r];
+        (p != UNDECIDED
+            && (p as usize) < self.grid.len()
+            && self.grid.is_passable(p)
+            && self.grid.is_unit_move(self.current[r], p))
+        .then_some(p)
+    }
+
+    fn rest(&mut self, robot: u32, first: Option<Cell>, out: &mut Vec<Cell>) {
+        let r = robot as usize;
+        let c = self.current[r];
+        let from = out.len();
+        for v in std::iter::once(c).chain(self.grid.passable_neighbours(c)) {
+            if Some(v) != first {
+                out.push(v);
+            }
+        }
+        let dist = self
+            .fields
+            .field(self.grid, r, self.targets[r], &out[from..]);
+        let t = self.t;
+        out[from..].sort_unstable_by_key(|&v| (dist[v as usize], tie(t, robot, v)));
+    }
 }
 
 #[cfg(test)]

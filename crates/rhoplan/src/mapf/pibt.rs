@@ -1,0 +1,227 @@
+//! Priority inheritance with backtracking (PIBT; Okumura, Machida, Défago and Tamura, "Priority
+//! inheritance with backtracking for iterative multi-agent path finding", AIJ 2022): one joint
+//! step of many robots, the one implementation that the motion layers ([`crate::motion::pibt`])
+//! and LaCAM's successor generator ([`crate::mapf::lacam`]) share.
+//!
+//! Robots choose their next cells one after another. A robot tries its candidates in order
+//! (given by the caller: a preferred cell first, then the rest, listed only when needed) and
+//! takes the first that no robot has claimed and that is not the cell of a robot moving into
+//! its own (no swap). If a robot that has not chosen yet stands on the chosen cell, it inherits
+//! the priority and must move elsewhere; if it cannot, the request backtracks and the asking
+//! robot tries its next candidate. A robot with no candidate left stays.
+//!
+//! Why the moves never collide: a cell is claimed by at most one robot (a robot that stays
+//! claims its own cell, which only the robot that asked it to move can have claimed, and that
+//! robot then chooses again); and a robot moves into an occupied cell only after the occupant
+//! has chosen, not to the mover's cell.
+
+use crate::map::Cell;
+
+const NONE: u32 = u32::MAX;
+
+/// A robot's next cell before it has chosen.
+pub(crate) const UNDECIDED: Cell = Cell::MAX;
+
+/// Where each robot may go, in the order it tries.
+pub(crate) trait Candidates {
+    /// The robot's preferred cell, tried before the others are listed (`None`: none).
+    fn first(&mut self, robot: u32) -> Option<Cell>;
+    /// Append the robot's other candidates to `out`, in the order to try (not `first`).
+    fn rest(&mut self, robot: u32, first: Option<Cell>, out: &mut Vec<Cell>);
+}
+
+/// One robot's choice in progress: its candidates are `cands[start..start + len]`, the next to
+/// try at `idx`.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    robot: u32,
+    start: u32,
+    len: u32,
+    idx: u32,
+    /// Whether the candidates after the first are listed.
+    expanded: bool,
+}
+
+/// What trying a robot's candidates gave.
+enum Outcome {
+    /// It chose a cell (`true`), or has to stay (`false`).
+    Done(bool),
+    /// It claimed a cell whose robot has not chosen yet: that robot chooses first.
+    Ask(u32),
+}
+
+/// PIBT's per-cell state and scratch space, kept between steps.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Pibt {
+    /// The robot on each cell now.
+    here: Vec<u32>,
+    /// The robot that claimed each cell for the next step.
+    claim: Vec<u32>,
+    touched: Vec<Cell>,
+    /// The candidates of the robots on the stack, one stretch each.
+    cands: Vec<Cell>,
+    /// The robots choosing, the one asked last on top (priority inheritance as a loop).
+    stack: Vec<Frame>,
+}
+
+impl Pibt {
+    /// PIBT on a map of `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            here: vec![NONE; cells],
+            claim: vec![NONE; cells],
+            ..Self::default()
+        }
+    }
+
+    /// The bytes of its per-cell arrays.
+    pub fn bytes(&self) -> usize {
+        (self.here.capacity() + self.claim.capacity()) * 4
+    }
+
+    /// The robots stand on `current` (collision-free) for the next choices; no cell claimed.
+    pub fn place(&mut self, current: &[Cell]) {
+        for (k, &c) in current.iter().enumerate() {
+            self.here[c as usize] = k as u32;
+        }
+    }
+
+    /// Forget the robots placed on `current` and every claim.
+    pub fn clear(&mut self, current: &[Cell]) {
+        for &c in current {
+            self.here[c as usize] = NONE;
+        }
+        for &c in &self.touched {
+            self.claim[c as usize] = NONE;
+        }
+        self.touched.clear();
+    }
+
+    /// The robot on `cell` now (`u32::MAX`: none).
+    pub fn occupant(&self, cell: Cell) -> u32 {
+        self.here[cell as usize]
+    }
+
+    /// Whether a robot claimed `cell` for the next step.
+    pub fn is_claimed(&self, cell: Cell) -> bool {
+        self.claim[cell as usize] != NONE
+    }
+
+    /// Robot `robot` claims `cell` (over any claim before).
+    pub fn claim(&mut self, cell: Cell, robot: u32) {
+        if self.claim[cell as usize] == NONE {
+            self.touched.push(cell);
+        }
+        self.claim[cell as usize] = robot;
+    }
+
+    /// Robot `root` chooses its next cell in its turn, and every robot it asks to move, and
+    /// so on; their cells go into `next` (`UNDECIDED` for a robot that has not chosen).
+    /// Whether `root` took a candidate (not staying for want of one).
+    pub fn choose(
+        &mut self,
+        cands: &mut impl Candidates,
+        current: &[Cell],
+        next: &mut [Cell],
+        root: u32,
+    ) -> bool {
+        self.push(cands, root);
+        let mut answer: Option<bool> = None;
+        while let Some(&top) = self.stack.last() {
+            let mut f = top;
+            if answer.take() == Some(true) {
+                // The robot it asked moved away: its choice stands.
+                self.stack.pop();
+                self.cands.truncate(f.start as usize);
+                answer = Some(true);
+                continue;
+            }
+            let outcome = self.try_candidates(cands, &mut f, current, next);
+            if let Some(last) = self.stack.last_mut() {
+                *last = f;
+            }
+            match outcome {
+                Outcome::Done(ok) => {
+                    self.stack.pop();
+                    self.cands.truncate(f.start as usize);
+                    answer = Some(ok);
+                }
+                Outcome::Ask(k) => self.push(cands, k),
+            }
+        }
+        answer == Some(true)
+    }
+
+    /// Put `robot` on the stack with its first candidate, or all of them.
+    fn push(&mut self, cands: &mut impl Candidates, robot: u32) {
+        let start = self.cands.len() as u32;
+        let first = cands.first(robot);
+        let mut f = Frame {
+            robot,
+            start,
+            len: 0,
+            idx: 0,
+            expanded: first.is_none(),
+        };
+        match first {
+            Some(c) => self.cands.push(c),
+            None => cands.rest(robot, None, &mut self.cands),
+        }
+        f.len = self.cands.len() as u32 - start;
+        self.stack.push(f);
+    }
+
+    /// Try `f`'s candidates from the next one on.
+    fn try_candidates(
+        &mut self,
+        cands: &mut impl Candidates,
+        f: &mut Frame,
+        current: &[Cell],
+        next: &mut [Cell],
+    ) -> Outcome {
+        let r = f.robot as usize;
+        loop {
+            if f.idx == f.len {
+                if !f.expanded {
+                    let first = (f.len > 0).then(|| self.cands[f.start as usize]);
+                    cands.rest(f.robot, first, &mut self.cands);
+                    f.len = self.cands.len() as u32 - f.start;
+                    f.expanded = true;
+                    continue;
+                }
+                // Nothing left: it stays (only its asker can have claimed its cell).
+                let c = current[r];
+                next[r] = c;
+                self.claim(c, f.robot);
+                return Outcome::Done(false);
+            }
+            let v = self.cands[(f.start + f.idx) as usize];
+            f.idx += 1;
+            if self.is_claimed(v) {
+                continue;
+            }
+            let k = self.here[v as usize];
+            if k != NONE && k != f.robot && next[k as usize] == current[r] {
+                continue; // a swap with the robot moving into its cell
+            }
+            self.claim(v, f.robot);
+            next[r] = v;
+            if k != NONE && k != f.robot && next[k as usize] == UNDECIDED {
+                return Outcome::Ask(k);
+            }
+            return Outcome::Done(true);
+        }
+    }
+}
+
+/// A deterministic tie-break between cells of equal distance (a hash of a seed, robot and
+/// cell), so that equal choices do not always lean the same way.
+pub(crate) fn tie(seed: u32, robot: u32, cell: Cell) -> u64 {
+    let mut x = (u64::from(seed) << 32 | u64::from(robot))
+        ^ u64::from(cell).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    x ^= x >> 30;
+    x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x ^= x >> 27;
+    x = x.wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
