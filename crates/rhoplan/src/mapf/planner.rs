@@ -241,7 +241,15 @@ impl Planner {
     /// step; the robots that find no path go first in the next pass, at most [`MAX_PASSES`]
     /// passes. Returns the passes made; robots still without a path are left out.
     pub fn prioritized(&mut self, grid: &Grid) -> u32 {
+        self.prioritized_within(grid, u64::MAX).0
+    }
+
+    /// [`Planner::prioritized`] within `max_work` SIPP states: where it would do more (or,
+    /// at a tenth of the first pass, the pass at its rate so far would), it stops and takes out
+    /// the paths it planned. Returns the passes made and whether it finished.
+    pub fn prioritized_within(&mut self, grid: &Grid, max_work: u64) -> (u32, bool) {
         let n = self.robots();
+        let work_start = self.expansions;
         let (start, hold) = (self.start, self.start + START_HOLD);
         let mut order: Vec<usize> = (0..n)
             .filter(|&k| !self.is_planned(k) && self.shortest(grid, k) != u32::MAX)
@@ -255,9 +263,28 @@ impl Planner {
                 self.index.hold(k as u32, self.from[k], start, hold);
             }
             let mut failed = Vec::new();
-            for &k in &order {
+            let mut over = false;
+            let tenth = order.len().div_ceil(10);
+            for (i, &k) in order.iter().enumerate() {
+                let spent = self.expansions - work_start;
+                // At a tenth of the first pass, what the pass would take at that rate: the
+                // later robots plan around more, so they cost more.
+                let bound = if passes == 1 && i == tenth {
+                    spent.saturating_mul(order.len() as u64) / (i as u64).max(1)
+                } else {
+                    spent
+                };
+                if bound > max_work {
+                    // Out of work: the robots not reached yet hold nothing any more.
+                    for &j in &order[i..] {
+                        self.index.release(j as u32, self.from[j], start, hold);
+                    }
+                    over = true;
+                    break;
+                }
                 self.index.release(k as u32, self.from[k], start, hold);
-                if !self.plan_one(grid, k, u32::MAX, max_expansions) {
+                let left = usize::try_from(max_work - spent).unwrap_or(usize::MAX);
+                if !self.plan_one(grid, k, u32::MAX, max_expansions.min(left.max(1))) {
                     self.index.hold(k as u32, self.from[k], start, hold);
                     failed.push(k);
                 }
@@ -265,8 +292,14 @@ impl Planner {
             for &k in &failed {
                 self.index.release(k as u32, self.from[k], start, hold);
             }
+            if over {
+                for &k in &order {
+                    self.unplan(k);
+                }
+                return (passes, false);
+            }
             if failed.is_empty() || passes == MAX_PASSES {
-                return passes;
+                return (passes, true);
             }
             for &k in &order {
                 self.unplan(k);

@@ -47,6 +47,8 @@ pub(crate) struct Refiner {
     /// at random (`usize::MAX`: all of them), so that a round in a large crowd does not read
     /// every robot's distance field.
     pub candidates: usize,
+    /// The robots of the rounds kept by the last call (their new paths stand).
+    pub accepted: Vec<u32>,
 }
 
 impl Refiner {
@@ -56,6 +58,7 @@ impl Refiner {
             weights: [1.0; 4],
             neighbourhood,
             candidates: usize::MAX,
+            accepted: Vec::new(),
         }
     }
 
@@ -69,6 +72,7 @@ impl Refiner {
         budget: Budget,
     ) -> u32 {
         // Robots whose paths ended before the start are home for good: theirs stay.
+        self.accepted.clear();
         let planned: Vec<usize> = (0..planner.robots())
             .filter(|&k| planner.is_planned(k) && planner.cost(k) >= u64::from(planner.start))
             .collect();
@@ -139,6 +143,7 @@ impl Refiner {
                 if new_cost < old_cost {
                     kept += 1;
                 }
+                self.accepted.extend(group.iter().map(|&k| k as u32));
                 span = makespan(planner);
                 self.weights[rule] = 0.9 * self.weights[rule] + 0.1 * (old_cost - new_cost) as f64;
             } else {

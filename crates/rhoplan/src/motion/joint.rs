@@ -23,12 +23,14 @@
 //!   (`refine_work`, SIPP states: the same on every machine) or, with `refine_ms`, a time
 //!   budget on the clock (not reproducible).
 //! - **Complete where a plan exists**: a robot off its target that has come no closer to it
-//!   (Manhattan distance) for [`STALL_STEPS`] steps, outside a whole plan free of conflicts
-//!   (a livelock or a jam), makes the layer run LaCAM's
+//!   (Manhattan distance) nor to its arrival (its remaining plan shorter than ever) for
+//!   [`STALL_STEPS`] steps, outside a whole plan free of conflicts (a livelock or a jam),
+//!   makes the layer run LaCAM's
 //!   search over the joint configurations of the whole crowd on the current map, with PIBT as
 //!   its successor generator; its plan replaces every path. On a map that does not change the
 //!   search is complete: given its budget it finds a plan whenever one exists, and after a
-//!   search without one the next waits twice as long and gets twice the budget.
+//!   search without one the next waits twice as long and gets twice the budget (up to
+//!   [`MAX_SEARCH_DOUBLINGS`] times the first, `4,000,000 / n` low-level nodes).
 //! - The executed motion is PIBT's ([`crate::motion::pibt`]) with each robot's planned next
 //!   cell first, so a conflict-free plan is executed exactly and any conflict left (a robot
 //!   out of the plan) never becomes a collision.
@@ -48,6 +50,20 @@ pub const STALL_STEPS: u32 = 32;
 
 /// Robots replanned in one round of refinement.
 pub const NEIGHBOURHOOD: usize = 8;
+
+/// The largest multiple of its first budget that a search of stalled robots may have: each
+/// search that finds no plan doubles the next one's budget, up to this.
+pub const MAX_SEARCH_DOUBLINGS: usize = 16;
+
+/// The SIPP states the first plan's prioritized planning may expand (about 10 s): past it
+/// (or where a tenth of its first pass says it would get past it), prioritized planning gives
+/// way to another first solution (a crowd of thousands in a warehouse). The refinement of such
+/// a first plan may expand as many.
+pub const FIRST_PLAN_WORK: u64 = 20_000_000;
+
+/// The SIPP states the refinement of a first plan by prioritized planning may expand (at most
+/// `refine_rounds` rounds; 10–25 s on the crowds of 500–600 robots that use it all).
+pub const FIRST_REFINE_WORK: u64 = 50_000_000;
 
 /// Doublings of the wait of a robot out of the plan before it tries again (at most 2^4 = 16
 /// steps).
@@ -97,9 +113,10 @@ pub(crate) struct JointLayer {
     /// Per robot out of the plan: its failures in a row, and when it tries again (after
     /// 2^(f − 1) steps, at most [`RETRY_CAP`] doublings).
     failures: Vec<(u32, u32)>,
-    /// Per robot: its closest approach to its target (Manhattan distance), and when.
-    closest: Vec<(u32, u32)>,
-    /// No LaCAM search before this time; the wait and the budget of the next.
+    /// Per robot: its progress, the stall watch's.
+    progress: Vec<Progress>,
+    /// No LaCAM search before this time; the wait, and the next search's budget as a
+    /// multiple of the first's.
     search_after: u32,
     wait: u32,
     budget: usize,
@@ -133,48 +150,88 @@ impl JointLayer {
             pending: vec![true; n],
             out: vec![false; n],
             failures: vec![(0, 0); n],
-            closest: vec![(u32::MAX, 0); n],
+            progress: vec![Progress::default(); n],
             search_after: STALL_STEPS,
             wait: STALL_STEPS,
-            budget: crate::motion::lacam::WORK,
+            budget: 1,
             stats: JointStats::default(),
         }
     }
 
-    /// The first plan on `grid` at t = 0 (the window of ω̂ = 0), refined for `rounds` rounds:
-    /// prioritized planning, LaCAM's search of the whole crowd where that leaves robots out.
-    /// Returns the plan's report.
-    pub fn first_plan(
+    /// The first plan on `grid` at t = 0 (within the window of ω̂ = 0), before its refinement:
+    /// prioritized planning within `work` SIPP states ([`FIRST_PLAN_WORK`]), LaCAM's search of the whole crowd
+    /// where that leaves robots out and every field fits the distance table. Returns the
+    /// passes of prioritized planning, whether LaCAM's plan replaced them, and whether
+    /// prioritized planning ran out of work (the crowd is too large for it: the first plan is
+    /// then to come from another first solution, [`JointLayer::seed`]).
+    pub fn first_plan(&mut self, grid: &Grid, window: Option<u32>, work: u64) -> (u32, bool, bool) {
+        let p = &mut self.planner;
+        p.until = window.unwrap_or(u32::MAX);
+        let n = p.robots();
+        let (passes, finished) = p.prioritized_within(grid, work);
+        if !finished {
+            // The fields of a prioritized planning given up on: their memory is the first
+            // solution's that comes instead.
+            p.fields = crate::mapf::distances::DistanceTable::with_budget(FIELD_BUDGET);
+        }
+        let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
+        let by_lacam = finished && p.complete_by_lacam(grid, fits);
+        (passes, by_lacam, !finished)
+    }
+
+    /// A first solution from elsewhere (a rehearsal of the run): per robot, its path from
+    /// time 0 to its arrival, or `None`. A path that is not a legal path from the robot's
+    /// start to its target, or meets one taken before, is left out (the robot plans online).
+    pub fn seed(&mut self, grid: &Grid, paths: crate::joint_plan::JointPaths) {
+        let p = &mut self.planner;
+        for k in 0..p.robots() {
+            p.unplan(k);
+        }
+        for (k, cells) in paths.into_iter().enumerate() {
+            let (from, to) = (p.from[k], p.targets[k]);
+            let fits = |c: &Vec<Cell>| {
+                c.first() == Some(&from)
+                    && c.last() == Some(&to)
+                    && c.iter().all(|&x| grid.is_passable(x))
+                    && c.windows(2)
+                        .all(|w| w[0] == w[1] || grid.is_unit_move(w[0], w[1]))
+            };
+            if let Some(path) = cells.filter(fits).map(|c| Path::new(0, c)) {
+                if !p.meets(&path) {
+                    p.index.set_path(k as u32, path);
+                }
+            }
+        }
+    }
+
+    /// Refine the first plan for `rounds` rounds within [`FIRST_PLAN_WORK`] and complete
+    /// `report` (robots planned, costs, rounds kept).
+    pub fn refine_first(
         &mut self,
         grid: &Grid,
-        window: Option<u32>,
         rounds: u32,
-    ) -> crate::joint_plan::JointPlanReport {
+        report: &mut crate::joint_plan::JointPlanReport,
+    ) {
         let p = &mut self.planner;
-        p.until = window.map_or(u32::MAX, |w| w);
         let n = p.robots();
-        let passes = p.prioritized(grid);
-        // LaCAM reads the distance table as far as it needs, whatever the crowd's size.
-        let by_lacam = p.complete_by_lacam(grid, true);
-        let initial_cost = p.total_cost();
+        report.initial_cost = p.total_cost();
+        // A crowd too large for prioritized planning makes rounds expensive too.
+        let work = if report.rehearsed {
+            FIRST_PLAN_WORK
+        } else {
+            FIRST_REFINE_WORK
+        };
         let budget = Budget {
             rounds,
-            work: u64::MAX,
+            work,
             until: None,
         };
-        let improved = self.refiner.refine(p, grid, &mut self.rng, budget);
+        report.improved_rounds = self.refiner.refine(p, grid, &mut self.rng, budget);
+        report.final_cost = p.total_cost();
+        report.planned = (0..n).filter(|&k| p.is_planned(k)).count() as u32;
         self.covered = p.until;
         for k in 0..n {
             self.pending[k] = !p.is_planned(k);
-        }
-        crate::joint_plan::JointPlanReport {
-            planned: (0..n).filter(|&k| p.is_planned(k)).count() as u32,
-            passes,
-            initial_cost,
-            final_cost: p.total_cost(),
-            improved_rounds: improved,
-            by_lacam,
-            ..Default::default()
         }
     }
 
@@ -189,11 +246,19 @@ impl JointLayer {
         self.pending[k] = true;
     }
 
+    /// Robot `k`'s path became `path` elsewhere (a detour of the collision avoidance past
+    /// the window): where `k` is in the plan, the path joins it as it is.
+    pub fn adopt(&mut self, k: usize, path: &Path) {
+        if self.planner.is_planned(k) {
+            self.planner.index.set_path(k as u32, path.clone());
+        }
+    }
+
     /// Robot `k`'s new target (a lifelong task).
     pub fn set_target(&mut self, k: usize, target: Cell) {
         self.planner.set_target(k, target);
         self.pending[k] = true;
-        self.closest[k] = (u32::MAX, 0);
+        self.progress[k] = Progress::default();
     }
 
     /// Robot `k`'s path: its planned one, or its shortest way from `at` at `now` where it is
@@ -218,10 +283,10 @@ impl JointLayer {
         self.planner.shortest(grid, k) == u32::MAX
     }
 
-    /// Whether robot `k`, on `at`, is stalled now: off its target, no closer to it for
-    /// [`STALL_STEPS`] steps.
+    /// Whether robot `k`, on `at`, is stalled now: off its target, no closer to it nor to its
+    /// arrival for [`STALL_STEPS`] steps.
     pub fn is_stalled(&self, now: u32, k: usize, at: Cell) -> bool {
-        at != self.planner.targets[k] && now >= self.closest[k].1 + STALL_STEPS
+        at != self.planner.targets[k] && now >= self.progress[k].since + STALL_STEPS
     }
 
     /// Bring the plan up to date at time `now` on `grid` (the map after this step's change,
@@ -351,6 +416,11 @@ impl JointLayer {
             self.refiner.candidates = 64;
             let kept = self.refiner.refine(p, grid, &mut self.rng, budget);
             self.stats.improved_rounds += u64::from(kept);
+            // A path the refinement lengthened (for the crowd's sake) is its new measure.
+            for &k in &self.refiner.accepted {
+                let end = p.index.path(k).end();
+                self.progress[k as usize].remaining = end.saturating_sub(now);
+            }
         }
         changed.extend_from_slice(&p.touched);
         // Robots out of the plan keep their cells only for the first step, and follow their
@@ -362,13 +432,25 @@ impl JointLayer {
             }
         }
         // The stall watch: a robot's new closest approach to its target (Manhattan distance)
-        // is progress, and so is a path of the whole plan, which is free of conflicts to its
-        // end (on a map that does not change it arrives as planned).
+        // is progress, so is a remaining plan shorter than ever (steps to its arrival), and so
+        // is a path of the whole plan, which is free of conflicts to its end (on a map that
+        // does not change it arrives as planned).
         for (k, &at) in positions.iter().enumerate() {
             let d = grid.manhattan(at, p.targets[k]);
-            let sure = p.until == u32::MAX && p.is_planned(k);
-            if sure || d < self.closest[k].0 {
-                self.closest[k] = (d, now);
+            let planned = p.is_planned(k);
+            let left = if planned {
+                p.index.path(k as u32).end().saturating_sub(now)
+            } else {
+                u32::MAX
+            };
+            let sure = p.until == u32::MAX && planned;
+            let g = &mut self.progress[k];
+            if sure || d < g.manhattan || left < g.remaining {
+                *g = Progress {
+                    manhattan: g.manhattan.min(d),
+                    remaining: g.remaining.min(left),
+                    since: now,
+                };
             }
         }
         self.search_stalled(grid, now, positions, changed);
@@ -459,17 +541,19 @@ impl JointLayer {
         let p = &mut self.planner;
         let stalled = (0..n).any(|k| {
             positions[k] != p.targets[k]
-                && now >= self.closest[k].1 + STALL_STEPS
+                && now >= self.progress[k].since + STALL_STEPS
                 && p.shortest(grid, k) != u32::MAX
         });
         if !stalled {
             return;
         }
         self.stats.searches += 1;
-        let found = p.lacam(grid, positions, self.budget);
+        // Low-level nodes: the layer lacam's work a search, times the doublings so far.
+        let nodes = (crate::motion::lacam::WORK / n.max(1)).max(crate::motion::lacam::MIN_NODES);
+        let found = p.lacam(grid, positions, nodes.saturating_mul(self.budget));
         let Some(configs) = found else {
             self.wait = self.wait.saturating_mul(2);
-            self.budget = self.budget.saturating_mul(2);
+            self.budget = (self.budget * 2).min(MAX_SEARCH_DOUBLINGS);
             self.search_after = now + self.wait;
             return;
         };
@@ -485,12 +569,37 @@ impl JointLayer {
             p.index.set_path(k as u32, Path::new(now, cells));
             self.out[k] = false;
             self.pending[k] = false;
-            self.closest[k] = (u32::MAX, now);
+            self.progress[k] = Progress {
+                since: now,
+                ..Progress::default()
+            };
             changed.push(k as u32);
         }
         self.covered = u32::MAX;
         self.wait = STALL_STEPS;
         self.search_after = now + configs.len() as u32;
+    }
+}
+
+/// A robot's progress towards its target, as the stall watch sees it.
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    /// Its closest approach to its target so far (Manhattan distance).
+    manhattan: u32,
+    /// Its shortest remaining plan so far (steps to its arrival), or since the refinement
+    /// lengthened it.
+    remaining: u32,
+    /// The last step either came closer.
+    since: u32,
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Self {
+            manhattan: u32::MAX,
+            remaining: u32::MAX,
+            since: 0,
+        }
     }
 }
 

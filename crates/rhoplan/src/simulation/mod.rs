@@ -99,6 +99,9 @@ pub struct Simulation {
     escape: Option<crate::motion::lacam::Escape>,
     /// The motion layer `joint`'s plan, when configured.
     joint: Option<crate::motion::joint::JointLayer>,
+    /// The collision avoidance resolves only collisions later than this (under `joint`, the
+    /// end of the joint plan's window: inside it the layer keeps the paths apart itself).
+    avoid_after: u32,
     /// Per robot: its range, slots, plan and arrival.
     robots: Robots,
     /// Stage 1's observation of the predictions.
@@ -257,7 +260,23 @@ impl Simulation {
                 config
                     .plan_window
                     .steps(0.0, config.change_rate, &config.plan_window_table);
-            joint_report = Some(layer.first_plan(&grid, window, config.refine_rounds));
+            let work = crate::motion::joint::FIRST_PLAN_WORK;
+            let (passes, by_lacam, too_large) = layer.first_plan(&grid, window, work);
+            let mut report = JointPlanReport {
+                passes,
+                by_lacam,
+                ..JointPlanReport::default()
+            };
+            if too_large {
+                // A crowd too large for prioritized planning: the first plan from the run
+                // rehearsed by PIBT and LaCAM's escape on the map at t = 0.
+                let rehearsal = rehearse(&rehearsal_layers(config), &grid, &starts, &targets)?;
+                layer.seed(&grid, rehearsal.paths);
+                report.rehearsed = true;
+                report.rehearsal_steps = rehearsal.steps;
+            }
+            layer.refine_first(&grid, config.refine_rounds, &mut report);
+            joint_report = Some(report);
             for k in 0..n {
                 paths.push(layer.path_of(&grid, k, 0, starts[k]));
                 no_path[k] = layer.cut_off(&grid, k);
@@ -332,6 +351,7 @@ impl Simulation {
             escape: (config.motion == crate::motion::Motion::Lacam)
                 .then(crate::motion::lacam::Escape::default),
             joint,
+            avoid_after: 0,
             knowledge,
             dynamics: rng(config.seed, Stream::Dynamics),
             robots: Robots {
@@ -663,6 +683,20 @@ fn rehearse(
     })
 }
 
+/// The online layers that rehearse a crowd too large for the joint layer's prioritized
+/// planning: `config`'s run with PIBT and LaCAM's escape (`motion = "lacam"`), a 3-step
+/// collision window searched only that far, no full space-time replan in the avoidance,
+/// replanning by local repair for obstacles on the next 16 steps, A*, and the index of the
+/// paths' next 32 steps (the settings that bring 10,000 warehouse robots home fastest).
+fn rehearsal_layers(config: &Config) -> Config {
+    Config {
+        motion: crate::motion::Motion::Lacam,
+        policy: crate::range::RangePolicy::Window(crate::range::WindowSize::Fixed(3)),
+        space_time_replan: false,
+        ..crate::config::Profile::Scale.apply(config.clone())
+    }
+}
+
 /// What [`rehearse`] gives.
 struct Rehearsal {
     /// Per robot, its executed cells to its last arrival, or `None` if it is not home.
@@ -714,6 +748,62 @@ mod tests {
         // At the end it is what a whole run reports, and reading it changes nothing.
         assert_eq!(sim.summary(), whole);
         assert_eq!(sim.summary(), sim.finish().metrics);
+    }
+
+    #[test]
+    fn a_crowd_too_large_for_prioritized_planning_is_planned_from_its_rehearsal() {
+        // With no work for prioritized planning, the joint layer's first plan is the run
+        // rehearsed by the online layers, refined; its paths never meet (checked on the cells
+        // alone) and every robot the rehearsal brought home is in it.
+        let config = Config {
+            width: 14,
+            height: 14,
+            robots: 40,
+            obstacle_share: 15.0,
+            change_rate: 0.0,
+            steps: 200,
+            motion: crate::motion::Motion::Joint,
+            ..Config::default()
+        };
+        let scenario = Scenario::generate(&config).unwrap();
+        let (grid, starts, targets) = (&scenario.grid, &scenario.starts, &scenario.targets);
+        let mut layer = crate::motion::joint::JointLayer::new(
+            grid.len(),
+            starts,
+            targets,
+            config.steps,
+            rng(config.seed, Stream::JointPlan),
+        );
+        let (_, by_lacam, too_large) = layer.first_plan(grid, None, 1);
+        assert!(too_large && !by_lacam);
+        let rehearsal = rehearse(&rehearsal_layers(&config), grid, starts, targets).unwrap();
+        let home = rehearsal.paths.iter().filter(|p| p.is_some()).count();
+        layer.seed(grid, rehearsal.paths);
+        let mut report = JointPlanReport {
+            rehearsed: true,
+            ..JointPlanReport::default()
+        };
+        layer.refine_first(grid, 50, &mut report);
+        assert_eq!(
+            (home, report.planned),
+            (40, 40),
+            "all home in the rehearsal, all planned"
+        );
+        assert!(report.final_cost <= report.initial_cost);
+        let paths: Vec<Path> = (0..40)
+            .map(|k| layer.path_of(grid, k, 0, starts[k]))
+            .collect();
+        let horizon = paths.iter().map(Path::end).max().unwrap() + 1;
+        for t in 0..horizon {
+            for a in 0..40 {
+                for b in a + 1..40 {
+                    let (pa, pb) = (&paths[a], &paths[b]);
+                    assert_ne!(pa.at(t), pb.at(t), "{a} and {b} meet at {t}");
+                    let swap = pa.at(t) == pb.at(t + 1) && pa.at(t + 1) == pb.at(t);
+                    assert!(!swap, "{a} and {b} swap at {t}");
+                }
+            }
+        }
     }
 
     #[test]

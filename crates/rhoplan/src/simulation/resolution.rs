@@ -210,10 +210,11 @@ impl Simulation {
                     affected.clear();
                     affected.extend(pair);
                     affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
-                    let changed = self.search.set_path(y, res.path);
                     if let Some(joint) = &mut self.joint {
-                        joint.touch(y as usize);
+                        // Past the joint plan's window: the detour joins the plan as it is.
+                        joint.adopt(y as usize, &res.path);
                     }
+                    let changed = self.search.set_path(y, res.path);
                     self.search.search(y, now);
                     affected.extend(self.search.collisions_of(y).iter().map(|f| f.other(y)));
                     search_time += s.elapsed().as_secs_f64();
@@ -309,7 +310,10 @@ impl Simulation {
     /// Whether the avoidance loop takes up known collision `c`: its robots know each other, it
     /// is in range, and it has not `failed` (sorted) at this step.
     fn to_resolve(&self, now: u32, failed: &[Collision], c: &Collision) -> bool {
-        failed.binary_search(c).is_err() && self.knows(c) && self.in_range(now, c)
+        failed.binary_search(c).is_err()
+            && c.time > self.avoid_after
+            && self.knows(c)
+            && self.in_range(now, c)
     }
 
     /// The latest time any robot's range reaches at this step (a time window's end, or

@@ -186,6 +186,7 @@ impl Simulation {
         let window = c
             .plan_window
             .steps(m.omega_hat, c.change_rate, &c.plan_window_table);
+        self.avoid_after = window.map_or(u32::MAX, |w| now.saturating_add(w));
         let settings = crate::motion::joint::JointStep {
             window,
             refine_work: c.refine_work,

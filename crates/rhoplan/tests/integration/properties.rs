@@ -356,10 +356,15 @@ proptest! {
     /// 2. With `none` (ρ = ∞), no collision found is left unresolved except those whose
     /// resolution failed; where none failed and the call budget was not used up, no collision
     /// is left on the paths at all (checked by brute force) and the safety check holds nobody.
+    /// Not under `joint`: its avoidance acts only past the joint plan's window, inside which a
+    /// robot the layer could not plan may still meet another (PIBT keeps them apart).
     #[test]
     fn none_resolves_every_collision_found(
         config in config_with(Just(RangePolicy::None)),
     ) {
+        if config.motion == Motion::Joint {
+            return Ok(());
+        }
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         let budget = config.max_calls_per_robot * config.robots as u32;
         for _ in 0..config.steps {
