@@ -35,9 +35,9 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// A named set of settings, applied over the config file, under the flags below: paper
-    /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --planner
-    /// astar, --policy window:adaptive, --replan-horizon 16, --replanning repair,
-    /// --bounded-search, --motion lacam, --index-horizon 32)
+    /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --motion
+    /// joint, --policy window:adaptive, --bounded-search, --index-horizon 32; for another
+    /// --motion also --planner astar, --replan-horizon 16, --replanning repair)
     /// [default: paper].
     #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,

@@ -204,12 +204,12 @@ impl<'a> Scene<'a> {
         self.step_data().map_or(&[], |s| &s.safety_waits)
     }
 
-    /// The robots a motion layer (`pibt`, `lacam`) moved off their paths at the shown step.
+    /// The robots a motion layer (`pibt`, `lacam`, `joint`) moved off their paths at the shown step.
     pub fn diversions(&self) -> &'a [u32] {
         self.step_data().map_or(&[], |s| &s.diversions)
     }
 
-    /// Whether the run's motion layer moves robots off their paths (`pibt`, `lacam`), so that
+    /// Whether the run's motion layer moves robots off their paths (`pibt`, `lacam`, `joint`), so that
     /// its diversions are counted apart from its safety waits.
     fn diverts(&self) -> bool {
         let motion = self.trace.info.as_ref().and_then(|i| i.motion.as_deref());
@@ -350,7 +350,7 @@ pub struct Header {
     pub resolved: usize,
     /// Safety waits at this step.
     pub safety_waits: usize,
-    /// Under a motion layer that moves robots off their paths (`pibt`, `lacam`): the robots it
+    /// Under a motion layer that moves robots off their paths (`pibt`, `lacam`, `joint`): the robots it
     /// moved at this step (`None` under `hold`, which only stops robots).
     pub diversions: Option<usize>,
     /// Robots standing on their targets.

@@ -110,11 +110,11 @@ pub struct PaperArgs {
     /// Who yields in a collision: cheaper (the cheaper detour) or priority (the higher index).
     #[arg(long, value_name = "RULE", default_value = "cheaper", value_parser = crate::settings::parse_yield_rule)]
     pub yield_rule: YieldRule,
-    /// Motion layer of stage 2's runs: hold (the paper's safety check), pibt or lacam (the same
-    /// as --motions LAYER).
+    /// Motion layer of stage 2's runs: hold (the paper's safety check), pibt, lacam or joint (the
+    /// same as --motions LAYER).
     #[arg(long, value_name = "LAYER", default_value = "hold", value_parser = crate::settings::parse_motion, conflicts_with = "motions")]
     pub motion: rhoplan::motion::Motion,
-    /// Motion layers of stage 2, comma-separated (hold, pibt, lacam): every stage-2 run is done
+    /// Motion layers of stage 2, comma-separated (hold, pibt, lacam, joint): every stage-2 run is done
     /// under each, with the same seed (paired); the study's tables and figures are the first
     /// layer's, and motions.csv and the report set the layers side by side [default: hold].
     #[arg(long, value_name = "LIST", value_parser = parse_motions)]

@@ -1404,10 +1404,10 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     assert_eq!(scale["policy"], "window:adaptive");
     assert_eq!(scale["replan_horizon"], 16);
     assert_eq!(scale["bounded_search"], true);
-    assert_eq!(scale["motion"], "lacam");
+    assert_eq!(scale["motion"], "joint");
     assert_eq!(scale["index_horizon"], 32);
-    let overridden = config_of(&["--profile", "scale", "--planner", "bfs"]);
-    assert_eq!(overridden["planner"], "bfs");
+    let overridden = config_of(&["--profile", "scale", "--motion", "lacam"]);
+    assert_eq!(overridden["planner"], "astar");
     assert_eq!(overridden["motion"], "lacam");
     dir.rhoplan([
         "run",
@@ -1421,10 +1421,10 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     .assert()
     .code(0)
     .stdout(contains(
-        "policy window:adaptive (range rule both), motion lacam",
+        "policy window:adaptive (range rule both), motion joint",
     ));
     // The trace names the layer when it is not the paper's.
-    for (profile, motion) in [("scale", Some("lacam")), ("paper", None)] {
+    for (profile, motion) in [("scale", Some("joint")), ("paper", None)] {
         dir.rhoplan([
             "run",
             "--robots",

@@ -29,6 +29,7 @@ fn options(agents: usize, steps: u32, out: Option<PathBuf>) -> harness::Options 
             motion: rhoplan::motion::Motion::Hold,
             no_space_time_replan: false,
             index_horizon: None,
+            profile_scale: false,
         },
         tasks: rhoplan::tasks::Tasks::Once,
         out,

@@ -76,7 +76,7 @@ pub struct Planning {
     /// Search collisions only up to the time window's end (`bounded_search`; window policies).
     #[arg(long)]
     pub bounded_search: bool,
-    /// Motion layer: hold (the paper's safety check), pibt or lacam.
+    /// Motion layer: hold (the paper's safety check), pibt, lacam or joint.
     #[arg(long, default_value = "hold", value_parser = parse_motion)]
     pub motion: Motion,
     /// Leave out the avoidance's last escalation, the full space-time replan
@@ -87,11 +87,21 @@ pub struct Planning {
     /// layer and --replan-horizon).
     #[arg(long, value_name = "N")]
     pub index_horizon: Option<u32>,
+    /// The settings of `rhoplan run --profile scale` alone (the planning flags above but
+    /// --seed are then not read).
+    #[arg(long)]
+    pub profile_scale: bool,
 }
 
 impl Planning {
     /// `config` with these settings, and `planner` where none was given.
     pub fn apply(&self, config: Config, planner: PlannerKind) -> Config {
+        if self.profile_scale {
+            return rhoplan::config::Profile::Scale.apply(Config {
+                seed: self.seed,
+                ..config
+            });
+        }
         Config {
             policy: self.policy,
             planner: self.planner.unwrap_or(planner),

@@ -70,7 +70,7 @@ pub struct Summary {
     pub arrived: usize,
     /// Dynamic obstacles.
     pub dynamic: usize,
-    /// The motion layer that ran (`hold`, `pibt` or `lacam`).
+    /// The motion layer that ran (`hold`, `pibt`, `lacam` or `joint`).
     pub motion: rhoplan::motion::Motion,
     /// The trace validator's violations (0: a valid motion).
     pub violations: usize,

@@ -517,13 +517,15 @@ pub enum Profile {
     /// whole-path replanning and collision search, the safety check holding robots).
     #[default]
     Paper,
-    /// What a big map and a dense crowd want: A* ([`PlannerKind::AStar`]), the adaptive time
-    /// window (`window:adaptive`), replanning only for obstacles on the next
-    /// [`Profile::SCALE_HORIZON`] steps of a path and by local repair ([`Replanning::Repair`]),
-    /// the collision search bounded by the window, and the motion layer `lacam` (PIBT, with a
-    /// search over joint configurations where the crowd stalls; [`Motion::Lacam`]), so that
-    /// crowds do not jam; and the space-time index limited to the paths' next
-    /// [`Profile::SCALE_INDEX_HORIZON`] steps (`index_horizon`).
+    /// What a big map and a dense crowd want: the motion layer `joint` ([`Motion::Joint`]: a
+    /// joint plan free of conflicts over a window, repaired, refined and completed online;
+    /// [`crate::motion::joint`]), the adaptive time window (`window:adaptive`) with the
+    /// collision search bounded by it, and the space-time index limited to the paths' next
+    /// [`Profile::SCALE_INDEX_HORIZON`] steps (`index_horizon`). For the other motion layers
+    /// (`--profile scale --motion lacam`, say) it also sets A* ([`PlannerKind::AStar`]),
+    /// replanning only for obstacles on the next [`Profile::SCALE_HORIZON`] steps of a path and
+    /// by local repair ([`Replanning::Repair`]), which `joint` does not read (it repairs the
+    /// paths itself).
     Scale,
 }
 
@@ -555,7 +557,7 @@ impl Profile {
                 replan_horizon: Some(Self::SCALE_HORIZON),
                 replanning: Replanning::Repair,
                 bounded_search: true,
-                motion: Motion::Lacam,
+                motion: Motion::Joint,
                 index_horizon: Some(Self::SCALE_INDEX_HORIZON),
                 ..config
             },
@@ -599,7 +601,7 @@ mod tests {
         assert_eq!(scale.replan_horizon, Some(16));
         assert_eq!(scale.replanning, Replanning::Repair);
         assert!(scale.bounded_search);
-        assert_eq!(scale.motion, Motion::Lacam);
+        assert_eq!(scale.motion, Motion::Joint);
         assert_eq!(scale.index_horizon, Some(32));
         assert_eq!(scale.index_horizon_in_effect(), Some(32));
         assert_eq!((scale.robots, scale.seed), (300, 9));
@@ -615,11 +617,17 @@ mod tests {
             ..scale.clone()
         };
         assert_eq!(whole.index_horizon_in_effect(), None);
+        // Under joint the horizon needs no replanning horizon; under lacam it does.
         let no_replan_horizon = Config {
             replan_horizon: None,
-            ..scale
+            ..scale.clone()
         };
-        assert_eq!(no_replan_horizon.index_horizon_in_effect(), None);
+        assert_eq!(no_replan_horizon.index_horizon_in_effect(), Some(32));
+        let lacam = Config {
+            motion: Motion::Lacam,
+            ..no_replan_horizon
+        };
+        assert_eq!(lacam.index_horizon_in_effect(), None);
     }
 
     #[test]

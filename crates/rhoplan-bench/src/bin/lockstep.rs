@@ -7,7 +7,9 @@
 //!
 //! `cargo run --release -p rhoplan-bench --bin lockstep -- [--agents N] [--steps N]
 //! [--threads 1,2] [--policies window:3,window:3]` (warehouse-20-40-10-2-2, ω = 0,
-//! `--profile scale --space-time-replan false`, lifelong tasks from the scenario's goals).
+//! `--profile scale --motion lacam --space-time-replan false`, lifelong tasks from the
+//! scenario's goals: the collision avoidance's calls made ahead are what it measures, and the
+//! layer `joint` makes none inside its plan's window).
 
 use std::time::Instant;
 
@@ -56,6 +58,7 @@ fn main() -> anyhow::Result<()> {
                 tasks: Tasks::Lifelong,
                 policy: policy.parse::<RangePolicy>().map_err(anyhow::Error::msg)?,
                 space_time_replan: false,
+                motion: rhoplan::motion::Motion::Lacam,
                 ..Profile::Scale.apply(Config::default())
             })
         })

@@ -316,12 +316,22 @@ impl Planner {
     /// (refinement then shortens it). Only when every target is reachable and every field
     /// fits the distance table's budget at once. Returns whether it did.
     pub fn complete_by_lacam(&mut self, grid: &Grid, fields_fit: bool) -> bool {
+        self.complete_by_lacam_within(grid, fields_fit, crate::motion::lacam::WORK)
+    }
+
+    /// [`Planner::complete_by_lacam`] within `nodes` low-level nodes.
+    pub fn complete_by_lacam_within(
+        &mut self,
+        grid: &Grid,
+        fields_fit: bool,
+        nodes: usize,
+    ) -> bool {
         let n = self.robots();
         let all_planned = (0..n).all(|k| self.is_planned(k));
         if all_planned || !fields_fit || (0..n).any(|k| self.shortest(grid, k) == u32::MAX) {
             return false;
         }
-        let Some(configs) = self.lacam(grid, &self.from.clone(), crate::motion::lacam::WORK) else {
+        let Some(configs) = self.lacam(grid, &self.from.clone(), nodes) else {
             return false;
         };
         if configs.len() as u64 > u64::from(self.max_duration) + 1 {

@@ -175,7 +175,11 @@ impl JointLayer {
             p.fields = crate::mapf::distances::DistanceTable::with_budget(FIELD_BUDGET);
         }
         let fits = n.saturating_mul(grid.len()).saturating_mul(2) <= FIELD_BUDGET;
-        let by_lacam = finished && p.complete_by_lacam(grid, fits);
+        // LaCAM's completion gets four times the work of the layer lacam's search (nodes ×
+        // robots), so that its nodes stay within some hundred MB.
+        let nodes =
+            (4 * crate::motion::lacam::WORK / n.max(1)).max(crate::motion::lacam::MIN_NODES);
+        let by_lacam = finished && p.complete_by_lacam_within(grid, fits, nodes);
         (passes, by_lacam, !finished)
     }
 

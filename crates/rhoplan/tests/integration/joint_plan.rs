@@ -107,6 +107,7 @@ fn a_rehearsal_ends_when_every_robot_with_a_way_home_is_there() {
         steps: 1000,
         change_rate: 0.0,
         initial_plan: InitialPlan::Rehearsed,
+        motion: Motion::Lacam,
         ..Profile::Scale.apply(Config::default())
     };
     let m = run_and_check(&c, scenario).metrics;
@@ -168,6 +169,7 @@ fn a_dense_crowd_planned_by_lacam_moves_as_planned() {
             seed,
             initial_plan: InitialPlan::Joint,
             refine_rounds: 50,
+            motion: Motion::Lacam,
             ..Profile::Scale.apply(Config::default())
         };
         let Ok(scenario) = Scenario::generate(&c) else {

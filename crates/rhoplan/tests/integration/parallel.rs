@@ -99,8 +99,11 @@ fn crowd(lifelong: bool, visibility: Radius, space_time_replan: bool) -> Config 
         communication: visibility,
         ..Config::default()
     };
+    // The avoidance's calls ahead: a layer that avoids collisions in its window (`joint`
+    // leaves those to its plan).
     Config {
         space_time_replan,
+        motion: rhoplan::motion::Motion::Lacam,
         ..Profile::Scale.apply(base)
     }
 }
