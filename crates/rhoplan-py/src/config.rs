@@ -24,7 +24,7 @@ use rhoplan_config_text as config_text;
 ///     (the defaults, the paper's rules; the same as none) or ``"scale"`` (for big maps and
 ///     dense crowds: ``planner="astar"``, ``policy="window:adaptive"``,
 ///     ``replan_horizon=16``, ``replanning="repair"``, ``bounded_search=True``,
-///     ``motion="lacam"``, ``index_horizon=32``). The keys given
+///     ``motion="joint"``, ``index_horizon=32``). The keys given
 ///     override it. The profile is not a key: the Config holds the settings it made.
 /// **keys
 ///     Any key of the ``[simulation]`` table (``robots=50``, ``change_rate=1.0``,

@@ -127,7 +127,7 @@ def test_config_reads_new_keys_without_binding_changes():
 
 
 SCALE = dict(planner="astar", policy="window:adaptive", replan_horizon=16,
-             replanning="repair", bounded_search=True, motion="lacam", index_horizon=32)
+             replanning="repair", bounded_search=True, motion="joint", index_horizon=32)
 
 
 def test_tasks_key():
@@ -163,7 +163,7 @@ def test_scale_profile_then_keys():
     assert scale == rhoplan.Config(**SCALE)
     assert rhoplan.Config(profile="paper") == rhoplan.Config()
     c = rhoplan.Config(profile="scale", robots=500, planner="bfs", replan_horizon=None)
-    assert (c.robots, c.planner, c.replan_horizon, c.motion) == (500, "bfs", 16, "lacam")
+    assert (c.robots, c.planner, c.replan_horizon, c.motion) == (500, "bfs", 16, "joint")
     # Over a config's settings, under the keys, as --profile over a config file.
     base = rhoplan.Config(robots=9, policy="fixed:2", tasks="lifelong")
     d = base.replace(profile="scale", motion="hold")

@@ -102,7 +102,7 @@ def test_lifelong_mode_keeps_pogemas_targets():
                              on_target="restart")
     metrics, policy = play(grid_config, tasks="lifelong", profile="scale")
     config = policy.simulation.config
-    assert config.tasks is None and config.planner == "astar" and config.motion == "lacam"
+    assert config.tasks is None and config.planner == "astar" and config.motion == "joint"
     assert metrics["avg_throughput"] > 0.2
     env = pogema_v0(grid_config)
     env.reset()

@@ -30,7 +30,7 @@ class Config:
     ``profile`` is applied first, as the command's ``--profile``, and the keys given override
     it: ``"paper"`` (the defaults) or ``"scale"`` (``planner="astar"``,
     ``policy="window:adaptive"``, ``replan_horizon=16``, ``replanning="repair"``,
-    ``bounded_search=True``, ``motion="lacam"``, ``index_horizon=32``), so
+    ``bounded_search=True``, ``motion="joint"``, ``index_horizon=32``), so
     ``Config(profile="scale", robots=500)`` is ``rhoplan run
     --profile scale --robots 500``. Under a profile a key set to ``None`` takes the
     profile's value. The profile is not a key: the Config holds the settings it made.
