@@ -50,6 +50,9 @@ pub(crate) struct DistanceTable {
     repaired: u64,
     /// How many out-of-date fields were read as they were (exact at the cells read).
     kept: u64,
+    /// The cells that making, growing and repairing fields has gone over so far (the
+    /// table's work, in cells).
+    work: u64,
     /// How many fields of the current map were grown further (a cell beyond their reach read).
     grown: u64,
     /// The bytes the fields may take.
@@ -77,6 +80,9 @@ struct Field {
     /// Every cell within this distance of the target has its distance in `dist`, the cells
     /// beyond have none yet ([`COMPLETE`]: the whole field).
     reach: u16,
+    /// Whether every distance was below the u16 cap when it was made (the map had fewer free
+    /// cells than the cap), so that a repair may start from it.
+    exact: bool,
     dist: Vec<u16>,
 }
 
@@ -96,6 +102,7 @@ impl DistanceTable {
             computed: 0,
             repaired: 0,
             kept: 0,
+            work: 0,
             grown: 0,
             budget,
             live: 0,
@@ -188,9 +195,14 @@ impl DistanceTable {
         };
         // Distances below the u16 cap are exact, so a repair gives the search's field, and a
         // field may stop growing at a layer (beyond the cap, layers would merge).
-        let repairable = grid.len() < usize::from(u16::MAX - 1);
+        // (A distance is below the number of free cells.)
+        let free = grid.len() - grid.obstacle_count();
+        let repairable = free < usize::from(u16::MAX - 1);
+        let exact = matches!(&self.fields[robot], Some(f) if f.exact);
         let mut remake = !fresh;
-        if let Some(old) = stale.filter(|&v| repairable && self.changed_since(v, grid.len())) {
+        if let Some(old) =
+            stale.filter(|&v| repairable && exact && self.changed_since(v, grid.len()))
+        {
             if let Some(f) = &mut self.fields[robot] {
                 let bound = exact_up_to(grid, &f.dist, &self.since).min(f.reach);
                 if !whole && query.iter().all(|&v| f.dist[v as usize] <= bound) {
@@ -201,6 +213,8 @@ impl DistanceTable {
                     repair_field(grid, &mut f.dist, f.reach, &self.since, &mut self.repair);
                     f.version = version;
                     self.repaired += 1;
+                    // Each invalidated cell is read with its neighbours twice.
+                    self.work += (self.since.len() + 8 * self.repair.cells.len()) as u64;
                     remake = false;
                 }
             }
@@ -237,11 +251,13 @@ impl DistanceTable {
                 COMPLETE
             };
             self.computed += 1;
+            self.work += grid.len() as u64;
             self.fields[robot] = Some(Field {
                 target,
                 version,
                 used: clock,
                 reach,
+                exact: repairable,
                 dist,
             });
         }
@@ -264,6 +280,7 @@ impl DistanceTable {
                 whole,
             );
             self.grown += 1;
+            self.work += grid.len() as u64;
         }
         match &mut self.fields[robot] {
             Some(f) => {
@@ -283,6 +300,12 @@ impl DistanceTable {
     /// How many fields were computed so far (a measure of the work).
     pub fn computed(&self) -> u64 {
         self.computed
+    }
+
+    /// The cells that making, growing and repairing fields has gone over so far: the
+    /// table's work, for the budgets of the planners that read it.
+    pub fn work(&self) -> u64 {
+        self.work
     }
 
     /// How many out-of-date fields were repaired so far (instead of made again).

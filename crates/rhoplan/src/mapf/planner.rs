@@ -16,6 +16,11 @@ use crate::reservations::SpaceTimeIndex;
 /// Passes of prioritized planning before robots are left out.
 const MAX_PASSES: u32 = 5;
 
+/// Cells of a distance field's search or repair that count as one SIPP state in
+/// [`Planner::work`] (a state is a heap operation and five moves' interval checks; a cell a
+/// few reads and writes).
+pub const CELLS_PER_STATE: u64 = 32;
+
 /// The last step (after the start) at which a robot not yet planned holds its cell.
 pub(crate) const START_HOLD: u32 = 1;
 
@@ -141,6 +146,24 @@ impl Planner {
             .expect("made by Planner::field")
     }
 
+    /// The planner's work so far, in SIPP states: those expanded, and the distance table's
+    /// cells as [`CELLS_PER_STATE`] to a state (on a map that changes, the fields' repairs
+    /// can cost more than the searches).
+    pub fn work(&self) -> u64 {
+        self.expansions + self.fields.work() / CELLS_PER_STATE
+    }
+
+    /// Robot `k`'s earliest arrival as last found (at this start or an earlier one, on this
+    /// map or an earlier one), found now if never: a cheap estimate of
+    /// [`Planner::shortest`] where the map changes, exact while a robot keeps to a shortest
+    /// way on a map that does not (the refinement's choice of robots reads it).
+    pub fn shortest_estimate(&mut self, grid: &Grid, k: usize) -> u32 {
+        if self.shortest_at[k] == u32::MAX && self.shortest[k] == u32::MAX {
+            return self.shortest(grid, k);
+        }
+        self.shortest[k]
+    }
+
     /// Robot `k`'s earliest arrival from its cell at the start, as if alone (`u32::MAX`:
     /// its target is out of reach).
     pub fn shortest(&mut self, grid: &Grid, k: usize) -> u32 {
@@ -244,9 +267,11 @@ impl Planner {
         self.prioritized_within(grid, u64::MAX).0
     }
 
-    /// [`Planner::prioritized`] within `max_work` SIPP states: where it would do more (or,
-    /// at a tenth of the first pass, the pass at its rate so far would), it stops and takes out
-    /// the paths it planned. Returns the passes made and whether it finished.
+    /// [`Planner::prioritized`] within `max_work` SIPP states: where the first pass would do
+    /// more (or, at its tenth, would at its rate so far), it stops and takes out the paths it
+    /// planned; where a later pass would, it stops and keeps the pass that left the fewest
+    /// robots out. Every pass ends the same way: the kept plan is the best pass's. Returns the
+    /// passes made and whether the first pass finished.
     pub fn prioritized_within(&mut self, grid: &Grid, max_work: u64) -> (u32, bool) {
         let n = self.robots();
         let work_start = self.expansions;
@@ -257,6 +282,8 @@ impl Planner {
         order.sort_by_key(|&k| std::cmp::Reverse(self.shortest[k]));
         let max_expansions = Self::default_expansions(grid);
         let mut passes = 0;
+        // The pass that left the fewest robots out: their number and its paths.
+        let mut best: (usize, Vec<(usize, Path)>) = (usize::MAX, Vec::new());
         loop {
             passes += 1;
             for &k in &order {
@@ -296,13 +323,33 @@ impl Planner {
                 for &k in &order {
                     self.unplan(k);
                 }
-                return (passes, false);
-            }
-            if failed.is_empty() || passes == MAX_PASSES {
+                if passes == 1 {
+                    return (passes, false);
+                }
+                for (k, path) in std::mem::take(&mut best.1) {
+                    self.index.set_path(k as u32, path);
+                }
                 return (passes, true);
             }
+            if failed.is_empty() {
+                return (passes, true);
+            }
+            let better = failed.len() < best.0;
+            if better {
+                best.0 = failed.len();
+                best.1.clear();
+            }
             for &k in &order {
-                self.unplan(k);
+                let path = self.unplan(k);
+                if let (true, Some(path)) = (better, path) {
+                    best.1.push((k, path));
+                }
+            }
+            if passes == MAX_PASSES {
+                for (k, path) in std::mem::take(&mut best.1) {
+                    self.index.set_path(k as u32, path);
+                }
+                return (passes, true);
             }
             order.retain(|k| !failed.contains(k));
             failed.extend(order);

@@ -83,11 +83,10 @@ impl Refiner {
         // The plan's makespan: no new path may end later, so it never grows.
         let makespan = |p: &Planner| planned.iter().map(|&k| p.cost(k)).max().unwrap_or(0);
         let mut span = makespan(planner);
-        let work_start = planner.expansions;
+        let work_start = planner.work();
         for round in 0..budget.rounds {
             // A round counts at least one state a robot, even one that expands none.
-            let spent =
-                planner.expansions - work_start + u64::from(round) * self.neighbourhood as u64;
+            let spent = planner.work() - work_start + u64::from(round) * self.neighbourhood as u64;
             if spent >= budget.work || budget.until.is_some_and(|u| Instant::now() >= u) {
                 break;
             }
@@ -117,7 +116,7 @@ impl Refiner {
                 .sum();
             let mut left: u64 = old_cost.saturating_sub(shortest);
             let mut ok = old_cost >= shortest;
-            let left_work = budget.work.saturating_sub(planner.expansions - work_start);
+            let left_work = budget.work.saturating_sub(planner.work() - work_start);
             let max_expansions = Planner::default_expansions(grid)
                 .min(usize::try_from(left_work).unwrap_or(usize::MAX));
             for &k in &group {
@@ -201,7 +200,7 @@ impl Refiner {
                         // then be shorter than the shortest way now.
                         planner
                             .cost(k)
-                            .saturating_sub(u64::from(planner.shortest(grid, k)))
+                            .saturating_sub(u64::from(planner.shortest_estimate(grid, k)))
                     } else {
                         planner.cost(k)
                     }

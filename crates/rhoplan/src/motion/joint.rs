@@ -457,7 +457,7 @@ impl JointLayer {
                 };
             }
         }
-        self.search_stalled(grid, now, positions, changed);
+        self.search_stalled(grid, now, positions, settings.window.is_none(), changed);
         changed.sort_unstable();
         changed.dedup();
     }
@@ -531,11 +531,15 @@ impl JointLayer {
 
     /// Where robots have stalled, LaCAM's search over the whole crowd's joint configurations
     /// on `grid`; its plan, each robot's path cut at its last arrival, replaces every path.
+    /// A search without a plan doubles the next one's budget only where the plan is whole
+    /// (`whole`: a map that does not change, where a larger budget is what completeness
+    /// needs); where the map changes, the map the search ran on is gone by the next one.
     fn search_stalled(
         &mut self,
         grid: &Grid,
         now: u32,
         positions: &[Cell],
+        whole: bool,
         changed: &mut Vec<u32>,
     ) {
         let n = positions.len();
@@ -557,7 +561,9 @@ impl JointLayer {
         let found = p.lacam(grid, positions, nodes.saturating_mul(self.budget));
         let Some(configs) = found else {
             self.wait = self.wait.saturating_mul(2);
-            self.budget = (self.budget * 2).min(MAX_SEARCH_DOUBLINGS);
+            if whole {
+                self.budget = (self.budget * 2).min(MAX_SEARCH_DOUBLINGS);
+            }
             self.search_after = now + self.wait;
             return;
         };

@@ -249,11 +249,16 @@ impl Simulation {
         let mut joint = None;
         if jointly {
             let clock = Instant::now();
+            // A path may go on past the run's end (a short run of a large crowd), up to as
+            // many steps as the map has cells.
+            let longest = config
+                .steps
+                .max(u32::try_from(grid.len()).unwrap_or(u32::MAX));
             let mut layer = crate::motion::joint::JointLayer::new(
                 grid.len(),
                 &starts,
                 &targets,
-                config.steps,
+                longest,
                 rng(config.seed, Stream::JointPlan),
             );
             let window =
@@ -270,7 +275,8 @@ impl Simulation {
             if too_large {
                 // A crowd too large for prioritized planning: the first plan from the run
                 // rehearsed by PIBT and LaCAM's escape on the map at t = 0.
-                let rehearsal = rehearse(&rehearsal_layers(config), &grid, &starts, &targets)?;
+                let rehearsal =
+                    rehearse(&rehearsal_layers(config, &grid), &grid, &starts, &targets)?;
                 layer.seed(&grid, rehearsal.paths);
                 report.rehearsed = true;
                 report.rehearsal_steps = rehearsal.steps;
@@ -687,9 +693,13 @@ fn rehearse(
 /// planning: `config`'s run with PIBT and LaCAM's escape (`motion = "lacam"`), a 3-step
 /// collision window searched only that far, no full space-time replan in the avoidance,
 /// replanning by local repair for obstacles on the next 16 steps, A*, and the index of the
-/// paths' next 32 steps (the settings that bring 10,000 warehouse robots home fastest).
-fn rehearsal_layers(config: &Config) -> Config {
+/// paths' next 32 steps (the settings that bring 10,000 warehouse robots home fastest). It
+/// rehearses at least twice the map's width and height in steps, even for a shorter run, so
+/// that the robots a short run leaves on their way are seeded too.
+fn rehearsal_layers(config: &Config, grid: &Grid) -> Config {
+    let across = 2 * (grid.width() + grid.height());
     Config {
+        steps: config.steps.max(across).min(crate::config::MAX_STEPS),
         motion: crate::motion::Motion::Lacam,
         policy: crate::range::RangePolicy::Window(crate::range::WindowSize::Fixed(3)),
         space_time_replan: false,
@@ -776,7 +786,7 @@ mod tests {
         );
         let (_, by_lacam, too_large) = layer.first_plan(grid, None, 1);
         assert!(too_large && !by_lacam);
-        let rehearsal = rehearse(&rehearsal_layers(&config), grid, starts, targets).unwrap();
+        let rehearsal = rehearse(&rehearsal_layers(&config, grid), grid, starts, targets).unwrap();
         let home = rehearsal.paths.iter().filter(|p| p.is_some()).count();
         layer.seed(grid, rehearsal.paths);
         let mut report = JointPlanReport {

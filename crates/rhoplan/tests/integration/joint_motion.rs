@@ -224,3 +224,26 @@ fn a_walled_off_target_is_a_robot_with_no_path_and_the_others_arrive() {
         "robot 1 has no path at every step"
     );
 }
+
+#[test]
+fn a_run_shorter_than_the_paths_plans_every_robot_past_its_end() {
+    // 30 robots across a 24² map, a run of 3 steps: each path is longer than the run, and
+    // each robot is planned together with the others all the same (a short look at a large
+    // crowd plans it as the long run would), on a static map and on a changing one.
+    for change_rate in [0.0, 1.0] {
+        let (mut config, scenario) = crowd(3, 24, 8.0, change_rate);
+        config.steps = 3;
+        let longest = scenario
+            .starts
+            .iter()
+            .zip(&scenario.targets)
+            .map(|(&s, &t)| scenario.grid.manhattan(s, t))
+            .max()
+            .expect("robots");
+        assert!(longest > 3, "paths longer than the run");
+        let m = run_and_check(&config, scenario).metrics;
+        let plan = m.joint_plan.expect("the first plan's report");
+        assert_eq!(plan.planned, m.robots, "ω {change_rate}: planned {plan:?}");
+        assert!(plan.final_cost > 3 * u64::from(m.robots) / 2, "{plan:?}");
+    }
+}
