@@ -118,6 +118,7 @@ fn refined(
     let budget = Budget {
         rounds: settings.refine,
         work: u64::MAX,
+        fields: false,
         until: None,
     };
     let improved_rounds =

@@ -2,9 +2,10 @@
 //! ω = 1 %; prints the median and mean wall time per simulated step and the run's counts.
 //! `cargo run --release -p rhoplan-bench --bin large -- [ROBOTS] [SIDE] [STEPS] [bfs|astar] [POLICY] [full|repair] [HORIZON] [bounded]`
 //! (defaults: 1000 256 100 bfs adaptive full, whole-path replanning, whole-path collision
-//! search; `bounded` sets `bounded_search`), or `… [ROBOTS] [SIDE] [STEPS] scale [full|repair]`:
-//! `--profile scale` (its five settings, the PIBT motion layer among them), with full
-//! replanning or local repair. `RAYON_NUM_THREADS=1` keeps it on one core.
+//! search; `bounded` sets `bounded_search`), or `… [ROBOTS] [SIDE] [STEPS] scale [full|repair]
+//! [MOTION]`: `--profile scale` (its settings, the motion layer `joint` among them, or MOTION:
+//! `lacam`, `pibt`), with full replanning or local repair. `RAYON_NUM_THREADS=1` keeps it on
+//! one core.
 
 use std::time::Instant;
 
@@ -22,18 +23,20 @@ fn main() {
     let (robots, side, steps) = (arg(1, 1000), arg(2, 256), arg(3, 100));
     let scale = std::env::args().nth(4).as_deref() == Some("scale");
     let config = if scale {
-        rhoplan::config::Profile::Scale.apply(Config {
-            width: side as u32,
-            height: side as u32,
-            robots: robots as usize,
-            change_rate: 1.0,
-            steps: steps as u32,
-            replanning: match std::env::args().nth(5).as_deref() {
-                Some("repair") => rhoplan::repair::Replanning::Repair,
-                _ => rhoplan::repair::Replanning::Full,
-            },
-            ..Config::default()
-        })
+        rhoplan::config::Profile::Scale
+            .apply(Config {
+                width: side as u32,
+                height: side as u32,
+                robots: robots as usize,
+                change_rate: 1.0,
+                steps: steps as u32,
+                replanning: match std::env::args().nth(5).as_deref() {
+                    Some("repair") => rhoplan::repair::Replanning::Repair,
+                    _ => rhoplan::repair::Replanning::Full,
+                },
+                ..Config::default()
+            })
+            .with_motion(std::env::args().nth(6).as_deref())
     } else {
         Config {
             width: side as u32,
@@ -94,4 +97,27 @@ fn main() {
         "cs {} cf {} detours {} space-time replans {} failed {} replans {} no-path steps {} safety waits {} executed collisions {} arrived {}/{}",
         m.cs, m.cf, m.detours, m.space_time_replans, m.failed_resolutions, m.replans, m.no_path, m.safety_waits, m.executed_collisions, m.arrived, m.robots
     );
+}
+
+/// The profile's config with the motion layer `motion` instead of its own, if given.
+trait WithMotion {
+    fn with_motion(self, motion: Option<&str>) -> Self;
+}
+
+impl WithMotion for Config {
+    fn with_motion(self, motion: Option<&str>) -> Self {
+        match motion {
+            Some(m) => Config {
+                motion: match m {
+                    "hold" => rhoplan::motion::Motion::Hold,
+                    "pibt" => rhoplan::motion::Motion::Pibt,
+                    "lacam" => rhoplan::motion::Motion::Lacam,
+                    "joint" => rhoplan::motion::Motion::Joint,
+                    _ => panic!("a motion layer: hold, pibt, lacam or joint"),
+                },
+                ..self
+            },
+            None => self,
+        }
+    }
 }

@@ -50,8 +50,8 @@ pub(crate) struct DistanceTable {
     repaired: u64,
     /// How many out-of-date fields were read as they were (exact at the cells read).
     kept: u64,
-    /// The cells that making, growing and repairing fields has gone over so far (the
-    /// table's work, in cells).
+    /// The cells gone over so far to bring out-of-date fields up to date (repaired, or made
+    /// again after the map changed): the work a changing map causes, in cells.
     work: u64,
     /// How many fields of the current map were grown further (a cell beyond their reach read).
     grown: u64,
@@ -251,7 +251,9 @@ impl DistanceTable {
                 COMPLETE
             };
             self.computed += 1;
-            self.work += grid.len() as u64;
+            if stale.is_some() {
+                self.work += grid.len() as u64;
+            }
             self.fields[robot] = Some(Field {
                 target,
                 version,
@@ -280,7 +282,6 @@ impl DistanceTable {
                 whole,
             );
             self.grown += 1;
-            self.work += grid.len() as u64;
         }
         match &mut self.fields[robot] {
             Some(f) => {
@@ -302,8 +303,11 @@ impl DistanceTable {
         self.computed
     }
 
-    /// The cells that making, growing and repairing fields has gone over so far: the
-    /// table's work, for the budgets of the planners that read it.
+    /// The cells gone over so far to bring fields up to date after the map changed
+    /// (repairs, and fields made again for that): the work a changing map causes, for the
+    /// budgets of the planners that read the table. A field's first search, or a search
+    /// again after the budget dropped it, is not counted: it is the same on a map that
+    /// never changes.
     pub fn work(&self) -> u64 {
         self.work
     }

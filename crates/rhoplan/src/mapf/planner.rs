@@ -147,18 +147,19 @@ impl Planner {
     }
 
     /// The planner's work so far, in SIPP states: those expanded, and the distance table's
-    /// cells as [`CELLS_PER_STATE`] to a state (on a map that changes, the fields' repairs
-    /// can cost more than the searches).
+    /// work of bringing fields up to date after map changes, [`CELLS_PER_STATE`] cells to a
+    /// state (on a map that changes, the fields' repairs can cost more than the searches).
     pub fn work(&self) -> u64 {
         self.expansions + self.fields.work() / CELLS_PER_STATE
     }
 
-    /// Robot `k`'s earliest arrival as last found (at this start or an earlier one, on this
-    /// map or an earlier one), found now if never: a cheap estimate of
-    /// [`Planner::shortest`] where the map changes, exact while a robot keeps to a shortest
-    /// way on a map that does not (the refinement's choice of robots reads it).
+    /// Robot `k`'s earliest arrival: [`Planner::shortest`] where its field is of the current
+    /// map (no search needed), else as last found (at an earlier start, on an earlier map),
+    /// or found now if never: a cheap estimate where the map changes (the refinement's
+    /// choice of robots reads it, so that choosing repairs no field).
     pub fn shortest_estimate(&mut self, grid: &Grid, k: usize) -> u32 {
-        if self.shortest_at[k] == u32::MAX && self.shortest[k] == u32::MAX {
+        let known = self.shortest_at[k] != u32::MAX || self.shortest[k] != u32::MAX;
+        if !known || self.fields.kept_complete(k, self.targets[k]).is_some() {
             return self.shortest(grid, k);
         }
         self.shortest[k]

@@ -33,6 +33,10 @@ pub(crate) struct Budget {
     pub rounds: u32,
     /// SIPP states expanded at most (`u64::MAX`: no bound).
     pub work: u64,
+    /// Whether `work` counts the distance table's work too ([`Planner::work`]): where the
+    /// map has changed since the fields were made (an online step), not at t = 0, where
+    /// each field is made once and serves the whole refinement.
+    pub fields: bool,
     /// No round starts after this instant (`None`: no bound on the clock).
     pub until: Option<Instant>,
 }
@@ -83,10 +87,17 @@ impl Refiner {
         // The plan's makespan: no new path may end later, so it never grows.
         let makespan = |p: &Planner| planned.iter().map(|&k| p.cost(k)).max().unwrap_or(0);
         let mut span = makespan(planner);
-        let work_start = planner.work();
+        let work = |p: &Planner| {
+            if budget.fields {
+                p.work()
+            } else {
+                p.expansions
+            }
+        };
+        let work_start = work(planner);
         for round in 0..budget.rounds {
             // A round counts at least one state a robot, even one that expands none.
-            let spent = planner.work() - work_start + u64::from(round) * self.neighbourhood as u64;
+            let spent = work(planner) - work_start + u64::from(round) * self.neighbourhood as u64;
             if spent >= budget.work || budget.until.is_some_and(|u| Instant::now() >= u) {
                 break;
             }
@@ -116,7 +127,7 @@ impl Refiner {
                 .sum();
             let mut left: u64 = old_cost.saturating_sub(shortest);
             let mut ok = old_cost >= shortest;
-            let left_work = budget.work.saturating_sub(planner.work() - work_start);
+            let left_work = budget.work.saturating_sub(work(planner) - work_start);
             let max_expansions = Planner::default_expansions(grid)
                 .min(usize::try_from(left_work).unwrap_or(usize::MAX));
             for &k in &group {

@@ -228,6 +228,7 @@ impl JointLayer {
         let budget = Budget {
             rounds,
             work,
+            fields: false,
             until: None,
         };
         report.improved_rounds = self.refiner.refine(p, grid, &mut self.rng, budget);
@@ -414,6 +415,7 @@ impl JointLayer {
             } else {
                 settings.refine_work
             },
+            fields: true,
             until: settings.refine_time.map(|d| Instant::now() + d),
         };
         if budget.work > 0 && settings.refine_time != Some(Duration::ZERO) {
