@@ -51,8 +51,10 @@ pub(crate) struct DistanceTable {
     /// How many out-of-date fields were read as they were (exact at the cells read).
     kept: u64,
     /// The cells gone over so far to bring out-of-date fields up to date (repaired, or made
-    /// again after the map changed): the work a changing map causes, in cells.
+    /// again after the map or the target changed or the budget dropped the field), in cells.
     work: u64,
+    /// Per robot: whether a field of it was ever made.
+    made: Vec<bool>,
     /// How many fields of the current map were grown further (a cell beyond their reach read).
     grown: u64,
     /// The bytes the fields may take.
@@ -103,6 +105,7 @@ impl DistanceTable {
             repaired: 0,
             kept: 0,
             work: 0,
+            made: Vec::new(),
             grown: 0,
             budget,
             live: 0,
@@ -184,6 +187,7 @@ impl DistanceTable {
         let version = self.version;
         if self.fields.len() <= robot {
             self.fields.resize(robot + 1, None);
+            self.made.resize(robot + 1, false);
         }
         self.clock += 1;
         let clock = self.clock;
@@ -251,7 +255,9 @@ impl DistanceTable {
                 COMPLETE
             };
             self.computed += 1;
-            if stale.is_some() {
+            // Counted unless it is the robot's first field (on a map that never changes, a
+            // search made once).
+            if std::mem::replace(&mut self.made[robot], true) {
                 self.work += grid.len() as u64;
             }
             self.fields[robot] = Some(Field {
@@ -303,11 +309,10 @@ impl DistanceTable {
         self.computed
     }
 
-    /// The cells gone over so far to bring fields up to date after the map changed
-    /// (repairs, and fields made again for that): the work a changing map causes, for the
-    /// budgets of the planners that read the table. A field's first search, or a search
-    /// again after the budget dropped it, is not counted: it is the same on a map that
-    /// never changes.
+    /// The cells gone over so far to bring fields up to date (repairs, and searches made
+    /// again after the map or the robot's target changed or the budget dropped the field),
+    /// for the budgets of the planners that read the table. A robot's first field is not
+    /// counted: it is searched once on a map that never changes.
     pub fn work(&self) -> u64 {
         self.work
     }

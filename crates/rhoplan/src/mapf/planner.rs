@@ -147,8 +147,8 @@ impl Planner {
     }
 
     /// The planner's work so far, in SIPP states: those expanded, and the distance table's
-    /// work of bringing fields up to date after map changes, [`CELLS_PER_STATE`] cells to a
-    /// state (on a map that changes, the fields' repairs can cost more than the searches).
+    /// work of bringing fields up to date ([`DistanceTable::work`]), [`CELLS_PER_STATE`]
+    /// cells to a state (on a map that changes, the fields' repairs can cost more than the searches).
     pub fn work(&self) -> u64 {
         self.expansions + self.fields.work() / CELLS_PER_STATE
     }
