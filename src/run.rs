@@ -325,7 +325,11 @@ fn print_summary(
             m.robots,
             j.initial_cost,
             j.final_cost,
-            config.refine_rounds,
+            if j.rounds > 0 {
+                j.rounds
+            } else {
+                config.refine_rounds
+            },
             j.improved_rounds,
             t.joint_plan_seconds
         )?;

@@ -72,6 +72,10 @@ pub struct JointPlanReport {
     /// the run's steps).
     #[serde(default, skip_serializing_if = "crate::metrics::is_zero")]
     pub rehearsal_steps: u32,
+    /// With `motion = "joint"`: the refinement rounds run (fewer than `refine_rounds` where
+    /// the work budget stopped them; 0: not counted).
+    #[serde(default, skip_serializing_if = "crate::metrics::is_zero")]
+    pub rounds: u32,
 }
 
 /// A joint plan: per robot, its path from time 0 to its last arrival on its target, or

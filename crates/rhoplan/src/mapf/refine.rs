@@ -53,6 +53,8 @@ pub(crate) struct Refiner {
     pub candidates: usize,
     /// The robots of the rounds kept by the last call (their new paths stand).
     pub accepted: Vec<u32>,
+    /// The rounds the last call ran.
+    pub rounds_run: u32,
 }
 
 impl Refiner {
@@ -63,6 +65,7 @@ impl Refiner {
             neighbourhood,
             candidates: usize::MAX,
             accepted: Vec::new(),
+            rounds_run: 0,
         }
     }
 
@@ -77,6 +80,7 @@ impl Refiner {
     ) -> u32 {
         // Robots whose paths ended before the start are home for good: theirs stay.
         self.accepted.clear();
+        self.rounds_run = 0;
         let planned: Vec<usize> = (0..planner.robots())
             .filter(|&k| planner.is_planned(k) && planner.cost(k) >= u64::from(planner.start))
             .collect();
@@ -168,6 +172,7 @@ impl Refiner {
             for w in &mut self.weights {
                 *w = w.max(0.01);
             }
+            self.rounds_run = round + 1;
         }
         kept
     }

@@ -232,6 +232,7 @@ impl JointLayer {
             until: None,
         };
         report.improved_rounds = self.refiner.refine(p, grid, &mut self.rng, budget);
+        report.rounds = self.refiner.rounds_run;
         report.final_cost = p.total_cost();
         report.planned = (0..n).filter(|&k| p.is_planned(k)).count() as u32;
         self.covered = p.until;

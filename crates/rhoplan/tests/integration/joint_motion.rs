@@ -158,6 +158,10 @@ fn dense_crowds_all_arrive_on_static_and_changing_maps() {
             );
             let plan = m.joint_plan.expect("the first plan's report");
             assert!(m.sum_of_costs <= plan.final_cost, "seed {seed}: {m:?}");
+            assert!(
+                (plan.improved_rounds.max(1)..=config.refine_rounds).contains(&plan.rounds),
+                "seed {seed}: rounds run {plan:?}"
+            );
         }
         let (config, scenario) = crowd(seed, 16, 20.0, 1.0);
         let m = run_and_check(&config, scenario).metrics;
