@@ -65,6 +65,12 @@ pub const FIRST_PLAN_WORK: u64 = 20_000_000;
 /// `refine_rounds` rounds; 10–25 s on the crowds of 500–600 robots that use it all).
 pub const FIRST_REFINE_WORK: u64 = 50_000_000;
 
+/// The crowd up to which a rehearsed first plan's refinement gets all of [`FIRST_PLAN_WORK`]
+/// (a larger one gets `FIRST_PLAN_WORK × REHEARSED_CROWD / n`): on 10,000 warehouse robots
+/// the whole budget took 32 s for 8 rounds that lowered the sum of costs by 0.03 %, which the
+/// refinement at each step outdoes within the first steps.
+pub const REHEARSED_CROWD: u64 = 4_000;
+
 /// Doublings of the wait of a robot out of the plan before it tries again (at most 2^4 = 16
 /// steps).
 pub const RETRY_CAP: u32 = 5;
@@ -219,9 +225,11 @@ impl JointLayer {
         let p = &mut self.planner;
         let n = p.robots();
         report.initial_cost = p.total_cost();
-        // A crowd too large for prioritized planning makes rounds expensive too.
+        // A crowd too large for prioritized planning makes rounds expensive too, and its
+        // states dearer the larger it is (longer visit lists): beyond REHEARSED_CROWD robots
+        // the budget shrinks as REHEARSED_CROWD / n.
         let work = if report.rehearsed {
-            FIRST_PLAN_WORK
+            FIRST_PLAN_WORK * REHEARSED_CROWD.min(n as u64) / (n as u64).max(1)
         } else {
             FIRST_REFINE_WORK
         };
