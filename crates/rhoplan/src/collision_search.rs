@@ -619,6 +619,8 @@ mod tests {
         let mut visits = Vec::new();
         let mut parked = Vec::new();
         for c in 0..index.cells() {
+            let any = !index.visits(c as Cell).is_empty() || !index.parked(c as Cell).is_empty();
+            assert_eq!(index.is_busy(c as Cell), any, "the busy bit of cell {c}");
             visits.extend(index.visits(c as Cell).iter().map(|&(t, r)| (c, t, r)));
             let mut p: Vec<_> = index
                 .parked(c as Cell)
@@ -636,15 +638,24 @@ mod tests {
         // The whole paths, and an index horizon of 3 steps past now.
         for horizon in [None, Some(3)] {
             for forget in [false, true] {
-                paths_changed_at_random(horizon, forget);
+                paths_changed_at_random(|_| horizon, forget);
             }
+        }
+    }
+
+    #[test]
+    fn a_moving_horizon_leaves_the_index_as_built_from_scratch() {
+        // The horizon shrinks, grows and goes (a joint plan's window as ω̂ moves).
+        let horizon = |now: u32| [None, Some(1), Some(5), Some(2), None][now as usize % 5];
+        for forget in [false, true] {
+            paths_changed_at_random(horizon, forget);
         }
     }
 
     /// Random changes of four paths; after each, the index equals one built from scratch
     /// (limited to `horizon` steps past now, as a simulation does; with `forget`, the past
     /// forgotten at each time, as a simulation does too).
-    fn paths_changed_at_random(horizon: Option<u32>, forget: bool) {
+    fn paths_changed_at_random(horizon: impl Fn(u32) -> Option<u32>, forget: bool) {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let cells = 12u32;
@@ -657,13 +668,13 @@ mod tests {
                 Path::new(0, walk(&mut rng, len))
             })
             .collect();
-        let until = |now: u32| horizon.map_or(u32::MAX, |h| now + h + 1);
+        let until = |now: u32| horizon(now).map_or(u32::MAX, |h| now + h + 1);
         let mut index = SpaceTimeIndex::new(cells as usize, paths.clone());
         index.limit(until(0));
         for step in 0..2000u32 {
             let k = rng.random_range(0..paths.len());
             let now = step / 50;
-            index.extend(until(now));
+            index.set_horizon(until(now));
             if forget {
                 index.forget_before(now);
             }
@@ -695,7 +706,8 @@ mod tests {
             assert_eq!(
                 entries(&index),
                 entries(&fresh),
-                "step {step}, {horizon:?}, forget {forget}"
+                "step {step}, {:?}, forget {forget}",
+                horizon(now)
             );
         }
     }

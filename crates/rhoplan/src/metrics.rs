@@ -139,6 +139,13 @@ pub struct RunMetrics {
     /// With `motion = "lacam"`: the searches that found a plan (it became the paths).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub lacam_plans: u64,
+    /// With `motion = "joint"`: robots planned again at a step (repairs of the kept plan).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub joint_repairs: u64,
+    /// With `motion = "joint"`: the repairs that rejoined the robot's old path past the
+    /// plan's window (on a map large beside the window; the others planned the whole way).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub joint_rejoined: u64,
     /// With `initial_plan = "joint"` or `"rehearsed"`: what the joint initial plan did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_plan: Option<crate::joint_plan::JointPlanReport>,

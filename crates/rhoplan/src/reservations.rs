@@ -30,6 +30,9 @@ pub(crate) struct SpaceTimeIndex {
     /// Visits are indexed at this time and later only: the past is forgotten
     /// ([`SpaceTimeIndex::forget_before`]).
     since: u32,
+    /// One bit a cell: set where the cell has visits or parked robots (a search reads the
+    /// bitmap, a few KB, before the cell's lists, which are elsewhere in memory).
+    busy: Vec<u64>,
 }
 
 impl SpaceTimeIndex {
@@ -42,6 +45,7 @@ impl SpaceTimeIndex {
             present: vec![true; paths.len()],
             until: u32::MAX,
             since: 0,
+            busy: vec![0; cells.div_ceil(64)],
         };
         for (k, p) in paths.iter().enumerate() {
             index.insert(k as u32, p);
@@ -59,6 +63,7 @@ impl SpaceTimeIndex {
             present: vec![false; robots],
             until: u32::MAX,
             since: 0,
+            busy: vec![0; cells.div_ceil(64)],
         }
     }
 
@@ -80,6 +85,23 @@ impl SpaceTimeIndex {
         &self.visits[cell as usize]
     }
 
+    /// Whether `cell` has visits or parked robots (else no robot of the table is ever there).
+    #[inline]
+    pub fn is_busy(&self, cell: Cell) -> bool {
+        self.busy[cell as usize / 64] & (1 << (cell % 64)) != 0
+    }
+
+    /// Bring `cell`'s bit of `busy` up to date (after a change of its lists).
+    #[inline]
+    fn update_busy(&mut self, cell: usize) {
+        let bit = 1u64 << (cell % 64);
+        if self.visits[cell].is_empty() && self.parked[cell].is_empty() {
+            self.busy[cell / 64] &= !bit;
+        } else {
+            self.busy[cell / 64] |= bit;
+        }
+    }
+
     /// The robots parked on `cell`: (robot, time) of every path that ends there.
     #[inline]
     pub fn parked(&self, cell: Cell) -> &[(u32, u32)] {
@@ -94,6 +116,7 @@ impl SpaceTimeIndex {
         if self.present[k] {
             self.remove_visits(robot, &path, path.start(), path.end());
             self.parked[path.last() as usize].retain(|&(r, _)| r != robot);
+            self.update_busy(path.last() as usize);
             self.present[k] = false;
         }
         path
@@ -109,6 +132,7 @@ impl SpaceTimeIndex {
             let at = visits.partition_point(|&v| v < entry);
             visits.insert(at, entry);
         }
+        self.update_busy(cell as usize);
     }
 
     /// Drop what [`SpaceTimeIndex::hold`] held.
@@ -119,6 +143,7 @@ impl SpaceTimeIndex {
                 visits.remove(at);
             }
         }
+        self.update_busy(cell as usize);
     }
 
     /// Number of robots.
@@ -145,6 +170,7 @@ impl SpaceTimeIndex {
     fn insert(&mut self, robot: u32, path: &Path) {
         self.insert_visits(robot, path, path.start(), path.end());
         self.parked[path.last() as usize].push((robot, path.end()));
+        self.update_busy(path.last() as usize);
     }
 
     /// Index only the visits at times before `until` from now on (the index horizon): the
@@ -156,6 +182,9 @@ impl SpaceTimeIndex {
         for visits in &mut self.visits {
             visits.truncate(visits.partition_point(|&(t, _)| t < until));
         }
+        for c in 0..self.visits.len() {
+            self.update_busy(c);
+        }
     }
 
     /// With an index horizon: index every path's visits at times up to `until` (exclusive).
@@ -166,10 +195,33 @@ impl SpaceTimeIndex {
             for (k, path) in self.paths.iter().enumerate() {
                 if self.present[k] && path.start() <= t && t < path.end() {
                     // Every indexed time is earlier, and robots come in order: it goes last.
-                    self.visits[path.at(t) as usize].push((t, k as u32));
+                    let c = path.at(t) as usize;
+                    self.visits[c].push((t, k as u32));
+                    self.busy[c / 64] |= 1 << (c % 64);
                 }
             }
             self.until = t + 1;
+        }
+    }
+
+    /// Move the index horizon to `until` (`u32::MAX`: none, the whole paths), shorter or
+    /// longer: [`SpaceTimeIndex::limit`] or [`SpaceTimeIndex::extend`], and without a
+    /// horizon every path's visits beyond the old one indexed again.
+    pub fn set_horizon(&mut self, until: u32) {
+        if until < self.until {
+            self.limit(until);
+        } else if until == u32::MAX {
+            let from = self.until;
+            self.until = u32::MAX;
+            for k in 0..self.paths.len() {
+                if self.present[k] {
+                    let path = std::mem::replace(&mut self.paths[k], Path::stay(0, 0));
+                    self.insert_visits(k as u32, &path, from, path.end());
+                    self.paths[k] = path;
+                }
+            }
+        } else {
+            self.extend(until);
         }
     }
 
@@ -181,9 +233,13 @@ impl SpaceTimeIndex {
             for (k, path) in self.paths.iter().enumerate() {
                 if self.present[k] && path.start() <= x && x < path.end() {
                     // Earlier visits are gone: the entry is among the cell's first.
-                    let visits = &mut self.visits[path.at(x) as usize];
+                    let c = path.at(x) as usize;
+                    let visits = &mut self.visits[c];
                     if let Some(i) = visits.iter().position(|&e| e == (x, k as u32)) {
                         visits.remove(i);
+                        if visits.is_empty() && self.parked[c].is_empty() {
+                            self.busy[c / 64] &= !(1 << (c % 64));
+                        }
                     }
                 }
             }
@@ -195,7 +251,8 @@ impl SpaceTimeIndex {
     fn insert_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
         let from = from.max(path.start()).max(self.since);
         for t in from..to.min(path.end()).min(self.until) {
-            let visits = &mut self.visits[path.at(t) as usize];
+            let c = path.at(t) as usize;
+            let visits = &mut self.visits[c];
             let entry = (t, robot);
             // Most paths are indexed in time order, so the entry usually goes last.
             let at = match visits.last() {
@@ -203,6 +260,7 @@ impl SpaceTimeIndex {
                 _ => visits.len(),
             };
             visits.insert(at, entry);
+            self.busy[c / 64] |= 1 << (c % 64);
         }
     }
 
@@ -210,9 +268,13 @@ impl SpaceTimeIndex {
     fn remove_visits(&mut self, robot: u32, path: &Path, from: u32, to: u32) {
         let from = from.max(path.start()).max(self.since);
         for t in from..to.min(path.end()).min(self.until) {
-            let visits = &mut self.visits[path.at(t) as usize];
+            let c = path.at(t) as usize;
+            let visits = &mut self.visits[c];
             if let Ok(at) = visits.binary_search(&(t, robot)) {
                 visits.remove(at);
+                if visits.is_empty() && self.parked[c].is_empty() {
+                    self.busy[c / 64] &= !(1 << (c % 64));
+                }
             }
         }
     }
@@ -263,7 +325,9 @@ impl SpaceTimeIndex {
         self.insert_visits(robot, &path, lo, new_hi);
         if !same_end {
             self.parked[old.last() as usize].retain(|&(r, _)| r != robot);
+            self.update_busy(old.last() as usize);
             self.parked[path.last() as usize].push((robot, path.end()));
+            self.update_busy(path.last() as usize);
         }
         self.paths[robot as usize] = path;
     }

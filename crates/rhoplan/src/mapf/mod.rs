@@ -10,6 +10,7 @@
 //! - [`lacam`]: LaCAM's search over joint configurations, PIBT its successor generator;
 //! - [`planner`]: a joint plan in the making (SIPP one robot at a time, prioritized planning,
 //!   LaCAM's completion);
+//! - [`rejoin`]: the repair of one robot's path over the window, back onto its old path;
 //! - [`refine`]: large-neighbourhood refinement of a joint plan.
 
 pub(crate) mod distances;
@@ -17,4 +18,5 @@ pub(crate) mod lacam;
 pub(crate) mod pibt;
 pub(crate) mod planner;
 pub(crate) mod refine;
+pub(crate) mod rejoin;
 pub(crate) mod sipp;

@@ -8,7 +8,7 @@
 
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
-use crate::mapf::sipp::{sipp, Query, View};
+use crate::mapf::sipp::{sipp_in, Query, View};
 use crate::path::Path;
 use crate::planning::Reservations;
 use crate::reservations::SpaceTimeIndex;
@@ -60,6 +60,8 @@ pub(crate) struct Planner {
     pub expansions: u64,
     /// The robots planned since the last [`Planner::restart`] (repeats possible).
     pub touched: Vec<u32>,
+    /// SIPP's memory between searches.
+    pub scratch: crate::mapf::sipp::Scratch,
 }
 
 impl Planner {
@@ -86,6 +88,7 @@ impl Planner {
             shortest_at: vec![u32::MAX; n],
             expansions: 0,
             touched: Vec::new(),
+            scratch: Default::default(),
         }
     }
 
@@ -193,7 +196,10 @@ impl Planner {
         let deadline = deadline.min(self.start.saturating_add(self.max_duration));
         let (from, to, start) = (self.from[k], self.targets[k], self.start);
         self.field(grid, k);
-        let field = self.field_made(k);
+        let field = self
+            .fields
+            .kept_complete(k, to)
+            .expect("made by Planner::field");
         let h = |c: Cell| steps(field[c as usize]);
         let view = View {
             index: &self.index,
@@ -207,7 +213,7 @@ impl Planner {
             deadline,
             max_expansions,
         };
-        let found = sipp(&view, grid, h, query);
+        let found = sipp_in(&mut self.scratch, &view, grid, h, query);
         self.expansions += found.expansions as u64;
         match found.cells {
             Some(cells) => {

@@ -155,12 +155,39 @@ pub(crate) struct Found {
     pub expansions: usize,
 }
 
+/// A search's open list entry: f, the later arrival first, the order of insertion, the state.
+type Open = std::cmp::Reverse<(u32, std::cmp::Reverse<u32>, u64, State)>;
+
+/// The states whose memory [`Scratch`] keeps for the next search.
+const SCRATCH_STATES: usize = 1 << 14;
+
+/// The memory of a search, kept between searches (a repair of a few hundred states spent a
+/// good part of its time growing a new map and heap).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    best: Arrivals,
+    open: BinaryHeap<Open>,
+}
+
+/// [`sipp_in`] with memory of its own.
+#[cfg(test)]
+pub(crate) fn sipp(view: &View, grid: &Grid, h: impl Fn(Cell) -> u32, query: Query) -> Found {
+    sipp_in(&mut Scratch::default(), view, grid, h, query)
+}
+
 /// Plan one robot by SIPP around `view` on `grid`: the earliest arrival on `query.to` from
 /// which it can stay there for ever (within the window), by `query.deadline`; where the window
 /// ends first, the earliest arrival of a path that leaves the window's last time from some
 /// cell and goes on along the shortest way (`h` read downhill). `h` is the robot's
 /// breadth-first distance to its target on `grid` (`u32::MAX`: unreachable).
-pub(crate) fn sipp(view: &View, grid: &Grid, h: impl Fn(Cell) -> u32, query: Query) -> Found {
+/// `scratch` is the search's memory.
+pub(crate) fn sipp_in(
+    scratch: &mut Scratch,
+    view: &View,
+    grid: &Grid,
+    h: impl Fn(Cell) -> u32,
+    query: Query,
+) -> Found {
     let Query {
         from,
         to,
@@ -182,10 +209,19 @@ pub(crate) fn sipp(view: &View, grid: &Grid, h: impl Fn(Cell) -> u32, query: Que
     if h(from) == u32::MAX {
         return none(0);
     }
-    let mut best: Arrivals = Default::default();
+    let Scratch { best, open } = scratch;
+    // Clearing a map costs its capacity: one grown by a long search is let go.
+    if best.capacity() > SCRATCH_STATES {
+        *best = Arrivals::default();
+        *open = BinaryHeap::new();
+    }
+    best.clear();
     // Open: f, then the later arrival first (deeper), then the order of insertion.
-    let mut open = BinaryHeap::new();
+    open.clear();
     let first_of = |cell: Cell, t: u32| {
+        if !view.index.is_busy(cell) {
+            return (0, u32::MAX);
+        }
         let visits = view.index.visits(cell);
         let i = visits.partition_point(|&(u, _)| u < t);
         view.interval(visits, view.parked_from(cell), i, t)
@@ -208,7 +244,7 @@ pub(crate) fn sipp(view: &View, grid: &Grid, h: impl Fn(Cell) -> u32, query: Que
         let (_, last) = first_of(c, g);
         // Past the window nothing is reserved: the rest of the way is the shortest one.
         if (c == to && last == u32::MAX) || g > view.until {
-            let mut cells = reconstruct(&best, state, start, g);
+            let mut cells = reconstruct(best, state, start, g);
             follow_downhill(grid, &h, &mut cells);
             return Found {
                 cells: Some(cells),
@@ -225,6 +261,21 @@ pub(crate) fn sipp(view: &View, grid: &Grid, h: impl Fn(Cell) -> u32, query: Que
         for n in grid.passable_neighbours(c) {
             let hn = h(n);
             if hn == u32::MAX {
+                continue;
+            }
+            if !view.index.is_busy(n) {
+                // No robot is ever on n: one safe interval, from 0 on, entered at g + 1.
+                let u = g + 1;
+                let key = (n, 0);
+                if u <= hi
+                    && u.saturating_add(hn) <= deadline
+                    && best.get(&key).is_none_or(|&(b, _)| u < b)
+                {
+                    best.insert(key, (u, state));
+                    let f = u.saturating_add(hn).max(ready);
+                    open.push(Reverse((f, Reverse(u), pushed, key)));
+                    pushed += 1;
+                }
                 continue;
             }
             // n's safe intervals from time g + 1 on, walked along its visits (sorted by
@@ -316,7 +367,7 @@ fn follow_downhill(grid: &Grid, h: &impl Fn(Cell) -> u32, cells: &mut Vec<Cell>)
     let mut c = *cells.last().expect("a path holds its first cell");
     while h(c) > 0 && h(c) != u32::MAX {
         let d = h(c);
-        match grid.passable_neighbours(c).find(|&n| h(n) + 1 == d) {
+        match grid.passable_neighbours(c).find(|&n| h(n) == d - 1) {
             Some(n) => {
                 cells.push(n);
                 c = n;

@@ -18,7 +18,10 @@
 //!   those whose path another layer changed (a wait or a move of the motion's PIBT, a detour
 //!   of the collision avoidance). A robot that finds no path is planned again first, with
 //!   the robots in its way taken out and planned after it; if that fails too it is left out
-//!   of the plan for the step (it follows its shortest way, and PIBT moves it).
+//!   of the plan for the step (it follows its shortest way, and PIBT moves it). Where the
+//!   window is short beside the map and the robot's distance field out of date, a repair
+//!   rejoins the robot's old path past the window instead ([`crate::mapf::rejoin`]): a small
+//!   ball of the map searched, not the whole map.
 //! - **Refined in the time that is left**: each step, refinement rounds within a work budget
 //!   (`refine_work`, SIPP states: the same on every machine) or, with `refine_ms`, a time
 //!   budget on the clock (not reproducible).
@@ -83,6 +86,8 @@ pub const FIELD_BUDGET: usize = 768 << 20;
 pub struct JointStats {
     /// Robots planned again at a step (repairs).
     pub repairs: u64,
+    /// Repairs that rejoined the robot's old path past the window ([`crate::mapf::rejoin`]).
+    pub rejoined: u64,
     /// Repairs that found no path (the robot left out for the step).
     pub left_out: u64,
     /// Refinement rounds kept (they lowered the cost).
@@ -126,6 +131,12 @@ pub(crate) struct JointLayer {
     search_after: u32,
     wait: u32,
     budget: usize,
+    /// Whether the map changed since the last step's planning (every field out of date).
+    map_moved: bool,
+    /// Per robot: its path before this step's repair (scratch).
+    old: Vec<Option<Path>>,
+    /// The ball of a repair that rejoins an old path (scratch).
+    local: crate::mapf::rejoin::LocalField,
     /// What the layer did.
     pub stats: JointStats,
 }
@@ -160,6 +171,9 @@ impl JointLayer {
             search_after: STALL_STEPS,
             wait: STALL_STEPS,
             budget: 1,
+            map_moved: false,
+            old: Vec::new(),
+            local: Default::default(),
             stats: JointStats::default(),
         }
     }
@@ -252,6 +266,7 @@ impl JointLayer {
     /// The map changed in `changed` (obstacles added and removed).
     pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
         self.planner.map_changed(changed);
+        self.map_moved = true;
     }
 
     /// Robot `k` must be planned again at the next step (its path changed elsewhere, or it
@@ -293,7 +308,13 @@ impl JointLayer {
     }
 
     /// Whether robot `k`'s target is out of reach from where it stood at the last planning.
+    /// A robot planned to its target is not: its path there may cross a cell that became an
+    /// obstacle past the window, found when the window reaches it.
     pub fn cut_off(&mut self, grid: &Grid, k: usize) -> bool {
+        let p = &self.planner;
+        if p.is_planned(k) && p.index.path(k as u32).last() == p.targets[k] {
+            return false;
+        }
         self.planner.shortest(grid, k) == u32::MAX
     }
 
@@ -323,6 +344,21 @@ impl JointLayer {
         p.restart(now, positions);
         let end = settings.window.map_or(u32::MAX, |w| now.saturating_add(w));
         p.until = end;
+        // A repair rejoins the old path where the ball it searches is small beside the map
+        // (there an exact field would cost a search of the whole map, and the refinement's
+        // rounds are few). There the table holds no visits past the window, which are in no
+        // search's way (a repair takes out and puts in a window's stretch, not a whole
+        // path); elsewhere it holds them for the refinement's choice of robots.
+        let free = (grid.len() - grid.obstacle_count()) as u64;
+        let rejoins = settings.window.is_some_and(|w| {
+            let d = u64::from(w) + u64::from(crate::mapf::rejoin::SLACK);
+            8 * d * d <= free
+        });
+        p.index.set_horizon(if rejoins {
+            end.saturating_add(1)
+        } else {
+            u32::MAX
+        });
         // Paths that a new obstacle blocks within the window.
         let mut crossing = Vec::new();
         p.index.robots_crossing(added, now, &mut crossing);
@@ -372,13 +408,21 @@ impl JointLayer {
         let mut order: Vec<usize> = (0..n)
             .filter(|&k| self.pending[k] && !(self.out[k] && now < self.failures[k].1))
             .collect();
+        let mut old = std::mem::take(&mut self.old);
+        old.resize(n, None);
         for &k in &order {
-            p.unplan(k);
+            old[k] = p.unplan(k);
             p.index.hold(k as u32, positions[k], now, now + START_HOLD);
         }
         let mut key: Vec<(bool, u32)> = vec![(false, 0); n];
         for &k in &order {
-            key[k] = (!self.out[k], u32::MAX - p.shortest(grid, k));
+            // Where repairs rejoin, the distance as last known (no field remade for it).
+            let d = if rejoins {
+                p.shortest_estimate(grid, k)
+            } else {
+                p.shortest(grid, k)
+            };
+            key[k] = (!self.out[k], u32::MAX - d);
         }
         order.sort_by_key(|&k| key[k]);
         let max_expansions = Planner::default_expansions(grid);
@@ -387,11 +431,19 @@ impl JointLayer {
             p.index
                 .release(k as u32, positions[k], now, now + START_HOLD);
             self.stats.repairs += 1;
+            let stale = p.fields.kept_complete(k, p.targets[k]).is_none();
+            if let Some(path) = old[k].take().filter(|_| stale && rejoins) {
+                if p.rejoin(grid, k, &path, &mut self.local) {
+                    self.stats.rejoined += 1;
+                    continue;
+                }
+            }
             if p.shortest(grid, k) == u32::MAX || !p.plan_one(grid, k, u32::MAX, max_expansions) {
                 p.index.hold(k as u32, positions[k], now, now + START_HOLD);
                 failed.push(k);
             }
         }
+        self.old = old;
         for &k in &failed {
             if self.planner.shortest(grid, k) != u32::MAX
                 && self.plan_around(grid, k, positions, changed)
@@ -427,7 +479,11 @@ impl JointLayer {
             fields: true,
             until: settings.refine_time.map(|d| Instant::now() + d),
         };
-        if budget.work > 0 && settings.refine_time != Some(Duration::ZERO) {
+        // Where the map changed, a round may remake the fields of its whole group: one that
+        // could cost more than the whole budget is not started.
+        let round = (NEIGHBOURHOOD * grid.len()) as u64 / crate::mapf::planner::CELLS_PER_STATE;
+        let affordable = !std::mem::take(&mut self.map_moved) || round <= budget.work;
+        if affordable && budget.work > 0 && settings.refine_time != Some(Duration::ZERO) {
             self.refiner.candidates = 64;
             let kept = self.refiner.refine(p, grid, &mut self.rng, budget);
             self.stats.improved_rounds += u64::from(kept);

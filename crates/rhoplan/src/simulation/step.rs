@@ -236,6 +236,8 @@ impl Simulation {
         m.no_path = robots.no_path.iter().filter(|&&b| b).count() as u32;
         self.totals.lacam_searches += joint.stats.searches - searches;
         self.totals.lacam_plans += joint.stats.plans - plans;
+        self.totals.joint_repairs = joint.stats.repairs;
+        self.totals.joint_rejoined = joint.stats.rejoined;
         self.buffers.replanned = changed;
         self.timings.planning_seconds += planning.elapsed().as_secs_f64();
     }

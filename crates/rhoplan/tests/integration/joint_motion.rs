@@ -251,3 +251,26 @@ fn a_run_shorter_than_the_paths_plans_every_robot_past_its_end() {
         assert!(plan.final_cost > 3 * u64::from(m.robots) / 2, "{plan:?}");
     }
 }
+
+#[test]
+fn on_a_large_changing_map_repairs_rejoin_their_old_paths_and_all_arrive() {
+    // 96² with every wall dynamic and a window of 8 steps: a repair's ball (the window and
+    // its slack) is small beside the map, so repairs rejoin the old paths past the window
+    // instead of planning the whole way. The trace passes the validator (no executed
+    // collision, every move legal on the map of its step) and every robot arrives.
+    for seed in 0..3 {
+        let (mut config, scenario) = crowd(seed, 96, 1.0, 2.0);
+        config.dynamic_share = 100.0;
+        config.plan_window = rhoplan::motion::joint::PlanWindow::Steps(8);
+        config.steps = 600;
+        let scenario = Scenario::from_map(scenario.grid, &config, None).expect("a scenario");
+        let m = run_and_check(&config, scenario).metrics;
+        assert_eq!(m.arrived, m.robots, "seed {seed}: {:?}", m.not_arrived);
+        assert!(
+            m.joint_rejoined > 0 && m.joint_rejoined <= m.joint_repairs,
+            "seed {seed}: {} of {} repairs rejoined",
+            m.joint_rejoined,
+            m.joint_repairs
+        );
+    }
+}
