@@ -366,12 +366,12 @@ fn print_summary(
     let makespan = m
         .makespan
         .map_or_else(|| "— (not all arrived)".to_string(), |v| v.to_string());
+    let share = arrival_share(m.arrived, m.robots);
     outln!(
-        "  arrived {}/{} ({:.0} %) within {} steps, makespan {makespan}, sum of costs {}, sum of \
+        "  arrived {}/{} ({share} %) within {} steps, makespan {makespan}, sum of costs {}, sum of \
          path lengths {}",
         m.arrived,
         m.robots,
-        m.arrival_rate * 100.0,
         m.steps,
         m.sum_of_costs,
         m.sum_of_path_lengths
@@ -431,6 +431,21 @@ fn print_summary(
 }
 
 /// The summary's last line: where the time went.
+/// The share of `robots` that `arrived`, in per cent for the summary: whole where it is all
+/// or none, else to a tenth, rounded down (498 of 500 reads 99.6, never 100).
+fn arrival_share(arrived: u32, robots: u32) -> String {
+    if arrived == robots || arrived == 0 {
+        return if robots == 0 || arrived > 0 {
+            "100"
+        } else {
+            "0"
+        }
+        .to_string();
+    }
+    let tenths = u64::from(arrived) * 1000 / u64::from(robots);
+    format!("{}.{}", tenths / 10, tenths % 10)
+}
+
 fn print_times(t: &rhoplan::metrics::Timings) -> CliResult {
     outln!(
         "  time {:.1} ms (environment {:.1} ms, search {:.1} ms, avoidance {:.1} ms, planning {:.1} ms)",
@@ -440,4 +455,18 @@ fn print_times(t: &rhoplan::metrics::Timings) -> CliResult {
         t.avoidance_seconds * 1e3,
         t.planning_seconds * 1e3
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::arrival_share;
+
+    #[test]
+    fn a_share_short_of_all_never_reads_100() {
+        assert_eq!(arrival_share(498, 500), "99.6");
+        assert_eq!(arrival_share(9999, 10000), "99.9");
+        assert_eq!(arrival_share(1, 3), "33.3");
+        assert_eq!(arrival_share(20, 20), "100");
+        assert_eq!(arrival_share(0, 20), "0");
+    }
 }
