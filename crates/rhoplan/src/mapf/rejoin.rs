@@ -29,6 +29,10 @@ pub const SLACK: u32 = 4;
 /// The slack of a repair's second ball.
 pub const WIDE_SLACK: u32 = 32;
 
+/// Steps before a conflict where the window's end has just come up to which its repair keeps
+/// the old path ([`Planner::rejoin_from`]).
+pub const BACK: u32 = 4;
+
 /// SIPP states a repair may expand per cell of its ball.
 const STATES_PER_CELL: usize = 16;
 
@@ -139,14 +143,49 @@ impl Planner {
     /// path's side, a crowd), or the window is the whole plan, nothing changes and the
     /// caller plans the robot as a whole.
     pub fn rejoin(&mut self, grid: &Grid, k: usize, old: &Path, local: &mut LocalField) -> bool {
-        let (from, start, target) = (self.from[k], self.start, self.targets[k]);
+        self.rejoin_from(grid, k, old, self.start, local)
+    }
+
+    /// [`Planner::rejoin`] keeping the old path up to time `kept` (its stretch from the
+    /// start, which the others were planned around, on the robot's cell now): only the rest
+    /// of the window is searched. For a robot whose path meets another only where the
+    /// window's end has just come.
+    pub fn rejoin_from(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        old: &Path,
+        kept: u32,
+        local: &mut LocalField,
+    ) -> bool {
+        let (start, target) = (self.start, self.targets[k]);
         if self.until == u32::MAX || old.last() != target {
+            return false;
+        }
+        let t0 = kept.clamp(start, self.until);
+        let from = if t0 == start {
+            self.from[k]
+        } else {
+            old.at(t0)
+        };
+        // The stretch kept must still be clear of the others (a robot planned before it
+        // planned around it; one held on its cell for the step may not have).
+        let view = View {
+            index: &self.index,
+            robot: k as u32,
+            until: self.until,
+        };
+        let clear = (start + 1..=t0).all(|t| {
+            let (a, b) = (old.at(t - 1), old.at(t));
+            grid.is_passable(b) && view.is_free(b, t) && view.edge_free(a, b, t)
+        });
+        if !clear {
             return false;
         }
         // The rejoin cell: the target where the old path ends inside the window, else the
         // old path's first passable cell past it.
         let due = if old.end() <= self.until {
-            old.end().max(start)
+            old.end().max(t0)
         } else {
             match (self.until + 1..=old.end()).find(|&t| grid.is_passable(old.at(t))) {
                 Some(t) => t,
@@ -157,19 +196,14 @@ impl Planner {
         if !grid.is_passable(to) {
             return false;
         }
-        let view = View {
-            index: &self.index,
-            robot: k as u32,
-            until: self.until,
-        };
         let deadline = start
             .saturating_add(self.max_duration)
             .saturating_sub(old.end().saturating_sub(due));
-        // The old path took `due - start` steps to the rejoin cell: the ball gives room
+        // The old path took `due - t0` steps to the rejoin cell: the ball gives room
         // beyond it, a wider one where that holds no way (u16 distances suffice).
         let mut found = None;
         for slack in [SLACK, WIDE_SLACK] {
-            let depth = (due - start).saturating_add(slack);
+            let depth = (due - t0).saturating_add(slack);
             if depth >= u32::from(u16::MAX) {
                 return false;
             }
@@ -177,7 +211,7 @@ impl Planner {
             let query = Query {
                 from,
                 to,
-                start,
+                start: t0,
                 deadline,
                 max_expansions: local.cells.saturating_mul(STATES_PER_CELL),
             };
@@ -188,9 +222,12 @@ impl Planner {
                 break;
             }
         }
-        let Some(mut cells) = found else {
+        let Some(found) = found else {
             return false;
         };
+        // The old path up to t0, the new stretch from there.
+        let mut cells: Vec<Cell> = (start..t0).map(|t| old.at(t)).collect();
+        cells.extend(found);
         // Short of the target: wait on the rejoin cell until the old path was due there
         // (free: SIPP's goal is a cell the robot may stay on to the window's end), then its
         // old tail.
@@ -256,6 +293,33 @@ mod tests {
         assert_eq!(local.get(grid.cell(10, 2)), 12);
         assert_eq!(local.get(grid.cell(10, 3)), u32::MAX);
         assert_eq!(local.get(grid.cell(0, 0)), 20);
+    }
+
+    #[test]
+    fn a_conflict_at_the_windows_end_keeps_the_path_before_it() {
+        // Robot 1 stays on (6, 2), where robot 0's path is at time 6, the window's end.
+        let (grid, mut p, old) = corridor();
+        let row = |x: u32| 2 * 12 + x;
+        p.from.push(row(6));
+        p.targets.push(row(6));
+        p.index = crate::reservations::SpaceTimeIndex::empty(grid.len(), 2);
+        p.index.set_path(1, Path::new(0, vec![row(6)]));
+        let mut local = LocalField::default();
+        assert!(p.rejoin_from(&grid, 0, &old, 2, &mut local));
+        let path = p.index.path(0).clone();
+        assert!((0..=2).all(|t| path.at(t) == old.at(t)), "{path:?}");
+        assert!((0..=p.until).all(|t| path.at(t) != row(6)), "{path:?}");
+        assert!(path
+            .cells()
+            .windows(2)
+            .all(|w| grid.is_unit_move(w[0], w[1])));
+        assert_eq!(path.last(), old.last());
+        // The ball spans the last steps of the window only: fewer cells than the whole
+        // window's repair searches.
+        let near = local.cells;
+        p.index.remove(0);
+        assert!(p.rejoin(&grid, 0, &old, &mut local));
+        assert!(near < local.cells, "{near} against {}", local.cells);
     }
 
     #[test]

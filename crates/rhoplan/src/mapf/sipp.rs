@@ -84,6 +84,19 @@ impl View<'_> {
                 .any(|&(r, from)| r == other && from <= t)
     }
 
+    /// Whether a move from `a` at `t - 1` to `b` at `t` swaps cells with no robot in the way.
+    pub fn edge_free(&self, a: Cell, b: Cell, t: u32) -> bool {
+        if a == b || t == 0 {
+            return true;
+        }
+        let visits = self.index.visits(b);
+        let i = visits.partition_point(|&(u, _)| u < t - 1);
+        !visits[i..]
+            .iter()
+            .take_while(|&&(u, _)| u == t - 1)
+            .any(|&(u, r)| self.counts((u, r)) && self.holds(r, a, t))
+    }
+
     /// Whether `cell` is in no one's way at time `t`.
     pub fn is_free(&self, cell: Cell, t: u32) -> bool {
         let visits = self.index.visits(cell);

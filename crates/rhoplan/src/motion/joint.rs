@@ -21,7 +21,8 @@
 //!   of the plan for the step (it follows its shortest way, and PIBT moves it). Where the
 //!   window is short beside the map and the robot's distance field out of date, a repair
 //!   rejoins the robot's old path past the window instead ([`crate::mapf::rejoin`]): a small
-//!   ball of the map searched, not the whole map.
+//!   ball of the map searched, not the whole map; a robot in a conflict only where the
+//!   window's end has come keeps its path until shortly before it.
 //! - **Refined in the time that is left**: each step, refinement rounds within a work budget
 //!   (`refine_work`, SIPP states: the same on every machine) or, with `refine_ms`, a time
 //!   budget on the clock (not reproducible).
@@ -133,6 +134,9 @@ pub(crate) struct JointLayer {
     budget: usize,
     /// Whether the map changed since the last step's planning (every field out of date).
     map_moved: bool,
+    /// Per robot: the time of the conflict that the window's end found it in, where its
+    /// path stays in the table until its repair (`u32::MAX`: none; scratch).
+    late: Vec<u32>,
     /// Per robot: its path before this step's repair (scratch).
     old: Vec<Option<Path>>,
     /// The ball of a repair that rejoins an old path (scratch).
@@ -173,6 +177,7 @@ impl JointLayer {
             budget: 1,
             map_moved: false,
             old: Vec::new(),
+            late: Vec::new(),
             local: Default::default(),
             stats: JointStats::default(),
         }
@@ -373,7 +378,12 @@ impl JointLayer {
             }
         }
         // The window's end has come further: conflicts (and obstacles) on the times newly
-        // covered.
+        // covered. A robot found so, on its path now, keeps its path in the table while the
+        // others are planned (where repairs rejoin): its repair then searches only the end
+        // of the window.
+        let mut late = std::mem::take(&mut self.late);
+        late.clear();
+        late.resize(n, u32::MAX);
         if end > self.covered {
             let last = (0..n as u32)
                 .filter(|&k| p.index.is_present(k))
@@ -398,6 +408,9 @@ impl JointLayer {
                                 .any(|o| o != k && p.index.path(o).at(t) == a));
                     if clash {
                         self.pending[k as usize] = true;
+                        if rejoins && path.at(now) == positions[k as usize] {
+                            late[k as usize] = t;
+                        }
                     }
                 }
             }
@@ -410,7 +423,7 @@ impl JointLayer {
             .collect();
         let mut old = std::mem::take(&mut self.old);
         old.resize(n, None);
-        for &k in &order {
+        for &k in order.iter().filter(|&&k| late[k] == u32::MAX) {
             old[k] = p.unplan(k);
             p.index.hold(k as u32, positions[k], now, now + START_HOLD);
         }
@@ -428,12 +441,22 @@ impl JointLayer {
         let max_expansions = Planner::default_expansions(grid);
         let mut failed = Vec::new();
         for &k in &order {
-            p.index
-                .release(k as u32, positions[k], now, now + START_HOLD);
+            if late[k] == u32::MAX {
+                p.index
+                    .release(k as u32, positions[k], now, now + START_HOLD);
+            } else {
+                old[k] = p.unplan(k);
+            }
             self.stats.repairs += 1;
             let stale = p.fields.kept_complete(k, p.targets[k]).is_none();
-            if let Some(path) = old[k].take().filter(|_| stale && rejoins) {
-                if p.rejoin(grid, k, &path, &mut self.local) {
+            if let Some(path) = old[k]
+                .take()
+                .filter(|_| rejoins && (stale || late[k] != u32::MAX))
+            {
+                let kept = late[k].saturating_sub(crate::mapf::rejoin::BACK);
+                if (late[k] != u32::MAX && p.rejoin_from(grid, k, &path, kept, &mut self.local))
+                    || p.rejoin(grid, k, &path, &mut self.local)
+                {
                     self.stats.rejoined += 1;
                     continue;
                 }
@@ -444,6 +467,7 @@ impl JointLayer {
             }
         }
         self.old = old;
+        self.late = late;
         for &k in &failed {
             if self.planner.shortest(grid, k) != u32::MAX
                 && self.plan_around(grid, k, positions, changed)
