@@ -70,9 +70,10 @@ pub const FIRST_PLAN_WORK: u64 = 20_000_000;
 pub const FIRST_REFINE_WORK: u64 = 50_000_000;
 
 /// The crowd up to which a rehearsed first plan's refinement gets all of [`FIRST_PLAN_WORK`]
-/// (a larger one gets `FIRST_PLAN_WORK × REHEARSED_CROWD / n`): on 10,000 warehouse robots
-/// the whole budget took 32 s for 8 rounds that lowered the sum of costs by 0.03 %, which the
-/// refinement at each step outdoes within the first steps.
+/// (a larger one gets `FIRST_PLAN_WORK × (REHEARSED_CROWD / n)²`): on 10,000 warehouse robots
+/// a round took about 5 s and lowered the sum of costs by about 0.01 %, which the refinement
+/// at each step outdoes within the first steps; a round's states grow with the crowd, and so
+/// does each state's cost (longer visit lists), hence the square.
 pub const REHEARSED_CROWD: u64 = 4_000;
 
 /// Doublings of the wait of a robot out of the plan before it tries again (at most 2^4 = 16
@@ -246,9 +247,10 @@ impl JointLayer {
         report.initial_cost = p.total_cost();
         // A crowd too large for prioritized planning makes rounds expensive too, and its
         // states dearer the larger it is (longer visit lists): beyond REHEARSED_CROWD robots
-        // the budget shrinks as REHEARSED_CROWD / n.
+        // the budget shrinks as (REHEARSED_CROWD / n)².
         let work = if report.rehearsed {
-            FIRST_PLAN_WORK * REHEARSED_CROWD.min(n as u64) / (n as u64).max(1)
+            let (few, n) = (REHEARSED_CROWD.min(n as u64), (n as u64).max(1));
+            FIRST_PLAN_WORK * few / n * few / n
         } else {
             FIRST_REFINE_WORK
         };
