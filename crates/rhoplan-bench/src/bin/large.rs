@@ -93,6 +93,12 @@ fn main() {
         "sum of path lengths {} sum of costs {}",
         m.sum_of_path_lengths, m.sum_of_costs
     );
+    if m.joint_repairs > 0 {
+        println!(
+            "joint repairs {}, of them rejoining an old path {}",
+            m.joint_repairs, m.joint_rejoined
+        );
+    }
     println!(
         "cs {} cf {} detours {} space-time replans {} failed {} replans {} no-path steps {} safety waits {} executed collisions {} arrived {}/{}",
         m.cs, m.cf, m.detours, m.space_time_replans, m.failed_resolutions, m.replans, m.no_path, m.safety_waits, m.executed_collisions, m.arrived, m.robots

@@ -33,6 +33,10 @@ pub const WIDE_SLACK: u32 = 32;
 /// the old path ([`Planner::rejoin_from`]).
 pub const BACK: u32 = 4;
 
+/// Steps further along the old path of a second rejoin cell, where the first is walled in
+/// or taken for good.
+pub const FURTHER: u32 = 4;
+
 /// SIPP states a repair may expand per cell of its ball.
 const STATES_PER_CELL: usize = 16;
 
@@ -184,7 +188,7 @@ impl Planner {
         }
         // The rejoin cell: the target where the old path ends inside the window, else the
         // old path's first passable cell past it.
-        let due = if old.end() <= self.until {
+        let first = if old.end() <= self.until {
             old.end().max(t0)
         } else {
             match (self.until + 1..=old.end()).find(|&t| grid.is_passable(old.at(t))) {
@@ -192,37 +196,45 @@ impl Planner {
                 None => return false,
             }
         };
-        let to = old.at(due);
-        if !grid.is_passable(to) {
-            return false;
+        // Where that cell is walled in or another robot stays on it, the old path's cell
+        // [`FURTHER`] steps on is tried too.
+        let mut dues = vec![first];
+        if let Some(t) = (first + FURTHER..=old.end()).find(|&t| grid.is_passable(old.at(t))) {
+            dues.push(t);
         }
-        let deadline = start
-            .saturating_add(self.max_duration)
-            .saturating_sub(old.end().saturating_sub(due));
-        // The old path took `due - t0` steps to the rejoin cell: the ball gives room
-        // beyond it, a wider one where that holds no way (u16 distances suffice).
         let mut found = None;
-        for slack in [SLACK, WIDE_SLACK] {
-            let depth = (due - t0).saturating_add(slack);
-            if depth >= u32::from(u16::MAX) {
-                return false;
+        'dues: for due in dues {
+            let to = old.at(due);
+            if !grid.is_passable(to) {
+                continue;
             }
-            local.search(grid, from, to, depth);
-            let query = Query {
-                from,
-                to,
-                start: t0,
-                deadline,
-                max_expansions: local.cells.saturating_mul(STATES_PER_CELL),
-            };
-            let f = sipp_in(&mut self.scratch, &view, grid, |c| local.get(c), query);
-            self.expansions += f.expansions as u64;
-            if let Some(cells) = f.cells.filter(|c| c.last() == Some(&to)) {
-                found = Some(cells);
-                break;
+            let deadline = start
+                .saturating_add(self.max_duration)
+                .saturating_sub(old.end().saturating_sub(due));
+            // The old path took `due - t0` steps to the rejoin cell: the ball gives room
+            // beyond it, a wider one where that holds no way (u16 distances suffice).
+            for slack in [SLACK, WIDE_SLACK] {
+                let depth = (due - t0).saturating_add(slack);
+                if depth >= u32::from(u16::MAX) {
+                    return false;
+                }
+                local.search(grid, from, to, depth);
+                let query = Query {
+                    from,
+                    to,
+                    start: t0,
+                    deadline,
+                    max_expansions: local.cells.saturating_mul(STATES_PER_CELL),
+                };
+                let f = sipp_in(&mut self.scratch, &view, grid, |c| local.get(c), query);
+                self.expansions += f.expansions as u64;
+                if let Some(cells) = f.cells.filter(|c| c.last() == Some(&to)) {
+                    found = Some((cells, due, to));
+                    break 'dues;
+                }
             }
         }
-        let Some(found) = found else {
+        let Some((found, due, to)) = found else {
             return false;
         };
         // The old path up to t0, the new stretch from there.
