@@ -198,12 +198,9 @@ impl Planner {
         };
         // Where that cell is walled in or another robot stays on it, the old path's cell
         // [`FURTHER`] steps on is tried too.
-        let mut dues = vec![first];
-        if let Some(t) = (first + FURTHER..=old.end()).find(|&t| grid.is_passable(old.at(t))) {
-            dues.push(t);
-        }
+        let further = (first + FURTHER..=old.end()).find(|&t| grid.is_passable(old.at(t)));
         let mut found = None;
-        'dues: for due in dues {
+        'dues: for due in std::iter::once(first).chain(further) {
             let to = old.at(due);
             if !grid.is_passable(to) {
                 continue;
