@@ -40,6 +40,15 @@ pub const FURTHER: u32 = 4;
 /// SIPP states a repair may expand per cell of its ball.
 const STATES_PER_CELL: usize = 16;
 
+/// Whether repairs over a window of `window` steps rejoin old paths on `grid`: where its
+/// free cells are at least 8 (W + [`SLACK`])², so that a repair's ball is small beside the
+/// map (an exact field costs a search of the whole map).
+pub fn pays(grid: &Grid, window: u32) -> bool {
+    let free = (grid.len() - grid.obstacle_count()) as u64;
+    let d = u64::from(window) + u64::from(SLACK);
+    8 * d * d <= free
+}
+
 /// A breadth-first field from one cell over a ball of the map, kept in the ball's bounding
 /// box (a few hundred cells that stay in the cache; scratch kept between repairs, so that a
 /// repair allocates nothing once its largest box is known).

@@ -356,11 +356,9 @@ impl JointLayer {
         // rounds are few). There the table holds no visits past the window, which are in no
         // search's way (a repair takes out and puts in a window's stretch, not a whole
         // path); elsewhere it holds them for the refinement's choice of robots.
-        let free = (grid.len() - grid.obstacle_count()) as u64;
-        let rejoins = settings.window.is_some_and(|w| {
-            let d = u64::from(w) + u64::from(crate::mapf::rejoin::SLACK);
-            8 * d * d <= free
-        });
+        let rejoins = settings
+            .window
+            .is_some_and(|w| crate::mapf::rejoin::pays(grid, w));
         p.index.set_horizon(if rejoins {
             end.saturating_add(1)
         } else {
