@@ -14,8 +14,10 @@ mod error;
 mod files;
 mod numbers;
 mod paper;
+mod plan;
 mod run;
 mod settings;
+mod solve;
 mod validate;
 
 use std::process::ExitCode;
@@ -36,6 +38,9 @@ enum Command {
     /// Simulate one run and print a summary (defaults: the paper's Table I scenario at ω = 5 %
     /// with the adaptive policy).
     Run(Box<run::RunArgs>),
+    /// Solve a MAPF instance on a map that stands still (a MovingAI map and scenario, as
+    /// lacam3 does) and write a validated plan to the makespan.
+    Solve(Box<solve::SolveArgs>),
     /// Check a trace on its own: map changes, unit moves, no collision; say what is wrong, where.
     Validate(validate::ValidateArgs),
     /// Reproduce the paper's study: stage 1, stage 2, figures, tables and a report.
@@ -57,6 +62,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => run::run(*args),
+        Command::Solve(args) => solve::solve(*args),
         Command::Validate(args) => validate::validate(args),
         Command::Paper(args) => paper::paper(*args),
         Command::Merge(args) => paper::merge(args),

@@ -75,6 +75,7 @@ pub fn run(args: RunArgs) -> CliResult {
         scenario,
         source,
         task_list,
+        scen_rows,
     } = load(&args.scenario, &outputs)?;
     config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
@@ -129,7 +130,19 @@ pub fn run(args: RunArgs) -> CliResult {
     outcome.timings.total_seconds = started.elapsed().as_secs_f64();
     write_outputs(&args, &config, &outcome)?;
     if !args.quiet {
-        print_summary(&config, &source, &outcome, &end)?;
+        let given_map = args.scenario.map.is_some() || args.scenario.config.is_some();
+        let header = Header {
+            source: &source,
+            scen_rows,
+            given_map,
+            // A MovingAI map whose walls move by the defaults alone: say how to keep them still.
+            default_change: given_map
+                && args.scenario.config.is_none()
+                && args.scenario.change_rate.is_none()
+                && args.scenario.dynamic_share.is_none(),
+        };
+        print_summary(&config, &header, &outcome, &end)?;
+        print_written(&args)?;
     }
     Ok(())
 }
@@ -219,12 +232,42 @@ fn write_outputs(
     Ok(())
 }
 
+/// What the summary's first line says of the map and the robots.
+struct Header<'a> {
+    /// Where the map came from.
+    source: &'a str,
+    /// With a `.scen`: its rows.
+    scen_rows: Option<usize>,
+    /// Whether the map was read from a file (not generated).
+    given_map: bool,
+    /// Whether the walls move by the defaults alone (no change rate or dynamic share given).
+    default_change: bool,
+}
+
+/// The files the run wrote, one line.
+fn print_written(args: &RunArgs) -> CliResult {
+    let written: Vec<String> = [
+        (&args.trace, "trace"),
+        (&args.metrics, "totals"),
+        (&args.per_step, "per-step metrics"),
+        (&args.view, "HTML replay"),
+    ]
+    .into_iter()
+    .filter_map(|(path, what)| path.as_ref().map(|p| format!("{} ({what})", p.display())))
+    .collect();
+    if written.is_empty() {
+        return Ok(());
+    }
+    outln!("  wrote {}", written.join(", "))
+}
+
 fn print_summary(
     config: &rhoplan::config::Config,
-    source: &str,
+    header: &Header<'_>,
     o: &RunOutcome,
     end: &EndState,
 ) -> CliResult {
+    let source = header.source;
     let m = &o.metrics;
     let t = &o.timings;
     // What ran: with resolution off there is no policy, whatever the config says.
@@ -242,13 +285,35 @@ fn print_summary(
     } else {
         "no resolution (stage 1: no avoidance, collisions only observed)".to_string()
     };
+    let robots = match header.scen_rows {
+        Some(rows) => format!("{} of the scenario's {rows} agents", m.robots),
+        None => format!("{} robots", m.robots),
+    };
+    // The paper's generated map: every obstacle moves, as its model has it.
+    let change = if !header.given_map && config.dynamic_share >= 100.0 {
+        format!("ω {} %", config.change_rate)
+    } else if config.change_rate == 0.0 {
+        "walls static (ω 0 %)".to_string()
+    } else if config.dynamic_share == 0.0 {
+        "walls static (none dynamic)".to_string()
+    } else {
+        format!(
+            "walls {} % dynamic, ω {} %",
+            config.dynamic_share, config.change_rate
+        )
+    };
     outln!(
-        "rhoplan run: {source}, {} robots, ω {} %, {avoidance}, {} steps, seed {}",
-        m.robots,
-        config.change_rate,
+        "rhoplan run: {source}, {robots}, {change}, {avoidance}, {} steps, seed {}",
         m.steps,
         config.seed
     )?;
+    if header.default_change && config.change_rate > 0.0 {
+        outln!(
+            "  (the map's walls move by default, as the paper's do: --change-rate 0 keeps them \
+             still and\n  --dynamic-share sets how many move; `rhoplan solve` plans a map that \
+             stands still)"
+        )?;
+    }
     outln!(
         "  cs {} (collision avoidance calls), cf {} (collision search calls)",
         m.cs,

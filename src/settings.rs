@@ -12,7 +12,7 @@ use rhoplan::belief::{Radius, UnseenCells};
 use rhoplan::config::Config;
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
-use rhoplan::map::formats::{check_scen, parse_scen, FormatError, MapFormat};
+use rhoplan::map::formats::{check_scen, parse_scen, scen_map_mismatch, FormatError, MapFormat};
 use rhoplan::map::{Grid, GridError, Position};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::{RangePolicy, RangeRule};
@@ -44,9 +44,9 @@ pub struct ScenarioFlags {
     /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Number of robots n [default: 20].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub robots: Option<usize>,
+    /// Number of robots n, or `all` for one per row of --scen [default: 20].
+    #[arg(long, value_name = "N|all", allow_negative_numbers = true, value_parser = parse_robots)]
+    pub robots: Option<RobotCount>,
     /// α: obstacle share of a generated map, in % (0 to < 100) [default: 25].
     #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
     pub obstacles: Option<f64>,
@@ -180,6 +180,25 @@ pub struct ScenarioFlags {
     pub unseen_cells: Option<UnseenCells>,
 }
 
+/// A number of robots as `--robots` gives it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotCount {
+    /// One per row of the scenario file.
+    All,
+    /// n robots.
+    Count(usize),
+}
+
+/// `all` or a count of robots.
+pub fn parse_robots(s: &str) -> Result<RobotCount, String> {
+    if s.eq_ignore_ascii_case("all") {
+        return Ok(RobotCount::All);
+    }
+    s.parse()
+        .map(RobotCount::Count)
+        .map_err(|_| format!("'{s}' is not a number of robots (a count, or `all`)"))
+}
+
 /// Parse `WxH`.
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
@@ -292,6 +311,8 @@ pub struct Setup {
     /// With lifelong tasks and a `.scen`: the goals of its rows after the robots' own, then
     /// of the robots' rows, in order (the task list; empty otherwise).
     pub task_list: Vec<rhoplan::map::Cell>,
+    /// With a `.scen`: its rows (the robots are its first `config.robots`).
+    pub scen_rows: Option<usize>,
 }
 
 /// The keys of the struct `T` as its `Deserialize` names them (its serde field names), taken
@@ -384,9 +405,15 @@ pub fn read_scen(
 ) -> CliResult<Vec<(Position, Position)>> {
     let text = read_text(path)?;
     let entries = parse_scen(&text).map_err(|e| CliError::input(anyhow!(located(path, &e))))?;
+    check_scen(&entries, grid).map_err(|e| CliError::input(anyhow!(located(path, &e))))?;
     let map_name = map_path.file_name().and_then(|n| n.to_str());
-    check_scen(&entries, grid, map_name)
-        .map_err(|e| CliError::input(anyhow!(located(path, &e))))?;
+    if let Some(e) = map_name.and_then(|name| scen_map_mismatch(&entries, name)) {
+        errln!(
+            "warning: {} (the map column is ignored: the map is {})",
+            located(path, &e),
+            map_path.display()
+        )?;
+    }
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
 
@@ -656,7 +683,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             }
         };
     }
-    take!(robots => robots);
+    if let Some(RobotCount::Count(n)) = flags.robots {
+        config.robots = n;
+    }
     take!(obstacles => obstacle_share);
     take!(change_rate => change_rate);
     take!(change_mode => change_mode);
@@ -742,12 +771,18 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
         }
     };
     let mut task_list = Vec::new();
+    let mut scen_rows = None;
     let (scenario, source) = match &map.file {
         None => {
             if map.scen.is_some() {
                 return Err(named("scen")(CliError::input(anyhow!(
                     "a scenario file needs a map file (`file` in [map], or --map)"
                 ))));
+            }
+            if flags.robots == Some(RobotCount::All) {
+                return Err(CliError::input(anyhow!(
+                    "--robots all needs a scenario (--scen FILE): one robot per row"
+                )));
             }
             let s = Scenario::generate(&config).map_err(|e| {
                 let (key, hint) = match e {
@@ -781,6 +816,15 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
                 Some(scen) => Some(read_scen(scen, &grid, path).map_err(named("scen"))?),
                 None => None,
             };
+            scen_rows = pairs.as_ref().map(Vec::len);
+            if flags.robots == Some(RobotCount::All) {
+                let Some(rows) = scen_rows else {
+                    return Err(CliError::input(anyhow!(
+                        "--robots all needs a scenario (--scen FILE): one robot per row"
+                    )));
+                };
+                config.robots = rows;
+            }
             let source = format!("{} ({}×{})", path.display(), grid.width(), grid.height());
             if let (Some(pairs), rhoplan::tasks::Tasks::Lifelong) = (&pairs, config.tasks) {
                 task_list = rhoplan::tasks::scen_task_list(&grid, pairs, config.robots);
@@ -795,12 +839,24 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
         scenario,
         source,
         task_list,
+        scen_rows,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn robot_counts_parse_as_a_count_or_all() {
+        assert_eq!(parse_robots("all"), Ok(RobotCount::All));
+        assert_eq!(parse_robots("ALL"), Ok(RobotCount::All));
+        assert_eq!(parse_robots("200"), Ok(RobotCount::Count(200)));
+        assert!(parse_robots("-3")
+            .unwrap_err()
+            .contains("not a number of robots"));
+        assert!(parse_robots("2.5").is_err());
+    }
 
     #[test]
     fn sizes_parse() {

@@ -9,12 +9,23 @@ use rhoplan::validation::validate as check;
 
 use crate::error::{CliError, CliResult};
 use crate::files::{read_bytes, utf8};
+use crate::plan::{self, PlanFormat, ReadPlan};
+use rhoplan::map::Position;
 
 /// Flags of `rhoplan validate`.
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
-    /// The trace file (JSON, format rhoplan-trace).
+    /// The trace file (JSON, format rhoplan-trace), or a plan file (`rhoplan solve`'s, in
+    /// any of its formats, or lacam3's result file) with --map.
+    #[arg(value_name = "TRACE|PLAN")]
     pub trace: PathBuf,
+    /// With a plan file: its map (a plan file names its map only by file name).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// With a plan file: the scenario it solves; its first rows must be the plan's starts and
+    /// goals.
+    #[arg(long, value_name = "FILE", requires = "map")]
+    pub scen: Option<PathBuf>,
 }
 
 /// Read and parse a trace file; malformed JSON is an input error naming line and column, and
@@ -56,6 +67,19 @@ pub fn kind_of(bytes: &[u8]) -> Option<&'static str> {
         .trim_start_matches('\u{feff}');
     let start = text.trim_start();
     let first = start.lines().next().unwrap_or("").trim();
+    if let Some(format) = crate::plan::format_of(text) {
+        return Some(match format {
+            PlanFormat::Lacam => {
+                "a plan in lacam3's format (rhoplan validate PLAN --map MAP checks it)"
+            }
+            PlanFormat::Json => {
+                "a JSON plan of rhoplan solve (rhoplan validate PLAN --map MAP checks it)"
+            }
+            PlanFormat::Csv => {
+                "a CSV plan of rhoplan solve (rhoplan validate PLAN --map MAP checks it)"
+            }
+        });
+    }
     if start.starts_with('{') {
         let json = serde_json::from_str::<serde_json::Value>(start).ok();
         let format = json
@@ -124,6 +148,20 @@ pub fn kind_of(bytes: &[u8]) -> Option<&'static str> {
 
 /// Run `rhoplan validate`: exit 0 when valid, 1 with the violations listed when not.
 pub fn validate(args: ValidateArgs) -> CliResult {
+    let bytes = read_bytes(&args.trace)?;
+    let plan = std::str::from_utf8(&bytes).ok().and_then(plan::format_of);
+    if let Some(format) = plan {
+        let text = utf8(&args.trace, bytes)?;
+        return validate_plan(&args, &text, format);
+    }
+    for (flag, given) in [
+        ("--map", args.map.is_some()),
+        ("--scen", args.scen.is_some()),
+    ] {
+        if given {
+            errln!("warning: {flag} has no effect with a trace (it holds its own map)")?;
+        }
+    }
     let trace = read_trace(&args.trace)?;
     // Another format or version is not a trace this build can judge: an input error.
     if trace.format != FORMAT {
@@ -150,6 +188,118 @@ pub fn validate(args: ValidateArgs) -> CliResult {
             args.trace.display()
         )))
     }
+}
+
+/// Check a plan file of `format` against its map (and scenario): the validator's rules on the
+/// plan as a trace on a map that stands still, and the file's own claims (solved: every agent
+/// on its goal at the end; its sum of costs and makespan).
+fn validate_plan(args: &ValidateArgs, text: &str, format: PlanFormat) -> CliResult {
+    let name = args.trace.display();
+    let Some(map) = &args.map else {
+        return Err(CliError::input(anyhow!(
+            "{name} is a plan file ({} format): give its map with --map FILE",
+            format.name()
+        )));
+    };
+    let read =
+        plan::read_plan(text, format).map_err(|e| CliError::input(anyhow!("{name}: {e:#}")))?;
+    let grid = crate::settings::read_map(map, rhoplan::map::DEFAULT_MAX_CELLS)?;
+    let ReadPlan {
+        summary,
+        goals,
+        configurations,
+    } = read;
+    let Some(starts) = configurations.first() else {
+        return Err(CliError::input(anyhow!(
+            "{name}: the plan has no time step"
+        )));
+    };
+    let n = starts.len();
+    let last = configurations.last().unwrap_or(starts);
+    let goals = goals.unwrap_or_else(|| last.clone());
+    let mut problems = Vec::new();
+    if goals.len() != n {
+        problems.push(format!("{} goals for {n} agents", goals.len()));
+    }
+    if let Some(scen) = &args.scen {
+        let rows = crate::settings::read_scen(scen, &grid, map)?;
+        if rows.len() < n {
+            problems.push(format!(
+                "{n} agents but {} has {} rows",
+                scen.display(),
+                rows.len()
+            ));
+        }
+        for (k, ((s, g), row)) in starts.iter().zip(&goals).zip(&rows).enumerate() {
+            if (*s, *g) != *row {
+                problems.push(format!(
+                    "agent {k}: start {s} and goal {g}, but row {k} of {} has {} and {}",
+                    scen.display(),
+                    row.0,
+                    row.1
+                ));
+            }
+        }
+    }
+    let xy = |p: &Position| [p.x, p.y];
+    let plan: Vec<Vec<[u32; 2]>> = configurations
+        .iter()
+        .map(|c| c.iter().map(xy).collect())
+        .collect();
+    let targets: Vec<[u32; 2]> = goals.iter().map(xy).collect();
+    let trace = rhoplan::solve::plan_trace(&grid, &plan, &targets);
+    let report = check(&trace);
+    let home = last.len() == goals.len() && last.iter().zip(&goals).all(|(a, b)| a == b);
+    let makespan = configurations.len() - 1;
+    let soc: usize = (0..n.min(goals.len()))
+        .map(|k| {
+            let resting = configurations
+                .iter()
+                .rev()
+                .take_while(|c| c.get(k) == Some(&goals[k]))
+                .count();
+            configurations.len() - resting
+        })
+        .sum();
+    if let Some(s) = &summary {
+        if s.solved && !home {
+            let k = (0..n).find(|&k| last.get(k) != goals.get(k)).unwrap_or(0);
+            problems.push(format!(
+                "it says solved, but agent {k} ends on {} and its goal is {}",
+                last[k],
+                goals.get(k).copied().unwrap_or(last[k])
+            ));
+        }
+        if s.solved && s.soc != soc as u64 {
+            problems.push(format!(
+                "soc={} but the plan's sum of costs is {soc}",
+                s.soc
+            ));
+        }
+        if s.solved && s.makespan as usize != makespan {
+            problems.push(format!(
+                "makespan={} but the plan has {makespan} steps",
+                s.makespan
+            ));
+        }
+    }
+    if report.is_valid() && problems.is_empty() {
+        let solved = if home {
+            "solved"
+        } else {
+            "not solved (agents off their goals)"
+        };
+        outln!("{name}: {report}; {solved}, sum of costs {soc}, makespan {makespan}")?;
+        return Ok(());
+    }
+    let mut lines: Vec<String> = problems;
+    if !report.is_valid() {
+        lines.push(report.to_string());
+    }
+    Err(CliError::failure(anyhow!(
+        "{name}: invalid plan\n{}",
+        lines.join("\n")
+    )))
 }
 
 #[cfg(test)]

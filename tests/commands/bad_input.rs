@@ -671,15 +671,6 @@ fn catalogue() -> Vec<Case> {
             ],
         ),
         scen(
-            "scen: map name does not match",
-            "1",
-            "version 1\n0\tmaps/other.map\t6\t4\t0\t0\t5\t3\t5\n",
-            &[
-                "s.scen:2",
-                "entry is for map \"maps/other.map\", expected \"m.map\"",
-            ],
-        ),
-        scen(
             "scen: map size does not match",
             "1",
             "version 1\n0\tm.map\t32\t32\t0\t0\t5\t3\t5\n",
@@ -799,15 +790,6 @@ fn catalogue() -> Vec<Case> {
             &["s.scen:2", "8×8 map, the map is 6×4"],
         ),
         paper(
-            "paper: --scen of another map file",
-            &["--map", "m.map", "--scen", "s.scen", "--robots", "1"],
-            &[
-                ("m.map", ROOM.as_bytes()),
-                ("s.scen", good_scen.replace("m.map", "other.map").as_bytes()),
-            ],
-            &["s.scen:2", "other.map"],
-        ),
-        paper(
             "paper: more robots than --scen rows",
             &["--map", "m.map", "--scen", "s.scen", "--robots", "3"],
             &[("m.map", ROOM.as_bytes()), ("s.scen", good_scen.as_bytes())],
@@ -883,7 +865,7 @@ fn catalogue() -> Vec<Case> {
             &["validate"],
             &[],
             2,
-            &["required", "<TRACE>"],
+            &["required", "<TRACE|PLAN>"],
         ),
         run(
             "flags: --scen without --map",

@@ -285,7 +285,7 @@ fn flags_override_the_config_file_and_map_paths_are_relative_to_it() {
     .assert()
     .code(0)
     .stdout(contains("random-32-32-10.map (32×32)"))
-    .stdout(contains("6 robots"));
+    .stdout(contains("6 of the scenario's 461 agents"));
     let config = &json(&dir, "m.json")["config"];
     assert_eq!(config["robots"], 6, "flag beats the file");
     assert_eq!(config["policy"], "none", "flag beats the file");

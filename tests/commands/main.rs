@@ -8,3 +8,4 @@ mod common;
 mod display;
 mod large;
 mod paper;
+mod solve;

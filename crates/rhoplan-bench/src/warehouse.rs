@@ -153,8 +153,7 @@ pub fn read_instance(map: &Path, scen: &Path) -> anyhow::Result<(Grid, Vec<(Posi
         .map_err(|e| anyhow::anyhow!("{}:{e}", map.display()))?;
     let entries =
         parse_scen(&read(scen)?).map_err(|e| anyhow::anyhow!("{}:{e}", scen.display()))?;
-    let map_name = map.file_name().and_then(|n| n.to_str());
-    check_scen(&entries, &grid, map_name).map_err(|e| anyhow::anyhow!("{}:{e}", scen.display()))?;
+    check_scen(&entries, &grid).map_err(|e| anyhow::anyhow!("{}:{e}", scen.display()))?;
     Ok((grid, entries.iter().map(|e| (e.start, e.goal)).collect()))
 }
 

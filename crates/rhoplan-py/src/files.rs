@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use numpy::PyArray2;
 use pyo3::prelude::*;
-use rhoplan::map::formats::{check_scen, parse_scen, FormatError, MapFormat};
+use rhoplan::map::formats::{check_scen, parse_scen, scen_map_mismatch, FormatError, MapFormat};
 use rhoplan::map::{Grid, Position, DEFAULT_MAX_CELLS};
 
 use crate::arrays::{grid_array, grid_from_array, xy_array, GridArray, XyPair};
@@ -42,8 +42,9 @@ pub(crate) fn load_map(path: &Path, limit: u64) -> PyResult<Grid> {
 }
 
 /// A `.scen` file's start/goal pairs, checked against `grid` (and, with `map_path`, its
-/// entries' map names against that file's name).
+/// entries' map names against that file's name: a `UserWarning` where one names another map).
 pub(crate) fn load_scen(
+    py: Python<'_>,
     path: &Path,
     grid: Option<&Grid>,
     map_path: Option<&Path>,
@@ -54,7 +55,17 @@ pub(crate) fn load_scen(
         let name = map_path
             .and_then(|p| p.file_name())
             .and_then(|n| n.to_str());
-        check_scen(&entries, grid, name).map_err(|e| value_error(at(path, &e)))?;
+        check_scen(&entries, grid).map_err(|e| value_error(at(path, &e)))?;
+        if let Some(e) = name.and_then(|n| scen_map_mismatch(&entries, n)) {
+            let message = format!("{} (the map column is ignored)", at(path, &e));
+            let message = std::ffi::CString::new(message).unwrap_or_default();
+            PyErr::warn(
+                py,
+                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+                &message,
+                1,
+            )?;
+        }
     }
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())
 }
@@ -119,7 +130,7 @@ pub(crate) fn read_scen<'py>(
     let grid = grid
         .map(|g| grid_from_array(&g, DEFAULT_MAX_CELLS))
         .transpose()?;
-    let pairs = load_scen(&path, grid.as_ref(), None)?;
+    let pairs = load_scen(py, &path, grid.as_ref(), None)?;
     let starts: Vec<Position> = pairs.iter().map(|p| p.0).collect();
     let goals: Vec<Position> = pairs.iter().map(|p| p.1).collect();
     Ok((xy_array(py, &starts), xy_array(py, &goals)))

@@ -86,6 +86,7 @@ impl Simulation {
     #[new]
     #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false))]
     fn new(
+        py: Python<'_>,
         config: Option<PyRef<'_, Config>>,
         grid: Option<GridArray<'_>>,
         starts: Option<XyArray<'_>>,
@@ -157,7 +158,7 @@ impl Simulation {
                 validate(&settings)?;
                 let pairs = match (&pairs, map_path, &config.map.scen) {
                     (None, Some(map), Some(scen)) => {
-                        let from_file = load_scen(scen, Some(&grid), Some(map))?;
+                        let from_file = load_scen(py, scen, Some(&grid), Some(map))?;
                         if settings.tasks == Tasks::Lifelong {
                             scen_tasks = scen_task_list(&grid, &from_file, settings.robots);
                         }

@@ -100,8 +100,11 @@ pub fn scen(data: &[u8]) {
     };
     assert!(!entries.is_empty(), "a scenario without entries");
     let grid = scen_grid();
-    for name in [Some(SCEN_MAP), None] {
-        match check_scen(&entries, &grid, name) {
+    if let Some(e) = rhoplan::map::formats::scen_map_mismatch(&entries, SCEN_MAP) {
+        assert_location_inside(&text, &e);
+    }
+    {
+        match check_scen(&entries, &grid) {
             Err(e) => assert_location_inside(&text, &e),
             Ok(()) => {
                 for e in &entries {

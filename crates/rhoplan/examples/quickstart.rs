@@ -29,8 +29,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         rhoplan::map::DEFAULT_MAX_CELLS,
     )?;
     let entries = parse_scen(&std::fs::read_to_string(&scen_file)?)?;
-    let map_name = map_file.file_name().and_then(|n| n.to_str());
-    check_scen(&entries, &grid, map_name)?;
+    check_scen(&entries, &grid)?;
     let pairs: Vec<(Position, Position)> = entries
         .iter()
         .take(robots)

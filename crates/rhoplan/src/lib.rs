@@ -45,6 +45,8 @@
 //! - [`tasks`]: beyond the paper, lifelong tasks: a robot that reaches its target gets the
 //!   next one;
 //! - [`simulation`]: Fig. 3, the interconnection of the modules: one step, a run;
+//! - [`solve`]: beyond the paper, one-shot MAPF on a map that stands still (lacam3's
+//!   problem): a collision-free plan to the makespan, with its cost and lower bounds;
 //! - [`metrics`]: what a run measures; [`trace`]: the public record of a run (the map display's
 //!   input), and [`validation`], its independent check;
 //! - [`config`]: every setting, defaulting to the paper's Table I;
@@ -73,6 +75,7 @@ pub mod repair;
 mod reservations;
 pub mod scenario;
 pub mod simulation;
+pub mod solve;
 mod stamps;
 pub mod tasks;
 pub mod trace;
@@ -81,8 +84,8 @@ pub mod validation;
 
 pub use config::{Config, ConfigError};
 pub use map::formats::{
-    check_scen, parse_movingai_map, parse_scen, parse_text_grid, write_movingai_map, FormatError,
-    ScenEntry,
+    check_scen, parse_movingai_map, parse_scen, parse_text_grid, scen_map_mismatch,
+    write_movingai_map, FormatError, ScenEntry,
 };
 pub use map::{Cell, Grid, GridError, Position};
 pub use metrics::{RunMetrics, StepMetrics, Timings};

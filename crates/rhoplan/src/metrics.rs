@@ -199,6 +199,10 @@ pub struct Timings {
     /// first step; with `"rehearsed"`, the rehearsal included).
     #[serde(default, skip_serializing_if = "is_zero_seconds")]
     pub joint_plan_seconds: f64,
+    /// With `motion = "joint"`: to the first plan, before its refinement (the time to a first
+    /// solution, where the first plan brings every robot home).
+    #[serde(default, skip_serializing_if = "is_zero_seconds")]
+    pub first_plan_seconds: f64,
     /// In the collision search function.
     pub search_seconds: f64,
     /// In the collision avoidance function.

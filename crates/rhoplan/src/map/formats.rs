@@ -744,6 +744,24 @@ fn file_name(path: &str) -> &str {
     path.rsplit(['/', '\\']).next().unwrap_or(path)
 }
 
+/// The first entry whose map column names another file than `map_file_name` (folders
+/// ignored on both sides), as a [`FormatErrorKind::MapMismatch`] at its line: a warning, not
+/// an error (lacam3 and the other MAPF tools ignore the column, and scenario files are often
+/// renamed or generated for a copy of the map).
+pub fn scen_map_mismatch(entries: &[ScenEntry], map_file_name: &str) -> Option<FormatError> {
+    let expected = file_name(map_file_name);
+    entries
+        .iter()
+        .find(|e| file_name(&e.map) != expected)
+        .map(|e| {
+            let kind = FormatErrorKind::MapMismatch {
+                found: e.map.clone(),
+                expected: expected.to_string(),
+            };
+            FormatError::new(e.line, 0, kind)
+        })
+}
+
 /// Check scenario entries against their map.
 ///
 /// Every entry must give the grid's width and height, its start and goal must lie on the map
@@ -754,27 +772,13 @@ fn file_name(path: &str) -> &str {
 ///
 /// # Errors
 /// A [`FormatError`] at the line of the offending entry (column 0):
-/// [`FormatErrorKind::MapMismatch`], [`FormatErrorKind::SizeMismatch`],
-/// [`FormatErrorKind::OutOfBounds`], [`FormatErrorKind::Blocked`] or
-/// [`FormatErrorKind::Duplicate`].
-pub fn check_scen(
-    entries: &[ScenEntry],
-    grid: &Grid,
-    map_file_name: Option<&str>,
-) -> Result<(), FormatError> {
-    let expected_name = map_file_name.map(file_name);
+/// [`FormatErrorKind::SizeMismatch`], [`FormatErrorKind::OutOfBounds`],
+/// [`FormatErrorKind::Blocked`] or [`FormatErrorKind::Duplicate`].
+pub fn check_scen(entries: &[ScenEntry], grid: &Grid) -> Result<(), FormatError> {
     let mut starts: HashMap<Position, usize> = HashMap::with_capacity(entries.len());
     let mut goals: HashMap<Position, usize> = HashMap::with_capacity(entries.len());
     for entry in entries {
         let fail = |kind| Err(FormatError::new(entry.line, 0, kind));
-        if let Some(expected) = expected_name {
-            if file_name(&entry.map) != expected {
-                return fail(FormatErrorKind::MapMismatch {
-                    found: entry.map.clone(),
-                    expected: expected.to_string(),
-                });
-            }
-        }
         if (entry.width, entry.height) != (grid.width(), grid.height()) {
             return fail(FormatErrorKind::SizeMismatch {
                 scen_width: entry.width,
@@ -944,10 +948,13 @@ mod tests {
         assert_eq!(entries[460].line, 462);
 
         let grid = map(RANDOM_10);
-        check_scen(&entries, &grid, Some("random-32-32-10.map")).unwrap();
-        check_scen(&entries, &grid, None).unwrap();
-        check_scen(&entries, &grid, Some("/data/maps/random-32-32-10.map")).unwrap();
-        let e = check_scen(&entries, &grid, Some("random-32-32-20.map")).unwrap_err();
+        check_scen(&entries, &grid).unwrap();
+        assert_eq!(scen_map_mismatch(&entries, "random-32-32-10.map"), None);
+        assert_eq!(
+            scen_map_mismatch(&entries, "/data/maps/random-32-32-10.map"),
+            None
+        );
+        let e = scen_map_mismatch(&entries, "random-32-32-20.map").unwrap();
         assert_eq!(e.location(), Some((2, 0)));
         assert!(matches!(e.kind, FormatErrorKind::MapMismatch { .. }));
     }
@@ -1442,9 +1449,13 @@ mod tests {
         parse_text_grid("....\n.#..\n....\n", 100).unwrap()
     }
 
+    /// `check_scen`, then with `name` the map names (a warning, here as an error).
     fn check(rows: &[&str], name: Option<&str>) -> Result<(), FormatError> {
         let text = format!("version 1\n{}\n", rows.join("\n"));
-        check_scen(&parse_scen(&text).unwrap(), &small_grid(), name)
+        let entries = parse_scen(&text).unwrap();
+        check_scen(&entries, &small_grid())?;
+        name.and_then(|n| scen_map_mismatch(&entries, n))
+            .map_or(Ok(()), Err)
     }
 
     #[test]

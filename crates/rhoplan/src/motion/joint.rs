@@ -234,12 +234,14 @@ impl JointLayer {
         }
     }
 
-    /// Refine the first plan for `rounds` rounds within [`FIRST_PLAN_WORK`] and complete
-    /// `report` (robots planned, costs, rounds kept).
+    /// Refine the first plan for `rounds` rounds within [`FIRST_PLAN_WORK`], and not past
+    /// `until` where one is given (a caller's time limit: the outcome then depends on the
+    /// machine's speed), and complete `report` (robots planned, costs, rounds kept).
     pub fn refine_first(
         &mut self,
         grid: &Grid,
         rounds: u32,
+        until: Option<Instant>,
         report: &mut crate::joint_plan::JointPlanReport,
     ) {
         let p = &mut self.planner;
@@ -258,7 +260,7 @@ impl JointLayer {
             rounds,
             work,
             fields: false,
-            until: None,
+            until,
         };
         report.improved_rounds = self.refiner.refine(p, grid, &mut self.rng, budget);
         report.rounds = self.refiner.rounds_run;

@@ -185,6 +185,21 @@ impl Simulation {
     /// # Errors
     /// A setting out of range.
     pub fn new(config: &Config, scenario: Scenario) -> Result<Self, ScenarioError> {
+        Self::new_until(config, scenario, None)
+    }
+
+    /// [`Simulation::new`], with the refinement of the first plan of `motion = "joint"`
+    /// stopped at `until` if its rounds are not done by then: a caller's time limit (as
+    /// `rhoplan solve` has), so the outcome may depend on the machine's speed. Without a
+    /// limit, the same as `new`.
+    ///
+    /// # Errors
+    /// A setting out of range.
+    pub fn new_until(
+        config: &Config,
+        scenario: Scenario,
+        until: Option<Instant>,
+    ) -> Result<Self, ScenarioError> {
         config.validate()?;
         let Scenario {
             grid,
@@ -246,6 +261,7 @@ impl Simulation {
         }
         let mut joint_report = None;
         let mut joint_seconds = 0.0;
+        let mut first_plan_seconds = 0.0;
         let mut joint = None;
         if jointly {
             let clock = Instant::now();
@@ -281,7 +297,8 @@ impl Simulation {
                 report.rehearsed = true;
                 report.rehearsal_steps = rehearsal.steps;
             }
-            layer.refine_first(&grid, config.refine_rounds, &mut report);
+            first_plan_seconds = clock.elapsed().as_secs_f64();
+            layer.refine_first(&grid, config.refine_rounds, until, &mut report);
             joint_report = Some(report);
             for k in 0..n {
                 paths.push(layer.path_of(&grid, k, 0, starts[k]));
@@ -386,6 +403,7 @@ impl Simulation {
             per_step: Vec::new(),
             timings: Timings {
                 joint_plan_seconds: joint_seconds,
+                first_plan_seconds,
                 ..Timings::default()
             },
             trace: None,
@@ -513,6 +531,11 @@ impl Simulation {
             })
             .map(|k| k as u32)
             .collect()
+    }
+
+    /// The wall-clock times so far (not deterministic).
+    pub fn timings(&self) -> &Timings {
+        &self.timings
     }
 
     /// The totals so far.
@@ -793,7 +816,7 @@ mod tests {
             rehearsed: true,
             ..JointPlanReport::default()
         };
-        layer.refine_first(grid, 50, &mut report);
+        layer.refine_first(grid, 50, None, &mut report);
         assert_eq!(
             (home, report.planned),
             (40, 40),
