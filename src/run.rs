@@ -79,39 +79,42 @@ pub fn run(args: RunArgs) -> CliResult {
     } = load(&args.scenario, &outputs)?;
     config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
-    // Recording settings without a trace to record into have no effect.
+    // Recording settings without a trace to record into have no effect: a warning each.
     let traced = args.trace.is_some() || args.view.is_some();
     for (on, recorded, flag, key) in [
         (
             args.record_plans,
-            config.record_plans,
+            &mut config.record_plans,
             "--record-plans",
             "record_plans",
         ),
         (
             args.record_views,
-            config.record_views,
+            &mut config.record_views,
             "--record-views",
             "record_views",
         ),
     ] {
         // Without the flag, the config file turned it on.
-        if recorded && !traced {
+        if *recorded && !traced {
             let what = if on {
                 flag.to_string()
             } else {
                 format!("`{key} = true` in the config file")
             };
-            return Err(CliError::input(anyhow::anyhow!(
-                "{what} needs --trace or --view (there is no trace to record into)"
-            )));
+            errln!(
+                "warning: {what} has no effect without --trace or --view (there is no trace to \
+                 record into); it is ignored"
+            )?;
+            *recorded = false;
         }
     }
     if config.record_views && !config.limited_knowledge() {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--record-views needs a limited --visibility (with global knowledge every robot sees \
-             every cell)"
-        )));
+        errln!(
+            "warning: --record-views has no effect with a global visibility (every robot sees \
+             every cell); it is ignored"
+        )?;
+        config.record_views = false;
     }
     let mut sim = Simulation::new(&config, scenario)
         .map_err(CliError::input)?

@@ -474,14 +474,16 @@ fn source(flags: &ScenarioFlags, places: &Places, key: &str) -> Source {
 }
 
 /// The settings that have no effect given the others (docs/hardening.md, "Settings without
-/// effect"): each is refused when given explicitly, unless it is a config key made moot by a
-/// flag (a flag overrides the config file, so a config file stays usable as a base).
+/// effect"): one warning each (a line for stderr; the run goes on, so that a script sweeping
+/// one parameter never dies on another) when given explicitly, none for a config key made
+/// moot by a flag (a flag overrides the config file, so a config file stays usable as a base).
 fn check_effect(
     flags: &ScenarioFlags,
     config: &Config,
     places: &Places,
     map: Option<Source>,
-) -> CliResult {
+) -> Vec<String> {
+    let mut warnings = Vec::new();
     // (keys without effect, what makes them so, as `with …`, and the cause's source).
     let mut moot: Vec<(&[&str], String, Source)> = Vec::new();
     if let Some(map) = map {
@@ -625,7 +627,7 @@ fn check_effect(
                 Source::Default => continue,
                 // A flag overrides the config file: its key made moot is not an error.
                 Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
-                Source::Flag(flag) => format!("{flag} has no effect {with}: leave it out"),
+                Source::Flag(flag) => format!("{flag} has no effect {with}; it is ignored"),
                 Source::Config(place) => {
                     let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
                     let cause_at = match &cause {
@@ -633,15 +635,16 @@ fn check_effect(
                         _ => String::new(),
                     };
                     format!(
-                        "{place}{} in [simulation] has no effect {with}{cause_at}: remove it",
+                        "{place}{} in [simulation] has no effect {with}{cause_at}; it is \
+                         ignored",
                         names.join("/")
                     )
                 }
             };
-            return Err(CliError::input(anyhow!(message)));
+            warnings.push(message);
         }
     }
-    Ok(())
+    warnings
 }
 
 /// Combine the config file and the flags into a validated setup. Before the map is read, the
@@ -754,7 +757,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             .as_ref()
             .map(|_| Source::Config(places.prefix("map", "file")))
     };
-    check_effect(flags, &config, &places, map_from)?;
+    for warning in check_effect(flags, &config, &places, map_from) {
+        errln!("warning: {warning}")?;
+    }
     // A map or scenario file named by the config's [map] says so.
     let from_config = flags.map.is_none() && flags.config.is_some();
     let places = &places;

@@ -548,22 +548,24 @@ fn check_files(args: &PaperArgs) -> CliResult {
     check_distinct(&files)
 }
 
-/// Refuse the flags of `paper` that have no effect given the others.
+/// Warn of the flags of `paper` that have no effect given the others (the study goes on), and
+/// refuse the one contradiction: a radius sweep with the visibility fixed at global.
 fn check_effect(args: &PaperArgs) -> CliResult {
     let global = args.visibility.is_none_or(|v| v.is_global());
     if global && args.radius_sweep.is_none() {
         if let Some(c) = args.communication {
-            return Err(CliError::input(anyhow!(
-                "--communication {c} has no effect with a global visibility (every robot knows \
-                 the whole map{}): leave it out",
+            errln!(
+                "warning: --communication {c} has no effect with a global visibility (every \
+                 robot knows the whole map{}); it is ignored",
                 if args.visibility.is_none() {
                     "; the default; give --visibility R"
                 } else {
                     ""
                 }
-            )));
+            )?;
         }
     }
+    // Not a setting without effect but a contradiction: the sweep asked for cannot be run.
     if args.radius_sweep.is_some() && args.visibility.is_some_and(|v| v.is_global()) {
         return Err(CliError::input(anyhow!(
             "--radius-sweep with --visibility global sweeps only the communication radius, which \

@@ -165,10 +165,7 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: wrong type",
             "[simulation]\nrobots = \"many\"\n",
-            &[
-                "c.toml:2:10: robots: invalid type",
-                "usize",
-            ],
+            &["c.toml:2:10: robots: invalid type", "usize"],
         ),
         config(
             "config: unknown key",
@@ -424,10 +421,7 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: a wrong type inside range_table",
             "[simulation]\nrange_table = [[1.0, \"x\"]]\n",
-            &[
-                "c.toml:2:22: range_table: invalid type",
-                "u32",
-            ],
+            &["c.toml:2:22: range_table: invalid type", "u32"],
         ),
         config(
             "config: a wrong type under a dotted key",
@@ -873,13 +867,6 @@ fn catalogue() -> Vec<Case> {
             &[("s.scen", good_scen.as_bytes())],
             &["--map"],
         ),
-        command(
-            "flags: --record-plans without --trace",
-            &["run", "--record-plans", "--metrics", "out/m.json"],
-            &[],
-            2,
-            &["--record-plans needs --trace or --view"],
-        ),
         run(
             "flags: --size 0x0",
             &["--size", "0x0"],
@@ -997,11 +984,11 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["unknown unseen-cells rule 'dark'", "initial or free"],
         ),
-        run(
-            "flags: --record-views with global knowledge",
-            &["--record-views"],
+        paper(
+            "paper: --radius-sweep with --visibility global",
+            &["--radius-sweep", "1,2", "--visibility", "global"],
             &[],
-            &["--record-views needs a limited --visibility"],
+            &["--radius-sweep with --visibility global", "no effect"],
         ),
         command(
             "flags: paper --radius-sweep with both radii fixed",
@@ -1099,7 +1086,12 @@ fn catalogue() -> Vec<Case> {
             2,
             &["this is a config file (rhoplan run --config), not a trace"],
         ),
-        trace("not a trace: a map", ROOM, 2, &["this is a MovingAI map (.map), not a trace"]),
+        trace(
+            "not a trace: a map",
+            ROOM,
+            2,
+            &["this is a MovingAI map (.map), not a trace"],
+        ),
         trace(
             "not a trace: a study's settings",
             "{\"format\": \"rhoplan-paper-study\", \"version\": 1}",
@@ -1109,7 +1101,10 @@ fn catalogue() -> Vec<Case> {
         command(
             "not a trace: render a metrics file",
             &["render", "m.json", "--out", "out/f.png"],
-            &[("m.json", b"{\"format\": \"rhoplan-metrics\", \"config\": {}}")],
+            &[(
+                "m.json",
+                b"{\"format\": \"rhoplan-metrics\", \"config\": {}}",
+            )],
             2,
             &["m.json: this is a metrics file (rhoplan run --metrics), not a trace"],
         ),
@@ -1120,124 +1115,15 @@ fn catalogue() -> Vec<Case> {
             2,
             &["f.png: this is a PNG picture (rhoplan render), not a trace"],
         ),
-        // ---- settings without effect (issue 13) --------------------------------------------
-        run(
-            "no effect: --size with --map",
-            &["--map", "m.map", "--size", "64x64"],
-            &[("m.map", ROOM.as_bytes())],
-            &["--size has no effect with --map (the map file gives the map)"],
-        ),
-        run(
-            "no effect: --obstacles with --map",
-            &["--map", "m.map", "--obstacles", "40", "--robots", "2"],
-            &[("m.map", ROOM.as_bytes())],
-            &["--obstacles has no effect with --map"],
-        ),
-        run(
-            "no effect: --size with the config's [map] file",
-            &["--config", "c.toml", "--size", "64x64"],
-            &[("c.toml", b"[map]\nfile = \"m.map\"\n"), ("m.map", ROOM.as_bytes())],
-            &["--size has no effect with a map file (`file` in [map]"],
-        ),
-        config(
-            "no effect: width and a [map] file in one config",
-            "[simulation]\nwidth = 64\n[map]\nfile = \"m.map\"\n",
-            &[
-                "c.toml:2:1: `width`/`height` in [simulation] has no effect with a map file",
-                "(c.toml:4:1)",
-            ],
-        ),
-        run(
-            "no effect: --policy with --no-resolution",
-            &["--no-resolution", "--policy", "fixed:1"],
-            &[],
-            &["--policy has no effect with --no-resolution"],
-        ),
-        run(
-            "no effect: --range-rule with --no-resolution",
-            &["--no-resolution", "--range-rule", "either"],
-            &[],
-            &["--range-rule has no effect with --no-resolution"],
-        ),
-        config(
-            "no effect: a range_table with resolution off",
-            "[simulation]\nresolution = false\nrange_table = [[100.0, 2]]\n",
-            &["c.toml:3:1: `range_table` in [simulation] has no effect with `resolution = false`"],
-        ),
-        run(
-            "no effect: --communication with the default visibility",
-            &["--communication", "5"],
-            &[],
-            &["--communication has no effect with a global visibility (the default"],
-        ),
-        run(
-            "no effect: --unseen-cells with --visibility global",
-            &["--visibility", "global", "--unseen-cells", "free"],
-            &[],
-            &["--unseen-cells has no effect with a global visibility"],
-        ),
-        config(
-            "no effect: communication in a config without visibility",
-            "[simulation]\ncommunication = 3\n",
-            &["c.toml:2:1: `communication` in [simulation] has no effect with a global visibility"],
-        ),
-        run(
-            "no effect: --change-mode with --change-rate 0",
-            &["--change-rate", "0", "--change-mode", "teleport"],
-            &[],
-            &["--change-mode has no effect with a change rate of 0"],
-        ),
-        run(
-            "no effect: --change-mode with --dynamic-share 0",
-            &["--dynamic-share", "0", "--change-mode", "mixed"],
-            &[],
-            &["--change-mode has no effect with a dynamic share of 0"],
-        ),
-        run(
-            "no effect: --keep-connected with --change-rate 0",
-            &["--change-rate", "0", "--keep-connected"],
-            &[],
-            &["--keep-connected has no effect with a change rate of 0"],
-        ),
-        config(
-            "no effect: keep_connected in a config with change_rate 0",
-            "[simulation]\nchange_rate = 0\nkeep_connected = true\n",
-            &["c.toml:3:1: `keep_connected` in [simulation] has no effect with a change rate of 0", "(c.toml:2:1)"],
-        ),
-        run(
-            "no effect: --refine-rounds without a joint initial plan",
-            &["--refine-rounds", "50"],
-            &[],
-            &["--refine-rounds has no effect without a joint initial plan (--initial-plan joint or rehearsed, or --motion joint)"],
-        ),
-        run(
-            "no effect: --refine-work without the joint layer",
-            &["--refine-work", "500"],
-            &[],
-            &["--refine-work has no effect without the motion layer joint (--motion joint)"],
-        ),
-        run(
-            "no effect: --refine-work beside --refine-ms",
-            &["--motion", "joint", "--refine-work", "500", "--refine-ms", "5"],
-            &[],
-            &["--refine-work has no effect with --refine-ms"],
-        ),
-        run(
-            "no effect: --replan-horizon with the joint layer",
-            &["--motion", "joint", "--replan-horizon", "8"],
-            &[],
-            &["--replan-horizon has no effect with --motion joint"],
-        ),
-        config(
-            "no effect: plan_window_table with a fixed plan window",
-            "[simulation]\nmotion = \"joint\"\nplan_window = 12\nplan_window_table = [[1, 4], [100, 2]]\n",
-            &["c.toml:4:1: `plan_window_table` in [simulation] has no effect with the plan window 12"],
-        ),
+        // ---- settings without effect: warnings, in `moot_catalogue` -------------------------
         run(
             "a plan window that is not one",
             &["--motion", "joint", "--plan-window", "soon"],
             &[],
-            &["'soon' is not a plan window", "adaptive, adaptive:oracle, whole"],
+            &[
+                "'soon' is not a plan window",
+                "adaptive, adaptive:oracle, whole",
+            ],
         ),
         run(
             "a plan window of no step",
@@ -1269,11 +1155,6 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["motion: joint needs a global visibility"],
         ),
-        config(
-            "no effect: refine_rounds in a config with an independent initial plan",
-            "[simulation]\ninitial_plan = \"independent\"\nrefine_rounds = 5\n",
-            &["c.toml:3:1: `refine_rounds` in [simulation] has no effect without a joint initial plan", "(c.toml:2:1)"],
-        ),
         run(
             "a joint initial plan with a limited visibility",
             &["--initial-plan", "joint", "--visibility", "5"],
@@ -1298,43 +1179,20 @@ fn catalogue() -> Vec<Case> {
             &[],
             &["together", "independent, joint or rehearsed"],
         ),
-        config(
-            "no effect: repair_slack without repair",
-            "[simulation]\nrepair_slack = 4\n",
-            &["c.toml:2:1: `repair_slack` in [simulation] has no effect without `replanning = \"repair\"`"],
-        ),
-        config(
-            "no effect: a range_table with a fixed range",
-            "[simulation]\npolicy = \"fixed:2\"\nrange_table = [[100.0, 2]]\n",
-            &["c.toml:3:1: `range_table` in [simulation] has no effect with the policy fixed:2", "(c.toml:2:1)"],
-        ),
-        config(
-            "no effect: a window_table with the adaptive range",
-            "[simulation]\nwindow_table = [[100.0, 2]]\n",
-            &["c.toml:2:1: `window_table` in [simulation] has no effect with the policy adaptive"],
-        ),
-        command(
-            "no effect: record_plans in a config without a trace",
-            &["run", "--config", "c.toml"],
-            &[("c.toml", b"[simulation]\nrecord_plans = true\n")],
-            2,
-            &["`record_plans = true` in the config file needs --trace or --view"],
-        ),
-        paper(
-            "no effect: paper --communication with a global visibility",
-            &["--communication", "3"],
-            &[],
-            &["--communication 3 has no effect with a global visibility"],
-        ),
-        paper(
-            "no effect: paper --radius-sweep with --visibility global",
-            &["--radius-sweep", "1,2", "--visibility", "global"],
-            &[],
-            &["--radius-sweep with --visibility global", "no effect"],
-        ),
         command(
             "fs: paper --out under a regular file",
-            &["paper", "--sims", "1", "--rates", "0", "--steps", "5", "-q", "--out", "notes.txt/p"],
+            &[
+                "paper",
+                "--sims",
+                "1",
+                "--rates",
+                "0",
+                "--steps",
+                "5",
+                "-q",
+                "--out",
+                "notes.txt/p",
+            ],
             &[("notes.txt", b"a file, not a folder")],
             2,
             &["--out notes.txt/p: cannot create the folder"],
@@ -1537,8 +1395,8 @@ fn listing(root: &Path) -> Vec<PathBuf> {
     all
 }
 
-/// Run one case; the list of what went wrong (empty when it passed).
-fn check(case: &Case) -> Vec<String> {
+/// Run `case` in a fresh folder with its files and an empty `out/`.
+fn run_case(case: &Case) -> (TestDir, std::process::Output) {
     let dir = TestDir::new();
     fs::create_dir(dir.path("out")).expect("the output folder");
     for (name, contents) in &case.files {
@@ -1549,6 +1407,12 @@ fn check(case: &Case) -> Vec<String> {
         args.extend(["--trace", "out/t.json", "--metrics", "out/m.json"].map(String::from));
     }
     let output = dir.rhoplan(&args).output().expect("rhoplan runs");
+    (dir, output)
+}
+
+/// Run one case; the list of what went wrong (empty when it passed).
+fn check(case: &Case) -> Vec<String> {
+    let (dir, output) = run_case(case);
     let stderr = String::from_utf8_lossy(&output.stderr);
     let mut problems = Vec::new();
     if output.status.code() != Some(case.code) {
@@ -1591,15 +1455,214 @@ fn check(case: &Case) -> Vec<String> {
     problems
 }
 
+/// Settings without effect given the others: each a one-line warning, and the command goes
+/// on (exit 0, its outputs written).
+fn moot_catalogue() -> Vec<Case> {
+    let cases = vec![
+        run(
+            "no effect: --size with --map",
+            &["--map", "m.map", "--size", "64x64", "--robots", "2"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--size has no effect with --map (the map file gives the map)"],
+        ),
+        run(
+            "no effect: --obstacles with --map",
+            &["--map", "m.map", "--obstacles", "40", "--robots", "2"],
+            &[("m.map", ROOM.as_bytes())],
+            &["--obstacles has no effect with --map"],
+        ),
+        run(
+            "no effect: --size with the config's [map] file",
+            &["--config", "c.toml", "--size", "64x64", "--robots", "2"],
+            &[("c.toml", b"[map]\nfile = \"m.map\"\n"), ("m.map", ROOM.as_bytes())],
+            &["--size has no effect with a map file (`file` in [map]"],
+        ),
+        run(
+            "no effect: width and a [map] file in one config",
+            &["--config", "c.toml", "--robots", "2"],
+            &[
+                ("c.toml", b"[simulation]\nwidth = 64\n[map]\nfile = \"m.map\"\n"),
+                ("m.map", ROOM.as_bytes()),
+            ],
+            &[
+                "c.toml:2:1: `width`/`height` in [simulation] has no effect with a map file",
+                "(c.toml:4:1)",
+            ],
+        ),
+        run(
+            "no effect: --policy with --no-resolution",
+            &["--no-resolution", "--policy", "fixed:1"],
+            &[],
+            &["--policy has no effect with --no-resolution"],
+        ),
+        run(
+            "no effect: --range-rule with --no-resolution",
+            &["--no-resolution", "--range-rule", "either"],
+            &[],
+            &["--range-rule has no effect with --no-resolution"],
+        ),
+        config(
+            "no effect: a range_table with resolution off",
+            "[simulation]\nresolution = false\nrange_table = [[100.0, 2]]\n",
+            &["c.toml:3:1: `range_table` in [simulation] has no effect with `resolution = false`"],
+        ),
+        run(
+            "no effect: --communication with the default visibility",
+            &["--communication", "5"],
+            &[],
+            &["--communication has no effect with a global visibility (the default"],
+        ),
+        run(
+            "no effect: --unseen-cells with --visibility global",
+            &["--visibility", "global", "--unseen-cells", "free"],
+            &[],
+            &["--unseen-cells has no effect with a global visibility"],
+        ),
+        config(
+            "no effect: communication in a config without visibility",
+            "[simulation]\ncommunication = 3\n",
+            &["c.toml:2:1: `communication` in [simulation] has no effect with a global visibility"],
+        ),
+        run(
+            "no effect: --change-mode with --change-rate 0",
+            &["--change-rate", "0", "--change-mode", "teleport"],
+            &[],
+            &["--change-mode has no effect with a change rate of 0"],
+        ),
+        run(
+            "no effect: --change-mode with --dynamic-share 0",
+            &["--dynamic-share", "0", "--change-mode", "mixed"],
+            &[],
+            &["--change-mode has no effect with a dynamic share of 0"],
+        ),
+        run(
+            "no effect: --keep-connected with --change-rate 0",
+            &["--change-rate", "0", "--keep-connected"],
+            &[],
+            &["--keep-connected has no effect with a change rate of 0"],
+        ),
+        config(
+            "no effect: keep_connected in a config with change_rate 0",
+            "[simulation]\nchange_rate = 0\nkeep_connected = true\n",
+            &["c.toml:3:1: `keep_connected` in [simulation] has no effect with a change rate of 0", "(c.toml:2:1)"],
+        ),
+        run(
+            "no effect: --refine-rounds without a joint initial plan",
+            &["--refine-rounds", "50"],
+            &[],
+            &["--refine-rounds has no effect without a joint initial plan (--initial-plan joint or rehearsed, or --motion joint)"],
+        ),
+        run(
+            "no effect: --refine-work without the joint layer",
+            &["--refine-work", "500"],
+            &[],
+            &["--refine-work has no effect without the motion layer joint (--motion joint)"],
+        ),
+        run(
+            "no effect: --refine-work beside --refine-ms",
+            &["--motion", "joint", "--refine-work", "500", "--refine-ms", "5"],
+            &[],
+            &["--refine-work has no effect with --refine-ms"],
+        ),
+        run(
+            "no effect: --replan-horizon with the joint layer",
+            &["--motion", "joint", "--replan-horizon", "8"],
+            &[],
+            &["--replan-horizon has no effect with --motion joint"],
+        ),
+        config(
+            "no effect: plan_window_table with a fixed plan window",
+            "[simulation]\nmotion = \"joint\"\nplan_window = 12\nplan_window_table = [[1, 4], [100, 2]]\n",
+            &["c.toml:4:1: `plan_window_table` in [simulation] has no effect with the plan window 12"],
+        ),
+        config(
+            "no effect: refine_rounds in a config with an independent initial plan",
+            "[simulation]\ninitial_plan = \"independent\"\nrefine_rounds = 5\n",
+            &["c.toml:3:1: `refine_rounds` in [simulation] has no effect without a joint initial plan", "(c.toml:2:1)"],
+        ),
+        config(
+            "no effect: repair_slack without repair",
+            "[simulation]\nrepair_slack = 4\n",
+            &["c.toml:2:1: `repair_slack` in [simulation] has no effect without `replanning = \"repair\"`"],
+        ),
+        config(
+            "no effect: a range_table with a fixed range",
+            "[simulation]\npolicy = \"fixed:2\"\nrange_table = [[100.0, 2]]\n",
+            &["c.toml:3:1: `range_table` in [simulation] has no effect with the policy fixed:2", "(c.toml:2:1)"],
+        ),
+        config(
+            "no effect: a window_table with the adaptive range",
+            "[simulation]\nwindow_table = [[100.0, 2]]\n",
+            &["c.toml:2:1: `window_table` in [simulation] has no effect with the policy adaptive"],
+        ),
+        command(
+            "no effect: record_plans in a config without a trace",
+            &["run", "--config", "c.toml"],
+            &[("c.toml", b"[simulation]\nrecord_plans = true\n")],
+            2,
+            &["`record_plans = true` in the config file has no effect without --trace or --view"],
+        ),
+        paper(
+            "no effect: paper --communication with a global visibility",
+            &["--communication", "3"],
+            &[],
+            &["--communication 3 has no effect with a global visibility"],
+        ),
+        command(
+            "no effect: --record-plans without --trace",
+            &["run", "--record-plans", "--metrics", "out/m.json"],
+            &[],
+            2,
+            &["--record-plans has no effect without --trace or --view"],
+        ),
+        run(
+            "no effect: --record-views with global knowledge",
+            &["--record-views"],
+            &[],
+            &["--record-views has no effect with a global visibility"],
+        ),
+    ];
+    cases.into_iter().map(|c| Case { code: 0, ..c }).collect()
+}
+
+/// Run one case of [`moot_catalogue`]; the list of what went wrong.
+fn check_warning(case: &Case) -> Vec<String> {
+    let (dir, output) = run_case(case);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let mut problems = Vec::new();
+    if output.status.code() != Some(0) {
+        problems.push(format!("exit code {:?}, expected 0", output.status.code()));
+    }
+    let lines: Vec<&str> = stderr.lines().collect();
+    if lines.is_empty() || lines.iter().any(|l| !l.starts_with("warning: ")) {
+        problems.push("stderr is not warnings, one a line".into());
+    }
+    for e in &case.expected {
+        if !stderr.contains(e) {
+            problems.push(format!("{e:?} not in stderr"));
+        }
+    }
+    let written = if case.outputs { "out/m.json" } else { "out/p" };
+    if (case.args[0] != "run" || case.outputs) && !dir.path(written).exists() {
+        problems.push(format!("{written} was not written"));
+    }
+    if !problems.is_empty() {
+        problems.push(format!("stderr was: {stderr}"));
+    }
+    problems
+}
+
 #[test]
-fn every_bad_input_is_refused_cleanly() {
-    let cases = catalogue();
-    assert!(cases.len() >= 40, "the catalogue has {} cases", cases.len());
-    let mut names: Vec<&str> = cases.iter().map(|c| c.name).collect();
-    names.sort_unstable();
-    names.dedup();
-    assert_eq!(names.len(), cases.len(), "two cases share a name");
-    let failures: Vec<String> = cases
+fn every_setting_without_effect_is_a_warning_and_the_run_goes_on() {
+    let cases = moot_catalogue();
+    assert!(cases.len() >= 20, "the catalogue has {} cases", cases.len());
+    let failures = failures(&cases, check_warning);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The cases that `check` finds problems with, each with its command line and problems.
+fn failures(cases: &[Case], check: fn(&Case) -> Vec<String>) -> Vec<String> {
+    cases
         .iter()
         .filter_map(|case| {
             let problems = check(case);
@@ -1612,7 +1675,18 @@ fn every_bad_input_is_refused_cleanly() {
                 )
             })
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn every_bad_input_is_refused_cleanly() {
+    let cases = catalogue();
+    assert!(cases.len() >= 40, "the catalogue has {} cases", cases.len());
+    let mut names: Vec<&str> = cases.iter().map(|c| c.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), cases.len(), "two cases share a name");
+    let failures = failures(&cases, check);
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",

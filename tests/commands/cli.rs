@@ -1445,12 +1445,12 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
         );
     }
     // The index horizon needs the bounded search and a motion layer: given where it has no
-    // effect it is refused; set by the profile and then moot, it is let be.
-    dir.rhoplan(["run", "--index-horizon", "8"])
+    // effect it is a warning; set by the profile and then moot, it is let be.
+    dir.rhoplan(["run", "--index-horizon", "8", "--steps", "2"])
         .assert()
-        .code(2)
+        .code(0)
         .stderr(contains(
-            "--index-horizon has no effect without --bounded-search, a motion layer",
+            "warning: --index-horizon has no effect without --bounded-search, a motion layer",
         ));
     for args in [
         &["--profile", "scale", "--motion", "hold"][..],
