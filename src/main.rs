@@ -27,7 +27,7 @@ use clap::{Parser, Subcommand};
 /// Collision-free path planning of a robot group on a grid map whose obstacles keep moving,
 /// with the adaptive collision-avoidance range ρ.
 #[derive(Debug, Parser)]
-#[command(name = "rhoplan", version, about, long_about = None)]
+#[command(name = "rhoplan", version, about, long_about = None, max_term_width = 100)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -17,27 +17,27 @@ pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioFlags,
     /// Write the trace (JSON, format rhoplan-trace v1) here.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub trace: Option<PathBuf>,
     /// Record every robot's planned remaining path in the trace (large; needs --trace or
     /// --view, which draws them).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub record_plans: bool,
     /// Record each robot's communication group and the cells it saw at every step in the
     /// trace (with a limited --visibility; `render --fov` and the HTML replay show them).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub record_views: bool,
     /// Write the run's totals (JSON) here.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub metrics: Option<PathBuf>,
     /// Write the per-step metrics (CSV) here.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub per_step: Option<PathBuf>,
     /// Write a self-contained HTML replay of the run here.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub view: Option<PathBuf>,
     /// Print nothing on success.
-    #[arg(long, short)]
+    #[arg(long, short, help_heading = "Output")]
     pub quiet: bool,
 }
 

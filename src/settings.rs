@@ -29,155 +29,268 @@ use rhoplan_config_text::{self as config_text, Places};
 /// The flags that describe one scenario (shared by `run`; each overrides the config file).
 #[derive(Debug, Clone, Default, Args)]
 pub struct ScenarioFlags {
-    /// TOML config file: a `[simulation]` table of settings and an optional `[map]` table
-    /// (`file`, `scen`, relative to the config file). Unknown keys are an error. The flags
-    /// below override it; a flag not given takes the file's value, else the default shown.
-    #[arg(long, value_name = "FILE")]
+    /// Map file: MovingAI `.map`, or a plain text grid
+    ///
+    /// Map file: MovingAI `.map`, or a plain text grid (any other extension).
+    #[arg(help_heading = "Input", long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// MovingAI `.scen`: the robots' starts and goals, a row each (needs --map)
+    ///
+    /// MovingAI `.scen` file with the robots' starts and goals (needs --map).
+    #[arg(help_heading = "Input", long, value_name = "FILE", requires = "map")]
+    pub scen: Option<PathBuf>,
+    /// TOML config file: `[simulation]` settings, `[map]` file and scen
+    ///
+    /// TOML config file: a `[simulation]` table of settings and an optional `[map]` table (`file`,
+    /// `scen`, relative to the config file). Unknown keys are an error. The flags below override
+    /// it; a flag not given takes the file's value, else the default shown. Keys with no flag, set
+    /// in the file only (tables, and fine settings of the avoidance and its limits that a study
+    /// rarely changes; docs/model.md): range_table, window_table, plan_window_table,
+    /// estimate_window, free_partner_slots, yield_rule, area_radius, max_area_radius,
+    /// max_calls_per_robot, repair_slack, max_cells.
+    #[arg(help_heading = "Input", long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// A named set of settings, applied over the config file, under the flags below: paper
-    /// (the defaults, the paper's rules) or scale (for big maps and dense crowds: --motion
-    /// joint, --policy window:adaptive, --bounded-search, --index-horizon 32; for another
-    /// --motion also --planner astar, --replan-horizon 16, --replanning repair)
-    /// [default: paper].
-    #[arg(long, value_name = "PROFILE", value_parser = parse_profile)]
+    /// A named set of settings: paper or scale [default: paper]
+    ///
+    /// A named set of settings, applied over the config file, under the flags below: paper (the
+    /// defaults, the paper's rules) or scale (for big maps and dense crowds: --motion joint,
+    /// --policy window:adaptive, --bounded-search, --index-horizon 32; for another --motion also
+    /// --planner astar, --replan-horizon 16, --replanning repair) [default: paper].
+    #[arg(help_heading = "Input", long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,
-    /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
-    #[arg(long, value_name = "WxH", value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
+    /// Number of robots n, or all (one per row of --scen) [default: 20]
+    ///
     /// Number of robots n, or `all` for one per row of --scen [default: 20].
-    #[arg(long, value_name = "N|all", allow_negative_numbers = true, value_parser = parse_robots)]
+    #[arg(help_heading = "Scenario", long, value_name = "N|all", allow_negative_numbers = true, value_parser = parse_robots)]
     pub robots: Option<RobotCount>,
+    /// Size of a generated map, W×H [default: 50x50]
+    ///
+    /// Size of a generated map, W×H (e.g. 64x64) [default: 50x50].
+    #[arg(help_heading = "Scenario", long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// α: obstacle share of a generated map, in % [default: 25]
+    ///
     /// α: obstacle share of a generated map, in % (0 to < 100) [default: 25].
-    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
+    #[arg(
+        help_heading = "Scenario",
+        long,
+        value_name = "PCT",
+        allow_negative_numbers = true
+    )]
     pub obstacles: Option<f64>,
+    /// Number of simulation steps [default: 150]
+    ///
+    /// Number of simulation steps [default: 150].
+    #[arg(
+        help_heading = "Scenario",
+        long,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
+    pub steps: Option<u32>,
+    /// Master seed [default: 1]
+    ///
+    /// Master seed [default: 1].
+    #[arg(
+        help_heading = "Scenario",
+        long,
+        value_name = "S",
+        allow_negative_numbers = true
+    )]
+    pub seed: Option<u64>,
+    /// Target distribution: random, optimal or in-order [default: random; in-order with --scen]
+    ///
+    /// Target distribution: random, optimal or in-order [default: random; in-order with --scen].
+    #[arg(help_heading = "Scenario", long, value_name = "HOW", value_parser = parse_assignment)]
+    pub assignment: Option<Assignment>,
+    /// Tasks: once or lifelong [default: once]
+    ///
+    /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot that
+    /// reaches its target gets the next one at once: the next goal of --scen's rows after the
+    /// robots' own, in order, else, or where none fits, a seeded free cell) [default: once].
+    #[arg(help_heading = "Scenario", long, value_name = "HOW", value_parser = parse_tasks)]
+    pub tasks: Option<rhoplan::tasks::Tasks>,
+    /// ω: rate of map change, in % of the dynamic obstacles per step [default: 5]
+    ///
     /// ω: rate of map change, in % of the dynamic obstacles per step (0–100) [default: 5].
-    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
+    #[arg(
+        help_heading = "The changing map",
+        long,
+        value_name = "PCT",
+        allow_negative_numbers = true
+    )]
     pub change_rate: Option<f64>,
+    /// Share of the map's obstacles that move, in % [default: 100]
+    ///
+    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls) [default:
+    /// 100].
+    #[arg(
+        help_heading = "The changing map",
+        long,
+        value_name = "PCT",
+        allow_negative_numbers = true
+    )]
+    pub dynamic_share: Option<f64>,
+    /// How obstacles change: move, teleport or mixed [default: move]
+    ///
     /// How obstacles change: move, teleport or mixed [default: move].
-    #[arg(long, value_name = "MODE", value_parser = parse_change_mode)]
+    #[arg(help_heading = "The changing map", long, value_name = "MODE", value_parser = parse_change_mode)]
     pub change_mode: Option<ChangeMode>,
+    /// No change may cut the free cells apart (every target stays reachable)
+    ///
     /// A changed obstacle never takes a cell that would cut the passable cells apart, so every
-    /// target stays reachable (beyond the paper, whose obstacles move anywhere free; e.g. for
-    /// maps with one-cell aisles).
-    #[arg(long)]
+    /// target stays reachable (beyond the paper, whose obstacles move anywhere free; e.g. for maps
+    /// with one-cell aisles).
+    #[arg(help_heading = "The changing map", long)]
     pub keep_connected: bool,
+    /// Range policy ρ: none, fixed:N, adaptive, window:W, window:adaptive, … [default: adaptive]
+    ///
     /// Range policy: none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive,
     /// window:adaptive:oracle [default: adaptive].
-    #[arg(long, value_name = "POLICY", value_parser = parse_policy)]
+    #[arg(help_heading = "The paper's method", long, value_name = "POLICY", value_parser = parse_policy)]
     pub policy: Option<RangePolicy>,
-    /// Range rule: both (a collision is resolved when it lies in the range of both its
-    /// robots, so none holds more than ρ resolutions: the paper's) or either (the looser
-    /// reading, for comparison) [default: both].
-    #[arg(long, value_name = "RULE", value_parser = parse_range_rule)]
+    /// Range rule: both (the paper's) or either [default: both]
+    ///
+    /// Range rule: both (a collision is resolved when it lies in the range of both its robots, so
+    /// none holds more than ρ resolutions: the paper's) or either (the looser reading, for
+    /// comparison) [default: both].
+    #[arg(help_heading = "The paper's method", long, value_name = "RULE", value_parser = parse_range_rule)]
     pub range_rule: Option<RangeRule>,
-    /// Number of simulation steps [default: 150].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub steps: Option<u32>,
-    /// Master seed [default: 1].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
-    pub seed: Option<u64>,
+    /// Trajectory planner: bfs (the paper's) or astar [default: bfs]
+    ///
     /// Trajectory planner: bfs (the paper's) or astar [default: bfs].
-    #[arg(long, value_name = "KIND", value_parser = parse_planner)]
+    #[arg(help_heading = "The paper's method", long, value_name = "KIND", value_parser = parse_planner)]
     pub planner: Option<PlannerKind>,
+    /// Replanning of blocked paths: full (the paper's) or repair [default: full]
+    ///
     /// Replanning of blocked paths: full (a new search to the target, the paper's) or repair
     /// (local repair around the blocked cells, for large maps) [default: full].
-    #[arg(long, value_name = "HOW", value_parser = parse_replanning)]
+    #[arg(help_heading = "The paper's method", long, value_name = "HOW", value_parser = parse_replanning)]
     pub replanning: Option<Replanning>,
-    /// Motion layer: hold (the paper's safety check holds a robot whose move would collide),
-    /// pibt (priority inheritance with backtracking moves the robot in the way elsewhere),
-    /// lacam (pibt, and where the crowd stalls for 32 steps a search over joint
-    /// configurations plans the robots there to their targets) or joint (a joint plan free of
-    /// conflicts over the next --plan-window steps, planned together at t = 0, repaired by
-    /// safe-interval search where the map changes, refined each step, LaCAM's search of the
-    /// whole crowd where robots stall; executed by pibt) [default: hold].
-    #[arg(long, value_name = "LAYER", value_parser = parse_motion)]
-    pub motion: Option<rhoplan::motion::Motion>,
-    /// Tasks: once (a robot reaches its target and stays, the paper's) or lifelong (a robot
-    /// that reaches its target gets the next one at once: the next goal of --scen's rows after
-    /// the robots' own, in order, else, or where none fits, a seeded free cell) [default:
-    /// once].
-    #[arg(long, value_name = "HOW", value_parser = parse_tasks)]
-    pub tasks: Option<rhoplan::tasks::Tasks>,
-    /// How the robots' first paths are planned: independent (each alone on the map, the
-    /// paper's), joint (together in space-time, so that they never meet: prioritized
-    /// planning, LaCAM's search where that leaves robots out, then --refine-rounds rounds of
-    /// large-neighbourhood refinement) or rehearsed (together as well, for crowds too large
-    /// for prioritized planning: the run rehearsed by the online layers on the map at t = 0,
-    /// then refined the same way). Both are made on the map known at t = 0, global visibility
-    /// only [default: independent].
-    #[arg(long, value_name = "HOW", value_parser = parse_initial_plan)]
-    pub initial_plan: Option<rhoplan::config::InitialPlan>,
-    /// With --initial-plan joint or rehearsed, or --motion joint: rounds of refinement of the
-    /// first plan, 0 (none) to 1000000
-    /// (a round takes milliseconds with a few hundred robots, 1-2 s with 10,000 in a
-    /// warehouse, where 50 rounds take the makespan within 1.2x lacam3's) [default: 2000].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub refine_rounds: Option<u32>,
-    /// With --motion joint: the steps ahead the joint plan keeps free of conflicts: adaptive
-    /// (from ω̂: the whole plan on a map that does not change, 64, 32, 16 or 8 steps as it
-    /// changes faster), adaptive:oracle (from the configured ω), whole, or a number of steps
-    /// [default: adaptive].
-    #[arg(long, value_name = "W", value_parser = parse_plan_window)]
-    pub plan_window: Option<rhoplan::motion::joint::PlanWindow>,
-    /// With --motion joint: the refinement's work at each step, in states of the
-    /// safe-interval search (0: none after the first plan; 10,000 take a few milliseconds),
-    /// the same on every machine [default: 10000].
-    #[arg(long, value_name = "STATES")]
-    pub refine_work: Option<u64>,
-    /// With --motion joint: instead of --refine-work, the milliseconds each step's refinement
-    /// may take, 0 to 60000 (not reproducible: the outcome depends on the machine's speed)
-    /// [default: the work budget].
-    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
-    pub refine_ms: Option<f64>,
-    /// The avoidance function's last escalation, a full space-time replan of the yielding
-    /// robot where no local detour exists: true or false (leave the collision to the motion
-    /// layer) [default: true].
-    #[arg(long, value_name = "BOOL")]
-    pub space_time_replan: Option<bool>,
+    /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
+    /// paper's rule]
+    ///
     /// Replan only for obstacles on the next N steps of a path [default: the whole path, the
     /// paper's rule].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(
+        help_heading = "The paper's method",
+        long,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
     pub replan_horizon: Option<u32>,
-    /// Search collisions only up to the end of the time window (window policies; the same
-    /// motion, far less work for large groups).
-    #[arg(long)]
-    pub bounded_search: bool,
-    /// With --bounded-search, a motion layer and --replan-horizon (or a limited visibility):
-    /// the space-time index holds the paths' next N steps only (a change of a path touches N
-    /// entries, not all; detours see no reservation beyond); 0: the whole paths [default: the
-    /// whole paths; 32 with --profile scale].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub index_horizon: Option<u32>,
-    /// Target distribution: random, optimal or in-order [default: random; in-order with
-    /// --scen].
-    #[arg(long, value_name = "HOW", value_parser = parse_assignment)]
-    pub assignment: Option<Assignment>,
-    /// Map file: MovingAI `.map`, or a plain text grid (any other extension).
-    #[arg(long, value_name = "FILE")]
-    pub map: Option<PathBuf>,
-    /// MovingAI `.scen` file with the robots' starts and goals (needs --map).
-    #[arg(long, value_name = "FILE", requires = "map")]
-    pub scen: Option<PathBuf>,
-    /// Share of a map's obstacles that are dynamic, in % (the rest stay as static walls)
-    /// [default: 100].
-    #[arg(long, value_name = "PCT", allow_negative_numbers = true)]
-    pub dynamic_share: Option<f64>,
+    /// The avoidance's last escalation, a space-time replan: true or false [default: true]
+    ///
+    /// The avoidance function's last escalation, a full space-time replan of the yielding robot
+    /// where no local detour exists: true or false (leave the collision to the motion layer)
+    /// [default: true].
+    #[arg(help_heading = "The paper's method", long, value_name = "BOOL")]
+    pub space_time_replan: Option<bool>,
+    /// Stage 1: no avoidance and no safety check, collisions only observed
+    ///
     /// Stage-1 mode: no collision avoidance and no safety check; collisions are only observed.
-    #[arg(long)]
+    #[arg(help_heading = "The paper's method", long)]
     pub no_resolution: bool,
-    /// Visibility radius in cells (Euclidean), or global [default: global, the paper's 80
-    /// cells on 50×50]. Limited, each robot plans on its own belief of the map.
-    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    /// Visibility radius R_v in cells, or global [default: global, the paper's 80 cells on 50×50]
+    ///
+    /// Visibility radius in cells (Euclidean), or global [default: global, the paper's 80 cells on
+    /// 50×50]. Limited, each robot plans on its own belief of the map.
+    #[arg(help_heading = "The paper's method", long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
     pub visibility: Option<Radius>,
-    /// Communication radius in cells, or global [default: global]: robots within it, and
-    /// their whole connected group, share beliefs and paths (matters with a limited
-    /// visibility).
-    #[arg(long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
+    /// Communication radius R_c in cells, or global [default: global]
+    ///
+    /// Communication radius in cells, or global [default: global]: robots within it, and their
+    /// whole connected group, share beliefs and paths (matters with a limited visibility).
+    #[arg(help_heading = "The paper's method", long, value_name = "R", allow_negative_numbers = true, value_parser = parse_radius)]
     pub communication: Option<Radius>,
+    /// What a robot believes of a cell it never saw: initial or free [default: initial]
+    ///
     /// What a robot believes of a cell it never saw: initial (as at t = 0) or free [default:
     /// initial].
-    #[arg(long, value_name = "HOW", value_parser = parse_unseen)]
+    #[arg(help_heading = "The paper's method", long, value_name = "HOW", value_parser = parse_unseen)]
     pub unseen_cells: Option<UnseenCells>,
+    /// Motion layer: hold (the paper's), pibt, lacam or joint [default: hold]
+    ///
+    /// Motion layer: hold (the paper's safety check holds a robot whose move would collide), pibt
+    /// (priority inheritance with backtracking moves the robot in the way elsewhere), lacam (pibt,
+    /// and where the crowd stalls for 32 steps a search over joint configurations plans the robots
+    /// there to their targets) or joint (a joint plan free of conflicts over the next --plan-
+    /// window steps, planned together at t = 0, repaired by safe-interval search where the map
+    /// changes, refined each step, LaCAM's search of the whole crowd where robots stall; executed
+    /// by pibt) [default: hold].
+    #[arg(help_heading = "Crowds", long, value_name = "LAYER", value_parser = parse_motion)]
+    pub motion: Option<rhoplan::motion::Motion>,
+    /// The first paths: independent (the paper's), joint or rehearsed [default: independent]
+    ///
+    /// How the robots' first paths are planned: independent (each alone on the map, the paper's),
+    /// joint (together in space-time, so that they never meet: prioritized planning, LaCAM's
+    /// search where that leaves robots out, then --refine-rounds rounds of large-neighbourhood
+    /// refinement) or rehearsed (together as well, for crowds too large for prioritized planning:
+    /// the run rehearsed by the online layers on the map at t = 0, then refined the same way).
+    /// Both are made on the map known at t = 0, global visibility only [default: independent].
+    #[arg(help_heading = "Crowds", long, value_name = "HOW", value_parser = parse_initial_plan)]
+    pub initial_plan: Option<rhoplan::config::InitialPlan>,
+    /// Rounds of refinement of a joint first plan, 0 to 1000000 [default: 2000]
+    ///
+    /// With --initial-plan joint or rehearsed, or --motion joint: rounds of refinement of the
+    /// first plan, 0 (none) to 1000000 (a round takes milliseconds with a few hundred robots, 1-2
+    /// s with 10,000 in a warehouse, where 50 rounds take the makespan within 1.2x lacam3's)
+    /// [default: 2000].
+    #[arg(
+        help_heading = "Crowds",
+        long,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
+    pub refine_rounds: Option<u32>,
+    /// With --motion joint: the steps kept free of conflicts [default: adaptive]
+    ///
+    /// With --motion joint: the steps ahead the joint plan keeps free of conflicts: adaptive (from
+    /// ω̂: the whole plan on a map that does not change, 64, 32, 16 or 8 steps as it changes
+    /// faster), adaptive:oracle (from the configured ω), whole, or a number of steps [default:
+    /// adaptive].
+    #[arg(help_heading = "Crowds", long, value_name = "W", value_parser = parse_plan_window)]
+    pub plan_window: Option<rhoplan::motion::joint::PlanWindow>,
+    /// With --motion joint: the refinement's work per step, in search states [default: 10000]
+    ///
+    /// With --motion joint: the refinement's work at each step, in states of the safe-interval
+    /// search (0: none after the first plan; 10,000 take a few milliseconds), the same on every
+    /// machine [default: 10000].
+    #[arg(help_heading = "Crowds", long, value_name = "STATES")]
+    pub refine_work: Option<u64>,
+    /// With --motion joint: the refinement's milliseconds per step instead [default: the work
+    /// budget]
+    ///
+    /// With --motion joint: instead of --refine-work, the milliseconds each step's refinement may
+    /// take, 0 to 60000 (not reproducible: the outcome depends on the machine's speed) [default:
+    /// the work budget].
+    #[arg(
+        help_heading = "Crowds",
+        long,
+        value_name = "MS",
+        allow_negative_numbers = true
+    )]
+    pub refine_ms: Option<f64>,
+    /// Search collisions only up to the end of the time window
+    ///
+    /// Search collisions only up to the end of the time window (window policies; the same motion,
+    /// far less work for large groups).
+    #[arg(help_heading = "Performance", long)]
+    pub bounded_search: bool,
+    /// The space-time index holds only the paths' next N steps [default: the whole paths; 32 with
+    /// --profile scale]
+    ///
+    /// With --bounded-search, a motion layer and --replan-horizon (or a limited visibility): the
+    /// space-time index holds the paths' next N steps only (a change of a path touches N entries,
+    /// not all; detours see no reservation beyond); 0: the whole paths [default: the whole paths;
+    /// 32 with --profile scale].
+    #[arg(
+        help_heading = "Performance",
+        long,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
+    pub index_horizon: Option<u32>,
 }
 
 /// A number of robots as `--robots` gives it.

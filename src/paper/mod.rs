@@ -91,9 +91,9 @@ pub struct PaperArgs {
     /// Stage-2 policies, comma-separated: none, fixed:N, adaptive (Table II), adaptive-derived
     /// (the table derived from stage 1), adaptive-empirical (the table chosen from the fixed
     /// ranges of stage 2), adaptive:oracle, window:W, window:adaptive, window:adaptive:oracle;
-    /// each may end in @both or @either to run under that range rule [default: none,fixed:1,
-    /// fixed:2,fixed:3,fixed:4,fixed:5,adaptive,adaptive-derived,adaptive-empirical,
-    /// adaptive:oracle,window:5,window:adaptive].
+    /// each may end in @both or @either to run under that range rule [default: none, fixed:1
+    /// to fixed:5, adaptive, adaptive-derived, adaptive-empirical, adaptive:oracle, window:5,
+    /// window:adaptive].
     #[arg(long, value_name = "LIST", value_parser = parse_policies)]
     pub policies: Option<Policies>,
     /// Range rule of the stage-2 runs (a policy ending in @both or @either has its own): both

@@ -1669,3 +1669,57 @@ fn run_with_initial_plan(plan: &str) {
     assert!(plain["config"].get("initial_plan").is_none());
     assert!(plain["timings"].get("joint_plan_seconds").is_none());
 }
+
+#[test]
+fn run_help_comes_in_sections_within_100_columns_and_names_every_key() {
+    let dir = TestDir::new();
+    let text = |flag: &str| {
+        let out = dir.rhoplan(["run", flag]).assert().success();
+        String::from_utf8_lossy(&out.get_output().stdout).into_owned()
+    };
+    let (short, long) = (text("-h"), text("--help"));
+    for heading in [
+        "Input:",
+        "Scenario:",
+        "The changing map:",
+        "The paper's method:",
+        "Crowds:",
+        "Performance:",
+        "Output:",
+    ] {
+        assert!(short.contains(&format!("\n{heading}\n")), "{heading} in -h");
+    }
+    for help in [&short, &long] {
+        let widest = help.lines().map(|l| l.chars().count()).max().unwrap_or(0);
+        assert!(widest <= 100, "a line of {widest} characters");
+    }
+    assert!(short.lines().count() * 2 < long.lines().count());
+    // --map comes first, where a MovingAI user looks.
+    let input = &short[short.find("Input:").unwrap()..];
+    assert!(input.lines().nth(1).unwrap().contains("--map"), "{input}");
+    // Every config key is a flag, or --config's long help names it as set in the file only.
+    let config =
+        std::fs::read_to_string(crate::common::repo_file("crates/rhoplan/src/config.rs")).unwrap();
+    let start = config.find("pub struct Config {").unwrap();
+    let body = &config[start..start + config[start..].find("\n}\n").unwrap()];
+    let keys: Vec<&str> = body
+        .lines()
+        .filter_map(|l| l.strip_prefix("    pub "))
+        .filter_map(|l| l.split(':').next())
+        .collect();
+    assert!(keys.len() > 30, "{keys:?}");
+    let long_flat = long.split_whitespace().collect::<Vec<_>>().join(" ");
+    for key in keys {
+        let flag = format!("--{}", key.replace('_', "-"));
+        let named = match key {
+            "width" | "height" => "--size",
+            "obstacle_share" => "--obstacles",
+            "resolution" => "--no-resolution",
+            _ => flag.as_str(),
+        };
+        assert!(
+            long_flat.contains(&format!("{named} ")) || long_flat.contains(key),
+            "the key {key} has no flag and --help does not name it"
+        );
+    }
+}
