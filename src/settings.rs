@@ -559,6 +559,9 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "visibility" => ("--visibility", flags.visibility.is_some()),
         "communication" => ("--communication", flags.communication.is_some()),
         "unseen_cells" => ("--unseen-cells", flags.unseen_cells.is_some()),
+        "motion" => ("--motion", flags.motion.is_some()),
+        "tasks" => ("--tasks", flags.tasks.is_some()),
+        "space_time_replan" => ("--space-time-replan", flags.space_time_replan.is_some()),
         _ => return None,
     };
     given.then_some(flag)
@@ -606,7 +609,9 @@ fn check_effect(
         };
         moot.push((&["width/height", "obstacle_share"], with, map));
     }
-    if !config.resolution {
+    // A rehearsed first plan resolves collisions under the run's policy even when the run
+    // itself observes stage 1: then the avoidance's settings do have an effect.
+    if !config.resolution && config.initial_plan != rhoplan::config::InitialPlan::Rehearsed {
         let cause = source(flags, places, "resolution");
         let with = match &cause {
             Source::Flag(_) => "with --no-resolution (no collision is avoided)".to_string(),
@@ -658,7 +663,14 @@ fn check_effect(
             source(flags, places, key),
         ));
     }
-    if config.index_horizon.is_some_and(|h| h > 0) && config.index_horizon_in_effect().is_none() {
+    // Whether a horizon could take effect at all (0, the whole paths, included).
+    let horizon_applies = Config {
+        index_horizon: Some(1),
+        ..config.clone()
+    }
+    .index_horizon_in_effect()
+    .is_some();
+    if config.index_horizon.is_some() && !horizon_applies {
         let with = "without --bounded-search, a motion layer (--motion pibt or lacam) and \
                     --replan-horizon (or a limited --visibility)"
             .to_string();
@@ -964,6 +976,56 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_flag_is_known_as_the_source_of_its_config_key() {
+        use clap::{Args as _, FromArgMatches as _};
+        // A sample value of each flag; a flag added without one here fails the test.
+        let sample = |id: &str| -> Option<&str> {
+            Some(match id {
+                "size" => "4x4",
+                "robots" | "steps" | "seed" | "refine_rounds" | "refine_work" | "refine_ms" => "2",
+                "replan_horizon" | "index_horizon" | "visibility" | "communication" => "3",
+                "obstacles" | "change_rate" | "dynamic_share" => "10",
+                "change_mode" => "move",
+                "policy" => "fixed:1",
+                "range_rule" => "both",
+                "planner" => "bfs",
+                "replanning" => "full",
+                "motion" => "hold",
+                "tasks" => "once",
+                "initial_plan" => "independent",
+                "plan_window" => "8",
+                "space_time_replan" => "true",
+                "assignment" => "random",
+                "unseen_cells" => "free",
+                "keep_connected" | "bounded_search" | "no_resolution" => return None,
+                other => panic!("no sample value for --{other}"),
+            })
+        };
+        let command = ScenarioFlags::augment_args(clap::Command::new("run"));
+        let mut checked = 0;
+        for arg in command.get_arguments() {
+            let id = arg.get_id().as_str();
+            if ["config", "profile", "map", "scen"].contains(&id) {
+                continue;
+            }
+            let long = format!("--{}", arg.get_long().unwrap());
+            let mut argv = vec!["run".to_string(), long.clone()];
+            argv.extend(sample(id).map(String::from));
+            let matches = command.clone().try_get_matches_from(&argv).unwrap();
+            let flags = ScenarioFlags::from_arg_matches(&matches).unwrap();
+            let key = match id {
+                "size" => "width",
+                "obstacles" => "obstacle_share",
+                "no_resolution" => "resolution",
+                other => other,
+            };
+            assert_eq!(flag_of(&flags, key), Some(long.as_str()), "{long}");
+            checked += 1;
+        }
+        assert!(checked > 25, "{checked}");
+    }
 
     #[test]
     fn robot_counts_parse_as_a_count_or_all() {

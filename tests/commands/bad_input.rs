@@ -1621,6 +1621,24 @@ fn moot_catalogue() -> Vec<Case> {
             &[],
             &["--record-views has no effect with a global visibility"],
         ),
+        run(
+            "no effect: --index-horizon 0 without the bounded search",
+            &["--index-horizon", "0", "--steps", "3"],
+            &[],
+            &["--index-horizon has no effect without --bounded-search"],
+        ),
+        run(
+            "no effect: --space-time-replan with --no-resolution",
+            &["--no-resolution", "--space-time-replan", "false", "--steps", "3"],
+            &[],
+            &["--space-time-replan has no effect with --no-resolution"],
+        ),
+        run(
+            "no effect: --motion with a flag over a config's motion key",
+            &["--config", "c.toml", "--motion", "hold", "--refine-work", "5", "--steps", "3"],
+            &[("c.toml", b"[simulation]\nmotion = \"joint\"\n")],
+            &["--refine-work has no effect without the motion layer joint"],
+        ),
     ];
     cases.into_iter().map(|c| Case { code: 0, ..c }).collect()
 }

@@ -1723,3 +1723,27 @@ fn run_help_comes_in_sections_within_100_columns_and_names_every_key() {
         );
     }
 }
+
+#[test]
+fn the_avoidance_settings_of_a_rehearsal_are_not_called_moot_in_stage_1() {
+    // A rehearsed first plan resolves collisions under --policy even when the run observes
+    // stage 1, so the policy has an effect there: no warning.
+    let dir = TestDir::new();
+    let args = [
+        "run",
+        "--no-resolution",
+        "--initial-plan",
+        "rehearsed",
+        "--policy",
+        "fixed:1",
+        "--steps",
+        "3",
+        "-q",
+    ];
+    let out = dir.rhoplan(args).assert().success();
+    assert!(
+        out.get_output().stderr.is_empty(),
+        "{:?}",
+        String::from_utf8_lossy(&out.get_output().stderr)
+    );
+}

@@ -33,6 +33,10 @@ pub(crate) fn steps(d: u16) -> u32 {
     }
 }
 
+/// The bytes LaCAM's completion of a first plan may hold in nodes (about 16 bytes a robot a
+/// node): a bound on its memory and, with it, on its time.
+pub const LACAM_BYTES: usize = 128 << 20;
+
 /// The state of a joint plan: the robots, their paths in the reservation table and their
 /// distances.
 #[derive(Debug, Clone)]
@@ -373,7 +377,8 @@ impl Planner {
         self.complete_by_lacam_within(grid, fields_fit, crate::motion::lacam::WORK)
     }
 
-    /// [`Planner::complete_by_lacam`] within `nodes` low-level nodes.
+    /// [`Planner::complete_by_lacam`] within `nodes` low-level nodes, and within
+    /// [`LACAM_BYTES`] of nodes.
     pub fn complete_by_lacam_within(
         &mut self,
         grid: &Grid,
@@ -382,9 +387,17 @@ impl Planner {
     ) -> bool {
         let n = self.robots();
         let all_planned = (0..n).all(|k| self.is_planned(k));
-        if all_planned || !fields_fit || (0..n).any(|k| self.shortest(grid, k) == u32::MAX) {
+        // A robot farther from its target than the plan may last: no plan LaCAM finds could
+        // be kept (a short run), so none is searched for.
+        let too_far = |p: &mut Self, k| {
+            let d = p.shortest(grid, k);
+            d == u32::MAX || d > p.max_duration
+        };
+        if all_planned || !fields_fit || (0..n).any(|k| too_far(self, k)) {
             return false;
         }
+        // Its memory: a node holds a configuration and its lazy constraint tree.
+        let nodes = nodes.min(LACAM_BYTES / (16 * n + 64)).max(1);
         let Some(configs) = self.lacam(grid, &self.from.clone(), nodes) else {
             return false;
         };
