@@ -327,7 +327,8 @@ fn attach_timings(study: &Study, lines: &mut [Line], timings: Vec<String>) {
 }
 
 /// Continue the study in `out`: check that `study.json` holds the same study and shard, read
-/// the finished runs (dropping a torn last line), and rewrite the two logs with them. A folder
+/// the finished runs (dropping a torn last line, and a run without its timing line, to run
+/// again), and rewrite the two logs with them. A folder
 /// without `study.json` and without runs starts afresh.
 pub fn resume(out: &Path, study: &Study, shard: Option<Shard>) -> CliResult<Vec<Line>> {
     let runs = out.join(RUNS);
@@ -366,6 +367,9 @@ pub fn resume(out: &Path, study: &Study, shard: Option<Shard>) -> CliResult<Vec<
     let mut lines = read_runs(&runs, study, true)?;
     lines.sort_by_key(|l| l.key);
     attach_timings(study, &mut lines, read_timings(&out.join(TIMINGS)));
+    // A run whose timing line was lost (a kill between its two appends) runs again: its
+    // record is deterministic, so the study's files come out the same, now with its timing.
+    lines.retain(|l| l.timing.is_some());
     rewrite(out, &lines)?;
     Ok(lines)
 }

@@ -760,6 +760,35 @@ fn a_torn_runs_file_resumes_to_the_same_files() {
 }
 
 #[test]
+fn a_run_whose_timing_line_was_lost_runs_again_on_resume() {
+    let dir = scratch("lost-timings");
+    copy_logs(reference(), &dir);
+    // A kill between a run's line in runs.jsonl and its line in timings.jsonl: drop a third of
+    // the timing lines.
+    let text = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
+    let kept: Vec<&str> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| i % 3 != 0)
+        .map(|(_, l)| l)
+        .collect();
+    fs::write(dir.join("timings.jsonl"), kept.join("\n") + "\n").unwrap();
+    let out = study(&dir, &["--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same(reference(), &dir);
+    let timings = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
+    assert_eq!(
+        timings.lines().count(),
+        runs(&dir).len(),
+        "a timing line for every run"
+    );
+}
+
+#[test]
 fn a_stopped_study_resumes_to_the_same_files() {
     let dir = scratch("stopped");
     let out = study(&dir, &["--stop-after", "12", "--threads", "2"]);
