@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rhoplan::simulation::{RunOutcome, Simulation};
 use serde::Serialize;
 
@@ -116,18 +117,23 @@ pub fn run(args: RunArgs) -> CliResult {
         )?;
         config.record_views = false;
     }
+    // The whole run is timed, its first plan included (seconds with a large joint crowd).
+    let started = std::time::Instant::now();
+    let progress = Progress::new(args.quiet, config.steps);
     let mut sim = Simulation::new(&config, scenario)
         .map_err(CliError::input)?
         .with_task_list(task_list);
     if args.trace.is_some() || args.view.is_some() {
         sim = sim.with_trace();
     }
+    progress.planned();
     // `Simulation::run`, step by step, to see at the end where the robots not on their
     // target stand (for the summary).
-    let started = std::time::Instant::now();
     for _ in 0..config.steps {
         sim.step();
+        progress.step();
     }
+    progress.finish();
     let end = EndState::of(&sim);
     let mut outcome = sim.finish();
     outcome.timings.total_seconds = started.elapsed().as_secs_f64();
@@ -148,6 +154,60 @@ pub fn run(args: RunArgs) -> CliResult {
         print_written(&args)?;
     }
     Ok(())
+}
+
+/// Progress on a terminal's stderr: a spinner while the first paths are planned, then a bar of
+/// the steps with its rate and the time left (from the steps alone, so a long first plan does
+/// not skew it). Nothing in a pipe or with `-q`. indicatif ignores a failed draw.
+struct Progress(Option<ProgressBar>);
+
+impl Progress {
+    fn new(quiet: bool, steps: u32) -> Self {
+        use std::io::IsTerminal;
+        if quiet || !std::io::stderr().is_terminal() {
+            return Self(None);
+        }
+        let bar =
+            ProgressBar::with_draw_target(Some(u64::from(steps)), ProgressDrawTarget::stderr());
+        let spin = ProgressStyle::with_template("{spinner} planning the first paths, {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner());
+        bar.set_style(spin);
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        Self(Some(bar))
+    }
+
+    /// The first paths are planned: from now on, the steps.
+    fn planned(&self) {
+        if let Some(bar) = &self.0 {
+            let style = ProgressStyle::with_template(
+                "[{bar:30}] step {pos}/{len}, {rate}, {elapsed} gone, about {eta} left",
+            )
+            .map(|s| {
+                s.progress_chars("=> ").with_key(
+                    "rate",
+                    |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.0} steps/s", state.per_sec());
+                    },
+                )
+            })
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            bar.set_style(style);
+            bar.reset_elapsed();
+            bar.reset_eta();
+        }
+    }
+
+    fn step(&self) {
+        if let Some(bar) = &self.0 {
+            bar.inc(1);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.0 {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 /// Where the robots that are not on their target stand when the run ends.

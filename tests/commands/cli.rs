@@ -1747,3 +1747,31 @@ fn the_avoidance_settings_of_a_rehearsal_are_not_called_moot_in_stage_1() {
         String::from_utf8_lossy(&out.get_output().stderr)
     );
 }
+
+#[test]
+fn the_run_time_includes_the_first_plan_and_a_pipe_gets_no_progress() {
+    let dir = TestDir::new();
+    let out = dir
+        .rhoplan([
+            "run",
+            "--initial-plan",
+            "joint",
+            "--steps",
+            "5",
+            "--metrics",
+            "m.json",
+        ])
+        .assert()
+        .success();
+    // stderr is a pipe here: no progress bar, no line.
+    assert!(out.get_output().stderr.is_empty());
+    let timings = &json(&dir, "m.json")["timings"];
+    let (total, joint) = (
+        timings["total_seconds"].as_f64().unwrap(),
+        timings["joint_plan_seconds"].as_f64().unwrap(),
+    );
+    assert!(
+        joint > 0.0 && total >= joint,
+        "total {total}, joint plan {joint}"
+    );
+}
