@@ -18,7 +18,7 @@ __version__: str
 
 class Config:
     """The settings of one simulation: the keys and defaults of the TOML config's
-    ``[simulation]`` table (README, "Configuration").
+    ``[simulation]`` table (docs/configuration.md).
 
     ``Config(**keys)`` takes any of those keys (``tasks="lifelong"`` for lifelong tasks);
     ``None`` keeps a key's default. Values go through the TOML reader of the ``rhoplan``
