@@ -11,7 +11,9 @@
 //!   visibility/communication radius on a logarithmic axis (of 1 + R), three panels, one line
 //!   per policy, 95 % intervals.
 //!
-//! The figures carry no title: the report gives each a caption. Lines are told apart by colour
+//! Each figure carries its title, and the report a caption. Fig. 6 draws a panel per family of
+//! policies (the fixed ranges, the adaptive tables, the time windows), each against `none` on
+//! one shared y axis, so that no two lines of a panel share a colour. Lines are told apart by colour
 //! (the Okabe–Ito palette, safe for colour-blind readers), dash pattern and marker together,
 //! so that a grey print or a reader who does not see hues still tells every line apart. ω is
 //! on a categorical axis (equal spacing, labelled by the study's rates) because the rates span
@@ -36,8 +38,49 @@ use crate::files::write_atomic;
 
 /// Size of the two-panel figures, in pixels.
 const PANELS: (u32, u32) = (1400, 540);
-/// Size of the Fig. 6 figures, in pixels.
-const CALLS: (u32, u32) = (1250, 620);
+/// Size of one panel of the Fig. 6 figures, in pixels.
+const CALLS: (u32, u32) = (1250, 560);
+
+/// Height of a figure's title, in pixels.
+const TITLE: u32 = 44;
+
+/// The size of a Fig. 6 figure of `study`: a panel per family of its policies.
+fn calls_size(study: &Study) -> (u32, u32) {
+    let panels = families(&study.policies).len().max(1) as u32;
+    (CALLS.0, CALLS.1 * panels)
+}
+
+/// The families of policies that Fig. 6 draws in panels of their own, each against `none`:
+/// the fixed ranges, the adaptive tables (Table II, its oracle, the derived and empirical
+/// tables), the time windows, and any other; per family its name and the indices of its
+/// policies in `policies` (`none` in none of them). Families without a policy are left out.
+fn families(policies: &[StudyPolicy]) -> Vec<(&'static str, Vec<usize>)> {
+    use rhoplan::experiments::PolicyKind;
+    use rhoplan::range::RangePolicy;
+    let family = |p: &StudyPolicy| match p.kind {
+        PolicyKind::Range(RangePolicy::Fixed(_)) => 0,
+        PolicyKind::Range(RangePolicy::Adaptive(_))
+        | PolicyKind::AdaptiveDerived
+        | PolicyKind::AdaptiveEmpirical => 1,
+        PolicyKind::Range(RangePolicy::Window(_)) => 2,
+        PolicyKind::Range(RangePolicy::None) => 3,
+    };
+    let names = [
+        "fixed ranges ρ",
+        "adaptive tables",
+        "time windows W",
+        "other",
+    ];
+    (0..names.len())
+        .map(|f| {
+            let members = (0..policies.len())
+                .filter(|&i| !policies[i].is_baseline() && family(&policies[i]) == f)
+                .collect();
+            (names[f], members)
+        })
+        .filter(|(_, m): &(_, Vec<usize>)| !m.is_empty())
+        .collect()
+}
 
 /// The Okabe–Ito palette without its yellow (unreadable on white) and black (kept for
 /// `none`, black in the paper too): vermillion, blue, bluish green, reddish purple, orange,
@@ -217,6 +260,7 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
         out,
         "fig4",
         PANELS,
+        "Fig. 4: collisions per robot at each step of stage 1, one line per ω (a: ω < 5 %, b: ω ≥ 5 %)",
         &Figure::Steps {
             y_desc: "collisions per robot",
             lines: &per_robot,
@@ -226,18 +270,24 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
         out,
         "fig5",
         PANELS,
+        "Fig. 5: repeated collisions per step of stage 1, one line per ω (a: ω < 5 %, b: ω ≥ 5 %)",
         &Figure::Steps {
             y_desc: "repeated collisions (pairs)",
             lines: &repeated,
         },
     )?;
-    for (metric, name) in [("cs", "fig6"), ("cf", "fig6-cf")] {
+    for (metric, name, what) in [
+        ("cs", "fig6", "calls of the collision avoidance function"),
+        ("cf", "fig6-cf", "calls of the collision search function"),
+    ] {
         let series = call_series(results, metric);
         let y_desc = format!("{metric} per run");
+        let title = format!("Fig. 6: {metric}, {what}, per run against ω (mean, 95 % interval)");
         save(
             out,
             name,
-            CALLS,
+            calls_size(study),
+            &title,
             &Figure::Calls {
                 y_desc: &y_desc,
                 study,
@@ -250,7 +300,8 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
     save(
         out,
         "fig6-paired",
-        CALLS,
+        calls_size(study),
+        "Fig. 6, paired: cs(policy) − cs(none) on the same simulations, against ω",
         &Figure::Calls {
             y_desc: "cs(policy) − cs(none) per run, paired",
             study,
@@ -269,7 +320,8 @@ enum Figure<'a> {
         y_desc: &'a str,
         lines: &'a [StepLine],
     },
-    /// A figure of stage 2 against ω (`paired`: differences against `none`, a zero line).
+    /// A figure of stage 2 against ω (`paired`: differences against `none`, a zero line), one
+    /// panel per family of policies.
     Calls {
         y_desc: &'a str,
         study: &'a Study,
@@ -303,10 +355,29 @@ impl Chart for Figure<'_> {
     }
 }
 
-/// Draw a figure twice, as SVG and as PNG, and write both atomically.
-fn save(out: &Path, name: &str, (w, h): (u32, u32), figure: &Figure<'_>) -> CliResult {
+/// A figure under its title.
+struct Titled<'a> {
+    title: &'a str,
+    figure: &'a Figure<'a>,
+}
+
+impl Chart for Titled<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> anyhow::Result<()> {
+        let (head, body) = root.split_vertically(TITLE);
+        head.draw(&Text::new(
+            self.title.to_string(),
+            (16, 12),
+            (FAMILY, 20).into_font().style(FontStyle::Bold),
+        ))
+        .map_err(drawing)?;
+        self.figure.draw(&body)
+    }
+}
+
+/// Draw a figure under `title` twice, as SVG and as PNG, and write both atomically.
+fn save(out: &Path, name: &str, (w, h): (u32, u32), title: &str, figure: &Figure<'_>) -> CliResult {
     let fail = |e: anyhow::Error| CliError::failure(e.context(format!("{name}: cannot draw")));
-    let drawn = render((w, h), figure).map_err(fail)?;
+    let drawn = render((w, h + TITLE), &Titled { title, figure }).map_err(fail)?;
     write_atomic(&out.join(format!("{name}.svg")), |f| {
         f.write_all(drawn.svg.as_bytes())?;
         Ok(())
@@ -487,6 +558,7 @@ fn draw_steps<DB: DrawingBackend>(
 }
 
 /// One line of Fig. 6: a policy and, per x index, (mean, low, high).
+#[derive(Clone)]
 struct CallLine {
     label: String,
     policy: StudyPolicy,
@@ -547,22 +619,6 @@ fn policy_lines<R>(
         .collect()
 }
 
-/// The looks of `lines`, by their policies' place in the study (the same policy looks the same
-/// in every figure).
-fn looks_of(study: &Study, lines: &[CallLine]) -> Vec<LineLook> {
-    let all = LineLook::of_policies(&study.policies);
-    lines
-        .iter()
-        .map(|l| {
-            study
-                .policies
-                .iter()
-                .position(|&p| p == l.policy)
-                .map_or(LineLook::nth(0, 2), |i| all[i])
-        })
-        .collect()
-}
-
 /// "Nice" ticks 1, 2, 5 × 10^k from `lo` to `hi` (both > 0).
 fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let mut ticks = Vec::new();
@@ -587,7 +643,9 @@ fn tick_text(v: f64) -> String {
     }
 }
 
-/// Fig. 6: a metric against ω (categorical), one line per policy, a legend on the right.
+/// Fig. 6: a metric against ω (categorical), a panel per family of policies
+/// ([`families`]), each with `none` (unless `paired`) and a legend on the right. Every panel
+/// has the same y axis, and within a panel no two lines share a colour.
 fn draw_calls<DB: DrawingBackend>(
     root: &Area<DB>,
     y_desc: &str,
@@ -595,22 +653,78 @@ fn draw_calls<DB: DrawingBackend>(
     lines: &[CallLine],
     paired: bool,
 ) -> anyhow::Result<()> {
-    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 300);
-    let looks = looks_of(study, lines);
-    let chart = CallChart {
-        study,
-        lines,
-        looks: &looks,
-        log: false,
-        floor: 0.0,
-        zero_line: paired,
-    };
-    if paired {
-        let lo = extreme(lines, |p| p.2, 0.0, f64::min);
-        let hi = extreme(lines, |p| p.3, 0.0, f64::max);
-        let pad = (hi - lo).max(1.0) * 0.06;
-        chart.draw(&plot, (lo - pad)..(hi + pad), y_desc)?;
-    } else {
+    let body = root;
+    let mut panels: Vec<(&str, Vec<&CallLine>)> = families(&study.policies)
+        .into_iter()
+        .map(|(name, members)| {
+            let chosen: Vec<&CallLine> = lines
+                .iter()
+                .filter(|l| {
+                    let at = study.policies.iter().position(|&p| p == l.policy);
+                    l.policy.is_baseline() || at.is_some_and(|i| members.contains(&i))
+                })
+                .collect();
+            (name, chosen)
+        })
+        .filter(|(_, chosen)| chosen.iter().any(|l| !l.policy.is_baseline()))
+        .collect();
+    if panels.is_empty() {
+        panels.push(("", lines.iter().collect()));
+    }
+    let scale = Scale::of(lines, paired);
+    let areas = body.split_evenly((panels.len(), 1));
+    for (area, (name, chosen)) in areas.iter().zip(&panels) {
+        let (plot, legend) = area.split_horizontally(area.dim_in_pixel().0 as i32 - 300);
+        // Within the panel: `none` black and bold, the others by their place in it.
+        let mut j = 0;
+        let looks: Vec<LineLook> = chosen
+            .iter()
+            .map(|l| {
+                if l.policy.is_baseline() {
+                    LineLook::of_policies(&[l.policy])[0]
+                } else {
+                    j += 1;
+                    LineLook::nth(j - 1, 2)
+                }
+            })
+            .collect();
+        let owned: Vec<CallLine> = chosen.iter().map(|&l| l.clone()).collect();
+        let chart = CallChart {
+            study,
+            lines: &owned,
+            looks: &looks,
+            log: scale.log,
+            floor: scale.floor,
+            zero_line: paired,
+        };
+        scale.draw(&chart, &plot, y_desc)?;
+        draw_legend(&legend, name, &owned, &looks)?;
+    }
+    Ok(())
+}
+
+/// The y axis every panel of a Fig. 6 figure shares: linear, or logarithmic where the means
+/// span more than 20× (not for paired differences).
+struct Scale {
+    log: bool,
+    lo: f64,
+    hi: f64,
+    floor: f64,
+}
+
+impl Scale {
+    fn of(lines: &[CallLine], paired: bool) -> Self {
+        if paired {
+            let lo = extreme(lines, |p| p.2, 0.0, f64::min);
+            let hi = extreme(lines, |p| p.3, 0.0, f64::max);
+            let pad = (hi - lo).max(1.0) * 0.06;
+            return Self {
+                log: false,
+                lo: lo - pad,
+                hi: hi + pad,
+                floor: 0.0,
+            };
+        }
         let values: Vec<f64> = lines
             .iter()
             .flat_map(|l| l.points.iter().flat_map(|p| [p.1, p.3]))
@@ -622,37 +736,58 @@ fn draw_calls<DB: DrawingBackend>(
             .collect();
         let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = values.iter().copied().fold(0.0, f64::max).max(1e-9);
-        let log = positive.len() > 1 && hi / lo > 20.0;
-        let chart = CallChart {
-            log,
-            floor: if log { lo / 1.5 } else { 0.0 },
-            ..chart
-        };
-        if log {
-            let y_desc = format!("{y_desc} (log scale)");
-            let (bottom, top) = (lo / 1.5, hi * 1.3);
-            let ticks = log_ticks(bottom, top);
-            chart.draw(
-                &plot,
-                (bottom..top).log_scale().with_key_points(ticks),
-                &y_desc,
-            )?;
+        if positive.len() > 1 && hi / lo > 20.0 {
+            Self {
+                log: true,
+                lo: lo / 1.5,
+                hi: hi * 1.3,
+                floor: lo / 1.5,
+            }
         } else {
-            chart.draw(&plot, 0.0..hi * 1.08, y_desc)?;
+            Self {
+                log: false,
+                lo: 0.0,
+                hi: hi * 1.08,
+                floor: 0.0,
+            }
         }
     }
-    draw_legend(&legend, lines, &looks)
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        chart: &CallChart<'_>,
+        plot: &Area<DB>,
+        y_desc: &str,
+    ) -> anyhow::Result<()> {
+        if self.log {
+            let y_desc = format!("{y_desc} (log scale)");
+            let ticks = log_ticks(self.lo, self.hi);
+            chart.draw(
+                plot,
+                (self.lo..self.hi).log_scale().with_key_points(ticks),
+                &y_desc,
+            )
+        } else {
+            chart.draw(plot, self.lo..self.hi, y_desc)
+        }
+    }
 }
 
-/// The legend of a figure's policies, in a column of its own.
+/// The legend of a panel's policies, in a column of its own, under the panel's name.
 fn draw_legend<DB: DrawingBackend>(
     legend: &Area<DB>,
+    name: &str,
     lines: &[CallLine],
     looks: &[LineLook],
 ) -> anyhow::Result<()> {
+    let head = if name.is_empty() {
+        "policy".to_string()
+    } else {
+        name.to_string()
+    };
     legend
         .draw(&Text::new(
-            "policy",
+            head,
             (8, 30),
             (FAMILY, 15).into_font().style(FontStyle::Bold),
         ))
@@ -792,6 +927,7 @@ pub fn write_sweep(
         out,
         "radius-sweep",
         RADII,
+        "cs, safety waits and surprises per run against the visibility and communication radius",
         &Figure::Radii {
             radii: &positions,
             labels: &labels,
@@ -862,7 +998,7 @@ fn draw_radii<DB: DrawingBackend>(
             draw_line(&mut chart, &pts, look)?;
         }
     }
-    draw_legend(&legend, first, &looks)
+    draw_legend(&legend, "", first, &looks)
 }
 
 #[cfg(test)]
@@ -895,6 +1031,29 @@ mod tests {
         }
         assert_eq!(looks[0].color, BLACK, "none is black, as in the paper");
         assert!(StudyPolicy::defaults()[0] == StudyPolicy::range(RangePolicy::None));
+    }
+
+    #[test]
+    fn fig6_draws_a_panel_per_family_and_no_colour_twice_in_one() {
+        let policies = StudyPolicy::defaults();
+        let families = families(&policies);
+        let names: Vec<&str> = families.iter().map(|f| f.0).collect();
+        assert_eq!(
+            names,
+            ["fixed ranges ρ", "adaptive tables", "time windows W"]
+        );
+        let sizes: Vec<usize> = families.iter().map(|f| f.1.len()).collect();
+        assert_eq!(sizes, [5, 4, 2]);
+        // Every policy but none in one panel; a panel's colours (none's black and the
+        // members' first looks) all differ.
+        assert_eq!(sizes.iter().sum::<usize>(), policies.len() - 1);
+        for (_, members) in &families {
+            let mut colours: Vec<RGBColor> = vec![BLACK];
+            colours.extend((0..members.len()).map(|j| LineLook::nth(j, 2).color));
+            for (i, c) in colours.iter().enumerate() {
+                assert!(!colours[..i].contains(c), "{members:?}");
+            }
+        }
     }
 
     #[test]

@@ -196,8 +196,9 @@ pub(super) fn figures_section(r: &mut String, study: &Study) -> std::fmt::Result
             "fig6",
             format!(
                 "**Fig. 6** — cs, calls of the collision avoidance function per run, against ω; \
-                 mean of {runs} runs with its 95 % interval, one line per policy (colour, dash \
-                 and marker together tell them apart)."
+                 mean of {runs} runs with its 95 % interval, a panel per family of policies \
+                 (fixed ranges, adaptive tables, time windows), each against none on one y \
+                 axis (colour, dash and marker together tell the lines apart)."
             ),
         ),
         (
