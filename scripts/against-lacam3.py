@@ -4,7 +4,7 @@
 Runs `rhoplan run` on every instance that lacam3 solved in the peers' results file (with at
 most --max-robots robots), with --profile scale and the flags given after `--`, and prints a
 Markdown table of the sum of costs and the makespan beside lacam3's, with the geometric means
-of the ratios (BENCHMARKS.md, "Crowds: a joint initial plan" and "a rehearsed joint plan").
+of the ratios (BENCHMARKS.md, "Against lacam3 on the peers' instances").
 
     python3 scripts/against-lacam3.py --peers PEERS --maps MAPS -- --initial-plan rehearsed
 

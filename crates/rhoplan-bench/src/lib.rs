@@ -1,5 +1,6 @@
 //! rhoplan's measurement programs (`src/bin/`: `large`, `scale`, `warehouse10k`, `lockstep`,
-//! `sweep`, `static`, `repair_cost`; BENCHMARKS.md gives the command of each and its figures) and what
+//! `sweep`, `static`, `repair_cost`; each binary's doc comment gives its use, and
+//! `scripts/benchmarks.py` runs `large` and `warehouse10k` for BENCHMARKS.md) and what
 //! they share: peak memory from `/proc/self/status`, atomic output files, charts saved as SVG
 //! and PNG, the flag names of the library's settings, and the warehouse run ([`warehouse`]),
 //! which `tests/commands/large.rs` runs too.

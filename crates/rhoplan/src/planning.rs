@@ -292,8 +292,8 @@ pub(crate) fn distances_into<D: Distance>(
     queue.push(from);
     // The hot loop of the LaCAM search's and the space-time replan's distances: the four
     // neighbours as four tests (`for_each_neighbour`; through `Grid::passable_neighbours`'
-    // iterator adapters a search took twice the instructions: BENCHMARKS.md, "Lifelong
-    // tasks"), a visited one rejected before its passability is read.
+    // iterator adapters a search took twice the instructions, measured with callgrind when
+    // this was written), a visited one rejected before its passability is read.
     let (w, h) = (grid.width(), grid.height());
     let mut head = 0;
     while head < queue.len() {

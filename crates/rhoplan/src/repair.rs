@@ -9,7 +9,8 @@
 //! Where the bound is hit first, the caller falls back to a full search.
 //!
 //! A repaired path is as long as the old one plus the bridge's excess, so it can be longer
-//! than a shortest path: `BENCHMARKS.md` measures the cost against full replanning.
+//! than a shortest path: `rhoplan-bench --bin repair_cost` measures the cost against full
+//! replanning.
 
 use serde::{Deserialize, Serialize};
 

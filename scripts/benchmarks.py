@@ -1,0 +1,495 @@
+#!/usr/bin/env python3
+"""Run rhoplan's benchmarks and write BENCHMARKS.md from their results.
+
+    python3 scripts/benchmarks.py run [NAME ...] [--maps DIR] [--peers DIR] [--python PY]
+    python3 scripts/benchmarks.py render
+    python3 scripts/benchmarks.py list
+
+`run` builds the release binaries, runs the named benchmarks (all by default; those that need
+`--maps`, `--peers` or `--python` are skipped without them), stores their figures with the
+date, the commit and the machine in benchmarks/results.json (the others' figures stay), and
+renders BENCHMARKS.md. `render` writes BENCHMARKS.md from the stored results alone. Every
+section shows the commands that produced its figures. Wall times on a shared machine vary;
+where two variants are compared they run alternately.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "benchmarks", "results.json")
+OUT = os.path.join(ROOT, "BENCHMARKS.md")
+B = "target/release/rhoplan"
+WH_MAP = "tests/data/large/warehouse-20-40-10-2-2.map"
+WH_SCEN = "tests/data/large/warehouse-20-40-10-2-2-10000agents-1.scen"
+R20 = "tests/data/maps/random-32-32-20.map"
+R20_SCEN = "tests/data/maps/random-32-32-20-gen-1.scen"
+WH1 = "tests/data/maps/warehouse-10-20-10-2-1.map"
+WH1_SCEN = "tests/data/maps/warehouse-10-20-10-2-1-gen-1-500.scen"
+MAZE = "tests/data/maps/maze-32-32-2.map"
+
+
+def sh(cmd, env=None, cwd=ROOT):
+    """Run `cmd` (a list) under /usr/bin/time; its stdout, stderr, wall s, CPU s, peak MB."""
+    with tempfile.NamedTemporaryFile("r", suffix=".time") as t:
+        full = ["/usr/bin/time", "-o", t.name, "-f", "%e %U %S %M"] + cmd
+        e = dict(os.environ, **(env or {}))
+        p = subprocess.run(full, cwd=cwd, env=e, capture_output=True, text=True)
+        last = [l for l in open(t.name).read().split("\n") if l.strip()][-1].split()
+    wall, user, system, kb = float(last[0]), float(last[1]), float(last[2]), int(last[3])
+    return {
+        "out": p.stdout,
+        "err": p.stderr,
+        "code": p.returncode,
+        "wall": wall,
+        "cpu": user + system,
+        "mb": kb / 1024,
+    }
+
+
+def num(pattern, text, cast=float):
+    m = re.search(pattern, text)
+    if not m:
+        raise RuntimeError(f"no {pattern!r} in:\n{text[-2000:]}")
+    return cast(m.group(1).replace(",", ""))
+
+
+def summary(out):
+    """The figures of `rhoplan run`'s summary."""
+    f = {}
+    m = re.search(r"arrived (\d+)/(\d+) .*?makespan (.+?), sum of costs (\d+)", out)
+    if m:
+        f.update(arrived=int(m.group(1)), robots=int(m.group(2)), sum_of_costs=int(m.group(4)))
+        f["makespan"] = int(m.group(3)) if m.group(3).isdigit() else None
+    m = re.search(r"lifelong tasks: (\d+) finished in (\d+) steps, throughput ([\d.]+) per step"
+                  r"; bound n / d̄ = ([\d.]+).*?(\d+) % of it", out)
+    if m:
+        f.update(tasks=int(m.group(1)), throughput=float(m.group(3)), bound=float(m.group(4)),
+                 share=int(m.group(5)))
+    f["executed_collisions"] = num(r"executed collisions (\d+)", out, int)
+    return f
+
+
+# ---- the benchmarks --------------------------------------------------------------------------
+
+
+def bench_paper(ctx):
+    runs = [sh([B, "paper", "--out", ctx.tmp("paper"), "-q"]) for _ in range(2)]
+    return {"wall": [r["wall"] for r in runs], "cpu": [r["cpu"] for r in runs],
+            "mb": max(r["mb"] for r in runs)}
+
+
+def bench_tests(ctx):
+    clone = ctx.tmp("clone")
+    subprocess.run(["git", "clone", "-q", ROOT, clone], check=True)
+    r = sh(["cargo", "test", "--workspace", "-q"], cwd=clone,
+           env={"CARGO_TARGET_DIR": os.path.join(clone, "target")})
+    passed = sum(int(n) for n in re.findall(r"ok\. (\d+) passed", r["out"]))
+    ignored = sum(int(n) for n in re.findall(r"(\d+) ignored", r["out"]))
+    return {"wall": r["wall"], "cpu": r["cpu"], "passed": passed, "ignored": ignored,
+            "ok": r["code"] == 0}
+
+
+def bench_search(ctx):
+    r = sh(["cargo", "bench", "-q", "-p", "rhoplan", "--bench", "search", "--", "--noplot"])
+    rows = {}
+    for name, mid, unit in re.findall(
+            r"search/(\S+)\s+time:\s+\[\S+ \S+ (\S+) (\S+) \S+ \S+\]", r["out"]):
+        scale = {"ns": 1e-3, "µs": 1.0, "us": 1.0, "ms": 1e3, "s": 1e6}[unit]
+        rows[name] = float(mid) * scale
+    return {"us": rows}
+
+
+def bench_large(ctx):
+    joint, lacam, last = [], [], {}
+    for _ in range(3):
+        for layer, into in (([], joint), (["lacam"], lacam)):
+            r = sh(["target/release/large", "1000", "256", "50", "scale", "repair"] + layer,
+                   env={"RAYON_NUM_THREADS": "1"})
+            into.append(num(r"step median ([\d.]+) ms", r["out"]))
+            if not layer:
+                last = {"mb": num(r"VmHWM\) (\d+) kB", r["out"], int) / 1024,
+                        "repairs": num(r"joint repairs (\d+)", r["out"], int),
+                        "rejoined": num(r"rejoining an old path (\d+)", r["out"], int),
+                        "collisions": num(r"executed collisions (\d+)", r["out"], int)}
+    return dict(last, joint=joint, lacam=lacam)
+
+
+def bench_solve(ctx):
+    out = {}
+    for name, args in (("r20-200", [R20, R20_SCEN, "-N", "200"]), ("r20-all", [R20, R20_SCEN]),
+                       ("wh-10000", [WH_MAP, WH_SCEN])):
+        r = sh([B, "solve"] + args + ["-o", ctx.tmp(name + ".txt")])
+        t = r["out"]
+        out[name] = {
+            "solved": "solved yes" in t, "wall": r["wall"], "mb": r["mb"],
+            "soc": num(r"sum of costs (\d+)", t, int), "soc_lb": num(r"lower bound (\d+)", t, int),
+            "makespan": num(r"makespan (\d+)", t, int),
+            "makespan_lb": num(r"makespan \d+ \(lower bound (\d+)", t, int),
+            "first": num(r"(?:first solution|first plan) in ([\d.]+) s", t),
+        }
+    return out
+
+
+def bench_crowd10k(ctx):
+    r = sh([B, "run", "--map", WH_MAP, "--scen", WH_SCEN, "--robots", "10000", "--steps", "1500",
+            "--change-rate", "0", "--profile", "scale"])
+    s = sh(["target/release/warehouse10k", "--profile-scale", "--change-rate", "0",
+            "--dynamic-share", "0", "--steps", "700", "--out", ctx.tmp("wh10k")])
+    t = s["out"]
+    return dict(summary(r["out"]), wall=r["wall"], mb=r["mb"],
+                step_median_ms=num(r"step median ([\d.]+) ms", t),
+                steps_per_s=num(r"= ([\d.]+) steps/s", t), setup_s=num(r"setup ([\d.]+) s", t),
+                valid="trace validator: valid" in t)
+
+
+def bench_maze(ctx):
+    scen = ctx.tmp("maze.scen")
+    with open(scen, "w") as f:
+        subprocess.run([sys.executable, "scripts/gen-scen.py", MAZE, "250", "1"], cwd=ROOT,
+                       stdout=f, check=True)
+    out = {}
+    for n in (150, 200, 250):
+        r = sh([B, "run", "--map", MAZE, "--scen", scen, "--robots", str(n), "--change-rate", "0",
+                "--profile", "scale", "--steps", "1000"])
+        out[str(n)] = dict(summary(r["out"]), wall=r["wall"], mb=r["mb"])
+    return out
+
+
+def bench_changing(ctx):
+    out = {}
+    cases = [("random-32-32-20", R20, R20_SCEN, 200), ("warehouse-10-20-10-2-1", WH1, WH1_SCEN, 500)]
+    if ctx.peers:
+        cases.insert(1, ("room-64-64-8", "tests/data/maps/room-64-64-8.map",
+                         os.path.join(ctx.peers, "room-64-64-8-gen-1.scen"), 200))
+    for name, m, scen, n in cases:
+        row = {}
+        for omega in ("0", "1"):
+            extra = ["--dynamic-share", "30", "--keep-connected"] if omega != "0" else []
+            r = sh([B, "run", "--map", m, "--scen", scen, "--robots", str(n), "--steps", "1000",
+                    "--change-rate", omega, "--profile", "scale"] + extra)
+            row[omega] = dict(summary(r["out"]), wall=r["wall"])
+        out[name] = row
+    return out
+
+
+def bench_peers(ctx):
+    r = sh([sys.executable, "scripts/against-lacam3.py", "--peers", ctx.peers, "--maps", ctx.maps,
+            "--max-robots", "1000"])
+    m = re.search(r"geometric mean over (\d+): SoC ([\d.]+), makespan ([\d.]+)", r["out"])
+    table = [l for l in r["out"].split("\n") if l.startswith("|")]
+    return {"instances": int(m.group(1)), "soc": float(m.group(2)), "makespan": float(m.group(3)),
+            "table": table}
+
+
+def bench_lifelong(ctx):
+    out = {}
+    for layer in ("joint", "lacam"):
+        extra = ["--motion", "lacam"] if layer == "lacam" else []
+        csv_path = ctx.tmp(f"lifelong-{layer}.csv")
+        r = sh([B, "run", "--tasks", "lifelong", "--profile", "scale", "--map", WH_MAP, "--scen",
+                WH_SCEN, "--robots", "1000", "--change-rate", "0", "--steps", "5000",
+                "--per-step", csv_path] + extra)
+        import csv
+        done = [int(x["tasks_finished"]) for x in csv.DictReader(open(csv_path))]
+        trend = sum(done[4000:]) / max(1, sum(done[1000:2000]))
+        out[layer] = dict(summary(r["out"]), wall=r["wall"], mb=r["mb"], trend=trend)
+    return out
+
+
+def bench_python(ctx):
+    r = sh([ctx.python, "crates/rhoplan-py/bench/step_overhead.py", "100"],
+           env={"RAYON_NUM_THREADS": "1"})
+    rust = sh(["target/release/large", "1000", "256", "100", "bfs", "window:adaptive", "repair",
+               "16", "bounded"], env={"RAYON_NUM_THREADS": "1"})
+    return {"python_out": r["out"].strip().split("\n")[-3:],
+            "rust_median_ms": num(r"step median ([\d.]+) ms", rust["out"])}
+
+
+BENCHES = [
+    ("paper", "The paper's whole study", bench_paper, []),
+    ("tests", "The test suite", bench_tests, []),
+    ("search", "Grid search against the `pathfinding` crate", bench_search, []),
+    ("large", "The large step", bench_large, []),
+    ("solve", "One-shot MAPF: `rhoplan solve`", bench_solve, []),
+    ("crowd10k", "10,000 warehouse robots", bench_crowd10k, []),
+    ("peers", "Against lacam3 on the peers' instances", bench_peers, ["peers", "maps"]),
+    ("maze", "The dead ends of maze-32-32-2", bench_maze, []),
+    ("changing", "A map that changes", bench_changing, []),
+    ("lifelong", "Lifelong tasks", bench_lifelong, []),
+    ("python", "Stepping from Python", bench_python, ["python"]),
+]
+
+
+# ---- rendering -------------------------------------------------------------------------------
+
+
+def fmt(x, d=1):
+    return f"{x:,.{d}f}"
+
+
+def rng(xs, d=1, unit=""):
+    lo, hi = min(xs), max(xs)
+    return f"{fmt(lo, d)}{unit}" if abs(hi - lo) < 10 ** -d else f"{fmt(lo, d)}–{fmt(hi, d)}{unit}"
+
+
+def render_paper(f):
+    return [
+        "`/usr/bin/time target/release/rhoplan paper --out DIR -q` (Table I: 14 rates × 50",
+        "simulations; stage 1, 700 runs; stage 2, 12 policies, 8,400 runs), run twice:",
+        "",
+        "| runs | wall | CPU (user + sys) | peak memory |",
+        "|---:|---:|---:|---:|",
+        f"| 9,100 | **{rng(f['wall'], 2, ' s')}** | {rng(f['cpu'], 1, ' s')} | {fmt(f['mb'], 0)} MB |",
+        "",
+        "The target is ≤ 10 s on the two cores. `--ablation` adds eight variants of 4,200 runs",
+        "(about 40 times the runs; not timed here).",
+    ]
+
+
+def render_tests(f):
+    return [
+        "A fresh clone, `/usr/bin/time cargo test --workspace -q` (compiling included; the crates",
+        "already in cargo's cache):",
+        "",
+        "| wall | CPU (user + sys) | tests passed | ignored | result |",
+        "|---:|---:|---:|---:|---|",
+        f"| {fmt(f['wall'], 0)} s | **{fmt(f['cpu'], 0)} s** | {f['passed']} | {f['ignored']} | "
+        f"{'ok' if f['ok'] else 'FAILED'} |",
+        "",
+        "Ignored: the full 10,000-agent harness (`cargo test --release --test commands large:: --",
+        "--ignored`) and the browser test, both of which `CI=true` runs.",
+    ]
+
+
+def render_search(f):
+    us = f["us"]
+    maps = sorted({k.split("/")[0] for k in us})
+    t = lambda v: f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs"
+    rows = ["`cargo bench -p rhoplan --bench search` (criterion; every query of the map's `.scen`,",
+            "or 50 seeded pairs; each path checked against `pathfinding::bfs`'s length first). The",
+            "hand-written searches stay because they win here:", "",
+            "| map | rhoplan BFS | pathfinding BFS | ratio | rhoplan A* | pathfinding A* | ratio |",
+            "|---|---:|---:|---:|---:|---:|---:|"]
+    for m in maps:
+        g = lambda k: us.get(f"{m}/{k}")
+        if None in (g("rhoplan_bfs"), g("pathfinding_bfs"), g("rhoplan_astar"), g("pathfinding_astar")):
+            continue
+        rows.append(f"| {m} | {t(g('rhoplan_bfs'))} | {t(g('pathfinding_bfs'))} | "
+                    f"{g('pathfinding_bfs') / g('rhoplan_bfs'):.0f}× | {t(g('rhoplan_astar'))} | "
+                    f"{t(g('pathfinding_astar'))} | {g('pathfinding_astar') / g('rhoplan_astar'):.1f}× |")
+    return rows
+
+
+def render_large(f):
+    return [
+        "`RAYON_NUM_THREADS=1 target/release/large 1000 256 50 scale repair [lacam]`: 1,000 robots",
+        "on 256×256, α = 25 %, every wall dynamic, ω = 1 %, one core; the profile's layer `joint`",
+        "and the online layer `lacam` run alternately, three times each:",
+        "",
+        "| layer | step median per run | peak memory |",
+        "|---|---|---:|",
+        f"| joint (`--profile scale`) | **{', '.join(fmt(x, 2) for x in f['joint'])} ms** | "
+        f"{fmt(f['mb'], 0)} MB |",
+        f"| lacam | {', '.join(fmt(x, 2) for x in f['lacam'])} ms | |",
+        "",
+        f"The target is ≤ 5 ms. In 50 steps `joint` repairs {f['repairs']:,} plans, "
+        f"{f['rejoined']:,} of them by rejoining the old path past the window; executed "
+        f"collisions {f['collisions']}.",
+    ]
+
+
+def render_solve(f):
+    rows = ["`/usr/bin/time target/release/rhoplan solve MAP SCEN [-N n]` (default time limit 60 s;",
+            "the plan validated before it is written):", "",
+            "| instance | solved | SoC (÷ lower bound) | makespan (÷ lower bound) | first plan | wall | peak memory |",
+            "|---|---|---:|---:|---:|---:|---:|"]
+    names = {"r20-200": "random-32-32-20, gen-1, `-N 200`", "r20-all": "random-32-32-20, gen-1, all 409",
+             "wh-10000": "warehouse-20-40-10-2-2, 10000agents-1, all"}
+    for k, label in names.items():
+        if k not in f:
+            continue
+        s = f[k]
+        rows.append(f"| {label} | {'yes' if s['solved'] else 'no'} | {s['soc']:,} "
+                    f"({s['soc'] / s['soc_lb']:.3f}) | {s['makespan']} ({s['makespan'] / s['makespan_lb']:.3f}) "
+                    f"| {fmt(s['first'], 2)} s | {fmt(s['wall'], 1)} s | {fmt(s['mb'], 0)} MB |")
+    rows += ["", "lacam3 (60 s, the same cores) on random-32-32-20 with 200 agents: SoC 5,272, makespan 56."]
+    return rows
+
+
+def render_crowd10k(f):
+    return [
+        "The profile alone, ω = 0, on the 340×164 MovingAI warehouse:",
+        "",
+        "```sh",
+        f"/usr/bin/time {B} run --map {WH_MAP} --scen {WH_SCEN} \\",
+        "    --robots 10000 --steps 1500 --change-rate 0 --profile scale",
+        "target/release/warehouse10k --profile-scale --change-rate 0 --dynamic-share 0 --steps 700 --out DIR",
+        "```",
+        "",
+        "| arrived | SoC | makespan | wall | peak memory | step median (harness) | steps/s | trace |",
+        "|---:|---:|---:|---:|---:|---:|---:|---|",
+        f"| {f['arrived']:,}/{f['robots']:,} | {f['sum_of_costs']:,} | {f['makespan']} | **{fmt(f['wall'], 1)} s** "
+        f"| {fmt(f['mb'], 0)} MB | {fmt(f['step_median_ms'], 1)} ms | {fmt(f['steps_per_s'], 1)} | "
+        f"{'valid' if f['valid'] else 'INVALID'} |",
+        "",
+        "Targets: all home in ≤ 60 s, ≤ 1 GB, ≥ 20 steps/s. lacam3 (60 s): SoC 3,590,794.",
+    ]
+
+
+def render_peers(f):
+    return [
+        "`python3 scripts/against-lacam3.py --peers $PEERS --maps $MAPS --max-robots 1000`: the profile",
+        "alone on the peers' instances of ≤ 1,000 robots against lacam3 1a269b7's 60-s results",
+        "(`$PEERS` and `$MAPS` are not in the repository):",
+        "",
+    ] + f["table"] + ["", f"Geometric mean over {f['instances']}: **SoC {f['soc']:.3f}×, makespan "
+                          f"{f['makespan']:.3f}×** lacam3's."]
+
+
+def render_maze(f):
+    rows = ["`python3 scripts/gen-scen.py tests/data/maps/maze-32-32-2.map 250 1 > maze.scen`, then",
+            f"`{B} run --map tests/data/maps/maze-32-32-2.map --scen maze.scen --robots N --change-rate 0",
+            "--profile scale --steps 1000`:", "", "| robots | arrived | SoC | makespan | wall |", "|---:|---:|---:|---:|---:|"]
+    for n, s in f.items():
+        rows.append(f"| {n} | {s['arrived']}/{s['robots']} | {s['sum_of_costs']:,} | {s['makespan']} | {fmt(s['wall'], 1)} s |")
+    return rows
+
+
+def render_changing(f):
+    rows = ["ω = 1 %, 30 % of the walls dynamic, `--keep-connected`, against the same instance at",
+            f"ω = 0: `{B} run --map MAP --scen SCEN --robots N --steps 1000 --profile scale",
+            "--change-rate 1 --dynamic-share 30 --keep-connected` (and `--change-rate 0`):", "",
+            "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 |",
+            "|---|---:|---:|---:|---:|---|"]
+    for name, row in f.items():
+        a, b = row["1"], row["0"]
+        ratio = a["sum_of_costs"] / b["sum_of_costs"]
+        rows.append(f"| {name}, {a['robots']} | {a['arrived']}/{a['robots']} | {a['sum_of_costs']:,} | "
+                    f"{b['sum_of_costs']:,} | {ratio:.3f} | {'met' if ratio <= 1.15 and a['arrived'] == a['robots'] else 'not met'} |")
+    return rows
+
+
+def render_lifelong(f):
+    rows = ["1,000 robots on the warehouse, each given the `.scen`'s next goal on arrival, 5,000 steps:",
+            f"`{B} run --tasks lifelong --profile scale --map {WH_MAP} \\", f"--scen {WH_SCEN} --robots 1000",
+            "--change-rate 0 --steps 5000 --per-step steps.csv [--motion lacam]`; the trend is the tasks of",
+            "the last 1,000 steps over those of steps 1,000–2,000:", "",
+            "| layer | tasks | throughput | bound n / d̄ | of the bound | trend | wall |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for layer, s in f.items():
+        rows.append(f"| {layer} | {s['tasks']:,} | {s['throughput']:.3f} | {s['bound']:.3f} | {s['share']} % | "
+                    f"{s['trend']:.3f} | {fmt(s['wall'], 1)} s |")
+    rows += ["", "At 10,000 lifelong robots the joint layer is far off its target (≥ 80 % of the bound, ≥ 30",
+             "steps/s): 23–36 % at 2–3 s a step (docs/model.md, \"Motion layer: joint\")."]
+    return rows
+
+
+def render_python(f):
+    return ["`RAYON_NUM_THREADS=1 python crates/rhoplan-py/bench/step_overhead.py 100` against",
+            "`RAYON_NUM_THREADS=1 target/release/large 1000 256 100 bfs window:adaptive repair 16 bounded`:",
+            "", "```"] + f["python_out"] + [f"rust step median {f['rust_median_ms']:.2f} ms", "```"]
+
+
+RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search, "large": render_large,
+          "solve": render_solve, "crowd10k": render_crowd10k, "peers": render_peers, "maze": render_maze,
+          "changing": render_changing, "lifelong": render_lifelong, "python": render_python}
+
+
+def render(results):
+    lines = ["# Benchmarks", "",
+             "Written by `python3 scripts/benchmarks.py` from `benchmarks/results.json`; each section says",
+             "when, on which commit and machine its figures were measured, and the commands. The history of",
+             "older figures is in git. Release builds. Wall times on this shared 2-core machine vary",
+             "by up to 1.7× between hours and days (the paper's study took 8.7 s on 2026-12-15 and",
+             "12.9–15.1 s on 2026-12-24 for one and the same commit, run alternately with the current",
+             "one): compare figures taken side by side.", ""]
+    for name, title, _, needs in BENCHES:
+        r = results.get(name)
+        lines.append(f"## {title}")
+        lines.append("")
+        if not r:
+            lines += [f"Not measured yet: `python3 scripts/benchmarks.py run {name}`"
+                      + "".join(f" --{n} DIR" for n in needs) + ".", ""]
+            continue
+        lines.append(f"*{r['date']}, commit {r['commit']}, {r['machine']}.*")
+        lines.append("")
+        lines += RENDER[name](r["figures"])
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+class Ctx:
+    def __init__(self, args):
+        self.dir = tempfile.mkdtemp(prefix="rhoplan-bench-")
+        self.maps, self.peers, self.python = args.maps, args.peers, args.python
+
+    def tmp(self, name):
+        return os.path.join(self.dir, name)
+
+
+def machine():
+    cores = os.cpu_count()
+    try:
+        with open("/proc/meminfo") as f:
+            gib = int(f.readline().split()[1]) / 2**20
+    except OSError:
+        gib = 0
+    return f"{cores} cores, {gib:.0f} GiB, {platform.machine()}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("what", choices=["run", "render", "list"])
+    parser.add_argument("names", nargs="*")
+    parser.add_argument("--maps", help="a folder of MovingAI maps and scenarios")
+    parser.add_argument("--peers", help="the peers' scenario and results files")
+    parser.add_argument("--python", help="a Python with the rhoplan package installed")
+    args = parser.parse_args()
+    results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}
+    if args.what == "list":
+        for name, title, _, needs in BENCHES:
+            print(f"{name:10} {title}" + (f" (needs --{', --'.join(needs)})" if needs else ""))
+        return
+    if args.what == "run":
+        unknown = set(args.names) - {b[0] for b in BENCHES}
+        if unknown:
+            sys.exit(f"unknown benchmarks: {', '.join(sorted(unknown))} (see `list`)")
+        subprocess.run(["cargo", "build", "-q", "--release", "--workspace", "--bins"], cwd=ROOT, check=True)
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True).stdout.strip()
+        ctx = Ctx(args)
+        for name, title, fn, needs in BENCHES:
+            if args.names and name not in args.names:
+                continue
+            if any(getattr(ctx, n) is None for n in needs):
+                print(f"skip {name}: needs --{', --'.join(needs)}", file=sys.stderr)
+                continue
+            print(f"run {name} …", file=sys.stderr, flush=True)
+            figures = fn(ctx)
+            results[name] = {"date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
+                             "commit": commit, "machine": machine(), "figures": figures}
+            os.makedirs(os.path.dirname(RESULTS), exist_ok=True)
+            with open(RESULTS + ".tmp", "w") as f:
+                json.dump(results, f, indent=1, ensure_ascii=False)
+                f.write("\n")
+            os.replace(RESULTS + ".tmp", RESULTS)
+        shutil.rmtree(ctx.dir, ignore_errors=True)
+    text = render(results)
+    with open(OUT + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(OUT + ".tmp", OUT)
+    print(f"wrote {OUT} ({text.count(chr(10))} lines)", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
