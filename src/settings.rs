@@ -601,164 +601,39 @@ fn check_effect(
 ) -> Vec<String> {
     let mut warnings = Vec::new();
     // (keys without effect, what makes them so, as `with …`, and the cause's source).
-    let mut moot: Vec<(&[&str], String, Source)> = Vec::new();
+    let mut moot: Vec<(Vec<&str>, String, Source)> = Vec::new();
     if let Some(map) = map {
         let with = match &map {
             Source::Flag(f) => format!("with {f} (the map file gives the map)"),
             _ => "with a map file (`file` in [map]: the map file gives the map)".to_string(),
         };
-        moot.push((&["width/height", "obstacle_share"], with, map));
+        moot.push((vec!["width/height", "obstacle_share"], with, map));
     }
-    // A rehearsed first plan resolves collisions under the run's policy even when the run
-    // itself observes stage 1: then the avoidance's settings do have an effect.
-    if !config.resolution && config.initial_plan != rhoplan::config::InitialPlan::Rehearsed {
-        let cause = source(flags, places, "resolution");
-        let with = match &cause {
-            Source::Flag(_) => "with --no-resolution (no collision is avoided)".to_string(),
-            _ => "with `resolution = false` (no collision is avoided)".to_string(),
-        };
-        moot.push((
-            &[
-                "policy",
-                "range_rule",
-                "range_table",
-                "window_table",
-                "free_partner_slots",
-                "yield_rule",
-                "area_radius",
-                "max_area_radius",
-                "space_time_replan",
-                "max_calls_per_robot",
-            ],
-            with,
-            cause,
-        ));
-    }
-    if config.visibility.is_global() {
-        let cause = source(flags, places, "visibility");
-        let with = match &cause {
-            Source::Default => {
-                "with a global visibility (the default: every robot knows the whole map; give \
-                 --visibility R)"
-                    .to_string()
-            }
-            _ => "with a global visibility (every robot knows the whole map)".to_string(),
-        };
-        moot.push((&["communication", "unseen_cells"], with, cause));
-    }
-    if config.change_rate == 0.0 || config.dynamic_share == 0.0 {
-        let key = if config.change_rate == 0.0 {
-            "change_rate"
-        } else {
-            "dynamic_share"
-        };
-        let with = if key == "change_rate" {
-            "with a change rate of 0 (no obstacle changes)"
-        } else {
-            "with a dynamic share of 0 (no obstacle changes)"
-        };
-        moot.push((
-            &["change_mode", "keep_connected"],
-            with.to_string(),
-            source(flags, places, key),
-        ));
-    }
-    // Whether a horizon could take effect at all (0, the whole paths, included).
-    let horizon_applies = Config {
-        index_horizon: Some(1),
-        ..config.clone()
-    }
-    .index_horizon_in_effect()
-    .is_some();
-    if config.index_horizon.is_some() && !horizon_applies {
-        let with = "without --bounded-search, a motion layer (--motion pibt or lacam) and \
-                    --replan-horizon (or a limited --visibility)"
-            .to_string();
-        moot.push((&["index_horizon"], with, source(flags, places, "motion")));
-    }
-    if config.motion != rhoplan::motion::Motion::Joint {
-        let with = "without the motion layer joint (--motion joint)".to_string();
-        moot.push((
-            &[
-                "plan_window",
-                "plan_window_table",
-                "refine_work",
-                "refine_ms",
-            ],
-            with,
-            source(flags, places, "motion"),
-        ));
-    } else {
-        if config.refine_ms.is_some() {
-            let with = "with --refine-ms (a time budget instead of the work budget)".to_string();
-            moot.push((&["refine_work"], with, source(flags, places, "refine_ms")));
-        }
-        if !matches!(
-            config.plan_window,
-            rhoplan::motion::joint::PlanWindow::Adaptive(_)
-        ) {
-            let with = format!(
-                "with the plan window {} (only adaptive reads the table)",
-                config.plan_window
-            );
-            moot.push((
-                &["plan_window_table"],
-                with,
-                source(flags, places, "plan_window"),
-            ));
-        }
-        let with =
-            "with --motion joint (the joint layer plans and repairs the paths itself)".to_string();
-        moot.push((
-            &["replanning", "repair_slack", "replan_horizon"],
-            with,
-            source(flags, places, "motion"),
-        ));
-    }
-    if !config.initial_plan.is_joint() && config.motion != rhoplan::motion::Motion::Joint {
-        let with = "without a joint initial plan (--initial-plan joint or rehearsed, or \
-                    --motion joint)"
-            .to_string();
-        moot.push((
-            &["refine_rounds"],
-            with,
-            source(flags, places, "initial_plan"),
-        ));
-    }
-    if config.replanning != Replanning::Repair {
-        let with = "without `replanning = \"repair\"` (--replanning repair)".to_string();
-        moot.push((&["repair_slack"], with, source(flags, places, "replanning")));
-    }
-    if !matches!(config.policy, RangePolicy::Adaptive(_)) {
-        let with = format!(
-            "with the policy {} (only adaptive reads the table)",
-            config.policy
-        );
-        moot.push((&["range_table"], with, source(flags, places, "policy")));
-    }
-    if !matches!(
-        config.policy,
-        RangePolicy::Window(rhoplan::range::WindowSize::Adaptive(_))
-    ) {
-        let with = format!(
-            "with the policy {} (only window:adaptive reads the table)",
-            config.policy
-        );
-        moot.push((&["window_table"], with, source(flags, places, "policy")));
+    // The library's rules ([`Config::moot`]), the same for the study and Python.
+    for m in config.moot() {
+        moot.push((vec![m.key], m.why, source(flags, places, m.cause)));
     }
     for (keys, with, cause) in moot {
         for key in keys {
+            // `record_views` without a trace is the run's to say.
+            if key == "record_views" {
+                continue;
+            }
+            // Where the cause was set, when not at its default: its flag or its place.
+            let cause_at = match &cause {
+                Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
+                Source::Flag(f) if !with.contains(f.as_str()) => format!(" ({f})"),
+                _ => String::new(),
+            };
             let message = match source(flags, places, key) {
                 Source::Default => continue,
                 // A flag overrides the config file: its key made moot is not an error.
                 Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
-                Source::Flag(flag) => format!("{flag} has no effect {with}; it is ignored"),
+                Source::Flag(flag) => {
+                    format!("{flag} has no effect {with}{cause_at}; it is ignored")
+                }
                 Source::Config(place) => {
                     let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
-                    let cause_at = match &cause {
-                        Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
-                        _ => String::new(),
-                    };
                     format!(
                         "{place}{} in [simulation] has no effect {with}{cause_at}; it is \
                          ignored",

@@ -1450,7 +1450,7 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
         .assert()
         .code(0)
         .stderr(contains(
-            "warning: --index-horizon has no effect without --bounded-search, a motion layer",
+            "warning: --index-horizon has no effect without the bounded search, a motion layer",
         ));
     for args in [
         &["--profile", "scale", "--motion", "hold"][..],
@@ -1699,7 +1699,8 @@ fn run_help_comes_in_sections_within_100_columns_and_names_every_key() {
     assert!(input.lines().nth(1).unwrap().contains("--map"), "{input}");
     // Every config key is a flag, or --config's long help names it as set in the file only.
     let config =
-        std::fs::read_to_string(crate::common::repo_file("crates/rhoplan/src/config.rs")).unwrap();
+        std::fs::read_to_string(crate::common::repo_file("crates/rhoplan/src/config/mod.rs"))
+            .unwrap();
     let start = config.find("pub struct Config {").unwrap();
     let body = &config[start..start + config[start..].find("\n}\n").unwrap()];
     let keys: Vec<&str> = body

@@ -42,6 +42,13 @@ use rhoplan_config_text as config_text;
 ///     ``tasks: unknown variant `forever`, expected `once` or `lifelong```); for an unknown
 ///     profile (``unknown profile 'big' (expected paper or scale)``).
 ///
+/// Warns
+/// -----
+/// UserWarning
+///     For a key given that the others make moot, as the command warns of a flag without
+///     effect (```change_mode` has no effect with a change rate of 0 (no obstacle changes);
+///     it is ignored``); the config is made all the same.
+///
 /// Notes
 /// -----
 /// A Config is immutable: ``replace`` returns a changed copy. Reading a key as an attribute
@@ -79,9 +86,14 @@ struct ConfigFile {
 impl Config {
     #[new]
     #[pyo3(signature = (*, profile = None, **keys))]
-    fn new(profile: Option<&str>, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        profile: Option<&str>,
+        keys: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
         let settings = with_keys(&profile.apply(Settings::default()), profile, keys)?;
+        warn_moot(py, &settings, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
             settings,
             map: MapSection::default(),
@@ -115,6 +127,7 @@ impl Config {
     #[staticmethod]
     #[pyo3(signature = (path, *, profile = None, **keys))]
     fn from_toml(
+        py: Python<'_>,
         path: PathBuf,
         profile: Option<&str>,
         keys: Option<&Bound<'_, PyDict>>,
@@ -140,6 +153,9 @@ impl Config {
             };
             value_error(format!("{place}invalid setting {e}"))
         })?;
+        warn_moot(py, &settings, |k| {
+            given.iter().any(|g| g == k) || places.place("simulation", k).is_some()
+        })?;
         Ok(Self { settings, map })
     }
 
@@ -158,10 +174,17 @@ impl Config {
     /// ValueError
     ///     As ``Config(**keys)``.
     #[pyo3(signature = (*, profile = None, **keys))]
-    fn replace(&self, profile: Option<&str>, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn replace(
+        &self,
+        py: Python<'_>,
+        profile: Option<&str>,
+        keys: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
+        let settings = with_keys(&profile.apply(self.settings.clone()), profile, keys)?;
+        warn_moot(py, &settings, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
-            settings: with_keys(&profile.apply(self.settings.clone()), profile, keys)?,
+            settings,
             map: self.map.clone(),
         })
     }
@@ -243,6 +266,22 @@ impl Config {
             map: MapSection::default(),
         }
     }
+}
+
+/// A `UserWarning` for each setting `given` that the others make moot, as the command warns
+/// of a flag or a config key without effect (the library's rules, [`Settings::moot`]).
+fn warn_moot(py: Python<'_>, settings: &Settings, given: impl Fn(&str) -> bool) -> PyResult<()> {
+    for m in settings.moot().into_iter().filter(|m| given(m.key)) {
+        let text = format!("`{}` has no effect {}; it is ignored", m.key, m.why);
+        let text = std::ffi::CString::new(text).unwrap_or_default();
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+            &text,
+            1,
+        )?;
+    }
+    Ok(())
 }
 
 /// The names of the keywords given.

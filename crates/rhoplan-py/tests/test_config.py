@@ -207,3 +207,15 @@ def test_a_misspelled_key_set_to_none_is_an_error_too():
     assert "robots" in str(raised.value)
     with pytest.raises(ValueError, match="robts"):
         rhoplan.Config().replace(robts=None)
+
+
+def test_a_key_without_effect_warns_as_the_command_does_and_the_config_stands():
+    with pytest.warns(UserWarning, match=r"`change_mode` has no effect with a change rate of 0"):
+        c = rhoplan.Config(change_rate=0, change_mode="teleport")
+    assert c.change_mode == "teleport"
+    # A key that has its effect says nothing.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rhoplan.Config(change_rate=5, change_mode="teleport")

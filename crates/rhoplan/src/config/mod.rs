@@ -5,6 +5,9 @@
 //! ω = 5 % with the adaptive policy. Every field has a default, so a TOML table may name only
 //! what it changes; unknown keys are an error.
 
+mod effect;
+pub use effect::Moot;
+
 use serde::{Deserialize, Serialize};
 
 use crate::avoidance::YieldRule;
