@@ -15,6 +15,9 @@ use rhoplan::experiments::{RunKey, SimulateError, Study, Tables};
 use super::store::{Line, RunLog, TimingRecord};
 use crate::error::{CliError, CliResult};
 
+/// The seed of the order in which a batch's runs are handed out (any fixed value).
+const ORDER_SEED: u64 = 0x5eed;
+
 /// Runs batches of runs on a thread pool.
 pub struct Runner {
     pool: rayon::ThreadPool,
@@ -65,8 +68,18 @@ impl Runner {
         }
         let progress = Progress::new(label, keys.len() as u64, self.quiet)?;
         let lines = Mutex::new(Vec::with_capacity(keys.len()));
+        // In a seeded random order: every stretch of finished runs is then a fair sample of
+        // the batch, so the rate and the time left read from it are not biased by the list's
+        // order (its cheap low rates came first, and the time left was read 6× too low). The
+        // files do not depend on the order: the logs are rewritten sorted at the end.
+        let mut order: Vec<&RunKey> = keys.iter().collect();
+        {
+            use rand::seq::SliceRandom;
+            use rand::SeedableRng;
+            order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(ORDER_SEED));
+        }
         self.pool.install(|| {
-            keys.par_iter().try_for_each(|key| -> CliResult {
+            order.par_iter().try_for_each(|&key| -> CliResult {
                 if self.stopped() {
                     return Ok(());
                 }
