@@ -34,7 +34,8 @@ pub struct SolveArgs {
     /// How many agents: the scenario's first N rows, or all of them.
     #[arg(short = 'N', long, value_name = "N|all", default_value = "all", value_parser = parse_robots)]
     pub agents: RobotCount,
-    /// Seconds for the whole solve, the first plan, its refinement and its execution. The
+    /// Seconds for the solve: no refinement round starts and no step is executed after it
+    /// (the first plan itself is bounded by its work budget, not by the clock). The
     /// refinement stops at its rounds or at the limit, whichever comes first (at the limit the
     /// plan depends on the machine's speed; the summary says so).
     #[arg(short = 't', long, value_name = "SECONDS", default_value = "60", value_parser = parse_seconds)]
