@@ -14,14 +14,13 @@ where two variants are compared they run alternately.
 """
 
 import argparse
+import csv
 import datetime
 import json
-import math
 import os
 import platform
 import re
 import shutil
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -200,7 +199,6 @@ def bench_lifelong(ctx):
         r = sh([B, "run", "--tasks", "lifelong", "--profile", "scale", "--map", WH_MAP, "--scen",
                 WH_SCEN, "--robots", "1000", "--change-rate", "0", "--steps", "5000",
                 "--per-step", csv_path] + extra)
-        import csv
         done = [int(x["tasks_finished"]) for x in csv.DictReader(open(csv_path))]
         trend = sum(done[4000:]) / max(1, sum(done[1000:2000]))
         out[layer] = dict(summary(r["out"]), wall=r["wall"], mb=r["mb"], trend=trend)
@@ -267,8 +265,8 @@ def render_tests(f):
         f"| {fmt(f['wall'], 0)} s | **{fmt(f['cpu'], 0)} s** | {f['passed']} | {f['ignored']} | "
         f"{'ok' if f['ok'] else 'FAILED'} |",
         "",
-        "Ignored: the full 10,000-agent harness (`cargo test --release --test commands large:: --",
-        "--ignored`) and the browser test, both of which `CI=true` runs.",
+        "Ignored: the full 10,000-agent harness (by hand: `cargo test --release --test commands",
+        "large:: -- --ignored`) and the browser test, which runs in the normal tests under `CI=true`.",
     ]
 
 
@@ -369,7 +367,8 @@ def render_maze(f):
 def render_changing(f):
     rows = ["ω = 1 %, 30 % of the walls dynamic, `--keep-connected`, against the same instance at",
             f"ω = 0: `{B} run --map MAP --scen SCEN --robots N --steps 1000 --profile scale",
-            "--change-rate 1 --dynamic-share 30 --keep-connected` (and `--change-rate 0`):", "",
+            "--change-rate 1 --dynamic-share 30 --keep-connected` (and `--change-rate 0`); room-64-64-8",
+            "only with `--peers`, whose scenario it reads:", "",
             "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 |",
             "|---|---:|---:|---:|---:|---|"]
     for name, row in f.items():

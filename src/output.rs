@@ -122,6 +122,21 @@ pub fn clap_message(e: &clap::Error) -> u8 {
     }
 }
 
+/// The style of the command's progress bars: `template` (indicatif's) with its `{rate}` written
+/// as `N unit/s`, the bar drawn with `=>`.
+pub fn bar_style(template: &str, unit: &'static str) -> indicatif::ProgressStyle {
+    indicatif::ProgressStyle::with_template(template)
+        .map(|s| {
+            s.progress_chars("=> ").with_key(
+                "rate",
+                move |state: &indicatif::ProgressState, w: &mut dyn fmt::Write| {
+                    let _ = write!(w, "{:.0} {unit}/s", state.per_sec());
+                },
+            )
+        })
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+}
+
 /// `println!` through [`line`]: evaluates to a [`CliResult`].
 macro_rules! outln {
     ($($arg:tt)*) => {

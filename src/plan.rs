@@ -119,10 +119,7 @@ pub fn write_plan(
     configurations: &[Vec<Cell>],
     goals: &[Cell],
 ) -> anyhow::Result<()> {
-    let xy = |c: Cell| {
-        let p = grid.position(c);
-        [p.x, p.y]
-    };
+    let xy = |c: Cell| rhoplan::trace::xy(grid, c);
     let n = goals.len();
     match format {
         PlanFormat::Lacam => {
@@ -243,7 +240,7 @@ pub fn read_plan(text: &str, format: PlanFormat) -> anyhow::Result<ReadPlan> {
     }
 }
 
-/// `(x,y),(x,y),…,` as positions; `what` names the list in errors.
+/// `(x,y),(x,y),…,` as positions; errors name `line`.
 fn positions(list: &str, line: usize) -> anyhow::Result<Vec<Position>> {
     let list = list.trim();
     let mut out = Vec::new();

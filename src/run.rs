@@ -77,6 +77,7 @@ pub fn run(args: RunArgs) -> CliResult {
         source,
         task_list,
         scen_rows,
+        map_file,
     } = load(&args.scenario, &outputs)?;
     config.record_plans |= args.record_plans;
     config.record_views |= args.record_views;
@@ -110,12 +111,15 @@ pub fn run(args: RunArgs) -> CliResult {
             *recorded = false;
         }
     }
-    if config.record_views && !config.limited_knowledge() {
-        errln!(
-            "warning: --record-views has no effect with a global visibility (every robot sees \
-             every cell); it is ignored"
-        )?;
-        config.record_views = false;
+    // The library's rule (with a global visibility every robot sees every cell).
+    if let Some(m) = config.moot().into_iter().find(|m| m.key == "record_views") {
+        if config.record_views {
+            errln!(
+                "warning: --record-views has no effect {}; it is ignored",
+                m.why
+            )?;
+            config.record_views = false;
+        }
     }
     // The whole run is timed, its first plan included (seconds with a large joint crowd).
     let started = std::time::Instant::now();
@@ -139,13 +143,12 @@ pub fn run(args: RunArgs) -> CliResult {
     outcome.timings.total_seconds = started.elapsed().as_secs_f64();
     write_outputs(&args, &config, &outcome)?;
     if !args.quiet {
-        let given_map = args.scenario.map.is_some() || args.scenario.config.is_some();
         let header = Header {
             source: &source,
             scen_rows,
-            given_map,
+            given_map: map_file,
             // A MovingAI map whose walls move by the defaults alone: say how to keep them still.
-            default_change: given_map
+            default_change: map_file
                 && args.scenario.config.is_none()
                 && args.scenario.change_rate.is_none()
                 && args.scenario.dynamic_share.is_none(),
@@ -179,19 +182,10 @@ impl Progress {
     /// The first paths are planned: from now on, the steps.
     fn planned(&self) {
         if let Some(bar) = &self.0 {
-            let style = ProgressStyle::with_template(
+            bar.set_style(crate::output::bar_style(
                 "[{bar:30}] step {pos}/{len}, {rate}, {elapsed} gone, about {eta} left",
-            )
-            .map(|s| {
-                s.progress_chars("=> ").with_key(
-                    "rate",
-                    |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                        let _ = write!(w, "{:.0} steps/s", state.per_sec());
-                    },
-                )
-            })
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-            bar.set_style(style);
+                "steps",
+            ));
             bar.reset_elapsed();
             bar.reset_eta();
         }

@@ -426,6 +426,8 @@ pub struct Setup {
     pub task_list: Vec<rhoplan::map::Cell>,
     /// With a `.scen`: its rows (the robots are its first `config.robots`).
     pub scen_rows: Option<usize>,
+    /// Whether the map was read from a file (not generated).
+    pub map_file: bool,
 }
 
 /// The keys of the struct `T` as its `Deserialize` names them (its serde field names), taken
@@ -600,49 +602,50 @@ fn check_effect(
     map: Option<Source>,
 ) -> Vec<String> {
     let mut warnings = Vec::new();
-    // (keys without effect, what makes them so, as `with …`, and the cause's source).
-    let mut moot: Vec<(Vec<&str>, String, Source)> = Vec::new();
+    // (a key without effect, what makes it so, as `with …`, and the cause's source).
+    let mut moot: Vec<(&str, String, Source)> = Vec::new();
     if let Some(map) = map {
         let with = match &map {
             Source::Flag(f) => format!("with {f} (the map file gives the map)"),
             _ => "with a map file (`file` in [map]: the map file gives the map)".to_string(),
         };
-        moot.push((vec!["width/height", "obstacle_share"], with, map));
-    }
-    // The library's rules ([`Config::moot`]), the same for the study and Python.
-    for m in config.moot() {
-        moot.push((vec![m.key], m.why, source(flags, places, m.cause)));
-    }
-    for (keys, with, cause) in moot {
-        for key in keys {
-            // `record_views` without a trace is the run's to say.
-            if key == "record_views" {
-                continue;
-            }
-            // Where the cause was set, when not at its default: its flag or its place.
-            let cause_at = match &cause {
-                Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
-                Source::Flag(f) if !with.contains(f.as_str()) => format!(" ({f})"),
-                _ => String::new(),
-            };
-            let message = match source(flags, places, key) {
-                Source::Default => continue,
-                // A flag overrides the config file: its key made moot is not an error.
-                Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
-                Source::Flag(flag) => {
-                    format!("{flag} has no effect {with}{cause_at}; it is ignored")
-                }
-                Source::Config(place) => {
-                    let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
-                    format!(
-                        "{place}{} in [simulation] has no effect {with}{cause_at}; it is \
-                         ignored",
-                        names.join("/")
-                    )
-                }
-            };
-            warnings.push(message);
+        for key in ["width/height", "obstacle_share"] {
+            moot.push((key, with.clone(), map.clone()));
         }
+    }
+    // The library's rules ([`Config::moot`]), the same for the study and Python;
+    // `record_views` is the run's to say (its flag is the run's, not the scenario's).
+    for m in config
+        .moot()
+        .into_iter()
+        .filter(|m| m.key != "record_views")
+    {
+        moot.push((m.key, m.why, source(flags, places, m.cause)));
+    }
+    for (key, with, cause) in moot {
+        // Where the cause was set, when not at its default: its flag or its place.
+        let cause_at = match &cause {
+            Source::Config(at) => format!(" ({})", at.trim_end_matches(": ")),
+            Source::Flag(f) if !with.contains(f.as_str()) => format!(" ({f})"),
+            _ => String::new(),
+        };
+        let message = match source(flags, places, key) {
+            Source::Default => continue,
+            // A flag overrides the config file: its key made moot is not an error.
+            Source::Config(_) if matches!(cause, Source::Flag(_)) => continue,
+            Source::Flag(flag) => {
+                format!("{flag} has no effect {with}{cause_at}; it is ignored")
+            }
+            Source::Config(place) => {
+                let names: Vec<String> = key.split('/').map(|k| format!("`{k}`")).collect();
+                format!(
+                    "{place}{} in [simulation] has no effect {with}{cause_at}; it is \
+                     ignored",
+                    names.join("/")
+                )
+            }
+        };
+        warnings.push(message);
     }
     warnings
 }
@@ -845,6 +848,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
         source,
         task_list,
         scen_rows,
+        map_file: map.file.is_some(),
     })
 }
 

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
 use clap::Args;
-use rhoplan::solve::{solve as solve_instance, Solution, SolveError, SolveSettings};
+use rhoplan::solve::{solve as solve_instance, Solution, SolveSettings};
 
 use crate::error::{CliError, CliResult};
 use crate::files::{check_distinct, check_output, write_atomic, Named};
@@ -108,10 +108,9 @@ pub fn solve(args: SolveArgs) -> CliResult {
         until: Some(started + Duration::from_secs_f64(args.time_limit)),
         ..SolveSettings::for_grid(&grid)
     };
-    let solution = solve_instance(&grid, &rows[..n], &settings).map_err(|e| match e {
-        SolveError::Unreachable { .. } => CliError::input(anyhow!("{}: {e}", args.scen.display())),
-        SolveError::Scenario(e) => CliError::input(anyhow!("{}: {e}", args.scen.display())),
-    })?;
+    // Either kind of SolveError is the scenario's fault: an input error.
+    let solution = solve_instance(&grid, &rows[..n], &settings)
+        .map_err(|e| CliError::input(anyhow!("{}: {e}", args.scen.display())))?;
     // The plan's own check, independent of the planner's bookkeeping.
     let report = rhoplan::validation::validate(&solution.to_trace(&grid));
     if !report.is_valid() {

@@ -251,16 +251,12 @@ fn validate_plan(args: &ValidateArgs, text: &str, format: PlanFormat) -> CliResu
     let report = check(&trace);
     let home = last.len() == goals.len() && last.iter().zip(&goals).all(|(a, b)| a == b);
     let makespan = configurations.len() - 1;
-    let soc: usize = (0..n.min(goals.len()))
-        .map(|k| {
-            let resting = configurations
-                .iter()
-                .rev()
-                .take_while(|c| c.get(k) == Some(&goals[k]))
-                .count();
-            configurations.len() - resting
-        })
-        .sum();
+    // (With as many goals as agents: else the count is a problem already.)
+    let soc = if goals.len() == n {
+        rhoplan::solve::plan_costs(&configurations, &goals).0
+    } else {
+        0
+    };
     if let Some(s) = &summary {
         if s.solved && !home {
             let k = (0..n).find(|&k| last.get(k) != goals.get(k)).unwrap_or(0);
@@ -270,7 +266,7 @@ fn validate_plan(args: &ValidateArgs, text: &str, format: PlanFormat) -> CliResu
                 goals.get(k).copied().unwrap_or(last[k])
             ));
         }
-        if s.solved && s.soc != soc as u64 {
+        if s.solved && s.soc != soc {
             problems.push(format!(
                 "soc={} but the plan's sum of costs is {soc}",
                 s.soc

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget};
 use rayon::prelude::*;
 use rhoplan::experiments::{RunKey, SimulateError, Study, Tables};
 
@@ -141,19 +141,10 @@ fn run_error(study: &Study, key: &RunKey, e: SimulateError) -> CliError {
 /// that.
 fn bar(label: &str, total: u64, target: ProgressDrawTarget) -> ProgressBar {
     let bar = ProgressBar::with_draw_target(Some(total), target);
-    let style = ProgressStyle::with_template(
+    bar.set_style(crate::output::bar_style(
         "{prefix:>8} [{bar:30}] {pos}/{len} runs, {rate}, {elapsed} gone, about {eta} left",
-    )
-    .map(|s| {
-        s.progress_chars("=> ").with_key(
-            "rate",
-            |state: &ProgressState, w: &mut dyn std::fmt::Write| {
-                let _ = write!(w, "{:.0} runs/s", state.per_sec());
-            },
-        )
-    })
-    .unwrap_or_else(|_| ProgressStyle::default_bar());
-    bar.set_style(style);
+        "runs",
+    ));
     bar.set_prefix(label.to_string());
     bar.enable_steady_tick(Duration::from_millis(200));
     bar

@@ -272,6 +272,15 @@ fn validate_finds_a_collision_and_a_false_claim_in_a_plan() {
     dir.write("short.txt", short + "\n");
     let lie = validate(&dir, "short.txt", &[]).code(1);
     assert!(stderr(&lie).contains("it says solved"), "{}", stderr(&lie));
+    // A sum of costs that is not the plan's.
+    let soc = text.lines().find(|l| l.starts_with("soc=")).unwrap();
+    dir.write("soc.txt", text.replacen(soc, "soc=1", 1));
+    let wrong = validate(&dir, "soc.txt", &[]).code(1);
+    assert!(
+        stderr(&wrong).contains("soc=1 but the plan's sum of costs is"),
+        "{}",
+        stderr(&wrong)
+    );
 }
 
 #[test]

@@ -273,13 +273,7 @@ impl Config {
 fn warn_moot(py: Python<'_>, settings: &Settings, given: impl Fn(&str) -> bool) -> PyResult<()> {
     for m in settings.moot().into_iter().filter(|m| given(m.key)) {
         let text = format!("`{}` has no effect {}; it is ignored", m.key, m.why);
-        let text = std::ffi::CString::new(text).unwrap_or_default();
-        PyErr::warn(
-            py,
-            &py.get_type::<pyo3::exceptions::PyUserWarning>(),
-            &text,
-            1,
-        )?;
+        crate::user_warning(py, text)?;
     }
     Ok(())
 }

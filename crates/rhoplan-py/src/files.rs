@@ -58,13 +58,7 @@ pub(crate) fn load_scen(
         check_scen(&entries, grid).map_err(|e| value_error(at(path, &e)))?;
         if let Some(e) = name.and_then(|n| scen_map_mismatch(&entries, n)) {
             let message = format!("{} (the map column is ignored)", at(path, &e));
-            let message = std::ffi::CString::new(message).unwrap_or_default();
-            PyErr::warn(
-                py,
-                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
-                &message,
-                1,
-            )?;
+            crate::user_warning(py, message)?;
         }
     }
     Ok(entries.iter().map(|e| (e.start, e.goal)).collect())

@@ -23,6 +23,14 @@ pub(crate) fn value_error(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())
 }
 
+/// Issue a `UserWarning` with `message` (what the command prints as `warning: …`); it is an
+/// error only where the caller's warning filters make it one.
+pub(crate) fn user_warning(py: Python<'_>, message: String) -> PyResult<()> {
+    let message = std::ffi::CString::new(message).unwrap_or_default();
+    let kind = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    PyErr::warn(py, &kind, &message, 1)
+}
+
 /// Check a trace on its own, as ``rhoplan validate`` does: map changes, unit moves, no
 /// collision.
 ///

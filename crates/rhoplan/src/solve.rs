@@ -23,7 +23,7 @@ use crate::map::{Cell, Grid, Position};
 use crate::planning::distances_into;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::Simulation;
-use crate::trace::{Trace, TraceRobot, TraceStep, Xy};
+use crate::trace::{xy, Trace, TraceRobot, TraceStep, Xy};
 
 /// How a MAPF instance is solved.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,7 +155,7 @@ pub fn solve(
         configurations.push(sim.positions().to_vec());
     }
     let solved = home(sim.positions());
-    let (sum_of_costs, sum_of_loss) = costs(&configurations, &targets);
+    let (sum_of_costs, sum_of_loss) = plan_costs(&configurations, &targets);
     let solution = Solution {
         targets,
         makespan: (configurations.len() - 1) as u32,
@@ -190,10 +190,11 @@ fn shortest_distances(grid: &Grid, starts: &[Cell], targets: &[Cell]) -> Vec<u32
         .collect()
 }
 
-/// The sum of costs and the sum of loss of `configurations` for robots bound for `targets`,
-/// as lacam3 counts them: a robot's cost is the first time from which it stays on its target;
-/// its loss the steps that do not begin and end on its target.
-fn costs(configurations: &[Vec<Cell>], targets: &[Cell]) -> (u64, u64) {
+/// The sum of costs and the sum of loss of `configurations` (every robot's place at t = 0,
+/// 1, …, as cells or positions) for robots bound for `targets`, as lacam3 counts them: a
+/// robot's cost is the first time from which it stays on its target; its loss the steps that
+/// do not begin and end on its target.
+pub fn plan_costs<T: PartialEq + Copy>(configurations: &[Vec<T>], targets: &[T]) -> (u64, u64) {
     let mut soc = 0u64;
     let mut loss = 0u64;
     for (k, &target) in targets.iter().enumerate() {
@@ -214,16 +215,12 @@ impl Solution {
     /// The plan as a trace on `grid` (no obstacle changes), for [`crate::validation`] and
     /// the map display.
     pub fn to_trace(&self, grid: &Grid) -> Trace {
-        let xy = |c: &Cell| {
-            let p = grid.position(*c);
-            [p.x, p.y]
-        };
         let configurations: Vec<Vec<Xy>> = self
             .configurations
             .iter()
-            .map(|c| c.iter().map(xy).collect())
+            .map(|c| c.iter().map(|&c| xy(grid, c)).collect())
             .collect();
-        let targets: Vec<Xy> = self.targets.iter().map(xy).collect();
+        let targets: Vec<Xy> = self.targets.iter().map(|&c| xy(grid, c)).collect();
         plan_trace(grid, &configurations, &targets)
     }
 }
@@ -239,13 +236,7 @@ pub fn plan_trace(grid: &Grid, configurations: &[Vec<Xy>], targets: &[Xy]) -> Tr
         version: crate::trace::VERSION,
         width: grid.width(),
         height: grid.height(),
-        obstacles: grid
-            .obstacles()
-            .map(|c| {
-                let p = grid.position(c);
-                [p.x, p.y]
-            })
-            .collect(),
+        obstacles: grid.obstacles().map(|c| xy(grid, c)).collect(),
         robots: starts
             .iter()
             .enumerate()
@@ -325,7 +316,7 @@ mod tests {
     fn costs_count_as_lacam3_does() {
         // Robot 0 leaves its target and is back at t = 3; robot 1 rests on it from t = 1.
         let c = vec![vec![0, 5], vec![1, 6], vec![1, 6], vec![0, 6]];
-        assert_eq!(costs(&c, &[0, 6]), (3 + 1, 3 + 1));
+        assert_eq!(plan_costs(&c, &[0, 6]), (3 + 1, 3 + 1));
     }
 
     #[test]

@@ -19,6 +19,12 @@ pub const VERSION: u32 = 1;
 /// A cell as `[x, y]`.
 pub type Xy = [u32; 2];
 
+/// Cell `c` of `grid` as the trace writes it, `[x, y]`.
+pub fn xy(grid: &crate::map::Grid, c: crate::map::Cell) -> Xy {
+    let p = grid.position(c);
+    [p.x, p.y]
+}
+
 /// The record of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

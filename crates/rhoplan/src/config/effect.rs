@@ -78,13 +78,7 @@ impl Config {
                 "with a dynamic share of 0 (no obstacle changes)".into(),
             );
         }
-        let horizon_applies = Config {
-            index_horizon: Some(1),
-            ..self.clone()
-        }
-        .index_horizon_in_effect()
-        .is_some();
-        if self.index_horizon.is_some() && !horizon_applies {
+        if self.index_horizon.is_some() && !self.index_horizon_applies() {
             add(
                 &["index_horizon"],
                 "motion",

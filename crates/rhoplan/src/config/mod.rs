@@ -503,12 +503,18 @@ impl Config {
     /// looked up on the paths themselves (a replanning horizon or a limited visibility), not
     /// through the index; else `None` (the whole paths are indexed).
     pub fn index_horizon_in_effect(&self) -> Option<u32> {
-        let applies = self.bounded_search
+        self.index_horizon
+            .filter(|&h| self.index_horizon_applies() && h > 0)
+    }
+
+    /// Whether an index horizon can take effect with the other settings (0, the whole paths,
+    /// included): the search bounded, a motion layer, and obstacles looked up on the paths.
+    pub fn index_horizon_applies(&self) -> bool {
+        self.bounded_search
             && self.motion.uses_pibt()
             && (self.replan_horizon.is_some()
                 || self.limited_knowledge()
-                || self.motion == Motion::Joint);
-        self.index_horizon.filter(|&h| applies && h > 0)
+                || self.motion == Motion::Joint)
     }
 }
 

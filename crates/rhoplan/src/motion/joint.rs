@@ -429,17 +429,23 @@ impl JointLayer {
             old[k] = p.unplan(k);
             p.index.hold(k as u32, positions[k], now, now + START_HOLD);
         }
-        let mut key: Vec<(bool, u32)> = vec![(false, 0); n];
-        for &k in &order {
-            // Where repairs rejoin, the distance as last known (no field remade for it).
-            let d = if rejoins {
-                p.shortest_estimate(grid, k)
-            } else {
-                p.shortest(grid, k)
-            };
-            key[k] = (!self.out[k], u32::MAX - d);
-        }
-        order.sort_by_key(|&k| key[k]);
+        // Robots in the plan first, the farthest first (a key per robot repaired, not per
+        // robot of the crowd; the sort is stable, so ties stay in robot order).
+        let mut keyed: Vec<((bool, u32), usize)> = order
+            .iter()
+            .map(|&k| {
+                // Where repairs rejoin, the distance as last known (no field remade for it).
+                let d = if rejoins {
+                    p.shortest_estimate(grid, k)
+                } else {
+                    p.shortest(grid, k)
+                };
+                ((!self.out[k], u32::MAX - d), k)
+            })
+            .collect();
+        keyed.sort_by_key(|&(key, _)| key);
+        order.clear();
+        order.extend(keyed.iter().map(|&(_, k)| k));
         let max_expansions = Planner::default_expansions(grid);
         let mut failed = Vec::new();
         for &k in &order {

@@ -3,9 +3,9 @@
 use super::step::Stopped;
 use super::Simulation;
 use crate::environment::MapChange;
-use crate::map::{Cell, Grid};
+use crate::map::Cell;
 use crate::metrics::StepMetrics;
-use crate::trace::{Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, TraceTask, Xy};
+use crate::trace::{xy, Trace, TraceCollision, TraceInfo, TraceRobot, TraceStep, TraceTask};
 
 impl Simulation {
     /// Record a trace of the run (see [`crate::trace`]).
@@ -103,10 +103,4 @@ impl Simulation {
             trace.steps.push(step);
         }
     }
-}
-
-/// A cell as the trace writes it: `[x, y]`.
-fn xy(grid: &Grid, c: Cell) -> Xy {
-    let p = grid.position(c);
-    [p.x, p.y]
 }
