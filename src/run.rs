@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
+use anyhow::{anyhow, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rhoplan::simulation::{RunOutcome, Simulation};
@@ -47,7 +47,7 @@ pub struct RunArgs {
 struct MetricsFile<'a> {
     format: &'static str,
     version: u32,
-    config: &'a rhoplan::config::Config,
+    config: &'a rhoplan::config::Settings,
     metrics: &'a rhoplan::metrics::RunMetrics,
     /// Not deterministic: left out by determinism checks.
     timings: &'a rhoplan::metrics::Timings,
@@ -72,7 +72,7 @@ pub fn run(args: RunArgs) -> CliResult {
         outputs.extend(path.iter().map(|p| Named::output(flag, p)));
     }
     let Setup {
-        mut config,
+        settings: mut config,
         scenario,
         source,
         task_list,
@@ -112,7 +112,10 @@ pub fn run(args: RunArgs) -> CliResult {
         }
     }
     // The library's rule (with a global visibility every robot sees every cell).
-    if let Some(m) = config.moot().into_iter().find(|m| m.key == "record_views") {
+    let resolved = config
+        .resolve()
+        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+    if let Some(m) = resolved.moot.into_iter().find(|m| m.key == "record_views") {
         if config.record_views {
             errln!(
                 "warning: --record-views has no effect {}; it is ignored",
@@ -124,7 +127,10 @@ pub fn run(args: RunArgs) -> CliResult {
     // The whole run is timed, its first plan included (seconds with a large joint crowd).
     let started = std::time::Instant::now();
     let progress = Progress::new(args.quiet, config.steps);
-    let mut sim = Simulation::new(&config, scenario)
+    let typed = config
+        .config()
+        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
+    let mut sim = Simulation::new(&typed, scenario)
         .map_err(CliError::input)?
         .with_task_list(task_list);
     if args.trace.is_some() || args.view.is_some() {
@@ -246,7 +252,7 @@ impl EndState {
 
 fn write_outputs(
     args: &RunArgs,
-    config: &rhoplan::config::Config,
+    config: &rhoplan::config::Settings,
     outcome: &RunOutcome,
 ) -> CliResult {
     if let (Some(path), Some(trace)) = (&args.trace, &outcome.trace) {
@@ -319,7 +325,7 @@ fn print_written(args: &RunArgs) -> CliResult {
 }
 
 fn print_summary(
-    config: &rhoplan::config::Config,
+    config: &rhoplan::config::Settings,
     header: &Header<'_>,
     o: &RunOutcome,
     end: &EndState,

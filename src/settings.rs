@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use clap::Args;
 use rhoplan::belief::{Radius, UnseenCells};
-use rhoplan::config::Config;
+use rhoplan::config::{Moot, Settings};
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::formats::{check_scen, parse_scen, scen_map_mismatch, FormatError, MapFormat};
@@ -400,7 +400,7 @@ fn parse_assignment(s: &str) -> Result<Assignment, String> {
 #[serde(deny_unknown_fields)]
 struct ConfigFile {
     #[serde(default)]
-    simulation: Config,
+    simulation: Settings,
     #[serde(default)]
     map: MapSection,
 }
@@ -415,8 +415,8 @@ struct MapSection {
 /// A validated setup, ready to simulate.
 #[derive(Debug, Clone)]
 pub struct Setup {
-    /// The settings.
-    pub config: Config,
+    /// The flat keys as the config file and the flags gave them (echoed in metrics.json).
+    pub settings: Settings,
     /// The scenario (map, dynamic obstacles, starts, targets).
     pub scenario: Scenario,
     /// Where the map came from, for the summary.
@@ -470,9 +470,9 @@ fn struct_keys<T: for<'de> Deserialize<'de>>() -> &'static [&'static str] {
 
 /// Read a TOML config file into settings, map paths (relative to the file) and the places of
 /// its keys.
-fn read_config(path: &Path) -> CliResult<(Config, MapSection, Places)> {
+fn read_config(path: &Path) -> CliResult<(Settings, MapSection, Places)> {
     let text = read_text(path)?;
-    let places = config_text::check_keys(path, &text, struct_keys::<Config>())
+    let places = config_text::check_keys(path, &text, struct_keys::<Settings>())
         .map_err(|e| CliError::input(anyhow!(e)))?;
     let file: ConfigFile = toml::from_str(&text)
         .map_err(|e| CliError::input(anyhow!(config_text::type_error(path, &text, &places, &e))))?;
@@ -597,7 +597,7 @@ fn source(flags: &ScenarioFlags, places: &Places, key: &str) -> Source {
 /// moot by a flag (a flag overrides the config file, so a config file stays usable as a base).
 fn check_effect(
     flags: &ScenarioFlags,
-    config: &Config,
+    resolved: &[Moot],
     places: &Places,
     map: Option<Source>,
 ) -> Vec<String> {
@@ -613,14 +613,10 @@ fn check_effect(
             moot.push((key, with.clone(), map.clone()));
         }
     }
-    // The library's rules ([`Config::moot`]), the same for the study and Python;
+    // The library's rules (from [`Settings::resolve`]), the same for the study and Python;
     // `record_views` is the run's to say (its flag is the run's, not the scenario's).
-    for m in config
-        .moot()
-        .into_iter()
-        .filter(|m| m.key != "record_views")
-    {
-        moot.push((m.key, m.why, source(flags, places, m.cause)));
+    for m in resolved.iter().filter(|m| m.key != "record_views") {
+        moot.push((m.key, m.why.clone(), source(flags, places, m.cause)));
     }
     for (key, with, cause) in moot {
         // Where the cause was set, when not at its default: its flag or its place.
@@ -656,7 +652,11 @@ fn check_effect(
 pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     let (mut config, mut map, places) = match &flags.config {
         Some(path) => read_config(path)?,
-        None => (Config::default(), MapSection::default(), Places::default()),
+        None => (
+            Settings::default(),
+            MapSection::default(),
+            Places::default(),
+        ),
     };
     // Where a setting came from, for its messages: `file:line:column: ` of its key in the
     // config file (`file: ` when the file leaves it at its default), nothing when a flag gave
@@ -750,8 +750,8 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     }
     inputs.extend_from_slice(outputs);
     check_distinct(&inputs)?;
-    config
-        .validate()
+    let resolved = config
+        .resolve()
         .map_err(|e| CliError::input(anyhow!("{}invalid setting {e}", place(e.key))))?;
     let map_from = if flags.map.is_some() {
         Some(Source::Flag("--map".to_string()))
@@ -760,7 +760,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             .as_ref()
             .map(|_| Source::Config(places.prefix("map", "file")))
     };
-    for warning in check_effect(flags, &config, &places, map_from) {
+    for warning in check_effect(flags, &resolved.moot, &places, map_from) {
         errln!("warning: {warning}")?;
     }
     // A map or scenario file named by the config's [map] says so.
@@ -792,7 +792,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
                     "--robots all needs a scenario (--scen FILE): one robot per row"
                 )));
             }
-            let s = Scenario::generate(&config).map_err(|e| {
+            let s = Scenario::generate(&resolved.config).map_err(|e| {
                 let (key, hint) = match e {
                     ScenarioError::Grid(GridError::TooLarge { .. }) => {
                         ("width/height", " (max_cells)")
@@ -837,13 +837,16 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             if let (Some(pairs), rhoplan::tasks::Tasks::Lifelong) = (&pairs, config.tasks) {
                 task_list = rhoplan::tasks::scen_task_list(&grid, pairs, config.robots);
             }
-            let s = Scenario::from_map(grid, &config, pairs.as_deref())
+            let typed = config
+                .config()
+                .map_err(|e| CliError::input(anyhow!("{}invalid setting {e}", place(e.key))))?;
+            let s = Scenario::from_map(grid, &typed, pairs.as_deref())
                 .map_err(|e| CliError::input(anyhow!("{}: {e}", path.display())))?;
             (s, source)
         }
     };
     Ok(Setup {
-        config,
+        settings: config,
         scenario,
         source,
         task_list,
@@ -948,7 +951,7 @@ mod tests {
     #[test]
     fn run_help_shows_the_defaults_of_config() {
         use clap::Args as _;
-        let d = Config::default();
+        let d = Settings::default();
         let expected = [
             ("size", format!("{}x{}", d.width, d.height)),
             ("robots", d.robots.to_string()),
@@ -996,8 +999,8 @@ mod tests {
 
     #[test]
     fn the_config_keys_are_the_structs_fields() {
-        let keys = struct_keys::<Config>();
-        let json = serde_json::to_value(Config {
+        let keys = struct_keys::<Settings>();
+        let json = serde_json::to_value(Settings {
             visibility: Radius::Cells(3.0),
             communication: Radius::Cells(3.0),
             unseen_cells: UnseenCells::Free,
@@ -1014,7 +1017,7 @@ mod tests {
             plan_window_table: rhoplan::range::RangeTable::default_window(),
             refine_work: 7,
             refine_ms: Some(2.0),
-            ..Config::default()
+            ..Settings::default()
         })
         .unwrap();
         let fields: Vec<&str> = json

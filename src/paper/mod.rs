@@ -548,23 +548,32 @@ fn check_files(args: &PaperArgs) -> CliResult {
     check_distinct(&files)
 }
 
-/// Warn of the flags of `paper` that have no effect given the others (the study goes on), and
-/// refuse the one contradiction: a radius sweep with the visibility fixed at global.
-fn check_effect(args: &PaperArgs) -> CliResult {
-    let global = args.visibility.is_none_or(|v| v.is_global());
-    if global && args.radius_sweep.is_none() {
-        if let Some(c) = args.communication {
+/// Warn of the paper flags that have no effect on the study's runs (the library's rules,
+/// [`Study::moot`]); the run goes on.
+fn check_effect(args: &PaperArgs, study: &Study) -> CliResult {
+    for m in study.moot() {
+        let flag = match m.key {
+            "communication" => args.communication.map(|c| format!("--communication {c}")),
+            "keep_connected" => args.keep_connected.then(|| "--keep-connected".to_string()),
+            _ => None,
+        };
+        if let Some(flag) = flag {
+            let hint = if m.key == "communication" && args.visibility.is_none() {
+                " (the default; give --visibility R)"
+            } else {
+                ""
+            };
             errln!(
-                "warning: --communication {c} has no effect with a global visibility (every \
-                 robot knows the whole map{}); it is ignored",
-                if args.visibility.is_none() {
-                    "; the default; give --visibility R"
-                } else {
-                    ""
-                }
+                "warning: {flag} has no effect {}{hint}; it is ignored",
+                m.why
             )?;
         }
     }
+    Ok(())
+}
+
+/// The radius sweep's one contradiction: the visibility fixed at global.
+fn check_sweep(args: &PaperArgs) -> CliResult {
     // Not a setting without effect but a contradiction: the sweep asked for cannot be run.
     if args.radius_sweep.is_some() && args.visibility.is_some_and(|v| v.is_global()) {
         return Err(CliError::input(anyhow!(
@@ -578,12 +587,13 @@ fn check_effect(args: &PaperArgs) -> CliResult {
 /// `rhoplan paper`.
 pub fn paper(args: PaperArgs) -> CliResult {
     check_files(&args)?;
-    check_effect(&args)?;
     if let Some(radii) = &args.radius_sweep {
+        check_sweep(&args)?;
         return sweep::sweep(&args, radii);
     }
     let started = Instant::now();
     let study = study_of(&args)?;
+    check_effect(&args, &study)?;
     // The ablation's studies are checked before any file is touched.
     let variants = if args.ablation {
         ablation::studies(&study)?

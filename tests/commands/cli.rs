@@ -1701,7 +1701,7 @@ fn run_help_comes_in_sections_within_100_columns_and_names_every_key() {
     let config =
         std::fs::read_to_string(crate::common::repo_file("crates/rhoplan/src/config/mod.rs"))
             .unwrap();
-    let start = config.find("pub struct Config {").unwrap();
+    let start = config.find("pub struct Settings {").unwrap();
     let body = &config[start..start + config[start..].find("\n}\n").unwrap()];
     let keys: Vec<&str> = body
         .lines()

@@ -115,17 +115,21 @@ fn the_warehouse_harness_runs_lifelong_tasks_and_counts_them_per_step() {
     // The next targets are the scenario's goals after the robots' rows: the same simulation
     // built here with that list finishes the same tasks, and with seeded draws instead others.
     let (grid, pairs) = harness::read_instance(&o.map, &o.scen).unwrap();
-    let config = o.planning.apply(
-        rhoplan::config::Config {
-            robots: o.agents,
-            steps: o.steps,
-            dynamic_share: o.dynamic_share,
-            change_rate: o.change_rate,
-            tasks: o.tasks,
-            ..rhoplan::config::Config::default()
-        },
-        harness::PLANNER,
-    );
+    let config = o
+        .planning
+        .apply(
+            rhoplan::config::Settings {
+                robots: o.agents,
+                steps: o.steps,
+                dynamic_share: o.dynamic_share,
+                change_rate: o.change_rate,
+                tasks: o.tasks,
+                ..rhoplan::config::Settings::default()
+            },
+            harness::PLANNER,
+        )
+        .config()
+        .unwrap();
     let finished = |list: bool| {
         let scenario =
             rhoplan::scenario::Scenario::from_map(grid.clone(), &config, Some(&pairs[..o.agents]))

@@ -10,7 +10,7 @@ pub mod warehouse;
 use std::io::Write;
 use std::path::Path;
 
-use rhoplan::config::{parse_name, Config};
+use rhoplan::config::{parse_name, Settings};
 use rhoplan::motion::Motion;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
@@ -96,14 +96,14 @@ pub struct Planning {
 
 impl Planning {
     /// `config` with these settings, and `planner` where none was given.
-    pub fn apply(&self, config: Config, planner: PlannerKind) -> Config {
+    pub fn apply(&self, config: Settings, planner: PlannerKind) -> Settings {
         if self.profile_scale {
-            return rhoplan::config::Profile::Scale.apply(Config {
+            return rhoplan::config::Profile::Scale.apply(Settings {
                 seed: self.seed,
                 ..config
             });
         }
-        Config {
+        Settings {
             policy: self.policy,
             planner: self.planner.unwrap_or(planner),
             seed: self.seed,
@@ -177,10 +177,10 @@ mod tests {
         planning: Planning,
     }
 
-    fn applied(args: &[&str]) -> Config {
+    fn applied(args: &[&str]) -> Settings {
         let flags =
             Flags::try_parse_from(std::iter::once("bench").chain(args.iter().copied())).unwrap();
-        flags.planning.apply(Config::default(), PlannerKind::Bfs)
+        flags.planning.apply(Settings::default(), PlannerKind::Bfs)
     }
 
     #[test]

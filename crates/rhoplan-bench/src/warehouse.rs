@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::map::formats::{check_scen, parse_movingai_map, parse_scen};
 use rhoplan::map::{Grid, Position};
 use rhoplan::planning::PlannerKind;
@@ -171,20 +171,21 @@ pub fn run(o: &Options) -> anyhow::Result<Summary> {
             o.agents
         ));
     }
-    let config = Config {
+    let config = Settings {
         robots: o.agents,
         steps: o.steps,
         dynamic_share: o.dynamic_share,
         change_rate: o.change_rate,
         tasks: o.tasks,
-        ..Config::default()
+        ..Settings::default()
     };
     let config = o.planning.apply(config, PLANNER);
     let tasks = (o.tasks == Tasks::Lifelong).then(|| scen_task_list(&grid, &pairs, o.agents));
-    let scenario = Scenario::from_map(grid, &config, Some(&pairs[..o.agents]))
+    let typed = config.config()?;
+    let scenario = Scenario::from_map(grid, &typed, Some(&pairs[..o.agents]))
         .map_err(|e| anyhow::anyhow!("{}: {e}", o.scen.display()))?;
     let dynamic = scenario.dynamic.len();
-    let mut sim = Simulation::new(&config, scenario)
+    let mut sim = Simulation::new(&typed, scenario)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_trace();
     if let Some(list) = tasks {

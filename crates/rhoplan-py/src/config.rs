@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use rhoplan::config::{parse_name, Config as Settings, ConfigError, Profile};
+use rhoplan::config::{parse_name, ConfigError, Moot, Profile, Settings};
 use serde::Deserialize;
 
 use crate::convert::to_python;
@@ -92,8 +92,8 @@ impl Config {
         keys: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
-        let settings = with_keys(&profile.apply(Settings::default()), profile, keys)?;
-        warn_moot(py, &settings, |k| given_keys(keys).iter().any(|g| g == k))?;
+        let (settings, moot) = with_keys(&profile.apply(Settings::default()), profile, keys)?;
+        warn_moot(py, &moot, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
             settings,
             map: MapSection::default(),
@@ -144,7 +144,7 @@ impl Config {
         };
         let given = given_keys(keys);
         let settings = merge(&profile.apply(file.simulation), profile, keys)?;
-        settings.validate().map_err(|e| {
+        let resolved = settings.resolve().map_err(|e| {
             // Where the faulty value came from: a keyword (no place), or the file.
             let place = if e.key.split('/').any(|k| given.iter().any(|g| g == k)) {
                 String::new()
@@ -153,7 +153,7 @@ impl Config {
             };
             value_error(format!("{place}invalid setting {e}"))
         })?;
-        warn_moot(py, &settings, |k| {
+        warn_moot(py, &resolved.moot, |k| {
             given.iter().any(|g| g == k) || places.place("simulation", k).is_some()
         })?;
         Ok(Self { settings, map })
@@ -181,8 +181,8 @@ impl Config {
         keys: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
-        let settings = with_keys(&profile.apply(self.settings.clone()), profile, keys)?;
-        warn_moot(py, &settings, |k| given_keys(keys).iter().any(|g| g == k))?;
+        let (settings, moot) = with_keys(&profile.apply(self.settings.clone()), profile, keys)?;
+        warn_moot(py, &moot, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
             settings,
             map: self.map.clone(),
@@ -269,9 +269,9 @@ impl Config {
 }
 
 /// A `UserWarning` for each setting `given` that the others make moot, as the command warns
-/// of a flag or a config key without effect (the library's rules, [`Settings::moot`]).
-fn warn_moot(py: Python<'_>, settings: &Settings, given: impl Fn(&str) -> bool) -> PyResult<()> {
-    for m in settings.moot().into_iter().filter(|m| given(m.key)) {
+/// of a flag or a config key without effect (the library's rules, from [`Settings::resolve`]).
+fn warn_moot(py: Python<'_>, moot: &[Moot], given: impl Fn(&str) -> bool) -> PyResult<()> {
+    for m in moot.iter().filter(|m| given(m.key)) {
         let text = format!("`{}` has no effect {}; it is ignored", m.key, m.why);
         crate::user_warning(py, text)?;
     }
@@ -298,18 +298,18 @@ fn profile_of(name: Option<&str>) -> PyResult<Profile> {
     }
 }
 
-/// `base` with `keys` applied, then validated; errors as the command prints them for flags.
+/// `base` with `keys` applied, then resolved; errors as the command prints them for flags.
 /// A key set to `None` takes its value under `profile`.
 fn with_keys(
     base: &Settings,
     profile: Profile,
     keys: Option<&Bound<'_, PyDict>>,
-) -> PyResult<Settings> {
+) -> PyResult<(Settings, Vec<Moot>)> {
     let settings = merge(base, profile, keys)?;
-    settings
-        .validate()
+    let resolved = settings
+        .resolve()
         .map_err(|e: ConfigError| value_error(format!("invalid setting {e}")))?;
-    Ok(settings)
+    Ok((settings, resolved.moot))
 }
 
 /// `base` with `keys` applied (not validated): `base` as a TOML table, each key replaced (for

@@ -142,8 +142,7 @@ impl Simulation {
                 if pairs.is_some() {
                     return Err(value_error("starts and targets need a grid"));
                 }
-                validate(&settings)?;
-                Scenario::generate(&settings).map_err(|e| {
+                Scenario::generate(&resolve(&settings)?).map_err(|e| {
                     let hint = if matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })) {
                         " (max_cells)"
                     } else {
@@ -155,7 +154,7 @@ impl Simulation {
             Some(grid) => {
                 settings.width = grid.width();
                 settings.height = grid.height();
-                validate(&settings)?;
+                resolve(&settings)?;
                 let pairs = match (&pairs, map_path, &config.map.scen) {
                     (None, Some(map), Some(scen)) => {
                         let from_file = load_scen(py, scen, Some(&grid), Some(map))?;
@@ -166,15 +165,16 @@ impl Simulation {
                     }
                     _ => pairs,
                 };
-                Scenario::from_map(grid, &settings, pairs.as_deref()).map_err(
-                    |e| match map_path {
+                Scenario::from_map(grid, &resolve(&settings)?, pairs.as_deref()).map_err(|e| {
+                    match map_path {
                         Some(path) => value_error(format!("{}: {e}", path.display())),
                         None => value_error(e.to_string()),
-                    },
-                )?
+                    }
+                })?
             }
         };
-        let mut model = Model::new(&settings, scenario).map_err(|e| value_error(e.to_string()))?;
+        let mut model =
+            Model::new(&resolve(&settings)?, scenario).map_err(|e| value_error(e.to_string()))?;
         let cells = match task_list {
             None => scen_tasks,
             Some(positions) => {
@@ -366,9 +366,9 @@ fn xy_of(grid: &Grid, cells: &[Cell]) -> Vec<Position> {
     cells.iter().map(|&c| grid.position(c)).collect()
 }
 
-/// Check the settings as the command does before it makes a scenario.
-fn validate(settings: &rhoplan::config::Config) -> PyResult<()> {
+/// The settings by stage, checked as the command checks them before it makes a scenario.
+fn resolve(settings: &rhoplan::config::Settings) -> PyResult<rhoplan::config::Config> {
     settings
-        .validate()
+        .config()
         .map_err(|e| value_error(format!("invalid setting {e}")))
 }

@@ -8,7 +8,7 @@
 //! (`fuzz/regressions/<target>/`). See `docs/hardening.md` for the commands.
 
 use rhoplan::avoidance::YieldRule;
-use rhoplan::config::Config;
+use rhoplan::config::{Config, MotionSettings, Settings};
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::formats::{
@@ -115,10 +115,12 @@ pub fn scen(data: &[u8]) {
                 }
                 let pairs: Vec<(Position, Position)> =
                     entries.iter().map(|e| (e.start, e.goal)).collect();
-                let config = Config {
+                let config = Settings {
                     robots: pairs.len(),
-                    ..Config::default()
-                };
+                    ..Settings::default()
+                }
+                .config()
+                .unwrap();
                 Scenario::from_map(grid.clone(), &config, Some(&pairs))
                     .expect("checked entries make a scenario");
             }
@@ -126,26 +128,28 @@ pub fn scen(data: &[u8]) {
     }
 }
 
-/// Target `config`: `toml::from_str::<Config>` then [`Config::validate`]; a valid config of a
+/// Target `config`: `toml::from_str::<Settings>` then [`Settings::resolve`]; a valid config of a
 /// small map is simulated for a few steps with the checks of [`simulation`].
 pub fn config(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let Ok(config) = toml::from_str::<Config>(text) else {
+    let Ok(settings) = toml::from_str::<Settings>(text) else {
         return;
     };
-    if config.validate().is_err() {
+    if settings.resolve().is_err() {
         return;
     }
-    let cells = u64::from(config.width) * u64::from(config.height);
-    if cells > CONFIG_RUN_CELLS || config.robots > 16 {
+    let cells = u64::from(settings.width) * u64::from(settings.height);
+    if cells > CONFIG_RUN_CELLS || settings.robots > 16 {
         return;
     }
-    let config = Config {
-        steps: config.steps.min(CONFIG_RUN_STEPS),
-        ..config
-    };
+    let config = Settings {
+        steps: settings.steps.min(CONFIG_RUN_STEPS),
+        ..settings
+    }
+    .config()
+    .expect("fewer steps keep a valid config valid");
     if let Ok(scenario) = Scenario::generate(&config) {
         run_and_check(&config, scenario);
     }
@@ -207,10 +211,10 @@ const POLICIES: [&str; 10] = [
 
 /// A tiny config from the fuzzer's bytes: 4–16 cells a side, 1–8 robots, any α below 70 %,
 /// any ω, every policy, change mode (with and without keep_connected), planner, assignment and yield rule, at most 30 steps.
-fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
+fn tiny_config(bytes: &mut Bytes<'_>) -> Settings {
     let area_radius = bytes.within(1, 3);
     let policy: RangePolicy = bytes.pick(&POLICIES).parse().expect("a listed policy");
-    let config = Config {
+    let config = Settings {
         width: bytes.within(4, 16),
         height: bytes.within(4, 16),
         robots: bytes.within(1, 8) as usize,
@@ -236,7 +240,7 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
         resolution: bytes.byte() % 8 != 0,
         record_plans: bytes.byte() % 2 == 0,
         max_calls_per_robot: bytes.pick(&[8, 1, 2]),
-        ..Config::default()
+        ..Settings::default()
     };
     // The motion layer and the tasks from the seed's lowest bits, so that the bytes of the
     // corpus and of the regression inputs still make the settings they were found with: PIBT
@@ -257,7 +261,7 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
     } else {
         Tasks::Once
     };
-    Config {
+    Settings {
         motion,
         tasks,
         ..config
@@ -269,12 +273,13 @@ fn tiny_config(bytes: &mut Bytes<'_>) -> Config {
 /// give a trace that validates, no executed collision, and metrics that add up.
 pub fn simulation(data: &[u8]) {
     let mut bytes = Bytes(data);
-    let config = tiny_config(&mut bytes);
+    let settings = tiny_config(&mut bytes);
+    let config = settings.config().expect("a tiny config is valid");
     let scenario = if bytes.byte() % 2 == 0 {
         Scenario::generate(&config)
     } else {
         let mut grid =
-            Grid::new(u64::from(config.width), u64::from(config.height)).expect("a tiny grid");
+            Grid::new(u64::from(settings.width), u64::from(settings.height)).expect("a tiny grid");
         for cell in 0..grid.len() as u32 {
             // One byte per cell: an obstacle with probability 1/4.
             if bytes.byte() % 4 == 3 {
@@ -301,7 +306,7 @@ pub fn run_and_check(config: &Config, scenario: Scenario) -> RunOutcome {
         .run();
     let trace = outcome.trace.as_ref().expect("a recorded trace");
     let report = validate(trace);
-    if config.resolution {
+    if config.avoidance.is_some() {
         assert!(report.is_valid(), "{config:?}\n{report}");
         assert_eq!(outcome.metrics.executed_collisions, 0, "{config:?}");
     }
@@ -319,8 +324,8 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
     let sum = |f: fn(&rhoplan::metrics::StepMetrics) -> u32| -> u64 {
         steps.iter().map(|s| u64::from(f(s))).sum()
     };
-    assert_eq!(m.steps, config.steps, "steps");
-    assert_eq!(steps.len(), config.steps as usize, "per-step rows");
+    assert_eq!(m.steps, config.scenario.steps, "steps");
+    assert_eq!(steps.len(), config.scenario.steps as usize, "per-step rows");
     assert_eq!(m.robots as usize, robots, "robots");
     assert_eq!(m.cs, sum(|s| s.cs), "cs");
     assert_eq!(m.cf, sum(|s| s.cf), "cf");
@@ -339,7 +344,7 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
     assert_eq!(m.no_path, sum(|s| s.no_path), "no path");
     assert_eq!(m.safety_waits, sum(|s| s.safety_waits), "safety waits");
     assert_eq!(m.diversions, sum(|s| s.diversions), "diversions");
-    if config.motion == Motion::Hold {
+    if config.motion == MotionSettings::Hold {
         assert_eq!(m.diversions, 0, "hold diverts nobody");
     }
     assert_eq!(
@@ -356,7 +361,7 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
     match config.tasks {
         Tasks::Once => assert!(m.tasks_finished == 0 && m.throughput.is_none(), "{m:?}"),
         Tasks::Lifelong => {
-            let expected = m.tasks_finished as f64 / f64::from(config.steps.max(1));
+            let expected = m.tasks_finished as f64 / f64::from(config.scenario.steps.max(1));
             assert_eq!(m.throughput, Some(expected), "throughput");
         }
     }
@@ -367,7 +372,14 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
     for s in steps {
         assert!(s.collisions_repeated <= s.collisions_found, "step {}", s.t);
         assert!(s.arrived as usize <= robots, "step {}", s.t);
-        assert!(s.cs as usize <= config.max_calls_per_robot as usize * robots.max(1));
+        assert!(
+            s.cs as usize
+                <= config
+                    .avoidance
+                    .as_ref()
+                    .map_or(1, |a| a.max_calls_per_robot) as usize
+                    * robots.max(1)
+        );
     }
     assert_eq!(m.arrived as usize + m.not_arrived.len(), robots, "arrivals");
     assert_eq!(
@@ -375,7 +387,7 @@ pub fn assert_metrics_add_up(config: &Config, robots: usize, outcome: &RunOutcom
         Some(m.arrived),
         "last step's arrivals"
     );
-    assert!(m.sum_of_costs <= robots as u64 * u64::from(config.steps));
+    assert!(m.sum_of_costs <= robots as u64 * u64::from(config.scenario.steps));
     if let Some(trace) = &outcome.trace {
         assert_eq!(trace.steps.len(), steps.len(), "trace steps");
         assert_eq!(trace.robots.len(), robots, "trace robots");

@@ -3,17 +3,19 @@
 //!
 //! `cargo bench -p rhoplan --bench run`
 use criterion::{black_box, Criterion};
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 
 fn paper_run(c: &mut Criterion) {
     let mut group = c.benchmark_group("paper_scenario_run");
     for omega in [5.0, 60.0] {
-        let config = Config {
+        let config = Settings {
             change_rate: omega,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let scenario = Scenario::generate(&config).expect("the paper's scenario");
         group.bench_function(format!("omega_{omega}"), |b| {
             b.iter(|| {

@@ -38,13 +38,15 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // The paper's settings (Config::default is its Table I), on this map: half of its walls
     // dynamic, 1 % of them changing per step, the adaptive range ρ.
-    let config = Config {
+    let config = Settings {
         robots: pairs.len(),
         steps: 120,
         dynamic_share: 50.0,
         change_rate: 1.0,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let scenario = Scenario::from_map(grid, &config, Some(&pairs))?;
     let mut sim = Simulation::new(&config, scenario)?.with_trace();
 
@@ -53,10 +55,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         map_file.display(),
         sim.grid().width(),
         sim.grid().height(),
-        config.robots,
-        config.policy
+        config.scenario.robots,
+        config.range_policy()
     );
-    for _ in 0..config.steps {
+    for _ in 0..config.scenario.steps {
         let m = sim.step();
         let first: Vec<String> = sim
             .positions()

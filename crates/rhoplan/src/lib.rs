@@ -3,7 +3,9 @@
 //!
 //! # Start here
 //!
-//! A [`Config`] holds every setting (its defaults are the paper's Table I); a [`Scenario`] is
+//! A [`Settings`] holds every setting as a flat key (its defaults are the paper's Table I),
+//! and [`Settings::resolve`] turns it into a [`Config`], the same settings by the stage of the
+//! step that reads them, with the keys the others make moot; a [`Scenario`] is
 //! a map with the robots' starts and targets ([`Scenario::generate`] from the config's seed,
 //! or [`Scenario::from_map`] for a MovingAI map read with [`parse_movingai_map`] and
 //! [`parse_scen`]); a [`Simulation`] steps it ([`Simulation::step`] returns the step's
@@ -14,11 +16,12 @@
 //!
 //! ```
 //! use rhoplan::prelude::*;
-//! let config = Config { robots: 10, steps: 30, policy: RangePolicy::Fixed(1), ..Config::default() };
+//! let settings = Settings { robots: 10, steps: 30, policy: RangePolicy::Fixed(1), ..Settings::default() };
+//! let config = settings.config()?; // the flat keys by stage, checked
 //! let outcome = Simulation::new(&config, Scenario::generate(&config)?)?.with_trace().run();
 //! assert_eq!(outcome.metrics.executed_collisions, 0);
 //! assert!(validate(&outcome.trace.unwrap()).is_valid());
-//! # Ok::<(), rhoplan::ScenarioError>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! # The paper's modules
@@ -82,7 +85,7 @@ pub mod trace;
 mod union_find;
 pub mod validation;
 
-pub use config::{Config, ConfigError};
+pub use config::{Config, ConfigError, Settings};
 pub use map::formats::{
     check_scen, parse_movingai_map, parse_scen, parse_text_grid, scen_map_mismatch,
     write_movingai_map, FormatError, ScenEntry,
@@ -97,7 +100,7 @@ pub use validation::{validate, Report};
 
 /// The names most programs need: `use rhoplan::prelude::*;`.
 pub mod prelude {
-    pub use crate::config::Config;
+    pub use crate::config::{Config, Settings};
     pub use crate::map::{Cell, Grid, Position};
     pub use crate::metrics::{RunMetrics, StepMetrics};
     pub use crate::range::{RangePolicy, RangeRule};

@@ -109,13 +109,13 @@ impl Scenario {
     /// # Errors
     /// A bad setting, a map too large, or too many robots for the free area.
     pub fn generate(config: &Config) -> Result<Self, ScenarioError> {
-        config.validate()?;
-        let mut map_rng = rng(config.seed, Stream::Map);
+        config.check()?;
+        let mut map_rng = rng(config.scenario.seed, Stream::Map);
         let grid = generate(
-            u64::from(config.width),
-            u64::from(config.height),
-            config.obstacle_share,
-            config.max_cells,
+            u64::from(config.scenario.width),
+            u64::from(config.scenario.height),
+            config.scenario.obstacle_share,
+            config.scenario.max_cells,
             &mut map_rng,
         )?;
         Self::from_map(grid, config, None)
@@ -132,16 +132,17 @@ impl Scenario {
         config: &Config,
         pairs: Option<&[(Position, Position)]>,
     ) -> Result<Self, ScenarioError> {
-        config.validate()?;
-        let n = config.robots;
+        config.check()?;
+        let n = config.scenario.robots;
         // Dynamic share, starts and targets draw from a fresh generator of the map stream, so
         // a map read from a file and the same map generated give the same layout.
-        let mut map_rng = rng(config.seed, Stream::Map);
+        let mut map_rng = rng(config.scenario.seed, Stream::Map);
         let obstacles: Vec<Cell> = grid.obstacles().collect();
-        let dynamic = if config.dynamic_share >= 100.0 {
+        let dynamic = if config.environment.dynamic_share >= 100.0 {
             obstacles
         } else {
-            let k = ((config.dynamic_share / 100.0) * obstacles.len() as f64).round() as usize;
+            let k = ((config.environment.dynamic_share / 100.0) * obstacles.len() as f64).round()
+                as usize;
             let mut picked: Vec<Cell> =
                 rand::seq::index::sample(&mut map_rng, obstacles.len(), k.min(obstacles.len()))
                     .into_iter()
@@ -182,8 +183,8 @@ impl Scenario {
                 (cells[..n].to_vec(), cells[n..].to_vec(), Assignment::Random)
             }
         };
-        let assignment = config.assignment.unwrap_or(default_assignment);
-        let mut assign_rng = rng(config.seed, Stream::Assignment);
+        let assignment = config.scenario.assignment.unwrap_or(default_assignment);
+        let mut assign_rng = rng(config.scenario.seed, Stream::Assignment);
         let targets = distribute(assignment, &grid, &starts, &targets, &mut assign_rng);
         Ok(Self {
             grid,
@@ -232,6 +233,7 @@ fn check_distinct(grid: &Grid, cells: &[Cell], which: &'static str) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Settings;
 
     #[test]
     fn generated_scenario_is_reproducible_and_well_formed() {
@@ -247,21 +249,27 @@ mod tests {
         all.sort_unstable();
         all.dedup();
         assert_eq!(all.len(), 40);
-        let other = Scenario::generate(&Config {
-            seed: 2,
-            ..Config::default()
-        })
+        let other = Scenario::generate(
+            &Settings {
+                seed: 2,
+                ..Settings::default()
+            }
+            .config()
+            .unwrap(),
+        )
         .unwrap();
         assert_ne!(a.grid, other.grid);
     }
 
     #[test]
     fn a_generated_map_above_the_cell_limit_is_refused_before_allocation() {
-        let config = Config {
+        let config = Settings {
             width: 100_000,
             height: 100_000,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let e = Scenario::generate(&config).unwrap_err();
         assert!(matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })));
         assert!(e.to_string().contains("limit"), "{e}");
@@ -269,13 +277,15 @@ mod tests {
 
     #[test]
     fn too_many_robots_is_an_error() {
-        let config = Config {
+        let config = Settings {
             width: 4,
             height: 4,
             robots: 9,
             obstacle_share: 0.0,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         assert!(matches!(
             Scenario::generate(&config),
             Err(ScenarioError::TooManyRobots { needed: 18, .. })
@@ -286,10 +296,12 @@ mod tests {
     fn pairs_are_checked() {
         let mut grid = Grid::new(4, 4).unwrap();
         grid.set_blocked(5, true);
-        let config = Config {
+        let config = Settings {
             robots: 2,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let p = Position::new;
         let ok = [(p(0, 0), p(3, 3)), (p(3, 0), p(0, 3))];
         let s = Scenario::from_map(grid.clone(), &config, Some(&ok)).unwrap();
@@ -314,11 +326,13 @@ mod tests {
     fn dynamic_share_keeps_walls_static() {
         let mut r = rng(1, Stream::Map);
         let grid = generate(20, 20, 30.0, 1 << 20, &mut r).unwrap();
-        let config = Config {
+        let config = Settings {
             robots: 3,
             dynamic_share: 50.0,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let s = Scenario::from_map(grid, &config, None).unwrap();
         assert_eq!(s.dynamic.len(), 60);
     }

@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::config::{Config, Profile};
+use crate::config::{Profile, Settings};
 use crate::map::{Cell, Grid, Position};
 use crate::planning::distances_into;
 use crate::scenario::{Scenario, ScenarioError};
@@ -120,15 +120,17 @@ pub fn solve(
     settings: &SolveSettings,
 ) -> Result<Solution, SolveError> {
     let clock = Instant::now();
-    let config = Config {
+    let config = Settings {
         robots: pairs.len(),
         change_rate: 0.0,
         dynamic_share: 0.0,
         steps: settings.max_steps,
         seed: settings.seed,
         refine_rounds: settings.refine_rounds,
-        ..Profile::Scale.apply(Config::default())
-    };
+        ..Profile::Scale.apply(Settings::default())
+    }
+    .config()
+    .map_err(ScenarioError::from)?;
     let scenario = Scenario::from_map(grid.clone(), &config, Some(pairs))?;
     let (starts, targets) = (scenario.starts.clone(), scenario.targets.clone());
     let distances = shortest_distances(grid, &starts, &targets);

@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 
@@ -24,7 +24,7 @@ fn main() {
     let scale = std::env::args().nth(4).as_deref() == Some("scale");
     let config = if scale {
         rhoplan::config::Profile::Scale
-            .apply(Config {
+            .apply(Settings {
                 width: side as u32,
                 height: side as u32,
                 robots: robots as usize,
@@ -34,11 +34,11 @@ fn main() {
                     Some("repair") => rhoplan::repair::Replanning::Repair,
                     _ => rhoplan::repair::Replanning::Full,
                 },
-                ..Config::default()
+                ..Settings::default()
             })
             .with_motion(std::env::args().nth(6).as_deref())
     } else {
-        Config {
+        Settings {
             width: side as u32,
             height: side as u32,
             robots: robots as usize,
@@ -58,9 +58,10 @@ fn main() {
             },
             replan_horizon: std::env::args().nth(7).and_then(|s| s.parse().ok()),
             bounded_search: std::env::args().nth(8).as_deref() == Some("bounded"),
-            ..Config::default()
+            ..Settings::default()
         }
     };
+    let config = config.config().expect("valid settings");
     let t0 = Instant::now();
     let scenario = Scenario::generate(&config).expect("a valid scenario");
     let mut sim = Simulation::new(&config, scenario).expect("valid settings");
@@ -110,10 +111,10 @@ trait WithMotion {
     fn with_motion(self, motion: Option<&str>) -> Self;
 }
 
-impl WithMotion for Config {
+impl WithMotion for Settings {
     fn with_motion(self, motion: Option<&str>) -> Self {
         match motion {
-            Some(m) => Config {
+            Some(m) => Settings {
                 motion: match m {
                     "hold" => rhoplan::motion::Motion::Hold,
                     "pibt" => rhoplan::motion::Motion::Pibt,

@@ -14,7 +14,7 @@
 use std::time::Instant;
 
 use clap::Parser;
-use rhoplan::config::{Config, Profile};
+use rhoplan::config::{Profile, Settings};
 use rhoplan::range::RangePolicy;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -50,8 +50,8 @@ fn main() -> anyhow::Result<()> {
     let configs = a
         .policies
         .iter()
-        .map(|policy| -> anyhow::Result<Config> {
-            Ok(Config {
+        .map(|policy| -> anyhow::Result<Settings> {
+            Ok(Settings {
                 robots: a.agents,
                 steps: a.steps,
                 change_rate: 0.0,
@@ -59,20 +59,17 @@ fn main() -> anyhow::Result<()> {
                 policy: policy.parse::<RangePolicy>().map_err(anyhow::Error::msg)?,
                 space_time_replan: false,
                 motion: rhoplan::motion::Motion::Lacam,
-                ..Profile::Scale.apply(Config::default())
+                ..Profile::Scale.apply(Settings::default())
             })
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let n = a.agents.min(pairs.len());
-    let make = |config: &Config| -> anyhow::Result<Simulation> {
-        let scenario = Scenario::from_map(grid.clone(), config, Some(&pairs[..n]))?;
-        Ok(
-            Simulation::new(config, scenario)?.with_task_list(scen_task_list(
-                &grid,
-                &pairs,
-                config.robots,
-            )),
-        )
+    let make = |config: &Settings| -> anyhow::Result<Simulation> {
+        let robots = config.robots;
+        let config = config.config()?;
+        let scenario = Scenario::from_map(grid.clone(), &config, Some(&pairs[..n]))?;
+        Ok(Simulation::new(&config, scenario)?
+            .with_task_list(scen_task_list(&grid, &pairs, robots)))
     };
     let pools = a
         .threads

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::planning::PlannerKind;
 use rhoplan::repair::Replanning;
 use rhoplan::simulation::run;
@@ -18,8 +18,8 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
-    let paper = Config::default();
-    let large = Config {
+    let paper = Settings::default();
+    let large = Settings {
         width: 256,
         height: 256,
         robots: 500,
@@ -27,7 +27,7 @@ fn main() {
         steps: 600,
         planner: PlannerKind::AStar,
         policy: "window:adaptive".parse().expect("a policy"),
-        ..Config::default()
+        ..Settings::default()
     };
     println!(
         "scenario | mode | arrived | sum of path lengths | sum of costs | replans | cs | CPU s"
@@ -44,13 +44,14 @@ fn main() {
                 (0, 0, 0, 0, 0, 0);
             let t = Instant::now();
             for seed in 1..=seeds {
-                let config = Config {
+                let config = Settings {
                     seed,
                     replanning: mode,
                     repair_slack: slack,
                     replan_horizon: horizon,
                     ..base.clone()
                 };
+                let config = config.config().expect("valid settings");
                 let m = run(&config).expect("a valid scenario").metrics;
                 assert_eq!(m.executed_collisions, 0, "seed {seed}");
                 arrived += m.arrived;

@@ -17,7 +17,7 @@ use std::time::Instant;
 use clap::Parser;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::planning::PlannerKind;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -72,16 +72,16 @@ struct Point {
 
 fn measure(a: &Args, robots: usize) -> anyhow::Result<Point> {
     let reset = support::reset_peak_memory();
-    let config = Config {
+    let config = Settings {
         width: a.side,
         height: a.side,
         robots,
         obstacle_share: a.obstacles,
         change_rate: a.change_rate,
         steps: a.steps,
-        ..Config::default()
+        ..Settings::default()
     };
-    let config = a.planning.apply(config, PlannerKind::Bfs);
+    let config = a.planning.apply(config, PlannerKind::Bfs).config()?;
     let t = Instant::now();
     let scenario =
         Scenario::generate(&config).map_err(|e| anyhow::anyhow!("{robots} robots: {e}"))?;

@@ -61,7 +61,7 @@ fn main() {
             let m = &outcome.metrics;
             println!(
                 "{robots},{sim},{},{},{},{},{},{},{},{ms:.1}",
-                config.seed,
+                config.scenario.seed,
                 m.arrived,
                 m.arrived == m.robots,
                 m.sum_of_costs,

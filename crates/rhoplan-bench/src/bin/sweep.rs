@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::simulation::run;
 
 fn main() {
@@ -26,13 +26,14 @@ fn main() {
         let mut cs = 0;
         for policy in policies {
             for seed in 0..sims {
-                let config = Config {
+                let config = Settings {
                     change_rate: omega,
                     policy: policy.parse().expect("a policy"),
                     seed,
                     planner,
-                    ..Config::default()
+                    ..Settings::default()
                 };
+                let config = config.config().expect("valid settings");
                 cs += run(&config).expect("a valid scenario").metrics.cs;
                 runs += 1;
             }

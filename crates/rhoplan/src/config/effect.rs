@@ -1,9 +1,9 @@
 //! Which settings have an effect given the others. A setting the others make moot is not an
 //! error (a script that sweeps one parameter must not die on another that the sweep makes
 //! moot at some of its values) but a warning; the rules are this one list, which every front
-//! end (the command, the study, the Python package) reads through [`Config::moot`].
+//! end (the command, the study, the Python package) reads through [`Settings::moot`].
 
-use super::{Config, InitialPlan};
+use super::{InitialPlan, Settings};
 use crate::motion::joint::PlanWindow;
 use crate::motion::Motion;
 use crate::range::{RangePolicy, WindowSize};
@@ -12,7 +12,7 @@ use crate::repair::Replanning;
 /// A setting without effect.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Moot {
-    /// The key without effect (a [`Config`] field's name).
+    /// The key without effect (a [`Settings`] field's name).
     pub key: &'static str,
     /// The key whose value makes it moot.
     pub cause: &'static str,
@@ -20,11 +20,11 @@ pub struct Moot {
     pub why: String,
 }
 
-impl Config {
+impl Settings {
     /// Every key whose value has no effect given the others, each once, in a fixed order
     /// (whether it was given or left at its default: a front end warns of those its user gave).
     /// The map's size and obstacle share with a map file are the front end's to add (a
-    /// `Config` does not know where its map comes from).
+    /// `Settings` does not know where its map comes from).
     pub fn moot(&self) -> Vec<Moot> {
         let mut out: Vec<Moot> = Vec::new();
         let mut add = |keys: &[&'static str], cause: &'static str, why: String| {
@@ -78,7 +78,7 @@ impl Config {
                 "with a dynamic share of 0 (no obstacle changes)".into(),
             );
         }
-        if self.index_horizon.is_some() && !self.index_horizon_applies() {
+        if !self.index_horizon_applies() {
             add(
                 &["index_horizon"],
                 "motion",
@@ -166,13 +166,13 @@ impl Config {
 mod tests {
     use super::*;
 
-    fn keys(c: &Config) -> Vec<&'static str> {
+    fn keys(c: &Settings) -> Vec<&'static str> {
         c.moot().iter().map(|m| m.key).collect()
     }
 
     #[test]
     fn the_paper_defaults_make_only_the_crowd_and_limited_view_keys_moot() {
-        let k = keys(&Config::default());
+        let k = keys(&Settings::default());
         for key in [
             "communication",
             "refine_work",
@@ -188,10 +188,10 @@ mod tests {
 
     #[test]
     fn each_rule_names_its_cause_and_a_key_comes_once() {
-        let c = Config {
+        let c = Settings {
             change_rate: 0.0,
             resolution: false,
-            ..Config::default()
+            ..Settings::default()
         };
         let moot = c.moot();
         let of = |key: &str| moot.iter().find(|m| m.key == key).unwrap();
@@ -204,7 +204,7 @@ mod tests {
         all.dedup();
         assert_eq!(all.len(), n, "a key twice");
         // Rehearsed: the avoidance acts in the rehearsal.
-        let rehearsed = Config {
+        let rehearsed = Settings {
             initial_plan: InitialPlan::Rehearsed,
             ..c
         };
@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn the_joint_layer_makes_the_replanning_keys_moot_and_reads_its_own() {
-        let c = crate::config::Profile::Scale.apply(Config::default());
+        let c = crate::config::Profile::Scale.apply(Settings::default());
         let k = keys(&c);
         assert!(k.contains(&"replan_horizon") && k.contains(&"replanning"));
         assert!(!k.contains(&"refine_work") && !k.contains(&"plan_window"));

@@ -1,12 +1,21 @@
 //! The settings of one simulation: the scenario of the paper's Table I and every modelling
-//! real modelling choice of the model (`docs/model.md`) the paper leaves open.
+//! choice of the model (`docs/model.md`) the paper leaves open.
 //!
-//! [`Config::default`] is the paper's scenario (50×50, 20 robots, α = 25 %, 150 steps) at
-//! ω = 5 % with the adaptive policy. Every field has a default, so a TOML table may name only
-//! what it changes; unknown keys are an error.
+//! Two forms: [`Settings`], the flat keys that a config file, the command line and Python
+//! write (one per parameter, each with its default: the paper's scenario, 50×50, 20 robots,
+//! α = 25 %, 150 steps, at ω = 5 % with the adaptive policy; unknown keys are an error), and
+//! [`Config`], the same settings by the stage of the step that reads them, which a simulation
+//! runs on. [`Settings::resolve`] turns the one into the other and lists the keys without
+//! effect ([`Moot`]).
 
 mod effect;
+mod stages;
 pub use effect::Moot;
+pub use stages::{
+    AnalysisSettings, AvoidanceSettings, Config, EnvironmentSettings, FirstPlan, JointSettings,
+    JointWindow, LimitedView, MotionSettings, ObstacleChange, Perception, PlanningSettings,
+    RangeSettings, Refinement, Replan, ReplanSettings, Resolved, ScenarioSettings, SearchSettings,
+};
 
 use serde::{Deserialize, Serialize};
 
@@ -22,10 +31,10 @@ use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
 use crate::tasks::Tasks;
 
-/// The settings of one simulation.
+/// The settings of one simulation as flat keys ([`Config`] holds them by stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Config {
+pub struct Settings {
     /// Map width W of a generated map (ignored when a map is given).
     pub width: u32,
     /// Map height H of a generated map (ignored when a map is given).
@@ -93,7 +102,7 @@ pub struct Config {
     /// not its whole remaining length; detours and space-time replans see no reservation
     /// beyond the horizon (a collision there is found when the window reaches it, and the
     /// motion layer keeps the executed motion collision-free). Without those three settings
-    /// it has no effect ([`Config::index_horizon_in_effect`]). Unset or 0: the whole paths
+    /// it has no effect ([`Settings::index_horizon_in_effect`]). Unset or 0: the whole paths
     /// (0 turns off the horizon `--profile scale` sets).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub index_horizon: Option<u32>,
@@ -185,7 +194,7 @@ pub struct Config {
     pub record_views: bool,
 }
 
-impl Default for Config {
+impl Default for Settings {
     fn default() -> Self {
         Self {
             width: 50,
@@ -235,7 +244,7 @@ impl Default for Config {
     }
 }
 
-/// How the robots' first paths are planned ([`Config::initial_plan`]).
+/// How the robots' first paths are planned ([`Settings::initial_plan`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum InitialPlan {
@@ -274,10 +283,10 @@ impl InitialPlan {
     }
 }
 
-/// The default of [`Config::refine_rounds`].
+/// The default of [`Settings::refine_rounds`].
 pub const DEFAULT_REFINE_ROUNDS: u32 = 2000;
 
-/// Upper bound on [`Config::refine_rounds`] (a round takes about a millisecond on a few
+/// Upper bound on [`Settings::refine_rounds`] (a round takes about a millisecond on a few
 /// hundred robots, so a million is a quarter of an hour or more).
 pub const MAX_REFINE_ROUNDS: u32 = 1_000_000;
 
@@ -285,10 +294,10 @@ fn is_default_refine(v: &u32) -> bool {
     *v == DEFAULT_REFINE_ROUNDS
 }
 
-/// The default of [`Config::refine_work`]: SIPP states a step (a few milliseconds).
+/// The default of [`Settings::refine_work`]: SIPP states a step (a few milliseconds).
 pub const DEFAULT_REFINE_WORK: u64 = 10_000;
 
-/// Upper bound on [`Config::refine_work`].
+/// Upper bound on [`Settings::refine_work`].
 pub const MAX_REFINE_WORK: u64 = 1_000_000_000;
 
 fn is_default_refine_work(v: &u64) -> bool {
@@ -314,7 +323,7 @@ pub const MAX_STEPS: u32 = 1_000_000;
 /// Upper bound on the area radii.
 pub const MAX_AREA_RADIUS: u32 = 16;
 
-impl Config {
+impl Settings {
     /// Check every value against its range.
     ///
     /// # Errors
@@ -555,10 +564,10 @@ impl Profile {
 
     /// `config` with this profile's settings (every other setting kept).
     #[must_use]
-    pub fn apply(self, config: Config) -> Config {
+    pub fn apply(self, config: Settings) -> Settings {
         match self {
             Self::Paper => config,
-            Self::Scale => Config {
+            Self::Scale => Settings {
                 planner: PlannerKind::AStar,
                 policy: RangePolicy::Window(crate::range::WindowSize::Adaptive(
                     crate::range::OmegaSource::Estimated,
@@ -598,10 +607,10 @@ mod tests {
 
     #[test]
     fn the_scale_profile_sets_its_seven_settings_and_keeps_the_rest() {
-        let base = Config {
+        let base = Settings {
             robots: 300,
             seed: 9,
-            ..Config::default()
+            ..Settings::default()
         };
         assert_eq!(Profile::Paper.apply(base.clone()), base);
         let scale = Profile::Scale.apply(base.clone());
@@ -616,23 +625,23 @@ mod tests {
         assert_eq!((scale.robots, scale.seed), (300, 9));
         scale.validate().unwrap();
         // Under hold, or without the bounded search, the horizon has no effect.
-        let hold = Config {
+        let hold = Settings {
             motion: Motion::Hold,
             ..scale.clone()
         };
         assert_eq!(hold.index_horizon_in_effect(), None);
-        let whole = Config {
+        let whole = Settings {
             bounded_search: false,
             ..scale.clone()
         };
         assert_eq!(whole.index_horizon_in_effect(), None);
         // Under joint the horizon needs no replanning horizon; under lacam it does.
-        let no_replan_horizon = Config {
+        let no_replan_horizon = Settings {
             replan_horizon: None,
             ..scale.clone()
         };
         assert_eq!(no_replan_horizon.index_horizon_in_effect(), Some(32));
-        let lacam = Config {
+        let lacam = Settings {
             motion: Motion::Lacam,
             ..no_replan_horizon
         };
@@ -657,7 +666,7 @@ mod tests {
 
     #[test]
     fn default_is_the_papers_scenario() {
-        let c = Config::default();
+        let c = Settings::default();
         assert_eq!((c.width, c.height, c.robots, c.steps), (50, 50, 20, 150));
         assert_eq!(c.obstacle_share, 25.0);
         assert_eq!(c.change_rate, 5.0);
@@ -667,82 +676,82 @@ mod tests {
 
     #[test]
     fn out_of_range_values_name_their_key() {
-        let cases: Vec<(Config, &str)> = vec![
+        let cases: Vec<(Settings, &str)> = vec![
             (
-                Config {
+                Settings {
                     change_rate: 101.0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "change_rate",
             ),
             (
-                Config {
+                Settings {
                     change_rate: -1.0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "change_rate",
             ),
             (
-                Config {
+                Settings {
                     obstacle_share: 100.0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "obstacle_share",
             ),
             (
-                Config {
+                Settings {
                     robots: 0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "robots",
             ),
             (
-                Config {
+                Settings {
                     width: 0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "width/height",
             ),
             (
-                Config {
+                Settings {
                     robots: usize::MAX,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "robots",
             ),
             (
-                Config {
+                Settings {
                     steps: 0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "steps",
             ),
             (
-                Config {
+                Settings {
                     max_area_radius: 0,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "max_area_radius",
             ),
             (
-                Config {
+                Settings {
                     visibility: Radius::Cells(f64::NAN),
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "visibility",
             ),
             (
-                Config {
+                Settings {
                     communication: Radius::Cells(-1.0),
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "communication",
             ),
             (
-                Config {
+                Settings {
                     motion: Motion::Pibt,
                     resolution: false,
-                    ..Config::default()
+                    ..Settings::default()
                 },
                 "motion",
             ),
@@ -754,20 +763,20 @@ mod tests {
 
     #[test]
     fn toml_with_unknown_key_is_refused() {
-        let e = toml::from_str::<Config>("robots = 5\nrobts = 3\n").unwrap_err();
+        let e = toml::from_str::<Settings>("robots = 5\nrobts = 3\n").unwrap_err();
         assert!(e.to_string().contains("robts"), "{e}");
-        let c: Config = toml::from_str("robots = 5\npolicy = \"fixed:2\"\n").unwrap();
+        let c: Settings = toml::from_str("robots = 5\npolicy = \"fixed:2\"\n").unwrap();
         assert_eq!(c.robots, 5);
         assert_eq!(c.policy.to_string(), "fixed:2");
-        assert!(toml::from_str::<Config>("policy = \"fixed:0\"\n").is_err());
+        assert!(toml::from_str::<Settings>("policy = \"fixed:0\"\n").is_err());
     }
 
     #[test]
     fn radii_read_from_toml() {
-        let c: Config = toml::from_str("visibility = 5\ncommunication = \"global\"\n").unwrap();
+        let c: Settings = toml::from_str("visibility = 5\ncommunication = \"global\"\n").unwrap();
         assert_eq!(c.visibility, Radius::Cells(5.0));
         assert!(c.communication.is_global() && c.limited_knowledge());
-        let c: Config = toml::from_str("visibility = inf\nunseen_cells = \"free\"\n").unwrap();
+        let c: Settings = toml::from_str("visibility = inf\nunseen_cells = \"free\"\n").unwrap();
         assert!(!c.limited_knowledge());
         assert_eq!(c.unseen_cells, UnseenCells::Free);
         for bad in [
@@ -775,39 +784,39 @@ mod tests {
             "visibility = nan",
             "communication = \"far\"",
         ] {
-            let e = toml::from_str::<Config>(bad).unwrap_err();
+            let e = toml::from_str::<Settings>(bad).unwrap_err();
             assert!(e.to_string().contains("radius"), "{bad}: {e}");
         }
         // The default writes no new key, so old outputs stay as they were.
-        let text = serde_json::to_string(&Config::default()).unwrap();
+        let text = serde_json::to_string(&Settings::default()).unwrap();
         assert!(!text.contains("visibility") && !text.contains("record_views"));
     }
 
     #[test]
     fn motion_reads_from_toml_and_hold_writes_nothing() {
-        let c: Config = toml::from_str("motion = \"pibt\"\n").unwrap();
+        let c: Settings = toml::from_str("motion = \"pibt\"\n").unwrap();
         assert_eq!(c.motion, Motion::Pibt);
         assert!(c.validate().is_ok());
-        let c: Config = toml::from_str("motion = \"hold\"\n").unwrap();
-        assert_eq!(c, Config::default());
-        assert!(toml::from_str::<Config>("motion = \"push\"\n").is_err());
+        let c: Settings = toml::from_str("motion = \"hold\"\n").unwrap();
+        assert_eq!(c, Settings::default());
+        assert!(toml::from_str::<Settings>("motion = \"push\"\n").is_err());
         assert_eq!(
             parse_name::<Motion>("pibt", "motion", "hold, pibt or lacam"),
             Ok(Motion::Pibt)
         );
-        let c: Config = toml::from_str("motion = \"lacam\"\n").unwrap();
+        let c: Settings = toml::from_str("motion = \"lacam\"\n").unwrap();
         assert_eq!(c.motion, Motion::Lacam);
-        assert!(Config {
+        assert!(Settings {
             resolution: false,
             ..c
         }
         .validate()
         .is_err());
-        let text = serde_json::to_string(&Config::default()).unwrap();
+        let text = serde_json::to_string(&Settings::default()).unwrap();
         assert!(!text.contains("motion"), "{text}");
-        let pibt = Config {
+        let pibt = Settings {
             motion: Motion::Pibt,
-            ..Config::default()
+            ..Settings::default()
         };
         assert!(serde_json::to_string(&pibt)
             .unwrap()

@@ -8,7 +8,7 @@ use super::{
 };
 use crate::avoidance::YieldRule;
 use crate::belief::Radius;
-use crate::config::Config;
+use crate::config::{Config, ConfigError, Settings};
 use crate::environment::ChangeMode;
 use crate::metrics::Timings;
 use crate::motion::Motion;
@@ -64,6 +64,15 @@ pub enum StudyError {
         /// Why it does not fit.
         message: String,
     },
+}
+
+impl From<ConfigError> for StudyError {
+    fn from(e: ConfigError) -> Self {
+        StudyError::Setting {
+            key: e.key,
+            message: e.message,
+        }
+    }
 }
 
 /// The settings of the paper's study. [`Study::default`] is the paper's Table I with every
@@ -125,25 +134,25 @@ pub struct Study {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelChoices {
-    /// How a changed obstacle changes ([`Config::change_mode`]).
+    /// How a changed obstacle changes ([`Settings::change_mode`]).
     pub change_mode: ChangeMode,
-    /// Whether no change cuts the map apart ([`Config::keep_connected`]).
+    /// Whether no change cuts the map apart ([`Settings::keep_connected`]).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub keep_connected: bool,
-    /// Who yields in a collision ([`Config::yield_rule`]).
+    /// Who yields in a collision ([`Settings::yield_rule`]).
     pub yield_rule: YieldRule,
-    /// The first radius of the collision area ([`Config::area_radius`]).
+    /// The first radius of the collision area ([`Settings::area_radius`]).
     pub area_radius: u32,
-    /// Whether a replan frees the partners' slots too ([`Config::free_partner_slots`]).
+    /// Whether a replan frees the partners' slots too ([`Settings::free_partner_slots`]).
     pub free_partner_slots: bool,
-    /// The motion layer of stage 2's runs ([`Config::motion`]; stage 1 has none).
+    /// The motion layer of stage 2's runs ([`Settings::motion`]; stage 1 has none).
     #[serde(skip_serializing_if = "Motion::is_hold")]
     pub motion: Motion,
 }
 
 impl Default for ModelChoices {
     fn default() -> Self {
-        let c = Config::default();
+        let c = Settings::default();
         Self {
             change_mode: c.change_mode,
             keep_connected: c.keep_connected,
@@ -164,7 +173,7 @@ impl ModelChoices {
 
 impl Default for Study {
     fn default() -> Self {
-        let c = Config::default();
+        let c = Settings::default();
         Self {
             width: c.width,
             height: c.height,
@@ -310,14 +319,29 @@ impl Study {
             }
         }
         let config = self.base_config(self.rates[0], self.seed);
-        config.validate().map_err(|e| StudyError::Setting {
-            key: e.key,
-            message: e.message,
-        })
+        config.validate().map_err(StudyError::from)
     }
 
-    fn base_config(&self, omega: f64, seed: u64) -> Config {
-        Config {
+    /// The settings of the study's runs that have no effect in any of them (resolved by
+    /// [`Settings::resolve`], as every front end does): a key moot at some rates only (the
+    /// change mode at ω = 0) is not listed.
+    pub fn moot(&self) -> Vec<crate::config::Moot> {
+        let at = |omega: f64| {
+            self.base_config(omega, self.seed)
+                .resolve()
+                .map(|r| r.moot)
+                .unwrap_or_default()
+        };
+        let mut moot = at(self.rates.first().copied().unwrap_or(0.0));
+        for &omega in self.rates.iter().skip(1) {
+            let there = at(omega);
+            moot.retain(|m| there.iter().any(|t| t.key == m.key));
+        }
+        moot
+    }
+
+    fn base_config(&self, omega: f64, seed: u64) -> Settings {
+        Settings {
             width: self.width,
             height: self.height,
             robots: self.robots,
@@ -328,7 +352,7 @@ impl Study {
             dynamic_share: self
                 .map
                 .as_ref()
-                .map_or(Config::default().dynamic_share, |m| m.dynamic_share),
+                .map_or(Settings::default().dynamic_share, |m| m.dynamic_share),
             visibility: self.visibility,
             communication: self.communication,
             change_mode: self.model.change_mode,
@@ -337,7 +361,7 @@ impl Study {
             area_radius: self.model.area_radius,
             free_partner_slots: self.model.free_partner_slots,
             motion: self.model.motion,
-            ..Config::default()
+            ..Settings::default()
         }
     }
 
@@ -415,7 +439,7 @@ impl Study {
                 }
             }
         }
-        Ok(config)
+        Ok(config.config()?)
     }
 
     /// Simulate one run: its record and its timings (kept apart: they are not deterministic).
@@ -448,7 +472,7 @@ impl Study {
             motion: self.record_motion(key),
             omega: self.omega(key),
             sim: key.sim,
-            seed: config.seed,
+            seed: config.scenario.seed,
             metrics: outcome.metrics,
             steps,
         };

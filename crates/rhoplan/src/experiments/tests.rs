@@ -137,7 +137,11 @@ fn a_policy_runs_under_its_own_rule_or_the_studys() {
             motion: 0,
             sim: 0,
         };
-        s.config(&key, &Tables::default()).unwrap().range_rule
+        s.config(&key, &Tables::default())
+            .unwrap()
+            .avoidance
+            .unwrap()
+            .range_rule
     };
     assert_eq!(
         [rule_of(0), rule_of(1), rule_of(2)],
@@ -155,7 +159,12 @@ fn a_policy_runs_under_its_own_rule_or_the_studys() {
         sim: 0,
     };
     assert_eq!(
-        either.config(&key, &Tables::default()).unwrap().range_rule,
+        either
+            .config(&key, &Tables::default())
+            .unwrap()
+            .avoidance
+            .unwrap()
+            .range_rule,
         RangeRule::Either
     );
     assert!(!s.same_as(&either));
@@ -660,7 +669,7 @@ fn a_study_on_a_given_map_runs_there_and_keeps_its_rows_per_simulation() {
     let runs = s.runs();
     let key = runs[1]; // stage 1, first rate, sim 1: rows 4…7
     let config = s.config(&key, &Tables::default()).unwrap();
-    assert_eq!(config.dynamic_share, 50.0);
+    assert_eq!(config.environment.dynamic_share, 50.0);
     let scenario = s.scenario(&key, &config).unwrap();
     assert_eq!(scenario.grid, map.data.as_ref().unwrap().grid);
     assert_eq!(scenario.dynamic.len(), 6, "half of the 12 obstacles");
@@ -755,11 +764,14 @@ fn a_motion_comparison_runs_each_policy_under_each_layer_with_one_seed() {
     let tables = Tables::default();
     for k in &stage2 {
         let config = s.config(k, &tables).unwrap();
-        assert_eq!(config.motion, s.layers()[k.motion]);
+        assert_eq!(config.motion.kind(), s.layers()[k.motion]);
         // Paired: the seed is the simulation's, whatever the layer.
-        assert_eq!(config.seed, run_seed(s.seed, k.sim));
+        assert_eq!(config.scenario.seed, run_seed(s.seed, k.sim));
     }
-    assert_eq!(s.config(&runs[0], &tables).unwrap().motion, Motion::Hold);
+    assert_eq!(
+        s.config(&runs[0], &tables).unwrap().motion.kind(),
+        Motion::Hold
+    );
     // A record names its layer and comes back to its key; the other layer's is another run.
     let pibt = stage2[2];
     let (record, _) = s.simulate(pibt, &tables).unwrap();
@@ -782,4 +794,28 @@ fn a_motion_comparison_runs_each_policy_under_each_layer_with_one_seed() {
     assert!(!single.same_as(&s));
     let text = serde_json::to_string(&single).unwrap();
     assert!(!text.contains("motions"), "{text}");
+}
+
+#[test]
+fn a_setting_is_moot_for_a_study_only_where_it_is_moot_at_every_rate() {
+    let keys = |s: &Study| -> Vec<&'static str> { s.moot().iter().map(|m| m.key).collect() };
+    let calm = Study {
+        rates: vec![0.0],
+        ..small()
+    };
+    assert!(keys(&calm).contains(&"keep_connected"));
+    assert!(keys(&calm).contains(&"communication"), "global visibility");
+    let swept = Study {
+        rates: vec![0.0, 5.0],
+        ..small()
+    };
+    assert!(
+        !keys(&swept).contains(&"keep_connected"),
+        "ω = 5 % reads it"
+    );
+    let limited = Study {
+        visibility: crate::belief::Radius::Cells(4.0),
+        ..swept
+    };
+    assert!(!keys(&limited).contains(&"communication"));
 }

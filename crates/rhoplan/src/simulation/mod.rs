@@ -28,10 +28,13 @@ use std::time::Instant;
 use rand_chacha::ChaCha8Rng;
 
 use crate::analysis::EnvironmentAnalysis;
+use crate::avoidance::YieldRule;
 use crate::avoidance::{AvoidanceSettings, CollisionAvoidance};
+use crate::belief::Radius;
 use crate::belief::{Knowledge, KnowledgeSettings};
 use crate::collision_search::{Collision, CollisionSearch};
-use crate::config::{Config, InitialPlan};
+use crate::config::{Config, FirstPlan, InitialPlan, MotionSettings, Perception, Settings};
+use crate::environment::ChangeMode;
 use crate::environment::DynamicEnvironment;
 use crate::joint_plan::{JointPaths, JointPlanReport, JointPlanSettings};
 use crate::map::{Cell, Grid};
@@ -62,8 +65,9 @@ pub struct RunOutcome {
 ///
 /// # Example
 /// ```
-/// use rhoplan::{Config, Scenario, Simulation};
-/// let config = Config { robots: 5, steps: 10, ..Config::default() };
+/// use rhoplan::{Scenario, Settings, Simulation};
+/// // The flat keys, as a config file writes them, resolved into the settings by stage.
+/// let config = Settings { robots: 5, steps: 10, ..Settings::default() }.config().unwrap();
 /// let mut sim = Simulation::new(&config, Scenario::generate(&config).unwrap()).unwrap();
 /// let step = sim.step();
 /// assert_eq!(step.t, 1);
@@ -200,7 +204,7 @@ impl Simulation {
         scenario: Scenario,
         until: Option<Instant>,
     ) -> Result<Self, ScenarioError> {
-        config.validate()?;
+        config.check()?;
         let Scenario {
             grid,
             dynamic,
@@ -208,20 +212,21 @@ impl Simulation {
             targets,
         } = scenario;
         let n = starts.len();
-        let mut replanners = Replanners::new(config.planner);
+        let mut replanners = Replanners::new(config.planning.planner);
         let mut no_path = vec![false; n];
-        let knowledge = config.limited_knowledge().then(|| {
-            Knowledge::new(
+        let knowledge = match config.perception {
+            Perception::Global => None,
+            Perception::Limited(view) => Some(Knowledge::new(
                 &grid,
                 &starts,
                 KnowledgeSettings {
-                    visibility: config.visibility,
-                    communication: config.communication,
-                    unseen: config.unseen_cells,
-                    estimate_window: config.estimate_window,
+                    visibility: Radius::Cells(view.visibility),
+                    communication: view.communication,
+                    unseen: view.unseen_cells,
+                    estimate_window: config.analysis.estimate_window,
                 },
-            )
-        });
+            )),
+        };
         let jobs: Vec<ReplanJob> = (0..n)
             .map(|k| ReplanJob {
                 robot: k as u32,
@@ -231,8 +236,11 @@ impl Simulation {
             .collect();
         let maps = |k: u32| knowledge.as_ref().map_or(&grid, |kn| kn.belief(k as usize));
         // The motion layer `joint` plans the first paths itself (below).
-        let jointly = config.motion == crate::motion::Motion::Joint;
-        let independent = if jointly {
+        let jointly = match &config.motion {
+            MotionSettings::Joint(layer) => Some(layer),
+            _ => None,
+        };
+        let independent = if jointly.is_some() {
             Vec::new()
         } else {
             replanners.replan(maps, None, &targets, &jobs, 0, Mode::FULL)
@@ -263,11 +271,12 @@ impl Simulation {
         let mut joint_seconds = 0.0;
         let mut first_plan_seconds = 0.0;
         let mut joint = None;
-        if jointly {
+        if let Some(settings) = jointly {
             let clock = Instant::now();
             // A path may go on past the run's end (a short run of a large crowd), up to as
             // many steps as the map has cells.
             let longest = config
+                .scenario
                 .steps
                 .max(u32::try_from(grid.len()).unwrap_or(u32::MAX));
             let mut layer = crate::motion::joint::JointLayer::new(
@@ -275,12 +284,9 @@ impl Simulation {
                 &starts,
                 &targets,
                 longest,
-                rng(config.seed, Stream::JointPlan),
+                rng(config.scenario.seed, Stream::JointPlan),
             );
-            let window =
-                config
-                    .plan_window
-                    .steps(0.0, config.change_rate, &config.plan_window_table);
+            let window = settings.window.steps(0.0, config.environment.change_rate);
             let work = crate::motion::joint::FIRST_PLAN_WORK;
             let (passes, by_lacam, too_large) = layer.first_plan(&grid, window, work);
             let mut report = JointPlanReport {
@@ -292,13 +298,13 @@ impl Simulation {
                 // A crowd too large for prioritized planning: the first plan from the run
                 // rehearsed by PIBT and LaCAM's escape on the map at t = 0.
                 let rehearsal =
-                    rehearse(&rehearsal_layers(config, &grid), &grid, &starts, &targets)?;
+                    rehearse(&rehearsal_layers(config, &grid)?, &grid, &starts, &targets)?;
                 layer.seed(&grid, rehearsal.paths);
                 report.rehearsed = true;
                 report.rehearsal_steps = rehearsal.steps;
             }
             first_plan_seconds = clock.elapsed().as_secs_f64();
-            layer.refine_first(&grid, config.refine_rounds, until, &mut report);
+            layer.refine_first(&grid, settings.first_refine_rounds, until, &mut report);
             joint_report = Some(report);
             for k in 0..n {
                 paths.push(layer.path_of(&grid, k, 0, starts[k]));
@@ -311,7 +317,7 @@ impl Simulation {
             joint = Some(layer);
             joint_seconds = clock.elapsed().as_secs_f64();
         }
-        if config.initial_plan.is_joint() {
+        if config.first_plan != FirstPlan::Independent {
             let clock = Instant::now();
             let (joint, report) = joint_initial_plan(config, &grid, &starts, &targets)?;
             for (k, cells) in joint.into_iter().enumerate() {
@@ -337,27 +343,38 @@ impl Simulation {
             .zip(&targets)
             .map(|(s, g)| (s == g).then_some(0))
             .collect();
-        let avoidance_settings = AvoidanceSettings {
-            radius: config.area_radius,
-            max_radius: config.max_area_radius,
-            yield_rule: config.yield_rule,
-            space_time_replan: config.space_time_replan,
-        };
+        let avoidance_settings = config.avoidance.as_ref().map_or(
+            AvoidanceSettings {
+                radius: 1,
+                max_radius: 1,
+                yield_rule: YieldRule::Cheaper,
+                space_time_replan: false,
+            },
+            |a| AvoidanceSettings {
+                radius: a.area_radius,
+                max_radius: a.max_area_radius,
+                yield_rule: a.yield_rule,
+                space_time_replan: a.space_time_replan,
+            },
+        );
         Ok(Self {
             environment: DynamicEnvironment::new(
                 &grid,
                 dynamic,
-                config.change_rate,
-                config.change_mode,
-                config.keep_connected,
+                config.environment.change_rate,
+                config
+                    .environment
+                    .change
+                    .map_or(ChangeMode::Move, |c| c.mode),
+                config.environment.change.is_some_and(|c| c.keep_connected),
             ),
-            analysis: EnvironmentAnalysis::new(config.estimate_window),
+            analysis: EnvironmentAnalysis::new(config.analysis.estimate_window),
             search: {
                 let mut search = CollisionSearch::new(grid.len(), paths);
-                if config.bounded_search {
+                if config.search.bounded {
                     search = search.bounded();
                 }
-                if let Some(h) = config.index_horizon_in_effect() {
+                if let Some(h) = config.search.index_horizon {
                     search.limit_index(h + 1);
                 }
                 search
@@ -369,14 +386,15 @@ impl Simulation {
             motion: crate::motion::MotionControl::new(grid.len()),
             pibt: config
                 .motion
+                .kind()
                 .uses_pibt()
                 .then(|| crate::motion::pibt::Pibt::new(grid.len())),
-            escape: (config.motion == crate::motion::Motion::Lacam)
+            escape: (config.motion == MotionSettings::Lacam)
                 .then(crate::motion::lacam::Escape::default),
             joint,
             avoid_after: 0,
             knowledge,
-            dynamics: rng(config.seed, Stream::Dynamics),
+            dynamics: rng(config.scenario.seed, Stream::Dynamics),
             robots: Robots {
                 slots: Slots::new(n),
                 ranges: vec![Range::Unlimited; n],
@@ -391,7 +409,8 @@ impl Simulation {
                 progress: vec![(u32::MAX, 0); n],
             },
             research: Research::new(n),
-            tasks: lifelong.then(|| TaskStream::uniform(&grid, rng(config.seed, Stream::Tasks))),
+            tasks: lifelong
+                .then(|| TaskStream::uniform(&grid, rng(config.scenario.seed, Stream::Tasks))),
             task_tally,
             now: 0,
             previous_found: Vec::new(),
@@ -546,7 +565,7 @@ impl Simulation {
     /// Run the configured number of steps and return the outcome.
     pub fn run(mut self) -> RunOutcome {
         let start = Instant::now();
-        for _ in 0..self.config.steps {
+        for _ in 0..self.config.scenario.steps {
             self.step();
         }
         self.timings.total_seconds = start.elapsed().as_secs_f64();
@@ -611,13 +630,19 @@ fn joint_initial_plan(
     starts: &[Cell],
     targets: &[Cell],
 ) -> Result<(JointPaths, JointPlanReport), ScenarioError> {
-    let settings = JointPlanSettings {
-        refine: config.refine_rounds,
-        neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
-        max_duration: config.steps,
+    let refine = match config.first_plan {
+        FirstPlan::Joint { refine_rounds } | FirstPlan::Rehearsed { refine_rounds, .. } => {
+            refine_rounds
+        }
+        FirstPlan::Independent => 0,
     };
-    let mut stream = rng(config.seed, Stream::JointPlan);
-    if config.initial_plan != InitialPlan::Rehearsed {
+    let settings = JointPlanSettings {
+        refine,
+        neighbourhood: crate::joint_plan::NEIGHBOURHOOD,
+        max_duration: config.scenario.steps,
+    };
+    let mut stream = rng(config.scenario.seed, Stream::JointPlan);
+    if !matches!(config.first_plan, FirstPlan::Rehearsed { .. }) {
         return Ok(crate::joint_plan::joint_plan(
             grid,
             starts,
@@ -657,14 +682,15 @@ fn rehearse(
     starts: &[Cell],
     targets: &[Cell],
 ) -> Result<Rehearsal, ScenarioError> {
-    let rehearsal = Config {
+    let rehearsal = Settings {
         change_rate: 0.0,
         resolution: true,
         initial_plan: InitialPlan::Independent,
         tasks: Tasks::Once,
         refine_rounds: crate::config::DEFAULT_REFINE_ROUNDS,
-        ..config.clone()
-    };
+        ..config.settings()
+    }
+    .config()?;
     let scenario = Scenario {
         grid: grid.clone(),
         dynamic: Vec::new(),
@@ -682,7 +708,7 @@ fn rehearse(
     let away = |sim: &Simulation| {
         (0..starts.len()).any(|k| sim.robots.arrived_at[k].is_none() && !sim.robots.no_path[k])
     };
-    while sim.now < rehearsal.steps && away(&sim) {
+    while sim.now < rehearsal.scenario.steps && away(&sim) {
         sim.step();
         for (k, &c) in sim.positions.iter().enumerate() {
             if c == targets[k] {
@@ -719,15 +745,40 @@ fn rehearse(
 /// paths' next 32 steps (the settings that bring 10,000 warehouse robots home fastest). It
 /// rehearses at least twice the map's width and height in steps, even for a shorter run, so
 /// that the robots a short run leaves on their way are seeded too.
-fn rehearsal_layers(config: &Config, grid: &Grid) -> Config {
+fn rehearsal_layers(config: &Config, grid: &Grid) -> Result<Config, ScenarioError> {
     let across = 2 * (grid.width() + grid.height());
-    Config {
-        steps: config.steps.max(across).min(crate::config::MAX_STEPS),
+    Ok(Settings {
+        steps: config
+            .scenario
+            .steps
+            .max(across)
+            .min(crate::config::MAX_STEPS),
         motion: crate::motion::Motion::Lacam,
         policy: crate::range::RangePolicy::Window(crate::range::WindowSize::Fixed(3)),
         space_time_replan: false,
-        ..crate::config::Profile::Scale.apply(config.clone())
+        ..crate::config::Profile::Scale.apply(config.settings())
     }
+    .config()?)
+}
+
+/// The replanning of the paths a new obstacle blocks (a full search, the paper's, where the
+/// joint layer plans the paths itself).
+pub(super) fn replanning(config: &Config) -> crate::config::ReplanSettings {
+    config
+        .planning
+        .replanning
+        .unwrap_or(crate::config::ReplanSettings {
+            rule: crate::config::Replan::Full,
+            horizon: None,
+        })
+}
+
+/// Whether a replan frees its partners' slots at once.
+pub(super) fn frees_partners(config: &Config) -> bool {
+    config
+        .avoidance
+        .as_ref()
+        .is_some_and(|a| a.free_partner_slots)
 }
 
 /// What [`rehearse`] gives.
@@ -754,14 +805,16 @@ mod tests {
 
     #[test]
     fn summary_reads_the_totals_of_a_run_ending_now() {
-        let config = Config {
+        let config = Settings {
             steps: 60,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let whole = run(&config).unwrap().metrics;
         let mut sim = Simulation::new(&config, Scenario::generate(&config).unwrap()).unwrap();
         let mut halfway = None;
-        for t in 1..=config.steps {
+        for t in 1..=config.scenario.steps {
             sim.step();
             if t == 1 {
                 let m = sim.summary();
@@ -771,12 +824,12 @@ mod tests {
                 let on_way = m.not_arrived.len() as u64;
                 assert!(m.sum_of_costs >= on_way, "{m:?}");
             }
-            if t == config.steps / 2 {
+            if t == config.scenario.steps / 2 {
                 halfway = Some(sim.summary());
             }
         }
         let halfway = halfway.unwrap();
-        assert_eq!(halfway.steps, config.steps / 2);
+        assert_eq!(halfway.steps, config.scenario.steps / 2);
         assert!(halfway.arrived <= whole.arrived && halfway.cs <= whole.cs);
         // At the end it is what a whole run reports, and reading it changes nothing.
         assert_eq!(sim.summary(), whole);
@@ -788,7 +841,7 @@ mod tests {
         // With no work for prioritized planning, the joint layer's first plan is the run
         // rehearsed by the online layers, refined; its paths never meet (checked on the cells
         // alone) and every robot the rehearsal brought home is in it.
-        let config = Config {
+        let config = Settings {
             width: 14,
             height: 14,
             robots: 40,
@@ -796,20 +849,28 @@ mod tests {
             change_rate: 0.0,
             steps: 200,
             motion: crate::motion::Motion::Joint,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let scenario = Scenario::generate(&config).unwrap();
         let (grid, starts, targets) = (&scenario.grid, &scenario.starts, &scenario.targets);
         let mut layer = crate::motion::joint::JointLayer::new(
             grid.len(),
             starts,
             targets,
-            config.steps,
-            rng(config.seed, Stream::JointPlan),
+            config.scenario.steps,
+            rng(config.scenario.seed, Stream::JointPlan),
         );
         let (_, by_lacam, too_large) = layer.first_plan(grid, None, 1);
         assert!(too_large && !by_lacam);
-        let rehearsal = rehearse(&rehearsal_layers(&config, grid), grid, starts, targets).unwrap();
+        let rehearsal = rehearse(
+            &rehearsal_layers(&config, grid).unwrap(),
+            grid,
+            starts,
+            targets,
+        )
+        .unwrap();
         let home = rehearsal.paths.iter().filter(|p| p.is_some()).count();
         layer.seed(grid, rehearsal.paths);
         let mut report = JointPlanReport {
@@ -849,14 +910,16 @@ mod tests {
             starts: vec![0, 4],
             targets: vec![4, 0],
         };
-        let config = Config {
+        let config = Settings {
             width: 5,
             height: 1,
             robots: 2,
             change_rate: 0.0,
             steps: 20,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let mut sim = Simulation::new(&config, scenario).unwrap();
         // The steps (by `now`) at which a robot's full replan was tried again and failed.
         let mut tried = Vec::new();

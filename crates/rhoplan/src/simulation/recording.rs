@@ -2,6 +2,7 @@
 
 use super::step::Stopped;
 use super::Simulation;
+use crate::config::{MotionSettings, Perception};
 use crate::environment::MapChange;
 use crate::map::Cell;
 use crate::metrics::StepMetrics;
@@ -23,18 +24,17 @@ impl Simulation {
             })
             .collect();
         trace.info = Some(TraceInfo {
-            policy: self.config.policy.to_string(),
-            change_rate: self.config.change_rate,
-            seed: self.config.seed,
-            resolution: self.config.resolution,
-            visibility: self.config.visibility.cells(),
-            communication: self
-                .config
-                .limited_knowledge()
-                .then(|| self.config.communication.cells())
-                .flatten(),
-            motion: (self.config.motion != crate::motion::Motion::Hold)
-                .then(|| self.config.motion.name().to_string()),
+            policy: self.config.range_policy().to_string(),
+            change_rate: self.config.environment.change_rate,
+            seed: self.config.scenario.seed,
+            resolution: self.config.avoidance.is_some(),
+            visibility: self.config.visibility().cells(),
+            communication: match self.config.perception {
+                Perception::Limited(view) => view.communication.cells(),
+                Perception::Global => None,
+            },
+            motion: (self.config.motion != MotionSettings::Hold)
+                .then(|| self.config.motion.kind().name().to_string()),
             tasks: (!self.config.tasks.is_once()).then(|| self.config.tasks.name().to_string()),
         });
         self.trace = Some(trace);
@@ -64,7 +64,7 @@ impl Simulation {
                 kind: c.kind.into(),
                 cell: xy(c.cells.0),
                 time: c.time,
-                resolved: self.config.resolution && !self.search.known().contains(c),
+                resolved: self.config.avoidance.is_some() && !self.search.known().contains(c),
             })
             .collect();
         step.safety_waits = stopped.held.clone();
@@ -80,7 +80,9 @@ impl Simulation {
                 target: xy(target),
             })
             .collect();
-        if let (Some(kn), true) = (&self.knowledge, self.config.record_views) {
+        let record_views =
+            matches!(self.config.perception, Perception::Limited(v) if v.record_views);
+        if let (Some(kn), true) = (&self.knowledge, record_views) {
             step.groups = Some(kn.groups().to_vec());
             step.views = Some(
                 (0..self.positions.len())

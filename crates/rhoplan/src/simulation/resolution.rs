@@ -74,7 +74,12 @@ impl Simulation {
     /// chains.
     fn avoid_loop(&mut self, now: u32, m: &mut StepMetrics, ahead: bool) {
         let n = self.positions.len();
-        let budget = self.config.max_calls_per_robot as usize * n.max(1);
+        let calls = self
+            .config
+            .avoidance
+            .as_ref()
+            .map_or(1, |a| a.max_calls_per_robot);
+        let budget = calls as usize * n.max(1);
         let mut failed = std::mem::take(&mut self.buffers.failed);
         failed.clear();
         let started = Instant::now();
@@ -340,7 +345,12 @@ impl Simulation {
         };
         let pair = [c.robots.0, c.robots.1];
         let slots = &self.robots.slots;
-        match self.config.range_rule {
+        let rule = self
+            .config
+            .avoidance
+            .as_ref()
+            .map_or(RangeRule::Both, |a| a.range_rule);
+        match rule {
             RangeRule::Both => pair.into_iter().all(|k| {
                 let range = self.robots.ranges[k as usize];
                 let cap = match range {

@@ -3,11 +3,13 @@
 use std::time::Instant;
 
 use super::replanning::{Mode, ReplanJob, Replanned};
-use super::Simulation;
+use super::{frees_partners, replanning, Simulation};
+use crate::config::{MotionSettings, Refinement, Replan};
 use crate::environment::MapChange;
 use crate::metrics::StepMetrics;
 use crate::motion::executed_collisions;
 use crate::path::Path;
+use crate::range::Range;
 
 /// The robots the motion check stopped at a step.
 pub(super) struct Stopped {
@@ -91,13 +93,11 @@ impl Simulation {
         let knowledge = self.knowledge.as_ref();
         let grid = &self.grid;
         let maps = |k: u32| knowledge.map_or(grid, |kn| kn.belief(k as usize));
-        if knowledge.is_some() || self.config.replan_horizon.is_some() {
+        let replan = replanning(&self.config);
+        if knowledge.is_some() || replan.horizon.is_some() {
             // Beliefs change by observation too, and a horizon counts old obstacles that come
             // near: each path's next steps (all of them, or the horizon's) against its map.
-            let steps = self
-                .config
-                .replan_horizon
-                .map_or(usize::MAX, |h| h as usize);
+            let steps = replan.horizon.map_or(usize::MAX, |h| h as usize);
             let index = self.search.index();
             replanned.extend((0..n as u32).filter(|&k| {
                 let map = maps(k);
@@ -116,7 +116,11 @@ impl Simulation {
             let i = k as usize;
             let old = self.search.index().path(k).remaining(now);
             let repairable = !robots.no_path[i] && old.last() == Some(&self.targets[i]);
-            let until = robots.planned_end[i].max(now) + self.config.repair_slack;
+            let slack = match replan.rule {
+                Replan::Repair { slack } => slack,
+                Replan::Full => 0,
+            };
+            let until = robots.planned_end[i].max(now) + slack;
             ReplanJob {
                 robot: k,
                 from: self.positions[i],
@@ -136,8 +140,8 @@ impl Simulation {
         }
         jobs.sort_unstable();
         let mode = Mode {
-            how: self.config.replanning,
-            horizon: self.config.replan_horizon,
+            how: replan.rule.how(),
+            horizon: replan.horizon,
         };
         let results = self.plan_jobs(&jobs, mode);
         let robots = &mut self.robots;
@@ -164,7 +168,7 @@ impl Simulation {
                     Path::stay(now, job.from)
                 }
             };
-            robots.slots.void(job.robot, self.config.free_partner_slots);
+            robots.slots.void(job.robot, frees_partners(&self.config));
             self.search.set_path(job.robot, path);
             robots.dirty[k] = true;
         }
@@ -183,16 +187,21 @@ impl Simulation {
         };
         let now = self.now;
         let c = &self.config;
-        let window = c
-            .plan_window
-            .steps(m.omega_hat, c.change_rate, &c.plan_window_table);
+        let MotionSettings::Joint(layer) = &c.motion else {
+            return;
+        };
+        let window = layer.window.steps(m.omega_hat, c.environment.change_rate);
         self.avoid_after = window.map_or(u32::MAX, |w| now.saturating_add(w));
         let settings = crate::motion::joint::JointStep {
             window,
-            refine_work: c.refine_work,
-            refine_time: c
-                .refine_ms
-                .map(|ms| std::time::Duration::from_secs_f64(ms / 1000.0)),
+            refine_work: match layer.refine {
+                Refinement::Work(w) => w,
+                Refinement::Time(_) => crate::config::DEFAULT_REFINE_WORK,
+            },
+            refine_time: match layer.refine {
+                Refinement::Time(ms) => Some(std::time::Duration::from_secs_f64(ms / 1000.0)),
+                Refinement::Work(_) => None,
+            },
         };
         let (searches, plans) = (joint.stats.searches, joint.stats.plans);
         let mut changed = std::mem::take(&mut self.buffers.replanned);
@@ -226,7 +235,7 @@ impl Simulation {
                 self.task_tally.distance_sum += u64::from(joint.distance(&self.grid, i));
                 self.task_tally.measured += 1;
             }
-            robots.slots.void(k, c.free_partner_slots);
+            robots.slots.void(k, frees_partners(c));
             self.search.set_path(k, path);
             robots.dirty[i] = true;
         }
@@ -253,17 +262,17 @@ impl Simulation {
                 .knowledge
                 .as_ref()
                 .map_or(m.omega_hat, |kn| kn.omega_hat(k));
-            self.robots.ranges[k] =
-                c.policy
-                    .range(omega_hat, c.change_rate, &c.range_table, &c.window_table);
+            self.robots.ranges[k] = c.avoidance.as_ref().map_or(Range::Unlimited, |a| {
+                a.range.range(omega_hat, c.environment.change_rate)
+            });
         }
         let searching = Instant::now();
         self.search.forget_past(now);
-        if self.config.bounded_search {
+        if self.config.search.bounded {
             // Every range ends by a window's end: the search covers that far (and a step
             // more than now, so a run going on since now is never taken for a new one).
             let until = self.latest_horizon(now).max(now + 2);
-            if let Some(h) = self.config.index_horizon_in_effect() {
+            if let Some(h) = self.config.search.index_horizon {
                 // The index always reaches past what the search covers.
                 self.search.extend_index(until.max(now + h) + 1);
             }
@@ -297,7 +306,7 @@ impl Simulation {
             .count() as u32;
         self.buffers.found = found;
         self.robots.slots.advance(now, &self.robots.ranges);
-        if self.config.resolution {
+        if self.config.avoidance.is_some() {
             self.avoid(now, m);
         } else {
             let known = self.search.known();
@@ -333,7 +342,7 @@ impl Simulation {
             let (stopped, moved) = self.move_by_pibt(now, t);
             diverted = moved;
             stopped
-        } else if self.config.resolution {
+        } else if self.config.avoidance.is_some() {
             let held = self.motion.check(&self.grid, &self.positions, next);
             for &k in &held {
                 let mut path = self.search.index().path(k).clone();
@@ -430,7 +439,7 @@ impl Simulation {
                         cells.push(job.from);
                     }
                 }
-                robots.slots.void(job.robot, self.config.free_partner_slots);
+                robots.slots.void(job.robot, frees_partners(&self.config));
                 self.search.set_path(job.robot, Path::new(now, cells));
                 robots.dirty[k] = true;
             }
@@ -473,7 +482,7 @@ impl Simulation {
                 let r = k as usize;
                 robots.no_path[r] = cells[cells.len() - 1] != self.targets[r];
                 robots.planned_end[r] = end;
-                robots.slots.void(k, self.config.free_partner_slots);
+                robots.slots.void(k, frees_partners(&self.config));
                 robots.dirty[r] = true;
                 self.buffers.next[r] = cells[1];
                 self.search.set_path(k, Path::new(now, cells));
@@ -493,7 +502,7 @@ impl Simulation {
         let t = m.t;
         let next = &self.buffers.next;
         m.executed_collisions = executed_collisions(&self.positions, next) as u32;
-        if !self.config.resolution {
+        if self.config.avoidance.is_none() {
             self.research
                 .realize(t, &self.positions, next, &mut self.totals);
         }

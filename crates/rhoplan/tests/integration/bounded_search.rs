@@ -2,7 +2,7 @@
 //! exactly as with the search of whole paths, step for step, while the known set holds fewer
 //! collisions; and the setting is refused where the range reaches past a window.
 
-use rhoplan::config::Config;
+use rhoplan::config::{Config, Settings};
 use rhoplan::repair::Replanning;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -15,7 +15,7 @@ fn run(config: &Config) -> (Vec<String>, u64) {
         .expect("valid settings")
         .with_trace();
     let mut steps = Vec::new();
-    for _ in 0..config.steps {
+    for _ in 0..config.scenario.steps {
         let m = sim.step();
         steps.push(format!(
             "t {} cs {} cf {} replans {} waits {} moves {} unresolved {} executed {} at {:?}",
@@ -53,7 +53,7 @@ fn a_bounded_search_moves_the_robots_as_the_whole_search() {
         ),
         (5, "window:10", 120, 2.0, Replanning::Full, None),
     ] {
-        let whole = Config {
+        let whole = Settings {
             width: 40,
             height: 40,
             robots,
@@ -63,12 +63,16 @@ fn a_bounded_search_moves_the_robots_as_the_whole_search() {
             policy: policy.parse().unwrap(),
             replanning,
             replan_horizon: horizon,
-            ..Config::default()
-        };
-        let bounded = Config {
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
+        let bounded = Settings {
             bounded_search: true,
-            ..whole.clone()
-        };
+            ..whole.clone().settings()
+        }
+        .config()
+        .unwrap();
         let (a, found_whole) = run(&whole);
         let (b, found_bounded) = run(&bounded);
         for (x, y) in a.iter().zip(&b) {
@@ -86,22 +90,22 @@ fn a_bounded_search_moves_the_robots_as_the_whole_search() {
 #[test]
 fn a_bounded_search_needs_a_time_window() {
     for policy in ["none", "fixed:2", "adaptive"] {
-        let config = Config {
+        let config = Settings {
             policy: policy.parse().unwrap(),
             bounded_search: true,
-            ..Config::default()
+            ..Settings::default()
         };
-        let e = config.validate().unwrap_err().to_string();
+        let e = config.resolve().unwrap_err().to_string();
         assert!(
             e.contains("bounded_search") && e.contains("time-window"),
             "{e}"
         );
     }
-    let stage_one = Config {
+    let stage_one = Settings {
         policy: "window:5".parse().unwrap(),
         bounded_search: true,
         resolution: false,
-        ..Config::default()
+        ..Settings::default()
     };
-    assert!(stage_one.validate().is_err());
+    assert!(stage_one.resolve().is_err());
 }

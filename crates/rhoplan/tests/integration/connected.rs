@@ -3,7 +3,7 @@
 //! never cut the map leave every robot a way home, and every one arrives. The traces pass the
 //! independent validator.
 
-use rhoplan::config::{Config, Profile};
+use rhoplan::config::{Config, Profile, Settings};
 use rhoplan::map::formats::parse_text_grid;
 use rhoplan::map::{Grid, DEFAULT_MAX_CELLS};
 use rhoplan::scenario::Scenario;
@@ -22,15 +22,18 @@ fn floor() -> Grid {
 }
 
 fn config(keep_connected: bool, seed: u64) -> Config {
-    Profile::Scale.apply(Config {
-        robots: 40,
-        steps: 400,
-        change_rate: 2.0,
-        dynamic_share: 30.0,
-        keep_connected,
-        seed,
-        ..Config::default()
-    })
+    Profile::Scale
+        .apply(Settings {
+            robots: 40,
+            steps: 400,
+            change_rate: 2.0,
+            dynamic_share: 30.0,
+            keep_connected,
+            seed,
+            ..Settings::default()
+        })
+        .config()
+        .unwrap()
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //! meets), on a map that does not change the executed cost is at most the first plan's (the
 //! refinement never costs more), and the thread count changes nothing.
 
-use rhoplan::config::Config;
+use rhoplan::config::{Config, JointWindow, MotionSettings, Settings};
 use rhoplan::map::formats::parse_text_grid;
 use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
 use rhoplan::metrics::RunMetrics;
@@ -20,13 +20,15 @@ fn grid(rows: &[&str]) -> Grid {
 }
 
 fn joint(robots: usize, steps: u32, change_rate: f64) -> Config {
-    Config {
+    Settings {
         robots,
         steps,
         change_rate,
         motion: Motion::Joint,
-        ..Config::default()
+        ..Settings::default()
     }
+    .config()
+    .unwrap()
 }
 
 /// Run `config` on `grid` with the robots' `starts` and `targets` (no dynamic obstacle), the
@@ -114,13 +116,15 @@ fn a_two_by_two_block_goes_to_the_opposite_corners() {
 /// A generated map of `side`² with α = 20 % and a crowd of `share` % of its largest area's
 /// cells, ω as given (30 % of the walls dynamic, the map kept connected).
 fn crowd(seed: u64, side: u32, share: f64, change_rate: f64) -> (Config, Scenario) {
-    let probe = Config {
+    let probe = Settings {
         width: side,
         height: side,
         obstacle_share: 20.0,
         seed,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let map = rhoplan::map::generate(
         u64::from(side),
         u64::from(side),
@@ -131,7 +135,7 @@ fn crowd(seed: u64, side: u32, share: f64, change_rate: f64) -> (Config, Scenari
     .expect("a map");
     let free = map.largest_component().len();
     let robots = ((free as f64 * share / 100.0) as usize).max(2);
-    let config = Config {
+    let config = Settings {
         robots,
         steps: 300,
         change_rate,
@@ -139,10 +143,20 @@ fn crowd(seed: u64, side: u32, share: f64, change_rate: f64) -> (Config, Scenari
         keep_connected: change_rate > 0.0,
         motion: Motion::Joint,
         refine_rounds: 200,
-        ..probe
-    };
+        ..probe.settings()
+    }
+    .config()
+    .unwrap();
     let scenario = Scenario::from_map(map, &config, None).expect("a scenario");
     (config, scenario)
+}
+
+/// The rounds of refinement of the joint layer's first plan.
+fn first_rounds(config: &Config) -> u32 {
+    match &config.motion {
+        MotionSettings::Joint(layer) => layer.first_refine_rounds,
+        _ => 0,
+    }
 }
 
 #[test]
@@ -159,7 +173,7 @@ fn dense_crowds_all_arrive_on_static_and_changing_maps() {
             let plan = m.joint_plan.expect("the first plan's report");
             assert!(m.sum_of_costs <= plan.final_cost, "seed {seed}: {m:?}");
             assert!(
-                (plan.improved_rounds.max(1)..=config.refine_rounds).contains(&plan.rounds),
+                (plan.improved_rounds.max(1)..=first_rounds(&config)).contains(&plan.rounds),
                 "seed {seed}: rounds run {plan:?}"
             );
         }
@@ -178,10 +192,12 @@ fn refinement_at_each_step_never_costs_more_on_a_static_map() {
     let mut lower = 0;
     for seed in 0..5 {
         let (config, scenario) = crowd(seed, 16, 25.0, 0.0);
-        let without = Config {
+        let without = Settings {
             refine_work: 0,
-            ..config.clone()
-        };
+            ..config.clone().settings()
+        }
+        .config()
+        .unwrap();
         let a = run_and_check(&config, scenario.clone()).metrics;
         let b = run_and_check(&without, scenario).metrics;
         assert_eq!(b.sum_of_costs, b.joint_plan.expect("a report").final_cost);
@@ -236,7 +252,7 @@ fn a_run_shorter_than_the_paths_plans_every_robot_past_its_end() {
     // crowd plans it as the long run would), on a static map and on a changing one.
     for change_rate in [0.0, 1.0] {
         let (mut config, scenario) = crowd(3, 24, 8.0, change_rate);
-        config.steps = 3;
+        config.scenario.steps = 3;
         let longest = scenario
             .starts
             .iter()
@@ -260,9 +276,11 @@ fn on_a_large_changing_map_repairs_rejoin_their_old_paths_and_all_arrive() {
     // collision, every move legal on the map of its step) and every robot arrives.
     for seed in 0..3 {
         let (mut config, scenario) = crowd(seed, 96, 1.0, 2.0);
-        config.dynamic_share = 100.0;
-        config.plan_window = rhoplan::motion::joint::PlanWindow::Steps(8);
-        config.steps = 600;
+        config.environment.dynamic_share = 100.0;
+        if let MotionSettings::Joint(layer) = &mut config.motion {
+            layer.window = JointWindow::Steps(8);
+        }
+        config.scenario.steps = 600;
         let scenario = Scenario::from_map(scenario.grid, &config, None).expect("a scenario");
         let m = run_and_check(&config, scenario).metrics;
         assert_eq!(m.arrived, m.robots, "seed {seed}: {:?}", m.not_arrived);

@@ -4,7 +4,7 @@
 //! changing map the other layers take over from the plan. Every trace passes the independent
 //! validator.
 
-use rhoplan::config::{Config, InitialPlan, Profile};
+use rhoplan::config::{Config, InitialPlan, Profile, Settings};
 use rhoplan::motion::Motion;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -16,7 +16,7 @@ fn metrics(c: &Config) -> rhoplan::metrics::RunMetrics {
 }
 
 fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion) -> Config {
-    Config {
+    Settings {
         width: 24,
         height: 24,
         robots: 90,
@@ -28,8 +28,10 @@ fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion)
         initial_plan,
         refine_rounds: 200,
         motion,
-        ..Profile::Scale.apply(Config::default())
+        ..Profile::Scale.apply(Settings::default())
     }
+    .config()
+    .unwrap()
 }
 
 #[test]
@@ -102,14 +104,16 @@ fn a_rehearsal_ends_when_every_robot_with_a_way_home_is_there() {
         dynamic: Vec::new(),
         grid,
     };
-    let c = Config {
+    let c = Settings {
         robots: 2,
         steps: 1000,
         change_rate: 0.0,
         initial_plan: InitialPlan::Rehearsed,
         motion: Motion::Lacam,
-        ..Profile::Scale.apply(Config::default())
-    };
+        ..Profile::Scale.apply(Settings::default())
+    }
+    .config()
+    .unwrap();
     let m = run_and_check(&c, scenario).metrics;
     let report = m.joint_plan.expect("a joint plan's report");
     assert_eq!(
@@ -124,11 +128,13 @@ fn a_rehearsal_ends_when_every_robot_with_a_way_home_is_there() {
 fn a_stage_one_run_is_rehearsed_with_resolution_on() {
     // Without resolution robots pass through each other; the rehearsal resolves collisions
     // all the same, so its motion is a joint plan of every robot.
-    let c = Config {
+    let c = Settings {
         resolution: false,
         bounded_search: false,
-        ..crowd(10, 0.0, InitialPlan::Rehearsed, Motion::Hold)
-    };
+        ..crowd(10, 0.0, InitialPlan::Rehearsed, Motion::Hold).settings()
+    }
+    .config()
+    .unwrap();
     let report = metrics(&c).joint_plan.expect("a joint plan's report");
     assert_eq!(report.planned, 90, "{report:?}");
 }
@@ -159,7 +165,7 @@ fn a_dense_crowd_planned_by_lacam_moves_as_planned() {
     // validator checks on its own.
     let mut by_lacam = 0;
     for seed in 1..=6 {
-        let c = Config {
+        let c = Settings {
             width: 10,
             height: 10,
             robots: 36,
@@ -170,8 +176,10 @@ fn a_dense_crowd_planned_by_lacam_moves_as_planned() {
             initial_plan: InitialPlan::Joint,
             refine_rounds: 50,
             motion: Motion::Lacam,
-            ..Profile::Scale.apply(Config::default())
-        };
+            ..Profile::Scale.apply(Settings::default())
+        }
+        .config()
+        .unwrap();
         let Ok(scenario) = Scenario::generate(&c) else {
             continue;
         };
@@ -196,10 +204,12 @@ fn a_joint_plan_leaves_the_lifelong_bound_on_shortest_distances() {
     // The bound n / d̄ reads the tasks' shortest distances. After one step only the first
     // tasks are measured, so it is the same with or without a joint plan (whose paths wait).
     let after_one_step = |initial_plan| {
-        let c = Config {
+        let c = Settings {
             tasks: rhoplan::tasks::Tasks::Lifelong,
-            ..crowd(6, 0.0, initial_plan, Motion::Lacam)
-        };
+            ..crowd(6, 0.0, initial_plan, Motion::Lacam).settings()
+        }
+        .config()
+        .unwrap();
         let mut sim = Simulation::new(&c, Scenario::generate(&c).expect("a scenario"))
             .expect("a valid config");
         sim.step();

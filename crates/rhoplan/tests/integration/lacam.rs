@@ -6,7 +6,7 @@
 //! two; dense crowds on small static maps check that everyone arrives wherever the map lets
 //! them.
 
-use rhoplan::config::{Config, Profile};
+use rhoplan::config::{Profile, Settings};
 use rhoplan::map::formats::{parse_movingai_map, parse_scen};
 use rhoplan::map::DEFAULT_MAX_CELLS;
 use rhoplan::motion::Motion;
@@ -30,16 +30,18 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     .expect("the scenario");
     let pairs: Vec<_> = entries.iter().map(|e| (e.start, e.goal)).collect();
     let run_with = |motion: Motion, steps: u32, index_horizon: u32| {
-        let config = Config {
+        let config = Settings {
             motion,
             index_horizon: Some(index_horizon),
-            ..Profile::Scale.apply(Config {
+            ..Profile::Scale.apply(Settings {
                 robots: 500,
                 steps,
                 change_rate: 0.0,
-                ..Config::default()
+                ..Settings::default()
             })
-        };
+        }
+        .config()
+        .unwrap();
         let scenario =
             Scenario::from_map(grid.clone(), &config, Some(&pairs)).expect("the instance");
         run_and_check(&config, scenario).metrics
@@ -81,7 +83,7 @@ fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
         let free = grid.len() - grid.obstacle_count();
         let robots = (free * 2 / 5).min(grid.largest_component().len() / 2);
         let run = |motion: Motion| {
-            let config = Config {
+            let config = Settings {
                 width: 10,
                 height: 10,
                 obstacle_share: 25.0,
@@ -90,8 +92,10 @@ fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
                 seed,
                 robots,
                 motion,
-                ..Config::default()
-            };
+                ..Settings::default()
+            }
+            .config()
+            .unwrap();
             let scenario = Scenario::generate(&config).expect("a crowd that fits");
             run_and_check(&config, scenario).metrics
         };

@@ -3,7 +3,7 @@
 //! that a task ends only on its robot's target and that a new target is free and nobody else's;
 //! the throughput is the tasks finished per step and stays below its bound n / d̄.
 
-use rhoplan::config::{Config, Profile};
+use rhoplan::config::{Config, Profile, Settings};
 use rhoplan::map::Grid;
 use rhoplan::motion::Motion;
 use rhoplan::scenario::Scenario;
@@ -12,14 +12,16 @@ use rhoplan::tasks::Tasks;
 use rhoplan_testkit::fuzz::run_and_check;
 
 fn lifelong(motion: Motion, robots: usize, steps: u32, seed: u64) -> Config {
-    Config {
+    Settings {
         robots,
         steps,
         seed,
         motion,
         tasks: Tasks::Lifelong,
-        ..Config::default()
+        ..Settings::default()
     }
+    .config()
+    .unwrap()
 }
 
 #[test]
@@ -64,11 +66,13 @@ fn lifelong_runs_are_valid_and_keep_finishing_tasks() {
 
 #[test]
 fn once_is_the_paper_and_records_no_task() {
-    let c = Config {
+    let c = Settings {
         robots: 20,
         steps: 100,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let out = run_and_check(&c, Scenario::generate(&c).unwrap());
     assert_eq!(out.metrics.tasks_finished, 0);
     assert!(out.metrics.throughput.is_none() && out.metrics.throughput_bound.is_none());
@@ -82,13 +86,15 @@ fn a_task_list_is_taken_in_order_by_whoever_finishes() {
     // An open 8×8 map, ω = 0: every list cell is free, and a cell is skipped only while it is
     // another robot's target or the finishing robot's own cell.
     let grid = Grid::new(8, 8).unwrap();
-    let c = Config {
+    let c = Settings {
         robots: 3,
         steps: 120,
         change_rate: 0.0,
         tasks: Tasks::Lifelong,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let scenario = Scenario {
         grid: grid.clone(),
         dynamic: Vec::new(),
@@ -128,13 +134,16 @@ fn lifelong_on_a_warehouse_with_the_scale_profile() {
     let text = include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map");
     let grid =
         rhoplan::map::formats::parse_movingai_map(text, rhoplan::map::DEFAULT_MAX_CELLS).unwrap();
-    let c = Profile::Scale.apply(Config {
-        robots: 200,
-        steps: 300,
-        change_rate: 0.0,
-        tasks: Tasks::Lifelong,
-        ..Config::default()
-    });
+    let c = Profile::Scale
+        .apply(Settings {
+            robots: 200,
+            steps: 300,
+            change_rate: 0.0,
+            tasks: Tasks::Lifelong,
+            ..Settings::default()
+        })
+        .config()
+        .unwrap();
     let out = run_and_check(&c, Scenario::from_map(grid, &c, None).unwrap());
     let m = &out.metrics;
     let (throughput, bound) = (m.throughput.unwrap(), m.throughput_bound.unwrap());

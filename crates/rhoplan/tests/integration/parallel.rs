@@ -4,7 +4,7 @@
 //! up. The same seed must give the same bytes on one thread and on several.
 
 use rhoplan::belief::Radius;
-use rhoplan::config::{Config, Profile};
+use rhoplan::config::{Config, Profile, Settings};
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
 use rhoplan::repair::Replanning;
@@ -14,7 +14,7 @@ use rhoplan::tasks::Tasks;
 /// A scenario busy enough that some steps replan and search more robots than the
 /// single-thread thresholds (32 replans, 64 searches).
 fn busy(replanning: Replanning, planner: PlannerKind) -> Config {
-    Config {
+    Settings {
         width: 96,
         height: 96,
         robots: 400,
@@ -24,8 +24,10 @@ fn busy(replanning: Replanning, planner: PlannerKind) -> Config {
         policy: "window:adaptive".parse::<RangePolicy>().expect("a policy"),
         planner,
         replanning,
-        ..Config::default()
+        ..Settings::default()
     }
+    .config()
+    .unwrap()
 }
 
 /// A thread pool of `threads`.
@@ -82,7 +84,7 @@ fn one_thread_and_several_give_the_same_bytes() {
 /// and `space_time_replan` vary the inputs of a call (the replan back-off; the beliefs and
 /// local indexes of limited knowledge).
 fn crowd(lifelong: bool, visibility: Radius, space_time_replan: bool) -> Config {
-    let base = Config {
+    let base = Settings {
         width: 32,
         height: 32,
         obstacle_share: 20.0,
@@ -97,15 +99,19 @@ fn crowd(lifelong: bool, visibility: Radius, space_time_replan: bool) -> Config 
         },
         visibility,
         communication: visibility,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     // The avoidance's calls ahead: a layer that avoids collisions in its window (`joint`
     // leaves those to its plan).
-    Config {
+    Settings {
         space_time_replan,
         motion: rhoplan::motion::Motion::Lacam,
-        ..Profile::Scale.apply(base)
+        ..Profile::Scale.apply(base.settings())
     }
+    .config()
+    .unwrap()
 }
 
 /// The run on a pool of `threads`, step by step: its trace, and how many calls of the
@@ -116,7 +122,7 @@ fn crowd_on(threads: usize, config: &Config) -> (String, u64) {
         let mut sim = rhoplan::simulation::Simulation::new(config, scenario)
             .expect("valid settings")
             .with_trace();
-        for _ in 0..config.steps {
+        for _ in 0..config.scenario.steps {
             sim.step();
         }
         let ahead = sim.avoidance_calls_ahead();

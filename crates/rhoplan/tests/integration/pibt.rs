@@ -11,7 +11,7 @@
 use std::collections::BTreeSet;
 
 use proptest::prelude::*;
-use rhoplan::config::Config;
+use rhoplan::config::{Config, Settings};
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::formats::{parse_movingai_map, parse_scen};
 use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
@@ -37,13 +37,15 @@ fn grid_of(rows: &[&str]) -> Grid {
 }
 
 fn config(motion: Motion, robots: usize, steps: u32) -> Config {
-    Config {
+    Settings {
         robots,
         steps,
         change_rate: 0.0,
         motion,
-        ..Config::default()
+        ..Settings::default()
     }
+    .config()
+    .unwrap()
 }
 
 /// Run `starts → targets` on the static `grid` with every check of the fuzz harness (the
@@ -132,17 +134,22 @@ fn a_walled_in_robot_stays_and_the_others_arrive() {
 /// A crowd of `share` of the free cells (as far as 2n cells of the largest area allow).
 fn crowd(config: Config, share: f64) -> Config {
     let grid = rhoplan::map::generate(
-        u64::from(config.width),
-        u64::from(config.height),
-        config.obstacle_share,
+        u64::from(config.scenario.width),
+        u64::from(config.scenario.height),
+        config.scenario.obstacle_share,
         DEFAULT_MAX_CELLS,
-        &mut rng(config.seed, Stream::Map),
+        &mut rng(config.scenario.seed, Stream::Map),
     )
     .expect("a small map");
     let free = grid.len() - grid.obstacle_count();
     let room = grid.largest_component().len() / 2;
     let robots = ((share * free as f64).ceil() as usize).clamp(2, room.max(2));
-    Config { robots, ..config }
+    Settings {
+        robots,
+        ..config.settings()
+    }
+    .config()
+    .unwrap()
 }
 
 fn crowd_config() -> impl Strategy<Value = Config> {
@@ -167,7 +174,7 @@ fn crowd_config() -> impl Strategy<Value = Config> {
             )| {
                 let policy: RangePolicy = policy.parse().expect("a policy");
                 crowd(
-                    Config {
+                    Settings {
                         width,
                         height,
                         obstacle_share,
@@ -178,8 +185,10 @@ fn crowd_config() -> impl Strategy<Value = Config> {
                         seed,
                         steps: 60,
                         motion: Motion::Pibt,
-                        ..Config::default()
-                    },
+                        ..Settings::default()
+                    }
+                    .config()
+                    .unwrap(),
                     share,
                 )
             },
@@ -205,7 +214,7 @@ proptest! {
     fn paths_and_known_collisions_stay_exact(config in crowd_config()) {
         let Ok(scenario) = Scenario::generate(&config) else { return Ok(()) };
         let mut sim = Simulation::new(&config, scenario).expect("a valid config");
-        for _ in 0..config.steps {
+        for _ in 0..config.scenario.steps {
             let m = sim.step();
             let now = sim.time();
             for (k, (p, &c)) in sim.paths().iter().zip(sim.positions()).enumerate() {
@@ -234,15 +243,14 @@ proptest! {
         window in 1u32..=6,
         lacam in any::<bool>(),
     ) {
-        let config = Config {
+        let config = Settings {
             policy: format!("window:{window}").parse().expect("a policy"),
             bounded_search: true,
             replan_horizon: Some(8),
             index_horizon: Some(horizon),
             motion: if lacam { Motion::Lacam } else { Motion::Pibt },
-            ..config
-        };
-        prop_assert_eq!(config.index_horizon_in_effect(), Some(horizon));
+            ..config.settings()}.config().unwrap();
+        prop_assert_eq!(config.search.index_horizon, Some(horizon));
         let Ok(scenario) = Scenario::generate(&config) else { return Ok(()) };
         let out = run_and_check(&config, scenario);
         prop_assert_eq!(out.metrics.executed_collisions, 0);
@@ -252,15 +260,17 @@ proptest! {
 #[test]
 fn pibt_runs_are_deterministic_whatever_the_thread_count() {
     let config = crowd(
-        Config {
+        Settings {
             width: 12,
             height: 12,
             obstacle_share: 15.0,
             change_rate: 10.0,
             steps: 80,
             motion: Motion::Pibt,
-            ..Config::default()
-        },
+            ..Settings::default()
+        }
+        .config()
+        .unwrap(),
         0.4,
     );
     let run_on = |threads: usize| {
@@ -301,7 +311,7 @@ fn random_32_32_20_with_200_agents_all_arrive_under_pibt_not_under_hold() {
         .map(|e| (e.start, e.goal))
         .collect();
     let run = |motion: Motion| {
-        let config = Config {
+        let config = Settings {
             robots: 200,
             steps: 300,
             change_rate: 0.0,
@@ -310,8 +320,10 @@ fn random_32_32_20_with_200_agents_all_arrive_under_pibt_not_under_hold() {
             replan_horizon: Some(16),
             bounded_search: true,
             motion,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let scenario =
             Scenario::from_map(grid.clone(), &config, Some(&pairs)).expect("the instance");
         run_and_check(&config, scenario).metrics
@@ -329,14 +341,16 @@ fn random_32_32_20_with_200_agents_all_arrive_under_pibt_not_under_hold() {
 #[test]
 fn without_space_time_replans_the_motion_layer_takes_the_rest() {
     for space_time_replan in [true, false] {
-        let c = Config {
+        let c = Settings {
             robots: 150,
             steps: 120,
             change_rate: 1.0,
             motion: Motion::Pibt,
             space_time_replan,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let out = run_and_check(&c, Scenario::generate(&c).unwrap());
         let m = &out.metrics;
         if space_time_replan {

@@ -13,7 +13,7 @@ use std::collections::{BTreeSet, VecDeque};
 use proptest::prelude::*;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::collision_search::{Collision, CollisionKind};
-use rhoplan::config::{Config, InitialPlan};
+use rhoplan::config::{Config, InitialPlan, Settings};
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
@@ -72,7 +72,7 @@ fn map_and_robots() -> impl Strategy<Value = (u32, u32, f64, usize)> {
 }
 
 /// A random small configuration with resolution on and the given policy strategy.
-fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Value = Config> {
+fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Value = Settings> {
     (
         map_and_robots(),
         change_rate(),
@@ -122,7 +122,7 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 steps,
                 seed,
                 (replanning, replan_horizon, motion, tasks, space_time_replan, initial_plan),
-            )| Config {
+            )| Settings {
                 width,
                 height,
                 robots,
@@ -147,16 +147,16 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                     initial_plan
                 },
                 refine_rounds: 20,
-                ..Config::default()
+                ..Settings::default()
             },
         )
 }
 
 /// `config` as the paper's stage 1 (resolution off) when `stage_one`: with the safety check's
 /// motion layer, as PIBT needs resolution on.
-fn staged(config: Config, stage_one: bool) -> Config {
+fn staged(config: Settings, stage_one: bool) -> Settings {
     if stage_one {
-        Config {
+        Settings {
             resolution: false,
             motion: Motion::Hold,
             ..config
@@ -166,7 +166,7 @@ fn staged(config: Config, stage_one: bool) -> Config {
     }
 }
 
-fn any_config() -> impl Strategy<Value = Config> {
+fn any_config() -> impl Strategy<Value = Settings> {
     config_with(any_policy())
 }
 
@@ -216,8 +216,8 @@ fn largest_free_area(grid: &Grid) -> usize {
 
 /// The scenario of `config`, or `None` where it has too many robots for its map; then checks
 /// that the refusal is right: 2n exceeds the largest free area of the same generated map.
-fn scenario(config: &Config) -> Result<Option<Scenario>, TestCaseError> {
-    match Scenario::generate(config) {
+fn scenario(config: &Settings) -> Result<Option<Scenario>, TestCaseError> {
+    match Scenario::generate(&typed(config)) {
         Ok(s) => Ok(Some(s)),
         Err(ScenarioError::TooManyRobots {
             robots,
@@ -248,13 +248,18 @@ fn scenario(config: &Config) -> Result<Option<Scenario>, TestCaseError> {
     }
 }
 
+/// `settings` by stage (valid: the strategies make valid settings).
+fn typed(settings: &Settings) -> Config {
+    settings.config().expect("a valid config")
+}
+
 /// A simulation of `config`, or `None` where the scenario is rightly refused.
-fn simulation(config: &Config) -> Result<Option<Simulation>, TestCaseError> {
-    Ok(scenario(config)?.map(|s| Simulation::new(config, s).expect("a valid config")))
+fn simulation(config: &Settings) -> Result<Option<Simulation>, TestCaseError> {
+    Ok(scenario(config)?.map(|s| Simulation::new(&typed(config), s).expect("a valid config")))
 }
 
 /// The settings that vary between cases, in one line.
-fn describe(c: &Config) -> String {
+fn describe(c: &Settings) -> String {
     format!(
         "{}x{} α {:.2} n {} ω {} {:?} policy {} {:?} {:?} {:?} {:?} {:?} steps {} seed {} resolution {}",
         c.width,
@@ -429,7 +434,7 @@ proptest! {
         rule in prop::sample::select(RangeRule::ALL.to_vec()),
         free_partner_slots in any::<bool>(),
     ) {
-        let config = Config { range_rule: rule, free_partner_slots, ..config };
+        let config = Settings { range_rule: rule, free_partner_slots, ..config };
         let rho = match config.policy {
             RangePolicy::Fixed(n) => n,
             _ => paper_rho(config.change_rate),
@@ -454,7 +459,7 @@ proptest! {
     /// 4. Determinism: the same config twice gives the same trace bytes and metrics.
     #[test]
     fn same_config_same_trace_bytes(config in any_config(), stage_one in any::<bool>()) {
-        let config = Config { record_plans: true, ..staged(config, stage_one) };
+        let config = Settings { record_plans: true, ..staged(config, stage_one) };
         let Some(first) = simulation(&config)? else { return Ok(()) };
         let second = simulation(&config)?.expect("the same scenario twice");
         let (a, b) = (first.with_trace().run(), second.with_trace().run());
@@ -627,7 +632,7 @@ proptest! {
 /// resolution at 5) but inside robot 2's, so it was resolved and kept by both.
 #[test]
 fn regression_a_resolution_in_the_partners_range_is_not_kept_past_rho() {
-    let config = Config {
+    let config = Settings {
         width: 8,
         height: 8,
         robots: 4,
@@ -636,15 +641,15 @@ fn regression_a_resolution_in_the_partners_range_is_not_kept_past_rho() {
         policy: RangePolicy::Fixed(1),
         steps: 1,
         seed: 1,
-        ..Config::default()
+        ..Settings::default()
     };
     for rule in RangeRule::ALL {
-        let config = Config {
+        let config = Settings {
             range_rule: rule,
             ..config.clone()
         };
-        let scenario = Scenario::generate(&config).expect("a scenario");
-        let mut sim = Simulation::new(&config, scenario).expect("a simulation");
+        let scenario = Scenario::generate(&typed(&config)).expect("a scenario");
+        let mut sim = Simulation::new(&typed(&config), scenario).expect("a simulation");
         sim.step();
         for k in 0..config.robots {
             let kept: Vec<u32> = sim.kept_resolutions(k).collect();
@@ -664,14 +669,14 @@ fn the_rule_both_never_overdraws_and_makes_fewer_calls_than_either() {
     let (mut calls, mut overdrawn) = ([0u64; 2], [0u64; 2]);
     for seed in 1..=6 {
         for (i, rule) in RangeRule::ALL.into_iter().enumerate() {
-            let config = Config {
+            let config = Settings {
                 change_rate: 5.0,
                 policy: RangePolicy::Fixed(1),
                 range_rule: rule,
                 seed,
-                ..Config::default()
+                ..Settings::default()
             };
-            let outcome = rhoplan::simulation::run(&config).expect("a run");
+            let outcome = rhoplan::simulation::run(&typed(&config)).expect("a run");
             assert_eq!(outcome.metrics.executed_collisions, 0);
             calls[i] += outcome.metrics.cs;
             overdrawn[i] += outcome.metrics.overdrawn;
@@ -695,7 +700,7 @@ fn the_rule_both_never_overdraws_and_makes_fewer_calls_than_either() {
 /// steps it is (this crowd is dense: there are few).
 #[test]
 fn regression_a_lacam_plan_is_searched_at_the_next_step() {
-    let config = Config {
+    let config = Settings {
         width: 10,
         height: 8,
         robots: 25,
@@ -710,7 +715,7 @@ fn regression_a_lacam_plan_is_searched_at_the_next_step() {
         yield_rule: YieldRule::Cheaper,
         space_time_replan: false,
         motion: Motion::Lacam,
-        ..Config::default()
+        ..Settings::default()
     };
     let mut sim = simulation(&config)
         .expect("a scenario")

@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use rhoplan::config::Config;
+use rhoplan::config::Settings;
 use rhoplan::map::formats::parse_movingai_map;
 use rhoplan::simulation::Simulation;
 use rhoplan::trace::Trace;
@@ -188,7 +188,7 @@ fn config_text() -> impl Strategy<Value = String> {
 
 /// The JSON of a real trace: a short run of 3 robots on a 6×6 map.
 fn real_trace_json() -> String {
-    let config = Config {
+    let config = Settings {
         width: 6,
         height: 6,
         robots: 3,
@@ -196,8 +196,10 @@ fn real_trace_json() -> String {
         change_rate: 30.0,
         steps: 8,
         record_plans: true,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let scenario = rhoplan::scenario::Scenario::generate(&config).expect("a scenario");
     let outcome = Simulation::new(&config, scenario)
         .expect("a simulation")
@@ -401,12 +403,22 @@ fn crlf_maps_read_like_lf_maps() {
 #[test]
 fn regression_huge_robot_count_is_refused_not_a_panic() {
     // Was a panic: `2 * n` overflowed in Scenario::from_map.
-    let config = Config {
+    let settings = Settings {
         width: 4,
         height: 4,
         robots: usize::MAX / 2 + 1,
-        ..Config::default()
+        ..Settings::default()
     };
+    assert_eq!(settings.resolve().unwrap_err().key, "robots");
+    // The same written by stage in Rust, past the resolver.
+    let mut config = Settings {
+        width: 4,
+        height: 4,
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
+    config.scenario.robots = settings.robots;
     let outcome = std::panic::catch_unwind(|| rhoplan::scenario::Scenario::generate(&config));
     assert!(
         matches!(
@@ -419,15 +431,17 @@ fn regression_huge_robot_count_is_refused_not_a_panic() {
 
 #[test]
 fn regression_a_map_within_max_cells_is_accepted_whatever_width_and_height_say() {
-    // Was refused: Config::validate checked width × height against max_cells although width
+    // Was refused: Settings::validate checked width × height against max_cells although width
     // and height are ignored when a map is given.
     let grid = rhoplan::map::Grid::new(4, 4).expect("a 4×4 grid");
     // width × height keep their defaults (50 × 50 = 2500 cells), above the limit of 100.
-    let config = Config {
+    let config = Settings {
         robots: 2,
         max_cells: 100,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let scenario = rhoplan::scenario::Scenario::from_map(grid, &config, None);
     assert!(scenario.is_ok(), "{scenario:?}");
 }

@@ -2,7 +2,7 @@
 //! obstacle within the next `horizon − 1` steps (the paper's rule: nowhere), while further on a
 //! path may still cross one; and it replans less than the paper's rule.
 
-use rhoplan::config::Config;
+use rhoplan::config::{Config, Settings};
 use rhoplan::repair::Replanning;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
@@ -12,9 +12,13 @@ use rhoplan::simulation::Simulation;
 fn run(config: &Config) -> (u64, bool) {
     let scenario = Scenario::generate(config).expect("a valid scenario");
     let mut sim = Simulation::new(config, scenario).expect("valid settings");
-    let promised = config.replan_horizon.map_or(usize::MAX, |h| h as usize - 1);
+    let promised = config
+        .planning
+        .replanning
+        .and_then(|r| r.horizon)
+        .map_or(usize::MAX, |h| h as usize - 1);
     let mut lazy = false;
-    for _ in 0..config.steps {
+    for _ in 0..config.scenario.steps {
         sim.step();
         let now = sim.time();
         for (k, path) in sim.paths().iter().enumerate() {
@@ -33,7 +37,7 @@ fn run(config: &Config) -> (u64, bool) {
 #[test]
 fn a_horizon_replans_only_for_near_obstacles() {
     for replanning in [Replanning::Full, Replanning::Repair] {
-        let base = Config {
+        let base = Settings {
             width: 60,
             height: 60,
             robots: 40,
@@ -41,14 +45,18 @@ fn a_horizon_replans_only_for_near_obstacles() {
             steps: 60,
             seed: 5,
             replanning,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let (whole, whole_lazy) = run(&base);
         assert!(!whole_lazy, "the paper's rule leaves no obstacle on a path");
-        let near = Config {
+        let near = Settings {
             replan_horizon: Some(4),
-            ..base
-        };
+            ..base.settings()
+        }
+        .config()
+        .unwrap();
         let (lazy_replans, lazy) = run(&near);
         assert!(lazy, "with a horizon, far obstacles stay on some path");
         assert!(

@@ -31,7 +31,7 @@ fn static_case(robots: usize) -> Vec<bool> {
                 sim,
             };
             let config = study.config(&key, &Default::default()).unwrap();
-            assert_eq!(config.change_rate, 0.0);
+            assert_eq!(config.environment.change_rate, 0.0);
             let scenario = study.scenario(&key, &config).unwrap();
             let outcome = Simulation::new(&config, scenario)
                 .unwrap()
@@ -41,7 +41,7 @@ fn static_case(robots: usize) -> Vec<bool> {
             assert!(
                 report.is_valid(),
                 "{robots} robots, sim {sim} (seed {}): {report}",
-                config.seed
+                config.scenario.seed
             );
             assert_eq!(report.steps, 150);
             assert_eq!(outcome.metrics.executed_collisions, 0);

@@ -12,7 +12,7 @@ use rhoplan_testkit::fuzz as harness;
 
 use proptest::prelude::*;
 use rhoplan::avoidance::YieldRule;
-use rhoplan::config::Config;
+use rhoplan::config::{Config, Settings};
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::{generate, DEFAULT_MAX_CELLS};
 use rhoplan::motion::Motion;
@@ -42,17 +42,24 @@ const MODES: [ChangeMode; 3] = [ChangeMode::Move, ChangeMode::Teleport, ChangeMo
 /// map, as far as the largest free area allows (2n cells); `None` when that is below 30 %.
 fn crowded(config: Config, crowd: f64) -> Option<Config> {
     let grid = generate(
-        u64::from(config.width),
-        u64::from(config.height),
-        config.obstacle_share,
+        u64::from(config.scenario.width),
+        u64::from(config.scenario.height),
+        config.scenario.obstacle_share,
         DEFAULT_MAX_CELLS,
-        &mut rng(config.seed, Stream::Map),
+        &mut rng(config.scenario.seed, Stream::Map),
     )
     .expect("a small map");
     let free = grid.len() - grid.obstacle_count();
     let room = grid.largest_component().len() / 2;
     let robots = ((crowd * free as f64).ceil() as usize).min(room);
-    (robots as f64 >= 0.3 * free as f64).then_some(Config { robots, ..config })
+    (robots as f64 >= 0.3 * free as f64).then_some(
+        Settings {
+            robots,
+            ..config.settings()
+        }
+        .config()
+        .unwrap(),
+    )
 }
 
 /// Run `config` on its generated map and check every invariant; returns the outcome.
@@ -68,7 +75,7 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
     for (p, policy) in POLICIES.iter().enumerate() {
         for (m, mode) in MODES.iter().enumerate() {
             let i = p * MODES.len() + m;
-            let base = Config {
+            let base = Settings {
                 width: 14,
                 height: 14,
                 obstacle_share: 20.0,
@@ -87,16 +94,22 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
                 } else {
                     YieldRule::Cheaper
                 },
-                ..Config::default()
-            };
+                ..Settings::default()
+            }
+            .config()
+            .unwrap();
             let config = crowded(base, 0.35).expect("room for a 35 % crowd");
             // Every motion layer: the paper's safety check, PIBT, PIBT with LaCAM's search, and
             // the joint plan.
             for motion in [Motion::Hold, Motion::Pibt, Motion::Lacam, Motion::Joint] {
-                check(&Config {
-                    motion,
-                    ..config.clone()
-                });
+                check(
+                    &Settings {
+                        motion,
+                        ..config.clone().settings()
+                    }
+                    .config()
+                    .unwrap(),
+                );
                 runs += 1;
             }
         }
@@ -111,7 +124,7 @@ fn long_runs_at_high_change_rates_stay_valid() {
         (8, 50.0, ChangeMode::Mixed, "none", 320),
         (9, 10.0, ChangeMode::Move, "window:adaptive", 300),
     ] {
-        let base = Config {
+        let base = Settings {
             width: 20,
             height: 20,
             obstacle_share: 25.0,
@@ -120,8 +133,10 @@ fn long_runs_at_high_change_rates_stay_valid() {
             policy: policy.parse().expect("a policy"),
             steps,
             seed,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let config = crowded(base, 0.30).expect("room for a 30 % crowd");
         let outcome = check(&config);
         assert_eq!(outcome.per_step.len(), steps as usize);
@@ -131,7 +146,7 @@ fn long_runs_at_high_change_rates_stay_valid() {
 #[test]
 fn the_fullest_crowd_and_the_smallest_call_budget_stay_valid() {
     // 2n = the whole largest free area: every free cell there is a start or a target.
-    let base = Config {
+    let base = Settings {
         width: 10,
         height: 10,
         obstacle_share: 10.0,
@@ -140,11 +155,13 @@ fn the_fullest_crowd_and_the_smallest_call_budget_stay_valid() {
         steps: 150,
         seed: 3,
         max_calls_per_robot: 1,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     let config = crowded(base, 1.0).expect("a full crowd");
     let outcome = check(&config);
-    let n = config.robots as u32;
+    let n = config.scenario.robots as u32;
     assert!(
         outcome.per_step.iter().all(|s| s.cs <= n),
         "a step spent more than its budget of n calls"
@@ -156,7 +173,7 @@ fn stage_one_runs_in_a_crowd_keep_their_metrics_consistent() {
     // Without resolution, robots pass through each other: the trace may hold collisions, but
     // validation must finish and the metrics still add up.
     for (i, mode) in MODES.iter().enumerate() {
-        let base = Config {
+        let base = Settings {
             width: 16,
             height: 16,
             obstacle_share: 25.0,
@@ -165,8 +182,10 @@ fn stage_one_runs_in_a_crowd_keep_their_metrics_consistent() {
             steps: 120,
             seed: 50 + i as u64,
             resolution: false,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let config = crowded(base, 0.4).expect("room for a 40 % crowd");
         let outcome = check(&config);
         assert!(
@@ -209,7 +228,7 @@ fn dense_config() -> impl Strategy<Value = Config> {
                 motion,
             )| {
                 let policy: RangePolicy = policy.parse().expect("a listed policy");
-                let base = Config {
+                let base = Settings {
                     width,
                     height,
                     obstacle_share,
@@ -221,8 +240,10 @@ fn dense_config() -> impl Strategy<Value = Config> {
                     steps,
                     seed,
                     motion,
-                    ..Config::default()
-                };
+                    ..Settings::default()
+                }
+                .config()
+                .unwrap();
                 crowded(base, crowd)
             },
         )

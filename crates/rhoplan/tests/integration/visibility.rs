@@ -6,7 +6,7 @@
 
 use proptest::prelude::*;
 use rhoplan::belief::{Radius, UnseenCells};
-use rhoplan::config::Config;
+use rhoplan::config::{Config, Settings};
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
 use rhoplan::range::RangePolicy;
@@ -49,20 +49,24 @@ fn radii_covering_the_map_give_the_global_results() {
     ];
     for (omega, policy, resolution, communication) in cases {
         for seed in [1, 7] {
-            let global = Config {
+            let global = Settings {
                 change_rate: omega,
                 policy: policy.parse().unwrap(),
                 resolution,
                 seed,
                 steps: 100,
                 record_plans: true,
-                ..Config::default()
-            };
-            let limited = Config {
+                ..Settings::default()
+            }
+            .config()
+            .unwrap();
+            let limited = Settings {
                 visibility: Radius::Cells(80.0),
                 communication,
-                ..global.clone()
-            };
+                ..global.clone().settings()
+            }
+            .config()
+            .unwrap();
             let (a, a_limited) = run(&global);
             let (b, b_limited) = run(&limited);
             assert!(!a_limited && b_limited, "the belief code must run");
@@ -95,15 +99,17 @@ fn corridor(visibility: Radius) -> RunOutcome {
         dynamic: vec![pocket],
         grid,
     };
-    let config = Config {
+    let config = Settings {
         robots: 1,
         change_rate: 100.0,
         change_mode: ChangeMode::Move,
         steps: 40,
         seed: 3,
         visibility,
-        ..Config::default()
-    };
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
     Simulation::new(&config, scenario)
         .unwrap()
         .with_trace()
@@ -151,7 +157,7 @@ fn a_group_shares_what_its_members_see() {
             dynamic: vec![pocket],
             grid,
         };
-        let config = Config {
+        let config = Settings {
             robots: 2,
             change_rate: 100.0,
             steps: 3,
@@ -159,8 +165,10 @@ fn a_group_shares_what_its_members_see() {
             visibility: Radius::Cells(1.0),
             communication,
             record_views: true,
-            ..Config::default()
-        };
+            ..Settings::default()
+        }
+        .config()
+        .unwrap();
         let o = Simulation::new(&config, scenario)
             .unwrap()
             .with_trace()
@@ -201,7 +209,7 @@ fn small_limited_config() -> impl Strategy<Value = Config> {
     )
         .prop_map(
             |((width, height, obstacle_share, robots), omega, policy, v, c, free, steps, seed)| {
-                Config {
+                Settings {
                     width,
                     height,
                     robots,
@@ -218,8 +226,10 @@ fn small_limited_config() -> impl Strategy<Value = Config> {
                     record_views: true,
                     steps,
                     seed,
-                    ..Config::default()
+                    ..Settings::default()
                 }
+                .config()
+                .unwrap()
             },
         )
 }
@@ -253,7 +263,7 @@ proptest! {
     /// obstacle.
     #[test]
     fn stage_one_never_enters_an_obstacle(config in small_limited_config()) {
-        let config = Config { resolution: false, ..config };
+        let config = Settings { resolution: false, ..config.settings()}.config().unwrap();
         let Ok(scenario) = Scenario::generate(&config) else { return Ok(()) };
         let o = Simulation::new(&config, scenario).unwrap().with_trace().run();
         let report = validate(o.trace.as_ref().unwrap());
