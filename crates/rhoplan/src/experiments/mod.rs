@@ -6,7 +6,7 @@
 //! robots, targets and change stream at every ω and under every policy — common random
 //! numbers, which make every comparison paired — and the result does not depend on the order
 //! or the machine the runs are done on), and the
-//! [`Config`] of each run. A finished run is a [`RunRecord`]; from the records come the
+//! [`Config`](crate::config::Config) of each run. A finished run is a [`RunRecord`]; from the records come the
 //! statistics of both stages:
 //!
 //! - stage 1, collision research ([`Stage1::from_records`]): per ω and step the mean

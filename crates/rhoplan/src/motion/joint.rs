@@ -712,7 +712,7 @@ impl Default for Progress {
     }
 }
 
-/// The joint plan's window W ([`crate::config::Config::plan_window`]).
+/// The joint plan's window W ([`crate::config::Settings::plan_window`]).
 ///
 /// Written `adaptive` (W from `plan_window_table` at ω̂), `adaptive:oracle` (at the configured
 /// ω), `whole` (the whole plan) or a number of steps from 1 to [`WHOLE`].
