@@ -3,6 +3,7 @@
 //!
 //! - [`distances`]: the distance table, per robot its breadth-first distances to its target on
 //!   the current map (grown as far as read, repaired after a change, within a byte budget);
+//! - [`field`]: one breadth-first distance field, made, grown, repaired and read;
 //! - the reservation table is the space-time index of the paths ([`crate::reservations`]);
 //! - [`sipp`]: safe-interval path planning of one robot around the others' paths, windowed or
 //!   over the whole plan;
@@ -14,6 +15,7 @@
 //! - [`refine`]: large-neighbourhood refinement of a joint plan.
 
 pub(crate) mod distances;
+pub(crate) mod field;
 pub(crate) mod lacam;
 pub(crate) mod pibt;
 pub(crate) mod planner;

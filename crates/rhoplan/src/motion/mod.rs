@@ -13,11 +13,13 @@
 //! robot whose move would collide, the robots choose their next cells in priority order, and a
 //! robot in the way is asked to move elsewhere. The layer `lacam` is `pibt` with an escape from
 //! the loops PIBT alone can fall into: where the crowd stalls, a search over joint
-//! configurations ([`lacam`]) plans the robots there to their targets.
+//! configurations ([`lacam`]) plans the robots there to their targets. The layer `joint`
+//! ([`joint`]) keeps a joint plan free of conflicts over a window ([`plan_window`]).
 
 pub mod joint;
 pub mod lacam;
 pub mod pibt;
+pub mod plan_window;
 
 use serde::{Deserialize, Serialize};
 
