@@ -19,7 +19,7 @@ pub enum PolicyKind {
     /// `adaptive` (ω̂ estimated online) with the ρ table derived from stage 1.
     AdaptiveDerived,
     /// `adaptive` (ω̂ estimated online) with the empirical table: per ω the smallest fixed ρ
-    /// whose price stays within the study's tolerance of `none` ([`empirical_table`]).
+    /// whose price stays within the study's tolerance of `none` ([`empirical_table`](super::empirical_table)).
     AdaptiveEmpirical,
 }
 
@@ -28,7 +28,7 @@ pub enum PolicyKind {
 /// Written `none`, `fixed:N`, `adaptive`, `adaptive:oracle`, `window:W`, `window:adaptive`,
 /// `window:adaptive:oracle` (as [`RangePolicy`]), `adaptive-derived` or `adaptive-empirical`,
 /// optionally followed by `@both` or `@either` to run it under that range rule instead of the
-/// study's ([`Study::range_rule`]): `fixed:1@either`.
+/// study's ([`Study::range_rule`](super::Study::range_rule)): `fixed:1@either`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub struct StudyPolicy {

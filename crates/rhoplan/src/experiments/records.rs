@@ -30,7 +30,7 @@ pub struct RunRecord {
     pub omega: f64,
     /// Simulation number, from 0.
     pub sim: u32,
-    /// The run's seed ([`run_seed`]).
+    /// The run's seed ([`run_seed`](super::run_seed)).
     pub seed: u64,
     /// The run's totals.
     pub metrics: RunMetrics,

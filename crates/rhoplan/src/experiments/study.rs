@@ -125,7 +125,7 @@ pub struct Study {
     /// Empty (the default, left out of `study.json`): every stage-2 run under `model.motion`
     /// alone. Otherwise at least two distinct layers, the first `model.motion`: every stage-2
     /// run (ω, policy, sim) is done under each, with the same seed (paired), and the study's
-    /// tables are those of the first layer ([`Study::layers`], [`MotionRuns`]).
+    /// tables are those of the first layer ([`Study::layers`], [`MotionRuns`](super::MotionRuns)).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub motions: Vec<Motion>,
 }
@@ -558,9 +558,9 @@ impl Study {
 /// The ρ tables made of other runs, for the policies that wait for them.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Tables {
-    /// The table derived from stage 1 ([`Stage1::table`]), for `adaptive-derived`.
+    /// The table derived from stage 1 ([`Stage1::table`](super::Stage1::table)), for `adaptive-derived`.
     pub derived: Option<RangeTable>,
-    /// The empirical table ([`empirical_table`]), for `adaptive-empirical`.
+    /// The empirical table ([`empirical_table`](super::empirical_table)), for `adaptive-empirical`.
     pub empirical: Option<RangeTable>,
 }
 
