@@ -100,7 +100,7 @@ def bench_tests(ctx):
 
 
 def bench_search(ctx):
-    r = sh(["cargo", "bench", "-q", "-p", "rhoplan", "--bench", "search", "--", "--noplot"])
+    r = sh(["cargo", "bench", "-q", "-p", "rhoplan-bench", "--bench", "search", "--", "--noplot"])
     rows = {}
     for name, mid, unit in re.findall(
             r"search/(\S+)\s+time:\s+\[\S+ \S+ (\S+) (\S+) \S+ \S+\]", r["out"]):
@@ -274,7 +274,7 @@ def render_search(f):
     us = f["us"]
     maps = sorted({k.split("/")[0] for k in us})
     t = lambda v: f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs"
-    rows = ["`cargo bench -p rhoplan --bench search` (criterion; every query of the map's `.scen`,",
+    rows = ["`cargo bench -p rhoplan-bench --bench search` (criterion; every query of the map's `.scen`,",
             "or 50 seeded pairs; each path checked against `pathfinding::bfs`'s length first). The",
             "hand-written searches stay because they win here:", "",
             "| map | rhoplan BFS | pathfinding BFS | ratio | rhoplan A* | pathfinding A* | ratio |",

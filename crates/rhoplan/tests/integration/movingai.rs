@@ -5,8 +5,8 @@
 //! map has one, seeded random pairs inside the largest component, seeded pairs of any two
 //! passable cells, and, where the map has more than one component, pairs across components.
 //!
-//! The same check runs before timing in `benches/search.rs`; this one is sized for
-//! `cargo test`.
+//! The same check runs before timing in `crates/rhoplan-bench/benches/search.rs`; this one is
+//! sized for `cargo test`.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -7,7 +7,7 @@
 //! The queries: every entry of the `.scen` file where the map has one, else 50 seeded random
 //! start/goal pairs inside the largest component.
 //!
-//! `cargo bench -p rhoplan --bench search` (a filter such as `-- warehouse` picks maps).
+//! `cargo bench -p rhoplan-bench --bench search` (a filter such as `-- warehouse` picks maps).
 //!
 //! `RHOPLAN_BENCH_SCENS=DIR` adds every `.scen` file of DIR whose map (matched by file name,
 //! as the map column may be a path from another machine) lies in DIR too, with its first

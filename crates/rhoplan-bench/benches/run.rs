@@ -1,7 +1,7 @@
 //! Criterion benchmark: one whole run of the paper's scenario (Table I: 50×50, 20 robots,
 //! α = 25 %, 150 steps, adaptive policy) at ω = 5 % and ω = 60 %.
 //!
-//! `cargo bench -p rhoplan --bench run`
+//! `cargo bench -p rhoplan-bench --bench run`
 use criterion::{black_box, Criterion};
 use rhoplan::config::Config;
 use rhoplan::scenario::Scenario;
