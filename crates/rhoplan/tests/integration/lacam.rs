@@ -18,6 +18,7 @@ use rhoplan_testkit::fuzz::run_and_check;
 /// three robots never arrive (a livelock in a 1-wide aisle); under `lacam` the stall is
 /// searched and everyone arrives. With the profile's index horizon everyone arrives too.
 #[test]
+#[ignore = "long tier: about 12 s of CPU (500 agents, four runs of 600 steps)"]
 fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
     let grid = parse_movingai_map(
         include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map"),

@@ -127,6 +127,7 @@ fn crowd_on(threads: usize, config: &Config) -> (String, u64) {
 }
 
 #[test]
+#[ignore = "long tier: about 14 s of CPU (nine runs of a 260-robot crowd)"]
 fn calls_made_ahead_change_nothing() {
     for (lifelong, visibility, space_time_replan) in [
         (false, Radius::Global, true),

@@ -62,6 +62,7 @@ fn check(config: &Config) -> rhoplan::simulation::RunOutcome {
 }
 
 #[test]
+#[ignore = "long tier: about 14 s of CPU (120 dense-crowd runs)"]
 fn every_policy_and_change_mode_in_a_dense_crowd() {
     let rates = [0.0, 5.0, 20.0, 60.0, 100.0];
     let mut runs = 0;
