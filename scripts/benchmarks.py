@@ -88,15 +88,22 @@ def bench_paper(ctx):
             "mb": max(r["mb"] for r in runs)}
 
 
+LONG_TIER = ["--", "--ignored", "--skip", "ten_thousand_agents"]
+
+
 def bench_tests(ctx):
+    """A fresh clone: the first tier's build, its run, then the long tier (README, "Set-up")."""
     clone = ctx.tmp("clone")
     subprocess.run(["git", "clone", "-q", ROOT, clone], check=True)
-    r = sh(["cargo", "test", "--workspace", "-q"], cwd=clone,
-           env={"CARGO_TARGET_DIR": os.path.join(clone, "target")})
-    passed = sum(int(n) for n in re.findall(r"ok\. (\d+) passed", r["out"]))
-    ignored = sum(int(n) for n in re.findall(r"(\d+) ignored", r["out"]))
-    return {"wall": r["wall"], "cpu": r["cpu"], "passed": passed, "ignored": ignored,
-            "ok": r["code"] == 0}
+    env = {"CARGO_TARGET_DIR": os.path.join(clone, "target")}
+    out = {}
+    for name, extra in (("build", ["--no-run"]), ("run", []), ("long", LONG_TIER)):
+        r = sh(["cargo", "test", "--workspace", "-q"] + extra, cwd=clone, env=env)
+        text = r["out"] + r["err"]
+        out[name] = {"wall": r["wall"], "cpu": r["cpu"], "ok": r["code"] == 0,
+                     "passed": sum(int(n) for n in re.findall(r"ok\. (\d+) passed", text)),
+                     "ignored": sum(int(n) for n in re.findall(r"(\d+) ignored", text))}
+    return out
 
 
 def bench_search(ctx):
@@ -256,17 +263,28 @@ def render_paper(f):
 
 
 def render_tests(f):
+    b, r, g = f["build"], f["run"], f["long"]
+    ok = lambda x: "ok" if x["ok"] else "FAILED"
     return [
-        "A fresh clone, `/usr/bin/time cargo test --workspace -q` (compiling included; the crates",
-        "already in cargo's cache):",
+        "A fresh clone (an empty target directory; the crates already in cargo's cache), under",
+        "`/usr/bin/time`: the first tier's build (`cargo test --workspace --no-run -q`), its run",
+        "(`cargo test --workspace -q`; the doc-tests compile here) and then the long tier",
+        "(`cargo test --workspace -q -- --ignored --skip ten_thousand_agents`):",
         "",
-        "| wall | CPU (user + sys) | tests passed | ignored | result |",
-        "|---:|---:|---:|---:|---|",
-        f"| {fmt(f['wall'], 0)} s | **{fmt(f['cpu'], 0)} s** | {f['passed']} | {f['ignored']} | "
-        f"{'ok' if f['ok'] else 'FAILED'} |",
+        "| step | wall | CPU (user + sys) | tests passed | ignored | result |",
+        "|---|---:|---:|---:|---:|---|",
+        f"| first tier, build | {fmt(b['wall'], 0)} s | {fmt(b['cpu'], 0)} s | | | {ok(b)} |",
+        f"| first tier, run | {fmt(r['wall'], 0)} s | {fmt(r['cpu'], 0)} s | {r['passed']} | {r['ignored']} | "
+        f"{ok(r)} |",
+        f"| **first tier** (`cargo test --workspace`) | **{fmt(b['wall'] + r['wall'], 0)} s** | "
+        f"**{fmt(b['cpu'] + r['cpu'], 0)} s** | {r['passed']} | {r['ignored']} | {ok(r)} |",
+        f"| long tier | {fmt(g['wall'], 0)} s | {fmt(g['cpu'], 0)} s | {g['passed']} | | {ok(g)} |",
         "",
-        "Ignored: the full 10,000-agent harness (by hand: `cargo test --release --test commands",
-        "large:: -- --ignored`) and the browser test, which runs in the normal tests under `CI=true`.",
+        f"The target is ≤ 200 s of CPU for the first tier: "
+        f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The long tier runs the tests that",
+        "take more than about 5 s each and the browser test (Chromium); the first tier runs the",
+        "browser test too under `CI=true`. Left to do by hand: the full 10,000-agent harness",
+        "(`cargo test --release --test commands large:: -- --ignored`, about 25 minutes).",
     ]
 
 
