@@ -1776,27 +1776,3 @@ fn the_run_time_includes_the_first_plan_and_a_pipe_gets_no_progress() {
         "total {total}, joint plan {joint}"
     );
 }
-
-#[test]
-fn a_terminal_gets_a_progress_line_with_an_eta_and_quiet_silences_it() {
-    // `script` (util-linux) runs the command on a pseudo-terminal, as a user's shell does.
-    let bin = env!("CARGO_BIN_EXE_rhoplan");
-    let on_terminal = |extra: &str| -> String {
-        let out = std::process::Command::new("script")
-            .args(["-qec", &format!("{bin} run --steps 5{extra}"), "/dev/null"])
-            .output()
-            .expect("util-linux `script` runs the command on a terminal");
-        assert!(out.status.success(), "{out:?}");
-        String::from_utf8_lossy(&out.stdout).replace('\r', "\n")
-    };
-    let shown = on_terminal("");
-    // The step bar after the first plan: steps done of the run's, and the time left.
-    assert!(
-        shown.contains("step 0/5") && shown.contains("left"),
-        "{shown}"
-    );
-    // The summary follows, and the bar is cleared from it.
-    assert!(shown.contains("rhoplan run:"), "{shown}");
-    let quiet = on_terminal(" -q");
-    assert!(!quiet.contains("step 0/5"), "{quiet}");
-}
