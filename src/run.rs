@@ -115,7 +115,7 @@ pub fn run(args: RunArgs) -> CliResult {
     let resolved = config
         .resolve()
         .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
-    if let Some(m) = resolved.moot.into_iter().find(|m| m.key == "record_views") {
+    if let Some(m) = resolved.moot.iter().find(|m| m.key == "record_views") {
         if config.record_views {
             errln!(
                 "warning: --record-views has no effect {}; it is ignored",
@@ -127,10 +127,9 @@ pub fn run(args: RunArgs) -> CliResult {
     // The whole run is timed, its first plan included (seconds with a large joint crowd).
     let started = std::time::Instant::now();
     let progress = Progress::new(args.quiet, config.steps);
-    let typed = config
-        .config()
-        .map_err(|e| CliError::input(anyhow!("invalid setting {e}")))?;
-    let mut sim = Simulation::new(&typed, scenario)
+    // `resolved.config` holds no record_views with a global visibility: turning the flag off
+    // above changes only the keys echoed in metrics.json.
+    let mut sim = Simulation::new(&resolved.config, scenario)
         .map_err(CliError::input)?
         .with_task_list(task_list);
     if args.trace.is_some() || args.view.is_some() {

@@ -137,24 +137,26 @@ impl Simulation {
         // With lifelong tasks and a config file's .scen: its goals after the robots' rows,
         // then the robots' own, as the command takes them.
         let mut scen_tasks = Vec::new();
-        let scenario = match grid {
+        let (scenario, typed) = match grid {
             None => {
                 if pairs.is_some() {
                     return Err(value_error("starts and targets need a grid"));
                 }
-                Scenario::generate(&resolve(&settings)?).map_err(|e| {
+                let typed = resolve(&settings)?;
+                let scenario = Scenario::generate(&typed).map_err(|e| {
                     let hint = if matches!(e, ScenarioError::Grid(GridError::TooLarge { .. })) {
                         " (max_cells)"
                     } else {
                         ""
                     };
                     value_error(format!("{e}{hint}"))
-                })?
+                })?;
+                (scenario, typed)
             }
             Some(grid) => {
                 settings.width = grid.width();
                 settings.height = grid.height();
-                resolve(&settings)?;
+                let typed = resolve(&settings)?;
                 let pairs = match (&pairs, map_path, &config.map.scen) {
                     (None, Some(map), Some(scen)) => {
                         let from_file = load_scen(py, scen, Some(&grid), Some(map))?;
@@ -165,16 +167,17 @@ impl Simulation {
                     }
                     _ => pairs,
                 };
-                Scenario::from_map(grid, &resolve(&settings)?, pairs.as_deref()).map_err(|e| {
-                    match map_path {
-                        Some(path) => value_error(format!("{}: {e}", path.display())),
-                        None => value_error(e.to_string()),
-                    }
-                })?
+                let scenario =
+                    Scenario::from_map(grid, &typed, pairs.as_deref()).map_err(
+                        |e| match map_path {
+                            Some(path) => value_error(format!("{}: {e}", path.display())),
+                            None => value_error(e.to_string()),
+                        },
+                    )?;
+                (scenario, typed)
             }
         };
-        let mut model =
-            Model::new(&resolve(&settings)?, scenario).map_err(|e| value_error(e.to_string()))?;
+        let mut model = Model::new(&typed, scenario).map_err(|e| value_error(e.to_string()))?;
         let cells = match task_list {
             None => scen_tasks,
             Some(positions) => {

@@ -118,7 +118,7 @@ impl Scenario {
             config.scenario.max_cells,
             &mut map_rng,
         )?;
-        Self::from_map(grid, config, None)
+        Self::on_checked_map(grid, config, None)
     }
 
     /// A scenario on a given map: `pairs` gives the robots' starts and targets (the first n
@@ -133,6 +133,15 @@ impl Scenario {
         pairs: Option<&[(Position, Position)]>,
     ) -> Result<Self, ScenarioError> {
         config.check()?;
+        Self::on_checked_map(grid, config, pairs)
+    }
+
+    /// [`Scenario::from_map`] for a `config` already checked.
+    fn on_checked_map(
+        grid: Grid,
+        config: &Config,
+        pairs: Option<&[(Position, Position)]>,
+    ) -> Result<Self, ScenarioError> {
         let n = config.scenario.robots;
         // Dynamic share, starts and targets draw from a fresh generator of the map stream, so
         // a map read from a file and the same map generated give the same layout.

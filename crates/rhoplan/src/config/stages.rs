@@ -160,6 +160,15 @@ impl Replan {
             Self::Repair { .. } => Replanning::Repair,
         }
     }
+
+    /// The steps a repaired path may arrive later than the last fully planned one (0 for a
+    /// full search, which is never late).
+    pub fn slack(self) -> u32 {
+        match self {
+            Self::Full => 0,
+            Self::Repair { slack } => slack,
+        }
+    }
 }
 
 /// Collision search.
@@ -243,11 +252,6 @@ impl RangeSettings {
             Self::Window(w) => Range::Window(*w),
             Self::AdaptiveWindow { omega, table } => Range::Window(table.lookup(at(*omega))),
         }
-    }
-
-    /// Whether it is a time window.
-    pub fn is_window(&self) -> bool {
-        self.policy().is_window()
     }
 }
 
@@ -622,11 +626,6 @@ impl Config {
         self.avoidance
             .as_ref()
             .map_or(RangePolicy::None, |a| a.range.policy())
-    }
-
-    /// Whether the robots' knowledge is limited (then each plans on its own belief).
-    pub fn limited_knowledge(&self) -> bool {
-        matches!(self.perception, Perception::Limited(_))
     }
 
     /// The visibility radius R_v.

@@ -106,10 +106,8 @@ pub struct JointStats {
 pub(crate) struct JointStep {
     /// The plan's window W: steps, `None` for the whole plan.
     pub window: Option<u32>,
-    /// The refinement's work: SIPP states expanded at most.
-    pub refine_work: u64,
-    /// A time budget of the refinement instead of `refine_work` (not reproducible).
-    pub refine_time: Option<Duration>,
+    /// The refinement's budget: SIPP states expanded, or milliseconds (not reproducible).
+    pub refine: crate::config::Refinement,
 }
 
 /// The layer: the plan, its refinement and the stall watch.
@@ -502,21 +500,23 @@ impl JointLayer {
             self.pending[k] = self.out[k];
         }
         // Refinement in the time that is left.
+        let (work, time) = match settings.refine {
+            crate::config::Refinement::Work(w) => (w, None),
+            crate::config::Refinement::Time(ms) => {
+                (u64::MAX, Some(Duration::from_secs_f64(ms / 1000.0)))
+            }
+        };
         let budget = Budget {
             rounds: u32::MAX,
-            work: if settings.refine_time.is_some() {
-                u64::MAX
-            } else {
-                settings.refine_work
-            },
+            work,
             fields: true,
-            until: settings.refine_time.map(|d| Instant::now() + d),
+            until: time.map(|d| Instant::now() + d),
         };
         // Where the map changed, a round may remake the fields of its whole group: one that
         // could cost more than the whole budget is not started.
         let round = (NEIGHBOURHOOD * grid.len()) as u64 / crate::mapf::planner::CELLS_PER_STATE;
         let affordable = !std::mem::take(&mut self.map_moved) || round <= budget.work;
-        if affordable && budget.work > 0 && settings.refine_time != Some(Duration::ZERO) {
+        if affordable && budget.work > 0 && time != Some(Duration::ZERO) {
             self.refiner.candidates = 64;
             let kept = self.refiner.refine(p, grid, &mut self.rng, budget);
             self.stats.improved_rounds += u64::from(kept);

@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use super::replanning::{Mode, ReplanJob, Replanned};
 use super::{frees_partners, replanning, Simulation};
-use crate::config::{MotionSettings, Refinement, Replan};
+use crate::config::MotionSettings;
 use crate::environment::MapChange;
 use crate::metrics::StepMetrics;
 use crate::motion::executed_collisions;
@@ -116,11 +116,7 @@ impl Simulation {
             let i = k as usize;
             let old = self.search.index().path(k).remaining(now);
             let repairable = !robots.no_path[i] && old.last() == Some(&self.targets[i]);
-            let slack = match replan.rule {
-                Replan::Repair { slack } => slack,
-                Replan::Full => 0,
-            };
-            let until = robots.planned_end[i].max(now) + slack;
+            let until = robots.planned_end[i].max(now) + replan.rule.slack();
             ReplanJob {
                 robot: k,
                 from: self.positions[i],
@@ -194,14 +190,7 @@ impl Simulation {
         self.avoid_after = window.map_or(u32::MAX, |w| now.saturating_add(w));
         let settings = crate::motion::joint::JointStep {
             window,
-            refine_work: match layer.refine {
-                Refinement::Work(w) => w,
-                Refinement::Time(_) => crate::config::DEFAULT_REFINE_WORK,
-            },
-            refine_time: match layer.refine {
-                Refinement::Time(ms) => Some(std::time::Duration::from_secs_f64(ms / 1000.0)),
-                Refinement::Work(_) => None,
-            },
+            refine: layer.refine,
         };
         let (searches, plans) = (joint.stats.searches, joint.stats.plans);
         let mut changed = std::mem::take(&mut self.buffers.replanned);
