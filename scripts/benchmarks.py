@@ -200,15 +200,17 @@ def bench_peers(ctx):
 
 def bench_lifelong(ctx):
     out = {}
-    for layer in ("joint", "lacam"):
-        extra = ["--motion", "lacam"] if layer == "lacam" else []
-        csv_path = ctx.tmp(f"lifelong-{layer}.csv")
+    # The profile alone at three sizes, and the joint plan (--motion joint) at 1,000 beside it.
+    for label, robots, extra in (("profile", 1000, []), ("profile", 4000, []),
+                                 ("profile", 10000, []), ("joint", 1000, ["--motion", "joint"])):
+        csv_path = ctx.tmp(f"lifelong-{label}-{robots}.csv")
         r = sh([B, "run", "--tasks", "lifelong", "--profile", "scale", "--map", WH_MAP, "--scen",
-                WH_SCEN, "--robots", "1000", "--change-rate", "0", "--steps", "5000",
+                WH_SCEN, "--robots", str(robots), "--change-rate", "0", "--steps", "5000",
                 "--per-step", csv_path] + extra)
         done = [int(x["tasks_finished"]) for x in csv.DictReader(open(csv_path))]
         trend = sum(done[4000:]) / max(1, sum(done[1000:2000]))
-        out[layer] = dict(summary(r["out"]), wall=r["wall"], mb=r["mb"], trend=trend)
+        out[f"{label}-{robots}"] = dict(summary(r["out"]), wall=r["wall"], mb=r["mb"], trend=trend,
+                                        robots=robots, label=label)
     return out
 
 
@@ -398,16 +400,21 @@ def render_changing(f):
 
 
 def render_lifelong(f):
-    rows = ["1,000 robots on the warehouse, each given the `.scen`'s next goal on arrival, 5,000 steps:",
-            f"`{B} run --tasks lifelong --profile scale --map {WH_MAP} \\", f"--scen {WH_SCEN} --robots 1000",
-            "--change-rate 0 --steps 5000 --per-step steps.csv [--motion lacam]`; the trend is the tasks of",
-            "the last 1,000 steps over those of steps 1,000–2,000:", "",
-            "| layer | tasks | throughput | bound n / d̄ | of the bound | trend | wall |", "|---|---:|---:|---:|---:|---:|---:|"]
-    for layer, s in f.items():
-        rows.append(f"| {layer} | {s['tasks']:,} | {s['throughput']:.3f} | {s['bound']:.3f} | {s['share']} % | "
-                    f"{s['trend']:.3f} | {fmt(s['wall'], 1)} s |")
-    rows += ["", "At 10,000 lifelong robots the joint layer is far off its target (≥ 80 % of the bound, ≥ 30",
-             "steps/s): 23–36 % at 2–3 s a step (docs/model.md, \"Motion layer: joint\")."]
+    rows = ["Robots on the warehouse, each given the `.scen`'s next goal on arrival, 5,000 steps:",
+            f"`{B} run --tasks lifelong --profile scale --map {WH_MAP} \\", f"--scen {WH_SCEN} --robots N",
+            "--change-rate 0 --steps 5000 --per-step steps.csv [--motion joint]`. Under lifelong tasks the",
+            "profile runs the lacam layer with `window:1` (docs/model.md, \"Tasks: once or lifelong\"); the",
+            "joint plan's row is `--motion joint`. The trend is the tasks of the last 1,000 steps over those",
+            "of steps 1,000–2,000; steps/s is the run's 5,000 steps over its whole-process wall time:", "",
+            "| robots | layer | tasks | throughput | bound n / d̄ | of the bound | trend | steps/s | wall | peak |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in f.values():
+        if not isinstance(s, dict) or "label" not in s:
+            continue
+        layer = "lacam (the profile)" if s["label"] == "profile" else "joint"
+        rows.append(f"| {s['robots']:,} | {layer} | {s['tasks']:,} | {s['throughput']:.3f} | {s['bound']:.3f} | "
+                    f"{s['share']} % | {s['trend']:.3f} | {5000 / s['wall']:.1f} | {fmt(s['wall'], 1)} s | "
+                    f"{s['mb']:.0f} MB |")
     return rows
 
 

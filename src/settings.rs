@@ -54,8 +54,10 @@ pub struct ScenarioFlags {
     ///
     /// A named set of settings, applied over the config file, under the flags below: paper (the
     /// defaults, the paper's rules) or scale (for big maps and dense crowds: --motion joint,
-    /// --policy window:adaptive, --bounded-search, --index-horizon 32; for another --motion also
-    /// --planner astar, --replan-horizon 16, --replanning repair) [default: paper].
+    /// --policy window:adaptive, --bounded-search, --index-horizon 32; with --tasks lifelong
+    /// --motion lacam, --policy window:1 and --space-time-replan false instead; for another
+    /// --motion than joint also --planner astar, --replan-horizon 16, --replanning repair)
+    /// [default: paper].
     #[arg(help_heading = "Input", long, value_name = "PROFILE", value_parser = parse_profile)]
     pub profile: Option<rhoplan::config::Profile>,
     /// Number of robots n, or all (one per row of --scen) [default: 20]
@@ -183,7 +185,7 @@ pub struct ScenarioFlags {
     ///
     /// The avoidance function's last escalation, a full space-time replan of the yielding robot
     /// where no local detour exists: true or false (leave the collision to the motion layer)
-    /// [default: true].
+    /// [default: true; false with --profile scale --tasks lifelong].
     #[arg(help_heading = "The paper's method", long, value_name = "BOOL")]
     pub space_time_replan: Option<bool>,
     /// Stage 1: no avoidance and no safety check, collisions only observed
@@ -675,6 +677,10 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
             String::new()
         }
     };
+    // The tasks first: what the scale profile sets depends on them.
+    if let Some(tasks) = flags.tasks {
+        config.tasks = tasks;
+    }
     if let Some(profile) = flags.profile {
         config = profile.apply(config);
     }
@@ -705,7 +711,6 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(planner => planner);
     take!(replanning => replanning);
     take!(motion => motion);
-    take!(tasks => tasks);
     take!(space_time_replan => space_time_replan);
     take!(initial_plan => initial_plan);
     take!(refine_rounds => refine_rounds);
@@ -987,7 +992,7 @@ mod tests {
                 "--{id}: {help}"
             );
             // A default the profile does not change is said plainly, with no exception.
-            if ["tasks", "space_time_replan"].contains(&id) {
+            if id == "tasks" {
                 assert!(
                     help.contains(&format!("[default: {value}]")),
                     "--{id}: {help}"

@@ -92,7 +92,11 @@ impl Config {
         keys: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
-        let (settings, moot) = with_keys(&profile.apply(Settings::default()), profile, keys)?;
+        let (settings, moot) = with_keys(
+            &profiled(&Settings::default(), profile, keys)?,
+            profile,
+            keys,
+        )?;
         warn_moot(py, &moot, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
             settings,
@@ -143,7 +147,7 @@ impl Config {
             scen: file.map.scen.map(|p| base.join(p)),
         };
         let given = given_keys(keys);
-        let settings = merge(&profile.apply(file.simulation), profile, keys)?;
+        let settings = merge(&profiled(&file.simulation, profile, keys)?, profile, keys)?;
         let resolved = settings.resolve().map_err(|e| {
             // Where the faulty value came from: a keyword (no place), or the file.
             let place = if e.key.split('/').any(|k| given.iter().any(|g| g == k)) {
@@ -181,7 +185,7 @@ impl Config {
         keys: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let profile = profile_of(profile)?;
-        let (settings, moot) = with_keys(&profile.apply(self.settings.clone()), profile, keys)?;
+        let (settings, moot) = with_keys(&profiled(&self.settings, profile, keys)?, profile, keys)?;
         warn_moot(py, &moot, |k| given_keys(keys).iter().any(|g| g == k))?;
         Ok(Self {
             settings,
@@ -298,6 +302,20 @@ fn profile_of(name: Option<&str>) -> PyResult<Profile> {
     }
 }
 
+/// `base` under `profile`, applied with the tasks that `keys` give (what the scale profile
+/// sets depends on them), as the command applies `--tasks` before `--profile`.
+fn profiled(
+    base: &Settings,
+    profile: Profile,
+    keys: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Settings> {
+    let tasks = merge(base, Profile::Paper, keys)?.tasks;
+    Ok(profile.apply(Settings {
+        tasks,
+        ..base.clone()
+    }))
+}
+
 /// `base` with `keys` applied, then resolved; errors as the command prints them for flags.
 /// A key set to `None` takes its value under `profile`.
 fn with_keys(
@@ -328,7 +346,13 @@ fn merge(
             .map_err(|e| value_error(format!("the settings cannot be written as TOML: {e}")))
     };
     let mut table = as_table(base)?;
-    let defaults = as_table(&profile.apply(Settings::default()))?;
+    // The profile's values for the tasks in `base` (it sets other keys for lifelong tasks);
+    // the tasks' own default is the library's.
+    let mut defaults = as_table(&profile.apply(Settings {
+        tasks: base.tasks,
+        ..Settings::default()
+    }))?;
+    defaults.remove("tasks");
     for (key, value) in keys.iter() {
         let key: String = key.extract()?;
         // The command's messages for the same key in its config file's [simulation] (a key

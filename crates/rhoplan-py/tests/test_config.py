@@ -128,6 +128,8 @@ def test_config_reads_new_keys_without_binding_changes():
 
 SCALE = dict(planner="astar", policy="window:adaptive", replan_horizon=16,
              replanning="repair", bounded_search=True, motion="joint", index_horizon=32)
+# With lifelong tasks: the lacam layer, only the next step's collisions avoided.
+SCALE_LIFELONG = dict(SCALE, motion="lacam", policy="window:1", space_time_replan=False)
 
 
 def test_tasks_key():
@@ -167,8 +169,13 @@ def test_scale_profile_then_keys():
     # Over a config's settings, under the keys, as --profile over a config file.
     base = rhoplan.Config(robots=9, policy="fixed:2", tasks="lifelong")
     d = base.replace(profile="scale", motion="hold")
-    assert d == rhoplan.Config(robots=9, tasks="lifelong", **{**SCALE, "motion": "hold"})
+    assert d == rhoplan.Config(robots=9, tasks="lifelong",
+                               **{**SCALE_LIFELONG, "motion": "hold"})
     assert base.replace(profile="paper") == base
+    # With lifelong tasks, given as a key, the profile sets the lacam layer, as the command.
+    lifelong = rhoplan.Config(profile="scale", tasks="lifelong")
+    assert lifelong == rhoplan.Config(tasks="lifelong", **SCALE_LIFELONG)
+    assert rhoplan.Config(profile="scale", tasks="lifelong", policy=None).policy == "window:1"
     # Not a key: not in keys() or to_dict(); the Config holds the settings it made.
     assert "profile" not in rhoplan.Config.keys() and "profile" not in scale.to_dict()
     with pytest.raises(ValueError, match=r"^unknown profile 'big' \(expected paper or scale\)$"):

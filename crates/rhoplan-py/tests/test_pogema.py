@@ -95,14 +95,16 @@ def test_repeated_targets_are_told_apart():
 def test_lifelong_mode_keeps_pogemas_targets():
     """In POGEMA's lifelong mode POGEMA draws the new targets: the simulation runs with
     tasks = "once" even when asked for lifelong tasks (it would draw its own), and the scale
-    profile is a keyword like any other."""
+    profile is a keyword like any other (with the lifelong tasks asked for, its lifelong
+    settings: the lacam layer, window:1)."""
     warnings.simplefilter("ignore")
     grid_config = GridConfig(size=16, num_agents=8, density=0.25, seed=3,
                              max_episode_steps=64, observation_type="MAPF",
                              on_target="restart")
     metrics, policy = play(grid_config, tasks="lifelong", profile="scale")
     config = policy.simulation.config
-    assert config.tasks is None and config.planner == "astar" and config.motion == "joint"
+    assert config.tasks is None and config.planner == "astar" and config.motion == "lacam"
+    assert config.policy == "window:1"
     assert metrics["avg_throughput"] > 0.2
     env = pogema_v0(grid_config)
     env.reset()

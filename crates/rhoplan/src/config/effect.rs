@@ -53,6 +53,7 @@ impl Settings {
                     "max_area_radius",
                     "space_time_replan",
                     "max_calls_per_robot",
+                    "bounded_search",
                 ],
                 "resolution",
                 "with collision resolution off (no collision is avoided)".into(),

@@ -408,7 +408,7 @@ impl Settings {
                 "must be at least 1 (leave it unset for the whole path)".into(),
             );
         }
-        if self.bounded_search && !(self.resolution && self.policy.is_window()) {
+        if self.bounded_search_in_effect() && !(self.resolution && self.policy.is_window()) {
             return err(
                 "bounded_search",
                 format!(
@@ -516,10 +516,17 @@ impl Settings {
             .filter(|&h| self.index_horizon_applies() && h > 0)
     }
 
+    /// Whether the collision search is bounded by the time window: `bounded_search`, where
+    /// collisions are resolved (in the run, or in a rehearsed first plan). In the paper's
+    /// stage 1 (no resolution) there is no range to bound it by, and it has no effect.
+    pub fn bounded_search_in_effect(&self) -> bool {
+        self.bounded_search && (self.resolution || self.initial_plan == InitialPlan::Rehearsed)
+    }
+
     /// Whether an index horizon can take effect with the other settings (0, the whole paths,
     /// included): the search bounded, a motion layer, and obstacles looked up on the paths.
     pub fn index_horizon_applies(&self) -> bool {
-        self.bounded_search
+        self.bounded_search_in_effect()
             && self.motion.uses_pibt()
             && (self.replan_horizon.is_some()
                 || self.limited_knowledge()
@@ -544,6 +551,14 @@ pub enum Profile {
     /// replanning only for obstacles on the next [`Profile::SCALE_HORIZON`] steps of a path and
     /// by local repair ([`Replanning::Repair`]), which `joint` does not read (it repairs the
     /// paths itself).
+    ///
+    /// With lifelong tasks ([`Tasks::Lifelong`], set before the profile is
+    /// applied) it sets the motion layer `lacam` instead ([`Motion::Lacam`]: PIBT each step,
+    /// LaCAM's escape where robots stall), only the next step's collisions to the avoidance
+    /// (`window:1`) and replanning on the map only (`space_time_replan = false`): a robot's
+    /// next task is known only when it arrives, so a plan kept far ahead is mostly undone, and
+    /// the joint plan's whole-path repairs of every new task cost seconds a step in a crowd of
+    /// thousands (docs/model.md, "Tasks: once or lifelong").
     Scale,
 }
 
@@ -562,23 +577,35 @@ impl Profile {
         }
     }
 
-    /// `config` with this profile's settings (every other setting kept).
+    /// `config` with this profile's settings (every other setting kept). What
+    /// [`Profile::Scale`] sets depends on `config.tasks`: set the tasks first.
     #[must_use]
     pub fn apply(self, config: Settings) -> Settings {
+        use crate::range::{OmegaSource, WindowSize};
         match self {
             Self::Paper => config,
-            Self::Scale => Settings {
-                planner: PlannerKind::AStar,
-                policy: RangePolicy::Window(crate::range::WindowSize::Adaptive(
-                    crate::range::OmegaSource::Estimated,
-                )),
-                replan_horizon: Some(Self::SCALE_HORIZON),
-                replanning: Replanning::Repair,
-                bounded_search: true,
-                motion: Motion::Joint,
-                index_horizon: Some(Self::SCALE_INDEX_HORIZON),
-                ..config
-            },
+            Self::Scale => {
+                let lifelong = config.tasks == Tasks::Lifelong;
+                Settings {
+                    planner: PlannerKind::AStar,
+                    policy: RangePolicy::Window(if lifelong {
+                        WindowSize::Fixed(1)
+                    } else {
+                        WindowSize::Adaptive(OmegaSource::Estimated)
+                    }),
+                    replan_horizon: Some(Self::SCALE_HORIZON),
+                    replanning: Replanning::Repair,
+                    space_time_replan: config.space_time_replan && !lifelong,
+                    bounded_search: true,
+                    motion: if lifelong {
+                        Motion::Lacam
+                    } else {
+                        Motion::Joint
+                    },
+                    index_horizon: Some(Self::SCALE_INDEX_HORIZON),
+                    ..config
+                }
+            }
         }
     }
 }
@@ -646,6 +673,31 @@ mod tests {
             ..no_replan_horizon
         };
         assert_eq!(lacam.index_horizon_in_effect(), None);
+    }
+
+    #[test]
+    fn the_scale_profile_with_lifelong_tasks_runs_the_lacam_layer() {
+        let base = Settings {
+            tasks: Tasks::Lifelong,
+            robots: 300,
+            ..Settings::default()
+        };
+        let scale = Profile::Scale.apply(base.clone());
+        assert_eq!(scale.motion, Motion::Lacam);
+        assert_eq!(scale.policy.to_string(), "window:1");
+        assert!(!scale.space_time_replan);
+        assert_eq!(scale.planner, PlannerKind::AStar);
+        assert_eq!(scale.replan_horizon, Some(16));
+        assert_eq!(scale.index_horizon_in_effect(), Some(32));
+        assert_eq!((scale.tasks, scale.robots), (Tasks::Lifelong, 300));
+        scale.validate().unwrap();
+        // Tasks once keep the file's replanning on the map and in space-time as it was.
+        let once = Settings {
+            space_time_replan: false,
+            ..Settings::default()
+        };
+        assert!(!Profile::Scale.apply(once).space_time_replan);
+        assert!(Profile::Scale.apply(Settings::default()).space_time_replan);
     }
 
     #[test]

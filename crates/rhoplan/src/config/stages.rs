@@ -469,7 +469,7 @@ impl Settings {
                 }),
             },
             search: SearchSettings {
-                bounded: s.bounded_search,
+                bounded: s.bounded_search_in_effect(),
                 index_horizon: s.index_horizon_in_effect(),
             },
             first_plan: match s.initial_plan {
@@ -735,6 +735,7 @@ mod tests {
         with("unseen_cells", &|t| t.unseen_cells = UnseenCells::Free);
         with("record_views", &|t| t.record_views = !t.record_views);
         with("record_plans", &|t| t.record_plans = !t.record_plans);
+        with("bounded_search", &|t| t.bounded_search = !t.bounded_search);
         out
     }
 

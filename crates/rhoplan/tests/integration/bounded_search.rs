@@ -101,11 +101,15 @@ fn a_bounded_search_needs_a_time_window() {
             "{e}"
         );
     }
+    // In stage 1 (no resolution) there is no range to bound the search by: the setting has
+    // no effect, a warning and not an error (a sweep over `resolution` must not die on it).
     let stage_one = Settings {
         policy: "window:5".parse().unwrap(),
         bounded_search: true,
         resolution: false,
         ..Settings::default()
     };
-    assert!(stage_one.resolve().is_err());
+    let resolved = stage_one.resolve().unwrap();
+    assert!(resolved.moot.iter().any(|m| m.key == "bounded_search"));
+    assert!(!resolved.config.search.bounded);
 }
