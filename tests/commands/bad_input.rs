@@ -165,7 +165,10 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: wrong type",
             "[simulation]\nrobots = \"many\"\n",
-            &["c.toml:2:10: robots: invalid type", "usize"],
+            &[
+                "c.toml:2:10: robots: invalid type",
+                "expected a whole number from 0",
+            ],
         ),
         config(
             "config: unknown key",
@@ -421,7 +424,10 @@ fn catalogue() -> Vec<Case> {
         config(
             "config: a wrong type inside range_table",
             "[simulation]\nrange_table = [[1.0, \"x\"]]\n",
-            &["c.toml:2:22: range_table: invalid type", "u32"],
+            &[
+                "c.toml:2:22: range_table: invalid type",
+                "expected a whole number from 0 to 4294967295",
+            ],
         ),
         config(
             "config: a wrong type under a dotted key",

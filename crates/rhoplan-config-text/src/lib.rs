@@ -198,11 +198,56 @@ pub fn keyed(table: &str, key: &str, message: &str) -> String {
 /// refuses), with the file, the key and the value's line and column.
 pub fn type_error(path: &Path, text: &str, places: &Places, e: &toml::de::Error) -> String {
     let start = e.span().map(|s| s.start);
+    let plain = plain_types(e.message());
     let message = match start.and_then(|offset| places.key_at(offset)) {
-        Some((table, key)) => keyed(table, key, e.message()),
-        None => e.message().to_string(),
+        Some((table, key)) => keyed(table, key, &plain),
+        None => plain,
     };
     located(path, text, start, &message)
+}
+
+/// A reader's message with the Rust type it expected said as a user would
+/// (`expected usize` → `expected a whole number from 0`, `expected f64` → `expected a
+/// number`); the rest of the message as it is.
+pub fn plain_types(message: &str) -> String {
+    const PLAIN: [(&str, &str); 12] = [
+        ("usize", "a whole number from 0"),
+        ("u64", "a whole number from 0"),
+        ("u32", "a whole number from 0 to 4294967295"),
+        ("u16", "a whole number from 0 to 65535"),
+        ("u8", "a whole number from 0 to 255"),
+        ("isize", "a whole number"),
+        ("i64", "a whole number"),
+        ("i32", "a whole number"),
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("bool", "true or false"),
+        ("a boolean", "true or false"),
+    ];
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find("expected ") {
+        let (head, tail) = rest.split_at(at + "expected ".len());
+        out.push_str(head);
+        let word_ends = |n: usize| {
+            tail[n..]
+                .chars()
+                .next()
+                .is_none_or(|c| !c.is_ascii_alphanumeric() && c != '_')
+        };
+        match PLAIN
+            .iter()
+            .find(|(rust, _)| tail.starts_with(rust) && word_ends(rust.len()))
+        {
+            Some((rust, plain)) => {
+                out.push_str(plain);
+                rest = &tail[rust.len()..];
+            }
+            None => rest = tail,
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 #[cfg(test)]
@@ -210,6 +255,24 @@ mod tests {
     use super::*;
 
     const KEYS: [&str; 4] = ["robots", "visibility", "communication", "steps"];
+
+    #[test]
+    fn rust_types_are_said_plainly() {
+        assert_eq!(
+            plain_types("invalid type: string \"x\", expected usize"),
+            "invalid type: string \"x\", expected a whole number from 0"
+        );
+        assert_eq!(
+            plain_types("invalid value: integer `-2`, expected u32"),
+            "invalid value: integer `-2`, expected a whole number from 0 to 4294967295"
+        );
+        assert_eq!(plain_types("expected a boolean"), "expected true or false");
+        // Only whole words: a name that starts like a type is left alone.
+        assert_eq!(
+            plain_types("expected u32x, expected `once`"),
+            "expected u32x, expected `once`"
+        );
+    }
 
     #[test]
     fn close_names_are_suggested_and_far_ones_are_not() {

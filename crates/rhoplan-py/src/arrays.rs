@@ -2,7 +2,7 @@
 //! array that owns its data (never a view into a simulation), one array per call.
 
 use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2};
 use pyo3::prelude::*;
 use rhoplan::map::{Grid, GridError, Position};
 
@@ -10,9 +10,6 @@ use crate::value_error;
 
 /// An obstacle array from Python: anything numpy turns into a 2-D `bool` array.
 pub(crate) type GridArray<'py> = PyArrayLike2<'py, bool, AllowTypeChange>;
-
-/// An `(n, 2)` array of `(x, y)` rows from Python, as `int64`.
-pub(crate) type XyArray<'py> = PyArrayLike2<'py, i64, AllowTypeChange>;
 
 /// Two `(n, 2)` arrays of `(x, y)` rows.
 pub(crate) type XyPair<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
@@ -68,7 +65,7 @@ pub(crate) fn xy_array<'py>(py: Python<'py>, positions: &[Position]) -> Bound<'p
 /// The rows of an `(n, 2)` array as positions; `which` (`start`, `target`) names them in
 /// errors. A coordinate that is no position (negative, too large) is off the map, as the
 /// library says of a position outside the grid.
-pub(crate) fn positions_of(array: &XyArray<'_>, which: &str) -> PyResult<Vec<Position>> {
+pub(crate) fn positions_of(array: &Bound<'_, PyAny>, which: &str) -> PyResult<Vec<Position>> {
     rows_of(array, &format!("{which}s"), "n", |robot, x, y| {
         format!("robot {robot}: {which} ({x}, {y}) is off the map")
     })
@@ -76,37 +73,73 @@ pub(crate) fn positions_of(array: &XyArray<'_>, which: &str) -> PyResult<Vec<Pos
 
 /// The rows of an `(m, 2)` array of lifelong tasks' cells as positions; an error names the
 /// row (`task 3: (60, 2) is off the map`).
-pub(crate) fn task_positions_of(array: &XyArray<'_>) -> PyResult<Vec<Position>> {
+pub(crate) fn task_positions_of(array: &Bound<'_, PyAny>) -> PyResult<Vec<Position>> {
     rows_of(array, "tasks", "m", |row, x, y| {
         format!("task {row}: ({x}, {y}) is off the map")
     })
 }
 
-/// The rows of an `(count, 2)` array named `plural` as positions; `off(row, x, y)` is the
-/// message for a coordinate that is no position.
+/// The rows of anything numpy reads as a `(count, 2)` array of whole numbers, named `plural`,
+/// as positions; `off(row, x, y)` is the message for a coordinate that is no position. Integer
+/// arrays are read as they are, float arrays only where every value is a whole number (a
+/// fractional, infinite or NaN coordinate is refused, never truncated), any other kind
+/// (complex, bool, strings, objects) is refused.
 fn rows_of(
-    array: &XyArray<'_>,
+    array: &Bound<'_, PyAny>,
     plural: &str,
     count: &str,
     off: impl Fn(usize, i64, i64) -> String,
 ) -> PyResult<Vec<Position>> {
-    let shape = array.shape();
-    if shape[1] != 2 {
+    let py = array.py();
+    let array = py.import("numpy")?.call_method1("asarray", (array,))?;
+    let shape: Vec<usize> = array.getattr("shape")?.extract()?;
+    if shape.len() != 2 || shape[1] != 2 {
+        let shape: Vec<String> = shape.iter().map(ToString::to_string).collect();
+        let comma = if shape.len() == 1 { "," } else { "" };
         return Err(value_error(format!(
-            "{plural} must be an ({count}, 2) array of (x, y) rows, not of shape ({}, {})",
-            shape[0], shape[1]
+            "{plural} must be an ({count}, 2) array of (x, y) rows, not of shape ({}{comma})",
+            shape.join(", ")
         )));
     }
-    let view = array.as_array();
-    view.rows()
-        .into_iter()
-        .enumerate()
-        .map(|(row, xy)| {
-            let (x, y) = (xy[0], xy[1]);
-            match (u32::try_from(x), u32::try_from(y)) {
-                (Ok(x), Ok(y)) => Ok(Position::new(x, y)),
-                _ => Err(value_error(off(row, x, y))),
+    let dtype = array.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    let rows: Vec<(i64, i64)> = match kind.as_str() {
+        "i" | "u" => {
+            let ints: PyArrayLike2<'_, i64, AllowTypeChange> = array.extract()?;
+            ints.as_array()
+                .rows()
+                .into_iter()
+                .map(|r| (r[0], r[1]))
+                .collect()
+        }
+        "f" => {
+            let floats: PyArrayLike2<'_, f64, AllowTypeChange> = array.extract()?;
+            let view = floats.as_array();
+            let mut rows = Vec::with_capacity(view.nrows());
+            for (row, xy) in view.rows().into_iter().enumerate() {
+                let whole = |v: f64| v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15;
+                if !(whole(xy[0]) && whole(xy[1])) {
+                    return Err(value_error(format!(
+                        "{plural}: row {row} is ({}, {}): coordinates must be whole numbers",
+                        xy[0], xy[1]
+                    )));
+                }
+                rows.push((xy[0] as i64, xy[1] as i64));
             }
+            rows
+        }
+        _ => {
+            return Err(value_error(format!(
+                "{plural} must be whole numbers (an integer array), not of dtype {}",
+                dtype.str()?
+            )))
+        }
+    };
+    rows.into_iter()
+        .enumerate()
+        .map(|(row, (x, y))| match (u32::try_from(x), u32::try_from(y)) {
+            (Ok(x), Ok(y)) => Ok(Position::new(x, y)),
+            _ => Err(value_error(off(row, x, y))),
         })
         .collect()
 }

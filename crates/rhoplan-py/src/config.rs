@@ -49,10 +49,32 @@ use rhoplan_config_text as config_text;
 ///     effect (```change_mode` has no effect with a change rate of 0 (no obstacle changes);
 ///     it is ignored``); the config is made all the same.
 ///
+/// Keys
+/// ----
+/// By the stage of a step that reads them (``Config.keys()`` lists them in the library's
+/// order; the project's docs/configuration.md gives each one's meaning, default and range):
+///
+/// - scenario: ``width``, ``height``, ``robots``, ``obstacle_share``, ``steps``, ``seed``,
+///   ``assignment``, ``max_cells``
+/// - environment (the changing map): ``change_rate``, ``dynamic_share``, ``change_mode``,
+///   ``keep_connected``
+/// - perception: ``visibility``, ``communication``, ``unseen_cells``, ``record_views``
+/// - analysis: ``estimate_window``
+/// - planning: ``planner``, ``replanning``, ``repair_slack``, ``replan_horizon``
+/// - collision search: ``bounded_search``, ``index_horizon``
+/// - avoidance and the range ρ: ``resolution``, ``policy``, ``range_rule``, ``range_table``,
+///   ``window_table``, ``free_partner_slots``, ``yield_rule``, ``area_radius``,
+///   ``max_area_radius``, ``space_time_replan``, ``max_calls_per_robot``
+/// - motion: ``motion``, ``plan_window``, ``plan_window_table``, ``refine_work``,
+///   ``refine_ms``
+/// - tasks and the first plan: ``tasks``, ``initial_plan``, ``refine_rounds``
+/// - output: ``record_plans``
+///
 /// Notes
 /// -----
-/// A Config is immutable: ``replace`` returns a changed copy. Reading a key as an attribute
-/// (``config.robots``) gives its value as ``to_dict`` does.
+/// A Config is immutable: ``replace`` returns a changed copy (``config.robots = 7`` is an
+/// ``AttributeError`` that says so). Reading a key as an attribute (``config.robots``) gives
+/// its value as ``to_dict`` does.
 #[pyclass(module = "rhoplan", name = "Config", frozen, eq)]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {
@@ -241,6 +263,24 @@ impl Config {
         }
     }
 
+    fn __setattr__(&self, name: &str, _value: Bound<'_, PyAny>) -> PyResult<()> {
+        let keys = Self::keys();
+        let message = if keys.contains(&name) {
+            format!(
+                "a Config is immutable: config.replace({name}=...) returns a copy with '{name}' \
+                 changed"
+            )
+        } else if ["map_file", "scen_file"].contains(&name) {
+            format!("a Config is immutable: '{name}' is read from a config file's [map] table")
+        } else {
+            match config_text::unknown_key("simulation", name, &keys) {
+                Some(unknown) => format!("'Config' has no key '{name}': {unknown}"),
+                None => format!("'Config' has no key '{name}'"),
+            }
+        };
+        Err(pyo3::exceptions::PyAttributeError::new_err(message))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let mine = self.to_dict(py)?;
         let defaults = Self::of(Settings::default()).to_dict(py)?;
@@ -387,6 +427,7 @@ fn toml_value(key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     } else {
         value.clone()
     };
+    crate::convert::check_depth(&plain, key).map_err(value_error)?;
     pythonize::depythonize::<toml::Value>(&plain)
         .map_err(|e| value_error(format!("{key}: {e} (not a TOML value)")))
 }
@@ -395,5 +436,5 @@ fn toml_value(key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
 /// reader; the error is toml's message.
 fn read_table<T: serde::de::DeserializeOwned>(table: &toml::Table) -> Result<T, String> {
     let text = toml::to_string(table).map_err(|e| e.to_string())?;
-    toml::from_str(&text).map_err(|e| e.message().to_owned())
+    toml::from_str(&text).map_err(|e| config_text::plain_types(e.message()))
 }

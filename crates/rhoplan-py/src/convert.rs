@@ -7,7 +7,38 @@ use pyo3::sync::PyOnceLock;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use pyo3::types::{PyDict, PyList, PyTuple};
+
 use crate::value_error;
+
+/// How deeply lists, tuples and dicts may nest in a value handed to the library (a trace
+/// nests 4 deep, a config's table 2).
+pub(crate) const MAX_DEPTH: usize = 32;
+
+/// An error where `obj` nests lists, tuples or dicts more than [`MAX_DEPTH`] deep (the
+/// conversion would recurse that deep; a value nested thousands deep would overflow the
+/// stack and end the interpreter). Walks the containers without recursion.
+pub(crate) fn check_depth(obj: &Bound<'_, PyAny>, what: &str) -> Result<(), String> {
+    let mut stack = vec![(obj.clone(), 0usize)];
+    while let Some((item, depth)) = stack.pop() {
+        let children: Vec<Bound<'_, PyAny>> = if let Ok(list) = item.cast::<PyList>() {
+            list.iter().collect()
+        } else if let Ok(tuple) = item.cast::<PyTuple>() {
+            tuple.iter().collect()
+        } else if let Ok(dict) = item.cast::<PyDict>() {
+            dict.values().iter().collect()
+        } else {
+            continue;
+        };
+        if depth >= MAX_DEPTH {
+            return Err(format!(
+                "{what}: lists, tuples or dicts nested more than {MAX_DEPTH} deep"
+            ));
+        }
+        stack.extend(children.into_iter().map(|c| (c, depth + 1)));
+    }
+    Ok(())
+}
 
 /// `value` as the Python objects of its JSON text (dict, list, int, float, str, bool, None),
 /// read by Python's `json.loads`: the command's JSON files, as `json.load` reads them.
@@ -31,6 +62,8 @@ pub(crate) fn json_loads(py: Python<'_>, text: String) -> PyResult<Bound<'_, PyA
 
 /// A library value from the Python objects of its JSON; the error is serde's message.
 pub(crate) fn from_python<T: DeserializeOwned>(obj: &Bound<'_, PyAny>) -> Result<T, String> {
-    let json: serde_json::Value = pythonize::depythonize(obj).map_err(|e| e.to_string())?;
-    serde_json::from_value(json).map_err(|e| e.to_string())
+    check_depth(obj, "the value")?;
+    let plain = |e: &dyn std::fmt::Display| rhoplan_config_text::plain_types(&e.to_string());
+    let json: serde_json::Value = pythonize::depythonize(obj).map_err(|e| plain(&e))?;
+    serde_json::from_value(json).map_err(|e| plain(&e))
 }

@@ -11,7 +11,7 @@ use rhoplan::simulation::Simulation as Model;
 use rhoplan::tasks::{scen_task_list, Tasks};
 
 use crate::arrays::{
-    grid_from_array, obstacle_array, positions_of, task_positions_of, xy_array, GridArray, XyArray,
+    grid_from_array, obstacle_array, positions_of, task_positions_of, xy_array, GridArray,
 };
 use crate::config::Config;
 use crate::convert::{json_loads, to_python};
@@ -89,9 +89,9 @@ impl Simulation {
         py: Python<'_>,
         config: Option<PyRef<'_, Config>>,
         grid: Option<GridArray<'_>>,
-        starts: Option<XyArray<'_>>,
-        targets: Option<XyArray<'_>>,
-        tasks: Option<XyArray<'_>>,
+        starts: Option<Bound<'_, PyAny>>,
+        targets: Option<Bound<'_, PyAny>>,
+        tasks: Option<Bound<'_, PyAny>>,
         trace: bool,
     ) -> PyResult<Self> {
         let config = match config {
@@ -318,6 +318,7 @@ impl Simulation {
     /// list of numpy.ndarray
     ///     One ``int64`` array per robot, shape ``(k, 2)``: its cells ``(x, y)`` at times
     ///     t, t + 1, ... to the path's end (its first row is the robot's cell now).
+    #[getter]
     fn paths<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray2<i64>>>> {
         let paths = self.with(py, |m| {
             let now = m.time();

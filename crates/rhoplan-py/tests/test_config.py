@@ -107,6 +107,40 @@ def test_keys_read_as_attributes_and_replace_copies():
     assert repr(rhoplan.Config(seed=3)) == "rhoplan.Config(seed=3)"
 
 
+def test_a_config_is_read_only_and_says_so():
+    c = rhoplan.Config(robots=5)
+    with pytest.raises(AttributeError, match=r"immutable: config.replace\(robots=...\)"):
+        c.robots = 7
+    with pytest.raises(AttributeError, match="did you mean `robots`"):
+        c.robts = 7
+    with pytest.raises(AttributeError, match="immutable"):
+        c.map_file = "m.map"
+    assert c.robots == 5 and c.replace(robots=7).robots == 7
+
+
+def test_messages_say_python_types_not_rust_ones(cli, tmp_path):
+    """A value of the wrong type names the kind of value wanted, as the command now does."""
+    for keywords, wanted in ((dict(robots="x"), "expected a whole number from 0"),
+                             (dict(robots=2.5), "expected a whole number from 0"),
+                             (dict(change_rate="fast"), "expected a number"),
+                             (dict(keep_connected=3), "expected true or false")):
+        with pytest.raises(ValueError) as raised:
+            rhoplan.Config(**keywords)
+        message = str(raised.value)
+        assert wanted in message, message
+        for rust in ("usize", "u32", "u64", "f64", "a boolean"):
+            assert rust not in message, message
+    path = tmp_path / "bad.toml"
+    path.write_text('[simulation]\nrobots = "x"\n')
+    assert "expected a whole number from 0" in cli_error(cli("run", "--config", path))
+
+
+def test_help_lists_every_key():
+    doc = rhoplan.Config.__doc__
+    for key in rhoplan.Config.keys():
+        assert f"``{key}``" in doc, key
+
+
 def test_numpy_values_are_plain_values():
     c = rhoplan.Config(seed=np.uint64(7), robots=np.int32(4), change_rate=np.float32(0.5),
                        range_table=np.array([[0.5, 3], [100, 1]], dtype=object))

@@ -115,12 +115,62 @@ def test_bad_arrays_are_named():
         rhoplan.Simulation(rhoplan.Config(), np.zeros((0, 3), dtype=bool))
 
 
+def test_coordinates_are_whole_numbers_or_refused():
+    """Whole numbers in any integer or float dtype are cells; a fractional, infinite, complex
+    or non-numeric coordinate is refused with the row, never truncated."""
+    grid = np.zeros((4, 5), dtype=bool)
+    ok = rhoplan.Simulation(rhoplan.Config(), grid, starts=np.array([[0.0, 0.0]]),
+                            targets=np.array([[3, 2]], dtype=np.uint8))
+    assert ok.positions.tolist() == [[0, 0]] and ok.targets.tolist() == [[3, 2]]
+    cases = [
+        (dict(starts=[[0.5, 0]], targets=[[1, 1]]),
+         "starts: row 0 is (0.5, 0): coordinates must be whole numbers"),
+        (dict(starts=[[0, 0], [1, 0]], targets=[[1, 1], [2, float("inf")]]),
+         "targets: row 1 is (2, inf): coordinates must be whole numbers"),
+        (dict(starts=[[0, 0]], targets=[[1 + 2j, 1]]), "targets must be whole numbers"),
+        (dict(starts=[["a", "b"]], targets=[[1, 1]]), "starts must be whole numbers"),
+        (dict(starts=[[True, False]], targets=[[1, 1]]), "starts must be whole numbers"),
+        (dict(starts=[], targets=[]), "starts must be an (n, 2) array of (x, y) rows, not of "
+                                      "shape (0,)"),
+    ]
+    for arrays, message in cases:
+        with pytest.raises(ValueError) as raised:
+            rhoplan.Simulation(rhoplan.Config(), grid, **arrays)
+        assert str(raised.value).startswith(message), (arrays, raised.value)
+    with pytest.raises(ValueError, match=r"^tasks: row 0 is \(1.25, 2\)"):
+        rhoplan.Simulation(rhoplan.Config(tasks="lifelong"), grid, starts=[[0, 0]],
+                           targets=[[1, 1]], tasks=[[1.25, 2]])
+
+
+def test_deep_nesting_is_a_value_error_not_a_crash():
+    """A value nested thousands deep (the conversion would recurse that deep) is refused."""
+    deep = 1
+    for _ in range(100_000):
+        deep = [deep]
+    with pytest.raises(ValueError, match="nested more than 32 deep"):
+        rhoplan.validate({"format": "rhoplan-trace", "steps": deep})
+    with pytest.raises(ValueError, match="^range_table: lists, tuples or dicts nested"):
+        rhoplan.Config(range_table=deep)
+
+
+def test_state_is_properties_and_actions_are_methods():
+    """positions, targets, grid, paths, metrics, time, robots, config read the state now;
+    step, run and trace() act or export."""
+    grid = np.zeros((4, 5), dtype=bool)
+    sim = rhoplan.Simulation(rhoplan.Config(steps=5), grid, starts=[[0, 0]], targets=[[4, 3]])
+    for name in ("positions", "targets", "grid", "paths", "metrics", "time", "robots",
+                 "config"):
+        assert isinstance(getattr(type(sim), name), property) or not callable(
+            getattr(sim, name)), name
+    assert sim.paths[0].tolist()[0] == [0, 0] and len(sim.paths[0]) == 8
+
+
 def test_arrays_are_copies():
     """Arrays are new arrays that own their data: changing one changes nothing else, and they
     outlive the simulation."""
     sim = rhoplan.Simulation(rhoplan.Config(robots=10, steps=30))
     sim.run(5)
-    positions, targets, grid, paths = sim.positions, sim.targets, sim.grid, sim.paths()
+    positions, targets, grid, paths = sim.positions, sim.targets, sim.grid, sim.paths
     kept = positions.copy(), targets.copy(), grid.copy()
     again = sim.positions
     assert again is not positions and not np.shares_memory(again, positions)
@@ -128,7 +178,7 @@ def test_arrays_are_copies():
     grid[:] = True
     paths[0][:] = -1
     assert (sim.positions == kept[0]).all() and (sim.grid == kept[2]).all()
-    assert (sim.paths()[0][0] == kept[0][0]).all()
+    assert (sim.paths[0][0] == kept[0][0]).all()
     del sim, again
     gc.collect()
     assert (targets == kept[1]).all() and (positions == -1).all() and grid.all()
@@ -157,7 +207,7 @@ def test_paths_start_at_the_robots_and_move_one_cell():
     sim = rhoplan.Simulation(rhoplan.Config(robots=15, steps=40))
     sim.run(10)
     positions, targets, grid = sim.positions, sim.targets, sim.grid
-    for k, path in enumerate(sim.paths()):
+    for k, path in enumerate(sim.paths):
         assert (path[0] == positions[k]).all()
         assert (np.abs(np.diff(path, axis=0)).sum(axis=1) <= 1).all()
         assert not grid[path[:, 1], path[:, 0]][:1].any()

@@ -7,8 +7,9 @@ The package wraps the Rust library of the same name (one compiled module, ``rhop
   of the command's TOML config (``tasks="lifelong"`` for lifelong tasks), and
   ``profile="scale"`` for the command's ``--profile scale`` (the keys given override it);
 - ``Simulation(config, grid=None, starts=None, targets=None, tasks=None)``: ``step()``,
-  ``run()``, ``positions``, ``targets``, ``grid``, ``paths()``, ``metrics``, ``trace()``
-  (``tasks``: the lifelong task list, ``(m, 2)`` cells);
+  ``run()`` act; ``positions``, ``targets``, ``grid``, ``paths``, ``metrics``, ``time`` are
+  properties (the state now); ``trace()`` exports the record (``tasks``: the lifelong task
+  list, ``(m, 2)`` cells);
 - ``read_map(path)``, ``read_scen(path)``: MovingAI maps and scenarios as numpy arrays;
 - ``validate(trace)``: the independent check of a trace;
 - ``rhoplan.pogema.RhoplanPolicy``: rhoplan as a planner inside a POGEMA environment

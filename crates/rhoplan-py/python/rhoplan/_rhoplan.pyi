@@ -60,6 +60,8 @@ class Config:
     def scen_file(self) -> Optional[Path]:
         """The ``[map]`` table's ``scen`` of a config file."""
     def __getattr__(self, key: str) -> Any: ...
+    def __setattr__(self, key: str, value: Any) -> None:
+        """Always an ``AttributeError``: a Config is immutable (``replace`` makes a copy)."""
     def __eq__(self, other: object) -> bool: ...
 
 class Simulation:
@@ -121,6 +123,7 @@ class Simulation:
     @property
     def grid(self) -> npt.NDArray[np.bool_]:
         """The map now, ``(height, width)``, ``True`` = obstacle."""
+    @property
     def paths(self) -> List[npt.NDArray[np.int64]]:
         """Every robot's planned path from now on, ``(k, 2)`` of ``(x, y)`` each."""
     def trace(self) -> Dict[str, Any]:
