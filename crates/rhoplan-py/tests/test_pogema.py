@@ -114,3 +114,35 @@ def test_lifelong_mode_keeps_pogemas_targets():
     r = state.config.obs_radius
     expected = (np.asarray(state.finishes_xy)[:, ::-1] - r).tolist()
     assert policy.simulation.targets.tolist() == expected
+
+
+def test_a_room_with_one_free_cell_is_solved():
+    """11 agents in a 12-cell room (a sliding puzzle): every move follows another agent into
+    the cell it leaves. Under POGEMA's soft collision rule, which lets such a train move, the
+    default policy brings every agent home; the paper's safety check (motion="hold") cannot."""
+    warnings.simplefilter("ignore")
+    cells = [(r, c) for r in range(3) for c in range(4)]
+    rng = np.random.default_rng(1)
+    solved = {"lacam": 0, "hold": 0}
+    for _ in range(6):
+        starts, goals = rng.permutation(12)[:11], rng.permutation(12)[:11]
+        grid_config = GridConfig(map="....\n....\n....\n", observation_type="MAPF",
+                                 agents_xy=[list(cells[i]) for i in starts],
+                                 targets_xy=[list(cells[i]) for i in goals],
+                                 max_episode_steps=64, obs_radius=2, collision_system="soft")
+        for motion in solved:
+            keys = {} if motion == "lacam" else {"motion": "hold"}
+            metrics, _ = play(grid_config, **keys)
+            solved[motion] += metrics["CSR"]
+    assert solved["lacam"] == 6, solved
+    assert solved["hold"] < 6, solved
+
+
+def test_a_swap_in_a_corridor_with_one_pocket():
+    """Two agents swap ends of a corridor with one side pocket: one waits in the pocket."""
+    grid_config = GridConfig(map=".......\n###.###\n", agents_xy=[[0, 0], [0, 6]],
+                             targets_xy=[[0, 6], [0, 0]], observation_type="MAPF",
+                             max_episode_steps=64, obs_radius=2)
+    metrics, _ = play(grid_config)
+    assert metrics["CSR"] == 1.0, metrics
+

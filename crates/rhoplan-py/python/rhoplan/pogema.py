@@ -85,8 +85,11 @@ class RhoplanPolicy:
         included) since the last ``reset_states``.
     """
 
-    #: The rhoplan settings a policy starts from when no ``config`` is given.
-    DEFAULTS = {"policy": "window:5", "bounded_search": True}
+    #: The rhoplan settings a policy starts from when no ``config`` is given: the lacam
+    #: motion layer (PIBT moves the agents in the way along, LaCAM's search where they
+    #: stall), which solves what the paper's safety check cannot (a room with one free cell:
+    #: every move needs the cell another agent leaves at the same step).
+    DEFAULTS = {"policy": "window:5", "bounded_search": True, "motion": "lacam"}
 
     def __init__(self, env: Any, config: Optional[Config] = None, **keys: Any) -> None:
         self.env = env
