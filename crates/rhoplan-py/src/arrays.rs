@@ -79,6 +79,16 @@ pub(crate) fn task_positions_of(array: &Bound<'_, PyAny>) -> PyResult<Vec<Positi
     })
 }
 
+/// One `(x, y)` cell, read as a row of [`positions_of`] (whole numbers only); a coordinate
+/// that is no position is off the map (`robot 3: target (-1, 2) is off the map`).
+pub(crate) fn position_of(xy: &Bound<'_, PyAny>, robot: usize) -> PyResult<Position> {
+    let row = pyo3::types::PyList::new(xy.py(), [xy])?;
+    let mut rows = rows_of(row.as_any(), "target", "1", |_, x, y| {
+        format!("robot {robot}: target ({x}, {y}) is off the map")
+    })?;
+    Ok(rows.remove(0))
+}
+
 /// The rows of anything numpy reads as a `(count, 2)` array of whole numbers, named `plural`,
 /// as positions; `off(row, x, y)` is the message for a coordinate that is no position. Integer
 /// arrays are read as they are, float arrays only where every value is a whole number (a

@@ -46,6 +46,11 @@ use crate::value_error;
 ///     lifelong --scen`` takes them (from arrays: ``np.concatenate([goals[n:], goals[:n]])``).
 /// trace : bool, optional
 ///     Record the trace (``trace()``), default ``False``.
+/// external_tasks : bool, optional
+///     With ``Config(tasks="lifelong")`` only, and no ``tasks``: the next tasks come from
+///     outside, through ``give_task`` (e.g. from a host environment that draws them itself);
+///     a robot that finishes a task keeps its target until it is given the next. Default
+///     ``False``.
 ///
 /// Raises
 /// ------
@@ -84,7 +89,11 @@ impl Simulation {
 #[pymethods]
 impl Simulation {
     #[new]
-    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false))]
+    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false, external_tasks = false))]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one argument per keyword of the Python constructor"
+    )]
     fn new(
         py: Python<'_>,
         config: Option<PyRef<'_, Config>>,
@@ -93,12 +102,23 @@ impl Simulation {
         targets: Option<Bound<'_, PyAny>>,
         tasks: Option<Bound<'_, PyAny>>,
         trace: bool,
+        external_tasks: bool,
     ) -> PyResult<Self> {
         let config = match config {
             Some(c) => c.clone(),
             None => Config::of(Default::default()),
         };
         let mut settings = config.settings().clone();
+        if external_tasks && settings.tasks != Tasks::Lifelong {
+            return Err(value_error(
+                "external tasks (external_tasks=True) need lifelong tasks: Config(tasks=\"lifelong\")",
+            ));
+        }
+        if external_tasks && tasks.is_some() {
+            return Err(value_error(
+                "a task list (tasks) or external tasks (external_tasks=True), not both",
+            ));
+        }
         let task_list = match tasks {
             None => None,
             Some(_) if settings.tasks != Tasks::Lifelong => {
@@ -193,7 +213,9 @@ impl Simulation {
                     .collect::<PyResult<Vec<_>>>()?
             }
         };
-        if !cells.is_empty() {
+        if external_tasks {
+            model = model.with_external_tasks();
+        } else if !cells.is_empty() {
             model = model.with_task_list(cells);
         }
         if trace {
@@ -206,6 +228,30 @@ impl Simulation {
                 map: config.map.clone(),
             },
         })
+    }
+
+    /// Give robot ``robot``, which stands on its target after the last step (its task
+    /// finished), its next target, as if the simulation's own tasks had given it at that step
+    /// (that step's metrics count the finished task; the trace lists it there).
+    ///
+    /// Parameters
+    /// ----------
+    /// robot : int
+    ///     The robot.
+    /// target : array_like of int
+    ///     Its next target ``(x, y)``: inside the map, free, not its own cell, nobody else's
+    ///     target.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     With ``tasks="once"``, before the first step, for a robot not on its target, or a
+    ///     target that is off the map, an obstacle or another robot's
+    ///     (``robot 3: target (4, 1) is robot 0's target``).
+    fn give_task(&self, py: Python<'_>, robot: usize, target: Bound<'_, PyAny>) -> PyResult<()> {
+        let target = crate::arrays::position_of(&target, robot)?;
+        self.with(py, |m| m.give_task(robot, target))?
+            .map_err(|e| value_error(e.to_string()))
     }
 
     /// Simulate one step (the GIL is released meanwhile).

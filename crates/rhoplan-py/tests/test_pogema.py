@@ -94,16 +94,16 @@ def test_repeated_targets_are_told_apart():
 
 def test_lifelong_mode_keeps_pogemas_targets():
     """In POGEMA's lifelong mode POGEMA draws the new targets: the simulation runs with
-    tasks = "once" even when asked for lifelong tasks (it would draw its own), and the scale
-    profile is a keyword like any other (with the lifelong tasks asked for, its lifelong
-    settings: the lacam layer, window:1)."""
+    lifelong tasks given from outside (it never draws its own), and the scale profile is a
+    keyword like any other (with the lifelong tasks asked for, its lifelong settings: the
+    lacam layer, window:1)."""
     warnings.simplefilter("ignore")
     grid_config = GridConfig(size=16, num_agents=8, density=0.25, seed=3,
                              max_episode_steps=64, observation_type="MAPF",
                              on_target="restart")
     metrics, policy = play(grid_config, tasks="lifelong", profile="scale")
     config = policy.simulation.config
-    assert config.tasks is None and config.planner == "astar" and config.motion == "lacam"
+    assert config.tasks == "lifelong" and config.planner == "astar" and config.motion == "lacam"
     assert config.policy == "window:1"
     assert metrics["avg_throughput"] > 0.2
     env = pogema_v0(grid_config)
@@ -145,4 +145,33 @@ def test_a_swap_in_a_corridor_with_one_pocket():
                              max_episode_steps=64, obs_radius=2)
     metrics, _ = play(grid_config)
     assert metrics["CSR"] == 1.0, metrics
+
+
+def test_restart_mode_gives_new_targets_in_place():
+    """In POGEMA's lifelong mode a finished agent's new target goes into the running
+    simulation as its next task: far fewer new simulations than steps, and the running
+    simulation counts the tasks it was given."""
+    warnings.simplefilter("ignore")
+    # POGEMA's soft collision rule: no move of the plan refused (under the others a refused
+    # move still makes a new simulation; the plan does not model them yet).
+    grid_config = GridConfig(size=20, num_agents=24, density=0.2, seed=7,
+                             max_episode_steps=96, observation_type="MAPF",
+                             on_target="restart", collision_system="soft")
+    env = pogema_v0(grid_config)
+    obs, _ = env.reset()
+    policy = RhoplanPolicy(env)
+    finished = 0
+    while True:
+        obs, _, terminated, truncated, infos = env.step(policy.act(obs))
+        if policy.simulation is not None:
+            finished = max(finished, int(policy.simulation.metrics.get("tasks_finished", 0)))
+        if all(terminated) or all(truncated):
+            break
+    metrics = infos[0]["metrics"]
+    assert metrics["avg_throughput"] > 0.3, metrics
+    assert policy.resyncs <= 96 // 8, policy.resyncs
+    # The tasks the running simulation counted are POGEMA's finished ones since its start.
+    assert finished > 0
+    sim = policy.simulation
+    assert sim.config.tasks == "lifelong"
 

@@ -85,6 +85,19 @@ impl TaskStream {
         }
     }
 
+    /// This stream giving no task of its own: the tasks come from outside the simulation
+    /// ([`crate::simulation::Simulation::give_task`]), and a robot that finishes one keeps its
+    /// target until it is given the next.
+    #[must_use]
+    pub fn external(self) -> Self {
+        Self {
+            list: Vec::new(),
+            next: 0,
+            area: Vec::new(),
+            ..self
+        }
+    }
+
     /// The next target for a robot standing on `at`: a cell passable on `grid` that is not
     /// `at` and not marked in `taken` (the other robots' targets). `None` when the stream has
     /// no such cell now (the robot keeps its target and asks again at the next step).

@@ -91,7 +91,11 @@ class Simulation:
         tasks: Optional[npt.ArrayLike] = None,
         *,
         trace: bool = False,
+        external_tasks: bool = False,
     ) -> None: ...
+    def give_task(self, robot: int, target: npt.ArrayLike) -> None:
+        """Give a robot standing on its target (its lifelong task finished at the last step)
+        its next target ``(x, y)``, as if the simulation had drawn it at that step."""
     def step(self) -> Dict[str, Union[int, float]]:
         """Simulate one step; its metrics (``t``, ``cs``, ``cf``, ``collisions_found``,
         ``replans``, ``safety_waits``, ``arrivals``, ``arrived``, ``moves``,

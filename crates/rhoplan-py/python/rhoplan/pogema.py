@@ -27,9 +27,9 @@ How POGEMA's rules are met:
   allows that; ``"priority"`` (POGEMA's default) refuses it when the leaving agent has the
   higher index, and ``"block_both"`` always does. POGEMA then keeps the agent in place. Each
   step the policy compares the environment with its simulation, and where they differ (a move
-  refused, an agent gone, a target changed) it makes a new simulation from the environment as
-  it is: rhoplan plans again from the real state, so nothing is lost but the kept
-  resolutions. ``resyncs`` counts these.
+  refused, an agent gone, a target changed other than by a finished lifelong task) it makes a
+  new simulation from the environment as it is: rhoplan plans again from the real state, so
+  nothing is lost but the kept resolutions. ``resyncs`` counts these.
 - ``on_target="finish"``: an agent on its target leaves the map (POGEMA hides it); the policy
   drops it from the simulation. ``"nothing"``: agents stay; rhoplan keeps a robot on its
   target and plans the others around it (or moves it aside and back). ``"restart"``
@@ -37,10 +37,12 @@ How POGEMA's rules are met:
   the same target (possible in lifelong mode; rhoplan needs distinct targets) are told apart:
   the later one heads for the nearest free cell that is nobody's target until the first has
   arrived and moved on. POGEMA draws each agent's next targets itself (one generator per
-  agent, or per-agent sequences from ``GridConfig.targets_xy``, repeats allowed), so the
-  policy cannot hand them to rhoplan's own lifelong tasks (``tasks="lifelong"``: one shared
-  list or draw, distinct targets, its own seed): the simulation runs with
-  ``tasks = "once"``, whatever the config says, and follows POGEMA's new targets.
+  agent, or per-agent sequences from ``GridConfig.targets_xy``, repeats allowed), so in that
+  mode the simulation runs with lifelong tasks given from outside
+  (``Simulation(..., external_tasks=True)``): an agent's new target goes into the running
+  simulation as its next task (``Simulation.give_task``), with no new simulation, unless
+  another agent has that target. In the other modes the simulation runs with
+  ``tasks = "once"``, whatever the config says.
 - The map is static in POGEMA: the simulation runs with ``change_rate = 0`` and no dynamic
   obstacles, whatever the config says.
 """
@@ -71,7 +73,8 @@ class RhoplanPolicy:
         rhoplan's settings (planner, policy, yield rule, ...). ``robots``, ``width``,
         ``height`` and the map come from the environment; ``change_rate`` and
         ``dynamic_share`` are set to 0 (POGEMA's maps do not change), and ``tasks`` to
-        ``"once"`` (POGEMA gives the new targets of its lifelong mode).
+        ``"once"``, or in POGEMA's lifelong mode to ``"lifelong"`` with the tasks POGEMA
+        gives.
     **keys
         Keys that change ``config`` (as ``Config.replace``; ``profile="scale"`` applies the
         scale profile over it).
@@ -96,6 +99,8 @@ class RhoplanPolicy:
         base = config if config is not None else Config(**self.DEFAULTS)
         self._config = base.replace(**keys).replace(change_rate=0, dynamic_share=0,
                                                     tasks="once")
+        # POGEMA's lifelong mode: rhoplan's lifelong tasks, given from POGEMA's targets.
+        self._lifelong = self._config.replace(tasks="lifelong")
         self.simulation: Optional[Simulation] = None
         self.resyncs = 0
         self._agents = np.zeros(0, dtype=np.int64)
@@ -138,8 +143,9 @@ class RhoplanPolicy:
         positions = np.asarray(state.positions_xy, dtype=np.int64)[agents, ::-1] - r
         targets = np.asarray(state.finishes_xy, dtype=np.int64)[agents, ::-1] - r
         grid = state.obstacles[r:-r, r:-r] != 0
-        if not self._in_step(grid, agents, positions, targets):
-            self._start(grid, agents, positions, targets)
+        restart = getattr(state.config, "on_target", None) == "restart"
+        if not self._in_step(grid, agents, positions, targets, restart):
+            self._start(grid, agents, positions, targets, restart)
         self.simulation.step()
         after = self.simulation.positions
         moves = after - positions
@@ -147,25 +153,54 @@ class RhoplanPolicy:
         self._expected = after
         return actions.tolist()
 
-    def _in_step(self, grid, agents, positions, targets) -> bool:
+    def _in_step(self, grid, agents, positions, targets, restart) -> bool:
         """Whether the simulation holds the environment as it is: the same map, agents,
-        targets, and every agent where the last step's plan put it."""
-        return (
+        targets, and every agent where the last step's plan put it. In POGEMA's lifelong
+        mode, an agent on its old target with a new one is given its next task in place
+        (``Simulation.give_task``); where one cannot be given (a target another agent has),
+        the simulation is made anew."""
+        if not (
             self.simulation is not None
             and self._expected is not None
             and np.array_equal(agents, self._agents)
             and np.array_equal(positions, self._expected)
-            and np.array_equal(targets, self._targets)
             and np.array_equal(grid, self._grid)
-        )
+        ):
+            return False
+        changed = np.flatnonzero((targets != self._targets).any(axis=1))
+        given = self.simulation.targets
+        # An agent heading for a stand-in (its target was another's) while its own target has
+        # come free: it cannot be sent there in place (it has not finished its task).
+        stand_ins = np.flatnonzero((given != targets).any(axis=1))
+        held = {tuple(c) for c in given.tolist()}
+        if any(tuple(targets[k].tolist()) not in held for k in stand_ins if k not in changed):
+            return False
+        if changed.size == 0:
+            return True
+        if not restart:
+            return False
+        try:
+            for k in changed.tolist():
+                target = tuple(targets[k].tolist())
+                if target in held:
+                    # Another agent's target: the nearest free cell that is nobody's.
+                    target = _nearest_free(grid, target, held)
+                held.discard(tuple(given[k].tolist()))
+                self.simulation.give_task(k, target)
+                held.add(target)
+        except ValueError:
+            return False
+        self._targets = targets
+        return True
 
-    def _start(self, grid, agents, positions, targets) -> None:
+    def _start(self, grid, agents, positions, targets, restart) -> None:
         """A new simulation of the environment as it is."""
         self.simulation = Simulation(
-            self._config,
+            self._lifelong if restart else self._config,
             grid=grid,
             starts=positions,
             targets=_distinct_targets(grid, targets),
+            external_tasks=restart,
         )
         self.resyncs += 1
         self._agents, self._grid, self._targets = agents, grid, targets
@@ -181,18 +216,24 @@ def _distinct_targets(grid: np.ndarray, targets: np.ndarray) -> np.ndarray:
         if (x, y) in taken:
             repeated.append(k)
         taken.add((x, y))
-    height, width = grid.shape
     for k in repeated:
-        start = tuple(targets[k].tolist())
-        queue, seen = deque([start]), {start}
-        while queue:
-            x, y = queue.popleft()
-            if (x, y) not in taken:
-                out[k] = (x, y)
-                taken.add((x, y))
-                break
-            for nx, ny in ((x, y - 1), (x + 1, y), (x, y + 1), (x - 1, y)):
-                if 0 <= nx < width and 0 <= ny < height and not grid[ny, nx] and (nx, ny) not in seen:
-                    seen.add((nx, ny))
-                    queue.append((nx, ny))
+        cell = _nearest_free(grid, tuple(targets[k].tolist()), taken)
+        out[k] = cell
+        taken.add(cell)
     return out
+
+
+def _nearest_free(grid: np.ndarray, start: tuple, taken: set) -> tuple:
+    """The free cell nearest ``start`` (breadth-first over the free cells) that is not in
+    ``taken``; ``start`` itself where none is."""
+    height, width = grid.shape
+    queue, seen = deque([start]), {start}
+    while queue:
+        x, y = queue.popleft()
+        if (x, y) not in taken:
+            return (x, y)
+        for nx, ny in ((x, y - 1), (x + 1, y), (x, y + 1), (x - 1, y)):
+            if 0 <= nx < width and 0 <= ny < height and not grid[ny, nx] and (nx, ny) not in seen:
+                seen.add((nx, ny))
+                queue.append((nx, ny))
+    return start

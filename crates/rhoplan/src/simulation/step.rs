@@ -539,30 +539,39 @@ impl Simulation {
     /// again at the next step.
     fn next_tasks(&mut self, m: &mut StepMetrics) {
         self.buffers.finished.clear();
-        let Some(tasks) = &mut self.tasks else {
+        if self.tasks.is_none() {
             return;
-        };
-        let forbidden = &mut self.buffers.forbidden;
+        }
         for k in 0..self.positions.len() {
             let at = self.positions[k];
             if at != self.targets[k] {
                 continue;
             }
-            let Some(next) = tasks.next(&self.grid, forbidden, at) else {
+            let Some(tasks) = self.tasks.as_mut() else {
+                return;
+            };
+            let Some(next) = tasks.next(&self.grid, &self.buffers.forbidden, at) else {
                 continue;
             };
-            forbidden[at as usize] = false;
-            forbidden[next as usize] = true;
-            self.targets[k] = next;
-            self.robots.progress[k] = (u32::MAX, m.t);
-            if let Some(joint) = &mut self.joint {
-                joint.set_target(k, next);
-            }
-            self.robots.arrived_at[k] = None;
-            self.robots.new_task[k] = true;
-            self.robots.task_unmeasured[k] = true;
+            self.take_task(k, next, m.t);
             self.buffers.finished.push((k as u32, next));
             m.tasks_finished += 1;
         }
+    }
+
+    /// Robot `k`, on its target (its task finished at time `t`), takes `next` as its target:
+    /// the next step's replanning plans it there.
+    pub(super) fn take_task(&mut self, k: usize, next: crate::map::Cell, t: u32) {
+        let forbidden = &mut self.buffers.forbidden;
+        forbidden[self.positions[k] as usize] = false;
+        forbidden[next as usize] = true;
+        self.targets[k] = next;
+        self.robots.progress[k] = (u32::MAX, t);
+        if let Some(joint) = &mut self.joint {
+            joint.set_target(k, next);
+        }
+        self.robots.arrived_at[k] = None;
+        self.robots.new_task[k] = true;
+        self.robots.task_unmeasured[k] = true;
     }
 }

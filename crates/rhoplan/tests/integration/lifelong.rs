@@ -166,3 +166,127 @@ fn a_list_of_only_the_robots_own_goals_falls_back_to_draws() {
         .run();
     assert!(out.metrics.tasks_finished > 20, "{:?}", out.metrics);
 }
+
+/// The cells of `grid` in a fixed, scattered order (a deterministic task list).
+fn scattered_cells(grid: &Grid, count: usize) -> Vec<u32> {
+    let free: Vec<u32> = (0..grid.len() as u32)
+        .filter(|&c| grid.is_passable(c))
+        .collect();
+    (0..count).map(|i| free[(i * 7919) % free.len()]).collect()
+}
+
+#[test]
+fn tasks_given_from_outside_are_the_streams_own() {
+    // The same task list handed out by the simulation's stream, and by a caller through
+    // `give_task` after each step (the same rule: the next list cell that fits): the same
+    // run, byte for byte, and a trace the validator passes.
+    for motion in [Motion::Pibt, Motion::Joint] {
+        let c = lifelong(motion, 12, 200, 4);
+        let scenario = Scenario::generate(&c).unwrap();
+        let cells = scattered_cells(&scenario.grid, 400);
+        let inside = Simulation::new(&c, scenario.clone())
+            .unwrap()
+            .with_trace()
+            .with_task_list(cells.clone())
+            .run();
+        let mut sim = Simulation::new(&c, scenario)
+            .unwrap()
+            .with_trace()
+            .with_external_tasks();
+        let mut next = 0;
+        for _ in 0..200 {
+            sim.step();
+            for k in 0..sim.positions().len() {
+                let at = sim.positions()[k];
+                if at != sim.targets()[k] {
+                    continue;
+                }
+                let taken: Vec<u32> = sim.targets().to_vec();
+                let fit = (0..cells.len()).find_map(|_| {
+                    let c = cells[next];
+                    next = (next + 1) % cells.len();
+                    let fits = c != at && sim.grid().is_passable(c) && !taken.contains(&c);
+                    fits.then_some(c)
+                });
+                let cell = fit.expect("a list of 400 cells always has one that fits");
+                let target = sim.grid().position(cell);
+                sim.give_task(k, target).unwrap();
+            }
+        }
+        let outside = sim.finish();
+        assert!(inside.metrics.tasks_finished > 12, "{:?}", inside.metrics);
+        assert_eq!(outside.metrics, inside.metrics, "{motion:?}");
+        for (a, b) in outside.per_step.iter().zip(&inside.per_step) {
+            assert_eq!(a, b, "{motion:?}");
+        }
+        assert_eq!(outside.trace, inside.trace, "{motion:?}");
+        let report = rhoplan::validation::validate(outside.trace.as_ref().unwrap());
+        assert!(report.is_valid(), "{report}");
+    }
+}
+
+#[test]
+fn a_task_that_cannot_be_given_is_an_error_that_names_it() {
+    use rhoplan::map::Position;
+    use rhoplan::TaskError;
+    let once = Settings {
+        robots: 2,
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
+    let mut sim = Simulation::new(&once, Scenario::generate(&once).unwrap()).unwrap();
+    assert_eq!(
+        sim.give_task(0, Position::new(0, 0)),
+        Err(TaskError::NotLifelong)
+    );
+    let c = lifelong(Motion::Pibt, 2, 400, 1);
+    let mut sim = Simulation::new(&c, Scenario::generate(&c).unwrap())
+        .unwrap()
+        .with_external_tasks();
+    assert_eq!(
+        sim.give_task(0, Position::new(0, 0)),
+        Err(TaskError::BeforeFirstStep)
+    );
+    sim.step();
+    let e = sim.give_task(5, Position::new(0, 0)).unwrap_err();
+    assert_eq!(e.to_string(), "robot 5: there are 2 robots");
+    // A robot still on its way has not finished its task.
+    let k = (0..2)
+        .find(|&k| sim.positions()[k] != sim.targets()[k])
+        .unwrap();
+    let e = sim.give_task(k, Position::new(0, 0)).unwrap_err();
+    assert!(matches!(e, TaskError::NotOnTarget { .. }), "{e}");
+    assert!(e.to_string().contains("its task is not finished"), "{e}");
+    // Run until robot 0 stands on its target, then ask for bad targets.
+    while sim.positions()[0] != sim.targets()[0] {
+        sim.step();
+        assert!(sim.time() < 400, "robot 0 never arrived");
+    }
+    let grid = sim.grid().clone();
+    let other = grid.position(sim.targets()[1]);
+    let off = Position::new(grid.width(), 0);
+    assert!(matches!(
+        sim.give_task(0, off),
+        Err(TaskError::OffMap { .. })
+    ));
+    assert_eq!(
+        sim.give_task(0, other),
+        Err(TaskError::Taken {
+            robot: 0,
+            target: other,
+            other: 1
+        })
+    );
+    let own = grid.position(sim.positions()[0]);
+    assert!(matches!(
+        sim.give_task(0, own),
+        Err(TaskError::NotFree { .. })
+    ));
+    if let Some(wall) = (0..grid.len() as u32).find(|&c| !grid.is_passable(c)) {
+        assert!(matches!(
+            sim.give_task(0, grid.position(wall)),
+            Err(TaskError::NotFree { .. })
+        ));
+    }
+}
