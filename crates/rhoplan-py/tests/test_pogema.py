@@ -175,3 +175,23 @@ def test_restart_mode_gives_new_targets_in_place():
     sim = policy.simulation
     assert sim.config.tasks == "lifelong"
 
+
+def test_the_pettingzoo_parallel_api():
+    """With GridConfig(integration="PettingZoo") the environment is PettingZoo's parallel
+    one: observations and actions are dicts by agent name, finished agents leave."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=12, num_agents=6, density=0.2, seed=2, obs_radius=3,
+                             max_episode_steps=64, integration="PettingZoo")
+    env = pogema_v0(grid_config)
+    observations, _ = env.reset()
+    policy = RhoplanPolicy(env)
+    steps = 0
+    while env.agents:
+        actions = policy.act(observations)
+        assert set(actions) == set(observations)
+        assert all(type(a) is int and 0 <= a <= 4 for a in actions.values())
+        observations, _, terminated, truncated, _ = env.step(actions)
+        steps += 1
+    # Every agent reached its target before the episode's end (none truncated).
+    assert steps < 64 and all(terminated.values()), (steps, terminated)
+

@@ -121,23 +121,29 @@ class RhoplanPolicy:
         Parameters
         ----------
         observations : Any, optional
-            Ignored: the policy reads the environment (accepted so that it drops into a
-            loop written for ``BatchAStarAgent.act(observations)``).
+            Not read: the policy reads the environment (accepted so that it drops into a
+            loop written for ``BatchAStarAgent.act(observations)``), except that a dict (a
+            PettingZoo parallel environment's observations by agent name) asks for a dict of
+            actions.
 
         Returns
         -------
-        list of int
-            One action per agent of the environment (0 for an agent that has left the map).
+        list of int or dict
+            One action per agent of the environment (0 for an agent that has left the map);
+            with a PettingZoo parallel environment, a dict of one action per agent observed.
         """
         # The state of POGEMA's Grid (its public attributes; the getters deep-copy them):
-        # positions and targets with the border of obs_radius cells, (row, column).
-        state = self.env.unwrapped.grid
+        # positions and targets with the border of obs_radius cells, (row, column). A
+        # PettingZoo parallel environment (GridConfig(integration="PettingZoo")) holds the
+        # POGEMA environment as its `pogema`.
+        inner = getattr(self.env, "pogema", None)
+        state = (inner if inner is not None else self.env).unwrapped.grid
         n = len(state.positions_xy)
         actions = np.zeros(n, dtype=np.int64)
         active = np.fromiter((state.is_active[k] for k in range(n)), dtype=bool, count=n)
         agents = np.flatnonzero(active)
         if agents.size == 0:
-            return actions.tolist()
+            return self._as_given(observations, actions)
         r = state.config.obs_radius
         # rhoplan's (x, y) = (column, row) = POGEMA's (y, x).
         positions = np.asarray(state.positions_xy, dtype=np.int64)[agents, ::-1] - r
@@ -151,6 +157,15 @@ class RhoplanPolicy:
         moves = after - positions
         actions[agents] = _ACTIONS[(moves[:, 0] + 1) * 3 + (moves[:, 1] + 1)]
         self._expected = after
+        return self._as_given(observations, actions)
+
+    def _as_given(self, observations: Any, actions: np.ndarray) -> Any:
+        """The actions as the environment takes them: a list, one per agent; for a
+        PettingZoo parallel environment (observations a dict by agent name), a dict of the
+        agents observed."""
+        if isinstance(observations, dict):
+            index = self.env.agent_name_mapping
+            return {name: int(actions[index[name]]) for name in observations}
         return actions.tolist()
 
     def _in_step(self, grid, agents, positions, targets, restart) -> bool:
