@@ -1,6 +1,6 @@
 """rhoplan's POGEMA policy beside POGEMA's bundled BatchAStarAgent, on POGEMA random maps.
 
-    python crates/rhoplan-py/bench/pogema_eval.py                 # the table in BENCHMARKS.md
+    python crates/rhoplan-py/bench/pogema_eval.py                 # the default cases
     python crates/rhoplan-py/bench/pogema_eval.py --seeds 0,1 --cases 16:8,32:64 --modes nothing
 
 Each instance is ``pogema_v0(GridConfig(size=S, num_agents=N, density=0.25, seed=SEED,
