@@ -198,6 +198,9 @@ def bench_peers(ctx):
             "table": table}
 
 
+LIFELONG_STEPS = 5000
+
+
 def bench_lifelong(ctx):
     out = {}
     # The profile alone at three sizes, and the joint plan (--motion joint) at 1,000 beside it.
@@ -205,7 +208,7 @@ def bench_lifelong(ctx):
                                  ("profile", 10000, []), ("joint", 1000, ["--motion", "joint"])):
         csv_path = ctx.tmp(f"lifelong-{label}-{robots}.csv")
         r = sh([B, "run", "--tasks", "lifelong", "--profile", "scale", "--map", WH_MAP, "--scen",
-                WH_SCEN, "--robots", str(robots), "--change-rate", "0", "--steps", "5000",
+                WH_SCEN, "--robots", str(robots), "--change-rate", "0", "--steps", str(LIFELONG_STEPS),
                 "--per-step", csv_path] + extra)
         done = [int(x["tasks_finished"]) for x in csv.DictReader(open(csv_path))]
         trend = sum(done[4000:]) / max(1, sum(done[1000:2000]))
@@ -400,20 +403,18 @@ def render_changing(f):
 
 
 def render_lifelong(f):
-    rows = ["Robots on the warehouse, each given the `.scen`'s next goal on arrival, 5,000 steps:",
+    rows = [f"Robots on the warehouse, each given the `.scen`'s next goal on arrival, {LIFELONG_STEPS:,} steps:",
             f"`{B} run --tasks lifelong --profile scale --map {WH_MAP} \\", f"--scen {WH_SCEN} --robots N",
-            "--change-rate 0 --steps 5000 --per-step steps.csv [--motion joint]`. Under lifelong tasks the",
+            f"--change-rate 0 --steps {LIFELONG_STEPS} --per-step steps.csv [--motion joint]`. Under lifelong tasks the",
             "profile runs the lacam layer with `window:1` (docs/model.md, \"Tasks: once or lifelong\"); the",
             "joint plan's row is `--motion joint`. The trend is the tasks of the last 1,000 steps over those",
-            "of steps 1,000–2,000; steps/s is the run's 5,000 steps over its whole-process wall time:", "",
+            f"of steps 1,000–2,000; steps/s is the run's {LIFELONG_STEPS:,} steps over its whole-process wall time:", "",
             "| robots | layer | tasks | throughput | bound n / d̄ | of the bound | trend | steps/s | wall | peak |",
             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s in f.values():
-        if not isinstance(s, dict) or "label" not in s:
-            continue
         layer = "lacam (the profile)" if s["label"] == "profile" else "joint"
         rows.append(f"| {s['robots']:,} | {layer} | {s['tasks']:,} | {s['throughput']:.3f} | {s['bound']:.3f} | "
-                    f"{s['share']} % | {s['trend']:.3f} | {5000 / s['wall']:.1f} | {fmt(s['wall'], 1)} s | "
+                    f"{s['share']} % | {s['trend']:.3f} | {LIFELONG_STEPS / s['wall']:.1f} | {fmt(s['wall'], 1)} s | "
                     f"{s['mb']:.0f} MB |")
     return rows
 

@@ -21,21 +21,27 @@ pub(crate) const MAX_DEPTH: usize = 32;
 pub(crate) fn check_depth(obj: &Bound<'_, PyAny>, what: &str) -> Result<(), String> {
     let mut stack = vec![(obj.clone(), 0usize)];
     while let Some((item, depth)) = stack.pop() {
-        let children: Vec<Bound<'_, PyAny>> = if let Ok(list) = item.cast::<PyList>() {
-            list.iter().collect()
-        } else if let Ok(tuple) = item.cast::<PyTuple>() {
-            tuple.iter().collect()
-        } else if let Ok(dict) = item.cast::<PyDict>() {
-            dict.values().iter().collect()
-        } else {
+        let (list, tuple, dict) = (
+            item.cast::<PyList>().ok(),
+            item.cast::<PyTuple>().ok(),
+            item.cast::<PyDict>().ok(),
+        );
+        if list.is_none() && tuple.is_none() && dict.is_none() {
             continue;
-        };
+        }
         if depth >= MAX_DEPTH {
             return Err(format!(
                 "{what}: lists, tuples or dicts nested more than {MAX_DEPTH} deep"
             ));
         }
-        stack.extend(children.into_iter().map(|c| (c, depth + 1)));
+        let inner = depth + 1;
+        if let Some(list) = list {
+            stack.extend(list.iter().map(|c| (c, inner)));
+        } else if let Some(tuple) = tuple {
+            stack.extend(tuple.iter().map(|c| (c, inner)));
+        } else if let Some(dict) = dict {
+            stack.extend(dict.values().iter().map(|c| (c, inner)));
+        }
     }
     Ok(())
 }

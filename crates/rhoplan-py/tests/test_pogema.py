@@ -170,7 +170,7 @@ def test_restart_mode_gives_new_targets_in_place():
     metrics = infos[0]["metrics"]
     assert metrics["avg_throughput"] > 0.3, metrics
     assert policy.resyncs <= 96 // 8, policy.resyncs
-    # The tasks the running simulation counted are POGEMA's finished ones since its start.
+    # The running simulation counted the tasks it was given.
     assert finished > 0
     sim = policy.simulation
     assert sim.config.tasks == "lifelong"

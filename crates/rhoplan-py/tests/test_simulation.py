@@ -372,6 +372,38 @@ def test_task_list_errors_name_the_row():
     assert a.trace() == b.trace()
 
 
+def test_tasks_given_from_outside():
+    """external_tasks=True: a robot that finishes waits for give_task; the task given counts
+    at the step just run, and the trace with it passes the validator. Bad calls name why."""
+    grid = np.zeros((3, 6), dtype=bool)
+    with pytest.raises(ValueError, match="need lifelong tasks"):
+        rhoplan.Simulation(rhoplan.Config(), grid, starts=[[0, 0]], targets=[[2, 0]],
+                           external_tasks=True)
+    lifelong = rhoplan.Config(tasks="lifelong", steps=40, change_rate=0)
+    with pytest.raises(ValueError, match="not both"):
+        rhoplan.Simulation(lifelong, grid, starts=[[0, 0]], targets=[[2, 0]],
+                           tasks=[[5, 2]], external_tasks=True)
+    sim = rhoplan.Simulation(lifelong, grid, starts=[[0, 0], [0, 2]],
+                             targets=[[2, 0], [5, 2]], external_tasks=True, trace=True)
+    with pytest.raises(ValueError, match="only after a step"):
+        sim.give_task(0, (5, 0))
+    while (sim.positions[0] != sim.targets[0]).any():
+        sim.step()
+    # No task of its own: robot 0 keeps its target.
+    sim.step()
+    assert sim.targets[0].tolist() == [2, 0] and "tasks_finished" not in sim.metrics
+    with pytest.raises(ValueError, match="robot 0: target \\(5, 2\\) is robot 1's target"):
+        sim.give_task(0, (5, 2))
+    with pytest.raises(ValueError, match=r"^target: row 0 is \(2.5, 0\): coordinates must be whole"):
+        sim.give_task(0, (2.5, 0))
+    with pytest.raises(ValueError, match="robot 0: target \\(-1, 0\\) is off the map"):
+        sim.give_task(0, (-1, 0))
+    sim.give_task(0, np.array([5, 0]))
+    assert sim.targets[0].tolist() == [5, 0] and sim.metrics["tasks_finished"] == 1
+    sim.run()
+    assert rhoplan.validate(sim.trace())["valid"]
+
+
 def test_once_runs_have_no_lifelong_totals():
     sim = rhoplan.Simulation(rhoplan.Config(steps=5))
     assert sim.step()["tasks_finished"] == 0

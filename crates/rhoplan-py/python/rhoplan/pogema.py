@@ -150,7 +150,8 @@ class RhoplanPolicy:
         targets = np.asarray(state.finishes_xy, dtype=np.int64)[agents, ::-1] - r
         grid = state.obstacles[r:-r, r:-r] != 0
         restart = getattr(state.config, "on_target", None) == "restart"
-        if not self._in_step(grid, agents, positions, targets, restart):
+        if not (self._in_step(grid, agents, positions)
+                and self._follow_targets(grid, targets, restart)):
             self._start(grid, agents, positions, targets, restart)
         self.simulation.step()
         after = self.simulation.positions
@@ -168,27 +169,29 @@ class RhoplanPolicy:
             return {name: int(actions[index[name]]) for name in observations}
         return actions.tolist()
 
-    def _in_step(self, grid, agents, positions, targets, restart) -> bool:
-        """Whether the simulation holds the environment as it is: the same map, agents,
-        targets, and every agent where the last step's plan put it. In POGEMA's lifelong
-        mode, an agent on its old target with a new one is given its next task in place
-        (``Simulation.give_task``); where one cannot be given (a target another agent has),
-        the simulation is made anew."""
-        if not (
+    def _in_step(self, grid, agents, positions) -> bool:
+        """Whether the simulation holds the environment as it is: the same map and agents,
+        every agent where the last step's plan put it."""
+        return (
             self.simulation is not None
             and self._expected is not None
             and np.array_equal(agents, self._agents)
             and np.array_equal(positions, self._expected)
             and np.array_equal(grid, self._grid)
-        ):
-            return False
+        )
+
+    def _follow_targets(self, grid, targets, restart) -> bool:
+        """Bring the simulation's targets to POGEMA's ``targets``, or say that it needs a new
+        simulation. In POGEMA's lifelong mode an agent on its old target with a new one is
+        given its next task in place (``Simulation.give_task``), a stand-in (the nearest free
+        cell nobody has) where another agent has that target; an agent heading for a stand-in
+        whose own target has come free needs a new simulation (it has not finished its task),
+        as does any other change of target."""
         changed = np.flatnonzero((targets != self._targets).any(axis=1))
         given = self.simulation.targets
-        # An agent heading for a stand-in (its target was another's) while its own target has
-        # come free: it cannot be sent there in place (it has not finished its task).
-        stand_ins = np.flatnonzero((given != targets).any(axis=1))
         held = {tuple(c) for c in given.tolist()}
-        if any(tuple(targets[k].tolist()) not in held for k in stand_ins if k not in changed):
+        waiting = np.flatnonzero((given != targets).any(axis=1))
+        if any(k not in changed and tuple(targets[k].tolist()) not in held for k in waiting):
             return False
         if changed.size == 0:
             return True
@@ -198,7 +201,6 @@ class RhoplanPolicy:
             for k in changed.tolist():
                 target = tuple(targets[k].tolist())
                 if target in held:
-                    # Another agent's target: the nearest free cell that is nobody's.
                     target = _nearest_free(grid, target, held)
                 held.discard(tuple(given[k].tolist()))
                 self.simulation.give_task(k, target)

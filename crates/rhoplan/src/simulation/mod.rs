@@ -626,7 +626,11 @@ impl Simulation {
         if !self.grid.is_passable(cell) || cell == at {
             return Err(TaskError::NotFree { robot, target });
         }
-        if let Some(other) = (0..n).find(|&o| o != robot && self.targets[o] == cell) {
+        // Between steps the forbidden cells are the targets (the stream's own rule).
+        if self.buffers.forbidden[cell as usize] {
+            let other = (0..n)
+                .find(|&o| self.targets[o] == cell)
+                .expect("a forbidden cell is a robot's target");
             return Err(TaskError::Taken {
                 robot,
                 target,

@@ -547,10 +547,9 @@ impl Simulation {
             if at != self.targets[k] {
                 continue;
             }
-            let Some(tasks) = self.tasks.as_mut() else {
-                return;
-            };
-            let Some(next) = tasks.next(&self.grid, &self.buffers.forbidden, at) else {
+            let stream = self.tasks.as_mut();
+            let next = stream.and_then(|t| t.next(&self.grid, &self.buffers.forbidden, at));
+            let Some(next) = next else {
                 continue;
             };
             self.take_task(k, next, m.t);
