@@ -222,6 +222,14 @@ pub struct ScenarioFlags {
     /// by pibt) [default: hold].
     #[arg(help_heading = "Crowds", long, value_name = "LAYER", value_parser = parse_motion)]
     pub motion: Option<rhoplan::motion::Motion>,
+    /// With --motion pibt or lacam: any, index_order or never [default: any]
+    ///
+    /// With --motion pibt or lacam: whether a robot may move into the cell another robot leaves
+    /// at the same step: any (the paper's model), index_order (only a lower index's, as if the
+    /// robots moved one by one in index order: POGEMA's collision system priority) or never (no
+    /// cell a robot stands on: POGEMA's block_both) [default: any].
+    #[arg(help_heading = "Crowds", long, value_name = "RULE", value_parser = parse_following)]
+    pub following: Option<rhoplan::motion::Following>,
     /// The first paths: independent (the paper's), joint or rehearsed [default: independent]
     ///
     /// How the robots' first paths are planned: independent (each alone on the map, the paper's),
@@ -377,6 +385,11 @@ pub fn parse_plan_window(s: &str) -> Result<rhoplan::motion::joint::PlanWindow, 
 /// Parse a profile: `paper` or `scale`.
 pub fn parse_profile(s: &str) -> Result<rhoplan::config::Profile, String> {
     parse_enum(s, "profile", "paper or scale")
+}
+
+/// Parse a following rule: `any`, `index_order` or `never`.
+pub fn parse_following(s: &str) -> Result<rhoplan::motion::Following, String> {
+    parse_enum(s, "following rule", "any, index_order or never")
 }
 
 /// Parse a motion layer: `hold` or `pibt`.
@@ -564,6 +577,7 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "communication" => ("--communication", flags.communication.is_some()),
         "unseen_cells" => ("--unseen-cells", flags.unseen_cells.is_some()),
         "motion" => ("--motion", flags.motion.is_some()),
+        "following" => ("--following", flags.following.is_some()),
         "tasks" => ("--tasks", flags.tasks.is_some()),
         "space_time_replan" => ("--space-time-replan", flags.space_time_replan.is_some()),
         _ => return None,
@@ -711,6 +725,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(planner => planner);
     take!(replanning => replanning);
     take!(motion => motion);
+    take!(following => following);
     take!(space_time_replan => space_time_replan);
     take!(initial_plan => initial_plan);
     take!(refine_rounds => refine_rounds);
@@ -880,6 +895,7 @@ mod tests {
                 "planner" => "bfs",
                 "replanning" => "full",
                 "motion" => "hold",
+                "following" => "any",
                 "tasks" => "once",
                 "initial_plan" => "independent",
                 "plan_window" => "8",
@@ -975,6 +991,7 @@ mod tests {
             ("initial_plan", serde_name(d.initial_plan)),
             ("refine_rounds", d.refine_rounds.to_string()),
             ("motion", d.motion.name().to_string()),
+            ("following", d.following.name().to_string()),
             ("visibility", d.visibility.to_string()),
             ("communication", d.communication.to_string()),
             ("unseen_cells", serde_name(d.unseen_cells)),
@@ -1012,6 +1029,7 @@ mod tests {
             record_views: true,
             // Written only when not the default (the paper's outputs stay as they were).
             motion: rhoplan::motion::Motion::Pibt,
+            following: rhoplan::motion::Following::Never,
             tasks: rhoplan::tasks::Tasks::Lifelong,
             space_time_replan: false,
             index_horizon: Some(32),

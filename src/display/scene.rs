@@ -581,6 +581,7 @@ pub(crate) mod tests {
             communication: None,
             motion: motion.map(str::to_string),
             tasks: tasks.map(str::to_string),
+            following: None,
         }
     }
 

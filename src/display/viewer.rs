@@ -131,6 +131,7 @@ mod tests {
             communication: None,
             motion: None,
             tasks: None,
+            following: None,
         });
         let mut out = Vec::new();
         write_html(&mut out, &trace).unwrap();

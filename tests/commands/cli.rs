@@ -1776,3 +1776,66 @@ fn the_run_time_includes_the_first_plan_and_a_pipe_gets_no_progress() {
         "total {total}, joint plan {joint}"
     );
 }
+
+#[test]
+fn the_following_rule_is_a_flag_recorded_in_the_trace_and_validated() {
+    let dir = TestDir::new();
+    for rule in ["index_order", "never"] {
+        dir.rhoplan([
+            "run",
+            "--robots",
+            "40",
+            "--steps",
+            "30",
+            "--change-rate",
+            "0",
+            "--motion",
+            "lacam",
+            "--following",
+            rule,
+            "--trace",
+            "t.json",
+        ])
+        .assert()
+        .code(0);
+        let trace = json(&dir, "t.json");
+        assert_eq!(trace["info"]["following"], rule);
+        assert_valid(&dir, "t.json");
+        // The validator checks the moves against the rule: under `never` no robot enters a
+        // cell a robot stood on at the step's start.
+        let steps = trace["steps"].as_array().expect("steps");
+        let mut before: Vec<Value> = trace["robots"]
+            .as_array()
+            .expect("robots")
+            .iter()
+            .map(|r| r["start"].clone())
+            .collect();
+        for step in steps {
+            let after = step["positions"].as_array().expect("positions");
+            for (k, p) in after.iter().enumerate() {
+                if *p == before[k] {
+                    continue;
+                }
+                if let Some(j) = before.iter().position(|q| q == p) {
+                    assert!(
+                        rule == "index_order" && j < k,
+                        "{rule}: robot {k} follows robot {j} at step {}",
+                        step["t"]
+                    );
+                }
+            }
+            before = after.clone();
+        }
+    }
+    // Unknown, and not honoured by the layer: refused, with the key named.
+    assert_refused(
+        &dir,
+        &["--following", "sideways"],
+        &["--following", "any, index_order or never"],
+    );
+    assert_refused(
+        &dir,
+        &["--following", "never"],
+        &["following", "needs the motion layer pibt or lacam"],
+    );
+}

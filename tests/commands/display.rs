@@ -61,6 +61,7 @@ fn small_trace() -> Trace {
         communication: None,
         motion: None,
         tasks: None,
+        following: None,
     });
     let mut s1 = TraceStep::new(1, vec![[4, 1]], vec![[4, 2]], vec![[1, 0], [7, 1], [0, 3]]);
     s1.omega_hat = Some(4.5);

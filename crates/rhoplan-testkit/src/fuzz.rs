@@ -305,6 +305,13 @@ pub fn run_and_check(config: &Config, scenario: Scenario) -> RunOutcome {
         .with_trace()
         .run();
     let trace = outcome.trace.as_ref().expect("a recorded trace");
+    // The trace names the following rule, so that the validator checks the moves against it.
+    let rule = config.motion.following();
+    assert_eq!(
+        trace.info.as_ref().and_then(|i| i.following.as_deref()),
+        (!rule.is_any()).then(|| rule.name()),
+        "the trace's following rule"
+    );
     let report = validate(trace);
     if config.avoidance.is_some() {
         assert!(report.is_valid(), "{config:?}\n{report}");

@@ -82,6 +82,10 @@ pub struct TraceInfo {
     /// The tasks, when not the paper's one per robot (`"lifelong"`; absent: `once`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tasks: Option<String>,
+    /// The following rule the moves obey, when not the paper's (`"index_order"` or
+    /// `"never"`; absent: `any`); the validator checks it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub following: Option<String>,
 }
 
 /// One step t: obstacle changes, then moves.

@@ -25,7 +25,7 @@ use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::map::DEFAULT_MAX_CELLS;
 use crate::motion::joint::PlanWindow;
-use crate::motion::Motion;
+use crate::motion::{Following, Motion};
 use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
@@ -132,6 +132,12 @@ pub struct Settings {
     /// elsewhere; [`crate::motion::pibt`]). Needs `resolution` on.
     #[serde(skip_serializing_if = "Motion::is_hold")]
     pub motion: Motion,
+    /// With `motion = "pibt"` or `"lacam"`: which cells a robot may move into that another
+    /// robot leaves at the same step: `any` (the paper's model), `index_order` (only a lower
+    /// index's, as if the robots moved one by one in index order: POGEMA's `priority`) or
+    /// `never` (POGEMA's `block_both`); [`Following`].
+    #[serde(skip_serializing_if = "Following::is_any")]
+    pub following: Following,
     /// What a robot does once it reaches its target: `once` (it stays, the paper's) or
     /// `lifelong` (it gets the next task at once; [`crate::tasks`]).
     #[serde(skip_serializing_if = "Tasks::is_once")]
@@ -226,6 +232,7 @@ impl Default for Settings {
             space_time_replan: true,
             resolution: true,
             motion: Motion::Hold,
+            following: Following::Any,
             tasks: Tasks::Once,
             initial_plan: InitialPlan::Independent,
             refine_rounds: DEFAULT_REFINE_ROUNDS,
@@ -429,6 +436,17 @@ impl Settings {
                 "pibt, lacam and joint need collision avoidance on (resolution = true): without \
                  it robots pass through each other (the paper's stage 1)"
                     .into(),
+            );
+        }
+        if !self.following.is_any() && !matches!(self.motion, Motion::Pibt | Motion::Lacam) {
+            return err(
+                "following",
+                format!(
+                    "{} needs the motion layer pibt or lacam (motion = {} moves robots \
+                     together into the cells others leave)",
+                    self.following.name(),
+                    self.motion.name()
+                ),
             );
         }
         if self.refine_rounds > MAX_REFINE_ROUNDS {

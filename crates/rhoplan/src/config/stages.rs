@@ -14,7 +14,7 @@ use crate::belief::{Radius, UnseenCells};
 use crate::distribution::Assignment;
 use crate::environment::ChangeMode;
 use crate::motion::joint::PlanWindow;
-use crate::motion::Motion;
+use crate::motion::{Following, Motion};
 use crate::planning::PlannerKind;
 use crate::range::{OmegaSource, Range, RangePolicy, RangeRule, RangeTable, WindowSize};
 use crate::repair::Replanning;
@@ -260,10 +260,11 @@ impl RangeSettings {
 pub enum MotionSettings {
     /// The paper's safety check holds a robot whose move would collide.
     Hold,
-    /// PIBT moves the robot in the way elsewhere ([`crate::motion::pibt`]).
-    Pibt,
-    /// PIBT with LaCAM's stall escape ([`crate::motion::lacam`]).
-    Lacam,
+    /// PIBT moves the robot in the way elsewhere ([`crate::motion::pibt`]), under a
+    /// following rule.
+    Pibt(Following),
+    /// PIBT with LaCAM's stall escape ([`crate::motion::lacam`]), under a following rule.
+    Lacam(Following),
     /// A joint plan kept over a window ([`crate::motion::joint`]).
     Joint(JointSettings),
 }
@@ -273,9 +274,18 @@ impl MotionSettings {
     pub fn kind(&self) -> Motion {
         match self {
             Self::Hold => Motion::Hold,
-            Self::Pibt => Motion::Pibt,
-            Self::Lacam => Motion::Lacam,
+            Self::Pibt(_) => Motion::Pibt,
+            Self::Lacam(_) => Motion::Lacam,
             Self::Joint(_) => Motion::Joint,
+        }
+    }
+
+    /// The following rule the executed moves obey ([`Following::Any`] but for `pibt` and
+    /// `lacam`, which hold their own).
+    pub fn following(&self) -> Following {
+        match self {
+            Self::Pibt(f) | Self::Lacam(f) => *f,
+            Self::Hold | Self::Joint(_) => Following::Any,
         }
     }
 }
@@ -408,8 +418,8 @@ impl Settings {
         };
         let motion = match s.motion {
             Motion::Hold => MotionSettings::Hold,
-            Motion::Pibt => MotionSettings::Pibt,
-            Motion::Lacam => MotionSettings::Lacam,
+            Motion::Pibt => MotionSettings::Pibt(s.following),
+            Motion::Lacam => MotionSettings::Lacam(s.following),
             Motion::Joint => MotionSettings::Joint(JointSettings {
                 window: match s.plan_window {
                     PlanWindow::Adaptive(omega) => JointWindow::Adaptive {
@@ -536,6 +546,7 @@ impl Config {
             index_horizon: self.search.index_horizon,
             resolution: self.avoidance.is_some(),
             motion: self.motion.kind(),
+            following: self.motion.following(),
             tasks: self.tasks,
             initial_plan: self.first_plan.kind(),
             record_plans: self.record_plans,
@@ -654,6 +665,11 @@ mod tests {
                 ..scale.clone()
             },
             Settings {
+                motion: Motion::Pibt,
+                following: Following::IndexOrder,
+                ..scale.clone()
+            },
+            Settings {
                 resolution: false,
                 policy: RangePolicy::None,
                 ..d.clone()
@@ -736,6 +752,7 @@ mod tests {
         with("record_views", &|t| t.record_views = !t.record_views);
         with("record_plans", &|t| t.record_plans = !t.record_plans);
         with("bounded_search", &|t| t.bounded_search = !t.bounded_search);
+        with("following", &|t| t.following = Following::Never);
         out
     }
 

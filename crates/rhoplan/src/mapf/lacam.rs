@@ -25,6 +25,9 @@
 //! of robots; at each successor, one more where the robot is not on its target, else only the
 //! fraction kept. Candidate cells of equal distance, and the constraint cells, are ordered by a
 //! hash of the node, the robot and the cell (deterministic).
+//!
+//! Under a following rule ([`Following`]) every successor obeys it, constrained moves and
+//! shortcuts too: the search is then complete over the joint steps the rule allows.
 
 use std::collections::VecDeque;
 use std::hash::{Hash, Hasher};
@@ -34,6 +37,7 @@ use rustc_hash::{FxHashMap, FxHasher};
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
 use crate::mapf::pibt::{tie, Candidates, Pibt, UNDECIDED};
+use crate::motion::Following;
 
 const NONE: u32 = u32::MAX;
 
@@ -110,6 +114,8 @@ pub(crate) struct Lacam {
     cons: Vec<(u32, Cell)>,
     /// High-level nodes made by the last search.
     pub nodes_made: usize,
+    /// Which occupied cells a robot may move into (robots in index order, as the caller's).
+    following: Following,
 }
 
 /// A robot's candidates in a successor: its cell and passable neighbours, nearest to its
@@ -142,6 +148,11 @@ impl Candidates for Choices<'_, '_> {
 }
 
 impl Lacam {
+    /// Obey `rule` in every successor from now on.
+    pub fn set_following(&mut self, rule: Following) {
+        self.following = rule;
+    }
+
     /// Search from `start` to a configuration where every robot of `problem` is done, trying
     /// at most `budget` low-level nodes; robot `i`'s distances from `fields` (its field `i`).
     pub fn solve(
@@ -156,6 +167,7 @@ impl Lacam {
         if self.step.bytes() < cells * 8 {
             self.step = Pibt::new(cells);
         }
+        self.step.set_following(self.following);
         self.configs.clear();
         self.nodes.clear();
         self.lnodes.clear();
@@ -342,9 +354,10 @@ impl Lacam {
             let from = &plan[i];
             self.step.place(from);
             let step = &self.step;
+            let rule = self.following;
             let jump = (i + 1..=last)
                 .rev()
-                .find(|&j| one_step(grid, from, &plan[j], |c| step.occupant(c)))
+                .find(|&j| one_step(grid, from, &plan[j], rule, |c| step.occupant(c)))
                 .unwrap_or(i + 1);
             self.step.clear(from);
             kept.push(jump);
@@ -408,7 +421,11 @@ impl Lacam {
         for &(i, v) in &self.cons {
             let from = config[i as usize];
             let j = self.step.occupant(v);
-            if self.step.is_claimed(v) || (j != NONE && j != i && self.next[j as usize] == from) {
+            if self.step.is_claimed(v)
+                || (j != NONE
+                    && j != i
+                    && (self.next[j as usize] == from || !self.following.allows(j, i)))
+            {
                 ok = false;
                 break;
             }
@@ -465,15 +482,24 @@ pub(crate) fn components(grid: &Grid, queue: &mut Vec<Cell>) -> Vec<u32> {
 }
 
 /// Whether `to` is one legal joint step from `from` (`occ(c)`: the robot on cell `c` in
-/// `from`): every robot stays or moves to a neighbour, and no two exchange cells. `to` is a
-/// configuration (no two robots on one cell).
-fn one_step(grid: &Grid, from: &[Cell], to: &[Cell], occ: impl Fn(Cell) -> u32) -> bool {
+/// `from`): every robot stays or moves to a neighbour, no two exchange cells, and every move
+/// into an occupied cell obeys `rule`. `to` is a configuration (no two robots on one cell).
+fn one_step(
+    grid: &Grid,
+    from: &[Cell],
+    to: &[Cell],
+    rule: Following,
+    occ: impl Fn(Cell) -> u32,
+) -> bool {
     from.iter()
         .zip(to)
         .all(|(&a, &b)| a == b || grid.is_unit_move(a, b))
         && from.iter().zip(to).enumerate().all(|(r, (&a, &b))| {
             let k = occ(b);
-            a == b || k == NONE || k as usize == r || to[k as usize] != a
+            a == b
+                || k == NONE
+                || k as usize == r
+                || (to[k as usize] != a && rule.allows(k, r as u32))
         })
 }
 
@@ -495,6 +521,18 @@ mod tests {
     /// Solve and check the plan on its own: it starts at `start`, every step is a legal,
     /// collision-free joint move, and it ends with everyone done.
     fn solve(g: &Grid, start: &[Cell], targets: &[Cell], budget: usize) -> Option<usize> {
+        solve_under(Following::Any, g, start, targets, budget)
+    }
+
+    /// [`solve`] under the following rule `rule`, each move into an occupied cell checked
+    /// against it.
+    fn solve_under(
+        rule: Following,
+        g: &Grid,
+        start: &[Cell],
+        targets: &[Cell],
+        budget: usize,
+    ) -> Option<usize> {
         let can = reachable(g, start, targets);
         let problem = Problem {
             grid: g,
@@ -502,14 +540,21 @@ mod tests {
             reachable: &can,
         };
         let mut lacam = Lacam::default();
+        lacam.set_following(rule);
         match lacam.solve(&problem, &mut DistanceTable::default(), start, budget) {
             Search::Exhausted => None,
             Search::Found(plan) => {
                 assert_eq!(plan[0], start);
                 for w in plan.windows(2) {
                     assert_eq!(executed_collisions(&w[0], &w[1]), 0, "{w:?}");
-                    for (&a, &b) in w[0].iter().zip(&w[1]) {
+                    for (i, (&a, &b)) in w[0].iter().zip(&w[1]).enumerate() {
                         assert!(g.is_passable(b) && g.is_unit_move(a, b), "{a} → {b}");
+                        if let Some(j) = w[0].iter().position(|&c| c == b) {
+                            assert!(
+                                j == i || rule.allows(j as u32, i as u32),
+                                "{rule:?}: robot {i} follows robot {j} into {b}"
+                            );
+                        }
                     }
                 }
                 let last = plan.last().unwrap();
@@ -557,7 +602,11 @@ mod tests {
     #[test]
     fn dense_random_crowds_are_solved() {
         use rand::{Rng, SeedableRng};
-        // 8×8 open grid with 10 % walls, 40 % of the free cells occupied.
+        // 8×8 open grid with 10 % walls, 40 % of the free cells occupied. Under the rule
+        // `never` (no robot moves into a cell another stands on) the same crowds are harder:
+        // within the budget, 2 of the 20 stay unsolved (6 of 40 seeds; 3 of 40 with ten times
+        // the budget).
+        let mut never_unsolved = 0;
         for seed in 0..20 {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let mut g = Grid::new(8, 8).unwrap();
@@ -583,11 +632,19 @@ mod tests {
             };
             let start = pick(&mut rng);
             let targets = pick(&mut rng);
-            assert!(
-                solve(&g, &start, &targets, 200_000).is_some(),
-                "seed {seed}: {n} robots"
-            );
+            for rule in [Following::Any, Following::IndexOrder] {
+                assert!(
+                    solve_under(rule, &g, &start, &targets, 200_000).is_some(),
+                    "{rule:?} seed {seed}: {n} robots"
+                );
+            }
+            never_unsolved +=
+                usize::from(solve_under(Following::Never, &g, &start, &targets, 200_000).is_none());
         }
+        assert!(
+            never_unsolved <= 2,
+            "never: {never_unsolved} of 20 unsolved"
+        );
     }
 
     #[test]

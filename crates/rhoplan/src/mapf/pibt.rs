@@ -14,8 +14,13 @@
 //! claims its own cell, which only the robot that asked it to move can have claimed, and that
 //! robot then chooses again); and a robot moves into an occupied cell only after the occupant
 //! has chosen, not to the mover's cell.
+//!
+//! Under a following rule other than [`Following::Any`], a robot takes no cell whose robot the
+//! rule does not let it follow (with [`Following::Never`], no occupied cell: no robot is then
+//! asked to move); every move into an occupied cell then obeys the rule.
 
 use crate::map::Cell;
+use crate::motion::Following;
 
 const NONE: u32 = u32::MAX;
 
@@ -40,6 +45,12 @@ struct Frame {
     idx: u32,
     /// Whether the candidates after the first are listed.
     expanded: bool,
+    /// A root robot's best candidate that the following rule kept it from (its robot not
+    /// chosen yet), and that robot: asked to vacate it if the root stays (`NONE`: none).
+    wait_cell: Cell,
+    wait_robot: u32,
+    /// Whether the root stays and has asked `wait_robot` to vacate `wait_cell`; its outcome.
+    vacating: Option<bool>,
 }
 
 /// What trying a robot's candidates gave.
@@ -62,6 +73,8 @@ pub(crate) struct Pibt {
     cands: Vec<Cell>,
     /// The robots choosing, the one asked last on top (priority inheritance as a loop).
     stack: Vec<Frame>,
+    /// Which occupied cells a robot may move into.
+    following: Following,
 }
 
 impl Pibt {
@@ -72,6 +85,11 @@ impl Pibt {
             claim: vec![NONE; cells],
             ..Self::default()
         }
+    }
+
+    /// Obey `rule` in the choices from now on.
+    pub fn set_following(&mut self, rule: Following) {
+        self.following = rule;
     }
 
     /// The bytes of its per-cell arrays.
@@ -129,6 +147,15 @@ impl Pibt {
         let mut answer: Option<bool> = None;
         while let Some(&top) = self.stack.last() {
             let mut f = top;
+            if let Some(stayed) = f.vacating {
+                // The robot asked to vacate answered: the root's stay stands either way.
+                if answer.take().is_some() {
+                    self.stack.pop();
+                    self.cands.truncate(f.start as usize);
+                    answer = Some(stayed);
+                    continue;
+                }
+            }
             if answer.take() == Some(true) {
                 // The robot it asked moved away: its choice stands.
                 self.stack.pop();
@@ -162,6 +189,9 @@ impl Pibt {
             len: 0,
             idx: 0,
             expanded: first.is_none(),
+            wait_cell: 0,
+            wait_robot: NONE,
+            vacating: None,
         };
         match first {
             Some(c) => self.cands.push(c),
@@ -193,7 +223,7 @@ impl Pibt {
                 let c = current[r];
                 next[r] = c;
                 self.claim(c, f.robot);
-                return Outcome::Done(false);
+                return self.stay(f, next, false);
             }
             let v = self.cands[(f.start + f.idx) as usize];
             f.idx += 1;
@@ -204,13 +234,38 @@ impl Pibt {
             if k != NONE && k != f.robot && next[k as usize] == current[r] {
                 continue; // a swap with the robot moving into its cell
             }
+            if k != NONE && k != f.robot && !self.following.allows(k, f.robot) {
+                // A robot it may not follow: a root remembers its best such cell.
+                if self.stack.len() == 1 && f.wait_robot == NONE && next[k as usize] == UNDECIDED {
+                    f.wait_cell = v;
+                    f.wait_robot = k;
+                }
+                continue;
+            }
             self.claim(v, f.robot);
             next[r] = v;
             if k != NONE && k != f.robot && next[k as usize] == UNDECIDED {
                 return Outcome::Ask(k);
             }
+            if v == current[r] {
+                return self.stay(f, next, true);
+            }
             return Outcome::Done(true);
         }
+    }
+
+    /// Robot `f` stays (`chose`: by choice, not for want of a candidate). A root kept by the
+    /// following rule from a better cell asks that cell's robot to vacate it for the next step
+    /// (the cell held for it meanwhile, so no robot takes it now): under [`Following::Never`]
+    /// a crowd then moves up one step behind its head, as POGEMA lets it.
+    fn stay(&mut self, f: &mut Frame, next: &[Cell], chose: bool) -> Outcome {
+        let (v, k) = (f.wait_cell, f.wait_robot);
+        if k != NONE && next[k as usize] == UNDECIDED && !self.is_claimed(v) {
+            self.claim(v, f.robot);
+            f.vacating = Some(chose);
+            return Outcome::Ask(k);
+        }
+        Outcome::Done(chose)
     }
 }
 

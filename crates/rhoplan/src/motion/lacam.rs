@@ -97,6 +97,11 @@ impl Escape {
         on_target < n && t >= self.since.saturating_add(self.wait)
     }
 
+    /// Obey the following rule `rule` in every plan from now on (robots in index order).
+    pub fn set_following(&mut self, rule: crate::motion::Following) {
+        self.search.set_following(rule);
+    }
+
     /// Search at step `t` on `grid` (the current map) from the robots' cells `positions` to
     /// their `targets`: among the robots within each of the [`AREAS`] of the robots off their
     /// targets that can reach them (the others stand still, as obstacles), until a plan brings

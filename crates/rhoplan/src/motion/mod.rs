@@ -70,6 +70,53 @@ impl Motion {
     }
 }
 
+/// The following rule: whether a robot may move into a cell that another robot leaves at the
+/// same step. The paper's model allows it (two robots in a row move together); simulators
+/// that execute moves one robot at a time forbid some of it, and a plan made for them must
+/// forbid the same (POGEMA's collision systems: `soft` = [`Following::Any`], `priority` =
+/// [`Following::IndexOrder`], `block_both` = [`Following::Never`]). The layers `pibt` and
+/// `lacam` honour it; the others need [`Following::Any`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Following {
+    /// A robot may move into any cell its robot leaves at the same step (the paper's model).
+    #[default]
+    Any,
+    /// Only into the cell of a robot of lower index: as if the robots moved one after another
+    /// in index order, each into a cell free at its turn (POGEMA's `priority`). No rotation
+    /// of robots in a cycle is possible then.
+    IndexOrder,
+    /// Never into a cell a robot stands on at the step's start (POGEMA's `block_both`).
+    Never,
+}
+
+impl Following {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Any => "any",
+            Self::IndexOrder => "index_order",
+            Self::Never => "never",
+        }
+    }
+
+    /// Whether this is the paper's rule, `any` (a config file that does not name the key).
+    pub fn is_any(&self) -> bool {
+        *self == Self::Any
+    }
+
+    /// Whether robot `follower` may move into the cell that robot `leader` (another robot)
+    /// stands on at the step's start and leaves.
+    #[inline]
+    pub fn allows(self, leader: u32, follower: u32) -> bool {
+        match self {
+            Self::Any => true,
+            Self::IndexOrder => leader < follower,
+            Self::Never => false,
+        }
+    }
+}
+
 const NONE: u32 = u32::MAX;
 
 /// The safety check with its per-cell scratch arrays.

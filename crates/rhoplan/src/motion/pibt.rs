@@ -58,6 +58,11 @@ impl Pibt {
         }
     }
 
+    /// Obey the following rule `rule` from the next step on ([`crate::motion::Following`]).
+    pub fn set_following(&mut self, rule: crate::motion::Following) {
+        self.step.set_following(rule);
+    }
+
     /// The map changed in the cells `changed` (obstacles added and removed): distance fields
     /// made before are out of date.
     pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
@@ -249,6 +254,44 @@ mod tests {
         let mut hold = crate::motion::MotionControl::new(g.len());
         let mut next = vec![1, 1];
         assert_eq!(hold.check(&g, &[0, 1], &mut next), vec![0]);
+    }
+
+    #[test]
+    fn a_following_rule_keeps_robots_out_of_the_cells_it_forbids() {
+        use crate::motion::Following;
+        // A 1-wide corridor of 6 cells, robots on cells 1, 2, 3 all bound east (targets 3, 4,
+        // 5, each robot's path one cell on): robot k on cell k + 1 wants cell k + 2.
+        let g = Grid::new(6, 1).unwrap();
+        let current = [1, 2, 3];
+        let step = |rule: Following, order: [u32; 3]| {
+            let mut pibt = Pibt::new(g.len());
+            pibt.set_following(rule);
+            // Robot order[i] on cell i + 1: its path asks for the cell east.
+            let mut cur = [0; 3];
+            for (i, &k) in order.iter().enumerate() {
+                cur[k as usize] = current[i];
+            }
+            let preferred: Vec<Cell> = cur.iter().map(|&c| c + 1).collect();
+            let targets: Vec<Cell> = cur.iter().map(|&c| c + 2).collect();
+            let mut next = vec![0; 3];
+            pibt.choose(&g, 1, &cur, &preferred, &targets, &mut next);
+            assert!(executed_collisions(&cur, &next) == 0, "{rule:?} {order:?}");
+            (0..3)
+                .filter(|&k| next[k] != cur[k])
+                .map(|k| k as u32)
+                .collect::<Vec<_>>()
+        };
+        // The robots west to east 0, 1, 2: each follows a lower index under index_order.
+        assert_eq!(step(Following::Any, [0, 1, 2]), vec![0, 1, 2]);
+        assert_eq!(step(Following::IndexOrder, [2, 1, 0]), vec![0, 1, 2]);
+        // West to east 0, 1, 2: every follower has the lower index, only the front moves.
+        assert_eq!(step(Following::IndexOrder, [0, 1, 2]), vec![2]);
+        // West to east 1, 0, 2: robot 0 follows 2 (no), robot 1 follows 0 (yes, if 0 moves).
+        assert_eq!(step(Following::IndexOrder, [1, 0, 2]), vec![2]);
+        assert_eq!(step(Following::IndexOrder, [0, 2, 1]), vec![1, 2]);
+        for order in [[0, 1, 2], [2, 1, 0], [1, 0, 2]] {
+            assert_eq!(step(Following::Never, order), vec![order[2]], "{order:?}");
+        }
     }
 
     /// The 8 cells round the wall of a 3×3 map with its centre walled, in order.

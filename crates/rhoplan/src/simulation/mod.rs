@@ -441,13 +441,16 @@ impl Simulation {
             calls_ahead: 0,
             last_calls: (0, 0),
             motion: crate::motion::MotionControl::new(grid.len()),
-            pibt: config
-                .motion
-                .kind()
-                .uses_pibt()
-                .then(|| crate::motion::pibt::Pibt::new(grid.len())),
-            escape: (config.motion == MotionSettings::Lacam)
-                .then(crate::motion::lacam::Escape::default),
+            pibt: config.motion.kind().uses_pibt().then(|| {
+                let mut pibt = crate::motion::pibt::Pibt::new(grid.len());
+                pibt.set_following(config.motion.following());
+                pibt
+            }),
+            escape: matches!(config.motion, MotionSettings::Lacam(_)).then(|| {
+                let mut escape = crate::motion::lacam::Escape::default();
+                escape.set_following(config.motion.following());
+                escape
+            }),
             joint,
             avoid_after: 0,
             knowledge,

@@ -2,7 +2,7 @@
 
 use super::step::Stopped;
 use super::Simulation;
-use crate::config::{MotionSettings, Perception};
+use crate::config::Perception;
 use crate::environment::MapChange;
 use crate::map::Cell;
 use crate::metrics::StepMetrics;
@@ -33,9 +33,13 @@ impl Simulation {
                 Perception::Limited(view) => view.communication.cells(),
                 Perception::Global => None,
             },
-            motion: (self.config.motion != MotionSettings::Hold)
+            motion: (self.config.motion.kind() != crate::motion::Motion::Hold)
                 .then(|| self.config.motion.kind().name().to_string()),
             tasks: (!self.config.tasks.is_once()).then(|| self.config.tasks.name().to_string()),
+            following: {
+                let rule = self.config.motion.following();
+                (!rule.is_any()).then(|| rule.name().to_string())
+            },
         });
         self.trace = Some(trace);
         self

@@ -11,7 +11,9 @@
 //!   obstacles added as removed, no obstacle added where a robot stood before the step's moves
 //!   or on a robot's target); one position per robot, inside the map and off the obstacles
 //!   after the change; moves of at most one cell (N, E, S, W or wait); no vertex collision
-//!   (two robots on one cell) and no swap collision (two robots exchanging cells);
+//!   (two robots on one cell) and no swap collision (two robots exchanging cells); under the
+//!   following rule `info.following` names, no move into the cell another robot stood on
+//!   (`never`) or one of a higher index (`index_order`);
 //! - with lifelong tasks, each step's `tasks`: in increasing robot order, each robot on its
 //!   target after the moves, its next target inside the map, off the obstacles and no other
 //!   robot's target (the rules on targets above then hold for the new targets);

@@ -74,6 +74,19 @@ struct Replay<'t> {
     next_new: Vec<usize>,
     /// Per cell: its marks in the current step's changes.
     mark: Vec<u8>,
+    /// The following rule of `info.following`.
+    following: Follow,
+}
+
+/// Which cells of robots a robot may move into, as a trace's `info.following` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Follow {
+    /// Any (`any`, or no rule named).
+    Any,
+    /// Only a lower index's (`index_order`).
+    Lower,
+    /// None (`never`).
+    Never,
 }
 
 impl<'t> Replay<'t> {
@@ -107,6 +120,21 @@ impl<'t> Replay<'t> {
             out.push(None, None, ViolationKind::MapTooLarge { width, height });
             return None;
         }
+        let following = match trace.info.as_ref().and_then(|i| i.following.as_deref()) {
+            None | Some("any") => Follow::Any,
+            Some("index_order") => Follow::Lower,
+            Some("never") => Follow::Never,
+            Some(other) => {
+                out.push(
+                    None,
+                    None,
+                    ViolationKind::UnknownFollowing {
+                        found: other.to_string(),
+                    },
+                );
+                Follow::Any
+            }
+        };
         // At most MAX_CELLS, so it fits in usize.
         let cells = cell_count as usize;
         let n = trace.robots.len();
@@ -124,6 +152,7 @@ impl<'t> Replay<'t> {
             head_new: vec![NONE; cells],
             next_new: vec![NONE; n],
             mark: vec![0; cells],
+            following,
         })
     }
 
@@ -350,6 +379,23 @@ impl<'t> Replay<'t> {
             };
             let mut j = self.head_old[bi];
             while j != NONE {
+                let forbidden = match self.following {
+                    Follow::Any => false,
+                    Follow::Lower => j > k,
+                    Follow::Never => true,
+                };
+                if forbidden && j != k {
+                    out.push(
+                        at,
+                        Some(k),
+                        ViolationKind::ForbiddenFollowing {
+                            other: j,
+                            from: a,
+                            to: b,
+                            rule: self.trace_following().to_string(),
+                        },
+                    );
+                }
                 if j > k && self.new_pos[j] == a {
                     out.push(
                         at,
@@ -364,6 +410,15 @@ impl<'t> Replay<'t> {
                 j = self.next_old[j];
             }
         }
+    }
+
+    /// The following rule's name, as the trace gives it.
+    fn trace_following(&self) -> &'t str {
+        self.trace
+            .info
+            .as_ref()
+            .and_then(|i| i.following.as_deref())
+            .unwrap_or("any")
     }
 
     /// Step t's finished tasks (lifelong tasks): in increasing robot order, each robot on its

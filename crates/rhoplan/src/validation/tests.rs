@@ -613,6 +613,80 @@ fn following_is_not_a_swap() {
     assert!(validate(&t).is_valid());
 }
 
+/// `valid()` with robot 3 following robot 0 at step 3 (onto (2, 0), which robot 0 leaves)
+/// and, with `reverse`, robot 0 following robot 3 instead (onto (3, 0)); under the following
+/// rule `rule` (`None`: no rule named).
+fn following(rule: Option<&str>, reverse: bool) -> Trace {
+    let mut t = valid();
+    if reverse {
+        t.steps[2].positions[0] = [3, 0];
+        t.steps[2].positions[3] = [3, 1];
+    } else {
+        t.steps[2].positions[0] = [2, 1];
+        t.steps[2].positions[3] = [2, 0];
+    }
+    t.info = Some(crate::trace::TraceInfo {
+        policy: "fixed:1".into(),
+        change_rate: 5.0,
+        seed: 1,
+        resolution: true,
+        visibility: None,
+        communication: None,
+        motion: Some("pibt".into()),
+        tasks: None,
+        following: rule.map(str::to_string),
+    });
+    t
+}
+
+#[test]
+fn following_obeys_the_rule_the_trace_names() {
+    let forbidden = |robot, other, from, to, rule: &str| {
+        v(
+            Some(3),
+            Some(robot),
+            ViolationKind::ForbiddenFollowing {
+                other,
+                from,
+                to,
+                rule: rule.into(),
+            },
+        )
+    };
+    for reverse in [false, true] {
+        assert!(validate(&following(None, reverse)).is_valid());
+        assert!(validate(&following(Some("any"), reverse)).is_valid());
+    }
+    // index_order: a higher index may follow a lower one, not the other way round.
+    assert!(validate(&following(Some("index_order"), false)).is_valid());
+    assert_only(
+        &following(Some("index_order"), true),
+        forbidden(0, 3, [2, 0], [3, 0], "index_order"),
+    );
+    // never: neither.
+    assert_only(
+        &following(Some("never"), false),
+        forbidden(3, 0, [3, 0], [2, 0], "never"),
+    );
+    assert_only(
+        &following(Some("never"), true),
+        forbidden(0, 3, [2, 0], [3, 0], "never"),
+    );
+    // A rule the validator does not know is named, and the moves are checked as `any`.
+    assert_only(
+        &following(Some("after_you"), true),
+        v(
+            None,
+            None,
+            ViolationKind::UnknownFollowing {
+                found: "after_you".into(),
+            },
+        ),
+    );
+    assert!(!ViolationKind::UnknownFollowing { found: "x".into() }.is_motion());
+    assert!(forbidden(0, 3, [2, 0], [3, 0], "never").kind.is_motion());
+}
+
 #[test]
 fn range_count() {
     let mut t = valid();

@@ -264,6 +264,25 @@ pub enum ViolationKind {
         /// The robot's cell after the step (`other`'s before).
         to: Xy,
     },
+    /// The robot moves from `from` into `to`, the cell `other` stood on before the step,
+    /// which the trace's following rule (`info.following`) does not allow: `never` allows no
+    /// move into a cell a robot stood on, `index_order` only into a lower index's.
+    ForbiddenFollowing {
+        /// The robot that stood on `to`.
+        other: usize,
+        /// The robot's cell before the step.
+        from: Xy,
+        /// The robot's cell after the step (`other`'s before).
+        to: Xy,
+        /// The rule, as the trace names it.
+        rule: String,
+    },
+    /// The trace's `info.following` names no rule the validator knows (`any`, `index_order`,
+    /// `never`). No step, no robot.
+    UnknownFollowing {
+        /// The value found.
+        found: String,
+    },
     /// The step's `range` does not have one entry per robot. No robot.
     RangeCount {
         /// The robot count.
@@ -342,7 +361,7 @@ impl fmt::Display for Cell {
 impl ViolationKind {
     /// Whether the violation is one of the executed motion, not of the trace's form or of its
     /// map changes: a robot on an obstacle, a move of more than one cell, a vertex or a swap
-    /// collision. A run without avoidance (stage 1) breaks these rules by design.
+    /// collision, a move the following rule forbids. A run without avoidance (stage 1) breaks these rules by design.
     pub fn is_motion(&self) -> bool {
         matches!(
             self,
@@ -350,6 +369,7 @@ impl ViolationKind {
                 | Self::TooLongMove { .. }
                 | Self::VertexCollision { .. }
                 | Self::SwapCollision { .. }
+                | Self::ForbiddenFollowing { .. }
         )
     }
 }
@@ -436,6 +456,22 @@ impl fmt::Display for ViolationKind {
                  moves back",
                 Cell(*from),
                 Cell(*to)
+            ),
+            Self::ForbiddenFollowing {
+                other,
+                from,
+                to,
+                rule,
+            } => write!(
+                f,
+                "moves from {} to {}, the cell robot {other} left at the same step, which the \
+                 following rule {rule} forbids",
+                Cell(*from),
+                Cell(*to)
+            ),
+            Self::UnknownFollowing { found } => write!(
+                f,
+                "info.following is {found:?}, not a following rule (any, index_order or never)"
             ),
             Self::RangeCount { expected, found } => {
                 write!(f, "range has {found} entries for {expected} robots")

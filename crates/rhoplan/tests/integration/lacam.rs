@@ -9,7 +9,7 @@
 use rhoplan::config::{Profile, Settings};
 use rhoplan::map::formats::{parse_movingai_map, parse_scen};
 use rhoplan::map::DEFAULT_MAX_CELLS;
-use rhoplan::motion::Motion;
+use rhoplan::motion::{Following, Motion};
 use rhoplan::scenario::{rng, Scenario, Stream};
 use rhoplan_testkit::fuzz::run_and_check;
 
@@ -78,28 +78,8 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
 fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
     let mut pibt_stalled = 0;
     for seed in 0..12 {
-        let grid =
-            rhoplan::map::generate(10, 10, 25.0, DEFAULT_MAX_CELLS, &mut rng(seed, Stream::Map))
-                .expect("a small map");
-        let free = grid.len() - grid.obstacle_count();
-        let robots = (free * 2 / 5).min(grid.largest_component().len() / 2);
-        let run = |motion: Motion| {
-            let config = Settings {
-                width: 10,
-                height: 10,
-                obstacle_share: 25.0,
-                change_rate: 0.0,
-                steps: 400,
-                seed,
-                robots,
-                motion,
-                ..Settings::default()
-            }
-            .config()
-            .unwrap();
-            let scenario = Scenario::generate(&config).expect("a crowd that fits");
-            run_and_check(&config, scenario).metrics
-        };
+        let robots = crowd(seed, 4);
+        let run = |motion: Motion| small_static_run(seed, robots, motion, Following::Any);
         let lacam = run(Motion::Lacam);
         assert_eq!(
             lacam.arrived as usize, robots,
@@ -112,4 +92,65 @@ fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
         pibt_stalled > 0,
         "no crowd stalled under pibt: the test shows nothing"
     );
+}
+
+/// Crowds of 20 % and 30 % of the free cells on the same maps under each following rule
+/// (POGEMA's collision systems): the validator checks every move against the rule the trace
+/// names (`run_and_check`). At 20 % every robot arrives under every rule; at 30 % (and at
+/// 40 %, not run here: 1 and 8 of 12 stall) the rules that forbid following cost some crowds
+/// their last robots within 400 steps: 1 of 12 under `index_order`, 3 under `never`.
+#[test]
+fn static_crowds_arrive_under_every_following_rule() {
+    for (tenths, rule, at_most_stalled) in [
+        (2, Following::IndexOrder, 0),
+        (2, Following::Never, 0),
+        (3, Following::Any, 0),
+        (3, Following::IndexOrder, 1),
+        (3, Following::Never, 3),
+    ] {
+        let mut stalled = 0;
+        for seed in 0..12 {
+            let robots = crowd(seed, tenths);
+            let m = small_static_run(seed, robots, Motion::Lacam, rule);
+            stalled += usize::from(m.arrived as usize != robots);
+        }
+        assert!(
+            stalled <= at_most_stalled,
+            "{rule:?} at {tenths}0 %: {stalled} of 12 crowds stalled"
+        );
+    }
+}
+
+/// The crowd of `tenths` tenths of the free cells on the 10 × 10 map of `seed` (25 %
+/// obstacles), at most half its largest connected area.
+fn crowd(seed: u64, tenths: usize) -> usize {
+    let grid = rhoplan::map::generate(10, 10, 25.0, DEFAULT_MAX_CELLS, &mut rng(seed, Stream::Map))
+        .expect("a small map");
+    let free = grid.len() - grid.obstacle_count();
+    (free * tenths / 10).min(grid.largest_component().len() / 2)
+}
+
+/// `robots` robots on that map for 400 steps at ω = 0, checked by `run_and_check`.
+fn small_static_run(
+    seed: u64,
+    robots: usize,
+    motion: Motion,
+    following: Following,
+) -> rhoplan::metrics::RunMetrics {
+    let config = Settings {
+        width: 10,
+        height: 10,
+        obstacle_share: 25.0,
+        change_rate: 0.0,
+        steps: 400,
+        seed,
+        robots,
+        motion,
+        following,
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
+    let scenario = Scenario::generate(&config).expect("a crowd that fits");
+    run_and_check(&config, scenario).metrics
 }

@@ -17,7 +17,7 @@ use rhoplan::config::{Config, InitialPlan, Settings};
 use rhoplan::distribution::Assignment;
 use rhoplan::environment::ChangeMode;
 use rhoplan::map::Grid;
-use rhoplan::motion::Motion;
+use rhoplan::motion::{Following, Motion};
 use rhoplan::path::Path;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::{RangePolicy, RangeRule};
@@ -108,6 +108,11 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 InitialPlan::Joint,
                 InitialPlan::Rehearsed,
             ]),
+            prop::sample::select(vec![
+                Following::Any,
+                Following::IndexOrder,
+                Following::Never,
+            ]),
         ),
     )
         .prop_map(
@@ -121,7 +126,15 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 assignment,
                 steps,
                 seed,
-                (replanning, replan_horizon, motion, tasks, space_time_replan, initial_plan),
+                (
+                    replanning,
+                    replan_horizon,
+                    motion,
+                    tasks,
+                    space_time_replan,
+                    initial_plan,
+                    following,
+                ),
             )| Settings {
                 width,
                 height,
@@ -138,6 +151,12 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 replanning,
                 replan_horizon,
                 motion,
+                // Only `pibt` and `lacam` honour a following rule.
+                following: if matches!(motion, Motion::Pibt | Motion::Lacam) {
+                    following
+                } else {
+                    Following::Any
+                },
                 tasks,
                 space_time_replan,
                 // The layer `joint` makes its own first plan.
@@ -159,6 +178,7 @@ fn staged(config: Settings, stage_one: bool) -> Settings {
         Settings {
             resolution: false,
             motion: Motion::Hold,
+            following: Following::Any,
             ..config
         }
     } else {
@@ -362,12 +382,14 @@ proptest! {
     /// resolution failed; where none failed and the call budget was not used up, no collision
     /// is left on the paths at all (checked by brute force) and the safety check holds nobody.
     /// Not under `joint`: its avoidance acts only past the joint plan's window, inside which a
-    /// robot the layer could not plan may still meet another (PIBT keeps them apart).
+    /// robot the layer could not plan may still meet another (PIBT keeps them apart). Not under
+    /// a following rule other than `any`: the paths are free of the paper's collisions only,
+    /// and PIBT stops a robot whose path follows one the rule forbids.
     #[test]
     fn none_resolves_every_collision_found(
         config in config_with(Just(RangePolicy::None)),
     ) {
-        if config.motion == Motion::Joint {
+        if config.motion == Motion::Joint || !config.following.is_any() {
             return Ok(());
         }
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
