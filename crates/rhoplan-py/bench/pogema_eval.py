@@ -11,8 +11,9 @@ prints POGEMA's own episode metrics averaged over the seeds -- CSR and ISR (``fi
 ``nothing``), ``ep_length`` and, with ``nothing``, SoC; ``avg_throughput`` with ``restart``
 -- and the planner's time per step: the wall time of its ``act`` call (reading the
 environment and planning; POGEMA's own ``env.step`` excluded), mean over all steps of all
-seeds. Then one line per size class: the mean CSR and ISR of each planner over the class's
-agent counts and seeds, and the ratio of their times per step.
+seeds -- and for rhoplan the share of its moves that POGEMA refused (0 when its plan obeys the
+collision system's rule). Then one line per size class: the mean CSR and ISR of each planner
+over the class's agent counts and seeds, and the ratio of their times per step.
 
 BatchAStarAgent plans each agent on its own with A* over the obstacles it has seen (its
 observation window, obs_radius 5), ignoring the other agents, and takes a random action when
@@ -37,7 +38,8 @@ CASES = "16:8,16:16,16:32,32:16,32:64,32:128,64:64,64:128,64:256"
 
 
 def episode(make_env, planner):
-    """One episode; POGEMA's metrics and the planner's mean act() time in ms."""
+    """One episode; POGEMA's metrics (with rhoplan's, the moves it asked for and those POGEMA
+    refused), the planner's time in ``act`` and the steps."""
     env = make_env()
     obs, _ = env.reset()
     policy = planner(env)
@@ -49,7 +51,10 @@ def episode(make_env, planner):
         obs, _, terminated, truncated, infos = env.step(actions)
         steps += 1
         if all(terminated) or all(truncated):
-            return dict(infos[0]["metrics"]), spent, steps
+            metrics = dict(infos[0]["metrics"])
+            if isinstance(policy, RhoplanPolicy):
+                metrics.update(moves=policy.moves, refused=policy.refused)
+            return metrics, spent, steps
 
 
 def main():
@@ -101,12 +106,20 @@ def main():
                     row[key] = statistics.mean(r[0][key] for r in runs)
                 rows.append(row)
                 print(" ".join(f"{k}={_fmt(v)}" for k, v in row.items()), flush=True)
-    print("\n| on_target | size | agents | planner | CSR | ISR | ep_length | SoC | throughput | ms per step |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| on_target | size | agents | planner | CSR | ISR | ep_length | SoC | throughput "
+          "| refused | ms per step |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         cells = [r["mode"], r["size"], r["agents"], r["planner"]] + [
             _fmt(r[k]) if k in r else "—" for k in ("CSR", "ISR", "ep_length", "SoC", "avg_throughput")]
-        print("| " + " | ".join(str(c) for c in cells) + f" | {r['ms']:.2f} |")
+        refused = f"{100 * r['refused'] / r['moves']:.2f} %" if r.get("moves") else "—"
+        print("| " + " | ".join(str(c) for c in cells) + f" | {refused} | {r['ms']:.2f} |")
+    for name in chosen:
+        asked = sum(e.get("moves", 0) for e in episodes if e["planner"] == name)
+        if asked:
+            refused = sum(e["refused"] for e in episodes if e["planner"] == name)
+            print(f"\n{name}: {refused} of {asked} moves refused by POGEMA "
+                  f"({100 * refused / asked:.2f} %)")
     print("\nPer size class (mean over agent counts and seeds):")
     for mode in args.modes.split(","):
         for size in sorted({s for s, _ in cases}):

@@ -73,6 +73,26 @@ def test_soft_rules_accept_rhoplans_moves():
     assert policy.simulation.metrics["executed_collisions"] == 0
 
 
+@pytest.mark.parametrize("collisions, rule", [
+    ("priority", "index_order"), ("block_both", "never"), ("soft", "any")])
+@pytest.mark.parametrize("on_target", ["finish", "restart"])
+def test_the_plan_makes_only_moves_pogema_executes(collisions, rule, on_target):
+    """The policy plans under the following rule of the environment's collision system, so
+    that POGEMA refuses none of its moves; planned as under the soft rule, POGEMA's priority
+    and block_both rules refuse some."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=20, num_agents=48, density=0.3, seed=2,
+                             max_episode_steps=80, observation_type="MAPF",
+                             on_target=on_target, collision_system=collisions)
+    _, policy = play(grid_config)
+    assert (policy.simulation.config.following or "any") == rule
+    assert policy.moves > 200 and policy.refused == 0, (policy.moves, policy.refused)
+    if rule != "any":
+        with pytest.warns(UserWarning, match="may refuse"):
+            _, careless = play(grid_config, following="any")
+        assert careless.refused > careless.moves // 50, (careless.moves, careless.refused)
+
+
 def test_the_policy_reads_the_environment_not_the_observation():
     grid_config = GridConfig(size=16, num_agents=4, density=0.2, seed=1,
                              observation_type="POMAPF", max_episode_steps=64)
@@ -117,25 +137,34 @@ def test_lifelong_mode_keeps_pogemas_targets():
 
 
 def test_a_room_with_one_free_cell_is_solved():
-    """11 agents in a 12-cell room (a sliding puzzle): every move follows another agent into
-    the cell it leaves. Under POGEMA's soft collision rule, which lets such a train move, the
-    default policy brings every agent home; the paper's safety check (motion="hold") cannot."""
+    """11 agents in a 12-cell room (a sliding puzzle). Under POGEMA's soft collision rule a
+    train of agents moves, each into the cell the one ahead leaves, and under priority one
+    behind a lower index: the default policy brings every agent home; the paper's safety check
+    (motion="hold") cannot. Under block_both only an agent next to the free cell can move, one
+    a step, and the plan must solve the sliding puzzle itself (rhoplan's robots stay on their
+    targets, where POGEMA's finished agents leave): its stall search finds that in 4 of the 6
+    rooms within its budget."""
     warnings.simplefilter("ignore")
     cells = [(r, c) for r in range(3) for c in range(4)]
     rng = np.random.default_rng(1)
-    solved = {"lacam": 0, "hold": 0}
+    solved = {("soft", "lacam"): 0, ("soft", "hold"): 0, ("priority", "lacam"): 0,
+              ("block_both", "lacam"): 0}
     for _ in range(6):
         starts, goals = rng.permutation(12)[:11], rng.permutation(12)[:11]
-        grid_config = GridConfig(map="....\n....\n....\n", observation_type="MAPF",
-                                 agents_xy=[list(cells[i]) for i in starts],
-                                 targets_xy=[list(cells[i]) for i in goals],
-                                 max_episode_steps=64, obs_radius=2, collision_system="soft")
-        for motion in solved:
+        for collisions, motion in solved:
+            grid_config = GridConfig(map="....\n....\n....\n", observation_type="MAPF",
+                                     agents_xy=[list(cells[i]) for i in starts],
+                                     targets_xy=[list(cells[i]) for i in goals],
+                                     max_episode_steps=64, obs_radius=2,
+                                     collision_system=collisions)
             keys = {} if motion == "lacam" else {"motion": "hold"}
-            metrics, _ = play(grid_config, **keys)
-            solved[motion] += metrics["CSR"]
-    assert solved["lacam"] == 6, solved
-    assert solved["hold"] < 6, solved
+            metrics, policy = play(grid_config, **keys)
+            solved[collisions, motion] += metrics["CSR"]
+            if motion == "lacam":
+                assert policy.refused == 0
+    assert solved["soft", "lacam"] == 6 and solved["priority", "lacam"] == 6, solved
+    assert solved["soft", "hold"] < 6, solved
+    assert solved["block_both", "lacam"] >= 4, solved
 
 
 def test_a_swap_in_a_corridor_with_one_pocket():
@@ -152,11 +181,10 @@ def test_restart_mode_gives_new_targets_in_place():
     simulation as its next task: far fewer new simulations than steps, and the running
     simulation counts the tasks it was given."""
     warnings.simplefilter("ignore")
-    # POGEMA's soft collision rule: no move of the plan refused (under the others a refused
-    # move still makes a new simulation; the plan does not model them yet).
+    # POGEMA's default collision rule (priority), which the plan obeys: no move refused.
     grid_config = GridConfig(size=20, num_agents=24, density=0.2, seed=7,
                              max_episode_steps=96, observation_type="MAPF",
-                             on_target="restart", collision_system="soft")
+                             on_target="restart")
     env = pogema_v0(grid_config)
     obs, _ = env.reset()
     policy = RhoplanPolicy(env)

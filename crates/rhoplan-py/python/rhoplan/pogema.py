@@ -22,13 +22,18 @@ How POGEMA's rules are met:
 
 - Coordinates: POGEMA's ``(x, y)`` is (row, column); rhoplan's is (column, row). Actions are
   POGEMA's ``GridConfig.MOVES``: 0 wait, 1 row - 1, 2 row + 1, 3 column - 1, 4 column + 1.
-- Collision rules: rhoplan's motion has no vertex and no swap collision, but it lets a robot
-  move into a cell that another one leaves in the same step. ``collision_system="soft"``
-  allows that; ``"priority"`` (POGEMA's default) refuses it when the leaving agent has the
-  higher index, and ``"block_both"`` always does. POGEMA then keeps the agent in place. Each
-  step the policy compares the environment with its simulation, and where they differ (a move
-  refused, an agent gone, a target changed other than by a finished lifelong task) it makes a
-  new simulation from the environment as it is: rhoplan plans again from the real state, so
+- Collision rules: rhoplan's motion has no vertex and no swap collision; whether a robot may
+  move into a cell that another one leaves in the same step is its ``following`` rule, which
+  the policy sets from the environment's ``collision_system``: ``"soft"`` allows it
+  (``following="any"``), ``"priority"`` (POGEMA's default: agents move one by one in index
+  order) only behind a lower index (``"index_order"``), ``"block_both"`` never (``"never"``).
+  The plan then makes only moves POGEMA executes (with the motion layers ``pibt`` and
+  ``lacam``, which honour the rule; with another layer, or with ``following`` given, the
+  policy keeps the config's rule and warns once where it differs). ``moves`` counts the
+  moves the policy asked for, ``refused`` those POGEMA did not make. Each step the policy
+  compares the environment with its simulation, and where they differ (a move refused, an
+  agent gone, a target changed other than by a finished lifelong task) it makes a new
+  simulation from the environment as it is: rhoplan plans again from the real state, so
   nothing is lost but the kept resolutions. ``resyncs`` counts these.
 - ``on_target="finish"``: an agent on its target leaves the map (POGEMA hides it); the policy
   drops it from the simulation. ``"nothing"``: agents stay; rhoplan keeps a robot on its
@@ -47,6 +52,7 @@ How POGEMA's rules are met:
   obstacles, whatever the config says.
 """
 
+import warnings
 from collections import deque
 from typing import Any, Optional
 
@@ -60,6 +66,10 @@ _ACTIONS = np.zeros(9, dtype=np.int64)
 for _action, (_drow, _dcol) in enumerate([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)]):
     _ACTIONS[(_dcol + 1) * 3 + (_drow + 1)] = _action
 del _action, _drow, _dcol
+
+
+# rhoplan's following rule for each POGEMA collision system.
+_FOLLOWING = {"soft": "any", "priority": "index_order", "block_both": "never"}
 
 
 class RhoplanPolicy:
@@ -86,6 +96,9 @@ class RhoplanPolicy:
     resyncs : int
         How many times the simulation was made anew from the environment (its first one
         included) since the last ``reset_states``.
+    moves, refused : int
+        Since the last ``reset_states``: the moves the policy asked for (actions other than
+        wait), and those of them that POGEMA did not make (the agent found where it was).
     """
 
     #: The rhoplan settings a policy starts from when no ``config`` is given: the lacam
@@ -101,18 +114,28 @@ class RhoplanPolicy:
                                                     tasks="once")
         # POGEMA's lifelong mode: rhoplan's lifelong tasks, given from POGEMA's targets.
         self._lifelong = self._config.replace(tasks="lifelong")
+        # POGEMA's collision system sets the following rule, unless the config names one
+        # or its motion layer cannot honour one.
+        self._own_rule = "following" in keys or (
+            config is not None and _rule_of(config) != "any")
+        self._warned = False
         self.simulation: Optional[Simulation] = None
         self.resyncs = 0
+        self.moves = 0
+        self.refused = 0
         self._agents = np.zeros(0, dtype=np.int64)
         self._grid: Optional[np.ndarray] = None
         self._targets: Optional[np.ndarray] = None
         self._expected: Optional[np.ndarray] = None
+        self._before: Optional[np.ndarray] = None
 
     def reset_states(self) -> None:
         """Forget the episode (call after ``env.reset()``; a changed environment is also
         noticed on its own)."""
         self.simulation = None
         self.resyncs = 0
+        self.moves = 0
+        self.refused = 0
         self._expected = None
 
     def act(self, observations: Any = None) -> list:
@@ -150,15 +173,32 @@ class RhoplanPolicy:
         targets = np.asarray(state.finishes_xy, dtype=np.int64)[agents, ::-1] - r
         grid = state.obstacles[r:-r, r:-r] != 0
         restart = getattr(state.config, "on_target", None) == "restart"
+        self._count_refused(agents, positions)
         if not (self._in_step(grid, agents, positions)
                 and self._follow_targets(grid, targets, restart)):
-            self._start(grid, agents, positions, targets, restart)
+            rule = _FOLLOWING.get(getattr(state.config, "collision_system", "soft"), "any")
+            self._start(grid, agents, positions, targets, restart, rule)
         self.simulation.step()
         after = self.simulation.positions
         moves = after - positions
         actions[agents] = _ACTIONS[(moves[:, 0] + 1) * 3 + (moves[:, 1] + 1)]
-        self._expected = after
+        self._expected, self._before = after, positions
+        self.moves += int(np.count_nonzero(moves.any(axis=1)))
         return self._as_given(observations, actions)
+
+    def _count_refused(self, agents, positions) -> None:
+        """Count the moves of the last step that POGEMA refused: an agent still in the
+        environment that asked to move and stands where it stood (agents gone are not
+        counted)."""
+        if self._expected is None:
+            return
+        kept = np.isin(self._agents, agents)
+        now = np.isin(agents, self._agents)
+        expected = self._expected[kept]
+        before = self._before[kept]
+        asked = (expected != before).any(axis=1)
+        stayed = (positions[now] == before).all(axis=1)
+        self.refused += int(np.count_nonzero(asked & stayed))
 
     def _as_given(self, observations: Any, actions: np.ndarray) -> Any:
         """The actions as the environment takes them: a list, one per agent; for a
@@ -210,10 +250,21 @@ class RhoplanPolicy:
         self._targets = targets
         return True
 
-    def _start(self, grid, agents, positions, targets, restart) -> None:
-        """A new simulation of the environment as it is."""
+    def _start(self, grid, agents, positions, targets, restart, rule) -> None:
+        """A new simulation of the environment as it is, under the following ``rule`` of its
+        collision system (where the config's motion layer honours one)."""
+        config = self._lifelong if restart else self._config
+        if not self._own_rule and config.motion in ("pibt", "lacam"):
+            config = config.replace(following=rule)
+        elif _rule_of(config) != rule and not self._warned:
+            self._warned = True
+            warnings.warn(
+                f"the plan follows the rule following={_rule_of(config)!r}, POGEMA's "
+                f"collision system the rule {rule!r}: POGEMA may refuse some of its moves "
+                "(the motion layers pibt and lacam honour POGEMA's rule when following is "
+                "not given)", stacklevel=3)
         self.simulation = Simulation(
-            self._lifelong if restart else self._config,
+            config,
             grid=grid,
             starts=positions,
             targets=_distinct_targets(grid, targets),
@@ -221,6 +272,11 @@ class RhoplanPolicy:
         )
         self.resyncs += 1
         self._agents, self._grid, self._targets = agents, grid, targets
+
+
+def _rule_of(config: Config) -> str:
+    """The config's following rule (a key at its default reads as None)."""
+    return config.following or "any"
 
 
 def _distinct_targets(grid: np.ndarray, targets: np.ndarray) -> np.ndarray:
