@@ -582,6 +582,7 @@ pub(crate) mod tests {
             motion: motion.map(str::to_string),
             tasks: tasks.map(str::to_string),
             following: None,
+            revealed: false,
         }
     }
 

@@ -132,6 +132,7 @@ mod tests {
             motion: None,
             tasks: None,
             following: None,
+            revealed: false,
         });
         let mut out = Vec::new();
         write_html(&mut out, &trace).unwrap();

@@ -62,6 +62,7 @@ fn small_trace() -> Trace {
         motion: None,
         tasks: None,
         following: None,
+        revealed: false,
     });
     let mut s1 = TraceStep::new(1, vec![[4, 1]], vec![[4, 2]], vec![[1, 0], [7, 1], [0, 3]]);
     s1.omega_hat = Some(4.5);

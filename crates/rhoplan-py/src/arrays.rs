@@ -79,6 +79,14 @@ pub(crate) fn task_positions_of(array: &Bound<'_, PyAny>) -> PyResult<Vec<Positi
     })
 }
 
+/// The rows of an `(m, 2)` array of obstacle cells as positions; an error names the row
+/// (`obstacle 3: (60, 2) is off the map`).
+pub(crate) fn obstacle_positions_of(array: &Bound<'_, PyAny>) -> PyResult<Vec<Position>> {
+    rows_of(array, "obstacles", "m", |row, x, y| {
+        format!("obstacle {row}: ({x}, {y}) is off the map")
+    })
+}
+
 /// One `(x, y)` cell, read as a row of [`positions_of`] (whole numbers only); a coordinate
 /// that is no position is off the map (`robot 3: target (-1, 2) is off the map`).
 pub(crate) fn position_of(xy: &Bound<'_, PyAny>, robot: usize) -> PyResult<Position> {

@@ -51,6 +51,11 @@ use crate::value_error;
 ///     outside, through ``give_task`` (e.g. from a host environment that draws them itself);
 ///     a robot that finishes a task keeps its target until it is given the next. Default
 ///     ``False``.
+/// revealed_obstacles : bool, optional
+///     On a map that does not change by itself (``change_rate`` or ``dynamic_share`` 0):
+///     ``grid`` holds what the robots know of the true map, and ``reveal_obstacles`` adds the
+///     obstacles they find (e.g. from a host environment whose map they discover). Default
+///     ``False``.
 ///
 /// Raises
 /// ------
@@ -89,7 +94,7 @@ impl Simulation {
 #[pymethods]
 impl Simulation {
     #[new]
-    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false, external_tasks = false))]
+    #[pyo3(signature = (config = None, grid = None, starts = None, targets = None, tasks = None, *, trace = false, external_tasks = false, revealed_obstacles = false))]
     #[expect(
         clippy::too_many_arguments,
         reason = "one argument per keyword of the Python constructor"
@@ -103,6 +108,7 @@ impl Simulation {
         tasks: Option<Bound<'_, PyAny>>,
         trace: bool,
         external_tasks: bool,
+        revealed_obstacles: bool,
     ) -> PyResult<Self> {
         let config = match config {
             Some(c) => c.clone(),
@@ -221,6 +227,9 @@ impl Simulation {
         if trace {
             model = model.with_trace();
         }
+        if revealed_obstacles {
+            model = model.with_revealed_obstacles();
+        }
         Ok(Self {
             model: Mutex::new(model),
             config: Config {
@@ -252,6 +261,34 @@ impl Simulation {
         let target = crate::arrays::position_of(&target, robot)?;
         self.with(py, |m| m.give_task(robot, target))?
             .map_err(|e| value_error(e.to_string()))
+    }
+
+    /// Obstacles the robots found since the last step (with ``revealed_obstacles=True``):
+    /// they are on the map at once and are the next step's change of the map (robots whose
+    /// paths cross them replan; with a limited visibility, robots learn of them as they see
+    /// them). Cells that are obstacles already are left as they are.
+    ///
+    /// Parameters
+    /// ----------
+    /// cells : array_like of int, shape (m, 2)
+    ///     The obstacles' cells ``(x, y)``.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     Without ``revealed_obstacles=True``, on a map that changes by itself, or for a cell
+    ///     off the map or where a robot stands or has its target (``cell (4, 1) is robot 0's
+    ///     target``); the cells before it are revealed.
+    fn reveal_obstacles(&self, py: Python<'_>, cells: Bound<'_, PyAny>) -> PyResult<()> {
+        let cells = crate::arrays::obstacle_positions_of(&cells)?;
+        self.with(py, |m| cells.iter().try_for_each(|&c| m.reveal_obstacle(c)))?
+            .map_err(|e| match e {
+                rhoplan::RevealError::NotEnabled => value_error(
+                    "obstacles can be revealed only to a simulation made with \
+                     revealed_obstacles=True",
+                ),
+                e => value_error(e.to_string()),
+            })
     }
 
     /// Simulate one step (the GIL is released meanwhile).

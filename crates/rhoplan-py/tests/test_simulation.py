@@ -432,3 +432,36 @@ def test_joint_initial_plan_as_the_command(cli, tmp_path, plan):
     assert sim.metrics["collisions_found"] == 0
     assert_echo(sim.config, metrics["config"])
     assert rhoplan.validate(trace)["valid"]
+
+
+def test_obstacles_revealed_from_outside():
+    """revealed_obstacles=True: an obstacle found on a robot's way is on the map at once, the
+    robot goes round it, and the trace (marked) passes the validator. Bad calls name why."""
+    grid = np.zeros((3, 7), dtype=bool)
+    static = rhoplan.Config(change_rate=0, steps=30)
+    plain = rhoplan.Simulation(static, grid, starts=[[0, 1]], targets=[[6, 1]])
+    with pytest.raises(ValueError, match="made with revealed_obstacles=True"):
+        plain.reveal_obstacles([[3, 1]])
+    changing = rhoplan.Simulation(rhoplan.Config(), revealed_obstacles=True)
+    with pytest.raises(ValueError, match="does not change by itself"):
+        changing.reveal_obstacles([[0, 0]])
+    sim = rhoplan.Simulation(static, grid, starts=[[0, 1]], targets=[[6, 1]], trace=True,
+                             revealed_obstacles=True)
+    sim.step()
+    sim.reveal_obstacles(np.array([[3, 1]]))
+    assert sim.grid[1, 3]
+    with pytest.raises(ValueError, match=r"cell \(6, 1\) is robot 0's target"):
+        sim.reveal_obstacles([[3, 0], [6, 1]])
+    assert sim.grid[0, 3], "the cells before the bad one are revealed"
+    with pytest.raises(ValueError, match=r"cell \(9, 1\) is off the map"):
+        sim.reveal_obstacles([[9, 1]])
+    with pytest.raises(ValueError, match=r"obstacle 1: \(-1, 1\) is off the map"):
+        sim.reveal_obstacles([[2, 2], [-1, 1]])
+    with pytest.raises(ValueError, match="whole"):
+        sim.reveal_obstacles([[3.5, 2]])
+    sim.run()
+    trace = sim.trace()
+    assert trace["info"]["revealed"] is True
+    assert [3, 1] not in [s["positions"][0] for s in trace["steps"]]
+    assert sim.positions.tolist() == [[6, 1]]
+    assert rhoplan.validate(trace)["valid"]

@@ -94,7 +94,7 @@ pub use map::{Cell, Grid, GridError, Position};
 pub use metrics::{RunMetrics, StepMetrics, Timings};
 pub use range::{RangePolicy, RangeRule, RangeTable};
 pub use scenario::{Scenario, ScenarioError};
-pub use simulation::{run, RunOutcome, Simulation, TaskError};
+pub use simulation::{run, RevealError, RunOutcome, Simulation, TaskError};
 pub use trace::Trace;
 pub use validation::{validate, Report};
 

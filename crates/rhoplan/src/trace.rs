@@ -86,6 +86,10 @@ pub struct TraceInfo {
     /// `"never"`; absent: `any`); the validator checks it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub following: Option<String>,
+    /// Whether obstacles were revealed from outside (a host environment whose map the robots
+    /// discover): a step may then add obstacles without removing as many.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub revealed: bool,
 }
 
 /// One step t: obstacle changes, then moves.

@@ -92,10 +92,15 @@ class Simulation:
         *,
         trace: bool = False,
         external_tasks: bool = False,
+        revealed_obstacles: bool = False,
     ) -> None: ...
     def give_task(self, robot: int, target: npt.ArrayLike) -> None:
         """Give a robot standing on its target (its lifelong task finished at the last step)
         its next target ``(x, y)``, as if the simulation had drawn it at that step."""
+    def reveal_obstacles(self, cells: npt.ArrayLike) -> None:
+        """(With ``revealed_obstacles=True``, on a static map.) Obstacles the robots found
+        since the last step, an ``(m, 2)`` array of ``(x, y)``: on the map at once, and the
+        next step's change of the map."""
     def step(self) -> Dict[str, Union[int, float]]:
         """Simulate one step; its metrics (``t``, ``cs``, ``cf``, ``collisions_found``,
         ``replans``, ``safety_waits``, ``arrivals``, ``arrived``, ``moves``,

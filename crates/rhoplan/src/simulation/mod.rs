@@ -17,6 +17,7 @@
 //! avoidance loop (`resolution.rs`), stage 1's observation (`research.rs`) and the trace
 //! (`recording.rs`).
 
+mod host;
 mod recording;
 mod replanning;
 mod research;
@@ -37,7 +38,7 @@ use crate::config::{Config, FirstPlan, InitialPlan, MotionSettings, Perception, 
 use crate::environment::ChangeMode;
 use crate::environment::DynamicEnvironment;
 use crate::joint_plan::{JointPaths, JointPlanReport, JointPlanSettings};
-use crate::map::{Cell, Grid, Position};
+use crate::map::{Cell, Grid};
 use crate::metrics::{RunMetrics, StepMetrics, Timings};
 use crate::path::Path;
 use crate::range::{Range, Slots};
@@ -45,65 +46,9 @@ use crate::scenario::{rng, Scenario, ScenarioError, Stream};
 use crate::tasks::{TaskStream, TaskTally, Tasks};
 use crate::trace::Trace;
 
+pub use self::host::{RevealError, TaskError};
 use self::replanning::{Mode, ReplanJob, Replanned, Replanners};
 use self::research::Research;
-
-/// A task [`Simulation::give_task`] cannot give.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum TaskError {
-    /// The run's tasks are `once`.
-    #[error("a task can be given only with lifelong tasks (tasks = \"lifelong\")")]
-    NotLifelong,
-    /// No step has run: the first targets are the scenario's.
-    #[error("a task can be given only after a step (the first targets are the scenario's)")]
-    BeforeFirstStep,
-    /// No such robot.
-    #[error("robot {robot}: there are {robots} robots")]
-    NoRobot {
-        /// The robot asked for.
-        robot: usize,
-        /// How many there are.
-        robots: usize,
-    },
-    /// The robot has not finished its task.
-    #[error(
-        "robot {robot}: it stands on {at} and its target is {target}: its task is not finished"
-    )]
-    NotOnTarget {
-        /// The robot.
-        robot: usize,
-        /// Where it stands.
-        at: Position,
-        /// Its target.
-        target: Position,
-    },
-    /// The target is off the map.
-    #[error("robot {robot}: target {target} is off the map")]
-    OffMap {
-        /// The robot.
-        robot: usize,
-        /// The target asked for.
-        target: Position,
-    },
-    /// The target is an obstacle, or where the robot stands.
-    #[error("robot {robot}: target {target} is an obstacle or the robot's own cell")]
-    NotFree {
-        /// The robot.
-        robot: usize,
-        /// The target asked for.
-        target: Position,
-    },
-    /// Another robot has that target.
-    #[error("robot {robot}: target {target} is robot {other}'s target")]
-    Taken {
-        /// The robot.
-        robot: usize,
-        /// The target asked for.
-        target: Position,
-        /// The robot whose target it is.
-        other: usize,
-    },
-}
 
 /// The result of a whole run.
 #[derive(Debug, Clone)]
@@ -169,6 +114,10 @@ pub struct Simulation {
     research: Research,
     /// With `tasks = "lifelong"`: where the robots' next targets come from.
     tasks: Option<TaskStream>,
+    /// Whether obstacles come from outside ([`Simulation::with_revealed_obstacles`]).
+    revealing: bool,
+    /// The obstacles revealed since the last step: the next step's change of the map.
+    revealed: Vec<Cell>,
     /// With `tasks = "lifelong"`: the tasks' shortest distances so far (for the bound).
     task_tally: TaskTally,
     // What the run measures.
@@ -471,6 +420,8 @@ impl Simulation {
             research: Research::new(n),
             tasks: lifelong
                 .then(|| TaskStream::uniform(&grid, rng(config.scenario.seed, Stream::Tasks))),
+            revealing: false,
+            revealed: Vec::new(),
             task_tally,
             now: 0,
             previous_found: Vec::new(),
@@ -588,78 +539,6 @@ impl Simulation {
     pub fn with_task_list(mut self, cells: Vec<Cell>) -> Self {
         self.tasks = self.tasks.take().map(|s| s.with_list(cells));
         self
-    }
-
-    /// Lifelong tasks from outside: the simulation draws no task of its own, a robot that
-    /// finishes one keeps its target until [`Simulation::give_task`] gives it the next (e.g.
-    /// a host environment that draws the tasks itself). No effect with `tasks = "once"`.
-    pub fn with_external_tasks(mut self) -> Self {
-        self.tasks = self.tasks.take().map(TaskStream::external);
-        self
-    }
-
-    /// Give robot `robot`, which stands on its target after the last step (its task
-    /// finished), its next target `target`, as if the task stream had given it at that step:
-    /// that step's metrics count the finished task and the trace lists it there (so the
-    /// validator checks it as any other). `target` must be inside the map, passable, not
-    /// where the robot stands and no other robot's target.
-    pub fn give_task(&mut self, robot: usize, target: Position) -> Result<(), TaskError> {
-        if self.tasks.is_none() {
-            return Err(TaskError::NotLifelong);
-        }
-        if self.now == 0 {
-            return Err(TaskError::BeforeFirstStep);
-        }
-        let n = self.positions.len();
-        if robot >= n {
-            return Err(TaskError::NoRobot { robot, robots: n });
-        }
-        let at = self.positions[robot];
-        if at != self.targets[robot] {
-            return Err(TaskError::NotOnTarget {
-                robot,
-                at: self.grid.position(at),
-                target: self.grid.position(self.targets[robot]),
-            });
-        }
-        let cell = self
-            .grid
-            .cell_at(target)
-            .ok_or(TaskError::OffMap { robot, target })?;
-        if !self.grid.is_passable(cell) || cell == at {
-            return Err(TaskError::NotFree { robot, target });
-        }
-        // Between steps the forbidden cells are the targets (the stream's own rule).
-        if self.buffers.forbidden[cell as usize] {
-            let other = (0..n)
-                .find(|&o| self.targets[o] == cell)
-                .expect("a forbidden cell is a robot's target");
-            return Err(TaskError::Taken {
-                robot,
-                target,
-                other,
-            });
-        }
-        let t = self.now;
-        // The step's count of robots on their targets is taken after its new tasks.
-        let counted = self.robots.arrived_at[robot].is_some();
-        self.take_task(robot, cell, t);
-        self.totals.tasks_finished += 1;
-        if let Some(last) = self.per_step.last_mut() {
-            last.tasks_finished += 1;
-            last.arrived -= u32::from(counted);
-        }
-        if let Some(step) = self.trace.as_mut().and_then(|tr| tr.steps.last_mut()) {
-            let at = step.tasks.partition_point(|task| task.robot < robot as u32);
-            step.tasks.insert(
-                at,
-                crate::trace::TraceTask {
-                    robot: robot as u32,
-                    target: [target.x, target.y],
-                },
-            );
-        }
-        Ok(())
     }
 
     /// The robots stalled now, in robot order: off their targets, with a path to them, and no

@@ -40,6 +40,7 @@ impl Simulation {
                 let rule = self.config.motion.following();
                 (!rule.is_any()).then(|| rule.name().to_string())
             },
+            revealed: self.revealing,
         });
         self.trace = Some(trace);
         self

@@ -37,16 +37,21 @@ impl Simulation {
     }
 
     /// 1. The environment changes: ω % of the dynamic obstacles, never onto a robot or a
-    ///    target.
+    ///    target; or the obstacles revealed from outside since the last step.
     fn change_environment(&mut self, m: &mut StepMetrics) -> MapChange {
         let changing = Instant::now();
         let forbidden = &mut self.buffers.forbidden;
         for &c in &self.positions {
             forbidden[c as usize] = true;
         }
-        let change = self
+        let mut change = self
             .environment
             .step(&mut self.grid, forbidden, &mut self.dynamics);
+        // Obstacles revealed from outside since the last step (on the map already).
+        if !self.revealed.is_empty() {
+            change.added.append(&mut self.revealed);
+            change.added.sort_unstable();
+        }
         for &c in &self.positions {
             forbidden[c as usize] = false;
         }

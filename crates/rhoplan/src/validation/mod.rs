@@ -8,7 +8,8 @@
 //!   or target on an obstacle, no two robots with the same start or the same target;
 //! - each step t = 1, 2, …: the step number; its obstacle changes (every removed cell was an
 //!   obstacle, every added cell was not, no cell listed twice or both removed and added, as many
-//!   obstacles added as removed, no obstacle added where a robot stood before the step's moves
+//!   obstacles added as removed (at least as many with obstacles revealed from outside,
+//!   `info.revealed`), no obstacle added where a robot stood before the step's moves
 //!   or on a robot's target); one position per robot, inside the map and off the obstacles
 //!   after the change; moves of at most one cell (N, E, S, W or wait); no vertex collision
 //!   (two robots on one cell) and no swap collision (two robots exchanging cells); under the

@@ -282,7 +282,11 @@ impl<'t> Replay<'t> {
                 self.mark[i] = 0;
             }
         }
-        if step.removed.len() != step.added.len() {
+        // Obstacles revealed from outside (`info.revealed`) add to the map's count.
+        let revealed = self.trace.info.as_ref().is_some_and(|i| i.revealed);
+        if step.removed.len() != step.added.len()
+            && !(revealed && step.removed.len() < step.added.len())
+        {
             out.push(
                 at,
                 None,

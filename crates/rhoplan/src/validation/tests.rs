@@ -635,6 +635,7 @@ fn following(rule: Option<&str>, reverse: bool) -> Trace {
         motion: Some("pibt".into()),
         tasks: None,
         following: rule.map(str::to_string),
+        revealed: false,
     });
     t
 }

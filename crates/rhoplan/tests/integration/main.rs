@@ -13,6 +13,7 @@ mod pibt;
 mod properties;
 mod readers;
 mod replanning;
+mod revealed;
 mod static_case;
 mod stress;
 mod visibility;
