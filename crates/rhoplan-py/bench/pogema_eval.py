@@ -1,24 +1,27 @@
-"""rhoplan's POGEMA policy beside POGEMA's bundled BatchAStarAgent, on POGEMA random maps.
+"""rhoplan's POGEMA policies beside POGEMA's bundled BatchAStarAgent, on POGEMA random maps.
 
     python crates/rhoplan-py/bench/pogema_eval.py                 # the default cases
     python crates/rhoplan-py/bench/pogema_eval.py --seeds 0,1 --cases 16:8,32:64 --modes nothing
 
-Each instance is ``pogema_v0(GridConfig(size=S, num_agents=N, density=0.25, seed=SEED,
-max_episode_steps=4*S, observation_type="MAPF", on_target=MODE,
-collision_system=COLLISIONS))``: a random map of 25 % obstacles, starts and targets drawn
-by POGEMA. Both planners play the same episodes. Per (mode, size, agents, planner) the script
-prints POGEMA's own episode metrics averaged over the seeds -- CSR and ISR (``finish`` and
-``nothing``), ``ep_length`` and, with ``nothing``, SoC; ``avg_throughput`` with ``restart``
--- and the planner's time per step: the wall time of its ``act`` call (reading the
-environment and planning; POGEMA's own ``env.step`` excluded), mean over all steps of all
-seeds -- and for rhoplan the share of its moves that POGEMA refused (0 when its plan obeys the
-collision system's rule). Then one line per size class: the mean CSR and ISR of each planner
-over the class's agent counts and seeds, and the ratio of their times per step.
+Each instance is ``pogema_v0(GridConfig(size=S, num_agents=N, density=DENSITY, seed=SEED,
+obs_radius=R, max_episode_steps=4*S, observation_type="MAPF", on_target=MODE,
+collision_system=COLLISIONS))``: a random map, starts and targets drawn by POGEMA. Every
+planner plays the same episodes. Per (mode, size, agents, planner) the script prints POGEMA's
+own episode metrics averaged over the seeds -- CSR and ISR (``finish`` and ``nothing``),
+``ep_length`` and, with ``nothing``, SoC; ``avg_throughput`` with ``restart`` -- and the
+planner's time per step: the wall time of its ``act`` call (reading the observations and
+planning; POGEMA's own ``env.step`` excluded), mean over all steps of all seeds -- and for
+rhoplan's policies the share of their moves that POGEMA refused (0 when the plan obeys the
+collision system's rule). Then one line per size class: the mean CSR and ISR (or throughput)
+of each planner over the class's agent counts and seeds, and its time per step.
 
-BatchAStarAgent plans each agent on its own with A* over the obstacles it has seen (its
-observation window, obs_radius 5), ignoring the other agents, and takes a random action when
-it did not move; RhoplanPolicy reads the whole environment (global knowledge) and plans the
-group with rhoplan (settings below, ``--rhoplan KEY=VALUE`` changes them).
+The planners: ``decentralized`` (``rhoplan.pogema.DecentralizedPolicy``: each agent plans on
+what its windows of obs_radius cells have shown it and shares within the communication
+radius, default obs_radius), ``centralized`` (``CentralizedPolicy``: the whole map and every
+agent, from the observations' global part), ``astar`` (``BatchAStarAgent``: each agent alone
+with A* over the obstacles it has seen, the other agents ignored, a random action when it did
+not move; the same obs_radius). ``--rhoplan KEY=VALUE`` changes rhoplan's settings for both
+policies.
 """
 
 import argparse
@@ -32,7 +35,7 @@ import pogema
 from pogema import BatchAStarAgent, GridConfig, pogema_v0
 
 import rhoplan
-from rhoplan.pogema import RhoplanPolicy
+from rhoplan.pogema import CentralizedPolicy, DecentralizedPolicy
 
 CASES = "16:8,16:16,16:32,32:16,32:64,32:128,64:64,64:128,64:256"
 
@@ -42,7 +45,7 @@ def episode(make_env, planner):
     refused), the planner's time in ``act`` and the steps."""
     env = make_env()
     obs, _ = env.reset()
-    policy = planner(env)
+    policy = planner()
     spent, steps = 0.0, 0
     while True:
         t = time.perf_counter()
@@ -52,7 +55,7 @@ def episode(make_env, planner):
         steps += 1
         if all(terminated) or all(truncated):
             metrics = dict(infos[0]["metrics"])
-            if isinstance(policy, RhoplanPolicy):
+            if isinstance(policy, (CentralizedPolicy, DecentralizedPolicy)):
                 metrics.update(moves=policy.moves, refused=policy.refused)
             return metrics, spent, steps
 
@@ -63,7 +66,10 @@ def main():
     ap.add_argument("--cases", default=CASES, help="SIZE:AGENTS pairs, comma-separated")
     ap.add_argument("--modes", default="finish", help="on_target modes: finish,nothing,restart")
     ap.add_argument("--collisions", default="priority", help="POGEMA collision_system")
-    ap.add_argument("--planners", default="rhoplan,astar", help="rhoplan and/or astar")
+    ap.add_argument("--density", type=float, default=0.25, help="obstacle density")
+    ap.add_argument("--obs-radius", type=int, default=5, help="POGEMA obs_radius")
+    ap.add_argument("--planners", default="decentralized,centralized,astar",
+                    help="decentralized, centralized and/or astar")
     ap.add_argument("--rhoplan", action="append", default=[], metavar="KEY=VALUE",
                     help="a rhoplan Config key for the policy (VALUE read as JSON if it parses)")
     ap.add_argument("--json", help="also write every episode's numbers to this file")
@@ -77,14 +83,21 @@ def main():
             keys[k] = json.loads(v)
         except json.JSONDecodeError:
             keys[k] = v
-    config = rhoplan.Config(**{**RhoplanPolicy.DEFAULTS, **keys})
-    planners = {
-        "rhoplan": lambda env: RhoplanPolicy(env, config),
-        "astar": lambda env: BatchAStarAgent(),
-    }
+    central = rhoplan.Config(**{**CentralizedPolicy.DEFAULTS, **keys})
+    local = rhoplan.Config(**{**DecentralizedPolicy.DEFAULTS, **keys})
+
+    def planners(mode):
+        own = dict(collision_system=args.collisions, on_target=mode)
+        return {
+            "decentralized": lambda: DecentralizedPolicy(local, **own),
+            "centralized": lambda: CentralizedPolicy(central, **own),
+            "astar": lambda: BatchAStarAgent(),
+        }
     chosen = args.planners.split(",")
     print(f"pogema {pogema.__version__}, rhoplan {rhoplan.__version__}; seeds {seeds}; "
-          f"collision_system {args.collisions}; rhoplan settings {config!r}", flush=True)
+          f"collision_system {args.collisions}; density {args.density}; obs_radius "
+          f"{args.obs_radius}; rhoplan settings: centralized {central!r}, decentralized "
+          f"{local!r}", flush=True)
     warnings.simplefilter("ignore")  # POGEMA warns of regenerated tasks on crowded maps
     rows, episodes = [], []
     for mode in args.modes.split(","):
@@ -93,10 +106,12 @@ def main():
                 runs = []
                 for seed in seeds:
                     grid_config = GridConfig(
-                        size=size, num_agents=agents, density=0.25, seed=seed,
-                        max_episode_steps=4 * size, observation_type="MAPF",
-                        on_target=mode, collision_system=args.collisions)
-                    metrics, spent, steps = episode(lambda: pogema_v0(grid_config), planners[name])
+                        size=size, num_agents=agents, density=args.density, seed=seed,
+                        obs_radius=args.obs_radius, max_episode_steps=4 * size,
+                        observation_type="MAPF", on_target=mode,
+                        collision_system=args.collisions)
+                    metrics, spent, steps = episode(lambda: pogema_v0(grid_config),
+                                                    planners(mode)[name])
                     runs.append((metrics, spent, steps))
                     episodes.append(dict(mode=mode, size=size, agents=agents, planner=name,
                                          seed=seed, steps=steps, seconds=spent, **metrics))
@@ -131,9 +146,6 @@ def main():
                     if key in sel[p][0]:
                         line.append(f"{p} {key} {statistics.mean(r[key] for r in sel[p]):.3f}")
                 line.append(f"{p} ms {statistics.mean(r['ms'] for r in sel[p]):.2f}")
-            if len(chosen) == 2:
-                ratio = statistics.mean(b["ms"] / a["ms"] for a, b in zip(sel[chosen[0]], sel[chosen[1]]))
-                line.append(f"time ratio {chosen[1]}/{chosen[0]} {ratio:.1f}x")
             print("; ".join(line))
     if args.json:
         with open(args.json, "w") as f:

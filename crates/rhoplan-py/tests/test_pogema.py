@@ -223,3 +223,126 @@ def test_the_pettingzoo_parallel_api():
     # Every agent reached its target before the episode's end (none truncated).
     assert steps < 64 and all(terminated.values()), (steps, terminated)
 
+
+
+# --- The decentralized policy, and both policies built without the environment -------------
+
+from rhoplan.pogema import CentralizedPolicy, DecentralizedPolicy, toolbox_entries  # noqa: E402
+
+
+def play_observed(grid_config, policy, blind=False):
+    """One episode that gives the policy only the observations (with ``blind``, each one's
+    ``global_obstacles`` replaced by zeros of its shape); POGEMA's metrics and the actions."""
+    env = pogema_v0(grid_config)
+    obs, _ = env.reset()
+    trail = []
+    while True:
+        if blind:
+            obs = [dict(o, global_obstacles=np.zeros_like(o["global_obstacles"])) for o in obs]
+        actions = policy.act(obs)
+        trail.append(actions)
+        obs, _, terminated, truncated, infos = env.step(actions)
+        if all(terminated) or all(truncated):
+            return infos[0]["metrics"], trail
+
+
+@pytest.mark.parametrize("on_target", ["finish", "nothing", "restart"])
+@pytest.mark.parametrize("collisions", ["priority", "block_both", "soft"])
+def test_the_decentralized_policy_plans_on_the_observations(on_target, collisions):
+    """Built from keywords alone, it plays on the observations: every agent home (lifelong:
+    tasks finished), no move refused, and the same actions when the global map is hidden
+    from it (it reads only that map's size)."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=16, num_agents=12, density=0.25, seed=3, obs_radius=3,
+                             max_episode_steps=64, observation_type="MAPF",
+                             on_target=on_target, collision_system=collisions)
+    policy = DecentralizedPolicy(collision_system=collisions, on_target=on_target)
+    metrics, trail = play_observed(grid_config, policy)
+    if on_target == "restart":
+        assert metrics["avg_throughput"] > 0.2, metrics
+    else:
+        assert metrics["CSR"] == 1.0, metrics
+    assert policy.refused == 0 and policy.moves > 50, (policy.moves, policy.refused)
+    config = policy.simulation.config
+    assert config.visibility == 3.0 and config.communication == 3.0
+    assert config.unseen_cells == "free"
+    policy.reset_states()
+    _, blind = play_observed(grid_config, policy, blind=True)
+    assert blind == trail
+
+
+def test_what_the_decentralized_policy_sees_matters():
+    """Unlike the centralized policy, its plans change with obs_radius (and the
+    communication radius), and the centralized policy's do not."""
+    warnings.simplefilter("ignore")
+    runs = {}
+    for radius in (2, 8):
+        grid_config = GridConfig(size=32, num_agents=32, density=0.3, seed=4, obs_radius=radius,
+                                 max_episode_steps=128, observation_type="MAPF")
+        runs["dec", radius] = play_observed(grid_config, DecentralizedPolicy())[1]
+        runs["cen", radius] = play_observed(grid_config, CentralizedPolicy())[1]
+        runs["alone", radius] = play_observed(grid_config,
+                                              DecentralizedPolicy(communication=0))[1]
+    assert runs["cen", 2] == runs["cen", 8]
+    assert runs["dec", 2] != runs["dec", 8]
+    assert runs["alone", 8] != runs["dec", 8]
+
+
+def test_the_centralized_policy_reads_mapf_observations_as_the_environment():
+    """Without the environment the centralized policy reads the same state from POGEMA's
+    MAPF observations: the same actions, step by step."""
+    warnings.simplefilter("ignore")
+    for on_target in ("finish", "restart"):
+        grid_config = GridConfig(size=20, num_agents=24, density=0.25, seed=6,
+                                 max_episode_steps=80, observation_type="MAPF",
+                                 on_target=on_target)
+        env = pogema_v0(grid_config)
+        obs, _ = env.reset()
+        with_env = CentralizedPolicy(env)
+        alone = CentralizedPolicy(on_target=on_target)
+        for _ in range(80):
+            actions = with_env.act(obs)
+            assert alone.act(obs) == actions
+            obs, _, terminated, truncated, _ = env.step(actions)
+            if all(terminated) or all(truncated):
+                break
+
+
+def test_bad_policy_input_is_a_clear_error():
+    with pytest.raises(ValueError, match="collision_system"):
+        DecentralizedPolicy(collision_system="hard")
+    with pytest.raises(ValueError, match="on_target"):
+        CentralizedPolicy(on_target="vanish")
+    with pytest.raises(ValueError, match="config"):
+        DecentralizedPolicy(42)
+    env = pogema_v0(GridConfig(size=8, num_agents=2, observation_type="POMAPF"))
+    obs, _ = env.reset()
+    with pytest.raises(ValueError, match="observation_type"):
+        DecentralizedPolicy().act(obs)
+
+
+def test_pogema_toolbox_registry_entries():
+    """``toolbox_entries`` registers both policies as pogema-toolbox expects: built from an
+    algorithm config made of keywords (the toolbox's own keys among them), then
+    ``reset_states`` and ``act(observations)`` each episode."""
+    warnings.simplefilter("ignore")
+
+    class Registry:
+        algorithms = {}
+
+        @classmethod
+        def register_algorithm(cls, name, make, make_config=None, preprocessing=None):
+            cls.algorithms[name] = (make, make_config)
+
+    toolbox_entries(Registry)
+    assert set(Registry.algorithms) == {"rhoplan-centralized", "rhoplan-decentralized"}
+    grid_config = GridConfig(size=16, num_agents=8, density=0.25, seed=3,
+                             max_episode_steps=64, observation_type="MAPF")
+    for name, (make, make_config) in Registry.algorithms.items():
+        config = make_config(name=name, num_process=1, parallel_backend="sequential",
+                             preprocessing=None, refine_rounds=10)
+        assert config.name == name and config.preprocessing is None
+        algo = make(config)
+        algo.reset_states()
+        metrics, _ = play_observed(grid_config, algo)
+        assert metrics["CSR"] == 1.0, (name, metrics)

@@ -12,7 +12,8 @@ The package wraps the Rust library of the same name (one compiled module, ``rhop
   list, ``(m, 2)`` cells);
 - ``read_map(path)``, ``read_scen(path)``: MovingAI maps and scenarios as numpy arrays;
 - ``validate(trace)``: the independent check of a trace;
-- ``rhoplan.pogema.RhoplanPolicy``: rhoplan as a planner inside a POGEMA environment
+- ``rhoplan.pogema.CentralizedPolicy`` and ``DecentralizedPolicy``: rhoplan as a planner
+  inside a POGEMA environment, with global knowledge or on the agents' observations
   (imported on its own, it needs the ``pogema`` package).
 
 Conventions: positions are ``(x, y)`` rows (column, row; origin top-left, as MovingAI), maps
