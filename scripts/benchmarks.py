@@ -2,11 +2,12 @@
 """Run rhoplan's benchmarks and write BENCHMARKS.md from their results.
 
     python3 scripts/benchmarks.py run [NAME ...] [--maps DIR] [--peers DIR] [--python PY]
+        [--pogema-benchmark DIR]
     python3 scripts/benchmarks.py render
     python3 scripts/benchmarks.py list
 
 `run` builds the release binaries, runs the named benchmarks (all by default; those that need
-`--maps`, `--peers` or `--python` are skipped without them), stores their figures with the
+`--maps`, `--peers`, `--python` or `--pogema-benchmark` are skipped without them), stores their figures with the
 date, the commit and the machine in benchmarks/results.json (the others' figures stay), and
 renders BENCHMARKS.md. `render` writes BENCHMARKS.md from the stored results alone. Every
 section shows the commands that produced its figures. Wall times on a shared machine vary;
@@ -226,6 +227,45 @@ def bench_python(ctx):
             "rust_median_ms": num(r"step median ([\d.]+) ms", rust["out"])}
 
 
+POGEMA_EVAL = ["--seeds", "100,101,102", "--density", "0.3", "--obs-radius", "5",
+               "--cases", "20:16,20:48,40:64,40:128,80:128,80:256",
+               "--planners", "decentralized,centralized,astar,peer"]
+
+#: The POGEMA benchmark's sets and how many of their maps (or seeds) are run: (set, problem,
+#: limit; 0 = all).
+POGEMA_SETS = [("01-random", "mapf", 0), ("02-mazes", "mapf", 32), ("03-warehouse", "mapf", 16),
+               ("04-movingai", "mapf", 4), ("05-puzzles", "mapf", 0), ("06-pathfinding", "mapf", 0),
+               ("01-random", "lmapf", 32), ("02-mazes", "lmapf", 16), ("03-warehouse", "lmapf", 8)]
+
+
+def bench_pogema(ctx):
+    out = {}
+    for mode in ("finish", "restart"):
+        r = sh([ctx.python, "crates/rhoplan-py/bench/pogema_eval.py", *POGEMA_EVAL, "--modes", mode])
+        if r["code"] != 0:
+            sys.exit(f"pogema_eval.py failed:\n{r['err'][-2000:]}")
+        out[mode] = [l for l in r["out"].split("\n") if l.startswith(("|", "Per size", "finish ",
+                                                                        "restart ", "decentralized:",
+                                                                        "centralized:"))]
+        out[mode + "_wall"] = r["wall"]
+    return out
+
+
+def bench_pogema_benchmark(ctx):
+    out = []
+    for name, problem, limit in POGEMA_SETS:
+        cmd = [ctx.python, "crates/rhoplan-py/bench/pogema_benchmark.py", ctx.pogema_benchmark,
+               "--sets", name, "--problem", problem]
+        if limit:
+            cmd += ["--limit", str(limit)]
+        r = sh(cmd)
+        if r["code"] != 0:
+            sys.exit(f"pogema_benchmark.py failed:\n{r['err'][-2000:]}")
+        out.append({"set": name, "problem": problem, "limit": limit, "wall": r["wall"],
+                    "lines": [l for l in r["out"].split("\n") if l.strip()]})
+    return out
+
+
 BENCHES = [
     ("paper", "The paper's whole study", bench_paper, []),
     ("tests", "The test suite", bench_tests, []),
@@ -238,6 +278,10 @@ BENCHES = [
     ("changing", "A map that changes", bench_changing, []),
     ("lifelong", "Lifelong tasks", bench_lifelong, []),
     ("python", "Stepping from Python", bench_python, ["python"]),
+    ("pogema", "POGEMA: rhoplan's policies beside BatchAStarAgent and a centralized peer",
+     bench_pogema, ["python"]),
+    ("pogema_benchmark", "POGEMA's own benchmark", bench_pogema_benchmark,
+     ["python", "pogema_benchmark"]),
 ]
 
 
@@ -425,9 +469,44 @@ def render_python(f):
             "", "```"] + f["python_out"] + [f"rust step median {f['rust_median_ms']:.2f} ms", "```"]
 
 
+def render_pogema(f):
+    cmd = " ".join(POGEMA_EVAL)
+    lines = ["`python crates/rhoplan-py/bench/pogema_eval.py " + cmd + " --modes MODE`",
+             "(pogema 1.4.0, w9-pathfinding 0.1.3; POGEMA's default collision system `priority`;",
+             "`peer`: prioritized space-time A* over w9-pathfinding, `bench/pogema_peers.py`; ms: the",
+             "mean time of one `act`). Episodes of 4 × size steps on random maps of 30 % obstacles;",
+             "`finish`: an agent leaves at its target (CSR, ISR); `restart`: lifelong, POGEMA's",
+             "targets (throughput per step).", ""]
+    for mode in ("finish", "restart"):
+        rows = f[mode]
+        table = [l for l in rows if l.startswith("|")]
+        rest = [l for l in rows if not l.startswith("|")]
+        lines += [f"`--modes {mode}` ({fmt(f[mode + '_wall'], 0)} s):", ""] + table + [""]
+        lines += ["```"] + rest + ["```", ""]
+    return lines[:-1]
+
+
+def render_pogema_benchmark(f):
+    lines = ["`python crates/rhoplan-py/bench/pogema_benchmark.py BENCHMARK --sets SET --problem P",
+             "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: the benchmark's",
+             "instances, built from its configs as pogema-toolbox builds them, rhoplan's two policies",
+             "beside every algorithm whose raw results it publishes, over the same instances (c:",
+             "centralized, d: decentralized; the environment made with `observation_type=\"MAPF\"`",
+             "where the lifelong configs say `POMAPF`, whose coordinates do not place the agents on",
+             "the map; POGEMA's dynamics do not depend on it).", ""]
+    for r in f:
+        lim = f", the first {r['limit']} maps (or seeds)" if r["limit"] else ""
+        lines += [f"**{r['set']}, {r['problem']}**{lim} ({fmt(r['wall'], 0)} s):", ""]
+        body = [l for l in r["lines"] if l.startswith("|")]
+        notes = [l for l in r["lines"] if l.startswith(("rhoplan ", "SoC "))]
+        lines += body + [""] + ["```"] + notes + ["```", ""]
+    return lines[:-1]
+
+
 RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search, "large": render_large,
           "solve": render_solve, "crowd10k": render_crowd10k, "peers": render_peers, "maze": render_maze,
-          "changing": render_changing, "lifelong": render_lifelong, "python": render_python}
+          "changing": render_changing, "lifelong": render_lifelong, "python": render_python,
+          "pogema": render_pogema, "pogema_benchmark": render_pogema_benchmark}
 
 
 def render(results):
@@ -444,7 +523,7 @@ def render(results):
         lines.append("")
         if not r:
             lines += [f"Not measured yet: `python3 scripts/benchmarks.py run {name}`"
-                      + "".join(f" --{n} DIR" for n in needs) + ".", ""]
+                      + "".join(f" --{n.replace('_', '-')} DIR" for n in needs) + ".", ""]
             continue
         lines.append(f"*{r['date']}, commit {r['commit']}, {r['machine']}.*")
         lines.append("")
@@ -457,6 +536,7 @@ class Ctx:
     def __init__(self, args):
         self.dir = tempfile.mkdtemp(prefix="rhoplan-bench-")
         self.maps, self.peers, self.python = args.maps, args.peers, args.python
+        self.pogema_benchmark = args.pogema_benchmark
 
     def tmp(self, name):
         return os.path.join(self.dir, name)
@@ -478,12 +558,16 @@ def main():
     parser.add_argument("names", nargs="*")
     parser.add_argument("--maps", help="a folder of MovingAI maps and scenarios")
     parser.add_argument("--peers", help="the peers' scenario and results files")
-    parser.add_argument("--python", help="a Python with the rhoplan package installed")
+    parser.add_argument("--python", help="a Python with the rhoplan package installed (and, for "
+                        "the POGEMA benchmarks, pogema, w9-pathfinding and PyYAML)")
+    parser.add_argument("--pogema-benchmark", dest="pogema_benchmark",
+                        help="a checkout of Cognitive-AI-Systems/pogema-benchmark")
     args = parser.parse_args()
     results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}
     if args.what == "list":
         for name, title, _, needs in BENCHES:
-            print(f"{name:10} {title}" + (f" (needs --{', --'.join(needs)})" if needs else ""))
+            flags = ", ".join("--" + n.replace("_", "-") for n in needs)
+            print(f"{name:10} {title}" + (f" (needs {flags})" if needs else ""))
         return
     if args.what == "run":
         unknown = set(args.names) - {b[0] for b in BENCHES}
@@ -497,7 +581,8 @@ def main():
             if args.names and name not in args.names:
                 continue
             if any(getattr(ctx, n) is None for n in needs):
-                print(f"skip {name}: needs --{', --'.join(needs)}", file=sys.stderr)
+                flags = ", ".join("--" + n.replace("_", "-") for n in needs)
+                print(f"skip {name}: needs {flags}", file=sys.stderr)
                 continue
             print(f"run {name} …", file=sys.stderr, flush=True)
             figures = fn(ctx)

@@ -20,8 +20,9 @@ what its windows of obs_radius cells have shown it and shares within the communi
 radius, default obs_radius), ``centralized`` (``CentralizedPolicy``: the whole map and every
 agent, from the observations' global part), ``astar`` (``BatchAStarAgent``: each agent alone
 with A* over the obstacles it has seen, the other agents ignored, a random action when it did
-not move; the same obs_radius). ``--rhoplan KEY=VALUE`` changes rhoplan's settings for both
-policies.
+not move; the same obs_radius), ``peer`` (a centralized peer: prioritized space-time A* over
+w9-pathfinding, ``bench/pogema_peers.py``; needs ``pip install w9-pathfinding``).
+``--rhoplan KEY=VALUE`` changes rhoplan's settings for both policies.
 """
 
 import argparse
@@ -45,7 +46,7 @@ def episode(make_env, planner):
     refused), the planner's time in ``act`` and the steps."""
     env = make_env()
     obs, _ = env.reset()
-    policy = planner()
+    policy = planner(env)
     spent, steps = 0.0, 0
     while True:
         t = time.perf_counter()
@@ -89,9 +90,10 @@ def main():
     def planners(mode):
         own = dict(collision_system=args.collisions, on_target=mode)
         return {
-            "decentralized": lambda: DecentralizedPolicy(local, **own),
-            "centralized": lambda: CentralizedPolicy(central, **own),
-            "astar": lambda: BatchAStarAgent(),
+            "decentralized": lambda env: DecentralizedPolicy(local, **own),
+            "centralized": lambda env: CentralizedPolicy(central, **own),
+            "astar": lambda env: BatchAStarAgent(),
+            "peer": _peer,
         }
     chosen = args.planners.split(",")
     print(f"pogema {pogema.__version__}, rhoplan {rhoplan.__version__}; seeds {seeds}; "
@@ -150,6 +152,13 @@ def main():
     if args.json:
         with open(args.json, "w") as f:
             json.dump(episodes, f, indent=1)
+
+
+def _peer(env):
+    """The centralized peer (bench/pogema_peers.py: prioritized space-time A* over
+    w9-pathfinding), imported only when asked for."""
+    from pogema_peers import PrioritizedPeer
+    return PrioritizedPeer(env)
 
 
 def _fmt(v):
