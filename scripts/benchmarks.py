@@ -227,27 +227,30 @@ def bench_python(ctx):
             "rust_median_ms": num(r"step median ([\d.]+) ms", rust["out"])}
 
 
-POGEMA_EVAL = ["--seeds", "100,101,102", "--density", "0.3", "--obs-radius", "5",
-               "--cases", "20:16,20:48,40:64,40:128,80:128,80:256",
-               "--planners", "decentralized,centralized,astar,peer"]
+POGEMA_EVAL = ["--seeds", "100,101,102", "--density", "0.3", "--obs-radius", "5"]
+#: The cases of each run: all planners but the peer on every size, the peer (slow: it plans
+#: every agent again whenever a move is refused) beside the centralized policy on the small.
+POGEMA_RUNS = [("20:16,20:48,40:64,40:128,80:128,80:256", "decentralized,centralized,astar"),
+               ("20:16,20:48,40:64", "centralized,peer")]
 
 #: The POGEMA benchmark's sets and how many of their maps (or seeds) are run: (set, problem,
 #: limit; 0 = all).
-POGEMA_SETS = [("01-random", "mapf", 0), ("02-mazes", "mapf", 32), ("03-warehouse", "mapf", 16),
-               ("04-movingai", "mapf", 4), ("05-puzzles", "mapf", 0), ("06-pathfinding", "mapf", 0),
-               ("01-random", "lmapf", 32), ("02-mazes", "lmapf", 16), ("03-warehouse", "lmapf", 8)]
+POGEMA_SETS = [("01-random", "mapf", 32), ("02-mazes", "mapf", 16), ("03-warehouse", "mapf", 8),
+               ("04-movingai", "mapf", 2), ("05-puzzles", "mapf", 4), ("06-pathfinding", "mapf", 2),
+               ("01-random", "lmapf", 16), ("02-mazes", "lmapf", 8), ("03-warehouse", "lmapf", 4)]
 
 
 def bench_pogema(ctx):
     out = {}
     for mode in ("finish", "restart"):
-        r = sh([ctx.python, "crates/rhoplan-py/bench/pogema_eval.py", *POGEMA_EVAL, "--modes", mode])
-        if r["code"] != 0:
-            sys.exit(f"pogema_eval.py failed:\n{r['err'][-2000:]}")
-        out[mode] = [l for l in r["out"].split("\n") if l.startswith(("|", "Per size", "finish ",
-                                                                        "restart ", "decentralized:",
-                                                                        "centralized:"))]
-        out[mode + "_wall"] = r["wall"]
+        for i, (cases, planners) in enumerate(POGEMA_RUNS):
+            r = sh([ctx.python, "crates/rhoplan-py/bench/pogema_eval.py", *POGEMA_EVAL,
+                    "--cases", cases, "--planners", planners, "--modes", mode])
+            if r["code"] != 0:
+                sys.exit(f"pogema_eval.py failed:\n{r['err'][-2000:]}")
+            out[f"{mode}-{i}"] = [l for l in r["out"].split("\n") if l.startswith((
+                "|", "finish ", "restart ", "decentralized:", "centralized:"))]
+            out[f"{mode}-{i}_wall"] = r["wall"]
     return out
 
 
@@ -470,19 +473,21 @@ def render_python(f):
 
 
 def render_pogema(f):
-    cmd = " ".join(POGEMA_EVAL)
-    lines = ["`python crates/rhoplan-py/bench/pogema_eval.py " + cmd + " --modes MODE`",
-             "(pogema 1.4.0, w9-pathfinding 0.1.3; POGEMA's default collision system `priority`;",
-             "`peer`: prioritized space-time A* over w9-pathfinding, `bench/pogema_peers.py`; ms: the",
-             "mean time of one `act`). Episodes of 4 × size steps on random maps of 30 % obstacles;",
-             "`finish`: an agent leaves at its target (CSR, ISR); `restart`: lifelong, POGEMA's",
-             "targets (throughput per step).", ""]
+    lines = ["`python crates/rhoplan-py/bench/pogema_eval.py " + " ".join(POGEMA_EVAL)
+             + " --cases CASES --planners PLANNERS --modes MODE` (pogema 1.4.0, w9-pathfinding",
+             "0.1.3; POGEMA's default collision system `priority`; random maps of 30 % obstacles,",
+             "episodes of 4 × size steps; `finish`: an agent leaves at its target (CSR, ISR);",
+             "`restart`: lifelong, POGEMA's targets (throughput per step); `peer`: prioritized",
+             "space-time A* over w9-pathfinding, `bench/pogema_peers.py`; ms: the mean time of one",
+             "`act`; refused: the share of the policy's moves POGEMA did not make).", ""]
     for mode in ("finish", "restart"):
-        rows = f[mode]
-        table = [l for l in rows if l.startswith("|")]
-        rest = [l for l in rows if not l.startswith("|")]
-        lines += [f"`--modes {mode}` ({fmt(f[mode + '_wall'], 0)} s):", ""] + table + [""]
-        lines += ["```"] + rest + ["```", ""]
+        for i, (cases, planners) in enumerate(POGEMA_RUNS):
+            rows = f[f"{mode}-{i}"]
+            table = [l for l in rows if l.startswith("|")]
+            rest = [l for l in rows if not l.startswith("|")]
+            lines += [f"`--modes {mode} --cases {cases} --planners {planners}` "
+                      f"({fmt(f[f'{mode}-{i}_wall'], 0)} s):", ""] + table + [""]
+            lines += ["```"] + rest + ["```", ""]
     return lines[:-1]
 
 
