@@ -84,14 +84,17 @@ def main():
             keys[k] = json.loads(v)
         except json.JSONDecodeError:
             keys[k] = v
-    central = rhoplan.Config(**{**CentralizedPolicy.DEFAULTS, **keys})
-    local = rhoplan.Config(**{**DecentralizedPolicy.DEFAULTS, **keys})
+    central_base = rhoplan.Config(**CentralizedPolicy.DEFAULTS)
+    local_base = rhoplan.Config(**DecentralizedPolicy.DEFAULTS)
+    central, local = central_base.replace(**keys), local_base.replace(**keys)
 
     def planners(mode):
         own = dict(collision_system=args.collisions, on_target=mode)
+        # The keys as the policies' keywords: a key given (following="any", say) counts as
+        # given, which a Config cannot tell from its default.
         return {
-            "decentralized": lambda env: DecentralizedPolicy(local, **own),
-            "centralized": lambda env: CentralizedPolicy(central, **own),
+            "decentralized": lambda env: DecentralizedPolicy(local_base, **keys, **own),
+            "centralized": lambda env: CentralizedPolicy(central_base, **keys, **own),
             "astar": lambda env: BatchAStarAgent(),
             "peer": _peer,
         }

@@ -319,6 +319,10 @@ def test_bad_policy_input_is_a_clear_error():
     obs, _ = env.reset()
     with pytest.raises(ValueError, match="observation_type"):
         DecentralizedPolicy().act(obs)
+    with pytest.raises(ValueError, match="not the environment"):
+        DecentralizedPolicy(env)
+    with pytest.warns(UserWarning, match="on_target: no effect with an environment"):
+        CentralizedPolicy(env, on_target="restart")
 
 
 def test_pogema_toolbox_registry_entries():

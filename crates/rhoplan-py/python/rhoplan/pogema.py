@@ -123,6 +123,8 @@ class _State:
     def __init__(self, n, agents, positions, targets, grid, restart, rule):
         self.n, self.agents, self.positions, self.targets = n, agents, positions, targets
         self.grid, self.restart, self.rule = grid, restart, rule
+        # The agents on the map (``agents`` may hold more: the simulation's robots).
+        self.on_map = agents
 
 
 class _Policy:
@@ -138,6 +140,9 @@ class _Policy:
         settings = _settings_of(config)
         settings.update(keys)
         own = {k: settings.pop(k) for k in _OWN_KEYS if k in settings}
+        if env is not None and own:
+            warnings.warn(f"{', '.join(own)}: no effect with an environment, which tells "
+                          "them; ignored", stacklevel=3)
         self.collision_system = own.get("collision_system", "priority")
         if self.collision_system not in _FOLLOWING:
             raise ValueError(f"collision_system: {self.collision_system!r} is not one of "
@@ -409,6 +414,9 @@ class DecentralizedPolicy(_Policy):
     DEFAULTS = {"policy": "window:5", "bounded_search": True, "motion": "pibt"}
 
     def __init__(self, config: Any = None, **keys: Any) -> None:
+        if config is not None and _is_env(config):
+            raise ValueError("DecentralizedPolicy reads only the agents' observations: give "
+                             "it a config, not the environment")
         self._communication = None
         settings = _settings_of(config)
         settings.update(keys)
@@ -442,7 +450,6 @@ class DecentralizedPolicy(_Policy):
             window = np.asarray(obs["obstacles"]) != 0
             self._memory[x - r:x + r + 1, y - r:y + r + 1] |= window
         state.grid = self._memory[r:-r, r:-r].copy()
-        state.on_map = state.agents
         return state
 
     def _in_step(self, state: _State) -> bool:
