@@ -350,3 +350,26 @@ def test_pogema_toolbox_registry_entries():
         algo.reset_states()
         metrics, _ = play_observed(grid_config, algo)
         assert metrics["CSR"] == 1.0, (name, metrics)
+
+
+def test_the_centralized_policy_plans_the_crowd_jointly_under_the_soft_rule():
+    """Under POGEMA's soft rule with one target per agent the centralized policy takes the
+    joint layer; under priority (a rule the joint layer does not keep), in lifelong mode, or
+    with a motion layer given, the lacam layer (or the one given)."""
+    warnings.simplefilter("ignore")
+    layers = {}
+    for collisions, on_target, keys in [("soft", "nothing", {}), ("soft", "finish", {}),
+                                        ("priority", "nothing", {}), ("soft", "restart", {}),
+                                        ("soft", "nothing", {"motion": "pibt"})]:
+        grid_config = GridConfig(size=16, num_agents=12, density=0.25, seed=3,
+                                 max_episode_steps=64, observation_type="MAPF",
+                                 on_target=on_target, collision_system=collisions)
+        policy = CentralizedPolicy(collision_system=collisions, on_target=on_target, **keys)
+        metrics, _ = play_observed(grid_config, policy)
+        layers[collisions, on_target, bool(keys)] = policy.simulation.config.motion
+        assert policy.refused == 0
+        if on_target != "restart":
+            assert metrics["CSR"] == 1.0, (collisions, on_target, metrics)
+    assert layers == {("soft", "nothing", False): "joint", ("soft", "finish", False): "joint",
+                      ("priority", "nothing", False): "lacam",
+                      ("soft", "restart", False): "lacam", ("soft", "nothing", True): "pibt"}

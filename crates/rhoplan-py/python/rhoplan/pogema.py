@@ -2,7 +2,8 @@
 
 ``CentralizedPolicy`` plans every agent with global knowledge: the whole map, every agent's
 position and target (from the environment, or from POGEMA's ``observation_type="MAPF"``
-observations, which carry them). ``DecentralizedPolicy`` plans on what the agents observe:
+observations, which carry them); under POGEMA's ``soft`` rule with one target per agent it
+plans the whole crowd at once (the joint motion layer), else with PIBT and LaCAM's search. ``DecentralizedPolicy`` plans on what the agents observe:
 each agent knows the cells its observation window has shown it (``obs_radius`` is rhoplan's
 visibility radius R_v) and shares its map and path with the agents within its communication
 radius R_c (rhoplan's limited visibility and communication, docs/model.md). Both return
@@ -159,6 +160,8 @@ class _Policy:
         # POGEMA's collision system sets the following rule, unless the config names one
         # or its motion layer cannot honour one.
         self._own_rule = "following" in settings or _rule_of(base) != "any"
+        # A motion layer given (keywords or a Config of its own) is kept.
+        self._own_motion = "motion" in settings or "__config__" in _settings_of(config)
         self._warned = False
         self.simulation: Optional[Simulation] = None
         self.reset_states()
@@ -290,6 +293,7 @@ class _Policy:
         """A new simulation of the state as it is, under the following rule of its
         collision system (where the config's motion layer honours one)."""
         config = self._config_for(state.restart)
+        config = self._motion_for(config, state)
         if not self._own_rule and config.motion in ("pibt", "lacam"):
             config = config.replace(following=state.rule)
         elif _rule_of(config) != state.rule and not self._warned:
@@ -313,6 +317,10 @@ class _Policy:
     def _config_for(self, restart: bool) -> Config:
         """The config of a new simulation (lifelong tasks where targets restart)."""
         return self._lifelong if restart else self._config
+
+    def _motion_for(self, config: Config, state: _State) -> Config:
+        """The motion layer for the state (the config's, unless a policy chooses)."""
+        return config
 
     def _simulation_keys(self) -> dict:
         return {}
@@ -354,8 +362,21 @@ class CentralizedPolicy(_Policy):
     #: The rhoplan settings a policy starts from when no ``config`` is given: the lacam
     #: motion layer (PIBT moves the agents in the way along, LaCAM's search where they
     #: stall), which solves what the paper's safety check cannot (a room with one free cell:
-    #: every move needs the cell another agent leaves at the same step).
+    #: every move needs the cell another agent leaves at the same step). Under POGEMA's
+    #: ``soft`` rule with one target per agent (``on_target`` ``finish`` or ``nothing``) the
+    #: policy takes the joint layer instead (``motion="joint"``: a conflict-free plan of the
+    #: whole crowd, made at once and kept), unless a config or ``motion`` is given.
     DEFAULTS = {"policy": "window:5", "bounded_search": True, "motion": "lacam"}
+
+    def _motion_for(self, config: Config, state: _State) -> Config:
+        # One-shot tasks under the soft rule (no rule a plan must keep beyond the paper's):
+        # the joint layer, a conflict-free plan of the whole crowd made at once (LaCAM's
+        # search where prioritized planning leaves robots out) and kept; the lacam layer
+        # otherwise (the joint layer honours no other following rule, and is not the
+        # lifelong planner). A motion layer given is kept.
+        if self._own_motion or state.restart or state.rule != "any":
+            return config
+        return config.replace(motion="joint")
 
     def _read(self, observations, names) -> _State:
         if self.env is None:
