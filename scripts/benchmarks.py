@@ -482,12 +482,10 @@ def render_pogema(f):
              "`act`; refused: the share of the policy's moves POGEMA did not make).", ""]
     for mode in ("finish", "restart"):
         for i, (cases, planners) in enumerate(POGEMA_RUNS):
-            rows = f[f"{mode}-{i}"]
-            table = [l for l in rows if l.startswith("|")]
-            rest = [l for l in rows if not l.startswith("|")]
+            # The means per size class (the script prints every case too).
+            rest = [l for l in f[f"{mode}-{i}"] if not l.startswith("|")]
             lines += [f"`--modes {mode} --cases {cases} --planners {planners}` "
-                      f"({fmt(f[f'{mode}-{i}_wall'], 0)} s):", ""] + table + [""]
-            lines += ["```"] + rest + ["```", ""]
+                      f"({fmt(f[f'{mode}-{i}_wall'], 0)} s):", "", "```"] + rest + ["```", ""]
     return lines[:-1]
 
 
@@ -496,16 +494,39 @@ def render_pogema_benchmark(f):
              "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: the benchmark's",
              "instances, built from its configs as pogema-toolbox builds them, rhoplan's two policies",
              "beside every algorithm whose raw results it publishes, over the same instances (c:",
-             "centralized, d: decentralized; the environment made with `observation_type=\"MAPF\"`",
+             "centralized, d: decentralized; here the best published value of each kind, the script",
+             "prints every algorithm's; the environment made with `observation_type=\"MAPF\"`",
              "where the lifelong configs say `POMAPF`, whose coordinates do not place the agents on",
              "the map; POGEMA's dynamics do not depend on it).", ""]
     for r in f:
         lim = f", the first {r['limit']} maps (or seeds)" if r["limit"] else ""
         lines += [f"**{r['set']}, {r['problem']}**{lim} ({fmt(r['wall'], 0)} s):", ""]
-        body = [l for l in r["lines"] if l.startswith("|")]
+        lines += compact_benchmark_table([l for l in r["lines"] if l.startswith("|")])
         notes = [l for l in r["lines"] if l.startswith(("rhoplan ", "SoC "))]
-        lines += body + [""] + ["```"] + notes + ["```", ""]
+        lines += [""] + ["```"] + notes + ["```", ""]
     return lines[:-1]
+
+
+def compact_benchmark_table(rows):
+    """The script's table (one column per published algorithm) as rhoplan's two columns and
+    the best published decentralized (d) and centralized (c) algorithm's value, named."""
+    head = [c.strip() for c in rows[0].strip("|").split("|")]
+    out = ["| agents | instances | rhoplan d | rhoplan c | best published d | best published c |",
+           "|---|---|---|---|---|---|"]
+    for row in rows[2:]:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        best = {}
+        for name, value in zip(head[4:], cells[4:]):
+            kind = name[-2]
+            try:
+                v = float(value.split()[0])
+            except ValueError:
+                continue
+            if kind not in best or v > best[kind][0]:
+                best[kind] = (v, name[:-4])
+        shown = [f"{best[k][0]:.3f} ({best[k][1]})" if k in best else "—" for k in "dc"]
+        out.append("| " + " | ".join(cells[:4] + shown) + " |")
+    return out
 
 
 RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search, "large": render_large,

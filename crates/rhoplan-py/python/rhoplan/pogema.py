@@ -139,6 +139,8 @@ class _Policy:
             env, config = config, env  # CentralizedPolicy(env) or (env, config)
         self.env = env
         settings = _settings_of(config)
+        # A motion layer given (keywords or a Config of its own) is kept.
+        self._own_motion = "motion" in keys or "motion" in settings or "__config__" in settings
         settings.update(keys)
         own = {k: settings.pop(k) for k in _OWN_KEYS if k in settings}
         if env is not None and own:
@@ -160,8 +162,6 @@ class _Policy:
         # POGEMA's collision system sets the following rule, unless the config names one
         # or its motion layer cannot honour one.
         self._own_rule = "following" in settings or _rule_of(base) != "any"
-        # A motion layer given (keywords or a Config of its own) is kept.
-        self._own_motion = "motion" in settings or "__config__" in _settings_of(config)
         self._warned = False
         self.simulation: Optional[Simulation] = None
         self.reset_states()
