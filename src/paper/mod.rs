@@ -22,9 +22,9 @@ use clap::Args;
 use rhoplan::avoidance::YieldRule;
 use rhoplan::environment::ChangeMode;
 use rhoplan::experiments::{
-    empirical_table, Empirical, Interval, MapData, ModelChoices, MotionRuns, PairedRuns, RunKey,
-    ScenRows, Shard, Stage, Stage1, Stage2Row, Study, StudyMap, StudyPolicy, Tables, Tolerance,
-    DEFAULT_THETA, PAPER_RATES,
+    empirical_table, Empirical, Interval, MapData, ModelChoices, MotionRuns, PairedRuns,
+    PolicyKind, Premise, RunKey, ScenRows, Shard, Stage, Stage1, Stage2Row, Study, StudyMap,
+    StudyPolicy, Tables, Tolerance, DEFAULT_THETA, PAPER_RATES,
 };
 use rhoplan::range::RangeRule;
 
@@ -90,8 +90,9 @@ pub struct PaperArgs {
     pub dynamic_share: Option<f64>,
     /// Stage-2 policies, comma-separated: none, fixed:N, adaptive (Table II), adaptive-derived
     /// (the table derived from stage 1), adaptive-empirical (the table chosen from the fixed
-    /// ranges of stage 2), adaptive:oracle, window:W, window:adaptive, window:adaptive:oracle;
-    /// each may end in @both or @either to run under that range rule [default: none, fixed:1
+    /// ranges of stage 2), adaptive:oracle, window:W, window:adaptive, window:adaptive:oracle,
+    /// window-derived (the adaptive window with the window table derived from stage 1); each
+    /// may end in @both or @either to run under that range rule [default: none, fixed:1
     /// to fixed:5, adaptive, adaptive-derived, adaptive-empirical, adaptive:oracle, window:5,
     /// window:adaptive].
     #[arg(long, value_name = "LIST", value_parser = parse_policies)]
@@ -431,6 +432,9 @@ pub struct Results<'a> {
     pub study: &'a Study,
     /// Stage 1's statistics and the derived table.
     pub stage1: Stage1,
+    /// Stage 1's test of the paper's premise: the shares by time to collision and by rank
+    /// within equal counts, and the derived window table.
+    pub premise: Premise,
     /// Stage 2's means and intervals per rate and policy.
     pub stage2: Vec<Stage2Row>,
     /// Stage 2's runs paired by simulation (the first motion layer's).
@@ -480,6 +484,7 @@ impl<'a> Results<'a> {
         Results {
             study,
             stage1: Stage1::from_records(study, records.iter().copied()),
+            premise: Premise::from_records(study, records.iter().copied()),
             stage2: Stage2Row::from_records(study, records.iter().copied()),
             empirical: empirical_table(study, &paired),
             paired,
@@ -684,6 +689,14 @@ fn execute(
         if whole && !runner.stopped() {
             let records = done.iter().map(|l| (l.key, &l.record));
             tables.derived = Some(Stage1::from_records(study, records).table);
+            if study
+                .policies
+                .iter()
+                .any(|p| p.kind == PolicyKind::WindowDerived)
+            {
+                let records = done.iter().map(|l| (l.key, &l.record));
+                tables.derived_window = Some(Premise::from_records(study, records).window_table);
+            }
         }
         let (later, first): (Vec<RunKey>, Vec<RunKey>) = pending2
             .iter()

@@ -2,6 +2,9 @@
 //!
 //! - `fig4`: mean collisions per robot against the step, one line per ω, in two panels (a: low
 //!   rates ω < 5 %, b: high rates ω ≥ 5 %), the lowest and highest ω bold (the paper's Fig. 4);
+//! - `fig4c`: the realised share p of stage 1's predictions against their time to collision τ
+//!   (binned by powers of two), one line per band of ω with 95 % intervals (the paper's
+//!   premise: a collision predicted far ahead comes true less often);
 //! - `fig5`: the same for the repeated collisions per step (Fig. 5);
 //! - `fig6`: mean cs per run against ω, one line per policy, with 95 % intervals (Fig. 6);
 //! - `fig6-cf`: the same for cf;
@@ -27,7 +30,8 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
-use rhoplan::experiments::{Interval, Stage1, Study, StudyPolicy, HIGH_RATE};
+use rhoplan::experiments::{Interval, PremiseBand, Stage1, Study, StudyPolicy, HIGH_RATE};
+use rhoplan::metrics::{ttc_bin_range, TTC_BINS};
 
 use rhoplan_draw::font::{ensure_registered, FAMILY};
 use rhoplan_draw::{drawing, render, Chart};
@@ -62,7 +66,7 @@ fn families(policies: &[StudyPolicy]) -> Vec<(&'static str, Vec<usize>)> {
         PolicyKind::Range(RangePolicy::Adaptive(_))
         | PolicyKind::AdaptiveDerived
         | PolicyKind::AdaptiveEmpirical => 1,
-        PolicyKind::Range(RangePolicy::Window(_)) => 2,
+        PolicyKind::Range(RangePolicy::Window(_)) | PolicyKind::WindowDerived => 2,
         PolicyKind::Range(RangePolicy::None) => 3,
     };
     let names = [
@@ -147,11 +151,17 @@ impl LineLook {
     /// The look of the policies of a figure: `none` solid black and bold, as in the paper;
     /// the others by their place among the rest.
     fn of_policies(policies: &[StudyPolicy]) -> Vec<LineLook> {
+        Self::with_baseline(policies.iter().map(|p| p.is_baseline()))
+    }
+
+    /// The looks of lines of which some are a baseline (`true`): those solid black and bold,
+    /// the others by their place among the rest.
+    fn with_baseline(baseline: impl IntoIterator<Item = bool>) -> Vec<LineLook> {
         let mut j = 0;
-        policies
-            .iter()
-            .map(|p| {
-                if p.is_baseline() {
+        baseline
+            .into_iter()
+            .map(|base| {
+                if base {
                     LineLook {
                         color: BLACK,
                         dash: Dash::Solid,
@@ -268,6 +278,15 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
     )?;
     save(
         out,
+        "fig4c",
+        CALLS,
+        "Fig. 4c: realised share of stage 1's predictions against the time to collision, per band of ω",
+        &Figure::Premise {
+            bands: &results.premise.bands,
+        },
+    )?;
+    save(
+        out,
         "fig5",
         PANELS,
         "Fig. 5: repeated collisions per step of stage 1, one line per ω (a: ω < 5 %, b: ω ≥ 5 %)",
@@ -328,6 +347,8 @@ enum Figure<'a> {
         lines: &'a [CallLine],
         paired: bool,
     },
+    /// Stage 1's shares by time to collision, one line per band of ω.
+    Premise { bands: &'a [PremiseBand] },
     /// The radius sweep: one panel per metric against the radius.
     Radii {
         radii: &'a [f64],
@@ -340,6 +361,7 @@ impl Chart for Figure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> anyhow::Result<()> {
         match *self {
             Figure::Steps { y_desc, lines } => draw_steps(root, y_desc, lines),
+            Figure::Premise { bands } => draw_premise(root, bands),
             Figure::Calls {
                 y_desc,
                 study,
@@ -553,6 +575,85 @@ fn draw_steps<DB: DrawingBackend>(
             .label_font((FAMILY, 14))
             .draw()
             .map_err(drawing)?;
+    }
+    Ok(())
+}
+
+/// The label of a bin of the time to collision: `1`, `3–4`, `> 128`.
+fn ttc_label(bin: usize) -> String {
+    match ttc_bin_range(bin) {
+        (from, Some(to)) if from == to => from.to_string(),
+        (from, Some(to)) => format!("{from}–{to}"),
+        (from, None) => format!("> {}", from - 1),
+    }
+}
+
+/// Fig. 4c: per band of ω, the realised share against the bin of τ (a categorical axis, the
+/// bins doubling), each point with its 95 % interval as a vertical bar; bins with fewer than
+/// [`rhoplan::experiments::MIN_REPORTED`] predictions are left out. `ω = 0` is black and bold (nothing fails to happen there).
+fn draw_premise<DB: DrawingBackend>(root: &Area<DB>, bands: &[PremiseBand]) -> anyhow::Result<()> {
+    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 300);
+    let last = (TTC_BINS - 1) as f64;
+    let mut chart = ChartBuilder::on(&plot)
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.3..last + 0.3, 0.0..1.05)
+        .map_err(drawing)?;
+    styled(
+        chart
+            .configure_mesh()
+            .x_desc("time to collision τ at the first sighting (steps)")
+            .y_desc("share of predictions that happened")
+            .x_labels(TTC_BINS)
+            .x_label_formatter(&|x| {
+                let bin = x.round();
+                if (x - bin).abs() < 1e-6 && bin >= 0.0 {
+                    ttc_label(bin as usize)
+                } else {
+                    String::new()
+                }
+            }),
+        14,
+    )
+    .draw()
+    .map_err(drawing)?;
+    let looks = LineLook::with_baseline(
+        bands
+            .iter()
+            .map(|b| b.label == rhoplan::experiments::BANDS[0].0),
+    );
+    for (band, &look) in bands.iter().zip(&looks) {
+        let shares: Vec<(f64, &rhoplan::experiments::Share)> = band
+            .ttc
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.predicted >= rhoplan::experiments::MIN_REPORTED)
+            .map(|(bin, s)| (bin as f64, s))
+            .collect();
+        let bars = shares.iter().filter_map(|&(x, s)| {
+            let (low, high) = (s.low()?, s.high()?);
+            Some(PathElement::new(
+                vec![(x, low), (x, high)],
+                look.color.stroke_width(1),
+            ))
+        });
+        chart.draw_series(bars).map_err(drawing)?;
+        let points: Vec<(f64, f64)> = shares
+            .iter()
+            .filter_map(|&(x, s)| Some((x, s.share()?)))
+            .collect();
+        draw_line(&mut chart, &points, look)?;
+    }
+    legend
+        .draw(&Text::new(
+            "band of ω (%)".to_string(),
+            (8, 30),
+            (FAMILY, 15).into_font().style(FontStyle::Bold),
+        ))
+        .map_err(drawing)?;
+    for (i, (band, &look)) in bands.iter().zip(&looks).enumerate() {
+        legend_entry(&legend, 60 + 26 * i as i32, look, band.label)?;
     }
     Ok(())
 }

@@ -158,9 +158,12 @@ fn differences(a: &Study, b: &Study) -> String {
 
 /// The files a finished study writes besides the three above (removed when a fresh study
 /// starts in the folder, so that no result of an earlier study stays beside new runs).
-pub const RESULTS: [&str; 21] = [
+pub const RESULTS: [&str; 26] = [
     "stage1.csv",
     "stage1-ranks.csv",
+    "stage1-ttc.csv",
+    "stage1-crowding.csv",
+    "stage1-window.csv",
     "stage2.csv",
     "stage2-paired.csv",
     "reductions.csv",
@@ -172,6 +175,8 @@ pub const RESULTS: [&str; 21] = [
     "report.md",
     "fig4.svg",
     "fig4.png",
+    "fig4c.svg",
+    "fig4c.png",
     "fig5.svg",
     "fig5.png",
     "fig6.svg",

@@ -1,14 +1,15 @@
-//! The study's tables: `stage1.csv`, `stage1-ranks.csv`, `stage2.csv`, `stage2-paired.csv`,
+//! The study's tables: `stage1.csv`, `stage1-ranks.csv`, the premise's `stage1-ttc.csv`,
+//! `stage1-crowding.csv` and `stage1-window.csv`, `stage2.csv`, `stage2-paired.csv`,
 //! `reductions.csv`, `empirical.csv`, `table2.csv`, `table2.md` and, when the study compares
 //! motion layers, `motions.csv` (columns in `docs/paper-study.md`).
 
 use std::path::Path;
 
 use rhoplan::experiments::{
-    policy_reduction, Band, Interval, Stage1, Stage2Row, Study, MAX_DERIVED_RANGE, MOTION_METRICS,
-    STAGE2_METRICS,
+    policy_reduction, Band, Interval, Premise, Share, Stage1, Stage2Row, Study, MAX_DERIVED_RANGE,
+    MOTION_METRICS, STAGE2_METRICS,
 };
-use rhoplan::metrics::RANKS;
+use rhoplan::metrics::{ttc_bin_range, RANKS};
 use rhoplan::range::RangeTable;
 
 use super::Results;
@@ -49,6 +50,7 @@ pub fn write_all(out: &Path, results: &Results) -> CliResult {
     let (study, stage1, stage2) = (results.study, &results.stage1, &results.stage2[..]);
     write_stage1(out, stage1)?;
     write_ranks(out, stage1)?;
+    write_premise(out, &results.premise)?;
     write_stage2(out, study, stage2)?;
     write_paired(out, results)?;
     write_reductions(out, results)?;
@@ -173,6 +175,73 @@ fn write_ranks(out: &Path, stage1: &Stage1) -> CliResult {
                     num(d.shares.high(r)),
                 ]
             })
+        }),
+    )
+}
+
+/// The columns of a realised share: predicted, realized, share, share_lo, share_hi.
+fn share_columns(s: &Share) -> [String; 5] {
+    [
+        s.predicted.to_string(),
+        s.realized.to_string(),
+        num(s.share()),
+        num(s.low()),
+        num(s.high()),
+    ]
+}
+
+/// The premise's three tables: `stage1-ttc.csv` (per ω and bin of the time to collision),
+/// `stage1-crowding.csv` (per ω, prediction count and rank) and `stage1-window.csv` (per ω
+/// the derived window beside the default window table's).
+fn write_premise(out: &Path, premise: &Premise) -> CliResult {
+    let header = |keys: [&str; 3]| -> Vec<String> {
+        let share = ["predicted", "realized", "share", "share_lo", "share_hi"];
+        keys.iter().chain(&share).map(|s| s.to_string()).collect()
+    };
+    csv_file(
+        &out.join("stage1-ttc.csv"),
+        &header(["omega", "ttc_from", "ttc_to"]),
+        premise.rows.iter().flat_map(|row| {
+            row.ttc.iter().enumerate().map(|(bin, s)| {
+                let (from, to) = ttc_bin_range(bin);
+                let mut line = vec![
+                    omega_text(row.omega),
+                    from.to_string(),
+                    to.map_or_else(String::new, |t| t.to_string()),
+                ];
+                line.extend(share_columns(s));
+                line
+            })
+        }),
+    )?;
+    csv_file(
+        &out.join("stage1-crowding.csv"),
+        &header(["omega", "count", "rank"]),
+        premise.rows.iter().flat_map(|row| {
+            row.crowd.iter().enumerate().flat_map(move |(k, ranks)| {
+                ranks.iter().enumerate().map(move |(r, s)| {
+                    let mut line = vec![
+                        omega_text(row.omega),
+                        (k + 1).to_string(),
+                        (r + 1).to_string(),
+                    ];
+                    line.extend(share_columns(s));
+                    line
+                })
+            })
+        }),
+    )?;
+    let default = RangeTable::default_window();
+    csv_file(
+        &out.join("stage1-window.csv"),
+        &strings(&["omega", "window_default", "window_derived", "rule"]),
+        premise.rows.iter().map(|row| {
+            vec![
+                omega_text(row.omega),
+                default.lookup(row.omega).to_string(),
+                row.window.to_string(),
+                row.by.name().to_string(),
+            ]
         }),
     )
 }
@@ -327,12 +396,17 @@ fn write_empirical(out: &Path, results: &Results) -> CliResult {
 
 /// The table as a TOML line for a config's `range_table`.
 pub fn toml_table(t: &RangeTable) -> String {
+    toml_table_as("range_table", t)
+}
+
+/// A table as the config key `key`: `key = [[0.7, 32], [100, 1]]`.
+pub fn toml_table_as(key: &str, t: &RangeTable) -> String {
     let rows: Vec<String> = t
         .rows()
         .iter()
         .map(|(b, v)| format!("[{b}, {v}]"))
         .collect();
-    format!("range_table = [{}]", rows.join(", "))
+    format!("{key} = [{}]", rows.join(", "))
 }
 
 fn write_table2(out: &Path, results: &Results) -> CliResult {

@@ -11,8 +11,8 @@ use std::sync::OnceLock;
 use assert_cmd::Command;
 use serde_json::Value;
 
-/// The small study: 3 rates, 3 sims, 30 steps, 10 robots on 20×20, 7 policies (both tables
-/// made of other runs, and one policy under the other range rule).
+/// The small study: 3 rates, 3 sims, 30 steps, 10 robots on 20×20, 8 policies (the three
+/// tables made of other runs, and one policy under the other range rule).
 const STUDY: [&str; 14] = [
     "--rates",
     "0,5,30",
@@ -25,18 +25,21 @@ const STUDY: [&str; 14] = [
     "--size",
     "20x20",
     "--policies",
-    "none,fixed:1,fixed:2,adaptive,adaptive-derived,adaptive-empirical,fixed:1@either",
+    "none,fixed:1,fixed:2,adaptive,adaptive-derived,adaptive-empirical,fixed:1@either,window-derived",
     "--seed",
     "7",
 ];
 
 /// Files every finished study folder holds.
-const FILES: [&str; 22] = [
+const FILES: [&str; 27] = [
     "study.json",
     "runs.jsonl",
     "timings.jsonl",
     "stage1.csv",
     "stage1-ranks.csv",
+    "stage1-ttc.csv",
+    "stage1-crowding.csv",
+    "stage1-window.csv",
     "stage2.csv",
     "stage2-paired.csv",
     "empirical.csv",
@@ -46,6 +49,8 @@ const FILES: [&str; 22] = [
     "report.md",
     "fig4.svg",
     "fig4.png",
+    "fig4c.svg",
+    "fig4c.png",
     "fig5.svg",
     "fig5.png",
     "fig6.svg",
@@ -57,7 +62,7 @@ const FILES: [&str; 22] = [
 ];
 
 /// The study's policies, in order.
-const POLICIES: [&str; 7] = [
+const POLICIES: [&str; 8] = [
     "none",
     "fixed:1",
     "fixed:2",
@@ -65,6 +70,7 @@ const POLICIES: [&str; 7] = [
     "adaptive-derived",
     "adaptive-empirical",
     "fixed:1@either",
+    "window-derived",
 ];
 
 fn rhoplan() -> Command {
@@ -237,8 +243,8 @@ fn every_file_exists_and_parses() {
     assert_eq!(study["study"]["sims"], 3);
     assert_eq!(study["shard"], Value::Null);
     let runs = runs(dir);
-    // 3 rates × 3 sims in stage 1, 3 rates × 7 policies × 3 sims in stage 2.
-    assert_eq!(runs.len(), 9 + 63);
+    // 3 rates × 3 sims in stage 1, 3 rates × 8 policies × 3 sims in stage 2.
+    assert_eq!(runs.len(), 9 + 72);
     let timings = fs::read_to_string(dir.join("timings.jsonl")).unwrap();
     assert_eq!(timings.lines().count(), runs.len(), "a timing per run");
     for line in timings.lines() {
@@ -248,15 +254,18 @@ fn every_file_exists_and_parses() {
     for (name, rows) in [
         ("stage1.csv", 3 * 30),
         ("stage1-ranks.csv", 3 * 8),
-        ("stage2.csv", 3 * 7),
-        ("stage2-paired.csv", 3 * 7),
+        ("stage1-ttc.csv", 3 * 9),
+        ("stage1-crowding.csv", 3 * 36),
+        ("stage1-window.csv", 3),
+        ("stage2.csv", 3 * 8),
+        ("stage2-paired.csv", 3 * 8),
         ("empirical.csv", 3 * 2),
         ("table2.csv", 3),
-        ("reductions.csv", 7 * 2 * 3),
+        ("reductions.csv", 8 * 2 * 3),
     ] {
         assert_eq!(csv_rows(&dir.join(name)).len(), rows, "{name}");
     }
-    for fig in ["fig4", "fig5", "fig6", "fig6-cf", "fig6-paired"] {
+    for fig in ["fig4", "fig4c", "fig5", "fig6", "fig6-cf", "fig6-paired"] {
         let png = fs::read(dir.join(format!("{fig}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png is a PNG");
         let svg = fs::read_to_string(dir.join(format!("{fig}.svg"))).unwrap();
@@ -278,6 +287,7 @@ fn every_file_exists_and_parses() {
         "## Stage 2",
         "price of laziness",
         "Table II",
+        "## The premise tested",
     ] {
         assert!(report.contains(section), "report.md has {section}");
     }
@@ -441,6 +451,78 @@ fn per_sim(runs: &[Value], policy: &str, omega: f64, metric: &str) -> BTreeMap<u
             )
         })
         .collect()
+}
+
+#[test]
+fn premise_tables_agree_with_the_runs() {
+    let dir = reference();
+    let runs = runs(dir);
+    let stage1: Vec<&Value> = runs.iter().filter(|r| r["stage"] == 1).collect();
+    let count = |r: &Value, field: &str, i: usize| -> u64 {
+        r["metrics"]["premise"][field][i].as_u64().unwrap_or(0)
+    };
+    for row in csv_rows(&dir.join("stage1-ttc.csv")) {
+        let omega: f64 = row["omega"].parse().unwrap();
+        let from: u32 = row["ttc_from"].parse().unwrap();
+        let bin = from.next_power_of_two().trailing_zeros() as usize;
+        let mine: Vec<&&Value> = stage1
+            .iter()
+            .filter(|r| r["omega"].as_f64() == Some(omega))
+            .collect();
+        let predicted: u64 = mine.iter().map(|r| count(r, "ttc_predicted", bin)).sum();
+        let realized: u64 = mine.iter().map(|r| count(r, "ttc_realized", bin)).sum();
+        assert_eq!(row["predicted"], predicted.to_string(), "{row:?}");
+        assert_eq!(row["realized"], realized.to_string(), "{row:?}");
+        // The next move's collision always happens; on a still map every one does.
+        if from == 1 || omega == 0.0 {
+            assert_eq!(predicted, realized, "{row:?}");
+        }
+        if let (Ok(p), Ok(lo), Ok(hi)) = (
+            row["share"].parse::<f64>(),
+            row["share_lo"].parse::<f64>(),
+            row["share_hi"].parse::<f64>(),
+        ) {
+            assert!(lo <= p + 1e-12 && p <= hi + 1e-12, "{row:?}");
+        }
+    }
+    // Every prediction once per view: by τ, by count and rank, and by rank alone.
+    for r in &stage1 {
+        let ranked: u64 = (0..8)
+            .map(|i| r["metrics"]["rank_predicted"][i].as_u64().unwrap())
+            .sum();
+        let by_ttc: u64 = (0..9).map(|b| count(r, "ttc_predicted", b)).sum();
+        assert_eq!(by_ttc, ranked);
+    }
+    let crowd = csv_rows(&dir.join("stage1-crowding.csv"));
+    for row in &crowd {
+        let (k, rank): (u32, u32) = (row["count"].parse().unwrap(), row["rank"].parse().unwrap());
+        assert!((1..=k).contains(&rank), "{row:?}");
+    }
+    // The derived window: the rule applied to the table's own lower bounds, then made
+    // non-increasing in ω.
+    let ttc = csv_rows(&dir.join("stage1-ttc.csv"));
+    let mut last = u32::MAX;
+    for row in csv_rows(&dir.join("stage1-window.csv")) {
+        let bins: Vec<&BTreeMap<String, String>> =
+            ttc.iter().filter(|t| t["omega"] == row["omega"]).collect();
+        let mut window = 0;
+        for t in &bins {
+            let Ok(to) = t["ttc_to"].parse::<u32>() else {
+                break;
+            };
+            if to > 32 {
+                break;
+            }
+            if t["predicted"] != "0" && t["share_lo"].parse::<f64>().unwrap() < 0.5 {
+                break;
+            }
+            window = to;
+        }
+        let none = bins.iter().all(|t| t["predicted"] == "0");
+        let window = if none { 32 } else { window.max(1) }.min(last);
+        assert_eq!(row["window_derived"], window.to_string(), "{row:?}");
+        last = window;
+    }
 }
 
 #[test]

@@ -9,6 +9,55 @@ use serde::{Deserialize, Serialize};
 /// Number of ranks r tracked for the realised share p_r of predicted collisions (stage 1).
 pub const RANKS: usize = 8;
 
+/// Number of bins of the time to collision τ in [`PremiseCounts`]: τ = 1, 2, 3–4, 5–8, …,
+/// 65–128 and > 128 steps (powers of two; [`ttc_bin`]).
+pub const TTC_BINS: usize = 9;
+
+/// The bin of a time to collision τ ≥ 1 (steps from a prediction's first sighting to the
+/// collision's time): 0 for τ = 1, then b for 2^(b−1) < τ ≤ 2^b, the last bin open above.
+pub fn ttc_bin(ttc: u32) -> usize {
+    if ttc > 1 << (TTC_BINS - 2) {
+        return TTC_BINS - 1;
+    }
+    ttc.max(1).next_power_of_two().trailing_zeros() as usize
+}
+
+/// The times to collision of bin `bin`, `(from, to)` inclusive (`to = None`: open above).
+pub fn ttc_bin_range(bin: usize) -> (u32, Option<u32>) {
+    match bin {
+        0 => (1, Some(1)),
+        b if b + 1 >= TTC_BINS => ((1 << (TTC_BINS - 2)) + 1, None),
+        b => ((1 << (b - 1)) + 1, Some(1 << b)),
+    }
+}
+
+/// Stage 1's test of the paper's premise: the predictions (each counted once per robot, at
+/// its first sighting, as [`RunMetrics::rank_predicted`]) by their time to collision τ, and by
+/// rank within robots of equal prediction count (so that crowding is held fixed), with how
+/// many of them happened when their time came.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PremiseCounts {
+    /// Per bin of τ ([`ttc_bin`]): predictions.
+    pub ttc_predicted: [u64; TTC_BINS],
+    /// Per bin of τ: of those, the ones that happened.
+    pub ttc_realized: [u64; TTC_BINS],
+    /// Per rank r = 1…[`RANKS`] (index r − 1): Σ τ of its predictions (their mean τ is this
+    /// over [`RunMetrics::rank_predicted`]).
+    pub rank_ttc_sum: [u64; RANKS],
+    /// Per count k and rank r ≤ k (`[k − 1][r − 1]`): predictions at rank r of a robot with k
+    /// known predictions at that step (the last row: [`RANKS`] or more).
+    pub crowd_predicted: [[u64; RANKS]; RANKS],
+    /// Per count and rank: of those, the ones that happened.
+    pub crowd_realized: [[u64; RANKS]; RANKS],
+}
+
+impl PremiseCounts {
+    /// True when nothing was predicted (runs with resolution on record nothing).
+    pub fn is_empty(&self) -> bool {
+        self.ttc_predicted.iter().all(|&n| n == 0)
+    }
+}
+
 /// The measures of one step t.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepMetrics {
@@ -122,6 +171,10 @@ pub struct RunMetrics {
     pub rank_predicted: [u64; RANKS],
     /// Stage 1: of those, the ones that happened in the executed motion when their time came.
     pub rank_realized: [u64; RANKS],
+    /// Stage 1: the same predictions by time to collision, and by rank within equal counts
+    /// (written only in stage 1, where there are predictions).
+    #[serde(default, skip_serializing_if = "PremiseCounts::is_empty")]
+    pub premise: PremiseCounts,
     /// With lifelong tasks: the tasks finished (a robot reached its target and got the next).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub tasks_finished: u64,
@@ -248,5 +301,25 @@ mod tests {
         run.rank_realized[0] = 1;
         assert_eq!(run.realized_share(1), Some(0.25));
         assert_eq!(run.realized_share(2), None);
+    }
+
+    #[test]
+    fn ttc_bins_cover_every_time_once() {
+        for ttc in 1..=400u32 {
+            let bin = ttc_bin(ttc);
+            let (from, to) = ttc_bin_range(bin);
+            assert!(
+                from <= ttc && to.is_none_or(|to| ttc <= to),
+                "{ttc} in bin {bin}"
+            );
+        }
+        assert_eq!(
+            (ttc_bin(1), ttc_bin(2), ttc_bin(3), ttc_bin(4), ttc_bin(5)),
+            (0, 1, 2, 2, 3)
+        );
+        assert_eq!(ttc_bin(u32::MAX), TTC_BINS - 1);
+        for bin in 1..TTC_BINS {
+            assert_eq!(ttc_bin_range(bin).0, ttc_bin_range(bin - 1).1.unwrap() + 1);
+        }
     }
 }

@@ -21,11 +21,13 @@ use crate::files::write_atomic;
 /// [`Claims::FACTORS`].
 mod gaps;
 mod motions;
+mod premise;
 mod setup;
 mod stages;
 
 use gaps::ablation_section;
 use motions::motions_section;
+use premise::premise_section;
 use setup::{figures_section, setup_section};
 use stages::{price_section, rule_section, stage1_section, stage2_section, tables_section};
 
@@ -279,6 +281,7 @@ fn report(
     rule_section(r, results, &claims)?;
     stage2_section(r, results)?;
     tables_section(r, results)?;
+    premise_section(r, results)?;
     price_section(r, results)?;
     motions_section(r, results)?;
     ablation_section(r, results, &claims, ablation)?;
@@ -287,8 +290,9 @@ fn report(
     writeln!(r)?;
     writeln!(
         r,
-        "`runs.jsonl` (every run), `stage1.csv`, `stage1-ranks.csv`, `table2.csv`, `table2.md`, \
-         `stage2.csv`, `stage2-paired.csv`, `reductions.csv`, `empirical.csv`, `fig4`, `fig5`, \
+        "`runs.jsonl` (every run), `stage1.csv`, `stage1-ranks.csv`, `stage1-ttc.csv`, \
+         `stage1-crowding.csv`, `stage1-window.csv`, `table2.csv`, `table2.md`, `stage2.csv`, \
+         `stage2-paired.csv`, `reductions.csv`, `empirical.csv`, `fig4`, `fig4c`, `fig5`, \
          `fig6`, `fig6-cf`, `fig6-paired` (`.svg` and `.png`), `study.json` (the settings), \
          `timings.jsonl` (not deterministic){}{}.",
         if results.motions.is_some() {

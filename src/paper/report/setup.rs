@@ -103,6 +103,9 @@ pub(super) fn setup_section(r: &mut String, study: &Study) -> std::fmt::Result {
             PolicyKind::AdaptiveDerived => {
                 "ρ = derived table(ω̂), the table derived from stage 1".into()
             }
+            PolicyKind::WindowDerived => "beyond the paper: a time window W(ω̂) from the window \
+                 table derived from stage 1's shares by time to collision"
+                .into(),
             PolicyKind::AdaptiveEmpirical => {
                 "ρ = empirical table(ω̂), the table chosen from the fixed ranges of stage 2".into()
             }
@@ -183,6 +186,16 @@ pub(super) fn figures_section(r: &mut String, study: &Study) -> std::fmt::Result
                 "**Fig. 4** — mean collisions per robot (2 × pairs / n) at each step of stage 1 \
                  (no avoidance; {runs} runs per ω); (a) ω < {HIGH_RATE} %, (b) ω ≥ {HIGH_RATE} \
                  %; the lowest and the highest ω bold."
+            ),
+        ),
+        (
+            "fig4c",
+            format!(
+                "**Fig. 4c** — the paper's premise: the share of stage 1's predictions that \
+                 happened, against their time to collision τ at the first sighting (bins \
+                 doubling), one line per band of ω, with 95 % intervals over the {runs} \
+                 simulations (bins with fewer than {} predictions left out).",
+                rhoplan::experiments::MIN_REPORTED
             ),
         ),
         (

@@ -44,6 +44,7 @@ mod empirical;
 mod motions;
 mod paired;
 mod policy;
+mod premise;
 mod records;
 mod runs;
 mod stage1;
@@ -57,7 +58,11 @@ mod tests;
 pub use empirical::{empirical_table, Candidate, Empirical, EmpiricalRow, Tolerance};
 pub use motions::{MotionRuns, MOTION_METRICS};
 pub use paired::{run_metric, PairedReduction, PairedRuns};
-pub use policy::{PolicyKind, StudyPolicy, ADAPTIVE_DERIVED, ADAPTIVE_EMPIRICAL};
+pub use policy::{PolicyKind, StudyPolicy, ADAPTIVE_DERIVED, ADAPTIVE_EMPIRICAL, WINDOW_DERIVED};
+pub use premise::{
+    derive_window, MeanTtc, Premise, PremiseBand, PremiseRow, Share, BANDS, MAX_DERIVED_WINDOW,
+    MIN_REPORTED,
+};
 pub use records::{RunRecord, StepSeries};
 pub use runs::{run_seed, RunKey, Shard, Stage};
 pub use stage1::{

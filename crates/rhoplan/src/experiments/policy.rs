@@ -18,6 +18,9 @@ pub enum PolicyKind {
     Range(RangePolicy),
     /// `adaptive` (ω̂ estimated online) with the ρ table derived from stage 1.
     AdaptiveDerived,
+    /// `window:adaptive` (ω̂ estimated online) with the window table derived from stage 1's
+    /// shares by time to collision ([`Premise::window_table`](super::Premise::window_table)).
+    WindowDerived,
     /// `adaptive` (ω̂ estimated online) with the empirical table: per ω the smallest fixed ρ
     /// whose price stays within the study's tolerance of `none` ([`empirical_table`](super::empirical_table)).
     AdaptiveEmpirical,
@@ -26,7 +29,8 @@ pub enum PolicyKind {
 /// A policy of the study: what ρ it sets, and the range rule of its runs.
 ///
 /// Written `none`, `fixed:N`, `adaptive`, `adaptive:oracle`, `window:W`, `window:adaptive`,
-/// `window:adaptive:oracle` (as [`RangePolicy`]), `adaptive-derived` or `adaptive-empirical`,
+/// `window:adaptive:oracle` (as [`RangePolicy`]), `adaptive-derived`, `adaptive-empirical` or
+/// `window-derived`,
 /// optionally followed by `@both` or `@either` to run it under that range rule instead of the
 /// study's ([`Study::range_rule`](super::Study::range_rule)): `fixed:1@either`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -40,6 +44,9 @@ pub struct StudyPolicy {
 
 /// The name of the derived-table policy.
 pub const ADAPTIVE_DERIVED: &str = "adaptive-derived";
+
+/// The name of the derived-window policy.
+pub const WINDOW_DERIVED: &str = "window-derived";
 
 /// The name of the empirical-table policy.
 pub const ADAPTIVE_EMPIRICAL: &str = "adaptive-empirical";
@@ -82,13 +89,19 @@ impl StudyPolicy {
     pub fn range_policy(self) -> Option<RangePolicy> {
         match self.kind {
             PolicyKind::Range(p) => Some(p),
-            PolicyKind::AdaptiveDerived | PolicyKind::AdaptiveEmpirical => None,
+            PolicyKind::AdaptiveDerived
+            | PolicyKind::AdaptiveEmpirical
+            | PolicyKind::WindowDerived => None,
         }
     }
 
-    /// Whether the policy needs the derived table (and so all of stage 1) to run.
+    /// Whether the policy needs a table derived from stage 1 (the ρ table or the window
+    /// table, and so all of stage 1) to run.
     pub fn needs_derived_table(self) -> bool {
-        self.kind == PolicyKind::AdaptiveDerived
+        matches!(
+            self.kind,
+            PolicyKind::AdaptiveDerived | PolicyKind::WindowDerived
+        )
     }
 
     /// Whether the policy needs the empirical table (and so the stage-2 runs of `none` and the
@@ -108,6 +121,7 @@ impl StudyPolicy {
         let base: String = match self.kind {
             PolicyKind::AdaptiveDerived => "adaptive, derived table".into(),
             PolicyKind::AdaptiveEmpirical => "adaptive, empirical table".into(),
+            PolicyKind::WindowDerived => "adaptive window, derived table".into(),
             PolicyKind::Range(p) => match p {
                 RangePolicy::None => "none (ρ = ∞)".into(),
                 RangePolicy::Fixed(n) => format!("fixed ρ = {n}"),
@@ -141,12 +155,15 @@ impl FromStr for StudyPolicy {
             PolicyKind::AdaptiveDerived
         } else if name.trim().eq_ignore_ascii_case(ADAPTIVE_EMPIRICAL) {
             PolicyKind::AdaptiveEmpirical
+        } else if name.trim().eq_ignore_ascii_case(WINDOW_DERIVED) {
+            PolicyKind::WindowDerived
         } else {
             PolicyKind::Range(name.parse().map_err(|e| match e {
                 RangeError::UnknownPolicy(s) => RangeError::UnknownPolicy(format!(
                     "{s}' (or adaptive-derived, the adaptive policy with the table derived from \
-                     stage 1, or adaptive-empirical, with the table chosen from the fixed ranges \
-                     of stage 2; any of them may end in @both or @either"
+                     stage 1, adaptive-empirical, with the table chosen from the fixed ranges \
+                     of stage 2, or window-derived, the adaptive window with the table derived \
+                     from stage 1; any of them may end in @both or @either"
                 )),
                 other => other,
             })?)
@@ -161,6 +178,7 @@ impl fmt::Display for StudyPolicy {
             PolicyKind::Range(p) => p.fmt(f)?,
             PolicyKind::AdaptiveDerived => f.write_str(ADAPTIVE_DERIVED)?,
             PolicyKind::AdaptiveEmpirical => f.write_str(ADAPTIVE_EMPIRICAL)?,
+            PolicyKind::WindowDerived => f.write_str(WINDOW_DERIVED)?,
         }
         match self.rule {
             Some(rule) => write!(f, "@{rule}"),

@@ -12,7 +12,7 @@ use crate::config::{Config, ConfigError, Settings};
 use crate::environment::ChangeMode;
 use crate::metrics::Timings;
 use crate::motion::Motion;
-use crate::range::{OmegaSource, RangePolicy, RangeRule, RangeTable};
+use crate::range::{OmegaSource, RangePolicy, RangeRule, RangeTable, WindowSize};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::Simulation;
 
@@ -31,7 +31,9 @@ pub enum StudyError {
     #[error("shard '{0}' is not K/N with 1 ≤ K ≤ N (e.g. 1/4)")]
     BadShard(String),
     /// The derived table was asked for before stage 1 was complete.
-    #[error("policy adaptive-derived needs the ρ table derived from all of stage 1")]
+    #[error(
+        "policies adaptive-derived and window-derived need the tables derived from all of stage 1"
+    )]
     NoDerivedTable,
     /// The empirical table was asked for before the runs it is chosen from were complete.
     #[error(
@@ -429,6 +431,14 @@ impl Study {
                         config.range_table =
                             tables.derived.clone().ok_or(StudyError::NoDerivedTable)?;
                     }
+                    PolicyKind::WindowDerived => {
+                        config.policy =
+                            RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Estimated));
+                        config.window_table = tables
+                            .derived_window
+                            .clone()
+                            .ok_or(StudyError::NoDerivedTable)?;
+                    }
                     PolicyKind::AdaptiveEmpirical => {
                         config.policy = RangePolicy::Adaptive(OmegaSource::Estimated);
                         config.range_table = tables
@@ -560,6 +570,9 @@ impl Study {
 pub struct Tables {
     /// The table derived from stage 1 ([`Stage1::table`](super::Stage1::table)), for `adaptive-derived`.
     pub derived: Option<RangeTable>,
+    /// The window table derived from stage 1 ([`Premise::window_table`](super::Premise::window_table)),
+    /// for `window-derived`.
+    pub derived_window: Option<RangeTable>,
     /// The empirical table ([`empirical_table`](super::empirical_table)), for `adaptive-empirical`.
     pub empirical: Option<RangeTable>,
 }

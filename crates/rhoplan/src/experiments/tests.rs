@@ -103,6 +103,7 @@ fn policies_parse_with_the_derived_one() {
         "window:5",
         "window:adaptive",
         "adaptive-empirical",
+        "window-derived",
         "fixed:1@either",
         "adaptive-derived@both",
         "window:5@either",
@@ -110,12 +111,52 @@ fn policies_parse_with_the_derived_one() {
         assert_eq!(s.parse::<StudyPolicy>().unwrap().to_string(), s);
     }
     let e = "lazy".parse::<StudyPolicy>().unwrap_err().to_string();
-    assert!(e.contains("adaptive-derived"), "{e}");
+    assert!(
+        e.contains("adaptive-derived") && e.contains("window-derived"),
+        "{e}"
+    );
     assert!("fixed:0".parse::<StudyPolicy>().is_err());
     assert!("fixed:1@any".parse::<StudyPolicy>().is_err());
     let p: StudyPolicy = "fixed:1@either".parse().unwrap();
     assert_eq!(p.rule, Some(RangeRule::Either));
     assert_eq!(p.label(), "fixed ρ = 1, rule either");
+}
+
+#[test]
+fn the_derived_window_runs_the_window_table_of_stage_one() {
+    use crate::range::{OmegaSource, RangePolicy, RangeTable, WindowSize};
+    let s = Study {
+        policies: vec!["window-derived".parse().unwrap()],
+        ..small()
+    };
+    let key = s
+        .runs()
+        .into_iter()
+        .find(|k| k.stage == Stage::Algorithm)
+        .unwrap();
+    assert!(s.needs_derived_table(&key));
+    assert!(matches!(
+        s.config(&key, &Tables::default()),
+        Err(StudyError::NoDerivedTable)
+    ));
+    let table = RangeTable::new(vec![(3.0, 9), (100.0, 2)]).unwrap();
+    let tables = Tables {
+        derived_window: Some(table.clone()),
+        ..Tables::default()
+    };
+    let config = s.config(&key, &tables).unwrap();
+    let range = &config.avoidance.as_ref().unwrap().range;
+    assert_eq!(
+        *range,
+        crate::config::RangeSettings::AdaptiveWindow {
+            omega: OmegaSource::Estimated,
+            table,
+        }
+    );
+    assert_eq!(
+        config.range_policy(),
+        RangePolicy::Window(WindowSize::Adaptive(OmegaSource::Estimated))
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@ use super::resolution::known_pair;
 use crate::belief::Knowledge;
 use crate::collision_search::{Collision, CollisionKind};
 use crate::map::Cell;
-use crate::metrics::{RunMetrics, RANKS};
+use crate::metrics::{ttc_bin, RunMetrics, RANKS};
 
 /// The predictions of stage 1 and their bookkeeping.
 #[derive(Debug, Clone)]
@@ -20,6 +20,8 @@ pub(super) struct Research {
     sighted: BTreeSet<Collision>,
     /// Per robot: its collisions counted so far at this step (the rank of the next one).
     ranks: Vec<usize>,
+    /// Per robot: its known collisions at this step (the count that holds crowding fixed).
+    counts: Vec<usize>,
 }
 
 /// A prediction of one robot: a collision on its path, at a rank.
@@ -28,6 +30,10 @@ struct Prediction {
     collision: Collision,
     /// 1 = the robot's nearest known collision.
     rank: usize,
+    /// The robot's known collisions at the sighting, capped at [`RANKS`].
+    count: usize,
+    /// The bin of the time to collision at the sighting ([`ttc_bin`]).
+    ttc_bin: usize,
 }
 
 impl Research {
@@ -37,13 +43,15 @@ impl Research {
             pending: BTreeMap::new(),
             sighted: BTreeSet::new(),
             ranks: vec![0; robots],
+            counts: vec![0; robots],
         }
     }
 
     /// Record each robot's predicted collisions (of the `known` set) with their rank on its
     /// path (1 = the nearest of its known collisions now). A prediction is counted once, at
     /// the step it is first seen, with its rank then: seen again at later steps it is the same
-    /// trial.
+    /// trial. Each is also recorded with its time to collision (steps from now to its time)
+    /// and the robot's count of known collisions now ([`crate::metrics::PremiseCounts`]).
     pub fn predict(
         &mut self,
         now: u32,
@@ -51,23 +59,34 @@ impl Research {
         knowledge: Option<&Knowledge>,
         totals: &mut RunMetrics,
     ) {
-        let ranks = &mut self.ranks;
+        let (ranks, counts) = (&mut self.ranks, &mut self.counts);
         ranks.iter_mut().for_each(|r| *r = 0);
+        counts.iter_mut().for_each(|r| *r = 0);
         self.sighted.retain(|c| c.time > now);
+        let known = || known.iter().filter(|c| known_pair(knowledge, c));
+        for c in known() {
+            counts[c.robots.0 as usize] += 1;
+            counts[c.robots.1 as usize] += 1;
+        }
         // The known set is ordered by time, so ranks come in order.
-        for c in known {
-            if !known_pair(knowledge, c) {
-                continue;
-            }
+        for c in known() {
             let first = self.sighted.insert(*c);
+            let ttc = c.time.saturating_sub(now);
             for r in [c.robots.0, c.robots.1] {
                 let k = r as usize;
                 ranks[k] += 1;
                 if first && ranks[k] <= RANKS {
-                    totals.rank_predicted[ranks[k] - 1] += 1;
+                    let (rank, count) = (ranks[k], counts[k].min(RANKS));
+                    totals.rank_predicted[rank - 1] += 1;
+                    let premise = &mut totals.premise;
+                    premise.ttc_predicted[ttc_bin(ttc)] += 1;
+                    premise.rank_ttc_sum[rank - 1] += u64::from(ttc);
+                    premise.crowd_predicted[count - 1][rank - 1] += 1;
                     self.pending.entry(c.time).or_default().push(Prediction {
                         collision: *c,
-                        rank: ranks[k],
+                        rank,
+                        count,
+                        ttc_bin: ttc_bin(ttc),
                     });
                 }
             }
@@ -79,7 +98,13 @@ impl Research {
         let Some(due) = self.pending.remove(&t) else {
             return;
         };
-        for Prediction { collision: c, rank } in due {
+        for Prediction {
+            collision: c,
+            rank,
+            count,
+            ttc_bin,
+        } in due
+        {
             let (i, j) = (c.robots.0 as usize, c.robots.1 as usize);
             let happened = match c.kind {
                 CollisionKind::Vertex => next[i] == c.cells.0 && next[j] == c.cells.0,
@@ -92,6 +117,8 @@ impl Research {
             };
             if happened {
                 totals.rank_realized[rank - 1] += 1;
+                totals.premise.ttc_realized[ttc_bin] += 1;
+                totals.premise.crowd_realized[count - 1][rank - 1] += 1;
             }
         }
     }
