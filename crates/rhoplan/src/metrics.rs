@@ -52,10 +52,14 @@ pub struct PremiseCounts {
 }
 
 impl PremiseCounts {
-    /// True when nothing was predicted (runs with resolution on record nothing).
-    pub fn is_empty(&self) -> bool {
-        self.ttc_predicted.iter().all(|&n| n == 0)
-    }
+    /// No prediction.
+    pub const EMPTY: PremiseCounts = PremiseCounts {
+        ttc_predicted: [0; TTC_BINS],
+        ttc_realized: [0; TTC_BINS],
+        rank_ttc_sum: [0; RANKS],
+        crowd_predicted: [[0; RANKS]; RANKS],
+        crowd_realized: [[0; RANKS]; RANKS],
+    };
 }
 
 /// The measures of one step t.
@@ -172,9 +176,10 @@ pub struct RunMetrics {
     /// Stage 1: of those, the ones that happened in the executed motion when their time came.
     pub rank_realized: [u64; RANKS],
     /// Stage 1: the same predictions by time to collision, and by rank within equal counts
-    /// (written only in stage 1, where there are predictions).
-    #[serde(default, skip_serializing_if = "PremiseCounts::is_empty")]
-    pub premise: PremiseCounts,
+    /// (`None` until the first prediction: written only in stage 1, where there are
+    /// predictions; boxed, as the other runs of a study have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub premise: Option<Box<PremiseCounts>>,
     /// With lifelong tasks: the tasks finished (a robot reached its target and got the next).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub tasks_finished: u64,
@@ -205,6 +210,11 @@ pub struct RunMetrics {
 }
 
 impl RunMetrics {
+    /// Stage 1's counts of the premise ([`PremiseCounts::EMPTY`] without a prediction).
+    pub fn premise(&self) -> &PremiseCounts {
+        self.premise.as_deref().unwrap_or(&PremiseCounts::EMPTY)
+    }
+
     /// p_r: the realised share of predicted collisions at rank r (1-based); `None` with no
     /// prediction at that rank.
     pub fn realized_share(&self, rank: usize) -> Option<f64> {

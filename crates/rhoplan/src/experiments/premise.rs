@@ -191,7 +191,7 @@ impl Premise {
         }
         let by_rate: Vec<BTreeMap<u32, &PremiseCounts>> = metrics
             .iter()
-            .map(|sims| sims.iter().map(|(&s, m)| (s, &m.premise)).collect())
+            .map(|sims| sims.iter().map(|(&s, m)| (s, m.premise())).collect())
             .collect();
         let seed = study.seed;
         // Per rank: (Σ τ, predictions) per simulation, over the rates `rates`.
@@ -200,7 +200,7 @@ impl Premise {
             for &rate in rates {
                 for (&sim, m) in &metrics[rate] {
                     let unit = sims.entry(sim).or_default();
-                    unit.0 += m.premise.rank_ttc_sum[r];
+                    unit.0 += m.premise().rank_ttc_sum[r];
                     unit.1 += m.rank_predicted[r];
                 }
             }
@@ -341,14 +341,16 @@ mod tests {
 
     fn record(omega: f64, sim: u32, counts: &[(u32, u64, u64)]) -> RunRecord {
         let mut m = crate::metrics::RunMetrics::default();
+        let mut premise = PremiseCounts::default();
         for &(ttc, predicted, realized) in counts {
-            m.premise.ttc_predicted[ttc_bin(ttc)] += predicted;
-            m.premise.ttc_realized[ttc_bin(ttc)] += realized;
+            premise.ttc_predicted[ttc_bin(ttc)] += predicted;
+            premise.ttc_realized[ttc_bin(ttc)] += realized;
             m.rank_predicted[0] += predicted;
-            m.premise.rank_ttc_sum[0] += u64::from(ttc) * predicted;
-            m.premise.crowd_predicted[0][0] += predicted;
-            m.premise.crowd_realized[0][0] += realized;
+            premise.rank_ttc_sum[0] += u64::from(ttc) * predicted;
+            premise.crowd_predicted[0][0] += predicted;
+            premise.crowd_realized[0][0] += realized;
         }
+        m.premise = Some(Box::new(premise));
         RunRecord {
             stage: 1,
             policy: None,
@@ -471,7 +473,7 @@ mod tests {
             let (record, _) = study
                 .simulate(&key, &super::super::Tables::default())
                 .unwrap();
-            let (m, p) = (&record.metrics, &record.metrics.premise);
+            let (m, p) = (&record.metrics, record.metrics.premise());
             let ranked: u64 = m.rank_predicted.iter().sum();
             assert_eq!(p.ttc_predicted.iter().sum::<u64>(), ranked, "{key:?}");
             assert_eq!(

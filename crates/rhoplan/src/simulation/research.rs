@@ -78,7 +78,7 @@ impl Research {
                 if first && ranks[k] <= RANKS {
                     let (rank, count) = (ranks[k], counts[k].min(RANKS));
                     totals.rank_predicted[rank - 1] += 1;
-                    let premise = &mut totals.premise;
+                    let premise = totals.premise.get_or_insert_with(Box::default);
                     premise.ttc_predicted[ttc_bin(ttc)] += 1;
                     premise.rank_ttc_sum[rank - 1] += u64::from(ttc);
                     premise.crowd_predicted[count - 1][rank - 1] += 1;
@@ -117,8 +117,10 @@ impl Research {
             };
             if happened {
                 totals.rank_realized[rank - 1] += 1;
-                totals.premise.ttc_realized[ttc_bin] += 1;
-                totals.premise.crowd_realized[count - 1][rank - 1] += 1;
+                // A prediction made the counts exist.
+                let premise = totals.premise.get_or_insert_with(Box::default);
+                premise.ttc_realized[ttc_bin] += 1;
+                premise.crowd_realized[count - 1][rank - 1] += 1;
             }
         }
     }
