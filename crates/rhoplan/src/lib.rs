@@ -47,6 +47,9 @@
 //! - [`motion`]: the robot motion control module, the one-step safety check;
 //! - [`tasks`]: beyond the paper, lifelong tasks: a robot that reaches its target gets the
 //!   next one;
+//! - [`turning`]: beyond the paper, robots that turn (the action model MAPF_T: forward, turn
+//!   90° either way, wait), and [`lorr`], the League of Robot Runners' problems, rules of
+//!   errands and output files;
 //! - [`simulation`]: Fig. 3, the interconnection of the modules: one step, a run;
 //! - [`solve`]: beyond the paper, one-shot MAPF on a map that stands still (lacam3's
 //!   problem): a collision-free plan to the makespan, with its cost and lower bounds;
@@ -67,6 +70,7 @@ pub mod distribution;
 pub mod environment;
 pub mod experiments;
 pub mod joint_plan;
+pub mod lorr;
 pub mod map;
 pub(crate) mod mapf;
 pub mod metrics;
@@ -82,6 +86,7 @@ pub mod solve;
 mod stamps;
 pub mod tasks;
 pub mod trace;
+pub mod turning;
 mod union_find;
 pub mod validation;
 

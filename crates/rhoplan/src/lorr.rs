@@ -1,0 +1,776 @@
+//! The League of Robot Runners (LoRR, 2023 rules): its problem files, its simulation of task
+//! assignment and errands for robots that turn ([`crate::turning`]), and its output file (the
+//! one the competition's visualiser PlanViz opens).
+//!
+//! A problem names a map, the robots' start cells (all facing east) and a list of task
+//! cells. A robot holds `numTasksReveal` tasks; it finishes its first when it stands on that
+//! task's cell after a step, and then gets the next: under `roundrobin` robot k takes the task
+//! cells k, k + n, k + 2n, … of the list (wrapping around its end), under `greedy` the next
+//! unassigned task of the list, whoever asks. Task ids count the assignments. A joint step
+//! that is not allowed (a conflict, or a move off the map or into an obstacle) makes every
+//! robot wait instead, and the solution is no longer "all valid". The score is the number of
+//! errands (tasks) finished within the simulation time.
+//!
+//! The library parses text and builds values; the command reads the files and resolves the
+//! problem's paths relative to its folder.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use crate::map::formats::{parse_movingai_map, FormatError};
+use crate::map::{Cell, Grid};
+use crate::turning::{joint_step, Heading, TurnAction, TurnConflict, TurnState};
+
+/// How tasks go to robots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Assignment {
+    /// Robot k takes the task cells k, k + n, k + 2n, … of the list, wrapping around.
+    #[serde(rename = "roundrobin")]
+    RoundRobin,
+    /// The next unassigned task of the list goes to the robot that asks (robots in index
+    /// order); no task is assigned twice, so the list can run out.
+    #[serde(rename = "greedy")]
+    Greedy,
+}
+
+/// A problem file (JSON), as the competition writes it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ProblemFile {
+    /// The map, relative to the problem's folder.
+    pub map_file: String,
+    /// The robots' start cells.
+    pub agent_file: String,
+    /// The robots: the first `teamSize` cells of the agent file.
+    pub team_size: usize,
+    /// The task cells.
+    pub task_file: String,
+    /// Tasks a robot holds at once.
+    pub num_tasks_reveal: usize,
+    /// How tasks go to robots.
+    pub task_assignment_strategy: Assignment,
+}
+
+/// Why a problem or a solution cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum LorrError {
+    /// The map does not parse.
+    #[error("map: {0}")]
+    Map(#[from] FormatError),
+    /// A list of locations is malformed.
+    #[error("{file}: line {line}: {problem}")]
+    Locations {
+        /// `agents` or `tasks`.
+        file: &'static str,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The problem cannot be run as given.
+    #[error("{0}")]
+    Problem(String),
+    /// A solution does not fit the problem.
+    #[error("solution: {0}")]
+    Solution(String),
+}
+
+/// Parse a competition map: a MovingAI header, then rows in which `@` and `T` are obstacles
+/// and every other character (`.`, `E` emitters, `S` service points, …) is free, as the
+/// competition reads them.
+///
+/// # Errors
+/// [`LorrError::Map`] as [`parse_movingai_map`] (headers, sizes, row lengths, `limit`).
+pub fn parse_map(text: &str, limit: u64) -> Result<Grid, LorrError> {
+    let mut out = String::with_capacity(text.len());
+    let mut in_rows = false;
+    for line in text.lines() {
+        if in_rows {
+            out.extend(line.trim_end().chars().map(|c| match c {
+                '@' | 'T' => '@',
+                _ => '.',
+            }));
+        } else {
+            out.push_str(line);
+            in_rows = line.trim().eq_ignore_ascii_case("map");
+        }
+        out.push('\n');
+    }
+    Ok(parse_movingai_map(&out, limit)?)
+}
+
+/// Parse a list of locations: a first line with their number, then one per line (lines
+/// starting with `#` are comments). `take`: read only the first that many (the team size).
+///
+/// # Errors
+/// [`LorrError::Locations`] for a missing or malformed count or location, or fewer locations
+/// than the count (or than `take`).
+pub fn parse_locations(
+    file: &'static str,
+    text: &str,
+    take: Option<usize>,
+) -> Result<Vec<Cell>, LorrError> {
+    let bad = |line: usize, problem: String| LorrError::Locations {
+        file,
+        line,
+        problem,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (line, first) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty: expected the number of locations".into()))?;
+    let count: usize = first
+        .split(',')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .parse()
+        .map_err(|_| {
+            bad(
+                line,
+                format!("expected the number of locations, found {first:?}"),
+            )
+        })?;
+    let want = take.unwrap_or(count);
+    if want > count {
+        return Err(bad(
+            line,
+            format!("{want} locations needed, the file has {count}"),
+        ));
+    }
+    let mut out = Vec::with_capacity(want.min(text.len()));
+    for (line, text) in lines.take(want) {
+        let cell: Cell = text.parse().map_err(|_| {
+            bad(
+                line,
+                format!("expected a location (a cell number), found {text:?}"),
+            )
+        })?;
+        out.push(cell);
+    }
+    if out.len() < want {
+        return Err(bad(
+            text.lines().count(),
+            format!("{want} locations needed, found {}", out.len()),
+        ));
+    }
+    Ok(out)
+}
+
+/// A problem ready to run: the map, the robots' starts (facing east), the task cells, and
+/// how tasks go to robots.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The map.
+    pub grid: Grid,
+    /// Start cells, one per robot.
+    pub starts: Vec<Cell>,
+    /// The task cells, in the file's order.
+    pub tasks: Vec<Cell>,
+    /// Tasks a robot holds at once (≥ 1).
+    pub reveal: usize,
+    /// How tasks go to robots.
+    pub assignment: Assignment,
+}
+
+impl Problem {
+    /// The problem of `file`, its map, agents and tasks given as text.
+    ///
+    /// # Errors
+    /// [`LorrError`] when a file does not parse, the team is empty, no task is given, a
+    /// start or task lies off the map or on an obstacle, two robots start on one cell, or
+    /// `numTasksReveal` is 0.
+    pub fn new(
+        file: &ProblemFile,
+        map: &str,
+        agents: &str,
+        tasks: &str,
+    ) -> Result<Problem, LorrError> {
+        let grid = parse_map(map, crate::map::DEFAULT_MAX_CELLS)?;
+        if file.team_size == 0 {
+            return Err(LorrError::Problem("teamSize is 0: no robot".into()));
+        }
+        if file.num_tasks_reveal == 0 {
+            return Err(LorrError::Problem(
+                "numTasksReveal is 0: a robot must hold at least one task".into(),
+            ));
+        }
+        let starts = parse_locations("agents", agents, Some(file.team_size))?;
+        let tasks = parse_locations("tasks", tasks, None)?;
+        if tasks.is_empty() {
+            return Err(LorrError::Problem("the task file lists no task".into()));
+        }
+        let on_map = |what: &str, i: usize, c: Cell| {
+            if (c as usize) >= grid.len() || grid.is_blocked(c) {
+                Err(LorrError::Problem(format!(
+                    "{what} {i}: location {c} is {} ({} × {} map)",
+                    if (c as usize) >= grid.len() {
+                        "off the map"
+                    } else {
+                        "an obstacle"
+                    },
+                    grid.width(),
+                    grid.height()
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        let mut taken = vec![false; grid.len()];
+        for (i, &c) in starts.iter().enumerate() {
+            on_map("robot", i, c)?;
+            if std::mem::replace(&mut taken[c as usize], true) {
+                return Err(LorrError::Problem(format!(
+                    "robot {i}: location {c} is another robot's start"
+                )));
+            }
+        }
+        for (i, &c) in tasks.iter().enumerate() {
+            on_map("task", i, c)?;
+        }
+        Ok(Problem {
+            grid,
+            starts,
+            tasks,
+            reveal: file.num_tasks_reveal,
+            assignment: file.task_assignment_strategy,
+        })
+    }
+}
+
+/// A task: its id (the order of assignment), cell, and the robot and step it went to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Task {
+    /// Id: 0, 1, … in the order tasks were assigned (under `greedy`: its place in the list).
+    pub id: u64,
+    /// The cell to reach.
+    pub cell: Cell,
+    /// The robot it went to.
+    pub robot: usize,
+    /// The step it was assigned at.
+    pub assigned: u32,
+}
+
+/// What happened to a task, in the output's `events`: `[task id, step, "assigned" |
+/// "finished"]`.
+pub type Event = (u64, u32, String);
+
+/// The competition's simulation of one problem: the robots' states, their tasks, the
+/// errands finished, and the record that becomes the output file.
+#[derive(Debug, Clone)]
+pub struct Errands {
+    problem: Problem,
+    states: Vec<TurnState>,
+    held: Vec<VecDeque<Task>>,
+    /// Roundrobin: tasks taken per robot; greedy: unused.
+    taken: Vec<usize>,
+    /// The next task id (roundrobin) or list index (greedy).
+    next: usize,
+    time: u32,
+    finished: u64,
+    costs: Vec<u64>,
+    all_valid: bool,
+    errors: Vec<(i64, i64, u32, String)>,
+    actual: Vec<Vec<TurnAction>>,
+    planned: Vec<Vec<Option<TurnAction>>>,
+    events: Vec<Vec<Event>>,
+    listed: Vec<Task>,
+}
+
+/// What one step did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StepOutcome {
+    /// The conflict that made every robot wait instead (`None`: the actions were executed).
+    pub refused: Option<TurnConflict>,
+    /// The robots that finished a task at this step.
+    pub finished: Vec<usize>,
+}
+
+impl Errands {
+    /// The problem at step 0: robots on their starts facing east, holding their first tasks.
+    pub fn new(problem: Problem) -> Errands {
+        let n = problem.starts.len();
+        let states = problem
+            .starts
+            .iter()
+            .map(|&cell| TurnState {
+                cell,
+                heading: Heading::East,
+            })
+            .collect();
+        let mut e = Errands {
+            states,
+            held: vec![VecDeque::new(); n],
+            taken: vec![0; n],
+            next: 0,
+            time: 0,
+            finished: 0,
+            costs: vec![0; n],
+            all_valid: true,
+            errors: Vec::new(),
+            actual: vec![Vec::new(); n],
+            planned: vec![Vec::new(); n],
+            events: vec![Vec::new(); n],
+            listed: Vec::new(),
+            problem,
+        };
+        e.assign();
+        e
+    }
+
+    /// The problem.
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The robots' states now.
+    pub fn states(&self) -> &[TurnState] {
+        &self.states
+    }
+
+    /// The steps done.
+    pub fn time(&self) -> u32 {
+        self.time
+    }
+
+    /// The errands finished so far.
+    pub fn finished(&self) -> u64 {
+        self.finished
+    }
+
+    /// Each robot's current goal: the cell of its first held task (`None`: it holds none).
+    pub fn goals(&self) -> Vec<Option<Cell>> {
+        self.held
+            .iter()
+            .map(|q| q.front().map(|t| t.cell))
+            .collect()
+    }
+
+    /// Each robot's held tasks' cells, first to last.
+    pub fn held(&self, robot: usize) -> impl Iterator<Item = Cell> + '_ {
+        self.held[robot].iter().map(|t| t.cell)
+    }
+
+    /// Whether every robot is out of tasks (only under `greedy`, once the list runs out): the
+    /// competition then ends the run.
+    pub fn is_done(&self) -> bool {
+        self.held.iter().all(VecDeque::is_empty)
+    }
+
+    fn assign(&mut self) {
+        let (n, size) = (self.states.len(), self.problem.tasks.len());
+        for k in 0..n {
+            while self.held[k].len() < self.problem.reveal {
+                let (id, cell) = match self.problem.assignment {
+                    Assignment::RoundRobin => {
+                        let i = self.taken[k] * n + k;
+                        self.taken[k] += 1;
+                        let id = self.next as u64;
+                        self.next += 1;
+                        (id, self.problem.tasks[i % size])
+                    }
+                    Assignment::Greedy => {
+                        if self.next >= size {
+                            break;
+                        }
+                        let id = self.next as u64;
+                        self.next += 1;
+                        (id, self.problem.tasks[id as usize])
+                    }
+                };
+                let task = Task {
+                    id,
+                    cell,
+                    robot: k,
+                    assigned: self.time,
+                };
+                self.held[k].push_back(task);
+                self.events[k].push((id, self.time, "assigned".into()));
+                self.listed.push(task);
+            }
+        }
+    }
+
+    /// One step: the planner's `actions` (`None` for a robot it gave none, the competition's
+    /// timeout), executed if they are allowed, else every robot waits; then the robots on
+    /// their first task's cell finish it, and the tasks are topped up.
+    pub fn step(&mut self, actions: &[Option<TurnAction>]) -> StepOutcome {
+        let n = self.states.len();
+        for (k, plan) in self.planned.iter_mut().enumerate() {
+            plan.push(actions.get(k).copied().flatten());
+        }
+        self.time += 1;
+        for (k, cost) in self.costs.iter_mut().enumerate() {
+            if !self.held[k].is_empty() {
+                *cost += 1;
+            }
+        }
+        let given: Option<Vec<TurnAction>> = (actions.len() == n)
+            .then(|| actions.iter().copied().collect())
+            .flatten();
+        let result = match &given {
+            Some(a) => joint_step(&self.problem.grid, &self.states, a),
+            None => Err(TurnConflict::Count {
+                actions: actions.iter().flatten().count(),
+                robots: n,
+            }),
+        };
+        let (executed, refused) = match result {
+            Ok(next) => {
+                self.states = next;
+                (given.unwrap_or_default(), None)
+            }
+            Err(conflict) => {
+                self.all_valid = false;
+                self.errors.push(error_record(&conflict, self.time));
+                (vec![TurnAction::Wait; n], Some(conflict))
+            }
+        };
+        let mut finished = Vec::new();
+        for (k, &action) in executed.iter().enumerate() {
+            if self.held[k].front().map(|t| t.cell) == Some(self.states[k].cell) {
+                let task = self.held[k].pop_front().map_or(0, |t| t.id);
+                self.events[k].push((task, self.time, "finished".into()));
+                self.finished += 1;
+                finished.push(k);
+            }
+            self.actual[k].push(action);
+        }
+        self.assign();
+        StepOutcome { refused, finished }
+    }
+
+    /// The output file's contents, with the planner's time per step in seconds.
+    pub fn output(&self, planner_times: Vec<f64>) -> Output {
+        let grid = &self.problem.grid;
+        let rc = |cell: Cell| {
+            let p = grid.position(cell);
+            (p.y, p.x)
+        };
+        let letters = |actions: &mut dyn Iterator<Item = char>| {
+            let v: Vec<String> = actions.map(String::from).collect();
+            v.join(",")
+        };
+        Output {
+            action_model: "MAPF_T".into(),
+            all_valid: if self.all_valid { "Yes" } else { "No" }.into(),
+            team_size: self.states.len(),
+            start: self
+                .problem
+                .starts
+                .iter()
+                .map(|&c| {
+                    let (r, col) = rc(c);
+                    (r, col, Heading::East.letter().to_string())
+                })
+                .collect(),
+            num_task_finished: self.finished,
+            sum_of_cost: self.costs.iter().sum(),
+            makespan: self.costs.iter().copied().max().unwrap_or(0),
+            actual_paths: self
+                .actual
+                .iter()
+                .map(|p| letters(&mut p.iter().map(|a| a.letter())))
+                .collect(),
+            planner_paths: self
+                .planned
+                .iter()
+                .map(|p| letters(&mut p.iter().map(|a| a.map_or('T', TurnAction::letter))))
+                .collect(),
+            planner_times,
+            errors: self.errors.clone(),
+            events: self.events.clone(),
+            tasks: self
+                .listed
+                .iter()
+                .map(|t| {
+                    let (r, c) = rc(t.cell);
+                    (t.id, r, c)
+                })
+                .collect(),
+        }
+    }
+}
+
+fn error_record(conflict: &TurnConflict, time: u32) -> (i64, i64, u32, String) {
+    match *conflict {
+        TurnConflict::Count { .. } => (-1, -1, time, "incorrect vector size".into()),
+        TurnConflict::Blocked { robot } => (robot as i64, -1, time, "unallowed move".into()),
+        TurnConflict::Vertex { first, second, .. } => {
+            (second as i64, first as i64, time, "vertex conflict".into())
+        }
+        TurnConflict::Edge { first, second } => {
+            (second as i64, first as i64, time, "edge conflict".into())
+        }
+    }
+}
+
+/// The competition's output file (JSON), the fields in its order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Output {
+    /// `MAPF_T`.
+    pub action_model: String,
+    /// `Yes` when every joint step was allowed, else `No`.
+    #[serde(rename = "AllValid")]
+    pub all_valid: String,
+    /// The robots.
+    pub team_size: usize,
+    /// Per robot: start row, column and heading letter.
+    pub start: Vec<(u32, u32, String)>,
+    /// The score: errands finished.
+    pub num_task_finished: u64,
+    /// Σ over robots of the steps they held a task.
+    pub sum_of_cost: u64,
+    /// The largest of those.
+    pub makespan: u64,
+    /// Per robot: the executed actions, `F,R,C,W` letters separated by commas.
+    pub actual_paths: Vec<String>,
+    /// Per robot: the planner's actions (`T`: none given in time).
+    #[serde(default)]
+    pub planner_paths: Vec<String>,
+    /// Per step: the planner's time, in seconds.
+    #[serde(default)]
+    pub planner_times: Vec<f64>,
+    /// Refused steps: `[robot, other robot or −1, step, message]`.
+    #[serde(default)]
+    pub errors: Vec<(i64, i64, u32, String)>,
+    /// Per robot: `[task id, step, "assigned" | "finished"]`.
+    #[serde(default)]
+    pub events: Vec<Vec<Event>>,
+    /// The tasks assigned: `[id, row, column]`.
+    #[serde(default)]
+    pub tasks: Vec<(u64, u32, u32)>,
+}
+
+/// Parse one robot's actions of an output's `plannerPaths` or `actualPaths` (`F,R,C,W`,
+/// commas between; `T`, a step the planner gave nothing, reads as `None`).
+///
+/// # Errors
+/// [`LorrError::Solution`] naming the robot and the step of an unknown letter.
+pub fn parse_actions(robot: usize, text: &str) -> Result<Vec<Option<TurnAction>>, LorrError> {
+    if text.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    text.split(',')
+        .enumerate()
+        .map(|(t, a)| match a.trim() {
+            "T" => Ok(None),
+            other => TurnAction::from_letter(other).map(Some).ok_or_else(|| {
+                LorrError::Solution(format!(
+                    "robot {robot}, step {}: unknown action {other:?} (expected F, R, C, W or T)",
+                    t + 1
+                ))
+            }),
+        })
+        .collect()
+}
+
+/// A solution replayed under the competition's rules ([`replay`]).
+#[derive(Debug, Clone)]
+pub struct Replay {
+    /// Our output for the solution's actions.
+    pub output: Output,
+    /// The steps replayed (the longest robot's actions).
+    pub steps: u32,
+    /// Whether the planner's actions were replayed (`plannerPaths`, which the competition
+    /// filtered into the executed ones), rather than the executed `actualPaths`.
+    pub planned: bool,
+}
+
+/// Replay a solution on `problem` from step 0 and recompute its score: the planner's actions
+/// (`plannerPaths`) when the file has them, through the competition's filter (a step that is
+/// not allowed, or that lacks an action, makes every robot wait), so that `AllValid`, the
+/// errors and the executed actions are recomputed too; else the executed `actualPaths`.
+///
+/// # Errors
+/// [`LorrError::Solution`] when its team size or starts are not the problem's, or an action
+/// letter is unknown.
+pub fn replay(problem: Problem, solution: &Output) -> Result<Replay, LorrError> {
+    let n = problem.starts.len();
+    if solution.team_size != n || solution.actual_paths.len() != n {
+        return Err(LorrError::Solution(format!(
+            "{} robots (teamSize {}), the problem has {n}",
+            solution.actual_paths.len(),
+            solution.team_size
+        )));
+    }
+    let mut errands = Errands::new(problem);
+    if !solution.start.is_empty() {
+        let ours = errands.output(Vec::new()).start;
+        if let Some(k) = (0..n).find(|&k| solution.start.get(k) != ours.get(k)) {
+            return Err(LorrError::Solution(format!(
+                "robot {k} starts at {:?}, the problem says {:?}",
+                solution.start.get(k),
+                ours.get(k)
+            )));
+        }
+    }
+    let planned = solution.planner_paths.len() == n;
+    let source = if planned {
+        &solution.planner_paths
+    } else {
+        &solution.actual_paths
+    };
+    let paths: Vec<Vec<Option<TurnAction>>> = source
+        .iter()
+        .enumerate()
+        .map(|(k, p)| parse_actions(k, p))
+        .collect::<Result<_, _>>()?;
+    let steps = paths.iter().map(Vec::len).max().unwrap_or(0);
+    for t in 0..steps {
+        // A robot whose actions end before the others' has none: the competition's timeout.
+        let actions: Vec<Option<TurnAction>> =
+            paths.iter().map(|p| p.get(t).copied().flatten()).collect();
+        errands.step(&actions);
+        if errands.is_done() {
+            break;
+        }
+    }
+    Ok(Replay {
+        steps: errands.time(),
+        output: errands.output(Vec::new()),
+        planned,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problem(assignment: Assignment, reveal: usize) -> Problem {
+        let file = ProblemFile {
+            map_file: "m.map".into(),
+            agent_file: "a".into(),
+            team_size: 2,
+            task_file: "t".into(),
+            num_tasks_reveal: reveal,
+            task_assignment_strategy: assignment,
+        };
+        // A 4 × 2 map; E and S cells are free.
+        let map = "type octile\nheight 2\nwidth 4\nmap\n.E.S\n..T.\n";
+        Problem::new(&file, map, "3\n0\n4\n7\n", "4\n1\n5\n2\n3\n").unwrap()
+    }
+
+    #[test]
+    fn competition_maps_read_at_and_t_as_obstacles_and_the_rest_as_free() {
+        let g = parse_map("type octile\nheight 1\nwidth 5\nmap\n.ES@T\n", 100).unwrap();
+        assert_eq!(
+            (0..5).map(|c| g.is_blocked(c)).collect::<Vec<_>>(),
+            [false, false, false, true, true]
+        );
+        assert!(parse_map("type octile\nheight 2\nwidth 5\nmap\n.....\n", 100).is_err());
+    }
+
+    #[test]
+    fn roundrobin_takes_every_nth_task_and_ids_count_assignments() {
+        let mut e = Errands::new(problem(Assignment::RoundRobin, 1));
+        // Robot 0 at cell 0 gets task cell 1, robot 1 at cell 4 gets 5.
+        assert_eq!(e.goals(), [Some(1), Some(5)]);
+        use TurnAction::{Forward as F, Wait as W};
+        let out = e.step(&[Some(F), Some(F)]);
+        assert_eq!((out.refused, out.finished), (None, vec![0, 1]));
+        // Robot 0's next: list index 2 (cell 2), id 2; robot 1: index 3 (cell 3), id 3.
+        assert_eq!(e.goals(), [Some(2), Some(3)]);
+        assert_eq!(e.finished(), 2);
+        // Robot 1 cannot go forward into the obstacle at (2, 1): every robot waits.
+        let out = e.step(&[Some(F), Some(F)]);
+        assert_eq!(out.refused, Some(TurnConflict::Blocked { robot: 1 }));
+        let o = e.output(vec![0.0, 0.0]);
+        assert_eq!(o.all_valid, "No");
+        assert_eq!(o.actual_paths, ["F,W", "F,W"]);
+        assert_eq!(o.planner_paths, ["F,F", "F,F"]);
+        assert_eq!(o.errors, [(1, -1, 2, "unallowed move".to_string())]);
+        assert_eq!(
+            o.events[0][..2],
+            [(0, 0, "assigned".into()), (0, 1, "finished".into())]
+        );
+        assert_eq!(o.events[1][2], (3, 1, "assigned".into()));
+        assert_eq!(o.tasks[..2], [(0, 0, 1), (1, 1, 1)]);
+        assert_eq!((o.sum_of_cost, o.makespan), (4, 2));
+        // A missing action is the competition's timeout: all wait, recorded as T.
+        e.step(&[Some(W)]);
+        assert_eq!(e.output(Vec::new()).planner_paths[1], "F,F,T");
+    }
+
+    #[test]
+    fn greedy_hands_out_the_list_once_and_the_run_ends_with_it() {
+        let mut e = Errands::new(problem(Assignment::Greedy, 2));
+        assert_eq!(e.held(0).collect::<Vec<_>>(), [1, 5]);
+        assert_eq!(e.held(1).collect::<Vec<_>>(), [2, 3]);
+        use TurnAction::Forward as F;
+        e.step(&[Some(F), Some(TurnAction::Wait)]);
+        assert_eq!(e.finished(), 1);
+        assert_eq!(e.held(0).collect::<Vec<_>>(), [5], "the list ran out");
+        assert!(!e.is_done());
+    }
+
+    #[test]
+    fn replays_recompute_the_score_and_refuse_foreign_solutions() {
+        let p = problem(Assignment::RoundRobin, 1);
+        let mut e = Errands::new(p.clone());
+        e.step(&[Some(TurnAction::Forward), Some(TurnAction::Forward)]);
+        let ours = e.output(vec![0.0]);
+        let again = replay(p.clone(), &ours).unwrap();
+        assert_eq!(again.output.num_task_finished, 2);
+        assert_eq!(again.output.events, ours.events);
+        let mut foreign = ours.clone();
+        foreign.start[1].2 = "N".into();
+        assert!(matches!(
+            replay(p.clone(), &foreign),
+            Err(LorrError::Solution(_))
+        ));
+        foreign = ours.clone();
+        foreign.planner_paths[0] = "F,X".into();
+        let e = replay(p.clone(), &foreign).unwrap_err().to_string();
+        assert!(e.contains("robot 0, step 2"), "{e}");
+        // The planner's actions are replayed through the filter: a step without an action
+        // for every robot is refused, and the executed actions are recomputed.
+        let mut late = ours.clone();
+        late.planner_paths = vec!["T".into(), "F".into()];
+        let again = replay(p.clone(), &late).unwrap();
+        assert!(again.planned);
+        assert_eq!(
+            (
+                again.output.all_valid.as_str(),
+                again.output.num_task_finished
+            ),
+            ("No", 0)
+        );
+        assert_eq!(again.output.actual_paths, ["W", "W"]);
+        // Without planner paths, the executed ones are replayed.
+        late.planner_paths.clear();
+        let again = replay(p, &late).unwrap();
+        assert!(!again.planned);
+        assert_eq!(again.output.num_task_finished, 2);
+    }
+
+    #[test]
+    fn bad_problems_name_their_fault() {
+        let file = ProblemFile {
+            map_file: "m".into(),
+            agent_file: "a".into(),
+            team_size: 2,
+            task_file: "t".into(),
+            num_tasks_reveal: 1,
+            task_assignment_strategy: Assignment::Greedy,
+        };
+        let map = "type octile\nheight 1\nwidth 3\nmap\n..@\n";
+        let err = |agents: &str, tasks: &str| {
+            Problem::new(&file, map, agents, tasks)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(err("2\n0\n2\n", "1\n1\n").contains("obstacle"));
+        assert!(err("2\n0\n0\n", "1\n1\n").contains("another robot's start"));
+        assert!(err("1\n0\n", "1\n1\n").contains("2 locations needed"));
+        assert!(err("2\n0\nx\n", "1\n1\n").contains("line 3"));
+        assert!(err("2\n0\n1\n", "0\n").contains("no task"));
+        assert!(err("2\n0\n1\n", "1\n9\n").contains("off the map"));
+    }
+}
