@@ -12,6 +12,7 @@ mod output;
 mod display;
 mod error;
 mod files;
+mod lorr;
 mod numbers;
 mod paper;
 mod plan;
@@ -53,6 +54,9 @@ enum Command {
     View(display::ViewArgs),
     /// Export a trace for other tools (Kei18's mapf-visualizer) or its map as MovingAI `.map`.
     Export(display::ExportArgs),
+    /// The League of Robot Runners' problems and solutions (robots that turn): check a
+    /// solution's score under the competition's rules.
+    Lorr(lorr::LorrArgs),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +73,7 @@ fn main() -> ExitCode {
         Command::Render(args) => display::render(args),
         Command::View(args) => display::view(args),
         Command::Export(args) => display::export(args),
+        Command::Lorr(args) => lorr::lorr(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1145,7 +1145,7 @@ fn stream_fixtures() -> TestDir {
 }
 
 /// Every command that prints, as it prints on success.
-const PRINTING: [&[&str]; 11] = [
+const PRINTING: [&[&str]; 12] = [
     &["run", "--steps", "5", "--robots", "4"],
     &["validate", "t.json"],
     &[
@@ -1185,6 +1185,18 @@ const PRINTING: [&[&str]; 11] = [
     ],
     &["run", "--help"],
     &["--version"],
+    &[
+        "lorr",
+        "check",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/lorr/random.domain/MR23-I-04.json"
+        ),
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/lorr/random.domain/MR23-I-04.best.json"
+        ),
+    ],
 ];
 
 /// Run `rhoplan ARGS` in `dir` with these streams; (exit code, stderr if captured).

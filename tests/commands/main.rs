@@ -7,5 +7,6 @@ mod cli;
 mod common;
 mod display;
 mod large;
+mod lorr;
 mod paper;
 mod solve;

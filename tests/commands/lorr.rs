@@ -1,0 +1,232 @@
+//! `rhoplan lorr check`: the League of Robot Runners' best-known solution of MR23-I-04 (1,741
+//! errands, from the public archive) replayed under the competition's rules, and solutions
+//! whose claims do not hold refused.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::common::{repo_file, TestDir};
+
+fn data(name: &str) -> PathBuf {
+    repo_file("tests/data/lorr/random.domain").join(name)
+}
+
+/// The problem copied into `dir` (its map, agents and tasks beside it) with its solution.
+fn copy_problem(dir: &TestDir) -> PathBuf {
+    for name in [
+        "maps/random-32-32-20.map",
+        "agents/random-32-32-20_100.agents",
+        "tasks/random-32-32-20_100.tasks",
+    ] {
+        dir.write(name, std::fs::read(data(name)).unwrap());
+    }
+    dir.write(
+        "MR23-I-04.json",
+        std::fs::read(data("MR23-I-04.json")).unwrap(),
+    )
+}
+
+fn best() -> Value {
+    serde_json::from_str(&std::fs::read_to_string(data("MR23-I-04.best.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn the_best_known_solution_of_mr23_i_04_scores_its_1741_errands() {
+    let dir = TestDir::new();
+    let out = dir
+        .rhoplan([
+            "lorr".as_ref(),
+            "check".as_ref(),
+            data("MR23-I-04.json").as_os_str(),
+            data("MR23-I-04.best.json").as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let row = |name: &str| -> Vec<String> {
+        let line = stdout.lines().find(|l| l.starts_with(name)).unwrap();
+        line.split_whitespace().map(str::to_string).collect()
+    };
+    assert_eq!(row("numTaskFinished"), ["numTaskFinished", "1741", "1741"]);
+    assert_eq!(row("sumOfCost")[1..], ["50000", "50000"]);
+    assert_eq!(row("AllValid")[1..], ["Yes", "Yes"]);
+    assert!(
+        stdout.contains("replayed 500 steps of 100 robots"),
+        "{stdout}"
+    );
+    assert_eq!(row("events").last().map(String::as_str), Some("same"));
+}
+
+/// The errands of a solution counted by a checker of this test's own: the map, starts and
+/// tasks read here, the actions executed with the competition's rules written out again.
+fn own_count(problem_dir: &Path, solution: &Value) -> u64 {
+    let map = std::fs::read_to_string(problem_dir.join("maps/random-32-32-20.map")).unwrap();
+    let rows: Vec<&str> = map
+        .lines()
+        .skip_while(|l| l.trim() != "map")
+        .skip(1)
+        .collect();
+    let (h, w) = (rows.len() as i64, rows[0].len() as i64);
+    let free = |r: i64, c: i64| {
+        r >= 0
+            && c >= 0
+            && r < h
+            && c < w
+            && !matches!(rows[r as usize].as_bytes()[c as usize], b'@' | b'T')
+    };
+    let numbers = |name: &str| -> Vec<i64> {
+        let text = std::fs::read_to_string(problem_dir.join(name)).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.trim().parse().unwrap())
+            .collect()
+    };
+    let starts = numbers("agents/random-32-32-20_100.agents");
+    let tasks = numbers("tasks/random-32-32-20_100.tasks");
+    let n = 100usize;
+    // (row, col, heading 0 = east, clockwise).
+    let mut at: Vec<(i64, i64, usize)> = starts[..n].iter().map(|&l| (l / w, l % w, 0)).collect();
+    let mut taken = vec![0usize; n];
+    let mut goal: Vec<i64> = (0..n).map(|k| tasks[k % tasks.len()]).collect();
+    taken.iter_mut().for_each(|t| *t = 1);
+    let paths: Vec<Vec<char>> = solution["actualPaths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            p.as_str()
+                .unwrap()
+                .split(',')
+                .map(|a| a.chars().next().unwrap())
+                .collect()
+        })
+        .collect();
+    let steps: Vec<Vec<char>> = (0..paths[0].len())
+        .map(|t| paths.iter().map(|p| p[t]).collect())
+        .collect();
+    let mut finished = 0;
+    for (t, actions) in steps.iter().enumerate() {
+        let mut next = at.clone();
+        for (k, (&(r, c, d), &action)) in at.iter().zip(actions).enumerate() {
+            next[k] = match action {
+                'F' => {
+                    let (dr, dc) = [(0, 1), (1, 0), (0, -1), (-1, 0)][d];
+                    assert!(free(r + dr, c + dc), "robot {k} step {t}: a legal move");
+                    (r + dr, c + dc, d)
+                }
+                'R' => (r, c, (d + 1) % 4),
+                'C' => (r, c, (d + 3) % 4),
+                _ => (r, c, d),
+            };
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = ((next[i].0, next[i].1), (next[j].0, next[j].1));
+                assert_ne!(a, b, "step {t}: robots {i} and {j} on one cell");
+                let swap = a == (at[j].0, at[j].1) && b == (at[i].0, at[i].1) && a != b;
+                assert!(!swap, "step {t}: robots {i} and {j} swap");
+            }
+        }
+        at = next;
+        for k in 0..n {
+            if at[k].0 * w + at[k].1 == goal[k] {
+                finished += 1;
+                goal[k] = tasks[(taken[k] * n + k) % tasks.len()];
+                taken[k] += 1;
+            }
+        }
+    }
+    finished
+}
+
+#[test]
+fn an_independent_count_of_the_best_solution_agrees() {
+    assert_eq!(own_count(&data(""), &best()), 1741);
+}
+
+#[test]
+fn a_solution_whose_claims_do_not_hold_is_refused() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let mut claims = best();
+    claims["numTaskFinished"] = 1742.into();
+    let inflated = dir.write("inflated.json", claims.to_string());
+    let out = dir
+        .rhoplan([
+            "lorr".as_ref(),
+            "check".as_ref(),
+            problem.as_os_str(),
+            inflated.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("does NOT hold"));
+    // An unknown action letter: an input error naming the file, the robot and the step.
+    let mut swapped = best();
+    let paths = swapped["actualPaths"].as_array_mut().unwrap();
+    let first: Vec<String> = paths
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect();
+    paths[0] = Value::String(format!("X{}", &first[0][1..]));
+    let bad = dir.write("bad.json", swapped.to_string());
+    let out = dir
+        .rhoplan([
+            "lorr".as_ref(),
+            "check".as_ref(),
+            problem.as_os_str(),
+            bad.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.json") && err.contains("robot 0, step 1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_problem_files_name_the_file_and_the_fault() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let solution = dir.write("s.json", best().to_string());
+    let run = |problem: &Path| {
+        let out = dir
+            .rhoplan([
+                "lorr".as_ref(),
+                "check".as_ref(),
+                problem.as_os_str(),
+                solution.as_os_str(),
+            ])
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let broken = dir.write("broken.json", "{\"mapFile\": 3}");
+    let (code, err) = run(&broken);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("broken.json:1:"), "{err}");
+    dir.write("agents/random-32-32-20_100.agents", "100\n1\n2\n");
+    let (code, err) = run(&problem);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("random-32-32-20_100.agents") && err.contains("100 locations needed"),
+        "{err}"
+    );
+    std::fs::remove_file(dir.path("maps/random-32-32-20.map")).unwrap();
+    let (code, err) = run(&problem);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("random-32-32-20.map"), "{err}");
+}
