@@ -4,10 +4,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
-use rhoplan::lorr::{replay, Output, Problem, ProblemFile};
+use rhoplan::lorr::{replay, Errands, Output, Problem, ProblemFile};
+use rhoplan::motion::turn::TurnPibt;
 
 use crate::error::{CliError, CliResult};
-use crate::files::read_text;
+use crate::files::{check_output, read_text, write_atomic};
 
 /// Flags of `rhoplan lorr`.
 #[derive(Debug, Args)]
@@ -24,6 +25,35 @@ pub enum LorrCommand {
     /// competition's rules, recompute its errands finished, sum of costs, makespan and events,
     /// and compare them with the file's. Exit 0 when they agree, 1 when they do not.
     Check(CheckArgs),
+    /// Run a problem: rhoplan's motion layer for robots that turn (PIBT on cells, executed
+    /// with turns) plans every step, under the competition's rules, for the problem's
+    /// simulation time; write the competition's output JSON (PlanViz opens it).
+    Run(RunArgs),
+}
+
+/// Flags of `rhoplan lorr run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The problem: the competition's JSON (paths relative to its folder).
+    #[arg(value_name = "PROBLEM")]
+    pub problem: PathBuf,
+    /// Write the output JSON here [default: PROBLEM's name with .out.json, in the current
+    /// folder].
+    #[arg(short = 'o', long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Steps to simulate [default: the problem's simulation time, from the archive's
+    /// `simulation_time.json` beside the problem or one folder up, keyed by the problem's
+    /// name without its round prefix: `I-04` for `MR23-I-04.json`].
+    #[arg(long, value_name = "N")]
+    pub steps: Option<u32>,
+    /// The competition's time limit per step, in milliseconds: a step planned for longer is
+    /// refused (every robot waits), as the competition does; the output then depends on the
+    /// machine's speed [default: none, the output is reproducible].
+    #[arg(long, value_name = "MS")]
+    pub plan_time_limit: Option<u64>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Flags of `rhoplan lorr check`.
@@ -46,6 +76,7 @@ pub struct CheckArgs {
 pub fn lorr(args: LorrArgs) -> CliResult {
     match args.command {
         LorrCommand::Check(a) => check(a),
+        LorrCommand::Run(a) => run(a),
     }
 }
 
@@ -161,4 +192,103 @@ fn check(args: CheckArgs) -> CliResult {
             args.solution.display()
         )))
     }
+}
+
+/// The problem's simulation time from `simulation_time.json` beside it or one folder up.
+fn simulation_time(problem: &Path) -> Result<u32, CliError> {
+    let stem = problem
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    // `MR23-I-04` → `I-04`: the archive keys the times by the name without its round.
+    let key = stem.split_once('-').map_or(stem.as_str(), |(_, rest)| rest);
+    let folder = problem.parent().unwrap_or(Path::new("."));
+    let candidates = [
+        folder.join("simulation_time.json"),
+        folder.join("..").join("simulation_time.json"),
+    ];
+    // The nearest file decides: a time missing from it is an error, not a search on.
+    if let Some(file) = candidates.iter().find(|f| f.is_file()) {
+        let times: std::collections::BTreeMap<String, u32> = json(file, "simulation time file")?;
+        return match times.get(key).or_else(|| times.get(&stem)) {
+            Some(&steps) => Ok(steps),
+            None => Err(CliError::input(anyhow!(
+                "{}: no simulation time for {key}; give --steps",
+                file.display()
+            ))),
+        };
+    }
+    Err(CliError::input(anyhow!(
+        "{}: no simulation_time.json beside it or one folder up; give --steps",
+        problem.display()
+    )))
+}
+
+fn run(args: RunArgs) -> CliResult {
+    let problem = read_problem(&args.problem)?;
+    let steps = match args.steps {
+        Some(n) => n,
+        None => simulation_time(&args.problem)?,
+    };
+    if steps == 0 {
+        return Err(CliError::input(anyhow!(
+            "{}: a simulation time of 0 steps; at least 1 (--steps)",
+            args.problem.display()
+        )));
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stem = args
+            .problem
+            .file_stem()
+            .map_or_else(|| "lorr".into(), |s| s.to_string_lossy().to_string());
+        PathBuf::from(format!("{stem}.out.json"))
+    });
+    check_output(&out)?;
+    let limit = args.plan_time_limit.map(std::time::Duration::from_millis);
+    let mut layer = TurnPibt::new(problem.grid.len());
+    let mut errands = Errands::new(problem);
+    let mut times = Vec::with_capacity(steps as usize);
+    let (mut late, started) = (0u32, std::time::Instant::now());
+    for t in 0..steps {
+        let clock = std::time::Instant::now();
+        let goals = errands.goals();
+        let actions = layer.actions(&errands.problem().grid, t, errands.states(), &goals);
+        let spent = clock.elapsed();
+        times.push(spent.as_secs_f64());
+        let given: Vec<Option<rhoplan::turning::TurnAction>> = if limit.is_some_and(|l| spent > l) {
+            late += 1;
+            Vec::new()
+        } else {
+            actions.into_iter().map(Some).collect()
+        };
+        errands.step(&given);
+        if errands.is_done() {
+            break;
+        }
+    }
+    let output = errands.output(times);
+    write_atomic(&out, |w| {
+        serde_json::to_writer(&mut *w, &output)?;
+        Ok(())
+    })?;
+    if !args.quiet {
+        outln!(
+            "{}: {} errands finished in {} steps by {} robots (AllValid {}, sum of costs {}), \
+             planned in {:.2} s{}",
+            args.problem.display(),
+            output.num_task_finished,
+            errands.time(),
+            output.team_size,
+            output.all_valid,
+            output.sum_of_cost,
+            started.elapsed().as_secs_f64(),
+            if late > 0 {
+                format!("; {late} steps over --plan-time-limit refused")
+            } else {
+                String::new()
+            }
+        )?;
+        outln!("rhoplan lorr run: wrote {}", out.display())?;
+    }
+    Ok(())
 }

@@ -54,7 +54,7 @@ enum Command {
     View(display::ViewArgs),
     /// Export a trace for other tools (Kei18's mapf-visualizer) or its map as MovingAI `.map`.
     Export(display::ExportArgs),
-    /// The League of Robot Runners' problems and solutions (robots that turn): check a
+    /// The League of Robot Runners' problems (robots that turn): run one, or check a
     /// solution's score under the competition's rules.
     Lorr(lorr::LorrArgs),
 }

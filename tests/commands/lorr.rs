@@ -1,6 +1,6 @@
-//! `rhoplan lorr check`: the League of Robot Runners' best-known solution of MR23-I-04 (1,741
-//! errands, from the public archive) replayed under the competition's rules, and solutions
-//! whose claims do not hold refused.
+//! `rhoplan lorr`: the League of Robot Runners' best-known solution of MR23-I-04 (1,741
+//! errands, from the public archive) replayed under the competition's rules, solutions whose
+//! claims do not hold refused, and rhoplan's own runs of the problem checked both ways.
 
 use std::path::{Path, PathBuf};
 
@@ -12,17 +12,22 @@ fn data(name: &str) -> PathBuf {
     repo_file("tests/data/lorr/random.domain").join(name)
 }
 
-/// The problem copied into `dir` (its map, agents and tasks beside it) with its solution.
+/// The problem copied into `dir` (its map, agents and tasks beside it).
 fn copy_problem(dir: &TestDir) -> PathBuf {
+    copy_problem_to(dir, "")
+}
+
+/// The problem copied into the folder `sub` of `dir`.
+fn copy_problem_to(dir: &TestDir, sub: &str) -> PathBuf {
     for name in [
         "maps/random-32-32-20.map",
         "agents/random-32-32-20_100.agents",
         "tasks/random-32-32-20_100.tasks",
     ] {
-        dir.write(name, std::fs::read(data(name)).unwrap());
+        dir.write(&format!("{sub}{name}"), std::fs::read(data(name)).unwrap());
     }
     dir.write(
-        "MR23-I-04.json",
+        &format!("{sub}MR23-I-04.json"),
         std::fs::read(data("MR23-I-04.json")).unwrap(),
     )
 }
@@ -229,4 +234,76 @@ fn bad_problem_files_name_the_file_and_the_fault() {
     let (code, err) = run(&problem);
     assert_eq!(code, Some(2));
     assert!(err.contains("random-32-32-20.map"), "{err}");
+}
+
+/// `rhoplan lorr run` in `dir` with `args`; its output JSON without `plannerTimes` (the
+/// clock's) and its stdout.
+fn run_problem(dir: &TestDir, args: &[&str], out: &str) -> (Value, String) {
+    let mut all = vec!["lorr", "run"];
+    all.extend(args);
+    all.extend(["--out", out]);
+    let o = dir.rhoplan(&all).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut v: Value = serde_json::from_str(&dir.read(out)).unwrap();
+    let times = v.as_object_mut().unwrap().remove("plannerTimes").unwrap();
+    assert_eq!(
+        times.as_array().unwrap().len(),
+        v["actualPaths"][0].as_str().unwrap().split(',').count()
+    );
+    (v, String::from_utf8_lossy(&o.stdout).to_string())
+}
+
+#[test]
+fn rhoplan_runs_the_problem_validly_and_reproducibly() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let p = problem.to_str().unwrap();
+    let (first, stdout) = run_problem(&dir, &[p, "--steps", "150"], "a.json");
+    assert!(
+        stdout.contains("errands finished in 150 steps by 100 robots"),
+        "{stdout}"
+    );
+    assert_eq!(first["AllValid"], "Yes");
+    assert_eq!(first["actionModel"], "MAPF_T");
+    // Our checker counts the errands again (and asserts every move legal, no vertex or swap).
+    let claimed = first["numTaskFinished"].as_u64().unwrap();
+    assert_eq!(own_count(&dir.path(""), &first), claimed);
+    assert!(
+        claimed > 150,
+        "{claimed} errands in 150 steps of 100 robots"
+    );
+    // The command's own check agrees.
+    dir.rhoplan(["lorr", "check", p, "a.json"]).assert().code(0);
+    // The same problem gives the same file (the planner's times apart).
+    let (second, _) = run_problem(&dir, &[p, "--steps", "150"], "b.json");
+    assert_eq!(first, second);
+}
+
+#[test]
+fn the_simulation_time_comes_from_the_archive_unless_given() {
+    let dir = TestDir::new();
+    let problem = copy_problem_to(&dir, "random.domain/");
+    let p = problem.to_str().unwrap();
+    dir.write("simulation_time.json", r#"{"I-03": 500, "I-04": 20}"#);
+    let (out, _) = run_problem(&dir, &[p], "o.json");
+    assert_eq!(out["makespan"], 20);
+    let (out, _) = run_problem(&dir, &[p, "--steps", "7"], "o.json");
+    assert_eq!(out["makespan"], 7);
+    dir.write("simulation_time.json", r#"{"I-03": 500}"#);
+    let o = dir.rhoplan(["lorr", "run", p]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("simulation_time.json") && err.contains("I-04") && err.contains("--steps"),
+        "{err}"
+    );
+    let o = dir
+        .rhoplan(["lorr", "run", p, "--steps", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        !dir.path("MR23-I-04.out.json").exists(),
+        "no output for a refused run"
+    );
 }

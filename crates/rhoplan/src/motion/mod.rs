@@ -20,6 +20,7 @@ pub mod joint;
 pub mod lacam;
 pub mod pibt;
 pub mod plan_window;
+pub mod turn;
 
 use serde::{Deserialize, Serialize};
 

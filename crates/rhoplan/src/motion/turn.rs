@@ -1,0 +1,275 @@
+//! Motion layer for robots that turn ([`crate::turning`], MAPF_T): PIBT on cells, executed
+//! with turns.
+//!
+//! Each step PIBT ([`crate::mapf::pibt`]) gives every robot a next cell, the candidates of a
+//! robot ordered by the distance to its goal plus the turns the move needs (none to go
+//! ahead, one to go left or right, two to go back; a wait counts as one). A robot facing its
+//! next cell moves forward; one that does not turns towards it and stays. A robot whose next
+//! cell stays occupied (its robot does not move out) stays too, and turns towards it if it
+//! does not face it, until no moving robot is left with an occupied next cell. The executed
+//! step is then free of vertex and edge conflicts: PIBT gives distinct cells and no swaps, and
+//! every robot moving into an occupied cell follows a robot that leaves it. (A PIBT over the
+//! turning robot's own moves, forward or stay, deadlocks: a robot asked to make way can then
+//! only drive forward. Here a robot asked to make way turns to a free side and leaves a step
+//! later.)
+
+use crate::map::{Cell, Grid};
+use crate::mapf::distances::{DistanceTable, FIELD_BUDGET};
+use crate::mapf::pibt::{tie, Candidates, Pibt, UNDECIDED};
+use crate::turning::{Heading, TurnAction, TurnState};
+
+const NONE: u32 = u32::MAX;
+
+/// PIBT for robots that turn, with its distance fields and per-cell state kept between
+/// steps.
+#[derive(Debug, Clone)]
+pub struct TurnPibt {
+    step: Pibt,
+    fields: DistanceTable,
+    /// Steps since each robot last stood on its goal (PIBT's priority).
+    elapsed: Vec<u32>,
+    order: Vec<u32>,
+    next: Vec<Cell>,
+    /// The robot on each cell at the step's start.
+    here: Vec<u32>,
+}
+
+impl TurnPibt {
+    /// The layer on a map of `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            step: Pibt::new(cells),
+            fields: DistanceTable::with_budget(FIELD_BUDGET),
+            elapsed: Vec::new(),
+            order: Vec::new(),
+            next: Vec::new(),
+            here: vec![NONE; cells],
+        }
+    }
+
+    /// The robots' actions for step `t` from `states` (collision-free), each towards its
+    /// goal (`None`: it has none and may be pushed aside). The actions are free of vertex and
+    /// edge conflicts and never move a robot into an obstacle or off the map.
+    pub fn actions(
+        &mut self,
+        grid: &Grid,
+        t: u32,
+        states: &[TurnState],
+        goals: &[Option<Cell>],
+    ) -> Vec<TurnAction> {
+        let n = states.len();
+        let current: Vec<Cell> = states.iter().map(|s| s.cell).collect();
+        let targets: Vec<Cell> = (0..n).map(|k| goals[k].unwrap_or(current[k])).collect();
+        self.elapsed.resize(n, 0);
+        self.next.clear();
+        self.next.resize(n, UNDECIDED);
+        self.step.place(&current);
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(0..n as u32);
+        let elapsed = &self.elapsed;
+        order.sort_unstable_by_key(|&k| (std::cmp::Reverse(elapsed[k as usize]), k));
+        let mut world = World {
+            grid,
+            t,
+            states,
+            targets: &targets,
+            fields: &mut self.fields,
+        };
+        for &k in &order {
+            if self.next[k as usize] == UNDECIDED {
+                self.step.choose(&mut world, &current, &mut self.next, k);
+            }
+        }
+        self.order = order;
+        self.step.clear(&current);
+        let next = &self.next;
+        // Who moves: a robot facing its next cell, as long as that cell's robot moves too.
+        for (k, &c) in current.iter().enumerate() {
+            self.here[c as usize] = k as u32;
+        }
+        let mut moving: Vec<bool> = (0..n)
+            .map(|k| {
+                next[k] != current[k] && states[k].heading.ahead(grid, current[k]) == Some(next[k])
+            })
+            .collect();
+        loop {
+            let mut changed = false;
+            for k in 0..n {
+                if moving[k] {
+                    let o = self.here[next[k] as usize];
+                    if o != NONE && o as usize != k && !moving[o as usize] {
+                        moving[k] = false;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for &c in &current {
+            self.here[c as usize] = NONE;
+        }
+        let actions: Vec<TurnAction> = (0..n)
+            .map(|k| {
+                if moving[k] {
+                    TurnAction::Forward
+                } else if next[k] == current[k] {
+                    TurnAction::Wait
+                } else {
+                    turn_towards(grid, states[k], next[k])
+                }
+            })
+            .collect();
+        for k in 0..n {
+            let on_goal = if moving[k] { next[k] } else { current[k] } == targets[k];
+            self.elapsed[k] = if on_goal {
+                0
+            } else {
+                self.elapsed[k].saturating_add(1)
+            };
+        }
+        actions
+    }
+}
+
+/// The turns from `heading` to face the neighbour `to` of `from`: 0, 1 (left or right) or 2.
+fn turns(grid: &Grid, heading: Heading, from: Cell, to: Cell) -> u32 {
+    if heading.ahead(grid, from) == Some(to) {
+        0
+    } else if heading.clockwise().ahead(grid, from) == Some(to)
+        || heading.counter_clockwise().ahead(grid, from) == Some(to)
+    {
+        1
+    } else {
+        2
+    }
+}
+
+/// The turn that brings `state` closer to facing its neighbour `to` (a wait if it faces it).
+fn turn_towards(grid: &Grid, state: TurnState, to: Cell) -> TurnAction {
+    let h = state.heading;
+    if h.ahead(grid, state.cell) == Some(to) {
+        TurnAction::Wait
+    } else if h.counter_clockwise().ahead(grid, state.cell) == Some(to) {
+        TurnAction::CounterClockwise
+    } else {
+        TurnAction::Clockwise
+    }
+}
+
+struct World<'a> {
+    grid: &'a Grid,
+    t: u32,
+    states: &'a [TurnState],
+    targets: &'a [Cell],
+    fields: &'a mut DistanceTable,
+}
+
+impl Candidates for World<'_> {
+    fn first(&mut self, _robot: u32) -> Option<Cell> {
+        None
+    }
+
+    fn rest(&mut self, robot: u32, _first: Option<Cell>, out: &mut Vec<Cell>) {
+        let r = robot as usize;
+        let s = self.states[r];
+        let from = out.len();
+        out.push(s.cell);
+        out.extend(self.grid.passable_neighbours(s.cell));
+        let dist = self
+            .fields
+            .field(self.grid, r, self.targets[r], &out[from..]);
+        let (grid, t) = (self.grid, self.t);
+        out[from..].sort_unstable_by_key(|&v| {
+            let d = u32::from(dist[v as usize]);
+            let cost = if v == s.cell {
+                d + 1
+            } else {
+                d + turns(grid, s.heading, s.cell, v)
+            };
+            (cost, tie(t, robot, v))
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::turning::joint_step;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn a_robot_turns_then_drives_to_its_goal() {
+        let g = Grid::new(3, 3).unwrap();
+        let mut layer = TurnPibt::new(g.len());
+        // From (0, 0) facing east to (0, 2): turn right once, then two steps south.
+        let mut s = vec![TurnState {
+            cell: 0,
+            heading: Heading::East,
+        }];
+        let goal = [Some(g.cell(0, 2))];
+        let mut taken = Vec::new();
+        for t in 0..5 {
+            let a = layer.actions(&g, t, &s, &goal);
+            taken.push(a[0]);
+            s = joint_step(&g, &s, &a).unwrap();
+        }
+        assert_eq!(s[0].cell, g.cell(0, 2));
+        assert_eq!(
+            taken[..3],
+            [
+                TurnAction::Clockwise,
+                TurnAction::Forward,
+                TurnAction::Forward
+            ]
+        );
+    }
+
+    #[test]
+    fn crowds_of_turning_robots_never_collide_and_finish_errands() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for seed in 0..6u64 {
+            let mut g = Grid::new(12, 12).unwrap();
+            for c in 0..g.len() as Cell {
+                if rng.random_bool(0.15) {
+                    g.set_blocked(c, true);
+                }
+            }
+            let free = g.largest_component();
+            let n = 10 + 6 * seed as usize;
+            let mut cells = free.clone();
+            for i in 0..n {
+                let j = rng.random_range(i..cells.len());
+                cells.swap(i, j);
+            }
+            let mut s: Vec<TurnState> = cells[..n]
+                .iter()
+                .map(|&cell| TurnState {
+                    cell,
+                    heading: Heading::ALL[rng.random_range(0..4)],
+                })
+                .collect();
+            let mut goals: Vec<Option<Cell>> = (0..n)
+                .map(|_| Some(free[rng.random_range(0..free.len())]))
+                .collect();
+            let mut layer = TurnPibt::new(g.len());
+            let mut reached = 0;
+            for t in 0..300 {
+                let a = layer.actions(&g, t, &s, &goals);
+                s = joint_step(&g, &s, &a).unwrap_or_else(|e| panic!("seed {seed}, step {t}: {e}"));
+                for k in 0..n {
+                    if goals[k] == Some(s[k].cell) {
+                        reached += 1;
+                        goals[k] = Some(free[rng.random_range(0..free.len())]);
+                    }
+                }
+            }
+            assert!(
+                reached >= n,
+                "seed {seed}: {reached} errands for {n} robots"
+            );
+        }
+    }
+}
