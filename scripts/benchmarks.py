@@ -2,12 +2,12 @@
 """Run rhoplan's benchmarks and write BENCHMARKS.md from their results.
 
     python3 scripts/benchmarks.py run [NAME ...] [--maps DIR] [--peers DIR] [--python PY]
-        [--pogema-benchmark DIR]
+        [--pogema-benchmark DIR] [--lorr-archive DIR]
     python3 scripts/benchmarks.py render
     python3 scripts/benchmarks.py list
 
 `run` builds the release binaries, runs the named benchmarks (all by default; those that need
-`--maps`, `--peers`, `--python` or `--pogema-benchmark` are skipped without them), stores their figures with the
+`--maps`, `--peers`, `--python`, `--pogema-benchmark` or `--lorr-archive` are skipped without them), stores their figures with the
 date, the commit and the machine in benchmarks/results.json (the others' figures stay), and
 renders BENCHMARKS.md. `render` writes BENCHMARKS.md from the stored results alone. Every
 section shows the commands that produced its figures. Wall times on a shared machine vary;
@@ -269,6 +269,57 @@ def bench_pogema_benchmark(ctx):
     return out
 
 
+LORR_INSTANCES = ["MR23-I-04", "MR23-I-03", "MR23-I-05", "MR23-I-07", "MR23-I-08", "MR23-I-01",
+                  "MR23-I-02", "MR23-I-06", "MR23-I-09", "MR23-I-10"]
+
+
+def bench_lorr(ctx):
+    """The archive's 2023 main round: each best-known solution rescored by `lorr check`, and
+    rhoplan's own `lorr run` (checked the same way)."""
+    import glob
+    import zipfile
+    root = ctx.lorr_archive
+    readme = os.path.join(root, "..", "README.md")
+    published = {}
+    if os.path.exists(readme):
+        for m in re.finditer(r"\|\s*(MR23-I-\d+)\s*\|\s*(\d+)\s*\|", open(readme).read()):
+            published[m.group(1)] = int(m.group(2))
+    out = {}
+    for name in LORR_INSTANCES:
+        problems = glob.glob(os.path.join(root, "*", name + ".json"))
+        if not problems:
+            continue
+        problem, row = problems[0], {"published": published.get(name)}
+        spec = json.load(open(problem))
+        row["robots"] = spec.get("teamSize")
+        zipped = os.path.join(root, "best_solutions", name + ".json.zip")
+        try:
+            with zipfile.ZipFile(zipped) as z:
+                member = [n for n in z.namelist() if n.endswith(".json")][0]
+                best = ctx.tmp(name + ".best.json")
+                with open(best, "wb") as f:
+                    f.write(z.read(member))
+            r = sh([B, "lorr", "check", problem, best])
+            row["best_replayed"] = num(r"numTaskFinished\s+\d+\s+(\d+)", r["out"], int)
+            row["best_holds"] = "score holds" in r["out"]
+        except (OSError, zipfile.BadZipFile, IndexError):
+            row["best_replayed"] = None
+        mine = ctx.tmp(name + ".out.json")
+        # Above 5,000 robots the layer takes over a second a step: 50 steps show its speed.
+        partial = (row["robots"] or 0) > 5000
+        r = sh([B, "lorr", "run", problem, "--out", mine] + (["--steps", "50"] if partial else []))
+        row["partial"] = partial
+        if "errands finished" not in r["out"]:
+            continue
+        row["errands"] = num(r"(\d+) errands finished", r["out"], int)
+        row["steps"] = num(r"finished in (\d+) steps", r["out"], int)
+        row["wall"], row["mb"] = r["wall"], r["mb"]
+        c = sh([B, "lorr", "check", problem, mine])
+        row["holds"] = "score holds" in c["out"]
+        out[name] = row
+    return out
+
+
 BENCHES = [
     ("paper", "The paper's whole study", bench_paper, []),
     ("tests", "The test suite", bench_tests, []),
@@ -285,6 +336,8 @@ BENCHES = [
      bench_pogema, ["python"]),
     ("pogema_benchmark", "POGEMA's own benchmark", bench_pogema_benchmark,
      ["python", "pogema_benchmark"]),
+    ("lorr", "The League of Robot Runners' 2023 main round (robots that turn)", bench_lorr,
+     ["lorr_archive"]),
 ]
 
 
@@ -529,10 +582,35 @@ def compact_benchmark_table(rows):
     return out
 
 
+def render_lorr(f):
+    rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (public repository",
+            "MAPF-Competition/Benchmark-Archive). For each instance: its best-known solution rescored by",
+            "`rhoplan lorr check PROBLEM BEST.json` (replayed errands beside the README's), then",
+            "`/usr/bin/time target/release/rhoplan lorr run PROBLEM --out OUT.json` for the problem's",
+            "simulation time and `rhoplan lorr check PROBLEM OUT.json` on rhoplan's own output:", "",
+            "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | wall | peak memory |",
+            "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
+    for name in LORR_INSTANCES:
+        s = f.get(name)
+        if not s:
+            continue
+        pub, mine = s.get("published"), s.get("errands")
+        share = f"{100 * mine / pub:.0f} %" if pub and mine is not None and not s.get("partial") else "–"
+        replayed = f"{s['best_replayed']:,}" if s.get("best_replayed") is not None else "absent"
+        steps = f"first {s['steps']:,}" if s.get("partial") else f"{s['steps']:,}"
+        rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
+                    f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
+    rows += ["", "Above 5,000 robots (10,000 on 500 × 140 warehouse maps, 5,000 steps) the layer takes over",
+             "a second a step, so only the first 50 steps run (`--steps 50`): the full run is not measured.",
+             "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09, -10,",
+             "the task file of -09)."]
+    return rows
+
+
 RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search, "large": render_large,
           "solve": render_solve, "crowd10k": render_crowd10k, "peers": render_peers, "maze": render_maze,
           "changing": render_changing, "lifelong": render_lifelong, "python": render_python,
-          "pogema": render_pogema, "pogema_benchmark": render_pogema_benchmark}
+          "pogema": render_pogema, "pogema_benchmark": render_pogema_benchmark, "lorr": render_lorr}
 
 
 def render(results):
@@ -563,6 +641,7 @@ class Ctx:
         self.dir = tempfile.mkdtemp(prefix="rhoplan-bench-")
         self.maps, self.peers, self.python = args.maps, args.peers, args.python
         self.pogema_benchmark = args.pogema_benchmark
+        self.lorr_archive = args.lorr_archive
 
     def tmp(self, name):
         return os.path.join(self.dir, name)
@@ -588,6 +667,9 @@ def main():
                         "the POGEMA benchmarks, pogema, w9-pathfinding and PyYAML)")
     parser.add_argument("--pogema-benchmark", dest="pogema_benchmark",
                         help="a checkout of Cognitive-AI-Systems/pogema-benchmark")
+    parser.add_argument("--lorr-archive", dest="lorr_archive",
+                        help="the folder `2023 Competition/Main Round Evaluation Instances` of "
+                        "MAPF-Competition/Benchmark-Archive")
     args = parser.parse_args()
     results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}
     if args.what == "list":
