@@ -27,7 +27,8 @@ pub enum LorrCommand {
     Check(CheckArgs),
     /// Run a problem: rhoplan's motion layer for robots that turn (PIBT on cells, executed
     /// with turns) plans every step, under the competition's rules, for the problem's
-    /// simulation time; write the competition's output JSON (PlanViz opens it).
+    /// simulation time; write the competition's 2023 output JSON, field for field as the
+    /// archive's solutions (the format of PlanViz's `--version "2023 LoRR"`).
     Run(RunArgs),
 }
 

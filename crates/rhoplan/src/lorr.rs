@@ -1,6 +1,7 @@
 //! The League of Robot Runners (LoRR, 2023 rules): its problem files, its simulation of task
 //! assignment and errands for robots that turn ([`crate::turning`]), and its output file (the
-//! one the competition's visualiser PlanViz opens).
+//! format of the archive's solutions, which the competition's visualiser PlanViz reads as
+//! `2023 LoRR`; not opened in PlanViz by the tests).
 //!
 //! A problem names a map, the robots' start cells (all facing east) and a list of task
 //! cells. A robot holds `numTasksReveal` tasks; it finishes its first when it stands on that
