@@ -305,10 +305,7 @@ def bench_lorr(ctx):
         except (OSError, zipfile.BadZipFile, IndexError):
             row["best_replayed"] = None
         mine = ctx.tmp(name + ".out.json")
-        # Above 5,000 robots the layer takes over a second a step: 50 steps show its speed.
-        partial = (row["robots"] or 0) > 5000
-        r = sh([B, "lorr", "run", problem, "--out", mine] + (["--steps", "50"] if partial else []))
-        row["partial"] = partial
+        r = sh([B, "lorr", "run", problem, "--out", mine])
         if "errands finished" not in r["out"]:
             continue
         row["errands"] = num(r"(\d+) errands finished", r["out"], int)
@@ -600,10 +597,8 @@ def render_lorr(f):
         steps = f"first {s['steps']:,}" if s.get("partial") else f"{s['steps']:,}"
         rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
                     f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
-    rows += ["", "Above 5,000 robots (10,000 on 500 × 140 warehouse maps, 5,000 steps) the layer takes over",
-             "a second a step, so only the first 50 steps run (`--steps 50`): the full run is not measured.",
-             "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09, -10,",
-             "the task file of -09)."]
+    rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
+             "-10; MR23-I-09 is not run, its task file is absent too)."]
     return rows
 
 

@@ -246,7 +246,7 @@ fn run(args: RunArgs) -> CliResult {
     });
     check_output(&out)?;
     let limit = args.plan_time_limit.map(std::time::Duration::from_millis);
-    let mut layer = TurnPibt::new(problem.grid.len());
+    let mut layer = TurnPibt::new(problem.grid.len(), problem.starts.len());
     let mut errands = Errands::new(problem);
     let mut times = Vec::with_capacity(steps as usize);
     let (mut late, started) = (0u32, std::time::Instant::now());

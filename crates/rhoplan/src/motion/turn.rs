@@ -35,11 +35,16 @@ pub struct TurnPibt {
 }
 
 impl TurnPibt {
-    /// The layer on a map of `cells` cells.
-    pub fn new(cells: usize) -> Self {
+    /// The layer for `robots` robots on a map of `cells` cells. It keeps every robot's
+    /// distance field (2 bytes a cell) when they fit in 4 × [`FIELD_BUDGET`] (3 GiB): a field
+    /// dropped is searched again at the robot's next step, and at 10,000 robots on a 70,000-cell
+    /// warehouse the default budget made a step ten times slower. Never less than
+    /// [`FIELD_BUDGET`].
+    pub fn new(cells: usize, robots: usize) -> Self {
+        let all = robots.saturating_mul(cells).saturating_mul(2);
         Self {
             step: Pibt::new(cells),
-            fields: DistanceTable::with_budget(FIELD_BUDGET),
+            fields: DistanceTable::with_budget(all.clamp(FIELD_BUDGET, 4 * FIELD_BUDGET)),
             elapsed: Vec::new(),
             order: Vec::new(),
             next: Vec::new(),
@@ -203,7 +208,7 @@ mod tests {
     #[test]
     fn a_robot_turns_then_drives_to_its_goal() {
         let g = Grid::new(3, 3).unwrap();
-        let mut layer = TurnPibt::new(g.len());
+        let mut layer = TurnPibt::new(g.len(), 1);
         // From (0, 0) facing east to (0, 2): turn right once, then two steps south.
         let mut s = vec![TurnState {
             cell: 0,
@@ -254,7 +259,7 @@ mod tests {
             let mut goals: Vec<Option<Cell>> = (0..n)
                 .map(|_| Some(free[rng.random_range(0..free.len())]))
                 .collect();
-            let mut layer = TurnPibt::new(g.len());
+            let mut layer = TurnPibt::new(g.len(), n);
             let mut reached = 0;
             for t in 0..300 {
                 let a = layer.actions(&g, t, &s, &goals);
