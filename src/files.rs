@@ -22,6 +22,23 @@ pub fn read_text(path: &Path) -> Result<String, CliError> {
     utf8(path, read_bytes(path)?)
 }
 
+/// Parse the JSON `text` of the file `path` as a `what` (`a valid trace`, `an LoRR problem
+/// file`); malformed JSON is an input error naming the file, line and column.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    text: &str,
+    what: &str,
+) -> Result<T, CliError> {
+    serde_json::from_str(text).map_err(|e| {
+        CliError::input(anyhow::anyhow!(
+            "{}:{}:{}: not {what}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })
+}
+
 /// Read a whole file; a missing or unreadable file is an input error.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>, CliError> {
     std::fs::read(path)

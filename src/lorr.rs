@@ -8,7 +8,7 @@ use rhoplan::lorr::{replay, Errands, Output, Problem, ProblemFile};
 use rhoplan::motion::turn::TurnPibt;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{check_output, read_text, write_atomic};
+use crate::files::{check_output, parse_json, read_text, write_atomic};
 
 /// Flags of `rhoplan lorr`.
 #[derive(Debug, Args)]
@@ -82,20 +82,12 @@ pub fn lorr(args: LorrArgs) -> CliResult {
 }
 
 fn json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T, CliError> {
-    let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| {
-        CliError::input(anyhow!(
-            "{}:{}:{}: not a {what}: {e}",
-            path.display(),
-            e.line(),
-            e.column()
-        ))
-    })
+    parse_json(path, &read_text(path)?, what)
 }
 
 /// Read a problem file and the files it names.
 pub fn read_problem(path: &Path) -> Result<Problem, CliError> {
-    let file: ProblemFile = json(path, "LoRR problem file")?;
+    let file: ProblemFile = json(path, "a LoRR problem file")?;
     let folder = path.parent().unwrap_or(Path::new("."));
     let named = |name: &str| folder.join(name);
     let (map, agents, tasks) = (
@@ -124,7 +116,7 @@ pub fn read_problem(path: &Path) -> Result<Problem, CliError> {
 
 fn check(args: CheckArgs) -> CliResult {
     let problem = read_problem(&args.problem)?;
-    let solution: Output = json(&args.solution, "LoRR output file")?;
+    let solution: Output = json(&args.solution, "a LoRR output file")?;
     let ours = replay(problem, &solution)
         .map_err(|e| CliError::input(anyhow!("{}: {e}", args.solution.display())))?;
     let o = &ours.output;
@@ -210,7 +202,7 @@ fn simulation_time(problem: &Path) -> Result<u32, CliError> {
     ];
     // The nearest file decides: a time missing from it is an error, not a search on.
     if let Some(file) = candidates.iter().find(|f| f.is_file()) {
-        let times: std::collections::BTreeMap<String, u32> = json(file, "simulation time file")?;
+        let times: std::collections::BTreeMap<String, u32> = json(file, "a simulation time file")?;
         return match times.get(key).or_else(|| times.get(&stem)) {
             Some(&steps) => Ok(steps),
             None => Err(CliError::input(anyhow!(

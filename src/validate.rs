@@ -8,7 +8,7 @@ use rhoplan::trace::{Trace, FORMAT, VERSION};
 use rhoplan::validation::validate as check;
 
 use crate::error::{CliError, CliResult};
-use crate::files::{read_bytes, utf8};
+use crate::files::{parse_json, read_bytes, utf8};
 use crate::plan::{self, PlanFormat, ReadPlan};
 use rhoplan::map::Position;
 
@@ -38,15 +38,7 @@ pub fn read_trace(path: &Path) -> CliResult<Trace> {
             path.display()
         )));
     }
-    let text = utf8(path, bytes)?;
-    serde_json::from_str(&text).map_err(|e| {
-        CliError::input(anyhow!(
-            "{}:{}:{}: not a valid trace: {e}",
-            path.display(),
-            e.line(),
-            e.column()
-        ))
-    })
+    parse_json(path, &utf8(path, bytes)?, "a valid trace")
 }
 
 /// What a file other than a trace is, from its contents: the files rhoplan writes or reads

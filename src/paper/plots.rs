@@ -31,7 +31,7 @@ use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use rhoplan::experiments::{Interval, PremiseBand, Stage1, Study, StudyPolicy, HIGH_RATE};
-use rhoplan::metrics::{ttc_bin_range, TTC_BINS};
+use rhoplan::metrics::TTC_BINS;
 
 use rhoplan_draw::font::{ensure_registered, FAMILY};
 use rhoplan_draw::{drawing, render, Chart};
@@ -579,15 +579,6 @@ fn draw_steps<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The label of a bin of the time to collision: `1`, `3–4`, `> 128`.
-fn ttc_label(bin: usize) -> String {
-    match ttc_bin_range(bin) {
-        (from, Some(to)) if from == to => from.to_string(),
-        (from, Some(to)) => format!("{from}–{to}"),
-        (from, None) => format!("> {}", from - 1),
-    }
-}
-
 /// Fig. 4c: per band of ω, the realised share against the bin of τ (a categorical axis, the
 /// bins doubling), each point with its 95 % interval as a vertical bar; bins with fewer than
 /// [`rhoplan::experiments::MIN_REPORTED`] predictions are left out. `ω = 0` is black and bold (nothing fails to happen there).
@@ -609,7 +600,7 @@ fn draw_premise<DB: DrawingBackend>(root: &Area<DB>, bands: &[PremiseBand]) -> a
             .x_label_formatter(&|x| {
                 let bin = x.round();
                 if (x - bin).abs() < 1e-6 && bin >= 0.0 {
-                    ttc_label(bin as usize)
+                    super::tables::ttc_label(bin as usize)
                 } else {
                     String::new()
                 }

@@ -179,6 +179,15 @@ fn write_ranks(out: &Path, stage1: &Stage1) -> CliResult {
     )
 }
 
+/// The label of a bin of the time to collision: `1`, `3–4`, `> 128`.
+pub fn ttc_label(bin: usize) -> String {
+    match ttc_bin_range(bin) {
+        (from, Some(to)) if from == to => from.to_string(),
+        (from, Some(to)) => format!("{from}–{to}"),
+        (from, None) => format!("> {}", from - 1),
+    }
+}
+
 /// The columns of a realised share: predicted, realized, share, share_lo, share_hi.
 fn share_columns(s: &Share) -> [String; 5] {
     [

@@ -28,7 +28,6 @@ import itertools
 import json
 import statistics
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -36,6 +35,8 @@ import yaml
 from pogema import GridConfig, pogema_v0
 
 from rhoplan.pogema import CentralizedPolicy, DecentralizedPolicy
+
+from pogema_eval import episode
 
 #: Which published algorithms plan centrally (the rest act on their agents' observations).
 CENTRALIZED = {"LaCAM", "RHCR"}
@@ -59,22 +60,13 @@ def instances(config: dict, limit):
     return list(itertools.product(maps, agents, seeds))
 
 
-def episode(grid_config, policy):
-    """One episode; POGEMA's metrics, the policy's time per act in ms, moves refused."""
-    env = pogema_v0(grid_config)
-    obs, _ = env.reset(seed=grid_config.seed)
+def run(grid_config, policy):
+    """One episode (``pogema_eval.episode``); POGEMA's metrics, the policy's time per act in
+    ms, its moves and those refused."""
     policy.reset_states()
-    spent, steps = 0.0, 0
-    while True:
-        t = time.perf_counter()
-        actions = policy.act(obs)
-        spent += time.perf_counter() - t
-        obs, _, terminated, truncated, infos = env.step(actions)
-        steps += 1
-        if all(terminated) or all(truncated):
-            metrics = dict(infos[0]["metrics"])
-            metrics.update(ms=1e3 * spent / steps, refused=policy.refused, moves=policy.moves)
-            return metrics
+    metrics, spent, steps = episode(pogema_v0(grid_config), policy, seed=grid_config.seed)
+    metrics.update(ms=1e3 * spent / steps)
+    return metrics
 
 
 def published(folder: Path, config: dict):
@@ -131,7 +123,7 @@ def main():
                                      seed=seed, **env)
             key = key_of(config, map_name, agents, seed)
             for p, policy in policies.items():
-                m = episode(grid_config, policy)
+                m = run(grid_config, policy)
                 episodes.append(dict(set=name, problem=args.problem, map=map_name,
                                      agents=agents, seed=seed, planner=p, **m))
         report(name, args.problem, episodes, table, chosen, config)

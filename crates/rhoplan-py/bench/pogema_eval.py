@@ -41,12 +41,11 @@ from rhoplan.pogema import CentralizedPolicy, DecentralizedPolicy
 CASES = "16:8,16:16,16:32,32:16,32:64,32:128,64:64,64:128,64:256"
 
 
-def episode(make_env, planner):
-    """One episode; POGEMA's metrics (with rhoplan's, the moves it asked for and those POGEMA
-    refused), the planner's time in ``act`` and the steps."""
-    env = make_env()
-    obs, _ = env.reset()
-    policy = planner(env)
+def episode(env, policy, seed=None):
+    """One episode of ``policy`` on ``env`` (reset with ``seed``, else its config's); POGEMA's
+    metrics (with a rhoplan policy's moves asked for and those POGEMA refused), the policy's
+    time in ``act`` and the steps. ``bench/pogema_benchmark.py`` runs its episodes here too."""
+    obs, _ = env.reset(seed=seed)
     spent, steps = 0.0, 0
     while True:
         t = time.perf_counter()
@@ -115,8 +114,8 @@ def main():
                         obs_radius=args.obs_radius, max_episode_steps=4 * size,
                         observation_type="MAPF", on_target=mode,
                         collision_system=args.collisions)
-                    metrics, spent, steps = episode(lambda: pogema_v0(grid_config),
-                                                    planners(mode)[name])
+                    env = pogema_v0(grid_config)
+                    metrics, spent, steps = episode(env, planners(mode)[name](env))
                     runs.append((metrics, spent, steps))
                     episodes.append(dict(mode=mode, size=size, agents=agents, planner=name,
                                          seed=seed, steps=steps, seconds=spent, **metrics))

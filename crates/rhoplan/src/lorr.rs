@@ -19,7 +19,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::formats::{parse_movingai_map, FormatError};
+use crate::map::formats::{parse_lorr_map, FormatError};
 use crate::map::{Cell, Grid};
 use crate::turning::{joint_step, Heading, TurnAction, TurnConflict, TurnState};
 
@@ -75,30 +75,6 @@ pub enum LorrError {
     /// A solution does not fit the problem.
     #[error("solution: {0}")]
     Solution(String),
-}
-
-/// Parse a competition map: a MovingAI header, then rows in which `@` and `T` are obstacles
-/// and every other character (`.`, `E` emitters, `S` service points, …) is free, as the
-/// competition reads them.
-///
-/// # Errors
-/// [`LorrError::Map`] as [`parse_movingai_map`] (headers, sizes, row lengths, `limit`).
-pub fn parse_map(text: &str, limit: u64) -> Result<Grid, LorrError> {
-    let mut out = String::with_capacity(text.len());
-    let mut in_rows = false;
-    for line in text.lines() {
-        if in_rows {
-            out.extend(line.trim_end().chars().map(|c| match c {
-                '@' | 'T' => '@',
-                _ => '.',
-            }));
-        } else {
-            out.push_str(line);
-            in_rows = line.trim().eq_ignore_ascii_case("map");
-        }
-        out.push('\n');
-    }
-    Ok(parse_movingai_map(&out, limit)?)
 }
 
 /// Parse a list of locations: a first line with their number, then one per line (lines
@@ -192,7 +168,7 @@ impl Problem {
         agents: &str,
         tasks: &str,
     ) -> Result<Problem, LorrError> {
-        let grid = parse_map(map, crate::map::DEFAULT_MAX_CELLS)?;
+        let grid = parse_lorr_map(map, crate::map::DEFAULT_MAX_CELLS)?;
         if file.team_size == 0 {
             return Err(LorrError::Problem("teamSize is 0: no robot".into()));
         }
@@ -244,17 +220,12 @@ impl Problem {
     }
 }
 
-/// A task: its id (the order of assignment), cell, and the robot and step it went to.
+/// A task assigned: its id (0, 1, … in the order tasks were assigned; under `greedy` its
+/// place in the list) and its cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Task {
-    /// Id: 0, 1, … in the order tasks were assigned (under `greedy`: its place in the list).
-    pub id: u64,
-    /// The cell to reach.
-    pub cell: Cell,
-    /// The robot it went to.
-    pub robot: usize,
-    /// The step it was assigned at.
-    pub assigned: u32,
+struct Task {
+    id: u64,
+    cell: Cell,
 }
 
 /// What happened to a task, in the output's `events`: `[task id, step, "assigned" |
@@ -384,12 +355,7 @@ impl Errands {
                         (id, self.problem.tasks[id as usize])
                     }
                 };
-                let task = Task {
-                    id,
-                    cell,
-                    robot: k,
-                    assigned: self.time,
-                };
+                let task = Task { id, cell };
                 self.held[k].push_back(task);
                 self.events[k].push((id, self.time, "assigned".into()));
                 self.listed.push(task);
@@ -446,42 +412,37 @@ impl Errands {
         StepOutcome { refused, finished }
     }
 
+    /// The output's `start`: per robot its row, column and heading at step 0 (east).
+    pub fn start(&self) -> Vec<(u32, u32, String)> {
+        let grid = &self.problem.grid;
+        let east = Heading::East.letter().to_string();
+        self.problem
+            .starts
+            .iter()
+            .map(|&c| (grid.position(c).y, grid.position(c).x, east.clone()))
+            .collect()
+    }
+
     /// The output file's contents, with the planner's time per step in seconds.
     pub fn output(&self, planner_times: Vec<f64>) -> Output {
         let grid = &self.problem.grid;
-        let rc = |cell: Cell| {
-            let p = grid.position(cell);
-            (p.y, p.x)
-        };
-        let letters = |actions: &mut dyn Iterator<Item = char>| {
-            let v: Vec<String> = actions.map(String::from).collect();
-            v.join(",")
-        };
         Output {
             action_model: "MAPF_T".into(),
             all_valid: if self.all_valid { "Yes" } else { "No" }.into(),
             team_size: self.states.len(),
-            start: self
-                .problem
-                .starts
-                .iter()
-                .map(|&c| {
-                    let (r, col) = rc(c);
-                    (r, col, Heading::East.letter().to_string())
-                })
-                .collect(),
+            start: self.start(),
             num_task_finished: self.finished,
             sum_of_cost: self.costs.iter().sum(),
             makespan: self.costs.iter().copied().max().unwrap_or(0),
             actual_paths: self
                 .actual
                 .iter()
-                .map(|p| letters(&mut p.iter().map(|a| a.letter())))
+                .map(|p| comma_letters(p.iter().map(|a| a.letter())))
                 .collect(),
             planner_paths: self
                 .planned
                 .iter()
-                .map(|p| letters(&mut p.iter().map(|a| a.map_or('T', TurnAction::letter))))
+                .map(|p| comma_letters(p.iter().map(|a| a.map_or('T', TurnAction::letter))))
                 .collect(),
             planner_times,
             errors: self.errors.clone(),
@@ -489,13 +450,22 @@ impl Errands {
             tasks: self
                 .listed
                 .iter()
-                .map(|t| {
-                    let (r, c) = rc(t.cell);
-                    (t.id, r, c)
-                })
+                .map(|t| (t.id, grid.position(t.cell).y, grid.position(t.cell).x))
                 .collect(),
         }
     }
+}
+
+/// Letters joined by commas, as the output's paths: `F,R,W`.
+fn comma_letters(letters: impl Iterator<Item = char>) -> String {
+    let mut out = String::new();
+    for (i, c) in letters.enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
 }
 
 fn error_record(conflict: &TurnConflict, time: u32) -> (i64, i64, u32, String) {
@@ -603,7 +573,7 @@ pub fn replay(problem: Problem, solution: &Output) -> Result<Replay, LorrError> 
     }
     let mut errands = Errands::new(problem);
     if !solution.start.is_empty() {
-        let ours = errands.output(Vec::new()).start;
+        let ours = errands.start();
         if let Some(k) = (0..n).find(|&k| solution.start.get(k) != ours.get(k)) {
             return Err(LorrError::Solution(format!(
                 "robot {k} starts at {:?}, the problem says {:?}",
@@ -656,16 +626,6 @@ mod tests {
         // A 4 × 2 map; E and S cells are free.
         let map = "type octile\nheight 2\nwidth 4\nmap\n.E.S\n..T.\n";
         Problem::new(&file, map, "3\n0\n4\n7\n", "4\n1\n5\n2\n3\n").unwrap()
-    }
-
-    #[test]
-    fn competition_maps_read_at_and_t_as_obstacles_and_the_rest_as_free() {
-        let g = parse_map("type octile\nheight 1\nwidth 5\nmap\n.ES@T\n", 100).unwrap();
-        assert_eq!(
-            (0..5).map(|c| g.is_blocked(c)).collect::<Vec<_>>(),
-            [false, false, false, true, true]
-        );
-        assert!(parse_map("type octile\nheight 2\nwidth 5\nmap\n.....\n", 100).is_err());
     }
 
     #[test]

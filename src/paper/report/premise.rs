@@ -8,18 +8,22 @@ use rhoplan::experiments::{
 use rhoplan::metrics::{ttc_bin_range, RANKS, TTC_BINS};
 use rhoplan::range::RangeTable;
 
+use super::super::tables::{toml_table_as, ttc_label};
 use super::*;
-
-/// Fewer predictions than this: left out.
-const MIN_PREDICTIONS: u64 = MIN_REPORTED;
 
 /// The τ bins the report's table shows (τ = 1 … 33–64; the longer ones are rare on the
 /// study's map and stay in `stage1-ttc.csv`).
 const SHOWN_BINS: usize = 7;
+const _: () = assert!(SHOWN_BINS <= TTC_BINS);
+
+/// Whether a share has the predictions to be reported ([`MIN_REPORTED`]).
+fn enough(s: &Share) -> bool {
+    s.predicted >= MIN_REPORTED
+}
 
 /// A share with its interval, `0.74 [0.70, 0.78]`, or `–` with too few predictions.
 fn share_text(s: &Share) -> String {
-    if s.predicted < MIN_PREDICTIONS {
+    if !enough(s) {
         return "–".into();
     }
     match (s.share(), s.low(), s.high()) {
@@ -41,7 +45,7 @@ fn ttc_text(t: MeanTtc) -> String {
 /// Whether `far` lies below `near` with disjoint intervals (`Some(true)`), above
 /// (`Some(false)`), or neither / too few predictions (`None`).
 fn falls(near: &Share, far: &Share) -> Option<bool> {
-    if near.predicted < MIN_PREDICTIONS || far.predicted < MIN_PREDICTIONS {
+    if !enough(near) || !enough(far) {
         return None;
     }
     let (near, far) = (near.bounds?, far.bounds?);
@@ -70,11 +74,11 @@ fn falls_with_ttc(row: &PremiseRow) -> (bool, bool) {
     (down, up)
 }
 
+/// A τ bin as a column head: `τ = 2` for a single time, else as [`ttc_label`].
 fn bin_label(bin: usize) -> String {
     match ttc_bin_range(bin) {
         (from, Some(to)) if from == to => format!("τ = {from}"),
-        (from, Some(to)) => format!("{from}–{to}"),
-        (from, None) => format!("> {}", from - 1),
+        _ => ttc_label(bin),
     }
 }
 
@@ -93,7 +97,7 @@ pub(super) fn premise_section(r: &mut String, results: &Results) -> std::fmt::Re
          collision τ (steps from the sighting to the collision's time), its rank on the \
          robot's path, the robot's count of predictions then, and whether it happened when its \
          time came (`stage1-ttc.csv`, `stage1-crowding.csv`, Fig. 4c). Cells with fewer than \
-         {MIN_PREDICTIONS} predictions are left out below (the files keep them); every verdict \
+         {MIN_REPORTED} predictions are left out below (the files keep them); every verdict \
          counts only pairs of cells whose 95 % intervals are disjoint."
     )?;
     writeln!(r)?;
@@ -105,40 +109,40 @@ pub(super) fn premise_section(r: &mut String, results: &Results) -> std::fmt::Re
 
 /// The shares by τ per rate, the derived window beside the default, and the verdict.
 fn ttc_part(r: &mut String, study: &Study, premise: &Premise) -> std::fmt::Result {
-    let changing: Vec<&PremiseRow> = premise.rows.iter().filter(|p| p.omega > 0.0).collect();
-    let with_data: Vec<&PremiseRow> = changing
+    let verdicts: Vec<(bool, bool)> = premise
+        .rows
         .iter()
-        .copied()
-        .filter(|p| p.ttc.iter().any(|s| s.predicted > 0))
+        .filter(|p| p.omega > 0.0 && p.ttc.iter().any(|s| s.predicted > 0))
+        .map(falls_with_ttc)
         .collect();
-    let down = with_data.iter().filter(|p| falls_with_ttc(p).0).count();
-    let up = with_data.iter().filter(|p| falls_with_ttc(p).1).count();
+    let down = verdicts.iter().filter(|v| v.0).count();
+    let up = verdicts.iter().filter(|v| v.1).count();
     let still = premise.rows.iter().find(|p| p.omega == 0.0).and_then(|p| {
         let shares: Vec<f64> = p.ttc.iter().filter_map(Share::share).collect();
         shares.iter().copied().reduce(f64::min)
     });
-    let verdict = if with_data.is_empty() {
+    let verdict = if verdicts.is_empty() {
         "No rate with ω > 0 has predictions, so the premise cannot be tested".to_string()
-    } else if down == with_data.len() && up == 0 {
+    } else if down == verdicts.len() && up == 0 {
         format!(
             "**By time to collision the premise holds, at every rate with ω > 0** ({down} of \
              {}): at each, a prediction further ahead comes true less often, with disjoint \
              intervals, and at none more often",
-            with_data.len()
+            verdicts.len()
         )
     } else if down > 0 {
         format!(
             "**By time to collision the premise holds at {down} of {} rates with ω > 0** (a \
              prediction further ahead comes true less often, intervals disjoint), and the \
              opposite is seen at {up}",
-            with_data.len()
+            verdicts.len()
         )
     } else {
         format!(
             "**By time to collision the premise is not borne out**: at none of the {} rates \
              with ω > 0 does a prediction further ahead come true less often with disjoint \
              intervals",
-            with_data.len()
+            verdicts.len()
         )
     };
     writeln!(
@@ -154,21 +158,21 @@ fn ttc_part(r: &mut String, study: &Study, premise: &Premise) -> std::fmt::Resul
         }
     )?;
     writeln!(r)?;
-    let shown = SHOWN_BINS.min(TTC_BINS);
+
     write!(r, "| ω (%) |")?;
-    for bin in 0..shown {
+    for bin in 0..SHOWN_BINS {
         write!(r, " {} |", bin_label(bin))?;
     }
     writeln!(r, " W derived | W default |")?;
     write!(r, "|---:|")?;
-    for _ in 0..shown {
+    for _ in 0..SHOWN_BINS {
         write!(r, "---:|")?;
     }
     writeln!(r, "---:|---:|")?;
     let default = RangeTable::default_window();
     for row in &premise.rows {
         write!(r, "| {} |", row.omega)?;
-        for s in &row.ttc[..shown] {
+        for s in &row.ttc[..SHOWN_BINS] {
             write!(r, " {} |", share_text(s))?;
         }
         writeln!(r, " {} | {} |", row.window, default.lookup(row.omega))?;
@@ -184,7 +188,7 @@ fn ttc_part(r: &mut String, study: &Study, premise: &Premise) -> std::fmt::Resul
          table of `window:adaptive`, chosen by hand before this was measured. As upper bounds \
          for a config file: `{}`.",
         study.theta,
-        super::super::tables::toml_table_as("window_table", &premise.window_table)
+        toml_table_as("window_table", &premise.window_table)
     )?;
     writeln!(r)?;
     Ok(())
@@ -201,7 +205,7 @@ fn rank_part(r: &mut String, results: &Results) -> std::fmt::Result {
     for row in &changing {
         for k in 2..=RANKS {
             let ranks = &row.crowd[k - 1];
-            if ranks[0].predicted >= MIN_PREDICTIONS && ranks[k - 1].predicted >= MIN_PREDICTIONS {
+            if enough(&ranks[0]) && enough(&ranks[k - 1]) {
                 cells += 1;
             }
             match falls(&ranks[0], &ranks[k - 1]) {
@@ -211,7 +215,7 @@ fn rank_part(r: &mut String, results: &Results) -> std::fmt::Result {
             }
         }
         let (alone, crowded) = (&row.crowd[0][0], &row.crowd[RANKS - 1][0]);
-        if alone.predicted >= MIN_PREDICTIONS && crowded.predicted >= MIN_PREDICTIONS {
+        if enough(alone) && enough(crowded) {
             crowd_cells += 1;
         }
         match falls(crowded, alone) {
@@ -238,6 +242,17 @@ fn rank_part(r: &mut String, results: &Results) -> std::fmt::Result {
         (tau1.bounds, tau5.bounds),
         (Some(a), Some(b)) if a.high >= b.low
     );
+    let timing = format!(
+        "{} lies on average {} steps ahead and rank 5 {} (means over ω > 0).",
+        if not_time {
+            "Rank is not time: a robot's predictions are mostly first sighted on its initial \
+             plan, all of them far ahead, and rank orders them among themselves, so rank 1"
+        } else {
+            "Rank 1"
+        },
+        ttc_text(tau1),
+        ttc_text(tau5)
+    );
     writeln!(
         r,
         "**By rank the pooled shares p_r of the derived ρ table {}**: p_1 and p_5 overlap at \
@@ -252,21 +267,7 @@ fn rank_part(r: &mut String, results: &Results) -> std::fmt::Result {
         } else {
             "fall with the rank"
         },
-        if not_time {
-            format!(
-                "Rank is not time: a robot's predictions are mostly first sighted on its \
-                 initial plan, all of them far ahead, and rank orders them among themselves, so \
-                 rank 1 lies on average {} steps ahead and rank 5 {} (means over ω > 0).",
-                ttc_text(tau1),
-                ttc_text(tau5)
-            )
-        } else {
-            format!(
-                "Rank 1 lies on average {} steps ahead and rank 5 {} (means over ω > 0).",
-                ttc_text(tau1),
-                ttc_text(tau5)
-            )
-        },
+        timing,
         if 2 * down > cells {
             ": within equal crowding, the premise holds by rank too"
         } else {
@@ -338,7 +339,10 @@ fn saving_part(r: &mut String, results: &Results) -> std::fmt::Result {
             .map_or_else(|| "–".to_string(), |d| f(d.shares.share(1), 2))
     )?;
     writeln!(r)?;
-    if present.len() < 2 {
+    let windows = ["window:adaptive", "window:5", WINDOW_DERIVED];
+    let ranges = ["fixed:1", "adaptive"];
+    let runs = |names: &[&str]| names.iter().any(|n| present.contains(n));
+    if !runs(&ranges) || !runs(&windows) {
         writeln!(
             r,
             "The study does not run both a range and a window policy, so the two forms are not \
@@ -363,8 +367,6 @@ fn saving_part(r: &mut String, results: &Results) -> std::fmt::Result {
     }
     writeln!(r)?;
     let bounds = |name: &str| factor(name).and_then(|x| x.bounds);
-    let windows = ["window:adaptive", "window:5", WINDOW_DERIVED];
-    let ranges = ["fixed:1", "adaptive"];
     let best_range = ranges
         .iter()
         .filter_map(|n| Some((*n, bounds(n)?)))

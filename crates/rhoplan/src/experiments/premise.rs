@@ -6,10 +6,10 @@
 
 use std::collections::BTreeMap;
 
-use super::stage1::{derived_table, DerivedBy};
+use super::stage1::{derived_table_or, DerivedBy};
 use super::statistics::{bootstrap_ratio, Bounds, BOOTSTRAP_RESAMPLES};
-use super::{RunKey, RunRecord, Stage, Study, LAST_BOUND};
-use crate::metrics::{ttc_bin_range, PremiseCounts, RunMetrics, RANKS, TTC_BINS};
+use super::{RunKey, RunRecord, Stage, Study};
+use crate::metrics::{ttc_bin_range, RunMetrics, RANKS, TTC_BINS};
 use crate::range::RangeTable;
 
 /// The largest time window the derived window table gives, in steps: the upper end of the
@@ -77,20 +77,6 @@ pub struct MeanTtc {
     pub mean: Option<f64>,
     /// Its 95 % interval.
     pub bounds: Option<Bounds>,
-}
-
-impl MeanTtc {
-    /// The mean of `units`, one `(Σ τ, predictions)` pair per simulation.
-    fn of(units: &[(u64, u64)], seed: u64) -> MeanTtc {
-        let (sum, n) = units.iter().fold((0, 0), |(s, n), &(a, b)| (s + a, n + b));
-        let units: Vec<(f64, f64)> = units.iter().map(|&(a, b)| (a as f64, b as f64)).collect();
-        MeanTtc {
-            mean: (n > 0).then(|| sum as f64 / n as f64),
-            bounds: (n > 0)
-                .then(|| bootstrap_ratio(&units, BOOTSTRAP_RESAMPLES, seed))
-                .flatten(),
-        }
-    }
 }
 
 /// The premise at one rate ω.
@@ -182,57 +168,61 @@ impl Premise {
         study: &Study,
         records: impl IntoIterator<Item = (RunKey, &'a RunRecord)>,
     ) -> Premise {
-        // Per rate, per simulation: the run's counts (one run per simulation in stage 1).
+        // Per rate, per simulation: the run's totals (one run per simulation in stage 1).
         let mut metrics: Vec<BTreeMap<u32, &RunMetrics>> = vec![BTreeMap::new(); study.rates.len()];
         for (key, record) in records {
             if key.stage == Stage::Research && key.rate < metrics.len() {
                 metrics[key.rate].insert(key.sim, &record.metrics);
             }
         }
-        let by_rate: Vec<BTreeMap<u32, &PremiseCounts>> = metrics
-            .iter()
-            .map(|sims| sims.iter().map(|(&s, m)| (s, m.premise())).collect())
-            .collect();
         let seed = study.seed;
-        // Per rank: (Σ τ, predictions) per simulation, over the rates `rates`.
-        let ttc_units = |rates: &[usize], r: usize| -> Vec<(u64, u64)> {
+        // A ratio of sums over the rates `rates`: per simulation, (numerator, denominator)
+        // summed over those rates (common random numbers: simulation s is one instance).
+        let ratio = |rates: &[usize], unit: &dyn Fn(&RunMetrics) -> (u64, u64)| -> Share {
             let mut sims: BTreeMap<u32, (u64, u64)> = BTreeMap::new();
             for &rate in rates {
                 for (&sim, m) in &metrics[rate] {
-                    let unit = sims.entry(sim).or_default();
-                    unit.0 += m.premise().rank_ttc_sum[r];
-                    unit.1 += m.rank_predicted[r];
+                    let (a, b) = unit(m);
+                    let sum = sims.entry(sim).or_default();
+                    *sum = (sum.0 + a, sum.1 + b);
                 }
             }
-            sims.into_values().collect()
+            Share::of(&sims.into_values().collect::<Vec<_>>(), seed)
         };
-        let ttc_of = |runs: &[&PremiseCounts]| -> [Share; TTC_BINS] {
+        let ttc_of = |rates: &[usize]| -> [Share; TTC_BINS] {
             std::array::from_fn(|b| {
-                let units: Vec<(u64, u64)> = runs
-                    .iter()
-                    .map(|c| (c.ttc_realized[b], c.ttc_predicted[b]))
-                    .collect();
-                Share::of(&units, seed)
+                ratio(rates, &|m| {
+                    (m.premise().ttc_realized[b], m.premise().ttc_predicted[b])
+                })
+            })
+        };
+        let mean_ttc_of = |rates: &[usize]| -> [MeanTtc; RANKS] {
+            std::array::from_fn(|r| {
+                // Σ τ / predictions: a ratio of sums, as a share is.
+                let s = ratio(rates, &|m| {
+                    (m.premise().rank_ttc_sum[r], m.rank_predicted[r])
+                });
+                MeanTtc {
+                    mean: s.share(),
+                    bounds: s.bounds,
+                }
             })
         };
         let mut rows: Vec<PremiseRow> = Vec::new();
-        for (rate, runs) in by_rate.iter().enumerate() {
-            let runs: Vec<&PremiseCounts> = runs.values().copied().collect();
-            let ttc = ttc_of(&runs);
+        for (rate, &omega) in study.rates.iter().enumerate() {
+            let ttc = ttc_of(&[rate]);
             let crowd = (0..RANKS)
                 .map(|k| {
                     (0..=k)
                         .map(|r| {
-                            let units: Vec<(u64, u64)> = runs
-                                .iter()
-                                .map(|c| (c.crowd_realized[k][r], c.crowd_predicted[k][r]))
-                                .collect();
-                            Share::of(&units, seed)
+                            ratio(&[rate], &|m| {
+                                let p = m.premise();
+                                (p.crowd_realized[k][r], p.crowd_predicted[k][r])
+                            })
                         })
                         .collect()
                 })
                 .collect();
-            let mean_ttc = std::array::from_fn(|r| MeanTtc::of(&ttc_units(&[rate], r), seed));
             let (mut window, mut by) = derive_window(&ttc, study.theta);
             if let Some(last) = rows.last() {
                 if window > last.window {
@@ -240,58 +230,36 @@ impl Premise {
                 }
             }
             rows.push(PremiseRow {
-                omega: study.rates[rate],
+                omega,
                 ttc,
                 crowd,
-                mean_ttc,
+                mean_ttc: mean_ttc_of(&[rate]),
                 window,
                 by,
             });
         }
+        let rates_in = |from: f64, below: f64| -> Vec<usize> {
+            (0..study.rates.len())
+                .filter(|&i| study.rates[i] >= from && study.rates[i] < below)
+                .collect()
+        };
         let bands = BANDS
             .iter()
             .filter_map(|&(label, from, below)| {
-                let rates: Vec<usize> = (0..study.rates.len())
-                    .filter(|&i| study.rates[i] >= from && study.rates[i] < below)
-                    .collect();
-                if rates.is_empty() {
-                    return None;
-                }
-                let mut sims: BTreeMap<u32, PremiseCounts> = BTreeMap::new();
-                for &rate in &rates {
-                    for (&sim, counts) in &by_rate[rate] {
-                        let sum = sims.entry(sim).or_default();
-                        for b in 0..TTC_BINS {
-                            sum.ttc_predicted[b] += counts.ttc_predicted[b];
-                            sum.ttc_realized[b] += counts.ttc_realized[b];
-                        }
-                    }
-                }
-                let runs: Vec<&PremiseCounts> = sims.values().collect();
-                Some(PremiseBand {
+                let rates = rates_in(from, below);
+                (!rates.is_empty()).then(|| PremiseBand {
                     label,
-                    ttc: ttc_of(&runs),
+                    ttc: ttc_of(&rates),
                     rates,
                 })
             })
             .collect();
         let windows: Vec<u32> = rows.iter().map(|r| r.window).collect();
-        // The study's rates are validated increasing; otherwise one row of the first window.
-        let window_table = derived_table(&study.rates, &windows).unwrap_or_else(|_| {
-            RangeTable::new(vec![(
-                LAST_BOUND,
-                windows.first().copied().unwrap_or(MAX_DERIVED_WINDOW),
-            )])
-            .unwrap_or_else(|_| RangeTable::default_window())
-        });
-        let changing: Vec<usize> = (0..study.rates.len())
-            .filter(|&i| study.rates[i] > 0.0)
-            .collect();
         Premise {
             rows,
             bands,
-            window_table,
-            changing_mean_ttc: std::array::from_fn(|r| MeanTtc::of(&ttc_units(&changing, r), seed)),
+            window_table: derived_table_or(&study.rates, &windows, MAX_DERIVED_WINDOW),
+            changing_mean_ttc: mean_ttc_of(&rates_in(f64::MIN_POSITIVE, f64::INFINITY)),
         }
     }
 }
@@ -299,7 +267,7 @@ impl Premise {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::ttc_bin;
+    use crate::metrics::{ttc_bin, PremiseCounts};
 
     /// Shares by τ bin, each the same in every one of ten simulations (so that the bootstrap
     /// has no spread and a share's lower bound is the share itself).

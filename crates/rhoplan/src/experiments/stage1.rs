@@ -161,6 +161,15 @@ pub fn derived_table(rates: &[f64], ranges: &[u32]) -> Result<RangeTable, RangeE
     RangeTable::new(rows)
 }
 
+/// [`derived_table`] of a study's rates, which it validates increasing; for rates that are
+/// not, one row of the first value (`empty` without any) up to [`LAST_BOUND`].
+pub(super) fn derived_table_or(rates: &[f64], values: &[u32], empty: u32) -> RangeTable {
+    derived_table(rates, values).unwrap_or_else(|_| {
+        let value = values.first().copied().unwrap_or(empty).max(1);
+        RangeTable::new(vec![(LAST_BOUND, value)]).unwrap_or_else(|_| RangeTable::paper())
+    })
+}
+
 /// Stage 1 per rate and step: the mean collisions per robot (2 × pairs / n) and the mean
 /// repeated collisions (pairs), over the rate's simulations.
 #[derive(Debug, Clone, PartialEq)]
@@ -261,12 +270,7 @@ impl Stage1 {
             });
         }
         let ranges: Vec<u32> = derived.iter().map(|d| d.rho).collect();
-        // The study's rates are validated increasing, so the table is well formed; a study
-        // that is not falls back to a one-row table.
-        let table = derived_table(&study.rates, &ranges).unwrap_or_else(|_| {
-            RangeTable::new(vec![(LAST_BOUND, ranges.first().copied().unwrap_or(1))])
-                .unwrap_or_else(|_| RangeTable::paper())
-        });
+        let table = derived_table_or(&study.rates, &ranges, 1);
         Stage1 {
             steps,
             derived,

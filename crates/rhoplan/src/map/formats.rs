@@ -474,6 +474,25 @@ fn header_line<'a>(
 /// assert_eq!((grid.width(), grid.height(), grid.obstacle_count()), (3, 2, 2));
 /// ```
 pub fn parse_movingai_map(text: &str, limit: u64) -> Result<Grid, FormatError> {
+    parse_movingai_cells(text, limit, classify_map_cell)
+}
+
+/// Parse a League of Robot Runners map: MovingAI's header and rows, with `@` and `T`
+/// obstacles and every other character free (the warehouse maps' `E` emitters and `S`
+/// service points among them), as the competition reads its maps.
+///
+/// # Errors
+/// As [`parse_movingai_map`], but for an unknown cell character (there is none).
+pub fn parse_lorr_map(text: &str, limit: u64) -> Result<Grid, FormatError> {
+    parse_movingai_cells(text, limit, |ch| Some(matches!(ch, '@' | 'T')))
+}
+
+/// A MovingAI map whose cell characters `classify` reads.
+fn parse_movingai_cells(
+    text: &str,
+    limit: u64,
+    classify: fn(char) -> Option<bool>,
+) -> Result<Grid, FormatError> {
     let lines: Vec<&str> = numbered_lines(text).map(|(_, l)| l).collect();
     if lines.iter().all(|l| is_blank(l)) {
         return Err(FormatError::whole(FormatErrorKind::EmptyFile));
@@ -577,17 +596,10 @@ pub fn parse_movingai_map(text: &str, limit: u64) -> Result<Grid, FormatError> {
             };
             return Err(FormatError::new(idx + 1, 0, kind));
         }
-        scan_row(
-            idx + 1,
-            lines[idx],
-            w as usize,
-            classify_map_cell,
-            MAP_CELLS,
-            |x| {
-                let cell = grid.cell(x as u32, y);
-                grid.set_blocked(cell, true);
-            },
-        )?;
+        scan_row(idx + 1, lines[idx], w as usize, classify, MAP_CELLS, |x| {
+            let cell = grid.cell(x as u32, y);
+            grid.set_blocked(cell, true);
+        })?;
     }
 
     let rest = first_row + h as usize;
@@ -976,6 +988,18 @@ mod tests {
         );
         // The benchmark files only use `.`, `@` and `T`: written back with `@` for `T`.
         assert_eq!(write_movingai_map(&map(RANDOM_10)), RANDOM_10);
+    }
+
+    #[test]
+    fn lorr_maps_read_at_and_t_as_obstacles_and_the_rest_as_free() {
+        let g = parse_lorr_map("type octile\nheight 1\nwidth 5\nmap\n.ES@T\n", 100).unwrap();
+        assert_eq!(
+            (0..5).map(|c| g.is_blocked(c)).collect::<Vec<_>>(),
+            [false, false, false, true, true]
+        );
+        assert!(parse_movingai_map("type octile\nheight 1\nwidth 5\nmap\n.ES@T\n", 100).is_err());
+        let e = parse_lorr_map("type octile\nheight 2\nwidth 5\nmap\n.....\n", 100).unwrap_err();
+        assert_eq!(e.line, 6, "{e}");
     }
 
     #[test]

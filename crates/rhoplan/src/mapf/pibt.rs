@@ -133,6 +133,30 @@ impl Pibt {
         self.claim[cell as usize] = robot;
     }
 
+    /// One joint step: every robot's next cell into `next`, PIBT run from each robot that has
+    /// not chosen yet, in priority order — the longest `elapsed` first (steps since the robot
+    /// last stood on its target), ties by index. The robots stay placed on `current` until
+    /// [`Self::clear`]. `order` is scratch space the caller keeps between steps.
+    pub fn choose_all(
+        &mut self,
+        cands: &mut impl Candidates,
+        current: &[Cell],
+        next: &mut [Cell],
+        elapsed: &[u32],
+        order: &mut Vec<u32>,
+    ) {
+        self.place(current);
+        next.fill(UNDECIDED);
+        order.clear();
+        order.extend(0..current.len() as u32);
+        order.sort_unstable_by_key(|&k| (std::cmp::Reverse(elapsed[k as usize]), k));
+        for &k in order.iter() {
+            if next[k as usize] == UNDECIDED {
+                self.choose(cands, current, next, k);
+            }
+        }
+    }
+
     /// Robot `root` chooses its next cell in its turn, and every robot it asks to move, and
     /// so on; their cells go into `next` (`UNDECIDED` for a robot that has not chosen).
     /// Whether `root` took a candidate (not staying for want of one).

@@ -100,13 +100,6 @@ impl Pibt {
     ) {
         let n = current.len();
         self.elapsed.resize(n, 0);
-        self.step.place(current);
-        next.fill(UNDECIDED);
-        let mut order = std::mem::take(&mut self.order);
-        order.clear();
-        order.extend(0..n as u32);
-        let elapsed = &self.elapsed;
-        order.sort_unstable_by_key(|&k| (std::cmp::Reverse(elapsed[k as usize]), k));
         let mut world = World {
             grid,
             t,
@@ -115,12 +108,8 @@ impl Pibt {
             targets,
             fields: &mut self.fields,
         };
-        for &k in &order {
-            if next[k as usize] == UNDECIDED {
-                self.step.choose(&mut world, current, next, k);
-            }
-        }
-        self.order = order;
+        self.step
+            .choose_all(&mut world, current, next, &self.elapsed, &mut self.order);
         self.step.clear(current);
         for k in 0..n {
             self.elapsed[k] = if next[k] == targets[k] {

@@ -29,9 +29,16 @@ pub struct TurnPibt {
     /// Steps since each robot last stood on its goal (PIBT's priority).
     elapsed: Vec<u32>,
     order: Vec<u32>,
+    /// Per robot, this step: its cell, its goal (its cell without one), PIBT's next cell,
+    /// whether it drives forward.
+    current: Vec<Cell>,
+    targets: Vec<Cell>,
     next: Vec<Cell>,
-    /// The robot on each cell at the step's start.
-    here: Vec<u32>,
+    moving: Vec<bool>,
+    /// The robot whose next cell each cell is, if it is not its own (`NONE` elsewhere).
+    wanted: Vec<u32>,
+    /// The robots found to stay whose cell another robot wants: its stop to pass on.
+    stopped: Vec<u32>,
 }
 
 impl TurnPibt {
@@ -47,8 +54,12 @@ impl TurnPibt {
             fields: DistanceTable::with_budget(all.clamp(FIELD_BUDGET, 4 * FIELD_BUDGET)),
             elapsed: Vec::new(),
             order: Vec::new(),
+            current: Vec::new(),
+            targets: Vec::new(),
             next: Vec::new(),
-            here: vec![NONE; cells],
+            moving: Vec::new(),
+            wanted: vec![NONE; cells],
+            stopped: Vec::new(),
         }
     }
 
@@ -63,62 +74,59 @@ impl TurnPibt {
         goals: &[Option<Cell>],
     ) -> Vec<TurnAction> {
         let n = states.len();
-        let current: Vec<Cell> = states.iter().map(|s| s.cell).collect();
-        let targets: Vec<Cell> = (0..n).map(|k| goals[k].unwrap_or(current[k])).collect();
-        self.elapsed.resize(n, 0);
-        self.next.clear();
+        self.current.clear();
+        self.current.extend(states.iter().map(|s| s.cell));
+        self.targets.clear();
+        self.targets
+            .extend((0..n).map(|k| goals[k].unwrap_or(self.current[k])));
         self.next.resize(n, UNDECIDED);
-        self.step.place(&current);
-        let mut order = std::mem::take(&mut self.order);
-        order.clear();
-        order.extend(0..n as u32);
-        let elapsed = &self.elapsed;
-        order.sort_unstable_by_key(|&k| (std::cmp::Reverse(elapsed[k as usize]), k));
+        self.elapsed.resize(n, 0);
         let mut world = World {
             grid,
             t,
             states,
-            targets: &targets,
+            targets: &self.targets,
             fields: &mut self.fields,
         };
-        for &k in &order {
-            if self.next[k as usize] == UNDECIDED {
-                self.step.choose(&mut world, &current, &mut self.next, k);
+        self.step.choose_all(
+            &mut world,
+            &self.current,
+            &mut self.next,
+            &self.elapsed,
+            &mut self.order,
+        );
+        self.step.clear(&self.current);
+        let (current, next) = (&self.current, &self.next);
+        // A robot facing its next cell drives; every other robot stays, and so, in turn, does
+        // the robot that wants its cell (each cell is at most one robot's next: PIBT's).
+        self.moving.clear();
+        self.stopped.clear();
+        for k in 0..n {
+            let moves = next[k] != current[k];
+            self.moving
+                .push(moves && states[k].heading.ahead(grid, current[k]) == Some(next[k]));
+            if moves {
+                self.wanted[next[k] as usize] = k as u32;
+            }
+            if !self.moving[k] {
+                self.stopped.push(k as u32);
             }
         }
-        self.order = order;
-        self.step.clear(&current);
-        let next = &self.next;
-        // Who moves: a robot facing its next cell, as long as that cell's robot moves too.
-        for (k, &c) in current.iter().enumerate() {
-            self.here[c as usize] = k as u32;
+        while let Some(o) = self.stopped.pop() {
+            let k = self.wanted[current[o as usize] as usize];
+            if k != NONE && self.moving[k as usize] {
+                self.moving[k as usize] = false;
+                self.stopped.push(k);
+            }
         }
-        let mut moving: Vec<bool> = (0..n)
+        for k in 0..n {
+            if next[k] != current[k] {
+                self.wanted[next[k] as usize] = NONE;
+            }
+        }
+        let actions = (0..n)
             .map(|k| {
-                next[k] != current[k] && states[k].heading.ahead(grid, current[k]) == Some(next[k])
-            })
-            .collect();
-        loop {
-            let mut changed = false;
-            for k in 0..n {
-                if moving[k] {
-                    let o = self.here[next[k] as usize];
-                    if o != NONE && o as usize != k && !moving[o as usize] {
-                        moving[k] = false;
-                        changed = true;
-                    }
-                }
-            }
-            if !changed {
-                break;
-            }
-        }
-        for &c in &current {
-            self.here[c as usize] = NONE;
-        }
-        let actions: Vec<TurnAction> = (0..n)
-            .map(|k| {
-                if moving[k] {
+                if self.moving[k] {
                     TurnAction::Forward
                 } else if next[k] == current[k] {
                     TurnAction::Wait
@@ -128,8 +136,8 @@ impl TurnPibt {
             })
             .collect();
         for k in 0..n {
-            let on_goal = if moving[k] { next[k] } else { current[k] } == targets[k];
-            self.elapsed[k] = if on_goal {
+            let on = if self.moving[k] { next[k] } else { current[k] };
+            self.elapsed[k] = if on == self.targets[k] {
                 0
             } else {
                 self.elapsed[k].saturating_add(1)
