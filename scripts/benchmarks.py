@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import re
+import statistics
 import shutil
 import subprocess
 import sys
@@ -522,39 +523,86 @@ def render_python(f):
             "", "```"] + f["python_out"] + [f"rust step median {f['rust_median_ms']:.2f} ms", "```"]
 
 
+def size_classes(lines):
+    """The script's per-size lines (`finish 20x20; decentralized CSR 0.833; …`) as
+    {size: {(planner, measure): value}}."""
+    out = {}
+    for line in lines:
+        head, _, rest = line.partition("; ")
+        if not head.startswith(("finish ", "restart ")):
+            continue
+        size = head.split()[1]
+        for item in rest.split("; "):
+            planner, measure, value = item.split()
+            out.setdefault(size, {})[planner, measure] = float(value)
+    return out
+
+
 def render_pogema(f):
     lines = ["`python crates/rhoplan-py/bench/pogema_eval.py " + " ".join(POGEMA_EVAL)
              + " --cases CASES --planners PLANNERS --modes MODE` (pogema 1.4.0, w9-pathfinding",
              "0.1.3; POGEMA's default collision system `priority`; random maps of 30 % obstacles,",
-             "episodes of 4 × size steps; `finish`: an agent leaves at its target (CSR, ISR);",
-             "`restart`: lifelong, POGEMA's targets (throughput per step); `peer`: prioritized",
-             "space-time A* over w9-pathfinding, `bench/pogema_peers.py`; ms: the mean time of one",
-             "`act`; refused: the share of the policy's moves POGEMA did not make).", ""]
+             "episodes of 4 × size steps). Per size class, the mean over its cases and seeds of CSR",
+             "(`finish`: an agent leaves at its target) or throughput per step (`restart`: lifelong,",
+             "POGEMA's targets), with the mean time of one `act`. `peer`: prioritized space-time A*",
+             "over w9-pathfinding (`bench/pogema_peers.py`), run with the centralized policy on the",
+             "first cases only (" + POGEMA_RUNS[1][0] + "), so it has a column of its own beside",
+             "the centralized policy on those cases. Cases: " + POGEMA_RUNS[0][0] + ".", "",
+             "| mode | size | decentralized | centralized | A* | centralized (peer's cases) | peer |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    refused = {}
     for mode in ("finish", "restart"):
-        for i, (cases, planners) in enumerate(POGEMA_RUNS):
-            # The means per size class (the script prints every case too).
-            rest = [l for l in f[f"{mode}-{i}"] if not l.startswith("|")]
-            lines += [f"`--modes {mode} --cases {cases} --planners {planners}` "
-                      f"({fmt(f[f'{mode}-{i}_wall'], 0)} s):", "", "```"] + rest + ["```", ""]
-    return lines[:-1]
+        metric = "CSR" if mode == "finish" else "avg_throughput"
+        runs = [size_classes(f[f"{mode}-{i}"]) for i in range(len(POGEMA_RUNS))]
+        for size in runs[0]:
+            def cell(run, planner):
+                v = runs[run].get(size, {})
+                if (planner, metric) not in v:
+                    return "–"
+                return f"{v[planner, metric]:.3f} ({v[planner, 'ms']:.1f} ms)"
+            lines.append(f"| {mode} | {size} | {cell(0, 'decentralized')} | {cell(0, 'centralized')} "
+                         f"| {cell(0, 'astar')} | {cell(1, 'centralized')} | {cell(1, 'peer')} |")
+        for i in range(len(POGEMA_RUNS)):
+            for l in f[f"{mode}-{i}"]:
+                m = re.match(r"(\w+): (\d+) of (\d+) moves refused", l)
+                if m:
+                    a, b = refused.get(m.group(1), (0, 0))
+                    refused[m.group(1)] = (a + int(m.group(2)), b + int(m.group(3)))
+    lines += ["", "Moves POGEMA refused: " + "; ".join(
+        f"{p} {a:,} of {b:,}" for p, (a, b) in refused.items()) + "."]
+    return lines
 
 
 def render_pogema_benchmark(f):
     lines = ["`python crates/rhoplan-py/bench/pogema_benchmark.py BENCHMARK --sets SET --problem P",
              "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: the benchmark's",
              "instances, built from its configs as pogema-toolbox builds them, rhoplan's two policies",
-             "beside every algorithm whose raw results it publishes, over the same instances (c:",
-             "centralized, d: decentralized; here the best published value of each kind, the script",
-             "prints every algorithm's; the environment made with `observation_type=\"MAPF\"`",
-             "where the lifelong configs say `POMAPF`, whose coordinates do not place the agents on",
-             "the map; POGEMA's dynamics do not depend on it).", ""]
+             "(d: decentralized, c: centralized) beside the best published algorithm of each kind at",
+             "each agent count, over the same instances (the script prints every algorithm); the",
+             "environment made with `observation_type=\"MAPF\"` where the lifelong configs say `POMAPF`,",
+             "whose coordinates do not place the agents on the map (POGEMA's dynamics do not depend on",
+             "it). Means over the agent counts of CSR (mapf) or throughput (lmapf); *below* lists the",
+             "counts where rhoplan is under the best published value of its kind; SoC over the",
+             "instances both policies and LaCAM solved; act: the mean time of one `act`.", "",
+             "| set | problem | first K | agents | rhoplan d | rhoplan c | best d | best c | d below at | c below at | SoC ÷ LaCAM, d / c | act, d / c |",
+             "|---|---|---:|---|---:|---:|---:|---:|---|---|---|---|"]
     for r in f:
-        lim = f", the first {r['limit']} maps (or seeds)" if r["limit"] else ""
-        lines += [f"**{r['set']}, {r['problem']}**{lim} ({fmt(r['wall'], 0)} s):", ""]
-        lines += compact_benchmark_table([l for l in r["lines"] if l.startswith("|")])
-        notes = [l for l in r["lines"] if l.startswith(("rhoplan ", "SoC "))]
-        lines += [""] + ["```"] + notes + ["```", ""]
-    return lines[:-1]
+        rows = compact_benchmark_table([l for l in r["lines"] if l.startswith("|")])
+        cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows[2:]]
+        num = lambda c: float(c.split()[0]) if c[0].isdigit() else None  # noqa: E731
+        mean = lambda col: statistics.mean(v for v in (num(c[col]) for c in cells) if v is not None)  # noqa: E731
+        below = lambda ours, best: ", ".join(  # noqa: E731
+            c[0] for c in cells if num(c[best]) is not None and num(c[ours]) < num(c[best])) or "–"
+        notes = " ".join(l for l in r["lines"] if l.startswith(("rhoplan ", "SoC ")))
+        soc = re.search(r"decentralized ([\d.]+)x, centralized ([\d.]+)x", notes)
+        act = re.findall(r"mean act ([\d.]+) ms", notes)
+        counts = [c[0] for c in cells]
+        lines.append(
+            f"| {r['set']} | {r['problem']} | {r['limit'] or 'all'} | {counts[0]}–{counts[-1]} "
+            f"| {mean(2):.3f} | {mean(3):.3f} | {mean(4):.3f} | {mean(5):.3f} | {below(2, 4)} "
+            f"| {below(3, 5)} | {f'{soc[1]} / {soc[2]}' if soc else '–'} "
+            f"| {' / '.join(a + ' ms' for a in act)} |")
+    return lines
 
 
 def compact_benchmark_table(rows):
