@@ -90,7 +90,7 @@ def bench_paper(ctx):
             "mb": max(r["mb"] for r in runs)}
 
 
-LONG_TIER = ["--", "--ignored", "--skip", "ten_thousand_agents"]
+LONG_TIER = ["--release", "--", "--include-ignored", "--skip", "ten_thousand_agents"]
 
 
 def bench_tests(ctx):
@@ -372,7 +372,7 @@ def render_tests(f):
         "A fresh clone (an empty target directory; the crates already in cargo's cache), under",
         "`/usr/bin/time`: the first tier's build (`cargo test --workspace --no-run -q`), its run",
         "(`cargo test --workspace -q`; the doc-tests compile here) and then the long tier",
-        "(`cargo test --workspace -q -- --ignored --skip ten_thousand_agents`):",
+        "(`cargo test --workspace -q --release -- --include-ignored --skip ten_thousand_agents`):",
         "",
         "| step | wall | CPU (user + sys) | tests passed | ignored | result |",
         "|---|---:|---:|---:|---:|---|",
@@ -384,9 +384,11 @@ def render_tests(f):
         f"| long tier | {fmt(g['wall'], 0)} s | {fmt(g['cpu'], 0)} s | {g['passed']} | | {ok(g)} |",
         "",
         f"The target is ≤ 200 s of CPU for the first tier: "
-        f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The long tier runs the tests that",
-        "take more than about 5 s each and the browser test (Chromium); the first tier runs the",
-        "browser test too under `CI=true`. Left to do by hand: the full 10,000-agent harness",
+        f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The first tier is unoptimised",
+        "(quick to build), runs an eighth of each property's cases and leaves out the tests that",
+        "take more than about a second there; the long tier builds optimised and runs every test",
+        "at full size with the browser test (Chromium); the first tier runs the browser test too",
+        "under `CI=true`. Left to do by hand: the full 10,000-agent harness",
         "(`cargo test --release --test commands large:: -- --ignored`, about 25 minutes).",
     ]
 

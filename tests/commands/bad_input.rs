@@ -1677,6 +1677,7 @@ fn check_warning(case: &Case) -> Vec<String> {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 10 s unoptimised")]
 fn every_setting_without_effect_is_a_warning_and_the_run_goes_on() {
     let cases = moot_catalogue();
     assert!(cases.len() >= 20, "the catalogue has {} cases", cases.len());

@@ -6,7 +6,7 @@ use std::fs;
 
 use crate::common::{map_data, repo_file, TestDir};
 use predicates::prelude::*;
-use predicates::str::{contains, is_match};
+use predicates::str::contains;
 use serde_json::Value;
 
 /// Parse a JSON output file.
@@ -79,7 +79,16 @@ fn run_with_defaults_prints_a_summary() {
         .stdout(contains("20 robots"))
         .stdout(contains("policy adaptive"))
         .stdout(contains("150 steps"))
-        .stdout(is_match(r"cs \d+ \(collision avoidance calls\), cf \d+").expect("a regex"))
+        .stdout(predicate::function(|out: &str| {
+            // "cs N (collision avoidance calls), cf N"
+            out.split("cs ").skip(1).any(|rest| {
+                let (n, rest) = leading_digits(rest);
+                n > 0 && rest.starts_with(" (collision avoidance calls), cf ") && {
+                    let tail = &rest[" (collision avoidance calls), cf ".len()..];
+                    leading_digits(tail).0 > 0
+                }
+            })
+        }))
         .stdout(contains("executed collisions 0"))
         .stderr(predicate::str::is_empty());
 }
@@ -582,7 +591,9 @@ fn malformed_or_truncated_trace_is_exit_2_with_line_and_column() {
     dir.rhoplan(["validate", "cut.json"])
         .assert()
         .code(2)
-        .stderr(is_match(r"^error: cut\.json:1:\d+: not a valid trace").expect("a regex"))
+        .stderr(predicate::function(|e: &str| {
+            located(e, "error: cut.json:1:")
+        }))
         .stderr(contains("panicked").not());
     dir.write(
         "bad.json",
@@ -591,7 +602,9 @@ fn malformed_or_truncated_trace_is_exit_2_with_line_and_column() {
     dir.rhoplan(["validate", "bad.json"])
         .assert()
         .code(2)
-        .stderr(is_match(r"^error: bad\.json:3:\d+: not a valid trace").expect("a regex"));
+        .stderr(predicate::function(|e: &str| {
+            located(e, "error: bad.json:3:")
+        }));
     dir.rhoplan(["validate", "missing.json"])
         .assert()
         .code(2)
@@ -1251,6 +1264,7 @@ fn a_closed_stdout_ends_every_command_quietly_with_exit_0() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn render_view_and_export_say_what_they_wrote_unless_quiet() {
     let dir = stream_fixtures();
     let cases: [(&[&str], &[&str]); 5] = [
@@ -1383,6 +1397,7 @@ fn a_full_stdout_is_exit_1_with_one_line() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 11 s unoptimised")]
 fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
     let dir = TestDir::new();
     let config_of = |args: &[&str]| {
@@ -1481,6 +1496,7 @@ fn the_scale_profile_sets_its_settings_and_a_flag_overrides_it() {
 /// paths (diversions) are counted apart, in the summary, the metrics and the per-step CSV,
 /// and the three agree; under `hold` there are no diversions.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
 fn run_counts_the_motion_layers_stops_and_diversions_apart() {
     let dir = TestDir::new();
     for motion in ["pibt", "hold"] {
@@ -1850,4 +1866,18 @@ fn the_following_rule_is_a_flag_recorded_in_the_trace_and_validated() {
         &["--following", "never"],
         &["following", "needs the motion layer pibt or lacam"],
     );
+}
+
+/// The count of ASCII digits `s` starts with, and the rest.
+fn leading_digits(s: &str) -> (usize, &str) {
+    let n = s.bytes().take_while(u8::is_ascii_digit).count();
+    (n, &s[n..])
+}
+
+/// Whether `stderr` starts with `prefix`, a column number and ": not a valid trace".
+fn located(stderr: &str, prefix: &str) -> bool {
+    stderr.strip_prefix(prefix).is_some_and(|rest| {
+        let (n, rest) = leading_digits(rest);
+        n > 0 && rest.starts_with(": not a valid trace")
+    })
 }

@@ -59,6 +59,7 @@ fn the_warehouse_harness_runs_a_small_case_and_writes_its_files() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn the_warehouse_harness_runs_the_motion_layers_it_is_given() {
     // The flags of BENCHMARKS.md's 10,000-agent step time, on 2,000 agents at ω = 0: the
     // layer is the one asked for, and the motion is valid.

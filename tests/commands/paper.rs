@@ -611,6 +611,7 @@ fn paired_tables_agree_with_the_runs() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 5 s unoptimised")]
 fn the_ablation_reruns_the_study_once_per_choice() {
     let dir = scratch("ablation");
     let out = rhoplan()
@@ -693,6 +694,7 @@ fn the_ablation_reruns_the_study_once_per_choice() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn thread_counts_give_identical_files() {
     let dir = scratch("one-thread");
     let out = study(&dir, &["--threads", "1"]);
@@ -705,6 +707,7 @@ fn thread_counts_give_identical_files() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn merged_shards_equal_the_whole_study() {
     let (a, b, merged) = (scratch("shard-1"), scratch("shard-2"), scratch("merged"));
     for (dir, shard) in [(&a, "1/2"), (&b, "2/2")] {
@@ -819,6 +822,7 @@ fn copy_logs(from: &Path, to: &Path) {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn a_torn_runs_file_resumes_to_the_same_files() {
     let dir = scratch("torn");
     copy_logs(reference(), &dir);
@@ -842,6 +846,7 @@ fn a_torn_runs_file_resumes_to_the_same_files() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn a_run_whose_timing_line_was_lost_runs_again_on_resume() {
     let dir = scratch("lost-timings");
     copy_logs(reference(), &dir);
@@ -871,6 +876,7 @@ fn a_run_whose_timing_line_was_lost_runs_again_on_resume() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn a_stopped_study_resumes_to_the_same_files() {
     let dir = scratch("stopped");
     let out = study(&dir, &["--stop-after", "12", "--threads", "2"]);
@@ -907,6 +913,7 @@ fn a_stopped_study_resumes_to_the_same_files() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn resume_removes_the_temporary_files_a_killed_study_left() {
     let dir = scratch("stale");
     copy_logs(reference(), &dir);
@@ -941,6 +948,7 @@ fn resume_removes_the_temporary_files_a_killed_study_left() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn resume_refuses_another_study_and_a_fresh_run_replaces() {
     let dir = scratch("replace");
     copy_logs(reference(), &dir);
@@ -1176,6 +1184,7 @@ fn a_map_without_scenario_draws_robots_per_run_and_merges_like_the_whole_study()
 /// into study.json and the report, stage2.csv gains the surprises, and the default study's
 /// files do not hold any of it.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn a_limited_study_records_its_radii_and_surprises() {
     let dir = scratch("limited");
     let out = dir.join("limited");
@@ -1465,6 +1474,7 @@ fn both_motion_layers_run_paired_and_are_set_side_by_side() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn a_motion_comparison_resumes_and_merges_to_the_same_files() {
     let dir = scratch("motions-stopped");
     let out = motion_study(
@@ -1541,6 +1551,7 @@ fn assert_refused(flags: &[&str], out_dir: &std::path::Path, needle: &str) {
 /// report's setup table); the runs at ω = 0 are the reference's, and at ω > 0 some differ (the
 /// obstacles go elsewhere) while no stage-2 run executes a collision.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn keep_connected_reaches_every_run() {
     let dir = scratch("connected");
     let o = study(&dir, &["--keep-connected"]);

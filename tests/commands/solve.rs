@@ -154,6 +154,7 @@ fn stderr(a: &assert_cmd::assert::Assert) -> String {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 5 s unoptimised")]
 fn a_movingai_instance_becomes_a_valid_plan_with_no_other_flag() {
     let dir = TestDir::new();
     let (map, scen) = instance();
@@ -191,6 +192,7 @@ fn a_movingai_instance_becomes_a_valid_plan_with_no_other_flag() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 8 s unoptimised")]
 fn json_and_csv_plans_hold_the_same_plan_and_validate() {
     let dir = TestDir::new();
     solve(&dir, &["-N", "60", "-o", "p.txt"]).success();
@@ -216,6 +218,7 @@ fn json_and_csv_plans_hold_the_same_plan_and_validate() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 7 s unoptimised")]
 fn the_same_seed_gives_the_same_plan() {
     let dir = TestDir::new();
     solve(&dir, &["-N", "100", "-o", "a.txt", "--seed", "3"]).success();
@@ -248,6 +251,7 @@ fn a_plan_cut_short_by_the_time_limit_is_written_unsolved_and_exit_1() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn validate_finds_a_collision_and_a_false_claim_in_a_plan() {
     let dir = TestDir::new();
     solve(&dir, &["-N", "20", "-o", "p.txt"]).success();
@@ -316,6 +320,7 @@ fn bad_instances_and_flags_are_input_errors() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
 fn run_takes_all_rows_names_the_moving_walls_and_warns_of_another_map_name() {
     let dir = TestDir::new();
     let (map, scen) = instance();

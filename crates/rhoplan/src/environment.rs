@@ -612,6 +612,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn keep_connected_never_cuts_the_map() {
         for mode in [ChangeMode::Move, ChangeMode::Teleport, ChangeMode::Mixed] {
             for rate in [2.0, 20.0] {

@@ -600,6 +600,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
     fn dense_random_crowds_are_solved() {
         use rand::{Rng, SeedableRng};
         // 8×8 open grid with 10 % walls, 40 % of the free cells occupied. Under the rule

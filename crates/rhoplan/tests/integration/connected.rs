@@ -37,6 +37,7 @@ fn config(keep_connected: bool, seed: u64) -> Config {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 32 s unoptimised")]
 fn shelves_that_never_cut_the_floor_let_every_robot_home() {
     for seed in [1, 2, 3] {
         let free = config(false, seed);

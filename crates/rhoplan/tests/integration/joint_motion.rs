@@ -160,6 +160,7 @@ fn first_rounds(config: &Config) -> u32 {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 13 s unoptimised")]
 fn dense_crowds_all_arrive_on_static_and_changing_maps() {
     for seed in 0..6 {
         for share in [40.0, 45.0] {
@@ -188,6 +189,7 @@ fn dense_crowds_all_arrive_on_static_and_changing_maps() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 6 s unoptimised")]
 fn refinement_at_each_step_never_costs_more_on_a_static_map() {
     let mut lower = 0;
     for seed in 0..5 {
@@ -208,6 +210,7 @@ fn refinement_at_each_step_never_costs_more_on_a_static_map() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
 fn a_changing_map_is_the_same_on_one_thread_as_on_two() {
     let (config, scenario) = crowd(3, 24, 20.0, 2.0);
     let on = |threads: usize| {
@@ -269,6 +272,7 @@ fn a_run_shorter_than_the_paths_plans_every_robot_past_its_end() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 19 s unoptimised")]
 fn on_a_large_changing_map_repairs_rejoin_their_old_paths_and_all_arrive() {
     // 96² with every wall dynamic and a window of 8 steps: a repair's ball (the window and
     // its slack) is small beside the map, so repairs rejoin the old paths past the window

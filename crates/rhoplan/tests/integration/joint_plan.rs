@@ -35,6 +35,7 @@ fn crowd(seed: u64, change_rate: f64, initial_plan: InitialPlan, motion: Motion)
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn on_a_map_that_does_not_change_joint_paths_never_meet() {
     for (seed, motion) in [(1, Motion::Lacam), (2, Motion::Hold), (3, Motion::Pibt)] {
         let run = |plan| metrics(&crowd(seed, 0.0, plan, motion));
@@ -65,6 +66,7 @@ fn on_a_map_that_does_not_change_joint_paths_never_meet() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn a_rehearsed_plan_starts_from_the_independent_run_and_moves_as_refined() {
     // At ω = 0 the rehearsal is the independent run itself: the refinement starts from its
     // sum of costs, and the run then executes the refined plan and no collision is found.

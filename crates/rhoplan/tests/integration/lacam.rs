@@ -75,6 +75,7 @@ fn warehouse_10_20_with_500_agents_all_arrive_under_lacam_not_under_pibt() {
 /// with `lacam` every robot arrives (the targets are in the largest connected area, where every
 /// robot starts); with `pibt` alone some of the same crowds stall.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 7 s unoptimised")]
 fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
     let mut pibt_stalled = 0;
     for seed in 0..12 {
@@ -100,6 +101,7 @@ fn dense_static_crowds_all_arrive_under_lacam_not_all_under_pibt() {
 /// 40 %, not run here: 1 and 8 of 12 stall) the rules that forbid following cost some crowds
 /// their last robots within 400 steps: 1 of 12 under `index_order`, 3 under `never`.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 38 s unoptimised")]
 fn static_crowds_arrive_under_every_following_rule() {
     for (tenths, rule, at_most_stalled) in [
         (2, Following::IndexOrder, 0),

@@ -176,6 +176,7 @@ fn scattered_cells(grid: &Grid, count: usize) -> Vec<u32> {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 17 s unoptimised")]
 fn tasks_given_from_outside_are_the_streams_own() {
     // The same task list handed out by the simulation's stream, and by a caller through
     // `give_task` after each step (the same rule: the next list cell that fits): the same

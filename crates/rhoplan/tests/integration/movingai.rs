@@ -100,6 +100,7 @@ fn queries(grid: &Grid, scen: Option<&str>, count: usize) -> Vec<(Cell, Cell)> {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn bfs_and_astar_give_the_breadth_first_optimum_on_movingai_maps() {
     for (name, text, scen, count) in MAPS {
         let grid = parse_movingai_map(text, DEFAULT_MAX_CELLS).expect("a test map");

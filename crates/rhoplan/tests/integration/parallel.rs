@@ -53,6 +53,7 @@ fn bytes(o: &RunOutcome) -> String {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 16 s unoptimised")]
 fn one_thread_and_several_give_the_same_bytes() {
     for (replanning, planner) in [
         (Replanning::Full, PlannerKind::Bfs),

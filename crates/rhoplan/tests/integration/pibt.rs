@@ -295,6 +295,7 @@ fn pibt_runs_are_deterministic_whatever_the_thread_count() {
 /// replanning horizon, the bounded search): under `hold` the crowd jams (193 of 200 arrive);
 /// under `pibt` all arrive, with no executed collision.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
 fn random_32_32_20_with_200_agents_all_arrive_under_pibt_not_under_hold() {
     let grid = parse_movingai_map(
         include_str!("../../../../tests/data/maps/random-32-32-20.map"),

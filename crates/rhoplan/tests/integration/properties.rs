@@ -6,7 +6,7 @@
 //! trace's tasks move), with and without the avoidance's space-time replan and with
 //! independent and joint initial plans.
 //!
-//! 64 cases per property by default; `PROPTEST_CASES=N` overrides the count.
+//! 64 cases per property in the long tier, 8 in the first; `PROPTEST_CASES=N` overrides.
 
 use std::collections::{BTreeSet, VecDeque};
 
@@ -480,6 +480,7 @@ proptest! {
 
     /// 4. Determinism: the same config twice gives the same trace bytes and metrics.
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 25 s unoptimised")]
     fn same_config_same_trace_bytes(config in any_config(), stage_one in any::<bool>()) {
         let config = Settings { record_plans: true, ..staged(config, stage_one) };
         let Some(first) = simulation(&config)? else { return Ok(()) };
@@ -496,6 +497,7 @@ proptest! {
     /// 5. Stage 1 (resolution off) runs, and the validator flags a trace exactly when
     /// collisions were executed, and only for collisions.
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
     fn stage_one_is_flagged_exactly_for_executed_collisions(config in any_config()) {
         let config = staged(config, true);
         let Some(sim) = simulation(&config)? else { return Ok(()) };

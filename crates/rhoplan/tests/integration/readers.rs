@@ -289,6 +289,7 @@ proptest! {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
     fn simulation_from_bytes_validates(data in prop::collection::vec(any::<u8>(), 0..300)) {
         harness::simulation(&data);
     }
@@ -354,6 +355,7 @@ fn trace_fuzz_inputs_replay() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
 fn simulation_fuzz_inputs_replay() {
     replay("simulation", harness::simulation);
 }

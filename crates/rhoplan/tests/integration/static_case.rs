@@ -58,6 +58,7 @@ fn at_omega_0_twenty_robots_always_arrive() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
 fn at_omega_0_a_hundred_robots_arrive_in_at_least_45_of_50() {
     let arrived = static_case(100);
     let all = arrived.iter().filter(|&&a| a).count();

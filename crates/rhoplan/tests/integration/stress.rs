@@ -119,6 +119,7 @@ fn every_policy_and_change_mode_in_a_dense_crowd() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 9 s unoptimised")]
 fn long_runs_at_high_change_rates_stay_valid() {
     for (seed, change_rate, mode, policy, steps) in [
         (7, 100.0, ChangeMode::Teleport, "adaptive", 400),
@@ -254,6 +255,7 @@ proptest! {
     #![proptest_config(proptest_config(24))]
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 7 s unoptimised")]
     fn dense_crowds_validate_and_add_up(config in dense_config()) {
         check(&config);
     }

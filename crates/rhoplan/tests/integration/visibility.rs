@@ -34,6 +34,7 @@ fn steps_json(o: &RunOutcome) -> String {
 /// With both radii at least the map's diagonal (80 cells on the paper's 50×50 map, whose
 /// diagonal is 70.7), the belief code runs and gives the global model's results bit for bit.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 5 s unoptimised")]
 fn radii_covering_the_map_give_the_global_results() {
     let cases: Vec<(f64, &str, bool, Radius)> = vec![
         (0.0, "adaptive", true, Radius::Cells(80.0)),
