@@ -347,9 +347,13 @@ fn print_summary(
     } else {
         "no resolution (stage 1: no avoidance, collisions only observed)".to_string()
     };
+    let turning = match config.moves {
+        rhoplan::turning::Moves::Grid => "",
+        rhoplan::turning::Moves::Turn => " that turn",
+    };
     let robots = match header.scen_rows {
-        Some(rows) => format!("{} of the scenario's {rows} agents", m.robots),
-        None => format!("{} robots", m.robots),
+        Some(rows) => format!("{} of the scenario's {rows} agents{turning}", m.robots),
+        None => format!("{} robots{turning}", m.robots),
     };
     // The paper's generated map: every obstacle moves, as its model has it.
     let change = if !header.given_map && config.dynamic_share >= 100.0 {
@@ -381,13 +385,16 @@ fn print_summary(
         m.cs,
         m.cf
     )?;
-    let diversions = match config.motion {
+    let mut diversions = match config.motion {
         rhoplan::motion::Motion::Hold => String::new(),
         _ => format!(
             ", diversions {} (robots the motion layer moved off their paths)",
             m.diversions
         ),
     };
+    if config.moves == rhoplan::turning::Moves::Turn {
+        diversions.push_str(&format!("; turns in place {}", m.turns));
+    }
     outln!(
         "  collisions found {}, repeated {}, left unresolved {}; replans {}; safety waits {}{diversions}",
         m.collisions_found,

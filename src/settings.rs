@@ -112,6 +112,13 @@ pub struct ScenarioFlags {
     /// robots' own, in order, else, or where none fits, a seeded free cell) [default: once].
     #[arg(help_heading = "Scenario", long, value_name = "HOW", value_parser = parse_tasks)]
     pub tasks: Option<rhoplan::tasks::Tasks>,
+    /// How robots move: grid or turn [default: grid]
+    ///
+    /// How robots move: grid (any of four neighbours each step, the paper's) or turn (a robot
+    /// faces a heading and each step drives forward, turns 90° or waits, as the League of
+    /// Robot Runners' MAPF_T; all start facing east) [default: grid].
+    #[arg(help_heading = "Scenario", long, value_name = "HOW", value_parser = parse_moves)]
+    pub moves: Option<rhoplan::turning::Moves>,
     /// ω: rate of map change, in % of the dynamic obstacles per step [default: 5]
     ///
     /// ω: rate of map change, in % of the dynamic obstacles per step (0–100) [default: 5].
@@ -397,6 +404,11 @@ pub fn parse_motion(s: &str) -> Result<rhoplan::motion::Motion, String> {
     parse_enum(s, "motion layer", "hold, pibt, lacam or joint")
 }
 
+/// Parse the robots' moves: `grid` or `turn`.
+pub fn parse_moves(s: &str) -> Result<rhoplan::turning::Moves, String> {
+    parse_enum(s, "moves", "grid or turn")
+}
+
 /// Parse the tasks: `once` or `lifelong`.
 pub fn parse_tasks(s: &str) -> Result<rhoplan::tasks::Tasks, String> {
     parse_enum(s, "tasks", "once or lifelong")
@@ -579,6 +591,7 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "motion" => ("--motion", flags.motion.is_some()),
         "following" => ("--following", flags.following.is_some()),
         "tasks" => ("--tasks", flags.tasks.is_some()),
+        "moves" => ("--moves", flags.moves.is_some()),
         "space_time_replan" => ("--space-time-replan", flags.space_time_replan.is_some()),
         _ => return None,
     };
@@ -726,6 +739,7 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     take!(replanning => replanning);
     take!(motion => motion);
     take!(following => following);
+    take!(moves => moves);
     take!(space_time_replan => space_time_replan);
     take!(initial_plan => initial_plan);
     take!(refine_rounds => refine_rounds);
@@ -897,6 +911,7 @@ mod tests {
                 "motion" => "hold",
                 "following" => "any",
                 "tasks" => "once",
+                "moves" => "turn",
                 "initial_plan" => "independent",
                 "plan_window" => "8",
                 "space_time_replan" => "true",
@@ -987,6 +1002,7 @@ mod tests {
             ("replanning", serde_name(d.replanning)),
             ("dynamic_share", d.dynamic_share.to_string()),
             ("tasks", d.tasks.name().to_string()),
+            ("moves", d.moves.name().to_string()),
             ("space_time_replan", d.space_time_replan.to_string()),
             ("initial_plan", serde_name(d.initial_plan)),
             ("refine_rounds", d.refine_rounds.to_string()),
@@ -1040,6 +1056,7 @@ mod tests {
             plan_window_table: rhoplan::range::RangeTable::default_window(),
             refine_work: 7,
             refine_ms: Some(2.0),
+            moves: rhoplan::turning::Moves::Turn,
             ..Settings::default()
         })
         .unwrap();

@@ -296,6 +296,28 @@ pub fn paint<B: DrawingBackend>(
             pen.fill(layout.cell_rect(p[0], p[1]), c)?;
         }
     }
+    // Headings of robots that turn: an arrowhead on the rim, the way the robot faces.
+    if let (Some(letters), true) = (scene.headings(), s >= 6) {
+        let r = radius as i32;
+        let w = (s / 10).max(1);
+        for (&p, letter) in positions.iter().zip(letters.chars()) {
+            let (dx, dy) = match letter {
+                'E' => (1, 0),
+                'S' => (0, 1),
+                'W' => (-1, 0),
+                'N' => (0, -1),
+                _ => continue,
+            };
+            let (cx, cy) = layout.centre_of(p);
+            let tip = (cx + dx * r, cy + dy * r);
+            let barb = (r * 9 / 20).max(1);
+            let back = (tip.0 - dx * barb, tip.1 - dy * barb);
+            let style = stroke(style::ROBOT_OUTLINE, w);
+            pen.line((cx + dx * r / 2, cy + dy * r / 2), tip, style)?;
+            pen.line((back.0 - dy * barb, back.1 + dx * barb), tip, style)?;
+            pen.line((back.0 + dy * barb, back.1 - dx * barb), tip, style)?;
+        }
+    }
     if s >= style::LABEL_MIN_SCALE {
         let size = f64::from(s) * if n > 99 { 0.4 } else { 0.55 };
         for (k, &p) in positions.iter().enumerate() {

@@ -170,6 +170,15 @@ impl<'a> Scene<'a> {
             .collect()
     }
 
+    /// Every robot's heading at the shown step (robots that turn: the trace's heading
+    /// letters), `None` for robots on the grid.
+    pub fn headings(&self) -> Option<&'a str> {
+        match self.t {
+            0 => self.trace.headings.as_deref(),
+            t => self.trace.steps[t - 1].headings.as_deref(),
+        }
+    }
+
     /// Every robot's target at the shown step: the one it was heading for during step t, on
     /// which a task finished at step t ends. That is the trace's `robots[k].target` with the
     /// tasks of steps 1 … t − 1 applied (a task's next target holds from the next step on);

@@ -74,6 +74,9 @@
       return v !== '0' && v !== 'false' && v !== 'off';
     }
 
+    /* Heading letters of robots that turn, as directions on the canvas (rows down). */
+    var HEADING = { E: [1, 0], S: [0, 1], W: [-1, 0], N: [0, -1] };
+
     /* Positions as one flat array: (t * n + k) * 2 -> x, y. */
     var pos = new Int32Array((last + 1) * n * 2);
     var k, t, i;
@@ -506,6 +509,27 @@
           ctx.strokeStyle = S.robot_outline;
           ctx.stroke();
         }
+      }
+      /* Headings of robots that turn: an arrowhead on the rim, the way the robot faces. */
+      var hd = t === 0 ? T.headings : T.steps[t - 1].headings;
+      if (hd && c >= 6) {
+        ctx.beginPath();
+        for (k = 0; k < n; k++) {
+          var d = HEADING[hd.charAt(k)];
+          if (!d) {
+            continue;
+          }
+          x = ox + pos[base + 2 * k] * c + half;
+          y = oy + pos[base + 2 * k + 1] * c + half;
+          ctx.moveTo(x + d[0] * r / 2, y + d[1] * r / 2);
+          ctx.lineTo(x + d[0] * r, y + d[1] * r);
+          ctx.moveTo(x + d[0] * r - d[1] * r * 0.45 - d[0] * r * 0.45, y + d[1] * r + d[0] * r * 0.45 - d[1] * r * 0.45);
+          ctx.lineTo(x + d[0] * r, y + d[1] * r);
+          ctx.lineTo(x + d[0] * r + d[1] * r * 0.45 - d[0] * r * 0.45, y + d[1] * r - d[0] * r * 0.45 - d[1] * r * 0.45);
+        }
+        ctx.lineWidth = Math.max(1, c / 10);
+        ctx.strokeStyle = S.robot_outline;
+        ctx.stroke();
       }
       /* Ids. */
       if (boxes.ids.checked && c >= S.label_min_scale) {

@@ -307,3 +307,53 @@ fn the_simulation_time_comes_from_the_archive_unless_given() {
         "no output for a refused run"
     );
 }
+
+/// `rhoplan run --moves turn`: the summary says the robots turn and counts their turns, the
+/// trace carries the headings and validates, a heading turned 180° in one step does not, and
+/// the trace renders (with an arrow per robot) and views.
+#[test]
+fn run_with_robots_that_turn_validates_and_renders() {
+    let dir = TestDir::new();
+    let out = dir
+        .rhoplan([
+            "run", "--moves", "turn", "--robots", "12", "--size", "16x16", "--steps", "60",
+            "--trace", "t.json", "--view", "t.html",
+        ])
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let out = String::from_utf8(out).unwrap();
+    assert!(out.contains("12 robots that turn"), "{out}");
+    assert!(out.contains("turns in place "), "{out}");
+    assert!(out.contains("executed collisions 0"), "{out}");
+    let trace: Value = serde_json::from_str(&dir.read("t.json")).unwrap();
+    assert_eq!(trace["headings"], "EEEEEEEEEEEE");
+    let steps = trace["steps"].as_array().unwrap();
+    assert!(steps
+        .iter()
+        .all(|s| s["headings"].as_str().map(str::len) == Some(12)));
+    dir.rhoplan(["validate", "t.json"]).assert().code(0);
+    dir.rhoplan(["render", "t.json", "--step", "5", "--out", "t.png", "-q"])
+        .assert()
+        .code(0);
+    assert!(dir.path("t.png").exists());
+    assert!(dir.read("t.html").contains(r#""headings":"EEEEEEEEEEEE""#));
+    // Every robot faces east at t = 0; one that stays at step 1, turned to west there, breaks
+    // the rule of 90°.
+    let stays = (0..12)
+        .find(|&k| steps[0]["positions"][k] == trace["robots"][k]["start"])
+        .expect("a robot that turns at step 1");
+    let mut bad = trace.clone();
+    let mut letters: Vec<char> = steps[0]["headings"].as_str().unwrap().chars().collect();
+    letters[stays] = 'W';
+    bad["steps"][0]["headings"] = Value::from(letters.into_iter().collect::<String>());
+    dir.write("bad.json", serde_json::to_string(&bad).unwrap());
+    let report = dir.rhoplan(["validate", "bad.json"]).assert().code(1);
+    let stderr = String::from_utf8(report.get_output().stderr.clone()).unwrap();
+    assert!(
+        stderr.contains(&format!("step 1, robot {stays}: turns from E to W")),
+        "{stderr}"
+    );
+}

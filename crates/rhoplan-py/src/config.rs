@@ -55,7 +55,7 @@ use rhoplan_config_text as config_text;
 /// order; the project's docs/configuration.md gives each one's meaning, default and range):
 ///
 /// - scenario: ``width``, ``height``, ``robots``, ``obstacle_share``, ``steps``, ``seed``,
-///   ``assignment``, ``max_cells``
+///   ``assignment``, ``max_cells``, ``moves``
 /// - environment (the changing map): ``change_rate``, ``dynamic_share``, ``change_mode``,
 ///   ``keep_connected``
 /// - perception: ``visibility``, ``communication``, ``unseen_cells``, ``record_views``

@@ -312,6 +312,12 @@ pub fn run_and_check(config: &Config, scenario: Scenario) -> RunOutcome {
         (!rule.is_any()).then(|| rule.name()),
         "the trace's following rule"
     );
+    // Robots that turn leave their headings in the trace, so that the validator checks them.
+    assert_eq!(
+        trace.headings.is_some(),
+        config.scenario.moves == rhoplan::turning::Moves::Turn,
+        "the trace's headings"
+    );
     let report = validate(trace);
     if config.avoidance.is_some() {
         assert!(report.is_valid(), "{config:?}\n{report}");

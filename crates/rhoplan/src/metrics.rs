@@ -113,6 +113,11 @@ pub struct StepMetrics {
     /// one (the step's throughput; 0 with `tasks = "once"`).
     #[serde(default)]
     pub tasks_finished: u32,
+    /// With `moves = "turn"`: the robots that turned in place at this step (a move their
+    /// heading did not allow became a turn towards it, or a wait a turn towards the path's
+    /// next cell); written only when not 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub turns: u32,
 }
 
 /// The totals of one run.
@@ -157,6 +162,9 @@ pub struct RunMetrics {
     /// when not 0, so that outputs with global knowledge stay as they were.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub surprises: u64,
+    /// Σ turns in place (see [`StepMetrics::turns`]); written only when not 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub turns: u64,
     /// Robots on their target at the end.
     pub arrived: u32,
     /// arrived / robots.
@@ -237,6 +245,7 @@ impl RunMetrics {
         self.diversions += u64::from(s.diversions);
         self.executed_collisions += u64::from(s.executed_collisions);
         self.surprises += u64::from(s.surprises);
+        self.turns += u64::from(s.turns);
         self.tasks_finished += u64::from(s.tasks_finished);
         self.sum_of_path_lengths += u64::from(s.moves);
     }

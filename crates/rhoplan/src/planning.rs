@@ -15,6 +15,7 @@ use crate::map::{for_each_neighbour, Cell, Grid};
 use crate::stamps::Stamps;
 
 mod layered;
+pub mod turning;
 use layered::LayeredBfs;
 
 /// Which grid search plans trajectories.

@@ -247,6 +247,7 @@ pub fn plan_trace(grid: &Grid, configurations: &[Vec<Xy>], targets: &[Xy]) -> Tr
                 target: targets.get(k).copied().unwrap_or(start),
             })
             .collect(),
+        headings: None,
         info: None,
         steps: configurations
             .iter()

@@ -44,6 +44,11 @@ pub struct Trace {
     /// What produced the run (optional, for the display's header).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub info: Option<TraceInfo>,
+    /// With robots that turn (`moves = "turn"`): each robot's heading at t = 0, one letter
+    /// per robot in robot order (`E`, `S`, `W`, `N`). Absent: robots move on the grid, in
+    /// any direction, and no step has headings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headings: Option<String>,
     /// One entry per simulated step, t = 1, 2, …
     pub steps: Vec<TraceStep>,
 }
@@ -104,6 +109,10 @@ pub struct TraceStep {
     pub added: Vec<Xy>,
     /// Every robot's cell after the moves of step t, in robot order.
     pub positions: Vec<Xy>,
+    /// With robots that turn: every robot's heading after the moves of step t, one letter
+    /// per robot (as [`Trace::headings`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headings: Option<String>,
     /// ω̂, the online estimate of the rate of change after this step's analysis.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub omega_hat: Option<f64>,
@@ -209,6 +218,7 @@ impl Trace {
             obstacles: Vec::new(),
             robots: Vec::new(),
             info: None,
+            headings: None,
             steps: Vec::new(),
         }
     }
@@ -222,6 +232,7 @@ impl TraceStep {
             removed,
             added,
             positions,
+            headings: None,
             omega_hat: None,
             range: None,
             cs: None,

@@ -9,7 +9,36 @@
 
 use std::fmt;
 
+use serde::{Deserialize, Serialize};
+
 use crate::map::{Cell, Grid};
+
+/// How the robots of a simulation move: the paper's grid moves, or turning robots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Moves {
+    /// Each step a robot moves to any of its four neighbours or waits (the paper's).
+    #[default]
+    Grid,
+    /// A robot faces one of four headings; each step it drives one cell forward, turns 90°
+    /// either way, or waits (MAPF_T). Every robot starts facing east.
+    Turn,
+}
+
+impl Moves {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Moves::Grid => "grid",
+            Moves::Turn => "turn",
+        }
+    }
+
+    /// Whether these are the paper's grid moves (for `skip_serializing_if`).
+    pub fn is_grid(&self) -> bool {
+        *self == Moves::Grid
+    }
+}
 
 /// Where a robot faces. Clockwise on the map as drawn (rows down): east, south, west, north,
 /// the competition's orientations 0–3.
@@ -59,6 +88,13 @@ impl Heading {
             "N" => Some(Heading::North),
             _ => None,
         }
+    }
+
+    /// The heading that drives from `from` onto its neighbour `to` (`None`: not neighbours).
+    pub fn between(grid: &Grid, from: Cell, to: Cell) -> Option<Heading> {
+        Heading::ALL
+            .into_iter()
+            .find(|h| h.ahead(grid, from) == Some(to))
     }
 
     /// The cell in front of `cell` on `grid` (`None`: off the map).

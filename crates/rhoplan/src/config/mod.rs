@@ -30,6 +30,7 @@ use crate::planning::PlannerKind;
 use crate::range::{RangePolicy, RangeRule, RangeTable};
 use crate::repair::Replanning;
 use crate::tasks::Tasks;
+use crate::turning::Moves;
 
 /// The settings of one simulation as flat keys ([`Config`] holds them by stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -176,6 +177,11 @@ pub struct Settings {
     pub refine_ms: Option<f64>,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
+    /// How the robots move: `grid` (the paper's: any of four neighbours each step) or `turn`
+    /// (robots that face a heading and turn in place, MAPF_T: forward, a 90° turn or a wait
+    /// each step; every robot starts facing east). See [`crate::turning`].
+    #[serde(skip_serializing_if = "Moves::is_grid")]
+    pub moves: Moves,
     /// Largest map accepted, in cells; checked before allocation.
     pub max_cells: u64,
     /// Calls of the avoidance function allowed per step, as a multiple of the robot count
@@ -241,6 +247,7 @@ impl Default for Settings {
             refine_work: DEFAULT_REFINE_WORK,
             refine_ms: None,
             record_plans: false,
+            moves: Moves::Grid,
             max_cells: DEFAULT_MAX_CELLS,
             max_calls_per_robot: 8,
             visibility: Radius::Global,

@@ -69,6 +69,8 @@ pub struct ScenarioSettings {
     pub max_cells: u64,
     /// Target distribution (unset: by the scenario, see [`Settings::assignment`]).
     pub assignment: Option<Assignment>,
+    /// How the robots move: grid moves or turning robots ([`crate::turning`]).
+    pub moves: crate::turning::Moves,
 }
 
 /// The dynamic environment.
@@ -445,6 +447,7 @@ impl Settings {
                 seed: s.seed,
                 max_cells: s.max_cells,
                 assignment: s.assignment,
+                moves: s.moves,
             },
             environment: EnvironmentSettings {
                 change_rate: s.change_rate,
@@ -536,6 +539,7 @@ impl Config {
             seed: sc.seed,
             max_cells: sc.max_cells,
             assignment: sc.assignment,
+            moves: sc.moves,
             change_rate: env.change_rate,
             dynamic_share: env.dynamic_share,
             change_mode: env.change.map_or(d.change_mode, |c| c.mode),
@@ -751,6 +755,7 @@ mod tests {
         with("unseen_cells", &|t| t.unseen_cells = UnseenCells::Free);
         with("record_views", &|t| t.record_views = !t.record_views);
         with("record_plans", &|t| t.record_plans = !t.record_plans);
+        with("moves", &|t| t.moves = crate::turning::Moves::Turn);
         with("bounded_search", &|t| t.bounded_search = !t.bounded_search);
         with("following", &|t| t.following = Following::Never);
         out

@@ -34,11 +34,7 @@ pub struct TurnPibt {
     current: Vec<Cell>,
     targets: Vec<Cell>,
     next: Vec<Cell>,
-    moving: Vec<bool>,
-    /// The robot whose next cell each cell is, if it is not its own (`NONE` elsewhere).
-    wanted: Vec<u32>,
-    /// The robots found to stay whose cell another robot wants: its stop to pass on.
-    stopped: Vec<u32>,
+    execution: TurnExecution,
 }
 
 impl TurnPibt {
@@ -57,9 +53,7 @@ impl TurnPibt {
             current: Vec::new(),
             targets: Vec::new(),
             next: Vec::new(),
-            moving: Vec::new(),
-            wanted: vec![NONE; cells],
-            stopped: Vec::new(),
+            execution: TurnExecution::new(cells),
         }
     }
 
@@ -96,19 +90,79 @@ impl TurnPibt {
             &mut self.order,
         );
         self.step.clear(&self.current);
-        let (current, next) = (&self.current, &self.next);
-        // A robot facing its next cell drives; every other robot stays, and so, in turn, does
-        // the robot that wants its cell (each cell is at most one robot's next: PIBT's).
+        let headings: Vec<Heading> = states.iter().map(|s| s.heading).collect();
+        let actions = self.execution.execute(
+            grid,
+            &headings,
+            &self.current,
+            &mut self.next,
+            |_| None,
+            true,
+        );
+        for k in 0..n {
+            self.elapsed[k] = if self.next[k] == self.targets[k] {
+                0
+            } else {
+                self.elapsed[k].saturating_add(1)
+            };
+        }
+        actions
+    }
+}
+
+/// The execution of a step of cell moves by robots that turn: a robot facing its next cell
+/// drives forward; one that does not turns towards it and stays. A robot whose next cell
+/// stays occupied (its robot does not move out) stays too, and so on down the queue, until no
+/// moving robot is left with an occupied next cell. A robot that stays may turn towards a
+/// cell it will want next (its path's next other cell), so that a wait is not lost.
+///
+/// Given next cells that are distinct, free of swaps and each the robot's own cell or a
+/// neighbour, the executed step is free of vertex and edge conflicts: the robots that still
+/// move are a subset of the given ones, and each enters a cell that is free or left.
+#[derive(Debug, Clone)]
+pub struct TurnExecution {
+    moving: Vec<bool>,
+    /// The robot whose next cell each cell is, if it is not its own (`NONE` elsewhere).
+    wanted: Vec<u32>,
+    /// The robots found to stay whose cell another robot wants: its stop to pass on.
+    stopped: Vec<u32>,
+}
+
+impl TurnExecution {
+    /// The execution on a map of `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            moving: Vec::new(),
+            wanted: vec![NONE; cells],
+            stopped: Vec::new(),
+        }
+    }
+
+    /// The actions that execute the moves `current → next` of robots facing `headings`, with
+    /// `next` rewritten to the cells the robots end on. `towards(k)` names the cell a robot
+    /// that stays should face, if any. With `stop_behind` false the robots behind a robot
+    /// that stays drive on regardless (the paper's stage 1, which observes collisions and
+    /// avoids none: the step may then have vertex conflicts).
+    pub fn execute(
+        &mut self,
+        grid: &Grid,
+        headings: &[Heading],
+        current: &[Cell],
+        next: &mut [Cell],
+        towards: impl Fn(usize) -> Option<Cell>,
+        stop_behind: bool,
+    ) -> Vec<TurnAction> {
+        let n = current.len();
         self.moving.clear();
         self.stopped.clear();
         for k in 0..n {
             let moves = next[k] != current[k];
             self.moving
-                .push(moves && states[k].heading.ahead(grid, current[k]) == Some(next[k]));
+                .push(moves && headings[k].ahead(grid, current[k]) == Some(next[k]));
             if moves {
                 self.wanted[next[k] as usize] = k as u32;
             }
-            if !self.moving[k] {
+            if !self.moving[k] && stop_behind {
                 self.stopped.push(k as u32);
             }
         }
@@ -124,26 +178,25 @@ impl TurnPibt {
                 self.wanted[next[k] as usize] = NONE;
             }
         }
-        let actions = (0..n)
+        (0..n)
             .map(|k| {
+                let state = TurnState {
+                    cell: current[k],
+                    heading: headings[k],
+                };
                 if self.moving[k] {
                     TurnAction::Forward
-                } else if next[k] == current[k] {
-                    TurnAction::Wait
                 } else {
-                    turn_towards(grid, states[k], next[k])
+                    let face = if next[k] == current[k] {
+                        towards(k)
+                    } else {
+                        Some(next[k])
+                    };
+                    next[k] = current[k];
+                    face.map_or(TurnAction::Wait, |c| turn_towards(grid, state, c))
                 }
             })
-            .collect();
-        for k in 0..n {
-            let on = if self.moving[k] { next[k] } else { current[k] };
-            self.elapsed[k] = if on == self.targets[k] {
-                0
-            } else {
-                self.elapsed[k].saturating_add(1)
-            };
-        }
-        actions
+            .collect()
     }
 }
 
@@ -160,15 +213,20 @@ fn turns(grid: &Grid, heading: Heading, from: Cell, to: Cell) -> u32 {
     }
 }
 
-/// The turn that brings `state` closer to facing its neighbour `to` (a wait if it faces it).
-fn turn_towards(grid: &Grid, state: TurnState, to: Cell) -> TurnAction {
+/// The turn that brings `state` closer to facing its neighbour `to` (a wait if it faces it,
+/// or if `to` is not a neighbour).
+pub fn turn_towards(grid: &Grid, state: TurnState, to: Cell) -> TurnAction {
     let h = state.heading;
     if h.ahead(grid, state.cell) == Some(to) {
         TurnAction::Wait
     } else if h.counter_clockwise().ahead(grid, state.cell) == Some(to) {
         TurnAction::CounterClockwise
-    } else {
+    } else if h.clockwise().ahead(grid, state.cell) == Some(to)
+        || h.clockwise().clockwise().ahead(grid, state.cell) == Some(to)
+    {
         TurnAction::Clockwise
+    } else {
+        TurnAction::Wait
     }
 }
 
@@ -238,6 +296,48 @@ mod tests {
                 TurnAction::Forward
             ]
         );
+    }
+
+    #[test]
+    fn a_robot_not_facing_its_next_cell_turns_and_the_one_behind_waits() {
+        // A row of three: robot 0 on x = 1 facing north wants x = 2; robot 1 on x = 0 facing
+        // east follows it onto x = 1 and must wait; robot 2 on x = 3 facing north waits and
+        // turns towards x = 2, the cell its path goes to next.
+        let g = Grid::new(4, 1).unwrap();
+        let mut ex = TurnExecution::new(g.len());
+        let headings = [Heading::North, Heading::East, Heading::North];
+        let current = [1, 0, 3];
+        let mut next = [2, 1, 3];
+        let towards = |k| (k == 2).then_some(2);
+        let actions = ex.execute(&g, &headings, &current, &mut next, towards, true);
+        assert_eq!(
+            actions,
+            [
+                TurnAction::Clockwise,
+                TurnAction::Wait,
+                TurnAction::CounterClockwise
+            ]
+        );
+        assert_eq!(next, current);
+    }
+
+    #[test]
+    fn a_queue_facing_its_way_drives_and_a_rotation_behind_a_turn_stops() {
+        // Robots 0 → 1 → 2 in a row facing east, each into the next one's cell: all drive.
+        let g = Grid::new(5, 1).unwrap();
+        let mut ex = TurnExecution::new(g.len());
+        let east = [Heading::East; 3];
+        let mut next = [1, 2, 3];
+        let a = ex.execute(&g, &east, &[0, 1, 2], &mut next, |_| None, true);
+        assert_eq!(a, [TurnAction::Forward; 3]);
+        assert_eq!(next, [1, 2, 3]);
+        // The head of the queue faces south: it turns, and the whole queue waits.
+        let mut next = [1, 2, 3];
+        let heads = [Heading::East, Heading::East, Heading::West];
+        let a = ex.execute(&g, &heads, &[0, 1, 2], &mut next, |_| None, true);
+        assert_eq!(a[2], TurnAction::Clockwise);
+        assert_eq!(a[..2], [TurnAction::Wait, TurnAction::Wait]);
+        assert_eq!(next, [0, 1, 2]);
     }
 
     #[test]

@@ -23,6 +23,7 @@ mod replanning;
 mod research;
 mod resolution;
 mod step;
+mod turns;
 
 use std::time::Instant;
 
@@ -127,6 +128,8 @@ pub struct Simulation {
     trace: Option<Trace>,
     /// The collisions found at the last step (for the repeated ones).
     previous_found: Vec<Collision>,
+    /// With `moves = "turn"`: the robots' headings and the execution of their moves.
+    turning: Option<turns::Turning>,
     /// Scratch space of the step, kept only to spare allocations.
     buffers: Buffers,
 }
@@ -233,10 +236,13 @@ impl Simulation {
                 },
             )),
         };
+        let turning = (config.scenario.moves == crate::turning::Moves::Turn)
+            .then(|| turns::Turning::new(n, grid.len()));
         let jobs: Vec<ReplanJob> = (0..n)
             .map(|k| ReplanJob {
                 robot: k as u32,
                 from: starts[k],
+                heading: turning.as_ref().map(|t| t.headings[k]),
                 repair_until: None,
             })
             .collect();
@@ -437,6 +443,7 @@ impl Simulation {
                 ..Timings::default()
             },
             trace: None,
+            turning,
             buffers: Buffers {
                 forbidden,
                 next: vec![0; n],

@@ -42,6 +42,7 @@ impl Simulation {
             },
             revealed: self.revealing,
         });
+        trace.headings = self.headings().map(letters);
         self.trace = Some(trace);
         self
     }
@@ -56,6 +57,7 @@ impl Simulation {
             change.added.iter().map(|&c| xy(c)).collect(),
             self.positions.iter().map(|&c| xy(c)).collect(),
         );
+        step.headings = self.headings().map(letters);
         step.omega_hat = Some(m.omega_hat);
         step.range = Some(self.robots.ranges.iter().map(|r| r.value()).collect());
         step.cs = Some(u64::from(m.cs));
@@ -110,4 +112,9 @@ impl Simulation {
             trace.steps.push(step);
         }
     }
+}
+
+/// Headings as a trace writes them: one letter per robot.
+fn letters(headings: &[crate::turning::Heading]) -> String {
+    headings.iter().map(|h| h.letter()).collect()
 }

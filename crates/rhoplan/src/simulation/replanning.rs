@@ -3,8 +3,10 @@
 
 use crate::collision_search::SpaceTimeIndex;
 use crate::map::{Cell, Grid};
+use crate::planning::turning::TurnPlanner;
 use crate::planning::{PlannerKind, TrajectoryPlanner};
 use crate::repair::{LocalRepair, RepairBudget, Replanning};
+use crate::turning::Heading;
 
 /// Below this many robots to replan, a step replans on one thread.
 const PARALLEL_REPLANS: usize = 32;
@@ -16,6 +18,9 @@ pub(super) struct ReplanJob {
     pub robot: u32,
     /// Its cell now, where the new path starts.
     pub from: Cell,
+    /// With `moves = "turn"`: its heading now (a full search is then over cell and heading,
+    /// a turn a step on its cell).
+    pub heading: Option<Heading>,
     /// With `replanning = "repair"`: the latest arrival a repaired path may have (`None`: no
     /// repair, a full search).
     pub repair_until: Option<u32>,
@@ -36,8 +41,11 @@ pub(super) enum Replanned {
 #[derive(Debug, Clone)]
 pub(super) struct Replanners {
     kind: PlannerKind,
-    workers: Vec<(TrajectoryPlanner, LocalRepair)>,
+    workers: Vec<Worker>,
 }
+
+/// One thread's searches.
+type Worker = (TrajectoryPlanner, LocalRepair, TurnPlanner);
 
 /// How blocked paths are replanned: full or repair, and the replanning horizon.
 #[derive(Debug, Clone, Copy)]
@@ -87,9 +95,10 @@ impl Replanners {
             self.workers.push((
                 TrajectoryPlanner::new(self.kind, maps(0).len()),
                 LocalRepair::new(RepairBudget::default()),
+                TurnPlanner::new(),
             ));
         }
-        let one = |(planner, repair): &mut (TrajectoryPlanner, LocalRepair), job: &ReplanJob| {
+        let one = |(planner, repair, turning): &mut Worker, job: &ReplanJob| {
             let k = job.robot;
             let grid = maps(k);
             let repaired = match (mode.how, job.repair_until, index) {
@@ -100,7 +109,10 @@ impl Replanners {
             };
             match repaired {
                 Some(cells) => Replanned::Repaired(cells),
-                None => match planner.plan(grid, job.from, targets[k as usize]) {
+                None => match job.heading.map_or_else(
+                    || planner.plan(grid, job.from, targets[k as usize]),
+                    |h| turning.plan(grid, job.from, h, targets[k as usize]),
+                ) {
                     Some(cells) => Replanned::Planned(cells),
                     None => Replanned::NoPath,
                 },

@@ -114,6 +114,8 @@ impl Simulation {
                 .robots_crossing(&change.added, now, &mut replanned);
         }
         m.replans = replanned.len() as u32;
+        let headings = self.turning.as_ref().map(|t| t.headings.as_slice());
+        let heading_of = |k: usize| headings.map(|h| h[k]);
         let robots = &mut self.robots;
         let mut jobs = std::mem::take(&mut self.buffers.jobs);
         jobs.clear();
@@ -125,6 +127,7 @@ impl Simulation {
             ReplanJob {
                 robot: k,
                 from: self.positions[i],
+                heading: heading_of(i),
                 repair_until: repairable.then_some(until),
             }
         }));
@@ -135,6 +138,7 @@ impl Simulation {
                 jobs.push(ReplanJob {
                     robot: k as u32,
                     from: self.positions[k],
+                    heading: heading_of(k),
                     repair_until: None,
                 });
             }
@@ -348,6 +352,15 @@ impl Simulation {
         } else {
             Vec::new()
         };
+        let mut held = held;
+        let stayed = self.execute_turns(m);
+        if !stayed.is_empty() {
+            // A robot that stayed for a turn did not go where the motion layer sent it.
+            diverted.retain(|k| stayed.binary_search_by_key(k, |s| s.0).is_err());
+            held.extend(stayed.iter().filter(|s| !s.1).map(|s| s.0));
+            held.sort_unstable();
+            held.dedup();
+        }
         m.safety_waits = held.len() as u32;
         m.diversions = diverted.len() as u32;
         Stopped {
@@ -402,9 +415,15 @@ impl Simulation {
                 joint.touch(k);
             } else {
                 diverted.push(k as u32);
+                // With turns: facing the way it drove there.
+                let heading = self.turning.as_ref().map(|t| {
+                    crate::turning::Heading::between(&self.grid, self.positions[k], next[k])
+                        .unwrap_or(t.headings[k])
+                });
                 jobs.push(ReplanJob {
                     robot: k as u32,
                     from: next[k],
+                    heading,
                     repair_until: None,
                 });
             }
@@ -515,6 +534,7 @@ impl Simulation {
             }
         }
         std::mem::swap(&mut self.positions, &mut self.buffers.next);
+        self.turn_headings();
         self.now = t;
         for (k, p) in self.robots.progress.iter_mut().enumerate() {
             let d = self.grid.manhattan(self.positions[k], self.targets[k]);

@@ -22,7 +22,10 @@
 //!   starts at the robot's position, stays in the map and moves at most one cell at a time,
 //!   robot indices in `safety_waits`, `diversions`, `replans`, `surprises`, `groups` and `collisions` below
 //!   the robot count (the two robots of a collision distinct), one group and one view per
-//!   robot, and view spans `[y, x_first, x_last]` inside the map with `x_first ≤ x_last`.
+//!   robot, and view spans `[y, x_first, x_last]` inside the map with `x_first ≤ x_last`;
+//! - with robots that turn (`headings` at t = 0 and at every step, one letter `E`, `S`, `W`,
+//!   `N` per robot): a robot that changes cell drives to the cell ahead of its heading and
+//!   keeps it; one that stays keeps its heading or turns it 90°, never 180°.
 //!
 //! The validator shares no code and no bookkeeping with the planner or the simulator: it uses
 //! only the [`crate::trace`] types and rebuilds the map and the robots' cells with its own
@@ -30,6 +33,7 @@
 //! step costs time linear in the number of robots and listed cells, so large runs validate
 //! quickly.
 
+mod headings;
 mod replay;
 #[cfg(test)]
 mod tests;
@@ -122,6 +126,11 @@ pub fn validate_without_motion(trace: &Trace) -> Report {
 
 fn check_with(trace: &Trace, mut out: Collector) -> Report {
     replay::check(trace, &mut out);
+    if trace.headings.is_some() || trace.steps.iter().any(|s| s.headings.is_some()) {
+        headings::check(trace, &mut out);
+        // In trace order again: t = 0 first, then by step (stable within one).
+        out.violations.sort_by_key(|v| v.step);
+    }
     Report {
         violations: out.violations,
         omitted: out.omitted,

@@ -1123,3 +1123,153 @@ fn tasks_in_robot_order_and_of_real_robots() {
         ),
     );
 }
+
+/// Robots that turn on an empty 4×3 map: robot 0 from (0, 0) facing east turns right (to
+/// south) and drives down; robot 1 from (3, 0) facing south drives down, then turns left to
+/// face east.
+///
+/// ```text
+/// t  0: 0 (0,0) E   1 (3,0) S
+/// t  1: 0 (0,0) S   1 (3,1) S
+/// t  2: 0 (0,1) S   1 (3,1) E
+/// t  3: 0 (0,2) S   1 (3,1) E
+/// ```
+fn turning() -> Trace {
+    let mut trace = Trace::new(4, 3);
+    trace.robots = vec![
+        TraceRobot {
+            start: [0, 0],
+            target: [0, 2],
+        },
+        TraceRobot {
+            start: [3, 0],
+            target: [3, 1],
+        },
+    ];
+    trace.headings = Some("ES".into());
+    let step = |t: u32, positions: Vec<Xy>, headings: &str| {
+        let mut s = TraceStep::new(t, vec![], vec![], positions);
+        s.headings = Some(headings.into());
+        s
+    };
+    trace.steps = vec![
+        step(1, vec![[0, 0], [3, 1]], "SS"),
+        step(2, vec![[0, 1], [3, 1]], "SE"),
+        step(3, vec![[0, 2], [3, 1]], "SE"),
+    ];
+    trace
+}
+
+#[test]
+fn robots_that_turn_validate() {
+    let report = validate(&turning());
+    assert!(report.is_valid(), "{report}");
+}
+
+#[test]
+fn a_forward_move_against_the_heading_is_refused() {
+    // Robot 0 drives south at step 1 while it still faces east.
+    let mut t = turning();
+    t.steps[0].positions[0] = [0, 1];
+    t.steps[1].positions[0] = [0, 2];
+    t.steps[2].positions[0] = [0, 2];
+    assert_only(
+        &t,
+        v(
+            Some(1),
+            Some(0),
+            ViolationKind::MoveAgainstHeading {
+                from: [0, 0],
+                to: [0, 1],
+                heading: 'E',
+            },
+        ),
+    );
+    // Turning while driving is refused too: it leaves facing east, arrives facing south.
+    let mut t = turning();
+    t.headings = Some("SS".into());
+    t.steps[0].headings = Some("ES".into());
+    t.steps[0].positions[0] = [0, 1];
+    t.steps[1].positions[0] = [0, 2];
+    t.steps[1].headings = Some("SE".into());
+    assert!(validate(&t)
+        .violations
+        .iter()
+        .any(|x| matches!(x.kind, ViolationKind::MoveAgainstHeading { .. })));
+}
+
+#[test]
+fn a_turn_of_180_degrees_in_one_step_is_refused() {
+    let mut t = turning();
+    t.steps[0].headings = Some("WS".into());
+    t.steps[1].headings = Some("SE".into());
+    let report = validate(&t);
+    assert_eq!(
+        report.violations[0],
+        v(
+            Some(1),
+            Some(0),
+            ViolationKind::TurnTooFar { from: 'E', to: 'W' }
+        ),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_swap_of_turning_robots_is_a_swap() {
+    // Two robots face each other in a corridor and drive through each other.
+    let mut t = Trace::new(2, 1);
+    t.robots = vec![
+        TraceRobot {
+            start: [0, 0],
+            target: [1, 0],
+        },
+        TraceRobot {
+            start: [1, 0],
+            target: [0, 0],
+        },
+    ];
+    t.headings = Some("EW".into());
+    let mut s = TraceStep::new(1, vec![], vec![], vec![[1, 0], [0, 0]]);
+    s.headings = Some("EW".into());
+    t.steps = vec![s];
+    let report = validate(&t);
+    assert!(
+        report
+            .violations
+            .iter()
+            .any(|x| matches!(x.kind, ViolationKind::SwapCollision { .. })),
+        "{report}"
+    );
+}
+
+#[test]
+fn headings_of_the_wrong_form_are_named() {
+    let mut t = turning();
+    t.steps[1].headings = Some("S".into());
+    assert_only(
+        &t,
+        v(
+            Some(2),
+            None,
+            ViolationKind::HeadingCount {
+                expected: 2,
+                found: 1,
+            },
+        ),
+    );
+    let mut t = turning();
+    t.steps[2].headings = None;
+    assert_only(&t, v(Some(3), None, ViolationKind::HeadingsMissing));
+    let mut t = turning();
+    t.headings = Some("EX".into());
+    assert_only(
+        &t,
+        v(None, Some(1), ViolationKind::BadHeading { found: 'X' }),
+    );
+    let mut t = turning();
+    t.headings = None;
+    assert_only(&t, v(Some(1), None, ViolationKind::HeadingsWithoutStart));
+    // A grid trace is untouched by the rules.
+    assert!(validate(&valid()).is_valid());
+}

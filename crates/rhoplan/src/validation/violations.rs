@@ -347,6 +347,39 @@ pub enum ViolationKind {
     },
     /// A step's `tasks` name the robot twice, or not in increasing robot order.
     TaskOrder,
+    /// The trace has headings at t = 0 (robots that turn) but not at this step. No robot.
+    HeadingsMissing,
+    /// A step has headings but the trace none at t = 0. No robot.
+    HeadingsWithoutStart,
+    /// The headings at t = 0 (no step) or at a step are not one letter per robot. No robot.
+    HeadingCount {
+        /// The robot count.
+        expected: usize,
+        /// The letters found.
+        found: usize,
+    },
+    /// A heading letter is not `E`, `S`, `W` or `N`.
+    BadHeading {
+        /// The character found.
+        found: char,
+    },
+    /// A robot that turns changed cell other than by driving forward: to a cell not ahead of
+    /// its heading before the step, or turning as it moved.
+    MoveAgainstHeading {
+        /// Its cell before the step.
+        from: Xy,
+        /// Its cell after.
+        to: Xy,
+        /// Its heading before the step.
+        heading: char,
+    },
+    /// A robot that turns turned 180° in one step (a turn is 90°).
+    TurnTooFar {
+        /// Its heading before the step.
+        from: char,
+        /// Its heading after.
+        to: char,
+    },
 }
 
 /// A cell written as `(x, y)`.
@@ -361,7 +394,8 @@ impl fmt::Display for Cell {
 impl ViolationKind {
     /// Whether the violation is one of the executed motion, not of the trace's form or of its
     /// map changes: a robot on an obstacle, a move of more than one cell, a vertex or a swap
-    /// collision, a move the following rule forbids. A run without avoidance (stage 1) breaks these rules by design.
+    /// collision, a move the following rule forbids, a move or turn a turning robot cannot
+    /// make. A run without avoidance (stage 1) breaks these rules by design.
     pub fn is_motion(&self) -> bool {
         matches!(
             self,
@@ -370,6 +404,8 @@ impl ViolationKind {
                 | Self::VertexCollision { .. }
                 | Self::SwapCollision { .. }
                 | Self::ForbiddenFollowing { .. }
+                | Self::MoveAgainstHeading { .. }
+                | Self::TurnTooFar { .. }
         )
     }
 }
@@ -515,6 +551,27 @@ impl fmt::Display for ViolationKind {
                 f,
                 "tasks name this robot out of increasing robot order (or twice)"
             ),
+            Self::HeadingsMissing => {
+                write!(f, "no headings, though the robots turn (headings at t = 0)")
+            }
+            Self::HeadingsWithoutStart => {
+                write!(f, "headings, though the trace has none at t = 0")
+            }
+            Self::HeadingCount { expected, found } => {
+                write!(f, "{found} headings for {expected} robots")
+            }
+            Self::BadHeading { found } => {
+                write!(f, "heading {found:?} is not one of E, S, W, N")
+            }
+            Self::MoveAgainstHeading { from, to, heading } => write!(
+                f,
+                "moves from {} to {} facing {heading}: a robot that turns only drives forward",
+                Cell(*from),
+                Cell(*to)
+            ),
+            Self::TurnTooFar { from, to } => {
+                write!(f, "turns from {from} to {to} in one step (a turn is 90°)")
+            }
         }
     }
 }

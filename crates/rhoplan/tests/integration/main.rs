@@ -16,4 +16,5 @@ mod replanning;
 mod revealed;
 mod static_case;
 mod stress;
+mod turning;
 mod visibility;
