@@ -1,12 +1,14 @@
-//! Trajectory planning for robots that turn ([`crate::turning`]): breadth-first search over
-//! states (cell, heading), each action one step — forward, a 90° turn either way, or a wait
-//! (never useful alone). The path it returns is the robot's cells step by step, a turn a step
+//! Trajectory planning for robots that turn ([`crate::turning`]): A* over states (cell,
+//! heading), each action one step — forward, a 90° turn either way, or a wait (never useful
+//! alone), with the Manhattan distance plus the fewest turns the goal's direction needs as its
+//! (consistent) heuristic. The path it returns is the robot's cells step by step, a turn a step
 //! on the same cell, so that the collision search reads it as any other path; and the
 //! distance of every state to a goal cell, the table with headings that a motion layer
 //! orders its moves by.
 //!
-//! Ties are broken in the fixed action order forward, clockwise, counter-clockwise, so
-//! results are deterministic.
+//! Among states of equal f the one reached last is expanded first, and successors come in
+//! the fixed action order forward, clockwise, counter-clockwise, so results are
+//! deterministic.
 
 use std::collections::VecDeque;
 
@@ -33,9 +35,40 @@ const UNREACHED: u32 = u32::MAX;
 pub struct TurnPlanner {
     /// Per state: the state it was reached from (`UNREACHED`: not reached this search).
     parent: Vec<u32>,
+    /// Per state reached: the steps to it.
+    g: Vec<u32>,
     /// The states reached this search, to reset `parent` after it.
     touched: Vec<u32>,
-    queue: VecDeque<u32>,
+    /// The open list: one stack of (state, g) per f − f(start).
+    buckets: Vec<Vec<(u32, u32)>>,
+}
+
+/// The fewest steps from `s` to `to` on a map without obstacles: the Manhattan distance and
+/// the turns needed to face each direction the goal lies in (0 ahead, 1 to a side or for a
+/// second direction, 2 behind or for two directions not faced).
+fn lower_bound(grid: &Grid, s: TurnState, to: Cell) -> u32 {
+    let (a, b) = (grid.position(s.cell), grid.position(to));
+    let (dx, dy) = (
+        i64::from(b.x) - i64::from(a.x),
+        i64::from(b.y) - i64::from(a.y),
+    );
+    let wanted = [
+        (dx > 0).then_some(Heading::East),
+        (dx < 0).then_some(Heading::West),
+        (dy > 0).then_some(Heading::South),
+        (dy < 0).then_some(Heading::North),
+    ];
+    let count = wanted.iter().flatten().count() as u32;
+    let faced = wanted.contains(&Some(s.heading));
+    let turns = match (count, faced) {
+        (0, _) | (1, true) => 0,
+        (2, true) => 1,
+        (2, false) => 2,
+        // One direction, not faced: to a side, or behind.
+        _ if wanted.contains(&Some(s.heading.clockwise().clockwise())) => 2,
+        _ => 1,
+    };
+    (dx.unsigned_abs() + dy.unsigned_abs()) as u32 + turns
 }
 
 impl TurnPlanner {
@@ -74,19 +107,37 @@ impl TurnPlanner {
         let states = grid.len() * 4;
         if self.parent.len() != states {
             self.parent = vec![UNREACHED; states];
+            self.g = vec![0; states];
             self.touched.clear();
         }
-        let start = state_index(TurnState {
+        let first = TurnState {
             cell: from,
             heading,
-        });
-        self.queue.clear();
+        };
+        let start = state_index(first);
+        let f0 = lower_bound(grid, first, to);
+        for bucket in &mut self.buckets {
+            bucket.clear();
+        }
         self.parent[start] = start as u32;
+        self.g[start] = 0;
         self.touched.push(start as u32);
-        self.queue.push_back(start as u32);
+        push(&mut self.buckets, 0, start as u32, 0);
         let mut found = None;
-        'search: while let Some(i) = self.queue.pop_front() {
+        let mut f = 0;
+        'search: while f < self.buckets.len() {
+            let Some((i, gi)) = self.buckets[f].pop() else {
+                f += 1;
+                continue;
+            };
+            if gi != self.g[i as usize] {
+                continue;
+            }
             let s = state_of(i as usize);
+            if s.cell == to {
+                found = Some(i as usize);
+                break 'search;
+            }
             for action in [
                 TurnAction::Forward,
                 TurnAction::Clockwise,
@@ -96,16 +147,19 @@ impl TurnPlanner {
                     continue;
                 };
                 let j = state_index(n);
-                if self.parent[j] != UNREACHED {
+                let gj = gi + 1;
+                if self.parent[j] != UNREACHED && self.g[j] <= gj {
                     continue;
                 }
-                self.parent[j] = i;
-                self.touched.push(j as u32);
-                if n.cell == to {
-                    found = Some(j);
-                    break 'search;
+                if self.parent[j] == UNREACHED {
+                    self.touched.push(j as u32);
                 }
-                self.queue.push_back(j as u32);
+                self.parent[j] = i;
+                self.g[j] = gj;
+                let fj = (gj + lower_bound(grid, n, to) - f0) as usize;
+                push(&mut self.buckets, fj, j as u32, gj);
+                // A consistent heuristic: f never drops below the bucket being expanded.
+                f = f.min(fj);
             }
         }
         let path = found.map(|mut j| {
@@ -123,6 +177,14 @@ impl TurnPlanner {
         self.touched.clear();
         path
     }
+}
+
+/// Push (state, g) on the stack of f − f(start) = `f`.
+fn push(buckets: &mut Vec<Vec<(u32, u32)>>, f: usize, state: u32, g: u32) {
+    if buckets.len() <= f {
+        buckets.resize_with(f + 1, Vec::new);
+    }
+    buckets[f].push((state, g));
 }
 
 /// The distance with headings to `goal`: for every state (cell, heading), numbered
@@ -244,6 +306,34 @@ mod tests {
                             assert!(p.iter().all(|&c| g.is_passable(c)));
                         }
                         None => assert_eq!(d, UNREACHED, "{from} {h:?} → {goal}"),
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_heuristic_is_exact_on_an_open_map_and_never_too_high_elsewhere() {
+        let open = Grid::new(6, 5).unwrap();
+        let mut walled = open.clone();
+        for c in [7, 8, 9, 20, 21, 15] {
+            walled.set_blocked(c, true);
+        }
+        for (g, exact) in [(&open, true), (&walled, false)] {
+            for goal in [0, 14, 29] {
+                if g.is_blocked(goal) {
+                    continue;
+                }
+                let dist = distances_to(g, goal);
+                for (i, &d) in dist.iter().enumerate() {
+                    let s = state_of(i);
+                    if g.is_blocked(s.cell) {
+                        continue;
+                    }
+                    let h = lower_bound(g, s, goal);
+                    assert!(h <= d, "{s:?} → {goal}: h {h} > {d}");
+                    if exact {
+                        assert_eq!(h, d, "{s:?} → {goal}");
                     }
                 }
             }
