@@ -314,6 +314,9 @@ def bench_lorr(ctx):
         row["wall"], row["mb"] = r["wall"], r["mb"]
         c = sh([B, "lorr", "check", problem, mine])
         row["holds"] = "score holds" in c["out"]
+        # The same layer with robots on the grid: what turning costs (not comparable).
+        g = sh([B, "lorr", "run", problem, "--moves", "grid"])
+        row["grid"] = num(r"(\d+) errands finished", g["out"], int)
         out[name] = row
     return out
 
@@ -385,8 +388,8 @@ def render_tests(f):
         "",
         f"The target is ≤ 200 s of CPU for the first tier: "
         f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The first tier is unoptimised",
-        "(quick to build), runs an eighth of each property's cases and leaves out the tests that",
-        "take more than about a second there; the long tier builds optimised and runs every test",
+        "(quick to build), runs a fixed eighth of each property's cases and leaves out the tests",
+        "that take more than about half a second there; the long tier builds optimised and runs every test",
         "at full size with the browser test (Chromium); the first tier runs the browser test too",
         "under `CI=true`. Left to do by hand: the full 10,000-agent harness",
         "(`cargo test --release --test commands large:: -- --ignored`, about 25 minutes).",
@@ -629,14 +632,24 @@ def compact_benchmark_table(rows):
     return out
 
 
+def grid_cell(s, pub):
+    """The errands on the grid, and their share of the best known."""
+    g = s.get("grid")
+    if g is None:
+        return "–"
+    return f"{g:,} ({100 * g / pub:.0f} %)" if pub else f"{g:,}"
+
+
 def render_lorr(f):
     rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (public repository",
             "MAPF-Competition/Benchmark-Archive). For each instance: its best-known solution rescored by",
             "`rhoplan lorr check PROBLEM BEST.json` (replayed errands beside the README's), then",
             "`/usr/bin/time target/release/rhoplan lorr run PROBLEM --out OUT.json` for the problem's",
-            "simulation time and `rhoplan lorr check PROBLEM OUT.json` on rhoplan's own output:", "",
-            "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | wall | peak memory |",
-            "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
+            "simulation time and `rhoplan lorr check PROBLEM OUT.json` on rhoplan's own output; last,",
+            "`rhoplan lorr run PROBLEM --moves grid`, the same layer with robots that move to any",
+            "neighbour at once (not comparable with the competition's: what turning costs):", "",
+            "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | wall | peak memory | on the grid (not comparable) |",
+            "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
     for name in LORR_INSTANCES:
         s = f.get(name)
         if not s:
@@ -646,7 +659,8 @@ def render_lorr(f):
         replayed = f"{s['best_replayed']:,}" if s.get("best_replayed") is not None else "absent"
         steps = f"first {s['steps']:,}" if s.get("partial") else f"{s['steps']:,}"
         rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
-                    f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
+                    f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
+                    f"| {grid_cell(s, pub)} |")
     rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
              "-10; MR23-I-09 is not run, its task file is absent too)."]
     return rows

@@ -52,6 +52,11 @@ pub struct RunArgs {
     /// machine's speed [default: none, the output is reproducible].
     #[arg(long, value_name = "MS")]
     pub plan_time_limit: Option<u64>,
+    /// How the robots move: turn (the competition's MAPF_T) or grid (to any neighbour at
+    /// once, to measure what turning costs: its errands are not comparable with the
+    /// competition's, and no output file is written) [default: turn].
+    #[arg(long, value_name = "HOW", value_parser = crate::settings::parse_moves)]
+    pub moves: Option<rhoplan::turning::Moves>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -236,16 +241,54 @@ fn run(args: RunArgs) -> CliResult {
             .map_or_else(|| "lorr".into(), |s| s.to_string_lossy().to_string());
         PathBuf::from(format!("{stem}.out.json"))
     });
-    check_output(&out)?;
+    let on_grid = args.moves == Some(rhoplan::turning::Moves::Grid);
+    if on_grid && args.out.is_some() {
+        return Err(CliError::input(anyhow!(
+            "--out needs robots that turn: the competition's output is of MAPF_T actions, and \
+             --moves grid is a comparison, not an entry (drop --out, or --moves grid)"
+        )));
+    }
+    if !on_grid {
+        check_output(&out)?;
+    }
     let limit = args.plan_time_limit.map(std::time::Duration::from_millis);
-    let mut layer = TurnPibt::new(problem.grid.len(), problem.starts.len());
+    let (cells, robots) = (problem.grid.len(), problem.starts.len());
+    let mut layer = if on_grid {
+        TurnPibt::on_grid(cells, robots)
+    } else {
+        TurnPibt::new(cells, robots)
+    };
     let mut errands = Errands::new(problem);
     let mut times = Vec::with_capacity(steps as usize);
     let (mut late, started) = (0u32, std::time::Instant::now());
     for t in 0..steps {
         let clock = std::time::Instant::now();
         let goals = errands.goals();
-        let actions = layer.actions(&errands.problem().grid, t, errands.states(), &goals);
+        let actions = if on_grid {
+            // Each robot faces its next cell first, in no time, and drives there.
+            let next = layer.cells(&errands.problem().grid, t, errands.states(), &goals);
+            let faces: Vec<Option<rhoplan::turning::Heading>> = {
+                let grid = &errands.problem().grid;
+                let states = errands.states();
+                (0..next.len())
+                    .map(|k| rhoplan::turning::Heading::between(grid, states[k].cell, next[k]))
+                    .collect()
+            };
+            for (k, face) in faces.iter().enumerate() {
+                if let Some(h) = *face {
+                    errands.face(k, h);
+                }
+            }
+            faces
+                .iter()
+                .map(|f| match f {
+                    Some(_) => rhoplan::turning::TurnAction::Forward,
+                    None => rhoplan::turning::TurnAction::Wait,
+                })
+                .collect()
+        } else {
+            layer.actions(&errands.problem().grid, t, errands.states(), &goals)
+        };
         let spent = clock.elapsed();
         times.push(spent.as_secs_f64());
         let given: Vec<Option<rhoplan::turning::TurnAction>> = if limit.is_some_and(|l| spent > l) {
@@ -258,6 +301,20 @@ fn run(args: RunArgs) -> CliResult {
         if errands.is_done() {
             break;
         }
+    }
+    if on_grid {
+        if !args.quiet {
+            outln!(
+                "{}: {} errands finished in {} steps by {} robots on the grid (moves in any \
+                 direction: not comparable with the competition's), planned in {:.2} s",
+                args.problem.display(),
+                errands.finished(),
+                errands.time(),
+                robots,
+                started.elapsed().as_secs_f64()
+            )?;
+        }
+        return Ok(());
     }
     let output = errands.output(times);
     write_atomic(&out, |w| {

@@ -254,6 +254,7 @@ fn run_problem(dir: &TestDir, args: &[&str], out: &str) -> (Value, String) {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn rhoplan_runs_the_problem_validly_and_reproducibly() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
@@ -356,4 +357,49 @@ fn run_with_robots_that_turn_validates_and_renders() {
         stderr.contains(&format!("step 1, robot {stays}: turns from E to W")),
         "{stderr}"
     );
+}
+
+/// `lorr run --moves grid`: the same layer with robots on the grid, errands counted and no
+/// output file (it is no entry); `--out` with it is refused.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
+fn the_grid_comparison_counts_errands_and_writes_nothing() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let p = problem.to_str().unwrap();
+    let out = dir
+        .rhoplan(["lorr", "run", p, "--steps", "150", "--moves", "grid"])
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let out = String::from_utf8(out).unwrap();
+    let count = |text: &str| -> u64 {
+        text.split(" errands finished")
+            .next()
+            .unwrap()
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(out.contains("robots on the grid"), "{out}");
+    assert!(!dir.path("MR23-I-04.out.json").exists());
+    // Turning costs errands: the grid robots finish more in the same steps.
+    let (turning, _) = run_problem(&dir, &[p, "--steps", "150"], "t.json");
+    assert!(
+        count(&out) > turning["numTaskFinished"].as_u64().unwrap(),
+        "{out}"
+    );
+    let refused = dir
+        .rhoplan([
+            "lorr", "run", p, "--steps", "9", "--moves", "grid", "--out", "g.json",
+        ])
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8(refused.get_output().stderr.clone()).unwrap();
+    assert!(stderr.contains("--out needs robots that turn"), "{stderr}");
+    assert!(!dir.path("g.json").exists());
 }

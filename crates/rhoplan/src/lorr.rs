@@ -363,6 +363,13 @@ impl Errands {
         }
     }
 
+    /// Turn robot `robot` to `heading` in no time: for the comparison with robots on the
+    /// grid only (a robot that faces its next cell before each step moves as one on the grid
+    /// does), never in a run for the competition.
+    pub fn face(&mut self, robot: usize, heading: Heading) {
+        self.states[robot].heading = heading;
+    }
+
     /// One step: the planner's `actions` (`None` for a robot it gave none, the competition's
     /// timeout), executed if they are allowed, else every robot waits; then the robots on
     /// their first task's cell finish it, and the tasks are topped up.

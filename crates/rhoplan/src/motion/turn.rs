@@ -35,6 +35,9 @@ pub struct TurnPibt {
     targets: Vec<Cell>,
     next: Vec<Cell>,
     execution: TurnExecution,
+    /// Whether a move's turns count in the order of a robot's candidates (false: robots on
+    /// the grid, the comparison without turning).
+    turning: bool,
 }
 
 impl TurnPibt {
@@ -54,7 +57,32 @@ impl TurnPibt {
             targets: Vec::new(),
             next: Vec::new(),
             execution: TurnExecution::new(cells),
+            turning: true,
         }
+    }
+
+    /// The same PIBT for robots on the grid, which move to any neighbour at once: the
+    /// candidates by distance alone, and [`TurnPibt::cells`] instead of actions (to measure
+    /// what turning costs, not to enter the competition).
+    pub fn on_grid(cells: usize, robots: usize) -> Self {
+        Self {
+            turning: false,
+            ..Self::new(cells, robots)
+        }
+    }
+
+    /// Every robot's next cell for step `t` (no vertex conflict, no swap), PIBT's choice
+    /// with the candidates as this layer orders them.
+    pub fn cells(
+        &mut self,
+        grid: &Grid,
+        t: u32,
+        states: &[TurnState],
+        goals: &[Option<Cell>],
+    ) -> &[Cell] {
+        self.choose(grid, t, states, goals);
+        self.age();
+        &self.next
     }
 
     /// The robots' actions for step `t` from `states` (collision-free), each towards its
@@ -67,6 +95,22 @@ impl TurnPibt {
         states: &[TurnState],
         goals: &[Option<Cell>],
     ) -> Vec<TurnAction> {
+        self.choose(grid, t, states, goals);
+        let headings: Vec<Heading> = states.iter().map(|s| s.heading).collect();
+        let actions = self.execution.execute(
+            grid,
+            &headings,
+            &self.current,
+            &mut self.next,
+            |_| None,
+            true,
+        );
+        self.age();
+        actions
+    }
+
+    /// PIBT's next cells into `self.next`.
+    fn choose(&mut self, grid: &Grid, t: u32, states: &[TurnState], goals: &[Option<Cell>]) {
         let n = states.len();
         self.current.clear();
         self.current.extend(states.iter().map(|s| s.cell));
@@ -81,6 +125,7 @@ impl TurnPibt {
             states,
             targets: &self.targets,
             fields: &mut self.fields,
+            turning: self.turning,
         };
         self.step.choose_all(
             &mut world,
@@ -90,23 +135,17 @@ impl TurnPibt {
             &mut self.order,
         );
         self.step.clear(&self.current);
-        let headings: Vec<Heading> = states.iter().map(|s| s.heading).collect();
-        let actions = self.execution.execute(
-            grid,
-            &headings,
-            &self.current,
-            &mut self.next,
-            |_| None,
-            true,
-        );
-        for k in 0..n {
+    }
+
+    /// PIBT's priorities after the step: the steps since each robot last stood on its goal.
+    fn age(&mut self) {
+        for k in 0..self.next.len() {
             self.elapsed[k] = if self.next[k] == self.targets[k] {
                 0
             } else {
                 self.elapsed[k].saturating_add(1)
             };
         }
-        actions
     }
 }
 
@@ -236,6 +275,7 @@ struct World<'a> {
     states: &'a [TurnState],
     targets: &'a [Cell],
     fields: &'a mut DistanceTable,
+    turning: bool,
 }
 
 impl Candidates for World<'_> {
@@ -252,13 +292,16 @@ impl Candidates for World<'_> {
         let dist = self
             .fields
             .field(self.grid, r, self.targets[r], &out[from..]);
-        let (grid, t) = (self.grid, self.t);
+        let (grid, t, turning) = (self.grid, self.t, self.turning);
         out[from..].sort_unstable_by_key(|&v| {
             let d = u32::from(dist[v as usize]);
             let cost = if v == s.cell {
-                d + 1
-            } else {
+                // A wait costs a step more than a turn would; on the grid, as PIBT has it.
+                d + u32::from(turning)
+            } else if turning {
                 d + turns(grid, s.heading, s.cell, v)
+            } else {
+                d
             };
             (cost, tie(t, robot, v))
         });
