@@ -1704,6 +1704,7 @@ fn failures(cases: &[Case], check: fn(&Case) -> Vec<String>) -> Vec<String> {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn every_bad_input_is_refused_cleanly() {
     let cases = catalogue();
     assert!(cases.len() >= 40, "the catalogue has {} cases", cases.len());

@@ -325,6 +325,7 @@ fn unknown_config_key_names_the_key_and_its_place() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn movingai_maps_run_and_their_traces_validate() {
     let maps: [(&str, Option<&str>, u64, u64); 5] = [
         (
@@ -803,6 +804,7 @@ fn output_into_a_missing_folder_is_refused_before_running() {
 /// radii and count surprises; the trace holds the groups and views and validates; radii that
 /// cover the map give the global run's totals; the default run's files hold none of it.
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn run_with_limited_visibility_and_communication() {
     let dir = TestDir::new();
     dir.rhoplan([
@@ -1233,6 +1235,7 @@ fn with_streams(
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn a_closed_stdout_ends_every_command_quietly_with_exit_0() {
     let dir = stream_fixtures();
     for args in PRINTING {
@@ -1370,6 +1373,7 @@ fn closed_stdout_and_stderr_keep_the_exit_code() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn a_full_stdout_is_exit_1_with_one_line() {
     let dir = stream_fixtures();
     if full_device().is_none() {

@@ -88,6 +88,7 @@ fn the_warehouse_harness_runs_the_motion_layers_it_is_given() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn the_warehouse_harness_runs_lifelong_tasks_and_counts_them_per_step() {
     // The 10,000-robot lifelong settings of BENCHMARKS.md on 300 robots: tasks are finished,
     // the CSV's per-step counts add up to the summary's total, and the motion is valid

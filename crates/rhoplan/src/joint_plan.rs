@@ -302,6 +302,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn joint_plans_never_meet_and_refinement_never_costs_more() {
         let mut refined = 0;
         for seed in 0..30 {

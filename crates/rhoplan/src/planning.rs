@@ -427,6 +427,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn bfs_and_astar_agree_with_the_pathfinding_crate() {
         // One word per row, and several (with carries between words).
         agree_on(40, 30, 11);
@@ -441,6 +442,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn distances_agree_with_the_pathfinding_crate() {
         // Maps of one row, one column, and wider ones, obstacles at 30 %; distances from
         // several cells, in both widths (u16 as the motion layer keeps them).

@@ -133,7 +133,9 @@ impl Range {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RangeError {
     /// The policy string is not one of the known forms.
-    #[error("unknown range policy '{0}' (expected none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive or window:adaptive:oracle)")]
+    #[error(
+        "unknown range policy '{0}' (expected none, fixed:N, adaptive, adaptive:oracle, window:W, window:adaptive or window:adaptive:oracle)"
+    )]
     UnknownPolicy(String),
     /// A number in a policy is not a whole number ≥ 1.
     #[error("range policy '{0}': the number must be a whole number from 1 to 1000")]

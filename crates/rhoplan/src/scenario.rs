@@ -47,7 +47,9 @@ pub enum ScenarioError {
     #[error(transparent)]
     Grid(#[from] GridError),
     /// Not enough room: 2n distinct cells are needed in the largest component.
-    #[error("{robots} robots need {needed} distinct free cells (a start and a target each) in the largest connected free area, which has {available}")]
+    #[error(
+        "{robots} robots need {needed} distinct free cells (a start and a target each) in the largest connected free area, which has {available}"
+    )]
     TooManyRobots {
         /// n.
         robots: usize,

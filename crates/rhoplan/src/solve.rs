@@ -332,6 +332,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn the_same_settings_give_the_same_plan() {
         let g = grid("......\n.#..#.\n......\n.#..#.\n......\n");
         let p = pairs(&[

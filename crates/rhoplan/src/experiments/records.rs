@@ -138,15 +138,15 @@ impl Study {
         let motion_index = match (stage_value, motion, self.compares_motions()) {
             (Stage::Research, None, _) | (Stage::Algorithm, None, false) => 0,
             (Stage::Research, Some(_), _) => {
-                return fail("a stage-1 run has no motion layer".into())
+                return fail("a stage-1 run has no motion layer".into());
             }
             (Stage::Algorithm, None, true) => {
                 return fail(
                     "the study compares motion layers: a stage-2 run names its layer".into(),
-                )
+                );
             }
             (Stage::Algorithm, Some(_), false) => {
-                return fail("the study has one motion layer: a run does not name it".into())
+                return fail("the study has one motion layer: a run does not name it".into());
             }
             (Stage::Algorithm, Some(m), true) => match self.motions.iter().position(|&l| l == m) {
                 Some(i) => i,

@@ -313,7 +313,7 @@ impl Grid {
 
     /// The on-map 4-neighbours of `cell`, in the fixed order N, E, S, W (passable or not).
     #[inline]
-    pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> {
+    pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + use<> {
         let (w, h) = (self.width, self.height);
         neighbour_slots(cell, cell % w, cell / w, w, h)
             .into_iter()

@@ -60,7 +60,9 @@ impl std::fmt::Display for PlanWindow {
 
 /// A window that does not parse.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("'{0}' is not a plan window (expected adaptive, adaptive:oracle, whole or a number of steps from 1 to {WHOLE})")]
+#[error(
+    "'{0}' is not a plan window (expected adaptive, adaptive:oracle, whole or a number of steps from 1 to {WHOLE})"
+)]
 pub struct PlanWindowError(pub String);
 
 impl std::str::FromStr for PlanWindow {

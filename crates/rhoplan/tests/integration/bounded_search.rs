@@ -37,6 +37,7 @@ fn run(config: &Config) -> (Vec<String>, u64) {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
 fn a_bounded_search_moves_the_robots_as_the_whole_search() {
     let mut fewer = 0;
     for (seed, policy, robots, change_rate, replanning, horizon) in [

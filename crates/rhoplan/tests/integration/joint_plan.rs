@@ -151,6 +151,7 @@ fn on_a_changing_map_the_other_layers_take_over_from_a_rehearsed_plan() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn on_a_changing_map_the_other_layers_take_over_from_a_joint_plan() {
     for seed in [4, 5] {
         let c = crowd(seed, 5.0, InitialPlan::Joint, Motion::Lacam);

@@ -129,6 +129,7 @@ fn a_task_list_is_taken_in_order_by_whoever_finishes() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn lifelong_on_a_warehouse_with_the_scale_profile() {
     // The peers' warehouse-10-20-10-2-1 with 200 robots, seeded tasks: the crowd keeps moving.
     let text = include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map");

@@ -201,6 +201,7 @@ proptest! {
     /// Dense crowds on small random maps, ω 0–20 %: every trace validates (no executed
     /// collision, no move onto an obstacle, no long move), the metrics add up.
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
     fn dense_crowds_run_collision_free(config in crowd_config()) {
         let Ok(scenario) = Scenario::generate(&config) else { return Ok(()) };
         let out = run_and_check(&config, scenario);

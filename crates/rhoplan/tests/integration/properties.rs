@@ -4,7 +4,8 @@
 //! brute-force recomputation. Every property runs over the four motion layers, both kinds of
 //! tasks (once and lifelong, whose arrivals the metrics check recomputes with the targets the
 //! trace's tasks move), with and without the avoidance's space-time replan, with
-//! independent and joint initial plans, and with robots that move on the grid or turn.
+//! independent and joint initial plans, and with robots that move on the grid or turn (in the
+//! long tier).
 //!
 //! 64 cases per property in the long tier, 8 in the first; `PROPTEST_CASES=N` overrides.
 
@@ -28,7 +29,7 @@ use rhoplan::tasks::Tasks;
 use rhoplan::trace::Trace;
 use rhoplan::turning::Moves;
 use rhoplan::validation::{validate, ViolationKind};
-use rhoplan_testkit::proptest_config;
+use rhoplan_testkit::{proptest_config, scaled};
 
 // ---------------------------------------------------------------------------------------------
 // Strategies
@@ -114,7 +115,12 @@ fn config_with(policy: impl Strategy<Value = RangePolicy>) -> impl Strategy<Valu
                 Following::IndexOrder,
                 Following::Never,
             ]),
-            prop::sample::select(vec![Moves::Grid, Moves::Grid, Moves::Turn]),
+            // Turning robots in a third of the cases of the long tier (in the first their
+            // searches over headings are slow unoptimised: tests/integration/turning.rs).
+            prop::sample::select(scaled(
+                vec![Moves::Grid],
+                vec![Moves::Grid, Moves::Grid, Moves::Turn],
+            )),
         ),
     )
         .prop_map(
@@ -390,6 +396,7 @@ proptest! {
     /// a following rule other than `any`: the paths are free of the paper's collisions only,
     /// and PIBT stops a robot whose path follows one the rule forbids.
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 7 s unoptimised")]
     fn none_resolves_every_collision_found(
         config in config_with(Just(RangePolicy::None)),
     ) {
@@ -433,6 +440,7 @@ proptest! {
     /// 2b. Under every policy, a collision in range is left unresolved only where its
     /// resolution failed (or the step's call budget ran out).
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 2 s unoptimised")]
     fn collisions_in_range_are_left_only_where_resolution_failed(config in any_config()) {
         let Some(mut sim) = simulation(&config)? else { return Ok(()) };
         let budget = config.max_calls_per_robot * config.robots as u32;
@@ -455,6 +463,7 @@ proptest! {
     /// replan; under the rule `both` no resolution ever overdraws a robot's slots (it held
     /// fewer than ρ at or before the collision's time when it was made).
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
     fn no_robot_keeps_more_than_rho_resolutions(
         config in config_with(prop_oneof![
             (1u32..=5).prop_map(RangePolicy::Fixed),
@@ -534,6 +543,7 @@ proptest! {
     /// 6. The metrics add up: per-step sums are the totals, and moves, arrivals, makespan and
     /// sum of costs agree with the trace's positions.
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "long tier: about 10 s unoptimised")]
     fn metrics_add_up(config in any_config(), stage_one in any::<bool>()) {
         let config = staged(config, stage_one);
         let Some(sim) = simulation(&config)? else { return Ok(()) };

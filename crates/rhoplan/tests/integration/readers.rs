@@ -345,6 +345,7 @@ fn scen_fuzz_inputs_replay() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn config_fuzz_inputs_replay() {
     replay("config", harness::config);
 }

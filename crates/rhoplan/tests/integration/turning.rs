@@ -101,6 +101,7 @@ fn two_robots_meeting_head_on_pass_by_the_side_pocket() {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 4 s unoptimised")]
 fn random_crowds_that_turn_never_collide_and_arrive_on_a_static_map() {
     // The first tier: two layers on one static map; the long tier: all, and a changing map.
     let motions = scaled(
@@ -112,7 +113,7 @@ fn random_crowds_that_turn_never_collide_and_arrive_on_a_static_map() {
         for &(seed, change_rate) in &cases {
             let config = Settings {
                 seed,
-                ..settings(motion, 30, 200, change_rate)
+                ..settings(motion, scaled(20, 30), 200, change_rate)
             }
             .config()
             .unwrap();
@@ -121,13 +122,18 @@ fn random_crowds_that_turn_never_collide_and_arrive_on_a_static_map() {
             assert_eq!(m.executed_collisions, 0);
             assert!(m.turns > 0, "{motion:?} seed {seed}");
             if change_rate == 0.0 && motion != Motion::Hold {
-                assert_eq!(m.arrived, 30, "{motion:?} seed {seed}: {:?}", m.not_arrived);
+                assert_eq!(
+                    m.arrived, m.robots,
+                    "{motion:?} seed {seed}: {:?}",
+                    m.not_arrived
+                );
             }
         }
     }
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
 fn turning_runs_are_the_same_on_one_thread_and_two() {
     let config = turning(Motion::Pibt, 60, 80, 5.0);
     let run = |threads: usize| {
