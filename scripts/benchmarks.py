@@ -389,9 +389,9 @@ def render_tests(f):
         f"The target is ≤ 200 s of CPU for the first tier: "
         f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The first tier is unoptimised",
         "(quick to build), runs a fixed eighth of each property's cases and leaves out the tests",
-        "that take more than about half a second there; the long tier builds optimised and runs every test",
-        "at full size with the browser test (Chromium); the first tier runs the browser test too",
-        "under `CI=true`. Left to do by hand: the full 10,000-agent harness",
+        "that take more than about half a second there; the long tier builds optimised and runs",
+        "every test at full size with the browser test (Chromium); the first tier runs the browser",
+        "test too under `CI=true`. Left to do by hand: the full 10,000-agent harness",
         "(`cargo test --release --test commands large:: -- --ignored`, about 25 minutes).",
     ]
 
@@ -662,7 +662,9 @@ def render_lorr(f):
                     f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
                     f"| {grid_cell(s, pub)} |")
     rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
-             "-10; MR23-I-09 is not run, its task file is absent too)."]
+             "-10; MR23-I-09 is not run, its task file is absent too). rhoplan's outputs of the nine,",
+             "replayed by the start kit's own simulator (tag 2023-archive, by hand: docs/lorr.md), gave",
+             "the same AllValid, errands, sum of costs, makespan, executed paths, events, tasks and errors."]
     return rows
 
 
