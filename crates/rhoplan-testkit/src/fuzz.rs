@@ -14,7 +14,7 @@ use rhoplan::environment::ChangeMode;
 use rhoplan::map::formats::{
     check_scen, parse_movingai_map, parse_scen, parse_text_grid, write_movingai_map, FormatError,
 };
-use rhoplan::map::{Grid, Position};
+use rhoplan::map::{Cell, Grid, Position};
 use rhoplan::motion::Motion;
 use rhoplan::planning::PlannerKind;
 use rhoplan::range::RangePolicy;
@@ -325,6 +325,26 @@ pub fn run_and_check(config: &Config, scenario: Scenario) -> RunOutcome {
     }
     assert_metrics_add_up(config, robots, &outcome);
     outcome
+}
+
+/// [`run_and_check`] on `grid` with the robots' `starts` and `targets` (no dynamic obstacle):
+/// the run's totals.
+///
+/// # Panics
+/// As [`run_and_check`].
+pub fn run_on(
+    config: &Config,
+    grid: &Grid,
+    starts: &[Cell],
+    targets: &[Cell],
+) -> rhoplan::metrics::RunMetrics {
+    let scenario = Scenario {
+        grid: grid.clone(),
+        dynamic: Vec::new(),
+        starts: starts.to_vec(),
+        targets: targets.to_vec(),
+    };
+    run_and_check(config, scenario).metrics
 }
 
 /// The totals of `outcome` are the sums of its per-step metrics, and agree with its trace.

@@ -35,6 +35,8 @@ pub struct TurnPibt {
     targets: Vec<Cell>,
     next: Vec<Cell>,
     execution: TurnExecution,
+    /// Per robot, this step: its heading.
+    headings: Vec<Heading>,
     /// Whether a move's turns count in the order of a robot's candidates (false: robots on
     /// the grid, the comparison without turning).
     turning: bool,
@@ -57,6 +59,7 @@ impl TurnPibt {
             targets: Vec::new(),
             next: Vec::new(),
             execution: TurnExecution::new(cells),
+            headings: Vec::new(),
             turning: true,
         }
     }
@@ -96,10 +99,11 @@ impl TurnPibt {
         goals: &[Option<Cell>],
     ) -> Vec<TurnAction> {
         self.choose(grid, t, states, goals);
-        let headings: Vec<Heading> = states.iter().map(|s| s.heading).collect();
+        self.headings.clear();
+        self.headings.extend(states.iter().map(|s| s.heading));
         let actions = self.execution.execute(
             grid,
-            &headings,
+            &self.headings,
             &self.current,
             &mut self.next,
             |_| None,

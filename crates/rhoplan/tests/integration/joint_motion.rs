@@ -12,7 +12,7 @@ use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
 use rhoplan::metrics::RunMetrics;
 use rhoplan::motion::Motion;
 use rhoplan::scenario::{rng, Scenario, Stream};
-use rhoplan_testkit::fuzz::run_and_check;
+use rhoplan_testkit::fuzz::{run_and_check, run_on};
 
 /// A map from rows of `.` (free) and `#` (wall).
 fn grid(rows: &[&str]) -> Grid {
@@ -29,18 +29,6 @@ fn joint(robots: usize, steps: u32, change_rate: f64) -> Config {
     }
     .config()
     .unwrap()
-}
-
-/// Run `config` on `grid` with the robots' `starts` and `targets` (no dynamic obstacle), the
-/// trace checked by the validator.
-fn run_on(config: &Config, grid: &Grid, starts: &[Cell], targets: &[Cell]) -> RunMetrics {
-    let scenario = Scenario {
-        grid: grid.clone(),
-        dynamic: Vec::new(),
-        starts: starts.to_vec(),
-        targets: targets.to_vec(),
-    };
-    run_and_check(config, scenario).metrics
 }
 
 /// Every robot home, and on a static map, as the joint plan said (no collision found, none

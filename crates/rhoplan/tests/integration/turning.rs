@@ -6,13 +6,12 @@
 
 use rhoplan::config::{Config, Settings};
 use rhoplan::map::formats::parse_text_grid;
-use rhoplan::map::{Cell, Grid, DEFAULT_MAX_CELLS};
-use rhoplan::metrics::RunMetrics;
+use rhoplan::map::{Grid, DEFAULT_MAX_CELLS};
 use rhoplan::motion::Motion;
 use rhoplan::scenario::Scenario;
 use rhoplan::simulation::Simulation;
 use rhoplan::turning::Moves;
-use rhoplan_testkit::fuzz::run_and_check;
+use rhoplan_testkit::fuzz::{run_and_check, run_on};
 use rhoplan_testkit::scaled;
 
 fn grid(rows: &[&str]) -> Grid {
@@ -34,16 +33,6 @@ fn turning(motion: Motion, robots: usize, steps: u32, change_rate: f64) -> Confi
     settings(motion, robots, steps, change_rate)
         .config()
         .unwrap()
-}
-
-fn run_on(config: &Config, grid: &Grid, starts: &[Cell], targets: &[Cell]) -> RunMetrics {
-    let scenario = Scenario {
-        grid: grid.clone(),
-        dynamic: Vec::new(),
-        starts: starts.to_vec(),
-        targets: targets.to_vec(),
-    };
-    run_and_check(config, scenario).metrics
 }
 
 #[test]
