@@ -2,12 +2,13 @@
 """Run rhoplan's benchmarks and write BENCHMARKS.md from their results.
 
     python3 scripts/benchmarks.py run [NAME ...] [--maps DIR] [--peers DIR] [--python PY]
-        [--pogema-benchmark DIR] [--lorr-archive DIR]
+        [--pogema-benchmark DIR] [--lorr-archive DIR] [--lorr-2024 DIR]
     python3 scripts/benchmarks.py render
     python3 scripts/benchmarks.py list
 
 `run` builds the release binaries, runs the named benchmarks (all by default; those that need
-`--maps`, `--peers`, `--python`, `--pogema-benchmark` or `--lorr-archive` are skipped without them), stores their figures with the
+`--maps`, `--peers`, `--python`, `--pogema-benchmark`, `--lorr-archive` or `--lorr-2024` are
+skipped without them), stores their figures with the
 date, the commit and the machine in benchmarks/results.json (the others' figures stay), and
 renders BENCHMARKS.md. `render` writes BENCHMARKS.md from the stored results alone. Every
 section shows the commands that produced its figures. Wall times on a shared machine vary;
@@ -321,6 +322,65 @@ def bench_lorr(ctx):
     return out
 
 
+LORR_2024 = ["RANDOM-01", "RANDOM-02", "RANDOM-03", "RANDOM-04", "RANDOM-05", "CITY-01", "CITY-02",
+             "GAME", "SORTATION", "WAREHOUSE"]
+
+
+def bench_lorr2024(ctx):
+    """The archive's 2024 main round: each best-known solution replayed by `lorr check` (its
+    score where the file keeps its schedule, else its moves), and rhoplan's own `lorr run` with
+    its scheduler (checked the same way), with the planner's time per step."""
+    import glob
+    import statistics
+    import zipfile
+    root = ctx.lorr_2024
+    readme = os.path.join(root, "..", "README.md")
+    published = {}
+    if os.path.exists(readme):
+        for m in re.finditer(r"\|\s*MR24-([A-Z]+(?:-\d+)?)\s*\|\s*(\d+)\s*\|", open(readme).read()):
+            published[m.group(1)] = int(m.group(2))
+    out = {}
+    for name in LORR_2024:
+        problems = glob.glob(os.path.join(root, "*", name + ".json"))
+        if not problems:
+            continue
+        problem, row = problems[0], {"published": published.get(name)}
+        row["robots"] = json.load(open(problem)).get("teamSize")
+        zipped = os.path.join(root, "best_solutions", "MR24-" + name + ".json.zip")
+        row["best"] = "absent"
+        try:
+            with zipfile.ZipFile(zipped) as z:
+                member = [n for n in z.namelist() if n.endswith(".json")][0]
+                best = ctx.tmp(name + ".best.json")
+                with open(best, "wb") as f:
+                    f.write(z.read(member))
+            r = sh([B, "lorr", "check", problem, best])
+            if "score holds" in r["out"]:
+                row["best"] = "{:,} (score holds)".format(
+                    num(r"numTaskFinished\s+\d+\s+(\d+)", r["out"], int))
+            elif "moves hold" in r["out"]:
+                row["best"] = "moves hold (no schedule)"
+            else:
+                row["best"] = "does NOT hold"
+        except (OSError, zipfile.BadZipFile, IndexError):
+            pass
+        mine = ctx.tmp(name + ".out.json")
+        r = sh([B, "lorr", "run", problem, "--out", mine])
+        if "tasks finished" not in r["out"]:
+            continue
+        row["tasks"] = num(r"(\d+) tasks finished", r["out"], int)
+        row["errands"] = num(r"; (\d+) errands", r["out"], int)
+        row["steps"] = num(r"finished in (\d+) steps", r["out"], int)
+        row["wall"], row["mb"] = r["wall"], r["mb"]
+        times = json.load(open(mine))["plannerTimes"]
+        row["step_median_ms"] = 1000 * statistics.median(times)
+        row["step_max_ms"] = 1000 * max(times)
+        c = sh([B, "lorr", "check", problem, mine])
+        row["holds"] = "score holds" in c["out"]
+        out[name] = row
+    return out
+
+
 BENCHES = [
     ("paper", "The paper's whole study", bench_paper, []),
     ("tests", "The test suite", bench_tests, []),
@@ -339,6 +399,8 @@ BENCHES = [
      ["python", "pogema_benchmark"]),
     ("lorr", "The League of Robot Runners' 2023 main round (robots that turn)", bench_lorr,
      ["lorr_archive"]),
+    ("lorr2024", "The League of Robot Runners' 2024 main round (tasks scheduled by the planner)",
+     bench_lorr2024, ["lorr_2024"]),
 ]
 
 
@@ -668,10 +730,37 @@ def render_lorr(f):
     return rows
 
 
+def render_lorr2024(f):
+    rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`. For each instance: its",
+            "best-known solution replayed by `rhoplan lorr check PROBLEM BEST.json` (its score where the",
+            "file keeps its schedule; the archive keeps only the moves of most), then",
+            "`/usr/bin/time target/release/rhoplan lorr run PROBLEM --out OUT.json` for the problem's",
+            "simulation time (rhoplan's greedy scheduler and the motion layer for turning robots) and",
+            "`rhoplan lorr check PROBLEM OUT.json`; the time per step is the planner's (scheduler",
+            "included), from the output's `plannerTimes`:", "",
+            "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory |",
+            "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"]
+    for name in LORR_2024:
+        s = f.get(name)
+        if not s or s.get("tasks") is None:
+            continue
+        pub, mine = s.get("published"), s["tasks"]
+        share = f"{100 * mine / pub:.0f} %" if pub else "–"
+        rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {pub:,} | {s['best']} "
+                    f"| {mine:,} ({s['errands']:,}) | {share} | {'yes' if s['holds'] else 'NO'} "
+                    f"| {fmt(s['step_median_ms'], 1)} / {fmt(s['step_max_ms'], 0)} ms "
+                    f"| {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
+    rows += ["", "`absent`: the archive's snapshot lacks the file. rhoplan's outputs, replayed by the",
+             "2024 start kit's own simulator (tag v2.1.2, by hand: docs/lorr.md), gave the same output",
+             "file, field for field (the planner's times apart)."]
+    return rows
+
+
 RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search, "large": render_large,
           "solve": render_solve, "crowd10k": render_crowd10k, "peers": render_peers, "maze": render_maze,
           "changing": render_changing, "lifelong": render_lifelong, "python": render_python,
-          "pogema": render_pogema, "pogema_benchmark": render_pogema_benchmark, "lorr": render_lorr}
+          "pogema": render_pogema, "pogema_benchmark": render_pogema_benchmark, "lorr": render_lorr,
+          "lorr2024": render_lorr2024}
 
 
 def render(results):
@@ -703,6 +792,7 @@ class Ctx:
         self.maps, self.peers, self.python = args.maps, args.peers, args.python
         self.pogema_benchmark = args.pogema_benchmark
         self.lorr_archive = args.lorr_archive
+        self.lorr_2024 = args.lorr_2024
 
     def tmp(self, name):
         return os.path.join(self.dir, name)
@@ -730,6 +820,9 @@ def main():
                         help="a checkout of Cognitive-AI-Systems/pogema-benchmark")
     parser.add_argument("--lorr-archive", dest="lorr_archive",
                         help="the folder `2023 Competition/Main Round Evaluation Instances` of "
+                        "MAPF-Competition/Benchmark-Archive")
+    parser.add_argument("--lorr-2024", dest="lorr_2024",
+                        help="the folder `2024 Competition/Main Round Evaluation Instances` of "
                         "MAPF-Competition/Benchmark-Archive")
     args = parser.parse_args()
     results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}

@@ -4,8 +4,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
-use rhoplan::lorr::{replay, Errands, Output, Problem, ProblemFile};
+use rhoplan::lorr::{
+    replay, replay_2024, Output, Output2024, OutputFile, Problem, ProblemFile, Rules, Session,
+};
 use rhoplan::motion::turn::TurnPibt;
+use rhoplan::turning::{Heading, TurnAction};
 
 use crate::error::{CliError, CliResult};
 use crate::files::{check_output, parse_json, read_text, write_atomic};
@@ -93,6 +96,16 @@ fn json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T, Cl
 /// Read a problem file and the files it names.
 pub fn read_problem(path: &Path) -> Result<Problem, CliError> {
     let file: ProblemFile = json(path, "a LoRR problem file")?;
+    let is_2024 = file
+        .is_2024()
+        .map_err(|e| CliError::input(anyhow!("{}: {e}", path.display())))?;
+    if is_2024 && file.task_assignment_strategy.is_some() {
+        errln!(
+            "warning: {}: taskAssignmentStrategy has no effect under the 2024 rules (the \
+             planner schedules the tasks)",
+            path.display()
+        )?;
+    }
     let folder = path.parent().unwrap_or(Path::new("."));
     let named = |name: &str| folder.join(name);
     let (map, agents, tasks) = (
@@ -119,47 +132,159 @@ pub fn read_problem(path: &Path) -> Result<Problem, CliError> {
     })
 }
 
+/// The edition a solution file says it is of: its `version` key (`2024 LoRR`), else 2023.
+#[derive(serde::Deserialize)]
+struct Edition {
+    #[serde(default)]
+    version: Option<String>,
+}
+
+/// A row of `check`'s table: the field, the file's value, the replay's.
+type Row = (&'static str, String, String);
+
+fn differ<T: PartialEq>(theirs: &[T], ours: &[T]) -> String {
+    (0..ours.len().max(theirs.len()))
+        .find(|&k| theirs.get(k) != ours.get(k))
+        .map_or_else(|| "same".to_string(), |k| format!("robot {k} differs"))
+}
+
 fn check(args: CheckArgs) -> CliResult {
     let problem = read_problem(&args.problem)?;
-    let solution: Output = json(&args.solution, "a LoRR output file")?;
-    let ours = replay(problem, &solution)
-        .map_err(|e| CliError::input(anyhow!("{}: {e}", args.solution.display())))?;
-    let o = &ours.output;
-    let mut rows = vec![
-        ("AllValid", solution.all_valid.clone(), o.all_valid.clone()),
-        (
-            "numTaskFinished",
-            solution.num_task_finished.to_string(),
-            o.num_task_finished.to_string(),
-        ),
-        (
-            "sumOfCost",
-            solution.sum_of_cost.to_string(),
-            o.sum_of_cost.to_string(),
-        ),
-        (
-            "makespan",
-            solution.makespan.to_string(),
-            o.makespan.to_string(),
-        ),
-    ];
-    if ours.planned {
-        let differ = (0..o.actual_paths.len())
-            .find(|&k| solution.actual_paths.get(k) != o.actual_paths.get(k))
-            .map_or_else(|| "same".to_string(), |k| format!("robot {k} differs"));
-        rows.push(("actualPaths", "as in the file".into(), differ));
+    let text = read_text(&args.solution)?;
+    let edition: Edition = parse_json(&args.solution, &text, "a LoRR output file")?;
+    let solution_2024 = edition.version.as_deref() == Some(rhoplan::lorr::VERSION_2024);
+    let problem_2024 = matches!(problem.rules, Rules::Lorr2024 { .. });
+    if solution_2024 != problem_2024 {
+        let name = |y: bool| if y { "2024" } else { "2023" };
+        return Err(CliError::input(anyhow!(
+            "{}: a solution under the {} rules, for a problem under the {} rules ({})",
+            args.solution.display(),
+            name(solution_2024),
+            name(problem_2024),
+            args.problem.display()
+        )));
     }
-    if !solution.events.is_empty() {
-        let differ = (0..o.events.len())
-            .find(|&k| solution.events.get(k) != o.events.get(k))
-            .map_or_else(|| "same".to_string(), |k| format!("robot {k} differs"));
-        rows.push(("events", "as in the file".into(), differ));
-    }
-    let agree = rows
-        .iter()
-        .all(|(_, theirs, mine)| theirs == mine || mine == "same");
-    if !args.quiet {
-        outln!(
+    let at =
+        |e: rhoplan::lorr::LorrError| CliError::input(anyhow!("{}: {e}", args.solution.display()));
+    let (rows, head, note) = if solution_2024 {
+        let solution: Output2024 = parse_json(&args.solution, &text, "a LoRR 2024 output file")?;
+        let ours = replay_2024(problem, &solution).map_err(at)?;
+        let o = &ours.output;
+        let mut rows: Vec<Row> = Vec::new();
+        if let Some(v) = &solution.all_valid {
+            rows.push((
+                "AllValid",
+                v.clone(),
+                o.all_valid.clone().unwrap_or_default(),
+            ));
+        }
+        rows.push((
+            "numPlannerErrors",
+            solution.num_planner_errors.to_string(),
+            o.num_planner_errors.to_string(),
+        ));
+        if ours.planned {
+            rows.push((
+                "actualPaths",
+                "as in the file".into(),
+                differ(&solution.actual_paths, &o.actual_paths),
+            ));
+        }
+        if ours.schedule.is_some() {
+            rows.push((
+                "numTaskFinished",
+                solution.num_task_finished.to_string(),
+                o.num_task_finished.to_string(),
+            ));
+            rows.push((
+                "makespan",
+                solution.makespan.to_string(),
+                o.makespan.to_string(),
+            ));
+            rows.push((
+                "numScheduleErrors",
+                solution.num_schedule_errors.to_string(),
+                o.num_schedule_errors.to_string(),
+            ));
+            if let Some(cost) = solution.sum_of_cost {
+                rows.push((
+                    "sumOfCost",
+                    cost.to_string(),
+                    o.sum_of_cost.unwrap_or(0).to_string(),
+                ));
+            }
+            if !solution.events.is_empty() {
+                let same = if solution.events == o.events {
+                    "same".to_string()
+                } else {
+                    let i = solution
+                        .events
+                        .iter()
+                        .zip(&o.events)
+                        .take_while(|(a, b)| a == b)
+                        .count();
+                    format!("differ from event {i}")
+                };
+                rows.push(("events", "as in the file".into(), same));
+            }
+        }
+        let head = format!(
+            "replayed {} steps of {} robots' {} and {} under the 2024 rules",
+            ours.steps,
+            o.team_size,
+            if ours.planned {
+                "planned actions (plannerPaths)"
+            } else {
+                "executed actions (actualPaths)"
+            },
+            ours.schedule
+                .map_or_else(|| "no schedule".to_string(), |s| format!("schedule ({s})")),
+        );
+        let note = ours.schedule.is_none().then(|| {
+            format!(
+                "the file has no schedule (plannerSchedule or actualSchedule): its moves are \
+                 checked, its {} tasks finished and makespan {} cannot be recomputed",
+                solution.num_task_finished, solution.makespan
+            )
+        });
+        (rows, head, note)
+    } else {
+        let solution: Output = parse_json(&args.solution, &text, "a LoRR output file")?;
+        let ours = replay(problem, &solution).map_err(at)?;
+        let o = &ours.output;
+        let mut rows: Vec<Row> = vec![
+            ("AllValid", solution.all_valid.clone(), o.all_valid.clone()),
+            (
+                "numTaskFinished",
+                solution.num_task_finished.to_string(),
+                o.num_task_finished.to_string(),
+            ),
+            (
+                "sumOfCost",
+                solution.sum_of_cost.to_string(),
+                o.sum_of_cost.to_string(),
+            ),
+            (
+                "makespan",
+                solution.makespan.to_string(),
+                o.makespan.to_string(),
+            ),
+        ];
+        if ours.planned {
+            rows.push((
+                "actualPaths",
+                "as in the file".into(),
+                differ(&solution.actual_paths, &o.actual_paths),
+            ));
+        }
+        if !solution.events.is_empty() {
+            rows.push((
+                "events",
+                "as in the file".into(),
+                differ(&solution.events, &o.events),
+            ));
+        }
+        let head = format!(
             "replayed {} steps of {} robots' {} under the competition's rules",
             ours.steps,
             o.team_size,
@@ -168,17 +293,27 @@ fn check(args: CheckArgs) -> CliResult {
             } else {
                 "executed actions (actualPaths)"
             }
-        )?;
-        outln!("{:<16} {:>16} {:>16}", "", "the file", "replayed")?;
+        );
+        (rows, head, None)
+    };
+    let agree = rows
+        .iter()
+        .all(|(_, theirs, mine)| theirs == mine || mine == "same");
+    if !args.quiet {
+        outln!("{head}")?;
+        outln!("{:<18} {:>16} {:>16}", "", "the file", "replayed")?;
         for (name, theirs, mine) in &rows {
-            outln!("{name:<16} {theirs:>16} {mine:>16}")?;
+            outln!("{name:<18} {theirs:>16} {mine:>16}")?;
+        }
+        if let Some(note) = &note {
+            outln!("{note}")?;
         }
         outln!(
             "{}",
-            if agree {
-                "the solution's score holds"
-            } else {
-                "the solution's score does NOT hold"
+            match (agree, note.is_some()) {
+                (true, false) => "the solution's score holds",
+                (true, true) => "the solution's moves hold",
+                (false, _) => "the solution's score does NOT hold",
             }
         )?;
     }
@@ -198,7 +333,8 @@ fn simulation_time(problem: &Path) -> Result<u32, CliError> {
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_default();
-    // `MR23-I-04` → `I-04`: the archive keys the times by the name without its round.
+    // The archive keys the 2023 times by the name without its round (`MR23-I-04` → `I-04`)
+    // and the 2024 ones by the file's name (`RANDOM-01`).
     let key = stem.split_once('-').map_or(stem.as_str(), |(_, rest)| rest);
     let folder = problem.parent().unwrap_or(Path::new("."));
     let candidates = [
@@ -208,7 +344,7 @@ fn simulation_time(problem: &Path) -> Result<u32, CliError> {
     // The nearest file decides: a time missing from it is an error, not a search on.
     if let Some(file) = candidates.iter().find(|f| f.is_file()) {
         let times: std::collections::BTreeMap<String, u32> = json(file, "a simulation time file")?;
-        return match times.get(key).or_else(|| times.get(&stem)) {
+        return match times.get(&stem).or_else(|| times.get(key)) {
             Some(&steps) => Ok(steps),
             None => Err(CliError::input(anyhow!(
                 "{}: no simulation time for {key}; give --steps",
@@ -258,79 +394,91 @@ fn run(args: RunArgs) -> CliResult {
     } else {
         TurnPibt::new(cells, robots)
     };
-    let mut errands = Errands::new(problem);
+    let mut session = Session::new(problem);
     let mut times = Vec::with_capacity(steps as usize);
     let (mut late, started) = (0u32, std::time::Instant::now());
     for t in 0..steps {
         let clock = std::time::Instant::now();
-        let goals = errands.goals();
+        let goals = session.goals();
         let actions = if on_grid {
             // Each robot faces its next cell first, in no time, and drives there.
-            let next = layer.cells(&errands.problem().grid, t, errands.states(), &goals);
-            let faces: Vec<Option<rhoplan::turning::Heading>> = {
-                let grid = &errands.problem().grid;
-                let states = errands.states();
-                (0..next.len())
-                    .map(|k| rhoplan::turning::Heading::between(grid, states[k].cell, next[k]))
-                    .collect()
-            };
+            let grid = &session.problem().grid;
+            let next = layer.cells(grid, t, session.states(), &goals);
+            let faces: Vec<Option<Heading>> = (0..next.len())
+                .map(|k| Heading::between(grid, session.states()[k].cell, next[k]))
+                .collect();
             for (k, face) in faces.iter().enumerate() {
                 if let Some(h) = *face {
-                    errands.face(k, h);
+                    session.face(k, h);
                 }
             }
             faces
                 .iter()
                 .map(|f| match f {
-                    Some(_) => rhoplan::turning::TurnAction::Forward,
-                    None => rhoplan::turning::TurnAction::Wait,
+                    Some(_) => TurnAction::Forward,
+                    None => TurnAction::Wait,
                 })
                 .collect()
         } else {
-            layer.actions(&errands.problem().grid, t, errands.states(), &goals)
+            layer.actions(&session.problem().grid, t, session.states(), &goals)
         };
         let spent = clock.elapsed();
         times.push(spent.as_secs_f64());
-        let given: Vec<Option<rhoplan::turning::TurnAction>> = if limit.is_some_and(|l| spent > l) {
+        if limit.is_some_and(|l| spent > l) {
             late += 1;
-            Vec::new()
+            session.step_late();
         } else {
-            actions.into_iter().map(Some).collect()
-        };
-        errands.step(&given);
-        if errands.is_done() {
+            session.step(&actions);
+        }
+        if session.is_done() {
             break;
         }
     }
+    let unit = match session {
+        Session::Assigned(_) => "errands",
+        Session::Scheduled(..) => "tasks",
+    };
     if on_grid {
         if !args.quiet {
             outln!(
-                "{}: {} errands finished in {} steps by {} robots on the grid (moves in any \
+                "{}: {} {unit} finished in {} steps by {} robots on the grid (moves in any \
                  direction: not comparable with the competition's), planned in {:.2} s",
                 args.problem.display(),
-                errands.finished(),
-                errands.time(),
+                session.finished(),
+                session.time(),
                 robots,
                 started.elapsed().as_secs_f64()
             )?;
         }
         return Ok(());
     }
-    let output = errands.output(times);
+    let output = session.output(times);
     write_atomic(&out, |w| {
         serde_json::to_writer(&mut *w, &output)?;
         Ok(())
     })?;
     if !args.quiet {
+        let (valid, rules) = match &output {
+            OutputFile::Lorr2023(o) => (
+                format!("AllValid {}, sum of costs {}", o.all_valid, o.sum_of_cost),
+                "2023 rules",
+            ),
+            OutputFile::Lorr2024(o) => (
+                format!(
+                    "{} errands, {} refused steps, {} refused schedules",
+                    o.events.len(),
+                    o.num_planner_errors,
+                    o.num_schedule_errors
+                ),
+                "2024 rules, rhoplan's greedy scheduler",
+            ),
+        };
         outln!(
-            "{}: {} errands finished in {} steps by {} robots (AllValid {}, sum of costs {}), \
+            "{}: {} {unit} finished in {} steps by {robots} robots ({rules}; {valid}), \
              planned in {:.2} s{}",
             args.problem.display(),
-            output.num_task_finished,
-            errands.time(),
-            output.team_size,
-            output.all_valid,
-            output.sum_of_cost,
+            session.finished(),
+            session.time(),
             started.elapsed().as_secs_f64(),
             if late > 0 {
                 format!("; {late} steps over --plan-time-limit refused")

@@ -8,5 +8,6 @@ mod common;
 mod display;
 mod large;
 mod lorr;
+mod lorr_2024;
 mod paper;
 mod solve;

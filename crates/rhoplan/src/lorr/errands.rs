@@ -1,224 +1,16 @@
-//! The League of Robot Runners (LoRR, 2023 rules): its problem files, its simulation of task
-//! assignment and errands for robots that turn ([`crate::turning`]), and its output file (the
-//! format of the archive's solutions, which the competition's visualiser PlanViz reads as
-//! `2023 LoRR`; not opened in PlanViz by the tests).
-//!
-//! A problem names a map, the robots' start cells (all facing east) and a list of task
-//! cells. A robot holds `numTasksReveal` tasks; it finishes its first when it stands on that
-//! task's cell after a step, and then gets the next: under `roundrobin` robot k takes the task
-//! cells k, k + n, k + 2n, … of the list (wrapping around its end), under `greedy` the next
-//! unassigned task of the list, whoever asks. Task ids count the assignments. A joint step
-//! that is not allowed (a conflict, or a move off the map or into an obstacle) makes every
-//! robot wait instead, and the solution is no longer "all valid". The score is the number of
-//! errands (tasks) finished within the simulation time.
-//!
-//! The library parses text and builds values; the command reads the files and resolves the
-//! problem's paths relative to its folder.
+//! The 2023 rules: the system assigns one-cell tasks to robots ([`Errands`]), and the 2023
+//! output file ([`Output`]).
 
 use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use crate::map::formats::{parse_lorr_map, FormatError};
-use crate::map::{Cell, Grid};
-use crate::turning::{joint_step, Heading, TurnAction, TurnConflict, TurnState};
-
-/// How tasks go to robots.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Assignment {
-    /// Robot k takes the task cells k, k + n, k + 2n, … of the list, wrapping around.
-    #[serde(rename = "roundrobin")]
-    RoundRobin,
-    /// The next unassigned task of the list goes to the robot that asks (robots in index
-    /// order); no task is assigned twice, so the list can run out.
-    #[serde(rename = "greedy")]
-    Greedy,
-}
-
-/// A problem file (JSON), as the competition writes it.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "camelCase")]
-pub struct ProblemFile {
-    /// The map, relative to the problem's folder.
-    pub map_file: String,
-    /// The robots' start cells.
-    pub agent_file: String,
-    /// The robots: the first `teamSize` cells of the agent file.
-    pub team_size: usize,
-    /// The task cells.
-    pub task_file: String,
-    /// Tasks a robot holds at once.
-    pub num_tasks_reveal: usize,
-    /// How tasks go to robots.
-    pub task_assignment_strategy: Assignment,
-}
-
-/// Why a problem or a solution cannot be read.
-#[derive(Debug, thiserror::Error)]
-pub enum LorrError {
-    /// The map does not parse.
-    #[error("map: {0}")]
-    Map(#[from] FormatError),
-    /// A list of locations is malformed.
-    #[error("{file}: line {line}: {problem}")]
-    Locations {
-        /// `agents` or `tasks`.
-        file: &'static str,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong.
-        problem: String,
-    },
-    /// The problem cannot be run as given.
-    #[error("{0}")]
-    Problem(String),
-    /// A solution does not fit the problem.
-    #[error("solution: {0}")]
-    Solution(String),
-}
-
-/// Parse a list of locations: a first line with their number, then one per line (lines
-/// starting with `#` are comments). `take`: read only the first that many (the team size).
-///
-/// # Errors
-/// [`LorrError::Locations`] for a missing or malformed count or location, or fewer locations
-/// than the count (or than `take`).
-pub fn parse_locations(
-    file: &'static str,
-    text: &str,
-    take: Option<usize>,
-) -> Result<Vec<Cell>, LorrError> {
-    let bad = |line: usize, problem: String| LorrError::Locations {
-        file,
-        line,
-        problem,
-    };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (line, first) = lines
-        .next()
-        .ok_or_else(|| bad(1, "empty: expected the number of locations".into()))?;
-    let count: usize = first
-        .split(',')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .parse()
-        .map_err(|_| {
-            bad(
-                line,
-                format!("expected the number of locations, found {first:?}"),
-            )
-        })?;
-    let want = take.unwrap_or(count);
-    if want > count {
-        return Err(bad(
-            line,
-            format!("{want} locations needed, the file has {count}"),
-        ));
-    }
-    let mut out = Vec::with_capacity(want.min(text.len()));
-    for (line, text) in lines.take(want) {
-        let cell: Cell = text.parse().map_err(|_| {
-            bad(
-                line,
-                format!("expected a location (a cell number), found {text:?}"),
-            )
-        })?;
-        out.push(cell);
-    }
-    if out.len() < want {
-        return Err(bad(
-            text.lines().count(),
-            format!("{want} locations needed, found {}", out.len()),
-        ));
-    }
-    Ok(out)
-}
-
-/// A problem ready to run: the map, the robots' starts (facing east), the task cells, and
-/// how tasks go to robots.
-#[derive(Debug, Clone)]
-pub struct Problem {
-    /// The map.
-    pub grid: Grid,
-    /// Start cells, one per robot.
-    pub starts: Vec<Cell>,
-    /// The task cells, in the file's order.
-    pub tasks: Vec<Cell>,
-    /// Tasks a robot holds at once (≥ 1).
-    pub reveal: usize,
-    /// How tasks go to robots.
-    pub assignment: Assignment,
-}
-
-impl Problem {
-    /// The problem of `file`, its map, agents and tasks given as text.
-    ///
-    /// # Errors
-    /// [`LorrError`] when a file does not parse, the team is empty, no task is given, a
-    /// start or task lies off the map or on an obstacle, two robots start on one cell, or
-    /// `numTasksReveal` is 0.
-    pub fn new(
-        file: &ProblemFile,
-        map: &str,
-        agents: &str,
-        tasks: &str,
-    ) -> Result<Problem, LorrError> {
-        let grid = parse_lorr_map(map, crate::map::DEFAULT_MAX_CELLS)?;
-        if file.team_size == 0 {
-            return Err(LorrError::Problem("teamSize is 0: no robot".into()));
-        }
-        if file.num_tasks_reveal == 0 {
-            return Err(LorrError::Problem(
-                "numTasksReveal is 0: a robot must hold at least one task".into(),
-            ));
-        }
-        let starts = parse_locations("agents", agents, Some(file.team_size))?;
-        let tasks = parse_locations("tasks", tasks, None)?;
-        if tasks.is_empty() {
-            return Err(LorrError::Problem("the task file lists no task".into()));
-        }
-        let on_map = |what: &str, i: usize, c: Cell| {
-            if (c as usize) >= grid.len() || grid.is_blocked(c) {
-                Err(LorrError::Problem(format!(
-                    "{what} {i}: location {c} is {} ({} × {} map)",
-                    if (c as usize) >= grid.len() {
-                        "off the map"
-                    } else {
-                        "an obstacle"
-                    },
-                    grid.width(),
-                    grid.height()
-                )))
-            } else {
-                Ok(())
-            }
-        };
-        let mut taken = vec![false; grid.len()];
-        for (i, &c) in starts.iter().enumerate() {
-            on_map("robot", i, c)?;
-            if std::mem::replace(&mut taken[c as usize], true) {
-                return Err(LorrError::Problem(format!(
-                    "robot {i}: location {c} is another robot's start"
-                )));
-            }
-        }
-        for (i, &c) in tasks.iter().enumerate() {
-            on_map("task", i, c)?;
-        }
-        Ok(Problem {
-            grid,
-            starts,
-            tasks,
-            reveal: file.num_tasks_reveal,
-            assignment: file.task_assignment_strategy,
-        })
-    }
-}
+use super::{
+    comma_letters, filter_step, solution_actions, start_record, Assignment, LorrError, Problem,
+    Rules,
+};
+use crate::map::Cell;
+use crate::turning::{Heading, TurnAction, TurnConflict, TurnState};
 
 /// A task assigned: its id (0, 1, … in the order tasks were assigned; under `greedy` its
 /// place in the list) and its cell.
@@ -252,6 +44,8 @@ pub struct Errands {
     planned: Vec<Vec<Option<TurnAction>>>,
     events: Vec<Vec<Event>>,
     listed: Vec<Task>,
+    reveal: usize,
+    assignment: Assignment,
 }
 
 /// What one step did.
@@ -265,7 +59,16 @@ pub struct StepOutcome {
 
 impl Errands {
     /// The problem at step 0: robots on their starts facing east, holding their first tasks.
-    pub fn new(problem: Problem) -> Errands {
+    ///
+    /// # Errors
+    /// [`LorrError::Problem`] for a problem under the 2024 rules ([`super::TaskPool`] runs
+    /// those).
+    pub fn new(problem: Problem) -> Result<Errands, LorrError> {
+        let Rules::Lorr2023 { reveal, assignment } = problem.rules else {
+            return Err(LorrError::Problem(
+                "a problem under the 2024 rules: its tasks are scheduled, not assigned".into(),
+            ));
+        };
         let n = problem.starts.len();
         let states = problem
             .starts
@@ -289,10 +92,12 @@ impl Errands {
             planned: vec![Vec::new(); n],
             events: vec![Vec::new(); n],
             listed: Vec::new(),
+            reveal,
+            assignment,
             problem,
         };
         e.assign();
-        e
+        Ok(e)
     }
 
     /// The problem.
@@ -337,14 +142,14 @@ impl Errands {
     fn assign(&mut self) {
         let (n, size) = (self.states.len(), self.problem.tasks.len());
         for k in 0..n {
-            while self.held[k].len() < self.problem.reveal {
-                let (id, cell) = match self.problem.assignment {
+            while self.held[k].len() < self.reveal {
+                let (id, cell) = match self.assignment {
                     Assignment::RoundRobin => {
                         let i = self.taken[k] * n + k;
                         self.taken[k] += 1;
                         let id = self.next as u64;
                         self.next += 1;
-                        (id, self.problem.tasks[i % size])
+                        (id, self.problem.tasks[i % size][0])
                     }
                     Assignment::Greedy => {
                         if self.next >= size {
@@ -352,7 +157,7 @@ impl Errands {
                         }
                         let id = self.next as u64;
                         self.next += 1;
-                        (id, self.problem.tasks[id as usize])
+                        (id, self.problem.tasks[id as usize][0])
                     }
                 };
                 let task = Task { id, cell };
@@ -374,7 +179,6 @@ impl Errands {
     /// timeout), executed if they are allowed, else every robot waits; then the robots on
     /// their first task's cell finish it, and the tasks are topped up.
     pub fn step(&mut self, actions: &[Option<TurnAction>]) -> StepOutcome {
-        let n = self.states.len();
         for (k, plan) in self.planned.iter_mut().enumerate() {
             plan.push(actions.get(k).copied().flatten());
         }
@@ -384,27 +188,14 @@ impl Errands {
                 *cost += 1;
             }
         }
-        let given: Option<Vec<TurnAction>> = (actions.len() == n)
-            .then(|| actions.iter().copied().collect())
-            .flatten();
-        let result = match &given {
-            Some(a) => joint_step(&self.problem.grid, &self.states, a),
-            None => Err(TurnConflict::Count {
-                actions: actions.iter().flatten().count(),
-                robots: n,
-            }),
-        };
-        let (executed, refused) = match result {
-            Ok(next) => {
-                self.states = next;
-                (given.unwrap_or_default(), None)
-            }
-            Err(conflict) => {
-                self.all_valid = false;
-                self.errors.push(error_record(&conflict, self.time));
-                (vec![TurnAction::Wait; n], Some(conflict))
-            }
-        };
+        let (executed, refused) = filter_step(
+            &self.problem.grid,
+            &mut self.states,
+            actions,
+            self.time,
+            &mut self.errors,
+        );
+        self.all_valid &= refused.is_none();
         let mut finished = Vec::new();
         for (k, &action) in executed.iter().enumerate() {
             if self.held[k].front().map(|t| t.cell) == Some(self.states[k].cell) {
@@ -421,13 +212,7 @@ impl Errands {
 
     /// The output's `start`: per robot its row, column and heading at step 0 (east).
     pub fn start(&self) -> Vec<(u32, u32, String)> {
-        let grid = &self.problem.grid;
-        let east = Heading::East.letter().to_string();
-        self.problem
-            .starts
-            .iter()
-            .map(|&c| (grid.position(c).y, grid.position(c).x, east.clone()))
-            .collect()
+        start_record(&self.problem.grid, &self.problem.starts)
     }
 
     /// The output file's contents, with the planner's time per step in seconds.
@@ -459,31 +244,6 @@ impl Errands {
                 .iter()
                 .map(|t| (t.id, grid.position(t.cell).y, grid.position(t.cell).x))
                 .collect(),
-        }
-    }
-}
-
-/// Letters joined by commas, as the output's paths: `F,R,W`.
-fn comma_letters(letters: impl Iterator<Item = char>) -> String {
-    let mut out = String::new();
-    for (i, c) in letters.enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
-}
-
-fn error_record(conflict: &TurnConflict, time: u32) -> (i64, i64, u32, String) {
-    match *conflict {
-        TurnConflict::Count { .. } => (-1, -1, time, "incorrect vector size".into()),
-        TurnConflict::Blocked { robot } => (robot as i64, -1, time, "unallowed move".into()),
-        TurnConflict::Vertex { first, second, .. } => {
-            (second as i64, first as i64, time, "vertex conflict".into())
-        }
-        TurnConflict::Edge { first, second } => {
-            (second as i64, first as i64, time, "edge conflict".into())
         }
     }
 }
@@ -526,29 +286,6 @@ pub struct Output {
     pub tasks: Vec<(u64, u32, u32)>,
 }
 
-/// Parse one robot's actions of an output's `plannerPaths` or `actualPaths` (`F,R,C,W`,
-/// commas between; `T`, a step the planner gave nothing, reads as `None`).
-///
-/// # Errors
-/// [`LorrError::Solution`] naming the robot and the step of an unknown letter.
-pub fn parse_actions(robot: usize, text: &str) -> Result<Vec<Option<TurnAction>>, LorrError> {
-    if text.trim().is_empty() {
-        return Ok(Vec::new());
-    }
-    text.split(',')
-        .enumerate()
-        .map(|(t, a)| match a.trim() {
-            "T" => Ok(None),
-            other => TurnAction::from_letter(other).map(Some).ok_or_else(|| {
-                LorrError::Solution(format!(
-                    "robot {robot}, step {}: unknown action {other:?} (expected F, R, C, W or T)",
-                    t + 1
-                ))
-            }),
-        })
-        .collect()
-}
-
 /// A solution replayed under the competition's rules ([`replay`]).
 #[derive(Debug, Clone)]
 pub struct Replay {
@@ -570,36 +307,14 @@ pub struct Replay {
 /// [`LorrError::Solution`] when its team size or starts are not the problem's, or an action
 /// letter is unknown.
 pub fn replay(problem: Problem, solution: &Output) -> Result<Replay, LorrError> {
-    let n = problem.starts.len();
-    if solution.team_size != n || solution.actual_paths.len() != n {
-        return Err(LorrError::Solution(format!(
-            "{} robots (teamSize {}), the problem has {n}",
-            solution.actual_paths.len(),
-            solution.team_size
-        )));
-    }
-    let mut errands = Errands::new(problem);
-    if !solution.start.is_empty() {
-        let ours = errands.start();
-        if let Some(k) = (0..n).find(|&k| solution.start.get(k) != ours.get(k)) {
-            return Err(LorrError::Solution(format!(
-                "robot {k} starts at {:?}, the problem says {:?}",
-                solution.start.get(k),
-                ours.get(k)
-            )));
-        }
-    }
-    let planned = solution.planner_paths.len() == n;
-    let source = if planned {
-        &solution.planner_paths
-    } else {
-        &solution.actual_paths
-    };
-    let paths: Vec<Vec<Option<TurnAction>>> = source
-        .iter()
-        .enumerate()
-        .map(|(k, p)| parse_actions(k, p))
-        .collect::<Result<_, _>>()?;
+    let (paths, planned) = solution_actions(
+        &problem,
+        solution.team_size,
+        &solution.start,
+        &solution.actual_paths,
+        &solution.planner_paths,
+    )?;
+    let mut errands = Errands::new(problem)?;
     let steps = paths.iter().map(Vec::len).max().unwrap_or(0);
     for t in 0..steps {
         // A robot whose actions end before the others' has none: the competition's timeout.
@@ -620,6 +335,7 @@ pub fn replay(problem: Problem, solution: &Output) -> Result<Replay, LorrError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lorr::ProblemFile;
 
     fn problem(assignment: Assignment, reveal: usize) -> Problem {
         let file = ProblemFile {
@@ -627,8 +343,9 @@ mod tests {
             agent_file: "a".into(),
             team_size: 2,
             task_file: "t".into(),
-            num_tasks_reveal: reveal,
-            task_assignment_strategy: assignment,
+            num_tasks_reveal: reveal as f64,
+            task_assignment_strategy: Some(assignment),
+            version: None,
         };
         // A 4 × 2 map; E and S cells are free.
         let map = "type octile\nheight 2\nwidth 4\nmap\n.E.S\n..T.\n";
@@ -637,7 +354,7 @@ mod tests {
 
     #[test]
     fn roundrobin_takes_every_nth_task_and_ids_count_assignments() {
-        let mut e = Errands::new(problem(Assignment::RoundRobin, 1));
+        let mut e = Errands::new(problem(Assignment::RoundRobin, 1)).unwrap();
         // Robot 0 at cell 0 gets task cell 1, robot 1 at cell 4 gets 5.
         assert_eq!(e.goals(), [Some(1), Some(5)]);
         use TurnAction::{Forward as F, Wait as W};
@@ -668,7 +385,7 @@ mod tests {
 
     #[test]
     fn greedy_hands_out_the_list_once_and_the_run_ends_with_it() {
-        let mut e = Errands::new(problem(Assignment::Greedy, 2));
+        let mut e = Errands::new(problem(Assignment::Greedy, 2)).unwrap();
         assert_eq!(e.held(0).collect::<Vec<_>>(), [1, 5]);
         assert_eq!(e.held(1).collect::<Vec<_>>(), [2, 3]);
         use TurnAction::Forward as F;
@@ -681,7 +398,7 @@ mod tests {
     #[test]
     fn replays_recompute_the_score_and_refuse_foreign_solutions() {
         let p = problem(Assignment::RoundRobin, 1);
-        let mut e = Errands::new(p.clone());
+        let mut e = Errands::new(p.clone()).unwrap();
         e.step(&[Some(TurnAction::Forward), Some(TurnAction::Forward)]);
         let ours = e.output(vec![0.0]);
         let again = replay(p.clone(), &ours).unwrap();
@@ -716,29 +433,5 @@ mod tests {
         let again = replay(p, &late).unwrap();
         assert!(!again.planned);
         assert_eq!(again.output.num_task_finished, 2);
-    }
-
-    #[test]
-    fn bad_problems_name_their_fault() {
-        let file = ProblemFile {
-            map_file: "m".into(),
-            agent_file: "a".into(),
-            team_size: 2,
-            task_file: "t".into(),
-            num_tasks_reveal: 1,
-            task_assignment_strategy: Assignment::Greedy,
-        };
-        let map = "type octile\nheight 1\nwidth 3\nmap\n..@\n";
-        let err = |agents: &str, tasks: &str| {
-            Problem::new(&file, map, agents, tasks)
-                .unwrap_err()
-                .to_string()
-        };
-        assert!(err("2\n0\n2\n", "1\n1\n").contains("obstacle"));
-        assert!(err("2\n0\n0\n", "1\n1\n").contains("another robot's start"));
-        assert!(err("1\n0\n", "1\n1\n").contains("2 locations needed"));
-        assert!(err("2\n0\nx\n", "1\n1\n").contains("line 3"));
-        assert!(err("2\n0\n1\n", "0\n").contains("no task"));
-        assert!(err("2\n0\n1\n", "1\n9\n").contains("off the map"));
     }
 }
