@@ -44,15 +44,17 @@ pub struct TurnPibt {
 
 impl TurnPibt {
     /// The layer for `robots` robots on a map of `cells` cells. It keeps every robot's
-    /// distance field (2 bytes a cell) when they fit in 4 × [`FIELD_BUDGET`] (3 GiB): a field
-    /// dropped is searched again at the robot's next step, and at 10,000 robots on a 70,000-cell
-    /// warehouse the default budget made a step ten times slower. Never less than
+    /// distance field (2 bytes a cell) when they fit in 4.5 × [`FIELD_BUDGET`] (3.375 GiB, so
+    /// that the League of Robot Runners' largest, 6,500 robots on the 254,930 cells of
+    /// brc202d, fit within its 4 GB): a field dropped is searched again at the robot's next
+    /// step, and at 10,000 robots on a 70,000-cell warehouse the default budget made a step ten
+    /// times slower, on brc202d 3 GiB made it 40 times slower. Never less than
     /// [`FIELD_BUDGET`].
     pub fn new(cells: usize, robots: usize) -> Self {
         let all = robots.saturating_mul(cells).saturating_mul(2);
         Self {
             step: Pibt::new(cells),
-            fields: DistanceTable::with_budget(all.clamp(FIELD_BUDGET, 4 * FIELD_BUDGET)),
+            fields: DistanceTable::with_budget(all.clamp(FIELD_BUDGET, 9 * FIELD_BUDGET / 2)),
             elapsed: Vec::new(),
             order: Vec::new(),
             current: Vec::new(),
