@@ -157,6 +157,11 @@ impl TaskPool {
         self.tasks.get(task as usize).and_then(|t| t.robot)
     }
 
+    /// Whether `task`'s first errand is finished (its robot must then keep it).
+    pub fn is_opened(&self, task: u64) -> bool {
+        self.tasks.get(task as usize).is_some_and(|t| t.done > 0)
+    }
+
     /// The errands of `task` not yet finished, in order (empty for an unknown or finished
     /// task).
     pub fn errands_left(&self, task: u64) -> &[Cell] {
@@ -388,16 +393,35 @@ impl TaskPool {
     }
 }
 
-/// rhoplan's scheduler for the 2024 rules: a robot keeps its task; each robot without one, in
-/// index order, takes the unassigned task of the pool that it would finish soonest by an
-/// estimate — the Manhattan distance from its cell to the task's next errand plus those between
-/// the task's errands — ties to the lower task id. (The start kit's default scheduler does
-/// the same with distances on the map; Manhattan distances cost no search.)
+/// rhoplan's scheduler for the 2024 rules, greedy on estimates: a task's cost to a robot is
+/// the Manhattan distance from the robot's cell to the task's next errand plus those between
+/// the task's errands (no search). A robot keeps a task it has opened. Each robot without a
+/// task, in index order, takes the task of the pool it would finish soonest, ties to the lower
+/// id: an unassigned one, or one whose robot has not opened it and would take longer to finish
+/// it — that robot is then without a task and chooses in its turn. A step gives at most twice as
+/// many turns as robots were without a task at its start (and 16 more): a robot left over
+/// chooses at the next step. (The start kit's default
+/// scheduler hands out unassigned tasks the same way, with distances on the map; the 2024
+/// winners' schedules take unopened tasks back too.)
 #[derive(Debug, Clone, Default)]
 pub struct GreedyScheduler {
-    /// This step's unassigned tasks: id, next errand's column and row, the errands' own length.
-    free: Vec<(u64, u32, u32, u64)>,
+    /// This step's tasks to hand out: unassigned, or assigned and not opened.
+    candidates: Vec<Candidate>,
     proposal: Vec<Option<u64>>,
+    queue: std::collections::VecDeque<usize>,
+}
+
+/// A task the scheduler may hand out this step.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    task: u64,
+    /// The next errand's column and row.
+    at: (u32, u32),
+    /// The Manhattan length between the task's errands.
+    own: u64,
+    /// Its robot in this step's proposal, and that robot's cost; `u64::MAX` while none.
+    holder: Option<usize>,
+    cost: u64,
 }
 
 impl GreedyScheduler {
@@ -416,9 +440,11 @@ impl GreedyScheduler {
         let manhattan = |a: (u32, u32), b: (u32, u32)| {
             u64::from(a.0.abs_diff(b.0)) + u64::from(a.1.abs_diff(b.1))
         };
-        self.free.clear();
+        let states = pool.states();
+        self.candidates.clear();
         for task in pool.ongoing() {
-            if pool.robot_of(task).is_some() {
+            let holder = pool.robot_of(task);
+            if holder.is_some() && pool.is_opened(task) {
                 continue;
             }
             let errands = pool.errands_left(task);
@@ -429,24 +455,45 @@ impl GreedyScheduler {
                 .windows(2)
                 .map(|w| manhattan(at(w[0]), at(w[1])))
                 .sum();
-            let (x, y) = at(first);
-            self.free.push((task, x, y, own));
+            let (first, cost) = (at(first), u64::MAX);
+            let cost = holder.map_or(cost, |h| manhattan(at(states[h].cell), first) + own);
+            self.candidates.push(Candidate {
+                task,
+                at: first,
+                own,
+                holder,
+                cost,
+            });
         }
         self.proposal.clear();
         self.proposal.extend_from_slice(pool.assigned());
-        for (k, state) in pool.states().iter().enumerate() {
-            if self.proposal[k].is_some() {
-                continue;
+        self.queue.clear();
+        self.queue
+            .extend((0..states.len()).filter(|&k| self.proposal[k].is_none()));
+        // Each hand-over lowers a task's cost, so the queue ends; the turns are bounded so
+        // that a step's work is (robots without a task) × (tasks).
+        let mut turns = 2 * self.queue.len() + 16;
+        while let Some(k) = self.queue.pop_front() {
+            if turns == 0 {
+                break;
             }
-            let here = at(state.cell);
+            turns -= 1;
+            let here = at(states[k].cell);
             let best = self
-                .free
+                .candidates
                 .iter()
                 .enumerate()
-                .min_by_key(|&(_, &(id, x, y, own))| (manhattan(here, (x, y)) + own, id));
-            if let Some((i, &(id, ..))) = best {
-                self.proposal[k] = Some(id);
-                self.free.swap_remove(i);
+                .map(|(i, c)| (manhattan(here, c.at) + c.own, c.task, i))
+                .filter(|&(cost, _, i)| cost < self.candidates[i].cost)
+                .min();
+            if let Some((cost, task, i)) = best {
+                let c = &mut self.candidates[i];
+                if let Some(h) = c.holder.replace(k) {
+                    self.proposal[h] = None;
+                    self.queue.push_back(h);
+                }
+                c.cost = cost;
+                self.proposal[k] = Some(task);
             }
         }
         &self.proposal
@@ -673,6 +720,42 @@ mod tests {
         assert_eq!(o.tasks[3].1, 1, "task 3 released at step 1");
         assert_eq!((o.sum_of_cost, o.makespan), (Some(4), 2));
         assert_eq!((o.num_planner_errors, o.num_schedule_errors), (0, 0));
+    }
+
+    #[test]
+    fn a_closer_robot_takes_over_an_unopened_task() {
+        // A 6 × 2 open map; robot 0 at (0, 0), robot 1 at (2, 1). Task 0: (2, 0) then (5, 0);
+        // task 1: (2, 1), where robot 1 stands; task 2 is line 0 again.
+        let file = ProblemFile {
+            map_file: "m".into(),
+            agent_file: "a".into(),
+            team_size: 2,
+            task_file: "t".into(),
+            num_tasks_reveal: 1.0,
+            task_assignment_strategy: None,
+            version: Some(VERSION_2024.into()),
+        };
+        let map = "type octile\nheight 2\nwidth 6\nmap\n......\n......\n";
+        let p = Problem::new(&file, map, "2\n0\n8\n", "2\n2,5\n8\n").unwrap();
+        let mut pool = TaskPool::new(p).unwrap();
+        let mut s = GreedyScheduler::new();
+        // Robot 0 first takes task 1 (cost 3 against 5); robot 1, on it (cost 0), takes it
+        // over, and robot 0 chooses again: task 0.
+        let proposal = s.propose(&pool).to_vec();
+        assert_eq!(proposal, [Some(0), Some(1)]);
+        // Robot 1 finishes task 1 where it stands; task 2 is revealed.
+        pool.step(&[Some(W), Some(W)], &proposal);
+        assert_eq!(pool.assigned(), [Some(0), None]);
+        // Robot 1 is closer to task 0 (1 + 3) than robot 0 (2 + 3), which has not opened it:
+        // robot 1 takes it, robot 0 takes task 2.
+        let proposal = s.propose(&pool).to_vec();
+        assert_eq!(proposal, [Some(2), Some(0)]);
+        pool.step(&[Some(F), Some(TurnAction::CounterClockwise)], &proposal);
+        // Robot 1 opens task 0 at (2, 0), and keeps it; every proposal was valid.
+        pool.step(&[Some(W), Some(F)], &proposal);
+        assert!(pool.is_opened(0));
+        assert_eq!(s.propose(&pool), [Some(2), Some(0)]);
+        assert_eq!(pool.output(Vec::new()).num_schedule_errors, 0);
     }
 
     #[test]
