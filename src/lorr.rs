@@ -1,4 +1,5 @@
-//! `rhoplan lorr`: the League of Robot Runners' problems and output files (2023 rules).
+//! `rhoplan lorr`: the League of Robot Runners' problems and output files (2023 and 2024
+//! rules).
 
 use std::path::{Path, PathBuf};
 
@@ -24,14 +25,16 @@ pub struct LorrArgs {
 /// The subcommands of `rhoplan lorr`.
 #[derive(Debug, Subcommand)]
 pub enum LorrCommand {
-    /// Replay a solution (the competition's output JSON) on its problem under the
-    /// competition's rules, recompute its errands finished, sum of costs, makespan and events,
-    /// and compare them with the file's. Exit 0 when they agree, 1 when they do not.
+    /// Replay a solution (the competition's output JSON, 2023 or 2024) on its problem under
+    /// the competition's rules, recompute its score, costs and events, and compare them with
+    /// the file's (a 2024 file without a schedule: its moves only). Exit 0 when they agree, 1
+    /// when they do not.
     Check(CheckArgs),
     /// Run a problem: rhoplan's motion layer for robots that turn (PIBT on cells, executed
-    /// with turns) plans every step, under the competition's rules, for the problem's
-    /// simulation time; write the competition's 2023 output JSON, field for field as the
-    /// archive's solutions (the format of PlanViz's `--version "2023 LoRR"`).
+    /// with turns) plans every step, under the rules of the problem's edition (2023, or 2024
+    /// with rhoplan's scheduler), for the problem's simulation time; write the competition's
+    /// output JSON of that edition, field for field as its start kit writes it (PlanViz reads
+    /// both).
     Run(RunArgs),
 }
 
@@ -47,12 +50,14 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     /// Steps to simulate [default: the problem's simulation time, from the archive's
     /// `simulation_time.json` beside the problem or one folder up, keyed by the problem's
-    /// name without its round prefix: `I-04` for `MR23-I-04.json`].
+    /// name (`RANDOM-01` for `RANDOM-01.json`) or the name without its round prefix (`I-04`
+    /// for `MR23-I-04.json`)].
     #[arg(long, value_name = "N")]
     pub steps: Option<u32>,
     /// The competition's time limit per step, in milliseconds: a step planned for longer is
-    /// refused (every robot waits), as the competition does; the output then depends on the
-    /// machine's speed [default: none, the output is reproducible].
+    /// refused (every robot waits; under the 2024 rules a timeout, no task updated), as the
+    /// competition does; the output then depends on the machine's speed [default: none, the
+    /// output is reproducible].
     #[arg(long, value_name = "MS")]
     pub plan_time_limit: Option<u64>,
     /// How the robots move: turn (the competition's MAPF_T) or grid (to any neighbour at

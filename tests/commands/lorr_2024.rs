@@ -185,16 +185,20 @@ fn rhoplan_schedules_and_runs_a_2024_problem_validly_and_reproducibly() {
     let events = first["events"].as_array().unwrap().len() as u64;
     assert_eq!(own_count(&dir.path(""), &first), (claimed, events));
     assert!(claimed > 30, "{claimed} tasks in 120 steps of 100 robots");
-    // Every robot holds a task from the first step: the pool (150) exceeds the team.
-    assert!(
-        first["actualSchedule"].as_array().unwrap().iter().all(|s| s
-            .as_str()
-            .unwrap()
-            .starts_with("1:")
-            && !s.as_str().unwrap().starts_with("1:-1")),
-        "{}",
-        first["actualSchedule"]
-    );
+    // Every robot holds a task by the second step (the pool of 150 exceeds the team; a robot
+    // the first step's bounded hand-overs leave over chooses at the next).
+    for (k, log) in first["actualSchedule"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let held = log.as_str().unwrap().split(',').find_map(|e| {
+            let (t, id) = e.split_once(':')?;
+            (id != "-1").then(|| t.parse::<u32>().unwrap())
+        });
+        assert!(held.is_some_and(|t| t <= 2), "robot {k}: {log}");
+    }
     let tasks = first["tasks"].as_array().unwrap();
     assert_eq!(
         tasks.len() as u64,
@@ -314,6 +318,18 @@ fn files_that_do_not_fit_the_2024_rules_are_refused_with_the_fault() {
     assert_eq!(code, Some(2));
     assert!(
         err.contains("random_32_32_20.tasks") && err.contains("line 3"),
+        "{err}"
+    );
+    // An errand off the map (the map has 1,024 cells): the task file, its line and the task.
+    copy_problem(&dir);
+    let tasks = dir
+        .read("tasks/random_32_32_20.tasks")
+        .replacen("\n308,802,", "\n308,5000,", 1);
+    dir.write("tasks/random_32_32_20.tasks", tasks);
+    let (code, err) = run(&["lorr", "run", p, "--steps", "3", "--out", "o.json"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("random_32_32_20.tasks: tasks: line 4: task 1: location 5000 is off the map"),
         "{err}"
     );
     // A key without effect under the 2024 rules: a warning, and the run goes on.

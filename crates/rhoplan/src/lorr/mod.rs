@@ -127,7 +127,7 @@ pub enum LorrError {
 /// Parse a list of locations: a first line with their number, then one item per line, each
 /// a comma-separated list of locations (lines starting with `#` are comments). `take`: read
 /// only the first that many (the team size). `per_line`: the most locations a line may hold
-/// (1 for agents and 2023 tasks).
+/// (1 for agents and 2023 tasks). Returns each item with its 1-based line.
 ///
 /// # Errors
 /// [`LorrError::Locations`] for a missing or malformed count or location, a line with no
@@ -137,7 +137,7 @@ pub fn parse_locations(
     text: &str,
     take: Option<usize>,
     per_line: usize,
-) -> Result<Vec<Vec<Cell>>, LorrError> {
+) -> Result<Vec<(usize, Vec<Cell>)>, LorrError> {
     let bad = |line: usize, problem: String| LorrError::Locations {
         file,
         line,
@@ -194,7 +194,7 @@ pub fn parse_locations(
                 },
             ));
         }
-        out.push(cells);
+        out.push((line, cells));
     }
     if out.len() < want {
         return Err(bad(
@@ -246,7 +246,8 @@ impl Problem {
     ///
     /// # Errors
     /// [`LorrError`] when a file does not parse, the team is empty, no task is given, a
-    /// start or an errand lies off the map or on an obstacle, two robots start on one cell, or
+    /// start or an errand lies off the map or on an obstacle, two robots start on one cell
+    /// (these name the file and line), or
     /// `numTasksReveal` does not fit the rules (2023: a whole number ≥ 1; 2024: a pool of at
     /// least one task).
     pub fn new(
@@ -289,45 +290,51 @@ impl Problem {
                     .unwrap_or(Assignment::RoundRobin),
             }
         };
-        let starts: Vec<Cell> = parse_locations("agents", agents, Some(file.team_size), 1)?
-            .into_iter()
-            .map(|c| c[0])
-            .collect();
+        let starts = parse_locations("agents", agents, Some(file.team_size), 1)?;
         let per_line = if is_2024 { MAX_ERRANDS } else { 1 };
         let tasks = parse_locations("tasks", tasks, None, per_line)?;
         if tasks.is_empty() {
             return Err(LorrError::Problem("the task file lists no task".into()));
         }
-        let on_map = |what: &str, i: usize, c: Cell| {
+        let on_map = |file: &'static str, line: usize, what: &str, i: usize, c: Cell| {
             if (c as usize) >= grid.len() || grid.is_blocked(c) {
-                Err(LorrError::Problem(format!(
-                    "{what} {i}: location {c} is {} ({} × {} map)",
-                    if (c as usize) >= grid.len() {
-                        "off the map"
-                    } else {
-                        "an obstacle"
-                    },
-                    grid.width(),
-                    grid.height()
-                )))
+                Err(LorrError::Locations {
+                    file,
+                    line,
+                    problem: format!(
+                        "{what} {i}: location {c} is {} ({} × {} map)",
+                        if (c as usize) >= grid.len() {
+                            "off the map"
+                        } else {
+                            "an obstacle"
+                        },
+                        grid.width(),
+                        grid.height()
+                    ),
+                })
             } else {
                 Ok(())
             }
         };
         let mut taken = vec![false; grid.len()];
-        for (i, &c) in starts.iter().enumerate() {
-            on_map("robot", i, c)?;
+        for (i, (line, cells)) in starts.iter().enumerate() {
+            let c = cells[0];
+            on_map("agents", *line, "robot", i, c)?;
             if std::mem::replace(&mut taken[c as usize], true) {
-                return Err(LorrError::Problem(format!(
-                    "robot {i}: location {c} is another robot's start"
-                )));
+                return Err(LorrError::Locations {
+                    file: "agents",
+                    line: *line,
+                    problem: format!("robot {i}: location {c} is another robot's start"),
+                });
             }
         }
-        for (i, task) in tasks.iter().enumerate() {
+        for (i, (line, task)) in tasks.iter().enumerate() {
             for &c in task {
-                on_map("task", i, c)?;
+                on_map("tasks", *line, "task", i, c)?;
             }
         }
+        let starts = starts.into_iter().map(|(_, c)| c[0]).collect();
+        let tasks = tasks.into_iter().map(|(_, c)| c).collect();
         Ok(Problem {
             grid,
             starts,
@@ -617,5 +624,30 @@ mod tests {
         assert!(err("2\n0\nx\n", "1\n1\n").contains("line 3"));
         assert!(err("2\n0\n1\n", "0\n").contains("no task"));
         assert!(err("2\n0\n1\n", "1\n9\n").contains("off the map"));
+        // Faults found after parsing name their file and line too.
+        let e = Problem::new(&file, map, "2\n0\n2\n", "1\n1\n").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LorrError::Locations {
+                    file: "agents",
+                    line: 3,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = Problem::new(&file, map, "2\n0\n1\n", "# c\n2\n1\n7\n").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LorrError::Locations {
+                    file: "tasks",
+                    line: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 }
