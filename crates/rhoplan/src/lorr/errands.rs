@@ -70,14 +70,7 @@ impl Errands {
             ));
         };
         let n = problem.starts.len();
-        let states = problem
-            .starts
-            .iter()
-            .map(|&cell| TurnState {
-                cell,
-                heading: Heading::East,
-            })
-            .collect();
+        let states = problem.start_states();
         let mut e = Errands {
             states,
             held: vec![VecDeque::new(); n],

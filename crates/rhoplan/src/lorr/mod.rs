@@ -242,6 +242,17 @@ pub struct Problem {
 }
 
 impl Problem {
+    /// The robots' states at step 0: on their starts, facing east.
+    pub fn start_states(&self) -> Vec<crate::turning::TurnState> {
+        self.starts
+            .iter()
+            .map(|&cell| crate::turning::TurnState {
+                cell,
+                heading: crate::turning::Heading::East,
+            })
+            .collect()
+    }
+
     /// The problem of `file`, its map, agents and tasks given as text.
     ///
     /// # Errors

@@ -90,14 +90,7 @@ impl TaskPool {
             ));
         };
         let n = problem.starts.len();
-        let states = problem
-            .starts
-            .iter()
-            .map(|&cell| TurnState {
-                cell,
-                heading: Heading::East,
-            })
-            .collect();
+        let states = problem.start_states();
         let mut p = TaskPool {
             size: pool,
             states,
