@@ -486,7 +486,12 @@ fn run(args: RunArgs) -> CliResult {
             session.time(),
             started.elapsed().as_secs_f64(),
             if late > 0 {
-                format!("; {late} steps over --plan-time-limit refused")
+                let what = if unit == "tasks" {
+                    "timed out"
+                } else {
+                    "refused"
+                };
+                format!("; {late} steps over --plan-time-limit {what}")
             } else {
                 String::new()
             }

@@ -208,6 +208,28 @@ fn rhoplan_schedules_and_runs_a_2024_problem_validly_and_reproducibly() {
     dir.rhoplan(["lorr", "check", p, "a.json"]).assert().code(0);
     let (second, _) = run_problem(&dir, &[p, "--steps", "120"], "b.json");
     assert_eq!(first, second);
+    // Steps over the time limit are timeouts, and the file still replays to its claims.
+    let o = dir
+        .rhoplan([
+            "lorr",
+            "run",
+            p,
+            "--steps",
+            "6",
+            "--plan-time-limit",
+            "0",
+            "--out",
+            "late.json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let late = json(&dir.read("late.json"));
+    assert_eq!(late["numEntryTimeouts"], 6);
+    assert_eq!(late["actualPaths"][0], "T,T,T,T,T,T");
+    dir.rhoplan(["lorr", "check", p, "late.json"])
+        .assert()
+        .code(0);
     // A claim that does not hold: exit 1.
     let mut inflated = first.clone();
     inflated["numTaskFinished"] = (claimed + 1).into();

@@ -197,13 +197,20 @@ impl TaskPool {
         for (k, plan) in self.planned.iter_mut().enumerate() {
             plan.push(actions.get(k).copied().flatten());
         }
+        let timeout = actions.len() == n && actions.iter().all(Option::is_none);
         for (k, cost) in self.costs.iter_mut().enumerate() {
-            if proposal.get(k).copied().flatten().is_some() {
+            // A timeout's proposal never reaches the system: the assignment counts then.
+            let held = if timeout {
+                self.assigned[k]
+            } else {
+                proposal.get(k).copied().flatten()
+            };
+            if held.is_some() {
                 *cost += 1;
             }
         }
         self.time += 1;
-        if actions.len() == n && actions.iter().all(Option::is_none) {
+        if timeout {
             self.timeouts += 1;
             for path in &mut self.actual {
                 path.push(None);
@@ -516,7 +523,8 @@ pub struct Output2024 {
     pub start: Vec<(u32, u32, String)>,
     /// The score: tasks finished (all their errands).
     pub num_task_finished: u64,
-    /// Σ over robots of the steps at which a task was proposed for it.
+    /// Σ over robots of the steps at which a task was proposed for it (on a timeout step:
+    /// assigned to it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sum_of_cost: Option<u64>,
     /// The largest of those.
@@ -809,6 +817,14 @@ mod tests {
         assert_eq!(o.errors, [(1, -1, 3, "unallowed move".to_string())]);
         assert_eq!(o.all_valid.as_deref(), Some("No"));
         assert_eq!(o.num_task_finished, 0);
+        // The costs of a timeout step count the assignment (none yet), not the proposal that
+        // never reached the system, so a replay recomputes them.
+        assert_eq!(o.sum_of_cost, Some(2));
+        let again = replay_2024(pool.problem().clone(), &o).unwrap();
+        assert_eq!(
+            (again.output.sum_of_cost, again.output.makespan),
+            (Some(2), 2)
+        );
     }
 
     #[test]
