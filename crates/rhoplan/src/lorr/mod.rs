@@ -222,6 +222,10 @@ pub enum Rules {
     },
 }
 
+/// The most tasks revealed at once (2024: the pool; 2023: held by all robots together), a
+/// bound against nonsense files (the archive's largest: 15,000).
+pub const MAX_REVEALED: usize = 1_000_000;
+
 /// The most errands a 2024 task may list (a bound against nonsense files; the archive's have
 /// at most 5).
 pub const MAX_ERRANDS: usize = 1_000;
@@ -283,15 +287,29 @@ impl Problem {
                     file.team_size
                 )));
             }
+            if pool > MAX_REVEALED as f64 {
+                return Err(LorrError::Problem(format!(
+                    "numTasksReveal {reveal}: a pool of {pool} tasks for {} robots; at most \
+                     {MAX_REVEALED} tasks revealed at once",
+                    file.team_size
+                )));
+            }
             Rules::Lorr2024 {
-                pool: pool.min(u32::MAX as f64) as usize,
+                pool: pool as usize,
             }
         } else {
-            if !(reveal >= 1.0 && reveal.fract() == 0.0 && reveal <= u16::MAX as f64) {
+            if !(reveal >= 1.0 && reveal.fract() == 0.0) {
                 return Err(LorrError::Problem(format!(
                     "numTasksReveal {reveal}: the 2023 rules take a whole number of tasks a \
                      robot holds, at least 1 (a 2024 problem says \"version\": \
                      \"{VERSION_2024}\")"
+                )));
+            }
+            if reveal * file.team_size as f64 > MAX_REVEALED as f64 {
+                return Err(LorrError::Problem(format!(
+                    "numTasksReveal {reveal}: {reveal} tasks for each of {} robots; at most \
+                     {MAX_REVEALED} tasks held at once",
+                    file.team_size
                 )));
             }
             Rules::Lorr2023 {
@@ -635,6 +653,18 @@ mod tests {
         assert!(err("2\n0\nx\n", "1\n1\n").contains("line 3"));
         assert!(err("2\n0\n1\n", "0\n").contains("no task"));
         assert!(err("2\n0\n1\n", "1\n9\n").contains("off the map"));
+        // A nonsense number of tasks revealed is refused before any is made.
+        let mut huge = file.clone();
+        huge.num_tasks_reveal = 1e9;
+        let e = Problem::new(&huge, map, "2\n0\n1\n", "1\n1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 1000000 tasks held"), "{e}");
+        huge.version = Some(VERSION_2024.into());
+        let e = Problem::new(&huge, map, "2\n0\n1\n", "1\n1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 1000000 tasks revealed"), "{e}");
         // Faults found after parsing name their file and line too.
         let e = Problem::new(&file, map, "2\n0\n2\n", "1\n1\n").unwrap_err();
         assert!(
