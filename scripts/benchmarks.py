@@ -751,8 +751,8 @@ def render_lorr2024(f):
                     f"| {fmt(s['step_median_ms'], 1)} / {fmt(s['step_max_ms'], 0)} ms "
                     f"| {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
     rows += ["", "`absent`: the archive's snapshot lacks the file. rhoplan's outputs, replayed by the",
-             "2024 start kit's own simulator (tag v2.1.2, by hand: docs/lorr.md), gave the same output",
-             "file, field for field (the planner's times apart)."]
+             "2024 start kit's own simulator (tag v2.1.2, `scripts/lorr-kit-replay.sh PROBLEM OUT.json`,",
+             "docs/lorr.md), gave the same output file, field for field (the planner's times apart)."]
     return rows
 
 
