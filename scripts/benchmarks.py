@@ -768,9 +768,8 @@ def render(results):
              "Written by `python3 scripts/benchmarks.py` from `benchmarks/results.json`; each section says",
              "when, on which commit and machine its figures were measured, and the commands. The history of",
              "older figures is in git. Release builds. Wall times on this shared 2-core machine vary",
-             "by up to 1.7× between hours and days (the paper's study took 8.7 s on 2026-12-15 and",
-             "12.9–15.1 s on 2026-12-24 for one and the same commit, run alternately with the current",
-             "one): compare figures taken side by side.", ""]
+             "by up to 1.7× between hours and days for one and the same commit: compare figures taken",
+             "side by side.", ""]
     for name, title, _, needs in BENCHES:
         r = results.get(name)
         lines.append(f"## {title}")

@@ -147,6 +147,20 @@ struct Edition {
 /// A row of `check`'s table: the field, the file's value, the replay's.
 type Row = (&'static str, String, String);
 
+/// A row comparing a count of the file's with the replay's.
+fn row(name: &'static str, theirs: impl ToString, ours: impl ToString) -> Row {
+    (name, theirs.to_string(), ours.to_string())
+}
+
+/// The actions a replay used, for its heading.
+fn actions_replayed(planned: bool) -> &'static str {
+    if planned {
+        "planned actions (plannerPaths)"
+    } else {
+        "executed actions (actualPaths)"
+    }
+}
+
 fn differ<T: PartialEq>(theirs: &[T], ours: &[T]) -> String {
     (0..ours.len().max(theirs.len()))
         .find(|&k| theirs.get(k) != ours.get(k))
@@ -177,16 +191,16 @@ fn check(args: CheckArgs) -> CliResult {
         let o = &ours.output;
         let mut rows: Vec<Row> = Vec::new();
         if let Some(v) = &solution.all_valid {
-            rows.push((
+            rows.push(row(
                 "AllValid",
-                v.clone(),
-                o.all_valid.clone().unwrap_or_default(),
+                v,
+                o.all_valid.as_deref().unwrap_or_default(),
             ));
         }
-        rows.push((
+        rows.push(row(
             "numPlannerErrors",
-            solution.num_planner_errors.to_string(),
-            o.num_planner_errors.to_string(),
+            solution.num_planner_errors,
+            o.num_planner_errors,
         ));
         if ours.planned {
             rows.push((
@@ -196,27 +210,19 @@ fn check(args: CheckArgs) -> CliResult {
             ));
         }
         if ours.schedule.is_some() {
-            rows.push((
+            rows.push(row(
                 "numTaskFinished",
-                solution.num_task_finished.to_string(),
-                o.num_task_finished.to_string(),
+                solution.num_task_finished,
+                o.num_task_finished,
             ));
-            rows.push((
-                "makespan",
-                solution.makespan.to_string(),
-                o.makespan.to_string(),
-            ));
-            rows.push((
+            rows.push(row("makespan", solution.makespan, o.makespan));
+            rows.push(row(
                 "numScheduleErrors",
-                solution.num_schedule_errors.to_string(),
-                o.num_schedule_errors.to_string(),
+                solution.num_schedule_errors,
+                o.num_schedule_errors,
             ));
             if let Some(cost) = solution.sum_of_cost {
-                rows.push((
-                    "sumOfCost",
-                    cost.to_string(),
-                    o.sum_of_cost.unwrap_or(0).to_string(),
-                ));
+                rows.push(row("sumOfCost", cost, o.sum_of_cost.unwrap_or(0)));
             }
             if !solution.events.is_empty() {
                 let same = if solution.events == o.events {
@@ -237,11 +243,7 @@ fn check(args: CheckArgs) -> CliResult {
             "replayed {} steps of {} robots' {} and {} under the 2024 rules",
             ours.steps,
             o.team_size,
-            if ours.planned {
-                "planned actions (plannerPaths)"
-            } else {
-                "executed actions (actualPaths)"
-            },
+            actions_replayed(ours.planned),
             ours.schedule
                 .map_or_else(|| "no schedule".to_string(), |s| format!("schedule ({s})")),
         );
@@ -258,22 +260,14 @@ fn check(args: CheckArgs) -> CliResult {
         let ours = replay(problem, &solution).map_err(at)?;
         let o = &ours.output;
         let mut rows: Vec<Row> = vec![
-            ("AllValid", solution.all_valid.clone(), o.all_valid.clone()),
-            (
+            row("AllValid", &solution.all_valid, &o.all_valid),
+            row(
                 "numTaskFinished",
-                solution.num_task_finished.to_string(),
-                o.num_task_finished.to_string(),
+                solution.num_task_finished,
+                o.num_task_finished,
             ),
-            (
-                "sumOfCost",
-                solution.sum_of_cost.to_string(),
-                o.sum_of_cost.to_string(),
-            ),
-            (
-                "makespan",
-                solution.makespan.to_string(),
-                o.makespan.to_string(),
-            ),
+            row("sumOfCost", solution.sum_of_cost, o.sum_of_cost),
+            row("makespan", solution.makespan, o.makespan),
         ];
         if ours.planned {
             rows.push((
@@ -293,11 +287,7 @@ fn check(args: CheckArgs) -> CliResult {
             "replayed {} steps of {} robots' {} under the competition's rules",
             ours.steps,
             o.team_size,
-            if ours.planned {
-                "planned actions (plannerPaths)"
-            } else {
-                "executed actions (actualPaths)"
-            }
+            actions_replayed(ours.planned)
         );
         (rows, head, None)
     };
@@ -352,7 +342,7 @@ fn simulation_time(problem: &Path) -> Result<u32, CliError> {
         return match times.get(&stem).or_else(|| times.get(key)) {
             Some(&steps) => Ok(steps),
             None => Err(CliError::input(anyhow!(
-                "{}: no simulation time for {key}; give --steps",
+                "{}: no simulation time for {stem} or {key}; give --steps",
                 file.display()
             ))),
         };
@@ -439,10 +429,8 @@ fn run(args: RunArgs) -> CliResult {
             break;
         }
     }
-    let unit = match session {
-        Session::Assigned(_) => "errands",
-        Session::Scheduled(..) => "tasks",
-    };
+    let scheduled = matches!(session, Session::Scheduled(..));
+    let unit = if scheduled { "tasks" } else { "errands" };
     if on_grid {
         if !args.quiet {
             outln!(
@@ -486,11 +474,7 @@ fn run(args: RunArgs) -> CliResult {
             session.time(),
             started.elapsed().as_secs_f64(),
             if late > 0 {
-                let what = if unit == "tasks" {
-                    "timed out"
-                } else {
-                    "refused"
-                };
+                let what = if scheduled { "timed out" } else { "refused" };
                 format!("; {late} steps over --plan-time-limit {what}")
             } else {
                 String::new()

@@ -69,6 +69,11 @@ impl Errands {
                 "a problem under the 2024 rules: its tasks are scheduled, not assigned".into(),
             ));
         };
+        Ok(Errands::with_rules(problem, reveal, assignment))
+    }
+
+    /// [`Errands::new`] with the 2023 rules' values given (the problem's own).
+    pub(super) fn with_rules(problem: Problem, reveal: usize, assignment: Assignment) -> Errands {
         let n = problem.starts.len();
         let states = problem.start_states();
         let mut e = Errands {
@@ -90,7 +95,7 @@ impl Errands {
             problem,
         };
         e.assign();
-        Ok(e)
+        e
     }
 
     /// The problem.

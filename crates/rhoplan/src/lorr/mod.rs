@@ -378,9 +378,9 @@ impl Problem {
 #[derive(Debug, Clone)]
 pub enum Session {
     /// The 2023 rules.
-    Assigned(Errands),
+    Assigned(Box<Errands>),
     /// The 2024 rules, the scheduler, and this step's proposal.
-    Scheduled(TaskPool, GreedyScheduler, Vec<Option<u64>>),
+    Scheduled(Box<TaskPool>, GreedyScheduler, Vec<Option<u64>>),
 }
 
 /// A run's output file, of its rules' edition.
@@ -397,9 +397,11 @@ impl Session {
     /// The problem at step 0, under its rules.
     pub fn new(problem: Problem) -> Session {
         match problem.rules {
-            Rules::Lorr2023 { .. } => Session::Assigned(Errands::new(problem).expect("2023 rules")),
-            Rules::Lorr2024 { .. } => Session::Scheduled(
-                TaskPool::new(problem).expect("2024 rules"),
+            Rules::Lorr2023 { reveal, assignment } => {
+                Session::Assigned(Box::new(Errands::with_rules(problem, reveal, assignment)))
+            }
+            Rules::Lorr2024 { pool } => Session::Scheduled(
+                Box::new(TaskPool::with_pool(problem, pool)),
                 GreedyScheduler::new(),
                 Vec::new(),
             ),

@@ -70,6 +70,8 @@ pub struct TaskPool {
     actual_schedule: Vec<Vec<(u32, i64)>>,
     planner_schedule: Vec<Vec<(u32, i64)>>,
     events: Vec<PoolEvent>,
+    /// A proposal's tasks seen so far, with their robot (scratch of each step's check).
+    seen: HashMap<u64, usize>,
 }
 
 fn code(task: Option<u64>) -> i64 {
@@ -89,6 +91,11 @@ impl TaskPool {
                 "a problem under the 2023 rules: its tasks are assigned, not scheduled".into(),
             ));
         };
+        Ok(TaskPool::with_pool(problem, pool))
+    }
+
+    /// [`TaskPool::new`] with the pool's size given (the problem's own).
+    pub(super) fn with_pool(problem: Problem, pool: usize) -> TaskPool {
         let n = problem.starts.len();
         let states = problem.start_states();
         let mut p = TaskPool {
@@ -109,10 +116,11 @@ impl TaskPool {
             actual_schedule: vec![Vec::new(); n],
             planner_schedule: vec![Vec::new(); n],
             events: Vec::new(),
+            seen: HashMap::new(),
             problem,
         };
         p.reveal();
-        Ok(p)
+        p
     }
 
     /// The problem.
@@ -253,36 +261,11 @@ impl TaskPool {
             self.refuse(-1, -1, -1, "Invalid schedule size");
             return;
         }
-        let mut seen: HashMap<u64, usize> = HashMap::new();
-        for (a, &p) in proposal.iter().enumerate() {
-            if let Some(task) = p {
-                if !self.ongoing.contains(&task) {
-                    return self.refuse(task as i64, a as i64, -1, "task already finished");
-                }
-                if let Some(&b) = seen.get(&task) {
-                    return self.refuse(
-                        task as i64,
-                        a as i64,
-                        b as i64,
-                        "task is already assigned by the second agent at the same time",
-                    );
-                }
-            }
-            if let Some(current) = self.assigned[a] {
-                let held = &self.tasks[current as usize];
-                if held.done > 0 && p != Some(current) {
-                    let holder = held.robot.map_or(-1, |r| r as i64);
-                    return self.refuse(
-                        code(p),
-                        a as i64,
-                        holder,
-                        "task is already opened by the second agent",
-                    );
-                }
-            }
-            if let Some(task) = p {
-                seen.insert(task, a);
-            }
+        let mut seen = std::mem::take(&mut self.seen);
+        let valid = self.check_proposal(proposal, &mut seen);
+        self.seen = seen;
+        if !valid {
+            return;
         }
         for a in 0..n {
             if let Some(current) = self.assigned[a] {
@@ -300,6 +283,37 @@ impl TaskPool {
                 log.push((t, code(p)));
             }
         }
+    }
+
+    /// Whether `proposal` (one per robot) may be assigned: every task proposed in the pool
+    /// and proposed once, every robot with an opened task keeping it; else the first fault is
+    /// logged, with the kit's message. `seen`: scratch (task → robot), cleared.
+    fn check_proposal(&mut self, proposal: &[Option<u64>], seen: &mut HashMap<u64, usize>) -> bool {
+        seen.clear();
+        for (a, &p) in proposal.iter().enumerate() {
+            if let Some(task) = p {
+                if !self.ongoing.contains(&task) {
+                    self.refuse(task as i64, a as i64, -1, "task already finished");
+                    return false;
+                }
+                if let Some(&b) = seen.get(&task) {
+                    let message = "task is already assigned by the second agent at the same time";
+                    self.refuse(task as i64, a as i64, b as i64, message);
+                    return false;
+                }
+                seen.insert(task, a);
+            }
+            if let Some(current) = self.assigned[a] {
+                let held = &self.tasks[current as usize];
+                if held.done > 0 && p != Some(current) {
+                    let holder = held.robot.map_or(-1, |r| r as i64);
+                    let message = "task is already opened by the second agent";
+                    self.refuse(code(p), a as i64, holder, message);
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     fn finish_errands(&mut self) -> Vec<usize> {
@@ -455,8 +469,9 @@ impl GreedyScheduler {
                 .windows(2)
                 .map(|w| manhattan(at(w[0]), at(w[1])))
                 .sum();
-            let (first, cost) = (at(first), u64::MAX);
-            let cost = holder.map_or(cost, |h| manhattan(at(states[h].cell), first) + own);
+            let first = at(first);
+            // A task nobody holds is taken by any robot: its cost is the most.
+            let cost = holder.map_or(u64::MAX, |h| manhattan(at(states[h].cell), first) + own);
             self.candidates.push(Candidate {
                 task,
                 at: first,
@@ -470,8 +485,6 @@ impl GreedyScheduler {
         self.queue.clear();
         self.queue
             .extend((0..states.len()).filter(|&k| self.proposal[k].is_none()));
-        // Each hand-over lowers a task's cost, so the queue ends; the turns are bounded so
-        // that a step's work is (robots without a task) × (tasks).
         // Each hand-over lowers a task's cost, so the queue ends; the turns are bounded so
         // that a step's work is (robots without a task) × (tasks). A robot left over chooses
         // at the next step (taking an unassigned task at once instead made the first step's
@@ -806,9 +819,7 @@ mod tests {
         let mut pool = TaskPool::new(problem(1.0, "1\n1\n")).unwrap();
         pool.step(&[None, None], &[Some(0), None]);
         assert_eq!(pool.assigned(), [None, None], "no update on a timeout");
-        // Robot 1 drives into the obstacle at cell 6? It faces east from cell 4: cell 5 is
-        // free; a swap-free vertex conflict instead: both robots onto cell 1 is impossible
-        // here, so send robot 1 off the map's bottom after turning south.
+        // Robot 1, on the bottom row, turns south and drives off the map: refused.
         pool.step(&[Some(W), Some(R)], &[Some(0), None]);
         pool.step(&[Some(F), Some(F)], &[Some(0), None]);
         let o = pool.output(Vec::new());
