@@ -296,6 +296,102 @@ impl DistanceTable {
         }
     }
 
+    /// Make ahead, on every thread of the pool, the fields that [`DistanceTable::field`] would
+    /// have to search anew for the requests `(robot, target)` (in increasing robot order, each
+    /// robot once), each read at the cells `query(k)`: those of a robot with no field yet or a
+    /// field of another target (a field of the same target is kept, grown or repaired by
+    /// `field`, as before). Each is the same breadth-first search `field` makes, so the
+    /// fields, the counters and every later answer are those of the same calls without this
+    /// one, whatever the number of threads.
+    ///
+    /// The searches stop once they have set `budget` cells together (a new buffer counting a
+    /// quarter of the map's cells more), counted after each `batch` of requests (so the same
+    /// requests are served on any machine and any number of threads); the requests left over are pushed to `deferred` (robots) — the
+    /// caller decides what they do without a field this step. Nothing is made ahead, and
+    /// nothing deferred, where the new fields would not all fit in the byte budget beside the
+    /// kept ones (`field` then drops the least recently used, in the order of its calls), nor
+    /// where the map has too many free cells for a field that stops at a layer.
+    pub fn prefetch<'q>(
+        &mut self,
+        grid: &Grid,
+        requests: &[(usize, Cell)],
+        query: impl Fn(usize) -> &'q [Cell] + Sync,
+        (budget, batch): (u64, usize),
+        deferred: &mut Vec<usize>,
+    ) {
+        use rayon::prelude::*;
+        let free = grid.len() - grid.obstacle_count();
+        if free >= usize::from(u16::MAX - 1) {
+            return;
+        }
+        debug_assert!(requests.windows(2).all(|w| w[0].0 < w[1].0));
+        let mut wanted = Vec::new();
+        let mut growing = 0;
+        for (k, &(robot, target)) in requests.iter().enumerate() {
+            if self.fields.len() <= robot {
+                self.fields.resize(robot + 1, None);
+                self.made.resize(robot + 1, false);
+            }
+            match &self.fields[robot] {
+                Some(f) if f.target == target => continue,
+                Some(_) => {}
+                None => growing += 1,
+            }
+            wanted.push((k, robot, target));
+        }
+        let cap = (self.budget / (grid.len().max(1) * 2)).max(1);
+        if wanted.is_empty() || self.live + growing > cap {
+            return;
+        }
+        let mut spent = 0;
+        let mut batches = wanted.chunks(batch.max(1));
+        for batch in batches.by_ref() {
+            let mut jobs: Vec<(usize, Cell, usize, Vec<u16>, u16, u64)> = batch
+                .iter()
+                .map(|&(k, robot, target)| {
+                    let dist = match self.fields[robot].take() {
+                        Some(f) => f.dist,
+                        None => {
+                            // A new buffer's first writes are the system's page faults: a
+                            // quarter of its cells counted as work (measured on brc202d).
+                            self.live += 1;
+                            spent += grid.len() as u64 / 4;
+                            Vec::new()
+                        }
+                    };
+                    (k, target, robot, dist, 0, 0)
+                })
+                .collect();
+            jobs.par_iter_mut().for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(queue, layer), (k, target, _, dist, reach, set)| {
+                    start_field(grid, *target, dist, queue);
+                    *set = grow(grid, dist, queue, layer, reach, query(*k), false);
+                },
+            );
+            for (_, target, robot, dist, reach, set) in jobs {
+                spent += set;
+                self.clock += 1;
+                self.computed += 1;
+                if std::mem::replace(&mut self.made[robot], true) {
+                    self.work += grid.len() as u64;
+                }
+                self.fields[robot] = Some(Field {
+                    target,
+                    version: self.version,
+                    used: self.clock,
+                    reach,
+                    exact: true,
+                    dist,
+                });
+            }
+            if spent >= budget {
+                break;
+            }
+        }
+        deferred.extend(batches.flatten().map(|w| w.1));
+    }
+
     /// How many fields are kept now.
     #[cfg(test)]
     pub fn live(&self) -> usize {
@@ -401,6 +497,61 @@ mod tests {
             within > 0 && beyond > 0,
             "{within} within, {beyond} changed beyond"
         );
+    }
+
+    #[test]
+    fn fields_made_ahead_are_those_made_one_by_one() {
+        use rand::{Rng, SeedableRng};
+        // Random walled maps, 60 robots with targets, some changed between rounds: the fields
+        // made ahead on the pool's threads, then read, equal the fields read without it, with
+        // the same counters; a budget of one cell a round serves one batch and defers the rest
+        // in robot order.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for seed in 0..6 {
+            let mut g = Grid::new(20, 14).unwrap();
+            for c in 0..g.len() as Cell {
+                if rng.random_bool(0.2) {
+                    g.set_blocked(c, true);
+                }
+            }
+            let free = g.largest_component();
+            let n = 60;
+            let cells: Vec<Cell> = (0..n)
+                .map(|_| free[rng.random_range(0..free.len())])
+                .collect();
+            let mut targets: Vec<Cell> = (0..n)
+                .map(|_| free[rng.random_range(0..free.len())])
+                .collect();
+            let queries: Vec<Vec<Cell>> = cells
+                .iter()
+                .map(|&c| std::iter::once(c).chain(g.passable_neighbours(c)).collect())
+                .collect();
+            let (mut ahead, mut alone) = (DistanceTable::default(), DistanceTable::default());
+            for round in 0..4 {
+                let before = targets.clone();
+                for t in targets.iter_mut().take(10 * round) {
+                    *t = free[rng.random_range(0..free.len())];
+                }
+                let requests: Vec<(usize, Cell)> = targets.iter().copied().enumerate().collect();
+                let mut deferred = Vec::new();
+                let budget = if round == 3 { (1, 7) } else { (u64::MAX, 16) };
+                ahead.prefetch(&g, &requests, |k| &queries[k], budget, &mut deferred);
+                if round == 3 {
+                    // The first batch of the robots with a new target is served.
+                    let new: Vec<usize> = (0..n).filter(|&k| targets[k] != before[k]).collect();
+                    assert_eq!(deferred, new[7..], "seed {seed}");
+                } else {
+                    assert!(deferred.is_empty());
+                }
+                for k in 0..n {
+                    let a = ahead.field(&g, k, targets[k], &queries[k]).to_vec();
+                    let b = alone.field(&g, k, targets[k], &queries[k]);
+                    assert_eq!(a, b, "seed {seed}, round {round}, robot {k}");
+                }
+                assert_eq!(ahead.computed(), alone.computed());
+                assert_eq!(ahead.work(), alone.work());
+            }
+        }
     }
 
     /// 1, 2 or 3: how many flips a batch has at most, times 4.

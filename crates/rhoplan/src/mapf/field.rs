@@ -35,7 +35,8 @@ pub(super) const GROW_MARGIN: u16 = 2;
 /// distance and [`GROW_MARGIN`] layers more are done (with `whole`, on), or the search runs
 /// out of cells ([`COMPLETE`]). On entry `queue` holds the cells
 /// at distance `reach` (set, not yet expanded) and every cell within `reach` is set; on return
-/// the same holds for the new `reach`. `layer` is scratch space.
+/// the same holds for the new `reach`. `layer` is scratch space. Returns how many cells it
+/// set (its work).
 pub(super) fn grow(
     grid: &Grid,
     dist: &mut [u16],
@@ -44,8 +45,9 @@ pub(super) fn grow(
     reach: &mut u16,
     query: &[Cell],
     whole: bool,
-) {
+) -> u64 {
     let (w, h) = (grid.width(), grid.height());
+    let mut set = 0;
     let beyond = |dist: &[u16], c: Cell| {
         let mut any = false;
         for_each_neighbour(c, w, h, |n| {
@@ -62,11 +64,11 @@ pub(super) fn grow(
             if !queue.iter().any(|&c| beyond(dist, c)) {
                 *reach = COMPLETE; // nothing left beyond this layer
             }
-            return;
+            return set;
         }
         if queue.is_empty() {
             *reach = COMPLETE;
-            return;
+            return set;
         }
         let d = *reach + 1;
         layer.clear();
@@ -79,6 +81,7 @@ pub(super) fn grow(
                 }
             });
         }
+        set += layer.len() as u64;
         std::mem::swap(queue, layer);
         *reach = d;
     }

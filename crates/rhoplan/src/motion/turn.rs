@@ -20,6 +20,16 @@ use crate::turning::{Heading, TurnAction, TurnState};
 
 const NONE: u32 = u32::MAX;
 
+/// The cells the new distance fields of a step may set together (2^27, about 134 million; a
+/// new buffer counts a quarter of the map's cells): at the first step every robot needs a
+/// field — on the League of Robot Runners' 10,000-robot warehouse 196 million cells set and
+/// 1.4 GB of new buffers, 1.9 s on one core — so the last robots' fields wait a step or two
+/// and each step stays within the competition's second; later steps need a few fields.
+pub const FIELD_CELLS_PER_STEP: u64 = 1 << 27;
+
+/// The new fields made together between two looks at [`FIELD_CELLS_PER_STEP`].
+const FIELD_BATCH: usize = 256;
+
 /// PIBT for robots that turn, with its distance fields and per-cell state kept between
 /// steps.
 #[derive(Debug, Clone)]
@@ -37,6 +47,20 @@ pub struct TurnPibt {
     execution: TurnExecution,
     /// Per robot, this step: its heading.
     headings: Vec<Heading>,
+    /// The cells each robot's field is read at this step (its cell and neighbours), robot
+    /// k's ending at `query_ends[k]`.
+    queries: Vec<Cell>,
+    query_ends: Vec<u32>,
+    /// Per robot (robot, goal) for the distance table's prefetch, and the robots whose new
+    /// field the step's budget left for the next step.
+    requests: Vec<(usize, Cell)>,
+    deferred: Vec<usize>,
+    /// Per robot, this step: whether its field waits for the next step's budget (its
+    /// candidates are then ordered as if its goal were its own cell).
+    waiting: Vec<bool>,
+    /// The new fields' cells per step and their batch ([`FIELD_CELLS_PER_STEP`],
+    /// [`FIELD_BATCH`]).
+    field_budget: (u64, usize),
     /// Whether a move's turns count in the order of a robot's candidates (false: robots on
     /// the grid, the comparison without turning).
     turning: bool,
@@ -62,6 +86,12 @@ impl TurnPibt {
             next: Vec::new(),
             execution: TurnExecution::new(cells),
             headings: Vec::new(),
+            queries: Vec::new(),
+            query_ends: Vec::new(),
+            requests: Vec::new(),
+            deferred: Vec::new(),
+            waiting: Vec::new(),
+            field_budget: (FIELD_CELLS_PER_STEP, FIELD_BATCH),
             turning: true,
         }
     }
@@ -74,6 +104,13 @@ impl TurnPibt {
             turning: false,
             ..Self::new(cells, robots)
         }
+    }
+
+    /// How many robots waited at the last step for a distance field that the step's budget
+    /// ([`FIELD_CELLS_PER_STEP`]) left for the next (their candidates ordered as if they had
+    /// no goal).
+    pub fn waiting_for_fields(&self) -> usize {
+        self.deferred.len()
     }
 
     /// Every robot's next cell for step `t` (no vertex conflict, no swap), PIBT's choice
@@ -125,11 +162,42 @@ impl TurnPibt {
             .extend((0..n).map(|k| goals[k].unwrap_or(self.current[k])));
         self.next.resize(n, UNDECIDED);
         self.elapsed.resize(n, 0);
+        // Each robot reads its field at its cell and neighbours: the new fields (every
+        // robot's at the first step, a few after each errand) made on all threads first, as
+        // many as the step's budget allows; a robot left without one waits for it as if it
+        // had no goal this step (it may be pushed aside), its priority still growing.
+        self.queries.clear();
+        self.query_ends.clear();
+        self.requests.clear();
+        for (k, &c) in self.current.iter().enumerate() {
+            self.queries.push(c);
+            self.queries.extend(grid.passable_neighbours(c));
+            self.query_ends.push(self.queries.len() as u32);
+            self.requests.push((k, self.targets[k]));
+        }
+        let (queries, ends) = (&self.queries, &self.query_ends);
+        self.deferred.clear();
+        self.fields.prefetch(
+            grid,
+            &self.requests,
+            |k| {
+                let start = if k == 0 { 0 } else { ends[k - 1] as usize };
+                &queries[start..ends[k] as usize]
+            },
+            self.field_budget,
+            &mut self.deferred,
+        );
+        self.waiting.clear();
+        self.waiting.resize(n, false);
+        for &k in &self.deferred {
+            self.waiting[k] = true;
+        }
         let mut world = World {
             grid,
             t,
             states,
             targets: &self.targets,
+            waiting: &self.waiting,
             fields: &mut self.fields,
             turning: self.turning,
         };
@@ -280,6 +348,7 @@ struct World<'a> {
     t: u32,
     states: &'a [TurnState],
     targets: &'a [Cell],
+    waiting: &'a [bool],
     fields: &'a mut DistanceTable,
     turning: bool,
 }
@@ -295,12 +364,14 @@ impl Candidates for World<'_> {
         let from = out.len();
         out.push(s.cell);
         out.extend(self.grid.passable_neighbours(s.cell));
-        let dist = self
-            .fields
-            .field(self.grid, r, self.targets[r], &out[from..]);
+        // A robot whose field waits: its own cell at 0, its neighbours at 1 (no field read).
+        let dist = (!self.waiting[r]).then(|| {
+            self.fields
+                .field(self.grid, r, self.targets[r], &out[from..])
+        });
         let (grid, t, turning) = (self.grid, self.t, self.turning);
         out[from..].sort_unstable_by_key(|&v| {
-            let d = u32::from(dist[v as usize]);
+            let d = dist.map_or(u32::from(v != s.cell), |dist| u32::from(dist[v as usize]));
             let cost = if v == s.cell {
                 // A wait costs a step more than a turn would; on the grid, as PIBT has it.
                 d + u32::from(turning)
@@ -387,6 +458,69 @@ mod tests {
         assert_eq!(a[2], TurnAction::Clockwise);
         assert_eq!(a[..2], [TurnAction::Wait, TurnAction::Wait]);
         assert_eq!(next, [0, 1, 2]);
+    }
+
+    #[test]
+    fn robots_over_the_field_budget_wait_a_step_for_their_fields() {
+        // 30 robots in a 12×12 room, their goals across it; a budget of one cell a step served
+        // 4 fields at a time: 4 robots get their field at each step, the others wait (and may
+        // be pushed), and yet no step collides and every robot comes to its goal.
+        let g = Grid::new(12, 12).unwrap();
+        let n = 30;
+        let mut s: Vec<TurnState> = (0..n)
+            .map(|k| TurnState {
+                cell: g.cell(k as u32 % 12, k as u32 / 12),
+                heading: Heading::East,
+            })
+            .collect();
+        let goals: Vec<Option<Cell>> = (0..n)
+            .map(|k| Some(g.cell(11 - k as u32 % 12, 11 - k as u32 / 12)))
+            .collect();
+        let mut layer = TurnPibt::new(g.len(), n);
+        layer.field_budget = (1, 4);
+        let (mut waiting, mut reached) = (Vec::new(), vec![false; n]);
+        for t in 0..200 {
+            let a = layer.actions(&g, t, &s, &goals);
+            waiting.push(layer.waiting_for_fields());
+            s = joint_step(&g, &s, &a).unwrap_or_else(|e| panic!("step {t}: {e}"));
+            for k in 0..n {
+                reached[k] |= Some(s[k].cell) == goals[k];
+            }
+        }
+        assert_eq!(waiting[..8], [26, 22, 18, 14, 10, 6, 2, 0]);
+        assert!(waiting[8..].iter().all(|&w| w == 0));
+        assert!(reached.iter().all(|&r| r), "{reached:?}");
+    }
+
+    #[test]
+    fn the_field_budget_keeps_small_crowds_as_they_were() {
+        // Under the default budget nobody waits on a small map: the same actions as with an
+        // unbounded one.
+        let g = Grid::new(16, 16).unwrap();
+        let n = 40;
+        let start: Vec<TurnState> = (0..n)
+            .map(|k| TurnState {
+                cell: g.cell(k as u32 % 16, k as u32 / 16),
+                heading: Heading::South,
+            })
+            .collect();
+        let goals: Vec<Option<Cell>> = (0..n)
+            .map(|k| Some(g.cell(15 - k as u32 % 16, 15 - k as u32 / 16)))
+            .collect();
+        let run = |budget: (u64, usize)| {
+            let mut layer = TurnPibt::new(g.len(), n);
+            layer.field_budget = budget;
+            let mut s = start.clone();
+            let mut all = Vec::new();
+            for t in 0..60 {
+                let a = layer.actions(&g, t, &s, &goals);
+                assert_eq!(layer.waiting_for_fields(), 0);
+                s = joint_step(&g, &s, &a).unwrap();
+                all.push(a);
+            }
+            all
+        };
+        assert_eq!(run((FIELD_CELLS_PER_STEP, FIELD_BATCH)), run((u64::MAX, n)));
     }
 
     #[test]
