@@ -26,6 +26,7 @@
 //! problem's paths relative to its folder.
 
 mod errands;
+mod nearest;
 mod pool;
 
 pub use errands::{replay, Errands, Event, Output, Replay, StepOutcome};

@@ -17,6 +17,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use serde::{Deserialize, Serialize};
 
+use super::nearest::Spot;
 use super::{
     comma_letters, filter_step, solution_actions, start_record, LorrError, Problem, Rules,
     StepOutcome, VERSION_2024,
@@ -423,6 +424,8 @@ pub struct GreedyScheduler {
     candidates: Vec<Candidate>,
     proposal: Vec<Option<u64>>,
     queue: std::collections::VecDeque<usize>,
+    /// The candidates by their next errand, for the search of a robot's cheapest.
+    buckets: super::nearest::Buckets,
 }
 
 /// A task the scheduler may hand out this step.
@@ -480,6 +483,14 @@ impl GreedyScheduler {
                 cost,
             });
         }
+        self.buckets.fill(
+            grid.width(),
+            grid.height(),
+            self.candidates.iter().map(|c| Spot {
+                at: c.at,
+                own: c.own,
+            }),
+        );
         self.proposal.clear();
         self.proposal.extend_from_slice(pool.assigned());
         self.queue.clear();
@@ -496,13 +507,16 @@ impl GreedyScheduler {
             }
             turns -= 1;
             let here = at(states[k].cell);
-            let best = self
-                .candidates
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (manhattan(here, c.at) + c.own, c.task, i))
-                .filter(|&(cost, _, i)| cost < self.candidates[i].cost)
-                .min();
+            let candidates = &self.candidates;
+            let best = self.buckets.cheapest(
+                here,
+                |i| Spot {
+                    at: candidates[i].at,
+                    own: candidates[i].own,
+                },
+                |i| candidates[i].task,
+                |i, cost| cost < candidates[i].cost,
+            );
             if let Some((cost, task, i)) = best {
                 let c = &mut self.candidates[i];
                 if let Some(h) = c.holder.replace(k) {
