@@ -279,6 +279,7 @@ def bench_lorr(ctx):
     """The archive's 2023 main round: each best-known solution rescored by `lorr check`, and
     rhoplan's own `lorr run` (checked the same way)."""
     import glob
+    import statistics
     import zipfile
     root = ctx.lorr_archive
     readme = os.path.join(root, "..", "README.md")
@@ -313,6 +314,9 @@ def bench_lorr(ctx):
         row["errands"] = num(r"(\d+) errands finished", r["out"], int)
         row["steps"] = num(r"finished in (\d+) steps", r["out"], int)
         row["wall"], row["mb"] = r["wall"], r["mb"]
+        times = json.load(open(mine))["plannerTimes"]
+        row["step_median_ms"] = 1000 * statistics.median(times)
+        row["step_max_ms"] = 1000 * max(times)
         c = sh([B, "lorr", "check", problem, mine])
         row["holds"] = "score holds" in c["out"]
         # The same layer with robots on the grid: what turning costs (not comparable).
@@ -702,6 +706,13 @@ def grid_cell(s, pub):
     return f"{g:,} ({100 * g / pub:.0f} %)" if pub else f"{g:,}"
 
 
+def step_times(s):
+    """The planner's median and worst time per step of a LoRR row."""
+    if s.get("step_median_ms") is None:
+        return "–"
+    return f"{fmt(s['step_median_ms'], 1)} / {fmt(s['step_max_ms'], 0)} ms"
+
+
 def render_lorr(f):
     rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (public repository",
             "MAPF-Competition/Benchmark-Archive). For each instance: its best-known solution rescored by",
@@ -710,8 +721,8 @@ def render_lorr(f):
             "simulation time and `rhoplan lorr check PROBLEM OUT.json` on rhoplan's own output; last,",
             "`rhoplan lorr run PROBLEM --moves grid`, the same layer with robots that move to any",
             "neighbour at once (not comparable with the competition's: what turning costs):", "",
-            "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | wall | peak memory | on the grid (not comparable) |",
-            "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
+            "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | step median / max | wall | peak memory | on the grid (not comparable) |",
+            "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for name in LORR_INSTANCES:
         s = f.get(name)
         if not s:
@@ -721,8 +732,8 @@ def render_lorr(f):
         replayed = f"{s['best_replayed']:,}" if s.get("best_replayed") is not None else "absent"
         steps = f"first {s['steps']:,}" if s.get("partial") else f"{s['steps']:,}"
         rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
-                    f"| {'yes' if s['holds'] else 'NO'} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
-                    f"| {grid_cell(s, pub)} |")
+                    f"| {'yes' if s['holds'] else 'NO'} | {step_times(s)} | {fmt(s['wall'], 2)} s "
+                    f"| {fmt(s['mb'], 0)} MB | {grid_cell(s, pub)} |")
     rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
              "-10; MR23-I-09 is not run, its task file is absent too). rhoplan's outputs of the nine,",
              "replayed by the start kit's own simulator (tag 2023-archive, by hand: docs/lorr.md), gave",
@@ -748,8 +759,7 @@ def render_lorr2024(f):
         share = f"{100 * mine / pub:.0f} %" if pub else "–"
         rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {pub:,} | {s['best']} "
                     f"| {mine:,} ({s['errands']:,}) | {share} | {'yes' if s['holds'] else 'NO'} "
-                    f"| {fmt(s['step_median_ms'], 1)} / {fmt(s['step_max_ms'], 0)} ms "
-                    f"| {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
+                    f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
     rows += ["", "`absent`: the archive's snapshot lacks the file. rhoplan's outputs, replayed by the",
              "2024 start kit's own simulator (tag v2.1.2, `scripts/lorr-kit-replay.sh PROBLEM OUT.json`,",
              "docs/lorr.md), gave the same output file, field for field (the planner's times apart)."]
