@@ -460,6 +460,23 @@ mod tests {
         assert_eq!(next, [0, 1, 2]);
     }
 
+    /// `n` robots in rows from the top left of the open map `g`, all facing `heading`, each
+    /// with the goal mirrored through the map's centre.
+    fn rows_across(g: &Grid, n: usize, heading: Heading) -> (Vec<TurnState>, Vec<Option<Cell>>) {
+        let (w, h) = (g.width(), g.height());
+        let at = |k: usize| (k as u32 % w, k as u32 / w);
+        let states = (0..n)
+            .map(|k| TurnState {
+                cell: g.cell(at(k).0, at(k).1),
+                heading,
+            })
+            .collect();
+        let goals = (0..n)
+            .map(|k| Some(g.cell(w - 1 - at(k).0, h - 1 - at(k).1)))
+            .collect();
+        (states, goals)
+    }
+
     #[test]
     fn robots_over_the_field_budget_wait_a_step_for_their_fields() {
         // 30 robots in a 12×12 room, their goals across it; a budget of one cell a step served
@@ -467,15 +484,7 @@ mod tests {
         // be pushed), and yet no step collides and every robot comes to its goal.
         let g = Grid::new(12, 12).unwrap();
         let n = 30;
-        let mut s: Vec<TurnState> = (0..n)
-            .map(|k| TurnState {
-                cell: g.cell(k as u32 % 12, k as u32 / 12),
-                heading: Heading::East,
-            })
-            .collect();
-        let goals: Vec<Option<Cell>> = (0..n)
-            .map(|k| Some(g.cell(11 - k as u32 % 12, 11 - k as u32 / 12)))
-            .collect();
+        let (mut s, goals) = rows_across(&g, n, Heading::East);
         let mut layer = TurnPibt::new(g.len(), n);
         layer.field_budget = (1, 4);
         let (mut waiting, mut reached) = (Vec::new(), vec![false; n]);
@@ -498,15 +507,7 @@ mod tests {
         // unbounded one.
         let g = Grid::new(16, 16).unwrap();
         let n = 40;
-        let start: Vec<TurnState> = (0..n)
-            .map(|k| TurnState {
-                cell: g.cell(k as u32 % 16, k as u32 / 16),
-                heading: Heading::South,
-            })
-            .collect();
-        let goals: Vec<Option<Cell>> = (0..n)
-            .map(|k| Some(g.cell(15 - k as u32 % 16, 15 - k as u32 / 16)))
-            .collect();
+        let (start, goals) = rows_across(&g, n, Heading::South);
         let run = |budget: (u64, usize)| {
             let mut layer = TurnPibt::new(g.len(), n);
             layer.field_budget = budget;
