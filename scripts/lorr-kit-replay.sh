@@ -6,9 +6,9 @@
 #     scripts/lorr-kit-replay.sh PROBLEM.json OUTPUT.json [KIT_DIR]
 #
 # PROBLEM.json: the problem (2024 edition); OUTPUT.json: `rhoplan lorr run PROBLEM --out
-# OUTPUT.json`. KIT_DIR (default: target/start-kit-v2.1.2) holds the kit, cloned and built
-# once; its entry's compute() is replaced by one that hands the simulator OUTPUT's
-# plannerPaths and plannerSchedule step by step. The simulator runs with a time limit of an
+# OUTPUT.json`. KIT_DIR (default: target/start-kit-v2.1.2) holds the kit, cloned (from
+# START_KIT_URL, default GitHub) and built once; its entry's compute() is replaced by one
+# that hands the simulator OUTPUT's plannerPaths and plannerSchedule step by step. The simulator runs with a time limit of an
 # hour a step, so that reading OUTPUT at the first step is not a timeout. Exit 0 when the
 # files agree, 1 when they do not.
 set -euo pipefail
@@ -16,10 +16,12 @@ set -euo pipefail
 problem=$(realpath "$1")
 output=$(realpath "$2")
 kit=${3:-target/start-kit-v2.1.2}
+# Where the kit is cloned from (a local mirror, for a machine without GitHub).
+url=${START_KIT_URL:-https://github.com/MAPF-Competition/Start-Kit}
 
 if [ ! -x "$kit/build/lifelong" ]; then
     if [ ! -d "$kit" ]; then
-        git clone -q --depth 1 --branch v2.1.2 https://github.com/MAPF-Competition/Start-Kit "$kit"
+        git clone -q --depth 1 --branch v2.1.2 "$url" "$kit"
     fi
     python3 - "$kit/src/Entry.cpp" <<'PY'
 import sys
@@ -104,11 +106,12 @@ PY
     cmake -S "$kit" -B "$kit/build" -DPYTHON=false -DCMAKE_BUILD_TYPE=Release > /dev/null
     make -C "$kit/build" -j2 > /dev/null
 fi
+kit=$(realpath "$kit")
 
 steps=$(python3 -c "import json, sys; print(len(json.load(open(sys.argv[1]))['plannerTimes']))" "$output")
 kit_output=$(mktemp --suffix .json)
 trap 'rm -f "$kit_output"' EXIT
-(cd "$(dirname "$problem")" && RHOPLAN_SOLUTION="$output" "$(realpath "$kit")/build/lifelong" \
+(cd "$(dirname "$problem")" && RHOPLAN_SOLUTION="$output" "$kit/build/lifelong" \
     --inputFile "$(basename "$problem")" -o "$kit_output" -s "$steps" -t 3600000 > /dev/null 2>&1)
 
 python3 - "$output" "$kit_output" <<'PY'
