@@ -735,9 +735,11 @@ def render_lorr(f):
                     f"| {'yes' if s['holds'] else 'NO'} | {step_times(s)} | {fmt(s['wall'], 2)} s "
                     f"| {fmt(s['mb'], 0)} MB | {grid_cell(s, pub)} |")
     rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
-             "-10; MR23-I-09 is not run, its task file is absent too). rhoplan's outputs of the nine,",
-             "replayed by the start kit's own simulator (tag 2023-archive, by hand: docs/lorr.md), gave",
-             "the same AllValid, errands, sum of costs, makespan, executed paths, events, tasks and errors."]
+             "-10; MR23-I-09 is not run, its task file is absent too). rhoplan's outputs of the nine at",
+             "83e253f, replayed by the start kit's own simulator (tag 2023-archive, by hand: docs/lorr.md),",
+             "gave the same AllValid, errands, sum of costs, makespan, executed paths, events, tasks and",
+             "errors; of the outputs above, those of MR23-I-06 and -10 differ from them (the first steps'",
+             "field budget) and were checked by `lorr check` only, the other seven are the same files."]
     return rows
 
 
