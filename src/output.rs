@@ -1,7 +1,7 @@
 //! The command's one writer to its standard streams.
 //!
 //! Every line the command prints (summaries on stdout, progress and messages on stderr) goes
-//! through [`line`] (by the macros `outln!` and `errln!`),
+//! through [`line()`] (by the macros `outln!` and `errln!`),
 //! so that an unwritable stream never ends in a panic:
 //!
 //! - a **closed pipe** (`EPIPE`, as in `rhoplan run | head -1`) is not an error: the stream
@@ -137,14 +137,14 @@ pub fn bar_style(template: &str, unit: &'static str) -> indicatif::ProgressStyle
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
 }
 
-/// `println!` through [`line`]: evaluates to a [`CliResult`].
+/// `println!` through [`line()`]: evaluates to a [`CliResult`].
 macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::output::line($crate::output::Stream::Out, format_args!($($arg)*))
     };
 }
 
-/// `eprintln!` through [`line`]: evaluates to a [`CliResult`].
+/// `eprintln!` through [`line()`]: evaluates to a [`CliResult`].
 macro_rules! errln {
     ($($arg:tt)*) => {
         $crate::output::line($crate::output::Stream::Err, format_args!($($arg)*))

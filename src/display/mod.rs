@@ -5,7 +5,7 @@
 //! - `rhoplan view` (and `rhoplan run --view`): one self-contained HTML file that replays the
 //!   run in a browser ([`viewer`]);
 //! - `rhoplan export`: the run for Kei18's mapf-visualizer, or a map as MovingAI `.map`
-//!   ([`export`]).
+//!   ([`export()`]).
 //!
 //! All of them read the trace, check that it can be drawn ([`scene::check`]) and replay it
 //! ([`scene`]); the colours are one table ([`style`]). `docs/display.md` is the user's guide.

@@ -7,7 +7,7 @@
 //! `window` steps (fewer at the start). Before the first step ω̂ = 0.
 //!
 //! The estimate counts dynamic and static obstacles alike in the denominator only when the
-//! caller says so: [`EnvironmentAnalysis::observe`] takes the denominator, and the simulator
+//! caller says so: `EnvironmentAnalysis::observe` takes the denominator, and the simulator
 //! passes the number of dynamic obstacles, so that ω̂ estimates the configured ω.
 
 use std::collections::VecDeque;

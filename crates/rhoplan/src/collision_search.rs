@@ -7,7 +7,7 @@
 //! (two robots waiting together) are one collision, at its first time.
 //!
 //! One call of the search (one cf) takes one robot's path and finds all its collisions with all
-//! other paths by looking them up in the [`SpaceTimeIndex`] — which cells each robot holds at
+//! other paths by looking them up in the space-time index (`reservations::SpaceTimeIndex`) — which cells each robot holds at
 //! which time — not by comparing paths cell by cell. The set of known collisions is kept up to
 //! date from those calls: after a path changes it is searched again, and its old collisions are
 //! replaced by the new ones. So the known set always equals the set of collisions among the

@@ -4,7 +4,7 @@
 //! [`crate::planning`]). On large maps most blocked cells lie far ahead on long paths, and a
 //! full search per blocked path dominates the step. Local repair keeps the path and bridges
 //! each blocked stretch: a breadth-first search from the last free cell before it, bounded to
-//! [`RepairBudget`] cells, that ends on the first layer reaching a free cell of the old path
+//! `RepairBudget` cells, that ends on the first layer reaching a free cell of the old path
 //! beyond the stretch (the latest such cell on that layer). The rest of the old path follows.
 //! Where the bound is hit first, the caller falls back to a full search.
 //!

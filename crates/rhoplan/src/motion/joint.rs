@@ -11,7 +11,7 @@
 //!
 //! - **The first plan** (t = 0) is made together: prioritized planning by SIPP, LaCAM's search
 //!   over joint configurations where that leaves robots out, then `refine_rounds` rounds of
-//!   large-neighbourhood refinement ([`crate::mapf`]).
+//!   large-neighbourhood refinement (`crate::mapf`).
 //! - **Repaired, not rebuilt.** At each step only the robots concerned are planned again by
 //!   SIPP around the others' reservations: those whose path within the window crosses a new
 //!   obstacle, those in a conflict the window's end has come to, those with a new task, and
@@ -20,7 +20,7 @@
 //!   the robots in its way taken out and planned after it; if that fails too it is left out
 //!   of the plan for the step (it follows its shortest way, and PIBT moves it). Where the
 //!   window is short beside the map and the robot's distance field out of date, a repair
-//!   rejoins the robot's old path past the window instead ([`crate::mapf::rejoin`]): a small
+//!   rejoins the robot's old path past the window instead (`mapf/rejoin.rs`): a small
 //!   ball of the map searched, not the whole map; a robot in a conflict only where the
 //!   window's end has come keeps its path until shortly before it.
 //! - **Refined in the time that is left**: each step, refinement rounds within a work budget
@@ -89,7 +89,7 @@ pub const FIELD_BUDGET: usize = 768 << 20;
 pub struct JointStats {
     /// Robots planned again at a step (repairs).
     pub repairs: u64,
-    /// Repairs that rejoined the robot's old path past the window ([`crate::mapf::rejoin`]).
+    /// Repairs that rejoined the robot's old path past the window (`mapf/rejoin.rs`).
     pub rejoined: u64,
     /// Repairs that found no path (the robot left out for the step).
     pub left_out: u64,

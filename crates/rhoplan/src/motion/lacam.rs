@@ -1,5 +1,5 @@
 //! The escape of the motion layer `lacam`: where the crowd stalls, LaCAM's search over joint
-//! configurations ([`crate::mapf::lacam`]: Okumura, "LaCAM: search-based algorithm for quick
+//! configurations (`mapf/lacam.rs`: Okumura, "LaCAM: search-based algorithm for quick
 //! multi-agent pathfinding", AAAI 2023) of the robots near those off their targets.
 //!
 //! The search is complete on a static map given its budget; here a search covers an area of

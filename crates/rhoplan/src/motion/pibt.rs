@@ -21,11 +21,11 @@
 //! the mover's cell, which it would have claimed and so made the mover choose first) or chose
 //! now with the mover's cell excluded. The tests check it on the executed moves themselves.
 //!
-//! The joint step itself is [`crate::mapf::pibt`]'s, the one PIBT that LaCAM's search uses too.
+//! The joint step itself is `mapf/pibt.rs`'s, the one PIBT that LaCAM's search uses too.
 //!
 //! Distances: per robot, a breadth-first distance field from its target over the current map,
 //! made only when the robot needs more than its path's next cell, kept in the distance table
-//! ([`crate::mapf::distances`]: grown only as far as it is read, repaired after a map change).
+//! (`mapf/distances.rs`: grown only as far as it is read, repaired after a map change).
 
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;

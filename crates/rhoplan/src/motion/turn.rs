@@ -1,7 +1,7 @@
 //! Motion layer for robots that turn ([`crate::turning`], MAPF_T): PIBT on cells, executed
 //! with turns.
 //!
-//! Each step PIBT ([`crate::mapf::pibt`]) gives every robot a next cell, the candidates of a
+//! Each step PIBT (`mapf/pibt.rs`) gives every robot a next cell, the candidates of a
 //! robot ordered by the distance to its goal plus the turns the move needs (none to go
 //! ahead, one to go left or right, two to go back; a wait counts as one). A robot facing its
 //! next cell moves forward; one that does not turns towards it and stays. A robot whose next
