@@ -27,6 +27,17 @@ use crate::map::{Cell, Grid};
 /// 7,221 fields.
 pub const FIELD_BUDGET: usize = 768 << 20;
 
+/// A field [`DistanceTable::prefetch`] makes: its request, robot and target, the search's
+/// distances and reach, and the cells it set.
+struct Ahead {
+    request: usize,
+    robot: usize,
+    target: Cell,
+    dist: Vec<u16>,
+    reach: u16,
+    set: u64,
+}
+
 /// How many map versions of changes the table keeps: a field older than that is made again.
 const CHANGE_LOG: usize = 64;
 
@@ -306,8 +317,9 @@ impl DistanceTable {
     ///
     /// The searches stop once they have set `budget` cells together (a new buffer counting a
     /// quarter of the map's cells more), counted after each `batch` of requests (so the same
-    /// requests are served on any machine and any number of threads); the requests left over are pushed to `deferred` (robots) — the
-    /// caller decides what they do without a field this step. Nothing is made ahead, and
+    /// requests are served on any machine and any number of threads); the robots of the
+    /// requests left over are pushed to `deferred`, and the caller decides what they do
+    /// without a field this step. Nothing is made ahead, and
     /// nothing deferred, where the new fields would not all fit in the byte budget beside the
     /// kept ones (`field` then drops the least recently used, in the order of its calls), nor
     /// where the map has too many free cells for a field that stops at a layer.
@@ -346,9 +358,9 @@ impl DistanceTable {
         let mut spent = 0;
         let mut batches = wanted.chunks(batch.max(1));
         for batch in batches.by_ref() {
-            let mut jobs: Vec<(usize, Cell, usize, Vec<u16>, u16, u64)> = batch
+            let mut jobs: Vec<Ahead> = batch
                 .iter()
-                .map(|&(k, robot, target)| {
+                .map(|&(request, robot, target)| {
                     let dist = match self.fields[robot].take() {
                         Some(f) => f.dist,
                         None => {
@@ -359,17 +371,33 @@ impl DistanceTable {
                             Vec::new()
                         }
                     };
-                    (k, target, robot, dist, 0, 0)
+                    Ahead {
+                        request,
+                        robot,
+                        target,
+                        dist,
+                        reach: 0,
+                        set: 0,
+                    }
                 })
                 .collect();
             jobs.par_iter_mut().for_each_init(
                 || (Vec::new(), Vec::new()),
-                |(queue, layer), (k, target, _, dist, reach, set)| {
-                    start_field(grid, *target, dist, queue);
-                    *set = grow(grid, dist, queue, layer, reach, query(*k), false);
+                |(queue, layer), j| {
+                    start_field(grid, j.target, &mut j.dist, queue);
+                    let cells = query(j.request);
+                    j.set = grow(grid, &mut j.dist, queue, layer, &mut j.reach, cells, false);
                 },
             );
-            for (_, target, robot, dist, reach, set) in jobs {
+            for Ahead {
+                robot,
+                target,
+                dist,
+                reach,
+                set,
+                ..
+            } in jobs
+            {
                 spent += set;
                 self.clock += 1;
                 self.computed += 1;
