@@ -99,11 +99,31 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// The folder of a study that the tests of this process share, `name-PID`: a test runner
+/// that runs each test in a process of its own (cargo nextest) makes one per process rather
+/// than two processes writing one folder. Such folders of processes that have ended are
+/// removed where the system lists its processes under /proc.
+fn shared(name: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-tests");
+    let prefix = format!("{name}-");
+    if Path::new("/proc/self").exists() {
+        for entry in fs::read_dir(&root).into_iter().flatten().flatten() {
+            let file = entry.file_name();
+            let pid = file.to_str().and_then(|f| f.strip_prefix(&prefix));
+            if pid.is_some_and(|p| p.parse::<u32>().is_ok() && !Path::new("/proc").join(p).exists())
+            {
+                let _ = fs::remove_dir_all(entry.path());
+            }
+        }
+    }
+    scratch(&format!("{prefix}{}", std::process::id()))
+}
+
 /// The uninterrupted reference run, made once for all tests.
 fn reference() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = scratch("reference");
+        let dir = shared("reference");
         let out = study(&dir, &["--threads", "2"]);
         assert!(
             out.status.success(),
@@ -1335,7 +1355,7 @@ fn motion_study(out: &Path, layers: &[&str], extra: &[&str]) -> std::process::Ou
 fn motion_reference() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = scratch("motions-reference");
+        let dir = shared("motions-reference");
         assert_success(&motion_study(&dir, &["hold", "pibt"], &["--threads", "2"]));
         dir
     })
