@@ -188,4 +188,26 @@ mod tests {
         }
         assert!(found > 1000, "only {found} queries found a task");
     }
+
+    #[test]
+    fn a_tie_across_a_bucket_edge_goes_to_the_lower_key() {
+        // The robot on the last column of its bucket; a task one cell left of it (key 9) and
+        // one a cell right, in the next bucket (key 1): both cost 1, and the next bucket's
+        // lower bound equals that cost, so it must still be searched.
+        let spots = [
+            Spot {
+                at: (14, 0),
+                own: 0,
+            },
+            Spot {
+                at: (16, 0),
+                own: 0,
+            },
+        ];
+        let keys = [9, 1];
+        let mut buckets = Buckets::default();
+        buckets.fill(40, 20, spots.iter().copied());
+        let got = buckets.cheapest((15, 0), |i| spots[i], |i| keys[i], |_, _| true);
+        assert_eq!(got, Some((1, 1, 1)));
+    }
 }
