@@ -337,13 +337,8 @@ mod tests {
 
     fn problem(assignment: Assignment, reveal: usize) -> Problem {
         let file = ProblemFile {
-            map_file: "m.map".into(),
-            agent_file: "a".into(),
-            team_size: 2,
-            task_file: "t".into(),
-            num_tasks_reveal: reveal as f64,
             task_assignment_strategy: Some(assignment),
-            version: None,
+            ..ProblemFile::for_tests(2, reveal as f64, false)
         };
         // A 4 × 2 map; E and S cells are free.
         let map = "type octile\nheight 2\nwidth 4\nmap\n.E.S\n..T.\n";

@@ -84,6 +84,22 @@ pub struct ProblemFile {
 }
 
 impl ProblemFile {
+    /// A problem file for the unit tests: `team_size` robots, `reveal` tasks revealed, the
+    /// 2024 rules when `version_2024`, the other keys at their defaults (the files' names
+    /// unused: the tests give the texts).
+    #[cfg(test)]
+    pub(crate) fn for_tests(team_size: usize, reveal: f64, version_2024: bool) -> ProblemFile {
+        ProblemFile {
+            map_file: "m.map".into(),
+            agent_file: "a".into(),
+            team_size,
+            task_file: "t".into(),
+            num_tasks_reveal: reveal,
+            task_assignment_strategy: None,
+            version: version_2024.then(|| VERSION_2024.into()),
+        }
+    }
+
     /// Whether the file asks for the 2024 rules.
     ///
     /// # Errors
@@ -636,13 +652,8 @@ mod tests {
     #[test]
     fn bad_problems_name_their_fault() {
         let file = ProblemFile {
-            map_file: "m".into(),
-            agent_file: "a".into(),
-            team_size: 2,
-            task_file: "t".into(),
-            num_tasks_reveal: 1.0,
             task_assignment_strategy: Some(Assignment::Greedy),
-            version: None,
+            ..ProblemFile::for_tests(2, 1.0, false)
         };
         let map = "type octile\nheight 1\nwidth 3\nmap\n..@\n";
         let err = |agents: &str, tasks: &str| {
@@ -669,29 +680,11 @@ mod tests {
             .to_string();
         assert!(e.contains("at most 1000000 tasks revealed"), "{e}");
         // Faults found after parsing name their file and line too.
-        let e = Problem::new(&file, map, "2\n0\n2\n", "1\n1\n").unwrap_err();
-        assert!(
-            matches!(
-                e,
-                LorrError::Locations {
-                    file: "agents",
-                    line: 3,
-                    ..
-                }
-            ),
-            "{e}"
-        );
-        let e = Problem::new(&file, map, "2\n0\n1\n", "# c\n2\n1\n7\n").unwrap_err();
-        assert!(
-            matches!(
-                e,
-                LorrError::Locations {
-                    file: "tasks",
-                    line: 4,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        let located = |agents: &str, tasks: &str| match Problem::new(&file, map, agents, tasks) {
+            Err(LorrError::Locations { file, line, .. }) => Some((file, line)),
+            _ => None,
+        };
+        assert_eq!(located("2\n0\n2\n", "1\n1\n"), Some(("agents", 3)));
+        assert_eq!(located("2\n0\n1\n", "# c\n2\n1\n7\n"), Some(("tasks", 4)));
     }
 }

@@ -262,10 +262,7 @@ impl TaskPool {
             self.refuse(-1, -1, -1, "Invalid schedule size");
             return;
         }
-        let mut seen = std::mem::take(&mut self.seen);
-        let valid = self.check_proposal(proposal, &mut seen);
-        self.seen = seen;
-        if !valid {
+        if !self.check_proposal(proposal) {
             return;
         }
         for a in 0..n {
@@ -288,21 +285,21 @@ impl TaskPool {
 
     /// Whether `proposal` (one per robot) may be assigned: every task proposed in the pool
     /// and proposed once, every robot with an opened task keeping it; else the first fault is
-    /// logged, with the kit's message. `seen`: scratch (task → robot), cleared.
-    fn check_proposal(&mut self, proposal: &[Option<u64>], seen: &mut HashMap<u64, usize>) -> bool {
-        seen.clear();
+    /// logged, with the kit's message.
+    fn check_proposal(&mut self, proposal: &[Option<u64>]) -> bool {
+        self.seen.clear();
         for (a, &p) in proposal.iter().enumerate() {
             if let Some(task) = p {
                 if !self.ongoing.contains(&task) {
                     self.refuse(task as i64, a as i64, -1, "task already finished");
                     return false;
                 }
-                if let Some(&b) = seen.get(&task) {
+                if let Some(&b) = self.seen.get(&task) {
                     let message = "task is already assigned by the second agent at the same time";
                     self.refuse(task as i64, a as i64, b as i64, message);
                     return false;
                 }
-                seen.insert(task, a);
+                self.seen.insert(task, a);
             }
             if let Some(current) = self.assigned[a] {
                 let held = &self.tasks[current as usize];
@@ -432,10 +429,8 @@ pub struct GreedyScheduler {
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     task: u64,
-    /// The next errand's column and row.
-    at: (u32, u32),
-    /// The Manhattan length between the task's errands.
-    own: u64,
+    /// Its next errand's column and row, and the Manhattan length between its errands.
+    spot: Spot,
     /// Its robot in this step's proposal, and that robot's cost; `u64::MAX` while none.
     holder: Option<usize>,
     cost: u64,
@@ -454,9 +449,7 @@ impl GreedyScheduler {
             let p = grid.position(c);
             (p.x, p.y)
         };
-        let manhattan = |a: (u32, u32), b: (u32, u32)| {
-            u64::from(a.0.abs_diff(b.0)) + u64::from(a.1.abs_diff(b.1))
-        };
+        let manhattan = |a: Cell, b: Cell| u64::from(grid.manhattan(a, b));
         let states = pool.states();
         self.candidates.clear();
         for task in pool.ongoing() {
@@ -468,38 +461,27 @@ impl GreedyScheduler {
             let Some(&first) = errands.first() else {
                 continue;
             };
-            let own = errands
-                .windows(2)
-                .map(|w| manhattan(at(w[0]), at(w[1])))
-                .sum();
-            let first = at(first);
+            let own = errands.windows(2).map(|w| manhattan(w[0], w[1])).sum();
             // A task nobody holds is taken by any robot: its cost is the most.
-            let cost = holder.map_or(u64::MAX, |h| manhattan(at(states[h].cell), first) + own);
+            let cost = holder.map_or(u64::MAX, |h| manhattan(states[h].cell, first) + own);
             self.candidates.push(Candidate {
                 task,
-                at: first,
-                own,
+                spot: Spot { at: at(first), own },
                 holder,
                 cost,
             });
         }
-        self.buckets.fill(
-            grid.width(),
-            grid.height(),
-            self.candidates.iter().map(|c| Spot {
-                at: c.at,
-                own: c.own,
-            }),
-        );
+        let spots = self.candidates.iter().map(|c| c.spot);
+        self.buckets.fill(grid.width(), grid.height(), spots);
         self.proposal.clear();
         self.proposal.extend_from_slice(pool.assigned());
         self.queue.clear();
         self.queue
             .extend((0..states.len()).filter(|&k| self.proposal[k].is_none()));
         // Each hand-over lowers a task's cost, so the queue ends; the turns are bounded so
-        // that a step's work is (robots without a task) × (tasks). A robot left over chooses
-        // at the next step (taking an unassigned task at once instead made the first step's
-        // choices of 10,000 robots worse: MR24-SORTATION 47,616 tasks against 81,755).
+        // that a step's work is bounded too. A robot left over chooses at the next step
+        // (taking an unassigned task at once instead was tried: MR24-SORTATION 47,616 tasks
+        // against 81,755, single runs).
         let mut turns = 2 * self.queue.len() + 16;
         while let Some(k) = self.queue.pop_front() {
             if turns == 0 {
@@ -510,10 +492,7 @@ impl GreedyScheduler {
             let candidates = &self.candidates;
             let best = self.buckets.cheapest(
                 here,
-                |i| Spot {
-                    at: candidates[i].at,
-                    own: candidates[i].own,
-                },
+                |i| candidates[i].spot,
                 |i| candidates[i].task,
                 |i, cost| cost < candidates[i].cost,
             );
@@ -695,15 +674,7 @@ mod tests {
     /// A 4 × 2 map (cells 0–3 on top, 4–7 below, 6 an obstacle), two robots at 0 and 4,
     /// `reveal` × 2 tasks in the pool.
     fn problem(reveal: f64, tasks: &str) -> Problem {
-        let file = ProblemFile {
-            map_file: "m.map".into(),
-            agent_file: "a".into(),
-            team_size: 2,
-            task_file: "t".into(),
-            num_tasks_reveal: reveal,
-            task_assignment_strategy: None,
-            version: Some(VERSION_2024.into()),
-        };
+        let file = ProblemFile::for_tests(2, reveal, true);
         let map = "type octile\nheight 2\nwidth 4\nmap\n.E.S\n..T.\n";
         Problem::new(&file, map, "2\n0\n4\n", tasks).unwrap()
     }
@@ -758,15 +729,7 @@ mod tests {
     fn a_closer_robot_takes_over_an_unopened_task() {
         // A 6 × 2 open map; robot 0 at (0, 0), robot 1 at (2, 1). Task 0: (2, 0) then (5, 0);
         // task 1: (2, 1), where robot 1 stands; task 2 is line 0 again.
-        let file = ProblemFile {
-            map_file: "m".into(),
-            agent_file: "a".into(),
-            team_size: 2,
-            task_file: "t".into(),
-            num_tasks_reveal: 1.0,
-            task_assignment_strategy: None,
-            version: Some(VERSION_2024.into()),
-        };
+        let file = ProblemFile::for_tests(2, 1.0, true);
         let map = "type octile\nheight 2\nwidth 6\nmap\n......\n......\n";
         let p = Problem::new(&file, map, "2\n0\n8\n", "2\n2,5\n8\n").unwrap();
         let mut pool = TaskPool::new(p).unwrap();
