@@ -453,12 +453,10 @@ def render_tests(f):
         f"| long tier | {fmt(g['wall'], 0)} s | {fmt(g['cpu'], 0)} s | {g['passed']} | | {ok(g)} |",
         "",
         f"The target is ≤ 200 s of CPU for the first tier: "
-        f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The first tier is unoptimised",
-        "(quick to build), runs a fixed eighth of each property's cases and leaves out the tests",
-        "that take more than about half a second there; the long tier builds optimised and runs",
-        "every test at full size with the browser test (Chromium); the first tier runs the browser",
-        "test too under `CI=true`. Left to do by hand: the full 10,000-agent harness",
-        "(`cargo test --release --test commands large:: -- --ignored`, about 25 minutes).",
+        f"{'met' if b['cpu'] + r['cpu'] <= 200 else 'not met'}. The first tier is unoptimised, runs",
+        "a fixed eighth of each property's cases and skips the slowest tests; the long tier runs all,",
+        "optimised, at full size. By hand: `cargo test --release --test commands large:: -- --ignored`",
+        "(the full 10,000-agent harness, about 25 minutes).",
     ]
 
 
@@ -646,15 +644,13 @@ def render_pogema(f):
 
 def render_pogema_benchmark(f):
     lines = ["`python crates/rhoplan-py/bench/pogema_benchmark.py BENCHMARK --sets SET --problem P",
-             "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: the benchmark's",
-             "instances, built from its configs as pogema-toolbox builds them, rhoplan's two policies",
-             "(d: decentralized, c: centralized) beside the best published algorithm of each kind at",
-             "each agent count, over the same instances (the script prints every algorithm); the",
-             "environment made with `observation_type=\"MAPF\"` where the lifelong configs say `POMAPF`,",
-             "whose coordinates do not place the agents on the map (POGEMA's dynamics do not depend on",
-             "it). Means over the agent counts of CSR (mapf) or throughput (lmapf); *below* lists the",
-             "counts where rhoplan is under the best published value of its kind; SoC over the",
-             "instances both policies and LaCAM solved; act: the mean time of one `act`.", "",
+             "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: its instances, built",
+             "from its configs as pogema-toolbox does (with `observation_type=\"MAPF\"` where the lifelong",
+             "configs say `POMAPF`: the same dynamics), rhoplan's two policies (d: decentralized, c:",
+             "centralized) beside the best published algorithm of each kind at each agent count. Means",
+             "over the agent counts of CSR (mapf) or throughput (lmapf); *below*: the counts where",
+             "rhoplan is under that best; SoC over the instances both policies and LaCAM solved; act:",
+             "the mean time of one `act`.", "",
              "| set | problem | first K | agents | rhoplan d | rhoplan c | best d | best c | d below at | c below at | SoC ÷ LaCAM, d / c | act, d / c |",
              "|---|---|---:|---|---:|---:|---:|---:|---|---|---|---|"]
     for r in f:
@@ -714,13 +710,11 @@ def step_times(s):
 
 
 def render_lorr(f):
-    rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (public repository",
-            "MAPF-Competition/Benchmark-Archive). For each instance: its best-known solution rescored by",
-            "`rhoplan lorr check PROBLEM BEST.json` (replayed errands beside the README's), then",
-            "`/usr/bin/time target/release/rhoplan lorr run PROBLEM --out OUT.json` for the problem's",
-            "simulation time and `rhoplan lorr check PROBLEM OUT.json` on rhoplan's own output; last,",
-            "`rhoplan lorr run PROBLEM --moves grid`, the same layer with robots that move to any",
-            "neighbour at once (not comparable with the competition's: what turning costs):", "",
+    rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (MAPF-Competition/",
+            "Benchmark-Archive): per instance `rhoplan lorr check PROBLEM BEST.json` (the best-known",
+            "solution's errands replayed), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
+            "OUT.json` and `rhoplan lorr check PROBLEM OUT.json`; last, `rhoplan lorr run PROBLEM --moves",
+            "grid` (robots that move to any neighbour at once: not comparable, what turning costs):", "",
             "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | step median / max | wall | peak memory | on the grid (not comparable) |",
             "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for name in LORR_INSTANCES:
@@ -734,23 +728,19 @@ def render_lorr(f):
         rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
                     f"| {'yes' if s['holds'] else 'NO'} | {step_times(s)} | {fmt(s['wall'], 2)} s "
                     f"| {fmt(s['mb'], 0)} MB | {grid_cell(s, pub)} |")
-    rows += ["", "`absent`: the archive's snapshot lacks the file (the best solutions of MR23-I-06, -09 and",
-             "-10; MR23-I-09 is not run, its task file is absent too). rhoplan's outputs of the nine at",
-             "83e253f, replayed by the start kit's own simulator (tag 2023-archive, by hand: docs/lorr.md),",
-             "gave the same AllValid, errands, sum of costs, makespan, executed paths, events, tasks and",
-             "errors; of the outputs above, those of MR23-I-06 and -10 differ from them (the first steps'",
-             "field budget) and were checked by `lorr check` only, the other seven are the same files."]
+    rows += ["", "`absent`: not in the archive's snapshot (MR23-I-09's task file too: not run). The start",
+             "kit's own simulator (tag 2023-archive, by hand: docs/lorr.md) replays rhoplan's outputs to",
+             "the same AllValid, errands, costs, makespan, paths, events, tasks and errors, but for those",
+             "of MR23-I-06 and -10, checked by `lorr check` only."]
     return rows
 
 
 def render_lorr2024(f):
-    rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`. For each instance: its",
-            "best-known solution replayed by `rhoplan lorr check PROBLEM BEST.json` (its score where the",
-            "file keeps its schedule; the archive keeps only the moves of most), then",
-            "`/usr/bin/time target/release/rhoplan lorr run PROBLEM --out OUT.json` for the problem's",
-            "simulation time (rhoplan's greedy scheduler and the motion layer for turning robots) and",
-            "`rhoplan lorr check PROBLEM OUT.json`; the time per step is the planner's (scheduler",
-            "included), from the output's `plannerTimes`:", "",
+    rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`: per instance `rhoplan",
+            "lorr check PROBLEM BEST.json` (the best-known solution's score where the file keeps its",
+            "schedule, else its moves), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
+            "OUT.json` (rhoplan's scheduler and motion layer) and `rhoplan lorr check PROBLEM OUT.json`;",
+            "the time per step is the planner's, scheduler included (the output's `plannerTimes`):", "",
             "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory |",
             "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"]
     for name in LORR_2024:
@@ -762,9 +752,9 @@ def render_lorr2024(f):
         rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {pub:,} | {s['best']} "
                     f"| {mine:,} ({s['errands']:,}) | {share} | {'yes' if s['holds'] else 'NO'} "
                     f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
-    rows += ["", "`absent`: the archive's snapshot lacks the file. rhoplan's outputs, replayed by the",
-             "2024 start kit's own simulator (tag v2.1.2, `scripts/lorr-kit-replay.sh PROBLEM OUT.json`,",
-             "docs/lorr.md), gave the same output file, field for field (the planner's times apart)."]
+    rows += ["", "`absent`: not in the archive's snapshot. The 2024 start kit's own simulator (tag v2.1.2,",
+             "`scripts/lorr-kit-replay.sh PROBLEM OUT.json`) replays each of rhoplan's ten outputs to the",
+             "same file, field for field (the planner's times apart)."]
     return rows
 
 
@@ -777,11 +767,9 @@ RENDER = {"paper": render_paper, "tests": render_tests, "search": render_search,
 
 def render(results):
     lines = ["# Benchmarks", "",
-             "Written by `python3 scripts/benchmarks.py` from `benchmarks/results.json`; each section says",
-             "when, on which commit and machine its figures were measured, and the commands. The history of",
-             "older figures is in git. Release builds. Wall times on this shared 2-core machine vary",
-             "by up to 1.7× between hours and days for one and the same commit: compare figures taken",
-             "side by side.", ""]
+             "Written by `python3 scripts/benchmarks.py` from `benchmarks/results.json`: each section's",
+             "figures with their commands, date, commit and machine; release builds. Wall times on this",
+             "shared 2-core machine vary by up to 1.7× from hour to hour for one commit.", ""]
     for name, title, _, needs in BENCHES:
         r = results.get(name)
         lines.append(f"## {title}")
