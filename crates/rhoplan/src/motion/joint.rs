@@ -28,8 +28,10 @@
 //!   budget on the clock (not reproducible).
 //! - **Complete where a plan exists**: a robot off its target that has come no closer to it
 //!   (Manhattan distance) nor to its arrival (its remaining plan shorter than ever) for
-//!   [`STALL_STEPS`] steps, outside a whole plan free of conflicts (a livelock or a jam),
-//!   makes the layer run LaCAM's
+//!   [`STALL_STEPS`] steps, outside a whole plan free of conflicts (a livelock or a jam), or
+//!   a crowd in which for as long no robot came closer to its target than ever and no more
+//!   robots stood on their targets at once (robots taking turns at their targets), makes the
+//!   layer run LaCAM's
 //!   search over the joint configurations of the whole crowd on the current map, with PIBT as
 //!   its successor generator; its plan replaces every path. On a map that does not change the
 //!   search is complete: given its budget it finds a plan whenever one exists, and after a
@@ -127,6 +129,10 @@ pub(crate) struct JointLayer {
     failures: Vec<(u32, u32)>,
     /// Per robot: its progress, the stall watch's.
     progress: Vec<Progress>,
+    /// The crowd's progress, the stall watch's: the most robots on their targets at once so
+    /// far, and the last step that raised it or brought any robot closer to its target than
+    /// ever.
+    crowd: (usize, u32),
     /// No LaCAM search before this time; the wait, and the next search's budget as a
     /// multiple of the first's.
     search_after: u32,
@@ -172,6 +178,7 @@ impl JointLayer {
             out: vec![false; n],
             failures: vec![(0, 0); n],
             progress: vec![Progress::default(); n],
+            crowd: (0, 0),
             search_after: STALL_STEPS,
             wait: STALL_STEPS,
             budget: 1,
@@ -539,8 +546,13 @@ impl JointLayer {
         // is progress, so is a remaining plan shorter than ever (steps to its arrival), and so
         // is a path of the whole plan, which is free of conflicts to its end (on a map that
         // does not change it arrives as planned).
+        let mut home = 0;
         for (k, &at) in positions.iter().enumerate() {
             let d = grid.manhattan(at, p.targets[k]);
+            home += usize::from(d == 0);
+            if d < self.progress[k].manhattan {
+                self.crowd.1 = now;
+            }
             let planned = p.is_planned(k);
             let left = if planned {
                 p.index.path(k as u32).end().saturating_sub(now)
@@ -556,6 +568,9 @@ impl JointLayer {
                     since: now,
                 };
             }
+        }
+        if home > self.crowd.0 {
+            self.crowd = (home, now);
         }
         self.search_stalled(grid, now, positions, settings.window.is_none(), changed);
         changed.sort_unstable();
@@ -647,9 +662,13 @@ impl JointLayer {
             return;
         }
         let p = &mut self.planner;
+        // A robot stalled, or the crowd: none closer to its target than ever and no more of
+        // them home at once for STALL_STEPS steps, some not home (robots that take turns at
+        // a target, each pushing the other off it, each with a plan home every step).
+        let crowd = now >= self.crowd.1 + STALL_STEPS;
         let stalled = (0..n).any(|k| {
             positions[k] != p.targets[k]
-                && now >= self.progress[k].since + STALL_STEPS
+                && (crowd || now >= self.progress[k].since + STALL_STEPS)
                 && p.shortest(grid, k) != u32::MAX
         });
         if !stalled {
@@ -688,6 +707,7 @@ impl JointLayer {
         self.covered = u32::MAX;
         self.wait = STALL_STEPS;
         self.search_after = now + configs.len() as u32;
+        self.crowd.1 = now;
     }
 }
 

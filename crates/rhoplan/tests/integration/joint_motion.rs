@@ -66,6 +66,27 @@ fn a_dead_end_is_filled_from_its_far_end() {
 }
 
 #[test]
+fn robots_that_take_turns_at_their_targets_are_searched_as_a_crowd() {
+    // The POGEMA benchmark's maze 7 with 48 agents: two robots end up side by side in a
+    // corridor, each bound for the other's cell. Each in turn reaches its target and is
+    // pushed off it by the other's plan, so neither stays off its target for long: only the
+    // crowd's watch (no robot closer than ever, no more of them home) calls LaCAM's search.
+    let g = rhoplan::map::formats::parse_movingai_map(
+        include_str!("../../../../tests/data/maps/pogema-mazes-007.map"),
+        DEFAULT_MAX_CELLS,
+    )
+    .expect("the map");
+    let scen = rhoplan::map::formats::parse_scen(include_str!(
+        "../../../../tests/data/maps/pogema-mazes-007-48.scen"
+    ))
+    .expect("the scenario");
+    let starts: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.start).unwrap()).collect();
+    let targets: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.goal).unwrap()).collect();
+    let m = run_on(&joint(48, 300, 0.0), &g, &starts, &targets);
+    assert_eq!(m.arrived, 48, "not home {:?}", m.not_arrived);
+}
+
+#[test]
 fn a_full_ring_rotates() {
     // Eight robots on the eight cells around a wall, each bound for the next cell: the whole
     // ring moves at once (a robot may follow another into the cell it leaves).
