@@ -204,6 +204,35 @@ def test_restart_mode_gives_new_targets_in_place():
     assert sim.config.tasks == "lifelong"
 
 
+def test_an_agent_given_anothers_target_waits_on_a_stand_in_without_a_new_simulation():
+    """Lifelong targets POGEMA gives two agents at once: the later agent heads for a stand-in
+    next to it and, once on it with the target free, takes the target in place; the one
+    simulation runs the whole episode and both agents go on finishing targets."""
+    warnings.simplefilter("ignore")
+    # Agent 1's second target, (1, 3), is agent 0's first: agent 1 gets it at step 1, while
+    # agent 0 is still on its way there.
+    grid_config = GridConfig(map=".......\n.......\n.......", agents_xy=[[1, 0], [1, 6]],
+                             targets_xy=[[[1, 3], [0, 6], [2, 0], [0, 0]],
+                                         [[1, 5], [1, 3], [2, 6], [0, 3]]],
+                             on_target="restart", collision_system="soft", obs_radius=2,
+                             observation_type="MAPF", max_episode_steps=24)
+    env = pogema_v0(grid_config)
+    obs, _ = env.reset()
+    policy = CentralizedPolicy(env)
+    shared, reached = 0, set()
+    while True:
+        obs, _, terminated, truncated, infos = env.step(policy.act(obs))
+        targets = [tuple(o["global_target_xy"]) for o in obs]
+        shared += targets[0] == targets[1]
+        reached |= {tuple(o["global_xy"]) for o in obs}
+        if all(terminated) or all(truncated):
+            break
+    assert shared > 0                      # the two did share a target
+    assert (1 + 2, 3 + 2) in reached       # (1, 3) behind the border of obs_radius cells
+    assert policy.resyncs == 1, policy.resyncs
+    assert infos[0]["metrics"]["avg_throughput"] >= 8 / 24, infos[0]["metrics"]
+
+
 def test_the_pettingzoo_parallel_api():
     """With GridConfig(integration="PettingZoo") the environment is PettingZoo's parallel
     one: observations and actions are dicts by agent name, finished agents leave."""
@@ -271,6 +300,48 @@ def test_the_decentralized_policy_plans_on_the_observations(on_target, collision
     assert blind == trail
 
 
+@pytest.mark.parametrize("on_target", ["finish", "restart"])
+def test_the_decentralized_policy_under_the_pettingzoo_parallel_api(on_target):
+    """POGEMA's PettingZoo environment gives arrays: the policy takes each agent's own cell
+    and target from the environment and its window from the array, and plays exactly as on
+    the MAPF observations of the same episode."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=14, num_agents=10, density=0.25, seed=5, obs_radius=3,
+                             max_episode_steps=48, observation_type="MAPF",
+                             on_target=on_target, collision_system="priority")
+    _, trail = play_observed(grid_config, DecentralizedPolicy(on_target=on_target))
+    env = pogema_v0(grid_config.copy(update=dict(integration="PettingZoo",
+                                                 observation_type="default")))
+    observations, _ = env.reset()
+    policy = DecentralizedPolicy(env)
+    parallel = []
+    while env.agents and len(parallel) < len(trail):
+        actions = policy.act(observations)
+        assert set(actions) == set(observations)
+        parallel.append([actions.get(f"player_{k}", 0) for k in range(10)])
+        observations, _, _, _, _ = env.step(actions)
+    assert parallel == trail
+    assert policy.refused == 0 and policy.moves > 50
+
+
+def test_a_known_map_is_the_baselines_setting():
+    """With ``known_map`` the agents know the static obstacles from the start (beliefs from
+    the true map); their plans change, and the map then matters (hiding it changes them)."""
+    warnings.simplefilter("ignore")
+    grid_config = GridConfig(size=24, num_agents=16, density=0.3, seed=8, obs_radius=3,
+                             max_episode_steps=96, observation_type="MAPF")
+    _, exploring = play_observed(grid_config, DecentralizedPolicy())
+    known = DecentralizedPolicy(known_map=True)
+    metrics, informed = play_observed(grid_config, known)
+    assert metrics["CSR"] == 1.0 and known.refused == 0
+    # "initial", the default (a key at its default reads as None)
+    assert known.simulation.config.unseen_cells in (None, "initial")
+    assert informed != exploring
+    known.reset_states()
+    _, blind = play_observed(grid_config, known, blind=True)
+    assert blind != informed
+
+
 def test_what_the_decentralized_policy_sees_matters():
     """Unlike the centralized policy, its plans change with obs_radius (and the
     communication radius), and the centralized policy's do not."""
@@ -319,8 +390,14 @@ def test_bad_policy_input_is_a_clear_error():
     obs, _ = env.reset()
     with pytest.raises(ValueError, match="observation_type"):
         DecentralizedPolicy().act(obs)
-    with pytest.raises(ValueError, match="not the environment"):
-        DecentralizedPolicy(env)
+    with pytest.raises(ValueError, match="observation_type"):
+        DecentralizedPolicy(env).act(obs)
+    arrays = pogema_v0(GridConfig(size=8, num_agents=2, observation_type="default"))
+    obs, _ = arrays.reset()
+    with pytest.raises(ValueError, match="arrays, which carry no position"):
+        DecentralizedPolicy().act(obs)
+    with pytest.raises(ValueError, match="known_map: True or False"):
+        DecentralizedPolicy(known_map="yes")
     with pytest.warns(UserWarning, match="on_target: no effect with an environment"):
         CentralizedPolicy(env, on_target="restart")
 
@@ -353,23 +430,34 @@ def test_pogema_toolbox_registry_entries():
 
 
 def test_the_centralized_policy_plans_the_crowd_jointly_under_the_soft_rule():
-    """Under POGEMA's soft rule with one target per agent the centralized policy takes the
-    joint layer; under priority (a rule the joint layer does not keep), in lifelong mode, or
-    with a motion layer given, the lacam layer (or the one given)."""
+    """Under POGEMA's soft rule the centralized policy takes the joint layer: over the whole
+    plan with one target per agent, over a short window in lifelong mode (unless a window is
+    given); under priority (a rule the joint layer does not keep), or with a motion layer
+    given, the lacam layer (or the one given)."""
     warnings.simplefilter("ignore")
     layers = {}
     for collisions, on_target, keys in [("soft", "nothing", {}), ("soft", "finish", {}),
                                         ("priority", "nothing", {}), ("soft", "restart", {}),
+                                        ("priority", "restart", {}),
+                                        ("soft", "restart", {"plan_window": 12}),
                                         ("soft", "nothing", {"motion": "pibt"})]:
         grid_config = GridConfig(size=16, num_agents=12, density=0.25, seed=3,
                                  max_episode_steps=64, observation_type="MAPF",
                                  on_target=on_target, collision_system=collisions)
         policy = CentralizedPolicy(collision_system=collisions, on_target=on_target, **keys)
         metrics, _ = play_observed(grid_config, policy)
-        layers[collisions, on_target, bool(keys)] = policy.simulation.config.motion
+        config = policy.simulation.config
+        layers[collisions, on_target, tuple(keys)] = config.motion, config.plan_window
         assert policy.refused == 0
         if on_target != "restart":
             assert metrics["CSR"] == 1.0, (collisions, on_target, metrics)
-    assert layers == {("soft", "nothing", False): "joint", ("soft", "finish", False): "joint",
-                      ("priority", "nothing", False): "lacam",
-                      ("soft", "restart", False): "lacam", ("soft", "nothing", True): "pibt"}
+        else:
+            assert metrics["avg_throughput"] > 0.5, (collisions, metrics)
+    window = CentralizedPolicy.LIFELONG_WINDOW
+    assert layers == {("soft", "nothing", ()): ("joint", None),
+                      ("soft", "finish", ()): ("joint", None),
+                      ("priority", "nothing", ()): ("lacam", None),
+                      ("soft", "restart", ()): ("joint", window),
+                      ("priority", "restart", ()): ("lacam", None),
+                      ("soft", "restart", ("plan_window",)): ("joint", 12),
+                      ("soft", "nothing", ("motion",)): ("pibt", None)}

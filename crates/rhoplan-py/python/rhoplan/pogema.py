@@ -31,7 +31,8 @@ observations may be Gymnasium's list or a dict by agent name (actions then come 
 ``toolbox_entries()`` registers both with pogema-toolbox. POGEMA's PettingZoo parallel
 environment (``GridConfig(integration="PettingZoo")``) makes only the array observations, not
 ``"MAPF"``: there the centralized policy reads the environment (``CentralizedPolicy(env)``),
-and the decentralized one cannot run.
+and the decentralized one (``DecentralizedPolicy(env)``) reads from it only what the MAPF
+observations would have told each agent of itself (its cell and target).
 
 What each policy reads:
 
@@ -43,7 +44,10 @@ What each policy reads:
   target (``global_xy``, ``global_target_xy``: its own place in the map's frame, as a robot
   knows where it is and where its task is), the obstacles of its window (``obstacles``) and,
   of ``global_obstacles``, only its shape (the map's size). It never reads the obstacles outside
-  the windows, the environment or another agent's observation. The cells seen by any agent
+  the windows, the environment or another agent's observation (with array observations,
+  PettingZoo's, it reads its own cell and target from the environment instead; with
+  ``known_map=True`` the whole of ``global_obstacles``: the static map known from the start,
+  as POGEMA's decentralized baselines know it). The cells seen by any agent
   form the simulation's map (unseen cells free); each robot plans on its own belief of it
   (what it saw, and what its group within R_c saw: ``unseen_cells="free"``), as rhoplan's
   limited visibility does; obstacles newly seen go into the running simulation
@@ -141,6 +145,8 @@ class _Policy:
         settings = _settings_of(config)
         # A motion layer given (keywords or a Config of its own) is kept.
         self._own_motion = "motion" in keys or "motion" in settings or "__config__" in settings
+        self._own_window = ("plan_window" in keys or "plan_window" in settings
+                            or "__config__" in settings)
         settings.update(keys)
         own = {k: settings.pop(k) for k in _OWN_KEYS if k in settings}
         if env is not None and own:
@@ -200,12 +206,14 @@ class _Policy:
         """
         names = list(observations) if isinstance(observations, dict) else None
         state = self._read(_by_index(observations, names, self.env), names)
-        actions = np.zeros(state.n, dtype=np.int64)
         if state.agents.size == 0:
-            return self._as_given(names, actions)
+            return self._as_given(names, np.zeros(state.n, dtype=np.int64))
         self._count_refused(state)
         if not (self._in_step(state) and self._follow_targets(state)):
             self._start(state)
+        # Sized after the step is in hand: the decentralized policy keeps robots for agents
+        # no longer observed (PettingZoo drops them), which may raise the count.
+        actions = np.zeros(state.n, dtype=np.int64)
         self.simulation.step()
         after = self.simulation.positions
         moves = after - state.positions
@@ -261,26 +269,34 @@ class _Policy:
     def _follow_targets(self, state: _State) -> bool:
         """Bring the simulation's targets to the state's, or say that it needs a new
         simulation. In POGEMA's lifelong mode an agent on its old target with a new one is
-        given its next task in place (``Simulation.give_task``), a stand-in (the nearest free
-        cell nobody has) where another agent has that target; an agent heading for a stand-in
-        whose own target has come free needs a new simulation (it has not finished its task),
-        as does any other change of target."""
+        given its next task in place (``Simulation.give_task``): its own target, or where
+        another agent has that target a stand-in (the nearest free cell that is nobody's
+        target and not where the agent stands). An agent heading for a stand-in keeps
+        heading there, and on it, once its own target is free, takes that as its next task.
+        Any other change of target (an agent given a new one while not on its simulation
+        target: it passed its own on the way to a stand-in) needs a new simulation."""
         targets = state.targets
         changed = np.flatnonzero((targets != self._targets).any(axis=1))
+        if changed.size and not state.restart:
+            return False
         given = self.simulation.targets
+        at = self.simulation.positions
         held = {tuple(c) for c in given.tolist()}
-        waiting = np.flatnonzero((given != targets).any(axis=1))
-        if any(k not in changed and tuple(targets[k].tolist()) not in held for k in waiting):
-            return False
-        if changed.size == 0:
-            return True
-        if not state.restart:
-            return False
+        fresh = set(changed.tolist())
+        waiting = [k for k in np.flatnonzero((given != targets).any(axis=1)).tolist()
+                   if k not in fresh]
         try:
+            # Agents on their stand-ins whose own target has come free take it.
+            for k in waiting:
+                own = tuple(targets[k].tolist())
+                if own not in held and (at[k] == given[k]).all():
+                    held.discard(tuple(given[k].tolist()))
+                    self.simulation.give_task(k, own)
+                    held.add(own)
             for k in changed.tolist():
                 target = tuple(targets[k].tolist())
                 if target in held:
-                    target = _nearest_free(state.grid, target, held)
+                    target = _nearest_free(state.grid, target, held | {tuple(at[k].tolist())})
                 held.discard(tuple(given[k].tolist()))
                 self.simulation.give_task(k, target)
                 held.add(target)
@@ -363,20 +379,30 @@ class CentralizedPolicy(_Policy):
     #: motion layer (PIBT moves the agents in the way along, LaCAM's search where they
     #: stall), which solves what the paper's safety check cannot (a room with one free cell:
     #: every move needs the cell another agent leaves at the same step). Under POGEMA's
-    #: ``soft`` rule with one target per agent (``on_target`` ``finish`` or ``nothing``) the
-    #: policy takes the joint layer instead (``motion="joint"``: a conflict-free plan of the
-    #: whole crowd, made at once and kept), unless a config or ``motion`` is given.
+    #: ``soft`` rule the policy takes the joint layer instead (``motion="joint"``: a plan of
+    #: the whole crowd free of conflicts, kept and repaired), unless a config or ``motion``
+    #: is given: with one target per agent (``on_target`` ``finish`` or ``nothing``) over the
+    #: whole plan, in lifelong mode over a window of ``LIFELONG_WINDOW`` steps.
     DEFAULTS = {"policy": "window:5", "bounded_search": True, "motion": "lacam"}
 
+    #: The joint layer's window in POGEMA's lifelong mode (``plan_window``, unless given):
+    #: the conflict-free plan reaches this many steps ahead, so that a new target repairs a
+    #: short plan rather than a whole one (chosen on the POGEMA benchmark's random maps:
+    #: docs/pogema.md).
+    LIFELONG_WINDOW = 5
+
     def _motion_for(self, config: Config, state: _State) -> Config:
-        # One-shot tasks under the soft rule (no rule a plan must keep beyond the paper's):
-        # the joint layer, a conflict-free plan of the whole crowd made at once (LaCAM's
-        # search where prioritized planning leaves robots out) and kept; the lacam layer
-        # otherwise (the joint layer honours no other following rule, and is not the
-        # lifelong planner). A motion layer given is kept.
-        if self._own_motion or state.restart or state.rule != "any":
+        # Under the soft rule (no rule a plan must keep beyond the paper's): the joint layer,
+        # a conflict-free plan of the whole crowd (LaCAM's search where prioritized planning
+        # leaves robots out), kept and repaired; with lifelong targets over a short window.
+        # The lacam layer otherwise (the joint layer honours no other following rule). A
+        # motion layer given is kept.
+        if self._own_motion or state.rule != "any":
             return config
-        return config.replace(motion="joint")
+        config = config.replace(motion="joint")
+        if state.restart and not self._own_window:
+            config = config.replace(plan_window=self.LIFELONG_WINDOW)
+        return config
 
     def _read(self, observations, names) -> _State:
         if self.env is None:
@@ -415,9 +441,22 @@ class DecentralizedPolicy(_Policy):
     ----------
     config : rhoplan.Config, dict or pogema-toolbox config, optional
         rhoplan's settings, as for ``CentralizedPolicy``; ``visibility`` is the observation's
-        ``obs_radius`` and ``unseen_cells`` is ``"free"``, whatever the config says.
-        ``communication`` (R_c, in cells; default: the ``obs_radius``) is the radius within
-        which agents share.
+        ``obs_radius`` and ``unseen_cells`` is ``"free"`` (``"initial"`` with ``known_map``),
+        whatever the config says. ``communication`` (R_c, in cells; default: the
+        ``obs_radius``) is the radius within which agents share.
+    env : POGEMA environment, optional
+        Needed only where the observations are arrays (POGEMA's PettingZoo parallel
+        environment, ``observation_type="default"``), which carry no position: each agent's
+        own cell, target and whether it is still on the map are then read from the
+        environment (what ``global_xy`` and ``global_target_xy`` would have told it), with
+        the agent's window still comes from its observation (its first channel). With
+        ``"MAPF"`` observations only the environment's collision system and ``on_target``
+        are read from it (the rules of the world, not its state).
+    known_map : bool, default False
+        The agents know the map's static obstacles from the start (``global_obstacles``, or
+        the environment's map with array observations), as POGEMA's learned and heuristic
+        decentralized baselines (Follower, DCC, MATS-LP, MAMBA) are given them; each agent
+        still sees other agents only within ``obs_radius`` and shares within R_c.
     **keys
         Keys that change ``config``, and ``collision_system`` (default ``"priority"``) and
         ``on_target`` (default ``"finish"``) of the environment, which the observations do
@@ -434,10 +473,9 @@ class DecentralizedPolicy(_Policy):
     #: decentralized).
     DEFAULTS = {"policy": "window:5", "bounded_search": True, "motion": "pibt"}
 
-    def __init__(self, config: Any = None, **keys: Any) -> None:
+    def __init__(self, config: Any = None, env: Any = None, **keys: Any) -> None:
         if config is not None and _is_env(config):
-            raise ValueError("DecentralizedPolicy reads only the agents' observations: give "
-                             "it a config, not the environment")
+            env, config = config, env  # DecentralizedPolicy(env) or (env, config)
         self._communication = None
         settings = _settings_of(config)
         settings.update(keys)
@@ -446,8 +484,12 @@ class DecentralizedPolicy(_Policy):
             if self._communication is None:
                 raise ValueError("communication: a radius in cells (the agents share within "
                                  "it), not None")
+        self.known_map = settings.pop("known_map", False)
+        if not isinstance(self.known_map, (bool, np.bool_)):
+            raise ValueError(f"known_map: True or False, not {self.known_map!r}")
+        self.known_map = bool(self.known_map)
         settings.pop("visibility", None)
-        super().__init__(settings, **{})
+        super().__init__(settings, env)
         self._radius: Optional[int] = None
 
     def reset_states(self) -> None:
@@ -455,13 +497,15 @@ class DecentralizedPolicy(_Policy):
         self._memory: Optional[np.ndarray] = None
 
     def _read(self, observations, names) -> _State:
-        state = _state_of_observations(observations, self.collision_system,
-                                       self.on_target, global_map=False)
+        observations, rules = self._localised(observations)
+        state = _state_of_observations(observations, *rules, global_map=False)
         first = next(iter(observations.values()))
         r = first["obstacles"].shape[0] // 2
         shape = np.shape(first["global_obstacles"])
         if self._memory is None or self._memory.shape != shape or self._radius != r:
             self._memory = np.zeros(shape, dtype=bool)
+            if self.known_map:
+                self._memory |= np.asarray(first["global_obstacles"]) != 0
             self._radius = r
             self.simulation = None
         # Each agent on the map adds its window's obstacles to what the agents have seen.
@@ -516,8 +560,43 @@ class DecentralizedPolicy(_Policy):
         # The observation's radius is the visibility; the communication radius defaults to it.
         r = float(self._radius)
         rc = float(self._communication) if self._communication is not None else r
+        unseen = "initial" if self.known_map else "free"
         return super()._config_for(restart).replace(visibility=r, communication=rc,
-                                                    unseen_cells="free")
+                                                    unseen_cells=unseen)
+
+    def _localised(self, observations: Optional[dict]) -> tuple:
+        """The observations in ``"MAPF"`` form, and the collision system and ``on_target``.
+        Array observations (PettingZoo's) carry no position: each agent's own cell and
+        target come from the environment, its window from the array's first channel, and of
+        the map only its shape (all of it with ``known_map``)."""
+        rules = (self.collision_system, self.on_target)
+        grid = None
+        if self.env is not None:
+            inner = getattr(self.env, "pogema", None)
+            grid = (inner if inner is not None else self.env).unwrapped.grid
+            rules = (getattr(grid.config, "collision_system", "priority"),
+                     getattr(grid.config, "on_target", "finish"))
+        if not observations:
+            return observations, rules
+        first = next(iter(observations.values()))
+        if isinstance(first, dict):
+            return observations, rules
+        if grid is None:
+            raise ValueError("these observations are arrays, which carry no position: give "
+                             "the environment (DecentralizedPolicy(env)) for each agent's "
+                             "own cell and target, or use GridConfig(observation_type=\"MAPF\")")
+        world = (grid.obstacles != 0) if self.known_map else np.broadcast_to(
+            False, np.shape(grid.obstacles))
+        localised = {}
+        for k, o in observations.items():
+            window = np.asarray(o)
+            if window.ndim != 3:
+                raise ValueError(f"agent {k}: an observation of shape {window.shape}, not "
+                                 "POGEMA's (channels, rows, columns)")
+            localised[k] = {"obstacles": window[0], "global_obstacles": world,
+                            "global_xy": tuple(grid.positions_xy[k]),
+                            "global_target_xy": tuple(grid.finishes_xy[k])}
+        return localised, rules
 
     def _simulation_keys(self) -> dict:
         return {"revealed_obstacles": True}
