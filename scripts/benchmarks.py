@@ -237,9 +237,9 @@ POGEMA_RUNS = [("20:16,20:48,40:64,40:128,80:128,80:256", "decentralized,central
 
 #: The POGEMA benchmark's sets and how many of their maps (or seeds) are run: (set, problem,
 #: limit; 0 = all).
-POGEMA_SETS = [("01-random", "mapf", 32), ("02-mazes", "mapf", 16), ("03-warehouse", "mapf", 8),
-               ("04-movingai", "mapf", 2), ("05-puzzles", "mapf", 4), ("06-pathfinding", "mapf", 2),
-               ("01-random", "lmapf", 16), ("02-mazes", "lmapf", 8), ("03-warehouse", "lmapf", 4)]
+#: The POGEMA benchmark's evaluation configs: every set of both problems, each whole.
+POGEMA_SETS = [(name, problem) for problem in ("mapf", "lmapf") for name in (
+    "01-random", "02-mazes", "03-warehouse", "04-movingai", "05-puzzles", "06-pathfinding")]
 
 
 def bench_pogema(ctx):
@@ -257,18 +257,30 @@ def bench_pogema(ctx):
 
 
 def bench_pogema_benchmark(ctx):
-    out = []
-    for name, problem, limit in POGEMA_SETS:
-        cmd = [ctx.python, "crates/rhoplan-py/bench/pogema_benchmark.py", ctx.pogema_benchmark,
-               "--sets", name, "--problem", problem]
-        if limit:
-            cmd += ["--limit", str(limit)]
-        r = sh(cmd)
+    planners = ",".join(k for k, _ in POGEMA_POLICIES)
+    # --pogema-sets runs some sets only: the others keep their stored rows (each row says
+    # its commit and date).
+    wanted = [(name, problem, 0) for name, problem in POGEMA_SETS]
+    if ctx.pogema_sets:
+        wanted = []
+        for x in ctx.pogema_sets.split(","):
+            name, problem, *limit = x.split(":")
+            if (name, problem) not in POGEMA_SETS or len(limit) > 1 or (
+                    limit and not limit[0].isdigit()):
+                sys.exit(f"--pogema-sets: {x!r} is not SET:PROBLEM[:K] with SET:PROBLEM one of "
+                         f"{', '.join(f'{n}:{p}' for n, p in POGEMA_SETS)}")
+            wanted.append((name, problem, int(limit[0]) if limit else 0))
+    kept = {(r["set"], r["problem"]): r for r in ctx.stored("pogema_benchmark")}
+    for name, problem, limit in wanted:
+        r = sh([ctx.python, "crates/rhoplan-py/bench/pogema_benchmark.py", ctx.pogema_benchmark,
+                "--sets", name, "--problem", problem, "--planners", planners,
+                "--jobs", str(os.cpu_count() or 1), "--limit", str(limit)])
         if r["code"] != 0:
             sys.exit(f"pogema_benchmark.py failed:\n{r['err'][-2000:]}")
-        out.append({"set": name, "problem": problem, "limit": limit, "wall": r["wall"],
-                    "lines": [l for l in r["out"].split("\n") if l.strip()]})
-    return out
+        kept[name, problem] = {"set": name, "problem": problem, "limit": limit, "wall": r["wall"],
+                               "commit": ctx.commit, "date": ctx.date,
+                               "lines": [l for l in r["out"].split("\n") if l.strip()]}
+    return [kept[k] for k in POGEMA_SETS if k in kept]
 
 
 LORR_INSTANCES = ["MR23-I-04", "MR23-I-03", "MR23-I-05", "MR23-I-07", "MR23-I-08", "MR23-I-01",
@@ -642,56 +654,63 @@ def render_pogema(f):
     return lines
 
 
+#: rhoplan's policies in the POGEMA benchmark's tables: (the script's name, the label here).
+POGEMA_POLICIES = [("decentralized", "d"), ("decentralized-known", "d, map known"),
+                   ("centralized", "c")]
+
+
 def render_pogema_benchmark(f):
     lines = ["`python crates/rhoplan-py/bench/pogema_benchmark.py BENCHMARK --sets SET --problem P",
-             "[--limit K]` on a checkout of Cognitive-AI-Systems/pogema-benchmark: its instances, built",
-             "from its configs as pogema-toolbox does (with `observation_type=\"MAPF\"` where the lifelong",
-             "configs say `POMAPF`: the same dynamics), rhoplan's two policies (d: decentralized, c:",
-             "centralized) beside the best published algorithm of each kind at each agent count. Means",
-             "over the agent counts of CSR (mapf) or throughput (lmapf); *below*: the counts where",
-             "rhoplan is under that best; SoC over the instances both policies and LaCAM solved; act:",
-             "the mean time of one `act`.", "",
-             "| set | problem | first K | agents | rhoplan d | rhoplan c | best d | best c | d below at | c below at | SoC ÷ LaCAM, d / c | act, d / c |",
-             "|---|---|---:|---|---:|---:|---:|---:|---|---|---|---|"]
+             "--jobs 2` on a checkout of Cognitive-AI-Systems/pogema-benchmark: its instances (the whole",
+             "grid search of each config unless *instances* says otherwise), built from its configs as",
+             "pogema-toolbox does (with `observation_type=\"MAPF\"` where the lifelong configs say",
+             "`POMAPF`: the same dynamics); rhoplan's policies (d: decentralized, exploring a map it",
+             "does not know; d, map known: the same with the static map given, as the benchmark's",
+             "decentralized baselines are given it; c: centralized) beside the best published algorithm",
+             "of each kind at each agent count. Means over the agent counts of CSR (mapf) or throughput",
+             "(lmapf); *below*: the agent counts where that policy is under the best published of its",
+             "kind; SoC over the instances all rhoplan's policies and LaCAM solved; act: the mean time",
+             "of one `act`.", ""]
+    shown = None
     for r in f:
-        rows = compact_benchmark_table([l for l in r["lines"] if l.startswith("|")])
-        cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows[2:]]
-        num = lambda c: float(c.split()[0]) if c[0].isdigit() else None  # noqa: E731
-        mean = lambda col: statistics.mean(v for v in (num(c[col]) for c in cells) if v is not None)  # noqa: E731
-        below = lambda ours, best: ", ".join(  # noqa: E731
-            c[0] for c in cells if num(c[best]) is not None and num(c[ours]) < num(c[best])) or "–"
+        table = [l for l in r["lines"] if l.startswith("|")]
+        head = [c.strip() for c in table[0].strip("|").split("|")]
+        ours = [(k, label) for k, label in POGEMA_POLICIES if f"rhoplan {k}" in head]
+        if shown != ours:
+            shown = ours
+            lines += ["| set | problem | instances | agents | " + " | ".join(
+                f"rhoplan {label}" for _, label in ours) + " | best d | best c | " + " | ".join(
+                f"{label} below at" for _, label in ours) + " | SoC ÷ LaCAM | act | commit |",
+                "|---|---|---:|---|" + "---:|" * (len(ours) + 2) + "---|" * (len(ours) + 3)]
+        cells = [[c.strip() for c in row.strip("|").split("|")] for row in table[2:]]
+        num = lambda c: float(c.split()[0]) if c[:1].isdigit() else None  # noqa: E731
+        col = {h: i for i, h in enumerate(head)}
+        best = {kind: [max((num(c[i]) for i, h in enumerate(head) if h.endswith(f"({kind})")
+                            and num(c[i]) is not None), default=None) for c in cells]
+                for kind in "dc"}
+        mean = lambda vals: statistics.mean(v for v in vals if v is not None)  # noqa: E731
         notes = " ".join(l for l in r["lines"] if l.startswith(("rhoplan ", "SoC ")))
-        soc = re.search(r"decentralized ([\d.]+)x, centralized ([\d.]+)x", notes)
-        act = re.findall(r"mean act ([\d.]+) ms", notes)
-        counts = [c[0] for c in cells]
-        lines.append(
-            f"| {r['set']} | {r['problem']} | {r['limit'] or 'all'} | {counts[0]}–{counts[-1]} "
-            f"| {mean(2):.3f} | {mean(3):.3f} | {mean(4):.3f} | {mean(5):.3f} | {below(2, 4)} "
-            f"| {below(3, 5)} | {f'{soc[1]} / {soc[2]}' if soc else '–'} "
-            f"| {' / '.join(a + ' ms' for a in act)} |")
+        socs = dict(re.findall(r"([\w-]+) ([\d.]+)x", notes.split("solved:")[-1])) \
+            if "solved:" in notes else {}
+        acts = dict(re.findall(r"rhoplan ([\w-]+): mean act ([\d.]+) ms", notes))
+        count = str(sum(int(c[1]) for c in cells))
+        whole = re.search(r": \d+ of (\d+) instances", " ".join(r["lines"]))
+        if whole and whole[1] != count:
+            count = f"{count} of {whole[1]}"
+        row = [r["set"], r["problem"], count,
+               f"{cells[0][0]}–{cells[-1][0]}"]
+        row += [f"{mean(num(c[col[f'rhoplan {k}']]) for c in cells):.3f}" for k, _ in ours]
+        row += [f"{mean(best[kind]):.3f}" if any(v is not None for v in best[kind]) else "—"
+                for kind in "dc"]
+        for k, _ in ours:
+            kind = "c" if k == "centralized" else "d"
+            row.append(", ".join(c[0] for c, b in zip(cells, best[kind]) if b is not None
+                                 and num(c[col[f"rhoplan {k}"]]) < b) or "–")
+        row.append(" / ".join(socs[k] for k, _ in ours if k in socs) or "–")
+        row.append(" / ".join(f"{acts[k]} ms" for k, _ in ours if k in acts))
+        row.append(r.get("commit", "—"))
+        lines.append("| " + " | ".join(row) + " |")
     return lines
-
-
-def compact_benchmark_table(rows):
-    """The script's table (one column per published algorithm) as rhoplan's two columns and
-    the best published decentralized (d) and centralized (c) algorithm's value, named."""
-    head = [c.strip() for c in rows[0].strip("|").split("|")]
-    out = ["| agents | instances | rhoplan d | rhoplan c | best published d | best published c |",
-           "|---|---|---|---|---|---|"]
-    for row in rows[2:]:
-        cells = [c.strip() for c in row.strip("|").split("|")]
-        best = {}
-        for name, value in zip(head[4:], cells[4:]):
-            kind = name[-2]
-            try:
-                v = float(value.split()[0])
-            except ValueError:
-                continue
-            if kind not in best or v > best[kind][0]:
-                best[kind] = (v, name[:-4])
-        shown = [f"{best[k][0]:.3f} ({best[k][1]})" if k in best else "—" for k in "dc"]
-        out.append("| " + " | ".join(cells[:4] + shown) + " |")
-    return out
 
 
 def grid_cell(s, pub):
@@ -792,6 +811,13 @@ class Ctx:
         self.pogema_benchmark = args.pogema_benchmark
         self.lorr_archive = args.lorr_archive
         self.lorr_2024 = args.lorr_2024
+        self.pogema_sets = args.pogema_sets
+        self.results = {}
+        self.commit = self.date = None
+
+    def stored(self, name):
+        """The figures stored for a benchmark (a list; empty if none)."""
+        return (self.results.get(name) or {}).get("figures") or []
 
     def tmp(self, name):
         return os.path.join(self.dir, name)
@@ -823,6 +849,10 @@ def main():
     parser.add_argument("--lorr-2024", dest="lorr_2024",
                         help="the folder `2024 Competition/Main Round Evaluation Instances` of "
                         "MAPF-Competition/Benchmark-Archive")
+    parser.add_argument("--pogema-sets", dest="pogema_sets", metavar="SET:PROBLEM[:K],...",
+                        help="pogema_benchmark: run these sets only (e.g. 03-warehouse:lmapf, "
+                        "or 03-warehouse:lmapf:32 for the first 32 maps or seeds), keeping the "
+                        "others' stored rows")
     args = parser.parse_args()
     results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}
     if args.what == "list":
@@ -838,6 +868,8 @@ def main():
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True).stdout.strip()
         ctx = Ctx(args)
+        ctx.results, ctx.commit = results, commit
+        ctx.date = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
         for name, title, fn, needs in BENCHES:
             if args.names and name not in args.names:
                 continue

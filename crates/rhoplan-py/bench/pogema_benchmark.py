@@ -6,10 +6,12 @@
         --problem lmapf --limit 16 --json out.json
 
 The benchmark (Skrynnik et al., "POGEMA: a benchmark platform for cooperative multi-agent
-pathfinding") publishes, per set (``raw_data_MAPF/<set>/`` and ``raw_data_LMAPF/<set>/``),
-the evaluation config it ran (``<set>.yaml``: the environment's settings and a grid search
-over maps, agent counts and seeds), the maps (``maps.yaml``) and every algorithm's metrics
-per instance (``<algorithm>.json``). pogema-toolbox builds each instance as
+pathfinding") publishes, per set, the evaluation config it ran
+(``algorithms/experiments/<set>/<set>-<problem>.yaml``: the environment's settings and a grid
+search over maps, agent counts and seeds) with its maps (``maps.yaml`` there), and every
+algorithm's metrics per instance (``raw_data_MAPF/<set>/<algorithm>.json``,
+``raw_data_LMAPF/...``; a set without an experiments config, the lifelong pathfinding one,
+is read from the copies there). pogema-toolbox builds each instance as
 ``GridConfig(map=maps[map_name], num_agents=N, seed=S, **environment)`` (starts and targets
 drawn by POGEMA from the seed); this script does the same, runs rhoplan's two policies on it
 (``--planners``), and prints, per agent count, the mean CSR and SoC (MAPF; SoC over the
@@ -20,12 +22,16 @@ Deviations, both about what the policies read, not the instances: the environmen
 with ``observation_type="MAPF"`` where the config says ``"POMAPF"`` (the lifelong sets): the
 policies need the agents' places in the map's frame (``global_xy``), which POMAPF's
 start-relative coordinates do not give; POGEMA's dynamics do not depend on the observation
-type. ``--limit K`` runs the first K maps (or seeds, for sets with one map) of the grid search.
+type. ``--limit K`` runs the first K maps (or seeds, for sets with one map) of the grid search;
+``--jobs J`` runs the episodes in J processes (each episode is independent and seeded, so the
+numbers do not depend on J); ``--rhoplan KEY=VALUE`` changes a rhoplan setting of both
+policies (to measure what a choice costs, e.g. ``--rhoplan motion=pibt``).
 """
 
 import argparse
 import itertools
 import json
+import multiprocessing
 import statistics
 import sys
 import warnings
@@ -40,6 +46,21 @@ from pogema_eval import episode
 
 #: Which published algorithms plan centrally (the rest act on their agents' observations).
 CENTRALIZED = {"LaCAM", "RHCR"}
+
+
+def sources(benchmark: Path, name: str, problem: str):
+    """The evaluation config and maps of a set: ``algorithms/experiments/<set>/`` (what the
+    benchmark ran: ``<set>-<problem>.yaml`` and its ``maps.yaml``) where the set has one,
+    else the copies beside the raw results. They differ in one place: the warehouse's
+    ``maps.yaml`` beside the raw results marks starts and targets with another legend (its
+    instances are not those of the published results, whose LaCAM SoC falls below their
+    lower bound and whose RHCR throughput exceeds their bound)."""
+    raw = benchmark / ("raw_data_MAPF" if problem == "mapf" else "raw_data_LMAPF") / name
+    run = benchmark / "algorithms" / "experiments" / name
+    config = run / f"{name}-{problem}.yaml"
+    if config.exists() and (run / "maps.yaml").exists():
+        return config, run / "maps.yaml"
+    return raw / f"{name}.yaml", raw / "maps.yaml"
 
 
 def instances(config: dict, limit):
@@ -67,6 +88,25 @@ def run(grid_config, policy):
     metrics, spent, steps = episode(pogema_v0(grid_config), policy, seed=grid_config.seed)
     metrics.update(ms=1e3 * spent / steps)
     return metrics
+
+
+#: The policies ``--planners`` names: ``decentralized-known`` is the decentralized policy
+#: with the static map known from the start (``known_map=True``), as the benchmark's
+#: decentralized baselines are given it.
+MAKERS = {"decentralized": DecentralizedPolicy, "centralized": CentralizedPolicy,
+          "decentralized-known": lambda **k: DecentralizedPolicy(known_map=True, **k)}
+
+
+def episode_of(job):
+    """One policy's episode on one instance: ``job`` is (policy name, map, map name, agents,
+    seed, environment settings, rhoplan keywords); a fresh policy, so that episodes run in any
+    process and order give the same numbers."""
+    p, grid, map_name, agents, seed, env, keys = job
+    warnings.simplefilter("ignore")
+    policy = MAKERS[p](collision_system=env.get("collision_system", "priority"),
+                       on_target=env.get("on_target", "finish"), **keys)
+    grid_config = GridConfig(map=grid, map_name=map_name, num_agents=agents, seed=seed, **env)
+    return run(grid_config, policy)
 
 
 def published(folder: Path, config: dict):
@@ -97,35 +137,55 @@ def main():
     ap.add_argument("benchmark", type=Path, help="a checkout of pogema-benchmark")
     ap.add_argument("--sets", default="01-random", help="comma-separated, e.g. 01-random,05-puzzles")
     ap.add_argument("--problem", default="mapf", choices=["mapf", "lmapf"])
-    ap.add_argument("--planners", default="decentralized,centralized")
+    ap.add_argument("--planners", default="decentralized,centralized",
+                    help=f"comma-separated, of {', '.join(MAKERS)}")
     ap.add_argument("--limit", type=int, default=0, help="the first K maps (or seeds) only")
+    ap.add_argument("--jobs", type=int, default=1, help="episodes run in J processes at once")
+    ap.add_argument("--rhoplan", action="append", default=[], metavar="KEY=VALUE",
+                    help="a rhoplan setting for both policies (VALUE read as JSON if it parses)")
     ap.add_argument("--json", help="also write every episode's numbers to this file")
     args = ap.parse_args()
+    if args.jobs < 1:
+        ap.error(f"--jobs must be at least 1, not {args.jobs}")
+    keys = {}
+    for kv in args.rhoplan:
+        if "=" not in kv:
+            ap.error(f"--rhoplan wants KEY=VALUE, not {kv!r}")
+        k, v = kv.split("=", 1)
+        try:
+            keys[k] = json.loads(v)
+        except json.JSONDecodeError:
+            keys[k] = v
     warnings.simplefilter("ignore")
     root = args.benchmark / ("raw_data_MAPF" if args.problem == "mapf" else "raw_data_LMAPF")
-    makers = {"decentralized": DecentralizedPolicy, "centralized": CentralizedPolicy}
     chosen = args.planners.split(",")
+    unknown = [p for p in chosen if p not in MAKERS]
+    if unknown:
+        ap.error(f"--planners: {', '.join(unknown)} not among {', '.join(MAKERS)}")
     episodes = []
     for name in args.sets.split(","):
         folder = root / name
-        config = yaml.safe_load((folder / f"{name}.yaml").read_text())
-        maps = yaml.safe_load((folder / "maps.yaml").read_text())
+        config_file, maps_file = sources(args.benchmark, name, args.problem)
+        config = yaml.safe_load(config_file.read_text())
+        maps = yaml.safe_load(maps_file.read_text())
         env = {k: v for k, v in config["environment"].items()
                if k not in ("name", "with_animation", "map_name", "num_agents", "seed")}
         env["observation_type"] = "MAPF"
         table = published(folder, config)
         todo = instances(config, args.limit)
-        print(f"{name} {args.problem}: {len(todo)} instances; environment {env}", flush=True)
-        policies = {p: makers[p](collision_system=env.get("collision_system", "priority"),
-                                 on_target=env.get("on_target", "finish")) for p in chosen}
-        for map_name, agents, seed in todo:
-            grid_config = GridConfig(map=maps[map_name], map_name=map_name, num_agents=agents,
-                                     seed=seed, **env)
-            key = key_of(config, map_name, agents, seed)
-            for p, policy in policies.items():
-                m = run(grid_config, policy)
-                episodes.append(dict(set=name, problem=args.problem, map=map_name,
-                                     agents=agents, seed=seed, planner=p, **m))
+        whole = len(instances(config, 0))
+        print(f"{name} {args.problem}: {len(todo)} of {whole} instances; environment {env}",
+              flush=True)
+        jobs = [(p, maps[map_name], map_name, agents, seed, env, keys)
+                for map_name, agents, seed in todo for p in chosen]
+        if args.jobs > 1:
+            with multiprocessing.Pool(args.jobs) as pool:
+                done = pool.map(episode_of, jobs, chunksize=1)
+        else:
+            done = [episode_of(job) for job in jobs]
+        for (p, _, map_name, agents, seed, _, _), m in zip(jobs, done):
+            episodes.append(dict(set=name, problem=args.problem, map=map_name,
+                                 agents=agents, seed=seed, planner=p, **m))
         report(name, args.problem, episodes, table, chosen, config)
     if args.json:
         Path(args.json).write_text(json.dumps(episodes, indent=1))
