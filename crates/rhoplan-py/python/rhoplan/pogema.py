@@ -387,9 +387,9 @@ class CentralizedPolicy(_Policy):
 
     #: The joint layer's window in POGEMA's lifelong mode (``plan_window``, unless given):
     #: the conflict-free plan reaches this many steps ahead, so that a new target repairs a
-    #: short plan rather than a whole one (chosen on the POGEMA benchmark's random maps:
-    #: docs/pogema.md).
-    LIFELONG_WINDOW = 5
+    #: plan of a few steps rather than a whole one (chosen on the POGEMA benchmark's
+    #: lifelong sets: docs/pogema.md).
+    LIFELONG_WINDOW = 16
 
     def _motion_for(self, config: Config, state: _State) -> Config:
         # Under the soft rule (no rule a plan must keep beyond the paper's): the joint layer,
