@@ -197,7 +197,9 @@ def report(name, problem, episodes, table, chosen, config):
     ours = [e for e in episodes if e["set"] == name]
     counts = sorted({e["agents"] for e in ours})
     algos = [a for a in table if a not in chosen]
-    metric = "CSR" if problem == "mapf" else "avg_throughput"
+    # The lifelong pathfinding set runs with on_target "nothing": one target, CSR.
+    lifelong = config["environment"].get("on_target") == "restart"
+    metric = "avg_throughput" if lifelong else "CSR"
     head = ["agents", "instances"] + [f"rhoplan {p}" for p in chosen] + [
         f"{a} ({'c' if a in CENTRALIZED else 'd'})" for a in algos]
     print(f"\n{name}, {metric} (c: centralized, d: decentralized):")
