@@ -661,16 +661,12 @@ POGEMA_POLICIES = [("decentralized", "d"), ("decentralized-known", "d, map known
 
 def render_pogema_benchmark(f):
     lines = ["`python crates/rhoplan-py/bench/pogema_benchmark.py BENCHMARK --sets SET --problem P",
-             "--jobs 2` on a checkout of Cognitive-AI-Systems/pogema-benchmark: its instances (the whole",
-             "grid search of each config unless *instances* says otherwise), built from its configs as",
-             "pogema-toolbox does (with `observation_type=\"MAPF\"` where the lifelong configs say",
-             "`POMAPF`: the same dynamics); rhoplan's policies (d: decentralized, exploring a map it",
-             "does not know; d, map known: the same with the static map given, as the benchmark's",
-             "decentralized baselines are given it; c: centralized) beside the best published algorithm",
-             "of each kind at each agent count. Means over the agent counts of CSR (mapf) or throughput",
-             "(lmapf); *below*: the agent counts where that policy is under the best published of its",
-             "kind; SoC over the instances all rhoplan's policies and LaCAM solved; act: the mean time",
-             "of one `act`.", ""]
+             "--jobs 2` on Cognitive-AI-Systems/pogema-benchmark: its instances, built from its configs",
+             "as pogema-toolbox does (`observation_type=\"MAPF\"` for `POMAPF`: the same dynamics); rhoplan's",
+             "policies (d: decentralized; d, map known: with the static map given, as the benchmark's",
+             "decentralized baselines have it; c: centralized) beside the best published algorithm of",
+             "each kind. Means over agent counts of CSR (mapf) or throughput (lmapf); *below at*: counts",
+             "under the best published of the kind; SoC over the instances all solved; act: one `act`.", ""]
     shown = None
     for r in f:
         table = [l for l in r["lines"] if l.startswith("|")]

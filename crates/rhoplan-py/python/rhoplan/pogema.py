@@ -2,11 +2,13 @@
 
 ``CentralizedPolicy`` plans every agent with global knowledge: the whole map, every agent's
 position and target (from the environment, or from POGEMA's ``observation_type="MAPF"``
-observations, which carry them); under POGEMA's ``soft`` rule with one target per agent it
-plans the whole crowd at once (the joint motion layer), else with PIBT and LaCAM's search. ``DecentralizedPolicy`` plans on what the agents observe:
-each agent knows the cells its observation window has shown it (``obs_radius`` is rhoplan's
-visibility radius R_v) and shares its map and path with the agents within its communication
-radius R_c (rhoplan's limited visibility and communication, docs/model.md). Both return
+observations, which carry them); under POGEMA's ``soft`` rule it plans the whole crowd
+together (the joint motion layer: at once with one target per agent, over a window of
+``LIFELONG_WINDOW`` steps with lifelong targets), else with PIBT and LaCAM's search.
+``DecentralizedPolicy`` plans on what the agents observe: each agent knows the cells its
+observation window has shown it (``obs_radius`` is rhoplan's visibility radius R_v) and
+shares its map and path with the agents within its communication radius R_c (rhoplan's
+limited visibility and communication, docs/model.md). Both return
 POGEMA's actions, one per agent, each step::
 
     from pogema import pogema_v0, GridConfig
@@ -394,7 +396,7 @@ class CentralizedPolicy(_Policy):
     def _motion_for(self, config: Config, state: _State) -> Config:
         # Under the soft rule (no rule a plan must keep beyond the paper's): the joint layer,
         # a conflict-free plan of the whole crowd (LaCAM's search where prioritized planning
-        # leaves robots out), kept and repaired; with lifelong targets over a short window.
+        # leaves robots out), kept and repaired; with lifelong targets over a window.
         # The lacam layer otherwise (the joint layer honours no other following rule). A
         # motion layer given is kept.
         if self._own_motion or state.rule != "any":
@@ -448,15 +450,15 @@ class DecentralizedPolicy(_Policy):
         Needed only where the observations are arrays (POGEMA's PettingZoo parallel
         environment, ``observation_type="default"``), which carry no position: each agent's
         own cell, target and whether it is still on the map are then read from the
-        environment (what ``global_xy`` and ``global_target_xy`` would have told it), with
+        environment (what ``global_xy`` and ``global_target_xy`` would have told it), while
         the agent's window still comes from its observation (its first channel). With
         ``"MAPF"`` observations only the environment's collision system and ``on_target``
         are read from it (the rules of the world, not its state).
     known_map : bool, default False
         The agents know the map's static obstacles from the start (``global_obstacles``, or
         the environment's map with array observations), as POGEMA's learned and heuristic
-        decentralized baselines (Follower, DCC, MATS-LP, MAMBA) are given them; each agent
-        still sees other agents only within ``obs_radius`` and shares within R_c.
+        decentralized baselines (Follower, DCC, MATS-LP, MAMBA, SCRIMP) are given them; each
+        agent still sees other agents only within ``obs_radius`` and shares within R_c.
     **keys
         Keys that change ``config``, and ``collision_system`` (default ``"priority"``) and
         ``on_target`` (default ``"finish"``) of the environment, which the observations do
