@@ -235,9 +235,8 @@ POGEMA_EVAL = ["--seeds", "100,101,102", "--density", "0.3", "--obs-radius", "5"
 POGEMA_RUNS = [("20:16,20:48,40:64,40:128,80:128,80:256", "decentralized,centralized,astar"),
                ("20:16,20:48,40:64", "centralized,peer")]
 
-#: The POGEMA benchmark's sets and how many of their maps (or seeds) are run: (set, problem,
-#: limit; 0 = all).
-#: The POGEMA benchmark's evaluation configs: every set of both problems, each whole.
+#: The POGEMA benchmark's evaluation configs: every set of both problems (run whole unless
+#: --pogema-sets names a limit).
 POGEMA_SETS = [(name, problem) for problem in ("mapf", "lmapf") for name in (
     "01-random", "02-mazes", "03-warehouse", "04-movingai", "05-puzzles", "06-pathfinding")]
 

@@ -13,7 +13,7 @@ algorithm's metrics per instance (``raw_data_MAPF/<set>/<algorithm>.json``,
 ``raw_data_LMAPF/...``; a set without an experiments config, the lifelong pathfinding one,
 is read from the copies there). pogema-toolbox builds each instance as
 ``GridConfig(map=maps[map_name], num_agents=N, seed=S, **environment)`` (starts and targets
-drawn by POGEMA from the seed); this script does the same, runs rhoplan's two policies on it
+drawn by POGEMA from the seed); this script does the same, runs rhoplan's policies on it
 (``--planners``), and prints, per agent count, the mean CSR and SoC (MAPF; SoC over the
 instances every algorithm shown solved) or throughput (lifelong MAPF) of each policy and of
 every published algorithm, over the same instances.
