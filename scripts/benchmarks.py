@@ -625,9 +625,8 @@ def render_pogema(f):
              "episodes of 4 × size steps). Per size class, the mean over its cases and seeds of CSR",
              "(`finish`: an agent leaves at its target) or throughput per step (`restart`: lifelong,",
              "POGEMA's targets), with the mean time of one `act`. `peer`: prioritized space-time A*",
-             "over w9-pathfinding (`bench/pogema_peers.py`), run with the centralized policy on the",
-             "first cases only (" + POGEMA_RUNS[1][0] + "), so it has a column of its own beside",
-             "the centralized policy on those cases. Cases: " + POGEMA_RUNS[0][0] + ".", "",
+             "over w9-pathfinding (`bench/pogema_peers.py`), beside the centralized policy on the",
+             "cases " + POGEMA_RUNS[1][0] + " only. Cases: " + POGEMA_RUNS[0][0] + ".", "",
              "| mode | size | decentralized | centralized | A* | centralized (peer's cases) | peer |",
              "|---|---|---:|---:|---:|---:|---:|"]
     refused = {}

@@ -431,7 +431,7 @@ def test_pogema_toolbox_registry_entries():
 
 def test_the_centralized_policy_plans_the_crowd_jointly_under_the_soft_rule():
     """Under POGEMA's soft rule the centralized policy takes the joint layer: over the whole
-    plan with one target per agent, over a short window in lifelong mode (unless a window is
+    plan with one target per agent, over a window in lifelong mode (unless a window is
     given); under priority (a rule the joint layer does not keep), or with a motion layer
     given, the lacam layer (or the one given)."""
     warnings.simplefilter("ignore")

@@ -411,11 +411,8 @@ class CentralizedPolicy(_Policy):
             return _state_of_observations(observations, self.collision_system,
                                           self.on_target, global_map=True)
         # The state of POGEMA's Grid (its public attributes; the getters deep-copy them):
-        # positions and targets with the border of obs_radius cells, (row, column). A
-        # PettingZoo parallel environment (GridConfig(integration="PettingZoo")) holds the
-        # POGEMA environment as its `pogema`.
-        inner = getattr(self.env, "pogema", None)
-        grid_state = (inner if inner is not None else self.env).unwrapped.grid
+        # positions and targets with the border of obs_radius cells, (row, column).
+        grid_state = _grid_of(self.env)
         n = len(grid_state.positions_xy)
         active = np.fromiter((grid_state.is_active[k] for k in range(n)), dtype=bool, count=n)
         agents = np.flatnonzero(active)
@@ -574,8 +571,7 @@ class DecentralizedPolicy(_Policy):
         rules = (self.collision_system, self.on_target)
         grid = None
         if self.env is not None:
-            inner = getattr(self.env, "pogema", None)
-            grid = (inner if inner is not None else self.env).unwrapped.grid
+            grid = _grid_of(self.env)
             rules = (getattr(grid.config, "collision_system", "priority"),
                      getattr(grid.config, "on_target", "finish"))
         if not observations:
@@ -627,6 +623,13 @@ class _ToolboxConfig(dict):
 
     def dict(self) -> dict:
         return dict(self)
+
+
+def _grid_of(env: Any) -> Any:
+    """The POGEMA Grid of ``env`` (a PettingZoo parallel environment,
+    ``GridConfig(integration="PettingZoo")``, holds the POGEMA environment as its ``pogema``)."""
+    inner = getattr(env, "pogema", None)
+    return (inner if inner is not None else env).unwrapped.grid
 
 
 def _is_env(obj: Any) -> bool:
