@@ -214,8 +214,11 @@ impl Progress {
 struct EndState {
     /// Robots with a planned path to their target: the steps more their plans need, sorted.
     on_the_way: Vec<u32>,
-    /// Robots without a path to their target (obstacles close it off, for now).
+    /// Robots without a path to their target on the map (obstacles close it off, for now).
     no_path: usize,
+    /// Robots without a plan to their target though the map has a way (no conflict-free
+    /// plan found for them yet).
+    unplanned: usize,
     /// Robots with a path that have come no closer to their targets for the last steps
     /// (a livelock or a jam).
     stalled: Vec<u32>,
@@ -228,6 +231,7 @@ impl EndState {
             stalled: sim.stalled_robots(),
             ..EndState::default()
         };
+        let cut_off = sim.cut_off_robots();
         for (k, ((&at, &target), path)) in sim
             .positions()
             .iter()
@@ -240,8 +244,10 @@ impl EndState {
             }
             if path.last() == target {
                 end.on_the_way.push(path.end().saturating_sub(now).max(1));
-            } else {
+            } else if cut_off.binary_search(&(k as u32)).is_ok() {
                 end.no_path += 1;
+            } else {
+                end.unplanned += 1;
             }
         }
         end.on_the_way.sort_unstable();
@@ -530,6 +536,13 @@ fn print_summary(
                 "{} with no path to their target at the last step (obstacles close it off; they \
                  wait and retry)",
                 end.no_path
+            ));
+        }
+        if end.unplanned > 0 {
+            parts.push(format!(
+                "{} without a plan to their target at the last step (the map has a way; no \
+                 conflict-free plan found for them yet, they wait and are planned again)",
+                end.unplanned
             ));
         }
         if !end.stalled.is_empty() {

@@ -337,6 +337,33 @@ impl Grid {
         self.manhattan(a, b) <= 1
     }
 
+    /// The 4-connected passable component of every cell, in index order: components are
+    /// numbered 0, 1, … in the order of their smallest cell; an obstacle has `u32::MAX`.
+    /// Two cells are joined by a path on this map exactly when their labels are equal.
+    pub fn component_labels(&self) -> Vec<u32> {
+        let mut label = vec![u32::MAX; self.len()];
+        let mut queue: Vec<Cell> = Vec::new();
+        let mut next = 0;
+        for start in 0..self.len() as Cell {
+            if self.is_blocked(start) || label[start as usize] != u32::MAX {
+                continue;
+            }
+            label[start as usize] = next;
+            queue.clear();
+            queue.push(start);
+            while let Some(c) = queue.pop() {
+                for n in self.passable_neighbours(c) {
+                    if label[n as usize] == u32::MAX {
+                        label[n as usize] = next;
+                        queue.push(n);
+                    }
+                }
+            }
+            next += 1;
+        }
+        label
+    }
+
     /// The cells of the largest 4-connected passable component, in index order.
     ///
     /// Ties between components of equal size go to the one holding the smallest cell index.
@@ -513,33 +540,36 @@ mod tests {
         assert!(g.largest_component().is_empty());
     }
 
-    /// The largest component by a queue flood fill from each unlabelled cell in index order.
+    /// The largest component from the flood fill of [`Grid::component_labels`] (ties to the
+    /// lower label, whose smallest cell comes first).
     fn largest_by_flood(g: &Grid) -> Vec<Cell> {
-        let mut seen = vec![false; g.len()];
-        let mut best: Vec<Cell> = Vec::new();
-        for start in 0..g.len() as Cell {
-            if g.is_blocked(start) || seen[start as usize] {
-                continue;
-            }
-            seen[start as usize] = true;
-            let mut component = vec![start];
-            let mut k = 0;
-            while k < component.len() {
-                let c = component[k];
-                k += 1;
-                for n in g.passable_neighbours(c) {
-                    if !seen[n as usize] {
-                        seen[n as usize] = true;
-                        component.push(n);
-                    }
-                }
-            }
-            if component.len() > best.len() {
-                best = component;
-            }
+        let label = g.component_labels();
+        let mut size = vec![0usize; g.len() + 1];
+        for &l in label.iter().filter(|&&l| l != u32::MAX) {
+            size[l as usize] += 1;
         }
-        best.sort_unstable();
-        best
+        let best = (0..size.len()).rev().max_by_key(|&l| size[l]).unwrap_or(0) as u32;
+        (0..g.len() as Cell)
+            .filter(|&c| label[c as usize] == best && size[best as usize] > 0)
+            .collect()
+    }
+
+    #[test]
+    fn component_labels_join_exactly_the_cells_a_path_joins() {
+        // A wall splits the map; a gap in it joins the halves.
+        let mut g = Grid::new(5, 3).unwrap();
+        for y in 0..3 {
+            g.set_blocked(g.cell(2, y), true);
+        }
+        let label = g.component_labels();
+        assert_eq!(label[g.cell(0, 0) as usize], 0);
+        assert_eq!(label[g.cell(4, 2) as usize], 1);
+        assert_eq!(label[g.cell(2, 1) as usize], u32::MAX);
+        assert_eq!(label[g.cell(1, 2) as usize], label[g.cell(0, 0) as usize]);
+        g.set_blocked(g.cell(2, 1), false);
+        let label = g.component_labels();
+        assert!(label.iter().all(|&l| l == 0 || l == u32::MAX));
+        assert_eq!(label[g.cell(2, 1) as usize], 0);
     }
 
     #[test]

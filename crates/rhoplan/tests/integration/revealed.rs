@@ -115,3 +115,26 @@ fn an_obstacle_that_cannot_be_revealed_is_an_error_that_names_it() {
     let e = sim.reveal_obstacle(Position::new(6, 1)).unwrap_err();
     assert_eq!(e.to_string(), "cell (6, 1) is robot 0's target");
 }
+
+#[test]
+fn a_target_walled_off_is_cut_off_not_stalled() {
+    // A wall across the corridor at x = 4 closes robot 0's target (6, 1) off; the robot waits
+    // and retries. The end state reads that from the map: cut off, never stalled.
+    for motion in [Motion::Hold, Motion::Pibt, Motion::Lacam, Motion::Joint] {
+        let mut sim = corridor(Settings {
+            motion,
+            ..Settings::default()
+        });
+        sim.step();
+        assert!(sim.cut_off_robots().is_empty(), "{motion:?}: a way exists");
+        for y in 0..3 {
+            sim.reveal_obstacle(Position::new(4, y)).unwrap();
+        }
+        for _ in 0..29 {
+            sim.step();
+        }
+        assert_eq!(sim.cut_off_robots(), vec![0], "{motion:?}");
+        assert!(sim.stalled_robots().is_empty(), "{motion:?}");
+        assert_ne!(sim.positions()[0], sim.targets()[0], "{motion:?}");
+    }
+}
