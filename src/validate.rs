@@ -26,6 +26,11 @@ pub struct ValidateArgs {
     /// goals.
     #[arg(long, value_name = "FILE", requires = "map")]
     pub scen: Option<PathBuf>,
+    /// With a valid trace of one task per robot: also say what its map changes alone cost,
+    /// each robot's earliest arrival had it been alone and known every change in advance (a
+    /// bound on the sum of costs of any plan that met the same maps).
+    #[arg(long)]
+    pub bound: bool,
 }
 
 /// Read and parse a trace file; malformed JSON is an input error naming line and column, and
@@ -173,6 +178,9 @@ pub fn validate(args: ValidateArgs) -> CliResult {
     let report = check(&trace);
     if report.is_valid() {
         outln!("{}: {report}", args.trace.display())?;
+        if args.bound {
+            print_bound(&trace)?;
+        }
         Ok(())
     } else {
         Err(CliError::failure(anyhow!(
@@ -180,6 +188,33 @@ pub fn validate(args: ValidateArgs) -> CliResult {
             args.trace.display()
         )))
     }
+}
+
+/// The `--bound` lines of a valid trace: the earliest arrivals of its robots alone on its maps
+/// beside the run's own arrivals.
+fn print_bound(trace: &Trace) -> CliResult {
+    let Some(bound) = rhoplan::validation::arrival_bound(trace) else {
+        errln!("warning: --bound has no effect on a trace of lifelong tasks (targets change)")?;
+        return Ok(());
+    };
+    let n = bound.earliest.len();
+    let reachable = bound.earliest.iter().filter(|e| e.is_some()).count();
+    let (alone, run, both) = bound.sums();
+    let ratio = if alone > 0 {
+        format!("{:.3}", run as f64 / alone as f64)
+    } else {
+        "—".to_string()
+    };
+    outln!(
+        "  bound: alone on these maps and knowing every change, {reachable} of {n} robots reach \
+         their targets within {} steps",
+        trace.steps.len()
+    )?;
+    outln!(
+        "  bound: sum of earliest arrivals {alone} over the {both} robots the run brings home \
+         too; the run's sum of costs {run} ({ratio} × the bound)"
+    )?;
+    Ok(())
 }
 
 /// Check a plan file of `format` against its map (and scenario): the validator's rules on the
@@ -278,6 +313,9 @@ fn validate_plan(args: &ValidateArgs, text: &str, format: PlanFormat) -> CliResu
             "not solved (agents off their goals)"
         };
         outln!("{name}: {report}; {solved}, sum of costs {soc}, makespan {makespan}")?;
+        if args.bound {
+            print_bound(&trace)?;
+        }
         return Ok(());
     }
     let mut lines: Vec<String> = problems;

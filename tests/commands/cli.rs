@@ -529,6 +529,47 @@ fn real_trace(dir: &TestDir) -> Value {
 }
 
 #[test]
+fn validate_bounds_a_run_by_its_robots_alone_on_its_maps() {
+    let dir = TestDir::new();
+    // The paper's map at ω = 5: the run's sum of costs is at least the bound's.
+    dir.rhoplan(["run", "--steps", "150", "--trace", "t.json", "--quiet"])
+        .assert()
+        .code(0);
+    let out = dir
+        .rhoplan(["validate", "--bound", "t.json"])
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let number = |after: &str| -> f64 {
+        let rest = text.split(after).nth(1).expect(after);
+        let word = rest.split([' ', ';', '(']).next().unwrap_or("");
+        word.parse()
+            .unwrap_or_else(|_| panic!("a number after {after:?} in {text}"))
+    };
+    let (alone, run, ratio) = (
+        number("sum of earliest arrivals "),
+        number("the run's sum of costs "),
+        number(&format!("{} (", number("the run's sum of costs "))),
+    );
+    assert!(alone > 0.0 && run >= alone, "{text}");
+    assert!((ratio - run / alone).abs() < 1e-3, "{text}");
+    // Lifelong tasks: targets change, no bound, a warning.
+    dir.rhoplan([
+        "run", "--steps", "20", "--tasks", "lifelong", "--trace", "l.json", "--quiet",
+    ])
+    .assert()
+    .code(0);
+    dir.rhoplan(["validate", "--bound", "l.json"])
+        .assert()
+        .code(0)
+        .stderr(contains(
+            "--bound has no effect on a trace of lifelong tasks",
+        ));
+}
+
+#[test]
 fn validate_names_the_step_and_robot_of_a_two_cell_jump() {
     let dir = TestDir::new();
     let mut trace = real_trace(&dir);

@@ -27,12 +27,16 @@
 //!   `N` per robot): a robot that changes cell drives to the cell ahead of its heading and
 //!   keeps it; one that stays keeps its heading or turns it 90°, never 180°.
 //!
+//! [`arrival_bound`] reads a valid trace's maps for what their changes alone cost: each
+//! robot's earliest arrival, alone and knowing every change in advance.
+//!
 //! The validator shares no code and no bookkeeping with the planner or the simulator: it uses
 //! only the [`crate::trace`] types and rebuilds the map and the robots' cells with its own
 //! plain arrays (a `Vec<bool>` of obstacles, per-cell lists of the robots standing there). Each
 //! step costs time linear in the number of robots and listed cells, so large runs validate
 //! quickly.
 
+mod bound;
 mod headings;
 mod replay;
 #[cfg(test)]
@@ -43,6 +47,7 @@ use std::fmt;
 
 use crate::trace::Trace;
 
+pub use bound::{arrival_bound, ArrivalBound};
 pub use violations::{CellField, RobotList, Violation, ViolationKind};
 
 /// At most this many violations are kept in a [`Report`]; the rest are only counted
