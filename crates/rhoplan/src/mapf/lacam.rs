@@ -145,6 +145,97 @@ impl Candidates for Choices<'_, '_> {
         let h = self.node;
         out[from..].sort_unstable_by_key(|&v| (dist[v as usize], tie(h, robot, v)));
     }
+
+    fn swap_partner(&mut self, i: u32, cands: &[Cell], pibt: &Pibt, next: &[Cell]) -> Option<u32> {
+        let (best, at) = (cands[0], self.config[i as usize]);
+        // The robot on its best cell, pushed back along a corridor with no room beside it.
+        let j = pibt.occupant(best);
+        if j != NONE
+            && next[j as usize] == UNDECIDED
+            && self.swap_required(pibt, i, j, at, best)
+            && self.swap_possible(pibt, best, at)
+        {
+            return Some(j);
+        }
+        // A neighbour that would follow it into the corridor and then have to pass it.
+        let grid = self.problem.grid;
+        for u in grid.passable_neighbours(at) {
+            let k = pibt.occupant(u);
+            if k == NONE || u == best {
+                continue;
+            }
+            if self.swap_required(pibt, k, i, at, best) && self.swap_possible(pibt, best, at) {
+                return Some(k);
+            }
+        }
+        None
+    }
+}
+
+impl Choices<'_, '_> {
+    /// Robot `r`'s distance from `v` to its target.
+    fn distance(&mut self, r: u32, v: Cell) -> u32 {
+        let (grid, target) = (self.problem.grid, self.problem.targets[r as usize]);
+        u32::from(self.fields.field(grid, r as usize, target, &[v])[v as usize])
+    }
+
+    /// The ways on from `v` for a robot that came from `from`: its neighbours but `from` and
+    /// dead ends held by a robot on its own target; how many, and the last of them.
+    fn ways_on(&self, pibt: &Pibt, v: Cell, from: Cell) -> (usize, Cell) {
+        let grid = self.problem.grid;
+        let (mut count, mut last) = (0, v);
+        for u in grid.passable_neighbours(v) {
+            let parked = pibt.occupant(u) != NONE
+                && self.problem.targets[pibt.occupant(u) as usize] == u
+                && grid.passable_neighbours(u).count() == 1;
+            if u != from && !parked {
+                count += 1;
+                last = u;
+            }
+        }
+        (count, last)
+    }
+
+    /// Whether `pusher` on `a`, pushing `puller` on `b` towards the pusher's target along a
+    /// corridor, finds no junction for the puller to step aside before the corridor ends, and
+    /// both want to pass each other.
+    fn swap_required(&mut self, pibt: &Pibt, pusher: u32, puller: u32, a: Cell, b: Cell) -> bool {
+        let (mut a, mut b) = (a, b);
+        let mut steps = 0;
+        while self.distance(pusher, b) < self.distance(pusher, a) {
+            let (ways, on) = self.ways_on(pibt, b, a);
+            if ways >= 2 {
+                return false;
+            }
+            steps += 1;
+            if ways == 0 || steps > self.problem.grid.len() {
+                break;
+            }
+            (a, b) = (b, on);
+        }
+        let pusher_on = self.distance(pusher, a);
+        self.distance(puller, a) < self.distance(puller, b)
+            && (pusher_on == 0 || self.distance(pusher, b) < pusher_on)
+    }
+
+    /// Whether the robot on `b`, backing away from the robot on `a` (pulling it along), reaches
+    /// a junction where the two can change places before it comes back to `a`.
+    fn swap_possible(&self, pibt: &Pibt, a: Cell, b: Cell) -> bool {
+        let (origin, mut a, mut b) = (a, a, b);
+        let mut steps = 0;
+        while b != origin && steps <= self.problem.grid.len() {
+            let (ways, on) = self.ways_on(pibt, b, a);
+            if ways >= 2 {
+                return true;
+            }
+            if ways == 0 {
+                return false;
+            }
+            (a, b) = (b, on);
+            steps += 1;
+        }
+        false
+    }
 }
 
 impl Lacam {

@@ -15,6 +15,14 @@
 //! robot then chooses again); and a robot moves into an occupied cell only after the occupant
 //! has chosen, not to the mover's cell.
 //!
+//! The swap (Okumura, "Improving LaCAM for scalable eventually optimal multi-agent
+//! pathfinding", IJCAI 2023), where the candidates ask for it ([`Candidates::swap_partner`]):
+//! two robots that must pass each other in a corridor too narrow for it would push each other
+//! back and forth for ever. When the robot ahead stands on the best cell of a robot, and the
+//! corridor has no room to step aside before a junction that the pair can reach by backing up,
+//! the robot tries its candidates in reverse order (backing away) and, where it takes the first
+//! of them, pulls the other into its cell; at the junction the two change places.
+//!
 //! Under a following rule other than [`Following::Any`], a robot takes no cell whose robot the
 //! rule does not let it follow (with [`Following::Never`], no occupied cell: no robot is then
 //! asked to move); every move into an occupied cell then obeys the rule.
@@ -33,6 +41,18 @@ pub(crate) trait Candidates {
     fn first(&mut self, robot: u32) -> Option<Cell>;
     /// Append the robot's other candidates to `out`, in the order to try (not `first`).
     fn rest(&mut self, robot: u32, first: Option<Cell>, out: &mut Vec<Cell>);
+    /// The swap (see the module): given `robot`'s whole candidate list `cands` (best first,
+    /// listed at once because `first` gave none) and the step so far (`pibt`'s occupants,
+    /// `next`'s choices), the robot it must change places with, if any. The default: none.
+    fn swap_partner(
+        &mut self,
+        _robot: u32,
+        _cands: &[Cell],
+        _pibt: &Pibt,
+        _next: &[Cell],
+    ) -> Option<u32> {
+        None
+    }
 }
 
 /// One robot's choice in progress: its candidates are `cands[start..start + len]`, the next to
@@ -51,6 +71,8 @@ struct Frame {
     wait_robot: u32,
     /// Whether the root stays and has asked `wait_robot` to vacate `wait_cell`; its outcome.
     vacating: Option<bool>,
+    /// The robot it changes places with (its candidates then reversed; `NONE`: none).
+    swap: u32,
 }
 
 /// What trying a robot's candidates gave.
@@ -167,7 +189,7 @@ impl Pibt {
         next: &mut [Cell],
         root: u32,
     ) -> bool {
-        self.push(cands, root);
+        self.push(cands, current, next, root);
         let mut answer: Option<bool> = None;
         while let Some(&top) = self.stack.last() {
             let mut f = top;
@@ -184,6 +206,7 @@ impl Pibt {
                 // The robot it asked moved away: its choice stands.
                 self.stack.pop();
                 self.cands.truncate(f.start as usize);
+                self.pull(&f, current, next);
                 answer = Some(true);
                 continue;
             }
@@ -195,16 +218,20 @@ impl Pibt {
                 Outcome::Done(ok) => {
                     self.stack.pop();
                     self.cands.truncate(f.start as usize);
+                    if ok {
+                        self.pull(&f, current, next);
+                    }
                     answer = Some(ok);
                 }
-                Outcome::Ask(k) => self.push(cands, k),
+                Outcome::Ask(k) => self.push(cands, current, next, k),
             }
         }
         answer == Some(true)
     }
 
-    /// Put `robot` on the stack with its first candidate, or all of them.
-    fn push(&mut self, cands: &mut impl Candidates, robot: u32) {
+    /// Put `robot` on the stack with its first candidate, or all of them (then reversed where
+    /// it swaps).
+    fn push(&mut self, cands: &mut impl Candidates, current: &[Cell], next: &[Cell], robot: u32) {
         let start = self.cands.len() as u32;
         let first = cands.first(robot);
         let mut f = Frame {
@@ -216,13 +243,44 @@ impl Pibt {
             wait_cell: 0,
             wait_robot: NONE,
             vacating: None,
+            swap: NONE,
         };
         match first {
             Some(c) => self.cands.push(c),
             None => cands.rest(robot, None, &mut self.cands),
         }
         f.len = self.cands.len() as u32 - start;
+        let listed = &self.cands[start as usize..];
+        if first.is_none()
+            && listed
+                .first()
+                .is_some_and(|&c| c != current[robot as usize])
+        {
+            if let Some(j) = cands.swap_partner(robot, listed, self, next) {
+                self.cands[start as usize..].reverse();
+                f.swap = j;
+            }
+        }
         self.stack.push(f);
+    }
+
+    /// Robot `f` chose its cell: where it swaps and took the first of its reversed candidates,
+    /// its partner (not chosen yet) takes the cell it leaves, if no robot claimed it and the
+    /// following rule allows it.
+    fn pull(&mut self, f: &Frame, current: &[Cell], next: &mut [Cell]) {
+        let (r, j) = (f.robot, f.swap);
+        if j == NONE || f.idx != 1 || next[j as usize] != UNDECIDED {
+            return;
+        }
+        let from = current[r as usize];
+        if self.is_claimed(from)
+            || next[r as usize] == current[j as usize]
+            || !self.following.allows(r, j)
+        {
+            return;
+        }
+        next[j as usize] = from;
+        self.claim(from, j);
     }
 
     /// Try `f`'s candidates from the next one on.

@@ -87,6 +87,28 @@ fn robots_that_take_turns_at_their_targets_are_searched_as_a_crowd() {
 }
 
 #[test]
+fn two_robots_that_must_pass_in_a_long_corridor_swap_at_its_junction() {
+    // The POGEMA benchmark's Milan_0_256_12 with 64 agents: robots 34 and 48 must pass each
+    // other in a diagonal corridor one cell wide. Without PIBT's swap, LaCAM's search of the
+    // crowd ran out of 4 million nodes and the run ended 62/64 at step 256 (LaCAM's published
+    // makespan there: 141, the lower bound).
+    let g = rhoplan::map::formats::parse_movingai_map(
+        include_str!("../../../../tests/data/maps/pogema-milan-0-256-12.map"),
+        DEFAULT_MAX_CELLS,
+    )
+    .expect("the map");
+    let scen = rhoplan::map::formats::parse_scen(include_str!(
+        "../../../../tests/data/maps/pogema-milan-0-256-12-64.scen"
+    ))
+    .expect("the scenario");
+    let starts: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.start).unwrap()).collect();
+    let targets: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.goal).unwrap()).collect();
+    let m = run_on(&joint(64, 256, 0.0), &g, &starts, &targets);
+    assert_eq!(m.arrived, 64, "not home {:?}", m.not_arrived);
+    assert!(m.makespan.is_some_and(|t| t <= 150), "{:?}", m.makespan);
+}
+
+#[test]
 fn a_full_ring_rotates() {
     // Eight robots on the eight cells around a wall, each bound for the next cell: the whole
     // ring moves at once (a robot may follow another into the cell it leaves).
