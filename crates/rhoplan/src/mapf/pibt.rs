@@ -256,7 +256,9 @@ impl Pibt {
                 .first()
                 .is_some_and(|&c| c != current[robot as usize])
         {
-            if let Some(j) = cands.swap_partner(robot, listed, self, next) {
+            // Only where the partner may follow it into the cell it leaves.
+            let partner = cands.swap_partner(robot, listed, self, next);
+            if let Some(j) = partner.filter(|&j| self.following.allows(robot, j)) {
                 self.cands[start as usize..].reverse();
                 f.swap = j;
             }
@@ -265,18 +267,15 @@ impl Pibt {
     }
 
     /// Robot `f` chose its cell: where it swaps and took the first of its reversed candidates,
-    /// its partner (not chosen yet) takes the cell it leaves, if no robot claimed it and the
-    /// following rule allows it.
+    /// its partner (not chosen yet) takes the cell it leaves, if no robot claimed it (the
+    /// following rule allows it: a swap is only begun where it does).
     fn pull(&mut self, f: &Frame, current: &[Cell], next: &mut [Cell]) {
         let (r, j) = (f.robot, f.swap);
         if j == NONE || f.idx != 1 || next[j as usize] != UNDECIDED {
             return;
         }
         let from = current[r as usize];
-        if self.is_claimed(from)
-            || next[r as usize] == current[j as usize]
-            || !self.following.allows(r, j)
-        {
+        if self.is_claimed(from) || next[r as usize] == current[j as usize] {
             return;
         }
         next[j as usize] = from;
