@@ -185,9 +185,14 @@ def bench_changing(ctx):
         row = {}
         for omega in ("0", "1"):
             extra = ["--dynamic-share", "30", "--keep-connected"] if omega != "0" else []
+            trace = ctx.tmp(f"changing-{name}-{omega}.json")
             r = sh([B, "run", "--map", m, "--scen", scen, "--robots", str(n), "--steps", "1000",
-                    "--change-rate", omega, "--profile", "scale"] + extra)
+                    "--change-rate", omega, "--profile", "scale", "--trace", trace] + extra)
             row[omega] = dict(summary(r["out"]), wall=r["wall"])
+            # What the map's changes alone cost: each robot alone, every change known ahead.
+            v = sh([B, "validate", "--bound", trace])
+            row[omega]["bound"] = num(r"sum of earliest arrivals (\d+)", v["out"], int)
+            row[omega]["bound_run"] = num(r"the run's sum of costs (\d+)", v["out"], int)
         out[name] = row
     return out
 
@@ -440,8 +445,7 @@ def render_paper(f):
         "|---:|---:|---:|---:|",
         f"| 9,100 | **{rng(f['wall'], 2, ' s')}** | {rng(f['cpu'], 1, ' s')} | {fmt(f['mb'], 0)} MB |",
         "",
-        "The target is ≤ 10 s on the two cores. `--ablation` adds eight variants of 4,200 runs",
-        "(about 40 times the runs; not timed here).",
+        "The target is ≤ 10 s on the two cores. `--ablation` adds eight variants (not timed here).",
     ]
 
 
@@ -566,17 +570,21 @@ def render_maze(f):
 
 
 def render_changing(f):
-    rows = ["ω = 1 %, 30 % of the walls dynamic, `--keep-connected`, against the same instance at",
-            f"ω = 0: `{B} run --map MAP --scen SCEN --robots N --steps 1000 --profile scale",
-            "--change-rate 1 --dynamic-share 30 --keep-connected` (and `--change-rate 0`); room-64-64-8",
-            "only with `--peers`, whose scenario it reads:", "",
-            "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 |",
-            "|---|---:|---:|---:|---:|---|"]
+    rows = ["ω = 1 %, 30 % of the walls dynamic, `--keep-connected`, against the same instance at ω = 0:",
+            f"`{B} run --map MAP --scen SCEN --robots N --steps 1000 --profile scale --change-rate 1",
+            "--dynamic-share 30 --keep-connected --trace T` (and `--change-rate 0`), then `validate --bound T`",
+            "(each robot alone on the run's maps, every change known ahead; docs/trace-format.md);",
+            "room-64-64-8 only with `--peers`:", "",
+            "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 | SoC ÷ bound, ω = 1 % | ω = 0 |",
+            "|---|---:|---:|---:|---:|---|---:|---:|"]
     for name, row in f.items():
         a, b = row["1"], row["0"]
         ratio = a["sum_of_costs"] / b["sum_of_costs"]
+        over = [f"{x['bound_run'] / x['bound']:.3f} ({x['bound']:,})" if x.get("bound") else "–"
+                for x in (a, b)]
         rows.append(f"| {name}, {a['robots']} | {a['arrived']}/{a['robots']} | {a['sum_of_costs']:,} | "
-                    f"{b['sum_of_costs']:,} | {ratio:.3f} | {'met' if ratio <= 1.15 and a['arrived'] == a['robots'] else 'not met'} |")
+                    f"{b['sum_of_costs']:,} | {ratio:.3f} | {'met' if ratio <= 1.15 and a['arrived'] == a['robots'] else 'not met'} | "
+                    f"{over[0]} | {over[1]} |")
     return rows
 
 
