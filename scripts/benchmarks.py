@@ -274,16 +274,23 @@ def bench_pogema_benchmark(ctx):
                 sys.exit(f"--pogema-sets: {x!r} is not SET:PROBLEM[:K] with SET:PROBLEM one of "
                          f"{', '.join(f'{n}:{p}' for n, p in POGEMA_SETS)}")
             wanted.append((name, problem, int(limit[0]) if limit else 0))
-    kept = {(r["set"], r["problem"]): r for r in ctx.stored("pogema_benchmark")}
+    ran = {}
     for name, problem, limit in wanted:
         r = sh([ctx.python, "crates/rhoplan-py/bench/pogema_benchmark.py", ctx.pogema_benchmark,
                 "--sets", name, "--problem", problem, "--planners", planners,
                 "--jobs", str(os.cpu_count() or 1), "--limit", str(limit)])
         if r["code"] != 0:
             sys.exit(f"pogema_benchmark.py failed:\n{r['err'][-2000:]}")
-        kept[name, problem] = {"set": name, "problem": problem, "limit": limit, "wall": r["wall"],
-                               "commit": ctx.commit, "date": ctx.date,
-                               "lines": [l for l in r["out"].split("\n") if l.strip()]}
+        ran[name, problem] = {"set": name, "problem": problem, "limit": limit, "wall": r["wall"],
+                              "commit": ctx.commit, "date": ctx.date,
+                              "lines": [l for l in r["out"].split("\n") if l.strip()]}
+    # The stored rows as they are now (another run may have added some meanwhile).
+    stored = {}
+    if os.path.exists(RESULTS):
+        with open(RESULTS) as f:
+            stored = json.load(f).get("pogema_benchmark", {})
+    kept = {(r["set"], r["problem"]): r for r in stored.get("figures", [])}
+    kept.update(ran)
     return [kept[k] for k in POGEMA_SETS if k in kept]
 
 
@@ -817,10 +824,6 @@ class Ctx:
         self.results = {}
         self.commit = self.date = None
 
-    def stored(self, name):
-        """The figures stored for a benchmark (a list; empty if none)."""
-        return (self.results.get(name) or {}).get("figures") or []
-
     def tmp(self, name):
         return os.path.join(self.dir, name)
 
@@ -881,6 +884,10 @@ def main():
                 continue
             print(f"run {name} …", file=sys.stderr, flush=True)
             figures = fn(ctx)
+            # Another run may have written its benchmarks meanwhile: keep them.
+            if os.path.exists(RESULTS):
+                with open(RESULTS) as f:
+                    results.update({k: v for k, v in json.load(f).items() if k != name})
             results[name] = {"date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
                              "commit": commit, "machine": machine(), "figures": figures}
             os.makedirs(os.path.dirname(RESULTS), exist_ok=True)
