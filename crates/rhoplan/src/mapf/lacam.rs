@@ -69,7 +69,7 @@ impl Problem<'_> {
 /// Per robot of `starts`: whether its target in `targets` lies in its connected area of
 /// `grid`.
 pub(crate) fn reachable(grid: &Grid, starts: &[Cell], targets: &[Cell]) -> Vec<bool> {
-    let area = components(grid, &mut Vec::new());
+    let area = grid.component_labels();
     starts
         .iter()
         .zip(targets)
@@ -542,34 +542,6 @@ impl Lacam {
         self.step.clear(config);
         ok
     }
-}
-
-/// The connected area of every passable cell of `grid` (numbered from 0; `u32::MAX`: an
-/// obstacle).
-pub(crate) fn components(grid: &Grid, queue: &mut Vec<Cell>) -> Vec<u32> {
-    let mut area = vec![u32::MAX; grid.len()];
-    let mut next = 0;
-    for c in 0..grid.len() as Cell {
-        if area[c as usize] != u32::MAX || !grid.is_passable(c) {
-            continue;
-        }
-        area[c as usize] = next;
-        queue.clear();
-        queue.push(c);
-        let mut head = 0;
-        while head < queue.len() {
-            let u = queue[head];
-            head += 1;
-            for v in grid.passable_neighbours(u) {
-                if area[v as usize] == u32::MAX {
-                    area[v as usize] = next;
-                    queue.push(v);
-                }
-            }
-        }
-        next += 1;
-    }
-    area
 }
 
 /// Whether `to` is one legal joint step from `from` (`occ(c)`: the robot on cell `c` in

@@ -12,7 +12,7 @@
 //!
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
-use crate::mapf::lacam::{components, reachable};
+use crate::mapf::lacam::reachable;
 pub(crate) use crate::mapf::lacam::{Lacam, Problem, Search};
 
 /// Steps with no robot newly on its target (above the most so far) and no task finished after
@@ -119,8 +119,7 @@ impl Escape {
         let n = positions.len();
         // The robots off their targets that can reach them on the map (robots aside): with
         // none, no plan can bring anyone home, and no search runs.
-        let mut queue = Vec::new();
-        let area = components(grid, &mut queue);
+        let area = grid.component_labels();
         let off: Vec<usize> = (0..n)
             .filter(|&k| {
                 let (at, goal) = (positions[k] as usize, targets[k] as usize);
@@ -136,7 +135,7 @@ impl Escape {
         // Every cell's distance from the nearest of those robots (`u32::MAX`: unreachable):
         // each area is a threshold of it.
         let mut reach = vec![u32::MAX; grid.len()];
-        queue.clear();
+        let mut queue = Vec::new();
         for &k in &off {
             reach[positions[k] as usize] = 0;
             queue.push(positions[k]);

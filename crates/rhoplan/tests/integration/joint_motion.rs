@@ -65,23 +65,25 @@ fn a_dead_end_is_filled_from_its_far_end() {
     assert_planned_and_home(&m, "dead end");
 }
 
+/// A MovingAI map and scenario (the files' texts): the map, the starts and the goals.
+fn movingai(map: &str, scen: &str) -> (rhoplan::map::Grid, Vec<Cell>, Vec<Cell>) {
+    let g = rhoplan::map::formats::parse_movingai_map(map, DEFAULT_MAX_CELLS).expect("the map");
+    let scen = rhoplan::map::formats::parse_scen(scen).expect("the scenario");
+    let starts = scen.iter().map(|e| g.cell_at(e.start).unwrap()).collect();
+    let targets = scen.iter().map(|e| g.cell_at(e.goal).unwrap()).collect();
+    (g, starts, targets)
+}
+
 #[test]
 fn robots_that_take_turns_at_their_targets_are_searched_as_a_crowd() {
     // The POGEMA benchmark's maze 7 with 48 agents: two robots end up side by side in a
     // corridor, each bound for the other's cell. Each in turn reaches its target and is
     // pushed off it by the other's plan, so neither stays off its target for long: only the
     // crowd's watch (no robot closer than ever, no more of them home) calls LaCAM's search.
-    let g = rhoplan::map::formats::parse_movingai_map(
+    let (g, starts, targets) = movingai(
         include_str!("../../../../tests/data/maps/pogema-mazes-007.map"),
-        DEFAULT_MAX_CELLS,
-    )
-    .expect("the map");
-    let scen = rhoplan::map::formats::parse_scen(include_str!(
-        "../../../../tests/data/maps/pogema-mazes-007-48.scen"
-    ))
-    .expect("the scenario");
-    let starts: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.start).unwrap()).collect();
-    let targets: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.goal).unwrap()).collect();
+        include_str!("../../../../tests/data/maps/pogema-mazes-007-48.scen"),
+    );
     let m = run_on(&joint(48, 300, 0.0), &g, &starts, &targets);
     assert_eq!(m.arrived, 48, "not home {:?}", m.not_arrived);
 }
@@ -92,17 +94,10 @@ fn two_robots_that_must_pass_in_a_long_corridor_swap_at_its_junction() {
     // other in a diagonal corridor one cell wide. Without PIBT's swap, LaCAM's search of the
     // crowd ran out of 4 million nodes and the run ended 62/64 at step 256 (LaCAM's published
     // makespan there: 141, the lower bound).
-    let g = rhoplan::map::formats::parse_movingai_map(
+    let (g, starts, targets) = movingai(
         include_str!("../../../../tests/data/maps/pogema-milan-0-256-12.map"),
-        DEFAULT_MAX_CELLS,
-    )
-    .expect("the map");
-    let scen = rhoplan::map::formats::parse_scen(include_str!(
-        "../../../../tests/data/maps/pogema-milan-0-256-12-64.scen"
-    ))
-    .expect("the scenario");
-    let starts: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.start).unwrap()).collect();
-    let targets: Vec<Cell> = scen.iter().map(|e| g.cell_at(e.goal).unwrap()).collect();
+        include_str!("../../../../tests/data/maps/pogema-milan-0-256-12-64.scen"),
+    );
     let m = run_on(&joint(64, 256, 0.0), &g, &starts, &targets);
     assert_eq!(m.arrived, 64, "not home {:?}", m.not_arrived);
     assert!(m.makespan.is_some_and(|t| t <= 150), "{:?}", m.makespan);
