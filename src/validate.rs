@@ -26,9 +26,11 @@ pub struct ValidateArgs {
     /// goals.
     #[arg(long, value_name = "FILE", requires = "map")]
     pub scen: Option<PathBuf>,
-    /// With a valid trace of one task per robot: also say what its map changes alone cost,
-    /// each robot's earliest arrival had it been alone and known every change in advance (a
-    /// bound on the sum of costs of any plan that met the same maps).
+    /// Also print a bound on the sum of costs from the trace's maps alone.
+    ///
+    /// With a valid trace of one task per robot: each robot's earliest arrival had it been
+    /// alone and known every change in advance, summed, beside the run's sum of costs (a bound
+    /// on the sum of costs of any plan that met the same maps).
     #[arg(long)]
     pub bound: bool,
 }
