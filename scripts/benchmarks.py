@@ -285,10 +285,7 @@ def bench_pogema_benchmark(ctx):
                               "commit": ctx.commit, "date": ctx.date,
                               "lines": [l for l in r["out"].split("\n") if l.strip()]}
     # The stored rows as they are now (another run may have added some meanwhile).
-    stored = {}
-    if os.path.exists(RESULTS):
-        with open(RESULTS) as f:
-            stored = json.load(f).get("pogema_benchmark", {})
+    stored = read_results().get("pogema_benchmark", {})
     kept = {(r["set"], r["problem"]): r for r in stored.get("figures", [])}
     kept.update(ran)
     return [kept[k] for k in POGEMA_SETS if k in kept]
@@ -821,11 +818,18 @@ class Ctx:
         self.lorr_archive = args.lorr_archive
         self.lorr_2024 = args.lorr_2024
         self.pogema_sets = args.pogema_sets
-        self.results = {}
         self.commit = self.date = None
 
     def tmp(self, name):
         return os.path.join(self.dir, name)
+
+
+def read_results():
+    """benchmarks/results.json as it is now ({} before the first run)."""
+    if not os.path.exists(RESULTS):
+        return {}
+    with open(RESULTS) as f:
+        return json.load(f)
 
 
 def machine():
@@ -859,7 +863,7 @@ def main():
                         "or 03-warehouse:lmapf:32 for the first 32 maps or seeds), keeping the "
                         "others' stored rows")
     args = parser.parse_args()
-    results = json.load(open(RESULTS)) if os.path.exists(RESULTS) else {}
+    results = read_results()
     if args.what == "list":
         for name, title, _, needs in BENCHES:
             flags = ", ".join("--" + n.replace("_", "-") for n in needs)
@@ -873,7 +877,7 @@ def main():
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True).stdout.strip()
         ctx = Ctx(args)
-        ctx.results, ctx.commit = results, commit
+        ctx.commit = commit
         ctx.date = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
         for name, title, fn, needs in BENCHES:
             if args.names and name not in args.names:
@@ -885,9 +889,7 @@ def main():
             print(f"run {name} …", file=sys.stderr, flush=True)
             figures = fn(ctx)
             # Another run may have written its benchmarks meanwhile: keep them.
-            if os.path.exists(RESULTS):
-                with open(RESULTS) as f:
-                    results.update({k: v for k, v in json.load(f).items() if k != name})
+            results.update({k: v for k, v in read_results().items() if k != name})
             results[name] = {"date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
                              "commit": commit, "machine": machine(), "figures": figures}
             os.makedirs(os.path.dirname(RESULTS), exist_ok=True)

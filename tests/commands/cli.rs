@@ -542,19 +542,19 @@ fn validate_bounds_a_run_by_its_robots_alone_on_its_maps() {
         .get_output()
         .clone();
     let text = String::from_utf8_lossy(&out.stdout);
-    let number = |after: &str| -> f64 {
+    let number = |after: &str| -> u64 {
         let rest = text.split(after).nth(1).expect(after);
-        let word = rest.split([' ', ';', '(']).next().unwrap_or("");
+        let word = rest.split([' ', ';']).next().unwrap_or("");
         word.parse()
             .unwrap_or_else(|_| panic!("a number after {after:?} in {text}"))
     };
-    let (alone, run, ratio) = (
+    let (alone, run) = (
         number("sum of earliest arrivals "),
         number("the run's sum of costs "),
-        number(&format!("{} (", number("the run's sum of costs "))),
     );
-    assert!(alone > 0.0 && run >= alone, "{text}");
-    assert!((ratio - run / alone).abs() < 1e-3, "{text}");
+    assert!(alone > 0 && run >= alone, "{text}");
+    let ratio = format!("({:.3} × the bound)", run as f64 / alone as f64);
+    assert!(text.contains(&ratio), "{ratio} in {text}");
     // Lifelong tasks: targets change, no bound, a warning.
     dir.rhoplan([
         "run", "--steps", "20", "--tasks", "lifelong", "--trace", "l.json", "--quiet",

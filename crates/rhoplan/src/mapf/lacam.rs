@@ -148,27 +148,24 @@ impl Candidates for Choices<'_, '_> {
 
     fn swap_partner(&mut self, i: u32, cands: &[Cell], pibt: &Pibt, next: &[Cell]) -> Option<u32> {
         let (best, at) = (cands[0], self.config[i as usize]);
-        // The robot on its best cell, pushed back along a corridor with no room beside it.
+        // The robot on its best cell, pushed back along a corridor with no room beside it; else
+        // a neighbour that would follow it into the corridor and then have to pass it.
         let j = pibt.occupant(best);
-        if j != NONE
+        let mut partner = (j != NONE
             && next[j as usize] == UNDECIDED
-            && self.swap_required(pibt, i, j, at, best)
-            && self.swap_possible(pibt, best, at)
-        {
-            return Some(j);
-        }
-        // A neighbour that would follow it into the corridor and then have to pass it.
-        let grid = self.problem.grid;
-        for u in grid.passable_neighbours(at) {
-            let k = pibt.occupant(u);
-            if k == NONE || u == best {
-                continue;
-            }
-            if self.swap_required(pibt, k, i, at, best) && self.swap_possible(pibt, best, at) {
-                return Some(k);
+            && self.swap_required(pibt, i, j, at, best))
+        .then_some(j);
+        if partner.is_none() {
+            for u in self.problem.grid.passable_neighbours(at) {
+                let k = pibt.occupant(u);
+                if k != NONE && u != best && self.swap_required(pibt, k, i, at, best) {
+                    partner = Some(k);
+                    break;
+                }
             }
         }
-        None
+        // Either way the pair changes places at a junction behind the robot.
+        partner.filter(|_| self.swap_possible(pibt, best, at))
     }
 }
 
@@ -201,8 +198,9 @@ impl Choices<'_, '_> {
     /// both want to pass each other.
     fn swap_required(&mut self, pibt: &Pibt, pusher: u32, puller: u32, a: Cell, b: Cell) -> bool {
         let (mut a, mut b) = (a, b);
+        let (mut to_a, mut to_b) = (self.distance(pusher, a), self.distance(pusher, b));
         let mut steps = 0;
-        while self.distance(pusher, b) < self.distance(pusher, a) {
+        while to_b < to_a {
             let (ways, on) = self.ways_on(pibt, b, a);
             if ways >= 2 {
                 return false;
@@ -212,10 +210,9 @@ impl Choices<'_, '_> {
                 break;
             }
             (a, b) = (b, on);
+            (to_a, to_b) = (to_b, self.distance(pusher, on));
         }
-        let pusher_on = self.distance(pusher, a);
-        self.distance(puller, a) < self.distance(puller, b)
-            && (pusher_on == 0 || self.distance(pusher, b) < pusher_on)
+        self.distance(puller, a) < self.distance(puller, b) && (to_a == 0 || to_b < to_a)
     }
 
     /// Whether the robot on `b`, backing away from the robot on `a` (pulling it along), reaches

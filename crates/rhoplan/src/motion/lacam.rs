@@ -119,12 +119,9 @@ impl Escape {
         let n = positions.len();
         // The robots off their targets that can reach them on the map (robots aside): with
         // none, no plan can bring anyone home, and no search runs.
-        let area = grid.component_labels();
+        let can = reachable(grid, positions, targets);
         let off: Vec<usize> = (0..n)
-            .filter(|&k| {
-                let (at, goal) = (positions[k] as usize, targets[k] as usize);
-                at != goal && area[at] == area[goal] && area[at] != u32::MAX
-            })
+            .filter(|&k| positions[k] != targets[k] && can[k])
             .collect();
         if off.is_empty() {
             self.since = t;

@@ -550,18 +550,17 @@ impl Simulation {
 
     /// The robots stalled now, in robot order: off their targets, with a way to them on the
     /// map as it is now, and no closer to them (Manhattan distance) for the last
-    /// [`crate::motion::joint::STALL_STEPS`] steps — in a livelock (cycling) or a jam. Under `motion = "joint"`, a robot whose path
-    /// is part of a whole plan free of conflicts is on its way, not stalled (it arrives as
-    /// planned however long it waits).
+    /// [`crate::motion::joint::STALL_STEPS`] steps — in a livelock (cycling) or a jam. Under
+    /// `motion = "joint"`, a robot whose path is part of a whole plan free of conflicts is on
+    /// its way, not stalled (it arrives as planned however long it waits).
     pub fn stalled_robots(&self) -> Vec<u32> {
         let bound = crate::motion::joint::STALL_STEPS;
-        let label = self.grid.component_labels();
+        let joined = self.ways_home();
         (0..self.positions.len())
             .filter(|&k| {
                 let (at, target) = (self.positions[k], self.targets[k]);
                 let since = self.robots.progress[k].1;
-                let joined = label[at as usize] == label[target as usize];
-                let stuck = at != target && joined && self.now >= since + bound;
+                let stuck = at != target && joined[k] && self.now >= since + bound;
                 stuck
                     && self
                         .joint
@@ -576,14 +575,15 @@ impl Simulation {
     /// (obstacles close them off), in robot order: read from the map's components, not from
     /// the planners' own flags.
     pub fn cut_off_robots(&self) -> Vec<u32> {
-        let label = self.grid.component_labels();
-        (0..self.positions.len())
-            .filter(|&k| {
-                let (at, target) = (self.positions[k], self.targets[k]);
-                at != target && label[at as usize] != label[target as usize]
-            })
-            .map(|k| k as u32)
+        let joined = self.ways_home();
+        (0..self.positions.len() as u32)
+            .filter(|&k| !joined[k as usize])
             .collect()
+    }
+
+    /// Per robot: whether the map as it is now joins its cell to its target.
+    fn ways_home(&self) -> Vec<bool> {
+        crate::mapf::lacam::reachable(&self.grid, &self.positions, &self.targets)
     }
 
     /// The wall-clock times so far (not deterministic).

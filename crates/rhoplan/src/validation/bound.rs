@@ -96,32 +96,23 @@ pub fn arrival_bound(trace: &Trace) -> Option<ArrivalBound> {
             }
         });
     }
-    let arrived = (0..n)
-        .map(|k| {
-            let target = trace.robots[k].target;
-            let at = |s: usize| {
-                trace.steps[s]
-                    .positions
-                    .get(k)
-                    .copied()
-                    .unwrap_or(trace.robots[k].start)
-            };
-            let last = trace.steps.len();
-            let end = if last == 0 {
-                trace.robots[k].start
-            } else {
-                at(last - 1)
-            };
-            if end != target {
-                return None;
+    // The run's arrivals: one past the last time it stood off its target (time 0 the start).
+    let arrived = trace
+        .robots
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let cells = std::iter::once(r.start).chain(
+                trace
+                    .steps
+                    .iter()
+                    .map(|s| s.positions.get(k).copied().unwrap_or(r.start)),
+            );
+            match cells.enumerate().filter(|&(_, c)| c != r.target).last() {
+                None => Some(0),
+                Some((t, _)) if t == trace.steps.len() => None,
+                Some((t, _)) => Some(t as u32 + 1),
             }
-            // The last step that ended off the target, plus one.
-            let off = (0..last).rev().find(|&s| at(s) != target);
-            Some(match off {
-                Some(s) => trace.steps[s].t + 1,
-                None if trace.robots[k].start == target => 0,
-                None => trace.steps.first().map_or(0, |s| s.t),
-            })
         })
         .collect();
     Some(ArrivalBound { earliest, arrived })
@@ -210,32 +201,14 @@ mod tests {
     use super::*;
     use crate::trace::{TraceRobot, TraceStep};
 
-    fn step(t: u32, removed: Vec<Xy>, added: Vec<Xy>, positions: Vec<Xy>) -> TraceStep {
-        let mut s: TraceStep =
-            serde_json::from_str(r#"{"t": 0, "removed": [], "added": [], "positions": []}"#)
-                .unwrap();
-        s.t = t;
-        s.removed = removed;
-        s.added = added;
-        s.positions = positions;
-        s
-    }
-
     fn trace(width: u32, height: u32, obstacles: Vec<Xy>, robots: &[(Xy, Xy)]) -> Trace {
-        Trace {
-            format: crate::trace::FORMAT.to_string(),
-            version: crate::trace::VERSION,
-            width,
-            height,
-            obstacles,
-            robots: robots
-                .iter()
-                .map(|&(start, target)| TraceRobot { start, target })
-                .collect(),
-            info: None,
-            headings: None,
-            steps: Vec::new(),
-        }
+        let mut t = Trace::new(width, height);
+        t.obstacles = obstacles;
+        t.robots = robots
+            .iter()
+            .map(|&(start, target)| TraceRobot { start, target })
+            .collect();
+        t
     }
 
     #[test]
@@ -244,7 +217,8 @@ mod tests {
         let wall: Vec<Xy> = (0..2).map(|y| [3, y]).collect();
         let mut t = trace(70, 3, wall, &[([0, 0], [68, 0]), ([5, 1], [5, 1])]);
         for s in 1..=80 {
-            t.steps.push(step(s, vec![], vec![], vec![[0, 0], [5, 1]]));
+            t.steps
+                .push(TraceStep::new(s, vec![], vec![], vec![[0, 0], [5, 1]]));
         }
         let b = arrival_bound(&t).unwrap();
         assert_eq!(b.earliest, vec![Some(68 + 4), Some(0)]);
@@ -262,7 +236,8 @@ mod tests {
                 ..=5 => 1,
                 6.. => (s - 4).min(4),
             };
-            t.steps.push(step(s, removed, vec![], vec![[x, 0]]));
+            t.steps
+                .push(TraceStep::new(s, removed, vec![], vec![[x, 0]]));
         }
         let b = arrival_bound(&t).unwrap();
         assert_eq!(b.earliest, vec![Some(8)]);
@@ -273,7 +248,7 @@ mod tests {
         let mut t = trace(5, 1, vec![], &[([0, 0], [4, 0])]);
         for s in 1..=10 {
             let added = if s == 2 { vec![[3, 0]] } else { vec![] };
-            t.steps.push(step(s, vec![], added, vec![[0, 0]]));
+            t.steps.push(TraceStep::new(s, vec![], added, vec![[0, 0]]));
         }
         assert_eq!(arrival_bound(&t).unwrap().earliest, vec![None]);
     }
@@ -282,7 +257,8 @@ mod tests {
     fn a_robot_that_leaves_its_target_counts_from_its_last_arrival() {
         let mut t = trace(3, 1, vec![], &[([0, 0], [1, 0])]);
         for (s, x) in [(1, 1), (2, 2), (3, 1), (4, 1)] {
-            t.steps.push(step(s, vec![], vec![], vec![[x, 0]]));
+            t.steps
+                .push(TraceStep::new(s, vec![], vec![], vec![[x, 0]]));
         }
         let b = arrival_bound(&t).unwrap();
         assert_eq!((b.earliest[0], b.arrived[0]), (Some(1), Some(3)));

@@ -130,7 +130,8 @@ fn a_target_walled_off_is_cut_off_not_stalled() {
         for y in 0..3 {
             sim.reveal_obstacle(Position::new(4, y)).unwrap();
         }
-        for _ in 0..29 {
+        // Past the stall watch's bound: a robot with a way home would count as stalled now.
+        for _ in 0..rhoplan::motion::joint::STALL_STEPS + 8 {
             sim.step();
         }
         assert_eq!(sim.cut_off_robots(), vec![0], "{motion:?}");
