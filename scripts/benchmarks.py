@@ -183,11 +183,14 @@ def bench_changing(ctx):
                          os.path.join(ctx.peers, "room-64-64-8-gen-1.scen"), 200))
     for name, m, scen, n in cases:
         row = {}
-        for omega in ("0", "1"):
+        # ω = 0, ω = 1 %, and ω = 1 % waiting for moving obstacles (docs/model.md).
+        for omega in ("0", "1", "1-wait"):
             extra = ["--dynamic-share", "30", "--keep-connected"] if omega != "0" else []
+            if omega == "1-wait":
+                extra.append("--wait-for-obstacles")
             trace = ctx.tmp(f"changing-{name}-{omega}.json")
             r = sh([B, "run", "--map", m, "--scen", scen, "--robots", str(n), "--steps", "1000",
-                    "--change-rate", omega, "--profile", "scale", "--trace", trace] + extra)
+                    "--change-rate", omega.split("-")[0], "--profile", "scale", "--trace", trace] + extra)
             row[omega] = dict(summary(r["out"]), wall=r["wall"])
             # What the map's changes alone cost: each robot alone, every change known ahead.
             v = sh([B, "validate", "--bound", trace])
@@ -578,17 +581,18 @@ def render_changing(f):
             f"`{B} run --map MAP --scen SCEN --robots N --steps 1000 --profile scale --change-rate 1",
             "--dynamic-share 30 --keep-connected --trace T` (and `--change-rate 0`), then `validate --bound T`",
             "(each robot alone on the run's maps, every change known ahead; docs/trace-format.md);",
-            "room-64-64-8 only with `--peers`:", "",
-            "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 | SoC ÷ bound, ω = 1 % | ω = 0 |",
-            "|---|---:|---:|---:|---:|---|---:|---:|"]
+            "room-64-64-8 only with `--peers`. The last two columns: ω = 1 % with `--wait-for-obstacles`:", "",
+            "| map, robots | arrived, ω = 1 % | SoC, ω = 1 % | SoC, ω = 0 | ratio | target ≤ 1.15 | SoC ÷ bound, ω = 1 % | ω = 0 | waiting: arrived | SoC |",
+            "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for name, row in f.items():
-        a, b = row["1"], row["0"]
+        a, b, w = row["1"], row["0"], row.get("1-wait")
         ratio = a["sum_of_costs"] / b["sum_of_costs"]
         over = [f"{x['bound_run'] / x['bound']:.3f} ({x['bound']:,})" if x.get("bound") else "–"
                 for x in (a, b)]
+        wait = f"{w['arrived']}/{w['robots']} | {w['sum_of_costs']:,}" if w else "– | –"
         rows.append(f"| {name}, {a['robots']} | {a['arrived']}/{a['robots']} | {a['sum_of_costs']:,} | "
                     f"{b['sum_of_costs']:,} | {ratio:.3f} | {'met' if ratio <= 1.15 and a['arrived'] == a['robots'] else 'not met'} | "
-                    f"{over[0]} | {over[1]} |")
+                    f"{over[0]} | {over[1]} | {wait} |")
     return rows
 
 

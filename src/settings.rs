@@ -288,6 +288,16 @@ pub struct ScenarioFlags {
         allow_negative_numbers = true
     )]
     pub refine_ms: Option<f64>,
+    /// With --motion joint on a changing map: wait for moving obstacles where that beats the
+    /// detour
+    ///
+    /// With --motion joint on a map that changes: distances are measured on the map of the
+    /// cells ever seen free, so a way that a moving obstacle blocks for now still counts, and
+    /// each robot weighs waiting for the obstacle to leave (100 / ω̂ steps expected) against
+    /// the detour. Off: plan on the map as it is. Pays where obstacles close long aisles (the
+    /// warehouse maps), costs a few per cent where detours are short (docs/model.md).
+    #[arg(help_heading = "Crowds", long)]
+    pub wait_for_obstacles: bool,
     /// Search collisions only up to the end of the time window
     ///
     /// Search collisions only up to the end of the time window (window policies; the same motion,
@@ -582,6 +592,7 @@ fn flag_of(flags: &ScenarioFlags, key: &str) -> Option<&'static str> {
         "plan_window" => ("--plan-window", flags.plan_window.is_some()),
         "refine_work" => ("--refine-work", flags.refine_work.is_some()),
         "refine_ms" => ("--refine-ms", flags.refine_ms.is_some()),
+        "wait_for_obstacles" => ("--wait-for-obstacles", flags.wait_for_obstacles),
         "assignment" => ("--assignment", flags.assignment.is_some()),
         "dynamic_share" => ("--dynamic-share", flags.dynamic_share.is_some()),
         "resolution" => ("--no-resolution", flags.no_resolution),
@@ -754,6 +765,9 @@ pub fn load(flags: &ScenarioFlags, outputs: &[Named]) -> CliResult<Setup> {
     if flags.bounded_search {
         config.bounded_search = true;
     }
+    if flags.wait_for_obstacles {
+        config.wait_for_obstacles = true;
+    }
     if flags.index_horizon.is_some() {
         config.index_horizon = flags.index_horizon;
     }
@@ -917,7 +931,9 @@ mod tests {
                 "space_time_replan" => "true",
                 "assignment" => "random",
                 "unseen_cells" => "free",
-                "keep_connected" | "bounded_search" | "no_resolution" => return None,
+                "keep_connected" | "bounded_search" | "no_resolution" | "wait_for_obstacles" => {
+                    return None;
+                }
                 other => panic!("no sample value for --{other}"),
             })
         };
@@ -1056,6 +1072,7 @@ mod tests {
             plan_window_table: rhoplan::range::RangeTable::default_window(),
             refine_work: 7,
             refine_ms: Some(2.0),
+            wait_for_obstacles: true,
             moves: rhoplan::turning::Moves::Turn,
             ..Settings::default()
         })

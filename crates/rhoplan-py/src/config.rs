@@ -66,7 +66,7 @@ use rhoplan_config_text as config_text;
 ///   ``window_table``, ``free_partner_slots``, ``yield_rule``, ``area_radius``,
 ///   ``max_area_radius``, ``space_time_replan``, ``max_calls_per_robot``
 /// - motion: ``motion``, ``following``, ``plan_window``, ``plan_window_table``, ``refine_work``,
-///   ``refine_ms``
+///   ``refine_ms``, ``wait_for_obstacles``
 /// - tasks and the first plan: ``tasks``, ``initial_plan``, ``refine_rounds``
 /// - output: ``record_plans``
 ///

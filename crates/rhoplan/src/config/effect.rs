@@ -68,13 +68,13 @@ impl Settings {
         }
         if self.change_rate == 0.0 {
             add(
-                &["change_mode", "keep_connected"],
+                &["change_mode", "keep_connected", "wait_for_obstacles"],
                 "change_rate",
                 "with a change rate of 0 (no obstacle changes)".into(),
             );
         } else if self.dynamic_share == 0.0 {
             add(
-                &["change_mode", "keep_connected"],
+                &["change_mode", "keep_connected", "wait_for_obstacles"],
                 "dynamic_share",
                 "with a dynamic share of 0 (no obstacle changes)".into(),
             );
@@ -118,6 +118,7 @@ impl Settings {
                     "plan_window_table",
                     "refine_work",
                     "refine_ms",
+                    "wait_for_obstacles",
                 ],
                 "motion",
                 "without the motion layer joint (motion = joint)".into(),

@@ -175,6 +175,12 @@ pub struct Settings {
     /// is refined depends on the machine and its load.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine_ms: Option<f64>,
+    /// With `motion = "joint"` on a map that changes: measure distances on the map of the
+    /// cells ever seen free, so that a way a moving obstacle blocks for now still counts,
+    /// and weigh waiting for the obstacle to leave (100 / ω̂ steps expected) against the
+    /// detour. Off (default): plan on the map as it is.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub wait_for_obstacles: bool,
     /// Record every robot's planned remaining path in the trace (large).
     pub record_plans: bool,
     /// How the robots move: `grid` (the paper's: any of four neighbours each step) or `turn`
@@ -246,6 +252,7 @@ impl Default for Settings {
             plan_window_table: crate::motion::joint::default_window_table(),
             refine_work: DEFAULT_REFINE_WORK,
             refine_ms: None,
+            wait_for_obstacles: false,
             record_plans: false,
             moves: Moves::Grid,
             max_cells: DEFAULT_MAX_CELLS,

@@ -301,6 +301,9 @@ pub struct JointSettings {
     pub refine: Refinement,
     /// Rounds of refinement of the first plan.
     pub first_refine_rounds: u32,
+    /// Distances on the map of the cells ever seen free, waiting for a moving obstacle
+    /// weighed against the detour ([`Settings::wait_for_obstacles`]).
+    pub wait_for_obstacles: bool,
 }
 
 /// The joint plan's window W.
@@ -434,6 +437,7 @@ impl Settings {
                     .refine_ms
                     .map_or(Refinement::Work(s.refine_work), Refinement::Time),
                 first_refine_rounds: s.refine_rounds,
+                wait_for_obstacles: s.wait_for_obstacles,
             }),
         };
         let changes = s.change_rate > 0.0 && s.dynamic_share > 0.0;
@@ -604,6 +608,7 @@ impl Config {
                 Refinement::Time(ms) => s.refine_ms = Some(ms),
             }
             s.refine_rounds = j.first_refine_rounds;
+            s.wait_for_obstacles = j.wait_for_obstacles;
         }
         s
     }
@@ -751,6 +756,9 @@ mod tests {
         });
         with("refine_work", &|t| t.refine_work += 1);
         with("refine_ms", &|t| t.refine_ms = Some(2.0));
+        with("wait_for_obstacles", &|t| {
+            t.wait_for_obstacles = !t.wait_for_obstacles;
+        });
         with("communication", &|t| t.communication = Radius::Cells(1.0));
         with("unseen_cells", &|t| t.unseen_cells = UnseenCells::Free);
         with("record_views", &|t| t.record_views = !t.record_views);

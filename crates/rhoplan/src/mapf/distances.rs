@@ -101,6 +101,11 @@ struct Field {
 }
 
 impl DistanceTable {
+    /// The byte budget of the fields kept.
+    pub fn budget(&self) -> usize {
+        self.budget
+    }
+
     /// Fields kept within `budget` bytes (at least one field).
     pub fn with_budget(budget: usize) -> Self {
         Self {

@@ -8,7 +8,7 @@
 
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
-use crate::mapf::sipp::{sipp_in, Query, View};
+use crate::mapf::sipp::{sipp_in, Obstacles, Query, View};
 use crate::path::Path;
 use crate::planning::Reservations;
 use crate::reservations::SpaceTimeIndex;
@@ -51,8 +51,23 @@ pub(crate) struct Planner {
     pub until: u32,
     /// No path planned now may arrive later than `start + max_duration`.
     pub max_duration: u32,
-    /// The distances to each robot's target.
+    /// The distances to each robot's target, measured on `seen` where it is set, else on the map.
     pub fields: DistanceTable,
+    /// The map of the cells seen passable at some time: the map now, with the cells that
+    /// moving obstacles have taken since still passable (`None` until an obstacle has moved
+    /// onto a free cell). Distances are measured on it, so a way that such an obstacle
+    /// blocks for now still counts, and SIPP, which moves on the map as it is, weighs
+    /// waiting for it against the detour.
+    seen: Option<Grid>,
+    /// The steps a moving obstacle is expected to stay on a cell (from ω̂; set online).
+    pub obstacle_stay: u32,
+    /// Where `seen` is set: the distances to each robot's target on the map as it is (the
+    /// way round the obstacles, which SIPP weighs against waiting for them).
+    now_fields: Option<DistanceTable>,
+    /// Per cell, where `seen` is set: whether a moving obstacle holds it now (passable on
+    /// `seen`, an obstacle on the map); and how many do.
+    held: Vec<bool>,
+    held_count: usize,
     /// The reservation table: a robot is in it while it has a path.
     pub index: SpaceTimeIndex,
     /// Per robot: its earliest arrival from `from` at `start` (`start` + its distance;
@@ -87,6 +102,11 @@ impl Planner {
             until: u32::MAX,
             max_duration,
             fields: DistanceTable::with_budget(field_budget),
+            seen: None,
+            obstacle_stay: 0,
+            now_fields: None,
+            held: Vec::new(),
+            held_count: 0,
             index: SpaceTimeIndex::empty(cells, n),
             shortest: vec![u32::MAX; n],
             shortest_at: vec![u32::MAX; n],
@@ -116,6 +136,73 @@ impl Planner {
         self.shortest_at.fill(u32::MAX);
     }
 
+    /// The map became `grid`: the dynamic environment's obstacles took the cells `moved`
+    /// (free before) and left `removed`; `revealed` are obstacles found on cells thought
+    /// free (walls all along, never seen free). The map the distances are measured on keeps
+    /// `moved` passable.
+    pub fn obstacles_changed(
+        &mut self,
+        grid: &Grid,
+        moved: &[Cell],
+        removed: &[Cell],
+        revealed: &[Cell],
+    ) {
+        if self.seen.is_none() && !moved.is_empty() {
+            // Until now the distances' map was the map itself (before this change).
+            let mut seen = grid.clone();
+            for &c in moved {
+                seen.set_blocked(c, false);
+            }
+            self.seen = Some(seen);
+            self.now_fields = Some(DistanceTable::with_budget(self.fields.budget()));
+            self.held = vec![false; grid.len()];
+            self.fields
+                .map_changed(removed.iter().chain(revealed).copied());
+        } else if let Some(seen) = &mut self.seen {
+            let opened = removed.iter().filter(|&&c| seen.is_blocked(c));
+            let closed = revealed.iter().filter(|&&c| seen.is_passable(c));
+            let changed: Vec<Cell> = opened.chain(closed).copied().collect();
+            for &c in &changed {
+                seen.set_blocked(c, grid.is_blocked(c));
+            }
+            self.fields.map_changed(changed.into_iter());
+        } else {
+            self.fields
+                .map_changed(removed.iter().chain(revealed).copied());
+        }
+        if let Some(now) = &mut self.now_fields {
+            now.map_changed(moved.iter().chain(removed).chain(revealed).copied());
+        }
+        if self.seen.is_some() {
+            for &c in moved.iter().chain(removed) {
+                let now = grid.is_blocked(c);
+                let was = std::mem::replace(&mut self.held[c as usize], now);
+                self.held_count = self.held_count + usize::from(now) - usize::from(was);
+            }
+        }
+        self.shortest_at.fill(u32::MAX);
+    }
+
+    /// The wait for a moving obstacle that the path `path` of a robot planned now crosses
+    /// past the window (0 where it crosses none): the time from when it comes there until
+    /// the obstacles are expected to have left (`start` + [`Planner::obstacle_stay`]).
+    pub fn obstacle_wait(&self, path: &Path) -> u32 {
+        if self.held_count == 0 || self.until == u32::MAX {
+            return 0;
+        }
+        let from = self.until.saturating_add(1).max(path.start());
+        let leave = self.start.saturating_add(self.obstacle_stay);
+        crate::mapf::sipp::obstacle_wait(path.cells(), path.start(), from, leave, |c| {
+            self.held[c as usize]
+        })
+    }
+
+    /// Whether some cell of the map now is taken by a moving obstacle that may leave it
+    /// (the distances' map is not the map).
+    pub fn obstacles_moved(&self) -> bool {
+        self.seen.is_some()
+    }
+
     /// Robot `k` has a new target.
     pub fn set_target(&mut self, k: usize, target: Cell) {
         self.targets[k] = target;
@@ -130,7 +217,8 @@ impl Planner {
         let mut c = from;
         while field[c as usize] != 0 && field[c as usize] != u16::MAX {
             let d = field[c as usize];
-            match grid.passable_neighbours(c).find(|&n| field[n as usize] < d) {
+            // A cell with a distance is passable on the distances' map.
+            match grid.neighbours(c).find(|&n| field[n as usize] < d) {
                 Some(n) => {
                     cells.push(n);
                     c = n;
@@ -143,7 +231,8 @@ impl Planner {
 
     /// Robot `k`'s distances to its target on `grid`.
     pub fn field(&mut self, grid: &Grid, k: usize) -> &[u16] {
-        self.fields.complete(grid, k, self.targets[k])
+        let on = self.seen.as_ref().unwrap_or(grid);
+        self.fields.complete(on, k, self.targets[k])
     }
 
     /// Robot `k`'s distances where [`Planner::field`] left them.
@@ -157,7 +246,8 @@ impl Planner {
     /// work of bringing fields up to date ([`DistanceTable::work`]), [`CELLS_PER_STATE`]
     /// cells to a state (on a map that changes, the fields' repairs can cost more than the searches).
     pub fn work(&self) -> u64 {
-        self.expansions + self.fields.work() / CELLS_PER_STATE
+        let now = self.now_fields.as_ref().map_or(0, DistanceTable::work);
+        self.expansions + (self.fields.work() + now) / CELLS_PER_STATE
     }
 
     /// Robot `k`'s earliest arrival: [`Planner::shortest`] where its field is of the current
@@ -204,6 +294,14 @@ impl Planner {
             .fields
             .kept_complete(k, to)
             .expect("made by Planner::field");
+        let windowed = self.until != u32::MAX;
+        let obstacles = match &mut self.now_fields {
+            Some(now) if windowed => Some(Obstacles {
+                leave: start.saturating_add(self.obstacle_stay),
+                now: now.complete(grid, k, to),
+            }),
+            _ => None,
+        };
         let h = |c: Cell| steps(field[c as usize]);
         let view = View {
             index: &self.index,
@@ -216,6 +314,7 @@ impl Planner {
             start,
             deadline,
             max_expansions,
+            obstacles,
         };
         let found = sipp_in(&mut self.scratch, &view, grid, h, query);
         self.expansions += found.expansions as u64;
@@ -241,11 +340,13 @@ impl Planner {
             .then(|| self.index.remove(k as u32))
     }
 
-    /// Robot `k`'s arrival time on its path (0 if it has none).
+    /// Robot `k`'s arrival time on its path (0 if it has none), later by the wait for a
+    /// moving obstacle that its path crosses past the window ([`Planner::obstacle_wait`]).
     pub fn cost(&self, k: usize) -> u64 {
         let k = k as u32;
         if self.index.is_present(k) {
-            u64::from(self.index.path(k).end())
+            let path = self.index.path(k);
+            u64::from(path.end()) + u64::from(self.obstacle_wait(path))
         } else {
             0
         }
@@ -425,6 +526,7 @@ impl Planner {
         let can = reachable(grid, from, &self.targets);
         let problem = Problem {
             grid,
+            distance_map: self.seen.as_ref().unwrap_or(grid),
             targets: &self.targets,
             reachable: &can,
         };
@@ -437,5 +539,43 @@ impl Planner {
     /// The sum of the planned robots' arrival times.
     pub fn total_cost(&self) -> u64 {
         (0..self.robots()).map(|k| self.cost(k)).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::formats::parse_text_grid;
+    use crate::map::DEFAULT_MAX_CELLS;
+
+    #[test]
+    fn a_cell_a_moving_obstacle_takes_stays_on_the_distances_map_and_a_wall_found_does_not() {
+        let mut grid = parse_text_grid("....\n.##.\n....", DEFAULT_MAX_CELLS).expect("a map");
+        let (from, to) = (grid.cell(0, 0), grid.cell(3, 0));
+        let mut p = Planner::new(grid.len(), vec![from], vec![to], 0, 100, 1 << 20);
+        assert_eq!(p.shortest(&grid, 0), 3);
+        // An obstacle moves from (1, 1) onto (1, 0): the way along the top still counts, and
+        // a path through (1, 0) past the window waits for it.
+        let (moved, left) = (grid.cell(1, 0), grid.cell(1, 1));
+        grid.set_blocked(moved, true);
+        grid.set_blocked(left, false);
+        p.obstacles_changed(&grid, &[moved], &[left], &[]);
+        p.restart(0, &[from]);
+        assert_eq!(p.shortest(&grid, 0), 3);
+        assert!(p.obstacles_moved());
+        (p.until, p.obstacle_stay) = (0, 10);
+        let through = Path::new(0, vec![from, moved, grid.cell(2, 0), to]);
+        assert_eq!(p.obstacle_wait(&through), 9);
+        let round = Path::new(0, vec![from, grid.cell(0, 1), left, grid.cell(2, 1)]);
+        assert_eq!(p.obstacle_wait(&round), 0);
+        // It leaves again: no wait. A wall found on (2, 0) is a wall: the way goes round.
+        grid.set_blocked(moved, false);
+        p.obstacles_changed(&grid, &[], &[moved], &[]);
+        assert_eq!(p.obstacle_wait(&through), 0);
+        let wall = grid.cell(2, 0);
+        grid.set_blocked(wall, true);
+        p.obstacles_changed(&grid, &[], &[], &[wall]);
+        p.restart(0, &[from]);
+        assert_eq!(p.shortest(&grid, 0), 7);
     }
 }

@@ -249,7 +249,7 @@ impl Refiner {
                 while chosen.len() < size && c != planner.targets[a] {
                     let d = field[c as usize];
                     let next: Vec<Cell> = grid
-                        .passable_neighbours(c)
+                        .neighbours(c)
                         .filter(|&n| field[n as usize] < d)
                         .collect();
                     if next.is_empty() {

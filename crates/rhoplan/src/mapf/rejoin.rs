@@ -231,6 +231,7 @@ impl Planner {
                     start: t0,
                     deadline,
                     max_expansions: local.cells.saturating_mul(STATES_PER_CELL),
+                    obstacles: None,
                 };
                 let f = sipp_in(&mut self.scratch, &view, grid, |c| local.get(c), query);
                 self.expansions += f.expansions as u64;

@@ -15,6 +15,7 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use crate::map::{Cell, Grid};
+use crate::mapf::planner::steps;
 use crate::reservations::SpaceTimeIndex;
 
 /// The reservation table as one robot sees it while it is planned: the other robots' visits
@@ -144,9 +145,20 @@ type State = (Cell, u32);
 /// Per SIPP state reached: its earliest arrival and the state before it.
 type Arrivals = rustc_hash::FxHashMap<State, (u32, State)>;
 
+/// Moving obstacles that hold cells of the map `h` is measured on
+/// ([`crate::mapf::planner::Planner::obstacles_changed`]): when they are expected to have
+/// left, and the robot's distances on the map as it is (`u16::MAX`: unreachable).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Obstacles<'a> {
+    /// The time by which the obstacles are expected to have left.
+    pub leave: u32,
+    /// The robot's distances to its target on the map as it is.
+    pub now: &'a [u16],
+}
+
 /// What one search is asked.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Query {
+pub(crate) struct Query<'a> {
     /// The robot's cell at `start`.
     pub from: Cell,
     /// Its target.
@@ -157,7 +169,18 @@ pub(crate) struct Query {
     pub deadline: u32,
     /// The search gives up after this many expansions.
     pub max_expansions: usize,
+    /// Where `h` is measured on a map with cells that moving obstacles hold for now: the
+    /// obstacles. The robot may then also wait where it is until the window's end and go
+    /// on along `h`; a way past the window that crosses an obstacle now counts as arriving
+    /// later by the wait there (from when it would come there until the obstacles leave),
+    /// or where the way round on the map as it is arrives sooner, goes round. So waiting
+    /// for an obstacle to leave is weighed against the detour.
+    pub obstacles: Option<Obstacles<'a>>,
 }
+
+/// The interval key of the state "waited on its cell until the window's end"
+/// ([`Query::obstacles`]).
+const WAITED: u32 = u32::MAX;
 
 /// What a search found, with the work it did.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -207,7 +230,11 @@ pub(crate) fn sipp_in(
         start,
         deadline,
         max_expansions,
+        obstacles,
     } = query;
+    // The states past the window whose way on was found to cross an obstacle, their f
+    // raised once: whether they go round it (on the map as it is) or wait for it.
+    let mut delayed: rustc_hash::FxHashMap<State, bool> = Default::default();
     let none = |expansions| Found {
         cells: None,
         expansions,
@@ -249,7 +276,7 @@ pub(crate) fn sipp_in(
     )));
     let mut pushed = 1u64;
     let mut expansions = 0usize;
-    while let Some(Reverse((_, Reverse(g), _, state))) = open.pop() {
+    while let Some(Reverse((f, Reverse(g), _, state))) = open.pop() {
         if best[&state].0 < g {
             continue;
         }
@@ -258,7 +285,24 @@ pub(crate) fn sipp_in(
         // Past the window nothing is reserved: the rest of the way is the shortest one.
         if (c == to && last == u32::MAX) || g > view.until {
             let mut cells = reconstruct(best, state, start, g);
-            follow_downhill(grid, &h, &mut cells);
+            let ob = obstacles.filter(|_| g > view.until);
+            let now = |x: Cell| steps(ob.map_or(u16::MAX, |o| o.now[x as usize]));
+            match (ob, delayed.get(&state)) {
+                (Some(o), None) => {
+                    follow_downhill(grid, &h, &mut cells);
+                    let wait = obstacle_wait(&cells, start, g, o.leave, |x| grid.is_blocked(x));
+                    if wait > 0 {
+                        let (through, round) = (f.saturating_add(wait), g.saturating_add(now(c)));
+                        delayed.insert(state, round <= through);
+                        let f = through.min(round).max(ready);
+                        open.push(Reverse((f, Reverse(g), pushed, state)));
+                        pushed += 1;
+                        continue;
+                    }
+                }
+                (Some(_), Some(true)) => follow_downhill(grid, &now, &mut cells),
+                _ => follow_downhill(grid, &h, &mut cells),
+            }
             return Found {
                 cells: Some(cells),
                 expansions,
@@ -267,6 +311,16 @@ pub(crate) fn sipp_in(
         expansions += 1;
         if expansions > max_expansions {
             return none(expansions);
+        }
+        // Wait on c until the window's end, then go on along the shortest way.
+        if obstacles.is_some() && last > view.until {
+            let (u, key) = (view.until + 1, (c, WAITED));
+            let f = u.saturating_add(h(c));
+            if f <= deadline && !best.contains_key(&key) {
+                best.insert(key, (u, state));
+                open.push(Reverse((f.max(ready), Reverse(u), pushed, key)));
+                pushed += 1;
+            }
         }
         // Leave c at any time from g to its interval's end: into each safe interval of a
         // neighbour that opens by then, as early as the edge allows.
@@ -354,6 +408,25 @@ pub(crate) fn sipp_in(
     none(expansions)
 }
 
+/// The wait for a moving obstacle on the way past the window of a path of `cells` at times
+/// `start, start + 1, …`: where a cell from time `from` on is blocked now (`blocked`), the
+/// time from when the path comes there to `leave`, when the obstacles are expected to have
+/// left (0 where it comes later or no cell is blocked).
+pub(crate) fn obstacle_wait(
+    cells: &[Cell],
+    start: u32,
+    from: u32,
+    leave: u32,
+    blocked: impl Fn(Cell) -> bool,
+) -> u32 {
+    let skip = from.saturating_sub(start) as usize;
+    cells
+        .iter()
+        .skip(skip)
+        .position(|&x| blocked(x))
+        .map_or(0, |i| leave.saturating_sub(from.max(start) + i as u32))
+}
+
 /// The cells at times `start` … `g` of the SIPP path that reaches `state` at `g`.
 fn reconstruct(best: &Arrivals, mut state: State, start: u32, g: u32) -> Vec<Cell> {
     let mut cells = vec![0; (g - start) as usize + 1];
@@ -375,12 +448,14 @@ fn reconstruct(best: &Arrivals, mut state: State, start: u32, g: u32) -> Vec<Cel
 }
 
 /// Extend `cells` from its last cell along the shortest way to the target: to a neighbour one
-/// closer by `h` (the first in N, E, S, W order) until `h` is 0.
+/// closer by `h` (the first in N, E, S, W order) until `h` is 0. The way is `h`'s: on the map
+/// its distances were measured on, which may hold cells that are obstacles now (moving
+/// obstacles that may leave; the window's end repairs the path when it reaches them).
 fn follow_downhill(grid: &Grid, h: &impl Fn(Cell) -> u32, cells: &mut Vec<Cell>) {
     let mut c = *cells.last().expect("a path holds its first cell");
     while h(c) > 0 && h(c) != u32::MAX {
         let d = h(c);
-        match grid.passable_neighbours(c).find(|&n| h(n) == d - 1) {
+        match grid.neighbours(c).find(|&n| h(n) == d - 1) {
             Some(n) => {
                 cells.push(n);
                 c = n;
@@ -426,13 +501,14 @@ mod tests {
         (grid, index, starts[0], targets[0], field)
     }
 
-    fn query(from: Cell, to: Cell) -> Query {
+    fn query(from: Cell, to: Cell) -> Query<'static> {
         Query {
             from,
             to,
             start: 0,
             deadline: 60,
             max_expansions: 1 << 20,
+            obstacles: None,
         }
     }
 
@@ -516,5 +592,64 @@ mod tests {
             }
         }
         assert!(windowed > 120, "{windowed} windowed paths of 160");
+    }
+
+    /// A corridor from (0, 6) to (9, 6) whose cell (4, 6) a moving obstacle holds, beside a
+    /// detour of 21 steps over the top; the map, the distances on it with the obstacle's cell
+    /// passable and as it is, the ends and the obstacle's cell.
+    fn a_corridor_held_by_an_obstacle() -> (Grid, Vec<u32>, Vec<u16>, Cell, Cell, Cell) {
+        let mut rows = vec!["..........".to_string()];
+        rows.extend((0..5).map(|_| ".########.".to_string()));
+        rows.push("..........".to_string());
+        let mut grid = crate::map::formats::parse_text_grid(&rows.join("\n"), DEFAULT_MAX_CELLS)
+            .expect("a map");
+        let (from, to, held) = (grid.cell(0, 6), grid.cell(9, 6), grid.cell(4, 6));
+        let mut field = Vec::new();
+        distances_into::<u32>(&grid, to, &mut field, &mut Vec::new());
+        grid.set_blocked(held, true);
+        let mut now = Vec::new();
+        distances_into::<u16>(&grid, to, &mut now, &mut Vec::new());
+        (grid, field, now, from, to, held)
+    }
+
+    #[test]
+    fn a_robot_waits_for_an_obstacle_that_leaves_soon_and_detours_round_one_that_stays() {
+        let (grid, field, now, from, to, held) = a_corridor_held_by_an_obstacle();
+        let index = SpaceTimeIndex::empty(grid.len(), 1);
+        let view = View {
+            index: &index,
+            robot: 0,
+            until: 4,
+        };
+        let h = |c: Cell| field[c as usize];
+        let plan = |leave: u32| {
+            let q = Query {
+                obstacles: Some(Obstacles { leave, now: &now }),
+                ..query(from, to)
+            };
+            sipp(&view, &grid, h, q).cells.expect("a path")
+        };
+        // Leaving at 8: the robot waits in the corridor to the window's end and goes on
+        // through it, there at 8 and home at 13 (the window's end repairs the path if the
+        // obstacle is still there).
+        let soon = plan(8);
+        assert_eq!(soon.iter().position(|&c| c == held), Some(8), "{soon:?}");
+        assert_eq!(soon.len(), 14, "{soon:?}");
+        // Staying for 100 steps: the detour (21 steps) is shorter than the wait.
+        let late = plan(100);
+        assert!(!late.contains(&held), "{late:?}");
+        assert_eq!(late.len(), 22, "{late:?}");
+    }
+
+    #[test]
+    fn the_wait_for_an_obstacle_counts_from_when_the_path_comes_there() {
+        let cells = [10, 11, 12, 13, 14];
+        let blocked = |c: Cell| c == 13;
+        // The path comes to cell 13 at time 3 + 3 = 6: from 6 to 9.
+        assert_eq!(obstacle_wait(&cells, 3, 4, 9, blocked), 3);
+        // Coming there after the obstacle has left, or from a time after the cell: none.
+        assert_eq!(obstacle_wait(&cells, 3, 4, 5, blocked), 0);
+        assert_eq!(obstacle_wait(&cells, 3, 7, 20, blocked), 0);
+        assert_eq!(obstacle_wait(&cells, 3, 4, 9, |_| false), 0);
     }
 }

@@ -110,6 +110,22 @@ pub(crate) struct JointStep {
     pub window: Option<u32>,
     /// The refinement's budget: SIPP states expanded, or milliseconds (not reproducible).
     pub refine: crate::config::Refinement,
+    /// The steps a moving obstacle is expected to stay on a cell ([`obstacle_stay`]).
+    pub obstacle_stay: u32,
+}
+
+/// The longest expected stay of a moving obstacle on a cell, in steps.
+pub(crate) const MAX_STAY: u32 = 1000;
+
+/// The steps a moving obstacle is expected to stay on a cell at ω̂ (% of the dynamic
+/// obstacles changing each step): each changes with probability ω̂ / 100 a step, so it
+/// stays 100 / ω̂ steps (at most [`MAX_STAY`]).
+pub(crate) fn obstacle_stay(omega_hat: f64) -> u32 {
+    if omega_hat > 0.0 {
+        (100.0 / omega_hat).round().min(f64::from(MAX_STAY)) as u32
+    } else {
+        MAX_STAY
+    }
 }
 
 /// The layer: the plan, its refinement and the stall watch.
@@ -140,6 +156,9 @@ pub(crate) struct JointLayer {
     budget: usize,
     /// Whether the map changed since the last step's planning (every field out of date).
     map_moved: bool,
+    /// Distances on the map of the cells ever seen free, waiting for a moving obstacle
+    /// weighed against the detour (`wait_for_obstacles`; set before the first change).
+    pub wait_for_obstacles: bool,
     /// Per robot: the time of the conflict that the window's end found it in, where its
     /// path stays in the table until its repair (`u32::MAX`: none; scratch).
     late: Vec<u32>,
@@ -183,6 +202,7 @@ impl JointLayer {
             wait: STALL_STEPS,
             budget: 1,
             map_moved: false,
+            wait_for_obstacles: false,
             old: Vec::new(),
             late: Vec::new(),
             local: Default::default(),
@@ -278,9 +298,23 @@ impl JointLayer {
         }
     }
 
-    /// The map changed in `changed` (obstacles added and removed).
-    pub fn map_changed(&mut self, changed: impl Iterator<Item = Cell>) {
-        self.planner.map_changed(changed);
+    /// The map became `grid`: moving obstacles took the cells `moved` and left `removed`,
+    /// and `revealed` are walls found on cells thought free (with `wait_for_obstacles`,
+    /// [`Planner::obstacles_changed`]).
+    pub fn obstacles_changed(
+        &mut self,
+        grid: &Grid,
+        moved: &[Cell],
+        removed: &[Cell],
+        revealed: &[Cell],
+    ) {
+        if self.wait_for_obstacles {
+            self.planner
+                .obstacles_changed(grid, moved, removed, revealed);
+        } else {
+            let changed = moved.iter().chain(removed).chain(revealed).copied();
+            self.planner.map_changed(changed);
+        }
         self.map_moved = true;
     }
 
@@ -359,6 +393,7 @@ impl JointLayer {
         p.restart(now, positions);
         let end = settings.window.map_or(u32::MAX, |w| now.saturating_add(w));
         p.until = end;
+        p.obstacle_stay = settings.obstacle_stay;
         // A repair rejoins the old path where the ball it searches is small beside the map
         // (there an exact field would cost a search of the whole map, and the refinement's
         // rounds are few). There the table holds no visits past the window, which are in no
@@ -560,8 +595,18 @@ impl JointLayer {
                 u32::MAX
             };
             let sure = p.until == u32::MAX && planned;
+            // A robot whose plan waits on its cell for a moving obstacle to leave the next
+            // cell of its way waits on the map, not on the crowd.
+            let waits = planned
+                && p.obstacles_moved()
+                && p.index
+                    .path(k as u32)
+                    .remaining(now)
+                    .iter()
+                    .find(|&&c| c != at)
+                    .is_some_and(|&c| grid.is_blocked(c));
             let g = &mut self.progress[k];
-            if sure || d < g.manhattan || left < g.remaining {
+            if sure || waits || d < g.manhattan || left < g.remaining {
                 *g = Progress {
                     manhattan: g.manhattan.min(d),
                     remaining: g.remaining.min(left),

@@ -182,6 +182,7 @@ impl Escape {
             let can = reachable(&local, &start, &goals);
             let problem = Problem {
                 grid: &local,
+                distance_map: &local,
                 targets: &goals,
                 reachable: &can,
             };

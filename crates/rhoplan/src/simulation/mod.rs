@@ -298,6 +298,7 @@ impl Simulation {
                 longest,
                 rng(config.scenario.seed, Stream::JointPlan),
             );
+            layer.wait_for_obstacles = settings.wait_for_obstacles;
             let window = settings.window.steps(0.0, config.environment.change_rate);
             let work = crate::motion::joint::FIRST_PLAN_WORK;
             let (passes, by_lacam, too_large) = layer.first_plan(&grid, window, work);

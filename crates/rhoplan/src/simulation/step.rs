@@ -47,6 +47,12 @@ impl Simulation {
         let mut change = self
             .environment
             .step(&mut self.grid, forbidden, &mut self.dynamics);
+        // The joint layer tells obstacles that moved from walls found (they may leave).
+        if let Some(joint) = &mut self.joint {
+            if !change.added.is_empty() || !change.removed.is_empty() || !self.revealed.is_empty() {
+                joint.obstacles_changed(&self.grid, &change.added, &change.removed, &self.revealed);
+            }
+        }
         // Obstacles revealed from outside since the last step (on the map already).
         if !self.revealed.is_empty() {
             change.added.append(&mut self.revealed);
@@ -64,9 +70,6 @@ impl Simulation {
             let changed = || change.added.iter().chain(&change.removed).copied();
             if let Some(pibt) = &mut self.pibt {
                 pibt.map_changed(changed());
-            }
-            if let Some(joint) = &mut self.joint {
-                joint.map_changed(changed());
             }
         }
         change
@@ -200,6 +203,7 @@ impl Simulation {
         let settings = crate::motion::joint::JointStep {
             window,
             refine: layer.refine,
+            obstacle_stay: crate::motion::joint::obstacle_stay(m.omega_hat),
         };
         let (searches, plans) = (joint.stats.searches, joint.stats.plans);
         let mut changed = std::mem::take(&mut self.buffers.replanned);

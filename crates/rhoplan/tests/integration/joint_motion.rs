@@ -322,3 +322,69 @@ fn on_a_large_changing_map_repairs_rejoin_their_old_paths_and_all_arrive() {
         );
     }
 }
+
+/// warehouse-10-20-10-2-1 with the first `robots` of its scenario, ω = 1 % (30 % of the
+/// shelves dynamic, the map kept connected), the `scale` profile, with or without waiting
+/// for moving obstacles: the run's totals (its trace checked by the validator).
+fn changing_warehouse(robots: usize, seed: u64, wait_for_obstacles: bool) -> RunMetrics {
+    let map = include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1.map");
+    let scen = include_str!("../../../../tests/data/maps/warehouse-10-20-10-2-1-gen-1-500.scen");
+    let grid = rhoplan::map::formats::parse_movingai_map(map, DEFAULT_MAX_CELLS).expect("a map");
+    let pairs: Vec<_> = rhoplan::map::formats::parse_scen(scen)
+        .expect("a scenario")
+        .iter()
+        .map(|e| (e.start, e.goal))
+        .collect();
+    let config = Settings {
+        robots,
+        steps: 1000,
+        change_rate: 1.0,
+        dynamic_share: 30.0,
+        keep_connected: true,
+        seed,
+        wait_for_obstacles,
+        ..rhoplan::config::Profile::Scale.apply(Settings::default())
+    }
+    .config()
+    .unwrap();
+    let scenario = Scenario::from_map(grid, &config, Some(&pairs)).expect("a scenario");
+    run_and_check(&config, scenario).metrics
+}
+
+#[test]
+fn robots_that_wait_for_moving_obstacles_arrive_and_never_meet() {
+    // On small changing maps the runs differ with the option (it is in effect), every
+    // robot arrives and every trace passes the validator.
+    let mut differ = 0;
+    for seed in 0..3 {
+        let (config, scenario) = crowd(seed, 16, 20.0, 1.0);
+        let waiting = Settings {
+            wait_for_obstacles: true,
+            ..config.clone().settings()
+        }
+        .config()
+        .unwrap();
+        let a = run_and_check(&waiting, scenario.clone()).metrics;
+        let b = run_and_check(&config, scenario).metrics;
+        assert_eq!(a.arrived, a.robots, "seed {seed}: {:?}", a.not_arrived);
+        differ += usize::from(a != b);
+    }
+    assert!(differ > 0, "waiting for obstacles changed no run");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 20 s unoptimised")]
+fn waiting_for_moving_obstacles_beats_the_detours_in_a_changing_warehouse() {
+    // Where moving shelves close one-wide aisles, waiting for one to move is often shorter
+    // than the way round the block: over three seeds, 20 robots come home sooner in sum
+    // (measured 11,809 against 15,065 steps) and every one arrives.
+    let (mut waiting, mut detouring) = (0, 0);
+    for seed in 1..=3 {
+        let a = changing_warehouse(20, seed, true);
+        let b = changing_warehouse(20, seed, false);
+        assert_eq!(a.arrived, a.robots, "seed {seed}: {:?}", a.not_arrived);
+        waiting += a.sum_of_costs;
+        detouring += b.sum_of_costs;
+    }
+    assert!(waiting < detouring, "{waiting} against {detouring}");
+}
