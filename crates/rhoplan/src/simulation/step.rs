@@ -244,6 +244,14 @@ impl Simulation {
         changed.truncate(kept);
         robots.new_task.fill(false);
         m.replans = changed.len() as u32;
+        // The layer tells only the robots it planned again; where the map changed, any
+        // robot's way may have opened or closed: each is read from the map as it is.
+        if !change.added.is_empty() || !change.removed.is_empty() {
+            let joined = crate::mapf::lacam::reachable(&self.grid, &self.positions, &self.targets);
+            for (flag, &joined) in robots.no_path.iter_mut().zip(&joined) {
+                *flag = !joined;
+            }
+        }
         m.no_path = robots.no_path.iter().filter(|&&b| b).count() as u32;
         self.totals.lacam_searches += joint.stats.searches - searches;
         self.totals.lacam_plans += joint.stats.plans - plans;

@@ -139,3 +139,33 @@ fn a_target_walled_off_is_cut_off_not_stalled() {
         assert_ne!(sim.positions()[0], sim.targets()[0], "{motion:?}");
     }
 }
+
+#[test]
+fn a_way_closed_past_the_joint_plans_window_counts_as_no_path_at_once() {
+    // A 40 × 3 corridor, the joint layer's window 4 steps: a wall across x = 30 closes the
+    // robot's target off far past the window, where no repair looks yet. Each step's
+    // metrics read the robots' ways from the map, so the robot counts as having no path
+    // from the step of the change on.
+    let config = Settings {
+        robots: 1,
+        steps: 60,
+        change_rate: 0.0,
+        motion: Motion::Joint,
+        plan_window: rhoplan::motion::joint::PlanWindow::Steps(4),
+        ..Settings::default()
+    }
+    .config()
+    .unwrap();
+    let grid = Grid::new(40, 3).unwrap();
+    let pairs = [(Position::new(0, 1), Position::new(39, 1))];
+    let scenario = Scenario::from_map(grid, &config, Some(&pairs)).unwrap();
+    let mut sim = Simulation::new(&config, scenario)
+        .unwrap()
+        .with_revealed_obstacles();
+    assert_eq!(sim.step().no_path, 0);
+    for y in 0..3 {
+        sim.reveal_obstacle(Position::new(30, y)).unwrap();
+    }
+    assert_eq!(sim.step().no_path, 1, "the step of the change");
+    assert_eq!(sim.step().no_path, 1, "the step after");
+}
