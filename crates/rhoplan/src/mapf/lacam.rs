@@ -55,9 +55,6 @@ pub(crate) enum Search {
 /// target on the map (one that cannot counts as arrived wherever it stands).
 pub(crate) struct Problem<'a> {
     pub grid: &'a Grid,
-    /// The map the distances are measured on (`grid`, or a map with more cells passable:
-    /// [`crate::mapf::planner::Planner::obstacles_changed`]).
-    pub distance_map: &'a Grid,
     pub targets: &'a [Cell],
     pub reachable: &'a [bool],
 }
@@ -142,12 +139,9 @@ impl Candidates for Choices<'_, '_> {
         let from = out.len();
         out.push(c);
         out.extend(grid.passable_neighbours(c));
-        let dist = self.fields.field(
-            self.problem.distance_map,
-            r,
-            self.problem.targets[r],
-            &out[from..],
-        );
+        let dist = self
+            .fields
+            .field(grid, r, self.problem.targets[r], &out[from..]);
         let h = self.node;
         out[from..].sort_unstable_by_key(|&v| (dist[v as usize], tie(h, robot, v)));
     }
@@ -178,8 +172,8 @@ impl Candidates for Choices<'_, '_> {
 impl Choices<'_, '_> {
     /// Robot `r`'s distance from `v` to its target.
     fn distance(&mut self, r: u32, v: Cell) -> u32 {
-        let (map, target) = (self.problem.distance_map, self.problem.targets[r as usize]);
-        u32::from(self.fields.field(map, r as usize, target, &[v])[v as usize])
+        let (grid, target) = (self.problem.grid, self.problem.targets[r as usize]);
+        u32::from(self.fields.field(grid, r as usize, target, &[v])[v as usize])
     }
 
     /// The ways on from `v` for a robot that came from `from`: its neighbours but `from` and
@@ -279,8 +273,7 @@ impl Lacam {
                 if problem.done(i, start[i]) {
                     0.0
                 } else {
-                    let d =
-                        fields.field(problem.distance_map, i, problem.targets[i], &start[i..=i]);
+                    let d = fields.field(problem.grid, i, problem.targets[i], &start[i..=i]);
                     f32::from(d[start[i] as usize]) / n as f32
                 }
             })
@@ -603,7 +596,6 @@ mod tests {
         let can = reachable(g, start, targets);
         let problem = Problem {
             grid: g,
-            distance_map: g,
             targets,
             reachable: &can,
         };
@@ -724,7 +716,6 @@ mod tests {
         let can = reachable(&g, &start, &targets);
         let problem = Problem {
             grid: &g,
-            distance_map: &g,
             targets: &targets,
             reachable: &can,
         };

@@ -526,11 +526,13 @@ impl Planner {
         let can = reachable(grid, from, &self.targets);
         let problem = Problem {
             grid,
-            distance_map: self.seen.as_ref().unwrap_or(grid),
             targets: &self.targets,
             reachable: &can,
         };
-        match Lacam::default().solve(&problem, &mut self.fields, from, budget) {
+        // LaCAM plans every robot home on the map as it is: its distances are those, where
+        // the plan's own are measured on the map of the cells ever seen free.
+        let fields = self.now_fields.as_mut().unwrap_or(&mut self.fields);
+        match Lacam::default().solve(&problem, fields, from, budget) {
             Search::Found(configs) => Some(configs),
             Search::Exhausted => None,
         }

@@ -182,7 +182,6 @@ impl Escape {
             let can = reachable(&local, &start, &goals);
             let problem = Problem {
                 grid: &local,
-                distance_map: &local,
                 targets: &goals,
                 reachable: &can,
             };

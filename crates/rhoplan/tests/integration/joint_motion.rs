@@ -377,7 +377,7 @@ fn robots_that_wait_for_moving_obstacles_arrive_and_never_meet() {
 fn waiting_for_moving_obstacles_beats_the_detours_in_a_changing_warehouse() {
     // Where moving shelves close one-wide aisles, waiting for one to move is often shorter
     // than the way round the block: over three seeds, 20 robots come home sooner in sum
-    // (measured 11,809 against 15,065 steps) and every one arrives.
+    // (measured 12,415 against 15,065 steps) and every one arrives.
     let (mut waiting, mut detouring) = (0, 0);
     for seed in 1..=3 {
         let a = changing_warehouse(20, seed, true);
