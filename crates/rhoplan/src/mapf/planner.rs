@@ -197,8 +197,8 @@ impl Planner {
         })
     }
 
-    /// Whether some cell of the map now is taken by a moving obstacle that may leave it
-    /// (the distances' map is not the map).
+    /// Whether the distances are measured on the map of the cells ever seen free (a moving
+    /// obstacle has taken a free cell since the start).
     pub fn obstacles_moved(&self) -> bool {
         self.seen.is_some()
     }

@@ -239,18 +239,26 @@ fn refinement_at_each_step_never_costs_more_on_a_static_map() {
 #[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
 fn a_changing_map_is_the_same_on_one_thread_as_on_two() {
     let (config, scenario) = crowd(3, 24, 20.0, 2.0);
-    let on = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("a pool")
-            .install(|| run_and_check(&config, scenario.clone()))
-    };
-    let (one, two) = (on(1), on(2));
-    assert_eq!(one.metrics, two.metrics);
-    assert_eq!(one.per_step, two.per_step);
-    assert_eq!(one.trace, two.trace);
-    assert!(one.metrics.replans > 0, "the map's changes made no repair");
+    for wait_for_obstacles in [false, true] {
+        let config = Settings {
+            wait_for_obstacles,
+            ..config.clone().settings()
+        }
+        .config()
+        .unwrap();
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool")
+                .install(|| run_and_check(&config, scenario.clone()))
+        };
+        let (one, two) = (on(1), on(2));
+        assert_eq!(one.metrics, two.metrics, "waiting {wait_for_obstacles}");
+        assert_eq!(one.per_step, two.per_step);
+        assert_eq!(one.trace, two.trace);
+        assert!(one.metrics.replans > 0, "the map's changes made no repair");
+    }
 }
 
 #[test]
