@@ -6,6 +6,7 @@
 //! online) from the robots' cells then, and its reservations count up to a window's end
 //! (`until`; `u32::MAX`: the whole plan). A robot is planned (its path in the table) or not.
 
+use crate::environment::MapChange;
 use crate::map::{Cell, Grid};
 use crate::mapf::distances::DistanceTable;
 use crate::mapf::sipp::{sipp_in, Obstacles, Query, View};
@@ -136,49 +137,59 @@ impl Planner {
         self.shortest_at.fill(u32::MAX);
     }
 
-    /// The map became `grid`: the dynamic environment's obstacles took the cells `moved`
-    /// (free before) and left `removed`; `revealed` are obstacles found on cells thought
-    /// free (walls all along, never seen free). The map the distances are measured on keeps
-    /// `moved` passable.
+    /// The map became `grid`: the dynamic environment's obstacles took the cells
+    /// `change.added` (free before) and left `change.removed`; `revealed` are obstacles found
+    /// on cells thought free (walls all along, never seen free). With `keep_seen`, the map
+    /// the distances are measured on keeps the cells obstacles took passable (from the first
+    /// such change on); without, it is the map.
     pub fn obstacles_changed(
         &mut self,
         grid: &Grid,
-        moved: &[Cell],
-        removed: &[Cell],
+        change: &MapChange,
         revealed: &[Cell],
+        keep_seen: bool,
     ) {
+        let (moved, removed) = (&change.added, &change.removed);
+        if !keep_seen {
+            let changed = moved.iter().chain(removed).chain(revealed).copied();
+            self.map_changed(changed);
+            return;
+        }
         if self.seen.is_none() && !moved.is_empty() {
-            // Until now the distances' map was the map itself (before this change).
-            let mut seen = grid.clone();
-            for &c in moved {
-                seen.set_blocked(c, false);
+            // Until now the distances were measured on the map itself: the map before this
+            // change.
+            let mut before = grid.clone();
+            for &c in moved.iter().chain(revealed) {
+                before.set_blocked(c, false);
             }
-            self.seen = Some(seen);
+            for &c in removed {
+                before.set_blocked(c, true);
+            }
+            self.seen = Some(before);
             self.now_fields = Some(DistanceTable::with_budget(self.fields.budget()));
             self.held = vec![false; grid.len()];
-            self.fields
-                .map_changed(removed.iter().chain(revealed).copied());
-        } else if let Some(seen) = &mut self.seen {
-            let opened = removed.iter().filter(|&&c| seen.is_blocked(c));
-            let closed = revealed.iter().filter(|&&c| seen.is_passable(c));
-            let changed: Vec<Cell> = opened.chain(closed).copied().collect();
-            for &c in &changed {
-                seen.set_blocked(c, grid.is_blocked(c));
-            }
-            self.fields.map_changed(changed.into_iter());
-        } else {
-            self.fields
-                .map_changed(removed.iter().chain(revealed).copied());
         }
-        if let Some(now) = &mut self.now_fields {
-            now.map_changed(moved.iter().chain(removed).chain(revealed).copied());
-        }
-        if self.seen.is_some() {
-            for &c in moved.iter().chain(removed) {
-                let now = grid.is_blocked(c);
-                let was = std::mem::replace(&mut self.held[c as usize], now);
-                self.held_count = self.held_count + usize::from(now) - usize::from(was);
+        match &mut self.seen {
+            // A cell opens on the seen map where an obstacle left it for the first time, and
+            // closes where a wall is found; cells that obstacles take stay as they were.
+            Some(seen) => {
+                let opened = removed.iter().filter(|&&c| seen.is_blocked(c));
+                let closed = revealed.iter().filter(|&&c| seen.is_passable(c));
+                self.fields.map_changed(opened.chain(closed).copied());
+                for &c in removed.iter().chain(revealed) {
+                    seen.set_blocked(c, grid.is_blocked(c));
+                }
+                let now = self.now_fields.as_mut().expect("made with the seen map");
+                now.map_changed(moved.iter().chain(removed).chain(revealed).copied());
+                for &c in moved.iter().chain(removed) {
+                    let now = grid.is_blocked(c);
+                    let was = std::mem::replace(&mut self.held[c as usize], now);
+                    self.held_count = self.held_count + usize::from(now) - usize::from(was);
+                }
             }
+            None => self
+                .fields
+                .map_changed(removed.iter().chain(revealed).copied()),
         }
         self.shortest_at.fill(u32::MAX);
     }
@@ -561,7 +572,8 @@ mod tests {
         let (moved, left) = (grid.cell(1, 0), grid.cell(1, 1));
         grid.set_blocked(moved, true);
         grid.set_blocked(left, false);
-        p.obstacles_changed(&grid, &[moved], &[left], &[]);
+        let change = |added: Vec<Cell>, removed: Vec<Cell>| MapChange { removed, added };
+        p.obstacles_changed(&grid, &change(vec![moved], vec![left]), &[], true);
         p.restart(0, &[from]);
         assert_eq!(p.shortest(&grid, 0), 3);
         assert!(p.obstacles_moved());
@@ -572,12 +584,35 @@ mod tests {
         assert_eq!(p.obstacle_wait(&round), 0);
         // It leaves again: no wait. A wall found on (2, 0) is a wall: the way goes round.
         grid.set_blocked(moved, false);
-        p.obstacles_changed(&grid, &[], &[moved], &[]);
+        p.obstacles_changed(&grid, &change(vec![], vec![moved]), &[], true);
         assert_eq!(p.obstacle_wait(&through), 0);
         let wall = grid.cell(2, 0);
         grid.set_blocked(wall, true);
-        p.obstacles_changed(&grid, &[], &[], &[wall]);
+        p.obstacles_changed(&grid, &change(vec![], vec![]), &[wall], true);
         p.restart(0, &[from]);
         assert_eq!(p.shortest(&grid, 0), 7);
+        // LaCAM, which plans on the map as it is, reads the distances on it.
+        let before = p.now_fields.as_ref().expect("kept").computed();
+        assert!(p.lacam(&grid, &[from], 1 << 10).is_some());
+        assert!(p.now_fields.as_ref().expect("kept").computed() > before);
+    }
+
+    #[test]
+    fn without_keeping_the_seen_map_the_distances_are_the_maps() {
+        let mut grid = parse_text_grid("....\n.##.\n....", DEFAULT_MAX_CELLS).expect("a map");
+        let (from, to) = (grid.cell(0, 0), grid.cell(3, 0));
+        let mut p = Planner::new(grid.len(), vec![from], vec![to], 0, 100, 1 << 20);
+        let (moved, left) = (grid.cell(1, 0), grid.cell(1, 1));
+        grid.set_blocked(moved, true);
+        grid.set_blocked(left, false);
+        let change = MapChange {
+            removed: vec![left],
+            added: vec![moved],
+        };
+        p.obstacles_changed(&grid, &change, &[], false);
+        p.restart(0, &[from]);
+        // Round the walls by the bottom row: the way along the top is closed.
+        assert_eq!(p.shortest(&grid, 0), 7);
+        assert!(!p.obstacles_moved());
     }
 }

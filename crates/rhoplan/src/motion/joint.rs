@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 
 use rand_chacha::ChaCha8Rng;
 
+use crate::environment::MapChange;
 use crate::map::{Cell, Grid};
 use crate::mapf::planner::{Planner, START_HOLD};
 use crate::mapf::refine::{Budget, Refiner};
@@ -298,23 +299,12 @@ impl JointLayer {
         }
     }
 
-    /// The map became `grid`: moving obstacles took the cells `moved` and left `removed`,
-    /// and `revealed` are walls found on cells thought free (with `wait_for_obstacles`,
-    /// [`Planner::obstacles_changed`]).
-    pub fn obstacles_changed(
-        &mut self,
-        grid: &Grid,
-        moved: &[Cell],
-        removed: &[Cell],
-        revealed: &[Cell],
-    ) {
-        if self.wait_for_obstacles {
-            self.planner
-                .obstacles_changed(grid, moved, removed, revealed);
-        } else {
-            let changed = moved.iter().chain(removed).chain(revealed).copied();
-            self.planner.map_changed(changed);
-        }
+    /// The map became `grid` by the dynamic environment's `change`, and `revealed` are walls
+    /// found on cells thought free ([`Planner::obstacles_changed`], the seen map kept with
+    /// `wait_for_obstacles`).
+    pub fn obstacles_changed(&mut self, grid: &Grid, change: &MapChange, revealed: &[Cell]) {
+        self.planner
+            .obstacles_changed(grid, change, revealed, self.wait_for_obstacles);
         self.map_moved = true;
     }
 

@@ -50,7 +50,7 @@ impl Simulation {
         // The joint layer tells obstacles that moved from walls found (they may leave).
         if let Some(joint) = &mut self.joint {
             if !change.added.is_empty() || !change.removed.is_empty() || !self.revealed.is_empty() {
-                joint.obstacles_changed(&self.grid, &change.added, &change.removed, &self.revealed);
+                joint.obstacles_changed(&self.grid, &change, &self.revealed);
             }
         }
         // Obstacles revealed from outside since the last step (on the map already).
@@ -190,6 +190,10 @@ impl Simulation {
     ///     refinement, LaCAM where robots stall); the paths it changed become the robots'.
     fn plan_jointly(&mut self, change: &MapChange, m: &mut StepMetrics) {
         let planning = Instant::now();
+        // The layer tells only the robots it plans again; where the map changed, any robot's
+        // way may have opened or closed: each is read from the map as it is.
+        let moved = !change.added.is_empty() || !change.removed.is_empty();
+        let joined = moved.then(|| self.ways_home());
         let Some(joint) = &mut self.joint else {
             return;
         };
@@ -244,10 +248,7 @@ impl Simulation {
         changed.truncate(kept);
         robots.new_task.fill(false);
         m.replans = changed.len() as u32;
-        // The layer tells only the robots it planned again; where the map changed, any
-        // robot's way may have opened or closed: each is read from the map as it is.
-        if !change.added.is_empty() || !change.removed.is_empty() {
-            let joined = crate::mapf::lacam::reachable(&self.grid, &self.positions, &self.targets);
+        if let Some(joined) = joined {
             for (flag, &joined) in robots.no_path.iter_mut().zip(&joined) {
                 *flag = !joined;
             }
