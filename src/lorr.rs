@@ -8,8 +8,10 @@ use clap::{Args, Subcommand};
 use rhoplan::lorr::{
     replay, replay_2024, Output, Output2024, OutputFile, Problem, ProblemFile, Rules, Session,
 };
+use rhoplan::map::{Cell, Grid};
 use rhoplan::motion::turn::TurnPibt;
-use rhoplan::turning::{Heading, TurnAction};
+use rhoplan::motion::turn_window::{TurnWindow, WindowSettings};
+use rhoplan::turning::{Heading, TurnAction, TurnState};
 
 use crate::error::{CliError, CliResult};
 use crate::files::{check_output, parse_json, read_text, write_atomic};
@@ -65,9 +67,100 @@ pub struct RunArgs {
     /// competition's, and no output file is written) [default: turn].
     #[arg(long, value_name = "HOW", value_parser = crate::settings::parse_moves)]
     pub moves: Option<rhoplan::turning::Moves>,
+    /// The planner: window (a joint plan over the next W steps, PIBT's rollouts refined by
+    /// large-neighbourhood search within a work budget per step) or pibt (one PIBT step at a
+    /// time, no look-ahead) [default: window].
+    #[arg(long, value_name = "NAME", value_parser = ["window", "pibt"])]
+    pub planner: Option<String>,
+    /// The window planner's W, the steps each plan looks ahead (1–100) [default: 20].
+    #[arg(long, value_name = "STEPS")]
+    pub window: Option<usize>,
+    /// The window planner's rounds of refinement per step, its work budget (0: PIBT's
+    /// rollouts alone; at most 100000) [default: 200].
+    #[arg(long, value_name = "N")]
+    pub rounds: Option<usize>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// The motion planner of `lorr run`.
+enum Planner {
+    Pibt(Box<TurnPibt>),
+    Window(Box<TurnWindow>),
+}
+
+impl Planner {
+    /// The planner `args` name, for `robots` robots on `cells` cells (`grid`: robots that
+    /// move to any neighbour at once).
+    fn of(args: &RunArgs, cells: usize, robots: usize, grid: bool) -> Result<Self, CliError> {
+        let window = args.planner.as_deref() != Some("pibt");
+        if !window {
+            for (flag, given) in [
+                ("--window", args.window.is_some()),
+                ("--rounds", args.rounds.is_some()),
+            ] {
+                if given {
+                    errln!("warning: {flag} has no effect with --planner pibt; it is ignored")?;
+                }
+            }
+            return Ok(Self::Pibt(Box::new(if grid {
+                TurnPibt::on_grid(cells, robots)
+            } else {
+                TurnPibt::new(cells, robots)
+            })));
+        }
+        let mut settings = WindowSettings::default();
+        if let Some(w) = args.window {
+            if !(1..=100).contains(&w) {
+                return Err(CliError::input(anyhow!(
+                    "--window {w}: the window is 1 to 100 steps"
+                )));
+            }
+            settings.window = w;
+        }
+        if let Some(r) = args.rounds {
+            if r > 100_000 {
+                return Err(CliError::input(anyhow!(
+                    "--rounds {r}: at most 100000 rounds of refinement a step"
+                )));
+            }
+            settings.rounds = r;
+        }
+        Ok(Self::Window(Box::new(if grid {
+            TurnWindow::on_grid(cells, robots, settings)
+        } else {
+            TurnWindow::new(cells, robots, settings)
+        })))
+    }
+
+    /// The actions of robots that turn.
+    fn actions(
+        &mut self,
+        grid: &Grid,
+        t: u32,
+        states: &[TurnState],
+        goals: &[Option<Cell>],
+    ) -> Vec<TurnAction> {
+        match self {
+            Self::Pibt(p) => p.actions(grid, t, states, goals),
+            Self::Window(w) => w.actions(grid, t, states, goals),
+        }
+    }
+
+    /// The next cells of robots on the grid.
+    fn cells(
+        &mut self,
+        grid: &Grid,
+        t: u32,
+        states: &[TurnState],
+        goals: &[Option<Cell>],
+    ) -> Vec<Cell> {
+        match self {
+            Self::Pibt(p) => p.cells(grid, t, states, goals).to_vec(),
+            Self::Window(w) => w.cells(grid, t, states, goals),
+        }
+    }
 }
 
 /// Flags of `rhoplan lorr check`.
@@ -384,11 +477,7 @@ fn run(args: RunArgs) -> CliResult {
     }
     let limit = args.plan_time_limit.map(std::time::Duration::from_millis);
     let (cells, robots) = (problem.grid.len(), problem.starts.len());
-    let mut layer = if on_grid {
-        TurnPibt::on_grid(cells, robots)
-    } else {
-        TurnPibt::new(cells, robots)
-    };
+    let mut layer = Planner::of(&args, cells, robots, on_grid)?;
     let mut session = Session::new(problem);
     let mut times = Vec::with_capacity(steps as usize);
     let (mut late, started) = (0u32, std::time::Instant::now());

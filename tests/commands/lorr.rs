@@ -403,3 +403,76 @@ fn the_grid_comparison_counts_errands_and_writes_nothing() {
     assert!(stderr.contains("--out needs robots that turn"), "{stderr}");
     assert!(!dir.path("g.json").exists());
 }
+
+/// `lorr run --planner`: the window planner (the default) finishes more errands than one
+/// PIBT step at a time on the same problem, both valid under the independent count; the
+/// window's flags are checked, and have no effect (a warning) with `--planner pibt`.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
+fn the_window_planner_beats_pibt_alone_and_its_flags_are_checked() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let p = problem.to_str().unwrap();
+    let (window, _) = run_problem(&dir, &[p, "--steps", "100"], "w.json");
+    let (pibt, _) = run_problem(&dir, &[p, "--steps", "100", "--planner", "pibt"], "p.json");
+    let count = |v: &Value| v["numTaskFinished"].as_u64().unwrap();
+    assert_eq!(own_count(&dir.path(""), &window), count(&window));
+    assert_eq!(own_count(&dir.path(""), &pibt), count(&pibt));
+    assert!(
+        count(&window) > count(&pibt),
+        "window {} against PIBT {}",
+        count(&window),
+        count(&pibt)
+    );
+}
+
+#[test]
+fn the_window_planner_s_flags_are_checked() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let p = problem.to_str().unwrap();
+    for (flag, value, message) in [
+        ("--window", "0", "the window is 1 to 100 steps"),
+        ("--window", "101", "the window is 1 to 100 steps"),
+        ("--rounds", "100001", "at most 100000 rounds"),
+    ] {
+        let o = dir
+            .rhoplan([
+                "lorr", "run", p, "--steps", "3", flag, value, "--out", "x.json",
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(message) && err.contains(flag), "{err}");
+        assert!(!dir.path("x.json").exists());
+    }
+    let o = dir
+        .rhoplan([
+            "lorr",
+            "run",
+            p,
+            "--steps",
+            "3",
+            "--planner",
+            "pibt",
+            "--window",
+            "5",
+            "--out",
+            "y.json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: --window has no effect with --planner pibt"),
+        "{err}"
+    );
+    let (short, _) = run_problem(
+        &dir,
+        &[p, "--steps", "5", "--window", "3", "--rounds", "0"],
+        "z.json",
+    );
+    assert_eq!(short["AllValid"], "Yes");
+}

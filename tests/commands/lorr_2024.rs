@@ -162,6 +162,7 @@ fn run_problem(dir: &TestDir, args: &[&str], out: &str) -> (Value, String) {
 }
 
 #[test]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 50 s unoptimised")]
 fn rhoplan_schedules_and_runs_a_2024_problem_validly_and_reproducibly() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
@@ -240,6 +241,23 @@ fn rhoplan_schedules_and_runs_a_2024_problem_validly_and_reproducibly() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stdout).contains("does NOT hold"));
+}
+
+/// The first tier's short run: a few steps of the default planner under the 2024 rules,
+/// counted again by this file's own checker and by `lorr check`.
+#[test]
+fn a_short_2024_run_counts_the_same_twice() {
+    let dir = TestDir::new();
+    let problem = copy_problem(&dir);
+    let p = problem.to_str().unwrap();
+    let (out, _) = run_problem(&dir, &[p, "--steps", "12"], "s.json");
+    assert_eq!(out["AllValid"], "Yes");
+    assert_eq!(out["numPlannerErrors"], 0);
+    let claimed = out["numTaskFinished"].as_u64().unwrap();
+    let events = out["events"].as_array().unwrap().len() as u64;
+    assert_eq!(own_count(&dir.path(""), &out), (claimed, events));
+    assert!(events > 0, "no errand in 12 steps of 100 robots");
+    dir.rhoplan(["lorr", "check", p, "s.json"]).assert().code(0);
 }
 
 #[test]

@@ -21,6 +21,7 @@ pub mod lacam;
 pub mod pibt;
 pub mod plan_window;
 pub mod turn;
+pub mod turn_window;
 
 use serde::{Deserialize, Serialize};
 

@@ -64,6 +64,9 @@ pub struct TurnPibt {
     /// Whether a move's turns count in the order of a robot's candidates (false: robots on
     /// the grid, the comparison without turning).
     turning: bool,
+    /// Whether the calls make no new fields (a planner running the layer ahead of time,
+    /// after its step's first call: [`TurnPibt::hold_fields`]).
+    held: bool,
 }
 
 impl TurnPibt {
@@ -93,6 +96,7 @@ impl TurnPibt {
             waiting: Vec::new(),
             field_budget: (FIELD_CELLS_PER_STEP, FIELD_BATCH),
             turning: true,
+            held: false,
         }
     }
 
@@ -166,31 +170,35 @@ impl TurnPibt {
         // robot's at the first step, a few after each errand) made on all threads first, as
         // many as the step's budget allows; a robot left without one waits for it as if it
         // had no goal this step (it may be pushed aside), its priority still growing.
-        self.queries.clear();
-        self.query_ends.clear();
-        self.requests.clear();
-        for (k, &c) in self.current.iter().enumerate() {
-            self.queries.push(c);
-            self.queries.extend(grid.passable_neighbours(c));
-            self.query_ends.push(self.queries.len() as u32);
-            self.requests.push((k, self.targets[k]));
-        }
-        let (queries, ends) = (&self.queries, &self.query_ends);
-        self.deferred.clear();
-        self.fields.prefetch(
-            grid,
-            &self.requests,
-            |k| {
-                let start = if k == 0 { 0 } else { ends[k - 1] as usize };
-                &queries[start..ends[k] as usize]
-            },
-            self.field_budget,
-            &mut self.deferred,
-        );
-        self.waiting.clear();
-        self.waiting.resize(n, false);
-        for &k in &self.deferred {
-            self.waiting[k] = true;
+        // Ahead of time (`held`), the fields of the step's first call serve, and the robots
+        // that wait for theirs keep waiting.
+        if !(self.held && self.waiting.len() == n) {
+            self.queries.clear();
+            self.query_ends.clear();
+            self.requests.clear();
+            for (k, &c) in self.current.iter().enumerate() {
+                self.queries.push(c);
+                self.queries.extend(grid.passable_neighbours(c));
+                self.query_ends.push(self.queries.len() as u32);
+                self.requests.push((k, self.targets[k]));
+            }
+            let (queries, ends) = (&self.queries, &self.query_ends);
+            self.deferred.clear();
+            self.fields.prefetch(
+                grid,
+                &self.requests,
+                |k| {
+                    let start = if k == 0 { 0 } else { ends[k - 1] as usize };
+                    &queries[start..ends[k] as usize]
+                },
+                self.field_budget,
+                &mut self.deferred,
+            );
+            self.waiting.clear();
+            self.waiting.resize(n, false);
+            for &k in &self.deferred {
+                self.waiting[k] = true;
+            }
         }
         let mut world = World {
             grid,
@@ -209,6 +217,36 @@ impl TurnPibt {
             &mut self.order,
         );
         self.step.clear(&self.current);
+    }
+
+    /// PIBT's priorities: per robot, the steps since it last stood on its goal.
+    pub fn priorities(&self) -> &[u32] {
+        &self.elapsed
+    }
+
+    /// Sets PIBT's priorities (as [`TurnPibt::priorities`] gave them), so that a planner
+    /// that runs the layer ahead of time can put them back.
+    pub fn set_priorities(&mut self, elapsed: &[u32]) {
+        self.elapsed.clear();
+        self.elapsed.extend_from_slice(elapsed);
+    }
+
+    /// With `held`, the next calls make no new distance fields: a robot that waited for its
+    /// field at the last call keeps waiting (for a planner that runs the layer several steps
+    /// ahead within one step's budget of new fields).
+    pub fn hold_fields(&mut self, held: bool) {
+        self.held = held;
+    }
+
+    /// Whether robot `robot` waited at the last call for a distance field that the step's
+    /// budget left for the next.
+    pub fn waits_for_field(&self, robot: usize) -> bool {
+        self.waiting.get(robot).copied().unwrap_or(false)
+    }
+
+    /// The robots' distance fields, shared with a planner built on this layer.
+    pub(crate) fn fields_mut(&mut self) -> &mut DistanceTable {
+        &mut self.fields
     }
 
     /// PIBT's priorities after the step: the steps since each robot last stood on its goal.
