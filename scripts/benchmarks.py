@@ -742,8 +742,8 @@ def render_lorr(f):
     rows = ["The archive's `2023 Competition/Main Round Evaluation Instances` (MAPF-Competition/",
             "Benchmark-Archive): per instance `rhoplan lorr check PROBLEM BEST.json` (the best-known",
             "solution's errands replayed), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
-            "OUT.json` and `rhoplan lorr check PROBLEM OUT.json`; last, `rhoplan lorr run PROBLEM --moves",
-            "grid` (robots that move to any neighbour at once: not comparable, what turning costs):", "",
+            "OUT.json` (the window planner, the default) and `rhoplan lorr check PROBLEM OUT.json`; last,",
+            "`lorr run PROBLEM --moves grid` (moves to any neighbour at once: not comparable, what turning costs):", "",
             "| instance | robots | steps | best known (README) | replayed | rhoplan | share | valid, score holds | step median / max | wall | peak memory | on the grid (not comparable) |",
             "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for name in LORR_INSTANCES:
@@ -758,9 +758,9 @@ def render_lorr(f):
                     f"| {'yes' if s['holds'] else 'NO'} | {step_times(s)} | {fmt(s['wall'], 2)} s "
                     f"| {fmt(s['mb'], 0)} MB | {grid_cell(s, pub)} |")
     rows += ["", "`absent`: not in the archive's snapshot (MR23-I-09's task file too: not run). The start",
-             "kit's own simulator (tag 2023-archive, by hand: docs/lorr.md) replays rhoplan's outputs to",
-             "the same AllValid, errands, costs, makespan, paths, events, tasks and errors, but for those",
-             "of MR23-I-06 and -10, checked by `lorr check` only."]
+             "kit's own simulator (tag 2023-archive, by hand: docs/lorr.md) replayed the outputs of the",
+             "one-step layer (`--planner pibt`, up to MR23-I-02) to the same fields; the window planner's",
+             "outputs are checked by `lorr check` (and its test by a count of the test's own)."]
     return rows
 
 
@@ -768,7 +768,7 @@ def render_lorr2024(f):
     rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`: per instance `rhoplan",
             "lorr check PROBLEM BEST.json` (the best-known solution's score where the file keeps its",
             "schedule, else its moves), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
-            "OUT.json` (rhoplan's scheduler and motion layer) and `rhoplan lorr check PROBLEM OUT.json`;",
+            "OUT.json` (rhoplan's scheduler and window planner) and `rhoplan lorr check PROBLEM OUT.json`;",
             "the time per step is the planner's, scheduler included (the output's `plannerTimes`):", "",
             "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory |",
             "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"]

@@ -254,7 +254,7 @@ fn run_problem(dir: &TestDir, args: &[&str], out: &str) -> (Value, String) {
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 60 s unoptimised")]
 fn rhoplan_runs_the_problem_validly_and_reproducibly() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
@@ -362,7 +362,7 @@ fn run_with_robots_that_turn_validates_and_renders() {
 /// `lorr run --moves grid`: the same layer with robots on the grid, errands counted and no
 /// output file (it is no entry); `--out` with it is refused.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "long tier: about 1 s unoptimised")]
+#[cfg_attr(debug_assertions, ignore = "long tier: about 40 s unoptimised")]
 fn the_grid_comparison_counts_errands_and_writes_nothing() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
@@ -405,11 +405,10 @@ fn the_grid_comparison_counts_errands_and_writes_nothing() {
 }
 
 /// `lorr run --planner`: the window planner (the default) finishes more errands than one
-/// PIBT step at a time on the same problem, both valid under the independent count; the
-/// window's flags are checked, and have no effect (a warning) with `--planner pibt`.
+/// PIBT step at a time on the same problem, both valid under the independent count.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "long tier: about 3 s unoptimised")]
-fn the_window_planner_beats_pibt_alone_and_its_flags_are_checked() {
+#[cfg_attr(debug_assertions, ignore = "long tier: about 20 s unoptimised")]
+fn the_window_planner_beats_pibt_alone() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
     let p = problem.to_str().unwrap();
@@ -426,6 +425,8 @@ fn the_window_planner_beats_pibt_alone_and_its_flags_are_checked() {
     );
 }
 
+/// The window's flags are checked (exit 2, no file), and have no effect (a warning) with
+/// `--planner pibt`.
 #[test]
 fn the_window_planner_s_flags_are_checked() {
     let dir = TestDir::new();
