@@ -148,6 +148,19 @@ impl Planner {
         }
     }
 
+    /// What the window planner's refinement did, as a line for the summary.
+    fn summary(&self) -> Option<String> {
+        let Self::Window(w) = self else {
+            return None;
+        };
+        let s = w.stats();
+        Some(format!(
+            "window planner: {} of {} rounds of refinement kept a cheaper plan, {} robot-steps \
+             saved in all",
+            s.improved, s.rounds, s.saved
+        ))
+    }
+
     /// The next cells of robots on the grid.
     fn cells(
         &mut self,
@@ -531,6 +544,9 @@ fn run(args: RunArgs) -> CliResult {
                 robots,
                 started.elapsed().as_secs_f64()
             )?;
+            if let Some(line) = layer.summary() {
+                outln!("{line}")?;
+            }
         }
         return Ok(());
     }
@@ -569,6 +585,9 @@ fn run(args: RunArgs) -> CliResult {
                 String::new()
             }
         )?;
+        if let Some(line) = layer.summary() {
+            outln!("{line}")?;
+        }
         outln!("rhoplan lorr run: wrote {}", out.display())?;
     }
     Ok(())

@@ -412,8 +412,16 @@ fn the_window_planner_beats_pibt_alone() {
     let dir = TestDir::new();
     let problem = copy_problem(&dir);
     let p = problem.to_str().unwrap();
-    let (window, _) = run_problem(&dir, &[p, "--steps", "100"], "w.json");
-    let (pibt, _) = run_problem(&dir, &[p, "--steps", "100", "--planner", "pibt"], "p.json");
+    let (window, said) = run_problem(&dir, &[p, "--steps", "100"], "w.json");
+    let (pibt, pibt_said) =
+        run_problem(&dir, &[p, "--steps", "100", "--planner", "pibt"], "p.json");
+    // The summary says what the refinement did (20,000 rounds: 200 a step), PIBT's nothing.
+    assert!(
+        said.contains("rounds of refinement kept a cheaper plan")
+            && said.contains("of 20000 rounds"),
+        "{said}"
+    );
+    assert!(!pibt_said.contains("window planner"), "{pibt_said}");
     let count = |v: &Value| v["numTaskFinished"].as_u64().unwrap();
     assert_eq!(own_count(&dir.path(""), &window), count(&window));
     assert_eq!(own_count(&dir.path(""), &pibt), count(&pibt));
