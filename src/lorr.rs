@@ -32,8 +32,8 @@ pub enum LorrCommand {
     /// the file's (a 2024 file without a schedule: its moves only). Exit 0 when they agree, 1
     /// when they do not.
     Check(CheckArgs),
-    /// Run a problem: rhoplan's motion layer for robots that turn (PIBT on cells, executed
-    /// with turns) plans every step, under the rules of the problem's edition (2023, or 2024
+    /// Run a problem: rhoplan's planner for robots that turn (a window of PIBT's rollouts
+    /// refined by large-neighbourhood search) plans every step, under the rules of the problem's edition (2023, or 2024
     /// with rhoplan's scheduler), for the problem's simulation time; write the competition's
     /// output JSON of that edition, field for field as its start kit writes it (PlanViz reads
     /// both).
