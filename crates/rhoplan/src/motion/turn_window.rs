@@ -7,7 +7,8 @@
 //! rollout of W steps from the robots' states. A robot's cost in a plan is the step it first
 //! stands on its goal within the window, else W plus its estimate of the steps left from its
 //! state at the window's end (its distance to the goal plus the turns to face a cell nearer
-//! it). Then, for a work budget of rounds, a group of robots — one whose cost exceeds its
+//! it). A robot whose goal changed since the last step (a new task) is planned again at once,
+//! alone, against the others. Then, for a work budget of rounds, a group of robots — one whose cost exceeds its
 //! estimate from its state now (a delayed robot), and the robots whose plans cross the cells
 //! of its plan — is planned again one robot after the other, each by A* over (cell, heading,
 //! step) within the window against the plans of all the others; the group's new plans are kept
@@ -71,6 +72,8 @@ pub struct WindowStats {
     pub rounds: u64,
     /// Rounds whose new plans were kept (cheaper).
     pub improved: u64,
+    /// Robots with a new goal planned again at once, their new plan kept (cheaper).
+    pub repaired: u64,
     /// The cost saved by the kept rounds, in robot-steps.
     pub saved: u64,
 }
@@ -101,6 +104,8 @@ pub struct TurnWindow {
     stats: WindowStats,
     /// The last step's plan's cost, all robots' added up.
     planned: u64,
+    /// Each robot's goal at the last step (its cell without one).
+    last_targets: Vec<Cell>,
 }
 
 impl TurnWindow {
@@ -122,6 +127,7 @@ impl TurnWindow {
             search: Search::default(),
             stats: WindowStats::default(),
             planned: 0,
+            last_targets: Vec::new(),
         }
     }
 
@@ -229,7 +235,16 @@ impl TurnWindow {
                 fresh
             }
         };
-        self.refine(grid, states, &targets);
+        // The robots whose goal changed since the last step (a new task or errand).
+        let changed: Vec<u32> = if self.last_targets.len() == n {
+            (0..n as u32)
+                .filter(|&k| self.last_targets[k as usize] != targets[k as usize])
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.refine(grid, states, &targets, &changed);
+        self.last_targets.clone_from(&targets);
         // The real priorities: aged by the step executed.
         let mut aged = priorities;
         aged.resize(n, 0);
@@ -317,7 +332,7 @@ impl TurnWindow {
     }
 
     /// Rounds of large-neighbourhood search on `self.plans`.
-    fn refine(&mut self, grid: &Grid, states: &[TurnState], targets: &[Cell]) {
+    fn refine(&mut self, grid: &Grid, states: &[TurnState], targets: &[Cell], changed: &[u32]) {
         let n = states.len();
         let (w, cells) = (self.window, self.cells);
         self.occ.clear();
@@ -340,11 +355,20 @@ impl TurnWindow {
             }
         }
         self.planned = costs.iter().map(|&c| u64::from(c)).sum();
-        if delayed.is_empty() || self.rounds == 0 {
+        let mut group = Vec::with_capacity(self.group);
+        // Repaired first: each robot with a new goal, whose plan still leads to the old one.
+        for &k in changed {
+            if !self.layer.waits_for_field(k as usize) {
+                group.clear();
+                group.push(k);
+                if self.try_group(grid, states, targets, &group, &mut costs) {
+                    self.stats.repaired += 1;
+                }
+            }
+        }
+        if delayed.is_empty() {
             return;
         }
-        let mut group = Vec::with_capacity(self.group);
-        let mut old = Vec::with_capacity(self.group);
         for _ in 0..self.rounds {
             self.stats.rounds += 1;
             let seed = delayed[self.rng.random_range(0..delayed.len())];
@@ -354,55 +378,73 @@ impl TurnWindow {
                 let j = self.rng.random_range(0..=i);
                 group.swap(i, j);
             }
-            old.clear();
-            let before: u32 = group.iter().map(|&k| costs[k as usize]).sum();
-            for &k in &group {
+            if self.try_group(grid, states, targets, &group, &mut costs) {
+                self.stats.improved += 1;
+            }
+        }
+    }
+
+    /// Plans `group` again, one robot after the other in its order, against every other
+    /// robot's plan, and keeps the new plans if their costs add up to less than `costs` of
+    /// the old ones (then `costs` is brought up to date); whether it kept them.
+    fn try_group(
+        &mut self,
+        grid: &Grid,
+        states: &[TurnState],
+        targets: &[Cell],
+        group: &[u32],
+        costs: &mut [u32],
+    ) -> bool {
+        let (w, cells) = (self.window, self.cells);
+        let before: u32 = group.iter().map(|&k| costs[k as usize]).sum();
+        let mut old = Vec::with_capacity(group.len());
+        for &k in group {
+            let plan = std::mem::take(&mut self.plans[k as usize]);
+            self.unmark(k, &plan);
+            old.push(plan);
+        }
+        let mut after = 0u32;
+        let mut planned = 0;
+        for &k in group {
+            let r = k as usize;
+            let dist = self.layer.fields_mut().complete(grid, r, targets[r]);
+            let within = Within {
+                ahead: &self.ahead,
+                occ: &self.occ,
+                cells,
+                window: w,
+                turning: self.turning,
+            };
+            match self.search.plan(within, states[r], targets[r], dist) {
+                Some(plan) => {
+                    after += self.cost(grid, r, &plan, targets[r]);
+                    self.mark(k, &plan);
+                    self.plans[r] = plan;
+                    planned += 1;
+                }
+                None => break,
+            }
+        }
+        if planned == group.len() && after < before {
+            self.stats.saved += u64::from(before - after);
+            self.planned -= u64::from(before - after);
+            for &k in group {
+                let r = k as usize;
+                let plan = std::mem::take(&mut self.plans[r]);
+                costs[r] = self.cost(grid, r, &plan, targets[r]);
+                self.plans[r] = plan;
+            }
+            true
+        } else {
+            for &k in &group[..planned] {
                 let plan = std::mem::take(&mut self.plans[k as usize]);
                 self.unmark(k, &plan);
-                old.push(plan);
             }
-            let mut after = 0u32;
-            let mut planned = 0;
-            for &k in &group {
-                let r = k as usize;
-                let dist = self.layer.fields_mut().complete(grid, r, targets[r]);
-                let within = Within {
-                    ahead: &self.ahead,
-                    occ: &self.occ,
-                    cells,
-                    window: w,
-                    turning: self.turning,
-                };
-                match self.search.plan(within, states[r], targets[r], dist) {
-                    Some(plan) => {
-                        after += self.cost(grid, r, &plan, targets[r]);
-                        self.mark(k, &plan);
-                        self.plans[r] = plan;
-                        planned += 1;
-                    }
-                    None => break,
-                }
+            for (&k, plan) in group.iter().zip(old) {
+                self.mark(k, &plan);
+                self.plans[k as usize] = plan;
             }
-            if planned == group.len() && after < before {
-                self.stats.improved += 1;
-                self.stats.saved += u64::from(before - after);
-                self.planned -= u64::from(before - after);
-                for &k in &group {
-                    let r = k as usize;
-                    let plan = std::mem::take(&mut self.plans[r]);
-                    costs[r] = self.cost(grid, r, &plan, targets[r]);
-                    self.plans[r] = plan;
-                }
-            } else {
-                for &k in &group[..planned] {
-                    let plan = std::mem::take(&mut self.plans[k as usize]);
-                    self.unmark(k, &plan);
-                }
-                for (&k, plan) in group.iter().zip(old.drain(..)) {
-                    self.mark(k, &plan);
-                    self.plans[k as usize] = plan;
-                }
-            }
+            false
         }
     }
 
@@ -807,6 +849,8 @@ mod tests {
             let (done, first, stats) = run();
             assert!(done >= 2 * n, "seed {seed}: {done} errands for {n} robots");
             assert!(stats.improved > 0, "seed {seed}: {stats:?}");
+            // Robots given a new goal were planned again at once, cheaper than their plans.
+            assert!(stats.repaired > 0, "seed {seed}: {stats:?}");
             assert_eq!(run().1, first, "seed {seed}: the same run twice");
         }
     }
