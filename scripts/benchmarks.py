@@ -768,7 +768,7 @@ def render_lorr2024(f):
     rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`: per instance `rhoplan",
             "lorr check PROBLEM BEST.json` (the best-known solution's score where the file keeps its",
             "schedule, else its moves), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
-            "OUT.json` (rhoplan's scheduler and window planner) and `rhoplan lorr check PROBLEM OUT.json`;",
+            "OUT.json` (rhoplan's scheduler; the figures are the one-step layer's, `--planner pibt`, measured before the window planner became the default) and `rhoplan lorr check PROBLEM OUT.json`;",
             "the time per step is the planner's, scheduler included (the output's `plannerTimes`):", "",
             "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory |",
             "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"]
