@@ -404,6 +404,10 @@ def bench_lorr2024(ctx):
         row["step_max_ms"] = 1000 * max(times)
         c = sh([B, "lorr", "check", problem, mine])
         row["holds"] = "score holds" in c["out"]
+        # The one-step layer beside it (the window planner's starting point).
+        p = sh([B, "lorr", "run", problem, "--planner", "pibt", "--out", ctx.tmp(name + ".pibt.json")])
+        row["pibt_tasks"] = num(r"(\d+) tasks finished", p["out"], int)
+        row["pibt_wall"] = p["wall"]
         out[name] = row
     return out
 
@@ -764,14 +768,23 @@ def render_lorr(f):
     return rows
 
 
+def pibt_cell(s, pub):
+    """The one-step layer's tasks (and share of the best known) for a 2024 row."""
+    tasks = s.get("pibt_tasks")
+    if tasks is None:
+        return "–"
+    return f"{tasks:,} ({100 * tasks / pub:.0f} %)" if pub else f"{tasks:,}"
+
+
 def render_lorr2024(f):
     rows = ["The archive's `2024 Competition/Main Round Evaluation Instances`: per instance `rhoplan",
             "lorr check PROBLEM BEST.json` (the best-known solution's score where the file keeps its",
             "schedule, else its moves), `/usr/bin/time target/release/rhoplan lorr run PROBLEM --out",
-            "OUT.json` (rhoplan's scheduler; the figures are the one-step layer's, `--planner pibt`, measured before the window planner became the default) and `rhoplan lorr check PROBLEM OUT.json`;",
-            "the time per step is the planner's, scheduler included (the output's `plannerTimes`):", "",
-            "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory |",
-            "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"]
+            "OUT.json` (rhoplan's scheduler and the window planner, the default) and `rhoplan lorr check",
+            "PROBLEM OUT.json`; the time per step is the planner's, scheduler included (the output's",
+            "`plannerTimes`); last, the tasks of the one-step layer (`lorr run PROBLEM --planner pibt`):", "",
+            "| instance | robots | steps | best known (README) | best replayed | rhoplan tasks (errands) | share | score holds | step median / max | wall | peak memory | one-step layer |",
+            "|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|---:|"]
     for name in LORR_2024:
         s = f.get(name)
         if not s or s.get("tasks") is None:
@@ -780,10 +793,12 @@ def render_lorr2024(f):
         share = f"{100 * mine / pub:.0f} %" if pub else "–"
         rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {pub:,} | {s['best']} "
                     f"| {mine:,} ({s['errands']:,}) | {share} | {'yes' if s['holds'] else 'NO'} "
-                    f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB |")
+                    f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
+                    f"| {pibt_cell(s, pub)} |")
     rows += ["", "`absent`: not in the archive's snapshot. The 2024 start kit's own simulator (tag v2.1.2,",
-             "`scripts/lorr-kit-replay.sh PROBLEM OUT.json`) replays each of rhoplan's ten outputs to the",
-             "same file, field for field (the planner's times apart)."]
+             "`scripts/lorr-kit-replay.sh PROBLEM OUT.json`, by hand: docs/lorr.md) replayed the one-step",
+             "layer's ten outputs to the same file, field for field (the planner's times apart); the",
+             "window planner's outputs are checked by `lorr check`."]
     return rows
 
 
