@@ -2,18 +2,19 @@
 //! next W steps, made by PIBT ([`TurnPibt`]) and refined by large-neighbourhood search, of
 //! which each step executes the first action.
 //!
-//! Each step the plan is the better of two, free of vertex and edge conflicts: the last
-//! step's plan, shifted by the step executed and extended by one PIBT step, and a new PIBT
-//! rollout of W steps from the robots' states. A robot's cost in a plan is the step it first
-//! stands on its goal within the window, else W plus its estimate of the steps left from its
-//! state at the window's end (its distance to the goal plus the turns to face a cell nearer
-//! it). A robot whose goal changed since the last step (a new task) is planned again at once,
-//! alone, against the others. Then, for a work budget of rounds, a group of robots — one whose cost exceeds its
-//! estimate from its state now (a delayed robot), and the robots whose plans cross the cells
-//! of its plan — is planned again one robot after the other, each by A* over (cell, heading,
-//! step) within the window against the plans of all the others; the group's new plans are kept
-//! when their costs add up to less than the old ones'. The output depends on the step, the
-//! states and the goals only, never on the clock.
+//! Each step the plan is the better of two, free of vertex and edge conflicts: the last step's
+//! plan, shifted by the step executed and extended by one PIBT step, and a new PIBT rollout of
+//! W steps from the robots' states. A robot's cost in a plan is the step it first stands on its
+//! goal within the window, else W plus its estimate of the steps left from its state at the
+//! window's end (its distance to the goal plus the turns to face a cell nearer it). A robot
+//! whose goal changed since its plan was made (a new task) is planned again at once, alone,
+//! against the others (at most [`REPAIRS`] robots a step, the rest at the next steps, round the
+//! robots in order). Then, for a work budget of rounds, a group of robots — one whose cost
+//! exceeds its estimate from its state now (a delayed robot), and the robots whose plans cross
+//! the cells of its plan — is planned again one robot after the other, each by A* over (cell,
+//! heading, step) within the window against the plans of all the others; the group's new plans
+//! are kept when their costs add up to less than the old ones'. The output depends on the step,
+//! the states and the goals only, never on the clock.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,6 +35,20 @@ pub const ROUNDS: usize = 200;
 /// The default largest group planned again in one round.
 pub const GROUP: usize = 8;
 
+/// The default most robots with a new goal planned again alone in one step (the rest wait for
+/// a later step, first come first served): a scheduler that hands thousands of robots new
+/// tasks at once would otherwise make one step last seconds (on the League of Robot Runners'
+/// 2024 instances with 10,000 robots, 2–3 s at each of the first dozen steps).
+pub const REPAIRS: usize = 256;
+
+/// The cells of whole distance fields that a step's repairs and refinement may complete
+/// together (2^25, about 34 million: 130 fields of brc202d's 254,930 cells). A robot's field
+/// is made only as far as PIBT reads it, and a search over the window needs it whole; at the
+/// first steps, before the fields are whole, a round whose robots would need more waits for
+/// a later step (on the League of Robot Runners' 2024 GAME, 6,500 robots, the first steps took
+/// 3–5 s without it).
+pub const COMPLETIONS_PER_STEP: u64 = 1 << 25;
+
 /// Up to this many robots a new rollout is made at every step; above, every W steps (a
 /// rollout is W steps of PIBT for every robot: 0.24 s a step at 10,000 robots).
 pub const FRESH_ROBOTS: usize = 1000;
@@ -48,6 +63,11 @@ pub struct WindowSettings {
     pub rounds: usize,
     /// The largest group of robots planned again in one round (at least 1).
     pub group: usize,
+    /// The most robots with a new goal planned again alone in one step ([`REPAIRS`]).
+    pub repairs: usize,
+    /// The cells of whole distance fields a step's repairs and refinement may complete
+    /// together ([`COMPLETIONS_PER_STEP`]).
+    pub completions: u64,
 }
 
 impl Default for WindowSettings {
@@ -56,6 +76,8 @@ impl Default for WindowSettings {
             window: WINDOW,
             rounds: ROUNDS,
             group: GROUP,
+            repairs: REPAIRS,
+            completions: COMPLETIONS_PER_STEP,
         }
     }
 }
@@ -104,8 +126,18 @@ pub struct TurnWindow {
     stats: WindowStats,
     /// The last step's plan's cost, all robots' added up.
     planned: u64,
-    /// Each robot's goal at the last step (its cell without one).
-    last_targets: Vec<Cell>,
+    /// The most robots with a new goal planned again alone in one step.
+    repairs: usize,
+    /// Per robot, the goal its plan was last made or planned again for (its cell without
+    /// one): a robot whose goal differs waits for its repair.
+    planned_for: Vec<Cell>,
+    /// The robot the next step's repairs start from (they go round the robots in order).
+    next_repair: u32,
+    /// The robots with a new goal left for a later step's repairs at the last step.
+    awaiting: usize,
+    /// The cells of whole fields a step may complete, and those this step may still.
+    completions_per_step: u64,
+    completions: u64,
 }
 
 impl TurnWindow {
@@ -127,7 +159,12 @@ impl TurnWindow {
             search: Search::default(),
             stats: WindowStats::default(),
             planned: 0,
-            last_targets: Vec::new(),
+            repairs: settings.repairs,
+            planned_for: Vec::new(),
+            next_repair: 0,
+            awaiting: 0,
+            completions_per_step: settings.completions,
+            completions: 0,
         }
     }
 
@@ -151,6 +188,12 @@ impl TurnWindow {
     /// window's end, all robots' added up (a robot whose field waited counts 0).
     pub fn planned_cost(&self) -> u64 {
         self.planned
+    }
+
+    /// How many robots with a new goal the last step left for a later step's repairs (beyond
+    /// its [`WindowSettings::repairs`], or waiting for their distance field).
+    pub fn awaiting_repair(&self) -> usize {
+        self.awaiting
     }
 
     /// The robots' actions for step `t` from `states`, each towards its goal (`None`: it has
@@ -235,16 +278,18 @@ impl TurnWindow {
                 fresh
             }
         };
-        // The robots whose goal changed since the last step (a new task or errand).
-        let changed: Vec<u32> = if self.last_targets.len() == n {
-            (0..n as u32)
-                .filter(|&k| self.last_targets[k as usize] != targets[k as usize])
-                .collect()
-        } else {
-            Vec::new()
-        };
+        if self.planned_for.len() != n {
+            // The first step: its rollout plans every robot towards its goal.
+            self.planned_for.clone_from(&targets);
+        }
+        // The robots whose goal changed since their plan was made (a new task or errand),
+        // from the one the last step's repairs stopped at, round the robots in order.
+        let start = self.next_repair.min(n as u32);
+        let changed: Vec<u32> = (start..n as u32)
+            .chain(0..start)
+            .filter(|&k| self.planned_for[k as usize] != targets[k as usize])
+            .collect();
         self.refine(grid, states, &targets, &changed);
-        self.last_targets.clone_from(&targets);
         // The real priorities: aged by the step executed.
         let mut aged = priorities;
         aged.resize(n, 0);
@@ -356,14 +401,30 @@ impl TurnWindow {
         }
         self.planned = costs.iter().map(|&c| u64::from(c)).sum();
         let mut group = Vec::with_capacity(self.group);
-        // Repaired first: each robot with a new goal, whose plan still leads to the old one.
+        // Repaired first: each robot with a new goal, whose plan still leads to the old one,
+        // up to the step's number of repairs (the rest, and those whose field waits, at a
+        // later step). A plan kept because the old one costs no more is as good a plan
+        // towards the new goal.
+        let mut tried = 0;
+        self.awaiting = changed.len();
+        self.completions = self.completions_per_step;
         for &k in changed {
+            if tried == self.repairs {
+                self.next_repair = k;
+                break;
+            }
             if !self.layer.waits_for_field(k as usize) {
+                tried += 1;
                 group.clear();
                 group.push(k);
-                if self.try_group(grid, states, targets, &group, &mut costs) {
+                let Some(kept) = self.try_group(grid, states, targets, &group, &mut costs) else {
+                    continue; // its field is not whole yet, nor within the step's budget
+                };
+                if kept {
                     self.stats.repaired += 1;
                 }
+                self.planned_for[k as usize] = targets[k as usize];
+                self.awaiting -= 1;
             }
         }
         if delayed.is_empty() {
@@ -378,7 +439,7 @@ impl TurnWindow {
                 let j = self.rng.random_range(0..=i);
                 group.swap(i, j);
             }
-            if self.try_group(grid, states, targets, &group, &mut costs) {
+            if self.try_group(grid, states, targets, &group, &mut costs) == Some(true) {
                 self.stats.improved += 1;
             }
         }
@@ -386,7 +447,9 @@ impl TurnWindow {
 
     /// Plans `group` again, one robot after the other in its order, against every other
     /// robot's plan, and keeps the new plans if their costs add up to less than `costs` of
-    /// the old ones (then `costs` is brought up to date); whether it kept them.
+    /// the old ones (then `costs` is brought up to date); whether it kept them, or `None`
+    /// when the fields of the group that are not whole yet would cost more cells than the
+    /// step has left to complete ([`COMPLETIONS_PER_STEP`]): then nothing changes.
     fn try_group(
         &mut self,
         grid: &Grid,
@@ -394,8 +457,23 @@ impl TurnWindow {
         targets: &[Cell],
         group: &[u32],
         costs: &mut [u32],
-    ) -> bool {
+    ) -> Option<bool> {
         let (w, cells) = (self.window, self.cells);
+        let partial = group
+            .iter()
+            .filter(|&&k| {
+                let r = k as usize;
+                self.layer
+                    .fields_mut()
+                    .kept_complete(r, targets[r])
+                    .is_none()
+            })
+            .count() as u64;
+        let need = partial * grid.len() as u64;
+        if need > self.completions {
+            return None;
+        }
+        self.completions -= need;
         let before: u32 = group.iter().map(|&k| costs[k as usize]).sum();
         let mut old = Vec::with_capacity(group.len());
         for &k in group {
@@ -434,7 +512,7 @@ impl TurnWindow {
                 costs[r] = self.cost(grid, r, &plan, targets[r]);
                 self.plans[r] = plan;
             }
-            true
+            Some(true)
         } else {
             for &k in &group[..planned] {
                 let plan = std::mem::take(&mut self.plans[k as usize]);
@@ -444,7 +522,7 @@ impl TurnWindow {
                 self.mark(k, &plan);
                 self.plans[k as usize] = plan;
             }
-            false
+            Some(false)
         }
     }
 
@@ -739,6 +817,8 @@ mod tests {
         window: 8,
         rounds: 30,
         group: 4,
+        repairs: REPAIRS,
+        completions: COMPLETIONS_PER_STEP,
     };
 
     fn at(cell: Cell, heading: Heading) -> TurnState {
@@ -822,6 +902,75 @@ mod tests {
     }
 
     #[test]
+    fn a_step_repairs_at_most_its_share_of_new_goals_and_the_rest_later() {
+        let n = 30;
+        let (g, start, free) = crowd(1, n);
+        let settings = WindowSettings {
+            repairs: 4,
+            ..SMALL
+        };
+        let mut p = TurnWindow::new(g.len(), n, settings);
+        let first: Vec<Option<Cell>> = (0..n).map(|k| Some(free[n + k])).collect();
+        let mut s = joint_step(&g, &start, &p.actions(&g, 0, &start, &first)).unwrap();
+        assert_eq!(p.awaiting_repair(), 0);
+        // Every robot is handed a new goal at once: 4 are planned again a step.
+        let second: Vec<Option<Cell>> = (0..n).map(|k| Some(free[2 * n + k])).collect();
+        let mut left = Vec::new();
+        for t in 1..12 {
+            let a = p.actions(&g, t, &s, &second);
+            s = joint_step(&g, &s, &a).unwrap_or_else(|e| panic!("step {t}: {e}"));
+            left.push(p.awaiting_repair());
+        }
+        let expected: Vec<usize> = (1..12).map(|t| n.saturating_sub(4 * t)).collect();
+        assert_eq!(left, expected);
+        // Without a limit, all at the first step.
+        let mut q = TurnWindow::new(g.len(), n, SMALL);
+        let s = joint_step(&g, &start, &q.actions(&g, 0, &start, &first)).unwrap();
+        q.actions(&g, 1, &s, &second);
+        assert_eq!(q.awaiting_repair(), 0);
+    }
+
+    #[test]
+    fn repairs_and_rounds_wait_for_the_fields_a_step_may_complete() {
+        // A 40 × 40 map: PIBT reads each field only near its robot, so a repair or a round
+        // needs whole fields, 1,600 cells each.
+        let n = 30;
+        let g = Grid::new(40, 40).unwrap();
+        let start: Vec<TurnState> = (0..n as Cell)
+            .map(|k| at(g.cell(5 + k, 2), Heading::East))
+            .collect();
+        let first: Vec<Option<Cell>> = (0..n as u32).map(|k| Some(g.cell(5 + k, 10))).collect();
+        let second: Vec<Option<Cell>> = (0..n as u32).map(|k| Some(g.cell(5 + k, 37))).collect();
+        let run = |completions: u64| {
+            let settings = WindowSettings {
+                completions,
+                ..SMALL
+            };
+            let mut p = TurnWindow::new(g.len(), n, settings);
+            let mut s = start.clone();
+            let mut left = Vec::new();
+            for t in 0..6 {
+                let goals = if t == 0 { &first } else { &second };
+                let a = p.actions(&g, t, &s, goals);
+                s = joint_step(&g, &s, &a).unwrap_or_else(|e| panic!("step {t}: {e}"));
+                left.push(p.awaiting_repair());
+            }
+            (left, p.stats())
+        };
+        // No whole field allowed: no repair, no round kept, every new goal left waiting.
+        let (left, stats) = run(0);
+        assert_eq!(left, [0, n, n, n, n, n]);
+        assert_eq!((stats.repaired, stats.improved), (0, 0), "{stats:?}");
+        // Room for 5 whole fields a step: at most 5 repairs a step.
+        let (left, _) = run(5 * g.len() as u64);
+        assert!(left[1] >= n - 5, "{left:?}");
+        assert!(left[5] < left[1], "{left:?}");
+        // The default: every repair at the step of the change.
+        let (left, _) = run(COMPLETIONS_PER_STEP);
+        assert_eq!(left[1..], [0; 5]);
+    }
+
+    #[test]
     fn crowds_never_collide_finish_errands_and_repeat() {
         for seed in 0..4u64 {
             let n = 20 + 10 * seed as usize;
@@ -866,6 +1015,8 @@ mod tests {
                     window: 10,
                     rounds,
                     group: 6,
+                    repairs: REPAIRS,
+                    completions: COMPLETIONS_PER_STEP,
                 };
                 let mut p = TurnWindow::new(g.len(), n, settings);
                 p.actions(&g, 0, &start, &goals);
