@@ -307,6 +307,8 @@ def bench_lorr(ctx):
     root = ctx.lorr_archive
     readme = os.path.join(root, "..", "README.md")
     published = {}
+    if not os.path.exists(readme):
+        print(f"warning: no {readme}: the best-known figures are left out", file=sys.stderr)
     if os.path.exists(readme):
         for m in re.finditer(r"\|\s*(MR23-I-\d+)\s*\|\s*(\d+)\s*\|", open(readme).read()):
             published[m.group(1)] = int(m.group(2))
@@ -363,6 +365,8 @@ def bench_lorr2024(ctx):
     root = ctx.lorr_2024
     readme = os.path.join(root, "..", "README.md")
     published = {}
+    if not os.path.exists(readme):
+        print(f"warning: no {readme}: the best-known figures are left out", file=sys.stderr)
     if os.path.exists(readme):
         for m in re.finditer(r"\|\s*MR24-([A-Z]+(?:-\d+)?)\s*\|\s*(\d+)\s*\|", open(readme).read()):
             published[m.group(1)] = int(m.group(2))
@@ -758,7 +762,7 @@ def render_lorr(f):
         share = f"{100 * mine / pub:.0f} %" if pub and mine is not None and not s.get("partial") else "–"
         replayed = f"{s['best_replayed']:,}" if s.get("best_replayed") is not None else "absent"
         steps = f"first {s['steps']:,}" if s.get("partial") else f"{s['steps']:,}"
-        rows.append(f"| {name} | {s['robots']:,} | {steps} | {pub:,} | {replayed} | {mine:,} | {share} "
+        rows.append(f"| {name} | {s['robots']:,} | {steps} | {'–' if pub is None else format(pub, ',')} | {replayed} | {mine:,} | {share} "
                     f"| {'yes' if s['holds'] else 'NO'} | {step_times(s)} | {fmt(s['wall'], 2)} s "
                     f"| {fmt(s['mb'], 0)} MB | {grid_cell(s, pub)} |")
     rows += ["", "`absent`: not in the archive's snapshot (MR23-I-09's task file too: not run). The start",
@@ -791,7 +795,7 @@ def render_lorr2024(f):
             continue
         pub, mine = s.get("published"), s["tasks"]
         share = f"{100 * mine / pub:.0f} %" if pub else "–"
-        rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {pub:,} | {s['best']} "
+        rows.append(f"| {name} | {s['robots']:,} | {s['steps']:,} | {'–' if pub is None else format(pub, ',')} | {s['best']} "
                     f"| {mine:,} ({s['errands']:,}) | {share} | {'yes' if s['holds'] else 'NO'} "
                     f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
                     f"| {pibt_cell(s, pub)} |")
