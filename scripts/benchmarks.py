@@ -800,9 +800,9 @@ def render_lorr2024(f):
                     f"| {step_times(s)} | {fmt(s['wall'], 2)} s | {fmt(s['mb'], 0)} MB "
                     f"| {pibt_cell(s, pub)} |")
     rows += ["", "`absent`: not in the archive's snapshot. The 2024 start kit's own simulator (tag v2.1.2,",
-             "`scripts/lorr-kit-replay.sh PROBLEM OUT.json`, by hand: docs/lorr.md) replayed the one-step",
-             "layer's ten outputs to the same file, field for field (the planner's times apart); the",
-             "window planner's outputs are checked by `lorr check`."]
+             "`scripts/lorr-kit-replay.sh PROBLEM OUT.json`, by hand: docs/lorr.md) replayed rhoplan's",
+             "ten outputs (the window planner's, and before them the one-step layer's) to the same",
+             "file, field for field (the planner's times apart)."]
     return rows
 
 
