@@ -36,7 +36,7 @@ pub const ROUNDS: usize = 200;
 pub const GROUP: usize = 8;
 
 /// The default most robots with a new goal planned again alone in one step (the rest wait for
-/// a later step, first come first served): a scheduler that hands thousands of robots new
+/// a later step, taken round the robots in order): a scheduler that hands thousands of robots new
 /// tasks at once would otherwise make one step last seconds (on the League of Robot Runners'
 /// 2024 instances with 10,000 robots, 2–3 s at each of the first dozen steps).
 pub const REPAIRS: usize = 256;
